@@ -1,0 +1,525 @@
+//! The executor: ticks a [`Tree`] at a fixed period on a deterministic clock.
+//!
+//! Time is a counter, not the wall: every tick advances `now` by the tick period, and every node
+//! that measures time (timeout, delay, wait, actions) reads that one value, so a run is the same
+//! on every machine and a dry run can go thousands of times faster than real time. Running in
+//! real time (`--realtime`) is the caller sleeping between ticks.
+//!
+//! Per-node run state lives in flat arrays indexed by node id; the tick is a `match` on the node
+//! kind that calls the node's own file (`controls/`, `decorators/`, `leaves/`). Invariant: when a
+//! node is not running, all of its descendants are idle — parents reset their children when they
+//! finish, and halting is recursive.
+
+use std::time::Duration;
+
+use rhai::Dynamic;
+
+use super::action::{Action, ActionContext, Registry};
+use super::blackboard::Blackboard;
+use super::tree::{Arg, LogPiece, NodeId, NodeKind, Tree};
+use super::{Status, controls, decorators, leaves};
+use crate::diag::Loc;
+use crate::script::ScriptEngine;
+use crate::trace::{Event, Trace};
+
+/// Per-node run state.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct NodeState {
+    pub status: StatusCell,
+    /// Current child (controls), attempts or runs made (retry, repeat).
+    pub cursor: u32,
+    /// Whether a control node has seen a child that was not skipped in this run.
+    pub ran: bool,
+    /// When this run of the node started.
+    pub started: Duration,
+}
+
+/// [`Status`] with a `Default` (idle), for the state arrays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct StatusCell(pub Status);
+
+impl Default for StatusCell {
+    fn default() -> Self {
+        StatusCell(Status::Idle)
+    }
+}
+
+/// Why a run failed: the node that failed with a reason (the deepest, latest one).
+#[derive(Debug, Clone)]
+pub struct Failure {
+    /// The failing node's path.
+    pub path: String,
+    /// Why.
+    pub reason: String,
+    /// Where the node is written.
+    pub loc: Option<Loc>,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// The root's final status (Running when the run was stopped by its time limit).
+    pub status: Status,
+    /// Time at the end.
+    pub time: Duration,
+    /// Ticks made.
+    pub ticks: u64,
+    /// The failure that decided the result, when it failed.
+    pub failure: Option<Failure>,
+}
+
+/// Ticks one tree against one world.
+pub struct Executor<'t, W> {
+    pub(super) tree: &'t Tree,
+    pub(super) state: Vec<NodeState>,
+    actions: Vec<Option<Box<dyn Action<W>>>>,
+    /// Resolved arguments of running actions, by node.
+    action_args: Vec<Vec<Dynamic>>,
+    specs: Vec<Option<super::ActionSpec>>,
+    pub(super) blackboard: Blackboard,
+    pub(super) scripts: &'t ScriptEngine,
+    world: W,
+    pub(super) now: Duration,
+    period: Duration,
+    ticks: u64,
+    trace: Option<Trace>,
+    pub(super) failure: Option<Failure>,
+    notes: Vec<(Duration, String)>,
+}
+
+impl<'t, W> Executor<'t, W> {
+    /// An executor for `tree`, with actions made by `registry`, acting on `world`.
+    ///
+    /// Fails with the names of actions the tree uses that have no implementation here.
+    pub fn new(
+        tree: &'t Tree,
+        registry: &Registry<W>,
+        scripts: &'t ScriptEngine,
+        world: W,
+    ) -> Result<Self, Vec<String>> {
+        let missing: Vec<String> = tree
+            .actions_used()
+            .into_iter()
+            .filter(|a| !registry.runnable(a))
+            .map(str::to_string)
+            .collect();
+        if !missing.is_empty() {
+            return Err(missing);
+        }
+        let n = tree.nodes.len();
+        let mut actions = Vec::with_capacity(n);
+        let mut specs = Vec::with_capacity(n);
+        for node in &tree.nodes {
+            match &node.kind {
+                NodeKind::Action { action, .. } => {
+                    actions.push(registry.make(action));
+                    specs.push(registry.spec(action).copied());
+                }
+                _ => {
+                    actions.push(None);
+                    specs.push(None);
+                }
+            }
+        }
+        Ok(Executor {
+            tree,
+            state: vec![NodeState::default(); n],
+            actions,
+            action_args: vec![Vec::new(); n],
+            specs,
+            blackboard: Blackboard::new(tree),
+            scripts,
+            world,
+            now: Duration::ZERO,
+            period: Duration::from_millis(50),
+            ticks: 0,
+            trace: None,
+            failure: None,
+            notes: Vec::new(),
+        })
+    }
+
+    /// Sets the tick period (default 50 ms: 20 Hz).
+    pub fn with_period(mut self, period: Duration) -> Self {
+        self.period = period.max(Duration::from_micros(1));
+        self
+    }
+
+    /// Records every status change and event into `trace`.
+    pub fn with_trace(mut self, trace: Trace) -> Self {
+        self.trace = Some(trace);
+        self
+    }
+
+    /// The time now.
+    pub fn now(&self) -> Duration {
+        self.now
+    }
+
+    /// The tick period.
+    pub fn period(&self) -> Duration {
+        self.period
+    }
+
+    /// The world.
+    pub fn world(&self) -> &W {
+        &self.world
+    }
+
+    /// The world, to change it between ticks (scenario events, tests).
+    pub fn world_mut(&mut self) -> &mut W {
+        &mut self.world
+    }
+
+    /// The blackboard.
+    pub fn blackboard(&self) -> &Blackboard {
+        &self.blackboard
+    }
+
+    /// The trace, if one is recorded.
+    pub fn trace_mut(&mut self) -> Option<&mut Trace> {
+        self.trace.as_mut()
+    }
+
+    /// Takes the trace out, to finish or inspect it.
+    pub fn take_trace(&mut self) -> Option<Trace> {
+        self.trace.take()
+    }
+
+    /// Gives the world back.
+    pub fn into_world(self) -> W {
+        self.world
+    }
+
+    /// The status the node last returned (idle when reset).
+    pub fn status(&self, id: NodeId) -> Status {
+        self.state[id as usize].status.0
+    }
+
+    /// Ticks the root once, then advances the clock by one period.
+    pub fn tick(&mut self) -> Status {
+        let root = self.tree.root;
+        if self.state[root as usize].status.0 != Status::Running {
+            // A fresh run of the root: nothing has failed in it yet.
+            self.failure = None;
+        }
+        self.ticks += 1;
+        let status = self.tick_node(root);
+        self.now += self.period;
+        status
+    }
+
+    /// Ticks until the root finishes or `limit` of time has passed (the root is halted then).
+    pub fn run(&mut self, limit: Duration) -> Outcome {
+        self.run_with(limit, |_| {})
+    }
+
+    /// Like [`Executor::run`], calling `between` after every tick (progress display, pacing).
+    pub fn run_with(&mut self, limit: Duration, mut between: impl FnMut(&mut Self)) -> Outcome {
+        let start = self.now;
+        loop {
+            let status = self.tick();
+            between(self);
+            if status != Status::Running {
+                let failure = if status == Status::Failure {
+                    self.failure.clone()
+                } else {
+                    None
+                };
+                self.reset_root();
+                return Outcome {
+                    status,
+                    time: self.now,
+                    ticks: self.ticks,
+                    failure,
+                };
+            }
+            if self.now - start >= limit {
+                self.halt_tree();
+                return Outcome {
+                    status: Status::Running,
+                    time: self.now,
+                    ticks: self.ticks,
+                    failure: Some(Failure {
+                        path: self.tree.node(self.tree.root).path.clone(),
+                        reason: format!(
+                            "stopped after {:.1} s: the mission did not finish in time",
+                            limit.as_secs_f64()
+                        ),
+                        loc: self.tree.node(self.tree.root).loc.clone(),
+                    }),
+                };
+            }
+        }
+    }
+
+    /// Halts everything that runs (Ctrl-C, a cancelled request): actions leave the world safe.
+    pub fn halt_tree(&mut self) {
+        let root = self.tree.root;
+        self.halt(root);
+    }
+
+    fn reset_root(&mut self) {
+        let root = self.tree.root;
+        self.state[root as usize].status = StatusCell(Status::Idle);
+    }
+
+    /// The failure remembered from the current run, if any.
+    pub fn failure(&self) -> Option<&Failure> {
+        self.failure.as_ref()
+    }
+
+    // ---- the tick ------------------------------------------------------------------------------
+
+    /// Ticks one node: its guard when it starts, then its own semantics.
+    pub(super) fn tick_node(&mut self, id: NodeId) -> Status {
+        let tree = self.tree;
+        let node = &tree.nodes[id as usize];
+        let prev = self.state[id as usize].status.0;
+        if prev != Status::Running {
+            if let Some((_, guard)) = &node.guard {
+                let scope = self.blackboard.scope_mut(node.scope);
+                match self.scripts.eval_condition(guard, scope) {
+                    Ok(true) => {}
+                    Ok(false) => return self.finish(id, prev, Status::Skipped),
+                    Err(e) => {
+                        let reason = format!("`when:` guard failed: {}", e.message);
+                        self.fail_with(id, reason);
+                        return self.finish(id, prev, Status::Failure);
+                    }
+                }
+            }
+            let st = &mut self.state[id as usize];
+            st.cursor = 0;
+            st.ran = false;
+            st.started = self.now;
+        }
+        let status = match &node.kind {
+            NodeKind::Sequence => controls::sequence::tick(self, id),
+            NodeKind::Fallback => controls::fallback::tick(self, id),
+            NodeKind::ReactiveSequence => controls::reactive_sequence::tick(self, id),
+            NodeKind::ReactiveFallback => controls::reactive_fallback::tick(self, id),
+            NodeKind::Parallel { success, failure } => {
+                controls::parallel::tick(self, id, *success, *failure)
+            }
+            NodeKind::Retry { times } => decorators::retry::tick(self, id, times),
+            NodeKind::Repeat { times } => decorators::repeat::tick(self, id, times.as_ref()),
+            NodeKind::Timeout { after } => decorators::timeout::tick(self, id, after),
+            NodeKind::Invert => decorators::invert::tick(self, id),
+            NodeKind::ForceSuccess => decorators::force::tick(self, id, Status::Success),
+            NodeKind::ForceFailure => decorators::force::tick(self, id, Status::Failure),
+            NodeKind::Delay { by } => decorators::delay::tick(self, id, by),
+            NodeKind::Condition { ast, .. } => leaves::condition::tick(self, id, ast),
+            NodeKind::Script { ast, .. } => leaves::script::tick(self, id, ast),
+            NodeKind::Wait { duration } => leaves::wait::tick(self, id, duration),
+            NodeKind::Log { message, level } => leaves::log::tick(self, id, message, level),
+            NodeKind::Fail { reason } => leaves::fail::tick(self, id, reason),
+            NodeKind::Subtree {
+                bindings,
+                inner_scope,
+                ..
+            } => leaves::subtree::tick(self, id, bindings, *inner_scope),
+            NodeKind::Action { .. } => self.tick_action(id, prev != Status::Running),
+        };
+        self.finish(id, prev, status)
+    }
+
+    fn finish(&mut self, id: NodeId, prev: Status, status: Status) -> Status {
+        self.state[id as usize].status = StatusCell(status);
+        if status != prev
+            && let Some(trace) = &mut self.trace
+        {
+            let reason = if status == Status::Failure {
+                self.failure
+                    .as_ref()
+                    .filter(|f| f.path == self.tree.node(id).path)
+                    .map(|f| f.reason.clone())
+            } else {
+                None
+            };
+            trace.record(Event::status(
+                self.now,
+                &self.tree.node(id).path,
+                prev,
+                status,
+                reason,
+            ));
+        }
+        status
+    }
+
+    /// Halts a running node and its running descendants; leaves it idle either way.
+    pub(super) fn halt(&mut self, id: NodeId) {
+        let idx = id as usize;
+        let prev = self.state[idx].status.0;
+        if prev == Status::Running {
+            let tree = self.tree;
+            for &c in &tree.nodes[idx].children {
+                self.halt(c);
+            }
+            if self.actions[idx].is_some() {
+                self.with_action(id, |a, cx| {
+                    a.halt(cx);
+                    Status::Idle
+                });
+            }
+            if let Some(trace) = &mut self.trace {
+                trace.record(Event::halted(self.now, &tree.nodes[idx].path));
+            }
+        }
+        self.state[idx].status = StatusCell(Status::Idle);
+    }
+
+    /// Halts running children and sets every child idle: a node finishing or restarting a child.
+    pub(super) fn reset_children(&mut self, id: NodeId) {
+        let tree = self.tree;
+        for &c in &tree.nodes[id as usize].children {
+            self.halt(c);
+        }
+    }
+
+    /// Halts every running child but `keep`.
+    pub(super) fn halt_others(&mut self, id: NodeId, keep: NodeId) {
+        let tree = self.tree;
+        for &c in &tree.nodes[id as usize].children {
+            if c != keep && self.state[c as usize].status.0 == Status::Running {
+                self.halt(c);
+            }
+        }
+    }
+
+    /// Records the reason a node fails (the latest failure explains the result).
+    pub(super) fn fail_with(&mut self, id: NodeId, reason: String) {
+        let node = self.tree.node(id);
+        self.failure = Some(Failure {
+            path: node.path.clone(),
+            reason,
+            loc: node.loc.clone(),
+        });
+    }
+
+    /// Reads an argument in the node's scope.
+    pub(super) fn resolve(&self, id: NodeId, arg: &Arg) -> Dynamic {
+        match arg {
+            Arg::Lit(d) => d.clone(),
+            Arg::Ref(name) => self
+                .blackboard
+                .get(self.tree.node(id).scope, name)
+                .cloned()
+                .unwrap_or(Dynamic::UNIT),
+        }
+    }
+
+    /// Reads a duration argument, in seconds.
+    pub(super) fn resolve_seconds(&self, id: NodeId, arg: &Arg) -> Result<f64, String> {
+        let v = self.resolve(id, arg);
+        let s = v
+            .as_float()
+            .ok()
+            .or_else(|| v.as_int().ok().map(|i| i as f64))
+            .ok_or_else(|| format!("expected a duration, found {} ({v})", v.type_name()))?;
+        if s.is_finite() && s >= 0.0 {
+            Ok(s)
+        } else {
+            Err(format!("expected a duration of zero or more, found {s}"))
+        }
+    }
+
+    /// Reads a count argument (a positive integer).
+    pub(super) fn resolve_count(&self, id: NodeId, arg: &Arg) -> Result<u32, String> {
+        let v = self.resolve(id, arg);
+        match v.as_int() {
+            Ok(i) if i >= 1 => Ok(i.min(u32::MAX as i64) as u32),
+            _ => Err(format!("expected a positive integer, found {v}")),
+        }
+    }
+
+    /// Fills a message's `{name}` pieces from the blackboard.
+    pub(super) fn render(&self, id: NodeId, pieces: &[LogPiece]) -> String {
+        let scope = self.tree.node(id).scope;
+        let mut out = String::new();
+        for p in pieces {
+            match p {
+                LogPiece::Text(t) => out.push_str(t),
+                LogPiece::Var(v) => match self.blackboard.get(scope, v) {
+                    Some(d) if d.is_string() => out.push_str(&d.clone().into_string().unwrap_or_default()),
+                    Some(d) => out.push_str(&d.to_string()),
+                    None => out.push_str("?"),
+                },
+            }
+        }
+        out
+    }
+
+    /// Records a trace event for a node (log lines, prints, action notes).
+    pub(super) fn note(&mut self, id: NodeId, kind: &'static str, text: String) {
+        if kind == "log" || kind == "print" {
+            self.notes.push((self.now, text.clone()));
+        }
+        if let Some(trace) = &mut self.trace {
+            trace.record(Event::note(self.now, &self.tree.node(id).path, kind, text));
+        }
+    }
+
+    /// Log lines and prints since the last call, with their times, for the terminal.
+    pub fn take_notes(&mut self) -> Vec<(Duration, String)> {
+        std::mem::take(&mut self.notes)
+    }
+
+    /// Moves what scripts printed into the trace.
+    pub(super) fn drain_prints(&mut self, id: NodeId) {
+        for line in self.scripts.take_printed() {
+            self.note(id, "print", line);
+        }
+    }
+
+    fn tick_action(&mut self, id: NodeId, starting: bool) -> Status {
+        if starting {
+            let NodeKind::Action { args, .. } = &self.tree.node(id).kind else {
+                unreachable!("tick_action on a non-action node")
+            };
+            let resolved: Vec<Dynamic> = args.iter().map(|a| self.resolve(id, &a.value)).collect();
+            self.action_args[id as usize] = resolved;
+            self.with_action(id, |a, cx| a.start(cx))
+        } else {
+            self.with_action(id, |a, cx| a.running(cx))
+        }
+    }
+
+    fn with_action(
+        &mut self,
+        id: NodeId,
+        f: impl FnOnce(&mut dyn Action<W>, &mut ActionContext<'_, W>) -> Status,
+    ) -> Status {
+        let idx = id as usize;
+        let Some(mut action) = self.actions[idx].take() else {
+            return Status::Failure;
+        };
+        let spec = self.specs[idx].expect("action nodes have specs");
+        let scope_i = self.tree.node(id).scope;
+        let mut reason = None;
+        let mut events = Vec::new();
+        let status = {
+            let mut cx = ActionContext {
+                world: &mut self.world,
+                now: self.now,
+                started: self.state[idx].started,
+                spec: &spec,
+                args: &self.action_args[idx],
+                scope: self.blackboard.scope_mut(scope_i),
+                reason: &mut reason,
+                events: &mut events,
+            };
+            f(action.as_mut(), &mut cx)
+        };
+        self.actions[idx] = Some(action);
+        for e in events {
+            self.note(id, "action", e);
+        }
+        if status == Status::Failure {
+            let reason = reason.unwrap_or_else(|| format!("{} failed", spec.name));
+            self.fail_with(id, reason);
+        }
+        status
+    }
+}

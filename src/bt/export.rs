@@ -1,0 +1,356 @@
+//! A tree in other forms: indented text for the terminal, Graphviz dot, and BehaviorTree.CPP 4
+//! XML that Groot2 opens (one `<BehaviorTree>`, subtrees inlined, and a `<TreeNodesModel>`
+//! declaring every action used with its ports, from the registry's declarations).
+
+use std::fmt::Write;
+
+use super::action::ActionSpec;
+use super::tree::{Arg, LogPiece, NodeId, NodeKind, Tree};
+
+/// The tree as indented text, one node a line, with its arguments and guard.
+pub fn text(tree: &Tree) -> String {
+    let mut out = format!("{} ({})\n", tree.name, tree.file);
+    if !tree.params.is_empty() {
+        let ps: Vec<String> = tree
+            .params
+            .iter()
+            .map(|p| match &p.default {
+                Some(d) => format!("{}: {} = {}", p.name, p.ty.name(), shown(d)),
+                None => format!("{}: {} (required)", p.name, p.ty.name()),
+            })
+            .collect();
+        let _ = writeln!(out, "params: {}", ps.join(", "));
+    }
+    text_node(tree, tree.root, "", "", &mut out);
+    out
+}
+
+fn shown(d: &rhai::Dynamic) -> String {
+    Arg::Lit(d.clone()).display()
+}
+
+fn label(tree: &Tree, id: NodeId) -> String {
+    let n = tree.node(id);
+    let mut s = n.type_name.clone();
+    if let Some(name) = &n.name {
+        let _ = write!(s, " \"{name}\"");
+    }
+    match &n.kind {
+        NodeKind::Condition { source, .. } | NodeKind::Script { source, .. } => {
+            let _ = write!(s, " `{}`", one_line(source));
+        }
+        NodeKind::Subtree { file, mission, .. } => {
+            let _ = write!(s, " {mission} ({file})");
+        }
+        _ => {}
+    }
+    for (k, v) in &n.shown_args {
+        if matches!(n.kind, NodeKind::Condition { .. } | NodeKind::Script { .. }) {
+            continue;
+        }
+        let _ = write!(s, " {k}={v}");
+    }
+    if let NodeKind::Subtree { bindings, .. } = &n.kind {
+        for (k, v) in bindings {
+            let _ = write!(s, " {k}={}", v.display());
+        }
+    }
+    if let Some((g, _)) = &n.guard {
+        let _ = write!(s, " when `{}`", one_line(g));
+    }
+    s
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn text_node(tree: &Tree, id: NodeId, first: &str, rest: &str, out: &mut String) {
+    let _ = writeln!(out, "{first}{}", label(tree, id));
+    let children = &tree.node(id).children;
+    for (i, &c) in children.iter().enumerate() {
+        let last = i + 1 == children.len();
+        let (f, r) = if last { ("└── ", "    ") } else { ("├── ", "│   ") };
+        text_node(tree, c, &format!("{rest}{f}"), &format!("{rest}{r}"), out);
+    }
+}
+
+/// The tree as a Graphviz digraph (`errand tree M --format dot | dot -Tpng`).
+pub fn dot(tree: &Tree) -> String {
+    let mut out = String::from("digraph mission {\n  node [fontname=\"Helvetica\"];\n");
+    let _ = writeln!(out, "  label=\"{}\";", esc_dot(&tree.name));
+    for (i, n) in tree.nodes.iter().enumerate() {
+        if n.type_name.is_empty() {
+            continue;
+        }
+        let shape = match n.kind {
+            NodeKind::Sequence
+            | NodeKind::Fallback
+            | NodeKind::ReactiveSequence
+            | NodeKind::ReactiveFallback
+            | NodeKind::Parallel { .. } => "box, style=rounded",
+            NodeKind::Condition { .. } => "ellipse",
+            NodeKind::Action { .. } => "box, style=filled, fillcolor=\"#e8f0fe\"",
+            NodeKind::Subtree { .. } => "box3d",
+            _ => "box",
+        };
+        let _ = writeln!(
+            out,
+            "  n{i} [label=\"{}\", shape={shape}];",
+            esc_dot(&label(tree, i as NodeId))
+        );
+        for (j, c) in n.children.iter().enumerate() {
+            let _ = writeln!(out, "  n{i} -> n{c} [label=\"{j}\"];");
+        }
+    }
+    out.push_str("}\n");
+    out
+}
+
+fn esc_dot(s: &str) -> String {
+    s.replace('\\', "\\\\").replace('"', "\\\"")
+}
+
+fn esc_xml(s: &str) -> String {
+    let mut o = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => o.push_str("&amp;"),
+            '<' => o.push_str("&lt;"),
+            '>' => o.push_str("&gt;"),
+            '"' => o.push_str("&quot;"),
+            '\n' => o.push_str("&#10;"),
+            c => o.push(c),
+        }
+    }
+    o
+}
+
+/// A value as a BehaviorTree.CPP port: `{name}` for a blackboard reference.
+fn port(a: &Arg) -> String {
+    match a {
+        Arg::Ref(n) => format!("{{{n}}}"),
+        lit => lit.display(),
+    }
+}
+
+fn msec(a: &Arg) -> String {
+    match a {
+        Arg::Ref(n) => format!("{{{n}}}"),
+        Arg::Lit(d) => {
+            let s = d.as_float().ok().or_else(|| d.as_int().ok().map(|i| i as f64)).unwrap_or(0.0);
+            format!("{}", (s * 1000.0).round() as i64)
+        }
+    }
+}
+
+fn pieces(p: &[LogPiece]) -> String {
+    p.iter()
+        .map(|x| match x {
+            LogPiece::Text(t) => t.clone(),
+            LogPiece::Var(v) => format!("{{{v}}}"),
+        })
+        .collect()
+}
+
+/// The tree as BehaviorTree.CPP 4 XML. Nodes BT.CPP has are written as its built-ins
+/// (`RetryUntilSuccessful`, `ScriptCondition`, `Sleep`, ...); errand's own leaves (`Log`, `Fail`)
+/// and every action are declared in the `<TreeNodesModel>` with their ports.
+pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
+    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let _ = writeln!(out, "<root BTCPP_format=\"4\" main_tree_to_execute=\"{}\">", esc_xml(&tree.name));
+    let _ = writeln!(out, "  <BehaviorTree ID=\"{}\">", esc_xml(&tree.name));
+    xml_node(tree, tree.root, 2, &mut out);
+    out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
+    let mut own_log = false;
+    let mut own_fail = false;
+    for n in &tree.nodes {
+        own_log |= matches!(n.kind, NodeKind::Log { .. });
+        own_fail |= matches!(n.kind, NodeKind::Fail { .. });
+    }
+    if own_log {
+        out.push_str("    <Action ID=\"Log\">\n      <input_port name=\"message\" type=\"std::string\">what to write</input_port>\n      <input_port name=\"level\" type=\"std::string\" default=\"info\">info, warn or error</input_port>\n    </Action>\n");
+    }
+    if own_fail {
+        out.push_str("    <Action ID=\"Fail\">\n      <input_port name=\"reason\" type=\"std::string\">why</input_port>\n    </Action>\n");
+    }
+    for name in tree.actions_used() {
+        let Some(spec) = actions.iter().find(|a| a.name == name) else {
+            continue;
+        };
+        let _ = writeln!(out, "    <Action ID=\"{}\">", esc_xml(spec.name));
+        for a in spec.args {
+            let ty = a.ty.value_type().map_or("std::string", |t| t.cpp_type());
+            let default = a
+                .default
+                .map(|d| format!(" default=\"{}\"", esc_xml(d)))
+                .unwrap_or_default();
+            let _ = writeln!(
+                out,
+                "      <input_port name=\"{}\" type=\"{ty}\"{default}>{}</input_port>",
+                esc_xml(a.name),
+                esc_xml(a.doc)
+            );
+        }
+        for o in spec.outputs {
+            let _ = writeln!(
+                out,
+                "      <output_port name=\"{}\" type=\"{}\">{}</output_port>",
+                esc_xml(o.name),
+                o.ty.cpp_type(),
+                esc_xml(o.doc)
+            );
+        }
+        out.push_str("    </Action>\n");
+    }
+    out.push_str("  </TreeNodesModel>\n</root>\n");
+    out
+}
+
+fn xml_node(tree: &Tree, id: NodeId, depth: usize, out: &mut String) {
+    let n = tree.node(id);
+    let pad = "  ".repeat(depth);
+    let mut attrs: Vec<(String, String)> = Vec::new();
+    if let Some(name) = &n.name {
+        attrs.push(("name".into(), name.clone()));
+    }
+    if let Some((g, _)) = &n.guard {
+        attrs.push(("_skipIf".into(), format!("!({})", one_line(g))));
+    }
+    let tag: String = match &n.kind {
+        NodeKind::Sequence => "Sequence".into(),
+        NodeKind::Fallback => "Fallback".into(),
+        NodeKind::ReactiveSequence => "ReactiveSequence".into(),
+        NodeKind::ReactiveFallback => "ReactiveFallback".into(),
+        NodeKind::Parallel { success, failure } => {
+            attrs.push((
+                "success_count".into(),
+                success.map_or("-1".into(), |s| s.to_string()),
+            ));
+            attrs.push(("failure_count".into(), failure.to_string()));
+            "Parallel".into()
+        }
+        NodeKind::Retry { times } => {
+            attrs.push(("num_attempts".into(), port(times)));
+            "RetryUntilSuccessful".into()
+        }
+        NodeKind::Repeat { times: Some(t) } => {
+            attrs.push(("num_cycles".into(), port(t)));
+            "Repeat".into()
+        }
+        NodeKind::Repeat { times: None } => {
+            // errand's `until: failure` succeeds when the loop ends; BT.CPP's loop fails then.
+            let _ = writeln!(out, "{pad}<ForceSuccess>");
+            let inner = format!("{pad}  ");
+            let _ = writeln!(out, "{inner}<KeepRunningUntilFailure{}>", attr_text(&attrs));
+            for &c in &n.children {
+                xml_node(tree, c, depth + 2, out);
+            }
+            let _ = writeln!(out, "{inner}</KeepRunningUntilFailure>\n{pad}</ForceSuccess>");
+            return;
+        }
+        NodeKind::Timeout { after } => {
+            attrs.push(("msec".into(), msec(after)));
+            "Timeout".into()
+        }
+        NodeKind::Invert => "Inverter".into(),
+        NodeKind::ForceSuccess => "ForceSuccess".into(),
+        NodeKind::ForceFailure => "ForceFailure".into(),
+        NodeKind::Delay { by } => {
+            attrs.push(("delay_msec".into(), msec(by)));
+            "Delay".into()
+        }
+        NodeKind::Condition { source, .. } => {
+            attrs.push(("code".into(), one_line(source)));
+            "ScriptCondition".into()
+        }
+        NodeKind::Script { source, .. } => {
+            attrs.push(("code".into(), one_line(source)));
+            "Script".into()
+        }
+        NodeKind::Wait { duration } => {
+            attrs.push(("msec".into(), msec(duration)));
+            "Sleep".into()
+        }
+        NodeKind::Log { message, level } => {
+            attrs.push(("message".into(), pieces(message)));
+            attrs.push(("level".into(), level.clone()));
+            "Log".into()
+        }
+        NodeKind::Fail { reason } => {
+            attrs.push(("reason".into(), pieces(reason)));
+            "Fail".into()
+        }
+        NodeKind::Subtree { .. } => {
+            // One <BehaviorTree> only: the included tree is written in place.
+            for &c in &n.children {
+                xml_node(tree, c, depth, out);
+            }
+            return;
+        }
+        NodeKind::Action { action, args } => {
+            for a in args.iter().filter(|a| a.given) {
+                attrs.push((a.name.to_string(), port(&a.value)));
+            }
+            action.clone()
+        }
+    };
+    if n.children.is_empty() {
+        let _ = writeln!(out, "{pad}<{tag}{}/>", attr_text(&attrs));
+    } else {
+        let _ = writeln!(out, "{pad}<{tag}{}>", attr_text(&attrs));
+        for &c in &n.children {
+            xml_node(tree, c, depth + 1, out);
+        }
+        let _ = writeln!(out, "{pad}</{tag}>");
+    }
+}
+
+fn attr_text(attrs: &[(String, String)]) -> String {
+    attrs
+        .iter()
+        .map(|(k, v)| format!(" {k}=\"{}\"", esc_xml(v)))
+        .collect()
+}
+
+/// The technician's reference: every built-in node and every action, with arguments, types and
+/// defaults, from the same tables `check` validates against.
+pub fn reference(actions: &[ActionSpec]) -> String {
+    use super::vocabulary::{BUILTINS, Category};
+    let mut out = String::new();
+    let arg_lines = |out: &mut String, args: &[super::ArgSpec]| {
+        for a in args {
+            let need = match (a.required, a.default) {
+                (true, _) => "required".to_string(),
+                (false, Some(d)) => format!("default {d}"),
+                (false, None) => "optional".to_string(),
+            };
+            let _ = writeln!(out, "      {:<10} {} ({need}): {}", a.name, a.ty.describe(), a.doc);
+        }
+    };
+    for (cat, title) in [
+        (Category::Control, "Control nodes"),
+        (Category::Decorator, "Decorators"),
+        (Category::Leaf, "Leaves"),
+    ] {
+        let _ = writeln!(out, "{title}:");
+        for t in BUILTINS.iter().filter(|t| t.category == cat) {
+            let _ = writeln!(out, "  {}: {}", t.name, t.doc);
+            arg_lines(&mut out, t.args);
+        }
+        out.push('\n');
+    }
+    let _ = writeln!(out, "Robot actions:");
+    for a in actions {
+        let _ = writeln!(out, "  {}: {}", a.name, a.doc);
+        arg_lines(&mut out, a.args);
+        for o in a.outputs {
+            let _ = writeln!(out, "      -> {:<7} {}: {}", o.name, o.ty.name(), o.doc);
+        }
+    }
+    let _ = writeln!(
+        out,
+        "\nEvery node may also carry `name: TEXT` and `when: CONDITION` (skipped when false)."
+    );
+    out
+}

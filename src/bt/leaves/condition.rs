@@ -1,0 +1,30 @@
+//! `condition`: evaluates a Rhai expression on the blackboard.
+//! True: succeeds. False: fails ("condition `…` is false"). An error (a type mismatch, a runaway
+//! expression): fails with the error. Never Running.
+
+use rhai::AST;
+
+use super::super::executor::Executor;
+use super::super::{NodeId, NodeKind, Status};
+
+pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, ast: &AST) -> Status {
+    let tree = ex.tree;
+    let node = &tree.nodes[id as usize];
+    let result = ex
+        .scripts
+        .eval_condition(ast, ex.blackboard.scope_mut(node.scope));
+    ex.drain_prints(id);
+    match result {
+        Ok(true) => Status::Success,
+        Ok(false) => {
+            if let NodeKind::Condition { source, .. } = &node.kind {
+                ex.fail_with(id, format!("condition `{source}` is false"));
+            }
+            Status::Failure
+        }
+        Err(e) => {
+            ex.fail_with(id, format!("condition error: {e}"));
+            Status::Failure
+        }
+    }
+}

@@ -1,0 +1,328 @@
+//! Diagnostics: problems in a file a technician wrote, with the place they are at.
+//!
+//! Every loader in errand reports problems as [`Diagnostic`] values that carry their source file and
+//! byte span. They become miette reports only at the edge (the CLI), so library code never prints.
+//! A diagnostic without a file (a bad `--param`, say) is still a diagnostic, just without a snippet.
+
+use std::fmt;
+use std::sync::Arc;
+
+use miette::{LabeledSpan, NamedSource, SourceCode};
+
+/// A source file as it was read, shared by every diagnostic and node that points into it.
+#[derive(Debug)]
+pub struct SourceFile {
+    name: String,
+    named: NamedSource<String>,
+}
+
+impl SourceFile {
+    /// A file with its display name (the path as the user gave it) and its text.
+    pub fn new(name: impl Into<String>, text: impl Into<String>) -> Arc<Self> {
+        let name = name.into();
+        let text = text.into();
+        Arc::new(SourceFile {
+            named: NamedSource::new(name.clone(), text),
+            name,
+        })
+    }
+
+    /// The display name, as the user gave the path.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The whole text.
+    pub fn text(&self) -> &str {
+        self.named.inner()
+    }
+
+    /// 1-based line and column (in characters) of a byte offset.
+    pub fn line_col(&self, offset: usize) -> (usize, usize) {
+        line_col(self.text(), offset)
+    }
+
+    /// The byte offset of a 1-based line and column (in characters), clamped to the text.
+    pub fn offset_of(&self, line: usize, col: usize) -> usize {
+        offset_of(self.text(), line, col)
+    }
+}
+
+/// 1-based line and column (in characters) of a byte offset into `text`.
+pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let offset = floor_char_boundary(text, offset.min(text.len()));
+    let before = &text[..offset];
+    let line = before.bytes().filter(|&b| b == b'\n').count() + 1;
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    let col = text[line_start..offset].chars().count() + 1;
+    (line, col)
+}
+
+/// The byte offset of a 1-based line and column (in characters), clamped to the text.
+pub fn offset_of(text: &str, line: usize, col: usize) -> usize {
+    let mut start = 0;
+    for _ in 1..line.max(1) {
+        match text[start..].find('\n') {
+            Some(i) => start += i + 1,
+            None => return text.len(),
+        }
+    }
+    let line_text = &text[start..];
+    let line_end = line_text.find('\n').unwrap_or(line_text.len());
+    let within = line_text[..line_end]
+        .char_indices()
+        .nth(col.saturating_sub(1))
+        .map_or(line_end, |(i, _)| i);
+    start + within
+}
+
+fn floor_char_boundary(text: &str, mut i: usize) -> usize {
+    while i > 0 && !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+/// A byte range in a [`SourceFile`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Span {
+    /// Byte offset of the first byte.
+    pub start: usize,
+    /// Length in bytes (0 for a point).
+    pub len: usize,
+}
+
+impl Span {
+    /// A span from a start offset and a length.
+    pub const fn new(start: usize, len: usize) -> Self {
+        Span { start, len }
+    }
+
+    /// The byte just past the end.
+    pub const fn end(&self) -> usize {
+        self.start + self.len
+    }
+}
+
+/// A place in a file: what runtime errors and trace events point back at.
+#[derive(Debug, Clone)]
+pub struct Loc {
+    /// The file.
+    pub file: Arc<SourceFile>,
+    /// Where in it.
+    pub span: Span,
+}
+
+impl Loc {
+    /// `file:line:column`, the form editors and terminals understand.
+    pub fn display(&self) -> String {
+        let (line, col) = self.file.line_col(self.span.start);
+        format!("{}:{line}:{col}", self.file.name())
+    }
+}
+
+/// One problem, with where it is, what is wrong there, and what to do about it.
+#[derive(Debug, Clone)]
+pub struct Diagnostic {
+    /// A stable code, e.g. `mission::unknown_node`, for scripts and docs.
+    pub code: &'static str,
+    /// What is wrong, in one sentence.
+    pub message: String,
+    /// The file the problem is in, if it is in a file.
+    pub file: Option<Arc<SourceFile>>,
+    /// Labelled places in `file`; the first is the primary one.
+    pub labels: Vec<(Span, String)>,
+    /// What to do about it.
+    pub help: Option<String>,
+}
+
+impl Diagnostic {
+    /// A problem not tied to a file.
+    pub fn new(code: &'static str, message: impl Into<String>) -> Self {
+        Diagnostic {
+            code,
+            message: message.into(),
+            file: None,
+            labels: Vec::new(),
+            help: None,
+        }
+    }
+
+    /// A problem at a place in a file, with a label on it.
+    pub fn at(
+        code: &'static str,
+        file: &Arc<SourceFile>,
+        span: Span,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) -> Self {
+        Diagnostic {
+            code,
+            message: message.into(),
+            file: Some(file.clone()),
+            labels: vec![(span, label.into())],
+            help: None,
+        }
+    }
+
+    /// Adds the help line.
+    pub fn with_help(mut self, help: impl Into<String>) -> Self {
+        self.help = Some(help.into());
+        self
+    }
+
+    /// Adds a secondary label (e.g. "first defined here").
+    pub fn with_label(mut self, span: Span, label: impl Into<String>) -> Self {
+        self.labels.push((span, label.into()));
+        self
+    }
+
+    /// 1-based line and column of the primary label, if there is one.
+    pub fn line_col(&self) -> Option<(usize, usize)> {
+        let file = self.file.as_ref()?;
+        let (span, _) = self.labels.first()?;
+        Some(file.line_col(span.start))
+    }
+
+    /// `file:line:column: message`, one line, for logs and tests.
+    pub fn one_line(&self) -> String {
+        match (&self.file, self.line_col()) {
+            (Some(f), Some((l, c))) => format!("{}:{l}:{c}: {}", f.name(), self.message),
+            (Some(f), None) => format!("{}: {}", f.name(), self.message),
+            _ => self.message.clone(),
+        }
+    }
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for Diagnostic {}
+
+impl miette::Diagnostic for Diagnostic {
+    fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        Some(Box::new(format!("errand::{}", self.code)))
+    }
+
+    fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
+        self.help
+            .as_ref()
+            .map(|h| Box::new(h) as Box<dyn fmt::Display>)
+    }
+
+    fn source_code(&self) -> Option<&dyn SourceCode> {
+        self.file.as_ref().map(|f| &f.named as &dyn SourceCode)
+    }
+
+    fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
+        self.file.as_ref()?;
+        let text_len = self.file.as_ref().map_or(0, |f| f.text().len());
+        Some(Box::new(self.labels.iter().enumerate().map(
+            move |(i, (span, label))| {
+                let start = span.start.min(text_len);
+                let len = span.len.min(text_len - start);
+                let label = (!label.is_empty()).then(|| label.clone());
+                if i == 0 {
+                    LabeledSpan::new_primary_with_span(label, (start, len))
+                } else {
+                    LabeledSpan::new_with_span(label, (start, len))
+                }
+            },
+        )))
+    }
+}
+
+/// Several problems found in one pass; loaders report every problem, not only the first.
+#[derive(Debug, Clone, Default)]
+pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl Diagnostics {
+    /// Records a problem.
+    pub fn push(&mut self, d: Diagnostic) {
+        self.0.push(d);
+    }
+
+    /// True when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// How many problems were recorded.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// The problems, in the order they were found in the file.
+    pub fn sorted(mut self) -> Vec<Diagnostic> {
+        self.0.sort_by_key(|d| {
+            (
+                d.file.as_ref().map(|f| f.name().to_string()),
+                d.labels.first().map(|(s, _)| s.start),
+            )
+        });
+        self.0
+    }
+}
+
+impl From<Diagnostic> for Diagnostics {
+    fn from(d: Diagnostic) -> Self {
+        Diagnostics(vec![d])
+    }
+}
+
+/// The closest of `candidates` to `word`, if it is close enough to be a likely typo.
+pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let word_l = word.to_lowercase();
+    let mut best: Option<(usize, &str)> = None;
+    for c in candidates {
+        let d = edit_distance(&word_l, &c.to_lowercase());
+        let limit = (c.chars().count().max(word.chars().count()) / 3).max(1);
+        if d <= limit && best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, c));
+        }
+    }
+    best.map(|(_, c)| c)
+}
+
+/// Levenshtein distance in characters.
+pub fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    let mut cur = vec![0; b.len() + 1];
+    for (i, ca) in a.chars().enumerate() {
+        cur[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_col_counts_characters_and_round_trips() {
+        let t = "ab\ncé d\n";
+        assert_eq!(line_col(t, 0), (1, 1));
+        assert_eq!(line_col(t, 3), (2, 1));
+        let d = t.find('d').unwrap();
+        assert_eq!(line_col(t, d), (2, 4));
+        assert_eq!(offset_of(t, 2, 4), d);
+        assert_eq!(offset_of(t, 9, 1), t.len());
+    }
+
+    #[test]
+    fn suggestions_find_typos_only() {
+        let names = ["navigate", "identify", "pick"];
+        assert_eq!(did_you_mean("navgate", names), Some("navigate"));
+        assert_eq!(did_you_mean("pikc", names), Some("pick"));
+        assert_eq!(did_you_mean("teleport", names), None);
+    }
+}

@@ -1,0 +1,13 @@
+//! errand: a declarative mission-scripting engine for an autonomous hospital robot.
+//!
+//! A technician writes a mission (YAML or Rhai) out of behavior-tree nodes and robot actions;
+//! [`mission::load`] checks it against the node vocabulary and the action registry and builds a
+//! [`bt::Tree`]; [`bt::Executor`] ticks it on a deterministic clock and records a [`trace`].
+//! `ARCHITECTURE.md` is the code map.
+
+pub mod actions;
+pub mod bt;
+pub mod diag;
+pub mod mission;
+pub mod script;
+pub mod trace;

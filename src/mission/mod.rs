@@ -1,0 +1,348 @@
+//! Missions: what a technician writes, turned into a checked [`Tree`].
+//!
+//! Two front ends — YAML (`value::parse_yaml`, serde-saphyr with spans) and Rhai (`rhai_front`,
+//! builder functions) — produce the same spanned [`value::Value`]; `build` turns it into a tree,
+//! checking every node, argument, type, `$reference` and script against the node vocabulary and
+//! the action registry, and reporting every problem with its place, not only the first.
+//! `subtree:` includes are loaded here too; include cycles are found with petgraph.
+//!
+//! Architecture invariant: `mission` knows node vocabulary and action signatures, never robots.
+
+mod build;
+mod params;
+mod rhai_front;
+pub mod value;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use petgraph::graph::{DiGraph, NodeIndex};
+
+use crate::bt::{ActionSpec, Tree};
+use crate::diag::{Diagnostic, Diagnostics, SourceFile, Span};
+use crate::script::ScriptEngine;
+
+pub use params::{apply_params, missing_params, parse_duration};
+use value::{Kind, Value};
+
+/// Formats seconds the way a technician writes them: `2 s`, `250 ms`, `1.5 min`.
+pub fn format_seconds(s: f64) -> String {
+    if s > 0.0 && s < 1.0 {
+        format!("{} ms", trim_float(s * 1000.0))
+    } else if s >= 120.0 {
+        format!("{} min", trim_float(s / 60.0))
+    } else {
+        format!("{} s", trim_float(s))
+    }
+}
+
+fn trim_float(x: f64) -> String {
+    let s = format!("{:.3}", x);
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// Which front end a file is read with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Front {
+    Yaml,
+    Rhai,
+}
+
+/// One loaded mission file.
+struct Doc {
+    path: PathBuf,
+    file: Arc<SourceFile>,
+    front: Front,
+    value: Option<Value>,
+    /// `subtree:` references: the resolved path, and where the reference is written.
+    includes: Vec<(PathBuf, Span)>,
+}
+
+/// Every file of one mission, the root first.
+struct Docs {
+    docs: Vec<Doc>,
+}
+
+impl Docs {
+    fn index_of(&self, path: &Path) -> Option<usize> {
+        self.docs.iter().position(|d| d.path == path)
+    }
+}
+
+/// Loads and checks the mission at `path` against the given action signatures.
+pub fn load(path: &Path, actions: &[ActionSpec]) -> Result<Tree, Vec<Diagnostic>> {
+    let mut diags = Diagnostics::default();
+    let engine = ScriptEngine::default();
+    let mut docs = Docs { docs: Vec::new() };
+    let display = path.display().to_string();
+    match read_file(path, &display) {
+        Ok(file) => load_doc(&mut docs, path.to_path_buf(), file, actions, &engine, &mut diags),
+        Err(d) => return Err(vec![d]),
+    }
+    finish(docs, actions, &engine, diags)
+}
+
+/// Loads and checks a mission given as text (tests, serial requests, editors). `name` is shown
+/// in diagnostics and decides the front end (`.rhai` or YAML); subtrees resolve relative to it.
+pub fn load_text(name: &str, text: &str, actions: &[ActionSpec]) -> Result<Tree, Vec<Diagnostic>> {
+    let mut diags = Diagnostics::default();
+    let engine = ScriptEngine::default();
+    let mut docs = Docs { docs: Vec::new() };
+    let file = SourceFile::new(name, text);
+    load_doc(&mut docs, PathBuf::from(name), file, actions, &engine, &mut diags);
+    finish(docs, actions, &engine, diags)
+}
+
+fn finish(
+    docs: Docs,
+    actions: &[ActionSpec],
+    engine: &ScriptEngine,
+    mut diags: Diagnostics,
+) -> Result<Tree, Vec<Diagnostic>> {
+    find_cycles(&docs, &mut diags);
+    if !diags.is_empty() {
+        return Err(dedup(diags));
+    }
+    let tree = build::build(&docs, actions, engine, &mut diags);
+    match tree {
+        Some(t) if diags.is_empty() => Ok(t),
+        _ => Err(dedup(diags)),
+    }
+}
+
+fn dedup(diags: Diagnostics) -> Vec<Diagnostic> {
+    let mut out: Vec<Diagnostic> = Vec::new();
+    for d in diags.sorted() {
+        let same = |o: &Diagnostic| {
+            o.message == d.message
+                && o.file.as_ref().map(|f| f.name()) == d.file.as_ref().map(|f| f.name())
+                && o.labels.first().map(|l| l.0) == d.labels.first().map(|l| l.0)
+        };
+        if !out.iter().any(same) {
+            out.push(d);
+        }
+    }
+    out
+}
+
+/// Reads a file as UTF-8 text, with a diagnostic for a missing, unreadable, empty or non-UTF-8
+/// file.
+fn read_file(path: &Path, display: &str) -> Result<Arc<SourceFile>, Diagnostic> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        Diagnostic::new("mission::read", format!("cannot read {display}: {e}")).with_help(
+            if e.kind() == std::io::ErrorKind::NotFound {
+                "check the path; it is relative to the directory you run errand in"
+            } else {
+                "check the file's permissions"
+            },
+        )
+    })?;
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok(SourceFile::new(display, text)),
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let byte = e.as_bytes()[at];
+            let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+            let file = SourceFile::new(display, text);
+            Err(Diagnostic::at(
+                "mission::encoding",
+                &file,
+                Span::new(at, 1),
+                format!("{display} is not UTF-8 text (byte 0x{byte:02X})"),
+                "this byte is not UTF-8",
+            )
+            .with_help("save the mission as UTF-8 (most editors: File > Save with encoding > UTF-8)"))
+        }
+    }
+}
+
+fn load_doc(
+    docs: &mut Docs,
+    path: PathBuf,
+    file: Arc<SourceFile>,
+    actions: &[ActionSpec],
+    engine: &ScriptEngine,
+    diags: &mut Diagnostics,
+) {
+    let front = if path.extension().is_some_and(|e| e == "rhai") {
+        Front::Rhai
+    } else {
+        Front::Yaml
+    };
+    let value = if file.text().trim().is_empty() {
+        diags.push(
+            Diagnostic::at(
+                "mission::empty",
+                &file,
+                Span::new(0, 0),
+                format!("{} is empty", file.name()),
+                "nothing here",
+            )
+            .with_help(match front {
+                Front::Yaml => "a mission needs at least `mission: NAME` and `tree:`",
+                Front::Rhai => "a Rhai mission ends with `mission(\"name\", tree)`",
+            }),
+        );
+        None
+    } else {
+        let parsed = match front {
+            Front::Yaml => value::parse_yaml(&file),
+            Front::Rhai => rhai_front::parse_rhai(&file, actions, engine),
+        };
+        match parsed {
+            Ok(v) => Some(v),
+            Err(d) => {
+                diags.push(d);
+                None
+            }
+        }
+    };
+    let mut refs = Vec::new();
+    if let Some(v) = value.as_ref().and_then(|v| v.get("tree")) {
+        collect_subtree_refs(v, &mut refs);
+    }
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut includes = Vec::new();
+    let mut to_load = Vec::new();
+    for (rel, span) in refs {
+        let target = normalize(&dir.join(&rel));
+        includes.push((target.clone(), span));
+        to_load.push((target, rel, span));
+    }
+    docs.docs.push(Doc {
+        path: path.clone(),
+        file: file.clone(),
+        front,
+        value,
+        includes,
+    });
+    for (target, rel, span) in to_load {
+        if docs.index_of(&target).is_some() {
+            continue;
+        }
+        let display = target.display().to_string();
+        match read_file(&target, &display) {
+            Ok(sub) => load_doc(docs, target, sub, actions, engine, diags),
+            Err(mut d) => {
+                // The problem is reported where the file is named.
+                let reason = d.message.clone();
+                d = Diagnostic::at(
+                    "mission::subtree_file",
+                    &file,
+                    span,
+                    format!("subtree file `{rel}` cannot be loaded: {reason}"),
+                    "named here",
+                )
+                .with_help("the path is relative to the file that includes it");
+                diags.push(d);
+            }
+        }
+    }
+}
+
+/// `a/./b/../c` → `a/c`, without touching the disk (so a missing file still has a name).
+fn normalize(p: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            std::path::Component::CurDir => {}
+            std::path::Component::ParentDir => {
+                if !out.pop() {
+                    out.push("..");
+                }
+            }
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+/// Finds every `subtree:` reference in a tree value (file and its span), for loading includes.
+fn collect_subtree_refs(v: &Value, out: &mut Vec<(String, Span)>) {
+    match &v.kind {
+        Kind::Map(entries) => {
+            for (k, val) in entries {
+                if k.name == "subtree" {
+                    match &val.kind {
+                        Kind::Str(s) => out.push((s.clone(), val.span)),
+                        Kind::Map(_) => {
+                            if let Some(f) = val.get("file")
+                                && let Kind::Str(s) = &f.kind
+                            {
+                                out.push((s.clone(), f.span));
+                            }
+                        }
+                        _ => {}
+                    }
+                } else {
+                    collect_subtree_refs(val, out);
+                }
+            }
+        }
+        Kind::Seq(items) => items.iter().for_each(|i| collect_subtree_refs(i, out)),
+        _ => {}
+    }
+}
+
+/// Include cycles (a mission that includes itself, directly or not) are errors, reported where
+/// each file of the cycle names the next.
+fn find_cycles(docs: &Docs, diags: &mut Diagnostics) {
+    let mut g: DiGraph<usize, Span> = DiGraph::new();
+    let idx: Vec<NodeIndex> = (0..docs.docs.len()).map(|i| g.add_node(i)).collect();
+    for (i, d) in docs.docs.iter().enumerate() {
+        for (target, span) in &d.includes {
+            if let Some(j) = docs.index_of(target) {
+                g.add_edge(idx[i], idx[j], *span);
+            }
+        }
+    }
+    for scc in petgraph::algo::tarjan_scc(&g) {
+        let cyclic = scc.len() > 1 || g.contains_edge(scc[0], scc[0]);
+        if !cyclic {
+            continue;
+        }
+        let members: Vec<usize> = scc.iter().map(|n| g[*n]).collect();
+        // Order the cycle by following edges from the lowest-numbered file.
+        let start = *members.iter().min().expect("an SCC is never empty");
+        let mut order = vec![start];
+        let mut cur = start;
+        loop {
+            let next = docs.docs[cur]
+                .includes
+                .iter()
+                .filter_map(|(t, _)| docs.index_of(t))
+                .find(|j| members.contains(j) && (*j == start || !order.contains(j)));
+            match next {
+                Some(j) if j == start => break,
+                Some(j) => {
+                    order.push(j);
+                    cur = j;
+                }
+                None => break,
+            }
+        }
+        let names: Vec<String> = order
+            .iter()
+            .chain(std::iter::once(&start))
+            .map(|&i| docs.docs[i].file.name().to_string())
+            .collect();
+        let chain = names.join(" → ");
+        for &i in &order {
+            let d = &docs.docs[i];
+            for (target, span) in &d.includes {
+                if docs.index_of(target).is_some_and(|j| members.contains(&j)) {
+                    diags.push(
+                        Diagnostic::at(
+                            "mission::include_cycle",
+                            &d.file,
+                            *span,
+                            format!("include cycle: {chain}"),
+                            "this subtree leads back here",
+                        )
+                        .with_help("a mission cannot include itself, directly or through others"),
+                    );
+                }
+            }
+        }
+    }
+}

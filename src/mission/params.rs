@@ -1,0 +1,163 @@
+//! Typed values as technicians write them: durations, poses, `--param k=v` overrides.
+
+use rhai::{Array, Dynamic};
+
+use crate::bt::{Tree, ValueType};
+use crate::diag::{Diagnostic, did_you_mean};
+
+/// Parses a duration: `2s`, `2 s`, `250ms`, `1.5min`, `1h`, or a plain number of seconds.
+/// Returns seconds.
+pub fn parse_duration(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let split = t
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+')))
+        .unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let n: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a duration: write e.g. `2s`, `250ms` or `1.5min`"))?;
+    let scale = match unit.trim() {
+        "" | "s" | "sec" | "secs" | "second" | "seconds" => 1.0,
+        "ms" | "msec" | "millis" => 0.001,
+        "min" | "mins" | "minute" | "minutes" => 60.0,
+        "h" | "hr" | "hour" | "hours" => 3600.0,
+        other => {
+            return Err(format!(
+                "unknown time unit `{other}` in `{s}`: use ms, s, min or h"
+            ));
+        }
+    };
+    let v = n * scale;
+    if !v.is_finite() || v < 0.0 {
+        return Err(format!("`{s}` is not a duration of zero or more"));
+    }
+    Ok(v)
+}
+
+/// Parses a value of type `ty` from command-line text (`--param`, serial requests).
+pub fn parse_typed(ty: ValueType, s: &str) -> Result<Dynamic, String> {
+    let t = s.trim();
+    match ty {
+        ValueType::Bool => match t {
+            "true" | "yes" | "on" | "1" => Ok(Dynamic::from(true)),
+            "false" | "no" | "off" | "0" => Ok(Dynamic::from(false)),
+            _ => Err(format!("`{s}` is not true or false")),
+        },
+        ValueType::Int => t
+            .parse::<i64>()
+            .map(Dynamic::from)
+            .map_err(|_| format!("`{s}` is not an integer")),
+        ValueType::Float => t
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .map(Dynamic::from)
+            .ok_or_else(|| format!("`{s}` is not a number")),
+        ValueType::Duration => parse_duration(t).map(Dynamic::from),
+        ValueType::Text | ValueType::Location | ValueType::Item | ValueType::Any => {
+            if t.is_empty() {
+                Err("the value is empty".into())
+            } else {
+                Ok(Dynamic::from(t.to_string()))
+            }
+        }
+        ValueType::Pose => {
+            let parts: Vec<&str> = t
+                .trim_start_matches('[')
+                .trim_end_matches(']')
+                .split(',')
+                .collect();
+            let nums: Option<Vec<f64>> = parts
+                .iter()
+                .map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+                .collect();
+            match nums {
+                Some(n) if n.len() == 3 => Ok(Dynamic::from(
+                    n.into_iter().map(Dynamic::from).collect::<Array>(),
+                )),
+                _ => Err(format!("`{s}` is not a pose: write x,y,theta")),
+            }
+        }
+    }
+}
+
+/// Applies `--param name=value` overrides to the root mission's parameters.
+pub fn apply_params(tree: &mut Tree, overrides: &[(String, String)]) -> Result<(), Vec<Diagnostic>> {
+    let mut problems = Vec::new();
+    for (name, text) in overrides {
+        let Some(p) = tree.params.iter_mut().find(|p| &p.name == name) else {
+            let mut d = Diagnostic::new(
+                "param::unknown",
+                format!("mission `{}` has no parameter `{name}`", tree.name),
+            );
+            let names: Vec<&str> = tree.params.iter().map(|p| p.name.as_str()).collect();
+            d = match did_you_mean(name, names.iter().copied()) {
+                Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                None if names.is_empty() => d.with_help("this mission takes no parameters"),
+                None => d.with_help(format!("its parameters: {}", names.join(", "))),
+            };
+            problems.push(d);
+            continue;
+        };
+        match parse_typed(p.ty, text) {
+            Ok(v) => {
+                p.default = Some(v.clone());
+                if let Some(var) = tree.scopes[0].vars.iter_mut().find(|v| &v.name == name) {
+                    var.initial = v;
+                }
+            }
+            Err(e) => problems.push(
+                Diagnostic::new(
+                    "param::type",
+                    format!("--param {name}={text}: {e}"),
+                )
+                .with_help(format!("`{name}` is a {} parameter", p.ty.name())),
+            ),
+        }
+    }
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(problems)
+    }
+}
+
+/// Parameters without a default that were not given: a run cannot start without them.
+pub fn missing_params(tree: &Tree) -> Vec<Diagnostic> {
+    tree.params
+        .iter()
+        .filter(|p| p.default.is_none())
+        .map(|p| {
+            Diagnostic::new(
+                "param::missing",
+                format!("mission `{}` needs the parameter `{}`", tree.name, p.name),
+            )
+            .with_help(format!("give it with --param {}=<{}>", p.name, p.ty.name()))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_in_the_units_technicians_use() {
+        assert_eq!(parse_duration("2s"), Ok(2.0));
+        assert_eq!(parse_duration("250 ms"), Ok(0.25));
+        assert_eq!(parse_duration("1.5min"), Ok(90.0));
+        assert_eq!(parse_duration("3"), Ok(3.0));
+        assert!(parse_duration("5 parsecs").is_err());
+        assert!(parse_duration("-1s").is_err());
+        assert!(parse_duration("s").is_err());
+    }
+
+    #[test]
+    fn typed_values_from_text() {
+        assert_eq!(parse_typed(ValueType::Int, "3").unwrap().as_int(), Ok(3));
+        assert!(parse_typed(ValueType::Int, "three").is_err());
+        assert!(parse_typed(ValueType::Pose, "1,2,0.5").unwrap().is_array());
+        assert!(parse_typed(ValueType::Pose, "1,2").is_err());
+    }
+}

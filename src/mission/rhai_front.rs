@@ -1,0 +1,244 @@
+//! The Rhai front end: a script that builds a mission with functions, for missions that loop over
+//! locations or compute their parameters.
+//!
+//! ```rhai
+//! let stops = ["or_1", "or_2", "or_3"];
+//! let visits = [];
+//! for s in stops { visits.push(navigate(s)); visits.push(wait("5s")); }
+//! mission("rounds", #{ speed: 0.5 }, sequence(visits))
+//! ```
+//!
+//! Every builder function returns the node in the very shape the YAML front end reads
+//! (`#{ sequence: [...] }`), marked with the place of its call, so the shared checks in `build`
+//! point into the `.rhai` file. The script runs in the same sandbox as conditions (no imports, no
+//! eval, operation and time limits).
+
+use std::sync::Arc;
+
+use rhai::{Array, Dynamic, Map, NativeCallContext, Scope};
+
+use super::value::{Key, Kind, Value};
+use crate::bt::ActionSpec;
+use crate::bt::vocabulary::{BUILTINS, Category, Children};
+use crate::diag::{Diagnostic, SourceFile, Span};
+use crate::script::{Limits, ScriptEngine};
+
+/// The hidden key that carries a node's place in the script.
+const AT: &str = "__at";
+
+fn at(ctx: &NativeCallContext) -> Dynamic {
+    let p = ctx.call_position();
+    let line = p.line().unwrap_or(0) as i64;
+    let col = p.position().unwrap_or(0) as i64;
+    Dynamic::from(vec![Dynamic::from(line), Dynamic::from(col)])
+}
+
+fn node(ctx: &NativeCallContext, kind: &str, body: Dynamic) -> Map {
+    let mut m = Map::new();
+    m.insert(kind.into(), body);
+    m.insert(AT.into(), at(ctx));
+    m
+}
+
+fn with_do(ctx: &NativeCallContext, mut args: Map, child: Dynamic) -> Dynamic {
+    args.insert("do".into(), child);
+    args.insert(AT.into(), at(ctx));
+    Dynamic::from(args)
+}
+
+/// Runs a Rhai mission and returns its document.
+pub(super) fn parse_rhai(
+    file: &Arc<SourceFile>,
+    actions: &[ActionSpec],
+    _conditions: &ScriptEngine,
+) -> Result<Value, Diagnostic> {
+    let mut se = ScriptEngine::new(Limits::default());
+    register(se.engine_mut(), actions);
+    let mut scope = Scope::new();
+    let result = se.eval_script(file.text(), &mut scope).map_err(|e| {
+        let off = match (e.line, e.col) {
+            (Some(l), Some(c)) => file.offset_of(l, c),
+            _ => 0,
+        };
+        let help = if e.runaway {
+            "the script must finish quickly: look for a loop that never ends"
+        } else if e.message.contains("Function not found") {
+            "builder functions: mission, sequence, fallback, parallel, retry, repeat, timeout, condition, script, wait, log, fail, subtree, when, named, and one per action"
+        } else {
+            "a Rhai mission ends with `mission(\"name\", tree)` or `mission(\"name\", #{ params }, tree)`"
+        };
+        Diagnostic::at(
+            "mission::rhai",
+            file,
+            Span::new(off, 1),
+            format!("Rhai mission: {}", e.message),
+            "here",
+        )
+        .with_help(help)
+    })?;
+    let end = file.text().trim_end().len();
+    if !result.is_map() || !result.clone().cast::<Map>().contains_key("mission") {
+        return Err(Diagnostic::at(
+            "mission::rhai",
+            file,
+            Span::new(end.saturating_sub(1), 1),
+            format!(
+                "the script must end with `mission(...)`, but it gave {}",
+                result.type_name()
+            ),
+            "the script's last value",
+        )
+        .with_help("end the script with `mission(\"name\", tree)` (no semicolon after it)"));
+    }
+    Ok(to_value(&result, file, Span::new(0, 0)))
+}
+
+fn to_value(d: &Dynamic, file: &SourceFile, inherited: Span) -> Value {
+    let span_of = |m: &Map| -> Span {
+        m.get(AT)
+            .and_then(|a| a.clone().try_cast::<Array>())
+            .and_then(|a| {
+                let l = a.first()?.as_int().ok()? as usize;
+                let c = a.get(1)?.as_int().ok()? as usize;
+                (l > 0).then(|| Span::new(file.offset_of(l, c), 1))
+            })
+            .unwrap_or(inherited)
+    };
+    let kind = if d.is_unit() {
+        Kind::Null
+    } else if let Ok(b) = d.as_bool() {
+        Kind::Bool(b)
+    } else if let Ok(i) = d.as_int() {
+        Kind::Int(i)
+    } else if let Ok(x) = d.as_float() {
+        Kind::Float(x)
+    } else if d.is_string() {
+        Kind::Str(d.clone().into_string().unwrap_or_default())
+    } else if d.is_array() {
+        let a = d.clone().cast::<Array>();
+        Kind::Seq(a.iter().map(|x| to_value(x, file, inherited)).collect())
+    } else if d.is_map() {
+        let m = d.clone().cast::<Map>();
+        let span = span_of(&m);
+        let entries = m
+            .iter()
+            .filter(|(k, _)| k.as_str() != AT)
+            .map(|(k, v)| {
+                (
+                    Key {
+                        name: k.to_string(),
+                        span,
+                    },
+                    to_value(v, file, span),
+                )
+            })
+            .collect();
+        return Value {
+            kind: Kind::Map(entries),
+            span,
+        };
+    } else {
+        Kind::Str(d.to_string())
+    };
+    Value {
+        kind,
+        span: inherited,
+    }
+}
+
+fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {
+    engine.register_fn("mission", |ctx: NativeCallContext, name: &str, tree: Map| {
+        let mut m = Map::new();
+        m.insert("mission".into(), Dynamic::from(name.to_string()));
+        m.insert("tree".into(), Dynamic::from(tree));
+        m.insert(AT.into(), at(&ctx));
+        m
+    });
+    engine.register_fn(
+        "mission",
+        |ctx: NativeCallContext, name: &str, params: Map, tree: Map| {
+            let mut m = Map::new();
+            m.insert("mission".into(), Dynamic::from(name.to_string()));
+            m.insert("params".into(), Dynamic::from(params));
+            m.insert("tree".into(), Dynamic::from(tree));
+            m.insert(AT.into(), at(&ctx));
+            m
+        },
+    );
+    for t in BUILTINS {
+        let name = t.name;
+        match (t.category, t.children) {
+            (Category::Control, Children::Many) => {
+                engine.register_fn(name, move |ctx: NativeCallContext, children: Array| {
+                    node(&ctx, name, Dynamic::from(children))
+                });
+                engine.register_fn(
+                    name,
+                    move |ctx: NativeCallContext, args: Map, children: Array| {
+                        node(&ctx, name, with_do(&ctx, args, Dynamic::from(children)))
+                    },
+                );
+            }
+            (Category::Decorator, Children::One) if t.args.is_empty() => {
+                engine.register_fn(name, move |ctx: NativeCallContext, child: Map| {
+                    node(&ctx, name, Dynamic::from(child))
+                });
+            }
+            (Category::Decorator, Children::One) => {
+                let first = t.args[0].name;
+                engine.register_fn(
+                    name,
+                    move |ctx: NativeCallContext, value: Dynamic, child: Map| {
+                        let args = if value.is_map() {
+                            value.cast::<Map>()
+                        } else {
+                            let mut m = Map::new();
+                            m.insert(first.into(), value);
+                            m
+                        };
+                        node(&ctx, name, with_do(&ctx, args, Dynamic::from(child)))
+                    },
+                );
+            }
+            _ => {
+                engine.register_fn(name, move |ctx: NativeCallContext, value: Dynamic| {
+                    node(&ctx, name, value)
+                });
+            }
+        }
+    }
+    engine.register_fn("repeat_until_failure", |ctx: NativeCallContext, child: Map| {
+        let mut args = Map::new();
+        args.insert("until".into(), Dynamic::from("failure"));
+        node(&ctx, "repeat", with_do(&ctx, args, Dynamic::from(child)))
+    });
+    engine.register_fn(
+        "subtree",
+        |ctx: NativeCallContext, file: &str, params: Map| {
+            let mut args = Map::new();
+            args.insert("file".into(), Dynamic::from(file.to_string()));
+            args.insert("params".into(), Dynamic::from(params));
+            node(&ctx, "subtree", Dynamic::from(args))
+        },
+    );
+    for a in actions {
+        let name = a.name;
+        engine.register_fn(name, move |ctx: NativeCallContext, value: Dynamic| {
+            node(&ctx, name, value)
+        });
+        engine.register_fn(name, move |ctx: NativeCallContext| {
+            node(&ctx, name, Dynamic::UNIT)
+        });
+    }
+    engine.register_fn("node", |ctx: NativeCallContext, kind: &str, value: Dynamic| {
+        node(&ctx, kind, value)
+    });
+    engine.register_fn("when", |mut n: Map, cond: &str| {
+        n.insert("when".into(), Dynamic::from(cond.to_string()));
+        n
+    });
+    engine.register_fn("named", |mut n: Map, name: &str| {
+        n.insert("name".into(), Dynamic::from(name.to_string()));
+        n
+    });
+}
