@@ -19,7 +19,11 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         name: "navigate",
         doc: "Plans with A* from the dead-reckoned pose to the location and follows the path, stopping for and replanning around obstacles the ultrasonic sensors see. Succeeds within tolerance of the goal; fails when no path is left or the time is up.",
         args: &[
-            ArgSpec::required("to", LOCATION, "where to go: a name from the location library"),
+            ArgSpec::required(
+                "to",
+                LOCATION,
+                "where to go: a name from the location library",
+            ),
             ArgSpec::optional("timeout", DURATION, "10min", "give up after this long"),
             ArgSpec::optional("speed", FLOAT, "0.5", "cruise speed, m/s"),
         ],
@@ -29,7 +33,12 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     ActionSpec {
         name: "dock",
         doc: "Navigates to the robot's dock (`robot.dock` in the location library) and docks.",
-        args: &[ArgSpec::optional("timeout", DURATION, "10min", "give up after this long")],
+        args: &[ArgSpec::optional(
+            "timeout",
+            DURATION,
+            "10min",
+            "give up after this long",
+        )],
         outputs: &[],
         shorthand: None,
     },
@@ -37,8 +46,16 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         name: "identify",
         doc: "Captures the tray, reads every DataMatrix code, estimates poses, reasons about occlusion and chooses an instrument that nothing lies on, with its pick point. Fails with the reason (e.g. \"occluded by X, Y\") when nothing pickable is seen.",
         args: &[
-            ArgSpec::maybe("item", ITEM, "the instrument wanted; any pickable one when not given"),
-            ArgSpec::maybe("kind", TEXT, "only instruments of this kind (scissors, forceps, ...)"),
+            ArgSpec::maybe(
+                "item",
+                ITEM,
+                "the instrument wanted; any pickable one when not given",
+            ),
+            ArgSpec::maybe(
+                "kind",
+                TEXT,
+                "only instruments of this kind (scissors, forceps, ...)",
+            ),
         ],
         outputs: &[OutputSpec {
             name: "target",
@@ -51,8 +68,18 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         name: "pick",
         doc: "Picks the identified `target` with the electromagnetic gripper: above the point at the approach height, down until contact force, energize at the instrument's calibrated current, lift, verify by load cell. Retries the same instrument, then fails so identify moves on.",
         args: &[
-            ArgSpec::optional("attempts", ArgType::Count, "2", "tries on the same instrument"),
-            ArgSpec::optional("approach", FLOAT, "0.08", "height above the pick point before descending, m"),
+            ArgSpec::optional(
+                "attempts",
+                ArgType::Count,
+                "2",
+                "tries on the same instrument",
+            ),
+            ArgSpec::optional(
+                "approach",
+                FLOAT,
+                "0.08",
+                "height above the pick point before descending, m",
+            ),
         ],
         outputs: &[OutputSpec {
             name: "held",
@@ -64,7 +91,11 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     ActionSpec {
         name: "place",
         doc: "Puts the held instrument down here (a staging area or a bin) and releases it with the demagnetizing waveform.",
-        args: &[ArgSpec::maybe("bin", TEXT, "the bin to place into; the one for the instrument's kind when not given")],
+        args: &[ArgSpec::maybe(
+            "bin",
+            TEXT,
+            "the bin to place into; the one for the instrument's kind when not given",
+        )],
         outputs: &[],
         shorthand: Some("bin"),
     },
@@ -73,7 +104,11 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         doc: "Places the held instrument in the destination's bin for its kind and releases it with the demagnetizing waveform. The robot must be at the destination (navigate there first).",
         args: &[
             ArgSpec::required("at", LOCATION, "the destination"),
-            ArgSpec::maybe("bin", TEXT, "the bin; the one for the instrument's kind when not given"),
+            ArgSpec::maybe(
+                "bin",
+                TEXT,
+                "the bin; the one for the instrument's kind when not given",
+            ),
         ],
         outputs: &[],
         shorthand: Some("at"),
@@ -90,7 +125,12 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         doc: "Visual servoing: moves the arm camera until the target's image features reach their desired positions (v = −λ L⁺ e). Fails on divergence or timeout.",
         args: &[
             ArgSpec::optional("gain", FLOAT, "0.5", "λ of the control law"),
-            ArgSpec::optional("tolerance", FLOAT, "0.001", "feature error at which it has converged"),
+            ArgSpec::optional(
+                "tolerance",
+                FLOAT,
+                "0.001",
+                "feature error at which it has converged",
+            ),
             ArgSpec::optional("timeout", DURATION, "10s", "give up after this long"),
         ],
         outputs: &[],
@@ -102,7 +142,11 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         args: &[
             ArgSpec::optional("min_r", FLOAT, "5", "smallest radius, px"),
             ArgSpec::optional("max_r", FLOAT, "60", "largest radius, px"),
-            ArgSpec::maybe("expect", ArgType::Count, "fail unless at least this many are found"),
+            ArgSpec::maybe(
+                "expect",
+                ArgType::Count,
+                "fail unless at least this many are found",
+            ),
         ],
         outputs: &[OutputSpec {
             name: "circles",
@@ -114,7 +158,11 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     ActionSpec {
         name: "wait_for_request",
         doc: "Waits for the next request from the serial link and puts it on the blackboard.",
-        args: &[ArgSpec::maybe("timeout", DURATION, "give up after this long; wait for ever when not given")],
+        args: &[ArgSpec::maybe(
+            "timeout",
+            DURATION,
+            "give up after this long; wait for ever when not given",
+        )],
         outputs: &[OutputSpec {
             name: "request",
             ty: ValueType::Any,

@@ -76,6 +76,63 @@ pub fn offset_of(text: &str, line: usize, col: usize) -> usize {
     start + within
 }
 
+/// The place in a file of a 1-based (line, column) position inside a script that is held in a YAML
+/// scalar at `scalar` (plain, quoted, or a `|` / `>` block), so script errors point into the file.
+pub fn script_place(text: &str, scalar: Span, line: usize, col: usize) -> Span {
+    let start = scalar.start.min(text.len());
+    let end = scalar.end().min(text.len()).max(start);
+    let line = line.max(1);
+    let col = col.max(1);
+    let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+    let before = &text[line_start..start];
+    let prev_line = text[..line_start.saturating_sub(1)]
+        .rsplit('\n')
+        .next()
+        .unwrap_or("")
+        .trim_end();
+    let block = before.trim().is_empty()
+        && ["|", "|-", "|+", ">", ">-", ">+"]
+            .iter()
+            .any(|ind| prev_line.ends_with(ind));
+    let raw = text.get(start..end).unwrap_or("");
+    let at = if block {
+        // Block scalar content: every line carries the indentation of the first.
+        let indent = start - line_start;
+        let mut off = line_start;
+        for _ in 1..line {
+            match text[off..].find('\n') {
+                Some(i) => off += i + 1,
+                None => break,
+            }
+        }
+        let this = &text[off..];
+        let this = &this[..this.find('\n').unwrap_or(this.len())];
+        let body = this.get(indent.min(this.len())..).unwrap_or("");
+        off + indent.min(this.len()) + char_bytes(body, col - 1)
+    } else {
+        let quoted = raw.starts_with('"') || raw.starts_with('\'');
+        let mut off = start + usize::from(quoted);
+        let mut rest = &raw[usize::from(quoted)..];
+        for _ in 1..line {
+            match rest.find('\n') {
+                Some(i) => {
+                    let after = &rest[i + 1..];
+                    let trimmed = after.trim_start_matches([' ', '\t']);
+                    off += i + 1 + (after.len() - trimmed.len());
+                    rest = trimmed;
+                }
+                None => break,
+            }
+        }
+        off + char_bytes(rest, col - 1)
+    };
+    Span::new(at.min(text.len()), 1)
+}
+
+fn char_bytes(s: &str, chars: usize) -> usize {
+    s.char_indices().nth(chars).map_or(s.len(), |(i, _)| i)
+}
+
 fn floor_char_boundary(text: &str, mut i: usize) -> usize {
     while i > 0 && !text.is_char_boundary(i) {
         i -= 1;
@@ -274,7 +331,10 @@ impl From<Diagnostic> for Diagnostics {
 }
 
 /// The closest of `candidates` to `word`, if it is close enough to be a likely typo.
-pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+pub fn did_you_mean<'a>(
+    word: &str,
+    candidates: impl IntoIterator<Item = &'a str>,
+) -> Option<&'a str> {
     let word_l = word.to_lowercase();
     let mut best: Option<(usize, &str)> = None;
     for c in candidates {
@@ -287,20 +347,32 @@ pub fn did_you_mean<'a>(word: &str, candidates: impl IntoIterator<Item = &'a str
     best.map(|(_, c)| c)
 }
 
-/// Levenshtein distance in characters.
+/// Edit distance in characters, counting a swap of two neighbours as one edit (the optimal
+/// string alignment distance): `pikc` is one edit from `pick`.
 pub fn edit_distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
     let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.chars().enumerate() {
-        cur[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != cb);
-            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        std::mem::swap(&mut prev, &mut cur);
+    let w = b.len() + 1;
+    let mut d = vec![0usize; (a.len() + 1) * w];
+    for i in 0..=a.len() {
+        d[i * w] = i;
     }
-    prev[b.len()]
+    for (j, cell) in d.iter_mut().enumerate().take(w) {
+        *cell = j;
+    }
+    for i in 1..=a.len() {
+        for j in 1..=b.len() {
+            let cost = usize::from(a[i - 1] != b[j - 1]);
+            let mut v = (d[(i - 1) * w + j] + 1)
+                .min(d[i * w + j - 1] + 1)
+                .min(d[(i - 1) * w + j - 1] + cost);
+            if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
+                v = v.min(d[(i - 2) * w + j - 2] + 1);
+            }
+            d[i * w + j] = v;
+        }
+    }
+    d[a.len() * w + b.len()]
 }
 
 #[cfg(test)]

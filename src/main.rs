@@ -14,7 +14,11 @@ use errand::script::ScriptEngine;
 use errand::trace::Trace;
 
 #[derive(Parser)]
-#[command(name = "errand", version, about = "Check, dry-run and run hospital robot missions")]
+#[command(
+    name = "errand",
+    version,
+    about = "Check, dry-run and run hospital robot missions"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -27,6 +31,9 @@ enum Command {
         /// Mission files (.yaml or .rhai).
         #[arg(required = true)]
         missions: Vec<PathBuf>,
+        /// One line per problem (`file:line:col: message`), for editors and scripts.
+        #[arg(long)]
+        brief: bool,
     },
     /// Print a mission's tree.
     Tree {
@@ -84,7 +91,7 @@ fn parse_duration_arg(s: &str) -> Result<f64, String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Check { missions } => check(&missions),
+        Command::Check { missions, brief } => check(&missions, brief),
         Command::Tree { mission, format } => tree(&mission, format),
         Command::Run {
             mission,
@@ -104,7 +111,10 @@ fn main() -> ExitCode {
             max_time,
         }),
         Command::Nodes => {
-            print!("{}", errand::bt::export::reference(&errand::actions::ROBOT_ACTIONS));
+            print!(
+                "{}",
+                errand::bt::export::reference(&errand::actions::ROBOT_ACTIONS)
+            );
             ExitCode::SUCCESS
         }
     }
@@ -121,7 +131,7 @@ fn registry() -> Registry<()> {
     errand::actions::declared()
 }
 
-fn check(missions: &[PathBuf]) -> ExitCode {
+fn check(missions: &[PathBuf], brief: bool) -> ExitCode {
     let specs = registry().specs();
     let mut bad = 0;
     for path in missions {
@@ -136,7 +146,13 @@ fn check(missions: &[PathBuf]) -> ExitCode {
             Err(diags) => {
                 bad += 1;
                 let n = diags.len();
-                report(diags);
+                if brief {
+                    for d in &diags {
+                        eprintln!("{}", d.one_line());
+                    }
+                } else {
+                    report(diags);
+                }
                 println!(
                     "bad {}  {n} problem{}",
                     path.display(),
@@ -222,10 +238,16 @@ fn run(o: &RunOptions) -> ExitCode {
                     format!(
                         "this build of errand cannot run the action{} {}",
                         if missing.len() == 1 { "" } else { "s" },
-                        missing.iter().map(|m| format!("`{m}`")).collect::<Vec<_>>().join(", ")
+                        missing
+                            .iter()
+                            .map(|m| format!("`{m}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ),
                 )
-                .with_help("they are declared (so the mission checks) but have no robot backend here yet"),
+                .with_help(
+                    "they are declared (so the mission checks) but have no robot backend here yet",
+                ),
             ]);
             return ExitCode::from(1);
         }

@@ -41,7 +41,13 @@ fn secs(t: Duration) -> f64 {
 
 impl Event {
     /// A node changed status.
-    pub fn status(t: Duration, path: &str, from: Status, to: Status, reason: Option<String>) -> Self {
+    pub fn status(
+        t: Duration,
+        path: &str,
+        from: Status,
+        to: Status,
+        reason: Option<String>,
+    ) -> Self {
         Event {
             t: secs(t),
             event: "status".into(),

@@ -69,7 +69,9 @@ impl<W> ActionContext<'_, W> {
     /// The argument `name` as a number (integers widen), if it is one.
     pub fn float(&self, name: &str) -> Option<f64> {
         let v = self.arg(name);
-        v.as_float().ok().or_else(|| v.as_int().ok().map(|i| i as f64))
+        v.as_float()
+            .ok()
+            .or_else(|| v.as_int().ok().map(|i| i as f64))
     }
 
     /// The argument `name` as an integer, if it is one.
@@ -183,7 +185,10 @@ impl<W> Registry<W> {
 
     /// The declaration of `name`.
     pub fn spec(&self, name: &str) -> Option<&ActionSpec> {
-        self.entries.iter().find(|(s, _)| s.name == name).map(|(s, _)| s)
+        self.entries
+            .iter()
+            .find(|(s, _)| s.name == name)
+            .map(|(s, _)| s)
     }
 
     /// All declarations, in registration order.

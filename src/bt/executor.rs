@@ -309,8 +309,12 @@ impl<'t, W> Executor<'t, W> {
             NodeKind::ForceSuccess => decorators::force::tick(self, id, Status::Success),
             NodeKind::ForceFailure => decorators::force::tick(self, id, Status::Failure),
             NodeKind::Delay { by } => decorators::delay::tick(self, id, by),
-            NodeKind::Condition { ast, .. } => leaves::condition::tick(self, id, ast),
-            NodeKind::Script { ast, .. } => leaves::script::tick(self, id, ast),
+            NodeKind::Condition { ast, origin, .. } => {
+                leaves::condition::tick(self, id, ast, origin.as_ref())
+            }
+            NodeKind::Script { ast, origin, .. } => {
+                leaves::script::tick(self, id, ast, origin.as_ref())
+            }
             NodeKind::Wait { duration } => leaves::wait::tick(self, id, duration),
             NodeKind::Log { message, level } => leaves::log::tick(self, id, message, level),
             NodeKind::Fail { reason } => leaves::fail::tick(self, id, reason),
@@ -398,6 +402,31 @@ impl<'t, W> Executor<'t, W> {
         });
     }
 
+    /// Records a script error: its place is mapped into the file when the script's origin is known.
+    pub(super) fn fail_script(
+        &mut self,
+        id: NodeId,
+        what: &str,
+        e: &crate::script::ScriptError,
+        origin: Option<&Loc>,
+    ) {
+        let mapped = match (origin, e.line, e.col) {
+            (Some(o), Some(l), Some(c)) => Some(Loc {
+                file: o.file.clone(),
+                span: crate::diag::script_place(o.file.text(), o.span, l, c),
+            }),
+            _ => None,
+        };
+        let reason = match &mapped {
+            Some(_) => format!("{what} error: {}", e.message),
+            None => format!("{what} error: {e}"),
+        };
+        self.fail_with(id, reason);
+        if let (Some(loc), Some(f)) = (mapped, self.failure.as_mut()) {
+            f.loc = Some(loc);
+        }
+    }
+
     /// Reads an argument in the node's scope.
     pub(super) fn resolve(&self, id: NodeId, arg: &Arg) -> Dynamic {
         match arg {
@@ -442,7 +471,9 @@ impl<'t, W> Executor<'t, W> {
             match p {
                 LogPiece::Text(t) => out.push_str(t),
                 LogPiece::Var(v) => match self.blackboard.get(scope, v) {
-                    Some(d) if d.is_string() => out.push_str(&d.clone().into_string().unwrap_or_default()),
+                    Some(d) if d.is_string() => {
+                        out.push_str(&d.clone().into_string().unwrap_or_default())
+                    }
                     Some(d) => out.push_str(&d.to_string()),
                     None => out.push_str("?"),
                 },

@@ -70,7 +70,11 @@ fn text_node(tree: &Tree, id: NodeId, first: &str, rest: &str, out: &mut String)
     let children = &tree.node(id).children;
     for (i, &c) in children.iter().enumerate() {
         let last = i + 1 == children.len();
-        let (f, r) = if last { ("└── ", "    ") } else { ("├── ", "│   ") };
+        let (f, r) = if last {
+            ("└── ", "    ")
+        } else {
+            ("├── ", "│   ")
+        };
         text_node(tree, c, &format!("{rest}{f}"), &format!("{rest}{r}"), out);
     }
 }
@@ -138,7 +142,11 @@ fn msec(a: &Arg) -> String {
     match a {
         Arg::Ref(n) => format!("{{{n}}}"),
         Arg::Lit(d) => {
-            let s = d.as_float().ok().or_else(|| d.as_int().ok().map(|i| i as f64)).unwrap_or(0.0);
+            let s = d
+                .as_float()
+                .ok()
+                .or_else(|| d.as_int().ok().map(|i| i as f64))
+                .unwrap_or(0.0);
             format!("{}", (s * 1000.0).round() as i64)
         }
     }
@@ -158,7 +166,11 @@ fn pieces(p: &[LogPiece]) -> String {
 /// and every action are declared in the `<TreeNodesModel>` with their ports.
 pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let _ = writeln!(out, "<root BTCPP_format=\"4\" main_tree_to_execute=\"{}\">", esc_xml(&tree.name));
+    let _ = writeln!(
+        out,
+        "<root BTCPP_format=\"4\" main_tree_to_execute=\"{}\">",
+        esc_xml(&tree.name)
+    );
     let _ = writeln!(out, "  <BehaviorTree ID=\"{}\">", esc_xml(&tree.name));
     xml_node(tree, tree.root, 2, &mut out);
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
@@ -246,7 +258,10 @@ fn xml_node(tree: &Tree, id: NodeId, depth: usize, out: &mut String) {
             for &c in &n.children {
                 xml_node(tree, c, depth + 2, out);
             }
-            let _ = writeln!(out, "{inner}</KeepRunningUntilFailure>\n{pad}</ForceSuccess>");
+            let _ = writeln!(
+                out,
+                "{inner}</KeepRunningUntilFailure>\n{pad}</ForceSuccess>"
+            );
             return;
         }
         NodeKind::Timeout { after } => {
@@ -325,7 +340,13 @@ pub fn reference(actions: &[ActionSpec]) -> String {
                 (false, Some(d)) => format!("default {d}"),
                 (false, None) => "optional".to_string(),
             };
-            let _ = writeln!(out, "      {:<10} {} ({need}): {}", a.name, a.ty.describe(), a.doc);
+            let _ = writeln!(
+                out,
+                "      {:<10} {} ({need}): {}",
+                a.name,
+                a.ty.describe(),
+                a.doc
+            );
         }
     };
     for (cat, title) in [

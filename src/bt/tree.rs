@@ -107,6 +107,8 @@ pub enum NodeKind {
         source: String,
         /// Compiled against the node's scope.
         ast: Box<AST>,
+        /// Where the expression is written, for runtime errors (YAML scalars only).
+        origin: Option<Loc>,
     },
     /// See `leaves/script.rs`.
     Script {
@@ -114,6 +116,8 @@ pub enum NodeKind {
         source: String,
         /// Compiled against the node's scope.
         ast: Box<AST>,
+        /// Where the statements are written, for runtime errors (YAML scalars only).
+        origin: Option<Loc>,
     },
     /// See `leaves/wait.rs`.
     Wait {

@@ -424,7 +424,11 @@ pub const BUILTINS: &[NodeType] = &[
         name: "log",
         category: Category::Leaf,
         args: &[
-            ArgSpec::required("message", ArgType::Template, "what to write; {name} inserts a value"),
+            ArgSpec::required(
+                "message",
+                ArgType::Template,
+                "what to write; {name} inserts a value",
+            ),
             ArgSpec::optional(
                 "level",
                 ArgType::Choice(&["info", "warn", "error"]),
@@ -453,8 +457,16 @@ pub const BUILTINS: &[NodeType] = &[
         name: "subtree",
         category: Category::Leaf,
         args: &[
-            ArgSpec::required("file", ArgType::File, "the mission file to run, relative to this one"),
-            ArgSpec::maybe("params", ArgType::Params, "its parameters: literal values or $references"),
+            ArgSpec::required(
+                "file",
+                ArgType::File,
+                "the mission file to run, relative to this one",
+            ),
+            ArgSpec::maybe(
+                "params",
+                ArgType::Params,
+                "its parameters: literal values or $references",
+            ),
         ],
         shorthand: Some("file"),
         children: Children::None,

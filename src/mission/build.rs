@@ -11,8 +11,8 @@ use super::value::{Key, Kind, Value};
 use super::{Docs, Front};
 use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, builtin};
 use crate::bt::{
-    ActionArg, ActionSpec, Arg, ArgSpec, ArgType, Children, LogPiece, Node, NodeId, NodeKind, NodeType,
-    ParamDecl, ScopeDecl, Tree, ValueType, Var,
+    ActionArg, ActionSpec, Arg, ArgSpec, ArgType, Children, LogPiece, Node, NodeId, NodeKind,
+    NodeType, ParamDecl, ScopeDecl, Tree, ValueType, Var,
 };
 use crate::diag::{Diagnostic, Diagnostics, Loc, SourceFile, Span, did_you_mean};
 use crate::script::{ScriptEngine, ScriptError};
@@ -108,7 +108,14 @@ impl<'a> Builder<'a> {
         &self.docs.docs[ctx.doc].file
     }
 
-    fn err(&mut self, ctx: Ctx, code: &'static str, span: Span, msg: String, label: &str) -> &mut Diagnostic {
+    fn err(
+        &mut self,
+        ctx: Ctx,
+        code: &'static str,
+        span: Span,
+        msg: String,
+        label: &str,
+    ) -> &mut Diagnostic {
         let d = Diagnostic::at(code, self.file(ctx), span, msg, label);
         self.diags.push(d);
         self.diags.0.last_mut().expect("just pushed")
@@ -135,7 +142,10 @@ impl<'a> Builder<'a> {
                 file_ctx,
                 "mission::shape",
                 value.span,
-                format!("a mission file is a mapping, but this is {}", value.describe()),
+                format!(
+                    "a mission file is a mapping, but this is {}",
+                    value.describe()
+                ),
                 "expected `mission:`, `params:` and `tree:` here",
             );
             self.help("start the file with `mission: NAME`, then `tree:` and the mission's nodes");
@@ -166,7 +176,13 @@ impl<'a> Builder<'a> {
                 "tree" => tree_v = Some((k, v)),
                 other => {
                     let msg = format!("unknown mission key `{other}`");
-                    self.err(file_ctx, "mission::unknown_key", k.span, msg, "not a mission key");
+                    self.err(
+                        file_ctx,
+                        "mission::unknown_key",
+                        k.span,
+                        msg,
+                        "not a mission key",
+                    );
                     match did_you_mean(other, MISSION_KEYS.iter().copied()) {
                         Some(s) => self.help(format!("did you mean `{s}`?")),
                         None => self.help(format!(
@@ -186,7 +202,9 @@ impl<'a> Builder<'a> {
                 format!("{} has no `mission:` name", file.name()),
                 "expected `mission: NAME`",
             );
-            self.help("add a first line `mission: NAME`; it names the mission in logs and requests");
+            self.help(
+                "add a first line `mission: NAME`; it names the mission in logs and requests",
+            );
         }
         let mut vars = Vec::new();
         let params = match params_v {
@@ -267,17 +285,28 @@ impl<'a> Builder<'a> {
     }
 
     /// Parses `params:` (constants) or `blackboard:` (variables) into variables of a scope.
-    fn decls(&mut self, ctx: Ctx, v: &Value, constant: bool, vars: &mut Vec<Var>) -> Vec<ParamDecl> {
+    fn decls(
+        &mut self,
+        ctx: Ctx,
+        v: &Value,
+        constant: bool,
+        vars: &mut Vec<Var>,
+    ) -> Vec<ParamDecl> {
         let what = if constant { "params" } else { "blackboard" };
         let Some(entries) = v.as_map() else {
             self.err(
                 ctx,
                 "mission::params",
                 v.span,
-                format!("`{what}` is a mapping of names to values, found {}", v.describe()),
+                format!(
+                    "`{what}` is a mapping of names to values, found {}",
+                    v.describe()
+                ),
                 "expected `name: value` entries",
             );
-            self.help(format!("e.g. `{what}: {{ item: scissors-mayo, attempts: 2 }}`"));
+            self.help(format!(
+                "e.g. `{what}: {{ item: scissors-mayo, attempts: 2 }}`"
+            ));
             return Vec::new();
         };
         let mut out = Vec::new();
@@ -287,7 +316,11 @@ impl<'a> Builder<'a> {
                     ctx,
                     "mission::param_name",
                     k.span,
-                    format!("`{}` cannot be a {} name", k.name, if constant { "parameter" } else { "variable" }),
+                    format!(
+                        "`{}` cannot be a {} name",
+                        k.name,
+                        if constant { "parameter" } else { "variable" }
+                    ),
                     "not a name",
                 );
                 self.help("names start with a letter or `_` and hold letters, digits and `_` (scripts read them as variables)");
@@ -340,8 +373,17 @@ impl<'a> Builder<'a> {
                             "default" => default = Some(pv),
                             "doc" => doc = pv.as_str().map(str::to_string),
                             other => {
-                                let msg = format!("unknown key `{other}` in the declaration of `{}`", k.name);
-                                self.err(ctx, "mission::param_key", pk.span, msg, "not type, default or doc");
+                                let msg = format!(
+                                    "unknown key `{other}` in the declaration of `{}`",
+                                    k.name
+                                );
+                                self.err(
+                                    ctx,
+                                    "mission::param_key",
+                                    pk.span,
+                                    msg,
+                                    "not type, default or doc",
+                                );
                                 if let Some(s) = did_you_mean(other, ["type", "default", "doc"]) {
                                     self.help(format!("did you mean `{s}`?"));
                                 }
@@ -370,16 +412,24 @@ impl<'a> Builder<'a> {
                         format!("parameter `{}` has neither a default nor a type", k.name),
                         "give it a value",
                     );
-                    self.help(format!("e.g. `{}: {{ type: item }}` for a parameter the request must give", k.name));
+                    self.help(format!(
+                        "e.g. `{}: {{ type: item }}` for a parameter the request must give",
+                        k.name
+                    ));
                     continue;
                 }
                 _ => (infer_type(val), Some(val), None),
             };
             let initial = match default {
-                Some(dv) if !matches!(dv.kind, Kind::Null) => match literal(ArgType::Value(ty), dv) {
+                Some(dv) if !matches!(dv.kind, Kind::Null) => match literal(ArgType::Value(ty), dv)
+                {
                     Ok(d) => Some(d),
                     Err(e) => {
-                        let msg = format!("the default of `{}` does not fit its type {}: {e}", k.name, ty.name());
+                        let msg = format!(
+                            "the default of `{}` does not fit its type {}: {e}",
+                            k.name,
+                            ty.name()
+                        );
                         self.err(ctx, "mission::param_default", dv.span, msg, "wrong type");
                         continue;
                     }
@@ -430,7 +480,10 @@ impl<'a> Builder<'a> {
         if let Some(t) = builtin(name) {
             return Some(Spec::Builtin(t));
         }
-        self.actions.iter().find(|a| a.name == name).map(Spec::Action)
+        self.actions
+            .iter()
+            .find(|a| a.name == name)
+            .map(Spec::Action)
     }
 
     fn all_node_names(&self) -> Vec<&'a str> {
@@ -464,11 +517,25 @@ impl<'a> Builder<'a> {
                 let s = s.trim();
                 if self.lookup(s).is_some() {
                     let msg = format!("`{s}` needs its arguments: write `{s}: ...`");
-                    self.err(ctx, "mission::node_shape", v.span, msg, "a node is `kind: arguments`");
+                    self.err(
+                        ctx,
+                        "mission::node_shape",
+                        v.span,
+                        msg,
+                        "a node is `kind: arguments`",
+                    );
                     self.help(format!("e.g. `- {s}: {{}}` when it takes none"));
                 } else if s.contains(" - ") || s.contains(": ") {
-                    let msg = "this is text, not a node: the lines after it seem to be indented wrongly".to_string();
-                    self.err(ctx, "mission::indentation", v.span, msg, "several lines folded into one");
+                    let msg =
+                        "this is text, not a node: the lines after it seem to be indented wrongly"
+                            .to_string();
+                    self.err(
+                        ctx,
+                        "mission::indentation",
+                        v.span,
+                        msg,
+                        "several lines folded into one",
+                    );
                     self.help("items of a list start with `- ` at the same indentation; a node's arguments are indented under it");
                 } else {
                     self.unknown_node(ctx, s, v.span);
@@ -507,9 +574,19 @@ impl<'a> Builder<'a> {
                         .lookup(&first)
                         .is_some_and(|s| s.args().iter().any(|a| a.name == other) || other == "do");
                     if is_arg_of_first {
-                        let msg = format!("`{other}` is not a node; it looks like an argument of `{first}`");
-                        self.err(ctx, "mission::indentation", k.span, msg, "at the indentation of a node");
-                        self.help(format!("indent `{other}` under `{first}:` to make it an argument"));
+                        let msg = format!(
+                            "`{other}` is not a node; it looks like an argument of `{first}`"
+                        );
+                        self.err(
+                            ctx,
+                            "mission::indentation",
+                            k.span,
+                            msg,
+                            "at the indentation of a node",
+                        );
+                        self.help(format!(
+                            "indent `{other}` under `{first}:` to make it an argument"
+                        ));
                     } else {
                         let msg = format!("one node per list item: found `{first}` and `{other}`");
                         self.err(ctx, "mission::two_nodes", k.span, msg, "a second node here");
@@ -538,7 +615,10 @@ impl<'a> Builder<'a> {
             Some(n) => match n.as_str() {
                 Some(s) if !s.trim().is_empty() && !s.contains('/') => Some(s.trim().to_string()),
                 _ => {
-                    let msg = format!("a node's `name` is text without `/`, found {}", n.describe());
+                    let msg = format!(
+                        "a node's `name` is text without `/`, found {}",
+                        n.describe()
+                    );
                     self.err(ctx, "mission::node_name", n.span, msg, "not a name");
                     None
                 }
@@ -609,16 +689,30 @@ impl<'a> Builder<'a> {
             }
             (Children::Many, Kind::Map(entries)) => {
                 match body.get("do") {
-                    Some(Value { kind: Kind::Seq(items), .. }) => children.extend(items.iter()),
+                    Some(Value {
+                        kind: Kind::Seq(items),
+                        ..
+                    }) => children.extend(items.iter()),
                     Some(other) => {
-                        let msg = format!("`{n}` takes a list of children under `do:`, found {}", other.describe());
+                        let msg = format!(
+                            "`{n}` takes a list of children under `do:`, found {}",
+                            other.describe()
+                        );
                         self.err(ctx, "mission::children", other.span, msg, "expected a list");
-                        self.help("write each child as a list item: `do:` then lines starting with `- `");
+                        self.help(
+                            "write each child as a list item: `do:` then lines starting with `- `",
+                        );
                         ok = false;
                     }
                     None => {
                         let msg = format!("`{n}` has no children");
-                        self.err(ctx, "mission::children", key.span, msg, "expected `do:` with a list");
+                        self.err(
+                            ctx,
+                            "mission::children",
+                            key.span,
+                            msg,
+                            "expected `do:` with a list",
+                        );
                         self.help(format!("write `{n}: [child, ...]`, or `{n}: {{ ..., do: [child, ...] }}` with arguments"));
                         ok = false;
                     }
@@ -627,14 +721,32 @@ impl<'a> Builder<'a> {
             }
             (Children::Many, _) => {
                 let msg = format!("`{n}` takes a list of children, found {}", body.describe());
-                self.err(ctx, "mission::children", if body.span.len > 0 { body.span } else { key.span }, msg, "expected a list");
-                self.help(format!("write `{n}:` and then its children, each on a line starting with `- `"));
+                self.err(
+                    ctx,
+                    "mission::children",
+                    if body.span.len > 0 {
+                        body.span
+                    } else {
+                        key.span
+                    },
+                    msg,
+                    "expected a list",
+                );
+                self.help(format!(
+                    "write `{n}:` and then its children, each on a line starting with `- `"
+                ));
                 return None;
             }
             (Children::One, Kind::Map(entries)) => {
                 match body.get("do") {
-                    Some(Value { kind: Kind::Seq(items), span }) => {
-                        let msg = format!("`{n}` takes one node under `do:`, found a list of {}", items.len());
+                    Some(Value {
+                        kind: Kind::Seq(items),
+                        span,
+                    }) => {
+                        let msg = format!(
+                            "`{n}` takes one node under `do:`, found a list of {}",
+                            items.len()
+                        );
                         self.err(ctx, "mission::children", *span, msg, "a list, not one node");
                         self.help("wrap the nodes in a `sequence:` (or another control node)");
                         ok = false;
@@ -647,7 +759,9 @@ impl<'a> Builder<'a> {
                     None => {
                         let msg = format!("`{n}` has no `do:` node");
                         self.err(ctx, "mission::children", key.span, msg, "expected `do:`");
-                        self.help(format!("write the node to {n} under `do:`, beside the arguments"));
+                        self.help(format!(
+                            "write the node to {n} under `do:`, beside the arguments"
+                        ));
                         ok = false;
                     }
                 }
@@ -655,7 +769,17 @@ impl<'a> Builder<'a> {
             }
             (Children::One, _) => {
                 let msg = format!("`{n}` takes one node, found {}", body.describe());
-                self.err(ctx, "mission::children", if body.span.len > 0 { body.span } else { key.span }, msg, "expected a node");
+                self.err(
+                    ctx,
+                    "mission::children",
+                    if body.span.len > 0 {
+                        body.span
+                    } else {
+                        key.span
+                    },
+                    msg,
+                    "expected a node",
+                );
                 self.help(if spec.args().is_empty() {
                     format!("write the node under `{n}:`, indented")
                 } else {
@@ -667,7 +791,11 @@ impl<'a> Builder<'a> {
             (Children::None, Kind::Null) => &[],
             (Children::None, _) => match spec.shorthand() {
                 Some(s) => {
-                    let a = spec.args().iter().find(|a| a.name == s).expect("shorthand names an argument");
+                    let a = spec
+                        .args()
+                        .iter()
+                        .find(|a| a.name == s)
+                        .expect("shorthand names an argument");
                     args.push((a, body));
                     &[]
                 }
@@ -712,14 +840,28 @@ impl<'a> Builder<'a> {
         for a in spec.args() {
             if a.required && !args.iter().any(|(x, _)| x.name == a.name) {
                 ok = false;
-                let msg = format!("`{n}` needs the argument `{}` ({})", a.name, a.ty.describe());
-                self.err(ctx, "mission::missing_arg", key.span, msg, "missing argument");
+                let msg = format!(
+                    "`{n}` needs the argument `{}` ({})",
+                    a.name,
+                    a.ty.describe()
+                );
+                self.err(
+                    ctx,
+                    "mission::missing_arg",
+                    key.span,
+                    msg,
+                    "missing argument",
+                );
                 self.help(format!("`{}`: {}", a.name, a.doc));
             }
         }
         if spec.children() == Children::Many && children.is_empty() && ok {
             let msg = format!("`{n}` has no children");
-            let span = if body.span.len > 0 { body.span } else { key.span };
+            let span = if body.span.len > 0 {
+                body.span
+            } else {
+                key.span
+            };
             self.err(ctx, "mission::empty", span, msg, "empty");
             self.help(format!("give `{n}` at least one child node, or remove it"));
             ok = false;
@@ -739,7 +881,11 @@ impl<'a> Builder<'a> {
         n_children: usize,
         path: &str,
     ) -> Option<NodeKind> {
-        let get = |name: &str| args.iter().find(|(a, _)| a.name == name).map(|(a, v)| (*a, *v));
+        let get = |name: &str| {
+            args.iter()
+                .find(|(a, _)| a.name == name)
+                .map(|(a, v)| (*a, *v))
+        };
         let spec = match spec {
             Spec::Action(a) => {
                 let mut out = Vec::with_capacity(a.args.len());
@@ -747,7 +893,11 @@ impl<'a> Builder<'a> {
                 for arg in a.args {
                     match get(arg.name) {
                         Some((_, v)) => match self.arg(ctx, arg, v, a.name) {
-                            Some(x) => out.push(ActionArg { name: arg.name, value: x, given: true }),
+                            Some(x) => out.push(ActionArg {
+                                name: arg.name,
+                                value: x,
+                                given: true,
+                            }),
                             None => ok = false,
                         },
                         None => out.push(ActionArg {
@@ -776,13 +926,23 @@ impl<'a> Builder<'a> {
             "reactive_fallback" => NodeKind::ReactiveFallback,
             "parallel" => {
                 let threshold = |this: &mut Self, arg: &str| -> Result<Option<usize>, ()> {
-                    let Some((a, v)) = get(arg) else { return Ok(None) };
+                    let Some((a, v)) = get(arg) else {
+                        return Ok(None);
+                    };
                     match literal(a.ty, v) {
                         Ok(d) => {
                             let n = d.as_int().unwrap_or(1) as usize;
                             if n > n_children {
-                                let msg = format!("`parallel` has {n_children} children, so `{arg}: {n}` can never be reached");
-                                this.err(ctx, "mission::parallel", v.span, msg, "more than the children");
+                                let msg = format!(
+                                    "`parallel` has {n_children} children, so `{arg}: {n}` can never be reached"
+                                );
+                                this.err(
+                                    ctx,
+                                    "mission::parallel",
+                                    v.span,
+                                    msg,
+                                    "more than the children",
+                                );
                                 this.help(format!("use at most {n_children}"));
                                 Err(())
                             } else {
@@ -848,6 +1008,7 @@ impl<'a> Builder<'a> {
                 NodeKind::Condition {
                     source,
                     ast: Box::new(ast),
+                    origin: self.script_origin(ctx, v),
                 }
             }
             "script" => {
@@ -856,6 +1017,7 @@ impl<'a> Builder<'a> {
                 NodeKind::Script {
                     source,
                     ast: Box::new(ast),
+                    origin: self.script_origin(ctx, v),
                 }
             }
             "log" => {
@@ -891,11 +1053,21 @@ impl<'a> Builder<'a> {
         children: &mut Vec<NodeId>,
         path: &str,
     ) -> Option<NodeKind> {
-        let get = |name: &str| args.iter().find(|(a, _)| a.name == name).map(|(a, v)| (*a, *v));
+        let get = |name: &str| {
+            args.iter()
+                .find(|(a, _)| a.name == name)
+                .map(|(a, v)| (*a, *v))
+        };
         let (_, file_v) = get("file")?;
         let Some(rel) = file_v.as_str() else {
             let msg = format!("`file` is a path, found {}", file_v.describe());
-            self.err(ctx, "mission::subtree_file", file_v.span, msg, "expected a path");
+            self.err(
+                ctx,
+                "mission::subtree_file",
+                file_v.span,
+                msg,
+                "expected a path",
+            );
             return None;
         };
         let dir = self.docs.docs[ctx.doc]
@@ -928,21 +1100,42 @@ impl<'a> Builder<'a> {
                             None => {
                                 ok = false;
                                 let sub_name = header.name.clone();
-                                let msg = format!("mission `{sub_name}` has no parameter `{}`", k.name);
-                                self.err(ctx, "mission::subtree_param", k.span, msg, "unknown parameter");
-                                let names: Vec<&str> = header.params.iter().map(|p| p.name.as_str()).collect();
+                                let msg =
+                                    format!("mission `{sub_name}` has no parameter `{}`", k.name);
+                                self.err(
+                                    ctx,
+                                    "mission::subtree_param",
+                                    k.span,
+                                    msg,
+                                    "unknown parameter",
+                                );
+                                let names: Vec<&str> =
+                                    header.params.iter().map(|p| p.name.as_str()).collect();
                                 match did_you_mean(&k.name, names.iter().copied()) {
                                     Some(s) => self.help(format!("did you mean `{s}`?")),
-                                    None if names.is_empty() => self.help(format!("`{sub_name}` takes no parameters")),
-                                    None => self.help(format!("its parameters: {}", names.join(", "))),
+                                    None if names.is_empty() => {
+                                        self.help(format!("`{sub_name}` takes no parameters"))
+                                    }
+                                    None => {
+                                        self.help(format!("its parameters: {}", names.join(", ")))
+                                    }
                                 }
                             }
                         }
                     }
                 }
                 None => {
-                    let msg = format!("`params` maps the subtree's parameters to values, found {}", pv.describe());
-                    self.err(ctx, "mission::subtree_param", pv.span, msg, "expected a mapping");
+                    let msg = format!(
+                        "`params` maps the subtree's parameters to values, found {}",
+                        pv.describe()
+                    );
+                    self.err(
+                        ctx,
+                        "mission::subtree_param",
+                        pv.span,
+                        msg,
+                        "expected a mapping",
+                    );
                     ok = false;
                 }
             }
@@ -951,7 +1144,13 @@ impl<'a> Builder<'a> {
             if p.default.is_none() && !bindings.iter().any(|(n, _)| *n == p.name) {
                 ok = false;
                 let msg = format!("subtree `{}` needs its parameter `{}`", header.name, p.name);
-                self.err(ctx, "mission::subtree_param", key.span, msg, "parameter not given");
+                self.err(
+                    ctx,
+                    "mission::subtree_param",
+                    key.span,
+                    msg,
+                    "parameter not given",
+                );
                 self.help(format!("add `params: {{ {}: ... }}`", p.name));
             }
         }
@@ -966,7 +1165,7 @@ impl<'a> Builder<'a> {
     // ---- arguments -------------------------------------------------------------------------
 
     fn bad_arg(&mut self, ctx: Ctx, node: &str, a: &ArgSpec, v: &Value, e: &str) {
-        let msg = format!("`{node}`: `{}` {e}", a.name);
+        let msg = format!("`{node}` argument `{}`: {e}", a.name);
         let label = format!("expected {}", a.ty.describe());
         self.err(ctx, "mission::arg_type", v.span, msg, &label);
         self.help(format!("`{}`: {}", a.name, a.doc));
@@ -985,7 +1184,13 @@ impl<'a> Builder<'a> {
             return match (found, want) {
                 (Some(ty), Some(w)) if ty.fits(w) => Some(Arg::Ref(name.to_string())),
                 (Some(ty), Some(w)) => {
-                    let msg = format!("`${name}` is {} {}, but `{shown}` of `{node}` needs {}", article(ty.name()), ty.name(), a.ty.describe());
+                    let need = a.ty.describe();
+                    let msg = format!(
+                        "`${name}` is {} {}, but `{shown}` of `{node}` needs {} {need}",
+                        article(ty.name()),
+                        ty.name(),
+                        article(&need)
+                    );
                     let _ = w;
                     self.err(ctx, "mission::ref_type", v.span, msg, "wrong type");
                     None
@@ -1000,11 +1205,26 @@ impl<'a> Builder<'a> {
                     let names: Vec<String> = scope.vars.iter().map(|x| x.name.clone()).collect();
                     let mission = scope.mission.clone();
                     let msg = format!("unknown parameter `${name}`");
-                    self.err(ctx, "mission::unknown_ref", v.span, msg, "not a parameter or variable");
+                    self.err(
+                        ctx,
+                        "mission::unknown_ref",
+                        v.span,
+                        msg,
+                        "not a parameter or variable",
+                    );
                     match did_you_mean(name, names.iter().map(String::as_str)) {
                         Some(s) => self.help(format!("did you mean `${s}`?")),
-                        None if names.is_empty() => self.help(format!("mission `{mission}` declares no parameters: add `params:`")),
-                        None => self.help(format!("`{mission}` has: {}", names.iter().map(|n| format!("${n}")).collect::<Vec<_>>().join(", "))),
+                        None if names.is_empty() => self.help(format!(
+                            "mission `{mission}` declares no parameters: add `params:`"
+                        )),
+                        None => self.help(format!(
+                            "`{mission}` has: {}",
+                            names
+                                .iter()
+                                .map(|n| format!("${n}"))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )),
                     }
                     None
                 }
@@ -1049,18 +1269,35 @@ impl<'a> Builder<'a> {
                 let span = self.script_span(ctx, v, &e);
                 let what = if condition { "condition" } else { "script" };
                 let mut msg = format!("Rhai {what}: {}", e.message);
-                let help = if e.message.contains("Variable not found") || e.message.contains("Undefined variable") {
-                    let names: Vec<String> = self.scopes[ctx.scope].vars.iter().map(|x| x.name.clone()).collect();
-                    let bad = e.message.split(':').next_back().unwrap_or("").trim().to_string();
+                let help = if e.message.contains("Variable not found")
+                    || e.message.contains("Undefined variable")
+                {
+                    let names: Vec<String> = self.scopes[ctx.scope]
+                        .vars
+                        .iter()
+                        .map(|x| x.name.clone())
+                        .collect();
+                    let bad = e
+                        .message
+                        .split(':')
+                        .next_back()
+                        .unwrap_or("")
+                        .trim()
+                        .to_string();
                     msg = format!("Rhai {what}: unknown variable `{bad}`");
                     match did_you_mean(&bad, names.iter().map(String::as_str)) {
                         Some(s) => format!("did you mean `{s}`?"),
                         None => format!(
                             "scripts see the mission's parameters and blackboard: {}",
-                            if names.is_empty() { "(none declared)".into() } else { names.join(", ") }
+                            if names.is_empty() {
+                                "(none declared)".into()
+                            } else {
+                                names.join(", ")
+                            }
                         ),
                     }
-                } else if condition && (e.message.contains("assignment") || e.message.contains("=")) {
+                } else if condition && (e.message.contains("assignment") || e.message.contains("="))
+                {
                     "a condition only tests; change the blackboard in a `script:` node".into()
                 } else {
                     "see the Rhai book (rhai.rs/book) for the syntax".into()
@@ -1074,46 +1311,21 @@ impl<'a> Builder<'a> {
 
     /// The place in the file of a position inside a script held in a YAML scalar.
     fn script_span(&self, ctx: Ctx, v: &Value, e: &ScriptError) -> Span {
-        let doc = &self.docs.docs[ctx.doc];
-        let (Some(line), Some(col)) = (e.line, e.col) else {
-            return v.span;
-        };
-        if doc.front == Front::Rhai || v.span.len == 0 {
-            return v.span;
+        match (self.script_origin(ctx, v), e.line, e.col) {
+            (Some(o), Some(line), Some(col)) => {
+                crate::diag::script_place(o.file.text(), o.span, line, col)
+            }
+            _ => v.span,
         }
-        let text = doc.file.text();
-        let raw = &text[v.span.start.min(text.len())..v.span.end().min(text.len())];
-        let at = if raw.starts_with('|') || raw.starts_with('>') {
-            // Block scalar: content lines follow the indicator line, all with one indentation.
-            let mut lines = raw.split_inclusive('\n');
-            let mut off = v.span.start + lines.next().map_or(0, str::len);
-            let content: Vec<&str> = lines.collect();
-            let indent = content
-                .iter()
-                .find(|l| !l.trim().is_empty())
-                .map_or(0, |l| l.len() - l.trim_start().len());
-            for l in content.iter().take(line.saturating_sub(1)) {
-                off += l.len();
-            }
-            off + indent + char_bytes(content.get(line - 1).map_or("", |l| &l[indent.min(l.len())..]), col - 1)
-        } else {
-            let quoted = raw.starts_with('"') || raw.starts_with('\'');
-            let mut off = v.span.start + usize::from(quoted);
-            let mut rest = &raw[usize::from(quoted)..];
-            for _ in 1..line {
-                match rest.find('\n') {
-                    Some(i) => {
-                        let after = &rest[i + 1..];
-                        let trimmed = after.trim_start_matches([' ', '\t']);
-                        off += i + 1 + (after.len() - trimmed.len());
-                        rest = trimmed;
-                    }
-                    None => break,
-                }
-            }
-            off + char_bytes(rest, col - 1)
-        };
-        Span::new(at.min(v.span.end().max(v.span.start)), 1)
+    }
+
+    /// Where a script scalar is, when positions inside it can be mapped to the file (YAML).
+    fn script_origin(&self, ctx: Ctx, v: &Value) -> Option<Loc> {
+        let doc = &self.docs.docs[ctx.doc];
+        (doc.front == Front::Yaml && v.span.len > 0).then(|| Loc {
+            file: doc.file.clone(),
+            span: v.span,
+        })
     }
 
     /// `log`/`fail` text with `{name}` placeholders, each checked against the scope.
@@ -1161,7 +1373,9 @@ impl<'a> Builder<'a> {
                         pieces.push(LogPiece::Var(name.to_string()));
                     } else {
                         let names: Vec<String> = vars.iter().map(|x| x.name.clone()).collect();
-                        let msg = format!("the message names `{{{name}}}`, which is not a parameter or variable");
+                        let msg = format!(
+                            "the message names `{{{name}}}`, which is not a parameter or variable"
+                        );
                         self.err(ctx, "mission::template", v.span, msg, "unknown name");
                         match did_you_mean(name, names.iter().map(String::as_str)) {
                             Some(s) => self.help(format!("did you mean `{{{s}}}`?")),
@@ -1194,12 +1408,12 @@ fn placeholder() -> Node {
     }
 }
 
-fn char_bytes(s: &str, chars: usize) -> usize {
-    s.char_indices().nth(chars).map_or(s.len(), |(i, _)| i)
-}
-
 fn article(word: &str) -> &'static str {
-    if word.starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" }
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
 }
 
 /// `$name` → `name`, for names that are identifiers.
@@ -1209,7 +1423,8 @@ fn reference(s: &str) -> Option<&str> {
 
 fn is_identifier(s: &str) -> bool {
     let mut c = s.chars();
-    c.next().is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+    c.next()
+        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
         && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
 }
 
@@ -1245,7 +1460,9 @@ pub(super) fn literal(ty: ArgType, v: &Value) -> Result<Dynamic, String> {
             Some(s) if words.contains(&s) => Ok(Dynamic::from(s.to_string())),
             _ => Err(format!("must be one of {}, {}", words.join(", "), found())),
         },
-        ArgType::Value(t) => value_literal(t, v).map_err(|e| e.unwrap_or_else(|| format!("must be {} {}, {}", article(t.name()), t.name(), found()))),
+        ArgType::Value(t) => value_literal(t, v).map_err(|e| {
+            e.unwrap_or_else(|| format!("must be {} {}, {}", article(t.name()), t.name(), found()))
+        }),
         ArgType::File | ArgType::Template | ArgType::Expr | ArgType::Script => match v.as_str() {
             Some(s) => Ok(Dynamic::from(s.to_string())),
             None => Err(format!("must be text, {}", found())),
@@ -1264,7 +1481,9 @@ fn value_literal(t: ValueType, v: &Value) -> Result<Dynamic, Option<String>> {
         (ValueType::Duration, Kind::Float(x)) if *x >= 0.0 => Ok(Dynamic::from(*x)),
         (ValueType::Duration, Kind::Str(s)) => parse_duration(s).map(Dynamic::from).map_err(Some),
         (ValueType::Text, Kind::Str(s)) => Ok(Dynamic::from(s.clone())),
-        (ValueType::Text, Kind::Int(_) | Kind::Float(_) | Kind::Bool(_)) => Ok(Dynamic::from(v.to_string())),
+        (ValueType::Text, Kind::Int(_) | Kind::Float(_) | Kind::Bool(_)) => {
+            Ok(Dynamic::from(v.to_string()))
+        }
         (ValueType::Location | ValueType::Item, Kind::Str(s)) if !s.trim().is_empty() => {
             Ok(Dynamic::from(s.trim().to_string()))
         }
@@ -1277,7 +1496,8 @@ fn value_literal(t: ValueType, v: &Value) -> Result<Dynamic, Option<String>> {
                     _ => None,
                 })
                 .collect();
-            nums.map(Dynamic::from).ok_or_else(|| Some("must be [x, y, theta] in numbers".into()))
+            nums.map(Dynamic::from)
+                .ok_or_else(|| Some("must be [x, y, theta] in numbers".into()))
         }
         (ValueType::Any, _) => Ok(to_dynamic(v)),
         _ => Err(None),

@@ -76,7 +76,14 @@ pub fn load(path: &Path, actions: &[ActionSpec]) -> Result<Tree, Vec<Diagnostic>
     let mut docs = Docs { docs: Vec::new() };
     let display = path.display().to_string();
     match read_file(path, &display) {
-        Ok(file) => load_doc(&mut docs, path.to_path_buf(), file, actions, &engine, &mut diags),
+        Ok(file) => load_doc(
+            &mut docs,
+            path.to_path_buf(),
+            file,
+            actions,
+            &engine,
+            &mut diags,
+        ),
         Err(d) => return Err(vec![d]),
     }
     finish(docs, actions, &engine, diags)
@@ -89,7 +96,14 @@ pub fn load_text(name: &str, text: &str, actions: &[ActionSpec]) -> Result<Tree,
     let engine = ScriptEngine::default();
     let mut docs = Docs { docs: Vec::new() };
     let file = SourceFile::new(name, text);
-    load_doc(&mut docs, PathBuf::from(name), file, actions, &engine, &mut diags);
+    load_doc(
+        &mut docs,
+        PathBuf::from(name),
+        file,
+        actions,
+        &engine,
+        &mut diags,
+    );
     finish(docs, actions, &engine, diags)
 }
 
@@ -151,7 +165,9 @@ fn read_file(path: &Path, display: &str) -> Result<Arc<SourceFile>, Diagnostic> 
                 format!("{display} is not UTF-8 text (byte 0x{byte:02X})"),
                 "this byte is not UTF-8",
             )
-            .with_help("save the mission as UTF-8 (most editors: File > Save with encoding > UTF-8)"))
+            .with_help(
+                "save the mission as UTF-8 (most editors: File > Save with encoding > UTF-8)",
+            ))
         }
     }
 }

@@ -83,7 +83,10 @@ pub fn parse_typed(ty: ValueType, s: &str) -> Result<Dynamic, String> {
 }
 
 /// Applies `--param name=value` overrides to the root mission's parameters.
-pub fn apply_params(tree: &mut Tree, overrides: &[(String, String)]) -> Result<(), Vec<Diagnostic>> {
+pub fn apply_params(
+    tree: &mut Tree,
+    overrides: &[(String, String)],
+) -> Result<(), Vec<Diagnostic>> {
     let mut problems = Vec::new();
     for (name, text) in overrides {
         let Some(p) = tree.params.iter_mut().find(|p| &p.name == name) else {
@@ -108,11 +111,8 @@ pub fn apply_params(tree: &mut Tree, overrides: &[(String, String)]) -> Result<(
                 }
             }
             Err(e) => problems.push(
-                Diagnostic::new(
-                    "param::type",
-                    format!("--param {name}={text}: {e}"),
-                )
-                .with_help(format!("`{name}` is a {} parameter", p.ty.name())),
+                Diagnostic::new("param::type", format!("--param {name}={text}: {e}"))
+                    .with_help(format!("`{name}` is a {} parameter", p.ty.name())),
             ),
         }
     }

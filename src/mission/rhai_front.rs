@@ -55,14 +55,22 @@ pub(super) fn parse_rhai(
     let mut se = ScriptEngine::new(Limits::default());
     register(se.engine_mut(), actions);
     let mut scope = Scope::new();
-    let result = se.eval_script(file.text(), &mut scope).map_err(|e| {
+    let result = se.eval_script(file.text(), &mut scope).map_err(|mut e| {
+        if let Some(rest) = e.message.strip_prefix("Function not found: ") {
+            let name = rest.split([' ', '(']).next().unwrap_or(rest).to_string();
+            let known: Vec<&str> = BUILTINS.iter().map(|t| t.name).chain(actions.iter().map(|a| a.name)).collect();
+            e.message = match crate::diag::did_you_mean(&name, known.iter().copied()) {
+                Some(s) => format!("unknown function `{name}` (did you mean `{s}`?)"),
+                None => format!("unknown function `{name}`, or wrong arguments for it"),
+            };
+        }
         let off = match (e.line, e.col) {
             (Some(l), Some(c)) => file.offset_of(l, c),
             _ => 0,
         };
         let help = if e.runaway {
             "the script must finish quickly: look for a loop that never ends"
-        } else if e.message.contains("Function not found") {
+        } else if e.message.contains("unknown function") {
             "builder functions: mission, sequence, fallback, parallel, retry, repeat, timeout, condition, script, wait, log, fail, subtree, when, named, and one per action"
         } else {
             "a Rhai mission ends with `mission(\"name\", tree)` or `mission(\"name\", #{ params }, tree)`"
@@ -147,13 +155,16 @@ fn to_value(d: &Dynamic, file: &SourceFile, inherited: Span) -> Value {
 }
 
 fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {
-    engine.register_fn("mission", |ctx: NativeCallContext, name: &str, tree: Map| {
-        let mut m = Map::new();
-        m.insert("mission".into(), Dynamic::from(name.to_string()));
-        m.insert("tree".into(), Dynamic::from(tree));
-        m.insert(AT.into(), at(&ctx));
-        m
-    });
+    engine.register_fn(
+        "mission",
+        |ctx: NativeCallContext, name: &str, tree: Map| {
+            let mut m = Map::new();
+            m.insert("mission".into(), Dynamic::from(name.to_string()));
+            m.insert("tree".into(), Dynamic::from(tree));
+            m.insert(AT.into(), at(&ctx));
+            m
+        },
+    );
     engine.register_fn(
         "mission",
         |ctx: NativeCallContext, name: &str, params: Map, tree: Map| {
@@ -207,11 +218,14 @@ fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {
             }
         }
     }
-    engine.register_fn("repeat_until_failure", |ctx: NativeCallContext, child: Map| {
-        let mut args = Map::new();
-        args.insert("until".into(), Dynamic::from("failure"));
-        node(&ctx, "repeat", with_do(&ctx, args, Dynamic::from(child)))
-    });
+    engine.register_fn(
+        "repeat_until_failure",
+        |ctx: NativeCallContext, child: Map| {
+            let mut args = Map::new();
+            args.insert("until".into(), Dynamic::from("failure"));
+            node(&ctx, "repeat", with_do(&ctx, args, Dynamic::from(child)))
+        },
+    );
     engine.register_fn(
         "subtree",
         |ctx: NativeCallContext, file: &str, params: Map| {
@@ -230,9 +244,10 @@ fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {
             node(&ctx, name, Dynamic::UNIT)
         });
     }
-    engine.register_fn("node", |ctx: NativeCallContext, kind: &str, value: Dynamic| {
-        node(&ctx, kind, value)
-    });
+    engine.register_fn(
+        "node",
+        |ctx: NativeCallContext, kind: &str, value: Dynamic| node(&ctx, kind, value),
+    );
     engine.register_fn("when", |mut n: Map, cond: &str| {
         n.insert("when".into(), Dynamic::from(cond.to_string()));
         n

@@ -259,7 +259,17 @@ fn yaml_error(file: &Arc<SourceFile>, e: &serde_saphyr::Error) -> Diagnostic {
     if let Some(i) = message.find(": ").filter(|_| message.starts_with("line ")) {
         message = message[i + 2..].to_string();
     }
-    let message = message.lines().next().unwrap_or("invalid YAML").trim().to_string();
+    let mut message = message
+        .lines()
+        .next()
+        .unwrap_or("invalid YAML")
+        .trim()
+        .to_string();
+    for tail in [", set DuplicateKeyPolicy", " at line "] {
+        if let Some(i) = message.find(tail) {
+            message.truncate(i);
+        }
+    }
     let span = inner
         .location()
         .map(|l| span_of(&l, file.text()))

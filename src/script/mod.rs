@@ -72,7 +72,8 @@ impl ScriptError {
         );
         let message = match e {
             EvalAltResult::ErrorTooManyOperations(_) => {
-                "script ran too long (operation limit reached): is there an endless loop?".to_string()
+                "script ran too long (operation limit reached): is there an endless loop?"
+                    .to_string()
             }
             EvalAltResult::ErrorTerminated(..) => {
                 "script ran too long (time limit reached): is there an endless loop?".to_string()
@@ -129,7 +130,9 @@ pub struct ScriptEngine {
 
 impl std::fmt::Debug for ScriptEngine {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ScriptEngine").field("limits", &self.limits).finish()
+        f.debug_struct("ScriptEngine")
+            .field("limits", &self.limits)
+            .finish()
     }
 }
 
@@ -241,7 +244,8 @@ impl ScriptEngine {
     }
 
     fn arm(&self) {
-        self.deadline.set(Some(Instant::now() + self.limits.max_wall));
+        self.deadline
+            .set(Some(Instant::now() + self.limits.max_wall));
     }
 }
 
@@ -278,7 +282,9 @@ mod tests {
     fn conditions_evaluate_on_the_scope() {
         let e = ScriptEngine::default();
         let mut s = scope();
-        let ast = e.compile_condition("battery > 0.2 && retries < 2", &s).unwrap();
+        let ast = e
+            .compile_condition("battery > 0.2 && retries < 2", &s)
+            .unwrap();
         assert!(e.eval_condition(&ast, &mut s).unwrap());
         s.set_value("retries", 3_i64);
         assert!(!e.eval_condition(&ast, &mut s).unwrap());
@@ -318,7 +324,9 @@ mod tests {
     fn scripts_change_the_blackboard_but_lets_do_not_leak() {
         let e = ScriptEngine::default();
         let mut s = scope();
-        let ast = e.compile_script("let x = 2; retries += x; print(`r=${retries}`);", &s).unwrap();
+        let ast = e
+            .compile_script("let x = 2; retries += x; print(`r=${retries}`);", &s)
+            .unwrap();
         e.run_script(&ast, &mut s).unwrap();
         assert_eq!(s.get_value::<i64>("retries"), Some(3));
         assert!(!s.contains("x"));

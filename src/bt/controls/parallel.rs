@@ -56,7 +56,11 @@ pub(in crate::bt) fn tick<W>(
             if succeeded + failed + skipped == n {
                 // Everything finished without reaching a threshold: the success count decides.
                 ex.reset_children(id);
-                if succeeded > 0 { Status::Success } else { Status::Failure }
+                if succeeded > 0 {
+                    Status::Success
+                } else {
+                    Status::Failure
+                }
             } else {
                 Status::Running
             }

@@ -27,5 +27,9 @@ pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
         }
     }
     ex.reset_children(id);
-    if ran { Status::Success } else { Status::Skipped }
+    if ran {
+        Status::Success
+    } else {
+        Status::Skipped
+    }
 }

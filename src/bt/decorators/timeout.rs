@@ -20,9 +20,14 @@ pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, after: &Arg) 
     };
     let c = child(ex, id);
     let started = ex.state[id as usize].started;
-    if ex.now.saturating_sub(started) >= seconds(after) && ex.state[c as usize].status.0 == Status::Running {
+    if ex.now.saturating_sub(started) >= seconds(after)
+        && ex.state[c as usize].status.0 == Status::Running
+    {
         ex.reset_children(id);
-        ex.fail_with(id, format!("timed out after {}", crate::mission::format_seconds(after)));
+        ex.fail_with(
+            id,
+            format!("timed out after {}", crate::mission::format_seconds(after)),
+        );
         return Status::Failure;
     }
     let st = ex.tick_node(c);

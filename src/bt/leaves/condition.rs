@@ -1,13 +1,19 @@
 //! `condition`: evaluates a Rhai expression on the blackboard.
 //! True: succeeds. False: fails ("condition `…` is false"). An error (a type mismatch, a runaway
-//! expression): fails with the error. Never Running.
+//! expression): fails with the error, at its place in the file. Never Running.
 
 use rhai::AST;
 
 use super::super::executor::Executor;
 use super::super::{NodeId, NodeKind, Status};
+use crate::diag::Loc;
 
-pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, ast: &AST) -> Status {
+pub(in crate::bt) fn tick<W>(
+    ex: &mut Executor<'_, W>,
+    id: NodeId,
+    ast: &AST,
+    origin: Option<&Loc>,
+) -> Status {
     let tree = ex.tree;
     let node = &tree.nodes[id as usize];
     let result = ex
@@ -23,7 +29,7 @@ pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, ast: &AST) ->
             Status::Failure
         }
         Err(e) => {
-            ex.fail_with(id, format!("condition error: {e}"));
+            ex.fail_script(id, "condition", &e, origin);
             Status::Failure
         }
     }

@@ -1,0 +1,185 @@
+//! Broken missions as data: every file in `tests/cases/` (`.yaml` or `.rhai`) with a `.expect`
+//! beside it is checked, and must produce exactly the diagnostics listed there.
+//!
+//! `.expect` format: one expected problem a line, `[FILE:]LINE:COL text`, where the message must
+//! contain `text` and FILE (relative to `tests/cases/`) defaults to the case itself. A first line
+//! `run` means the mission must check, then fail when run with the test actions: the failure's
+//! node must be at LINE:COL and its reason contain `text`. Lines starting with `#` are comments.
+
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use errand::bt::{Executor, Status};
+use errand::script::ScriptEngine;
+
+struct Expected {
+    file: Option<String>,
+    line: usize,
+    col: usize,
+    text: String,
+}
+
+fn parse_expect(path: &Path) -> (bool, Vec<Expected>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut run = false;
+    let mut out = Vec::new();
+    for l in text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+    {
+        if l == "run" {
+            run = true;
+            continue;
+        }
+        let (place, msg) = l
+            .split_once(' ')
+            .unwrap_or_else(|| panic!("{}: bad line {l:?}", path.display()));
+        let parts: Vec<&str> = place.split(':').collect();
+        let (file, line, col) = match parts.as_slice() {
+            [l, c] => (None, l, c),
+            [f, l, c] => (Some(f.to_string()), l, c),
+            _ => panic!("{}: bad place {place:?}", path.display()),
+        };
+        out.push(Expected {
+            file,
+            line: line.parse().unwrap(),
+            col: col.parse().unwrap(),
+            text: msg.trim().to_string(),
+        });
+    }
+    (run, out)
+}
+
+fn cases() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cases");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "expect"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn mission_for(expect: &Path) -> PathBuf {
+    for ext in ["yaml", "rhai"] {
+        let p = expect.with_extension(ext);
+        if p.exists() {
+            return p;
+        }
+    }
+    panic!("{}: no mission beside it", expect.display());
+}
+
+#[test]
+fn every_broken_mission_gives_its_diagnostics() {
+    let cases = cases();
+    assert!(cases.len() >= 25, "only {} cases", cases.len());
+    let registry = support::registry();
+    let specs = registry.specs();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cases");
+    // Paths in diagnostics are as given: load relative to the cases directory.
+    std::env::set_current_dir(&root).unwrap();
+    let mut failures = Vec::new();
+    for expect in &cases {
+        let mission = mission_for(expect);
+        let name = mission.file_name().unwrap().to_str().unwrap().to_string();
+        let (run, expected) = parse_expect(expect);
+        let result = errand::mission::load(Path::new(&name), &specs);
+        if run {
+            let tree = match result {
+                Ok(t) => t,
+                Err(d) => {
+                    failures.push(format!(
+                        "{name}: expected to load, got {:?}",
+                        d.iter().map(|x| x.one_line()).collect::<Vec<_>>()
+                    ));
+                    continue;
+                }
+            };
+            let engine = ScriptEngine::default();
+            let mut ex =
+                Executor::new(&tree, &registry, &engine, support::TestWorld::default()).unwrap();
+            let out = ex.run(Duration::from_secs(3600));
+            let Some(f) = out.failure.filter(|_| out.status == Status::Failure) else {
+                failures.push(format!(
+                    "{name}: expected the run to fail, it ended {:?}",
+                    out.status
+                ));
+                continue;
+            };
+            let e = &expected[0];
+            let (l, c) = f
+                .loc
+                .as_ref()
+                .map(|l| l.file.line_col(l.span.start))
+                .unwrap_or((0, 0));
+            if (l, c) != (e.line, e.col) || !f.reason.contains(&e.text) {
+                failures.push(format!(
+                    "{name}: expected {}:{} {:?}, got {l}:{c} {:?}",
+                    e.line, e.col, e.text, f.reason
+                ));
+            }
+            continue;
+        }
+        let diags = match result {
+            Ok(_) => {
+                failures.push(format!("{name}: expected problems, but it checks"));
+                continue;
+            }
+            Err(d) => d,
+        };
+        let got: Vec<(String, usize, usize, String)> = diags
+            .iter()
+            .map(|d| {
+                let file = d
+                    .file
+                    .as_ref()
+                    .map(|f| f.name().to_string())
+                    .unwrap_or_default();
+                let (l, c) = d.line_col().unwrap_or((0, 0));
+                (file, l, c, d.message.clone())
+            })
+            .collect();
+        let mut unmatched: Vec<bool> = vec![true; got.len()];
+        for e in &expected {
+            let file = e.file.clone().unwrap_or_else(|| name.clone());
+            let hit = got.iter().enumerate().position(|(i, g)| {
+                unmatched[i]
+                    && g.0 == file
+                    && g.1 == e.line
+                    && g.2 == e.col
+                    && g.3.contains(&e.text)
+            });
+            match hit {
+                Some(i) => unmatched[i] = false,
+                None => failures.push(format!(
+                    "{name}: missing {file}:{}:{} {:?}; got {got:?}",
+                    e.line, e.col, e.text
+                )),
+            }
+        }
+        for (i, g) in got.iter().enumerate() {
+            if unmatched[i] {
+                failures.push(format!(
+                    "{name}: unexpected {}:{}:{} {:?}",
+                    g.0, g.1, g.2, g.3
+                ));
+            }
+        }
+        // Every diagnostic must be renderable by miette without panicking, with its place.
+        for d in diags {
+            let rendered = format!("{:?}", miette::Report::new(d));
+            assert!(!rendered.is_empty());
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} problems:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}

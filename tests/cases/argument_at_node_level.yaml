@@ -1,0 +1,5 @@
+mission: argument_level
+tree:
+  sequence:
+    - navigate:
+      to: or_3

@@ -1,0 +1,4 @@
+mission: assign
+blackboard: { count: 0 }
+tree:
+  condition: "count = 1"

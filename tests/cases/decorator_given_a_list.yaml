@@ -1,0 +1,7 @@
+mission: do_list
+tree:
+  retry:
+    times: 2
+    do:
+      - identify: {}
+      - pick: {}

@@ -1,0 +1,5 @@
+mission: dup
+tree:
+  navigate: { to: or_3 }
+tree:
+  dock: {}

@@ -1,0 +1,3 @@
+mission: empty
+tree:
+  sequence: []

@@ -1,0 +1,3 @@
+mission: cycle_a
+tree:
+  subtree: cycle_b.yaml

@@ -1,0 +1,4 @@
+mission: cycle_top
+tree:
+  sequence:
+    - subtree: helpers/cycle_a.yaml

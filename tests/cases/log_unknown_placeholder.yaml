@@ -1,0 +1,4 @@
+mission: placeholders
+params: { battery: 0.9 }
+tree:
+  log: "battery at {batery}"

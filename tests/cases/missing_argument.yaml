@@ -1,0 +1,5 @@
+mission: missing
+tree:
+  sequence:
+    - navigate: or_3
+    - deliver: {}

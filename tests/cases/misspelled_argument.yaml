@@ -1,0 +1,4 @@
+mission: typo
+tree:
+  sequence:
+    - navigate: { too: or_3 }

@@ -1,0 +1,3 @@
+params: { item: forceps }
+tree:
+  dock: {}

@@ -1,0 +1,2 @@
+mission: lonely
+params: { item: forceps }

@@ -1,0 +1,5 @@
+mission: number
+tree:
+  sequence:
+    - dock: {}
+    - 42

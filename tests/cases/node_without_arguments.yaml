@@ -1,0 +1,5 @@
+mission: bare
+tree:
+  sequence:
+    - dock
+    - release: {}

@@ -1,0 +1,3 @@
+mission: café
+tree:
+  dock: {}

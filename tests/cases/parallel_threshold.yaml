@@ -1,0 +1,7 @@
+mission: parallel
+tree:
+  parallel:
+    success: 3
+    do:
+      - dock: {}
+      - log: hello

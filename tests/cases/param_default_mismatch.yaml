@@ -1,0 +1,5 @@
+mission: defaults
+params:
+  attempts: { type: int, default: two }
+tree:
+  dock: {}

@@ -1,0 +1,6 @@
+mission: ref_types
+params: { item: scissors-mayo }
+tree:
+  retry:
+    times: $item
+    do: { pick: {} }

@@ -1,0 +1,6 @@
+mission: retry_zero
+tree:
+  retry:
+    times: 0
+    do:
+      pick: {}

@@ -1,0 +1,6 @@
+mission: runtime
+blackboard: { count: 0 }
+tree:
+  sequence:
+    - script: "count += 1"
+    - script: "count = missing_function(count)"

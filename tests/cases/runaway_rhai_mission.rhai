@@ -1,0 +1,3 @@
+let n = 0;
+loop { n += 1; }
+mission("never", sequence([dock()]))

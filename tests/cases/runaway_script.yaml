@@ -1,0 +1,8 @@
+mission: runaway
+blackboard: { count: 0 }
+tree:
+  sequence:
+    - script: |
+        loop {
+          count += 1;
+        }

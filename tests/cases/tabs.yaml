@@ -1,0 +1,4 @@
+mission: tabs
+tree:
+  sequence:
+	- dock: {}

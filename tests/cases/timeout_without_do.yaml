@@ -1,0 +1,3 @@
+mission: timeout
+tree:
+  timeout: { after: 30s }

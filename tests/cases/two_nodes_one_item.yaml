@@ -1,0 +1,5 @@
+mission: two
+tree:
+  sequence:
+    - identify: { item: forceps }
+      pick: { attempts: 2 }

@@ -1,0 +1,3 @@
+mission: quotes
+tree:
+  log: "never closed

@@ -1,0 +1,4 @@
+mission: keys
+paramz: { item: forceps }
+tree:
+  dock: {}

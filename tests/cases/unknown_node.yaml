@@ -1,0 +1,4 @@
+mission: typo
+tree:
+  sequence:
+    - navgate: { to: or_3 }

@@ -1,0 +1,5 @@
+mission: types
+params:
+  attempts: { type: integr, default: 2 }
+tree:
+  dock: {}

@@ -1,0 +1,5 @@
+mission: wrong_type
+tree:
+  sequence:
+    - identify: { item: scissors-mayo }
+    - pick: { attempts: two }
