@@ -113,7 +113,7 @@ fn main() -> ExitCode {
         Command::Nodes => {
             print!(
                 "{}",
-                errand::bt::export::reference(&errand::actions::ROBOT_ACTIONS)
+                errand::bt::export::reference(errand::actions::ROBOT_ACTIONS)
             );
             ExitCode::SUCCESS
         }
@@ -175,7 +175,7 @@ fn check(missions: &[PathBuf], brief: bool) -> ExitCode {
     }
 }
 
-fn tree(path: &PathBuf, format: TreeFormat) -> ExitCode {
+fn tree(path: &std::path::Path, format: TreeFormat) -> ExitCode {
     let specs = registry().specs();
     match mission::load(path, &specs) {
         Ok(t) => {

@@ -55,6 +55,27 @@ pub struct Failure {
     pub loc: Option<Loc>,
 }
 
+/// Why a node failed, in the form that is cheapest to record.
+#[derive(Debug, Clone)]
+pub(super) enum Why {
+    /// A reason written out.
+    Text(String),
+    /// A fixed reason.
+    Static(&'static str),
+    /// An action failed without saying why.
+    ActionFailed,
+    /// A condition was false.
+    ConditionFalse,
+}
+
+#[derive(Debug, Clone)]
+struct Recorded {
+    node: NodeId,
+    why: Why,
+    /// A more precise place than the node (a script error inside its text).
+    loc: Option<Loc>,
+}
+
 /// How a run ended.
 #[derive(Debug, Clone)]
 pub struct Outcome {
@@ -83,7 +104,9 @@ pub struct Executor<'t, W> {
     period: Duration,
     ticks: u64,
     trace: Option<Trace>,
-    pub(super) failure: Option<Failure>,
+    /// The latest failure, kept cheap (no formatting, no allocation for the common reasons)
+    /// because fallbacks over failing leaves record one on every tick.
+    failure: Option<Recorded>,
     notes: Vec<(Duration, String)>,
 }
 
@@ -222,7 +245,7 @@ impl<'t, W> Executor<'t, W> {
             between(self);
             if status != Status::Running {
                 let failure = if status == Status::Failure {
-                    self.failure.clone()
+                    self.failure()
                 } else {
                     None
                 };
@@ -265,8 +288,23 @@ impl<'t, W> Executor<'t, W> {
     }
 
     /// The failure remembered from the current run, if any.
-    pub fn failure(&self) -> Option<&Failure> {
-        self.failure.as_ref()
+    pub fn failure(&self) -> Option<Failure> {
+        let r = self.failure.as_ref()?;
+        let node = self.tree.node(r.node);
+        let reason = match &r.why {
+            Why::Text(t) => t.clone(),
+            Why::Static(t) => (*t).to_string(),
+            Why::ActionFailed => format!("{} failed", node.type_name),
+            Why::ConditionFalse => match &node.kind {
+                NodeKind::Condition { source, .. } => format!("condition `{source}` is false"),
+                _ => "condition is false".to_string(),
+            },
+        };
+        Some(Failure {
+            path: node.path.clone(),
+            reason,
+            loc: r.loc.clone().or_else(|| node.loc.clone()),
+        })
     }
 
     // ---- the tick ------------------------------------------------------------------------------
@@ -330,24 +368,18 @@ impl<'t, W> Executor<'t, W> {
 
     fn finish(&mut self, id: NodeId, prev: Status, status: Status) -> Status {
         self.state[id as usize].status = StatusCell(status);
-        if status != prev
-            && let Some(trace) = &mut self.trace
-        {
-            let reason = if status == Status::Failure {
-                self.failure
-                    .as_ref()
-                    .filter(|f| f.path == self.tree.node(id).path)
-                    .map(|f| f.reason.clone())
+        if status != prev && self.trace.is_some() {
+            let reason = if status == Status::Failure
+                && self.failure.as_ref().is_some_and(|f| f.node == id)
+            {
+                self.failure().map(|f| f.reason)
             } else {
                 None
             };
-            trace.record(Event::status(
-                self.now,
-                &self.tree.node(id).path,
-                prev,
-                status,
-                reason,
-            ));
+            let event = Event::status(self.now, &self.tree.node(id).path, prev, status, reason);
+            if let Some(trace) = &mut self.trace {
+                trace.record(event);
+            }
         }
         status
     }
@@ -394,11 +426,15 @@ impl<'t, W> Executor<'t, W> {
 
     /// Records the reason a node fails (the latest failure explains the result).
     pub(super) fn fail_with(&mut self, id: NodeId, reason: String) {
-        let node = self.tree.node(id);
-        self.failure = Some(Failure {
-            path: node.path.clone(),
-            reason,
-            loc: node.loc.clone(),
+        self.fail_why(id, Why::Text(reason));
+    }
+
+    /// Records why a node fails, in its cheapest form.
+    pub(super) fn fail_why(&mut self, id: NodeId, why: Why) {
+        self.failure = Some(Recorded {
+            node: id,
+            why,
+            loc: None,
         });
     }
 
@@ -421,10 +457,11 @@ impl<'t, W> Executor<'t, W> {
             Some(_) => format!("{what} error: {}", e.message),
             None => format!("{what} error: {e}"),
         };
-        self.fail_with(id, reason);
-        if let (Some(loc), Some(f)) = (mapped, self.failure.as_mut()) {
-            f.loc = Some(loc);
-        }
+        self.failure = Some(Recorded {
+            node: id,
+            why: Why::Text(reason),
+            loc: mapped,
+        });
     }
 
     /// Reads an argument in the node's scope.
@@ -475,7 +512,7 @@ impl<'t, W> Executor<'t, W> {
                         out.push_str(&d.clone().into_string().unwrap_or_default())
                     }
                     Some(d) => out.push_str(&d.to_string()),
-                    None => out.push_str("?"),
+                    None => out.push('?'),
                 },
             }
         }
@@ -509,8 +546,11 @@ impl<'t, W> Executor<'t, W> {
             let NodeKind::Action { args, .. } = &self.tree.node(id).kind else {
                 unreachable!("tick_action on a non-action node")
             };
-            let resolved: Vec<Dynamic> = args.iter().map(|a| self.resolve(id, &a.value)).collect();
-            self.action_args[id as usize] = resolved;
+            // Reuse the node's buffer: starting an action allocates nothing after its first run.
+            let mut buf = std::mem::take(&mut self.action_args[id as usize]);
+            buf.clear();
+            buf.extend(args.iter().map(|a| self.resolve(id, &a.value)));
+            self.action_args[id as usize] = buf;
             self.with_action(id, |a, cx| a.start(cx))
         } else {
             self.with_action(id, |a, cx| a.running(cx))
@@ -548,8 +588,7 @@ impl<'t, W> Executor<'t, W> {
             self.note(id, "action", e);
         }
         if status == Status::Failure {
-            let reason = reason.unwrap_or_else(|| format!("{} failed", spec.name));
-            self.fail_with(id, reason);
+            self.fail_why(id, reason.map_or(Why::ActionFailed, Why::Text));
         }
         status
     }

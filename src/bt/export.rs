@@ -172,7 +172,7 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
         esc_xml(&tree.name)
     );
     let _ = writeln!(out, "  <BehaviorTree ID=\"{}\">", esc_xml(&tree.name));
-    xml_node(tree, tree.root, 2, &mut out);
+    xml_node(tree, actions, tree.root, 2, &mut out);
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
     let mut own_log = false;
     let mut own_fail = false;
@@ -193,9 +193,15 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
         let _ = writeln!(out, "    <Action ID=\"{}\">", esc_xml(spec.name));
         for a in spec.args {
             let ty = a.ty.value_type().map_or("std::string", |t| t.cpp_type());
+            // BT.CPP reads a double port's default as a number: durations become seconds.
             let default = a
                 .default
-                .map(|d| format!(" default=\"{}\"", esc_xml(d)))
+                .map(|d| match a.ty.value_type() {
+                    Some(super::ValueType::Duration) => crate::mission::parse_duration(d)
+                        .map_or_else(|_| d.to_string(), |s| s.to_string()),
+                    _ => d.to_string(),
+                })
+                .map(|d| format!(" default=\"{}\"", esc_xml(&d)))
                 .unwrap_or_default();
             let _ = writeln!(
                 out,
@@ -219,7 +225,7 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
     out
 }
 
-fn xml_node(tree: &Tree, id: NodeId, depth: usize, out: &mut String) {
+fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: &mut String) {
     let n = tree.node(id);
     let pad = "  ".repeat(depth);
     let mut attrs: Vec<(String, String)> = Vec::new();
@@ -256,7 +262,7 @@ fn xml_node(tree: &Tree, id: NodeId, depth: usize, out: &mut String) {
             let inner = format!("{pad}  ");
             let _ = writeln!(out, "{inner}<KeepRunningUntilFailure{}>", attr_text(&attrs));
             for &c in &n.children {
-                xml_node(tree, c, depth + 2, out);
+                xml_node(tree, actions, c, depth + 2, out);
             }
             let _ = writeln!(
                 out,
@@ -299,13 +305,19 @@ fn xml_node(tree: &Tree, id: NodeId, depth: usize, out: &mut String) {
         NodeKind::Subtree { .. } => {
             // One <BehaviorTree> only: the included tree is written in place.
             for &c in &n.children {
-                xml_node(tree, c, depth, out);
+                xml_node(tree, actions, c, depth, out);
             }
             return;
         }
         NodeKind::Action { action, args } => {
             for a in args.iter().filter(|a| a.given) {
                 attrs.push((a.name.to_string(), port(&a.value)));
+            }
+            // Outputs go to the blackboard entry of the same name.
+            if let Some(spec) = actions.iter().find(|s| s.name == action) {
+                for o in spec.outputs {
+                    attrs.push((o.name.to_string(), format!("{{{}}}", o.name)));
+                }
             }
             action.clone()
         }
@@ -315,7 +327,7 @@ fn xml_node(tree: &Tree, id: NodeId, depth: usize, out: &mut String) {
     } else {
         let _ = writeln!(out, "{pad}<{tag}{}>", attr_text(&attrs));
         for &c in &n.children {
-            xml_node(tree, c, depth + 1, out);
+            xml_node(tree, actions, c, depth + 1, out);
         }
         let _ = writeln!(out, "{pad}</{tag}>");
     }

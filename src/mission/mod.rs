@@ -76,14 +76,7 @@ pub fn load(path: &Path, actions: &[ActionSpec]) -> Result<Tree, Vec<Diagnostic>
     let mut docs = Docs { docs: Vec::new() };
     let display = path.display().to_string();
     match read_file(path, &display) {
-        Ok(file) => load_doc(
-            &mut docs,
-            path.to_path_buf(),
-            file,
-            actions,
-            &engine,
-            &mut diags,
-        ),
+        Ok(file) => load_doc(&mut docs, path.to_path_buf(), file, actions, &mut diags),
         Err(d) => return Err(vec![d]),
     }
     finish(docs, actions, &engine, diags)
@@ -96,14 +89,7 @@ pub fn load_text(name: &str, text: &str, actions: &[ActionSpec]) -> Result<Tree,
     let engine = ScriptEngine::default();
     let mut docs = Docs { docs: Vec::new() };
     let file = SourceFile::new(name, text);
-    load_doc(
-        &mut docs,
-        PathBuf::from(name),
-        file,
-        actions,
-        &engine,
-        &mut diags,
-    );
+    load_doc(&mut docs, PathBuf::from(name), file, actions, &mut diags);
     finish(docs, actions, &engine, diags)
 }
 
@@ -177,7 +163,6 @@ fn load_doc(
     path: PathBuf,
     file: Arc<SourceFile>,
     actions: &[ActionSpec],
-    engine: &ScriptEngine,
     diags: &mut Diagnostics,
 ) {
     let front = if path.extension().is_some_and(|e| e == "rhai") {
@@ -203,7 +188,7 @@ fn load_doc(
     } else {
         let parsed = match front {
             Front::Yaml => value::parse_yaml(&file),
-            Front::Rhai => rhai_front::parse_rhai(&file, actions, engine),
+            Front::Rhai => rhai_front::parse_rhai(&file, actions),
         };
         match parsed {
             Ok(v) => Some(v),
@@ -238,7 +223,7 @@ fn load_doc(
         }
         let display = target.display().to_string();
         match read_file(&target, &display) {
-            Ok(sub) => load_doc(docs, target, sub, actions, engine, diags),
+            Ok(sub) => load_doc(docs, target, sub, actions, diags),
             Err(mut d) => {
                 // The problem is reported where the file is named.
                 let reason = d.message.clone();

@@ -33,11 +33,46 @@ fn at(ctx: &NativeCallContext) -> Dynamic {
     Dynamic::from(vec![Dynamic::from(line), Dynamic::from(col)])
 }
 
-fn node(ctx: &NativeCallContext, kind: &str, body: Dynamic) -> Map {
+/// The hidden key that carries how deep a node's subtree is, to bound nesting while building.
+const DEPTH: &str = "__depth";
+
+/// Deeper trees than this are refused: no technician writes one, and a loop that nests nodes by
+/// mistake must end in a diagnostic, not in a stack overflow.
+pub(super) const MAX_DEPTH: i64 = 128;
+
+/// How deep the nodes under `d` go (a bounded look: nodes carry their own depth).
+fn depth_of(d: &Dynamic, look: u32) -> i64 {
+    if look == 0 {
+        return MAX_DEPTH + 1;
+    }
+    if let Some(a) = d.read_lock::<Array>() {
+        a.iter().map(|x| depth_of(x, look - 1)).max().unwrap_or(0)
+    } else if let Some(m) = d.read_lock::<Map>() {
+        match m.get(DEPTH).and_then(|x| x.as_int().ok()) {
+            Some(own) => own,
+            None => m
+                .values()
+                .map(|v| depth_of(v, look - 1))
+                .max()
+                .unwrap_or(0),
+        }
+    } else {
+        0
+    }
+}
+
+type Built = Result<Map, Box<rhai::EvalAltResult>>;
+
+fn node(ctx: &NativeCallContext, kind: &str, body: Dynamic) -> Built {
+    let depth = 1 + depth_of(&body, 8);
+    if depth > MAX_DEPTH {
+        return Err(format!("the tree is nested more than {MAX_DEPTH} nodes deep").into());
+    }
     let mut m = Map::new();
     m.insert(kind.into(), body);
     m.insert(AT.into(), at(ctx));
-    m
+    m.insert(DEPTH.into(), Dynamic::from(depth));
+    Ok(m)
 }
 
 fn with_do(ctx: &NativeCallContext, mut args: Map, child: Dynamic) -> Dynamic {
@@ -47,11 +82,7 @@ fn with_do(ctx: &NativeCallContext, mut args: Map, child: Dynamic) -> Dynamic {
 }
 
 /// Runs a Rhai mission and returns its document.
-pub(super) fn parse_rhai(
-    file: &Arc<SourceFile>,
-    actions: &[ActionSpec],
-    _conditions: &ScriptEngine,
-) -> Result<Value, Diagnostic> {
+pub(super) fn parse_rhai(file: &Arc<SourceFile>, actions: &[ActionSpec]) -> Result<Value, Diagnostic> {
     let mut se = ScriptEngine::new(Limits::default());
     register(se.engine_mut(), actions);
     let mut scope = Scope::new();
@@ -98,10 +129,21 @@ pub(super) fn parse_rhai(
         )
         .with_help("end the script with `mission(\"name\", tree)` (no semicolon after it)"));
     }
-    Ok(to_value(&result, file, Span::new(0, 0)))
+    Ok(to_value(
+        &result,
+        file,
+        Span::new(0, 0),
+        4 * MAX_DEPTH as u32,
+    ))
 }
 
-fn to_value(d: &Dynamic, file: &SourceFile, inherited: Span) -> Value {
+fn to_value(d: &Dynamic, file: &SourceFile, inherited: Span, depth: u32) -> Value {
+    if depth == 0 {
+        return Value {
+            kind: Kind::Null,
+            span: inherited,
+        };
+    }
     let span_of = |m: &Map| -> Span {
         m.get(AT)
             .and_then(|a| a.clone().try_cast::<Array>())
@@ -124,20 +166,24 @@ fn to_value(d: &Dynamic, file: &SourceFile, inherited: Span) -> Value {
         Kind::Str(d.clone().into_string().unwrap_or_default())
     } else if d.is_array() {
         let a = d.clone().cast::<Array>();
-        Kind::Seq(a.iter().map(|x| to_value(x, file, inherited)).collect())
+        Kind::Seq(
+            a.iter()
+                .map(|x| to_value(x, file, inherited, depth - 1))
+                .collect(),
+        )
     } else if d.is_map() {
         let m = d.clone().cast::<Map>();
         let span = span_of(&m);
         let entries = m
             .iter()
-            .filter(|(k, _)| k.as_str() != AT)
+            .filter(|(k, _)| k.as_str() != AT && k.as_str() != DEPTH)
             .map(|(k, v)| {
                 (
                     Key {
                         name: k.to_string(),
                         span,
                     },
-                    to_value(v, file, span),
+                    to_value(v, file, span, depth - 1),
                 )
             })
             .collect();
@@ -248,11 +294,11 @@ fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {
         "node",
         |ctx: NativeCallContext, kind: &str, value: Dynamic| node(&ctx, kind, value),
     );
-    engine.register_fn("when", |mut n: Map, cond: &str| {
+    engine.register_fn("when", |mut n: Map, cond: &str| -> Map {
         n.insert("when".into(), Dynamic::from(cond.to_string()));
         n
     });
-    engine.register_fn("named", |mut n: Map, name: &str| {
+    engine.register_fn("named", |mut n: Map, name: &str| -> Map {
         n.insert("name".into(), Dynamic::from(name.to_string()));
         n
     });

@@ -81,6 +81,7 @@ impl ScriptError {
             EvalAltResult::ErrorStackOverflow(_) => {
                 "script recursed too deeply (call depth limit reached)".to_string()
             }
+            EvalAltResult::ErrorRuntime(v, _) => v.to_string(),
             other => strip_position(&other.to_string()),
         };
         ScriptError {

@@ -1,7 +1,7 @@
 //! `force_success` / `force_failure`: when the child finishes (success or failure), returns the
 //! forced result. Running and skipped pass through.
 
-use super::super::executor::Executor;
+use super::super::executor::{Executor, Why};
 use super::super::{NodeId, Status};
 use super::child;
 
@@ -12,7 +12,7 @@ pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, forced: Statu
         Status::Success | Status::Failure => {
             ex.reset_children(id);
             if forced == Status::Failure && st == Status::Success {
-                ex.fail_with(id, "forced failure".into());
+                ex.fail_why(id, Why::Static("forced failure"));
             }
             forced
         }

@@ -1,6 +1,6 @@
 //! `invert`: success becomes failure, failure becomes success; Running and skipped pass through.
 
-use super::super::executor::Executor;
+use super::super::executor::{Executor, Why};
 use super::super::{NodeId, Status};
 use super::child;
 
@@ -12,7 +12,7 @@ pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
     }
     match st {
         Status::Success => {
-            ex.fail_with(id, "inverted: the child succeeded".into());
+            ex.fail_why(id, Why::Static("inverted: the child succeeded"));
             Status::Failure
         }
         Status::Failure => Status::Success,

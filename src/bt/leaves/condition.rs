@@ -5,7 +5,8 @@
 use rhai::AST;
 
 use super::super::executor::Executor;
-use super::super::{NodeId, NodeKind, Status};
+use super::super::executor::Why;
+use super::super::{NodeId, Status};
 use crate::diag::Loc;
 
 pub(in crate::bt) fn tick<W>(
@@ -23,9 +24,7 @@ pub(in crate::bt) fn tick<W>(
     match result {
         Ok(true) => Status::Success,
         Ok(false) => {
-            if let NodeKind::Condition { source, .. } = &node.kind {
-                ex.fail_with(id, format!("condition `{source}` is false"));
-            }
+            ex.fail_why(id, Why::ConditionFalse);
             Status::Failure
         }
         Err(e) => {

@@ -1,0 +1,266 @@
+//! The command line end to end: exit codes, output shapes, and what a technician sees.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn errand(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_errand"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("errand runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn shipped_missions() -> Vec<String> {
+    let mut v: Vec<String> =
+        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("missions"))
+            .unwrap()
+            .map(|e| format!("missions/{}", e.unwrap().file_name().to_string_lossy()))
+            .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_shipped_mission_checks() {
+    let missions = shipped_missions();
+    assert!(missions.len() >= 4);
+    let mut args = vec!["check"];
+    args.extend(missions.iter().map(String::as_str));
+    let o = errand(&args);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    assert!(stdout(&o).contains("0 with problems"));
+}
+
+#[test]
+fn a_broken_mission_exits_1_with_the_place_and_a_help_line() {
+    let o = errand(&["check", "tests/cases/unknown_node.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("tests/cases/unknown_node.yaml:4:7"), "{err}");
+    assert!(err.contains("unknown node `navgate`"), "{err}");
+    assert!(err.contains("did you mean `navigate`?"), "{err}");
+}
+
+#[test]
+fn every_problem_in_a_file_is_reported_and_good_files_still_pass() {
+    let o = errand(&[
+        "check",
+        "--brief",
+        "tests/cases/misspelled_argument.yaml",
+        "missions/fetch.yaml",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains("misspelled_argument.yaml:4:19: `navigate` has no argument `too`"),
+        "{err}"
+    );
+    assert!(
+        err.contains("misspelled_argument.yaml:4:7: `navigate` needs the argument `to`"),
+        "{err}"
+    );
+    assert!(stdout(&o).contains("ok  missions/fetch.yaml"));
+}
+
+#[test]
+fn a_missing_file_is_a_diagnostic_not_a_crash() {
+    let o = errand(&["check", "missions/nope.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("cannot read missions/nope.yaml"));
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    assert_eq!(errand(&["frobnicate"]).status.code(), Some(2));
+    assert_eq!(errand(&["check"]).status.code(), Some(2));
+    assert_eq!(
+        errand(&["tree", "missions/fetch.yaml", "--format", "png"])
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(
+        errand(&["run", "missions/fetch.yaml", "--param", "noequals"])
+            .status
+            .code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn tree_prints_text_dot_and_btcpp() {
+    let text = stdout(&errand(&["tree", "missions/fetch.yaml"]));
+    assert!(text.contains("├── retry times=3"), "{text}");
+    let dot = stdout(&errand(&["tree", "missions/fetch.yaml", "--format", "dot"]));
+    assert!(dot.starts_with("digraph mission {") && dot.trim_end().ends_with('}'));
+    assert_eq!(dot.matches(" -> ").count(), 7, "{dot}");
+}
+
+#[test]
+fn btcpp_export_is_behaviortree_cpp_4_xml_with_a_nodes_model() {
+    for m in shipped_missions() {
+        let o = errand(&["tree", &m, "--format", "btcpp"]);
+        assert!(o.status.success(), "{m}");
+        let xml = stdout(&o);
+        let doc = roxmltree::Document::parse(&xml).unwrap_or_else(|e| panic!("{m}: {e}\n{xml}"));
+        let root = doc.root_element();
+        assert_eq!(root.tag_name().name(), "root");
+        assert_eq!(root.attribute("BTCPP_format"), Some("4"));
+        let trees: Vec<_> = root
+            .children()
+            .filter(|n| n.has_tag_name("BehaviorTree"))
+            .collect();
+        assert_eq!(trees.len(), 1, "{m}");
+        let model = root
+            .children()
+            .find(|n| n.has_tag_name("TreeNodesModel"))
+            .expect("a model");
+        let declared: Vec<&str> = model.children().filter_map(|n| n.attribute("ID")).collect();
+        // Every element that is not a BT.CPP built-in is declared in the model.
+        const BUILTIN: &[&str] = &[
+            "Sequence",
+            "Fallback",
+            "ReactiveSequence",
+            "ReactiveFallback",
+            "Parallel",
+            "RetryUntilSuccessful",
+            "Repeat",
+            "KeepRunningUntilFailure",
+            "Timeout",
+            "Inverter",
+            "ForceSuccess",
+            "ForceFailure",
+            "Delay",
+            "ScriptCondition",
+            "Script",
+            "Sleep",
+        ];
+        for n in trees[0].descendants().skip(1).filter(|n| n.is_element()) {
+            let tag = n.tag_name().name();
+            assert!(
+                BUILTIN.contains(&tag) || declared.contains(&tag),
+                "{m}: <{tag}> is not declared"
+            );
+        }
+    }
+    let xml = stdout(&errand(&[
+        "tree",
+        "missions/fetch.yaml",
+        "--format",
+        "btcpp",
+    ]));
+    assert!(xml.contains(r#"<navigate to="{from}"/>"#), "{xml}");
+    assert!(
+        xml.contains(r#"<input_port name="to" type="std::string">"#),
+        "{xml}"
+    );
+}
+
+#[test]
+fn run_writes_the_same_trace_every_time() {
+    let dir = std::env::temp_dir().join(format!("errand-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mission = dir.join("count.yaml");
+    std::fs::write(
+        &mission,
+        "mission: count\nparams: { rounds: 3 }\nblackboard: { n: 0 }\ntree:\n  sequence:\n    - repeat:\n        times: $rounds\n        do:\n          sequence:\n            - script: \"n += 1; print(`n=${n}`)\"\n            - wait: 250ms\n    - log: \"counted {n}\"\n",
+    )
+    .unwrap();
+    let trace = |name: &str| {
+        let t = dir.join(name);
+        let o = errand(&[
+            "run",
+            mission.to_str().unwrap(),
+            "--trace",
+            t.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stderr(&o).contains("counted 3"));
+        std::fs::read_to_string(t).unwrap()
+    };
+    let a = trace("a.jsonl");
+    assert_eq!(a, trace("b.jsonl"));
+    let events = errand::trace::read(&a).unwrap();
+    assert!(
+        events
+            .iter()
+            .any(|e| e.event == "print" && e.text.as_deref() == Some("n=2"))
+    );
+    assert!(events.iter().all(|e| !e.path.is_empty()));
+    // --json: one document on stdout and nothing else; parameters override defaults.
+    let o = errand(&[
+        "run",
+        mission.to_str().unwrap(),
+        "--json",
+        "--param",
+        "rounds=5",
+    ]);
+    let doc: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(doc["status"], "success");
+    assert!(doc["sim_time_s"].as_f64().unwrap() >= 1.25);
+    assert!(stderr(&o).contains("counted 5"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_failed_run_exits_1_and_names_the_node_and_the_reason() {
+    let o = errand(&["run", "tests/cases/rhai_runtime_error.yaml", "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let doc: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(doc["status"], "failure");
+    assert_eq!(doc["failed_node"], "sequence/script[1]");
+    assert!(doc["reason"].as_str().unwrap().contains("missing_function"));
+    let o = errand(&["run", "tests/cases/rhai_runtime_error.yaml"]);
+    assert!(
+        stdout(&o).contains("rhai_runtime_error.yaml:6:24"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn bad_params_are_diagnostics() {
+    let o = errand(&["run", "missions/patrol.yaml", "--param", "pase=5s"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("did you mean `pause`?"),
+        "{}",
+        stderr(&o)
+    );
+    let o = errand(&["run", "missions/patrol.yaml", "--param", "pause=soon"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("not a duration"), "{}", stderr(&o));
+}
+
+#[test]
+fn robot_actions_without_a_backend_are_refused_by_name() {
+    let o = errand(&["run", "missions/patrol.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(
+        err.contains("`navigate`") && err.contains("`dock`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_reference_lists_every_node_and_action() {
+    let o = errand(&["nodes"]);
+    let out = stdout(&o);
+    for n in errand::bt::vocabulary::BUILTINS {
+        assert!(out.contains(&format!("  {}: ", n.name)), "{}", n.name);
+    }
+    for a in errand::actions::ROBOT_ACTIONS {
+        assert!(out.contains(&format!("  {}: ", a.name)), "{}", a.name);
+    }
+}
