@@ -50,11 +50,7 @@ fn depth_of(d: &Dynamic, look: u32) -> i64 {
     } else if let Some(m) = d.read_lock::<Map>() {
         match m.get(DEPTH).and_then(|x| x.as_int().ok()) {
             Some(own) => own,
-            None => m
-                .values()
-                .map(|v| depth_of(v, look - 1))
-                .max()
-                .unwrap_or(0),
+            None => m.values().map(|v| depth_of(v, look - 1)).max().unwrap_or(0),
         }
     } else {
         0
@@ -82,7 +78,10 @@ fn with_do(ctx: &NativeCallContext, mut args: Map, child: Dynamic) -> Dynamic {
 }
 
 /// Runs a Rhai mission and returns its document.
-pub(super) fn parse_rhai(file: &Arc<SourceFile>, actions: &[ActionSpec]) -> Result<Value, Diagnostic> {
+pub(super) fn parse_rhai(
+    file: &Arc<SourceFile>,
+    actions: &[ActionSpec],
+) -> Result<Value, Diagnostic> {
     let mut se = ScriptEngine::new(Limits::default());
     register(se.engine_mut(), actions);
     let mut scope = Scope::new();

@@ -82,6 +82,9 @@ impl ScriptError {
                 "script recursed too deeply (call depth limit reached)".to_string()
             }
             EvalAltResult::ErrorRuntime(v, _) => v.to_string(),
+            EvalAltResult::ErrorAssignmentToConstant(name, _) => format!(
+                "`{name}` is a parameter, and parameters are read-only: copy it into a blackboard variable to change it"
+            ),
             other => strip_position(&other.to_string()),
         };
         ScriptError {

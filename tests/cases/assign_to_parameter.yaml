@@ -1,0 +1,4 @@
+mission: constant
+params: { attempts: 2 }
+tree:
+  script: "attempts = 5"
