@@ -9,5 +9,8 @@ pub mod actions;
 pub mod bt;
 pub mod diag;
 pub mod mission;
+pub mod plan;
+pub mod render;
 pub mod script;
 pub mod trace;
+pub mod world;

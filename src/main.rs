@@ -2,7 +2,7 @@
 //! Exit codes: 0 success, 1 mission failed or input invalid (with a diagnostic), 2 usage error.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -10,8 +10,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 use errand::bt::{self, Executor, Registry, Status};
 use errand::diag::Diagnostic;
 use errand::mission;
+use errand::plan::{Algorithm, Cell, NoPath, Passable, Planner};
 use errand::script::ScriptEngine;
 use errand::trace::Trace;
+use errand::world::{OccupancyGrid, Ward};
 
 #[derive(Parser)]
 #[command(
@@ -20,6 +22,14 @@ use errand::trace::Trace;
     about = "Check, dry-run and run hospital robot missions"
 )]
 struct Cli {
+    /// The ward: its location library (map, templates, names).
+    #[arg(
+        long,
+        global = true,
+        value_name = "FILE",
+        default_value = "locations.yaml"
+    )]
+    locations: PathBuf,
     #[command(subcommand)]
     command: Command,
 }
@@ -66,8 +76,64 @@ enum Command {
         #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = parse_duration_arg)]
         max_time: f64,
     },
+    /// Plan a path on a map: between two locations of the ward, or two points.
+    Plan {
+        /// The map (map_server YAML or Moving AI .map); default: the ward's.
+        #[arg(long, value_name = "MAP")]
+        map: Option<PathBuf>,
+        /// Where from: a location name, or `x,y` (metres; cells with --cells).
+        #[arg(long, value_name = "A", allow_hyphen_values = true)]
+        from: String,
+        /// Where to: a location name, or `x,y`.
+        #[arg(long, value_name = "B", allow_hyphen_values = true)]
+        to: String,
+        /// `x,y` are grid cells (column, row from the top) and the robot is a point.
+        #[arg(long)]
+        cells: bool,
+        /// The robot's radius in metres (default: the ward's, or 0.25).
+        #[arg(long, value_name = "M")]
+        radius: Option<f64>,
+        /// Which search.
+        #[arg(long, value_enum, default_value_t = Search::Jps)]
+        algorithm: Search,
+        /// Draw the map, the inflated obstacles, the path and both ends.
+        #[arg(long, value_name = "FILE")]
+        png: Option<PathBuf>,
+        /// Print one JSON document on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Maps: make a map_server map from a text drawing.
+    Map {
+        #[command(subcommand)]
+        command: MapCommand,
+    },
     /// List every node and action a mission can use, with their arguments.
     Nodes,
+}
+
+#[derive(Subcommand)]
+enum MapCommand {
+    /// Draw `#` walls, `.` floor and spaces (unknown) from a text file as a PGM + YAML map.
+    FromText {
+        /// The drawing.
+        text: PathBuf,
+        /// The map YAML to write (the PGM goes beside it).
+        #[arg(long, value_name = "YAML")]
+        out: PathBuf,
+        /// Metres each character stands for.
+        #[arg(long, default_value_t = 0.5, value_name = "M")]
+        cell: f64,
+        /// Metres per pixel of the image.
+        #[arg(long, default_value_t = 0.05, value_name = "M")]
+        resolution: f64,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Search {
+    Jps,
+    Astar,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -91,7 +157,39 @@ fn parse_duration_arg(s: &str) -> Result<f64, String> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Check { missions, brief } => check(&missions, brief),
+        Command::Check { missions, brief } => check(&cli.locations, &missions, brief),
+        Command::Plan {
+            map,
+            from,
+            to,
+            cells,
+            radius,
+            algorithm,
+            png,
+            json,
+        } => plan(&PlanOptions {
+            locations: cli.locations.clone(),
+            map,
+            from,
+            to,
+            cells,
+            radius,
+            algorithm: match algorithm {
+                Search::Jps => Algorithm::Jps,
+                Search::Astar => Algorithm::AStar,
+            },
+            png,
+            json,
+        }),
+        Command::Map {
+            command:
+                MapCommand::FromText {
+                    text,
+                    out,
+                    cell,
+                    resolution,
+                },
+        } => map_from_text(&text, &out, cell, resolution),
         Command::Tree { mission, format } => tree(&mission, format),
         Command::Run {
             mission,
@@ -131,11 +229,41 @@ fn registry() -> Registry<()> {
     errand::actions::declared()
 }
 
-fn check(missions: &[PathBuf], brief: bool) -> ExitCode {
+fn print_diags(diags: Vec<Diagnostic>, brief: bool) {
+    if brief {
+        for d in &diags {
+            eprintln!("{}", d.one_line());
+        }
+    } else {
+        report(diags);
+    }
+}
+
+fn check(locations: &Path, missions: &[PathBuf], brief: bool) -> ExitCode {
     let specs = registry().specs();
+    let ward = match Ward::load(locations) {
+        Ok(w) => w,
+        Err(d) => {
+            print_diags(d, brief);
+            println!("bad {}  the ward cannot be loaded", locations.display());
+            return ExitCode::from(1);
+        }
+    };
     let mut bad = 0;
+    if !ward.problems.is_empty() {
+        bad += 1;
+        print_diags(ward.problems.clone(), brief);
+        println!(
+            "bad {}  {} unusable locations",
+            locations.display(),
+            ward.problems.len()
+        );
+    }
     for path in missions {
-        match mission::load(path, &specs) {
+        match mission::load(path, &specs).and_then(|t| {
+            let d = mission::check_ward(&t, &ward);
+            if d.is_empty() { Ok(t) } else { Err(d) }
+        }) {
             Ok(t) => println!(
                 "ok  {}  mission `{}`: {} nodes, {} params",
                 path.display(),
@@ -146,13 +274,7 @@ fn check(missions: &[PathBuf], brief: bool) -> ExitCode {
             Err(diags) => {
                 bad += 1;
                 let n = diags.len();
-                if brief {
-                    for d in &diags {
-                        eprintln!("{}", d.one_line());
-                    }
-                } else {
-                    report(diags);
-                }
+                print_diags(diags, brief);
                 println!(
                     "bad {}  {n} problem{}",
                     path.display(),
@@ -320,5 +442,230 @@ fn run(o: &RunOptions) -> ExitCode {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
+    }
+}
+
+struct PlanOptions {
+    locations: PathBuf,
+    map: Option<PathBuf>,
+    from: String,
+    to: String,
+    cells: bool,
+    radius: Option<f64>,
+    algorithm: Algorithm,
+    png: Option<PathBuf>,
+    json: bool,
+}
+
+/// `x,y` as two numbers.
+fn coords(s: &str) -> Option<(f64, f64)> {
+    let (a, b) = s.split_once(',')?;
+    let (x, y) = (a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?);
+    (x.is_finite() && y.is_finite()).then_some((x, y))
+}
+
+fn plan(o: &PlanOptions) -> ExitCode {
+    let needs_ward = o.map.is_none() || coords(&o.from).is_none() || coords(&o.to).is_none();
+    let ward = if needs_ward {
+        match Ward::load(&o.locations) {
+            Ok(w) => Some(w),
+            Err(d) => {
+                report(d);
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        None
+    };
+    let map: OccupancyGrid = match (&o.map, &ward) {
+        (Some(path), _) => match errand::world::load_map(path) {
+            Ok(m) => m,
+            Err(d) => {
+                report(d);
+                return ExitCode::from(1);
+            }
+        },
+        (None, Some(w)) => w.map.clone(),
+        (None, None) => unreachable!("a ward is loaded when there is no --map"),
+    };
+    let radius = if o.cells {
+        0.0
+    } else {
+        o.radius
+            .or(ward.as_ref().map(|w| w.radius_m))
+            .unwrap_or(errand::world::DEFAULT_RADIUS_M)
+    };
+    if !(radius.is_finite() && radius >= 0.0) {
+        eprintln!("error: --radius must be zero or more metres");
+        return ExitCode::from(2);
+    }
+    let passable: Passable = map.passable(radius);
+    let resolve = |s: &str, which: &str| -> Result<Cell, Diagnostic> {
+        if let Some((x, y)) = coords(s) {
+            if o.cells {
+                if x < 0.0 || y < 0.0 || x.fract() != 0.0 || y.fract() != 0.0 {
+                    return Err(Diagnostic::new(
+                        "plan::point",
+                        format!("--{which} {s}: cells are whole numbers from 0"),
+                    ));
+                }
+                return Ok((x.min(u32::MAX as f64) as u32, y.min(u32::MAX as f64) as u32));
+            }
+            return map.cell_at(x, y).ok_or_else(|| {
+                let (w, h) = map.size_m();
+                Diagnostic::new("plan::point", format!("--{which} {s} is off the map")).with_help(
+                    format!(
+                        "the map covers x {:.2}…{:.2} m, y {:.2}…{:.2} m",
+                        map.origin[0],
+                        map.origin[0] + w,
+                        map.origin[1],
+                        map.origin[1] + h
+                    ),
+                )
+            });
+        }
+        let w = ward.as_ref().expect("names need the ward");
+        if o.map.is_some() {
+            return Err(Diagnostic::new(
+                "plan::point",
+                format!("--{which} {s}: location names are places on the ward's map, not on --map"),
+            )
+            .with_help("give x,y on that map, or leave out --map"));
+        }
+        match w.location(s) {
+            Some(l) => Ok(l.cell),
+            None => {
+                let d = Diagnostic::new(
+                    "plan::unknown_location",
+                    format!("--{which}: unknown location `{s}`"),
+                );
+                Err(match errand::diag::did_you_mean(s, w.names()) {
+                    Some(n) => d.with_help(format!("did you mean `{n}`?")),
+                    None => d.with_help(format!(
+                        "{} has: {}",
+                        w.file.name(),
+                        w.names().collect::<Vec<_>>().join(", ")
+                    )),
+                })
+            }
+        }
+    };
+    let (start, goal) = match (resolve(&o.from, "from"), resolve(&o.to, "to")) {
+        (Ok(a), Ok(b)) => (a, b),
+        (a, b) => {
+            report(a.err().into_iter().chain(b.err()).collect());
+            return ExitCode::from(1);
+        }
+    };
+    let mut planner = Planner::new();
+    let t = Instant::now();
+    let result = planner.plan(&passable, start, goal, o.algorithm);
+    let elapsed = t.elapsed();
+    let res = map.resolution;
+    let point = |c: Cell| -> serde_json::Value {
+        if o.cells {
+            serde_json::json!([c.0, c.1])
+        } else {
+            let (x, y) = map.centre(c);
+            serde_json::json!([(x * 1000.0).round() / 1000.0, (y * 1000.0).round() / 1000.0])
+        }
+    };
+    if let Some(png) = &o.png {
+        let cells = result.as_ref().map(|p| p.cells.as_slice()).unwrap_or(&[]);
+        let img = errand::render::plan_picture(&map, &passable, cells, start, goal);
+        if let Err(e) = img.save(png) {
+            report(vec![Diagnostic::new(
+                "plan::png",
+                format!("cannot write {}: {e}", png.display()),
+            )]);
+            return ExitCode::from(1);
+        }
+    }
+    match result {
+        Ok(p) => {
+            if o.json {
+                let doc = serde_json::json!({
+                    "found": true,
+                    "length_m": p.length * res,
+                    "length_cells": p.length,
+                    "expanded": p.expanded,
+                    "time_ms": elapsed.as_secs_f64() * 1e3,
+                    "path": p.cells.iter().map(|&c| point(c)).collect::<Vec<_>>(),
+                });
+                println!("{doc}");
+            } else {
+                println!(
+                    "path: {:.3} m ({:.3} cells, {} steps), {} cells expanded, {:.3} ms",
+                    p.length * res,
+                    p.length,
+                    p.cells.len().saturating_sub(1),
+                    p.expanded,
+                    elapsed.as_secs_f64() * 1e3
+                );
+            }
+            ExitCode::SUCCESS
+        }
+        Err(why) => {
+            let expanded = match why {
+                NoPath::Disconnected { expanded } => expanded,
+                _ => 0,
+            };
+            if o.json {
+                let doc = serde_json::json!({
+                    "found": false,
+                    "length_m": 0.0,
+                    "length_cells": 0.0,
+                    "expanded": expanded,
+                    "path": [],
+                    "reason": why.to_string(),
+                });
+                println!("{doc}");
+            } else {
+                println!("no path: {why} ({expanded} cells expanded)");
+            }
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn map_from_text(text: &Path, out: &Path, cell: f64, resolution: f64) -> ExitCode {
+    let drawing = match std::fs::read_to_string(text) {
+        Ok(t) => t,
+        Err(e) => {
+            report(vec![Diagnostic::new(
+                "map::read",
+                format!("cannot read {}: {e}", text.display()),
+            )]);
+            return ExitCode::from(1);
+        }
+    };
+    let grid = match errand::world::textmap::parse(&drawing, cell, resolution) {
+        Ok(g) => g,
+        Err(e) => {
+            report(vec![Diagnostic::new(
+                "map::text",
+                format!("{}: {e}", text.display()),
+            )]);
+            return ExitCode::from(1);
+        }
+    };
+    match errand::world::textmap::write_ros(&grid, out) {
+        Ok(()) => {
+            println!(
+                "wrote {} ({}×{} px, {} m/px)",
+                out.display(),
+                grid.width,
+                grid.height,
+                grid.resolution
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            report(vec![Diagnostic::new(
+                "map::write",
+                format!("cannot write {}: {e}", out.display()),
+            )]);
+            ExitCode::from(1)
+        }
     }
 }

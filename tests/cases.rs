@@ -1,6 +1,8 @@
 //! Broken missions as data: every file in `tests/cases/` (`.yaml` or `.rhai`) with a `.expect`
 //! beside it is checked, and must produce exactly the diagnostics listed there.
 //!
+//! Missions are checked against the demo ward (`locations.yaml`), so location names count too.
+//!
 //! `.expect` format: one expected problem a line, `[FILE:]LINE:COL text`, where the message must
 //! contain `text` and FILE (relative to `tests/cases/`) defaults to the case itself. A first line
 //! `run` means the mission must check, then fail when run with the test actions: the failure's
@@ -80,6 +82,9 @@ fn every_broken_mission_gives_its_diagnostics() {
     assert!(cases.len() >= 25, "only {} cases", cases.len());
     let registry = support::registry();
     let specs = registry.specs();
+    let ward =
+        errand::world::Ward::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("locations.yaml"))
+            .unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cases");
     // Paths in diagnostics are as given: load relative to the cases directory.
     std::env::set_current_dir(&root).unwrap();
@@ -88,7 +93,10 @@ fn every_broken_mission_gives_its_diagnostics() {
         let mission = mission_for(expect);
         let name = mission.file_name().unwrap().to_str().unwrap().to_string();
         let (run, expected) = parse_expect(expect);
-        let result = errand::mission::load(Path::new(&name), &specs);
+        let result = errand::mission::load(Path::new(&name), &specs).and_then(|t| {
+            let d = errand::mission::check_ward(&t, &ward);
+            if d.is_empty() { Ok(t) } else { Err(d) }
+        });
         if run {
             let tree = match result {
                 Ok(t) => t,

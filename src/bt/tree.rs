@@ -190,6 +190,8 @@ pub struct Var {
     pub initial: Dynamic,
     /// Parameters are read-only for scripts.
     pub constant: bool,
+    /// Where its initial value is written, if it is.
+    pub loc: Option<Loc>,
 }
 
 /// A mission parameter.
@@ -229,6 +231,9 @@ pub struct Tree {
     pub root: NodeId,
     /// Scope 0 is the root mission's.
     pub scopes: Vec<ScopeDecl>,
+    /// Every location name the mission may use, with where it is written: literal arguments,
+    /// and the defaults of parameters passed where a location is expected.
+    pub locations_used: Vec<(String, Loc)>,
 }
 
 impl Tree {

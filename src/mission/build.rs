@@ -34,6 +34,7 @@ pub(super) fn build(
         nodes: Vec::new(),
         scopes: Vec::new(),
         compile_scopes: Vec::new(),
+        locations_used: Vec::new(),
     };
     let (root, header) = b.mission(0, "")?;
     let doc = &docs.docs[0];
@@ -44,6 +45,7 @@ pub(super) fn build(
         nodes: b.nodes,
         root,
         scopes: b.scopes,
+        locations_used: b.locations_used,
     })
 }
 
@@ -101,6 +103,7 @@ struct Builder<'a> {
     nodes: Vec<Node>,
     scopes: Vec<ScopeDecl>,
     compile_scopes: Vec<Scope<'static>>,
+    locations_used: Vec<(String, Loc)>,
 }
 
 impl<'a> Builder<'a> {
@@ -260,6 +263,7 @@ impl<'a> Builder<'a> {
                         ty: out.ty,
                         initial: Dynamic::UNIT,
                         constant: false,
+                        loc: None,
                     }),
                 }
             }
@@ -437,11 +441,24 @@ impl<'a> Builder<'a> {
                 _ if !constant => Some(Dynamic::UNIT),
                 _ => None,
             };
+            let loc = default
+                .filter(|dv| !matches!(dv.kind, Kind::Null))
+                .map(|dv| Loc {
+                    file: self.file(ctx).clone(),
+                    span: dv.span,
+                });
+            if ty == ValueType::Location
+                && let (Some(l), Some(d)) = (&loc, initial.as_ref())
+                && let Ok(name) = d.clone().into_string()
+            {
+                self.use_location(name, l.clone());
+            }
             vars.push(Var {
                 name: k.name.clone(),
                 ty,
                 initial: initial.clone().unwrap_or(Dynamic::UNIT),
                 constant,
+                loc,
             });
             out.push(ParamDecl {
                 name: k.name.clone(),
@@ -1182,7 +1199,18 @@ impl<'a> Builder<'a> {
             let scope = &self.scopes[ctx.scope];
             let found = scope.vars.iter().find(|x| x.name == name).map(|x| x.ty);
             return match (found, want) {
-                (Some(ty), Some(w)) if ty.fits(w) => Some(Arg::Ref(name.to_string())),
+                (Some(ty), Some(w)) if ty.fits(w) => {
+                    // A text parameter passed as a location: its default must be one.
+                    if w == ValueType::Location && ty == ValueType::Text {
+                        let var = scope.vars.iter().find(|x| x.name == name);
+                        if let Some((Ok(s), Some(l))) =
+                            var.map(|x| (x.initial.clone().into_string(), x.loc.clone()))
+                        {
+                            self.use_location(s, l);
+                        }
+                    }
+                    Some(Arg::Ref(name.to_string()))
+                }
                 (Some(ty), Some(w)) => {
                     let need = a.ty.describe();
                     let msg = format!(
@@ -1231,11 +1259,31 @@ impl<'a> Builder<'a> {
             };
         }
         match literal(a.ty, v) {
-            Ok(d) => Some(Arg::Lit(d)),
+            Ok(d) => {
+                if a.ty == ArgType::Value(ValueType::Location)
+                    && let Ok(name) = d.clone().into_string()
+                {
+                    let l = Loc {
+                        file: self.file(ctx).clone(),
+                        span: v.span,
+                    };
+                    self.use_location(name, l);
+                }
+                Some(Arg::Lit(d))
+            }
             Err(e) => {
                 self.bad_arg(ctx, node, a, v, &e);
                 None
             }
+        }
+    }
+
+    fn use_location(&mut self, name: String, loc: Loc) {
+        let same = |(n, l): &(String, Loc)| {
+            *n == name && l.span == loc.span && l.file.name() == loc.file.name()
+        };
+        if !self.locations_used.iter().any(same) {
+            self.locations_used.push((name, loc));
         }
     }
 

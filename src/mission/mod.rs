@@ -25,6 +25,50 @@ use crate::script::ScriptEngine;
 pub use params::{apply_params, missing_params, parse_duration};
 use value::{Kind, Value};
 
+/// Checks the mission against the ward: every location it names must be in the library and
+/// usable by the robot (on the map, on free floor, reachable from the dock). Each problem points
+/// at the mission line that names the location.
+pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for (name, loc) in &tree.locations_used {
+        match ward.location(name) {
+            None => {
+                let mut d = Diagnostic::at(
+                    "mission::unknown_location",
+                    &loc.file,
+                    loc.span,
+                    format!("unknown location `{name}`"),
+                    "not in the location library",
+                );
+                d = match crate::diag::did_you_mean(name, ward.names()) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help(format!(
+                        "{} has: {}",
+                        ward.file.name(),
+                        ward.names().collect::<Vec<_>>().join(", ")
+                    )),
+                };
+                out.push(d);
+            }
+            Some(l) => {
+                if let Some(p) = &l.problem {
+                    out.push(
+                        Diagnostic::at(
+                            "mission::unusable_location",
+                            &loc.file,
+                            loc.span,
+                            format!("location `{name}` cannot be used: {p}"),
+                            "named here",
+                        )
+                        .with_help(format!("fix its pose in {}", ward.file.name())),
+                    );
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Formats seconds the way a technician writes them: `2 s`, `250 ms`, `1.5 min`.
 pub fn format_seconds(s: f64) -> String {
     if s > 0.0 && s < 1.0 {

@@ -1,0 +1,106 @@
+//! The occupancy grid: what a map says about each cell, and the map's place in the world.
+
+use crate::plan::{Cell, Passable};
+
+/// Occupancy values as ROS has them.
+pub const FREE: i8 = 0;
+/// A cell certainly occupied.
+pub const OCCUPIED: i8 = 100;
+/// A cell nobody knows about.
+pub const UNKNOWN: i8 = -1;
+
+/// An occupancy grid in image order (row 0 is the top row of the map image), with the metric
+/// frame of a ROS map: `origin` is the pose of the lower-left corner of the lower-left cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OccupancyGrid {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Metres per cell.
+    pub resolution: f64,
+    /// `[x, y, yaw]` of the lower-left corner, map metres and radians.
+    pub origin: [f64; 3],
+    /// -1 unknown, 0 free … 100 occupied; `width × height`, row 0 at the top.
+    cells: Vec<i8>,
+}
+
+impl OccupancyGrid {
+    /// A grid from cells in image order.
+    pub fn new(width: u32, height: u32, resolution: f64, origin: [f64; 3], cells: Vec<i8>) -> Self {
+        assert_eq!(
+            cells.len(),
+            width as usize * height as usize,
+            "cells do not fit the size"
+        );
+        OccupancyGrid {
+            width,
+            height,
+            resolution,
+            origin,
+            cells,
+        }
+    }
+
+    /// The value of a cell (column, row from the top).
+    pub fn get(&self, c: Cell) -> i8 {
+        self.cells[c.1 as usize * self.width as usize + c.0 as usize]
+    }
+
+    /// The cells in `nav_msgs/OccupancyGrid` order: the bottom row first.
+    pub fn ros_data(&self) -> Vec<i8> {
+        let w = self.width as usize;
+        self.cells.rchunks(w).flatten().copied().collect()
+    }
+
+    /// Width and height in metres.
+    pub fn size_m(&self) -> (f64, f64) {
+        (
+            self.width as f64 * self.resolution,
+            self.height as f64 * self.resolution,
+        )
+    }
+
+    /// The cell holding the point (x, y) in map metres, if it is on the map.
+    pub fn cell_at(&self, x: f64, y: f64) -> Option<Cell> {
+        let (c, r) = self.cell_coords(x, y)?;
+        let col = c.floor();
+        let row_up = r.floor();
+        if col < 0.0 || row_up < 0.0 || col >= self.width as f64 || row_up >= self.height as f64 {
+            return None;
+        }
+        Some((col as u32, self.height - 1 - row_up as u32))
+    }
+
+    /// Fractional (column, row-from-the-bottom) of a point: the inverse of the origin's pose.
+    fn cell_coords(&self, x: f64, y: f64) -> Option<(f64, f64)> {
+        if !(x.is_finite() && y.is_finite()) {
+            return None;
+        }
+        let (dx, dy) = (x - self.origin[0], y - self.origin[1]);
+        let (s, c) = self.origin[2].sin_cos();
+        let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+        Some((u / self.resolution, v / self.resolution))
+    }
+
+    /// The centre of a cell in map metres.
+    pub fn centre(&self, cell: Cell) -> (f64, f64) {
+        let u = (cell.0 as f64 + 0.5) * self.resolution;
+        let v = ((self.height - 1 - cell.1) as f64 + 0.5) * self.resolution;
+        let (s, c) = self.origin[2].sin_cos();
+        (
+            self.origin[0] + c * u - s * v,
+            self.origin[1] + s * u + c * v,
+        )
+    }
+
+    /// The cells a robot of `radius_m` can stand on: free cells (unknown counts as blocked), then
+    /// every cell within the radius of a blocked one blocked too.
+    pub fn passable(&self, radius_m: f64) -> Passable {
+        let free = Passable::from_fn(self.width, self.height, |c, r| {
+            let v = self.get((c, r));
+            (0..50).contains(&v)
+        });
+        free.inflate(radius_m / self.resolution)
+    }
+}

@@ -1,0 +1,546 @@
+//! The ward: the location library (`locations.yaml`) with its map, the robot's footprint and
+//! its dock, checked so that every named place is on the map, on free floor for the robot, and
+//! reachable from the dock.
+//!
+//! ```yaml
+//! map: maps/ward.yaml            # relative to this file
+//! templates: templates/          # the instrument library for trays in this ward
+//! robot: { radius_m: 0.25, dock: dock }
+//! locations:
+//!   dock:           { pose: [1.0, 1.0, 0.0], kind: dock }
+//!   central_supply: { pose: [4.5, 2.0, 1.5708], kind: source }
+//!   or_3:           { pose: [18.0, 6.5, 0.0], kind: destination, bins: [scissors, forceps, clamp] }
+//! ```
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use super::grid::OccupancyGrid;
+use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
+use crate::mission::value::{Kind, Value, parse_yaml};
+use crate::plan::{Cell, Passable, Reachable};
+
+/// A small hospital robot's radius when the library does not say.
+pub const DEFAULT_RADIUS_M: f64 = 0.25;
+
+/// What a location is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LocationKind {
+    /// Where the robot rests and charges.
+    Dock,
+    /// Where trays of instruments are (supply rooms).
+    Source,
+    /// Where instruments are delivered (operating rooms), with bins.
+    Destination,
+    /// Where instruments are set aside (while digging one out, sorting).
+    Staging,
+    /// A place on the way.
+    Waypoint,
+}
+
+impl LocationKind {
+    const ALL: [(&'static str, LocationKind); 5] = [
+        ("dock", LocationKind::Dock),
+        ("source", LocationKind::Source),
+        ("destination", LocationKind::Destination),
+        ("staging", LocationKind::Staging),
+        ("waypoint", LocationKind::Waypoint),
+    ];
+
+    /// Its name in `locations.yaml`.
+    pub fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .find(|(_, k)| *k == self)
+            .map_or("waypoint", |(n, _)| n)
+    }
+}
+
+/// A named place.
+#[derive(Debug, Clone)]
+pub struct Location {
+    /// Its name, as missions and requests use it.
+    pub name: String,
+    /// `[x, y, theta]`, map metres and radians.
+    pub pose: [f64; 3],
+    /// What it is for.
+    pub kind: LocationKind,
+    /// The bins there, by instrument kind (destinations).
+    pub bins: Vec<String>,
+    /// Where its name is written in `locations.yaml`.
+    pub span: Span,
+    /// Its map cell.
+    pub cell: Cell,
+    /// Why the robot cannot use it (off the map, in a wall, too close to one, cut off from the
+    /// dock), if it cannot.
+    pub problem: Option<String>,
+}
+
+/// The ward a mission runs in.
+pub struct Ward {
+    /// `locations.yaml` as read.
+    pub file: Arc<SourceFile>,
+    /// Its map file.
+    pub map_path: PathBuf,
+    /// The map.
+    pub map: OccupancyGrid,
+    /// Where the robot's centre may be: free cells, inflated by its radius.
+    pub passable: Passable,
+    /// The robot's radius.
+    pub radius_m: f64,
+    /// The dock's location name.
+    pub dock: String,
+    /// The template library's directory, if given.
+    pub templates: Option<PathBuf>,
+    /// The locations, in file order.
+    pub locations: Vec<Location>,
+    /// Locations the robot cannot use, each pointing into `locations.yaml`. The library still
+    /// loads, so that missions naming them are pointed at too.
+    pub problems: Vec<Diagnostic>,
+    reach: Reachable,
+}
+
+impl std::fmt::Debug for Ward {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ward")
+            .field("file", &self.file.name())
+            .field("map", &self.map_path)
+            .field("locations", &self.locations.len())
+            .finish()
+    }
+}
+
+const KEYS: &[&str] = &["map", "templates", "robot", "locations"];
+const ROBOT_KEYS: &[&str] = &["radius_m", "dock"];
+const LOCATION_KEYS: &[&str] = &["pose", "kind", "bins"];
+
+impl Ward {
+    /// The location called `name`.
+    pub fn location(&self, name: &str) -> Option<&Location> {
+        self.locations.iter().find(|l| l.name == name)
+    }
+
+    /// The names, for suggestions.
+    pub fn names(&self) -> impl Iterator<Item = &str> {
+        self.locations.iter().map(|l| l.name.as_str())
+    }
+
+    /// Whether the robot can drive from the dock to this cell.
+    pub fn reachable(&self, cell: Cell) -> bool {
+        self.reach.contains(cell)
+    }
+
+    /// Why the robot could not be at `pose`, if it could not: off the map, in a wall, too close
+    /// to one, or cut off from the dock.
+    pub fn problem_at(&self, x: f64, y: f64) -> Option<String> {
+        let Some(cell) = self.map.cell_at(x, y) else {
+            let (w, h) = self.map.size_m();
+            return Some(format!(
+                "({x}, {y}) is off the map, which covers {:.2}…{:.2} m by {:.2}…{:.2} m",
+                self.map.origin[0],
+                self.map.origin[0] + w,
+                self.map.origin[1],
+                self.map.origin[1] + h
+            ));
+        };
+        let v = self.map.get(cell);
+        if !(0..50).contains(&v) {
+            return Some(format!(
+                "({x}, {y}) is {} on the map",
+                if v < 0 {
+                    "unknown space"
+                } else {
+                    "inside an obstacle"
+                }
+            ));
+        }
+        if !self.passable.is_free(cell) {
+            return Some(format!(
+                "({x}, {y}) is closer than the robot's radius ({} m) to an obstacle",
+                self.radius_m
+            ));
+        }
+        if !self.reachable(cell) {
+            return Some(format!(
+                "({x}, {y}) cannot be reached from the dock `{}`",
+                self.dock
+            ));
+        }
+        None
+    }
+
+    /// Reads and checks `locations.yaml`; every problem is reported.
+    pub fn load(path: &Path) -> Result<Ward, Vec<Diagnostic>> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            vec![
+                Diagnostic::new(
+                    "ward::read",
+                    format!("cannot read the location library {name}: {e}"),
+                )
+                .with_help("errand reads ./locations.yaml, or the file given with --locations"),
+            ]
+        })?;
+        let file = SourceFile::new(name, text);
+        let doc = parse_yaml(&file).map_err(|d| vec![d])?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_doc(&file, &doc, &dir)
+    }
+
+    fn from_doc(file: &Arc<SourceFile>, doc: &Value, dir: &Path) -> Result<Ward, Vec<Diagnostic>> {
+        let mut d: Vec<Diagnostic> = Vec::new();
+        let at = |span: Span, msg: String, label: &str| {
+            Diagnostic::at("ward::library", file, span, msg, label)
+        };
+        let Some(entries) = doc.as_map() else {
+            return Err(vec![at(
+                doc.span,
+                format!(
+                    "the location library is a mapping, found {}",
+                    doc.describe()
+                ),
+                "expected `map:`, `robot:` and `locations:`",
+            )]);
+        };
+        unknown_keys(file, entries, KEYS, "location library", &mut d);
+        // The map.
+        let mut map = None;
+        let mut map_path = PathBuf::new();
+        match doc.get("map") {
+            Some(v) => match v.as_str() {
+                Some(rel) => {
+                    map_path = dir.join(rel);
+                    match super::load_map(&map_path) {
+                        Ok(m) => map = Some(m),
+                        Err(errs) => {
+                            let why = errs.first().map(|e| e.message.clone()).unwrap_or_default();
+                            d.push(
+                                at(
+                                    v.span,
+                                    format!("the ward's map cannot be loaded: {why}"),
+                                    "this map",
+                                )
+                                .with_help("the path is relative to the location library"),
+                            );
+                            d.extend(errs.into_iter().filter(|e| e.file.is_some()));
+                        }
+                    }
+                }
+                None => d.push(at(
+                    v.span,
+                    format!("`map` is a file name, found {}", v.describe()),
+                    "expected a path",
+                )),
+            },
+            None => d.push(
+                at(
+                    Span::new(0, 0),
+                    "the location library has no `map:`".into(),
+                    "expected `map: FILE`",
+                )
+                .with_help("name the ward's map (map_server YAML), relative to this file"),
+            ),
+        }
+        let templates = match doc.get("templates") {
+            Some(v) => match v.as_str() {
+                Some(rel) => Some(dir.join(rel)),
+                None => {
+                    d.push(at(
+                        v.span,
+                        format!("`templates` is a directory, found {}", v.describe()),
+                        "expected a path",
+                    ));
+                    None
+                }
+            },
+            None => None,
+        };
+        // The robot.
+        let mut radius_m = DEFAULT_RADIUS_M;
+        let mut dock = ("dock".to_string(), None);
+        if let Some(r) = doc.get("robot") {
+            match r.as_map() {
+                Some(re) => {
+                    unknown_keys(file, re, ROBOT_KEYS, "robot", &mut d);
+                    if let Some(v) = r.get("radius_m") {
+                        match number(v) {
+                            Some(x) if x > 0.0 && x < 5.0 => radius_m = x,
+                            _ => d.push(
+                                at(
+                                    v.span,
+                                    format!(
+                                        "`radius_m` must be the robot's radius in metres, found {v}"
+                                    ),
+                                    "not a radius",
+                                )
+                                .with_help("e.g. `radius_m: 0.25` for a robot 50 cm across"),
+                            ),
+                        }
+                    }
+                    if let Some(v) = r.get("dock") {
+                        match v.as_str() {
+                            Some(s) => dock = (s.to_string(), Some(v.span)),
+                            None => d.push(at(
+                                v.span,
+                                format!("`dock` names a location, found {}", v.describe()),
+                                "expected a name",
+                            )),
+                        }
+                    }
+                }
+                None => d.push(at(
+                    r.span,
+                    format!("`robot` is a mapping, found {}", r.describe()),
+                    "expected `{ radius_m, dock }`",
+                )),
+            }
+        }
+        // The locations.
+        let mut locations: Vec<Location> = Vec::new();
+        let mut pose_spans = Vec::new();
+        // Every name written, parsed or not: a dock whose entry is broken is not also "missing".
+        let mut written: Vec<String> = Vec::new();
+        match doc.get("locations") {
+            Some(v) => match v.as_map() {
+                Some(le) => {
+                    for (k, lv) in le {
+                        written.push(k.name.clone());
+                        if let Some(l) = parse_location(file, k.name.clone(), k.span, lv, &mut d) {
+                            pose_spans.push(lv.get("pose").map_or(k.span, |p| p.span));
+                            locations.push(l);
+                        }
+                    }
+                }
+                None => d.push(at(
+                    v.span,
+                    format!("`locations` maps names to places, found {}", v.describe()),
+                    "expected a mapping",
+                )),
+            },
+            None => d.push(at(
+                Span::new(0, 0),
+                "the location library has no `locations:`".into(),
+                "expected `locations:`",
+            )),
+        }
+        let Some(map) = map else {
+            return Err(d);
+        };
+        let passable = map.passable(radius_m);
+        let dock_cell = match locations.iter().find(|l| l.name == dock.0) {
+            Some(l) => map.cell_at(l.pose[0], l.pose[1]),
+            None if written.contains(&dock.0) || doc.get("locations").is_none() => None,
+            None => {
+                let span = dock.1.unwrap_or(Span::new(0, 0));
+                let mut diag = at(
+                    span,
+                    format!("the dock `{}` is not in `locations`", dock.0),
+                    "no such location",
+                );
+                if let Some(s) = did_you_mean(&dock.0, locations.iter().map(|l| l.name.as_str())) {
+                    diag = diag.with_help(format!("did you mean `{s}`?"));
+                } else {
+                    diag = diag.with_help("add it under `locations:` with `kind: dock`, or name it in `robot: { dock: NAME }`");
+                }
+                d.push(diag);
+                None
+            }
+        };
+        let reach = passable.reachable_from(dock_cell.unwrap_or((u32::MAX, u32::MAX)));
+        let mut ward = Ward {
+            file: file.clone(),
+            map_path,
+            map,
+            passable,
+            radius_m,
+            dock: dock.0,
+            templates,
+            locations: Vec::new(),
+            problems: Vec::new(),
+            reach,
+        };
+        for (mut l, span) in locations.into_iter().zip(pose_spans) {
+            let [x, y, _] = l.pose;
+            // Without a dock nothing is reachable; that is reported once, above.
+            let problem = ward
+                .problem_at(x, y)
+                .filter(|p| dock_cell.is_some() || !p.contains("reached"));
+            if let Some(p) = &problem {
+                ward.problems.push(
+                    at(span, format!("location `{}`: {p}", l.name), "this pose")
+                        .with_help("move it onto free floor the robot can drive to; `errand plan --png FILE` draws the map"),
+                );
+            }
+            l.problem = problem;
+            l.cell = ward.map.cell_at(x, y).unwrap_or((0, 0));
+            ward.locations.push(l);
+        }
+        if d.is_empty() { Ok(ward) } else { Err(d) }
+    }
+}
+
+fn number(v: &Value) -> Option<f64> {
+    match v.kind {
+        Kind::Int(i) => Some(i as f64),
+        Kind::Float(x) if x.is_finite() => Some(x),
+        _ => None,
+    }
+}
+
+fn unknown_keys(
+    file: &Arc<SourceFile>,
+    entries: &[(crate::mission::value::Key, Value)],
+    known: &[&str],
+    what: &str,
+    d: &mut Vec<Diagnostic>,
+) {
+    for (k, _) in entries {
+        if !known.contains(&k.name.as_str()) {
+            let mut diag = Diagnostic::at(
+                "ward::key",
+                file,
+                k.span,
+                format!("unknown key `{}` in the {what}", k.name),
+                "unknown key",
+            );
+            diag = match did_you_mean(&k.name, known.iter().copied()) {
+                Some(s) => diag.with_help(format!("did you mean `{s}`?")),
+                None => diag.with_help(format!("the {what} has: {}", known.join(", "))),
+            };
+            d.push(diag);
+        }
+    }
+}
+
+fn parse_location(
+    file: &Arc<SourceFile>,
+    name: String,
+    name_span: Span,
+    v: &Value,
+    d: &mut Vec<Diagnostic>,
+) -> Option<Location> {
+    let at = |span: Span, msg: String, label: &str| {
+        Diagnostic::at("ward::location", file, span, msg, label)
+    };
+    let ok_name = name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    if !ok_name {
+        d.push(
+            at(name_span, format!("`{name}` cannot be a location name"), "not a name")
+                .with_help("names start with a letter and hold letters, digits, `_` and `-` (they are typed in serial requests)"),
+        );
+    }
+    let Some(entries) = v.as_map() else {
+        d.push(
+            at(
+                v.span,
+                format!("location `{name}` is a mapping, found {}", v.describe()),
+                "expected `{ pose: [x, y, theta], kind: ... }`",
+            )
+            .with_help("e.g. `or_3: { pose: [18.0, 6.5, 0.0], kind: destination }`"),
+        );
+        return None;
+    };
+    unknown_keys(
+        file,
+        entries,
+        LOCATION_KEYS,
+        &format!("location `{name}`"),
+        d,
+    );
+    let before = d.len();
+    let mut pose = [0.0; 3];
+    match v.get("pose") {
+        Some(p) => match &p.kind {
+            Kind::Seq(items) if items.len() == 3 && items.iter().all(|i| number(i).is_some()) => {
+                for (o, i) in pose.iter_mut().zip(items) {
+                    *o = number(i).unwrap_or(0.0);
+                }
+                let theta = pose[2];
+                if theta.abs() > 2.0 * PI + 1e-9 {
+                    let mut diag = at(
+                        items[2].span,
+                        format!("location `{name}`: the angle {theta} is not in radians (−2π…2π)"),
+                        "angle out of range",
+                    );
+                    diag = if theta.abs() <= 360.0 {
+                        diag.with_help(format!(
+                            "angles are radians: {theta}° is {:.4}",
+                            theta.to_radians()
+                        ))
+                    } else {
+                        diag.with_help("give theta in radians, between −π and π")
+                    };
+                    d.push(diag);
+                }
+            }
+            _ => d.push(
+                at(
+                    p.span,
+                    format!("location `{name}`: `pose` must be [x, y, theta], found {p}"),
+                    "not [x, y, theta]",
+                )
+                .with_help("x and y in map metres, theta in radians"),
+            ),
+        },
+        None => d.push(
+            at(
+                name_span,
+                format!("location `{name}` has no `pose`"),
+                "no pose",
+            )
+            .with_help("add `pose: [x, y, theta]`"),
+        ),
+    }
+    let kind = match v.get("kind") {
+        Some(k) => match k
+            .as_str()
+            .and_then(|s| LocationKind::ALL.iter().find(|(n, _)| *n == s))
+        {
+            Some((_, kind)) => *kind,
+            None => {
+                let names = LocationKind::ALL.map(|(n, _)| n);
+                let mut diag = at(
+                    k.span,
+                    format!("location `{name}`: unknown kind {k}"),
+                    "not a kind",
+                );
+                diag = match k.as_str().and_then(|s| did_you_mean(s, names)) {
+                    Some(s) => diag.with_help(format!("did you mean `{s}`?")),
+                    None => diag.with_help(format!("kinds: {}", names.join(", "))),
+                };
+                d.push(diag);
+                LocationKind::Waypoint
+            }
+        },
+        None => LocationKind::Waypoint,
+    };
+    let mut bins = Vec::new();
+    if let Some(b) = v.get("bins") {
+        match &b.kind {
+            Kind::Seq(items) if items.iter().all(|i| i.as_str().is_some()) => {
+                bins = items
+                    .iter()
+                    .filter_map(|i| i.as_str().map(str::to_string))
+                    .collect();
+            }
+            _ => d.push(at(
+                b.span,
+                format!("location `{name}`: `bins` is a list of instrument kinds, found {b}"),
+                "not a list of names",
+            )),
+        }
+    }
+    (d.len() == before).then_some(Location {
+        name,
+        pose,
+        kind,
+        bins,
+        span: name_span,
+        cell: (0, 0),
+        problem: None,
+    })
+}

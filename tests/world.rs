@@ -1,0 +1,238 @@
+//! Maps and the ward against real data: nav2's map_server conformance map, every ROS map in the
+//! shared data, the demo ward, and broken location libraries as data (`tests/ward_cases/`).
+
+use std::path::{Path, PathBuf};
+
+use errand::world::{self, Ward, ros};
+
+fn shared() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    if p.is_dir() {
+        Some(p)
+    } else {
+        eprintln!("skipped: ../shared/data is not there");
+        None
+    }
+}
+
+fn expected_grid(shared: &Path) -> Vec<i8> {
+    let text = std::fs::read_to_string(
+        shared.join("ros_maps/nav2_map_server_test/testmap.expected_occupancy_grid.txt"),
+    )
+    .unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .flat_map(|l| {
+            l.split_whitespace()
+                .map(|v| v.parse::<i8>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+#[test]
+fn nav2_test_map_reads_as_map_server_reads_it_in_every_format() {
+    let Some(shared) = shared() else { return };
+    let dir = shared.join("ros_maps/nav2_map_server_test");
+    let expected = expected_grid(&shared);
+    assert_eq!(expected.len(), 100);
+    let grid = world::load_map(&dir.join("testmap.yaml")).unwrap();
+    assert_eq!((grid.width, grid.height), (10, 10));
+    assert_eq!(grid.resolution, 0.1);
+    assert_eq!(grid.origin, [2.0, 3.0, 1.0]);
+    assert_eq!(grid.ros_data(), expected, "testmap.png");
+    // The same parameters with the PGM and BMP images.
+    let (_, params, _) = ros::load_params(&dir.join("testmap.yaml")).unwrap();
+    for image in ["testmap.pgm", "testmap.bmp"] {
+        let p = ros::MapParams {
+            image: dir.join(image),
+            ..params.clone()
+        };
+        let g = ros::load_image(&p).unwrap();
+        assert_eq!(g.ros_data(), expected, "{image}");
+    }
+}
+
+#[test]
+fn an_invalid_image_is_rejected_with_a_diagnostic_at_the_image_line() {
+    let Some(shared) = shared() else { return };
+    let path = shared.join("ros_maps/nav2_map_server_test/invalid_image.yaml");
+    let err = world::load_map(&path).unwrap_err();
+    assert_eq!(err.len(), 1);
+    assert_eq!(err[0].line_col(), Some((1, 8)));
+    assert!(err[0].message.contains("invalid.png"), "{}", err[0].message);
+}
+
+#[test]
+fn map_server_modes_and_negate() {
+    let dir = std::env::temp_dir().join(format!("errand-modes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // Shades 0, 64, 128, 191, 255 in one row, with an alpha channel on the last pixel.
+    let mut img = image::RgbaImage::new(5, 1);
+    for (i, v) in [0u8, 64, 128, 191, 255].iter().enumerate() {
+        img.put_pixel(i as u32, 0, image::Rgba([*v, *v, *v, 255]));
+    }
+    img.put_pixel(4, 0, image::Rgba([255, 255, 255, 0]));
+    img.save(dir.join("m.png")).unwrap();
+    let params = |mode: ros::MapMode, negate: bool| ros::MapParams {
+        image: dir.join("m.png"),
+        resolution: 1.0,
+        origin: [0.0; 3],
+        negate,
+        occupied_thresh: 0.65,
+        free_thresh: 0.196,
+        mode,
+    };
+    let trinary = ros::load_image(&params(ros::MapMode::Trinary, false)).unwrap();
+    // Trinary averages alpha in with R, G, B (nav2 keeps this for old maps): shades 0.25, 0.44,
+    // 0.63, 0.81 and (transparent white) 0.75; occ = 1 − shade.
+    assert_eq!(trinary.ros_data(), vec![100, -1, -1, 0, -1]);
+    let negated = ros::load_image(&params(ros::MapMode::Trinary, true)).unwrap();
+    assert_eq!(negated.ros_data(), vec![-1, -1, -1, 100, 100]);
+    let scale = ros::load_image(&params(ros::MapMode::Scale, false)).unwrap();
+    // 128: occ = 0.498 → rint((0.498 - 0.196) / (0.65 - 0.196) * 100) = 67; 191: occ 0.251 → 12.
+    assert_eq!(scale.ros_data(), vec![100, 100, 67, 12, -1]);
+    let raw = ros::load_image(&params(ros::MapMode::Raw, false)).unwrap();
+    assert_eq!(raw.ros_data(), vec![0, 64, -1, -1, -1]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn every_ros_map_in_the_shared_data_loads() {
+    let Some(shared) = shared() else { return };
+    let mut n = 0;
+    for dir in std::fs::read_dir(shared.join("ros_maps")).unwrap() {
+        for f in std::fs::read_dir(dir.unwrap().path()).unwrap() {
+            let p = f.unwrap().path();
+            if p.extension().is_none_or(|e| e != "yaml") || p.ends_with("invalid_image.yaml") {
+                continue;
+            }
+            match world::load_map(&p) {
+                Ok(g) => {
+                    assert!(g.width > 0 && g.height > 0);
+                    n += 1;
+                }
+                // nav2's own empty_room.yaml names an image that is not in its directory: that is
+                // an error with its place, not a crash.
+                Err(e) => {
+                    assert!(
+                        p.ends_with("nav2_system_tests/empty_room.yaml"),
+                        "{}: {}",
+                        p.display(),
+                        e[0].message
+                    );
+                    assert!(
+                        e[0].message.contains("cannot open the map image"),
+                        "{}",
+                        e[0].message
+                    );
+                    assert_eq!(e[0].line_col(), Some((1, 8)));
+                }
+            }
+        }
+    }
+    assert!(n >= 10, "{n} maps");
+}
+
+#[test]
+fn the_demo_ward_loads_and_every_location_is_usable() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ward = Ward::load(&root.join("locations.yaml")).unwrap();
+    assert!(ward.problems.is_empty(), "{:?}", ward.problems);
+    for name in [
+        "dock",
+        "central_supply",
+        "or_1",
+        "or_2",
+        "or_3",
+        "sorting",
+        "staging",
+    ] {
+        let l = ward.location(name).unwrap_or_else(|| panic!("{name}"));
+        assert!(ward.reachable(l.cell), "{name}");
+    }
+}
+
+#[test]
+fn the_shipped_ward_map_is_what_its_drawing_makes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let drawing = std::fs::read_to_string(root.join("maps/ward.txt")).unwrap();
+    let grid = world::textmap::parse(&drawing, 0.5, 0.05).unwrap();
+    let dir = std::env::temp_dir().join(format!("errand-ward-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    world::textmap::write_ros(&grid, &dir.join("ward.yaml")).unwrap();
+    for f in ["ward.pgm", "ward.yaml"] {
+        assert_eq!(
+            std::fs::read(dir.join(f)).unwrap(),
+            std::fs::read(root.join("maps").join(f)).unwrap(),
+            "maps/{f} differs from `errand map from-text maps/ward.txt --out maps/ward.yaml`"
+        );
+    }
+    assert_eq!(world::load_map(&root.join("maps/ward.yaml")).unwrap(), grid);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Broken location libraries as data: `tests/ward_cases/NAME.yaml` with `NAME.expect` lines of
+/// `LINE:COL text` (the message contains `text`).
+#[test]
+fn every_broken_location_library_gives_its_diagnostics() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ward_cases");
+    let mut cases: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "expect"))
+        .collect();
+    cases.sort();
+    assert!(cases.len() >= 8);
+    let mut failures = Vec::new();
+    for expect in cases {
+        let lib = expect.with_extension("yaml");
+        let diags = match Ward::load(&lib) {
+            Ok(w) => w.problems,
+            Err(d) => d,
+        };
+        let got: Vec<(usize, usize, String)> = diags
+            .iter()
+            .filter(|d| {
+                d.file.as_ref().is_some_and(|f| {
+                    f.name()
+                        .ends_with(lib.file_name().unwrap().to_str().unwrap())
+                })
+            })
+            .map(|d| {
+                let (l, c) = d.line_col().unwrap_or((0, 0));
+                (l, c, d.message.clone())
+            })
+            .collect();
+        let text = std::fs::read_to_string(&expect).unwrap();
+        let want: Vec<(usize, usize, String)> = text
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+            .map(|l| {
+                let (place, msg) = l.split_once(' ').unwrap();
+                let (a, b) = place.split_once(':').unwrap();
+                (a.parse().unwrap(), b.parse().unwrap(), msg.to_string())
+            })
+            .collect();
+        let name = lib.file_name().unwrap().to_string_lossy().to_string();
+        if got.len() != want.len() {
+            failures.push(format!(
+                "{name}: expected {} problems, got {got:?}",
+                want.len()
+            ));
+            continue;
+        }
+        for w in &want {
+            if !got
+                .iter()
+                .any(|g| g.0 == w.0 && g.1 == w.1 && g.2.contains(&w.2))
+            {
+                failures.push(format!(
+                    "{name}: missing {}:{} {:?}; got {got:?}",
+                    w.0, w.1, w.2
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
