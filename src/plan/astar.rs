@@ -2,7 +2,26 @@
 //! The reference search: JPS is tested against it, and it stays for grids where jumping does not
 //! apply.
 
-use super::{Cell, Open, Passable, Planner, SQRT2, neighbour_steps, octile};
+use super::{Cell, Passable, Planner, SQRT2, octile};
+
+const DIRS: [(isize, isize); 8] = [
+    (1, 0),
+    (-1, 0),
+    (0, 1),
+    (0, -1),
+    (1, 1),
+    (1, -1),
+    (-1, 1),
+    (-1, -1),
+];
+
+/// Octile distance of a difference in cells.
+#[inline(always)]
+pub(super) fn octile_d(dx: isize, dy: isize) -> f64 {
+    let (a, b) = (dx.unsigned_abs() as f64, dy.unsigned_abs() as f64);
+    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+    hi - lo + lo * SQRT2
+}
 
 /// Runs A*; Ok(expanded) when the goal was reached (parents are set), Err(expanded) otherwise.
 pub(super) fn search(
@@ -12,57 +31,33 @@ pub(super) fn search(
     goal: Cell,
 ) -> Result<u64, u64> {
     let s = grid.stride() as isize;
-    let steps = neighbour_steps(s);
-    let cells = &grid.cells;
-    let generation = p.generation;
-    let si = grid.index(start);
+    let cells = &grid.cells[..];
+    let (gx, gy) = (goal.0 as isize + 1, goal.1 as isize + 1);
     let gi = grid.index(goal);
-    p.g[si] = 0.0;
-    p.stamp[si] = generation;
-    p.parent[si] = si as u32;
-    p.open.push(Open {
-        f: octile(start, goal),
-        g: 0.0,
-        i: si as u32,
-    });
+    p.push_start(grid.index(start), octile(start, goal));
     let mut expanded = 0u64;
-    while let Some(Open { g, i, .. }) = p.open.pop() {
-        let i = i as usize;
-        if p.closed[i] == generation || g > p.g[i] {
-            continue;
-        }
-        p.closed[i] = generation;
+    while let Some((i, g)) = p.pop() {
         expanded += 1;
         if i == gi {
             return Ok(expanded);
         }
-        for (d, diag) in steps {
-            let j = (i as isize + d) as usize;
-            if cells[j] == 0 || p.closed[j] == generation {
+        let (x, y) = ((i as isize) % s, (i as isize) / s);
+        for (dx, dy) in DIRS {
+            let j = (i as isize + dx + dy * s) as usize;
+            if cells[j] == 0 || p.closed(j) {
                 continue;
             }
-            let cost = match diag {
-                Some((a, b)) => {
-                    if cells[(i as isize + a) as usize] == 0
-                        || cells[(i as isize + b) as usize] == 0
-                    {
-                        continue;
-                    }
-                    SQRT2
+            let cost = if dx != 0 && dy != 0 {
+                if cells[(i as isize + dx) as usize] == 0
+                    || cells[(i as isize + dy * s) as usize] == 0
+                {
+                    continue;
                 }
-                None => 1.0,
+                SQRT2
+            } else {
+                1.0
             };
-            let ng = g + cost;
-            if p.stamp[j] != generation || ng < p.g[j] {
-                p.stamp[j] = generation;
-                p.g[j] = ng;
-                p.parent[j] = i as u32;
-                p.open.push(Open {
-                    f: ng + octile(grid.cell_of(j), goal),
-                    g: ng,
-                    i: j as u32,
-                });
-            }
+            p.relax(i, j, g + cost, octile_d(x + dx - gx, y + dy - gy));
         }
     }
     Err(expanded)

@@ -4,13 +4,18 @@
 //! stops at a cell beside which a side cell is free while the side cell behind it is blocked
 //! (that side cell can only be reached optimally through here), and a diagonal scan stops where
 //! either of its straight sub-scans finds a jump point. Successors are pruned by the direction
-//! the search arrived from (straight: ahead, the two diagonals ahead when their corners are free,
-//! and the two sides; diagonal: its two straight components and itself). Between consecutive jump
+//! the search arrived from (straight: ahead, and on a side whose cell behind is blocked, that side
+//! and the diagonal ahead on it; diagonal: its two straight components and itself). Between consecutive jump
 //! points a path is one straight or one diagonal run, so its cost is their octile distance.
 //!
-//! Scans run over the padded bitmap by index, so no bounds are checked: the border is blocked.
+//! Straight scans read 64 cells a word from bitsets of the grid's rows and columns (the idea of
+//! Harabor & Grastien's block-based JPS): a scan stops at the first cell that is blocked, is the
+//! goal, or has a forced neighbour, found with a few shifts and a count of trailing zeros.
 
-use super::{Cell, Open, Passable, Planner, octile};
+use super::astar::octile_d;
+use super::{Cell, Lines, Passable, Planner, octile};
+
+type Xy = (usize, usize);
 
 /// Runs JPS; Ok(expanded) when the goal was reached (parents are set), Err(expanded) otherwise.
 pub(super) fn search(
@@ -19,72 +24,62 @@ pub(super) fn search(
     start: Cell,
     goal: Cell,
 ) -> Result<u64, u64> {
-    let s = grid.stride() as isize;
-    let cells = &grid.cells[..];
-    let generation = p.generation;
-    let si = grid.index(start);
+    let s = grid.stride();
     let gi = grid.index(goal);
-    p.g[si] = 0.0;
-    p.stamp[si] = generation;
-    p.parent[si] = si as u32;
-    p.open.push(Open {
-        f: octile(start, goal),
-        g: 0.0,
-        i: si as u32,
-    });
+    let goal_xy = (goal.0 as usize + 1, goal.1 as usize + 1);
+    p.push_start(grid.index(start), octile(start, goal));
     let mut expanded = 0u64;
     let mut dirs: Vec<(isize, isize)> = Vec::with_capacity(8);
-    while let Some(Open { g, i, .. }) = p.open.pop() {
-        let i = i as usize;
-        if p.closed[i] == generation || g > p.g[i] {
-            continue;
-        }
-        p.closed[i] = generation;
+    while let Some((i, g)) = p.pop() {
         expanded += 1;
         if i == gi {
             return Ok(expanded);
         }
+        let here = (i % s, i / s);
+        let parent = p.state[i].parent as usize;
         dirs.clear();
-        successors(cells, s, i, p.parent[i] as usize, &mut dirs);
-        let here = grid.cell_of(i);
+        successors(grid, here, (parent % s, parent / s), parent == i, &mut dirs);
         for &(dx, dy) in &dirs {
             if dx != 0
                 && dy != 0
-                && (!free(cells, i as isize + dx) || !free(cells, i as isize + dy * s))
+                && (!free(grid, step(here, dx, 0)) || !free(grid, step(here, 0, dy)))
             {
                 continue;
             }
-            let Some(j) = jump(cells, s, i as isize + dx + dy * s, dx, dy, gi as isize) else {
+            let Some(there) = jump(grid, step(here, dx, dy), dx, dy, goal_xy) else {
                 continue;
             };
-            if p.closed[j] == generation {
+            let j = there.1 * s + there.0;
+            if p.closed(j) {
                 continue;
             }
-            let there = grid.cell_of(j);
-            let ng = g + octile(here, there);
-            if p.stamp[j] != generation || ng < p.g[j] {
-                p.stamp[j] = generation;
-                p.g[j] = ng;
-                p.parent[j] = i as u32;
-                p.open.push(Open {
-                    f: ng + octile(there, goal),
-                    g: ng,
-                    i: j as u32,
-                });
-            }
+            let ng = g + octile_d(
+                there.0 as isize - here.0 as isize,
+                there.1 as isize - here.1 as isize,
+            );
+            let h = octile_d(
+                there.0 as isize - goal_xy.0 as isize,
+                there.1 as isize - goal_xy.1 as isize,
+            );
+            p.relax(i, j, ng, h);
         }
     }
     Err(expanded)
 }
 
 #[inline(always)]
-fn free(cells: &[u8], i: isize) -> bool {
-    cells[i as usize] != 0
+fn step(c: Xy, dx: isize, dy: isize) -> Xy {
+    ((c.0 as isize + dx) as usize, (c.1 as isize + dy) as usize)
 }
 
-/// The directions to search from `i`, pruned by the direction it was reached from.
-fn successors(cells: &[u8], s: isize, i: usize, parent: usize, out: &mut Vec<(isize, isize)>) {
-    if parent == i {
+#[inline(always)]
+fn free(g: &Passable, c: Xy) -> bool {
+    g.cells[c.1 * g.stride() + c.0] != 0
+}
+
+/// The directions to search from `here`, pruned by the direction it was reached from.
+fn successors(g: &Passable, here: Xy, parent: Xy, is_start: bool, out: &mut Vec<(isize, isize)>) {
+    if is_start {
         out.extend_from_slice(&[
             (1, 0),
             (-1, 0),
@@ -97,13 +92,11 @@ fn successors(cells: &[u8], s: isize, i: usize, parent: usize, out: &mut Vec<(is
         ]);
         return;
     }
-    let (i, parent) = (i as isize, parent as isize);
-    let (px, py) = (parent % s, parent / s);
-    let (x, y) = (i % s, i / s);
-    let (dx, dy) = ((x - px).signum(), (y - py).signum());
-    let f = |di: isize| free(cells, i + di);
+    let dx = (here.0 as isize - parent.0 as isize).signum();
+    let dy = (here.1 as isize - parent.1 as isize).signum();
+    let f = |ox: isize, oy: isize| free(g, step(here, ox, oy));
     if dx != 0 && dy != 0 {
-        let (v, h) = (f(dy * s), f(dx));
+        let (v, h) = (f(0, dy), f(dx, 0));
         if v {
             out.push((0, dy));
         }
@@ -114,103 +107,123 @@ fn successors(cells: &[u8], s: isize, i: usize, parent: usize, out: &mut Vec<(is
             out.push((dx, dy));
         }
     } else if dx != 0 {
-        let (ahead, down, up) = (f(dx), f(s), f(-s));
+        // Ahead is natural. A side cell is forced when it is free and the side cell behind is
+        // blocked (the diagonal from the parent that would reach it cuts that corner); then the
+        // diagonal ahead on that side is forced too.
+        let ahead = f(dx, 0);
         if ahead {
             out.push((dx, 0));
-            if down {
-                out.push((dx, 1));
-            }
-            if up {
-                out.push((dx, -1));
-            }
         }
-        if down {
-            out.push((0, 1));
-        }
-        if up {
-            out.push((0, -1));
+        for side in [1, -1] {
+            if f(0, side) && !f(-dx, side) {
+                out.push((0, side));
+                if ahead {
+                    out.push((dx, side));
+                }
+            }
         }
     } else {
-        let (ahead, right, left) = (f(dy * s), f(1), f(-1));
+        let ahead = f(0, dy);
         if ahead {
             out.push((0, dy));
-            if right {
-                out.push((1, dy));
-            }
-            if left {
-                out.push((-1, dy));
-            }
         }
-        if right {
-            out.push((1, 0));
-        }
-        if left {
-            out.push((-1, 0));
+        for side in [1, -1] {
+            if f(side, 0) && !f(side, -dy) {
+                out.push((side, 0));
+                if ahead {
+                    out.push((side, dy));
+                }
+            }
         }
     }
 }
 
-/// Scans from `i` in direction (dx, dy) for the next jump point.
-fn jump(cells: &[u8], s: isize, mut i: isize, dx: isize, dy: isize, goal: isize) -> Option<usize> {
+/// Scans from `c` in direction (dx, dy) for the next jump point.
+fn jump(g: &Passable, mut c: Xy, dx: isize, dy: isize, goal: Xy) -> Option<Xy> {
     if dx != 0 && dy != 0 {
         loop {
-            if !free(cells, i) {
+            if !free(g, c) {
                 return None;
             }
-            if i == goal
-                || straight(cells, s, i + dx, dx, 0, goal)
-                || straight(cells, s, i + dy * s, 0, dy, goal)
+            if c == goal
+                || along_row(g, c.1, step(c, dx, 0).0, dx, goal).is_some()
+                || along_col(g, c.0, step(c, 0, dy).1, dy, goal).is_some()
             {
-                return Some(i as usize);
+                return Some(c);
             }
-            if !free(cells, i + dx) || !free(cells, i + dy * s) {
+            if !free(g, step(c, dx, 0)) || !free(g, step(c, 0, dy)) {
                 return None;
             }
-            i += dx + dy * s;
+            c = step(c, dx, dy);
         }
     }
-    straight(cells, s, i, dx, dy, goal).then_some(())?;
-    Some(straight_at(cells, s, i, dx, dy, goal))
-}
-
-/// Whether a straight scan from `i` finds a jump point (or the goal).
-#[inline]
-fn straight(cells: &[u8], s: isize, i: isize, dx: isize, dy: isize, goal: isize) -> bool {
-    scan(cells, s, i, dx, dy, goal).is_some()
-}
-
-/// The jump point a straight scan from `i` finds (it is known to find one).
-fn straight_at(cells: &[u8], s: isize, i: isize, dx: isize, dy: isize, goal: isize) -> usize {
-    scan(cells, s, i, dx, dy, goal).expect("checked by straight()") as usize
-}
-
-fn scan(cells: &[u8], s: isize, mut i: isize, dx: isize, dy: isize, goal: isize) -> Option<isize> {
     if dx != 0 {
-        loop {
-            if !free(cells, i) {
-                return None;
-            }
-            if i == goal
-                || (free(cells, i + s) && !free(cells, i - dx + s))
-                || (free(cells, i - s) && !free(cells, i - dx - s))
-            {
-                return Some(i);
-            }
-            i += dx;
-        }
+        along_row(g, c.1, c.0, dx, goal).map(|x| (x, c.1))
     } else {
-        let step = dy * s;
-        loop {
-            if !free(cells, i) {
-                return None;
-            }
-            if i == goal
-                || (free(cells, i + 1) && !free(cells, i + 1 - step))
-                || (free(cells, i - 1) && !free(cells, i - 1 - step))
-            {
-                return Some(i);
-            }
-            i += step;
+        along_col(g, c.0, c.1, dy, goal).map(|y| (c.0, y))
+    }
+}
+
+fn along_row(g: &Passable, y: usize, x: usize, dx: isize, goal: Xy) -> Option<usize> {
+    scan(&g.rows, y, x, dx > 0, (goal.1 == y).then_some(goal.0))
+}
+
+fn along_col(g: &Passable, x: usize, y: usize, dy: isize, goal: Xy) -> Option<usize> {
+    scan(&g.cols, x, y, dy > 0, (goal.0 == x).then_some(goal.1))
+}
+
+/// Scans line `line` from position `start` (included) forward or backward. Stops at the first
+/// position that is blocked (None), is `goal`, or has a forced neighbour: a cell of a neighbouring
+/// line that is free here but blocked one step back.
+fn scan(
+    lines: &Lines,
+    line: usize,
+    start: usize,
+    forward: bool,
+    goal: Option<usize>,
+) -> Option<usize> {
+    let mut w = start / 64;
+    let mut mask = if forward {
+        !0u64 << (start % 64)
+    } else {
+        !0u64 >> (63 - start % 64)
+    };
+    loop {
+        let c = lines.word(line, w);
+        let a = lines.word(line - 1, w);
+        let b = lines.word(line + 1, w);
+        let (a_back, b_back) = if forward {
+            (
+                (a << 1) | (lines.word_or_zero(line - 1, w as isize - 1) >> 63),
+                (b << 1) | (lines.word_or_zero(line + 1, w as isize - 1) >> 63),
+            )
+        } else {
+            (
+                (a >> 1) | (lines.word_or_zero(line - 1, w as isize + 1) << 63),
+                (b >> 1) | (lines.word_or_zero(line + 1, w as isize + 1) << 63),
+            )
+        };
+        let mut stop = !c | (a & !a_back) | (b & !b_back);
+        if let Some(gp) = goal
+            && gp / 64 == w
+        {
+            stop |= 1 << (gp % 64);
+        }
+        stop &= mask;
+        if stop != 0 {
+            let bit = if forward {
+                stop.trailing_zeros()
+            } else {
+                63 - stop.leading_zeros()
+            } as usize;
+            return ((c >> bit) & 1 == 1).then_some(w * 64 + bit);
+        }
+        mask = !0;
+        if forward {
+            w += 1;
+        } else {
+            // The border is blocked: a backward scan stops at position 0 at the latest.
+            w -= 1;
         }
     }
 }

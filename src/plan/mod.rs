@@ -36,6 +36,47 @@ pub struct Passable {
     height: u32,
     /// (width + 2) × (height + 2), 1 = free.
     cells: Vec<u8>,
+    /// The same as bits, row by row, for word-at-a-time scans along rows.
+    rows: Lines,
+    /// The same as bits, column by column, for scans along columns.
+    cols: Lines,
+}
+
+/// A bitmap stored line by line (rows, or columns), 64 cells a word; bit set = free.
+#[derive(Clone, PartialEq, Eq, Default)]
+pub(crate) struct Lines {
+    words: usize,
+    bits: Vec<u64>,
+}
+
+impl Lines {
+    fn new(lines: usize, len: usize, free: impl Fn(usize, usize) -> bool) -> Self {
+        // One spare word per line, so scans can read the next word without a check.
+        let words = len.div_ceil(64) + 1;
+        let mut bits = vec![0u64; lines * words];
+        for l in 0..lines {
+            for p in 0..len {
+                if free(l, p) {
+                    bits[l * words + p / 64] |= 1 << (p % 64);
+                }
+            }
+        }
+        Lines { words, bits }
+    }
+
+    #[inline(always)]
+    pub(crate) fn word(&self, line: usize, w: usize) -> u64 {
+        self.bits[line * self.words + w]
+    }
+
+    #[inline(always)]
+    pub(crate) fn word_or_zero(&self, line: usize, w: isize) -> u64 {
+        if w < 0 || w as usize >= self.words {
+            0
+        } else {
+            self.bits[line * self.words + w as usize]
+        }
+    }
 }
 
 impl fmt::Debug for Passable {
@@ -60,10 +101,19 @@ impl Passable {
                 cells[(r as usize + 1) * pw + c as usize + 1] = u8::from(free(c, r));
             }
         }
+        Passable::with_cells(width, height, cells)
+    }
+
+    fn with_cells(width: u32, height: u32, cells: Vec<u8>) -> Self {
+        let (pw, ph) = (width as usize + 2, height as usize + 2);
+        let rows = Lines::new(ph, pw, |l, p| cells[l * pw + p] != 0);
+        let cols = Lines::new(pw, ph, |l, p| cells[p * pw + l] != 0);
         Passable {
             width,
             height,
             cells,
+            rows,
+            cols,
         }
     }
 
@@ -115,7 +165,7 @@ impl Passable {
             .flat_map(|dy| (-r..=r).map(move |dx| (dx, dy)))
             .filter(|&(dx, dy)| ((dx * dx + dy * dy) as f64) <= r2)
             .collect();
-        let mut out = self.clone();
+        let mut out = self.cells.clone();
         let (w, h) = (self.width as i64, self.height as i64);
         // Only blocked cells that touch a free one (and the border) can block anything new.
         for row in -1..=h {
@@ -136,13 +186,12 @@ impl Passable {
                 for &(dx, dy) in &offsets {
                     let (c, r) = (col + dx, row + dy);
                     if (0..w).contains(&c) && (0..h).contains(&r) {
-                        let i = out.index((c as u32, r as u32));
-                        out.cells[i] = 0;
+                        out[self.index((c as u32, r as u32))] = 0;
                     }
                 }
             }
         }
-        out
+        Passable::with_cells(self.width, self.height, out)
     }
 
     /// Every cell reachable from `from` (8-connected, no corner cutting), as a bitmap in the same
@@ -269,33 +318,49 @@ impl fmt::Display for NoPath {
     }
 }
 
+/// What a search knows of one cell; one array of these keeps a cell's state in one cache line.
+#[derive(Debug, Clone, Copy, Default)]
+struct CellState {
+    g: f64,
+    parent: u32,
+    /// `2 × search` when reached in this search, `2 × search + 1` when also closed; older values
+    /// mean "not yet seen", so nothing is cleared between searches.
+    mark: u32,
+}
+
 /// Search state kept between queries.
 #[derive(Debug, Default)]
 pub struct Planner {
-    g: Vec<f64>,
-    parent: Vec<u32>,
-    /// `stamp[i] == generation`: cell i was reached in this search; `closed_gen`: and closed.
-    stamp: Vec<u32>,
-    closed: Vec<u32>,
+    state: Vec<CellState>,
     generation: u32,
     open: BinaryHeap<Open>,
 }
 
-/// An open-list entry: lowest f first, then highest g (deeper first breaks ties toward the goal).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// An open-list entry: lowest f first, then lowest h (the deeper of equal-f cells, toward the
+/// goal). Keys are the bits of non-negative floats, which order as the floats do, so the heap
+/// compares integers; 16 bytes an entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Open {
-    f: f64,
-    g: f64,
+    f: u64,
+    h: u32,
     i: u32,
 }
 
-impl Eq for Open {}
+impl Open {
+    #[inline(always)]
+    fn new(f: f64, h: f64, i: usize) -> Self {
+        Open {
+            f: f.to_bits(),
+            h: (h as f32).to_bits(),
+            i: i as u32,
+        }
+    }
+}
 
 impl Ord for Open {
+    #[inline(always)]
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        o.f.total_cmp(&self.f)
-            .then(self.g.total_cmp(&o.g))
-            .then(o.i.cmp(&self.i))
+        (o.f, o.h, o.i).cmp(&(self.f, self.h, self.i))
     }
 }
 
@@ -311,24 +376,66 @@ impl Planner {
         Self::default()
     }
 
-    /// Bytes of search state per grid cell, for the memory figure.
-    pub const STATE_BYTES_PER_CELL: usize = 8 + 4 + 4 + 4;
-
     fn begin(&mut self, grid: &Passable) {
         let n = grid.cells.len();
-        if self.g.len() < n {
-            self.g.resize(n, 0.0);
-            self.parent.resize(n, u32::MAX);
-            self.stamp.resize(n, 0);
-            self.closed.resize(n, 0);
+        if self.state.len() < n {
+            self.state.resize(n, CellState::default());
         }
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.iter_mut().for_each(|s| *s = 0);
-            self.closed.iter_mut().for_each(|s| *s = 0);
+        self.generation += 1;
+        if self.generation >= u32::MAX / 2 {
+            self.state.iter_mut().for_each(|s| s.mark = 0);
             self.generation = 1;
         }
         self.open.clear();
+    }
+
+    /// The next cell to expand, with its cost so far; `None` when the open list is empty.
+    /// Entries of cells closed since they were queued are dropped here: with a consistent
+    /// heuristic a cell's first expansion is at its best cost.
+    #[inline(always)]
+    fn pop(&mut self) -> Option<(usize, f64)> {
+        while let Some(Open { i, .. }) = self.open.pop() {
+            let i = i as usize;
+            if !self.closed(i) {
+                self.close(i);
+                return Some((i, self.state[i].g));
+            }
+        }
+        None
+    }
+
+    #[inline(always)]
+    fn closed(&self, i: usize) -> bool {
+        self.state[i].mark == 2 * self.generation + 1
+    }
+
+    #[inline(always)]
+    fn close(&mut self, i: usize) {
+        self.state[i].mark = 2 * self.generation + 1;
+    }
+
+    /// Records a better way to `j` (from `i`, at cost `g`) and queues it with its estimate.
+    #[inline(always)]
+    fn relax(&mut self, i: usize, j: usize, g: f64, h: f64) {
+        debug_assert!(g >= 0.0 && h >= 0.0);
+        let st = &mut self.state[j];
+        if st.mark < 2 * self.generation || g < st.g {
+            *st = CellState {
+                g,
+                parent: i as u32,
+                mark: 2 * self.generation,
+            };
+            self.open.push(Open::new(g + h, h, j));
+        }
+    }
+
+    fn push_start(&mut self, i: usize, h: f64) {
+        self.state[i] = CellState {
+            g: 0.0,
+            parent: i as u32,
+            mark: 2 * self.generation,
+        };
+        self.open.push(Open::new(h, h, i));
     }
 
     /// The shortest path from `start` to `goal`.
@@ -372,7 +479,7 @@ impl Planner {
         let mut i = grid.index(goal);
         let s = grid.index(start);
         while i != s {
-            i = self.parent[i] as usize;
+            i = self.state[i].parent as usize;
             points.push(grid.cell_of(i));
         }
         points.reverse();
@@ -458,7 +565,9 @@ mod tests {
         let mut rng = Rng(0xfeed_beef);
         let mut p = Planner::new();
         for round in 0..300 {
-            let (w, h) = (3 + (rng.next() % 40) as u32, 3 + (rng.next() % 40) as u32);
+            // Some grids wider and taller than a 64-cell word, to cross word boundaries.
+            let max = if round % 3 == 0 { 200 } else { 40 };
+            let (w, h) = (3 + (rng.next() % max) as u32, 3 + (rng.next() % max) as u32);
             let density = rng.next() % 45;
             let g = Passable::from_fn(w, h, |_, _| rng.next() % 100 >= density);
             for _ in 0..10 {
