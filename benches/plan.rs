@@ -229,6 +229,15 @@ fn main() {
             astar_expanded as f64 / astar_s,
             bytes_per_cell
         );
+        let n = scenarios.len() as f64;
+        let mean_len = scenarios.iter().map(|s| s.optimal).sum::<f64>() / n;
+        println!(
+            "    per query: jps {:.1} µs, a* {:.1} µs, pathfinding {:.1} µs; mean optimal length {:.1} cells",
+            jps_s * 1e6 / n,
+            astar_s * 1e6 / n,
+            pf_s * 1e6 / n,
+            mean_len
+        );
         if verbose {
             println!("    jps expanded {jps_expanded}, a* expanded {astar_expanded}");
         }
