@@ -266,7 +266,8 @@ fn the_reference_lists_every_node_and_action() {
 }
 
 fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_str(stdout(o).trim()).unwrap_or_else(|e| panic!("{e}: {}{}", stdout(o), stderr(o)))
+    serde_json::from_str(stdout(o).trim())
+        .unwrap_or_else(|e| panic!("{e}: {}{}", stdout(o), stderr(o)))
 }
 
 #[test]
@@ -280,14 +281,23 @@ fn plan_between_two_locations_of_the_ward() {
     let first = path[0].as_array().unwrap();
     let last = path.last().unwrap().as_array().unwrap();
     // The dock is at (1.75, 2.75) and or_3 at (15.25, 9.75): the path ends in their cells.
-    assert!((first[0].as_f64().unwrap() - 1.75).abs() < 0.05 && (first[1].as_f64().unwrap() - 2.75).abs() < 0.05);
-    assert!((last[0].as_f64().unwrap() - 15.25).abs() < 0.05 && (last[1].as_f64().unwrap() - 9.75).abs() < 0.05);
+    assert!(
+        (first[0].as_f64().unwrap() - 1.75).abs() < 0.05
+            && (first[1].as_f64().unwrap() - 2.75).abs() < 0.05
+    );
+    assert!(
+        (last[0].as_f64().unwrap() - 15.25).abs() < 0.05
+            && (last[1].as_f64().unwrap() - 9.75).abs() < 0.05
+    );
     let straight = ((15.25f64 - 1.75).powi(2) + (9.75f64 - 2.75).powi(2)).sqrt();
     assert!(length > straight && length < 2.0 * straight, "{length}");
     assert!(doc["expanded"].as_u64().unwrap() > 0);
     assert!((doc["length_cells"].as_f64().unwrap() * 0.05 - length).abs() < 1e-9);
     let text = stdout(&errand(&["plan", "--from", "dock", "--to", "or_3"]));
-    assert!(text.starts_with("path: ") && text.contains(" m (") && text.contains("expanded"), "{text}");
+    assert!(
+        text.starts_with("path: ") && text.contains(" m (") && text.contains("expanded"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -298,11 +308,16 @@ fn plan_in_cells_on_a_moving_ai_map() {
         return;
     }
     // Scenario 3 of Berlin_0_256.map.scen: (38, 240) → (40, 241), optimal 2.41421356.
-    let o = errand(&["plan", "--map", map, "--cells", "--from", "38,240", "--to", "40,241", "--json"]);
+    let o = errand(&[
+        "plan", "--map", map, "--cells", "--from", "38,240", "--to", "40,241", "--json",
+    ]);
     let doc = json(&o);
     assert!((doc["length_cells"].as_f64().unwrap() - 2.41421356).abs() < 1e-6);
     assert_eq!(doc["path"][0], serde_json::json!([38, 240]));
-    assert_eq!(doc["path"].as_array().unwrap().last().unwrap(), &serde_json::json!([40, 241]));
+    assert_eq!(
+        doc["path"].as_array().unwrap().last().unwrap(),
+        &serde_json::json!([40, 241])
+    );
 }
 
 #[test]
@@ -314,17 +329,38 @@ fn no_path_is_an_answer_with_its_reason() {
     assert_eq!(doc["found"], false);
     assert!(doc["reason"].as_str().unwrap().contains("start is blocked"));
     let o = errand(&["plan", "--from", "dock", "--to", "0.1,0.1", "--json"]);
-    assert!(json(&o)["reason"].as_str().unwrap().contains("goal is blocked"));
+    assert!(
+        json(&o)["reason"]
+            .as_str()
+            .unwrap()
+            .contains("goal is blocked")
+    );
     let o = errand(&[
-        "plan", "--map", "tests/ward_cases/closed_map.yaml", "--radius", "0.2", "--from", "1.0,1.25", "--to", "3.0,1.25", "--json",
+        "plan",
+        "--map",
+        "tests/ward_cases/closed_map.yaml",
+        "--radius",
+        "0.2",
+        "--from",
+        "1.0,1.25",
+        "--to",
+        "3.0,1.25",
+        "--json",
     ]);
     assert_eq!(o.status.code(), Some(1));
     let doc = json(&o);
-    assert!(doc["reason"].as_str().unwrap().contains("disconnected"), "{doc}");
+    assert!(
+        doc["reason"].as_str().unwrap().contains("disconnected"),
+        "{doc}"
+    );
     assert!(doc["expanded"].as_u64().unwrap() > 0);
     let o = errand(&["plan", "--from", "dock", "--to", "or_3", "--radius", "3"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stdout(&o).contains("no path: the start is blocked"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("no path: the start is blocked"),
+        "{}",
+        stdout(&o)
+    );
 }
 
 #[test]
@@ -334,8 +370,20 @@ fn plan_points_off_the_map_and_unknown_names_are_diagnostics() {
     assert!(stderr(&o).contains("is off the map"), "{}", stderr(&o));
     let o = errand(&["plan", "--from", "dock", "--to", "or3"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("did you mean `or_3`?"), "{}", stderr(&o));
-    let o = errand(&["plan", "--map", "missions/nope.yaml", "--from", "1,1", "--to", "2,2"]);
+    assert!(
+        stderr(&o).contains("did you mean `or_3`?"),
+        "{}",
+        stderr(&o)
+    );
+    let o = errand(&[
+        "plan",
+        "--map",
+        "missions/nope.yaml",
+        "--from",
+        "1,1",
+        "--to",
+        "2,2",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("cannot read the map"), "{}", stderr(&o));
 }
@@ -343,7 +391,15 @@ fn plan_points_off_the_map_and_unknown_names_are_diagnostics() {
 #[test]
 fn plan_draws_the_map_and_the_path() {
     let png = std::env::temp_dir().join(format!("errand-plan-{}.png", std::process::id()));
-    let o = errand(&["plan", "--from", "dock", "--to", "or_3", "--png", png.to_str().unwrap()]);
+    let o = errand(&[
+        "plan",
+        "--from",
+        "dock",
+        "--to",
+        "or_3",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let img = image::open(&png).unwrap().to_rgb8();
     // The 480×240 ward drawn at 2 px per cell.
@@ -359,10 +415,22 @@ fn check_points_at_the_mission_line_naming_an_unusable_location() {
     std::fs::create_dir_all(&dir).unwrap();
     let m = dir.join("to_or1.yaml");
     std::fs::write(&m, "mission: to_or1\ntree:\n  navigate: { to: or_1 }\n").unwrap();
-    let o = errand(&["check", "--brief", "--locations", "tests/ward_cases/pose_in_wall.yaml", m.to_str().unwrap()]);
+    let o = errand(&[
+        "check",
+        "--brief",
+        "--locations",
+        "tests/ward_cases/pose_in_wall.yaml",
+        m.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
-    assert!(err.contains("to_or1.yaml:3:19: location `or_1` cannot be used"), "{err}");
-    assert!(err.contains("pose_in_wall.yaml:5:17: location `or_1`"), "{err}");
+    assert!(
+        err.contains("to_or1.yaml:3:19: location `or_1` cannot be used"),
+        "{err}"
+    );
+    assert!(
+        err.contains("pose_in_wall.yaml:5:17: location `or_1`"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

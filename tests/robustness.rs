@@ -100,3 +100,85 @@ fn mutated_missions_never_panic() {
         }
     }
 }
+
+fn mutate(rng: &mut Rng, bytes: &[u8]) -> Vec<u8> {
+    const NOISE: &[u8] = b" \t\n:-[]{}#.,0123456789e\xff@";
+    let mut b = bytes.to_vec();
+    for _ in 0..1 + rng.below(4) {
+        if b.is_empty() {
+            break;
+        }
+        let i = rng.below(b.len());
+        match rng.below(4) {
+            0 => b[i] = NOISE[rng.below(NOISE.len())],
+            1 => {
+                b.remove(i);
+            }
+            2 => b.insert(i, NOISE[rng.below(NOISE.len())]),
+            _ => b.truncate(i),
+        }
+    }
+    b
+}
+
+#[test]
+fn mutated_wards_maps_and_images_never_panic() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("errand-fuzz-ward-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map_yaml = root.join("maps/ward.yaml");
+    let locations = std::fs::read_to_string(root.join("locations.yaml"))
+        .unwrap()
+        .replace("maps/ward.yaml", map_yaml.to_str().unwrap());
+    let map_text = std::fs::read_to_string(&map_yaml)
+        .unwrap()
+        .replace("ward.pgm", dir.join("ward.pgm").to_str().unwrap());
+    let pgm = std::fs::read(root.join("maps/ward.pgm")).unwrap();
+    let mut rng = Rng(0x0dd_ba11);
+    for round in 0..150 {
+        let lib = dir.join("locations.yaml");
+        std::fs::write(&lib, mutate(&mut rng, locations.as_bytes())).unwrap();
+        let m = dir.join("map.yaml");
+        std::fs::write(&m, mutate(&mut rng, map_text.as_bytes())).unwrap();
+        // The image: intact most of the time, its header or body damaged otherwise.
+        let img = if round % 3 == 0 {
+            mutate(&mut rng, &pgm[..64.min(pgm.len())])
+        } else {
+            pgm.clone()
+        };
+        std::fs::write(dir.join("ward.pgm"), img).unwrap();
+        let r = std::panic::catch_unwind(|| {
+            let _ = errand::world::Ward::load(&lib);
+            let _ = errand::world::load_map(&m);
+        });
+        assert!(r.is_ok(), "round {round} panicked");
+    }
+    for scen in ["street/Berlin_0_256.map", "dao/arena.map"] {
+        let p = root.join("../shared/data/movingai").join(scen);
+        let Ok(text) = std::fs::read(&p) else {
+            continue;
+        };
+        for _ in 0..30 {
+            let t = String::from_utf8_lossy(&mutate(&mut rng, &text)).into_owned();
+            let r = std::panic::catch_unwind(|| {
+                if let Ok(g) = errand::world::movingai::parse(&t) {
+                    let p = g.passable(0.0);
+                    let mut planner = errand::plan::Planner::new();
+                    let _ = planner.plan(
+                        &p,
+                        (1, 1),
+                        (g.width.saturating_sub(2), g.height.saturating_sub(2)),
+                        errand::plan::Algorithm::Jps,
+                    );
+                }
+                let _ = errand::world::movingai::parse_scenarios(&t);
+            });
+            assert!(r.is_ok(), "{scen} mutated panicked");
+        }
+    }
+    // An image that claims to be enormous is refused, not allocated.
+    std::fs::write(dir.join("ward.pgm"), b"P5\n200000 200000\n255\n\x00\x00").unwrap();
+    std::fs::write(dir.join("map.yaml"), map_text.as_bytes()).unwrap();
+    assert!(errand::world::load_map(&dir.join("map.yaml")).is_err());
+    std::fs::remove_dir_all(&dir).ok();
+}
