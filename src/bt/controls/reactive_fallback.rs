@@ -10,26 +10,5 @@ use super::super::executor::Executor;
 use super::super::{NodeId, Status};
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
-    let tree = ex.tree;
-    let mut ran = false;
-    for &c in &tree.nodes[id as usize].children {
-        match ex.tick_node(c) {
-            Status::Running => {
-                ex.halt_others(id, c);
-                return Status::Running;
-            }
-            Status::Success => {
-                ex.reset_children(id);
-                return Status::Success;
-            }
-            Status::Failure => ran = true,
-            Status::Skipped | Status::Idle => {}
-        }
-    }
-    ex.reset_children(id);
-    if ran {
-        Status::Failure
-    } else {
-        Status::Skipped
-    }
+    super::reactive(ex, id, Status::Success)
 }

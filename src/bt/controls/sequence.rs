@@ -10,28 +10,5 @@ use super::super::executor::Executor;
 use super::super::{NodeId, Status};
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
-    let tree = ex.tree;
-    let children = &tree.nodes[id as usize].children;
-    let mut i = ex.state[id as usize].cursor as usize;
-    while i < children.len() {
-        match ex.tick_node(children[i]) {
-            Status::Running => {
-                ex.state[id as usize].cursor = i as u32;
-                return Status::Running;
-            }
-            Status::Failure => {
-                ex.reset_children(id);
-                return Status::Failure;
-            }
-            Status::Success => ex.state[id as usize].ran = true,
-            Status::Skipped | Status::Idle => {}
-        }
-        i += 1;
-    }
-    ex.reset_children(id);
-    if ex.state[id as usize].ran {
-        Status::Success
-    } else {
-        Status::Skipped
-    }
+    super::in_order(ex, id, Status::Failure)
 }
