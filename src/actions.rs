@@ -180,3 +180,99 @@ pub fn declared<W>() -> Registry<W> {
     }
     r
 }
+
+/// `navigate` and `dock` over a robot in a ward.
+struct Navigate {
+    nav: Option<crate::nav::Navigator>,
+    to_dock: bool,
+}
+
+impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Navigate {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let name = if self.to_dock {
+            cx.world.ward.dock.clone()
+        } else {
+            cx.text("to").unwrap_or_default()
+        };
+        let Some(loc) = cx.world.ward.location(&name) else {
+            return cx.fail(format!("unknown location `{name}`"));
+        };
+        let goal = loc.pose;
+        let timeout = cx.float("timeout").unwrap_or(600.0);
+        let speed = cx.float("speed").unwrap_or(0.5);
+        let now = cx.now.as_secs_f64();
+        match crate::nav::Navigator::start(cx.world, goal, &name, timeout, speed, now) {
+            Ok(nav) => {
+                cx.note(format!(
+                    "to {name}: {:.1} m planned",
+                    nav.distance_left(cx.world)
+                ));
+                self.nav = Some(nav);
+                self.running(cx)
+            }
+            Err(e) => {
+                cx.world.robot.stop();
+                cx.fail(e)
+            }
+        }
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let Some(nav) = self.nav.as_mut() else {
+            return cx.fail("navigate was not started");
+        };
+        match nav.step(cx.world, cx.now.as_secs_f64()) {
+            crate::nav::NavStep::Running => crate::bt::Status::Running,
+            crate::nav::NavStep::Arrived => {
+                self.nav = None;
+                crate::bt::Status::Success
+            }
+            crate::nav::NavStep::Failed(why) => {
+                self.nav = None;
+                cx.fail(why)
+            }
+        }
+    }
+
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+        self.nav = None;
+        cx.world.robot.stop();
+    }
+}
+
+/// The registry for a robot in a ward: every robot action declared, the ones this build can run
+/// implemented (`navigate`, `dock`).
+pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<crate::nav::RobotWorld<R>> {
+    let mut r = declared();
+    let spec = |name: &str| {
+        *ROBOT_ACTIONS
+            .iter()
+            .find(|a| a.name == name)
+            .expect("declared above")
+    };
+    r.register(
+        spec("navigate"),
+        Box::new(|| {
+            Box::new(Navigate {
+                nav: None,
+                to_dock: false,
+            })
+        }),
+    );
+    r.register(
+        spec("dock"),
+        Box::new(|| {
+            Box::new(Navigate {
+                nav: None,
+                to_dock: true,
+            })
+        }),
+    );
+    r
+}

@@ -7,11 +7,10 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand, ValueEnum};
-use errand::bt::{self, Executor, Registry, Status};
+use errand::bt::{self, Registry};
 use errand::diag::Diagnostic;
 use errand::mission;
 use errand::plan::{Algorithm, Cell, NoPath, Passable, Planner};
-use errand::script::ScriptEngine;
 use errand::trace::Trace;
 use errand::world::{OccupancyGrid, Ward};
 
@@ -75,6 +74,18 @@ enum Command {
         /// Stop (and fail) a run that has not finished after this much mission time.
         #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = parse_duration_arg)]
         max_time: f64,
+        /// The robot: `sim` (the built-in simulator).
+        #[arg(long, default_value = "sim", value_name = "ROBOT")]
+        robot: String,
+        /// Seed of the simulator's randomness.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// What the world does in the dry run (obstacles, noise, start).
+        #[arg(long, value_name = "FILE")]
+        scenario: Option<PathBuf>,
+        /// Draw the map, planned paths, true and dead-reckoned trajectories, obstacles met.
+        #[arg(long, value_name = "FILE")]
+        png: Option<PathBuf>,
     },
     /// Plan a path on a map: between two locations of the ward, or two points.
     Plan {
@@ -199,7 +210,12 @@ fn main() -> ExitCode {
             realtime,
             rate,
             max_time,
+            robot,
+            seed,
+            scenario,
+            png,
         } => run(&RunOptions {
+            locations: cli.locations.clone(),
             mission,
             params,
             trace,
@@ -207,6 +223,10 @@ fn main() -> ExitCode {
             realtime,
             rate,
             max_time,
+            robot,
+            seed,
+            scenario,
+            png,
         }),
         Command::Nodes => {
             print!(
@@ -317,6 +337,7 @@ fn tree(path: &std::path::Path, format: TreeFormat) -> ExitCode {
 }
 
 struct RunOptions {
+    locations: PathBuf,
     mission: PathBuf,
     params: Vec<(String, String)>,
     trace: Option<PathBuf>,
@@ -324,11 +345,36 @@ struct RunOptions {
     realtime: bool,
     rate: f64,
     max_time: f64,
+    robot: String,
+    seed: u64,
+    scenario: Option<PathBuf>,
+    png: Option<PathBuf>,
 }
 
 fn run(o: &RunOptions) -> ExitCode {
-    let reg = registry();
-    let specs = reg.specs();
+    if o.robot != "sim" {
+        eprintln!(
+            "error: --robot {}: this build drives the simulator only (`--robot sim`); serial and TCP robots come with the serial link",
+            o.robot
+        );
+        return ExitCode::from(2);
+    }
+    if !(o.rate.is_finite() && o.rate > 0.0 && o.rate <= 10_000.0) {
+        eprintln!("error: --rate must be between 0 and 10000 Hz");
+        return ExitCode::from(2);
+    }
+    let ward = match Ward::load(&o.locations) {
+        Ok(w) if w.problems.is_empty() => std::sync::Arc::new(w),
+        Ok(w) => {
+            report(w.problems);
+            return ExitCode::from(1);
+        }
+        Err(d) => {
+            report(d);
+            return ExitCode::from(1);
+        }
+    };
+    let specs = registry().specs();
     let mut tree = match mission::load(&o.mission, &specs) {
         Ok(t) => t,
         Err(d) => {
@@ -340,43 +386,26 @@ fn run(o: &RunOptions) -> ExitCode {
         report(d);
         return ExitCode::from(1);
     }
-    let missing = mission::missing_params(&tree);
-    if !missing.is_empty() {
-        report(missing);
+    let mut problems = mission::missing_params(&tree);
+    problems.extend(mission::check_ward(&tree, &ward));
+    problems.extend(mission::check_param_locations(&tree, &ward));
+    if !problems.is_empty() {
+        report(problems);
         return ExitCode::from(1);
     }
-    if !(o.rate.is_finite() && o.rate > 0.0 && o.rate <= 10_000.0) {
-        eprintln!("error: --rate must be between 0 and 10000 Hz");
-        return ExitCode::from(2);
-    }
-    let engine = ScriptEngine::default();
-    let period = Duration::from_secs_f64(1.0 / o.rate);
-    let mut ex = match Executor::new(&tree, &reg, &engine, ()) {
-        Ok(ex) => ex.with_period(period),
-        Err(missing) => {
-            report(vec![
-                Diagnostic::new(
-                    "run::no_implementation",
-                    format!(
-                        "this build of errand cannot run the action{} {}",
-                        if missing.len() == 1 { "" } else { "s" },
-                        missing
-                            .iter()
-                            .map(|m| format!("`{m}`"))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                )
-                .with_help(
-                    "they are declared (so the mission checks) but have no robot backend here yet",
-                ),
-            ]);
-            return ExitCode::from(1);
-        }
+    let scenario = match &o.scenario {
+        Some(p) => match errand::sim::Scenario::load(p) {
+            Ok(s) => s,
+            Err(d) => {
+                report(d);
+                return ExitCode::from(1);
+            }
+        },
+        None => errand::sim::Scenario::default(),
     };
-    if let Some(path) = &o.trace {
-        match std::fs::File::create(path) {
-            Ok(f) => ex = ex.with_trace(Trace::writer(Box::new(f))),
+    let trace = match &o.trace {
+        Some(path) => match std::fs::File::create(path) {
+            Ok(f) => Some(Trace::writer(Box::new(f))),
             Err(e) => {
                 report(vec![Diagnostic::new(
                     "run::trace",
@@ -384,61 +413,90 @@ fn run(o: &RunOptions) -> ExitCode {
                 )]);
                 return ExitCode::from(1);
             }
-        }
-    }
-    let wall = Instant::now();
-    let json = o.json;
-    let realtime = o.realtime;
-    let outcome = ex.run_with(Duration::from_secs_f64(o.max_time), |ex| {
-        for (t, line) in ex.take_notes() {
+        },
+        None => None,
+    };
+    let cfg = errand::session::RunConfig {
+        seed: o.seed,
+        period: Duration::from_secs_f64(1.0 / o.rate),
+        max_time: Duration::from_secs_f64(o.max_time),
+        realtime: o.realtime,
+        trace,
+    };
+    let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !o.json;
+    let mut last_shown = -1.0;
+    let result = errand::session::dry_run(&tree, ward.clone(), scenario, cfg, |p| {
+        for (t, line) in &p.notes {
+            if live {
+                eprint!("\r\x1b[K");
+            }
             eprintln!("[{:>8.2} s] {line}", t.as_secs_f64());
         }
-        if realtime {
-            let due = wall + ex.now();
-            if let Some(wait) = due.checked_duration_since(Instant::now()) {
-                std::thread::sleep(wait);
-            }
+        if live && p.t - last_shown >= 0.5 {
+            last_shown = p.t;
+            eprint!(
+                "\r\x1b[K[{:>8.2} s] at ({:.2}, {:.2})",
+                p.t, p.pose[0], p.pose[1]
+            );
         }
     });
-    if let Some(t) = ex.trace_mut()
+    if live {
+        eprint!("\r\x1b[K");
+    }
+    let (summary, log, trace) = match result {
+        Ok(r) => r,
+        Err(d) => {
+            report(d);
+            return ExitCode::from(1);
+        }
+    };
+    if let Some(mut t) = trace
         && let Err(e) = t.finish()
     {
         eprintln!("error: writing the trace failed: {e}");
     }
-    let ok = outcome.status == Status::Success || outcome.status == Status::Skipped;
-    if json {
-        let mut doc = serde_json::json!({
-            "mission": tree.name,
-            "status": if ok { "success" } else { "failure" },
-            "sim_time_s": outcome.time.as_secs_f64(),
-            "ticks": outcome.ticks,
-        });
-        if let Some(f) = &outcome.failure {
-            doc["failed_node"] = f.path.clone().into();
-            doc["reason"] = f.reason.clone().into();
+    if let Some(png) = &o.png {
+        let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
+        if let Err(e) = img.save(png) {
+            report(vec![Diagnostic::new(
+                "run::png",
+                format!("cannot write {}: {e}", png.display()),
+            )]);
+            return ExitCode::from(1);
         }
-        println!("{doc}");
-    } else if ok {
-        println!(
-            "success: mission `{}` in {:.2} s mission time ({} ticks, {:.3} s wall)",
-            tree.name,
-            outcome.time.as_secs_f64(),
-            outcome.ticks,
-            wall.elapsed().as_secs_f64()
-        );
+    }
+    if o.json {
+        println!("{}", summary.json());
     } else {
-        let f = outcome.failure.as_ref();
+        let result = if summary.ok() {
+            "success".to_string()
+        } else {
+            let f = summary.failure.as_ref();
+            format!(
+                "failure: {}{}",
+                f.map_or("failed".into(), |f| format!("{}: {}", f.path, f.reason)),
+                f.and_then(|f| f.loc.as_ref())
+                    .map(|l| format!(" ({})", l.display()))
+                    .unwrap_or_default()
+            )
+        };
+        println!("mission `{}`: {result}", summary.mission);
         println!(
-            "failure: mission `{}` after {:.2} s: {}{}",
-            tree.name,
-            outcome.time.as_secs_f64(),
-            f.map_or("failed".into(), |f| format!("{}: {}", f.path, f.reason)),
-            f.and_then(|f| f.loc.as_ref())
-                .map(|l| format!(" ({})", l.display()))
-                .unwrap_or_default()
+            "  {:.1} s mission time ({:.0}× real time), {:.2} m driven, {} replans, {} obstacles met, dead-reckoning error {:.3} m{}",
+            summary.sim_time_s,
+            summary.sim_time_s / summary.wall_s.max(1e-6),
+            summary.distance_m,
+            summary.replans,
+            summary.obstacles_met,
+            summary.dr_error_m,
+            if summary.collisions > 0 {
+                format!(", {} COLLISIONS", summary.collisions)
+            } else {
+                String::new()
+            }
         );
     }
-    if ok {
+    if summary.ok() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

@@ -29,22 +29,7 @@ pub fn plan_picture(
     goal: Cell,
 ) -> RgbImage {
     let k = scale_for(map.width, map.height);
-    let mut img = RgbImage::new(map.width * k, map.height * k);
-    for r in 0..map.height {
-        for c in 0..map.width {
-            let v = map.get((c, r));
-            let colour = if v < 0 {
-                UNKNOWN
-            } else if v >= 50 {
-                WALL
-            } else if !passable.is_free((c, r)) {
-                INFLATED
-            } else {
-                FREE
-            };
-            fill(&mut img, c, r, k, colour);
-        }
-    }
+    let mut img = map_picture(map, passable);
     for &cell in path {
         fill(&mut img, cell.0, cell.1, k, PATH);
     }
@@ -61,6 +46,114 @@ pub fn plan_picture(
         }
     }
     img
+}
+
+/// The map alone: free floor, walls, unknown space, and the inflation band.
+pub fn map_picture(map: &OccupancyGrid, passable: &Passable) -> RgbImage {
+    let k = scale_for(map.width, map.height);
+    let mut img = RgbImage::new(map.width * k, map.height * k);
+    for r in 0..map.height {
+        for c in 0..map.width {
+            let v = map.get((c, r));
+            let colour = if v < 0 {
+                UNKNOWN
+            } else if v >= 50 {
+                WALL
+            } else if !passable.is_free((c, r)) {
+                INFLATED
+            } else {
+                FREE
+            };
+            fill(&mut img, c, r, k, colour);
+        }
+    }
+    img
+}
+
+/// A dry run: the map, every planned path (thin, grey-blue), the dead-reckoned trajectory
+/// (orange), the true trajectory (blue), the scenario's obstacles (brown) and the sonar hits that
+/// stopped the robot (magenta).
+pub fn run_picture(
+    map: &OccupancyGrid,
+    passable: &Passable,
+    log: &crate::session::RunLog,
+) -> RgbImage {
+    let mut img = map_picture(map, passable);
+    let k = scale_for(map.width, map.height);
+    let to_px = |x: f64, y: f64| -> Option<(u32, u32)> {
+        let c = map.cell_at(x, y)?;
+        Some((c.0 * k + k / 2, c.1 * k + k / 2))
+    };
+    let dot = |img: &mut RgbImage, x: f64, y: f64, r: i64, colour: Rgb<u8>| {
+        if let Some((px, py)) = to_px(x, y) {
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let (qx, qy) = (px as i64 + dx, py as i64 + dy);
+                    if dx * dx + dy * dy <= r * r
+                        && qx >= 0
+                        && qy >= 0
+                        && (qx as u32) < img.width()
+                        && (qy as u32) < img.height()
+                    {
+                        img.put_pixel(qx as u32, qy as u32, colour);
+                    }
+                }
+            }
+        }
+    };
+    for o in &log.obstacles {
+        // Sample the shape's cells.
+        for r in 0..map.height {
+            for c in 0..map.width {
+                let (x, y) = map.centre((c, r));
+                if o.distance(x, y) <= 0.0 {
+                    fill(&mut img, c, r, k, Rgb([150, 100, 50]));
+                }
+            }
+        }
+    }
+    for plan in &log.plans {
+        for w in plan.windows(2) {
+            line(&mut img, map, k, w[0], w[1], Rgb([120, 140, 200]));
+        }
+    }
+    for w in log.estimate.windows(2) {
+        line(&mut img, map, k, w[0], w[1], Rgb([240, 150, 20]));
+    }
+    for w in log.truth.windows(2) {
+        line(&mut img, map, k, w[0], w[1], Rgb([30, 80, 220]));
+    }
+    for &(x, y) in &log.hits {
+        dot(&mut img, x, y, 2, Rgb([220, 0, 200]));
+    }
+    if let (Some(a), Some(b)) = (log.truth.first(), log.truth.last()) {
+        dot(&mut img, a.0, a.1, (k * 2).max(3) as i64, START);
+        dot(&mut img, b.0, b.1, (k * 2).max(3) as i64, GOAL);
+    }
+    img
+}
+
+fn line(
+    img: &mut RgbImage,
+    map: &OccupancyGrid,
+    k: u32,
+    a: (f64, f64),
+    b: (f64, f64),
+    colour: Rgb<u8>,
+) {
+    let n = ((b.0 - a.0).hypot(b.1 - a.1) / (map.resolution / 2.0))
+        .ceil()
+        .max(1.0) as usize;
+    for i in 0..=n {
+        let f = i as f64 / n as f64;
+        let (x, y) = (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f);
+        if let Some(c) = map.cell_at(x, y) {
+            let (px, py) = (c.0 * k + k / 2, c.1 * k + k / 2);
+            if px < img.width() && py < img.height() {
+                img.put_pixel(px, py, colour);
+            }
+        }
+    }
 }
 
 fn fill(img: &mut RgbImage, c: u32, r: u32, k: u32, colour: Rgb<u8>) {

@@ -32,6 +32,9 @@ pub struct Event {
     /// What was written (log, print, action events).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub text: Option<String>,
+    /// Measurements (pose samples, planned paths, obstacles seen).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub data: Option<serde_json::Value>,
 }
 
 fn secs(t: Duration) -> f64 {
@@ -56,6 +59,7 @@ impl Event {
             to: Some(to.as_str().into()),
             reason,
             text: None,
+            data: None,
         }
     }
 
@@ -69,6 +73,7 @@ impl Event {
             to: Some("idle".into()),
             reason: None,
             text: None,
+            data: None,
         }
     }
 
@@ -82,6 +87,21 @@ impl Event {
             to: None,
             reason: None,
             text: Some(text),
+            data: None,
+        }
+    }
+
+    /// A measurement (`pose`, `plan`, `hit`), not tied to a node.
+    pub fn data(t: Duration, kind: &str, data: serde_json::Value) -> Self {
+        Event {
+            t: secs(t),
+            event: kind.into(),
+            path: String::new(),
+            from: None,
+            to: None,
+            reason: None,
+            text: None,
+            data: Some(data),
         }
     }
 }

@@ -243,14 +243,15 @@ fn bad_params_are_diagnostics() {
 }
 
 #[test]
-fn robot_actions_without_a_backend_are_refused_by_name() {
-    let o = errand(&["run", "missions/patrol.yaml"]);
+fn robot_actions_without_an_implementation_are_refused_by_name() {
+    let o = errand(&["run", "missions/fetch.yaml"]);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
     assert!(
-        err.contains("`navigate`") && err.contains("`dock`"),
+        err.contains("`identify`") && err.contains("`pick`") && err.contains("`deliver`"),
         "{err}"
     );
+    assert!(!err.contains("`navigate`"), "{err}");
 }
 
 #[test]

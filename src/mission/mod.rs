@@ -69,6 +69,35 @@ pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
     out
 }
 
+/// Checks the values of the root mission's location parameters (after `--param` overrides)
+/// against the ward.
+pub fn check_param_locations(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for p in &tree.params {
+        if p.ty != crate::bt::ValueType::Location {
+            continue;
+        }
+        let Some(name) = p
+            .default
+            .as_ref()
+            .and_then(|d| d.clone().into_string().ok())
+        else {
+            continue;
+        };
+        if ward.location(&name).is_none() {
+            let mut d = Diagnostic::new(
+                "param::location",
+                format!("parameter `{}`: unknown location `{name}`", p.name),
+            );
+            if let Some(s) = crate::diag::did_you_mean(&name, ward.names()) {
+                d = d.with_help(format!("did you mean `{s}`?"));
+            }
+            out.push(d);
+        }
+    }
+    out
+}
+
 /// Formats seconds the way a technician writes them: `2 s`, `250 ms`, `1.5 min`.
 pub fn format_seconds(s: f64) -> String {
     if s > 0.0 && s < 1.0 {

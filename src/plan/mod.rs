@@ -194,6 +194,57 @@ impl Passable {
         Passable::with_cells(self.width, self.height, out)
     }
 
+    /// This grid with discs of `radius` cells around `centres` blocked too: obstacles the robot
+    /// has met, marked on its costmap.
+    pub fn with_blocked(&self, centres: &[Cell], radius: f64) -> Passable {
+        let mut out = self.cells.clone();
+        let r = radius.max(0.0).ceil() as i64;
+        let r2 = radius * radius + 1e-9;
+        for &(cx, cy) in centres {
+            for dy in -r..=r {
+                for dx in -r..=r {
+                    let (c, rr) = (cx as i64 + dx, cy as i64 + dy);
+                    if ((dx * dx + dy * dy) as f64) <= r2
+                        && (0..self.width as i64).contains(&c)
+                        && (0..self.height as i64).contains(&rr)
+                    {
+                        out[self.index((c as u32, rr as u32))] = 0;
+                    }
+                }
+            }
+        }
+        Passable::with_cells(self.width, self.height, out)
+    }
+
+    /// The free cell nearest to `c` within `max` cells (Chebyshev rings), if any.
+    pub fn nearest_free(&self, c: Cell, max: u32) -> Option<Cell> {
+        if self.is_free(c) {
+            return Some(c);
+        }
+        let (x, y) = (c.0 as i64, c.1 as i64);
+        for ring in 1..=max as i64 {
+            let mut best: Option<(i64, Cell)> = None;
+            for dy in -ring..=ring {
+                for dx in -ring..=ring {
+                    if dx.abs() != ring && dy.abs() != ring {
+                        continue;
+                    }
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx >= 0 && ny >= 0 && self.is_free((nx as u32, ny as u32)) {
+                        let d = dx * dx + dy * dy;
+                        if best.is_none_or(|(bd, _)| d < bd) {
+                            best = Some((d, (nx as u32, ny as u32)));
+                        }
+                    }
+                }
+            }
+            if let Some((_, b)) = best {
+                return Some(b);
+            }
+        }
+        None
+    }
+
     /// Every cell reachable from `from` (8-connected, no corner cutting), as a bitmap in the same
     /// layout: what `check` uses to prove locations reachable from the dock with one flood fill.
     pub fn reachable_from(&self, from: Cell) -> Reachable {

@@ -1,0 +1,455 @@
+//! Navigation: dead reckoning from wheel encoders and the heading sensor, A* (JPS) on the ward's
+//! inflated map, pure-pursuit path following, and avoidance — slow down and stop before what the
+//! ultrasonic sensors see, mark it on a local costmap, replan around it, go on; give up with a
+//! reason after a timeout or when no path remains.
+//!
+//! Everything here reads the robot only through `robot::Robot`, so it runs unchanged on the
+//! simulator and on the real robot.
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use crate::plan::{Algorithm, Cell, Passable, Planner};
+use crate::robot::Robot;
+use crate::world::Ward;
+
+/// Angle wrapped to (−π, π].
+pub fn wrap(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI { w + 2.0 * PI } else { w }
+}
+
+/// The range a sonar at (x, y) looking along `a` should see on the map, up to `max`.
+pub fn expected_range(map: &crate::world::OccupancyGrid, x: f64, y: f64, a: f64, max: f64) -> f64 {
+    let (s, c) = a.sin_cos();
+    let step = map.resolution * 0.5;
+    let mut d = 0.0;
+    while d < max {
+        match map.cell_at(x + c * d, y + s * d) {
+            Some(cell) if (0..50).contains(&map.get(cell)) => d += step,
+            _ => return d,
+        }
+    }
+    max
+}
+
+/// Dead reckoning: distance from the mean of the wheel encoders, direction from the heading
+/// sensor (offset so it reads the start pose's theta at the start).
+#[derive(Debug, Clone)]
+pub struct Odometry {
+    pose: [f64; 3],
+    ticks: (i64, i64),
+    heading_offset: f64,
+    metres_per_tick: f64,
+}
+
+impl Odometry {
+    /// Dead reckoning that starts at `start`, from the robot's current readings.
+    pub fn new(start: [f64; 3], robot: &dyn Robot) -> Self {
+        Odometry {
+            pose: start,
+            ticks: robot.encoders(),
+            heading_offset: robot.heading() - start[2],
+            metres_per_tick: robot.geometry().metres_per_tick(),
+        }
+    }
+
+    /// Integrates the readings since the last update.
+    pub fn update(&mut self, robot: &dyn Robot) {
+        let (l, r) = robot.encoders();
+        let dl = (l - self.ticks.0) as f64 * self.metres_per_tick;
+        let dr = (r - self.ticks.1) as f64 * self.metres_per_tick;
+        self.ticks = (l, r);
+        let theta = wrap(robot.heading() - self.heading_offset);
+        let mid = self.pose[2] + wrap(theta - self.pose[2]) / 2.0;
+        let d = (dl + dr) / 2.0;
+        self.pose[0] += d * mid.cos();
+        self.pose[1] += d * mid.sin();
+        self.pose[2] = theta;
+    }
+
+    /// The estimated pose.
+    pub fn pose(&self) -> [f64; 3] {
+        self.pose
+    }
+}
+
+/// Tunables of path following and avoidance.
+#[derive(Debug, Clone)]
+pub struct NavConfig {
+    /// Cruise speed, m/s.
+    pub cruise_mps: f64,
+    /// Pure-pursuit lookahead, metres.
+    pub lookahead_m: f64,
+    /// Arrival: distance to the goal (estimated), metres.
+    pub goal_tolerance_m: f64,
+    /// Arrival: heading error, radians.
+    pub heading_tolerance: f64,
+    /// Stop when something is this close ahead (from the robot's rim), metres.
+    pub stop_m: f64,
+    /// Slow down from this distance ahead, metres.
+    pub slow_m: f64,
+    /// Extra clearance planned around walls beyond the robot's radius, metres.
+    pub margin_m: f64,
+    /// Obstacles met are forgotten after this long (people and carts move), seconds.
+    pub forget_s: f64,
+    /// An echo this much nearer than the map explains is an obstacle the map does not have, m.
+    pub unexplained_m: f64,
+}
+
+impl Default for NavConfig {
+    fn default() -> Self {
+        NavConfig {
+            cruise_mps: 0.5,
+            lookahead_m: 0.45,
+            goal_tolerance_m: 0.08,
+            heading_tolerance: 0.1,
+            stop_m: 0.3,
+            slow_m: 0.9,
+            margin_m: 0.15,
+            forget_s: 10.0,
+            unexplained_m: 0.2,
+        }
+    }
+}
+
+/// What navigation did, for the run's summary and pictures.
+#[derive(Debug, Clone, Default)]
+pub struct NavLog {
+    /// Every path planned (metres), in order.
+    pub plans: Vec<Vec<(f64, f64)>>,
+    /// Where the sonars saw obstacles that stopped the robot.
+    pub hits: Vec<(f64, f64)>,
+    /// Replans after meeting an obstacle.
+    pub replans: u32,
+    /// Times the robot had to stop for something in its way.
+    pub obstacles_met: u32,
+    /// The estimated trajectory, one point a tick: (t, x, y).
+    pub estimate: Vec<(f64, f64, f64)>,
+}
+
+/// The world robot actions act on: the robot, the ward, and errand's own state about them.
+pub struct RobotWorld<R: Robot> {
+    /// The robot (simulated or real).
+    pub robot: R,
+    /// The ward it is in.
+    pub ward: Arc<Ward>,
+    /// Dead reckoning.
+    pub odometry: Odometry,
+    /// Tunables.
+    pub config: NavConfig,
+    /// What navigation did.
+    pub log: NavLog,
+    /// Obstacles met and when: marked on the costmap until forgotten.
+    marks: Vec<(Cell, f64)>,
+    /// The ward's map inflated by radius + margin.
+    roomy: Passable,
+    planner: Planner,
+}
+
+impl<R: Robot> RobotWorld<R> {
+    /// The robot in the ward, its dead reckoning starting at `start`.
+    pub fn new(robot: R, ward: Arc<Ward>, start: [f64; 3]) -> Self {
+        let config = NavConfig::default();
+        let roomy = ward.map.passable(ward.radius_m + config.margin_m);
+        let odometry = Odometry::new(start, &robot);
+        RobotWorld {
+            robot,
+            ward,
+            odometry,
+            config,
+            log: NavLog::default(),
+            marks: Vec::new(),
+            roomy,
+            planner: Planner::new(),
+        }
+    }
+
+    /// Reads the sensors once per tick (the control loop calls it).
+    pub fn sense(&mut self, now: f64) {
+        self.odometry.update(&self.robot);
+        let p = self.odometry.pose();
+        self.log.estimate.push((now, p[0], p[1]));
+    }
+
+    /// A path from the estimated pose to `goal` on the costmap (ward + obstacles met), with the
+    /// margin when there is room for it.
+    fn plan_to(&mut self, goal: (f64, f64), now: f64) -> Result<Vec<(f64, f64)>, String> {
+        let map = &self.ward.map;
+        self.marks.retain(|(_, t)| now - t < self.config.forget_s);
+        let cells: Vec<Cell> = self.marks.iter().map(|(c, _)| *c).collect();
+        let r_cells = self.ward.radius_m / map.resolution;
+        let p = self.odometry.pose();
+        let from = map
+            .cell_at(p[0], p[1])
+            .ok_or("the robot believes it is off the map")?;
+        let to = map
+            .cell_at(goal.0, goal.1)
+            .ok_or("the goal is off the map")?;
+        let mut last = String::new();
+        for base in [&self.roomy, &self.ward.passable] {
+            let grid = base.with_blocked(&cells, r_cells + 1.0);
+            let Some(start) = grid.nearest_free(from, 12) else {
+                last = "the robot is boxed in".into();
+                continue;
+            };
+            match self.planner.plan(&grid, start, to, Algorithm::Jps) {
+                Ok(path) => {
+                    let mut pts: Vec<(f64, f64)> = path
+                        .cells
+                        .iter()
+                        .step_by(4)
+                        .map(|&c| map.centre(c))
+                        .collect();
+                    pts.push(goal);
+                    self.log.plans.push(pts.clone());
+                    return Ok(pts);
+                }
+                Err(e) => last = e.to_string(),
+            }
+        }
+        Err(last)
+    }
+
+    /// Each sonar's echo, when the map does not explain it (a person, a cart, a closed door):
+    /// (sonar index, range). Walls the map has are the planner's business, not avoidance's.
+    pub fn unexplained_echoes(&self) -> Vec<(usize, f64)> {
+        let p = self.odometry.pose();
+        let g = self.robot.geometry();
+        let mut out = Vec::new();
+        for (i, (s, range)) in g.sonars.iter().zip(self.robot.ultrasonic()).enumerate() {
+            let Some(d) = range else { continue };
+            let a = p[2] + s.angle;
+            let (sx, sy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
+            // The nearest the map explains across the cone.
+            let expected = [-0.5, 0.0, 0.5]
+                .iter()
+                .map(|f| expected_range(&self.ward.map, sx, sy, a + f * s.cone, s.max_m))
+                .fold(f64::INFINITY, f64::min);
+            if d < expected - self.config.unexplained_m {
+                out.push((i, d));
+            }
+        }
+        out
+    }
+
+    fn mark_hits(&mut self, now: f64) -> usize {
+        let p = self.odometry.pose();
+        let g = self.robot.geometry().clone();
+        let mut added = 0;
+        for (i, d) in self.unexplained_echoes() {
+            if d >= 1.5 {
+                continue;
+            }
+            let s = &g.sonars[i];
+            let a = p[2] + s.angle;
+            let dist = g.radius_m + d;
+            let (hx, hy) = (p[0] + dist * a.cos(), p[1] + dist * a.sin());
+            if let Some(c) = self.ward.map.cell_at(hx, hy) {
+                if !self
+                    .marks
+                    .iter()
+                    .any(|(m, _)| m.0.abs_diff(c.0) <= 1 && m.1.abs_diff(c.1) <= 1)
+                {
+                    added += 1;
+                }
+                self.marks.push((c, now));
+                self.log.hits.push((hx, hy));
+            }
+        }
+        added
+    }
+}
+
+/// What a navigation step says.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NavStep {
+    /// Still going.
+    Running,
+    /// At the goal, within tolerance.
+    Arrived,
+    /// Given up, with the reason.
+    Failed(String),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Phase {
+    Following,
+    Turning,
+    Blocked { since: f64, last_try: f64 },
+}
+
+/// One `navigate`: from the estimated pose to a goal.
+#[derive(Debug, Clone)]
+pub struct Navigator {
+    goal: [f64; 3],
+    name: String,
+    path: Vec<(f64, f64)>,
+    next: usize,
+    phase: Phase,
+    started: f64,
+    timeout_s: f64,
+    cruise: f64,
+    stopped_for_obstacle: bool,
+}
+
+impl Navigator {
+    /// Plans to `goal` (named `name` in reasons) and starts following.
+    pub fn start<R: Robot>(
+        w: &mut RobotWorld<R>,
+        goal: [f64; 3],
+        name: &str,
+        timeout_s: f64,
+        speed: f64,
+        now: f64,
+    ) -> Result<Navigator, String> {
+        let path = w
+            .plan_to((goal[0], goal[1]), now)
+            .map_err(|e| format!("no path to {name}: {e}"))?;
+        Ok(Navigator {
+            goal,
+            name: name.to_string(),
+            path,
+            next: 0,
+            phase: Phase::Following,
+            started: now,
+            timeout_s,
+            cruise: speed.clamp(0.05, w.robot.geometry().max_speed_mps),
+            stopped_for_obstacle: false,
+        })
+    }
+
+    /// Distance left along the path, metres (from the estimate).
+    pub fn distance_left<R: Robot>(&self, w: &RobotWorld<R>) -> f64 {
+        let p = w.odometry.pose();
+        let mut d = 0.0;
+        let mut prev = (p[0], p[1]);
+        for &q in &self.path[self.next.min(self.path.len())..] {
+            d += (q.0 - prev.0).hypot(q.1 - prev.1);
+            prev = q;
+        }
+        d
+    }
+
+    /// One control step: read, decide, command the wheels.
+    pub fn step<R: Robot>(&mut self, w: &mut RobotWorld<R>, now: f64) -> NavStep {
+        if let Some(fault) = w.robot.fault() {
+            w.robot.stop();
+            return NavStep::Failed(format!("{fault} on the way to {}", self.name));
+        }
+        let p = w.odometry.pose();
+        let to_goal = (self.goal[0] - p[0]).hypot(self.goal[1] - p[1]);
+        if now - self.started > self.timeout_s {
+            w.robot.stop();
+            return NavStep::Failed(format!(
+                "timed out after {:.0} s, {to_goal:.2} m from {}",
+                self.timeout_s, self.name
+            ));
+        }
+        let geometry = w.robot.geometry().clone();
+        let front = w
+            .unexplained_echoes()
+            .into_iter()
+            .filter(|(i, _)| geometry.sonars[*i].angle.abs() <= 0.55)
+            .map(|(_, d)| d)
+            .fold(f64::INFINITY, f64::min);
+        let cfg = w.config.clone();
+        match self.phase.clone() {
+            Phase::Blocked { since, last_try } => {
+                w.robot.stop();
+                if now - last_try >= 1.0 {
+                    match w.plan_to((self.goal[0], self.goal[1]), now) {
+                        Ok(path) => {
+                            self.path = path;
+                            self.next = 0;
+                            self.phase = Phase::Following;
+                        }
+                        Err(e) => {
+                            self.phase = Phase::Blocked {
+                                since,
+                                last_try: now,
+                            };
+                            if now - since > 2.0 * cfg.forget_s {
+                                return NavStep::Failed(format!(
+                                    "no path left to {} ({e}); blocked for {:.0} s",
+                                    self.name,
+                                    now - since
+                                ));
+                            }
+                        }
+                    }
+                }
+                return NavStep::Running;
+            }
+            Phase::Turning => {
+                let e = wrap(self.goal[2] - p[2]);
+                if e.abs() < cfg.heading_tolerance {
+                    w.robot.stop();
+                    return NavStep::Arrived;
+                }
+                let omega = (2.0 * e).clamp(-1.0, 1.0);
+                let half = omega * geometry.wheel_base_m / 2.0;
+                w.robot.set_wheels(-half, half);
+                return NavStep::Running;
+            }
+            Phase::Following => {}
+        }
+        if to_goal < cfg.goal_tolerance_m {
+            self.phase = Phase::Turning;
+            w.robot.stop();
+            return NavStep::Running;
+        }
+        // Something ahead: stop, mark it, plan around it.
+        if front < cfg.stop_m {
+            w.robot.stop();
+            let added = w.mark_hits(now);
+            if !self.stopped_for_obstacle {
+                w.log.obstacles_met += 1;
+                self.stopped_for_obstacle = true;
+            }
+            if added > 0 {
+                w.log.replans += 1;
+                match w.plan_to((self.goal[0], self.goal[1]), now) {
+                    Ok(path) => {
+                        self.path = path;
+                        self.next = 0;
+                    }
+                    Err(_) => {
+                        self.phase = Phase::Blocked {
+                            since: now,
+                            last_try: now,
+                        };
+                        return NavStep::Running;
+                    }
+                }
+            }
+        } else {
+            self.stopped_for_obstacle = false;
+        }
+        // Pure pursuit: the point `lookahead` ahead along the path.
+        while self.next + 1 < self.path.len() {
+            let q = self.path[self.next];
+            if (q.0 - p[0]).hypot(q.1 - p[1]) < cfg.lookahead_m {
+                self.next += 1;
+            } else {
+                break;
+            }
+        }
+        let target = self.path[self.next.min(self.path.len() - 1)];
+        let alpha = wrap((target.1 - p[1]).atan2(target.0 - p[0]) - p[2]);
+        let (v, omega) = if alpha.abs() > 0.7 {
+            (0.0, 1.2 * alpha.signum())
+        } else {
+            let mut v = self.cruise * (1.0 - alpha.abs() / 1.2);
+            v = v.min((to_goal * 0.8).max(0.08));
+            if front < cfg.slow_m {
+                v *= ((front - cfg.stop_m) / (cfg.slow_m - cfg.stop_m)).clamp(0.0, 1.0);
+            }
+            let l = (target.0 - p[0]).hypot(target.1 - p[1]).max(0.05);
+            (v, 2.0 * v * alpha.sin() / l + 0.8 * alpha)
+        };
+        let half = omega * geometry.wheel_base_m / 2.0;
+        w.robot.set_wheels(v - half, v + half);
+        NavStep::Running
+    }
+}

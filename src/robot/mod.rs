@@ -1,0 +1,108 @@
+//! The robot as errand's logic sees it: sensors and actuators only.
+//!
+//! Everything above this trait — planning, path following, avoidance, dead reckoning — is errand's
+//! own code and runs unchanged against the simulator (`sim::SimRobot`) and a real robot. The
+//! trait is deliberately low level: wheel speeds in, encoder ticks, a heading and ultrasonic
+//! ranges out. (Camera, arm, force, load cell and magnet join it with vision and gripping.)
+
+use std::time::Duration;
+
+/// The robot's fixed geometry: what dead reckoning and the sensor model need to know.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Geometry {
+    /// Distance between the wheels' contact points, metres.
+    pub wheel_base_m: f64,
+    /// Wheel radius, metres.
+    pub wheel_radius_m: f64,
+    /// Encoder ticks per wheel revolution.
+    pub ticks_per_rev: u32,
+    /// The robot's footprint radius, metres.
+    pub radius_m: f64,
+    /// Fastest wheel speed, m/s.
+    pub max_speed_mps: f64,
+    /// The ultrasonic sensors, in the order [`Robot::ultrasonic`] reports them.
+    pub sonars: Vec<Sonar>,
+}
+
+impl Geometry {
+    /// Metres a wheel travels per encoder tick.
+    pub fn metres_per_tick(&self) -> f64 {
+        2.0 * std::f64::consts::PI * self.wheel_radius_m / self.ticks_per_rev as f64
+    }
+}
+
+/// One ultrasonic sensor on the robot's rim.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sonar {
+    /// Its direction relative to the robot's heading, radians (positive: left).
+    pub angle: f64,
+    /// The full width of its cone, radians.
+    pub cone: f64,
+    /// Nearest range it reports, metres.
+    pub min_m: f64,
+    /// Farthest range it reports, metres.
+    pub max_m: f64,
+}
+
+impl Default for Geometry {
+    /// A small hospital robot: 50 cm across, 40 cm wheel base, five sonars from −60° to +60°.
+    fn default() -> Self {
+        let deg = std::f64::consts::PI / 180.0;
+        Geometry {
+            wheel_base_m: 0.40,
+            wheel_radius_m: 0.05,
+            ticks_per_rev: 2048,
+            radius_m: 0.25,
+            max_speed_mps: 1.0,
+            sonars: [-60.0, -30.0, 0.0, 30.0, 60.0]
+                .iter()
+                .map(|a| Sonar {
+                    angle: a * deg,
+                    cone: 15.0 * deg,
+                    min_m: 0.02,
+                    max_m: 4.0,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// Something that went wrong with the robot itself (a lost link, a fault it reports).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RobotError {
+    /// The robot hit something.
+    #[error("collision: {0}")]
+    Collision(String),
+    /// The robot (or its link) does not answer or reports a fault.
+    #[error("robot fault: {0}")]
+    Fault(String),
+}
+
+/// Sensors and actuators of a differential-drive robot.
+pub trait Robot {
+    /// The robot's geometry.
+    fn geometry(&self) -> &Geometry;
+
+    /// Commands the wheel speeds, m/s (positive: forward). The robot limits acceleration.
+    fn set_wheels(&mut self, left_mps: f64, right_mps: f64);
+
+    /// Cumulative encoder ticks of the left and right wheels.
+    fn encoders(&self) -> (i64, i64);
+
+    /// The heading sensor, radians (it drifts).
+    fn heading(&self) -> f64;
+
+    /// The latest range of each sonar, metres, in [`Geometry::sonars`] order (`None`: no echo).
+    fn ultrasonic(&self) -> Vec<Option<f64>>;
+
+    /// Lets `dt` of time pass: a simulator steps its physics; a real robot has nothing to do.
+    fn advance(&mut self, dt: Duration);
+
+    /// A fault the robot reports (a collision, a lost link), if any, since the last call.
+    fn fault(&mut self) -> Option<RobotError>;
+
+    /// Stops the wheels at once.
+    fn stop(&mut self) {
+        self.set_wheels(0.0, 0.0);
+    }
+}

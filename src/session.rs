@@ -1,0 +1,265 @@
+//! A dry run: a checked mission, the simulated robot in the ward, the control loop that ticks the
+//! tree, steps the physics and reads the sensors, and what the run leaves behind (summary,
+//! trace, the pictures' data).
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::bt::{Executor, Failure, Status, Tree};
+use crate::diag::Diagnostic;
+use crate::nav::RobotWorld;
+use crate::robot::Robot;
+use crate::script::ScriptEngine;
+use crate::sim::{Scenario, SimRobot, Start};
+use crate::trace::{Event, Trace};
+use crate::world::Ward;
+
+/// How to run.
+pub struct RunConfig {
+    /// Seed of every random thing in the simulator.
+    pub seed: u64,
+    /// Control period (50 ms: 20 Hz).
+    pub period: Duration,
+    /// Mission time after which the run is stopped.
+    pub max_time: Duration,
+    /// Pace ticks to the wall clock.
+    pub realtime: bool,
+    /// Where status changes and measurements go.
+    pub trace: Option<Trace>,
+}
+
+/// What a technician reads at the end.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// The mission's name.
+    pub mission: String,
+    /// Success, failure, or Running when stopped by the time limit.
+    pub status: Status,
+    /// Mission time.
+    pub sim_time_s: f64,
+    /// Ticks made.
+    pub ticks: u64,
+    /// What failed and why.
+    pub failure: Option<Failure>,
+    /// Metres the robot really drove.
+    pub distance_m: f64,
+    /// Replans after meeting obstacles.
+    pub replans: u32,
+    /// Times the robot stopped for something in its way.
+    pub obstacles_met: u32,
+    /// How far the dead-reckoned pose was from the truth at the end.
+    pub dr_error_m: f64,
+    /// Times the robot touched something.
+    pub collisions: u32,
+    /// Where the robot really ended.
+    pub true_pose: [f64; 3],
+    /// Where it believed it ended.
+    pub estimated_pose: [f64; 3],
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+}
+
+impl Summary {
+    /// Success (or a root skipped by its guard).
+    pub fn ok(&self) -> bool {
+        matches!(self.status, Status::Success | Status::Skipped)
+    }
+
+    /// The summary as the `--json` document.
+    pub fn json(&self) -> serde_json::Value {
+        let mut doc = serde_json::json!({
+            "mission": self.mission,
+            "status": if self.ok() { "success" } else { "failure" },
+            "sim_time_s": self.sim_time_s,
+            "ticks": self.ticks,
+            "distance_m": self.distance_m,
+            "replans": self.replans,
+            "obstacles_met": self.obstacles_met,
+            "dr_error_m": self.dr_error_m,
+            "collisions": self.collisions,
+            "true_pose": self.true_pose,
+            "estimated_pose": self.estimated_pose,
+        });
+        if let Some(f) = &self.failure {
+            doc["failed_node"] = f.path.clone().into();
+            doc["reason"] = f.reason.clone().into();
+        }
+        doc
+    }
+}
+
+/// What a run leaves for pictures.
+#[derive(Debug, Clone, Default)]
+pub struct RunLog {
+    /// Planned paths.
+    pub plans: Vec<Vec<(f64, f64)>>,
+    /// The true trajectory.
+    pub truth: Vec<(f64, f64)>,
+    /// The dead-reckoned trajectory.
+    pub estimate: Vec<(f64, f64)>,
+    /// Where sonars saw what stopped the robot.
+    pub hits: Vec<(f64, f64)>,
+    /// Obstacles of the scenario that appeared.
+    pub obstacles: Vec<crate::sim::Shape>,
+}
+
+/// Progress while running, for the terminal.
+pub struct Progress {
+    /// Mission time.
+    pub t: f64,
+    /// Lines logged or printed since the last call.
+    pub notes: Vec<(Duration, String)>,
+    /// Estimated pose.
+    pub pose: [f64; 3],
+}
+
+/// The start pose a scenario asks for.
+pub fn start_pose(ward: &Ward, scenario: &Scenario) -> Result<[f64; 3], Diagnostic> {
+    let by_name = |name: &str| {
+        ward.location(name).map(|l| l.pose).ok_or_else(|| {
+            Diagnostic::new(
+                "scenario::start",
+                format!("the scenario starts at `{name}`, which is not a location"),
+            )
+        })
+    };
+    match &scenario.start {
+        Start::Dock => by_name(&ward.dock),
+        Start::Location(n) => by_name(n),
+        Start::Pose(p) => match ward.problem_at(p[0], p[1]) {
+            None => Ok(*p),
+            Some(why) => Err(Diagnostic::new(
+                "scenario::start",
+                format!("the scenario's start pose: {why}"),
+            )),
+        },
+    }
+}
+
+/// Runs `tree` against the simulated robot in `ward`.
+pub fn dry_run(
+    tree: &Tree,
+    ward: Arc<Ward>,
+    scenario: Scenario,
+    mut cfg: RunConfig,
+    mut progress: impl FnMut(&Progress),
+) -> Result<(Summary, RunLog, Option<Trace>), Vec<Diagnostic>> {
+    let start = start_pose(&ward, &scenario).map_err(|d| vec![d])?;
+    let sim = SimRobot::new(ward.map.clone(), start, scenario, cfg.seed);
+    let world = RobotWorld::new(sim, ward, start);
+    let registry = crate::actions::for_robot::<SimRobot>();
+    let engine = ScriptEngine::default();
+    let mut ex = Executor::new(tree, &registry, &engine, world).map_err(|missing| {
+        vec![
+            Diagnostic::new(
+                "run::no_implementation",
+                format!(
+                    "this build of errand cannot run {}",
+                    missing
+                        .iter()
+                        .map(|m| format!("`{m}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+            .with_help(
+                "these actions are declared (so the mission checks) but not implemented yet",
+            ),
+        ]
+    })?;
+    ex = ex.with_period(cfg.period);
+    let robotic = !tree.actions_used().is_empty();
+    if let Some(t) = cfg.trace.take() {
+        ex = ex.with_trace(t);
+    }
+    let wall = Instant::now();
+    let period = cfg.period;
+    let realtime = cfg.realtime;
+    let mut plans_seen = 0;
+    let mut hits_seen = 0;
+    let mut ticks = 0u64;
+    let mut obstacles_seen: Vec<String> = Vec::new();
+    let mut shapes = Vec::new();
+    let outcome = ex.run_with(cfg.max_time, |ex| {
+        ticks += 1;
+        let now = ex.now();
+        let world = ex.world_mut();
+        world.robot.advance(period);
+        world.sense(now.as_secs_f64());
+        let t = now.as_secs_f64();
+        for (name, shape) in world.robot.obstacles_at(t) {
+            if !obstacles_seen.contains(&name) {
+                obstacles_seen.push(name);
+                shapes.push(shape);
+            }
+        }
+        let new_plans: Vec<Vec<(f64, f64)>> = world.log.plans[plans_seen..].to_vec();
+        let new_hits: Vec<(f64, f64)> = world.log.hits[hits_seen..].to_vec();
+        plans_seen = world.log.plans.len();
+        hits_seen = world.log.hits.len();
+        let truth = world.robot.true_pose();
+        let est = world.odometry.pose();
+        if robotic && let Some(trace) = ex.trace_mut() {
+            for p in new_plans {
+                trace.record(Event::data(now, "plan", serde_json::json!(p)));
+            }
+            for h in new_hits {
+                trace.record(Event::data(now, "hit", serde_json::json!([h.0, h.1])));
+            }
+            if ticks.is_multiple_of(5) {
+                let r = |v: f64| (v * 1000.0).round() / 1000.0;
+                trace.record(Event::data(
+                    now,
+                    "pose",
+                    serde_json::json!({"true": [r(truth[0]), r(truth[1]), r(truth[2])], "estimate": [r(est[0]), r(est[1]), r(est[2])]}),
+                ));
+            }
+        }
+        let notes = ex.take_notes();
+        progress(&Progress {
+            t,
+            notes,
+            pose: est,
+        });
+        if realtime {
+            let due = wall + ex.now();
+            if let Some(w) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(w);
+            }
+        }
+    });
+    // Whatever happened, the robot ends safe.
+    ex.world_mut().robot.stop();
+    let trace = ex.take_trace();
+    let world = ex.into_world();
+    let truth = world.robot.true_pose();
+    let est = world.odometry.pose();
+    let summary = Summary {
+        mission: tree.name.clone(),
+        status: outcome.status,
+        sim_time_s: outcome.time.as_secs_f64(),
+        ticks: outcome.ticks,
+        failure: outcome.failure,
+        distance_m: world.robot.distance_driven(),
+        replans: world.log.replans,
+        obstacles_met: world.log.obstacles_met,
+        dr_error_m: (truth[0] - est[0]).hypot(truth[1] - est[1]),
+        collisions: world.robot.collisions(),
+        true_pose: truth,
+        estimated_pose: est,
+        wall_s: wall.elapsed().as_secs_f64(),
+    };
+    let log = RunLog {
+        plans: world.log.plans.clone(),
+        truth: world
+            .robot
+            .trail()
+            .iter()
+            .map(|&(_, x, y)| (x, y))
+            .collect(),
+        estimate: world.log.estimate.iter().map(|&(_, x, y)| (x, y)).collect(),
+        hits: world.log.hits.clone(),
+        obstacles: shapes,
+    };
+    Ok((summary, log, trace))
+}

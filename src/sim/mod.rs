@@ -1,0 +1,329 @@
+//! The simulated robot: differential drive on the ward's map, with the imperfections that make
+//! dead reckoning drift — per-wheel slip and encoder noise, a heading sensor whose bias wanders —
+//! five ultrasonic sensors ray-cast against the map and the scenario's obstacles, and collisions
+//! detected and reported, never passed through.
+//!
+//! Deterministic: everything random comes from one generator seeded by `--seed`, and time only
+//! moves when [`Robot::advance`] is called, in fixed physics steps.
+//!
+//! Architecture invariant: nothing depends on `sim` but the command line and tests.
+
+mod scenario;
+
+use std::f64::consts::PI;
+use std::time::Duration;
+
+pub use scenario::{Noise, Obstacle, Scenario, Shape, Start};
+
+use crate::robot::{Geometry, Robot, RobotError};
+use crate::world::OccupancyGrid;
+
+/// Physics step.
+const STEP: f64 = 0.01;
+/// Wheel acceleration limit, m/s².
+const ACCEL: f64 = 1.5;
+
+/// A small deterministic generator (SplitMix64), so a seed means the same run everywhere.
+#[derive(Debug, Clone)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// A generator for this seed.
+    pub fn new(seed: u64) -> Self {
+        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
+    }
+
+    /// 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Standard normal (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = self.uniform().max(1e-300);
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+    }
+}
+
+/// The simulated robot and the world it drives in.
+pub struct SimRobot {
+    geometry: Geometry,
+    map: OccupancyGrid,
+    scenario: Scenario,
+    rng: Rng,
+    /// True pose.
+    x: f64,
+    y: f64,
+    theta: f64,
+    /// Commanded and actual wheel speeds.
+    cmd: (f64, f64),
+    wheel: (f64, f64),
+    /// Fixed per-run slip of each wheel (a worn tyre, a soft floor).
+    slip: (f64, f64),
+    /// Wheel rotation measured by the encoders, in ticks (fractional; reported rounded down).
+    ticks: (f64, f64),
+    heading_bias: f64,
+    time: f64,
+    sonar: Vec<Option<f64>>,
+    fault: Option<RobotError>,
+    collisions: u32,
+    distance: f64,
+    trail: Vec<(f64, f64, f64)>,
+}
+
+impl std::fmt::Debug for SimRobot {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SimRobot")
+            .field("pose", &(self.x, self.y, self.theta))
+            .field("time", &self.time)
+            .finish()
+    }
+}
+
+impl SimRobot {
+    /// A robot at `start` on `map`, in `scenario`, with randomness from `seed`.
+    pub fn new(map: OccupancyGrid, start: [f64; 3], scenario: Scenario, seed: u64) -> Self {
+        let geometry = Geometry::default();
+        let mut rng = Rng::new(seed);
+        let n = &scenario.noise;
+        let slip = (n.slip * rng.normal(), n.slip * rng.normal());
+        let mut robot = SimRobot {
+            sonar: vec![None; geometry.sonars.len()],
+            geometry,
+            map,
+            scenario,
+            rng,
+            x: start[0],
+            y: start[1],
+            theta: start[2],
+            cmd: (0.0, 0.0),
+            wheel: (0.0, 0.0),
+            slip,
+            ticks: (0.0, 0.0),
+            heading_bias: 0.0,
+            time: 0.0,
+            fault: None,
+            collisions: 0,
+            distance: 0.0,
+            trail: Vec::new(),
+        };
+        robot.sense();
+        robot
+    }
+
+    /// The true pose `[x, y, theta]` (the simulator's ground truth, which errand's own logic never
+    /// sees).
+    pub fn true_pose(&self) -> [f64; 3] {
+        [self.x, self.y, self.theta]
+    }
+
+    /// Metres actually driven.
+    pub fn distance_driven(&self) -> f64 {
+        self.distance
+    }
+
+    /// How many times the robot touched something.
+    pub fn collisions(&self) -> u32 {
+        self.collisions
+    }
+
+    /// Simulated seconds since the start.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The true trajectory, sampled every 0.1 s: (t, x, y).
+    pub fn trail(&self) -> &[(f64, f64, f64)] {
+        &self.trail
+    }
+
+    /// The scenario's obstacles that are there at time `t`, where they are.
+    pub fn obstacles_at(&self, t: f64) -> Vec<(String, Shape)> {
+        self.scenario
+            .obstacles
+            .iter()
+            .filter_map(|o| o.at(t).map(|s| (o.name.clone(), s)))
+            .collect()
+    }
+
+    /// Whether a disc of the robot's radius at (x, y) touches a wall or an obstacle; its name.
+    fn touches(&self, x: f64, y: f64, t: f64) -> Option<String> {
+        let r = self.geometry.radius_m;
+        let res = self.map.resolution;
+        let steps = (r / res).ceil() as i64 + 1;
+        if let Some(c) = self.map.cell_at(x, y) {
+            for dy in -steps..=steps {
+                for dx in -steps..=steps {
+                    let (cx, cy) = (c.0 as i64 + dx, c.1 as i64 + dy);
+                    if cx < 0
+                        || cy < 0
+                        || cx >= self.map.width as i64
+                        || cy >= self.map.height as i64
+                    {
+                        continue;
+                    }
+                    let cell = (cx as u32, cy as u32);
+                    let v = self.map.get(cell);
+                    if (0..50).contains(&v) {
+                        continue;
+                    }
+                    // Distance from (x, y) to the cell's square.
+                    let (mx, my) = self.map.centre(cell);
+                    let ddx = ((x - mx).abs() - res / 2.0).max(0.0);
+                    let ddy = ((y - my).abs() - res / 2.0).max(0.0);
+                    if ddx * ddx + ddy * ddy < r * r {
+                        return Some(if v < 0 {
+                            "unknown space".into()
+                        } else {
+                            "a wall".into()
+                        });
+                    }
+                }
+            }
+        } else {
+            return Some("the edge of the map".into());
+        }
+        for o in &self.scenario.obstacles {
+            if let Some(shape) = o.at(t)
+                && shape.distance(x, y) < r
+            {
+                return Some(o.name.clone());
+            }
+        }
+        None
+    }
+
+    /// Range along a ray from (x, y) in direction a to the first wall or obstacle, if within max.
+    fn cast(&self, x: f64, y: f64, a: f64, max: f64) -> Option<f64> {
+        let (s, c) = a.sin_cos();
+        let step = self.map.resolution * 0.5;
+        let mut d = 0.0;
+        let mut best: Option<f64> = None;
+        for o in &self.scenario.obstacles {
+            if let Some(shape) = o.at(self.time)
+                && let Some(hit) = shape.ray(x, y, c, s)
+                && hit <= max
+            {
+                best = Some(best.map_or(hit, |b: f64| b.min(hit)));
+            }
+        }
+        let limit = best.unwrap_or(max);
+        while d <= limit {
+            let (px, py) = (x + c * d, y + s * d);
+            match self.map.cell_at(px, py) {
+                Some(cell) if (0..50).contains(&self.map.get(cell)) => {}
+                _ => return Some(d),
+            }
+            d += step;
+        }
+        best
+    }
+
+    fn sense(&mut self) {
+        let n_rays = 5;
+        let noise = self.scenario.noise.sonar_m;
+        for i in 0..self.geometry.sonars.len() {
+            let sonar = self.geometry.sonars[i].clone();
+            let a = self.theta + sonar.angle;
+            // The sensor sits on the robot's rim; the echo is the nearest in its cone.
+            let (sx, sy) = (
+                self.x + self.geometry.radius_m * a.cos(),
+                self.y + self.geometry.radius_m * a.sin(),
+            );
+            let mut nearest: Option<f64> = None;
+            for k in 0..n_rays {
+                let off = sonar.cone * (k as f64 / (n_rays - 1) as f64 - 0.5);
+                if let Some(d) = self.cast(sx, sy, a + off, sonar.max_m) {
+                    nearest = Some(nearest.map_or(d, |n: f64| n.min(d)));
+                }
+            }
+            self.sonar[i] =
+                nearest.map(|d| (d + noise * self.rng.normal()).clamp(sonar.min_m, sonar.max_m));
+        }
+    }
+}
+
+impl Robot for SimRobot {
+    fn geometry(&self) -> &Geometry {
+        &self.geometry
+    }
+
+    fn set_wheels(&mut self, left_mps: f64, right_mps: f64) {
+        let m = self.geometry.max_speed_mps;
+        let clean = |v: f64| if v.is_finite() { v.clamp(-m, m) } else { 0.0 };
+        self.cmd = (clean(left_mps), clean(right_mps));
+    }
+
+    fn encoders(&self) -> (i64, i64) {
+        (self.ticks.0.floor() as i64, self.ticks.1.floor() as i64)
+    }
+
+    fn heading(&self) -> f64 {
+        let h = self.theta + self.heading_bias;
+        (h + PI).rem_euclid(2.0 * PI) - PI
+    }
+
+    fn ultrasonic(&self) -> Vec<Option<f64>> {
+        self.sonar.clone()
+    }
+
+    fn advance(&mut self, dt: Duration) {
+        let steps = (dt.as_secs_f64() / STEP).round().max(1.0) as u32;
+        let noise = self.scenario.noise.clone();
+        let per_tick = 1.0 / self.geometry.metres_per_tick();
+        for _ in 0..steps {
+            // Wheels follow the command within the acceleration limit.
+            let dv = ACCEL * STEP;
+            self.wheel.0 += (self.cmd.0 - self.wheel.0).clamp(-dv, dv);
+            self.wheel.1 += (self.cmd.1 - self.wheel.1).clamp(-dv, dv);
+            // The encoders count wheel rotation; the ground moves less when a wheel slips.
+            let (wl, wr) = (self.wheel.0 * STEP, self.wheel.1 * STEP);
+            self.ticks.0 += wl * per_tick * (1.0 + noise.encoder * self.rng.normal());
+            self.ticks.1 += wr * per_tick * (1.0 + noise.encoder * self.rng.normal());
+            let gl = wl * (1.0 - self.slip.0.abs() - noise.slip * 0.1 * self.rng.normal().abs());
+            let gr = wr * (1.0 - self.slip.1.abs() - noise.slip * 0.1 * self.rng.normal().abs());
+            let d = (gl + gr) / 2.0;
+            let dth = (gr - gl) / self.geometry.wheel_base_m;
+            let mid = self.theta + dth / 2.0;
+            let (nx, ny) = (self.x + d * mid.cos(), self.y + d * mid.sin());
+            let t = self.time + STEP;
+            if d.abs() > 1e-12
+                && let Some(what) = self.touches(nx, ny, t)
+            {
+                // Never through: the robot stays where it was, its wheels stop.
+                self.collisions += 1;
+                self.wheel = (0.0, 0.0);
+                self.cmd = (0.0, 0.0);
+                self.fault = Some(RobotError::Collision(format!(
+                    "touched {what} at ({:.2}, {:.2})",
+                    self.x, self.y
+                )));
+            } else {
+                self.distance += (nx - self.x).hypot(ny - self.y);
+                self.x = nx;
+                self.y = ny;
+                self.theta = (self.theta + dth + PI).rem_euclid(2.0 * PI) - PI;
+            }
+            self.heading_bias += noise.heading_drift * STEP.sqrt() * self.rng.normal();
+            self.time = t;
+            if (self.time * 10.0).round() as i64 != ((self.time - STEP) * 10.0).round() as i64 {
+                self.trail.push((self.time, self.x, self.y));
+            }
+        }
+        self.sense();
+    }
+
+    fn fault(&mut self) -> Option<RobotError> {
+        self.fault.take()
+    }
+}

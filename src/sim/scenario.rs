@@ -1,0 +1,479 @@
+//! Scenario files: what the world does to the robot in a dry run.
+//!
+//! ```yaml
+//! scenario: cart_in_corridor
+//! start: dock                      # a location name, or [x, y, theta]; default: the dock
+//! noise: { encoder: 0.001, slip: 0.002, heading_drift: 0.0002, sonar_m: 0.01 }
+//! obstacles:
+//!   - { name: cart, circle: [8.0, 6.5, 0.35] }                      # there all along
+//!   - { name: person, circle: [12.0, 5.6, 0.25], move_to: [12.0, 7.4], speed: 0.6, from_s: 20, until_s: 40 }
+//!   - { name: door, rect: [14.5, 7.5, 16.0, 8.0], from_s: 0 }        # a blocked door
+//! ```
+
+use std::path::Path;
+use std::sync::Arc;
+
+use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
+use crate::mission::value::{Kind, Value, parse_yaml};
+
+/// Sensor and drive imperfections.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Noise {
+    /// Relative noise of each encoder increment (σ).
+    pub encoder: f64,
+    /// Each wheel's fixed slip, drawn per run (σ of the fraction of motion lost).
+    pub slip: f64,
+    /// Random walk of the heading sensor's bias, rad/√s.
+    pub heading_drift: f64,
+    /// Ultrasonic range noise (σ), metres.
+    pub sonar_m: f64,
+}
+
+impl Default for Noise {
+    /// A well-kept robot on a hospital floor.
+    fn default() -> Self {
+        Noise {
+            encoder: 0.001,
+            slip: 0.002,
+            heading_drift: 0.0002,
+            sonar_m: 0.01,
+        }
+    }
+}
+
+/// An obstacle's outline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    /// Centre and radius.
+    Circle {
+        /// Centre x.
+        x: f64,
+        /// Centre y.
+        y: f64,
+        /// Radius.
+        r: f64,
+    },
+    /// Two opposite corners.
+    Rect {
+        /// Lowest x.
+        x0: f64,
+        /// Lowest y.
+        y0: f64,
+        /// Highest x.
+        x1: f64,
+        /// Highest y.
+        y1: f64,
+    },
+}
+
+impl Shape {
+    /// Distance from a point to the shape (0 inside).
+    pub fn distance(&self, px: f64, py: f64) -> f64 {
+        match *self {
+            Shape::Circle { x, y, r } => ((px - x).hypot(py - y) - r).max(0.0),
+            Shape::Rect { x0, y0, x1, y1 } => {
+                let dx = (x0 - px).max(px - x1).max(0.0);
+                let dy = (y0 - py).max(py - y1).max(0.0);
+                dx.hypot(dy)
+            }
+        }
+    }
+
+    /// Distance along the ray from (px, py) with unit direction (c, s) to the shape, if it hits.
+    pub fn ray(&self, px: f64, py: f64, c: f64, s: f64) -> Option<f64> {
+        match *self {
+            Shape::Circle { x, y, r } => {
+                let (ox, oy) = (px - x, py - y);
+                let b = ox * c + oy * s;
+                let q = ox * ox + oy * oy - r * r;
+                let disc = b * b - q;
+                if disc < 0.0 {
+                    return None;
+                }
+                let t = -b - disc.sqrt();
+                if t >= 0.0 {
+                    Some(t)
+                } else if q <= 0.0 {
+                    Some(0.0)
+                } else {
+                    None
+                }
+            }
+            Shape::Rect { x0, y0, x1, y1 } => {
+                // Slab method.
+                let (mut tmin, mut tmax) = (0.0f64, f64::INFINITY);
+                for (p, d, lo, hi) in [(px, c, x0, x1), (py, s, y0, y1)] {
+                    if d.abs() < 1e-12 {
+                        if p < lo || p > hi {
+                            return None;
+                        }
+                    } else {
+                        let (a, b) = ((lo - p) / d, (hi - p) / d);
+                        tmin = tmin.max(a.min(b));
+                        tmax = tmax.min(a.max(b));
+                    }
+                }
+                (tmin <= tmax).then_some(tmin)
+            }
+        }
+    }
+
+    fn moved(&self, dx: f64, dy: f64) -> Shape {
+        match *self {
+            Shape::Circle { x, y, r } => Shape::Circle {
+                x: x + dx,
+                y: y + dy,
+                r,
+            },
+            Shape::Rect { x0, y0, x1, y1 } => Shape::Rect {
+                x0: x0 + dx,
+                y0: y0 + dy,
+                x1: x1 + dx,
+                y1: y1 + dy,
+            },
+        }
+    }
+}
+
+/// A person, a cart, a closed door.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Obstacle {
+    /// What to call it in reports.
+    pub name: String,
+    /// Where it is when it appears.
+    pub shape: Shape,
+    /// When it appears, seconds.
+    pub from_s: f64,
+    /// When it goes, seconds.
+    pub until_s: f64,
+    /// Where it walks to (its centre), and how fast, m/s.
+    pub move_to: Option<((f64, f64), f64)>,
+}
+
+impl Obstacle {
+    /// Its outline at time `t`, if it is there.
+    pub fn at(&self, t: f64) -> Option<Shape> {
+        if t < self.from_s || t >= self.until_s {
+            return None;
+        }
+        let Some(((tx, ty), speed)) = self.move_to else {
+            return Some(self.shape);
+        };
+        let (cx, cy) = match self.shape {
+            Shape::Circle { x, y, .. } => (x, y),
+            Shape::Rect { x0, y0, x1, y1 } => ((x0 + x1) / 2.0, (y0 + y1) / 2.0),
+        };
+        let len = (tx - cx).hypot(ty - cy);
+        let travelled = ((t - self.from_s) * speed).min(len);
+        let f = if len > 0.0 { travelled / len } else { 0.0 };
+        Some(self.shape.moved((tx - cx) * f, (ty - cy) * f))
+    }
+}
+
+/// Where the robot starts.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    /// At the ward's dock.
+    Dock,
+    /// At a named location.
+    Location(String),
+    /// At a pose.
+    Pose([f64; 3]),
+}
+
+/// What the world does in one dry run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Its name.
+    pub name: String,
+    /// Where the robot starts.
+    pub start: Start,
+    /// Imperfections.
+    pub noise: Noise,
+    /// What appears on the floor.
+    pub obstacles: Vec<Obstacle>,
+}
+
+impl Default for Scenario {
+    /// An empty ward, the robot at its dock, default noise.
+    fn default() -> Self {
+        Scenario {
+            name: "default".into(),
+            start: Start::Dock,
+            noise: Noise::default(),
+            obstacles: Vec::new(),
+        }
+    }
+}
+
+const KEYS: &[&str] = &["scenario", "start", "noise", "obstacles"];
+const NOISE_KEYS: &[&str] = &["encoder", "slip", "heading_drift", "sonar_m"];
+const OBSTACLE_KEYS: &[&str] = &[
+    "name", "circle", "rect", "from_s", "until_s", "move_to", "speed",
+];
+
+fn number(v: &Value) -> Option<f64> {
+    match v.kind {
+        Kind::Int(i) => Some(i as f64),
+        Kind::Float(x) if x.is_finite() => Some(x),
+        _ => None,
+    }
+}
+
+fn numbers(v: &Value, n: usize) -> Option<Vec<f64>> {
+    match &v.kind {
+        Kind::Seq(items) if items.len() == n => items.iter().map(number).collect(),
+        _ => None,
+    }
+}
+
+impl Scenario {
+    /// Reads a scenario file; every problem is reported.
+    pub fn load(path: &Path) -> Result<Scenario, Vec<Diagnostic>> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            vec![Diagnostic::new(
+                "scenario::read",
+                format!("cannot read the scenario {name}: {e}"),
+            )]
+        })?;
+        let file = SourceFile::new(name, text);
+        let doc = parse_yaml(&file).map_err(|d| vec![d])?;
+        Self::from_doc(&file, &doc)
+    }
+
+    fn from_doc(file: &Arc<SourceFile>, doc: &Value) -> Result<Scenario, Vec<Diagnostic>> {
+        let mut d = Vec::new();
+        let at = |span: Span, msg: String, label: &str| {
+            Diagnostic::at("scenario::field", file, span, msg, label)
+        };
+        let Some(entries) = doc.as_map() else {
+            return Err(vec![at(
+                doc.span,
+                format!("a scenario is a mapping, found {}", doc.describe()),
+                "expected `scenario:`, `obstacles:`, ...",
+            )]);
+        };
+        let unknown = |entries: &[(crate::mission::value::Key, Value)],
+                       known: &[&str],
+                       what: &str,
+                       d: &mut Vec<Diagnostic>| {
+            for (k, _) in entries {
+                if !known.contains(&k.name.as_str()) {
+                    let mut diag = at(
+                        k.span,
+                        format!("unknown key `{}` in {what}", k.name),
+                        "unknown key",
+                    );
+                    diag = match did_you_mean(&k.name, known.iter().copied()) {
+                        Some(s) => diag.with_help(format!("did you mean `{s}`?")),
+                        None => diag.with_help(format!("{what} has: {}", known.join(", "))),
+                    };
+                    d.push(diag);
+                }
+            }
+        };
+        unknown(entries, KEYS, "the scenario", &mut d);
+        let mut s = Scenario::default();
+        if let Some(v) = doc.get("scenario") {
+            match v.as_str() {
+                Some(n) => s.name = n.to_string(),
+                None => d.push(at(
+                    v.span,
+                    format!("`scenario` is its name, found {}", v.describe()),
+                    "expected a name",
+                )),
+            }
+        }
+        if let Some(v) = doc.get("start") {
+            match (&v.kind, numbers(v, 3)) {
+                (Kind::Str(n), _) => s.start = Start::Location(n.clone()),
+                (_, Some(p)) => s.start = Start::Pose([p[0], p[1], p[2]]),
+                _ => d.push(at(
+                    v.span,
+                    format!("`start` is a location name or [x, y, theta], found {v}"),
+                    "not a start",
+                )),
+            }
+        }
+        if let Some(v) = doc.get("noise") {
+            match v.as_map() {
+                Some(ne) => {
+                    unknown(ne, NOISE_KEYS, "`noise`", &mut d);
+                    for (k, nv) in ne {
+                        let Some(x) = number(nv).filter(|x| (0.0..=1.0).contains(x)) else {
+                            if NOISE_KEYS.contains(&k.name.as_str()) {
+                                d.push(at(
+                                    nv.span,
+                                    format!(
+                                        "noise `{}` must be a number from 0 to 1, found {nv}",
+                                        k.name
+                                    ),
+                                    "not a noise level",
+                                ));
+                            }
+                            continue;
+                        };
+                        match k.name.as_str() {
+                            "encoder" => s.noise.encoder = x,
+                            "slip" => s.noise.slip = x,
+                            "heading_drift" => s.noise.heading_drift = x,
+                            "sonar_m" => s.noise.sonar_m = x,
+                            _ => {}
+                        }
+                    }
+                }
+                None => d.push(at(
+                    v.span,
+                    format!("`noise` is a mapping, found {}", v.describe()),
+                    "expected `{ encoder, slip, ... }`",
+                )),
+            }
+        }
+        if let Some(v) = doc.get("obstacles") {
+            match &v.kind {
+                Kind::Seq(items) => {
+                    for (i, o) in items.iter().enumerate() {
+                        if let Some(ob) = obstacle(file, o, i, &mut d) {
+                            s.obstacles.push(ob);
+                        }
+                    }
+                }
+                _ => d.push(at(
+                    v.span,
+                    format!("`obstacles` is a list, found {}", v.describe()),
+                    "expected a list",
+                )),
+            }
+        }
+        if d.is_empty() { Ok(s) } else { Err(d) }
+    }
+}
+
+fn obstacle(
+    file: &Arc<SourceFile>,
+    o: &Value,
+    i: usize,
+    d: &mut Vec<Diagnostic>,
+) -> Option<Obstacle> {
+    let at = |span: Span, msg: String, label: &str| {
+        Diagnostic::at("scenario::obstacle", file, span, msg, label)
+    };
+    let Some(entries) = o.as_map() else {
+        d.push(at(
+            o.span,
+            format!("an obstacle is a mapping, found {}", o.describe()),
+            "expected `{ name, circle | rect, ... }`",
+        ));
+        return None;
+    };
+    for (k, _) in entries {
+        if !OBSTACLE_KEYS.contains(&k.name.as_str()) {
+            let mut diag = at(
+                k.span,
+                format!("unknown key `{}` in an obstacle", k.name),
+                "unknown key",
+            );
+            if let Some(s) = did_you_mean(&k.name, OBSTACLE_KEYS.iter().copied()) {
+                diag = diag.with_help(format!("did you mean `{s}`?"));
+            }
+            d.push(diag);
+        }
+    }
+    let before = d.len();
+    let name = o
+        .get("name")
+        .and_then(Value::as_str)
+        .map_or(format!("obstacle {}", i + 1), str::to_string);
+    let shape = match (o.get("circle"), o.get("rect")) {
+        (Some(c), None) => match numbers(c, 3) {
+            Some(v) if v[2] > 0.0 => Some(Shape::Circle {
+                x: v[0],
+                y: v[1],
+                r: v[2],
+            }),
+            _ => {
+                d.push(at(
+                    c.span,
+                    format!("`circle` is [x, y, radius] with a positive radius, found {c}"),
+                    "not a circle",
+                ));
+                None
+            }
+        },
+        (None, Some(r)) => match numbers(r, 4) {
+            Some(v) if v[0] < v[2] && v[1] < v[3] => Some(Shape::Rect {
+                x0: v[0],
+                y0: v[1],
+                x1: v[2],
+                y1: v[3],
+            }),
+            _ => {
+                d.push(at(
+                    r.span,
+                    format!("`rect` is [x0, y0, x1, y1] with x0 < x1 and y0 < y1, found {r}"),
+                    "not a rectangle",
+                ));
+                None
+            }
+        },
+        _ => {
+            d.push(at(
+                o.span,
+                format!("obstacle `{name}` needs exactly one of `circle` or `rect`"),
+                "which shape?",
+            ));
+            None
+        }
+    };
+    let time = |key: &str, default: f64, d: &mut Vec<Diagnostic>| match o.get(key) {
+        Some(v) => match number(v) {
+            Some(t) if t >= 0.0 => t,
+            _ => {
+                d.push(at(
+                    v.span,
+                    format!("`{key}` is a time in seconds, found {v}"),
+                    "not a time",
+                ));
+                default
+            }
+        },
+        None => default,
+    };
+    let from_s = time("from_s", 0.0, d);
+    let until_s = time("until_s", f64::INFINITY, d);
+    let move_to = match o.get("move_to") {
+        Some(m) => match numbers(m, 2) {
+            Some(p) => {
+                let speed = match o.get("speed") {
+                    Some(sv) => number(sv).filter(|x| *x > 0.0).unwrap_or_else(|| {
+                        d.push(at(
+                            sv.span,
+                            format!("`speed` is a positive number of m/s, found {sv}"),
+                            "not a speed",
+                        ));
+                        1.0
+                    }),
+                    None => 1.0,
+                };
+                Some(((p[0], p[1]), speed))
+            }
+            None => {
+                d.push(at(
+                    m.span,
+                    format!("`move_to` is [x, y], found {m}"),
+                    "not a point",
+                ));
+                None
+            }
+        },
+        None => None,
+    };
+    (d.len() == before).then_some(Obstacle {
+        name,
+        shape: shape?,
+        from_s,
+        until_s,
+        move_to,
+    })
+}
