@@ -104,8 +104,8 @@ impl Default for NavConfig {
             lookahead_m: 0.45,
             goal_tolerance_m: 0.08,
             heading_tolerance: 0.1,
-            stop_m: 0.3,
-            slow_m: 0.9,
+            stop_m: 0.35,
+            slow_m: 1.2,
             margin_m: 0.15,
             forget_s: 10.0,
             unexplained_m: 0.2,
@@ -145,6 +145,8 @@ pub struct RobotWorld<R: Robot> {
     /// The ward's map inflated by radius + margin.
     roomy: Passable,
     planner: Planner,
+    /// This tick's echoes the map does not explain.
+    echoes: Vec<(usize, f64)>,
 }
 
 impl<R: Robot> RobotWorld<R> {
@@ -162,6 +164,7 @@ impl<R: Robot> RobotWorld<R> {
             marks: Vec::new(),
             roomy,
             planner: Planner::new(),
+            echoes: Vec::new(),
         }
     }
 
@@ -170,6 +173,7 @@ impl<R: Robot> RobotWorld<R> {
         self.odometry.update(&self.robot);
         let p = self.odometry.pose();
         self.log.estimate.push((now, p[0], p[1]));
+        self.echoes = self.find_unexplained_echoes();
     }
 
     /// A path from the estimated pose to `goal` on the costmap (ward + obstacles met), with the
@@ -214,6 +218,10 @@ impl<R: Robot> RobotWorld<R> {
     /// Each sonar's echo, when the map does not explain it (a person, a cart, a closed door):
     /// (sonar index, range). Walls the map has are the planner's business, not avoidance's.
     pub fn unexplained_echoes(&self) -> Vec<(usize, f64)> {
+        self.echoes.clone()
+    }
+
+    fn find_unexplained_echoes(&self) -> Vec<(usize, f64)> {
         let p = self.odometry.pose();
         let g = self.robot.geometry();
         let mut out = Vec::new();
@@ -222,8 +230,10 @@ impl<R: Robot> RobotWorld<R> {
             let a = p[2] + s.angle;
             let (sx, sy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
             // The nearest the map explains across the cone.
-            let expected = [-0.5, 0.0, 0.5]
-                .iter()
+            // Sampled more finely than any sensor model would, so a door frame's corner at the
+            // edge of the cone is explained too.
+            let expected = (0..7)
+                .map(|k| k as f64 / 6.0 - 0.5)
                 .map(|f| expected_range(&self.ward.map, sx, sy, a + f * s.cone, s.max_m))
                 .fold(f64::INFINITY, f64::min);
             if d < expected - self.config.unexplained_m {
@@ -241,25 +251,53 @@ impl<R: Robot> RobotWorld<R> {
             if d >= 1.5 {
                 continue;
             }
-            let s = &g.sonars[i];
-            let a = p[2] + s.angle;
-            let dist = g.radius_m + d;
-            let (hx, hy) = (p[0] + dist * a.cos(), p[1] + dist * a.sin());
-            if let Some(c) = self.ward.map.cell_at(hx, hy) {
-                if !self
-                    .marks
-                    .iter()
-                    .any(|(m, _)| m.0.abs_diff(c.0) <= 1 && m.1.abs_diff(c.1) <= 1)
-                {
-                    added += 1;
+            let a = p[2] + g.sonars[i].angle;
+            // Obstacles have depth: mark the echo and a little behind it, across the cone.
+            for (depth, spread) in [(0.0, 0.0), (0.15, 0.0), (0.3, 0.0), (0.0, -0.5), (0.0, 0.5)] {
+                let aa = a + spread * g.sonars[i].cone;
+                let dist = g.radius_m + d + depth;
+                let (hx, hy) = (p[0] + dist * aa.cos(), p[1] + dist * aa.sin());
+                if let Some(c) = self.ward.map.cell_at(hx, hy) {
+                    if !self
+                        .marks
+                        .iter()
+                        .any(|(m, _)| m.0.abs_diff(c.0) <= 1 && m.1.abs_diff(c.1) <= 1)
+                    {
+                        added += 1;
+                    }
+                    self.marks.push((c, now));
+                    if depth == 0.0 && spread == 0.0 {
+                        self.log.hits.push((hx, hy));
+                    }
                 }
-                self.marks.push((c, now));
-                self.log.hits.push((hx, hy));
             }
         }
         added
     }
+
+    /// How far the robot can drive straight ahead before an obstacle the map does not have:
+    /// echoes whose point lies in the band the robot sweeps (its width plus a little), measured
+    /// from the robot's front. Infinity when nothing is in the way.
+    fn clear_ahead(&self) -> f64 {
+        let g = self.robot.geometry();
+        let band = g.radius_m + 0.05;
+        let mut clear = f64::INFINITY;
+        for &(i, d) in &self.echoes {
+            let s = &g.sonars[i];
+            // The echo's point on the cone's axis, in the robot's frame.
+            let dist = g.radius_m + d;
+            let (fx, fy) = (dist * s.angle.cos(), dist * s.angle.sin());
+            if fx > 0.0 && fy.abs() < band {
+                let ahead = fx - (band * band - fy * fy).max(0.0).sqrt().min(g.radius_m);
+                clear = clear.min(ahead.max(0.0));
+            }
+        }
+        clear
+    }
 }
+
+/// Seconds without getting nearer the goal after which `navigate` gives up.
+const NO_PROGRESS_S: f64 = 60.0;
 
 /// What a navigation step says.
 #[derive(Debug, Clone, PartialEq)]
@@ -291,6 +329,12 @@ pub struct Navigator {
     timeout_s: f64,
     cruise: f64,
     stopped_for_obstacle: bool,
+    /// Seconds spent with no path, over all the times it happened.
+    blocked_s: f64,
+    /// The nearest the robot has come to the goal, and when.
+    best: (f64, f64),
+    /// The least distance left along a plan, and when the robot last got below it.
+    best_left: (f64, f64),
 }
 
 impl Navigator {
@@ -316,6 +360,9 @@ impl Navigator {
             timeout_s,
             cruise: speed.clamp(0.05, w.robot.geometry().max_speed_mps),
             stopped_for_obstacle: false,
+            blocked_s: 0.0,
+            best: (f64::INFINITY, now),
+            best_left: (f64::INFINITY, now),
         })
     }
 
@@ -339,6 +386,31 @@ impl Navigator {
         }
         let p = w.odometry.pose();
         let to_goal = (self.goal[0] - p[0]).hypot(self.goal[1] - p[1]);
+        if to_goal < self.best.0 - 0.3 {
+            self.best = (to_goal, now);
+        }
+        let left = self.distance_left(w);
+        if left < self.best_left.0 - 0.3 {
+            self.best_left = (left, now);
+        }
+        // A way that keeps opening and closing (an obstacle seen, forgotten, seen again) is no
+        // way: give up when the robot stops getting along its plans, or nearer the goal at all.
+        let stalled = now - self.best_left.1 > NO_PROGRESS_S;
+        let wandering = now - self.best.1 > 3.0 * NO_PROGRESS_S;
+        if (stalled || wandering) && !matches!(self.phase, Phase::Turning) {
+            w.robot.stop();
+            return NavStep::Failed(format!(
+                "no way through to {}: no progress for {:.0} s, stuck {to_goal:.2} m away at ({:.2}, {:.2}) behind obstacles the map does not have",
+                self.name,
+                if stalled {
+                    now - self.best_left.1
+                } else {
+                    now - self.best.1
+                },
+                p[0],
+                p[1]
+            ));
+        }
         if now - self.started > self.timeout_s {
             w.robot.stop();
             return NavStep::Failed(format!(
@@ -347,22 +419,19 @@ impl Navigator {
             ));
         }
         let geometry = w.robot.geometry().clone();
-        let front = w
-            .unexplained_echoes()
-            .into_iter()
-            .filter(|(i, _)| geometry.sonars[*i].angle.abs() <= 0.55)
-            .map(|(_, d)| d)
-            .fold(f64::INFINITY, f64::min);
+        let front = w.clear_ahead();
         let cfg = w.config.clone();
         match self.phase.clone() {
             Phase::Blocked { since, last_try } => {
                 w.robot.stop();
                 if now - last_try >= 1.0 {
+                    self.blocked_s += now - last_try;
                     match w.plan_to((self.goal[0], self.goal[1]), now) {
                         Ok(path) => {
                             self.path = path;
                             self.next = 0;
                             self.phase = Phase::Following;
+                            self.best_left.0 = f64::INFINITY;
                         }
                         Err(e) => {
                             self.phase = Phase::Blocked {
@@ -413,6 +482,7 @@ impl Navigator {
                     Ok(path) => {
                         self.path = path;
                         self.next = 0;
+                        self.best_left.0 = f64::INFINITY;
                     }
                     Err(_) => {
                         self.phase = Phase::Blocked {

@@ -1,0 +1,197 @@
+//! Dry runs in the simulator: the safety invariants over many seeds, avoidance scenarios, a
+//! door blocked for good, determinism.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use errand::bt::Status;
+use errand::session::{RunConfig, Summary, dry_run};
+use errand::sim::Scenario;
+use errand::trace::Trace;
+use errand::world::Ward;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn ward() -> Arc<Ward> {
+    Arc::new(Ward::load(&root().join("locations.yaml")).unwrap())
+}
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(&root().join("scenarios").join(name)).unwrap()
+}
+
+fn mission(yaml: &str) -> errand::bt::Tree {
+    let specs = errand::actions::declared::<()>().specs();
+    errand::mission::load_text("m.yaml", yaml, &specs).unwrap()
+}
+
+fn run(
+    tree: &errand::bt::Tree,
+    ward: &Arc<Ward>,
+    sc: Scenario,
+    seed: u64,
+) -> (Summary, errand::session::RunLog) {
+    let cfg = RunConfig {
+        seed,
+        period: Duration::from_millis(50),
+        max_time: Duration::from_secs(1800),
+        realtime: false,
+        trace: None,
+    };
+    let (s, log, _) = dry_run(tree, ward.clone(), sc, cfg, |_| {}).unwrap();
+    (s, log)
+}
+
+/// The true trajectory never enters an occupied or unknown map cell.
+fn stays_on_free_floor(ward: &Ward, log: &errand::session::RunLog) {
+    for &(x, y) in &log.truth {
+        let c = ward.map.cell_at(x, y).expect("on the map");
+        assert!(
+            (0..50).contains(&ward.map.get(c)),
+            "the robot's centre entered an occupied cell at ({x:.2}, {y:.2})"
+        );
+    }
+}
+
+fn ends_at(ward: &Ward, s: &Summary, location: &str) {
+    let goal = ward.location(location).unwrap().pose;
+    let err = (s.true_pose[0] - goal[0]).hypot(s.true_pose[1] - goal[1]);
+    assert!(
+        err < 0.25,
+        "reported success, but the robot really ended {err:.3} m from {location}"
+    );
+}
+
+#[test]
+fn patrol_is_safe_and_ends_at_the_dock_over_many_seeds() {
+    let ward = ward();
+    let specs = errand::actions::declared::<()>().specs();
+    let tree = errand::mission::load(&root().join("missions/patrol.yaml"), &specs).unwrap();
+    for seed in 1..=8 {
+        let (s, log) = run(&tree, &ward, Scenario::default(), seed);
+        assert_eq!(s.status, Status::Success, "seed {seed}: {:?}", s.failure);
+        assert_eq!(s.collisions, 0, "seed {seed}");
+        stays_on_free_floor(&ward, &log);
+        ends_at(&ward, &s, "dock");
+        assert!(s.distance_m > 30.0, "seed {seed}: {}", s.distance_m);
+    }
+}
+
+#[test]
+fn avoidance_scenarios_succeed_without_touching_anything() {
+    let ward = ward();
+    let tree = mission("mission: m\ntree:\n  navigate: or_3\n");
+    for sc in [
+        "cart_in_corridor.yaml",
+        "person_crossing.yaml",
+        "blocked_door.yaml",
+    ] {
+        for seed in 1..=4 {
+            let (s, log) = run(&tree, &ward, scenario(sc), seed);
+            assert_eq!(
+                s.status,
+                Status::Success,
+                "{sc} seed {seed}: {:?}",
+                s.failure
+            );
+            assert_eq!(s.collisions, 0, "{sc} seed {seed}");
+            stays_on_free_floor(&ward, &log);
+            ends_at(&ward, &s, "or_3");
+            assert!(
+                s.obstacles_met >= 1,
+                "{sc} seed {seed}: the obstacle was never met"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_door_blocked_for_good_fails_with_the_reason_and_does_not_spin() {
+    let ward = ward();
+    let tree = mission("mission: m\ntree:\n  navigate: or_1\n");
+    for seed in 1..=3 {
+        let (s, _) = run(&tree, &ward, scenario("or1_sealed.yaml"), seed);
+        assert_eq!(s.status, Status::Failure);
+        let f = s.failure.unwrap();
+        assert!(f.reason.contains("no way through to or_1"), "{}", f.reason);
+        assert!(
+            s.sim_time_s < 300.0,
+            "gave up only after {} s",
+            s.sim_time_s
+        );
+        assert_eq!(s.collisions, 0);
+    }
+}
+
+#[test]
+fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
+    let ward = ward();
+    let tree = mission("mission: m\ntree:\n  sequence:\n    - navigate: or_2\n    - dock: {}\n");
+    let trace = |seed: u64| {
+        let buf = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
+        struct Shared(std::rc::Rc<std::cell::RefCell<Vec<u8>>>);
+        impl std::io::Write for Shared {
+            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+                self.0.borrow_mut().extend_from_slice(b);
+                Ok(b.len())
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let cfg = RunConfig {
+            seed,
+            period: Duration::from_millis(50),
+            max_time: Duration::from_secs(1800),
+            realtime: false,
+            trace: Some(Trace::writer(Box::new(Shared(buf.clone())))),
+        };
+        let (_, _, t) = dry_run(
+            &tree,
+            ward.clone(),
+            scenario("cart_in_corridor.yaml"),
+            cfg,
+            |_| {},
+        )
+        .unwrap();
+        t.unwrap().finish().unwrap();
+        let out = buf.borrow().clone();
+        out
+    };
+    let a = trace(7);
+    assert!(a.len() > 10_000);
+    assert_eq!(a, trace(7));
+    assert_ne!(a, trace(8));
+}
+
+#[test]
+fn scenario_files_with_mistakes_are_diagnostics() {
+    let dir = std::env::temp_dir().join(format!("errand-scen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("bad.yaml");
+    std::fs::write(
+        &p,
+        "scenario: bad\nnoise: { encodr: 0.1 }\nobstacles:\n  - { name: cart, circle: [1, 2] }\n  - { name: both, circle: [1, 2, 3], rect: [0, 0, 1, 1] }\n",
+    )
+    .unwrap();
+    let d = Scenario::load(&p).unwrap_err();
+    let lines: Vec<String> = d.iter().map(|x| x.one_line()).collect();
+    assert_eq!(d.len(), 3, "{lines:?}");
+    assert!(
+        lines[0].contains(":2:10: unknown key `encodr`"),
+        "{lines:?}"
+    );
+    assert_eq!(d[0].help.as_deref(), Some("did you mean `encoder`?"));
+    assert!(
+        lines[1].contains(":4:27: `circle` is [x, y, radius]"),
+        "{lines:?}"
+    );
+    assert!(
+        lines[2].contains("exactly one of `circle` or `rect`"),
+        "{lines:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
