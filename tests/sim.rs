@@ -158,8 +158,7 @@ fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
         )
         .unwrap();
         t.unwrap().finish().unwrap();
-        let out = buf.borrow().clone();
-        out
+        buf.take()
     };
     let a = trace(7);
     assert!(a.len() > 10_000);

@@ -19,20 +19,6 @@ pub fn wrap(a: f64) -> f64 {
     if w <= -PI { w + 2.0 * PI } else { w }
 }
 
-/// The range a sonar at (x, y) looking along `a` should see on the map, up to `max`.
-pub fn expected_range(map: &crate::world::OccupancyGrid, x: f64, y: f64, a: f64, max: f64) -> f64 {
-    let (s, c) = a.sin_cos();
-    let step = map.resolution * 0.5;
-    let mut d = 0.0;
-    while d < max {
-        match map.cell_at(x + c * d, y + s * d) {
-            Some(cell) if (0..50).contains(&map.get(cell)) => d += step,
-            _ => return d,
-        }
-    }
-    max
-}
-
 /// Dead reckoning: distance from the mean of the wheel encoders, direction from the heading
 /// sensor (offset so it reads the start pose's theta at the start).
 #[derive(Debug, Clone)]
@@ -147,6 +133,8 @@ pub struct RobotWorld<R: Robot> {
     planner: Planner,
     /// This tick's echoes the map does not explain.
     echoes: Vec<(usize, f64)>,
+    /// The map's clearance field, for casting the echoes the map explains.
+    clearance: Vec<u16>,
 }
 
 impl<R: Robot> RobotWorld<R> {
@@ -155,6 +143,7 @@ impl<R: Robot> RobotWorld<R> {
         let config = NavConfig::default();
         let roomy = ward.map.passable(ward.radius_m + config.margin_m);
         let odometry = Odometry::new(start, &robot);
+        let clearance = ward.map.clearance();
         RobotWorld {
             robot,
             ward,
@@ -165,6 +154,7 @@ impl<R: Robot> RobotWorld<R> {
             roomy,
             planner: Planner::new(),
             echoes: Vec::new(),
+            clearance,
         }
     }
 
@@ -234,7 +224,11 @@ impl<R: Robot> RobotWorld<R> {
             // edge of the cone is explained too.
             let expected = (0..7)
                 .map(|k| k as f64 / 6.0 - 0.5)
-                .map(|f| expected_range(&self.ward.map, sx, sy, a + f * s.cone, s.max_m))
+                .map(|f| {
+                    self.ward
+                        .map
+                        .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m)
+                })
                 .fold(f64::INFINITY, f64::min);
             if d < expected - self.config.unexplained_m {
                 out.push((i, d));

@@ -79,6 +79,7 @@ pub struct SimRobot {
     collisions: u32,
     distance: f64,
     trail: Vec<(f64, f64, f64)>,
+    clearance: Vec<u16>,
 }
 
 impl std::fmt::Debug for SimRobot {
@@ -98,6 +99,7 @@ impl SimRobot {
         let n = &scenario.noise;
         let slip = (n.slip * rng.normal(), n.slip * rng.normal());
         let mut robot = SimRobot {
+            clearance: map.clearance(),
             sonar: vec![None; geometry.sonars.len()],
             geometry,
             map,
@@ -206,8 +208,6 @@ impl SimRobot {
     /// Range along a ray from (x, y) in direction a to the first wall or obstacle, if within max.
     fn cast(&self, x: f64, y: f64, a: f64, max: f64) -> Option<f64> {
         let (s, c) = a.sin_cos();
-        let step = self.map.resolution * 0.5;
-        let mut d = 0.0;
         let mut best: Option<f64> = None;
         for o in &self.scenario.obstacles {
             if let Some(shape) = o.at(self.time)
@@ -217,16 +217,12 @@ impl SimRobot {
                 best = Some(best.map_or(hit, |b: f64| b.min(hit)));
             }
         }
-        let limit = best.unwrap_or(max);
-        while d <= limit {
-            let (px, py) = (x + c * d, y + s * d);
-            match self.map.cell_at(px, py) {
-                Some(cell) if (0..50).contains(&self.map.get(cell)) => {}
-                _ => return Some(d),
-            }
-            d += step;
+        let wall = self.map.ray(&self.clearance, x, y, a, max);
+        match best {
+            Some(b) if b < wall => Some(b),
+            _ if wall < max => Some(wall),
+            _ => best,
         }
-        best
     }
 
     fn sense(&mut self) {

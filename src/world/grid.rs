@@ -94,6 +94,64 @@ impl OccupancyGrid {
         )
     }
 
+    /// For each cell, how many cells away (Chebyshev, centre to centre) the nearest cell that is
+    /// not free is — a lower bound of the Euclidean distance, so a ray may safely jump that far
+    /// (less one cell) when casting sonar echoes. Off-map counts as not free.
+    pub fn clearance(&self) -> Vec<u16> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut d = vec![u16::MAX; w * h];
+        let mut queue = std::collections::VecDeque::new();
+        for r in 0..h {
+            for c in 0..w {
+                let i = r * w + c;
+                let border = r == 0 || c == 0 || r + 1 == h || c + 1 == w;
+                if !(0..50).contains(&self.cells[i]) {
+                    d[i] = 0;
+                    queue.push_back(i);
+                } else if border {
+                    d[i] = 1;
+                    queue.push_back(i);
+                }
+            }
+        }
+        while let Some(i) = queue.pop_front() {
+            let (c, r) = ((i % w) as i64, (i / w) as i64);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (nc, nr) = (c + dx, r + dy);
+                    if nc < 0 || nr < 0 || nc >= w as i64 || nr >= h as i64 {
+                        continue;
+                    }
+                    let j = nr as usize * w + nc as usize;
+                    if d[j] > d[i] + 1 {
+                        d[j] = d[i] + 1;
+                        queue.push_back(j);
+                    }
+                }
+            }
+        }
+        d
+    }
+
+    /// Distance along a ray from (x, y) in direction `a` to the first cell that is not free, up
+    /// to `max` metres, marching by `clearance` (from [`OccupancyGrid::clearance`]).
+    pub fn ray(&self, clearance: &[u16], x: f64, y: f64, a: f64, max: f64) -> f64 {
+        let (s, c) = a.sin_cos();
+        let res = self.resolution;
+        let mut d = 0.0;
+        while d < max {
+            let Some(cell) = self.cell_at(x + c * d, y + s * d) else {
+                return d;
+            };
+            let k = clearance[cell.1 as usize * self.width as usize + cell.0 as usize];
+            if k == 0 {
+                return d;
+            }
+            d += ((k as f64 - 1.5) * res).max(res * 0.5);
+        }
+        max
+    }
+
     /// The cells a robot of `radius_m` can stand on: free cells (unknown counts as blocked), then
     /// every cell within the radius of a blocked one blocked too.
     pub fn passable(&self, radius_m: f64) -> Passable {
