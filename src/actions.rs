@@ -231,10 +231,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Na
             crate::nav::NavStep::Running => crate::bt::Status::Running,
             crate::nav::NavStep::Arrived => {
                 self.nav = None;
+                cx.world.log.distance_left = None;
                 crate::bt::Status::Success
             }
             crate::nav::NavStep::Failed(why) => {
                 self.nav = None;
+                cx.world.log.distance_left = None;
                 cx.fail(why)
             }
         }
@@ -242,6 +244,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Na
 
     fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
         self.nav = None;
+        cx.world.log.distance_left = None;
         cx.world.robot.stop();
     }
 }

@@ -119,6 +119,14 @@ enum Command {
         #[command(subcommand)]
         command: MapCommand,
     },
+    /// Draw a run from its trace: map, planned paths, true and dead-reckoned trajectories.
+    Render {
+        /// The trace (JSON lines) written by `run --trace`.
+        trace: PathBuf,
+        /// The picture to write.
+        #[arg(long, value_name = "FILE")]
+        png: PathBuf,
+    },
     /// List every node and action a mission can use, with their arguments.
     Nodes,
 }
@@ -228,6 +236,7 @@ fn main() -> ExitCode {
             scenario,
             png,
         }),
+        Command::Render { trace, png } => render(&cli.locations, &trace, &png),
         Command::Nodes => {
             print!(
                 "{}",
@@ -722,6 +731,69 @@ fn map_from_text(text: &Path, out: &Path, cell: f64, resolution: f64) -> ExitCod
             report(vec![Diagnostic::new(
                 "map::write",
                 format!("cannot write {}: {e}", out.display()),
+            )]);
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn render(locations: &Path, trace: &Path, png: &Path) -> ExitCode {
+    let text = match std::fs::read_to_string(trace) {
+        Ok(t) => t,
+        Err(e) => {
+            report(vec![Diagnostic::new(
+                "render::read",
+                format!("cannot read the trace {}: {e}", trace.display()),
+            )]);
+            return ExitCode::from(1);
+        }
+    };
+    let events = match errand::trace::read(&text) {
+        Ok(ev) => ev,
+        Err((line, why)) => {
+            let file = errand::diag::SourceFile::new(trace.display().to_string(), text.clone());
+            let at = file.offset_of(line, 1);
+            let len = text[at..].find('\n').unwrap_or(text.len() - at);
+            report(vec![
+                Diagnostic::at(
+                    "render::trace",
+                    &file,
+                    errand::diag::Span::new(at, len),
+                    format!("line {line} is not a trace event: {why}"),
+                    "this line",
+                )
+                .with_help(
+                    "a trace is what `errand run --trace FILE` writes: one JSON event a line",
+                ),
+            ]);
+            return ExitCode::from(1);
+        }
+    };
+    let ward = match Ward::load(locations) {
+        Ok(w) => w,
+        Err(d) => {
+            report(d);
+            return ExitCode::from(1);
+        }
+    };
+    let log = errand::session::RunLog::from_trace(&events);
+    if log.truth.is_empty() {
+        report(vec![
+            Diagnostic::new(
+                "render::empty",
+                format!("{} has no robot poses to draw", trace.display()),
+            )
+            .with_help("only runs that drive the robot record poses"),
+        ]);
+        return ExitCode::from(1);
+    }
+    let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
+    match img.save(png) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            report(vec![Diagnostic::new(
+                "render::png",
+                format!("cannot write {}: {e}", png.display()),
             )]);
             ExitCode::from(1)
         }

@@ -103,6 +103,57 @@ pub struct RunLog {
     pub obstacles: Vec<crate::sim::Shape>,
 }
 
+impl RunLog {
+    /// The run as a trace recorded it (`plan`, `pose`, `hit` and `obstacle` events), to draw it
+    /// again later (`errand render`).
+    pub fn from_trace(events: &[Event]) -> RunLog {
+        let pt = |v: &serde_json::Value| -> Option<(f64, f64)> {
+            Some((v.get(0)?.as_f64()?, v.get(1)?.as_f64()?))
+        };
+        let nums = |v: &serde_json::Value| -> Option<Vec<f64>> {
+            v.as_array()?.iter().map(|x| x.as_f64()).collect()
+        };
+        let mut log = RunLog::default();
+        for e in events {
+            let Some(d) = &e.data else { continue };
+            match e.event.as_str() {
+                "plan" => {
+                    if let Some(a) = d.as_array() {
+                        log.plans.push(a.iter().filter_map(pt).collect());
+                    }
+                }
+                "pose" => {
+                    if let Some(p) = d.get("true").and_then(pt) {
+                        log.truth.push(p);
+                    }
+                    if let Some(p) = d.get("estimate").and_then(pt) {
+                        log.estimate.push(p);
+                    }
+                }
+                "hit" => log.hits.extend(pt(d)),
+                "obstacle" => {
+                    if let Some(c) = d.get("circle").and_then(nums).filter(|c| c.len() == 3) {
+                        log.obstacles.push(crate::sim::Shape::Circle {
+                            x: c[0],
+                            y: c[1],
+                            r: c[2],
+                        });
+                    } else if let Some(r) = d.get("rect").and_then(nums).filter(|r| r.len() == 4) {
+                        log.obstacles.push(crate::sim::Shape::Rect {
+                            x0: r[0],
+                            y0: r[1],
+                            x1: r[2],
+                            y1: r[3],
+                        });
+                    }
+                }
+                _ => {}
+            }
+        }
+        log
+    }
+}
+
 /// Progress while running, for the terminal.
 pub struct Progress {
     /// Mission time.
@@ -111,6 +162,10 @@ pub struct Progress {
     pub notes: Vec<(Duration, String)>,
     /// Estimated pose.
     pub pose: [f64; 3],
+    /// The deepest running node.
+    pub node: String,
+    /// Distance left to the current navigation goal.
+    pub distance_left: Option<f64>,
 }
 
 /// The start pose a scenario asks for.
@@ -187,10 +242,12 @@ pub fn dry_run(
         world.robot.advance(period);
         world.sense(now.as_secs_f64());
         let t = now.as_secs_f64();
+        let mut new_shapes = Vec::new();
         for (name, shape) in world.robot.obstacles_at(t) {
             if !obstacles_seen.contains(&name) {
-                obstacles_seen.push(name);
+                obstacles_seen.push(name.clone());
                 shapes.push(shape);
+                new_shapes.push((name, shape));
             }
         }
         let new_plans: Vec<Vec<(f64, f64)>> = world.log.plans[plans_seen..].to_vec();
@@ -202,6 +259,13 @@ pub fn dry_run(
         if robotic && let Some(trace) = ex.trace_mut() {
             for p in new_plans {
                 trace.record(Event::data(now, "plan", serde_json::json!(p)));
+            }
+            for (name, shape) in new_shapes {
+                let outline = match shape {
+                    crate::sim::Shape::Circle { x, y, r } => serde_json::json!({"name": name, "circle": [x, y, r]}),
+                    crate::sim::Shape::Rect { x0, y0, x1, y1 } => serde_json::json!({"name": name, "rect": [x0, y0, x1, y1]}),
+                };
+                trace.record(Event::data(now, "obstacle", outline));
             }
             for h in new_hits {
                 trace.record(Event::data(now, "hit", serde_json::json!([h.0, h.1])));
@@ -216,10 +280,14 @@ pub fn dry_run(
             }
         }
         let notes = ex.take_notes();
+        let distance_left = ex.world().log.distance_left;
+        let node = ex.running_path().unwrap_or("").to_string();
         progress(&Progress {
             t,
             notes,
             pose: est,
+            node,
+            distance_left,
         });
         if realtime {
             let due = wall + ex.now();

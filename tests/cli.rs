@@ -435,3 +435,130 @@ fn check_points_at_the_mission_line_naming_an_unusable_location() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn run_dry_runs_a_mission_in_the_simulator() {
+    let dir = std::env::temp_dir().join(format!("errand-run-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("t.jsonl");
+    let png = dir.join("run.png");
+    let o = errand(&[
+        "run",
+        "missions/patrol.yaml",
+        "--seed",
+        "3",
+        "--param",
+        "pause=2s",
+        "--json",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let doc = json(&o);
+    assert_eq!(doc["status"], "success");
+    assert!(doc["distance_m"].as_f64().unwrap() > 30.0);
+    assert!(doc["sim_time_s"].as_f64().unwrap() > 60.0);
+    assert_eq!(doc["replans"], 0);
+    assert_eq!(doc["collisions"], 0);
+    assert!(doc["dr_error_m"].as_f64().unwrap() < 0.25);
+    assert_eq!(image::open(&png).unwrap().width(), 960);
+    // The trace draws the same run again.
+    let again = dir.join("again.png");
+    let o = errand(&[
+        "render",
+        trace.to_str().unwrap(),
+        "--png",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(again.exists());
+    // Same seed, same trace; the summary's numbers too.
+    let trace2 = dir.join("t2.jsonl");
+    let o2 = errand(&[
+        "run",
+        "missions/patrol.yaml",
+        "--seed",
+        "3",
+        "--param",
+        "pause=2s",
+        "--json",
+        "--trace",
+        trace2.to_str().unwrap(),
+    ]);
+    assert_eq!(json(&o2)["distance_m"], doc["distance_m"]);
+    assert_eq!(
+        std::fs::read(&trace).unwrap(),
+        std::fs::read(&trace2).unwrap()
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_blocked_mission_fails_with_the_node_and_the_reason() {
+    let dir = std::env::temp_dir().join(format!("errand-run-blocked-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let m = dir.join("to_or1.yaml");
+    std::fs::write(
+        &m,
+        "mission: to_or1\ntree:\n  sequence:\n    - navigate: or_1\n    - dock: {}\n",
+    )
+    .unwrap();
+    let o = errand(&[
+        "run",
+        m.to_str().unwrap(),
+        "--scenario",
+        "scenarios/or1_sealed.yaml",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let doc = json(&o);
+    assert_eq!(doc["status"], "failure");
+    assert_eq!(doc["failed_node"], "sequence/navigate[0]");
+    assert!(
+        doc["reason"]
+            .as_str()
+            .unwrap()
+            .contains("no way through to or_1"),
+        "{doc}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn run_input_mistakes_are_diagnostics() {
+    let o = errand(&[
+        "run",
+        "missions/patrol.yaml",
+        "--scenario",
+        "missions/nope.yaml",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("cannot read the scenario"),
+        "{}",
+        stderr(&o)
+    );
+    let o = errand(&[
+        "run",
+        "missions/singulate.yaml",
+        "--param",
+        "tray=central_suply",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("did you mean `central_supply`?"),
+        "{}",
+        stderr(&o)
+    );
+    let o = errand(&["run", "missions/patrol.yaml", "--robot", "serial:/dev/null"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = errand(&["render", "missions/patrol.yaml", "--png", "/tmp/x.png"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("is not a trace event"),
+        "{}",
+        stderr(&o)
+    );
+}

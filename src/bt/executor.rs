@@ -214,6 +214,15 @@ impl<'t, W> Executor<'t, W> {
         self.world
     }
 
+    /// The path of the deepest node running now (what the robot is doing), if any.
+    pub fn running_path(&self) -> Option<&str> {
+        // Nodes are in depth-first order: the last running one is the deepest on its branch.
+        self.state
+            .iter()
+            .rposition(|s| s.status.0 == Status::Running)
+            .map(|i| self.tree.nodes[i].path.as_str())
+    }
+
     /// The status the node last returned (idle when reset).
     pub fn status(&self, id: NodeId) -> Status {
         self.state[id as usize].status.0

@@ -112,6 +112,8 @@ pub struct NavLog {
     pub obstacles_met: u32,
     /// The estimated trajectory, one point a tick: (t, x, y).
     pub estimate: Vec<(f64, f64, f64)>,
+    /// Distance left along the current navigation's path, while one runs.
+    pub distance_left: Option<f64>,
 }
 
 /// The world robot actions act on: the robot, the ward, and errand's own state about them.
@@ -384,6 +386,7 @@ impl Navigator {
             self.best = (to_goal, now);
         }
         let left = self.distance_left(w);
+        w.log.distance_left = Some(left);
         if left < self.best_left.0 - 0.3 {
             self.best_left = (left, now);
         }
