@@ -87,7 +87,7 @@ impl Default for NavConfig {
     fn default() -> Self {
         NavConfig {
             cruise_mps: 0.5,
-            lookahead_m: 0.45,
+            lookahead_m: 0.35,
             goal_tolerance_m: 0.08,
             heading_tolerance: 0.1,
             stop_m: 0.35,
@@ -130,8 +130,11 @@ pub struct RobotWorld<R: Robot> {
     pub log: NavLog,
     /// Obstacles met and when: marked on the costmap until forgotten.
     marks: Vec<(Cell, f64)>,
-    /// The ward's map inflated by radius + margin.
+    /// The ward's map inflated by radius + margin: where paths go.
     roomy: Passable,
+    /// The ward's map inflated by radius + 8 cm: where the robot may ever be; the
+    /// last check before each motion command.
+    safe: Passable,
     planner: Planner,
     /// This tick's echoes the map does not explain.
     echoes: Vec<(usize, f64)>,
@@ -144,6 +147,7 @@ impl<R: Robot> RobotWorld<R> {
     pub fn new(robot: R, ward: Arc<Ward>, start: [f64; 3]) -> Self {
         let config = NavConfig::default();
         let roomy = ward.map.passable(ward.radius_m + config.margin_m);
+        let safe = ward.map.passable(ward.radius_m + 0.08);
         let odometry = Odometry::new(start, &robot);
         let clearance = ward.map.clearance();
         RobotWorld {
@@ -154,6 +158,7 @@ impl<R: Robot> RobotWorld<R> {
             log: NavLog::default(),
             marks: Vec::new(),
             roomy,
+            safe,
             planner: Planner::new(),
             echoes: Vec::new(),
             clearance,
@@ -224,15 +229,29 @@ impl<R: Robot> RobotWorld<R> {
             // The nearest the map explains across the cone.
             // Sampled more finely than any sensor model would, so a door frame's corner at the
             // edge of the cone is explained too.
-            let expected = (0..7)
-                .map(|k| k as f64 / 6.0 - 0.5)
+            let expected = (0..9)
+                .map(|k| k as f64 / 8.0 - 0.5)
                 .map(|f| {
                     self.ward
                         .map
                         .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m)
                 })
                 .fold(f64::INFINITY, f64::min);
-            if d < expected - self.config.unexplained_m {
+            if d >= expected - self.config.unexplained_m {
+                continue;
+            }
+            // An echo from right beside a wall is the wall, seen from a pose a little off the
+            // estimate (door frames' corners are where that shows).
+            let (hx, hy) = (
+                p[0] + (g.radius_m + d) * a.cos(),
+                p[1] + (g.radius_m + d) * a.sin(),
+            );
+            let near_wall = self.ward.map.cell_at(hx, hy).is_none_or(|c| {
+                let k = self.clearance[c.1 as usize * self.ward.map.width as usize + c.0 as usize];
+                (k as f64) * self.ward.map.resolution
+                    <= self.config.unexplained_m + self.ward.map.resolution
+            });
+            if !near_wall {
                 out.push((i, d));
             }
         }
@@ -271,14 +290,45 @@ impl<R: Robot> RobotWorld<R> {
         added
     }
 
+    /// Whether driving at (v, ω) for `dt` keeps the robot's estimated footprint off the walls.
+    fn safe_after(&self, v: f64, omega: f64, dt: f64) -> bool {
+        let p = self.odometry.pose();
+        (1..=3).all(|k| {
+            let t = dt * k as f64 / 3.0;
+            let th = p[2] + omega * t / 2.0;
+            let (x, y) = (p[0] + v * t * th.cos(), p[1] + v * t * th.sin());
+            self.ward
+                .map
+                .cell_at(x, y)
+                .is_some_and(|c| self.safe.is_free(c))
+        })
+    }
+
     /// How far the robot can drive straight ahead before an obstacle the map does not have:
     /// echoes whose point lies in the band the robot sweeps (its width plus a little), measured
     /// from the robot's front. Infinity when nothing is in the way.
     fn clear_ahead(&self) -> f64 {
+        self.clear_ahead_of(&self.echoes, 0.05)
+    }
+
+    /// Like [`RobotWorld::clear_ahead`] over every echo, walls included: the bumper of last
+    /// resort when dead reckoning has drifted and the map no longer lines up.
+    fn clear_ahead_raw(&self) -> f64 {
+        let all: Vec<(usize, f64)> = self
+            .robot
+            .ultrasonic()
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, r)| r.map(|d| (i, d)))
+            .collect();
+        self.clear_ahead_of(&all, 0.02)
+    }
+
+    fn clear_ahead_of(&self, echoes: &[(usize, f64)], extra: f64) -> f64 {
         let g = self.robot.geometry();
-        let band = g.radius_m + 0.05;
+        let band = g.radius_m + extra;
         let mut clear = f64::INFINITY;
-        for &(i, d) in &self.echoes {
+        for &(i, d) in echoes {
             let s = &g.sonars[i];
             // The echo's point on the cone's axis, in the robot's frame.
             let dist = g.radius_m + d;
@@ -291,6 +341,12 @@ impl<R: Robot> RobotWorld<R> {
         clear
     }
 }
+
+/// A side echo nearer than this pushes the robot away from it, metres.
+const SIDE_M: f64 = 0.1;
+
+/// Anything — a wall included — this close ahead stops forward motion, metres.
+const BUMPER_M: f64 = 0.06;
 
 /// Seconds without getting nearer the goal after which `navigate` gives up.
 const NO_PROGRESS_S: f64 = 60.0;
@@ -504,7 +560,7 @@ impl Navigator {
         }
         let target = self.path[self.next.min(self.path.len() - 1)];
         let alpha = wrap((target.1 - p[1]).atan2(target.0 - p[0]) - p[2]);
-        let (v, omega) = if alpha.abs() > 0.7 {
+        let (v, omega) = if alpha.abs() > 0.5 {
             (0.0, 1.2 * alpha.signum())
         } else {
             let mut v = self.cruise * (1.0 - alpha.abs() / 1.2);
@@ -514,6 +570,25 @@ impl Navigator {
             }
             let l = (target.0 - p[0]).hypot(target.1 - p[1]).max(0.05);
             (v, 2.0 * v * alpha.sin() / l + 0.8 * alpha)
+        };
+        // Drift brings walls nearer than the map says: steer away from a side echo that is
+        // almost touching, slowly, and never drive on into one.
+        let (mut v, mut omega) = (v, omega);
+        for (s, r) in geometry.sonars.iter().zip(w.robot.ultrasonic()) {
+            let Some(d) = r else { continue };
+            if s.angle.abs() > 0.3 && s.angle.abs() < 1.6 && d < SIDE_M {
+                omega -= 0.8 * s.angle.signum() * (SIDE_M - d) / SIDE_M;
+                v = v.min(0.15);
+            }
+            if s.angle.abs() < 1.2 && d < 0.02 {
+                v = 0.0;
+            }
+        }
+        // The last check: where this command takes the robot in 0.3 s must be safe floor.
+        let v = if v > 0.0 && (!w.safe_after(v, omega, 0.3) || w.clear_ahead_raw() < BUMPER_M) {
+            0.0
+        } else {
+            v
         };
         let half = omega * geometry.wheel_base_m / 2.0;
         w.robot.set_wheels(v - half, v + half);
