@@ -182,3 +182,23 @@ fn mutated_wards_maps_and_images_never_panic() {
     assert!(errand::world::load_map(&dir.join("map.yaml")).is_err());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn mutated_scenarios_never_panic() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("errand-fuzz-scen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = Rng(0x5ca1_ab1e);
+    for e in std::fs::read_dir(root.join("scenarios")).unwrap() {
+        let text = std::fs::read(e.unwrap().path()).unwrap();
+        for round in 0..40 {
+            let p = dir.join("s.yaml");
+            std::fs::write(&p, mutate(&mut rng, &text)).unwrap();
+            let r = std::panic::catch_unwind(|| {
+                let _ = errand::sim::Scenario::load(&p);
+            });
+            assert!(r.is_ok(), "round {round} panicked");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -290,6 +290,36 @@ impl<R: Robot> RobotWorld<R> {
         added
     }
 
+    /// Whether driving at (v, ω) for `dt` keeps the robot's footprint off every echo, walls
+    /// included, in the robot's own frame: a check that does not depend on the estimate, so
+    /// drift cannot fool it. Each echo may lie anywhere across its cone: the cone's edges and
+    /// axis are all tested.
+    fn sweep_clear(&self, v: f64, omega: f64, dt: f64) -> bool {
+        let g = self.robot.geometry();
+        let r = g.radius_m + 0.01;
+        let ranges = self.robot.ultrasonic();
+        let mut points = Vec::with_capacity(15);
+        for (s, range) in g.sonars.iter().zip(&ranges) {
+            let Some(d) = range else { continue };
+            for f in [-0.5, 0.0, 0.5] {
+                let a = s.angle + f * s.cone;
+                let dist = g.radius_m + d;
+                points.push((dist * a.cos(), dist * a.sin()));
+            }
+        }
+        (1..=3).all(|k| {
+            let t = dt * k as f64 / 3.0;
+            let th = omega * t / 2.0;
+            let (cx, cy) = (v * t * th.cos(), v * t * th.sin());
+            points.iter().all(|&(px, py)| {
+                // Only points the robot moves toward count: it is already clear of the rest.
+                let now = px.hypot(py);
+                let then = (px - cx).hypot(py - cy);
+                then >= r || then >= now
+            })
+        })
+    }
+
     /// Whether driving at (v, ω) for `dt` keeps the robot's estimated footprint off the walls.
     fn safe_after(&self, v: f64, omega: f64, dt: f64) -> bool {
         let p = self.odometry.pose();
@@ -585,7 +615,11 @@ impl Navigator {
             }
         }
         // The last check: where this command takes the robot in 0.3 s must be safe floor.
-        let v = if v > 0.0 && (!w.safe_after(v, omega, 0.3) || w.clear_ahead_raw() < BUMPER_M) {
+        let v = if v > 0.0
+            && (!w.safe_after(v, omega, 0.3)
+                || w.clear_ahead_raw() < BUMPER_M
+                || !w.sweep_clear(v, omega, 0.3))
+        {
             0.0
         } else {
             v
