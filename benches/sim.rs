@@ -54,14 +54,15 @@ fn main() {
         median(rtf)
     );
 
-    // Drift: three rounds of the ward (~150 m), twenty seeds.
+    // Drift: three rounds of the ward (~190 m), fifty seeds.
+    const ROUND_SEEDS: u64 = 50;
     let rounds = load(
         "mission: rounds\ntree:\n  repeat:\n    times: 3\n    do:\n      sequence:\n        - navigate: or_1\n        - navigate: or_3\n        - navigate: sterile_store\n        - navigate: staging\n        - navigate: central_supply\n        - dock: {}\n",
     );
     let mut drift = Vec::new();
     let mut dist = Vec::new();
     let (mut ok, mut collisions, mut truth_ok) = (0, 0, 0);
-    for seed in 1..=20 {
+    for seed in 1..=ROUND_SEEDS {
         let (s, _, _) = dry_run(
             &rounds,
             ward.clone(),
@@ -83,7 +84,7 @@ fn main() {
     }
     let worst = drift.iter().cloned().fold(0.0, f64::max);
     println!(
-        "dead-reckoning drift at default noise: median {:.3} m per 100 m, worst {:.3} m per 100 m (20 seeds, {:.0} m driven each; {ok}/20 succeeded, {truth_ok} truly within 0.25 m of the dock, {collisions} collisions)",
+        "dead-reckoning drift at default noise: median {:.3} m per 100 m, worst {:.3} m per 100 m ({ROUND_SEEDS} seeds, {:.0} m driven each; {ok}/{ROUND_SEEDS} succeeded, {truth_ok} truly within 0.25 m of the dock, {collisions} collisions)",
         median(drift),
         worst,
         median(dist)

@@ -8,6 +8,7 @@
 use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, Registry, ValueType};
 
 const LOCATION: ArgType = ArgType::Value(ValueType::Location);
+const PLACE: ArgType = ArgType::Value(ValueType::Place);
 const DURATION: ArgType = ArgType::Value(ValueType::Duration);
 const FLOAT: ArgType = ArgType::Value(ValueType::Float);
 const ITEM: ArgType = ArgType::Value(ValueType::Item);
@@ -21,8 +22,8 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         args: &[
             ArgSpec::required(
                 "to",
-                LOCATION,
-                "where to go: a name from the location library",
+                PLACE,
+                "where to go: a name from the location library, or a pose [x, y, theta]",
             ),
             ArgSpec::optional("timeout", DURATION, "10min", "give up after this long"),
             ArgSpec::optional("speed", FLOAT, "0.5", "cruise speed, m/s"),
@@ -192,15 +193,21 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Na
         &mut self,
         cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
     ) -> crate::bt::Status {
-        let name = if self.to_dock {
-            cx.world.ward.dock.clone()
-        } else {
-            cx.text("to").unwrap_or_default()
+        let to = cx.arg("to");
+        let (name, goal) = match (self.to_dock, crate::mission::pose_value(&to)) {
+            (false, Some(pose)) => (format!("({:.2}, {:.2})", pose[0], pose[1]), pose),
+            _ => {
+                let name = if self.to_dock {
+                    cx.world.ward.dock.clone()
+                } else {
+                    to.into_string().unwrap_or_default()
+                };
+                let Some(loc) = cx.world.ward.location(&name) else {
+                    return cx.fail(format!("unknown location `{name}`"));
+                };
+                (name, loc.pose)
+            }
         };
-        let Some(loc) = cx.world.ward.location(&name) else {
-            return cx.fail(format!("unknown location `{name}`"));
-        };
-        let goal = loc.pose;
         let timeout = cx.float("timeout").unwrap_or(600.0);
         let speed = cx.float("speed").unwrap_or(0.5);
         let now = cx.now.as_secs_f64();

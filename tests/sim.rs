@@ -194,3 +194,29 @@ fn scenario_files_with_mistakes_are_diagnostics() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn long_runs_stay_safe_and_navigate_goes_to_poses_too() {
+    let ward = ward();
+    // Three rounds of the ward, ~190 m: dead reckoning alone drifts enough here to touch a wall;
+    // the estimate is held against the walls the sonars see.
+    let rounds = mission(
+        "mission: rounds\ntree:\n  repeat:\n    times: 3\n    do:\n      sequence:\n        - navigate: or_1\n        - navigate: or_3\n        - navigate: sterile_store\n        - navigate: staging\n        - navigate: central_supply\n        - dock: {}\n",
+    );
+    for seed in [1, 8] {
+        let (s, log) = run(&rounds, &ward, Scenario::default(), seed);
+        assert_eq!(s.status, Status::Success, "seed {seed}: {:?}", s.failure);
+        assert_eq!(s.collisions, 0, "seed {seed}");
+        assert!(s.distance_m > 180.0);
+        stays_on_free_floor(&ward, &log);
+        ends_at(&ward, &s, "dock");
+    }
+    let to_pose = mission("mission: m\ntree:\n  navigate: { to: [12.0, 6.5, 0.0] }\n");
+    let (s, _) = run(&to_pose, &ward, Scenario::default(), 2);
+    assert_eq!(s.status, Status::Success);
+    assert!(
+        (s.true_pose[0] - 12.0).hypot(s.true_pose[1] - 6.5) < 0.25,
+        "{:?}",
+        s.true_pose
+    );
+}

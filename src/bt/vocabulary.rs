@@ -24,6 +24,8 @@ pub enum ValueType {
     Item,
     /// `[x, y, theta]` in map metres and radians.
     Pose,
+    /// Where to go: a location's name, or a pose `[x, y, theta]`.
+    Place,
     /// Whatever an action produces (e.g. the `target` of `identify`).
     Any,
 }
@@ -40,12 +42,13 @@ impl ValueType {
             ValueType::Location => "location",
             ValueType::Item => "item",
             ValueType::Pose => "pose",
+            ValueType::Place => "place",
             ValueType::Any => "any",
         }
     }
 
     /// All types a parameter may be declared with.
-    pub const ALL: [ValueType; 9] = [
+    pub const ALL: [ValueType; 10] = [
         ValueType::Bool,
         ValueType::Int,
         ValueType::Float,
@@ -54,6 +57,7 @@ impl ValueType {
         ValueType::Location,
         ValueType::Item,
         ValueType::Pose,
+        ValueType::Place,
         ValueType::Any,
     ];
 
@@ -81,6 +85,7 @@ impl ValueType {
                     | (Duration, Float)
                     | (Text, Location | Item)
                     | (Location | Item, Text)
+                    | (Text | Location | Pose, Place)
             )
     }
 
@@ -92,6 +97,7 @@ impl ValueType {
             ValueType::Float | ValueType::Duration => v.is_float() || v.is_int(),
             ValueType::Text | ValueType::Location | ValueType::Item => v.is_string(),
             ValueType::Pose => v.is_array(),
+            ValueType::Place => v.is_string() || v.is_array(),
             ValueType::Any => true,
         }
     }
@@ -104,6 +110,7 @@ impl ValueType {
             ValueType::Float | ValueType::Duration => "double",
             ValueType::Text | ValueType::Location | ValueType::Item => "std::string",
             ValueType::Pose => "std::vector<double>",
+            ValueType::Place => "std::string",
             ValueType::Any => "BT::Any",
         }
     }
@@ -134,6 +141,7 @@ impl ArgType {
     /// How the type reads in messages and the reference.
     pub fn describe(self) -> String {
         match self {
+            ArgType::Value(ValueType::Place) => "location or pose".into(),
             ArgType::Value(t) => t.name().to_string(),
             ArgType::Count => "positive integer".into(),
             ArgType::Expr => "condition (Rhai expression)".into(),

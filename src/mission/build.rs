@@ -35,6 +35,7 @@ pub(super) fn build(
         scopes: Vec::new(),
         compile_scopes: Vec::new(),
         locations_used: Vec::new(),
+        poses_used: Vec::new(),
     };
     let (root, header) = b.mission(0, "")?;
     let doc = &docs.docs[0];
@@ -46,6 +47,7 @@ pub(super) fn build(
         root,
         scopes: b.scopes,
         locations_used: b.locations_used,
+        poses_used: b.poses_used,
     })
 }
 
@@ -104,6 +106,7 @@ struct Builder<'a> {
     scopes: Vec<ScopeDecl>,
     compile_scopes: Vec<Scope<'static>>,
     locations_used: Vec<(String, Loc)>,
+    poses_used: Vec<([f64; 3], Loc)>,
 }
 
 impl<'a> Builder<'a> {
@@ -1201,7 +1204,8 @@ impl<'a> Builder<'a> {
             return match (found, want) {
                 (Some(ty), Some(w)) if ty.fits(w) => {
                     // A text parameter passed as a location: its default must be one.
-                    if w == ValueType::Location && ty == ValueType::Text {
+                    if matches!(w, ValueType::Location | ValueType::Place) && ty == ValueType::Text
+                    {
                         let var = scope.vars.iter().find(|x| x.name == name);
                         if let Some((Ok(s), Some(l))) =
                             var.map(|x| (x.initial.clone().into_string(), x.loc.clone()))
@@ -1260,14 +1264,18 @@ impl<'a> Builder<'a> {
         }
         match literal(a.ty, v) {
             Ok(d) => {
-                if a.ty == ArgType::Value(ValueType::Location)
+                let l = Loc {
+                    file: self.file(ctx).clone(),
+                    span: v.span,
+                };
+                if matches!(a.ty, ArgType::Value(ValueType::Location | ValueType::Place))
                     && let Ok(name) = d.clone().into_string()
                 {
-                    let l = Loc {
-                        file: self.file(ctx).clone(),
-                        span: v.span,
-                    };
                     self.use_location(name, l);
+                } else if a.ty == ArgType::Value(ValueType::Place)
+                    && let Some(pose) = pose_of(&d)
+                {
+                    self.poses_used.push((pose, l));
                 }
                 Some(Arg::Lit(d))
             }
@@ -1442,6 +1450,13 @@ impl<'a> Builder<'a> {
     }
 }
 
+/// `[x, y, theta]` from its runtime form.
+pub(super) fn pose_of(d: &Dynamic) -> Option<[f64; 3]> {
+    let a = d.clone().try_cast::<Array>()?;
+    let n: Vec<f64> = a.iter().filter_map(|x| x.as_float().ok()).collect();
+    (n.len() == 3).then(|| [n[0], n[1], n[2]])
+}
+
 fn placeholder() -> Node {
     Node {
         kind: NodeKind::Sequence,
@@ -1535,7 +1550,10 @@ fn value_literal(t: ValueType, v: &Value) -> Result<Dynamic, Option<String>> {
         (ValueType::Location | ValueType::Item, Kind::Str(s)) if !s.trim().is_empty() => {
             Ok(Dynamic::from(s.trim().to_string()))
         }
-        (ValueType::Pose, Kind::Seq(items)) if items.len() == 3 => {
+        (ValueType::Place, Kind::Str(s)) if !s.trim().is_empty() => {
+            Ok(Dynamic::from(s.trim().to_string()))
+        }
+        (ValueType::Pose | ValueType::Place, Kind::Seq(items)) if items.len() == 3 => {
             let nums: Option<Array> = items
                 .iter()
                 .map(|i| match i.kind {

@@ -30,6 +30,20 @@ use value::{Kind, Value};
 /// at the mission line that names the location.
 pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
     let mut out = Vec::new();
+    for (pose, loc) in &tree.poses_used {
+        if let Some(p) = ward.problem_at(pose[0], pose[1]) {
+            out.push(
+                Diagnostic::at(
+                    "mission::unusable_pose",
+                    &loc.file,
+                    loc.span,
+                    format!("this pose cannot be reached: {p}"),
+                    "this pose",
+                )
+                .with_help("poses are [x, y, theta] in map metres and radians, on free floor"),
+            );
+        }
+    }
     for (name, loc) in &tree.locations_used {
         match ward.location(name) {
             None => {
@@ -74,7 +88,10 @@ pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
 pub fn check_param_locations(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for p in &tree.params {
-        if p.ty != crate::bt::ValueType::Location {
+        if !matches!(
+            p.ty,
+            crate::bt::ValueType::Location | crate::bt::ValueType::Place
+        ) {
             continue;
         }
         let Some(name) = p
@@ -96,6 +113,11 @@ pub fn check_param_locations(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diag
         }
     }
     out
+}
+
+/// `[x, y, theta]` from a place argument's runtime value, when it is a pose.
+pub fn pose_value(d: &rhai::Dynamic) -> Option<[f64; 3]> {
+    build::pose_of(d)
 }
 
 /// Formats seconds the way a technician writes them: `2 s`, `250 ms`, `1.5 min`.

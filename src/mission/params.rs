@@ -62,6 +62,11 @@ pub fn parse_typed(ty: ValueType, s: &str) -> Result<Dynamic, String> {
                 Ok(Dynamic::from(t.to_string()))
             }
         }
+        ValueType::Place => match parse_typed(ValueType::Pose, t) {
+            Ok(pose) => Ok(pose),
+            Err(_) if t.contains(',') => Err(format!("`{s}` is not a pose: write x,y,theta")),
+            Err(_) => parse_typed(ValueType::Location, t),
+        },
         ValueType::Pose => {
             let parts: Vec<&str> = t
                 .trim_start_matches('[')

@@ -58,6 +58,12 @@ impl Odometry {
     pub fn pose(&self) -> [f64; 3] {
         self.pose
     }
+
+    /// Moves the estimated position by a correction measured against the map.
+    pub fn shift(&mut self, dx: f64, dy: f64) {
+        self.pose[0] += dx;
+        self.pose[1] += dy;
+    }
 }
 
 /// Tunables of path following and avoidance.
@@ -140,6 +146,7 @@ pub struct RobotWorld<R: Robot> {
     echoes: Vec<(usize, f64)>,
     /// The map's clearance field, for casting the echoes the map explains.
     clearance: Vec<u16>,
+    ticks: u64,
 }
 
 impl<R: Robot> RobotWorld<R> {
@@ -162,12 +169,68 @@ impl<R: Robot> RobotWorld<R> {
             planner: Planner::new(),
             echoes: Vec::new(),
             clearance,
+            ticks: 0,
+        }
+    }
+
+    fn clearance_at(&self, x: f64, y: f64) -> f64 {
+        self.ward.map.cell_at(x, y).map_or(0.0, |c| {
+            self.clearance[c.1 as usize * self.ward.map.width as usize + c.0 as usize] as f64
+        })
+    }
+
+    /// Dead reckoning drifts; walls do not. A sonar that sees a wall where the map has one, a
+    /// little nearer or farther than the estimate predicts, says how far the robot really is
+    /// from that wall — across it, not along it. Part of that offset, along the wall's normal
+    /// only, corrects the estimate; along corridors, where walls say nothing, nothing moves.
+    fn correct_from_walls(&mut self) {
+        let p = self.odometry.pose();
+        let g = self.robot.geometry().clone();
+        let res = self.ward.map.resolution;
+        let (mut sx, mut sy, mut n) = (0.0, 0.0, 0);
+        for (i, r) in self.robot.ultrasonic().into_iter().enumerate() {
+            let Some(d) = r.filter(|d| *d < 1.5) else {
+                continue;
+            };
+            let s = &g.sonars[i];
+            let a = p[2] + s.angle;
+            let (ox, oy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
+            let e = self.ward.map.ray(&self.clearance, ox, oy, a, s.max_m);
+            if (e - d).abs() > 0.2 {
+                continue;
+            }
+            // The wall's normal: the clearance field's gradient just in front of the wall.
+            let (fx, fy) = (ox + (e - 0.06) * a.cos(), oy + (e - 0.06) * a.sin());
+            let gx = self.clearance_at(fx + res, fy) - self.clearance_at(fx - res, fy);
+            let gy = self.clearance_at(fx, fy + res) - self.clearance_at(fx, fy - res);
+            let len = gx.hypot(gy);
+            if len == 0.0 {
+                continue;
+            }
+            let (nx, ny) = (gx / len, gy / len);
+            let cos = -(a.cos() * nx + a.sin() * ny);
+            if cos < 0.6 {
+                continue;
+            }
+            // Measured nearer than predicted: the robot is nearer that wall than it believes.
+            let across = (e - d) * cos;
+            sx -= across * nx;
+            sy -= across * ny;
+            n += 1;
+        }
+        if n > 0 {
+            self.odometry
+                .shift(WALL_GAIN * sx / n as f64, WALL_GAIN * sy / n as f64);
         }
     }
 
     /// Reads the sensors once per tick (the control loop calls it).
     pub fn sense(&mut self, now: f64) {
         self.odometry.update(&self.robot);
+        self.ticks += 1;
+        if self.ticks.is_multiple_of(MATCH_EVERY) {
+            self.correct_from_walls();
+        }
         let p = self.odometry.pose();
         self.log.estimate.push((now, p[0], p[1]));
         self.echoes = self.find_unexplained_echoes();
@@ -371,6 +434,12 @@ impl<R: Robot> RobotWorld<R> {
         clear
     }
 }
+
+/// Ticks between corrections of the estimate against walls.
+const MATCH_EVERY: u64 = 5;
+
+/// The share of a wall's measured offset applied at each correction.
+const WALL_GAIN: f64 = 0.3;
 
 /// A side echo nearer than this pushes the robot away from it, metres.
 const SIDE_M: f64 = 0.1;
