@@ -443,9 +443,13 @@ fn run(o: &RunOptions) -> ExitCode {
         }
         if live && p.t - last_shown >= 0.5 {
             last_shown = p.t;
+            let left = p
+                .distance_left
+                .map(|d| format!(", {d:.1} m to go"))
+                .unwrap_or_default();
             eprint!(
-                "\r\x1b[K[{:>8.2} s] at ({:.2}, {:.2})",
-                p.t, p.pose[0], p.pose[1]
+                "\r\x1b[K[{:>8.2} s] {} at ({:.2}, {:.2}){left}",
+                p.t, p.node, p.pose[0], p.pose[1]
             );
         }
     });

@@ -481,3 +481,17 @@ fn rhai_missions_build_the_same_tree_as_yaml() {
     assert_eq!(out.status, Status::Failure);
     assert_eq!(ex.into_world().count("start:a"), 1);
 }
+
+#[test]
+fn the_running_path_is_the_deepest_running_node() {
+    let tree = load(&mission(&format!(
+        "sequence:\n  - {}\n  - {}",
+        ok("a"),
+        slow("b", 1.0, "success")
+    )));
+    let engine = ScriptEngine::default();
+    let registry = support::registry();
+    let mut ex = Executor::new(&tree, &registry, &engine, TestWorld::default()).unwrap();
+    assert_eq!(ex.tick(), Status::Running);
+    assert_eq!(ex.running_path(), Some("sequence/test_action[1]"));
+}
