@@ -4,7 +4,8 @@
 
 use super::{Cell, Passable, Planner, SQRT2, octile};
 
-const DIRS: [(isize, isize); 8] = [
+/// The eight moves, straight ones first.
+pub(super) const DIRS: [(isize, isize); 8] = [
     (1, 0),
     (-1, 0),
     (0, 1),

@@ -12,7 +12,7 @@
 //! Harabor & Grastien's block-based JPS): a scan stops at the first cell that is blocked, is the
 //! goal, or has a forced neighbour, found with a few shifts and a count of trailing zeros.
 
-use super::astar::octile_d;
+use super::astar::{DIRS, octile_d};
 use super::{Cell, Lines, Passable, Planner, octile};
 
 type Xy = (usize, usize);
@@ -80,16 +80,7 @@ fn free(g: &Passable, c: Xy) -> bool {
 /// The directions to search from `here`, pruned by the direction it was reached from.
 fn successors(g: &Passable, here: Xy, parent: Xy, is_start: bool, out: &mut Vec<(isize, isize)>) {
     if is_start {
-        out.extend_from_slice(&[
-            (1, 0),
-            (-1, 0),
-            (0, 1),
-            (0, -1),
-            (1, 1),
-            (1, -1),
-            (-1, 1),
-            (-1, -1),
-        ]);
+        out.extend_from_slice(&DIRS);
         return;
     }
     let dx = (here.0 as isize - parent.0 as isize).signum();
