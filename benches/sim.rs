@@ -18,6 +18,7 @@ fn cfg(seed: u64) -> RunConfig {
         max_time: Duration::from_secs(3600),
         realtime: false,
         trace: None,
+        interrupt: None,
     }
 }
 

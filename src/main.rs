@@ -425,12 +425,18 @@ fn run(o: &RunOptions) -> ExitCode {
         },
         None => None,
     };
+    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // Without the handler Ctrl-C still ends the process; the run is then just not halted.
+        let _ = signal_hook::flag::register(signal, interrupt.clone());
+    }
     let cfg = errand::session::RunConfig {
         seed: o.seed,
         period: Duration::from_secs_f64(1.0 / o.rate),
         max_time: Duration::from_secs_f64(o.max_time),
         realtime: o.realtime,
         trace,
+        interrupt: Some(interrupt),
     };
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !o.json;
     let mut last_shown = -1.0;

@@ -3,6 +3,7 @@
 //! trace, the pictures' data).
 
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::bt::{Executor, Failure, Status, Tree};
@@ -26,6 +27,8 @@ pub struct RunConfig {
     pub realtime: bool,
     /// Where status changes and measurements go.
     pub trace: Option<Trace>,
+    /// Set (by a signal handler) to halt the run: the tree is halted, the robot stopped.
+    pub interrupt: Option<Arc<AtomicBool>>,
 }
 
 /// What a technician reads at the end.
@@ -235,8 +238,12 @@ pub fn dry_run(
     let mut ticks = 0u64;
     let mut obstacles_seen: Vec<String> = Vec::new();
     let mut shapes = Vec::new();
+    let interrupt = cfg.interrupt.clone();
     let outcome = ex.run_with(cfg.max_time, |ex| {
         ticks += 1;
+        if interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+            ex.stop("interrupted (Ctrl-C): the tree was halted and the robot stopped");
+        }
         let now = ex.now();
         let world = ex.world_mut();
         world.robot.advance(period);

@@ -562,3 +562,30 @@ fn run_input_mistakes_are_diagnostics() {
         stderr(&o)
     );
 }
+
+#[test]
+fn ctrl_c_halts_the_run_and_reports_where_it_was() {
+    let child = Command::new(env!("CARGO_BIN_EXE_errand"))
+        .args(["run", "missions/patrol.yaml", "--realtime", "--json"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let doc = json(&o);
+    assert_eq!(doc["status"], "failure");
+    assert!(
+        doc["reason"].as_str().unwrap().contains("interrupted"),
+        "{doc}"
+    );
+    assert_eq!(doc["failed_node"], "sequence/navigate[1]");
+    assert!(doc["sim_time_s"].as_f64().unwrap() < 5.0);
+}

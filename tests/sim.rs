@@ -40,6 +40,7 @@ fn run(
         max_time: Duration::from_secs(1800),
         realtime: false,
         trace: None,
+        interrupt: None,
     };
     let (s, log, _) = dry_run(tree, ward.clone(), sc, cfg, |_| {}).unwrap();
     (s, log)
@@ -148,6 +149,7 @@ fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
             max_time: Duration::from_secs(1800),
             realtime: false,
             trace: Some(Trace::writer(Box::new(Shared(buf.clone())))),
+            interrupt: None,
         };
         let (_, _, t) = dry_run(
             &tree,

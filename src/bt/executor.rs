@@ -108,6 +108,8 @@ pub struct Executor<'t, W> {
     /// because fallbacks over failing leaves record one on every tick.
     failure: Option<Recorded>,
     notes: Vec<(Duration, String)>,
+    /// Why the run must stop now (Ctrl-C, a cancelled request), if it must.
+    stop: Option<String>,
 }
 
 impl<'t, W> Executor<'t, W> {
@@ -159,6 +161,7 @@ impl<'t, W> Executor<'t, W> {
             trace: None,
             failure: None,
             notes: Vec::new(),
+            stop: None,
         })
     }
 
@@ -252,6 +255,26 @@ impl<'t, W> Executor<'t, W> {
         loop {
             let status = self.tick();
             between(self);
+            if let Some(reason) = self.stop.take() {
+                let tree = self.tree;
+                let at = self
+                    .state
+                    .iter()
+                    .rposition(|s| s.status.0 == Status::Running)
+                    .map_or(tree.root, |i| i as NodeId);
+                self.halt_tree();
+                let node = tree.node(at);
+                return Outcome {
+                    status: Status::Failure,
+                    time: self.now,
+                    ticks: self.ticks,
+                    failure: Some(Failure {
+                        path: node.path.clone(),
+                        reason,
+                        loc: node.loc.clone(),
+                    }),
+                };
+            }
             if status != Status::Running {
                 let failure = if status == Status::Failure {
                     self.failure()
@@ -283,6 +306,12 @@ impl<'t, W> Executor<'t, W> {
                 };
             }
         }
+    }
+
+    /// Asks [`Executor::run_with`] to halt the tree and end the run after this tick, failing
+    /// with `reason` (Ctrl-C, a cancelled request).
+    pub fn stop(&mut self, reason: impl Into<String>) {
+        self.stop = Some(reason.into());
     }
 
     /// Halts everything that runs (Ctrl-C, a cancelled request): actions leave the world safe.
