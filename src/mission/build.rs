@@ -744,11 +744,7 @@ impl<'a> Builder<'a> {
                 self.err(
                     ctx,
                     "mission::children",
-                    if body.span.len > 0 {
-                        body.span
-                    } else {
-                        key.span
-                    },
+                    shown_span(body, key),
                     msg,
                     "expected a list",
                 );
@@ -792,11 +788,7 @@ impl<'a> Builder<'a> {
                 self.err(
                     ctx,
                     "mission::children",
-                    if body.span.len > 0 {
-                        body.span
-                    } else {
-                        key.span
-                    },
+                    shown_span(body, key),
                     msg,
                     "expected a node",
                 );
@@ -877,11 +869,7 @@ impl<'a> Builder<'a> {
         }
         if spec.children() == Children::Many && children.is_empty() && ok {
             let msg = format!("`{n}` has no children");
-            let span = if body.span.len > 0 {
-                body.span
-            } else {
-                key.span
-            };
+            let span = shown_span(body, key);
             self.err(ctx, "mission::empty", span, msg, "empty");
             self.help(format!("give `{n}` at least one child node, or remove it"));
             ok = false;
@@ -1455,6 +1443,16 @@ pub(super) fn pose_of(d: &Dynamic) -> Option<[f64; 3]> {
     let a = d.clone().try_cast::<Array>()?;
     let n: Vec<f64> = a.iter().filter_map(|x| x.as_float().ok()).collect();
     (n.len() == 3).then(|| [n[0], n[1], n[2]])
+}
+
+/// Where to point for a node's body: its own text, or its key when the body has none (a block
+/// collection or nothing at all).
+fn shown_span(body: &Value, key: &Key) -> Span {
+    if body.span.len > 0 {
+        body.span
+    } else {
+        key.span
+    }
 }
 
 fn placeholder() -> Node {
