@@ -18,3 +18,4 @@ pub mod session;
 pub mod sim;
 pub mod trace;
 pub mod world;
+pub mod vision;

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+mod cli;
+
 use clap::{Parser, Subcommand, ValueEnum};
 use errand::bt::{self, Registry};
 use errand::diag::Diagnostic;
@@ -129,6 +131,77 @@ enum Command {
     },
     /// List every node and action a mission can use, with their arguments.
     Nodes,
+    /// Every DataMatrix code in a picture, with its text and four corners.
+    Barcodes {
+        /// The picture (PNG, PGM, BMP).
+        image: PathBuf,
+        /// Print one JSON document.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Which instruments in a tray lie on top, and where to grip the next one.
+    Identify {
+        /// The tray picture.
+        #[arg(required_unless_present = "eval")]
+        image: Option<PathBuf>,
+        /// Measure the pipeline over the scenes (`scene generate`) in this directory instead.
+        #[arg(long, value_name = "DIR", conflicts_with = "image")]
+        eval: Option<PathBuf>,
+        /// The template library (default: the ward's, else ./templates).
+        #[arg(long, value_name = "DIR")]
+        templates: Option<PathBuf>,
+        /// Print one JSON document.
+        #[arg(long)]
+        json: bool,
+        /// Draw codes, template edges, the occupancy map and the pick point.
+        #[arg(long, value_name = "FILE")]
+        overlay: Option<PathBuf>,
+    },
+    /// Generated trays of instruments, with ground truth.
+    Scene {
+        #[command(subcommand)]
+        command: SceneCommand,
+    },
+    /// The instrument template library.
+    Templates {
+        #[command(subcommand)]
+        command: TemplatesCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum SceneCommand {
+    /// Pile instruments into trays under varied lighting: a PNG and a ground-truth JSON each.
+    Generate {
+        /// The template library.
+        #[arg(long, default_value = "templates", value_name = "DIR")]
+        templates: PathBuf,
+        /// How many scenes.
+        #[arg(long, default_value_t = 10)]
+        count: usize,
+        /// Seed of the series: the same seed makes the same scenes.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Where to write them.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Picture width, pixels.
+        #[arg(long, default_value_t = 1600)]
+        width: usize,
+        /// Picture height, pixels.
+        #[arg(long, default_value_t = 1200)]
+        height: usize,
+    },
+}
+
+#[derive(Subcommand)]
+enum TemplatesCommand {
+    /// Draw the demo library (synthetic instruments with real DataMatrix codes), reproducibly.
+    Generate {
+        /// Where to write library.yaml and the images.
+        #[arg(long, default_value = "templates", value_name = "DIR")]
+        out: PathBuf,
+    },
 }
 
 #[derive(Subcommand)]
@@ -237,6 +310,31 @@ fn main() -> ExitCode {
             png,
         }),
         Command::Render { trace, png } => render(&cli.locations, &trace, &png),
+        Command::Barcodes { image, json } => cli::vision::barcodes(&image, json),
+        Command::Identify {
+            image,
+            eval,
+            templates,
+            json,
+            overlay,
+        } => {
+            let templates = templates.unwrap_or_else(|| cli::vision::ward_templates(&cli.locations));
+            cli::vision::identify(image.as_deref(), eval.as_deref(), &templates, json, overlay.as_deref())
+        }
+        Command::Scene {
+            command:
+                SceneCommand::Generate {
+                    templates,
+                    count,
+                    seed,
+                    out,
+                    width,
+                    height,
+                },
+        } => cli::vision::scene_generate(&templates, count, seed, &out, (width, height)),
+        Command::Templates {
+            command: TemplatesCommand::Generate { out },
+        } => cli::vision::templates_generate(&out),
         Command::Nodes => {
             print!(
                 "{}",
@@ -247,7 +345,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn report(diags: Vec<Diagnostic>) {
+pub(crate) fn report(diags: Vec<Diagnostic>) {
     let mut err = std::io::stderr().lock();
     for d in diags {
         let _ = writeln!(err, "{:?}", miette::Report::new(d));

@@ -544,3 +544,13 @@ fn parse_location(
         problem: None,
     })
 }
+
+/// The template directory a location library names (`templates:`, relative to the file), if
+/// the file reads and names one. For tools that need the templates but not the ward.
+pub fn templates_dir(locations: &Path) -> Option<PathBuf> {
+    let text = std::fs::read_to_string(locations).ok()?;
+    let file = SourceFile::new(locations.display().to_string(), text);
+    let doc = parse_yaml(&file).ok()?;
+    let rel = doc.get("templates")?.as_str()?;
+    Some(locations.parent().map(Path::to_path_buf).unwrap_or_default().join(rel))
+}

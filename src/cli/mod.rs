@@ -1,0 +1,3 @@
+//! Commands of the command line that have grown their own file.
+
+pub mod vision;

@@ -1,0 +1,547 @@
+//! DataMatrix codes: making them (for the template library) and finding every one in a
+//! high-resolution image, each with its text and its four corners in the code's own orientation.
+//!
+//! `rxing` decodes one symbol per call and its whole-image multi reader is slow and misses codes,
+//! so [`read`] finds candidate regions itself: on a half-resolution copy, cells dense in strong
+//! gradients (a code is edges in every direction at module pitch; an instrument's outline is a
+//! line) are grouped into regions, each region is cropped at full resolution and decoded, and a
+//! decoded code is painted out so the next code in the same region can be read. Codes are told
+//! apart by position, never by text: two instruments of one kind carry the same code.
+
+use image::GrayImage;
+use rxing::common::HybridBinarizer;
+use rxing::datamatrix::DataMatrixReader;
+use rxing::datamatrix::encoder::SymbolShapeHint;
+use rxing::{
+    BarcodeFormat, BinaryBitmap, DecodeHints, EncodeHints, Luma8LuminanceSource, Reader, Writer,
+};
+
+/// A code's module grid (no quiet zone): `dark[row * cols + col]`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Symbol {
+    /// Rows of modules.
+    pub rows: usize,
+    /// Columns of modules.
+    pub cols: usize,
+    /// Whether each module is dark, row-major from the code's top-left.
+    pub dark: Vec<bool>,
+}
+
+/// The square DataMatrix (ECC 200) symbol for `text`.
+pub fn encode(text: &str) -> Result<Symbol, String> {
+    let hints = EncodeHints {
+        DataMatrixShape: Some(SymbolShapeHint::FORCE_SQUARE),
+        Margin: Some("0".into()),
+        ..Default::default()
+    };
+    let m = rxing::datamatrix::DataMatrixWriter
+        .encode_with_hints(text, &BarcodeFormat::DATA_MATRIX, 0, 0, &hints)
+        .map_err(|e| format!("cannot encode {text:?} as DataMatrix: {e}"))?;
+    let (cols, rows) = (m.getWidth() as usize, m.getHeight() as usize);
+    let mut dark = Vec::with_capacity(rows * cols);
+    for r in 0..rows {
+        for c in 0..cols {
+            dark.push(m.get(c as u32, r as u32));
+        }
+    }
+    Ok(Symbol { rows, cols, dark })
+}
+
+/// A code found in an image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Code {
+    /// The decoded text.
+    pub text: String,
+    /// The code's own top-left, top-right, bottom-right and bottom-left corners (the solid "L"
+    /// runs from top-left down to bottom-left and on to bottom-right), image pixels.
+    pub corners: [[f64; 2]; 4],
+}
+
+impl Code {
+    /// The centre of its corners.
+    pub fn center(&self) -> [f64; 2] {
+        let mut c = [0.0; 2];
+        for p in &self.corners {
+            c[0] += p[0] / 4.0;
+            c[1] += p[1] / 4.0;
+        }
+        c
+    }
+
+    /// Its mean side length, pixels.
+    pub fn size(&self) -> f64 {
+        (0..4)
+            .map(|i| dist(self.corners[i], self.corners[(i + 1) % 4]))
+            .sum::<f64>()
+            / 4.0
+    }
+
+    /// Whether `p` lies inside its quadrilateral.
+    pub fn contains(&self, p: [f64; 2]) -> bool {
+        inside_quad(&self.corners, p)
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Whether `p` lies inside the convex quadrilateral `q` (either winding).
+pub fn inside_quad(q: &[[f64; 2]; 4], p: [f64; 2]) -> bool {
+    let mut sign = 0.0f64;
+    for i in 0..4 {
+        let a = q[i];
+        let b = q[(i + 1) % 4];
+        let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        if cross != 0.0 {
+            if sign != 0.0 && cross.signum() != sign {
+                return false;
+            }
+            sign = cross.signum();
+        }
+    }
+    true
+}
+
+/// How [`read`] looks for codes.
+#[derive(Debug, Clone)]
+pub struct ReadOptions {
+    /// Also hand the whole image to the decoder when it is at most this many pixels (small
+    /// images are usually one code; large ones are scanned by regions only).
+    pub whole_image_max_px: usize,
+    /// Codes one region may hold before it is given up on.
+    pub max_per_region: usize,
+}
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            whole_image_max_px: 1_000_000,
+            max_per_region: 4,
+        }
+    }
+}
+
+/// Every DataMatrix code in `img`, in no particular order, each once.
+pub fn read(img: &GrayImage) -> Vec<Code> {
+    read_with(img, &ReadOptions::default())
+}
+
+/// [`read`] with options.
+pub fn read_with(img: &GrayImage, opt: &ReadOptions) -> Vec<Code> {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let mut found: Vec<Code> = Vec::new();
+    if w < 8 || h < 8 {
+        return found;
+    }
+    for region in candidate_regions(img) {
+        decode_region(img, region, opt.max_per_region, &mut found);
+    }
+    if w * h <= opt.whole_image_max_px {
+        decode_region(img, Rect { x0: 0, y0: 0, x1: w, y1: h }, opt.max_per_region, &mut found);
+    }
+    found
+}
+
+/// A pixel rectangle `x0..x1 × y0..y1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rect {
+    /// Left column.
+    pub x0: usize,
+    /// Top row.
+    pub y0: usize,
+    /// One past the right column.
+    pub x1: usize,
+    /// One past the bottom row.
+    pub y1: usize,
+}
+
+/// Cell size of the candidate search, in half-resolution pixels.
+const CELL: usize = 8;
+
+/// Regions that may hold codes: groups of cells dense in strong gradients, padded by a quiet
+/// zone, at full resolution.
+pub fn candidate_regions(img: &GrayImage) -> Vec<Rect> {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let f = if w.max(h) > 900 { 2 } else { 1 };
+    let (dw, dh) = (w / f, h / f);
+    let raw = img.as_raw();
+    let mut small = vec![0u16; dw * dh];
+    for y in 0..dh {
+        for x in 0..dw {
+            let mut s = 0u16;
+            for j in 0..f {
+                for i in 0..f {
+                    s += raw[(y * f + j) * w + x * f + i] as u16;
+                }
+            }
+            small[y * dw + x] = s / (f * f) as u16;
+        }
+    }
+    let (cw, ch) = (dw.div_ceil(CELL), dh.div_ceil(CELL));
+    // Per cell: how many strong edges, and the structure tensor of their gradients. A code has
+    // edges running two ways (low coherence); an instrument's outline runs one way.
+    let mut count = vec![0u32; cw * ch];
+    let mut area = vec![0u32; cw * ch];
+    let mut tensor = vec![[0f32; 3]; cw * ch];
+    for y in 1..dh.saturating_sub(1) {
+        for x in 1..dw.saturating_sub(1) {
+            let i = y * dw + x;
+            let gx = small[i + 1] as f32 - small[i - 1] as f32;
+            let gy = small[i + dw] as f32 - small[i - dw] as f32;
+            let c = (y / CELL) * cw + x / CELL;
+            area[c] += 1;
+            if gx.abs().max(gy.abs()) > 40.0 {
+                count[c] += 1;
+                let t = &mut tensor[c];
+                t[0] += gx * gx;
+                t[1] += gy * gy;
+                t[2] += gx * gy;
+            }
+        }
+    }
+    let hot: Vec<bool> = (0..cw * ch)
+        .map(|c| {
+            let [xx, yy, xy] = tensor[c];
+            let coherence = ((xx - yy).powi(2) + 4.0 * xy * xy).sqrt() / (xx + yy).max(1e-6);
+            area[c] > 0 && count[c] as f32 >= 0.25 * area[c] as f32 && coherence < 0.6
+        })
+        .collect();
+    // 8-connected groups of hot cells.
+    let mut seen = vec![false; cw * ch];
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..cw * ch {
+        if !hot[start] || seen[start] {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let (mut cx0, mut cy0, mut cx1, mut cy1) = (usize::MAX, usize::MAX, 0, 0);
+        let mut cells = 0;
+        while let Some(c) = stack.pop() {
+            cells += 1;
+            let (cx, cy) = (c % cw, c / cw);
+            cx0 = cx0.min(cx);
+            cy0 = cy0.min(cy);
+            cx1 = cx1.max(cx);
+            cy1 = cy1.max(cy);
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let (nx, ny) = (cx as i64 + dx, cy as i64 + dy);
+                    if nx < 0 || ny < 0 || nx >= cw as i64 || ny >= ch as i64 {
+                        continue;
+                    }
+                    let n = ny as usize * cw + nx as usize;
+                    if hot[n] && !seen[n] {
+                        seen[n] = true;
+                        stack.push(n);
+                    }
+                }
+            }
+        }
+        if cells < 2 {
+            continue;
+        }
+        let s = CELL * f;
+        let pad = s + s / 2;
+        out.push(Rect {
+            x0: (cx0 * s).saturating_sub(pad),
+            y0: (cy0 * s).saturating_sub(pad),
+            x1: ((cx1 + 1) * s + pad).min(w),
+            y1: ((cy1 + 1) * s + pad).min(h),
+        });
+    }
+    out
+}
+
+/// Decodes up to `max` codes in `r`, painting each out before looking again; new codes (by
+/// position) are added to `found`.
+fn decode_region(img: &GrayImage, r: Rect, max: usize, found: &mut Vec<Code>) {
+    let (rw, rh) = (r.x1 - r.x0, r.y1 - r.y0);
+    if rw < 8 || rh < 8 {
+        return;
+    }
+    let w = img.width() as usize;
+    let raw = img.as_raw();
+    let mut crop = Vec::with_capacity(rw * rh);
+    for y in r.y0..r.y1 {
+        crop.extend_from_slice(&raw[y * w + r.x0..y * w + r.x1]);
+    }
+    for _ in 0..max {
+        let Some(mut code) = decode_hard(&crop, rw, rh) else {
+            return;
+        };
+        for p in &mut code.corners {
+            p[0] += r.x0 as f64;
+            p[1] += r.y0 as f64;
+        }
+        paint_out(&mut crop, rw, rh, &code, r);
+        let c = code.center();
+        let dup = found
+            .iter()
+            .any(|f| dist(f.center(), c) < 0.5 * f.size().max(code.size()));
+        if !dup {
+            found.push(code);
+        }
+    }
+}
+
+/// One code in a grey crop, corners in crop pixels; when the crop as it is yields none, the
+/// crop enlarged twice (small modules) and turned by 45° (the detector's weak angle).
+fn decode_hard(crop: &[u8], w: usize, h: usize) -> Option<Code> {
+    if let Some(c) = decode_one(crop, w, h) {
+        return Some(c);
+    }
+    if w * h > 400 * 400 {
+        return None;
+    }
+    // Twice the size, bilinear.
+    let (w2, h2) = (2 * w, 2 * h);
+    let big: Vec<u8> = (0..w2 * h2)
+        .map(|i| {
+            let (x, y) = (i % w2, i / w2);
+            let fx = ((x as f32 + 0.5) / 2.0 - 0.5).max(0.0);
+            let fy = ((y as f32 + 0.5) / 2.0 - 0.5).max(0.0);
+            let (x0, y0) = (fx as usize, fy as usize);
+            let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+            let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
+            let v = |xx: usize, yy: usize| crop[yy * w + xx] as f32;
+            let top = v(x0, y0) * (1.0 - ax) + v(x1, y0) * ax;
+            let bottom = v(x0, y1) * (1.0 - ax) + v(x1, y1) * ax;
+            (top * (1.0 - ay) + bottom * ay).round() as u8
+        })
+        .collect();
+    if let Some(mut c) = decode_one(&big, w2, h2) {
+        for p in &mut c.corners {
+            p[0] /= 2.0;
+            p[1] /= 2.0;
+        }
+        return Some(c);
+    }
+    // Turned by 45° about the centre, into a square that holds the whole crop.
+    let side = ((w * w + h * h) as f64).sqrt().ceil() as usize;
+    let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
+    let oc = side as f64 / 2.0;
+    let r = std::f64::consts::FRAC_1_SQRT_2;
+    let fill = crop.iter().map(|&v| v as u32).sum::<u32>() / crop.len().max(1) as u32;
+    let turned: Vec<u8> = (0..side * side)
+        .map(|i| {
+            let (dx, dy) = ((i % side) as f64 + 0.5 - oc, (i / side) as f64 + 0.5 - oc);
+            let (sx, sy) = (r * (dx + dy) + cx, r * (dy - dx) + cy);
+            if sx >= 0.0 && sy >= 0.0 && (sx as usize) < w && (sy as usize) < h {
+                crop[sy as usize * w + sx as usize]
+            } else {
+                fill as u8
+            }
+        })
+        .collect();
+    let mut c = decode_one(&turned, side, side)?;
+    for p in &mut c.corners {
+        let (dx, dy) = (p[0] - oc, p[1] - oc);
+        *p = [r * (dx + dy) + cx, r * (dy - dx) + cy];
+    }
+    Some(c)
+}
+
+/// One code in a grey crop, corners in crop pixels.
+fn decode_one(crop: &[u8], w: usize, h: usize) -> Option<Code> {
+    let hints = DecodeHints {
+        TryHarder: Some(true),
+        ..Default::default()
+    };
+    let source = Luma8LuminanceSource::new(crop.to_vec(), w as u32, h as u32).ok()?;
+    let mut bitmap = BinaryBitmap::new(HybridBinarizer::new(source));
+    let result = DataMatrixReader.decode_with_hints(&mut bitmap, &hints).ok()?;
+    let pts = result.getPoints();
+    if pts.len() < 4 {
+        return None;
+    }
+    let quad: Vec<[f64; 2]> = pts[..4].iter().map(|p| [p.x as f64, p.y as f64]).collect();
+    let corners = orient(crop, w, h, [quad[0], quad[1], quad[2], quad[3]]);
+    Some(Code {
+        text: result.getText().to_string(),
+        corners,
+    })
+}
+
+/// Puts four corners in the code's own order TL, TR, BR, BL: sorted clockwise (on screen), the
+/// bottom-left corner is where the two solid sides of the finder "L" meet.
+fn orient(crop: &[u8], w: usize, h: usize, q: [[f64; 2]; 4]) -> [[f64; 2]; 4] {
+    let cx = q.iter().map(|p| p[0]).sum::<f64>() / 4.0;
+    let cy = q.iter().map(|p| p[1]).sum::<f64>() / 4.0;
+    let mut pts = q;
+    pts.sort_by(|a, b| {
+        let ta = (a[1] - cy).atan2(a[0] - cx);
+        let tb = (b[1] - cy).atan2(b[0] - cx);
+        ta.total_cmp(&tb)
+    });
+    // Darkness along each side i (from pts[i] to pts[i+1]), sampled just inside the code.
+    let dark_threshold = {
+        let mut lo = 255u8;
+        let mut hi = 0u8;
+        for p in &pts {
+            for t in [0.25, 0.5, 0.75] {
+                let x = (p[0] + (cx - p[0]) * t) as usize;
+                let y = (p[1] + (cy - p[1]) * t) as usize;
+                if x < w && y < h {
+                    lo = lo.min(crop[y * w + x]);
+                    hi = hi.max(crop[y * w + x]);
+                }
+            }
+        }
+        (lo as f64 + hi as f64) / 2.0
+    };
+    let solid = |i: usize| -> f64 {
+        let a = pts[i];
+        let b = pts[(i + 1) % 4];
+        let len = dist(a, b).max(1.0);
+        // Inward normal (towards the centre), 1.5 px in.
+        let mid = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+        let (mut nx, mut ny) = (cx - mid[0], cy - mid[1]);
+        let nl = (nx * nx + ny * ny).sqrt().max(1e-9);
+        nx /= nl;
+        ny /= nl;
+        let n = (len as usize).max(8);
+        let mut dark = 0;
+        let mut total = 0;
+        for k in 1..n {
+            let t = k as f64 / n as f64;
+            let x = a[0] + (b[0] - a[0]) * t + nx * 1.5;
+            let y = a[1] + (b[1] - a[1]) * t + ny * 1.5;
+            if x >= 0.0 && y >= 0.0 && (x as usize) < w && (y as usize) < h {
+                total += 1;
+                if (crop[y as usize * w + x as usize] as f64) < dark_threshold {
+                    dark += 1;
+                }
+            }
+        }
+        if total == 0 { 0.0 } else { dark as f64 / total as f64 }
+    };
+    let s: Vec<f64> = (0..4).map(solid).collect();
+    // Corner k joins side k-1 (into it) and side k (out of it).
+    let bl = (0..4)
+        .max_by(|&a, &b| {
+            let sa = s[(a + 3) % 4] + s[a];
+            let sb = s[(b + 3) % 4] + s[b];
+            sa.total_cmp(&sb)
+        })
+        .unwrap_or(0);
+    [pts[(bl + 1) % 4], pts[(bl + 2) % 4], pts[(bl + 3) % 4], pts[bl]]
+}
+
+/// Paints a decoded code (grown by a sixth of its size) white in the crop.
+fn paint_out(crop: &mut [u8], w: usize, h: usize, code: &Code, r: Rect) {
+    let c = code.center();
+    let grow = 1.0 + 1.0 / 6.0;
+    let q: Vec<[f64; 2]> = code
+        .corners
+        .iter()
+        .map(|p| {
+            [
+                c[0] + (p[0] - c[0]) * grow - r.x0 as f64,
+                c[1] + (p[1] - c[1]) * grow - r.y0 as f64,
+            ]
+        })
+        .collect();
+    let q = [q[0], q[1], q[2], q[3]];
+    let x0 = q.iter().map(|p| p[0]).fold(f64::MAX, f64::min).max(0.0) as usize;
+    let y0 = q.iter().map(|p| p[1]).fold(f64::MAX, f64::min).max(0.0) as usize;
+    let x1 = (q.iter().map(|p| p[0]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(w);
+    let y1 = (q.iter().map(|p| p[1]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(h);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            if inside_quad(&q, [x as f64 + 0.5, y as f64 + 0.5]) {
+                crop[y * w + x] = 255;
+            }
+        }
+    }
+}
+
+/// Draws `sym` into a grey image: `module` pixels per module, `quiet` modules of white around,
+/// dark modules at `dark`, light at `light`.
+pub fn draw(sym: &Symbol, module: u32, quiet: u32, dark: u8, light: u8) -> GrayImage {
+    let side_w = (sym.cols as u32 + 2 * quiet) * module;
+    let side_h = (sym.rows as u32 + 2 * quiet) * module;
+    GrayImage::from_fn(side_w, side_h, |x, y| {
+        let c = (x / module) as i64 - quiet as i64;
+        let r = (y / module) as i64 - quiet as i64;
+        let is_dark = c >= 0
+            && r >= 0
+            && (c as usize) < sym.cols
+            && (r as usize) < sym.rows
+            && sym.dark[r as usize * sym.cols + c as usize];
+        image::Luma([if is_dark { dark } else { light }])
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rotate(img: &GrayImage, angle: f64, fill: u8) -> GrayImage {
+        let (w, h) = (img.width() as f64, img.height() as f64);
+        let side = (w.hypot(h) + 4.0) as u32;
+        let (c, s) = (angle.cos(), angle.sin());
+        let oc = side as f64 / 2.0;
+        GrayImage::from_fn(side, side, |x, y| {
+            let (dx, dy) = (x as f64 + 0.5 - oc, y as f64 + 0.5 - oc);
+            let sx = c * dx + s * dy + w / 2.0;
+            let sy = -s * dx + c * dy + h / 2.0;
+            if sx >= 0.0 && sy >= 0.0 && sx < w && sy < h {
+                *img.get_pixel(sx as u32, sy as u32)
+            } else {
+                image::Luma([fill])
+            }
+        })
+    }
+
+    #[test]
+    fn encodes_and_reads_back_with_corners_at_any_rotation() {
+        let sym = encode("SCM01F").unwrap();
+        assert_eq!((sym.rows, sym.cols), (12, 12));
+        let img = draw(&sym, 6, 3, 20, 235);
+        // Unrotated: TL of the modules at (18, 18), side 72.
+        let codes = read(&img);
+        assert_eq!(codes.len(), 1, "{codes:?}");
+        assert_eq!(codes[0].text, "SCM01F");
+        let expect = [[18.0, 18.0], [90.0, 18.0], [90.0, 90.0], [18.0, 90.0]];
+        for (got, want) in codes[0].corners.iter().zip(expect) {
+            assert!(dist(*got, want) < 1.5, "{:?} vs {expect:?}", codes[0].corners);
+        }
+        for deg in [30.0f64, 90.0, 135.0, 200.0, 290.0] {
+            let a = deg.to_radians();
+            let r = rotate(&img, a, 235);
+            let codes = read(&r);
+            assert_eq!(codes.len(), 1, "at {deg}°");
+            let k = &codes[0].corners;
+            // The code's top edge (TL → TR) turns with the image.
+            let got = (k[1][1] - k[0][1]).atan2(k[1][0] - k[0][0]);
+            let diff = (got - a).rem_euclid(std::f64::consts::TAU);
+            let diff = diff.min(std::f64::consts::TAU - diff);
+            assert!(diff < 0.05, "at {deg}°: top edge at {}°", got.to_degrees());
+        }
+    }
+
+    #[test]
+    fn two_codes_with_the_same_text_are_two_codes() {
+        let sym = encode("FAD02B").unwrap();
+        let one = draw(&sym, 5, 2, 20, 235);
+        let mut img = GrayImage::from_pixel(260, 120, image::Luma([235]));
+        image::imageops::overlay(&mut img, &one, 10, 20);
+        image::imageops::overlay(&mut img, &one, 150, 30);
+        let codes = read(&img);
+        assert_eq!(codes.len(), 2, "{codes:?}");
+        assert!(codes.iter().all(|c| c.text == "FAD02B"));
+    }
+
+    #[test]
+    fn nothing_in_noise_or_tiny_images() {
+        let img = GrayImage::from_fn(300, 200, |x, y| {
+            image::Luma([((x * 7919 + y * 104729) % 251) as u8])
+        });
+        assert!(read(&img).is_empty());
+        assert!(read(&GrayImage::new(3, 3)).is_empty());
+        assert!(read(&GrayImage::new(0, 0)).is_empty());
+    }
+}

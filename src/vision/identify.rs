@@ -1,0 +1,583 @@
+//! The seed's single-view pipeline: which instruments in a pile lie on top, and where to grip
+//! one.
+//!
+//! 1. every DataMatrix code with its corners ([`datamatrix::read`]);
+//! 2. its template by barcode, an affine transform from the four corner pairs, the 4-DOF pose;
+//! 3. an occupancy map with one bit per instrument, and pairwise intersection masks;
+//! 4. for each intersecting pair, both hypotheses rendered (A over B, B over A) and compared to
+//!    the picture inside the dilated intersection mask with masked edge orientation histograms;
+//! 5. the occlusion graph: instruments nothing lies on; cycles reported and broken;
+//! 6. the pick point: argmax of R = A_t / A_o over a gripper-sized box, by integral images.
+//!
+//! Foreground that no detected instrument explains (an instrument whose code is hidden) counts
+//! as "other instruments" for the pick point, and an instrument touching it is chosen last: it
+//! may lie underneath.
+
+use std::time::Instant;
+
+use image::GrayImage;
+
+use super::datamatrix::{self, Code};
+use super::eoh;
+use super::geometry::{Affine, Pose4};
+use super::library::Library;
+use super::raster::{self, Integral, Plane};
+
+/// Settings of the pipeline.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Side of the gripper's box, pixels.
+    pub gripper_px: usize,
+    /// Dilation of intersection masks, pixels (pose inaccuracy).
+    pub dilate_px: usize,
+    /// Intersections smaller than this many pixels are not reasoned about.
+    pub min_overlap_px: usize,
+    /// Foreground no instrument explains, in connected pieces of at least this many pixels,
+    /// is an unknown instrument.
+    pub min_unknown_px: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            gripper_px: 41,
+            dilate_px: 4,
+            min_overlap_px: 40,
+            min_unknown_px: 1200,
+        }
+    }
+}
+
+/// An instrument found in the picture.
+#[derive(Debug, Clone)]
+pub struct Found {
+    /// Its id in this picture: the library id, with `#2`, `#3` … for further copies.
+    pub id: String,
+    /// Library id.
+    pub instrument: String,
+    /// Its kind.
+    pub kind: String,
+    /// The side facing up.
+    pub side: String,
+    /// Its code as read.
+    pub code: Code,
+    /// Template → image.
+    pub affine: Affine,
+    /// Its pose.
+    pub pose: Pose4,
+    /// Pixels it covers (by its template).
+    pub area_px: usize,
+    /// Whether foreground no detected instrument explains touches it.
+    pub touches_unknown: bool,
+    lib_index: (usize, usize),
+    bbox: (usize, usize, usize, usize),
+    inv: Affine,
+}
+
+/// One decided pair: `upper` lies on `lower`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Occlusion {
+    /// Index of the instrument on top.
+    pub upper: usize,
+    /// Index of the one beneath.
+    pub lower: usize,
+    /// Their intersection, pixels.
+    pub overlap_px: usize,
+    /// meoh distance of the chosen hypothesis and of the other.
+    pub distances: (f64, f64),
+}
+
+/// The chosen instrument and where to grip it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pick {
+    /// Index into [`Identification::instruments`].
+    pub index: usize,
+    /// The pick point, image pixels.
+    pub point: [f64; 2],
+    /// R = A_t / A_o at the point (A_o counted as at least one pixel).
+    pub ratio: f64,
+}
+
+/// Everything the pipeline found.
+#[derive(Debug, Clone)]
+pub struct Identification {
+    /// Picture size.
+    pub size: (usize, usize),
+    /// The instruments found, one per code read.
+    pub instruments: Vec<Found>,
+    /// Codes read that are in no template.
+    pub unknown_codes: Vec<Code>,
+    /// Who lies on whom.
+    pub occlusions: Vec<Occlusion>,
+    /// Groups of instruments lying on each other in a circle (indices).
+    pub cycles: Vec<Vec<usize>>,
+    /// The instrument to pick next, if any instrument was found.
+    pub next: Option<Pick>,
+    /// Foreground pixels no detected instrument explains.
+    pub unexplained_px: usize,
+    /// Seconds spent reading codes, and in the rest of the pipeline.
+    pub timing: (f64, f64),
+    occupancy: Vec<u64>,
+    unknown: Vec<bool>,
+}
+
+/// How many instruments one picture can reason about (bits of the occupancy map).
+pub const MAX_INSTRUMENTS: usize = 64;
+
+/// Runs the whole pipeline on a grey picture.
+pub fn identify(img: &GrayImage, lib: &Library, opt: &Options) -> Identification {
+    let t0 = Instant::now();
+    let codes = datamatrix::read(img);
+    let t_codes = t0.elapsed().as_secs_f64();
+    let mut id = from_codes(img, lib, codes, opt);
+    id.timing = (t_codes, t0.elapsed().as_secs_f64() - t_codes);
+    id
+}
+
+/// The pipeline from step 2 on, for codes already read.
+pub fn from_codes(img: &GrayImage, lib: &Library, codes: Vec<Code>, opt: &Options) -> Identification {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    // 2. Templates and poses.
+    let mut instruments: Vec<Found> = Vec::new();
+    let mut unknown_codes = Vec::new();
+    for code in codes {
+        let Some((inst, side)) = lib.by_barcode(&code.text) else {
+            unknown_codes.push(code);
+            continue;
+        };
+        let Some(affine) = Affine::fit(&side.corners, &code.corners) else { continue };
+        let Some(inv) = affine.inverse() else { continue };
+        let pose = affine.pose(side.center());
+        if !(0.2..5.0).contains(&pose.scale) {
+            continue;
+        }
+        let ii = lib.instruments.iter().position(|i| i.id == inst.id).unwrap_or(0);
+        let si = inst.sides.iter().position(|s| s.name == side.name).unwrap_or(0);
+        let (tw, th) = (side.image.width() as f64, side.image.height() as f64);
+        let pts = [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]].map(|q| affine.apply(q));
+        let bbox = clamp_box(&pts, w, h);
+        instruments.push(Found {
+            id: inst.id.clone(),
+            instrument: inst.id.clone(),
+            kind: inst.kind.clone(),
+            side: side.name.clone(),
+            code,
+            affine,
+            pose,
+            area_px: 0,
+            touches_unknown: false,
+            lib_index: (ii, si),
+            bbox,
+            inv,
+        });
+    }
+    // Stable order and instance names: by id, then position.
+    instruments.sort_by(|a, b| {
+        a.instrument
+            .cmp(&b.instrument)
+            .then(a.pose.y.total_cmp(&b.pose.y))
+            .then(a.pose.x.total_cmp(&b.pose.x))
+    });
+    instruments.truncate(MAX_INSTRUMENTS);
+    for k in 1..instruments.len() {
+        let copies = instruments[..k].iter().filter(|f| f.instrument == instruments[k].instrument).count();
+        if copies > 0 {
+            instruments[k].id = format!("{}#{}", instruments[k].instrument, copies + 1);
+        }
+    }
+    // 3. Occupancy: one bit per instrument.
+    let mut occupancy = vec![0u64; w * h];
+    for (k, f) in instruments.iter_mut().enumerate() {
+        let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
+        let (tw, th) = (t.width() as i64, t.height() as i64);
+        let traw = t.as_raw();
+        let (x0, y0, x1, y1) = f.bbox;
+        let mut n = 0;
+        for y in y0..y1 {
+            let row = &mut occupancy[y * w..(y + 1) * w];
+            for (x, cell) in row.iter_mut().enumerate().take(x1).skip(x0) {
+                let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
+                let (qx, qy) = (q[0].floor() as i64, q[1].floor() as i64);
+                if qx >= 0 && qy >= 0 && qx < tw && qy < th && traw[(qy * tw + qx) as usize] > 0 {
+                    *cell |= 1 << k;
+                    n += 1;
+                }
+            }
+        }
+        f.area_px = n;
+    }
+    // Foreground nothing found explains.
+    let unknown = unexplained(img, &occupancy, opt);
+    let unexplained_px = unknown.iter().filter(|&&u| u).count();
+    {
+        let near = raster::dilate(&unknown, w, h, 6);
+        for (k, f) in instruments.iter_mut().enumerate() {
+            let (x0, y0, x1, y1) = f.bbox;
+            'scan: for y in y0..y1 {
+                for x in x0..x1 {
+                    if near[y * w + x] && occupancy[y * w + x] & (1 << k) != 0 {
+                        f.touches_unknown = true;
+                        break 'scan;
+                    }
+                }
+            }
+        }
+    }
+    // 4. Occlusion hypotheses for every intersecting pair.
+    let plane = Plane::from_gray(img);
+    let gains: Vec<f32> = (0..instruments.len()).map(|k| gain_of(&plane, lib, &instruments[k], &occupancy, k)).collect();
+    let mut occlusions = Vec::new();
+    for a in 0..instruments.len() {
+        for b in a + 1..instruments.len() {
+            if let Some(o) = decide(&plane, lib, &instruments, &gains, &occupancy, a, b, opt) {
+                occlusions.push(o);
+            }
+        }
+    }
+    // 5. The occlusion graph.
+    let edges: Vec<[usize; 2]> = occlusions.iter().map(|o| [o.upper, o.lower]).collect();
+    let cycles = super::scene::cycles_of(instruments.len(), &edges);
+    let mut id = Identification {
+        size: (w, h),
+        instruments,
+        unknown_codes,
+        occlusions,
+        cycles,
+        next: None,
+        unexplained_px,
+        timing: (0.0, 0.0),
+        occupancy,
+        unknown,
+    };
+    id.next = id.choose(|_| true, opt).ok();
+    id
+}
+
+/// Why nothing could be chosen.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NoPick {
+    /// No instrument (of those asked for) was seen.
+    NotSeen,
+    /// The wanted instruments are all beneath others (their ids).
+    Occluded(Vec<String>),
+}
+
+impl Identification {
+    /// Indices of the instruments lying on instrument `k`.
+    pub fn occluders(&self, k: usize) -> Vec<usize> {
+        let mut v: Vec<usize> = self.occlusions.iter().filter(|o| o.lower == k).map(|o| o.upper).collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Indices of the instruments instrument `k` lies on.
+    pub fn occluded(&self, k: usize) -> Vec<usize> {
+        let mut v: Vec<usize> = self.occlusions.iter().filter(|o| o.upper == k).map(|o| o.lower).collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Chooses an instrument among those `wanted` accepts: one nothing lies on (those touching
+    /// unexplained foreground last; then the best pick ratio, then the largest); if all lie in
+    /// occlusion cycles, the least occluded member of a cycle; if the wanted ones are beneath
+    /// others outside any cycle, [`NoPick::Occluded`] with the ones on top.
+    pub fn choose(&self, wanted: impl Fn(&Found) -> bool, opt: &Options) -> Result<Pick, NoPick> {
+        let cands: Vec<usize> = (0..self.instruments.len()).filter(|&k| wanted(&self.instruments[k])).collect();
+        if cands.is_empty() {
+            return Err(NoPick::NotSeen);
+        }
+        let free: Vec<usize> = cands.iter().copied().filter(|&k| self.occluders(k).is_empty()).collect();
+        let pool = if !free.is_empty() {
+            free
+        } else {
+            // Only members of cycles can be chosen while occluded: nothing else frees them.
+            let in_cycle: Vec<usize> = cands.iter().copied().filter(|k| self.cycles.iter().any(|c| c.contains(k))).collect();
+            if in_cycle.is_empty() {
+                let mut on: Vec<String> = cands.iter().flat_map(|&k| self.occluders(k)).map(|k| self.instruments[k].id.clone()).collect();
+                on.sort();
+                on.dedup();
+                return Err(NoPick::Occluded(on));
+            }
+            let least = in_cycle
+                .iter()
+                .map(|&k| {
+                    let below: usize = self.occlusions.iter().filter(|o| o.lower == k).map(|o| o.overlap_px).sum();
+                    (self.occluders(k).len(), below, k)
+                })
+                .min()
+                .map(|t| t.2)
+                .unwrap_or(in_cycle[0]);
+            vec![least]
+        };
+        let mut best: Option<(bool, f64, usize, Pick)> = None;
+        for k in pool {
+            let pick = self.pick_point(k, opt);
+            let key = (!self.instruments[k].touches_unknown, pick.ratio, self.instruments[k].area_px);
+            let better = match &best {
+                None => true,
+                Some((t, r, a, _)) => (key.0, key.1, key.2) > (*t, *r, *a),
+            };
+            if better {
+                best = Some((key.0, key.1, key.2, pick));
+            }
+        }
+        best.map(|b| b.3).ok_or(NoPick::NotSeen)
+    }
+
+    /// 6. The point of instrument `k` where a gripper-sized box holds the most of it and the
+    /// least of anything else: argmax R = A_t / A_o, by integral images of the occupancy map.
+    pub fn pick_point(&self, k: usize, opt: &Options) -> Pick {
+        let (w, h) = self.size;
+        let f = &self.instruments[k];
+        let half = (opt.gripper_px / 2) as i64;
+        let (x0, y0, x1, y1) = f.bbox;
+        let ex0 = (x0 as i64 - half).max(0) as usize;
+        let ey0 = (y0 as i64 - half).max(0) as usize;
+        let ex1 = ((x1 as i64 + half) as usize).min(w);
+        let ey1 = ((y1 as i64 + half) as usize).min(h);
+        let (bw, bh) = (ex1 - ex0, ey1 - ey0);
+        let bit = 1u64 << k;
+        let occ = &self.occupancy;
+        let unk = &self.unknown;
+        let at = |i: usize| {
+            let (x, y) = (ex0 + i % bw, ey0 + i / bw);
+            (occ[y * w + x] & bit != 0) as u32
+        };
+        let other = |i: usize| {
+            let (x, y) = (ex0 + i % bw, ey0 + i / bw);
+            let j = y * w + x;
+            (occ[j] & !bit != 0 || unk[j]) as u32
+        };
+        let it = Integral::new(bw, bh, at);
+        let io = Integral::new(bw, bh, other);
+        let mut best = Pick { index: k, point: [f.pose.x, f.pose.y], ratio: 0.0 };
+        let mut best_at = 0;
+        for y in (y0..y1).step_by(2) {
+            for x in (x0..x1).step_by(2) {
+                if occ[y * w + x] & bit == 0 {
+                    continue;
+                }
+                let (lx, ly) = ((x - ex0) as i64, (y - ey0) as i64);
+                let a_t = it.sum(lx - half, ly - half, lx + half + 1, ly + half + 1);
+                let a_o = io.sum(lx - half, ly - half, lx + half + 1, ly + half + 1);
+                let r = a_t as f64 / a_o.max(1) as f64;
+                if r > best.ratio || (r == best.ratio && a_t > best_at) {
+                    best = Pick { index: k, point: [x as f64 + 0.5, y as f64 + 0.5], ratio: r };
+                    best_at = a_t;
+                }
+            }
+        }
+        best
+    }
+
+    /// Whether instrument `k` covers pixel (x, y) by its template.
+    pub fn covers(&self, k: usize, x: usize, y: usize) -> bool {
+        let (w, h) = self.size;
+        x < w && y < h && self.occupancy[y * w + x] & (1 << k) != 0
+    }
+
+    /// The occupancy map's raw bits at (x, y).
+    pub fn bits(&self, x: usize, y: usize) -> u64 {
+        self.occupancy[y * self.size.0 + x]
+    }
+
+    /// Whether (x, y) is foreground no detected instrument explains.
+    pub fn unexplained_at(&self, x: usize, y: usize) -> bool {
+        self.unknown[y * self.size.0 + x]
+    }
+}
+
+fn clamp_box(pts: &[[f64; 2]], w: usize, h: usize) -> (usize, usize, usize, usize) {
+    let x0 = pts.iter().map(|q| q[0]).fold(f64::MAX, f64::min).floor().clamp(0.0, w as f64) as usize;
+    let y0 = pts.iter().map(|q| q[1]).fold(f64::MAX, f64::min).floor().clamp(0.0, h as f64) as usize;
+    let x1 = pts.iter().map(|q| q[0]).fold(f64::MIN, f64::max).ceil().clamp(0.0, w as f64) as usize;
+    let y1 = pts.iter().map(|q| q[1]).fold(f64::MIN, f64::max).ceil().clamp(0.0, h as f64) as usize;
+    (x0, y0, x1.max(x0), y1.max(y0))
+}
+
+/// Foreground (brighter than the tray by Otsu's threshold) that no instrument's template
+/// covers, in pieces of at least `min_unknown_px`.
+fn unexplained(img: &GrayImage, occupancy: &[u64], opt: &Options) -> Vec<bool> {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let raw = img.as_raw();
+    let t = otsu(raw);
+    let covered: Vec<bool> = occupancy.iter().map(|&o| o != 0).collect();
+    let near = raster::dilate(&covered, w, h, 3);
+    let mut cand: Vec<bool> = raw.iter().zip(&near).map(|(&v, &n)| v > t && !n).collect();
+    // Keep only large connected pieces.
+    let mut seen = vec![false; w * h];
+    let mut stack = Vec::new();
+    let mut piece = Vec::new();
+    for s in 0..w * h {
+        if !cand[s] || seen[s] {
+            continue;
+        }
+        seen[s] = true;
+        stack.push(s);
+        piece.clear();
+        while let Some(i) = stack.pop() {
+            piece.push(i);
+            let (x, y) = (i % w, i / w);
+            let mut visit = |j: usize| {
+                if cand[j] && !seen[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < w {
+                visit(i + 1);
+            }
+            if y > 0 {
+                visit(i - w);
+            }
+            if y + 1 < h {
+                visit(i + w);
+            }
+        }
+        if piece.len() < opt.min_unknown_px {
+            for &i in &piece {
+                cand[i] = false;
+            }
+        }
+    }
+    cand
+}
+
+/// Otsu's threshold of a grey histogram.
+pub fn otsu(raw: &[u8]) -> u8 {
+    let mut hist = [0u64; 256];
+    for &v in raw {
+        hist[v as usize] += 1;
+    }
+    let total = raw.len() as f64;
+    let sum: f64 = hist.iter().enumerate().map(|(i, &n)| i as f64 * n as f64).sum();
+    let (mut wb, mut sb, mut best, mut t) = (0.0, 0.0, 0.0, 0u8);
+    for (i, &n) in hist.iter().enumerate() {
+        wb += n as f64;
+        if wb == 0.0 {
+            continue;
+        }
+        let wf = total - wb;
+        if wf == 0.0 {
+            break;
+        }
+        sb += i as f64 * n as f64;
+        let (mb, mf) = (sb / wb, (sum - sb) / wf);
+        let between = wb * wf * (mb - mf) * (mb - mf);
+        if between > best {
+            best = between;
+            t = i as u8;
+        }
+    }
+    t
+}
+
+/// How much brighter instrument `k` looks than its template: the median ratio over pixels only
+/// it covers.
+fn gain_of(img: &Plane, lib: &Library, f: &Found, occupancy: &[u64], k: usize) -> f32 {
+    let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
+    let (tw, th) = (t.width() as i64, t.height() as i64);
+    let (x0, y0, x1, y1) = f.bbox;
+    let mut ratios = Vec::new();
+    for y in (y0..y1).step_by(3) {
+        for x in (x0..x1).step_by(3) {
+            if occupancy[y * img.w + x] != 1 << k {
+                continue;
+            }
+            let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
+            let (qx, qy) = (q[0].floor() as i64, q[1].floor() as i64);
+            if qx < 0 || qy < 0 || qx >= tw || qy >= th {
+                continue;
+            }
+            let tv = t.as_raw()[(qy * tw + qx) as usize] as f32;
+            if tv > 60.0 {
+                ratios.push(img.at(x, y) / tv);
+            }
+        }
+    }
+    if ratios.is_empty() {
+        return 1.0;
+    }
+    let mid = ratios.len() / 2;
+    *ratios.select_nth_unstable_by(mid, f32::total_cmp).1
+}
+
+/// 4. Decides which of `a` and `b` lies on the other, if they intersect enough.
+#[allow(clippy::too_many_arguments)]
+fn decide(img: &Plane, lib: &Library, found: &[Found], gains: &[f32], occupancy: &[u64], a: usize, b: usize, opt: &Options) -> Option<Occlusion> {
+    let (w, h) = (img.w, img.h);
+    let (fa, fb) = (&found[a], &found[b]);
+    let x0 = fa.bbox.0.max(fb.bbox.0);
+    let y0 = fa.bbox.1.max(fb.bbox.1);
+    let x1 = fa.bbox.2.min(fb.bbox.2);
+    let y1 = fa.bbox.3.min(fb.bbox.3);
+    if x1 <= x0 || y1 <= y0 {
+        return None;
+    }
+    let both = (1u64 << a) | (1u64 << b);
+    let mut n = 0;
+    let (mut ix0, mut iy0, mut ix1, mut iy1) = (usize::MAX, usize::MAX, 0, 0);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            if occupancy[y * w + x] & both == both {
+                n += 1;
+                ix0 = ix0.min(x);
+                iy0 = iy0.min(y);
+                ix1 = ix1.max(x + 1);
+                iy1 = iy1.max(y + 1);
+            }
+        }
+    }
+    if n < opt.min_overlap_px {
+        return None;
+    }
+    // The region: the dilated intersection, with room for the blur and the gradients.
+    let grow = opt.dilate_px + 5;
+    let rx0 = ix0.saturating_sub(grow);
+    let ry0 = iy0.saturating_sub(grow);
+    let rx1 = (ix1 + grow).min(w);
+    let ry1 = (iy1 + grow).min(h);
+    let (rw, rh) = (rx1 - rx0, ry1 - ry0);
+    let inter: Vec<bool> = (0..rw * rh)
+        .map(|i| occupancy[(ry0 + i / rw) * w + rx0 + i % rw] & both == both)
+        .collect();
+    let mask = raster::dilate(&inter, rw, rh, opt.dilate_px);
+    let sample = |f: &Found, k: usize, x: usize, y: usize| -> Option<f32> {
+        let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
+        let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
+        let (qx, qy) = (q[0].floor() as i64, q[1].floor() as i64);
+        if qx < 0 || qy < 0 || qx >= t.width() as i64 || qy >= t.height() as i64 {
+            return None;
+        }
+        let v = t.as_raw()[(qy as u32 * t.width() + qx as u32) as usize];
+        (v > 0).then(|| v as f32 * gains[k])
+    };
+    let mut input = Plane::new(rw, rh);
+    let mut h1 = Plane::new(rw, rh);
+    let mut h2 = Plane::new(rw, rh);
+    for y in 0..rh {
+        for x in 0..rw {
+            let (gx, gy) = (rx0 + x, ry0 + y);
+            let i = y * rw + x;
+            let here = img.at(gx, gy);
+            input.px[i] = here;
+            let va = sample(fa, a, gx, gy);
+            let vb = sample(fb, b, gx, gy);
+            h1.px[i] = va.or(vb).unwrap_or(here);
+            h2.px[i] = vb.or(va).unwrap_or(here);
+        }
+    }
+    let di = eoh::meoh(&raster::blur7(&input), &mask);
+    let d1 = eoh::distance(&di, &eoh::meoh(&raster::blur7(&h1), &mask));
+    let d2 = eoh::distance(&di, &eoh::meoh(&raster::blur7(&h2), &mask));
+    Some(if d1 <= d2 {
+        Occlusion { upper: a, lower: b, overlap_px: n, distances: (d1, d2) }
+    } else {
+        Occlusion { upper: b, lower: a, overlap_px: n, distances: (d2, d1) }
+    })
+}

@@ -1,0 +1,374 @@
+//! The instrument template library (`templates/library.yaml` and its images), indexed by
+//! barcode text. Every problem in the file is a diagnostic pointing at its place.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use image::GrayImage;
+
+use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
+use crate::mission::value::{Kind, Value, parse_yaml};
+
+/// One side of an instrument, as it lies in a tray.
+#[derive(Debug, Clone)]
+pub struct Side {
+    /// `front` or `back`.
+    pub name: String,
+    /// The DataMatrix text printed on it.
+    pub barcode: String,
+    /// The template image's path.
+    pub image_path: PathBuf,
+    /// The code's own TL, TR, BR, BL corners, template pixels.
+    pub corners: [[f64; 2]; 4],
+    /// Default grip point, template pixels.
+    pub grip: Option<[f64; 2]>,
+    /// The template: the instrument on black (0 = background).
+    pub image: GrayImage,
+}
+
+impl Side {
+    /// The template's centre: what a pose's (x, y) locates.
+    pub fn center(&self) -> [f64; 2] {
+        [self.image.width() as f64 / 2.0, self.image.height() as f64 / 2.0]
+    }
+}
+
+/// An instrument of the library.
+#[derive(Debug, Clone)]
+pub struct Instrument {
+    /// Unique id: what missions and requests name.
+    pub id: String,
+    /// Display name.
+    pub name: String,
+    /// Sorting class (bins are per kind).
+    pub kind: String,
+    /// Weight, grams.
+    pub weight_g: f64,
+    /// Calibrated magnet current for picking it, amperes.
+    pub magnet_current_a: f64,
+    /// Its sides (usually front and back).
+    pub sides: Vec<Side>,
+}
+
+/// The library.
+#[derive(Debug, Clone)]
+pub struct Library {
+    /// `library.yaml` as read.
+    pub file: Arc<SourceFile>,
+    /// The instruments, in file order.
+    pub instruments: Vec<Instrument>,
+    by_code: HashMap<String, (usize, usize)>,
+}
+
+const KEYS: &[&str] = &["instruments"];
+const INSTRUMENT_KEYS: &[&str] = &["id", "name", "kind", "weight_g", "magnet_current_a", "sides"];
+const SIDE_KEYS: &[&str] = &["barcode", "image", "barcode_corners", "grip"];
+
+impl Library {
+    /// Reads `DIR/library.yaml` (or the file itself when `path` is one) and its images.
+    pub fn load(path: &Path) -> Result<Library, Vec<Diagnostic>> {
+        let file_path = if path.is_dir() {
+            path.join("library.yaml")
+        } else {
+            path.to_path_buf()
+        };
+        let name = file_path.display().to_string();
+        let text = std::fs::read_to_string(&file_path).map_err(|e| {
+            vec![
+                Diagnostic::new(
+                    "templates::read",
+                    format!("cannot read the template library {name}: {e}"),
+                )
+                .with_help("`errand templates generate --out DIR` makes the demo library"),
+            ]
+        })?;
+        let file = SourceFile::new(name, text);
+        let doc = parse_yaml(&file).map_err(|d| vec![d])?;
+        let dir = file_path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_doc(&file, &doc, &dir)
+    }
+
+    fn from_doc(file: &Arc<SourceFile>, doc: &Value, dir: &Path) -> Result<Library, Vec<Diagnostic>> {
+        let mut d = Vec::new();
+        let at = |span: Span, msg: String, label: &str| {
+            Diagnostic::at("templates::invalid", file, span, msg, label.to_string())
+        };
+        let Some(top) = doc.as_map() else {
+            return Err(vec![at(
+                doc.span,
+                format!("a template library is a mapping with `instruments:`, found {}", doc.describe()),
+                "expected `instruments:`",
+            )]);
+        };
+        unknown_keys(file, top, KEYS, "library", &mut d);
+        let Some(list) = doc.get("instruments") else {
+            d.push(at(doc.span, "the template library has no `instruments:`".into(), "expected `instruments:`"));
+            return Err(d);
+        };
+        let Kind::Seq(items) = &list.kind else {
+            d.push(at(list.span, format!("`instruments` is a list, found {}", list.describe()), "expected a list"));
+            return Err(d);
+        };
+        let mut instruments: Vec<Instrument> = Vec::new();
+        let mut by_code: HashMap<String, (usize, usize)> = HashMap::new();
+        let mut code_spans: HashMap<String, Span> = HashMap::new();
+        let mut id_spans: HashMap<String, Span> = HashMap::new();
+        for item in items {
+            let Some(entries) = item.as_map() else {
+                d.push(at(item.span, format!("an instrument is a mapping, found {}", item.describe()), "expected `id:`, `kind:`, `sides:` …"));
+                continue;
+            };
+            unknown_keys(file, entries, INSTRUMENT_KEYS, "instrument", &mut d);
+            let text = |key: &str, d: &mut Vec<Diagnostic>| -> Option<String> {
+                match item.get(key) {
+                    Some(v) => match v.as_str() {
+                        Some(s) if !s.trim().is_empty() => Some(s.to_string()),
+                        _ => {
+                            d.push(at(v.span, format!("`{key}` is a name, found {}", v.describe()), "expected text"));
+                            None
+                        }
+                    },
+                    None => {
+                        d.push(at(item.span, format!("this instrument has no `{key}:`"), "missing key"));
+                        None
+                    }
+                }
+            };
+            let id = text("id", &mut d);
+            let kind = text("kind", &mut d);
+            let name = item.get("name").and_then(Value::as_str).map(str::to_string);
+            let positive = |key: &str, d: &mut Vec<Diagnostic>| -> f64 {
+                match item.get(key) {
+                    Some(v) => match number(v) {
+                        Some(x) if x > 0.0 => x,
+                        _ => {
+                            d.push(at(v.span, format!("`{key}` is a positive number, found {v}"), "expected a positive number"));
+                            0.0
+                        }
+                    },
+                    None => {
+                        d.push(at(item.span, format!("this instrument has no `{key}:`"), "missing key"));
+                        0.0
+                    }
+                }
+            };
+            let weight_g = positive("weight_g", &mut d);
+            let magnet_current_a = positive("magnet_current_a", &mut d);
+            if magnet_current_a > 5.0 {
+                if let Some(v) = item.get("magnet_current_a") {
+                    d.push(at(v.span, format!("a magnet current of {magnet_current_a} A is beyond the gripper's 5 A"), "too strong"));
+                }
+            }
+            let mut sides = Vec::new();
+            match item.get("sides") {
+                Some(sv) => match sv.as_map() {
+                    Some(side_entries) if !side_entries.is_empty() => {
+                        for (k, v) in side_entries {
+                            if let Some(side) = parse_side(file, &k.name, v, dir, &mut d) {
+                                if let Some(prev) = code_spans.get(&side.barcode) {
+                                    let (l, _) = file.line_col(prev.start);
+                                    d.push(
+                                        at(v.get("barcode").map_or(v.span, |b| b.span), format!("barcode {} is printed on two sides (first at line {l})", side.barcode), "used twice")
+                                            .with_help("each side's code must find one template"),
+                                    );
+                                } else {
+                                    code_spans.insert(side.barcode.clone(), v.get("barcode").map_or(v.span, |b| b.span));
+                                }
+                                sides.push(side);
+                            }
+                        }
+                    }
+                    _ => d.push(at(sv.span, format!("`sides` maps side names to their codes and images, found {}", sv.describe()), "expected `front: {…}`")),
+                },
+                None => d.push(at(item.span, "this instrument has no `sides:`".into(), "missing key")),
+            }
+            let (Some(id), Some(kind)) = (id, kind) else { continue };
+            let id_span = item.get("id").map_or(item.span, |v| v.span);
+            if let Some(prev) = id_spans.get(&id) {
+                let (l, _) = file.line_col(prev.start);
+                d.push(at(id_span, format!("instrument `{id}` is defined twice (first at line {l})"), "duplicate id"));
+                continue;
+            }
+            id_spans.insert(id.clone(), id_span);
+            let index = instruments.len();
+            for (s, side) in sides.iter().enumerate() {
+                by_code.entry(side.barcode.clone()).or_insert((index, s));
+            }
+            instruments.push(Instrument {
+                name: name.unwrap_or_else(|| id.clone()),
+                id,
+                kind,
+                weight_g,
+                magnet_current_a,
+                sides,
+            });
+        }
+        if !d.is_empty() {
+            return Err(d);
+        }
+        Ok(Library { file: file.clone(), instruments, by_code })
+    }
+
+    /// The instrument and side a barcode text belongs to.
+    pub fn by_barcode(&self, text: &str) -> Option<(&Instrument, &Side)> {
+        let &(i, s) = self.by_code.get(text)?;
+        let inst = &self.instruments[i];
+        Some((inst, &inst.sides[s]))
+    }
+
+    /// The instrument called `id`.
+    pub fn instrument(&self, id: &str) -> Option<&Instrument> {
+        self.instruments.iter().find(|i| i.id == id)
+    }
+
+    /// The closest id to a mistyped one.
+    pub fn suggest(&self, id: &str) -> Option<&str> {
+        did_you_mean(id, self.instruments.iter().map(|i| i.id.as_str()))
+    }
+
+    /// The kinds of instrument in the library, each once, in file order.
+    pub fn kinds(&self) -> Vec<&str> {
+        let mut k: Vec<&str> = Vec::new();
+        for i in &self.instruments {
+            if !k.contains(&i.kind.as_str()) {
+                k.push(&i.kind);
+            }
+        }
+        k
+    }
+}
+
+fn parse_side(file: &Arc<SourceFile>, name: &str, v: &Value, dir: &Path, d: &mut Vec<Diagnostic>) -> Option<Side> {
+    let at = |span: Span, msg: String, label: &str| Diagnostic::at("templates::invalid", file, span, msg, label.to_string());
+    let Some(entries) = v.as_map() else {
+        d.push(at(v.span, format!("side `{name}` is a mapping with `barcode`, `image` and `barcode_corners`, found {}", v.describe()), "expected a mapping"));
+        return None;
+    };
+    unknown_keys(file, entries, SIDE_KEYS, "side", d);
+    let barcode = match v.get("barcode") {
+        Some(b) => match &b.kind {
+            Kind::Str(s) if !s.is_empty() => Some(s.clone()),
+            Kind::Int(i) => Some(i.to_string()),
+            _ => {
+                d.push(at(b.span, format!("`barcode` is the code's text, found {}", b.describe()), "expected text"));
+                None
+            }
+        },
+        None => {
+            d.push(at(v.span, format!("side `{name}` has no `barcode:`"), "missing key"));
+            None
+        }
+    };
+    let image = match v.get("image") {
+        Some(iv) => match iv.as_str() {
+            Some(rel) => {
+                let path = dir.join(rel);
+                match image::open(&path) {
+                    Ok(img) => {
+                        let g = img.to_luma8();
+                        if g.width() < 8 || g.height() < 8 {
+                            d.push(at(iv.span, format!("{rel} is only {}×{} pixels", g.width(), g.height()), "too small for a template"));
+                            None
+                        } else {
+                            Some((path, g, iv.span))
+                        }
+                    }
+                    Err(e) => {
+                        d.push(at(iv.span, format!("cannot read the template image {}: {e}", path.display()), "unreadable image"));
+                        None
+                    }
+                }
+            }
+            None => {
+                d.push(at(iv.span, format!("`image` is a file name, found {}", iv.describe()), "expected a path"));
+                None
+            }
+        },
+        None => {
+            d.push(at(v.span, format!("side `{name}` has no `image:`"), "missing key"));
+            None
+        }
+    };
+    let corners = match v.get("barcode_corners") {
+        Some(c) => match points(c, 4) {
+            Some(p) => Some(([p[0], p[1], p[2], p[3]], c.span)),
+            None => {
+                d.push(at(c.span, format!("`barcode_corners` is four [x, y] points (TL, TR, BR, BL), found {c}"), "expected [[x, y], [x, y], [x, y], [x, y]]"));
+                None
+            }
+        },
+        None => {
+            d.push(at(v.span, format!("side `{name}` has no `barcode_corners:`"), "missing key"));
+            None
+        }
+    };
+    let grip = match v.get("grip") {
+        Some(g) => match points(&Value { kind: Kind::Seq(vec![g.clone()]), span: g.span }, 1) {
+            Some(p) => Some((p[0], g.span)),
+            None => {
+                d.push(at(g.span, format!("`grip` is an [x, y] point, found {g}"), "expected [x, y]"));
+                return None;
+            }
+        },
+        None => None,
+    };
+    let (barcode, (image_path, image, _), (corners, cspan)) = (barcode?, image?, corners?);
+    let (w, h) = (image.width() as f64, image.height() as f64);
+    let off = |p: &[f64; 2]| p[0] < 0.0 || p[1] < 0.0 || p[0] > w || p[1] > h;
+    if corners.iter().any(off) {
+        d.push(at(cspan, format!("a barcode corner lies outside the {w}×{h} template"), "off the image"));
+        return None;
+    }
+    let area = polygon_area(&corners);
+    if area.abs() < 16.0 {
+        d.push(at(cspan, "the barcode corners enclose no area".into(), "degenerate code"));
+        return None;
+    }
+    if let Some((g, gspan)) = grip {
+        if off(&g) {
+            d.push(at(gspan, format!("the grip point lies outside the {w}×{h} template"), "off the image"));
+            return None;
+        }
+    }
+    Some(Side { name: name.to_string(), barcode, image_path, corners, grip: grip.map(|g| g.0), image })
+}
+
+fn polygon_area(p: &[[f64; 2]; 4]) -> f64 {
+    (0..4).map(|i| p[i][0] * p[(i + 1) % 4][1] - p[(i + 1) % 4][0] * p[i][1]).sum::<f64>() / 2.0
+}
+
+fn points(v: &Value, n: usize) -> Option<Vec<[f64; 2]>> {
+    let Kind::Seq(items) = &v.kind else { return None };
+    if items.len() != n {
+        return None;
+    }
+    items
+        .iter()
+        .map(|p| match &p.kind {
+            Kind::Seq(xy) if xy.len() == 2 => Some([number(&xy[0])?, number(&xy[1])?]),
+            _ => None,
+        })
+        .collect()
+}
+
+fn number(v: &Value) -> Option<f64> {
+    match v.kind {
+        Kind::Int(i) => Some(i as f64),
+        Kind::Float(x) if x.is_finite() => Some(x),
+        _ => None,
+    }
+}
+
+fn unknown_keys(file: &Arc<SourceFile>, entries: &[(crate::mission::value::Key, Value)], known: &[&str], what: &str, d: &mut Vec<Diagnostic>) {
+    for (k, _) in entries {
+        if !known.contains(&k.name.as_str()) {
+            let mut diag = Diagnostic::at("templates::key", file, k.span, format!("unknown key `{}` in the {what}", k.name), "unknown key");
+            diag = match did_you_mean(&k.name, known.iter().copied()) {
+                Some(s) => diag.with_help(format!("did you mean `{s}`?")),
+                None => diag.with_help(format!("the {what} has: {}", known.join(", "))),
+            };
+            d.push(diag);
+        }
+    }
+}

@@ -1,0 +1,14 @@
+//! Vision: finding, in a cluttered tray, which instruments lie on top and where to grip one (the
+//! seed's section III), with the DataMatrix reader, the template library and the scene renderer
+//! it needs.
+
+pub mod datamatrix;
+pub mod eoh;
+pub mod eval;
+pub mod geometry;
+pub mod identify;
+pub mod library;
+pub mod overlay;
+pub mod raster;
+pub mod scene;
+pub mod synth;

@@ -1,0 +1,95 @@
+//! The picture of what `identify` found, as the seed's figures show it: the occupancy map as a
+//! tint per instrument, each transformed template's edges in its own colour, the codes read
+//! (green), foreground nothing explains (hatched red), and the pick point with the gripper's
+//! box.
+
+use image::{GrayImage, Rgb, RgbImage};
+
+use super::identify::Identification;
+
+/// A colour per instrument, far apart in hue, the same every time.
+pub fn colour(k: usize) -> Rgb<u8> {
+    let hue = (k as f64 * 0.618_033_988_75).fract() * 6.0;
+    let x = 1.0 - (hue % 2.0 - 1.0).abs();
+    let (r, g, b) = match hue as u32 {
+        0 => (1.0, x, 0.0),
+        1 => (x, 1.0, 0.0),
+        2 => (0.0, 1.0, x),
+        3 => (0.0, x, 1.0),
+        4 => (x, 0.0, 1.0),
+        _ => (1.0, 0.0, x),
+    };
+    Rgb([(60.0 + 195.0 * r) as u8, (60.0 + 195.0 * g) as u8, (60.0 + 195.0 * b) as u8])
+}
+
+/// Draws the overlay.
+pub fn draw(img: &GrayImage, id: &Identification) -> RgbImage {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let mut out = RgbImage::new(w as u32, h as u32);
+    for y in 0..h {
+        for x in 0..w {
+            let v = img.get_pixel(x as u32, y as u32).0[0] as f32 * 0.7;
+            let bits = id.bits(x, y);
+            let mut px = [v, v, v];
+            if bits != 0 {
+                // Tint by the highest set bit: instruments of lower bits show darker (Fig. 3).
+                let k = 63 - bits.leading_zeros() as usize;
+                let c = colour(k).0;
+                for i in 0..3 {
+                    px[i] = 0.75 * px[i] + 0.25 * c[i] as f32;
+                }
+            }
+            if id.unexplained_at(x, y) && (x + y) % 6 < 2 {
+                px = [230.0, 40.0, 40.0];
+            }
+            out.put_pixel(x as u32, y as u32, Rgb(px.map(|c| c.clamp(0.0, 255.0) as u8)));
+        }
+    }
+    // Template edges: where a pixel's bit differs from a neighbour's.
+    for (k, _) in id.instruments.iter().enumerate() {
+        let c = colour(k);
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                if id.covers(k, x, y) && (!id.covers(k, x + 1, y) || !id.covers(k, x - 1, y) || !id.covers(k, x, y + 1) || !id.covers(k, x, y - 1)) {
+                    out.put_pixel(x as u32, y as u32, c);
+                }
+            }
+        }
+    }
+    let green = Rgb([40, 230, 60]);
+    for f in &id.instruments {
+        quad(&mut out, &f.code.corners, green);
+    }
+    for c in &id.unknown_codes {
+        quad(&mut out, &c.corners, Rgb([255, 200, 0]));
+    }
+    if let Some(p) = &id.next {
+        let red = Rgb([255, 30, 30]);
+        let (x, y) = (p.point[0], p.point[1]);
+        let r = 20.0;
+        quad(&mut out, &[[x - r, y - r], [x + r, y - r], [x + r, y + r], [x - r, y + r]], red);
+        segment(&mut out, [x - 30.0, y], [x + 30.0, y], red);
+        segment(&mut out, [x, y - 30.0], [x, y + 30.0], red);
+    }
+    out
+}
+
+fn quad(img: &mut RgbImage, q: &[[f64; 2]; 4], c: Rgb<u8>) {
+    for i in 0..4 {
+        segment(img, q[i], q[(i + 1) % 4], c);
+    }
+}
+
+fn segment(img: &mut RgbImage, a: [f64; 2], b: [f64; 2], c: Rgb<u8>) {
+    let n = ((b[0] - a[0]).hypot(b[1] - a[1]).ceil() as usize).max(1);
+    for i in 0..=n {
+        let t = i as f64 / n as f64;
+        let (x, y) = (a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
+        for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
+            let (px, py) = (x as i64 + dx, y as i64 + dy);
+            if px >= 0 && py >= 0 && (px as u32) < img.width() && (py as u32) < img.height() {
+                img.put_pixel(px as u32, py as u32, c);
+            }
+        }
+    }
+}
