@@ -93,6 +93,9 @@ pub struct Report {
     pub codes_ms_median: f64,
     /// Scenes where the chosen instrument lay under another (file names), for looking at.
     pub wrong_picks: Vec<String>,
+    /// Pairs decided the wrong way round or not at all: scene, the true upper and lower ids,
+    /// their overlap in pixels (0: not decided).
+    pub wrong_pairs: Vec<(String, String, String, usize)>,
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -184,6 +187,10 @@ pub fn evaluate(lib: &Library, cases: &[Case], opt: &Options) -> Result<Report, 
                 r.pairs += 1;
                 if id.occlusions.iter().any(|o| o.upper == fa && o.lower == fb) {
                     r.pairs_correct += 1;
+                } else {
+                    let px = id.occlusions.iter().find(|o| o.upper == fb && o.lower == fa).map_or(0, |o| o.overlap_px);
+                    let name = case.image.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
+                    r.wrong_pairs.push((name, id.instruments[fa].id.clone(), id.instruments[fb].id.clone(), px));
                 }
             }
         }

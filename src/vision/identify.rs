@@ -42,7 +42,7 @@ impl Default for Options {
         Options {
             gripper_px: 41,
             dilate_px: 4,
-            min_overlap_px: 40,
+            min_overlap_px: 8,
             min_unknown_px: 1200,
         }
     }

@@ -48,8 +48,8 @@ pub fn draw(img: &GrayImage, id: &Identification) -> RgbImage {
     // Template edges: where a pixel's bit differs from a neighbour's.
     for (k, _) in id.instruments.iter().enumerate() {
         let c = colour(k);
-        for y in 1..h - 1 {
-            for x in 1..w - 1 {
+        for y in 1..h.saturating_sub(1) {
+            for x in 1..w.saturating_sub(1) {
                 if id.covers(k, x, y) && (!id.covers(k, x + 1, y) || !id.covers(k, x - 1, y) || !id.covers(k, x, y + 1) || !id.covers(k, x, y - 1)) {
                     out.put_pixel(x as u32, y as u32, c);
                 }

@@ -1,0 +1,282 @@
+//! Vision on real data and on generated scenes: zxing's DataMatrix test images, the shipped
+//! template library, scene generation and the identify pipeline end to end.
+
+use std::path::{Path, PathBuf};
+
+use errand::vision::{datamatrix, eval, identify, library::Library, scene};
+use image::GrayImage;
+
+fn zxing_dir(set: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/datamatrix/zxing-java").join(set)
+}
+
+/// Images of a zxing blackbox set with their expected text.
+fn blackbox(set: &str) -> Vec<(PathBuf, String)> {
+    let mut out: Vec<(PathBuf, String)> = std::fs::read_dir(zxing_dir(set))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "png" || x == "jpg" || x == "gif"))
+        .filter_map(|p| {
+            let text = std::fs::read_to_string(p.with_extension("txt")).ok()?;
+            Some((p, text))
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+fn rotate90(img: &GrayImage, times: u32) -> GrayImage {
+    match times % 4 {
+        0 => img.clone(),
+        1 => image::imageops::rotate90(img),
+        2 => image::imageops::rotate180(img),
+        _ => image::imageops::rotate270(img),
+    }
+}
+
+/// How many images of a set are read with their exact text, at 0°, 90°, 180°, 270°.
+pub fn read_set(set: &str) -> (usize, [usize; 4]) {
+    let cases = blackbox(set);
+    let mut ok = [0; 4];
+    for (path, text) in &cases {
+        let Ok(img) = image::open(path) else { continue };
+        let img = img.to_luma8();
+        for (r, n) in ok.iter_mut().enumerate() {
+            let codes = datamatrix::read(&rotate90(&img, r as u32));
+            if codes.iter().any(|c| &c.text == text) {
+                *n += 1;
+            }
+        }
+    }
+    (cases.len(), ok)
+}
+
+#[test]
+fn reads_zxing_blackbox_sets_at_least_as_zxing_requires() {
+    // zxing's own DataMatrixBlackBox{1,2,3}TestCase minimums (Java, MultiFormatReader), per
+    // rotation 0°, 90°, 180°, 270°.
+    let need = [("datamatrix-1", [18, 18, 18, 18]), ("datamatrix-2", [10, 13, 16, 13]), ("datamatrix-3", [18, 17, 18, 18])];
+    for (set, min) in need {
+        let (n, got) = read_set(set);
+        eprintln!("{set}: {got:?} of {n} images");
+        for r in 0..4 {
+            assert!(got[r] >= min[r], "{set} at {}°: read {} of {n}, zxing requires {}", r * 90, got[r], min[r]);
+        }
+    }
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn shipped() -> Library {
+    Library::load(&root().join("templates")).expect("the shipped library loads")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("errand-vision-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn templates_generate_reproduces_the_shipped_library_byte_for_byte() {
+    let dir = temp_dir("templates");
+    let n = errand::vision::synth::generate(&dir).unwrap();
+    assert!(n >= 12);
+    let mut names: Vec<String> = std::fs::read_dir(root().join("templates"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 2 * n + 1, "{names:?}");
+    for name in names {
+        let a = std::fs::read(root().join("templates").join(&name)).unwrap();
+        let b = std::fs::read(dir.join(&name)).unwrap_or_default();
+        assert!(a == b, "templates/{name} is not what `errand templates generate` makes");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn every_template_carries_its_own_code_where_the_library_says() {
+    let lib = shipped();
+    let kinds = lib.kinds();
+    for k in ["scissors", "forceps", "clamp", "needle_holder", "scalpel", "retractor"] {
+        assert!(kinds.contains(&k), "no {k} in the library");
+    }
+    for inst in &lib.instruments {
+        assert_eq!(inst.sides.len(), 2, "{}", inst.id);
+        for side in &inst.sides {
+            let codes = datamatrix::read(&side.image);
+            assert_eq!(codes.len(), 1, "{} {}", inst.id, side.name);
+            assert_eq!(codes[0].text, side.barcode);
+            for (got, want) in codes[0].corners.iter().zip(&side.corners) {
+                let d = (got[0] - want[0]).hypot(got[1] - want[1]);
+                assert!(d < 1.5, "{} {}: corner {got:?} vs {want:?}", inst.id, side.name);
+            }
+            let (found, s) = lib.by_barcode(&side.barcode).unwrap();
+            assert_eq!((found.id.as_str(), s.name.as_str()), (inst.id.as_str(), side.name.as_str()));
+            // The template is the instrument on black: background is exactly 0.
+            assert_eq!(side.image.get_pixel(0, 0).0[0], 0);
+        }
+    }
+}
+
+#[test]
+fn scenes_are_the_same_for_the_same_seed_and_differ_otherwise() {
+    let lib = shipped();
+    let a = scene::generate_one(&lib, 5, 3, (800, 600)).unwrap();
+    let b = scene::generate_one(&lib, 5, 3, (800, 600)).unwrap();
+    let c = scene::generate_one(&lib, 5, 4, (800, 600)).unwrap();
+    assert_eq!(a.image, b.image);
+    assert_eq!(serde_json::to_string(&a.truth).unwrap(), serde_json::to_string(&b.truth).unwrap());
+    assert_ne!(a.image, c.image);
+    assert!(a.truth.instruments.len() >= 8);
+}
+
+/// Generated scenes and their truth, in memory.
+fn scenes(seed: u64, n: usize) -> Vec<(GrayImage, scene::Truth)> {
+    let lib = shipped();
+    (0..n)
+        .map(|i| {
+            let s = scene::generate_one(&lib, seed, i, scene::DEFAULT_SIZE).unwrap();
+            (s.image, s.truth)
+        })
+        .collect()
+}
+
+#[test]
+fn identify_finds_poses_occlusions_and_a_free_instrument_on_generated_trays() {
+    let lib = shipped();
+    let opt = identify::Options::default();
+    let dir = temp_dir("eval");
+    for (i, (img, truth)) in scenes(99, 8).into_iter().enumerate() {
+        let png = format!("scene_{i:04}.png");
+        img.save(dir.join(&png)).unwrap();
+        let doc = serde_json::json!({ "image": png, "truth": truth });
+        std::fs::write(dir.join(format!("scene_{i:04}.json")), doc.to_string()).unwrap();
+    }
+    let cases = eval::cases(&dir).unwrap();
+    let r = eval::evaluate(&lib, &cases, &opt).unwrap();
+    eprintln!("{}", r.table());
+    assert_eq!(r.scenes, 8);
+    assert!(r.barcode_recall >= 0.95, "{}", r.table());
+    assert_eq!(r.false_codes, 0);
+    assert!(r.pose_error_px_median < 1.0 && r.angle_error_deg_median < 0.5, "{}", r.table());
+    assert!(r.occlusion_accuracy >= 0.9, "{}", r.table());
+    assert!(r.picks_correct >= 7, "{}", r.table());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_occlusion_cycle_is_reported_and_still_gives_a_choice() {
+    let lib = shipped();
+    let members: Vec<(String, String)> = ["retractor-army-navy", "forceps-debakey", "scissors-metzenbaum"]
+        .iter()
+        .map(|id| (id.to_string(), "front".to_string()))
+        .collect();
+    let mut found_cycle = false;
+    for seed in 0..6 {
+        let mut rng = errand::sim::Rng::new(seed);
+        let placed = scene::pile(&lib, &members, 1200, 1000, true, &mut rng).unwrap();
+        let tray = scene::Tray { width: 1200, height: 1000, placed, lighting: scene::Lighting::plain() };
+        let (img, truth, _) = scene::render(&lib, &tray).unwrap();
+        if truth.cycles.is_empty() {
+            continue;
+        }
+        found_cycle = true;
+        let id = identify::identify(&img, &lib, &identify::Options::default());
+        assert_eq!(id.instruments.len(), 3);
+        assert_eq!(id.cycles.len(), 1, "seed {seed}: {:?}", id.occlusions);
+        assert_eq!(id.cycles[0].len(), 3);
+        assert!(id.next.is_some(), "a cycle still yields a choice");
+    }
+    assert!(found_cycle, "no pile made a cycle");
+}
+
+#[test]
+fn a_buried_instrument_is_reported_with_what_lies_on_it() {
+    let lib = shipped();
+    let opt = identify::Options::default();
+    let mut checked = 0;
+    for (img, truth) in scenes(7, 6) {
+        let id = identify::identify(&img, &lib, &opt);
+        let m = eval::matching(&id, &truth);
+        for (t, ti) in truth.instruments.iter().enumerate() {
+            let Some(f) = m[t] else { continue };
+            let on: Vec<usize> = truth.above.iter().filter(|p| p[1] == t).map(|p| p[0]).collect();
+            // Only instruments whose every occluder was found, outside any cycle.
+            if on.is_empty() || on.iter().any(|&o| m[o].is_none()) || truth.cycles.iter().any(|c| c.contains(&t)) {
+                continue;
+            }
+            let want = id.instruments[f].id.clone();
+            match id.choose(|x| x.id == want, &opt) {
+                Err(identify::NoPick::Occluded(ids)) => {
+                    for o in &on {
+                        let name = &id.instruments[m[*o].unwrap()].id;
+                        assert!(ids.contains(name), "{want}: {ids:?} misses {name}");
+                    }
+                    checked += 1;
+                }
+                other => panic!("{want} lies under {on:?} but choose gave {other:?}"),
+            }
+        }
+    }
+    assert!(checked >= 5, "only {checked} buried instruments checked");
+}
+
+#[test]
+fn nothing_in_an_empty_tray_and_no_panic_on_odd_pictures() {
+    let lib = shipped();
+    let opt = identify::Options::default();
+    let empty = scene::Tray { width: 640, height: 480, placed: vec![], lighting: scene::Lighting::plain() };
+    let (img, _, _) = scene::render(&lib, &empty).unwrap();
+    let id = identify::identify(&img, &lib, &opt);
+    assert!(id.instruments.is_empty() && id.next.is_none());
+    assert_eq!(id.choose(|_| true, &opt), Err(identify::NoPick::NotSeen));
+    for (w, h) in [(0, 0), (1, 1), (3, 200), (200, 3)] {
+        let id = identify::identify(&GrayImage::new(w, h), &lib, &opt);
+        assert!(id.instruments.is_empty());
+        let _ = errand::vision::overlay::draw(&GrayImage::new(w, h), &id);
+    }
+    let noise = GrayImage::from_fn(500, 400, |x, y| image::Luma([(x.wrapping_mul(2654435761) ^ y.wrapping_mul(40503)).wrapping_shr(7) as u8]));
+    let id = identify::identify(&noise, &lib, &opt);
+    assert!(id.instruments.is_empty());
+}
+
+/// A copy of the shipped library with `library.yaml` replaced.
+fn library_with(name: &str, yaml: &str) -> PathBuf {
+    let dir = temp_dir(name);
+    for e in std::fs::read_dir(root().join("templates")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+    }
+    std::fs::write(dir.join("library.yaml"), yaml).unwrap();
+    dir
+}
+
+#[test]
+fn library_mistakes_point_at_their_line_and_column() {
+    let good = std::fs::read_to_string(root().join("templates/library.yaml")).unwrap();
+    let cases: Vec<(&str, String, &str, (usize, usize))> = vec![
+        ("key", good.replacen("    weight_g:", "    wieght_g:", 1), "unknown key `wieght_g`", (0, 5)),
+        ("image", good.replacen("image: scissors-mayo.front.png", "image: scissors-mayo.frnt.png", 1), "cannot read the template image", (0, 16)),
+        ("corners", good.replacen("barcode_corners: [[138, 35], ", "barcode_corners: [", 1), "four [x, y] points", (0, 26)),
+        ("dup", good.replacen("barcode: SCS02F", "barcode: SCM01F", 1), "printed on two sides", (0, 18)),
+        ("current", good.replacen("magnet_current_a: 0.8", "magnet_current_a: -1", 1), "positive number", (0, 23)),
+    ];
+    for (name, yaml, msg, (_, col)) in cases {
+        assert_ne!(yaml, good, "case {name} changed nothing");
+        let dir = library_with(name, &yaml);
+        let err = Library::load(&dir).expect_err(name);
+        let d = &err[0];
+        assert!(d.message.contains(msg), "{name}: {}", d.message);
+        let (line, c) = d.line_col().expect("a place");
+        // The line is the one the replacement touched.
+        let changed = yaml.lines().zip(good.lines()).position(|(a, b)| a != b).unwrap() + 1;
+        assert_eq!((line, c), (changed, col), "{name}: {}", d.message);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
