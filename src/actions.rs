@@ -256,8 +256,130 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Na
     }
 }
 
+/// `identify`: the tray camera's picture through the vision pipeline; the chosen instrument
+/// goes to the blackboard as `target`.
+struct Identify;
+
+impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Identify {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        use crate::vision::identify::{self, NoPick};
+        let Some(lib) = cx.world.ward.library.clone() else {
+            return cx.fail(match &cx.world.ward.templates {
+                Some(dir) => format!("the ward has no template library: {} holds no library.yaml", dir.display()),
+                None => "the ward names no template library (`templates:` in its location library)".to_string(),
+            });
+        };
+        let Some(camera) = cx.world.robot.geometry().camera.clone() else {
+            return cx.fail("this robot has no camera");
+        };
+        let img = match cx.world.robot.capture() {
+            Ok(i) => i,
+            Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
+        };
+        // An empty name (a text parameter left empty) means any.
+        let item = cx.text("item").filter(|s| !s.trim().is_empty());
+        let kind = cx.text("kind").filter(|s| !s.trim().is_empty());
+        let opt = identify::Options::default();
+        let id = identify::identify(&img, &lib, &opt);
+        let seen: Vec<String> = id.instruments.iter().map(|f| f.id.clone()).collect();
+        cx.note(format!(
+            "{} instruments seen in {:.0} ms{}",
+            seen.len(),
+            (id.timing.0 + id.timing.1) * 1000.0,
+            if id.cycles.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; occlusion cycles: {}",
+                    id.cycles
+                        .iter()
+                        .map(|c| c.iter().map(|&k| id.instruments[k].id.as_str()).collect::<Vec<_>>().join(" > "))
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                )
+            }
+        ));
+        let wanted = |f: &identify::Found| {
+            item.as_deref().is_none_or(|i| f.instrument == i) && kind.as_deref().is_none_or(|k| f.kind == k)
+        };
+        match id.choose(wanted, &opt) {
+            Ok(pick) => {
+                let f = &id.instruments[pick.index];
+                let inst = lib.instrument(&f.instrument);
+                let [x, y] = camera.to_robot(pick.point);
+                let mut m = rhai::Map::new();
+                m.insert("id".into(), f.instrument.clone().into());
+                m.insert("instance".into(), f.id.clone().into());
+                m.insert("kind".into(), f.kind.clone().into());
+                m.insert("side".into(), f.side.clone().into());
+                m.insert("x".into(), x.into());
+                m.insert("y".into(), y.into());
+                m.insert("angle".into(), camera.angle_to_robot(f.pose.angle).into());
+                m.insert("u".into(), pick.point[0].into());
+                m.insert("v".into(), pick.point[1].into());
+                m.insert("current_a".into(), inst.map_or(0.0, |i| i.magnet_current_a).into());
+                m.insert("weight_g".into(), inst.map_or(0.0, |i| i.weight_g).into());
+                m.insert("on_top".into(), id.occluders(pick.index).is_empty().into());
+                cx.note(format!(
+                    "chose {} ({}) at pixel ({:.0}, {:.0}) = {:.3} m ahead, {:.3} m left",
+                    f.id, f.side, pick.point[0], pick.point[1], x, y
+                ));
+                match cx.set("target", rhai::Dynamic::from_map(m)) {
+                    Ok(()) => crate::bt::Status::Success,
+                    Err(e) => cx.fail(e),
+                }
+            }
+            Err(NoPick::NotSeen) => {
+                let wanted = match (&item, &kind) {
+                    (Some(i), _) => format!("{i} not seen"),
+                    (None, Some(k)) => format!("no {k} seen"),
+                    (None, None) => "no instrument seen".to_string(),
+                };
+                let hidden: Vec<&str> = id
+                    .instruments
+                    .iter()
+                    .filter(|f| f.touches_unknown)
+                    .map(|f| f.id.as_str())
+                    .collect();
+                let unexplained = if id.unexplained_px == 0 {
+                    String::new()
+                } else if hidden.is_empty() {
+                    "; part of the pile carries no readable code".to_string()
+                } else {
+                    format!("; instruments with hidden codes lie under or beside {}", hidden.join(", "))
+                };
+                if seen.is_empty() && id.unexplained_px == 0 {
+                    cx.fail(format!("{wanted}: nothing in the tray"))
+                } else {
+                    cx.fail(format!("{wanted} in the tray (seen: {}){unexplained}", seen.join(", ")))
+                }
+            }
+            Err(NoPick::Occluded(on)) => {
+                let wanted = match (&item, &kind) {
+                    (Some(i), _) => i.clone(),
+                    (None, Some(k)) => format!("every {k}"),
+                    (None, None) => "every instrument".to_string(),
+                };
+                cx.fail(format!("{wanted} occluded by {}", on.join(", ")))
+            }
+        }
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        self.start(cx)
+    }
+
+    fn halt(&mut self, _cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {}
+}
+
 /// The registry for a robot in a ward: every robot action declared, the ones this build can run
-/// implemented (`navigate`, `dock`).
+/// implemented (`navigate`, `dock`, `identify`).
 pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<crate::nav::RobotWorld<R>> {
     let mut r = declared();
     let spec = |name: &str| {
@@ -275,6 +397,7 @@ pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<crate::nav::Rob
             })
         }),
     );
+    r.register(spec("identify"), Box::new(|| Box::new(Identify)));
     r.register(
         spec("dock"),
         Box::new(|| {

@@ -203,7 +203,11 @@ pub fn dry_run(
     mut progress: impl FnMut(&Progress),
 ) -> Result<(Summary, RunLog, Option<Trace>), Vec<Diagnostic>> {
     let start = start_pose(&ward, &scenario).map_err(|d| vec![d])?;
-    let sim = SimRobot::new(ward.map.clone(), start, scenario, cfg.seed);
+    let trays = crate::sim::trays_for(&ward, &scenario, cfg.seed)?;
+    let mut sim = SimRobot::new(ward.map.clone(), start, scenario, cfg.seed);
+    if let Some(lib) = &ward.library {
+        sim = sim.with_trays(lib.clone(), trays);
+    }
     let world = RobotWorld::new(sim, ward, start);
     let registry = crate::actions::for_robot::<SimRobot>();
     let engine = ScriptEngine::default();

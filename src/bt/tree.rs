@@ -234,6 +234,9 @@ pub struct Tree {
     /// Every location name the mission may use, with where it is written: literal arguments,
     /// and the defaults of parameters passed where a location is expected.
     pub locations_used: Vec<(String, Loc)>,
+    /// Every instrument id the mission names (literal arguments, parameter defaults), with
+    /// where: checked against the ward's template library.
+    pub items_used: Vec<(String, Loc)>,
     /// Every pose literal given where a place is expected, with where it is written.
     pub poses_used: Vec<([f64; 3], Loc)>,
 }

@@ -35,6 +35,7 @@ pub(super) fn build(
         scopes: Vec::new(),
         compile_scopes: Vec::new(),
         locations_used: Vec::new(),
+        items_used: Vec::new(),
         poses_used: Vec::new(),
     };
     let (root, header) = b.mission(0, "")?;
@@ -47,6 +48,7 @@ pub(super) fn build(
         root,
         scopes: b.scopes,
         locations_used: b.locations_used,
+        items_used: b.items_used,
         poses_used: b.poses_used,
     })
 }
@@ -106,6 +108,7 @@ struct Builder<'a> {
     scopes: Vec<ScopeDecl>,
     compile_scopes: Vec<Scope<'static>>,
     locations_used: Vec<(String, Loc)>,
+    items_used: Vec<(String, Loc)>,
     poses_used: Vec<([f64; 3], Loc)>,
 }
 
@@ -455,6 +458,12 @@ impl<'a> Builder<'a> {
                 && let Ok(name) = d.clone().into_string()
             {
                 self.use_location(name, l.clone());
+            }
+            if ty == ValueType::Item
+                && let (Some(l), Some(d)) = (&loc, initial.as_ref())
+                && let Ok(name) = d.clone().into_string()
+            {
+                self.use_item(name, l.clone());
             }
             vars.push(Var {
                 name: k.name.clone(),
@@ -1191,14 +1200,17 @@ impl<'a> Builder<'a> {
             let found = scope.vars.iter().find(|x| x.name == name).map(|x| x.ty);
             return match (found, want) {
                 (Some(ty), Some(w)) if ty.fits(w) => {
-                    // A text parameter passed as a location: its default must be one.
-                    if matches!(w, ValueType::Location | ValueType::Place) && ty == ValueType::Text
-                    {
-                        let var = scope.vars.iter().find(|x| x.name == name);
-                        if let Some((Ok(s), Some(l))) =
-                            var.map(|x| (x.initial.clone().into_string(), x.loc.clone()))
-                        {
+                    // A text parameter passed as a location or an instrument: its default
+                    // must be one.
+                    let text_default = (ty == ValueType::Text)
+                        .then(|| scope.vars.iter().find(|x| x.name == name))
+                        .flatten()
+                        .and_then(|x| Some((x.initial.clone().into_string().ok()?, x.loc.clone()?)));
+                    if let Some((s, l)) = text_default {
+                        if matches!(w, ValueType::Location | ValueType::Place) {
                             self.use_location(s, l);
+                        } else if w == ValueType::Item {
+                            self.use_item(s, l);
                         }
                     }
                     Some(Arg::Ref(name.to_string()))
@@ -1260,6 +1272,10 @@ impl<'a> Builder<'a> {
                     && let Ok(name) = d.clone().into_string()
                 {
                     self.use_location(name, l);
+                } else if a.ty == ArgType::Value(ValueType::Item)
+                    && let Ok(name) = d.clone().into_string()
+                {
+                    self.use_item(name, l);
                 } else if a.ty == ArgType::Value(ValueType::Place)
                     && let Some(pose) = pose_of(&d)
                 {
@@ -1280,6 +1296,18 @@ impl<'a> Builder<'a> {
         };
         if !self.locations_used.iter().any(same) {
             self.locations_used.push((name, loc));
+        }
+    }
+
+    fn use_item(&mut self, name: String, loc: Loc) {
+        if name.trim().is_empty() {
+            return; // "any instrument"
+        }
+        let same = |(n, l): &(String, Loc)| {
+            *n == name && l.span == loc.span && l.file.name() == loc.file.name()
+        };
+        if !self.items_used.iter().any(same) {
+            self.items_used.push((name, loc));
         }
     }
 

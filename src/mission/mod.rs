@@ -44,6 +44,24 @@ pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
             );
         }
     }
+    if let Some(lib) = &ward.library {
+        for (id, loc) in &tree.items_used {
+            if lib.instrument(id).is_none() {
+                let mut d = Diagnostic::at(
+                    "mission::unknown_item",
+                    &loc.file,
+                    loc.span,
+                    format!("unknown instrument `{id}`"),
+                    "not in the template library",
+                );
+                d = match lib.suggest(id) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help(format!("{} lists the instruments", lib.file.name())),
+                };
+                out.push(d);
+            }
+        }
+    }
     for (name, loc) in &tree.locations_used {
         match ward.location(name) {
             None => {
@@ -83,11 +101,27 @@ pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
     out
 }
 
-/// Checks the values of the root mission's location parameters (after `--param` overrides)
-/// against the ward.
+/// Checks the values of the root mission's location and instrument parameters (after
+/// `--param` overrides) against the ward and its template library.
 pub fn check_param_locations(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for p in &tree.params {
+        if p.ty == crate::bt::ValueType::Item
+            && let (Some(lib), Some(id)) = (
+                &ward.library,
+                p.default.as_ref().and_then(|d| d.clone().into_string().ok()),
+            )
+            && lib.instrument(&id).is_none()
+        {
+            let mut d = Diagnostic::new(
+                "param::item",
+                format!("parameter `{}`: unknown instrument `{id}`", p.name),
+            );
+            if let Some(s) = lib.suggest(&id) {
+                d = d.with_help(format!("did you mean `{s}`?"));
+            }
+            out.push(d);
+        }
         if !matches!(
             p.ty,
             crate::bt::ValueType::Location | crate::bt::ValueType::Place

@@ -3,7 +3,8 @@
 //! Everything above this trait — planning, path following, avoidance, dead reckoning — is errand's
 //! own code and runs unchanged against the simulator (`sim::SimRobot`) and a real robot. The
 //! trait is deliberately low level: wheel speeds in, encoder ticks, a heading and ultrasonic
-//! ranges out. (Camera, arm, force, load cell and magnet join it with vision and gripping.)
+//! ranges out, and a camera looking down at the tray in front of it. (Arm, force, load cell and
+//! magnet join it with gripping.)
 
 use std::time::Duration;
 
@@ -22,6 +23,39 @@ pub struct Geometry {
     pub max_speed_mps: f64,
     /// The ultrasonic sensors, in the order [`Robot::ultrasonic`] reports them.
     pub sonars: Vec<Sonar>,
+    /// The tray camera, if the robot has one.
+    pub camera: Option<Camera>,
+}
+
+/// A camera looking straight down at the work surface in front of the robot, its image plane
+/// parallel to the surface (so a pixel maps to the robot's frame by a scale and an offset).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Millimetres of surface per pixel.
+    pub mm_per_px: f64,
+    /// How far ahead of the robot's centre the image centre lies, metres.
+    pub ahead_m: f64,
+}
+
+impl Camera {
+    /// A pixel (x right, y down; the image's top edge is the far side) in the robot's frame:
+    /// metres forward and to the left of its centre.
+    pub fn to_robot(&self, px: [f64; 2]) -> [f64; 2] {
+        let m = self.mm_per_px / 1000.0;
+        let (cx, cy) = (self.width as f64 / 2.0, self.height as f64 / 2.0);
+        [self.ahead_m + (cy - px[1]) * m, (cx - px[0]) * m]
+    }
+
+    /// A direction in the image (radians, x right, y down) in the robot's frame.
+    pub fn angle_to_robot(&self, image_angle: f64) -> f64 {
+        // Image x is the robot's −y, image y its −x: a turn of −90° and a mirror.
+        let (s, c) = image_angle.sin_cos();
+        (-c).atan2(-s)
+    }
 }
 
 impl Geometry {
@@ -63,6 +97,12 @@ impl Default for Geometry {
                     max_m: 4.0,
                 })
                 .collect(),
+            camera: Some(Camera {
+                width: 1600,
+                height: 1200,
+                mm_per_px: 0.3,
+                ahead_m: 0.45,
+            }),
         }
     }
 }
@@ -100,6 +140,11 @@ pub trait Robot {
 
     /// A fault the robot reports (a collision, a lost link), if any, since the last call.
     fn fault(&mut self) -> Option<RobotError>;
+
+    /// The tray camera's picture (grey).
+    fn capture(&mut self) -> Result<image::GrayImage, RobotError> {
+        Err(RobotError::Fault("this robot has no camera".into()))
+    }
 
     /// Stops the wheels at once.
     fn stop(&mut self) {

@@ -13,7 +13,7 @@ mod scenario;
 use std::f64::consts::PI;
 use std::time::Duration;
 
-pub use scenario::{Noise, Obstacle, Scenario, Shape, Start};
+pub use scenario::{Noise, Obstacle, Scenario, Shape, Start, TrayItem, TraySpec};
 
 use crate::robot::{Geometry, Robot, RobotError};
 use crate::world::OccupancyGrid;
@@ -80,7 +80,25 @@ pub struct SimRobot {
     distance: f64,
     trail: Vec<(f64, f64, f64)>,
     clearance: Vec<u16>,
+    trays: Vec<SimTray>,
+    library: Option<std::sync::Arc<crate::vision::library::Library>>,
+    captures: u64,
 }
+
+/// A tray of instruments at a location: what the camera sees when the robot stands there.
+#[derive(Debug, Clone)]
+pub struct SimTray {
+    /// The location's name.
+    pub location: String,
+    /// The location's pose (where the robot stands to look at the tray).
+    pub pose: [f64; 3],
+    /// What lies in it, in camera pixels.
+    pub tray: crate::vision::scene::Tray,
+}
+
+/// How close (metres) and how square-on (radians) the robot must stand at a tray's location for
+/// the camera to see the tray.
+const TRAY_VIEW: (f64, f64) = (0.35, 0.5);
 
 impl std::fmt::Debug for SimRobot {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -118,9 +136,28 @@ impl SimRobot {
             collisions: 0,
             distance: 0.0,
             trail: Vec::new(),
+            trays: Vec::new(),
+            library: None,
+            captures: 0,
         };
         robot.sense();
         robot
+    }
+
+    /// Puts trays at their locations, drawn from `library`.
+    pub fn with_trays(
+        mut self,
+        library: std::sync::Arc<crate::vision::library::Library>,
+        trays: Vec<SimTray>,
+    ) -> Self {
+        self.library = Some(library);
+        self.trays = trays;
+        self
+    }
+
+    /// The trays, as they are now.
+    pub fn trays(&self) -> &[SimTray] {
+        &self.trays
     }
 
     /// The true pose `[x, y, theta]` (the simulator's ground truth, which errand's own logic never
@@ -319,7 +356,151 @@ impl Robot for SimRobot {
         self.sense();
     }
 
+    fn capture(&mut self) -> Result<image::GrayImage, RobotError> {
+        let Some(lib) = self.library.clone() else {
+            return Err(RobotError::Fault(
+                "the simulator has no template library to draw trays with".into(),
+            ));
+        };
+        let near = self
+            .trays
+            .iter()
+            .map(|t| ((t.pose[0] - self.x).hypot(t.pose[1] - self.y), t))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let (d, tray) = match near {
+            Some((d, t)) => (d, t),
+            None => return Err(RobotError::Fault("there is no tray anywhere in this ward".into())),
+        };
+        let turn = crate::vision::geometry::angle_diff(self.theta, tray.pose[2]).abs();
+        if d > TRAY_VIEW.0 || turn > TRAY_VIEW.1 {
+            return Err(RobotError::Fault(format!(
+                "no tray in view: the nearest is at {}, {d:.2} m away{}",
+                tray.location,
+                if d <= TRAY_VIEW.0 { format!(", and the robot faces {:.0}° off it", turn.to_degrees()) } else { String::new() }
+            )));
+        }
+        // A new picture each time: the same light, fresh sensor noise.
+        self.captures += 1;
+        let mut shot = tray.tray.clone();
+        shot.lighting.seed ^= self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        crate::vision::scene::render(&lib, &shot)
+            .map(|(img, _, _)| img)
+            .map_err(RobotError::Fault)
+    }
+
     fn fault(&mut self) -> Option<RobotError> {
         self.fault.take()
     }
+}
+
+/// The trays of a dry run: the scenario's fixed trays where it gives them, and at every other
+/// source location one of every instrument in the ward's library, piled at random (by `seed`
+/// and the location's name) and lit at random. No trays when the ward has no library.
+pub fn trays_for(
+    ward: &crate::world::Ward,
+    scenario: &Scenario,
+    seed: u64,
+) -> Result<Vec<SimTray>, Vec<crate::diag::Diagnostic>> {
+    use crate::diag::{Diagnostic, did_you_mean};
+    use crate::vision::scene;
+    let Some(lib) = &ward.library else {
+        return Ok(Vec::new());
+    };
+    let camera = Geometry::default().camera.expect("the default robot has a camera");
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let mut d = Vec::new();
+    let mut out = Vec::new();
+    let name_seed = |name: &str| {
+        name.bytes()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+    };
+    for spec in &scenario.trays {
+        let Some(loc) = ward.location(&spec.location) else {
+            let mut diag = Diagnostic::at(
+                "scenario::tray",
+                &spec.file,
+                spec.span,
+                format!("a tray at `{}`, which is not a location", spec.location),
+                "unknown location",
+            );
+            if let Some(s) = did_you_mean(&spec.location, ward.names()) {
+                diag = diag.with_help(format!("did you mean `{s}`?"));
+            }
+            d.push(diag);
+            continue;
+        };
+        let mut members = Vec::new();
+        let mut rng = Rng::new(seed ^ name_seed(&spec.location));
+        for item in &spec.items {
+            let Some(inst) = lib.instrument(&item.id) else {
+                let mut diag = Diagnostic::at(
+                    "scenario::tray",
+                    &spec.file,
+                    item.span,
+                    format!("unknown instrument `{}`", item.id),
+                    "not in the template library",
+                );
+                if let Some(s) = lib.suggest(&item.id) {
+                    diag = diag.with_help(format!("did you mean `{s}`?"));
+                }
+                d.push(diag);
+                continue;
+            };
+            let side = match &item.side {
+                Some(s) if inst.sides.iter().any(|x| &x.name == s) => s.clone(),
+                Some(s) => {
+                    let names: Vec<&str> = inst.sides.iter().map(|x| x.name.as_str()).collect();
+                    d.push(
+                        Diagnostic::at(
+                            "scenario::tray",
+                            &spec.file,
+                            item.span,
+                            format!("`{}` has no side `{s}`", item.id),
+                            "unknown side",
+                        )
+                        .with_help(format!("its sides: {}", names.join(", "))),
+                    );
+                    continue;
+                }
+                None => inst.sides[(rng.next_u64() % inst.sides.len() as u64) as usize]
+                    .name
+                    .clone(),
+            };
+            members.push((inst.id.clone(), side));
+        }
+        if !d.is_empty() {
+            continue;
+        }
+        let mut placed = scene::pile(lib, &members, w, h, false, &mut rng).map_err(|e| {
+            vec![Diagnostic::at("scenario::tray", &spec.file, spec.span, e, "this tray")]
+        })?;
+        for (p, item) in placed.iter_mut().zip(&spec.items) {
+            if let Some([x, y, a]) = item.at {
+                p.pose = crate::vision::geometry::Pose4 { x, y, angle: a, scale: 1.0 };
+            }
+            if let Some(z) = item.z {
+                p.z = z;
+            }
+        }
+        let tray = scene::Tray { width: w, height: h, placed, lighting: scene::Lighting::random(&mut rng) };
+        out.push(SimTray { location: loc.name.clone(), pose: loc.pose, tray });
+    }
+    if !d.is_empty() {
+        return Err(d);
+    }
+    for loc in &ward.locations {
+        if loc.kind != crate::world::LocationKind::Source || out.iter().any(|t| t.location == loc.name) {
+            continue;
+        }
+        let mut rng = Rng::new(seed ^ name_seed(&loc.name));
+        let members: Vec<(String, String)> = lib
+            .instruments
+            .iter()
+            .map(|i| (i.id.clone(), i.sides[(rng.next_u64() % i.sides.len() as u64) as usize].name.clone()))
+            .collect();
+        let placed = scene::pile(lib, &members, w, h, false, &mut rng).map_err(|e| vec![Diagnostic::new("sim::tray", e)])?;
+        let tray = scene::Tray { width: w, height: h, placed, lighting: scene::Lighting::random(&mut rng) };
+        out.push(SimTray { location: loc.name.clone(), pose: loc.pose, tray });
+    }
+    Ok(out)
 }

@@ -192,6 +192,43 @@ pub struct Scenario {
     pub noise: Noise,
     /// What appears on the floor.
     pub obstacles: Vec<Obstacle>,
+    /// Trays whose contents the scenario fixes (other source locations get one of every
+    /// instrument in the library).
+    pub trays: Vec<TraySpec>,
+}
+
+/// A tray's contents as a scenario fixes them.
+#[derive(Debug, Clone)]
+pub struct TraySpec {
+    /// The location it stands at.
+    pub location: String,
+    /// Where the location is named in the scenario.
+    pub span: Span,
+    /// The scenario file.
+    pub file: Arc<SourceFile>,
+    /// What lies in it.
+    pub items: Vec<TrayItem>,
+}
+
+impl PartialEq for TraySpec {
+    fn eq(&self, other: &Self) -> bool {
+        self.location == other.location && self.span == other.span && self.items == other.items
+    }
+}
+
+/// One instrument of a fixed tray.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrayItem {
+    /// Library id.
+    pub id: String,
+    /// The side facing up (random when not given).
+    pub side: Option<String>,
+    /// Its pose in the camera image, `[x, y, angle]` pixels and radians (random when not given).
+    pub at: Option<[f64; 3]>,
+    /// Its height in the pile (larger is higher; random order when not given).
+    pub z: Option<f64>,
+    /// Where it is written.
+    pub span: Span,
 }
 
 impl Default for Scenario {
@@ -202,11 +239,13 @@ impl Default for Scenario {
             start: Start::Dock,
             noise: Noise::default(),
             obstacles: Vec::new(),
+            trays: Vec::new(),
         }
     }
 }
 
-const KEYS: &[&str] = &["scenario", "start", "noise", "obstacles"];
+const KEYS: &[&str] = &["scenario", "start", "noise", "obstacles", "trays"];
+const TRAY_ITEM_KEYS: &[&str] = &["id", "side", "at", "z"];
 const NOISE_KEYS: &[&str] = &["encoder", "slip", "heading_drift", "sonar_m"];
 const OBSTACLE_KEYS: &[&str] = &[
     "name", "circle", "rect", "from_s", "until_s", "move_to", "speed",
@@ -343,6 +382,74 @@ impl Scenario {
                     v.span,
                     format!("`obstacles` is a list, found {}", v.describe()),
                     "expected a list",
+                )),
+            }
+        }
+        if let Some(v) = doc.get("trays") {
+            match v.as_map() {
+                Some(locs) => {
+                    for (k, items) in locs {
+                        let Kind::Seq(list) = &items.kind else {
+                            d.push(at(
+                                items.span,
+                                format!("the tray at `{}` is a list of instruments, found {}", k.name, items.describe()),
+                                "expected a list",
+                            ));
+                            continue;
+                        };
+                        let mut spec = TraySpec { location: k.name.clone(), span: k.span, file: file.clone(), items: Vec::new() };
+                        for it in list {
+                            match &it.kind {
+                                Kind::Str(text) => {
+                                    let (id, side) = match text.split_once(':') {
+                                        Some((i, s)) => (i.trim().to_string(), Some(s.trim().to_string())),
+                                        None => (text.trim().to_string(), None),
+                                    };
+                                    spec.items.push(TrayItem { id, side, at: None, z: None, span: it.span });
+                                }
+                                Kind::Map(entries) => {
+                                    unknown(entries, TRAY_ITEM_KEYS, "a tray instrument", &mut d);
+                                    let Some(id) = it.get("id").and_then(Value::as_str) else {
+                                        d.push(at(it.span, "a tray instrument needs `id:`".into(), "missing id"));
+                                        continue;
+                                    };
+                                    let side = it.get("side").and_then(Value::as_str).map(str::to_string);
+                                    let pose = match it.get("at") {
+                                        Some(a) => match numbers(a, 3) {
+                                            Some(p) => Some([p[0], p[1], p[2]]),
+                                            None => {
+                                                d.push(at(a.span, format!("`at` is [x, y, angle] in camera pixels and radians, found {a}"), "not a pose"));
+                                                None
+                                            }
+                                        },
+                                        None => None,
+                                    };
+                                    let z = match it.get("z") {
+                                        Some(zv) => match number(zv) {
+                                            Some(z) => Some(z),
+                                            None => {
+                                                d.push(at(zv.span, format!("`z` is a height in the pile, found {zv}"), "not a number"));
+                                                None
+                                            }
+                                        },
+                                        None => None,
+                                    };
+                                    spec.items.push(TrayItem { id: id.to_string(), side, at: pose, z, span: it.span });
+                                }
+                                _ => d.push(at(
+                                    it.span,
+                                    format!("a tray instrument is an id (`scissors-mayo`, `scissors-mayo:back`) or a mapping, found {}", it.describe()),
+                                    "not an instrument",
+                                )),
+                            }
+                        }
+                        s.trays.push(spec);
+                    }
+                }
+                None => d.push(at(
+                    v.span,
+                    format!("`trays` maps source locations to their instruments, found {}", v.describe()),
+                    "expected a mapping",
                 )),
             }
         }

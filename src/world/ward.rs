@@ -93,6 +93,8 @@ pub struct Ward {
     pub dock: String,
     /// The template library's directory, if given.
     pub templates: Option<PathBuf>,
+    /// The template library, when the directory holds one.
+    pub library: Option<Arc<crate::vision::library::Library>>,
     /// The locations, in file order.
     pub locations: Vec<Location>,
     /// Locations the robot cannot use, each pointing into `locations.yaml`. The library still
@@ -256,6 +258,23 @@ impl Ward {
             },
             None => None,
         };
+        // The template library: a broken one is the ward's problem; a missing one only
+        // matters to missions that look at trays.
+        let library = match (&templates, doc.get("templates")) {
+            (Some(dir), Some(v)) if dir.join("library.yaml").is_file() => {
+                match crate::vision::library::Library::load(dir) {
+                    Ok(l) => Some(Arc::new(l)),
+                    Err(ds) => {
+                        let (line, _) = file.line_col(v.span.start);
+                        for x in ds {
+                            d.push(x.with_help(format!("the template library named at {}:{line}", file.name())));
+                        }
+                        None
+                    }
+                }
+            }
+            _ => None,
+        };
         // The robot.
         let mut radius_m = DEFAULT_RADIUS_M;
         let mut dock = ("dock".to_string(), None);
@@ -356,6 +375,7 @@ impl Ward {
             radius_m,
             dock: dock.0,
             templates,
+            library,
             locations: Vec::new(),
             problems: Vec::new(),
             reach,
