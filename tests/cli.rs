@@ -248,10 +248,10 @@ fn robot_actions_without_an_implementation_are_refused_by_name() {
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
     assert!(
-        err.contains("`identify`") && err.contains("`pick`") && err.contains("`deliver`"),
+        err.contains("`pick`") && err.contains("`deliver`"),
         "{err}"
     );
-    assert!(!err.contains("`navigate`"), "{err}");
+    assert!(!err.contains("`navigate`") && !err.contains("`identify`"), "{err}");
 }
 
 #[test]
@@ -588,4 +588,116 @@ fn ctrl_c_halts_the_run_and_reports_where_it_was() {
     );
     assert_eq!(doc["failed_node"], "sequence/navigate[1]");
     assert!(doc["sim_time_s"].as_f64().unwrap() < 5.0);
+}
+
+fn vision_tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("errand-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn barcodes_prints_text_and_four_corners() {
+    let o = errand(&["barcodes", "templates/scissors-mayo.front.png", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let codes = v["codes"].as_array().unwrap();
+    assert_eq!(codes.len(), 1);
+    assert_eq!(codes[0]["text"], "SCM01F");
+    assert_eq!(codes[0]["corners"].as_array().unwrap().len(), 4);
+    let o = errand(&["barcodes", "no/such.png"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("cannot read the image"), "{}", stderr(&o));
+}
+
+#[test]
+fn scene_generate_then_identify_json_overlay_and_eval() {
+    let dir = vision_tmp("scenes");
+    let d = dir.to_str().unwrap();
+    let o = errand(&["scene", "generate", "--templates", "templates", "--count", "2", "--seed", "3", "--out", d]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("scene_0000.json")).unwrap()).unwrap();
+    assert!(truth["truth"]["instruments"].as_array().unwrap().len() >= 8);
+    let img = dir.join("scene_0000.png");
+    let overlay = dir.join("overlay.png");
+    let o = errand(&["identify", img.to_str().unwrap(), "--json", "--overlay", overlay.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let list = v["instruments"].as_array().unwrap();
+    assert!(list.len() >= 5, "{v}");
+    for i in list {
+        for k in ["x", "y", "angle", "scale"] {
+            assert!(i["pose"][k].is_f64(), "{i}");
+        }
+        assert!(i["id"].is_string() && i["side"].is_string());
+        assert!(i["occludes"].is_array() && i["occluded_by"].is_array());
+    }
+    let next = &v["next"];
+    assert!(next["id"].is_string() && next["pick_point"].as_array().unwrap().len() == 2, "{v}");
+    // The chosen one has nothing on it.
+    let chosen = list.iter().find(|i| i["id"] == next["id"]).unwrap();
+    assert!(chosen["occluded_by"].as_array().unwrap().is_empty());
+    assert!(v["cycles"].is_array());
+    assert!(image::open(&overlay).is_ok(), "no overlay written");
+    let o = errand(&["identify", "--eval", d, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(r["scenes"], 2);
+    assert!(r["barcode_recall"].as_f64().unwrap() > 0.8, "{r}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn identify_mistakes_exit_1_or_2() {
+    let o = errand(&["identify"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = errand(&["identify", "missing.png"]);
+    assert_eq!(o.status.code(), Some(1));
+    let o = errand(&["identify", "templates/scissors-mayo.front.png", "--templates", "maps"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("cannot read the template library"), "{}", stderr(&o));
+    let dir = vision_tmp("noscenes");
+    let o = errand(&["identify", "--eval", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no scenes"), "{}", stderr(&o));
+}
+
+#[test]
+fn inspect_dry_run_identifies_on_the_tray_and_a_buried_item_names_its_occluder() {
+    let o = errand(&["run", "missions/inspect.yaml", "--json"]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    let o = errand(&[
+        "run",
+        "missions/inspect.yaml",
+        "--scenario",
+        "scenarios/buried_scissors.yaml",
+        "--param",
+        "item=scissors-mayo",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let reason = v["reason"].as_str().unwrap();
+    assert!(reason.contains("scissors-mayo occluded by forceps-debakey"), "{reason}");
+    let o = errand(&["run", "missions/fetch.yaml", "--param", "item=scissors-mayoo"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("did you mean `scissors-mayo`"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_scenario_tray_with_a_typo_points_at_it() {
+    let dir = vision_tmp("tray");
+    let bad = dir.join("tray.yaml");
+    std::fs::write(
+        &bad,
+        "scenario: t\ntrays:\n  central_supply:\n    - scissors-mayo\n    - forceps-adsn:back\n    - { id: clamp-kelly, side: top }\n",
+    )
+    .unwrap();
+    let o = errand(&["run", "missions/inspect.yaml", "--scenario", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("unknown instrument `forceps-adsn`") && e.contains("tray.yaml:5:7"), "{e}");
+    assert!(e.contains("`clamp-kelly` has no side `top`") && e.contains("tray.yaml:6:7"), "{e}");
 }

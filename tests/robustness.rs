@@ -202,3 +202,61 @@ fn mutated_scenarios_never_panic() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn mutated_template_libraries_scenes_and_trays_never_panic() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("errand-fuzz-lib-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for e in std::fs::read_dir(root.join("templates")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+    }
+    let yaml = std::fs::read(root.join("templates/library.yaml")).unwrap();
+    let png = std::fs::read(root.join("templates/forceps-adson.front.png")).unwrap();
+    let mut rng = Rng(0x7e57_ab1e);
+    for round in 0..60 {
+        std::fs::write(dir.join("library.yaml"), mutate(&mut rng, &yaml)).unwrap();
+        // Damage one template now and then.
+        let img = if round % 4 == 0 { mutate(&mut rng, &png[..png.len().min(200)]) } else { png.clone() };
+        std::fs::write(dir.join("forceps-adson.front.png"), img).unwrap();
+        let r = std::panic::catch_unwind(|| {
+            let _ = errand::vision::library::Library::load(&dir);
+        });
+        assert!(r.is_ok(), "library round {round} panicked");
+    }
+    // Damaged pictures through the whole pipeline.
+    let lib = errand::vision::library::Library::load(&root.join("templates")).unwrap();
+    let scene = errand::vision::scene::generate_one(&lib, 11, 0, (640, 480)).unwrap();
+    let mut bytes = Vec::new();
+    scene
+        .image
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .unwrap();
+    for round in 0..20 {
+        let cut = rng.below(bytes.len());
+        let damaged = if round % 2 == 0 { bytes[..cut].to_vec() } else { mutate(&mut rng, &bytes) };
+        let r = std::panic::catch_unwind(|| {
+            if let Ok(img) = image::load_from_memory(&damaged) {
+                let img = img.to_luma8();
+                let id = errand::vision::identify::identify(&img, &lib, &Default::default());
+                let _ = errand::vision::overlay::draw(&img, &id);
+            }
+        });
+        assert!(r.is_ok(), "picture round {round} panicked");
+    }
+    // Scenario trays against the demo ward.
+    let ward = errand::world::Ward::load(&root.join("locations.yaml")).unwrap();
+    let text = std::fs::read(root.join("scenarios/buried_scissors.yaml")).unwrap();
+    for round in 0..40 {
+        let p = dir.join("s.yaml");
+        std::fs::write(&p, mutate(&mut rng, &text)).unwrap();
+        let r = std::panic::catch_unwind(|| {
+            if let Ok(s) = errand::sim::Scenario::load(&p) {
+                let _ = errand::sim::trays_for(&ward, &s, 1);
+            }
+        });
+        assert!(r.is_ok(), "tray round {round} panicked");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

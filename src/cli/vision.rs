@@ -61,6 +61,14 @@ pub fn scene_generate(templates: &Path, count: usize, seed: u64, out: &Path, siz
 
 fn load_gray(path: &Path) -> Result<image::GrayImage, ExitCode> {
     match image::open(path) {
+        Ok(i) if i.width() as u64 * i.height() as u64 > 64_000_000 => {
+            let d = errand::diag::Diagnostic::new(
+                "vision::image",
+                format!("{} is {}×{} pixels: more than the 64 megapixels errand looks at", path.display(), i.width(), i.height()),
+            );
+            crate::report(vec![d]);
+            Err(ExitCode::FAILURE)
+        }
         Ok(i) => Ok(i.to_luma8()),
         Err(e) => {
             let d = errand::diag::Diagnostic::new("vision::image", format!("cannot read the image {}: {e}", path.display()))

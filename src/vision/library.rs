@@ -267,7 +267,10 @@ fn parse_side(file: &Arc<SourceFile>, name: &str, v: &Value, dir: &Path, d: &mut
                 match image::open(&path) {
                     Ok(img) => {
                         let g = img.to_luma8();
-                        if g.width() < 8 || g.height() < 8 {
+                        if g.width() > 4096 || g.height() > 4096 {
+                            d.push(at(iv.span, format!("{rel} is {}×{} pixels; a template is at most 4096 on a side", g.width(), g.height()), "too large for a template"));
+                            None
+                        } else if g.width() < 8 || g.height() < 8 {
                             d.push(at(iv.span, format!("{rel} is only {}×{} pixels", g.width(), g.height()), "too small for a template"));
                             None
                         } else {
