@@ -277,12 +277,18 @@ fn decode_region(img: &GrayImage, r: Rect, max: usize, found: &mut Vec<Code>) {
             p[1] += r.y0 as f64;
         }
         paint_out(&mut crop, rw, rh, &code, r);
+        // A region hardly bigger than this code holds no other.
+        let room = (code.size() * 1.4).powi(2);
+        let last = ((rw * rh) as f64) < 2.5 * room;
         let c = code.center();
         let dup = found
             .iter()
             .any(|f| dist(f.center(), c) < 0.5 * f.size().max(code.size()));
         if !dup {
             found.push(code);
+        }
+        if last {
+            return;
         }
     }
 }
@@ -298,20 +304,7 @@ fn decode_hard(crop: &[u8], w: usize, h: usize) -> Option<Code> {
     }
     // Twice the size, bilinear.
     let (w2, h2) = (2 * w, 2 * h);
-    let big: Vec<u8> = (0..w2 * h2)
-        .map(|i| {
-            let (x, y) = (i % w2, i / w2);
-            let fx = ((x as f32 + 0.5) / 2.0 - 0.5).max(0.0);
-            let fy = ((y as f32 + 0.5) / 2.0 - 0.5).max(0.0);
-            let (x0, y0) = (fx as usize, fy as usize);
-            let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-            let (ax, ay) = (fx - x0 as f32, fy - y0 as f32);
-            let v = |xx: usize, yy: usize| crop[yy * w + xx] as f32;
-            let top = v(x0, y0) * (1.0 - ax) + v(x1, y0) * ax;
-            let bottom = v(x0, y1) * (1.0 - ax) + v(x1, y1) * ax;
-            (top * (1.0 - ay) + bottom * ay).round() as u8
-        })
-        .collect();
+    let big = upsample2(crop, w, h);
     if let Some(mut c) = decode_one(&big, w2, h2) {
         for p in &mut c.corners {
             p[0] /= 2.0;
@@ -325,23 +318,57 @@ fn decode_hard(crop: &[u8], w: usize, h: usize) -> Option<Code> {
     let oc = side as f64 / 2.0;
     let r = std::f64::consts::FRAC_1_SQRT_2;
     let fill = crop.iter().map(|&v| v as u32).sum::<u32>() / crop.len().max(1) as u32;
-    let turned: Vec<u8> = (0..side * side)
-        .map(|i| {
-            let (dx, dy) = ((i % side) as f64 + 0.5 - oc, (i / side) as f64 + 0.5 - oc);
-            let (sx, sy) = (r * (dx + dy) + cx, r * (dy - dx) + cy);
+    let mut turned = vec![fill as u8; side * side];
+    for y in 0..side {
+        let dy = y as f64 + 0.5 - oc;
+        // Source position at x = 0, stepped by (r, −r) along the row.
+        let mut sx = r * (0.5 - oc + dy) + cx;
+        let mut sy = r * (dy - (0.5 - oc)) + cy;
+        let row = &mut turned[y * side..(y + 1) * side];
+        for px in row.iter_mut() {
             if sx >= 0.0 && sy >= 0.0 && (sx as usize) < w && (sy as usize) < h {
-                crop[sy as usize * w + sx as usize]
-            } else {
-                fill as u8
+                *px = crop[sy as usize * w + sx as usize];
             }
-        })
-        .collect();
+            sx += r;
+            sy -= r;
+        }
+    }
     let mut c = decode_one(&turned, side, side)?;
     for p in &mut c.corners {
         let (dx, dy) = (p[0] - oc, p[1] - oc);
         *p = [r * (dx + dy) + cx, r * (dy - dx) + cy];
     }
     Some(c)
+}
+
+/// A grey image at twice its size, bilinear with pixel centres kept (weights 3:1 between
+/// neighbours), in integers.
+fn upsample2(src: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let w2 = 2 * w;
+    // Rows first: four times the value.
+    let mut rows = vec![0u16; w2 * h];
+    for y in 0..h {
+        let s = &src[y * w..(y + 1) * w];
+        let r = &mut rows[y * w2..(y + 1) * w2];
+        for x in 0..w {
+            let c = s[x] as u16;
+            let l = s[x.saturating_sub(1)] as u16;
+            let rr = s[(x + 1).min(w - 1)] as u16;
+            r[2 * x] = 3 * c + l;
+            r[2 * x + 1] = 3 * c + rr;
+        }
+    }
+    let mut out = vec![0u8; w2 * 2 * h];
+    for y in 0..h {
+        let c = &rows[y * w2..(y + 1) * w2];
+        let up = &rows[y.saturating_sub(1) * w2..(y.saturating_sub(1) + 1) * w2];
+        let dn = &rows[(y + 1).min(h - 1) * w2..((y + 1).min(h - 1) + 1) * w2];
+        for x in 0..w2 {
+            out[(2 * y) * w2 + x] = ((3 * c[x] + up[x] + 8) / 16) as u8;
+            out[(2 * y + 1) * w2 + x] = ((3 * c[x] + dn[x] + 8) / 16) as u8;
+        }
+    }
+    out
 }
 
 /// One code in a grey crop, corners in crop pixels.
