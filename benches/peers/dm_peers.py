@@ -54,6 +54,20 @@ def main():
                 hit += 1
     print(f"zxing-cpp {version('zxing-cpp')} on {len(files)} scenes: recall {100.0 * hit / max(visible, 1):.2f}% "
           f"({hit} of {visible} visible codes), {total} codes in all, median {statistics.median(times):.1f} ms per image")
+    # zxing's blackbox sets at four rotations, as the Rust bench reads them.
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "../../../shared/data/datamatrix/zxing-java")
+    for s in ["datamatrix-1", "datamatrix-2", "datamatrix-3"]:
+        imgs = sorted(p for p in glob.glob(os.path.join(root, s, "*"))
+                      if p.rsplit(".", 1)[-1] in ("png", "jpg", "gif") and os.path.exists(p.rsplit(".", 1)[0] + ".txt"))
+        ok = [0, 0, 0, 0]
+        for p in imgs:
+            text = open(p.rsplit(".", 1)[0] + ".txt", encoding="utf-8", errors="replace").read()
+            img = Image.open(p).convert("L")
+            for r in range(4):
+                res = zxingcpp.read_barcodes(np.array(img.rotate(-90 * r, expand=True)), formats=zxingcpp.BarcodeFormat.DataMatrix)
+                if any(x.text == text for x in res):
+                    ok[r] += 1
+        print(f"  zxing-cpp {s}: {ok} of {len(imgs)}")
 
 
 if __name__ == "__main__":
