@@ -51,12 +51,20 @@ fn main() {
             std::fs::write(dir.join(format!("scene_{i:04}.json")), doc.to_string()).unwrap();
         }
         std::fs::write(&stamp, &want).unwrap();
-        eprintln!("generated {count} scenes in {:.1} s", t0.elapsed().as_secs_f64());
+        eprintln!(
+            "generated {count} scenes in {:.1} s",
+            t0.elapsed().as_secs_f64()
+        );
     }
     let cases = eval::cases(&dir).unwrap();
     let opt = identify::Options::default();
     let r = eval::evaluate(&lib, &cases, &opt).unwrap();
-    println!("identify over {} scenes (seed {seed}, {}×{}):", r.scenes, scene::DEFAULT_SIZE.0, scene::DEFAULT_SIZE.1);
+    println!(
+        "identify over {} scenes (seed {seed}, {}×{}):",
+        r.scenes,
+        scene::DEFAULT_SIZE.0,
+        scene::DEFAULT_SIZE.1
+    );
     print!("{}", r.table());
     if !r.wrong_picks.is_empty() {
         println!("wrong picks: {}", r.wrong_picks.join(", "));
@@ -76,7 +84,10 @@ fn main() {
                 continue;
             }
             visible += 1;
-            let c = [ti.code.iter().map(|p| p[0]).sum::<f64>() / 4.0, ti.code.iter().map(|p| p[1]).sum::<f64>() / 4.0];
+            let c = [
+                ti.code.iter().map(|p| p[0]).sum::<f64>() / 4.0,
+                ti.code.iter().map(|p| p[1]).sum::<f64>() / 4.0,
+            ];
             if codes.iter().any(|k| {
                 let kc = k.center();
                 (kc[0] - c[0]).hypot(kc[1] - c[1]) < 20.0
@@ -101,7 +112,11 @@ fn main() {
         };
         let mut imgs: Vec<_> = entries
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|x| x == "png" || x == "jpg" || x == "gif") && p.with_extension("txt").exists())
+            .filter(|p| {
+                p.extension()
+                    .is_some_and(|x| x == "png" || x == "jpg" || x == "gif")
+                    && p.with_extension("txt").exists()
+            })
             .collect();
         imgs.sort();
         let mut ok = [0; 4];
@@ -117,6 +132,11 @@ fn main() {
                 img = image::imageops::rotate90(&img);
             }
         }
-        println!("  {set}: {:?} of {} ({:.1} ms per image and rotation)", ok, imgs.len(), t0.elapsed().as_secs_f64() * 1000.0 / (4 * imgs.len().max(1)) as f64);
+        println!(
+            "  {set}: {:?} of {} ({:.1} ms per image and rotation)",
+            ok,
+            imgs.len(),
+            t0.elapsed().as_secs_f64() * 1000.0 / (4 * imgs.len().max(1)) as f64
+        );
     }
 }

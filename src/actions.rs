@@ -268,8 +268,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
         use crate::vision::identify::{self, NoPick};
         let Some(lib) = cx.world.ward.library.clone() else {
             return cx.fail(match &cx.world.ward.templates {
-                Some(dir) => format!("the ward has no template library: {} holds no library.yaml", dir.display()),
-                None => "the ward names no template library (`templates:` in its location library)".to_string(),
+                Some(dir) => format!(
+                    "the ward has no template library: {} holds no library.yaml",
+                    dir.display()
+                ),
+                None => "the ward names no template library (`templates:` in its location library)"
+                    .to_string(),
             });
         };
         let Some(camera) = cx.world.robot.geometry().camera.clone() else {
@@ -296,14 +300,19 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
                     "; occlusion cycles: {}",
                     id.cycles
                         .iter()
-                        .map(|c| c.iter().map(|&k| id.instruments[k].id.as_str()).collect::<Vec<_>>().join(" > "))
+                        .map(|c| c
+                            .iter()
+                            .map(|&k| id.instruments[k].id.as_str())
+                            .collect::<Vec<_>>()
+                            .join(" > "))
                         .collect::<Vec<_>>()
                         .join("; ")
                 )
             }
         ));
         let wanted = |f: &identify::Found| {
-            item.as_deref().is_none_or(|i| f.instrument == i) && kind.as_deref().is_none_or(|k| f.kind == k)
+            item.as_deref().is_none_or(|i| f.instrument == i)
+                && kind.as_deref().is_none_or(|k| f.kind == k)
         };
         match id.choose(wanted, &opt) {
             Ok(pick) => {
@@ -320,7 +329,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
                 m.insert("angle".into(), camera.angle_to_robot(f.pose.angle).into());
                 m.insert("u".into(), pick.point[0].into());
                 m.insert("v".into(), pick.point[1].into());
-                m.insert("current_a".into(), inst.map_or(0.0, |i| i.magnet_current_a).into());
+                m.insert(
+                    "current_a".into(),
+                    inst.map_or(0.0, |i| i.magnet_current_a).into(),
+                );
                 m.insert("weight_g".into(), inst.map_or(0.0, |i| i.weight_g).into());
                 m.insert("on_top".into(), id.occluders(pick.index).is_empty().into());
                 cx.note(format!(
@@ -349,12 +361,18 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
                 } else if hidden.is_empty() {
                     "; part of the pile carries no readable code".to_string()
                 } else {
-                    format!("; instruments with hidden codes lie under or beside {}", hidden.join(", "))
+                    format!(
+                        "; instruments with hidden codes lie under or beside {}",
+                        hidden.join(", ")
+                    )
                 };
                 if seen.is_empty() && id.unexplained_px == 0 {
                     cx.fail(format!("{wanted}: nothing in the tray"))
                 } else {
-                    cx.fail(format!("{wanted} in the tray (seen: {}){unexplained}", seen.join(", ")))
+                    cx.fail(format!(
+                        "{wanted} in the tray (seen: {}){unexplained}",
+                        seen.join(", ")
+                    ))
                 }
             }
             Err(NoPick::Occluded(on)) => {

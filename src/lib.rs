@@ -17,5 +17,5 @@ pub mod script;
 pub mod session;
 pub mod sim;
 pub mod trace;
-pub mod world;
 pub mod vision;
+pub mod world;

@@ -318,8 +318,15 @@ fn main() -> ExitCode {
             json,
             overlay,
         } => {
-            let templates = templates.unwrap_or_else(|| cli::vision::ward_templates(&cli.locations));
-            cli::vision::identify(image.as_deref(), eval.as_deref(), &templates, json, overlay.as_deref())
+            let templates =
+                templates.unwrap_or_else(|| cli::vision::ward_templates(&cli.locations));
+            cli::vision::identify(
+                image.as_deref(),
+                eval.as_deref(),
+                &templates,
+                json,
+                overlay.as_deref(),
+            )
         }
         Command::Scene {
             command:

@@ -247,11 +247,11 @@ fn robot_actions_without_an_implementation_are_refused_by_name() {
     let o = errand(&["run", "missions/fetch.yaml"]);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
+    assert!(err.contains("`pick`") && err.contains("`deliver`"), "{err}");
     assert!(
-        err.contains("`pick`") && err.contains("`deliver`"),
+        !err.contains("`navigate`") && !err.contains("`identify`"),
         "{err}"
     );
-    assert!(!err.contains("`navigate`") && !err.contains("`identify`"), "{err}");
 }
 
 #[test]
@@ -608,21 +608,43 @@ fn barcodes_prints_text_and_four_corners() {
     assert_eq!(codes[0]["corners"].as_array().unwrap().len(), 4);
     let o = errand(&["barcodes", "no/such.png"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("cannot read the image"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot read the image"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
 fn scene_generate_then_identify_json_overlay_and_eval() {
     let dir = vision_tmp("scenes");
     let d = dir.to_str().unwrap();
-    let o = errand(&["scene", "generate", "--templates", "templates", "--count", "2", "--seed", "3", "--out", d]);
+    let o = errand(&[
+        "scene",
+        "generate",
+        "--templates",
+        "templates",
+        "--count",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        d,
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let truth: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("scene_0000.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("scene_0000.json")).unwrap())
+            .unwrap();
     assert!(truth["truth"]["instruments"].as_array().unwrap().len() >= 8);
     let img = dir.join("scene_0000.png");
     let overlay = dir.join("overlay.png");
-    let o = errand(&["identify", img.to_str().unwrap(), "--json", "--overlay", overlay.to_str().unwrap()]);
+    let o = errand(&[
+        "identify",
+        img.to_str().unwrap(),
+        "--json",
+        "--overlay",
+        overlay.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let list = v["instruments"].as_array().unwrap();
@@ -635,7 +657,10 @@ fn scene_generate_then_identify_json_overlay_and_eval() {
         assert!(i["occludes"].is_array() && i["occluded_by"].is_array());
     }
     let next = &v["next"];
-    assert!(next["id"].is_string() && next["pick_point"].as_array().unwrap().len() == 2, "{v}");
+    assert!(
+        next["id"].is_string() && next["pick_point"].as_array().unwrap().len() == 2,
+        "{v}"
+    );
     // The chosen one has nothing on it.
     let chosen = list.iter().find(|i| i["id"] == next["id"]).unwrap();
     assert!(chosen["occluded_by"].as_array().unwrap().is_empty());
@@ -655,9 +680,18 @@ fn identify_mistakes_exit_1_or_2() {
     assert_eq!(o.status.code(), Some(2));
     let o = errand(&["identify", "missing.png"]);
     assert_eq!(o.status.code(), Some(1));
-    let o = errand(&["identify", "templates/scissors-mayo.front.png", "--templates", "maps"]);
+    let o = errand(&[
+        "identify",
+        "templates/scissors-mayo.front.png",
+        "--templates",
+        "maps",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("cannot read the template library"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot read the template library"),
+        "{}",
+        stderr(&o)
+    );
     let dir = vision_tmp("noscenes");
     let o = errand(&["identify", "--eval", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
@@ -680,10 +714,22 @@ fn inspect_dry_run_identifies_on_the_tray_and_a_buried_item_names_its_occluder()
     assert_eq!(o.status.code(), Some(1));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let reason = v["reason"].as_str().unwrap();
-    assert!(reason.contains("scissors-mayo occluded by forceps-debakey"), "{reason}");
-    let o = errand(&["run", "missions/fetch.yaml", "--param", "item=scissors-mayoo"]);
+    assert!(
+        reason.contains("scissors-mayo occluded by forceps-debakey"),
+        "{reason}"
+    );
+    let o = errand(&[
+        "run",
+        "missions/fetch.yaml",
+        "--param",
+        "item=scissors-mayoo",
+    ]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("did you mean `scissors-mayo`"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("did you mean `scissors-mayo`"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -695,9 +741,20 @@ fn a_scenario_tray_with_a_typo_points_at_it() {
         "scenario: t\ntrays:\n  central_supply:\n    - scissors-mayo\n    - forceps-adsn:back\n    - { id: clamp-kelly, side: top }\n",
     )
     .unwrap();
-    let o = errand(&["run", "missions/inspect.yaml", "--scenario", bad.to_str().unwrap()]);
+    let o = errand(&[
+        "run",
+        "missions/inspect.yaml",
+        "--scenario",
+        bad.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
-    assert!(e.contains("unknown instrument `forceps-adsn`") && e.contains("tray.yaml:5:7"), "{e}");
-    assert!(e.contains("`clamp-kelly` has no side `top`") && e.contains("tray.yaml:6:7"), "{e}");
+    assert!(
+        e.contains("unknown instrument `forceps-adsn`") && e.contains("tray.yaml:5:7"),
+        "{e}"
+    );
+    assert!(
+        e.contains("`clamp-kelly` has no side `top`") && e.contains("tray.yaml:6:7"),
+        "{e}"
+    );
 }

@@ -218,7 +218,11 @@ fn mutated_template_libraries_scenes_and_trays_never_panic() {
     for round in 0..60 {
         std::fs::write(dir.join("library.yaml"), mutate(&mut rng, &yaml)).unwrap();
         // Damage one template now and then.
-        let img = if round % 4 == 0 { mutate(&mut rng, &png[..png.len().min(200)]) } else { png.clone() };
+        let img = if round % 4 == 0 {
+            mutate(&mut rng, &png[..png.len().min(200)])
+        } else {
+            png.clone()
+        };
         std::fs::write(dir.join("forceps-adson.front.png"), img).unwrap();
         let r = std::panic::catch_unwind(|| {
             let _ = errand::vision::library::Library::load(&dir);
@@ -231,11 +235,18 @@ fn mutated_template_libraries_scenes_and_trays_never_panic() {
     let mut bytes = Vec::new();
     scene
         .image
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
         .unwrap();
     for round in 0..20 {
         let cut = rng.below(bytes.len());
-        let damaged = if round % 2 == 0 { bytes[..cut].to_vec() } else { mutate(&mut rng, &bytes) };
+        let damaged = if round % 2 == 0 {
+            bytes[..cut].to_vec()
+        } else {
+            mutate(&mut rng, &bytes)
+        };
         let r = std::panic::catch_unwind(|| {
             if let Ok(img) = image::load_from_memory(&damaged) {
                 let img = img.to_luma8();

@@ -7,7 +7,9 @@ use errand::vision::{datamatrix, eval, identify, library::Library, scene};
 use image::GrayImage;
 
 fn zxing_dir(set: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/datamatrix/zxing-java").join(set)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/datamatrix/zxing-java")
+        .join(set)
 }
 
 /// Images of a zxing blackbox set with their expected text.
@@ -15,7 +17,10 @@ fn blackbox(set: &str) -> Vec<(PathBuf, String)> {
     let mut out: Vec<(PathBuf, String)> = std::fs::read_dir(zxing_dir(set))
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "png" || x == "jpg" || x == "gif"))
+        .filter(|p| {
+            p.extension()
+                .is_some_and(|x| x == "png" || x == "jpg" || x == "gif")
+        })
         .filter_map(|p| {
             let text = std::fs::read_to_string(p.with_extension("txt")).ok()?;
             Some((p, text))
@@ -55,12 +60,22 @@ pub fn read_set(set: &str) -> (usize, [usize; 4]) {
 fn reads_zxing_blackbox_sets_at_least_as_zxing_requires() {
     // zxing's own DataMatrixBlackBox{1,2,3}TestCase minimums (Java, MultiFormatReader), per
     // rotation 0°, 90°, 180°, 270°.
-    let need = [("datamatrix-1", [18, 18, 18, 18]), ("datamatrix-2", [10, 13, 16, 13]), ("datamatrix-3", [18, 17, 18, 18])];
+    let need = [
+        ("datamatrix-1", [18, 18, 18, 18]),
+        ("datamatrix-2", [10, 13, 16, 13]),
+        ("datamatrix-3", [18, 17, 18, 18]),
+    ];
     for (set, min) in need {
         let (n, got) = read_set(set);
         eprintln!("{set}: {got:?} of {n} images");
         for r in 0..4 {
-            assert!(got[r] >= min[r], "{set} at {}°: read {} of {n}, zxing requires {}", r * 90, got[r], min[r]);
+            assert!(
+                got[r] >= min[r],
+                "{set} at {}°: read {} of {n}, zxing requires {}",
+                r * 90,
+                got[r],
+                min[r]
+            );
         }
     }
 }
@@ -94,7 +109,10 @@ fn templates_generate_reproduces_the_shipped_library_byte_for_byte() {
     for name in names {
         let a = std::fs::read(root().join("templates").join(&name)).unwrap();
         let b = std::fs::read(dir.join(&name)).unwrap_or_default();
-        assert!(a == b, "templates/{name} is not what `errand templates generate` makes");
+        assert!(
+            a == b,
+            "templates/{name} is not what `errand templates generate` makes"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -103,7 +121,14 @@ fn templates_generate_reproduces_the_shipped_library_byte_for_byte() {
 fn every_template_carries_its_own_code_where_the_library_says() {
     let lib = shipped();
     let kinds = lib.kinds();
-    for k in ["scissors", "forceps", "clamp", "needle_holder", "scalpel", "retractor"] {
+    for k in [
+        "scissors",
+        "forceps",
+        "clamp",
+        "needle_holder",
+        "scalpel",
+        "retractor",
+    ] {
         assert!(kinds.contains(&k), "no {k} in the library");
     }
     for inst in &lib.instruments {
@@ -114,10 +139,18 @@ fn every_template_carries_its_own_code_where_the_library_says() {
             assert_eq!(codes[0].text, side.barcode);
             for (got, want) in codes[0].corners.iter().zip(&side.corners) {
                 let d = (got[0] - want[0]).hypot(got[1] - want[1]);
-                assert!(d < 1.5, "{} {}: corner {got:?} vs {want:?}", inst.id, side.name);
+                assert!(
+                    d < 1.5,
+                    "{} {}: corner {got:?} vs {want:?}",
+                    inst.id,
+                    side.name
+                );
             }
             let (found, s) = lib.by_barcode(&side.barcode).unwrap();
-            assert_eq!((found.id.as_str(), s.name.as_str()), (inst.id.as_str(), side.name.as_str()));
+            assert_eq!(
+                (found.id.as_str(), s.name.as_str()),
+                (inst.id.as_str(), side.name.as_str())
+            );
             // The template is the instrument on black: background is exactly 0.
             assert_eq!(side.image.get_pixel(0, 0).0[0], 0);
         }
@@ -131,7 +164,10 @@ fn scenes_are_the_same_for_the_same_seed_and_differ_otherwise() {
     let b = scene::generate_one(&lib, 5, 3, (800, 600)).unwrap();
     let c = scene::generate_one(&lib, 5, 4, (800, 600)).unwrap();
     assert_eq!(a.image, b.image);
-    assert_eq!(serde_json::to_string(&a.truth).unwrap(), serde_json::to_string(&b.truth).unwrap());
+    assert_eq!(
+        serde_json::to_string(&a.truth).unwrap(),
+        serde_json::to_string(&b.truth).unwrap()
+    );
     assert_ne!(a.image, c.image);
     assert!(a.truth.instruments.len() >= 8);
 }
@@ -164,7 +200,11 @@ fn identify_finds_poses_occlusions_and_a_free_instrument_on_generated_trays() {
     assert_eq!(r.scenes, 8);
     assert!(r.barcode_recall >= 0.95, "{}", r.table());
     assert_eq!(r.false_codes, 0);
-    assert!(r.pose_error_px_median < 1.0 && r.angle_error_deg_median < 0.5, "{}", r.table());
+    assert!(
+        r.pose_error_px_median < 1.0 && r.angle_error_deg_median < 0.5,
+        "{}",
+        r.table()
+    );
     assert!(r.occlusion_accuracy >= 0.9, "{}", r.table());
     assert!(r.picks_correct >= 7, "{}", r.table());
     let _ = std::fs::remove_dir_all(&dir);
@@ -173,15 +213,24 @@ fn identify_finds_poses_occlusions_and_a_free_instrument_on_generated_trays() {
 #[test]
 fn an_occlusion_cycle_is_reported_and_still_gives_a_choice() {
     let lib = shipped();
-    let members: Vec<(String, String)> = ["retractor-army-navy", "forceps-debakey", "scissors-metzenbaum"]
-        .iter()
-        .map(|id| (id.to_string(), "front".to_string()))
-        .collect();
+    let members: Vec<(String, String)> = [
+        "retractor-army-navy",
+        "forceps-debakey",
+        "scissors-metzenbaum",
+    ]
+    .iter()
+    .map(|id| (id.to_string(), "front".to_string()))
+    .collect();
     let mut found_cycle = false;
     for seed in 0..6 {
         let mut rng = errand::sim::Rng::new(seed);
         let placed = scene::pile(&lib, &members, 1200, 1000, true, &mut rng).unwrap();
-        let tray = scene::Tray { width: 1200, height: 1000, placed, lighting: scene::Lighting::plain() };
+        let tray = scene::Tray {
+            width: 1200,
+            height: 1000,
+            placed,
+            lighting: scene::Lighting::plain(),
+        };
         let (img, truth, _) = scene::render(&lib, &tray).unwrap();
         if truth.cycles.is_empty() {
             continue;
@@ -204,11 +253,19 @@ fn a_buried_instrument_is_reported_with_what_lies_on_it() {
     for (img, truth) in scenes(7, 6) {
         let id = identify::identify(&img, &lib, &opt);
         let m = eval::matching(&id, &truth);
-        for (t, ti) in truth.instruments.iter().enumerate() {
+        for t in 0..truth.instruments.len() {
             let Some(f) = m[t] else { continue };
-            let on: Vec<usize> = truth.above.iter().filter(|p| p[1] == t).map(|p| p[0]).collect();
+            let on: Vec<usize> = truth
+                .above
+                .iter()
+                .filter(|p| p[1] == t)
+                .map(|p| p[0])
+                .collect();
             // Only instruments whose every occluder was found, outside any cycle.
-            if on.is_empty() || on.iter().any(|&o| m[o].is_none()) || truth.cycles.iter().any(|c| c.contains(&t)) {
+            if on.is_empty()
+                || on.iter().any(|&o| m[o].is_none())
+                || truth.cycles.iter().any(|c| c.contains(&t))
+            {
                 continue;
             }
             let want = id.instruments[f].id.clone();
@@ -231,7 +288,12 @@ fn a_buried_instrument_is_reported_with_what_lies_on_it() {
 fn nothing_in_an_empty_tray_and_no_panic_on_odd_pictures() {
     let lib = shipped();
     let opt = identify::Options::default();
-    let empty = scene::Tray { width: 640, height: 480, placed: vec![], lighting: scene::Lighting::plain() };
+    let empty = scene::Tray {
+        width: 640,
+        height: 480,
+        placed: vec![],
+        lighting: scene::Lighting::plain(),
+    };
     let (img, _, _) = scene::render(&lib, &empty).unwrap();
     let id = identify::identify(&img, &lib, &opt);
     assert!(id.instruments.is_empty() && id.next.is_none());
@@ -241,7 +303,9 @@ fn nothing_in_an_empty_tray_and_no_panic_on_odd_pictures() {
         assert!(id.instruments.is_empty());
         let _ = errand::vision::overlay::draw(&GrayImage::new(w, h), &id);
     }
-    let noise = GrayImage::from_fn(500, 400, |x, y| image::Luma([(x.wrapping_mul(2654435761) ^ y.wrapping_mul(40503)).wrapping_shr(7) as u8]));
+    let noise = GrayImage::from_fn(500, 400, |x, y| {
+        image::Luma([(x.wrapping_mul(2654435761) ^ y.wrapping_mul(40503)).wrapping_shr(7) as u8])
+    });
     let id = identify::identify(&noise, &lib, &opt);
     assert!(id.instruments.is_empty());
 }
@@ -261,11 +325,40 @@ fn library_with(name: &str, yaml: &str) -> PathBuf {
 fn library_mistakes_point_at_their_line_and_column() {
     let good = std::fs::read_to_string(root().join("templates/library.yaml")).unwrap();
     let cases: Vec<(&str, String, &str, (usize, usize))> = vec![
-        ("key", good.replacen("    weight_g:", "    wieght_g:", 1), "unknown key `wieght_g`", (0, 5)),
-        ("image", good.replacen("image: scissors-mayo.front.png", "image: scissors-mayo.frnt.png", 1), "cannot read the template image", (0, 16)),
-        ("corners", good.replacen("barcode_corners: [[138, 35], ", "barcode_corners: [", 1), "four [x, y] points", (0, 26)),
-        ("dup", good.replacen("barcode: SCS02F", "barcode: SCM01F", 1), "printed on two sides", (0, 18)),
-        ("current", good.replacen("magnet_current_a: 0.8", "magnet_current_a: -1", 1), "positive number", (0, 23)),
+        (
+            "key",
+            good.replacen("    weight_g:", "    wieght_g:", 1),
+            "unknown key `wieght_g`",
+            (0, 5),
+        ),
+        (
+            "image",
+            good.replacen(
+                "image: scissors-mayo.front.png",
+                "image: scissors-mayo.frnt.png",
+                1,
+            ),
+            "cannot read the template image",
+            (0, 16),
+        ),
+        (
+            "corners",
+            good.replacen("barcode_corners: [[138, 35], ", "barcode_corners: [", 1),
+            "four [x, y] points",
+            (0, 26),
+        ),
+        (
+            "dup",
+            good.replacen("barcode: SCS02F", "barcode: SCM01F", 1),
+            "printed on two sides",
+            (0, 18),
+        ),
+        (
+            "current",
+            good.replacen("magnet_current_a: 0.8", "magnet_current_a: -1", 1),
+            "positive number",
+            (0, 23),
+        ),
     ];
     for (name, yaml, msg, (_, col)) in cases {
         assert_ne!(yaml, good, "case {name} changed nothing");
@@ -275,7 +368,12 @@ fn library_mistakes_point_at_their_line_and_column() {
         assert!(d.message.contains(msg), "{name}: {}", d.message);
         let (line, c) = d.line_col().expect("a place");
         // The line is the one the replacement touched.
-        let changed = yaml.lines().zip(good.lines()).position(|(a, b)| a != b).unwrap() + 1;
+        let changed = yaml
+            .lines()
+            .zip(good.lines())
+            .position(|(a, b)| a != b)
+            .unwrap()
+            + 1;
         assert_eq!((line, c), (changed, col), "{name}: {}", d.message);
         let _ = std::fs::remove_dir_all(&dir);
     }

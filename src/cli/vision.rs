@@ -11,7 +11,10 @@ use errand::vision::synth;
 pub fn templates_generate(out: &Path) -> ExitCode {
     match synth::generate(out) {
         Ok(n) => {
-            eprintln!("wrote {n} instruments (two sides each) and library.yaml to {}", out.display());
+            eprintln!(
+                "wrote {n} instruments (two sides each) and library.yaml to {}",
+                out.display()
+            );
             ExitCode::SUCCESS
         }
         Err(e) => {
@@ -22,7 +25,13 @@ pub fn templates_generate(out: &Path) -> ExitCode {
 }
 
 /// `errand scene generate --templates DIR --count N --seed S --out DIR`.
-pub fn scene_generate(templates: &Path, count: usize, seed: u64, out: &Path, size: (usize, usize)) -> ExitCode {
+pub fn scene_generate(
+    templates: &Path,
+    count: usize,
+    seed: u64,
+    out: &Path,
+    size: (usize, usize),
+) -> ExitCode {
     let lib = match Library::load(templates) {
         Ok(l) => l,
         Err(d) => {
@@ -50,7 +59,10 @@ pub fn scene_generate(templates: &Path, count: usize, seed: u64, out: &Path, siz
         }
         let json = stem.with_extension("json");
         let doc = serde_json::json!({ "image": png.file_name().map(|f| f.to_string_lossy().to_string()), "truth": scene.truth, "tray": scene.tray });
-        if let Err(e) = std::fs::write(&json, serde_json::to_string_pretty(&doc).unwrap_or_default()) {
+        if let Err(e) = std::fs::write(
+            &json,
+            serde_json::to_string_pretty(&doc).unwrap_or_default(),
+        ) {
             eprintln!("error: cannot write {}: {e}", json.display());
             return ExitCode::FAILURE;
         }
@@ -64,15 +76,23 @@ fn load_gray(path: &Path) -> Result<image::GrayImage, ExitCode> {
         Ok(i) if i.width() as u64 * i.height() as u64 > 64_000_000 => {
             let d = errand::diag::Diagnostic::new(
                 "vision::image",
-                format!("{} is {}×{} pixels: more than the 64 megapixels errand looks at", path.display(), i.width(), i.height()),
+                format!(
+                    "{} is {}×{} pixels: more than the 64 megapixels errand looks at",
+                    path.display(),
+                    i.width(),
+                    i.height()
+                ),
             );
             crate::report(vec![d]);
             Err(ExitCode::FAILURE)
         }
         Ok(i) => Ok(i.to_luma8()),
         Err(e) => {
-            let d = errand::diag::Diagnostic::new("vision::image", format!("cannot read the image {}: {e}", path.display()))
-                .with_help("errand reads PNG, PGM/PPM and BMP pictures");
+            let d = errand::diag::Diagnostic::new(
+                "vision::image",
+                format!("cannot read the image {}: {e}", path.display()),
+            )
+            .with_help("errand reads PNG, PGM/PPM and BMP pictures");
             crate::report(vec![d]);
             Err(ExitCode::FAILURE)
         }
@@ -87,7 +107,11 @@ fn load_library(templates: &Path) -> Result<Library, ExitCode> {
 }
 
 fn corners_json(c: &[[f64; 2]; 4]) -> serde_json::Value {
-    serde_json::json!(c.iter().map(|p| [round2(p[0]), round2(p[1])]).collect::<Vec<_>>())
+    serde_json::json!(
+        c.iter()
+            .map(|p| [round2(p[0]), round2(p[1])])
+            .collect::<Vec<_>>()
+    )
 }
 
 fn round2(v: f64) -> f64 {
@@ -103,7 +127,11 @@ pub fn barcodes(image: &Path, json: bool) -> ExitCode {
     let t0 = std::time::Instant::now();
     let mut codes = errand::vision::datamatrix::read(&img);
     let ms = t0.elapsed().as_secs_f64() * 1000.0;
-    codes.sort_by(|a, b| a.center()[1].total_cmp(&b.center()[1]).then(a.center()[0].total_cmp(&b.center()[0])));
+    codes.sort_by(|a, b| {
+        a.center()[1]
+            .total_cmp(&b.center()[1])
+            .then(a.center()[0].total_cmp(&b.center()[0]))
+    });
     if json {
         let list: Vec<_> = codes
             .iter()
@@ -124,7 +152,13 @@ pub fn barcodes(image: &Path, json: bool) -> ExitCode {
 }
 
 /// `errand identify IMAGE [--json] [--overlay FILE]` and `errand identify --eval DIR`.
-pub fn identify(image: Option<&Path>, eval: Option<&Path>, templates: &Path, json: bool, overlay: Option<&Path>) -> ExitCode {
+pub fn identify(
+    image: Option<&Path>,
+    eval: Option<&Path>,
+    templates: &Path,
+    json: bool,
+    overlay: Option<&Path>,
+) -> ExitCode {
     let lib = match load_library(templates) {
         Ok(l) => l,
         Err(c) => return c,
@@ -169,7 +203,11 @@ pub fn identify(image: Option<&Path>, eval: Option<&Path>, templates: &Path, jso
             return ExitCode::FAILURE;
         }
     }
-    let names = |v: Vec<usize>| -> Vec<String> { v.into_iter().map(|k| id.instruments[k].id.clone()).collect() };
+    let names = |v: Vec<usize>| -> Vec<String> {
+        v.into_iter()
+            .map(|k| id.instruments[k].id.clone())
+            .collect()
+    };
     if json {
         let instruments: Vec<_> = id
             .instruments
@@ -189,7 +227,10 @@ pub fn identify(image: Option<&Path>, eval: Option<&Path>, templates: &Path, jso
             serde_json::json!({ "id": id.instruments[p.index].id, "pick_point": [round2(p.point[0]), round2(p.point[1])] })
         });
         let cycles: Vec<_> = id.cycles.iter().map(|c| names(c.clone())).collect();
-        println!("{}", serde_json::json!({ "instruments": instruments, "next": next, "cycles": cycles }));
+        println!(
+            "{}",
+            serde_json::json!({ "instruments": instruments, "next": next, "cycles": cycles })
+        );
     } else {
         for (k, f) in id.instruments.iter().enumerate() {
             let on = names(id.occluders(k));
@@ -201,17 +242,29 @@ pub fn identify(image: Option<&Path>, eval: Option<&Path>, templates: &Path, jso
                 f.pose.y,
                 f.pose.angle.to_degrees(),
                 f.pose.scale,
-                if on.is_empty() { String::new() } else { format!("  under {}", on.join(", ")) }
+                if on.is_empty() {
+                    String::new()
+                } else {
+                    format!("  under {}", on.join(", "))
+                }
             );
         }
         for c in &id.cycles {
             println!("occlusion cycle: {}", names(c.clone()).join(" > "));
         }
         for c in &id.unknown_codes {
-            println!("unknown code {:?} at ({:.0}, {:.0})", c.text, c.center()[0], c.center()[1]);
+            println!(
+                "unknown code {:?} at ({:.0}, {:.0})",
+                c.text,
+                c.center()[0],
+                c.center()[1]
+            );
         }
         match &id.next {
-            Some(p) => println!("next: {} at ({:.1}, {:.1})", id.instruments[p.index].id, p.point[0], p.point[1]),
+            Some(p) => println!(
+                "next: {} at ({:.1}, {:.1})",
+                id.instruments[p.index].id, p.point[0], p.point[1]
+            ),
             None => println!("next: nothing to pick"),
         }
         eprintln!(

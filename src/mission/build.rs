@@ -1205,7 +1205,9 @@ impl<'a> Builder<'a> {
                     let text_default = (ty == ValueType::Text)
                         .then(|| scope.vars.iter().find(|x| x.name == name))
                         .flatten()
-                        .and_then(|x| Some((x.initial.clone().into_string().ok()?, x.loc.clone()?)));
+                        .and_then(|x| {
+                            Some((x.initial.clone().into_string().ok()?, x.loc.clone()?))
+                        });
                     if let Some((s, l)) = text_default {
                         if matches!(w, ValueType::Location | ValueType::Place) {
                             self.use_location(s, l);

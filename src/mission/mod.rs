@@ -109,7 +109,9 @@ pub fn check_param_locations(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diag
         if p.ty == crate::bt::ValueType::Item
             && let (Some(lib), Some(id)) = (
                 &ward.library,
-                p.default.as_ref().and_then(|d| d.clone().into_string().ok()),
+                p.default
+                    .as_ref()
+                    .and_then(|d| d.clone().into_string().ok()),
             )
             && lib.instrument(&id).is_none()
         {

@@ -369,14 +369,22 @@ impl Robot for SimRobot {
             .min_by(|a, b| a.0.total_cmp(&b.0));
         let (d, tray) = match near {
             Some((d, t)) => (d, t),
-            None => return Err(RobotError::Fault("there is no tray anywhere in this ward".into())),
+            None => {
+                return Err(RobotError::Fault(
+                    "there is no tray anywhere in this ward".into(),
+                ));
+            }
         };
         let turn = crate::vision::geometry::angle_diff(self.theta, tray.pose[2]).abs();
         if d > TRAY_VIEW.0 || turn > TRAY_VIEW.1 {
             return Err(RobotError::Fault(format!(
                 "no tray in view: the nearest is at {}, {d:.2} m away{}",
                 tray.location,
-                if d <= TRAY_VIEW.0 { format!(", and the robot faces {:.0}° off it", turn.to_degrees()) } else { String::new() }
+                if d <= TRAY_VIEW.0 {
+                    format!(", and the robot faces {:.0}° off it", turn.to_degrees())
+                } else {
+                    String::new()
+                }
             )));
         }
         // A new picture each time: the same light, fresh sensor noise.
@@ -406,13 +414,16 @@ pub fn trays_for(
     let Some(lib) = &ward.library else {
         return Ok(Vec::new());
     };
-    let camera = Geometry::default().camera.expect("the default robot has a camera");
+    let camera = Geometry::default()
+        .camera
+        .expect("the default robot has a camera");
     let (w, h) = (camera.width as usize, camera.height as usize);
     let mut d = Vec::new();
     let mut out = Vec::new();
     let name_seed = |name: &str| {
-        name.bytes()
-            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+        name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
+        })
     };
     for spec in &scenario.trays {
         let Some(loc) = ward.location(&spec.location) else {
@@ -472,35 +483,74 @@ pub fn trays_for(
             continue;
         }
         let mut placed = scene::pile(lib, &members, w, h, false, &mut rng).map_err(|e| {
-            vec![Diagnostic::at("scenario::tray", &spec.file, spec.span, e, "this tray")]
+            vec![Diagnostic::at(
+                "scenario::tray",
+                &spec.file,
+                spec.span,
+                e,
+                "this tray",
+            )]
         })?;
         for (p, item) in placed.iter_mut().zip(&spec.items) {
             if let Some([x, y, a]) = item.at {
-                p.pose = crate::vision::geometry::Pose4 { x, y, angle: a, scale: 1.0 };
+                p.pose = crate::vision::geometry::Pose4 {
+                    x,
+                    y,
+                    angle: a,
+                    scale: 1.0,
+                };
             }
             if let Some(z) = item.z {
                 p.z = z;
             }
         }
-        let tray = scene::Tray { width: w, height: h, placed, lighting: scene::Lighting::random(&mut rng) };
-        out.push(SimTray { location: loc.name.clone(), pose: loc.pose, tray });
+        let tray = scene::Tray {
+            width: w,
+            height: h,
+            placed,
+            lighting: scene::Lighting::random(&mut rng),
+        };
+        out.push(SimTray {
+            location: loc.name.clone(),
+            pose: loc.pose,
+            tray,
+        });
     }
     if !d.is_empty() {
         return Err(d);
     }
     for loc in &ward.locations {
-        if loc.kind != crate::world::LocationKind::Source || out.iter().any(|t| t.location == loc.name) {
+        if loc.kind != crate::world::LocationKind::Source
+            || out.iter().any(|t| t.location == loc.name)
+        {
             continue;
         }
         let mut rng = Rng::new(seed ^ name_seed(&loc.name));
         let members: Vec<(String, String)> = lib
             .instruments
             .iter()
-            .map(|i| (i.id.clone(), i.sides[(rng.next_u64() % i.sides.len() as u64) as usize].name.clone()))
+            .map(|i| {
+                (
+                    i.id.clone(),
+                    i.sides[(rng.next_u64() % i.sides.len() as u64) as usize]
+                        .name
+                        .clone(),
+                )
+            })
             .collect();
-        let placed = scene::pile(lib, &members, w, h, false, &mut rng).map_err(|e| vec![Diagnostic::new("sim::tray", e)])?;
-        let tray = scene::Tray { width: w, height: h, placed, lighting: scene::Lighting::random(&mut rng) };
-        out.push(SimTray { location: loc.name.clone(), pose: loc.pose, tray });
+        let placed = scene::pile(lib, &members, w, h, false, &mut rng)
+            .map_err(|e| vec![Diagnostic::new("sim::tray", e)])?;
+        let tray = scene::Tray {
+            width: w,
+            height: h,
+            placed,
+            lighting: scene::Lighting::random(&mut rng),
+        };
+        out.push(SimTray {
+            location: loc.name.clone(),
+            pose: loc.pose,
+            tray,
+        });
     }
     Ok(out)
 }

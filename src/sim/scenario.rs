@@ -392,12 +392,21 @@ impl Scenario {
                         let Kind::Seq(list) = &items.kind else {
                             d.push(at(
                                 items.span,
-                                format!("the tray at `{}` is a list of instruments, found {}", k.name, items.describe()),
+                                format!(
+                                    "the tray at `{}` is a list of instruments, found {}",
+                                    k.name,
+                                    items.describe()
+                                ),
                                 "expected a list",
                             ));
                             continue;
                         };
-                        let mut spec = TraySpec { location: k.name.clone(), span: k.span, file: file.clone(), items: Vec::new() };
+                        let mut spec = TraySpec {
+                            location: k.name.clone(),
+                            span: k.span,
+                            file: file.clone(),
+                            items: Vec::new(),
+                        };
                         for it in list {
                             match &it.kind {
                                 Kind::Str(text) => {
@@ -448,7 +457,10 @@ impl Scenario {
                 }
                 None => d.push(at(
                     v.span,
-                    format!("`trays` maps source locations to their instruments, found {}", v.describe()),
+                    format!(
+                        "`trays` maps source locations to their instruments, found {}",
+                        v.describe()
+                    ),
                     "expected a mapping",
                 )),
             }

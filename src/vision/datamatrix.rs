@@ -138,7 +138,17 @@ pub fn read_with(img: &GrayImage, opt: &ReadOptions) -> Vec<Code> {
         decode_region(img, region, opt.max_per_region, &mut found);
     }
     if w * h <= opt.whole_image_max_px {
-        decode_region(img, Rect { x0: 0, y0: 0, x1: w, y1: h }, opt.max_per_region, &mut found);
+        decode_region(
+            img,
+            Rect {
+                x0: 0,
+                y0: 0,
+                x1: w,
+                y1: h,
+            },
+            opt.max_per_region,
+            &mut found,
+        );
     }
     found
 }
@@ -379,7 +389,9 @@ fn decode_one(crop: &[u8], w: usize, h: usize) -> Option<Code> {
     };
     let source = Luma8LuminanceSource::new(crop.to_vec(), w as u32, h as u32).ok()?;
     let mut bitmap = BinaryBitmap::new(HybridBinarizer::new(source));
-    let result = DataMatrixReader.decode_with_hints(&mut bitmap, &hints).ok()?;
+    let result = DataMatrixReader
+        .decode_with_hints(&mut bitmap, &hints)
+        .ok()?;
     let pts = result.getPoints();
     if pts.len() < 4 {
         return None;
@@ -443,7 +455,11 @@ fn orient(crop: &[u8], w: usize, h: usize, q: [[f64; 2]; 4]) -> [[f64; 2]; 4] {
                 }
             }
         }
-        if total == 0 { 0.0 } else { dark as f64 / total as f64 }
+        if total == 0 {
+            0.0
+        } else {
+            dark as f64 / total as f64
+        }
     };
     let s: Vec<f64> = (0..4).map(solid).collect();
     // Corner k joins side k-1 (into it) and side k (out of it).
@@ -454,7 +470,12 @@ fn orient(crop: &[u8], w: usize, h: usize, q: [[f64; 2]; 4]) -> [[f64; 2]; 4] {
             sa.total_cmp(&sb)
         })
         .unwrap_or(0);
-    [pts[(bl + 1) % 4], pts[(bl + 2) % 4], pts[(bl + 3) % 4], pts[bl]]
+    [
+        pts[(bl + 1) % 4],
+        pts[(bl + 2) % 4],
+        pts[(bl + 3) % 4],
+        pts[bl],
+    ]
 }
 
 /// Paints a decoded code (grown by a sixth of its size) white in the crop.
@@ -474,8 +495,20 @@ fn paint_out(crop: &mut [u8], w: usize, h: usize, code: &Code, r: Rect) {
     let q = [q[0], q[1], q[2], q[3]];
     let x0 = q.iter().map(|p| p[0]).fold(f64::MAX, f64::min).max(0.0) as usize;
     let y0 = q.iter().map(|p| p[1]).fold(f64::MAX, f64::min).max(0.0) as usize;
-    let x1 = (q.iter().map(|p| p[0]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(w);
-    let y1 = (q.iter().map(|p| p[1]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(h);
+    let x1 = (q
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .max(0.0) as usize)
+        .min(w);
+    let y1 = (q
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .max(0.0) as usize)
+        .min(h);
     for y in y0..y1 {
         for x in x0..x1 {
             if inside_quad(&q, [x as f64 + 0.5, y as f64 + 0.5]) {
@@ -534,7 +567,11 @@ mod tests {
         assert_eq!(codes[0].text, "SCM01F");
         let expect = [[18.0, 18.0], [90.0, 18.0], [90.0, 90.0], [18.0, 90.0]];
         for (got, want) in codes[0].corners.iter().zip(expect) {
-            assert!(dist(*got, want) < 1.5, "{:?} vs {expect:?}", codes[0].corners);
+            assert!(
+                dist(*got, want) < 1.5,
+                "{:?} vs {expect:?}",
+                codes[0].corners
+            );
         }
         for deg in [30.0f64, 90.0, 135.0, 200.0, 290.0] {
             let a = deg.to_radians();

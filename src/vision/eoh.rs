@@ -44,7 +44,9 @@ pub fn meoh(p: &Plane, mask: &[bool]) -> [f64; LEN] {
             if mag < 1e-6 {
                 continue;
             }
-            let theta = (gy as f64).atan2(gx as f64).rem_euclid(std::f64::consts::PI);
+            let theta = (gy as f64)
+                .atan2(gx as f64)
+                .rem_euclid(std::f64::consts::PI);
             let pos = theta / std::f64::consts::PI * BINS as f64 - 0.5;
             let lo = pos.floor();
             let frac = pos - lo;
@@ -76,7 +78,11 @@ pub fn meoh(p: &Plane, mask: &[bool]) -> [f64; LEN] {
 
 /// Euclidean distance between two descriptors.
 pub fn distance(a: &[f64; LEN], b: &[f64; LEN]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 #[cfg(test)]
@@ -87,7 +93,11 @@ mod tests {
         let mut p = Plane::new(w, h);
         for y in 0..h {
             for x in 0..w {
-                let on = if vertical { (x / 6) % 2 == 0 } else { (y / 6) % 2 == 0 };
+                let on = if vertical {
+                    (x / 6) % 2 == 0
+                } else {
+                    (y / 6) % 2 == 0
+                };
                 p.px[y * w + x] = if on { 100.0 + contrast } else { 100.0 };
             }
         }

@@ -28,15 +28,20 @@ pub fn cases(dir: &Path) -> Result<Vec<Case>, String> {
     names.sort();
     let mut out = Vec::new();
     for p in names {
-        let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-        let doc: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+        let text =
+            std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        let doc: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
         let image = doc
             .get("image")
             .and_then(|v| v.as_str())
             .ok_or_else(|| format!("{}: no `image`", p.display()))?;
         let truth: Truth = serde_json::from_value(doc.get("truth").cloned().unwrap_or_default())
             .map_err(|e| format!("{}: `truth`: {e}", p.display()))?;
-        out.push(Case { image: dir.join(image), truth });
+        out.push(Case {
+            image: dir.join(image),
+            truth,
+        });
     }
     if out.is_empty() {
         return Err(format!("no scenes (*.json) in {}", dir.display()));
@@ -135,7 +140,8 @@ pub fn matching(id: &Identification, truth: &Truth) -> Vec<Option<usize>> {
 /// Runs the pipeline on every case and measures it.
 pub fn evaluate(lib: &Library, cases: &[Case], opt: &Options) -> Result<Report, String> {
     let mut r = Report::default();
-    let (mut pos_err, mut ang_err, mut times, mut code_times) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut pos_err, mut ang_err, mut times, mut code_times) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for case in cases {
         let img = image::open(&case.image)
             .map_err(|e| format!("cannot read {}: {e}", case.image.display()))?
@@ -156,7 +162,9 @@ pub fn evaluate(lib: &Library, cases: &[Case], opt: &Options) -> Result<Report, 
             let c = f.code.center();
             let hit = truth.instruments.iter().enumerate().find(|(_, ti)| {
                 let tc = centre(&ti.code);
-                (tc[0] - c[0]).hypot(tc[1] - c[1]) < 0.4 * f.code.size() && ti.id == f.instrument && ti.side == f.side
+                (tc[0] - c[0]).hypot(tc[1] - c[1]) < 0.4 * f.code.size()
+                    && ti.id == f.instrument
+                    && ti.side == f.side
             });
             match hit {
                 Some((t, _)) => code_hit[t] = true,
@@ -188,9 +196,22 @@ pub fn evaluate(lib: &Library, cases: &[Case], opt: &Options) -> Result<Report, 
                 if id.occlusions.iter().any(|o| o.upper == fa && o.lower == fb) {
                     r.pairs_correct += 1;
                 } else {
-                    let px = id.occlusions.iter().find(|o| o.upper == fb && o.lower == fa).map_or(0, |o| o.overlap_px);
-                    let name = case.image.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default();
-                    r.wrong_pairs.push((name, id.instruments[fa].id.clone(), id.instruments[fb].id.clone(), px));
+                    let px = id
+                        .occlusions
+                        .iter()
+                        .find(|o| o.upper == fb && o.lower == fa)
+                        .map_or(0, |o| o.overlap_px);
+                    let name = case
+                        .image
+                        .file_name()
+                        .map(|f| f.to_string_lossy().to_string())
+                        .unwrap_or_default();
+                    r.wrong_pairs.push((
+                        name,
+                        id.instruments[fa].id.clone(),
+                        id.instruments[fb].id.clone(),
+                        px,
+                    ));
                 }
             }
         }
@@ -202,10 +223,20 @@ pub fn evaluate(lib: &Library, cases: &[Case], opt: &Options) -> Result<Report, 
             if ok {
                 r.picks_correct += 1;
             } else {
-                r.wrong_picks.push(case.image.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default());
+                r.wrong_picks.push(
+                    case.image
+                        .file_name()
+                        .map(|f| f.to_string_lossy().to_string())
+                        .unwrap_or_default(),
+                );
             }
         } else if !truth.instruments.is_empty() {
-            r.wrong_picks.push(case.image.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default());
+            r.wrong_picks.push(
+                case.image
+                    .file_name()
+                    .map(|f| f.to_string_lossy().to_string())
+                    .unwrap_or_default(),
+            );
         }
         if !truth.cycles.is_empty() {
             r.cycle_scenes += 1;
@@ -229,7 +260,10 @@ pub fn evaluate(lib: &Library, cases: &[Case], opt: &Options) -> Result<Report, 
 }
 
 fn centre(q: &[[f64; 2]; 4]) -> [f64; 2] {
-    [q.iter().map(|p| p[0]).sum::<f64>() / 4.0, q.iter().map(|p| p[1]).sum::<f64>() / 4.0]
+    [
+        q.iter().map(|p| p[0]).sum::<f64>() / 4.0,
+        q.iter().map(|p| p[1]).sum::<f64>() / 4.0,
+    ]
 }
 
 impl Report {

@@ -49,7 +49,7 @@ impl Affine {
         // Degenerate (collinear) points leave a tiny singular value.
         let sv = &svd.singular_values;
         let (max, min) = (sv.max(), sv.min());
-        if !(max > 0.0) || min / max < 1e-9 {
+        if max.is_nan() || max <= 0.0 || min / max < 1e-9 {
             return None;
         }
         let p = svd.solve(&b, 1e-12).ok()?;
@@ -60,7 +60,12 @@ impl Affine {
     /// The transform of a pose: template point `p` goes to `s R(angle) (p − center) + (x, y)`.
     pub fn from_pose(pose: &Pose4, center: [f64; 2]) -> Affine {
         let (s, c) = pose.angle.sin_cos();
-        let (a, b, cc, d) = (pose.scale * c, -pose.scale * s, pose.scale * s, pose.scale * c);
+        let (a, b, cc, d) = (
+            pose.scale * c,
+            -pose.scale * s,
+            pose.scale * s,
+            pose.scale * c,
+        );
         Affine([
             [a, b, pose.x - a * center[0] - b * center[1]],
             [cc, d, pose.y - cc * center[0] - d * center[1]],
@@ -123,7 +128,12 @@ mod tests {
 
     #[test]
     fn fit_recovers_a_pose_from_four_corners() {
-        let pose = Pose4 { x: 812.5, y: 433.0, angle: 2.1, scale: 0.93 };
+        let pose = Pose4 {
+            x: 812.5,
+            y: 433.0,
+            angle: 2.1,
+            scale: 0.93,
+        };
         let center = [210.0, 60.0];
         let t = Affine::from_pose(&pose, center);
         let src = [[138.0, 35.0], [198.0, 35.0], [198.0, 95.0], [138.0, 95.0]];

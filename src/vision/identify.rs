@@ -135,7 +135,12 @@ pub fn identify(img: &GrayImage, lib: &Library, opt: &Options) -> Identification
 }
 
 /// The pipeline from step 2 on, for codes already read.
-pub fn from_codes(img: &GrayImage, lib: &Library, codes: Vec<Code>, opt: &Options) -> Identification {
+pub fn from_codes(
+    img: &GrayImage,
+    lib: &Library,
+    codes: Vec<Code>,
+    opt: &Options,
+) -> Identification {
     let (w, h) = (img.width() as usize, img.height() as usize);
     // 2. Templates and poses.
     let mut instruments: Vec<Found> = Vec::new();
@@ -145,14 +150,26 @@ pub fn from_codes(img: &GrayImage, lib: &Library, codes: Vec<Code>, opt: &Option
             unknown_codes.push(code);
             continue;
         };
-        let Some(affine) = Affine::fit(&side.corners, &code.corners) else { continue };
-        let Some(inv) = affine.inverse() else { continue };
+        let Some(affine) = Affine::fit(&side.corners, &code.corners) else {
+            continue;
+        };
+        let Some(inv) = affine.inverse() else {
+            continue;
+        };
         let pose = affine.pose(side.center());
         if !(0.2..5.0).contains(&pose.scale) {
             continue;
         }
-        let ii = lib.instruments.iter().position(|i| i.id == inst.id).unwrap_or(0);
-        let si = inst.sides.iter().position(|s| s.name == side.name).unwrap_or(0);
+        let ii = lib
+            .instruments
+            .iter()
+            .position(|i| i.id == inst.id)
+            .unwrap_or(0);
+        let si = inst
+            .sides
+            .iter()
+            .position(|s| s.name == side.name)
+            .unwrap_or(0);
         let (tw, th) = (side.image.width() as f64, side.image.height() as f64);
         let pts = [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]].map(|q| affine.apply(q));
         let bbox = clamp_box(&pts, w, h);
@@ -180,7 +197,10 @@ pub fn from_codes(img: &GrayImage, lib: &Library, codes: Vec<Code>, opt: &Option
     });
     instruments.truncate(MAX_INSTRUMENTS);
     for k in 1..instruments.len() {
-        let copies = instruments[..k].iter().filter(|f| f.instrument == instruments[k].instrument).count();
+        let copies = instruments[..k]
+            .iter()
+            .filter(|f| f.instrument == instruments[k].instrument)
+            .count();
         if copies > 0 {
             instruments[k].id = format!("{}#{}", instruments[k].instrument, copies + 1);
         }
@@ -225,7 +245,9 @@ pub fn from_codes(img: &GrayImage, lib: &Library, codes: Vec<Code>, opt: &Option
     }
     // 4. Occlusion hypotheses for every intersecting pair.
     let plane = Plane::from_gray(img);
-    let gains: Vec<f32> = (0..instruments.len()).map(|k| gain_of(&plane, lib, &instruments[k], &occupancy, k)).collect();
+    let gains: Vec<f32> = (0..instruments.len())
+        .map(|k| gain_of(&plane, lib, &instruments[k], &occupancy, k))
+        .collect();
     let mut occlusions = Vec::new();
     for a in 0..instruments.len() {
         for b in a + 1..instruments.len() {
@@ -265,7 +287,12 @@ pub enum NoPick {
 impl Identification {
     /// Indices of the instruments lying on instrument `k`.
     pub fn occluders(&self, k: usize) -> Vec<usize> {
-        let mut v: Vec<usize> = self.occlusions.iter().filter(|o| o.lower == k).map(|o| o.upper).collect();
+        let mut v: Vec<usize> = self
+            .occlusions
+            .iter()
+            .filter(|o| o.lower == k)
+            .map(|o| o.upper)
+            .collect();
         v.sort_unstable();
         v.dedup();
         v
@@ -273,7 +300,12 @@ impl Identification {
 
     /// Indices of the instruments instrument `k` lies on.
     pub fn occluded(&self, k: usize) -> Vec<usize> {
-        let mut v: Vec<usize> = self.occlusions.iter().filter(|o| o.upper == k).map(|o| o.lower).collect();
+        let mut v: Vec<usize> = self
+            .occlusions
+            .iter()
+            .filter(|o| o.upper == k)
+            .map(|o| o.lower)
+            .collect();
         v.sort_unstable();
         v.dedup();
         v
@@ -284,18 +316,32 @@ impl Identification {
     /// occlusion cycles, the least occluded member of a cycle; if the wanted ones are beneath
     /// others outside any cycle, [`NoPick::Occluded`] with the ones on top.
     pub fn choose(&self, wanted: impl Fn(&Found) -> bool, opt: &Options) -> Result<Pick, NoPick> {
-        let cands: Vec<usize> = (0..self.instruments.len()).filter(|&k| wanted(&self.instruments[k])).collect();
+        let cands: Vec<usize> = (0..self.instruments.len())
+            .filter(|&k| wanted(&self.instruments[k]))
+            .collect();
         if cands.is_empty() {
             return Err(NoPick::NotSeen);
         }
-        let free: Vec<usize> = cands.iter().copied().filter(|&k| self.occluders(k).is_empty()).collect();
+        let free: Vec<usize> = cands
+            .iter()
+            .copied()
+            .filter(|&k| self.occluders(k).is_empty())
+            .collect();
         let pool = if !free.is_empty() {
             free
         } else {
             // Only members of cycles can be chosen while occluded: nothing else frees them.
-            let in_cycle: Vec<usize> = cands.iter().copied().filter(|k| self.cycles.iter().any(|c| c.contains(k))).collect();
+            let in_cycle: Vec<usize> = cands
+                .iter()
+                .copied()
+                .filter(|k| self.cycles.iter().any(|c| c.contains(k)))
+                .collect();
             if in_cycle.is_empty() {
-                let mut on: Vec<String> = cands.iter().flat_map(|&k| self.occluders(k)).map(|k| self.instruments[k].id.clone()).collect();
+                let mut on: Vec<String> = cands
+                    .iter()
+                    .flat_map(|&k| self.occluders(k))
+                    .map(|k| self.instruments[k].id.clone())
+                    .collect();
                 on.sort();
                 on.dedup();
                 return Err(NoPick::Occluded(on));
@@ -303,7 +349,12 @@ impl Identification {
             let least = in_cycle
                 .iter()
                 .map(|&k| {
-                    let below: usize = self.occlusions.iter().filter(|o| o.lower == k).map(|o| o.overlap_px).sum();
+                    let below: usize = self
+                        .occlusions
+                        .iter()
+                        .filter(|o| o.lower == k)
+                        .map(|o| o.overlap_px)
+                        .sum();
                     (self.occluders(k).len(), below, k)
                 })
                 .min()
@@ -314,7 +365,11 @@ impl Identification {
         let mut best: Option<(bool, f64, usize, Pick)> = None;
         for k in pool {
             let pick = self.pick_point(k, opt);
-            let key = (!self.instruments[k].touches_unknown, pick.ratio, self.instruments[k].area_px);
+            let key = (
+                !self.instruments[k].touches_unknown,
+                pick.ratio,
+                self.instruments[k].area_px,
+            );
             let better = match &best {
                 None => true,
                 Some((t, r, a, _)) => (key.0, key.1, key.2) > (*t, *r, *a),
@@ -326,7 +381,7 @@ impl Identification {
         best.map(|b| b.3).ok_or(NoPick::NotSeen)
     }
 
-    /// 6. The point of instrument `k` where a gripper-sized box holds the most of it and the
+    /// Step 6, the point of instrument `k` where a gripper-sized box holds the most of it and the
     /// least of anything else: argmax R = A_t / A_o, by integral images of the occupancy map.
     pub fn pick_point(&self, k: usize, opt: &Options) -> Pick {
         let (w, h) = self.size;
@@ -352,7 +407,11 @@ impl Identification {
         };
         let it = Integral::new(bw, bh, at);
         let io = Integral::new(bw, bh, other);
-        let mut best = Pick { index: k, point: [f.pose.x, f.pose.y], ratio: 0.0 };
+        let mut best = Pick {
+            index: k,
+            point: [f.pose.x, f.pose.y],
+            ratio: 0.0,
+        };
         let mut best_at = 0;
         for y in (y0..y1).step_by(2) {
             for x in (x0..x1).step_by(2) {
@@ -364,7 +423,11 @@ impl Identification {
                 let a_o = io.sum(lx - half, ly - half, lx + half + 1, ly + half + 1);
                 let r = a_t as f64 / a_o.max(1) as f64;
                 if r > best.ratio || (r == best.ratio && a_t > best_at) {
-                    best = Pick { index: k, point: [x as f64 + 0.5, y as f64 + 0.5], ratio: r };
+                    best = Pick {
+                        index: k,
+                        point: [x as f64 + 0.5, y as f64 + 0.5],
+                        ratio: r,
+                    };
                     best_at = a_t;
                 }
             }
@@ -390,10 +453,30 @@ impl Identification {
 }
 
 fn clamp_box(pts: &[[f64; 2]], w: usize, h: usize) -> (usize, usize, usize, usize) {
-    let x0 = pts.iter().map(|q| q[0]).fold(f64::MAX, f64::min).floor().clamp(0.0, w as f64) as usize;
-    let y0 = pts.iter().map(|q| q[1]).fold(f64::MAX, f64::min).floor().clamp(0.0, h as f64) as usize;
-    let x1 = pts.iter().map(|q| q[0]).fold(f64::MIN, f64::max).ceil().clamp(0.0, w as f64) as usize;
-    let y1 = pts.iter().map(|q| q[1]).fold(f64::MIN, f64::max).ceil().clamp(0.0, h as f64) as usize;
+    let x0 = pts
+        .iter()
+        .map(|q| q[0])
+        .fold(f64::MAX, f64::min)
+        .floor()
+        .clamp(0.0, w as f64) as usize;
+    let y0 = pts
+        .iter()
+        .map(|q| q[1])
+        .fold(f64::MAX, f64::min)
+        .floor()
+        .clamp(0.0, h as f64) as usize;
+    let x1 = pts
+        .iter()
+        .map(|q| q[0])
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .clamp(0.0, w as f64) as usize;
+    let y1 = pts
+        .iter()
+        .map(|q| q[1])
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .clamp(0.0, h as f64) as usize;
     (x0, y0, x1.max(x0), y1.max(y0))
 }
 
@@ -455,7 +538,11 @@ pub fn otsu(raw: &[u8]) -> u8 {
         hist[v as usize] += 1;
     }
     let total = raw.len() as f64;
-    let sum: f64 = hist.iter().enumerate().map(|(i, &n)| i as f64 * n as f64).sum();
+    let sum: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &n)| i as f64 * n as f64)
+        .sum();
     let (mut wb, mut sb, mut best, mut t) = (0.0, 0.0, 0.0, 0u8);
     for (i, &n) in hist.iter().enumerate() {
         wb += n as f64;
@@ -509,7 +596,16 @@ fn gain_of(img: &Plane, lib: &Library, f: &Found, occupancy: &[u64], k: usize) -
 
 /// 4. Decides which of `a` and `b` lies on the other, if they intersect enough.
 #[allow(clippy::too_many_arguments)]
-fn decide(img: &Plane, lib: &Library, found: &[Found], gains: &[f32], occupancy: &[u64], a: usize, b: usize, opt: &Options) -> Option<Occlusion> {
+fn decide(
+    img: &Plane,
+    lib: &Library,
+    found: &[Found],
+    gains: &[f32],
+    occupancy: &[u64],
+    a: usize,
+    b: usize,
+    opt: &Options,
+) -> Option<Occlusion> {
     let (w, h) = (img.w, img.h);
     let (fa, fb) = (&found[a], &found[b]);
     let x0 = fa.bbox.0.max(fb.bbox.0);
@@ -576,8 +672,18 @@ fn decide(img: &Plane, lib: &Library, found: &[Found], gains: &[f32], occupancy:
     let d1 = eoh::distance(&di, &eoh::meoh(&raster::blur7(&h1), &mask));
     let d2 = eoh::distance(&di, &eoh::meoh(&raster::blur7(&h2), &mask));
     Some(if d1 <= d2 {
-        Occlusion { upper: a, lower: b, overlap_px: n, distances: (d1, d2) }
+        Occlusion {
+            upper: a,
+            lower: b,
+            overlap_px: n,
+            distances: (d1, d2),
+        }
     } else {
-        Occlusion { upper: b, lower: a, overlap_px: n, distances: (d2, d1) }
+        Occlusion {
+            upper: b,
+            lower: a,
+            overlap_px: n,
+            distances: (d2, d1),
+        }
     })
 }

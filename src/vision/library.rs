@@ -30,7 +30,10 @@ pub struct Side {
 impl Side {
     /// The template's centre: what a pose's (x, y) locates.
     pub fn center(&self) -> [f64; 2] {
-        [self.image.width() as f64 / 2.0, self.image.height() as f64 / 2.0]
+        [
+            self.image.width() as f64 / 2.0,
+            self.image.height() as f64 / 2.0,
+        ]
     }
 }
 
@@ -62,7 +65,14 @@ pub struct Library {
 }
 
 const KEYS: &[&str] = &["instruments"];
-const INSTRUMENT_KEYS: &[&str] = &["id", "name", "kind", "weight_g", "magnet_current_a", "sides"];
+const INSTRUMENT_KEYS: &[&str] = &[
+    "id",
+    "name",
+    "kind",
+    "weight_g",
+    "magnet_current_a",
+    "sides",
+];
 const SIDE_KEYS: &[&str] = &["barcode", "image", "barcode_corners", "grip"];
 
 impl Library {
@@ -85,11 +95,18 @@ impl Library {
         })?;
         let file = SourceFile::new(name, text);
         let doc = parse_yaml(&file).map_err(|d| vec![d])?;
-        let dir = file_path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let dir = file_path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
         Self::from_doc(&file, &doc, &dir)
     }
 
-    fn from_doc(file: &Arc<SourceFile>, doc: &Value, dir: &Path) -> Result<Library, Vec<Diagnostic>> {
+    fn from_doc(
+        file: &Arc<SourceFile>,
+        doc: &Value,
+        dir: &Path,
+    ) -> Result<Library, Vec<Diagnostic>> {
         let mut d = Vec::new();
         let at = |span: Span, msg: String, label: &str| {
             Diagnostic::at("templates::invalid", file, span, msg, label.to_string())
@@ -97,17 +114,28 @@ impl Library {
         let Some(top) = doc.as_map() else {
             return Err(vec![at(
                 doc.span,
-                format!("a template library is a mapping with `instruments:`, found {}", doc.describe()),
+                format!(
+                    "a template library is a mapping with `instruments:`, found {}",
+                    doc.describe()
+                ),
                 "expected `instruments:`",
             )]);
         };
         unknown_keys(file, top, KEYS, "library", &mut d);
         let Some(list) = doc.get("instruments") else {
-            d.push(at(doc.span, "the template library has no `instruments:`".into(), "expected `instruments:`"));
+            d.push(at(
+                doc.span,
+                "the template library has no `instruments:`".into(),
+                "expected `instruments:`",
+            ));
             return Err(d);
         };
         let Kind::Seq(items) = &list.kind else {
-            d.push(at(list.span, format!("`instruments` is a list, found {}", list.describe()), "expected a list"));
+            d.push(at(
+                list.span,
+                format!("`instruments` is a list, found {}", list.describe()),
+                "expected a list",
+            ));
             return Err(d);
         };
         let mut instruments: Vec<Instrument> = Vec::new();
@@ -116,7 +144,11 @@ impl Library {
         let mut id_spans: HashMap<String, Span> = HashMap::new();
         for item in items {
             let Some(entries) = item.as_map() else {
-                d.push(at(item.span, format!("an instrument is a mapping, found {}", item.describe()), "expected `id:`, `kind:`, `sides:` …"));
+                d.push(at(
+                    item.span,
+                    format!("an instrument is a mapping, found {}", item.describe()),
+                    "expected `id:`, `kind:`, `sides:` …",
+                ));
                 continue;
             };
             unknown_keys(file, entries, INSTRUMENT_KEYS, "instrument", &mut d);
@@ -125,12 +157,20 @@ impl Library {
                     Some(v) => match v.as_str() {
                         Some(s) if !s.trim().is_empty() => Some(s.to_string()),
                         _ => {
-                            d.push(at(v.span, format!("`{key}` is a name, found {}", v.describe()), "expected text"));
+                            d.push(at(
+                                v.span,
+                                format!("`{key}` is a name, found {}", v.describe()),
+                                "expected text",
+                            ));
                             None
                         }
                     },
                     None => {
-                        d.push(at(item.span, format!("this instrument has no `{key}:`"), "missing key"));
+                        d.push(at(
+                            item.span,
+                            format!("this instrument has no `{key}:`"),
+                            "missing key",
+                        ));
                         None
                     }
                 }
@@ -143,22 +183,34 @@ impl Library {
                     Some(v) => match number(v) {
                         Some(x) if x > 0.0 => x,
                         _ => {
-                            d.push(at(v.span, format!("`{key}` is a positive number, found {v}"), "expected a positive number"));
+                            d.push(at(
+                                v.span,
+                                format!("`{key}` is a positive number, found {v}"),
+                                "expected a positive number",
+                            ));
                             0.0
                         }
                     },
                     None => {
-                        d.push(at(item.span, format!("this instrument has no `{key}:`"), "missing key"));
+                        d.push(at(
+                            item.span,
+                            format!("this instrument has no `{key}:`"),
+                            "missing key",
+                        ));
                         0.0
                     }
                 }
             };
             let weight_g = positive("weight_g", &mut d);
             let magnet_current_a = positive("magnet_current_a", &mut d);
-            if magnet_current_a > 5.0 {
-                if let Some(v) = item.get("magnet_current_a") {
-                    d.push(at(v.span, format!("a magnet current of {magnet_current_a} A is beyond the gripper's 5 A"), "too strong"));
-                }
+            if magnet_current_a > 5.0
+                && let Some(v) = item.get("magnet_current_a")
+            {
+                d.push(at(
+                    v.span,
+                    format!("a magnet current of {magnet_current_a} A is beyond the gripper's 5 A"),
+                    "too strong",
+                ));
             }
             let mut sides = Vec::new();
             match item.get("sides") {
@@ -173,21 +225,41 @@ impl Library {
                                             .with_help("each side's code must find one template"),
                                     );
                                 } else {
-                                    code_spans.insert(side.barcode.clone(), v.get("barcode").map_or(v.span, |b| b.span));
+                                    code_spans.insert(
+                                        side.barcode.clone(),
+                                        v.get("barcode").map_or(v.span, |b| b.span),
+                                    );
                                 }
                                 sides.push(side);
                             }
                         }
                     }
-                    _ => d.push(at(sv.span, format!("`sides` maps side names to their codes and images, found {}", sv.describe()), "expected `front: {…}`")),
+                    _ => d.push(at(
+                        sv.span,
+                        format!(
+                            "`sides` maps side names to their codes and images, found {}",
+                            sv.describe()
+                        ),
+                        "expected `front: {…}`",
+                    )),
                 },
-                None => d.push(at(item.span, "this instrument has no `sides:`".into(), "missing key")),
+                None => d.push(at(
+                    item.span,
+                    "this instrument has no `sides:`".into(),
+                    "missing key",
+                )),
             }
-            let (Some(id), Some(kind)) = (id, kind) else { continue };
+            let (Some(id), Some(kind)) = (id, kind) else {
+                continue;
+            };
             let id_span = item.get("id").map_or(item.span, |v| v.span);
             if let Some(prev) = id_spans.get(&id) {
                 let (l, _) = file.line_col(prev.start);
-                d.push(at(id_span, format!("instrument `{id}` is defined twice (first at line {l})"), "duplicate id"));
+                d.push(at(
+                    id_span,
+                    format!("instrument `{id}` is defined twice (first at line {l})"),
+                    "duplicate id",
+                ));
                 continue;
             }
             id_spans.insert(id.clone(), id_span);
@@ -207,7 +279,11 @@ impl Library {
         if !d.is_empty() {
             return Err(d);
         }
-        Ok(Library { file: file.clone(), instruments, by_code })
+        Ok(Library {
+            file: file.clone(),
+            instruments,
+            by_code,
+        })
     }
 
     /// The instrument and side a barcode text belongs to.
@@ -239,8 +315,16 @@ impl Library {
     }
 }
 
-fn parse_side(file: &Arc<SourceFile>, name: &str, v: &Value, dir: &Path, d: &mut Vec<Diagnostic>) -> Option<Side> {
-    let at = |span: Span, msg: String, label: &str| Diagnostic::at("templates::invalid", file, span, msg, label.to_string());
+fn parse_side(
+    file: &Arc<SourceFile>,
+    name: &str,
+    v: &Value,
+    dir: &Path,
+    d: &mut Vec<Diagnostic>,
+) -> Option<Side> {
+    let at = |span: Span, msg: String, label: &str| {
+        Diagnostic::at("templates::invalid", file, span, msg, label.to_string())
+    };
     let Some(entries) = v.as_map() else {
         d.push(at(v.span, format!("side `{name}` is a mapping with `barcode`, `image` and `barcode_corners`, found {}", v.describe()), "expected a mapping"));
         return None;
@@ -251,45 +335,71 @@ fn parse_side(file: &Arc<SourceFile>, name: &str, v: &Value, dir: &Path, d: &mut
             Kind::Str(s) if !s.is_empty() => Some(s.clone()),
             Kind::Int(i) => Some(i.to_string()),
             _ => {
-                d.push(at(b.span, format!("`barcode` is the code's text, found {}", b.describe()), "expected text"));
+                d.push(at(
+                    b.span,
+                    format!("`barcode` is the code's text, found {}", b.describe()),
+                    "expected text",
+                ));
                 None
             }
         },
         None => {
-            d.push(at(v.span, format!("side `{name}` has no `barcode:`"), "missing key"));
+            d.push(at(
+                v.span,
+                format!("side `{name}` has no `barcode:`"),
+                "missing key",
+            ));
             None
         }
     };
     let image = match v.get("image") {
-        Some(iv) => match iv.as_str() {
-            Some(rel) => {
-                let path = dir.join(rel);
-                match image::open(&path) {
-                    Ok(img) => {
-                        let g = img.to_luma8();
-                        if g.width() > 4096 || g.height() > 4096 {
-                            d.push(at(iv.span, format!("{rel} is {}×{} pixels; a template is at most 4096 on a side", g.width(), g.height()), "too large for a template"));
+        Some(iv) => {
+            match iv.as_str() {
+                Some(rel) => {
+                    let path = dir.join(rel);
+                    match image::open(&path) {
+                        Ok(img) => {
+                            let g = img.to_luma8();
+                            if g.width() > 4096 || g.height() > 4096 {
+                                d.push(at(iv.span, format!("{rel} is {}×{} pixels; a template is at most 4096 on a side", g.width(), g.height()), "too large for a template"));
+                                None
+                            } else if g.width() < 8 || g.height() < 8 {
+                                d.push(at(
+                                    iv.span,
+                                    format!("{rel} is only {}×{} pixels", g.width(), g.height()),
+                                    "too small for a template",
+                                ));
+                                None
+                            } else {
+                                Some((path, g, iv.span))
+                            }
+                        }
+                        Err(e) => {
+                            d.push(at(
+                                iv.span,
+                                format!("cannot read the template image {}: {e}", path.display()),
+                                "unreadable image",
+                            ));
                             None
-                        } else if g.width() < 8 || g.height() < 8 {
-                            d.push(at(iv.span, format!("{rel} is only {}×{} pixels", g.width(), g.height()), "too small for a template"));
-                            None
-                        } else {
-                            Some((path, g, iv.span))
                         }
                     }
-                    Err(e) => {
-                        d.push(at(iv.span, format!("cannot read the template image {}: {e}", path.display()), "unreadable image"));
-                        None
-                    }
+                }
+                None => {
+                    d.push(at(
+                        iv.span,
+                        format!("`image` is a file name, found {}", iv.describe()),
+                        "expected a path",
+                    ));
+                    None
                 }
             }
-            None => {
-                d.push(at(iv.span, format!("`image` is a file name, found {}", iv.describe()), "expected a path"));
-                None
-            }
-        },
+        }
         None => {
-            d.push(at(v.span, format!("side `{name}` has no `image:`"), "missing key"));
+            d.push(at(
+                v.span,
+                format!("side `{name}` has no `image:`"),
+                "missing key",
+            ));
             None
         }
     };
@@ -297,20 +407,38 @@ fn parse_side(file: &Arc<SourceFile>, name: &str, v: &Value, dir: &Path, d: &mut
         Some(c) => match points(c, 4) {
             Some(p) => Some(([p[0], p[1], p[2], p[3]], c.span)),
             None => {
-                d.push(at(c.span, format!("`barcode_corners` is four [x, y] points (TL, TR, BR, BL), found {c}"), "expected [[x, y], [x, y], [x, y], [x, y]]"));
+                d.push(at(
+                    c.span,
+                    format!("`barcode_corners` is four [x, y] points (TL, TR, BR, BL), found {c}"),
+                    "expected [[x, y], [x, y], [x, y], [x, y]]",
+                ));
                 None
             }
         },
         None => {
-            d.push(at(v.span, format!("side `{name}` has no `barcode_corners:`"), "missing key"));
+            d.push(at(
+                v.span,
+                format!("side `{name}` has no `barcode_corners:`"),
+                "missing key",
+            ));
             None
         }
     };
     let grip = match v.get("grip") {
-        Some(g) => match points(&Value { kind: Kind::Seq(vec![g.clone()]), span: g.span }, 1) {
+        Some(g) => match points(
+            &Value {
+                kind: Kind::Seq(vec![g.clone()]),
+                span: g.span,
+            },
+            1,
+        ) {
             Some(p) => Some((p[0], g.span)),
             None => {
-                d.push(at(g.span, format!("`grip` is an [x, y] point, found {g}"), "expected [x, y]"));
+                d.push(at(
+                    g.span,
+                    format!("`grip` is an [x, y] point, found {g}"),
+                    "expected [x, y]",
+                ));
                 return None;
             }
         },
@@ -320,29 +448,53 @@ fn parse_side(file: &Arc<SourceFile>, name: &str, v: &Value, dir: &Path, d: &mut
     let (w, h) = (image.width() as f64, image.height() as f64);
     let off = |p: &[f64; 2]| p[0] < 0.0 || p[1] < 0.0 || p[0] > w || p[1] > h;
     if corners.iter().any(off) {
-        d.push(at(cspan, format!("a barcode corner lies outside the {w}×{h} template"), "off the image"));
+        d.push(at(
+            cspan,
+            format!("a barcode corner lies outside the {w}×{h} template"),
+            "off the image",
+        ));
         return None;
     }
     let area = polygon_area(&corners);
     if area.abs() < 16.0 {
-        d.push(at(cspan, "the barcode corners enclose no area".into(), "degenerate code"));
+        d.push(at(
+            cspan,
+            "the barcode corners enclose no area".into(),
+            "degenerate code",
+        ));
         return None;
     }
-    if let Some((g, gspan)) = grip {
-        if off(&g) {
-            d.push(at(gspan, format!("the grip point lies outside the {w}×{h} template"), "off the image"));
-            return None;
-        }
+    if let Some((g, gspan)) = grip
+        && off(&g)
+    {
+        d.push(at(
+            gspan,
+            format!("the grip point lies outside the {w}×{h} template"),
+            "off the image",
+        ));
+        return None;
     }
-    Some(Side { name: name.to_string(), barcode, image_path, corners, grip: grip.map(|g| g.0), image })
+    Some(Side {
+        name: name.to_string(),
+        barcode,
+        image_path,
+        corners,
+        grip: grip.map(|g| g.0),
+        image,
+    })
 }
 
 fn polygon_area(p: &[[f64; 2]; 4]) -> f64 {
-    (0..4).map(|i| p[i][0] * p[(i + 1) % 4][1] - p[(i + 1) % 4][0] * p[i][1]).sum::<f64>() / 2.0
+    (0..4)
+        .map(|i| p[i][0] * p[(i + 1) % 4][1] - p[(i + 1) % 4][0] * p[i][1])
+        .sum::<f64>()
+        / 2.0
 }
 
 fn points(v: &Value, n: usize) -> Option<Vec<[f64; 2]>> {
-    let Kind::Seq(items) = &v.kind else { return None };
+    let Kind::Seq(items) = &v.kind else {
+        return None;
+    };
     if items.len() != n {
         return None;
     }
@@ -363,10 +515,22 @@ fn number(v: &Value) -> Option<f64> {
     }
 }
 
-fn unknown_keys(file: &Arc<SourceFile>, entries: &[(crate::mission::value::Key, Value)], known: &[&str], what: &str, d: &mut Vec<Diagnostic>) {
+fn unknown_keys(
+    file: &Arc<SourceFile>,
+    entries: &[(crate::mission::value::Key, Value)],
+    known: &[&str],
+    what: &str,
+    d: &mut Vec<Diagnostic>,
+) {
     for (k, _) in entries {
         if !known.contains(&k.name.as_str()) {
-            let mut diag = Diagnostic::at("templates::key", file, k.span, format!("unknown key `{}` in the {what}", k.name), "unknown key");
+            let mut diag = Diagnostic::at(
+                "templates::key",
+                file,
+                k.span,
+                format!("unknown key `{}` in the {what}", k.name),
+                "unknown key",
+            );
             diag = match did_you_mean(&k.name, known.iter().copied()) {
                 Some(s) => diag.with_help(format!("did you mean `{s}`?")),
                 None => diag.with_help(format!("the {what} has: {}", known.join(", "))),

@@ -19,7 +19,11 @@ pub fn colour(k: usize) -> Rgb<u8> {
         4 => (x, 0.0, 1.0),
         _ => (1.0, 0.0, x),
     };
-    Rgb([(60.0 + 195.0 * r) as u8, (60.0 + 195.0 * g) as u8, (60.0 + 195.0 * b) as u8])
+    Rgb([
+        (60.0 + 195.0 * r) as u8,
+        (60.0 + 195.0 * g) as u8,
+        (60.0 + 195.0 * b) as u8,
+    ])
 }
 
 /// Draws the overlay.
@@ -42,7 +46,11 @@ pub fn draw(img: &GrayImage, id: &Identification) -> RgbImage {
             if id.unexplained_at(x, y) && (x + y) % 6 < 2 {
                 px = [230.0, 40.0, 40.0];
             }
-            out.put_pixel(x as u32, y as u32, Rgb(px.map(|c| c.clamp(0.0, 255.0) as u8)));
+            out.put_pixel(
+                x as u32,
+                y as u32,
+                Rgb(px.map(|c| c.clamp(0.0, 255.0) as u8)),
+            );
         }
     }
     // Template edges: where a pixel's bit differs from a neighbour's.
@@ -50,7 +58,12 @@ pub fn draw(img: &GrayImage, id: &Identification) -> RgbImage {
         let c = colour(k);
         for y in 1..h.saturating_sub(1) {
             for x in 1..w.saturating_sub(1) {
-                if id.covers(k, x, y) && (!id.covers(k, x + 1, y) || !id.covers(k, x - 1, y) || !id.covers(k, x, y + 1) || !id.covers(k, x, y - 1)) {
+                if id.covers(k, x, y)
+                    && (!id.covers(k, x + 1, y)
+                        || !id.covers(k, x - 1, y)
+                        || !id.covers(k, x, y + 1)
+                        || !id.covers(k, x, y - 1))
+                {
                     out.put_pixel(x as u32, y as u32, c);
                 }
             }
@@ -67,7 +80,16 @@ pub fn draw(img: &GrayImage, id: &Identification) -> RgbImage {
         let red = Rgb([255, 30, 30]);
         let (x, y) = (p.point[0], p.point[1]);
         let r = 20.0;
-        quad(&mut out, &[[x - r, y - r], [x + r, y - r], [x + r, y + r], [x - r, y + r]], red);
+        quad(
+            &mut out,
+            &[
+                [x - r, y - r],
+                [x + r, y - r],
+                [x + r, y + r],
+                [x - r, y + r],
+            ],
+            red,
+        );
         segment(&mut out, [x - 30.0, y], [x + 30.0, y], red);
         segment(&mut out, [x, y - 30.0], [x, y + 30.0], red);
     }

@@ -132,8 +132,10 @@ pub fn sobel(p: &Plane, x: usize, y: usize) -> (f32, f32) {
     let w = p.w;
     let i = y * w + x;
     let a = &p.px;
-    let gx = (a[i - w + 1] + 2.0 * a[i + 1] + a[i + w + 1]) - (a[i - w - 1] + 2.0 * a[i - 1] + a[i + w - 1]);
-    let gy = (a[i + w - 1] + 2.0 * a[i + w] + a[i + w + 1]) - (a[i - w - 1] + 2.0 * a[i - w] + a[i - w + 1]);
+    let gx = (a[i - w + 1] + 2.0 * a[i + 1] + a[i + w + 1])
+        - (a[i - w - 1] + 2.0 * a[i - 1] + a[i + w - 1]);
+    let gy = (a[i + w - 1] + 2.0 * a[i + w] + a[i + w + 1])
+        - (a[i - w - 1] + 2.0 * a[i - w] + a[i - w + 1]);
     (gx, gy)
 }
 
@@ -239,7 +241,7 @@ mod tests {
             let mut n = 0;
             for y in y0.max(0)..y1.min(h as i64) {
                 for x in x0.max(0)..x1.min(w as i64) {
-                    n += ((y as usize * w + x as usize) % 3 == 0) as u32;
+                    n += (y as usize * w + x as usize).is_multiple_of(3) as u32;
                 }
             }
             assert_eq!(ii.sum(x0, y0, x1, y1), n, "{x0},{y0}..{x1},{y1}");

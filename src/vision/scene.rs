@@ -158,11 +158,39 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         let inv = fwd.inverse().ok_or("a pose with zero scale")?;
         let (tw, th) = (plane.w as f64, plane.h as f64);
         let pts = [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]].map(|q| fwd.apply(q));
-        let x0 = pts.iter().map(|q| q[0]).fold(f64::MAX, f64::min).floor().max(0.0) as usize;
-        let y0 = pts.iter().map(|q| q[1]).fold(f64::MAX, f64::min).floor().max(0.0) as usize;
-        let x1 = (pts.iter().map(|q| q[0]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(w);
-        let y1 = (pts.iter().map(|q| q[1]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(h);
-        layers.push(Layer { index, placed: p, inv, template: plane, bbox: (x0, y0, x1, y1) });
+        let x0 = pts
+            .iter()
+            .map(|q| q[0])
+            .fold(f64::MAX, f64::min)
+            .floor()
+            .max(0.0) as usize;
+        let y0 = pts
+            .iter()
+            .map(|q| q[1])
+            .fold(f64::MAX, f64::min)
+            .floor()
+            .max(0.0) as usize;
+        let x1 = (pts
+            .iter()
+            .map(|q| q[0])
+            .fold(f64::MIN, f64::max)
+            .ceil()
+            .max(0.0) as usize)
+            .min(w);
+        let y1 = (pts
+            .iter()
+            .map(|q| q[1])
+            .fold(f64::MIN, f64::max)
+            .ceil()
+            .max(0.0) as usize)
+            .min(h);
+        layers.push(Layer {
+            index,
+            placed: p,
+            inv,
+            template: plane,
+            bbox: (x0, y0, x1, y1),
+        });
     }
     layers.sort_by(|a, b| a.placed.z.total_cmp(&b.placed.z));
     let mut value = vec![TOWEL; w * h];
@@ -172,7 +200,11 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
     let mut rng = Rng::new(tray.lighting.seed ^ 0x5eed);
     let mut coverage: Vec<Vec<f32>> = Vec::with_capacity(layers.len());
     // Per-instrument reflectivity: steel is not all alike.
-    let gains: Vec<f32> = tray.placed.iter().map(|_| (0.85 + 0.3 * rng.uniform()) as f32).collect();
+    let gains: Vec<f32> = tray
+        .placed
+        .iter()
+        .map(|_| (0.85 + 0.3 * rng.uniform()) as f32)
+        .collect();
     let mut cov_of = vec![Vec::new(); tray.placed.len()];
     for l in &layers {
         let (x0, y0, x1, y1) = l.bbox;
@@ -182,7 +214,9 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         for y in y0..y1 {
             for x in x0..x1 {
                 let q = l.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-                let Some(v) = t.sample(q[0], q[1]) else { continue };
+                let Some(v) = t.sample(q[0], q[1]) else {
+                    continue;
+                };
                 if v <= 0.0 {
                     continue;
                 }
@@ -227,7 +261,9 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
                         continue;
                     }
                     let there = top_z[sy as usize * w + sx as usize];
-                    if there > here + 0.5 * step as f32 || (here == f32::NEG_INFINITY && there > f32::NEG_INFINITY) {
+                    if there > here + 0.5 * step as f32
+                        || (here == f32::NEG_INFINITY && there > f32::NEG_INFINITY)
+                    {
                         s = 1.0;
                     }
                 }
@@ -270,7 +306,9 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
     for y in 0..h {
         for x in 0..w {
             let f = lt.gain
-                * (1.0 + lt.gradient[0] * (x as f64 - w as f64 / 2.0) / 1000.0 + lt.gradient[1] * (y as f64 - h as f64 / 2.0) / 1000.0);
+                * (1.0
+                    + lt.gradient[0] * (x as f64 - w as f64 / 2.0) / 1000.0
+                    + lt.gradient[1] * (y as f64 - h as f64 / 2.0) / 1000.0);
             value[y * w + x] *= f as f32;
         }
     }
@@ -310,7 +348,11 @@ fn mask_cover(t: &Plane, q: [f64; 2]) -> f32 {
     top * (1.0 - ay) + bottom * ay
 }
 
-fn lookup<'a>(lib: &'a Library, id: &str, side: &str) -> Result<(&'a super::library::Instrument, &'a super::library::Side), String> {
+fn lookup<'a>(
+    lib: &'a Library,
+    id: &str,
+    side: &str,
+) -> Result<(&'a super::library::Instrument, &'a super::library::Side), String> {
     let inst = lib
         .instrument(id)
         .ok_or_else(|| format!("no instrument `{id}` in the template library"))?;
@@ -322,7 +364,13 @@ fn lookup<'a>(lib: &'a Library, id: &str, side: &str) -> Result<(&'a super::libr
     Ok((inst, s))
 }
 
-fn truth_of(lib: &Library, tray: &Tray, layers: &[Layer], coverage: &[Vec<f32>], top_id: &[i16]) -> Result<Truth, String> {
+fn truth_of(
+    lib: &Library,
+    tray: &Tray,
+    layers: &[Layer],
+    coverage: &[Vec<f32>],
+    top_id: &[i16],
+) -> Result<Truth, String> {
     let w = tray.width;
     let mut bbox = vec![(0, 0, 0, 0); tray.placed.len()];
     for l in layers {
@@ -338,18 +386,29 @@ fn truth_of(lib: &Library, tray: &Tray, layers: &[Layer], coverage: &[Vec<f32>],
         let grown = code.map(|q| [c[0] + (q[0] - c[0]) * 1.18, c[1] + (q[1] - c[1]) * 1.18]);
         let (x0, y0, x1, y1) = quad_bbox(&grown, tray.width, tray.height);
         let mut visible = x1 > x0 && y1 > y0;
-        let inside_image = grown.iter().all(|q| q[0] >= 0.0 && q[1] >= 0.0 && q[0] < tray.width as f64 && q[1] < tray.height as f64);
+        let inside_image = grown.iter().all(|q| {
+            q[0] >= 0.0 && q[1] >= 0.0 && q[0] < tray.width as f64 && q[1] < tray.height as f64
+        });
         visible &= inside_image;
         'scan: for y in y0..y1 {
             for x in x0..x1 {
-                if super::datamatrix::inside_quad(&grown, [x as f64 + 0.5, y as f64 + 0.5]) && top_id[y * w + x] != k as i16 {
+                if super::datamatrix::inside_quad(&grown, [x as f64 + 0.5, y as f64 + 0.5])
+                    && top_id[y * w + x] != k as i16
+                {
                     visible = false;
                     break 'scan;
                 }
             }
         }
         let visible_px = top_id.iter().filter(|&&t| t == k as i16).count();
-        instruments.push(TruthInstrument { id: p.id.clone(), side: p.side.clone(), pose: p.pose, code, code_visible: visible, visible_px });
+        instruments.push(TruthInstrument {
+            id: p.id.clone(),
+            side: p.side.clone(),
+            pose: p.pose,
+            code,
+            code_visible: visible,
+            visible_px,
+        });
     }
     // Who lies on whom: where both cover a pixel, the higher one.
     let mut above = Vec::new();
@@ -383,7 +442,11 @@ fn truth_of(lib: &Library, tray: &Tray, layers: &[Layer], coverage: &[Vec<f32>],
         }
     }
     let cycles = cycles_of(n, &above);
-    Ok(Truth { instruments, above, cycles })
+    Ok(Truth {
+        instruments,
+        above,
+        cycles,
+    })
 }
 
 /// Strongly connected groups (more than one member) of an "a lies on b" relation.
@@ -407,21 +470,53 @@ pub fn cycles_of(n: usize, above: &[[usize; 2]]) -> Vec<Vec<usize>> {
 }
 
 fn centre(q: &[[f64; 2]; 4]) -> [f64; 2] {
-    [q.iter().map(|p| p[0]).sum::<f64>() / 4.0, q.iter().map(|p| p[1]).sum::<f64>() / 4.0]
+    [
+        q.iter().map(|p| p[0]).sum::<f64>() / 4.0,
+        q.iter().map(|p| p[1]).sum::<f64>() / 4.0,
+    ]
 }
 
 fn quad_bbox(q: &[[f64; 2]; 4], w: usize, h: usize) -> (usize, usize, usize, usize) {
-    let x0 = q.iter().map(|p| p[0]).fold(f64::MAX, f64::min).floor().max(0.0) as usize;
-    let y0 = q.iter().map(|p| p[1]).fold(f64::MAX, f64::min).floor().max(0.0) as usize;
-    let x1 = (q.iter().map(|p| p[0]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(w);
-    let y1 = (q.iter().map(|p| p[1]).fold(f64::MIN, f64::max).ceil().max(0.0) as usize).min(h);
+    let x0 = q
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MAX, f64::min)
+        .floor()
+        .max(0.0) as usize;
+    let y0 = q
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::MAX, f64::min)
+        .floor()
+        .max(0.0) as usize;
+    let x1 = (q
+        .iter()
+        .map(|p| p[0])
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .max(0.0) as usize)
+        .min(w);
+    let y1 = (q
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::MIN, f64::max)
+        .ceil()
+        .max(0.0) as usize)
+        .min(h);
     (x0, y0, x1, y1)
 }
 
 /// Piles `members` (library id, side) into a `w × h` tray: random poses drawn towards the
 /// middle so that instruments cross, a random stacking order, and — when `cycle` is set and
 /// there are at least three — three of them propped on each other in a circle.
-pub fn pile(lib: &Library, members: &[(String, String)], w: usize, h: usize, cycle: bool, rng: &mut Rng) -> Result<Vec<Placed>, String> {
+pub fn pile(
+    lib: &Library,
+    members: &[(String, String)],
+    w: usize,
+    h: usize,
+    cycle: bool,
+    rng: &mut Rng,
+) -> Result<Vec<Placed>, String> {
     let mut placed = Vec::new();
     let n = members.len();
     let mut order: Vec<usize> = (0..n).collect();
@@ -430,7 +525,12 @@ pub fn pile(lib: &Library, members: &[(String, String)], w: usize, h: usize, cyc
     for (k, (id, side)) in members.iter().enumerate() {
         let (_, s) = lookup(lib, id, side)?;
         let (tw, th) = (s.image.width() as f64, s.image.height() as f64);
-        let mut pose = Pose4 { x: w as f64 / 2.0, y: h as f64 / 2.0, angle: 0.0, scale: 1.0 };
+        let mut pose = Pose4 {
+            x: w as f64 / 2.0,
+            y: h as f64 / 2.0,
+            angle: 0.0,
+            scale: 1.0,
+        };
         for _attempt in 0..200 {
             pose = Pose4 {
                 x: w as f64 / 2.0 + rng.normal() * w as f64 * 0.2,
@@ -444,9 +544,20 @@ pub fn pile(lib: &Library, members: &[(String, String)], w: usize, h: usize, cyc
         }
         if !fits(&pose, tw, th, w, h) {
             // Small trays: shrink into the middle.
-            pose = Pose4 { x: w as f64 / 2.0, y: h as f64 / 2.0, angle: 0.0, scale: (w as f64 / (tw + 20.0)).min(1.0) };
+            pose = Pose4 {
+                x: w as f64 / 2.0,
+                y: h as f64 / 2.0,
+                angle: 0.0,
+                scale: (w as f64 / (tw + 20.0)).min(1.0),
+            };
         }
-        placed.push(Placed { id: id.clone(), side: side.clone(), pose, z: order[k] as f64 + 1.0, tilt: [0.0, 0.0] });
+        placed.push(Placed {
+            id: id.clone(),
+            side: side.clone(),
+            pose,
+            z: order[k] as f64 + 1.0,
+            tilt: [0.0, 0.0],
+        });
     }
     if cycle {
         // Three instruments as the sides of a triangle around a random point, each propped up
@@ -465,7 +576,12 @@ pub fn pile(lib: &Library, members: &[(String, String)], w: usize, h: usize, cyc
             let nx = cx + r * (theta + std::f64::consts::FRAC_PI_2).cos();
             let ny = cy + r * (theta + std::f64::consts::FRAC_PI_2).sin();
             let dir = theta;
-            let pose = Pose4 { x: nx, y: ny, angle: dir, scale: 0.95 };
+            let pose = Pose4 {
+                x: nx,
+                y: ny,
+                angle: dir,
+                scale: 0.95,
+            };
             // Height rises along the instrument's +x axis: 3 units over its length.
             let slope = 3.0 / (len * 0.5);
             let p = &mut placed[j];
@@ -479,10 +595,12 @@ pub fn pile(lib: &Library, members: &[(String, String)], w: usize, h: usize, cyc
 
 fn fits(p: &Pose4, tw: f64, th: f64, w: usize, h: usize) -> bool {
     let t = Affine::from_pose(p, [tw / 2.0, th / 2.0]);
-    [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]].iter().all(|&q| {
-        let r = t.apply(q);
-        r[0] >= 8.0 && r[1] >= 8.0 && r[0] <= w as f64 - 8.0 && r[1] <= h as f64 - 8.0
-    })
+    [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]]
+        .iter()
+        .all(|&q| {
+            let r = t.apply(q);
+            r[0] >= 8.0 && r[1] >= 8.0 && r[0] <= w as f64 - 8.0 && r[1] <= h as f64 - 8.0
+        })
 }
 
 fn shuffle<T>(v: &mut [T], rng: &mut Rng) {
@@ -512,7 +630,12 @@ pub fn random_tray(lib: &Library, w: usize, h: usize, rng: &mut Rng) -> Result<T
     }
     let cycle = rng.uniform() < 0.125;
     let placed = pile(lib, &members, w, h, cycle, rng)?;
-    Ok(Tray { width: w, height: h, placed, lighting: Lighting::random(rng) })
+    Ok(Tray {
+        width: w,
+        height: h,
+        placed,
+        lighting: Lighting::random(rng),
+    })
 }
 
 /// A generated scene.
@@ -526,8 +649,16 @@ pub struct Scene {
 }
 
 /// Scene number `index` of the series `seed`: the same scene every time.
-pub fn generate_one(lib: &Library, seed: u64, index: usize, size: (usize, usize)) -> Result<Scene, String> {
-    let mut rng = Rng::new(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+pub fn generate_one(
+    lib: &Library,
+    seed: u64,
+    index: usize,
+    size: (usize, usize),
+) -> Result<Scene, String> {
+    let mut rng = Rng::new(
+        seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03),
+    );
     let tray = random_tray(lib, size.0, size.1, &mut rng)?;
     let (image, truth, _) = render(lib, &tray)?;
     Ok(Scene { tray, image, truth })

@@ -22,11 +22,21 @@ enum Prim {
     /// A segment with round ends.
     Capsule { a: [f64; 2], b: [f64; 2], r: f64 },
     /// A segment whose radius goes from `ra` to `rb`.
-    Taper { a: [f64; 2], ra: f64, b: [f64; 2], rb: f64 },
+    Taper {
+        a: [f64; 2],
+        ra: f64,
+        b: [f64; 2],
+        rb: f64,
+    },
     /// An annulus: a finger ring.
     Ring { c: [f64; 2], r: f64, t: f64 },
     /// A rounded rectangle centred at `c`: the label pad.
-    Pad { c: [f64; 2], hw: f64, hh: f64, round: f64 },
+    Pad {
+        c: [f64; 2],
+        hw: f64,
+        hh: f64,
+        round: f64,
+    },
 }
 
 fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
@@ -71,10 +81,24 @@ impl Prim {
     fn mirrored(&self) -> Prim {
         let m = |p: [f64; 2]| [p[0], -p[1]];
         match *self {
-            Prim::Capsule { a, b, r } => Prim::Capsule { a: m(a), b: m(b), r },
-            Prim::Taper { a, ra, b, rb } => Prim::Taper { a: m(a), ra, b: m(b), rb },
+            Prim::Capsule { a, b, r } => Prim::Capsule {
+                a: m(a),
+                b: m(b),
+                r,
+            },
+            Prim::Taper { a, ra, b, rb } => Prim::Taper {
+                a: m(a),
+                ra,
+                b: m(b),
+                rb,
+            },
             Prim::Ring { c, r, t } => Prim::Ring { c: m(c), r, t },
-            Prim::Pad { c, hw, hh, round } => Prim::Pad { c: m(c), hw, hh, round },
+            Prim::Pad { c, hw, hh, round } => Prim::Pad {
+                c: m(c),
+                hw,
+                hh,
+                round,
+            },
         }
     }
 }
@@ -102,12 +126,11 @@ pub struct Design {
 /// The label pad's half size: room for a 12 × 12 code with its quiet zone.
 const PAD_HALF: f64 = ((12 + 2 * QUIET_MODULES) * MODULE_PX) as f64 / 2.0 + 3.0;
 
+/// Who an instrument is: id, name, kind, code prefix, steel brightness.
+type Who = (&'static str, &'static str, &'static str, &'static str, f64);
+
 fn ringed(
-    id: &'static str,
-    name: &'static str,
-    kind: &'static str,
-    code: &'static str,
-    tone: f64,
+    (id, name, kind, code, tone): Who,
     length: f64,
     ring_r: f64,
     jaw: (f64, f64),
@@ -120,17 +143,42 @@ fn ringed(
     let ring_y = ring_r + t * 0.6;
     let pad_x = ring_x + ring_r + 70.0 + PAD_HALF;
     let mut parts = vec![
-        Prim::Ring { c: [ring_x, ring_y], r: ring_r, t },
-        Prim::Ring { c: [ring_x, -ring_y], r: ring_r, t },
-        Prim::Capsule { a: [ring_x + ring_r * 0.7, ring_y * 0.8], b: [pad_x, 4.0], r: 6.0 },
-        Prim::Capsule { a: [ring_x + ring_r * 0.7, -ring_y * 0.8], b: [pad_x, -4.0], r: 6.0 },
-        Prim::Pad { c: [pad_x, 0.0], hw: PAD_HALF, hh: PAD_HALF, round: 10.0 },
+        Prim::Ring {
+            c: [ring_x, ring_y],
+            r: ring_r,
+            t,
+        },
+        Prim::Ring {
+            c: [ring_x, -ring_y],
+            r: ring_r,
+            t,
+        },
+        Prim::Capsule {
+            a: [ring_x + ring_r * 0.7, ring_y * 0.8],
+            b: [pad_x, 4.0],
+            r: 6.0,
+        },
+        Prim::Capsule {
+            a: [ring_x + ring_r * 0.7, -ring_y * 0.8],
+            b: [pad_x, -4.0],
+            r: 6.0,
+        },
+        Prim::Pad {
+            c: [pad_x, 0.0],
+            hw: PAD_HALF,
+            hh: PAD_HALF,
+            round: 10.0,
+        },
     ];
     // Ratchet teeth on clamps and needle holders.
     if kind != "scissors" {
         for k in 0..3 {
             let x = ring_x + ring_r + 12.0 + 9.0 * k as f64;
-            parts.push(Prim::Capsule { a: [x, ring_y * 0.55], b: [x, ring_y * 0.55 + 7.0], r: 2.5 });
+            parts.push(Prim::Capsule {
+                a: [x, ring_y * 0.55],
+                b: [x, ring_y * 0.55 + 7.0],
+                r: 2.5,
+            });
         }
     }
     // The jaws: a tapered, possibly curved blade in a few segments.
@@ -143,21 +191,51 @@ fn ringed(
         let y = bend * f * f;
         let ra = jaw.0 + (jaw.1 - jaw.0) * (f - 1.0 / segs as f64);
         let rb = jaw.0 + (jaw.1 - jaw.0) * f;
-        parts.push(Prim::Taper { a: prev, ra, b: [x, y], rb });
+        parts.push(Prim::Taper {
+            a: prev,
+            ra,
+            b: [x, y],
+            rb,
+        });
         prev = [x, y];
     }
-    Design { id, name, kind, code, tone, parts, pad: [pad_x, 0.0], length }
+    Design {
+        id,
+        name,
+        kind,
+        code,
+        tone,
+        parts,
+        pad: [pad_x, 0.0],
+        length,
+    }
 }
 
-fn forceps(id: &'static str, name: &'static str, code: &'static str, tone: f64, length: f64, back_w: f64) -> Design {
+fn forceps(
+    id: &'static str,
+    name: &'static str,
+    code: &'static str,
+    tone: f64,
+    length: f64,
+    back_w: f64,
+) -> Design {
     // Two arms joined at the back, a label pad on the grip, tips together; a slit between the
     // arms from behind the pad to near the tip shows the tray through.
     let pad_x = length * 0.38;
     let gap = 3.0;
     let arm = back_w / 2.0 - gap;
     let mut parts = vec![
-        Prim::Capsule { a: [back_w / 2.0, 0.0], b: [pad_x, 0.0], r: back_w / 2.0 },
-        Prim::Pad { c: [pad_x, 0.0], hw: PAD_HALF, hh: PAD_HALF, round: 12.0 },
+        Prim::Capsule {
+            a: [back_w / 2.0, 0.0],
+            b: [pad_x, 0.0],
+            r: back_w / 2.0,
+        },
+        Prim::Pad {
+            c: [pad_x, 0.0],
+            hw: PAD_HALF,
+            hh: PAD_HALF,
+            round: 12.0,
+        },
     ];
     let after = pad_x + PAD_HALF;
     for side in [1.0, -1.0] {
@@ -168,63 +246,291 @@ fn forceps(id: &'static str, name: &'static str, code: &'static str, tone: f64, 
             rb: 2.5,
         });
     }
-    parts.push(Prim::Capsule { a: [length - 14.0, 0.0], b: [length - 4.0, 0.0], r: 4.0 });
-    Design { id, name, kind: "forceps", code, tone, parts, pad: [pad_x, 0.0], length }
+    parts.push(Prim::Capsule {
+        a: [length - 14.0, 0.0],
+        b: [length - 4.0, 0.0],
+        r: 4.0,
+    });
+    Design {
+        id,
+        name,
+        kind: "forceps",
+        code,
+        tone,
+        parts,
+        pad: [pad_x, 0.0],
+        length,
+    }
 }
 
-fn scalpel(id: &'static str, name: &'static str, code: &'static str, tone: f64, length: f64, width: f64) -> Design {
+fn scalpel(
+    id: &'static str,
+    name: &'static str,
+    code: &'static str,
+    tone: f64,
+    length: f64,
+    width: f64,
+) -> Design {
     // A flat handle, the label pad on it, a blade at the tip with a curved edge.
     let pad_x = length * 0.42;
     let blade_x = length - 75.0;
     let parts = vec![
-        Prim::Capsule { a: [width / 2.0, 0.0], b: [blade_x, 0.0], r: width / 2.0 },
-        Prim::Pad { c: [pad_x, 0.0], hw: PAD_HALF, hh: PAD_HALF, round: 8.0 },
-        Prim::Taper { a: [blade_x - 5.0, 3.0], ra: width * 0.7, b: [length - 6.0, -width * 0.5], rb: 2.0 },
+        Prim::Capsule {
+            a: [width / 2.0, 0.0],
+            b: [blade_x, 0.0],
+            r: width / 2.0,
+        },
+        Prim::Pad {
+            c: [pad_x, 0.0],
+            hw: PAD_HALF,
+            hh: PAD_HALF,
+            round: 8.0,
+        },
+        Prim::Taper {
+            a: [blade_x - 5.0, 3.0],
+            ra: width * 0.7,
+            b: [length - 6.0, -width * 0.5],
+            rb: 2.0,
+        },
     ];
-    Design { id, name, kind: "scalpel", code, tone, parts, pad: [pad_x, 0.0], length }
+    Design {
+        id,
+        name,
+        kind: "scalpel",
+        code,
+        tone,
+        parts,
+        pad: [pad_x, 0.0],
+        length,
+    }
 }
 
-fn retractor(id: &'static str, name: &'static str, code: &'static str, tone: f64, length: f64, rake: bool) -> Design {
+fn retractor(
+    id: &'static str,
+    name: &'static str,
+    code: &'static str,
+    tone: f64,
+    length: f64,
+    rake: bool,
+) -> Design {
     // A long flat bar with a label pad in the middle; one end a wide blade bent back, the other
     // a rake of three prongs (Senn) or a second, narrower blade (Army-Navy).
     let pad_x = length * 0.5;
     let w = 12.0;
     let mut parts = vec![
-        Prim::Capsule { a: [40.0, 0.0], b: [length - 40.0, 0.0], r: w },
-        Prim::Pad { c: [pad_x, 0.0], hw: PAD_HALF, hh: PAD_HALF, round: 10.0 },
-        Prim::Capsule { a: [length - 40.0, -34.0], b: [length - 40.0, 34.0], r: 14.0 },
-        Prim::Capsule { a: [length - 40.0, 34.0], b: [length - 8.0, 40.0], r: 8.0 },
+        Prim::Capsule {
+            a: [40.0, 0.0],
+            b: [length - 40.0, 0.0],
+            r: w,
+        },
+        Prim::Pad {
+            c: [pad_x, 0.0],
+            hw: PAD_HALF,
+            hh: PAD_HALF,
+            round: 10.0,
+        },
+        Prim::Capsule {
+            a: [length - 40.0, -34.0],
+            b: [length - 40.0, 34.0],
+            r: 14.0,
+        },
+        Prim::Capsule {
+            a: [length - 40.0, 34.0],
+            b: [length - 8.0, 40.0],
+            r: 8.0,
+        },
     ];
     if rake {
         for y in [-20.0, 0.0, 20.0] {
-            parts.push(Prim::Taper { a: [40.0, y * 0.5], ra: 5.0, b: [8.0, y], rb: 2.5 });
+            parts.push(Prim::Taper {
+                a: [40.0, y * 0.5],
+                ra: 5.0,
+                b: [8.0, y],
+                rb: 2.5,
+            });
         }
     } else {
-        parts.push(Prim::Capsule { a: [40.0, -24.0], b: [40.0, 24.0], r: 11.0 });
-        parts.push(Prim::Capsule { a: [40.0, 24.0], b: [12.0, 28.0], r: 6.0 });
+        parts.push(Prim::Capsule {
+            a: [40.0, -24.0],
+            b: [40.0, 24.0],
+            r: 11.0,
+        });
+        parts.push(Prim::Capsule {
+            a: [40.0, 24.0],
+            b: [12.0, 28.0],
+            r: 6.0,
+        });
     }
-    Design { id, name, kind: "retractor", code, tone, parts, pad: [pad_x, 0.0], length }
+    Design {
+        id,
+        name,
+        kind: "retractor",
+        code,
+        tone,
+        parts,
+        pad: [pad_x, 0.0],
+        length,
+    }
 }
 
 /// The demo library's instruments.
 pub fn designs() -> Vec<Design> {
     vec![
-        ringed("scissors-mayo", "Mayo scissors, curved", "scissors", "SCM01", 175.0, 420.0, 24.0, (13.0, 4.0), 26.0),
-        ringed("scissors-mayo-straight", "Mayo scissors, straight", "scissors", "SCS02", 165.0, 410.0, 24.0, (13.0, 5.0), 0.0),
-        ringed("scissors-metzenbaum", "Metzenbaum scissors", "scissors", "SCZ03", 185.0, 460.0, 22.0, (10.0, 3.5), 14.0),
-        ringed("scissors-iris", "Iris scissors", "scissors", "SCI04", 190.0, 330.0, 19.0, (8.0, 2.5), 0.0),
-        ringed("clamp-kelly", "Kelly hemostat", "clamp", "CLK05", 170.0, 400.0, 22.0, (7.0, 3.5), 18.0),
-        ringed("clamp-mosquito", "Mosquito hemostat", "clamp", "CLM06", 180.0, 340.0, 19.0, (6.0, 2.5), 12.0),
-        ringed("clamp-crile", "Crile hemostat", "clamp", "CLC07", 160.0, 380.0, 21.0, (7.0, 3.0), 0.0),
-        ringed("needle-holder-mayo-hegar", "Mayo-Hegar needle holder", "needle_holder", "NHM08", 150.0, 400.0, 24.0, (14.0, 9.0), 0.0),
-        ringed("needle-holder-crile-wood", "Crile-Wood needle holder", "needle_holder", "NHC09", 160.0, 360.0, 21.0, (11.0, 6.0), 0.0),
-        forceps("forceps-adson", "Adson tissue forceps", "FAD10", 185.0, 330.0, 30.0),
-        forceps("forceps-debakey", "DeBakey atraumatic forceps", "FDB11", 170.0, 440.0, 26.0),
-        forceps("forceps-dressing", "Dressing forceps", "FDR12", 195.0, 380.0, 28.0),
-        scalpel("scalpel-handle-3", "Scalpel handle no. 3, with blade", "SH313", 180.0, 330.0, 20.0),
-        scalpel("scalpel-handle-4", "Scalpel handle no. 4, with blade", "SH414", 165.0, 360.0, 24.0),
-        retractor("retractor-senn", "Senn retractor", "RSN15", 175.0, 400.0, true),
-        retractor("retractor-army-navy", "Army-Navy retractor", "RAN16", 160.0, 440.0, false),
+        ringed(
+            (
+                "scissors-mayo",
+                "Mayo scissors, curved",
+                "scissors",
+                "SCM01",
+                175.0,
+            ),
+            420.0,
+            24.0,
+            (13.0, 4.0),
+            26.0,
+        ),
+        ringed(
+            (
+                "scissors-mayo-straight",
+                "Mayo scissors, straight",
+                "scissors",
+                "SCS02",
+                165.0,
+            ),
+            410.0,
+            24.0,
+            (13.0, 5.0),
+            0.0,
+        ),
+        ringed(
+            (
+                "scissors-metzenbaum",
+                "Metzenbaum scissors",
+                "scissors",
+                "SCZ03",
+                185.0,
+            ),
+            460.0,
+            22.0,
+            (10.0, 3.5),
+            14.0,
+        ),
+        ringed(
+            ("scissors-iris", "Iris scissors", "scissors", "SCI04", 190.0),
+            330.0,
+            19.0,
+            (8.0, 2.5),
+            0.0,
+        ),
+        ringed(
+            ("clamp-kelly", "Kelly hemostat", "clamp", "CLK05", 170.0),
+            400.0,
+            22.0,
+            (7.0, 3.5),
+            18.0,
+        ),
+        ringed(
+            (
+                "clamp-mosquito",
+                "Mosquito hemostat",
+                "clamp",
+                "CLM06",
+                180.0,
+            ),
+            340.0,
+            19.0,
+            (6.0, 2.5),
+            12.0,
+        ),
+        ringed(
+            ("clamp-crile", "Crile hemostat", "clamp", "CLC07", 160.0),
+            380.0,
+            21.0,
+            (7.0, 3.0),
+            0.0,
+        ),
+        ringed(
+            (
+                "needle-holder-mayo-hegar",
+                "Mayo-Hegar needle holder",
+                "needle_holder",
+                "NHM08",
+                150.0,
+            ),
+            400.0,
+            24.0,
+            (14.0, 9.0),
+            0.0,
+        ),
+        ringed(
+            (
+                "needle-holder-crile-wood",
+                "Crile-Wood needle holder",
+                "needle_holder",
+                "NHC09",
+                160.0,
+            ),
+            360.0,
+            21.0,
+            (11.0, 6.0),
+            0.0,
+        ),
+        forceps(
+            "forceps-adson",
+            "Adson tissue forceps",
+            "FAD10",
+            185.0,
+            330.0,
+            30.0,
+        ),
+        forceps(
+            "forceps-debakey",
+            "DeBakey atraumatic forceps",
+            "FDB11",
+            170.0,
+            440.0,
+            26.0,
+        ),
+        forceps(
+            "forceps-dressing",
+            "Dressing forceps",
+            "FDR12",
+            195.0,
+            380.0,
+            28.0,
+        ),
+        scalpel(
+            "scalpel-handle-3",
+            "Scalpel handle no. 3, with blade",
+            "SH313",
+            180.0,
+            330.0,
+            20.0,
+        ),
+        scalpel(
+            "scalpel-handle-4",
+            "Scalpel handle no. 4, with blade",
+            "SH414",
+            165.0,
+            360.0,
+            24.0,
+        ),
+        retractor(
+            "retractor-senn",
+            "Senn retractor",
+            "RSN15",
+            175.0,
+            400.0,
+            true,
+        ),
+        retractor(
+            "retractor-army-navy",
+            "Army-Navy retractor",
+            "RAN16",
+            160.0,
+            440.0,
+            false,
+        ),
     ]
 }
 
@@ -252,7 +558,9 @@ impl Design {
             .step_by(2)
             .flat_map(|x| (0..=120).map(move |y| (x as f64, y as f64)))
             .filter(|&(x, y)| {
-                parts.iter().any(|p| p.sdf([x, y]) < 0.0 || p.sdf([x, -y]) < 0.0)
+                parts
+                    .iter()
+                    .any(|p| p.sdf([x, y]) < 0.0 || p.sdf([x, -y]) < 0.0)
             })
             .map(|(_, y)| y)
             .fold(0.0f64, f64::max)
@@ -287,8 +595,17 @@ impl Design {
         let cx0 = (lx0 + QUIET_MODULES * MODULE_PX) as f64;
         let cy0 = (ly0 + QUIET_MODULES * MODULE_PX) as f64;
         let s = side as f64;
-        let corners = [[cx0, cy0], [cx0 + s, cy0], [cx0 + s, cy0 + s], [cx0, cy0 + s]];
-        Ok(Rendered { image: img, corners, grip: pad })
+        let corners = [
+            [cx0, cy0],
+            [cx0 + s, cy0],
+            [cx0 + s, cy0 + s],
+            [cx0, cy0 + s],
+        ];
+        Ok(Rendered {
+            image: img,
+            corners,
+            grip: pad,
+        })
     }
 
     /// Its weight, grams, from its area (steel about 5 mm thick on average).

@@ -267,7 +267,10 @@ impl Ward {
                     Err(ds) => {
                         let (line, _) = file.line_col(v.span.start);
                         for x in ds {
-                            d.push(x.with_help(format!("the template library named at {}:{line}", file.name())));
+                            d.push(x.with_help(format!(
+                                "the template library named at {}:{line}",
+                                file.name()
+                            )));
                         }
                         None
                     }
@@ -572,5 +575,11 @@ pub fn templates_dir(locations: &Path) -> Option<PathBuf> {
     let file = SourceFile::new(locations.display().to_string(), text);
     let doc = parse_yaml(&file).ok()?;
     let rel = doc.get("templates")?.as_str()?;
-    Some(locations.parent().map(Path::to_path_buf).unwrap_or_default().join(rel))
+    Some(
+        locations
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
+            .join(rel),
+    )
 }
