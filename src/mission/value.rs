@@ -77,6 +77,15 @@ impl Value {
         }
     }
 
+    /// The number, if this is an integer or a finite float.
+    pub fn number(&self) -> Option<f64> {
+        match self.kind {
+            Kind::Int(i) => Some(i as f64),
+            Kind::Float(x) if x.is_finite() => Some(x),
+            _ => None,
+        }
+    }
+
     /// The value of a key, if this is a mapping that has it.
     pub fn get(&self, key: &str) -> Option<&Value> {
         self.as_map()?
@@ -234,6 +243,34 @@ fn convert(raw: Spanned<Raw>, text: &str) -> Value {
         ),
     };
     Value { kind, span }
+}
+
+/// Reports every key of `entries` that is not one of `known` (`code` names the diagnostic;
+/// `what` the mapping, as in "unknown key `x` in the robot"), with the likeliest meant key.
+pub fn unknown_keys(
+    code: &'static str,
+    file: &Arc<SourceFile>,
+    entries: &[(Key, Value)],
+    known: &[&str],
+    what: &str,
+    d: &mut Vec<Diagnostic>,
+) {
+    for (k, _) in entries {
+        if !known.contains(&k.name.as_str()) {
+            let mut diag = Diagnostic::at(
+                code,
+                file,
+                k.span,
+                format!("unknown key `{}` in the {what}", k.name),
+                "unknown key",
+            );
+            diag = match crate::diag::did_you_mean(&k.name, known.iter().copied()) {
+                Some(s) => diag.with_help(format!("did you mean `{s}`?")),
+                None => diag.with_help(format!("the {what} has: {}", known.join(", "))),
+            };
+            d.push(diag);
+        }
+    }
 }
 
 /// Parses a YAML document into a spanned [`Value`]; syntax errors (tabs, duplicate keys, unclosed

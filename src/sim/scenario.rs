@@ -251,17 +251,9 @@ const OBSTACLE_KEYS: &[&str] = &[
     "name", "circle", "rect", "from_s", "until_s", "move_to", "speed",
 ];
 
-fn number(v: &Value) -> Option<f64> {
-    match v.kind {
-        Kind::Int(i) => Some(i as f64),
-        Kind::Float(x) if x.is_finite() => Some(x),
-        _ => None,
-    }
-}
-
 fn numbers(v: &Value, n: usize) -> Option<Vec<f64>> {
     match &v.kind {
-        Kind::Seq(items) if items.len() == n => items.iter().map(number).collect(),
+        Kind::Seq(items) if items.len() == n => items.iter().map(Value::number).collect(),
         _ => None,
     }
 }
@@ -340,7 +332,7 @@ impl Scenario {
                 Some(ne) => {
                     unknown(ne, NOISE_KEYS, "`noise`", &mut d);
                     for (k, nv) in ne {
-                        let Some(x) = number(nv).filter(|x| (0.0..=1.0).contains(x)) else {
+                        let Some(x) = nv.number().filter(|x| (0.0..=1.0).contains(x)) else {
                             if NOISE_KEYS.contains(&k.name.as_str()) {
                                 d.push(at(
                                     nv.span,
@@ -434,7 +426,7 @@ impl Scenario {
                                         None => None,
                                     };
                                     let z = match it.get("z") {
-                                        Some(zv) => match number(zv) {
+                                        Some(zv) => match zv.number() {
                                             Some(z) => Some(z),
                                             None => {
                                                 d.push(at(zv.span, format!("`z` is a height in the pile, found {zv}"), "not a number"));
@@ -546,7 +538,7 @@ fn obstacle(
         }
     };
     let time = |key: &str, default: f64, d: &mut Vec<Diagnostic>| match o.get(key) {
-        Some(v) => match number(v) {
+        Some(v) => match v.number() {
             Some(t) if t >= 0.0 => t,
             _ => {
                 d.push(at(
@@ -565,7 +557,7 @@ fn obstacle(
         Some(m) => match numbers(m, 2) {
             Some(p) => {
                 let speed = match o.get("speed") {
-                    Some(sv) => number(sv).filter(|x| *x > 0.0).unwrap_or_else(|| {
+                    Some(sv) => sv.number().filter(|x| *x > 0.0).unwrap_or_else(|| {
                         d.push(at(
                             sv.span,
                             format!("`speed` is a positive number of m/s, found {sv}"),

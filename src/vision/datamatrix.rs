@@ -493,22 +493,7 @@ fn paint_out(crop: &mut [u8], w: usize, h: usize, code: &Code, r: Rect) {
         })
         .collect();
     let q = [q[0], q[1], q[2], q[3]];
-    let x0 = q.iter().map(|p| p[0]).fold(f64::MAX, f64::min).max(0.0) as usize;
-    let y0 = q.iter().map(|p| p[1]).fold(f64::MAX, f64::min).max(0.0) as usize;
-    let x1 = (q
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .max(0.0) as usize)
-        .min(w);
-    let y1 = (q
-        .iter()
-        .map(|p| p[1])
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .max(0.0) as usize)
-        .min(h);
+    let (x0, y0, x1, y1) = super::raster::pixel_box(&q, w, h);
     for y in y0..y1 {
         for x in x0..x1 {
             if inside_quad(&q, [x as f64 + 0.5, y as f64 + 0.5]) {

@@ -172,7 +172,7 @@ pub fn from_codes(
             .unwrap_or(0);
         let (tw, th) = (side.image.width() as f64, side.image.height() as f64);
         let pts = [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]].map(|q| affine.apply(q));
-        let bbox = clamp_box(&pts, w, h);
+        let bbox = raster::pixel_box(&pts, w, h);
         instruments.push(Found {
             id: inst.id.clone(),
             instrument: inst.id.clone(),
@@ -450,34 +450,6 @@ impl Identification {
     pub fn unexplained_at(&self, x: usize, y: usize) -> bool {
         self.unknown[y * self.size.0 + x]
     }
-}
-
-fn clamp_box(pts: &[[f64; 2]], w: usize, h: usize) -> (usize, usize, usize, usize) {
-    let x0 = pts
-        .iter()
-        .map(|q| q[0])
-        .fold(f64::MAX, f64::min)
-        .floor()
-        .clamp(0.0, w as f64) as usize;
-    let y0 = pts
-        .iter()
-        .map(|q| q[1])
-        .fold(f64::MAX, f64::min)
-        .floor()
-        .clamp(0.0, h as f64) as usize;
-    let x1 = pts
-        .iter()
-        .map(|q| q[0])
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .clamp(0.0, w as f64) as usize;
-    let y1 = pts
-        .iter()
-        .map(|q| q[1])
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .clamp(0.0, h as f64) as usize;
-    (x0, y0, x1.max(x0), y1.max(y0))
 }
 
 /// Foreground (brighter than the tray by Otsu's threshold) that no instrument's template

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use image::GrayImage;
 
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
-use crate::mission::value::{Kind, Value, parse_yaml};
+use crate::mission::value::{Kind, Value, parse_yaml, unknown_keys};
 
 /// One side of an instrument, as it lies in a tray.
 #[derive(Debug, Clone)]
@@ -121,7 +121,7 @@ impl Library {
                 "expected `instruments:`",
             )]);
         };
-        unknown_keys(file, top, KEYS, "library", &mut d);
+        unknown_keys("templates::key", file, top, KEYS, "library", &mut d);
         let Some(list) = doc.get("instruments") else {
             d.push(at(
                 doc.span,
@@ -151,7 +151,14 @@ impl Library {
                 ));
                 continue;
             };
-            unknown_keys(file, entries, INSTRUMENT_KEYS, "instrument", &mut d);
+            unknown_keys(
+                "templates::key",
+                file,
+                entries,
+                INSTRUMENT_KEYS,
+                "instrument",
+                &mut d,
+            );
             let text = |key: &str, d: &mut Vec<Diagnostic>| -> Option<String> {
                 match item.get(key) {
                     Some(v) => match v.as_str() {
@@ -180,7 +187,7 @@ impl Library {
             let name = item.get("name").and_then(Value::as_str).map(str::to_string);
             let positive = |key: &str, d: &mut Vec<Diagnostic>| -> f64 {
                 match item.get(key) {
-                    Some(v) => match number(v) {
+                    Some(v) => match v.number() {
                         Some(x) if x > 0.0 => x,
                         _ => {
                             d.push(at(
@@ -329,7 +336,7 @@ fn parse_side(
         d.push(at(v.span, format!("side `{name}` is a mapping with `barcode`, `image` and `barcode_corners`, found {}", v.describe()), "expected a mapping"));
         return None;
     };
-    unknown_keys(file, entries, SIDE_KEYS, "side", d);
+    unknown_keys("templates::key", file, entries, SIDE_KEYS, "side", d);
     let barcode = match v.get("barcode") {
         Some(b) => match &b.kind {
             Kind::Str(s) if !s.is_empty() => Some(s.clone()),
@@ -501,41 +508,8 @@ fn points(v: &Value, n: usize) -> Option<Vec<[f64; 2]>> {
     items
         .iter()
         .map(|p| match &p.kind {
-            Kind::Seq(xy) if xy.len() == 2 => Some([number(&xy[0])?, number(&xy[1])?]),
+            Kind::Seq(xy) if xy.len() == 2 => Some([xy[0].number()?, xy[1].number()?]),
             _ => None,
         })
         .collect()
-}
-
-fn number(v: &Value) -> Option<f64> {
-    match v.kind {
-        Kind::Int(i) => Some(i as f64),
-        Kind::Float(x) if x.is_finite() => Some(x),
-        _ => None,
-    }
-}
-
-fn unknown_keys(
-    file: &Arc<SourceFile>,
-    entries: &[(crate::mission::value::Key, Value)],
-    known: &[&str],
-    what: &str,
-    d: &mut Vec<Diagnostic>,
-) {
-    for (k, _) in entries {
-        if !known.contains(&k.name.as_str()) {
-            let mut diag = Diagnostic::at(
-                "templates::key",
-                file,
-                k.span,
-                format!("unknown key `{}` in the {what}", k.name),
-                "unknown key",
-            );
-            diag = match did_you_mean(&k.name, known.iter().copied()) {
-                Some(s) => diag.with_help(format!("did you mean `{s}`?")),
-                None => diag.with_help(format!("the {what} has: {}", known.join(", "))),
-            };
-            d.push(diag);
-        }
-    }
 }

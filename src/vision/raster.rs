@@ -192,6 +192,28 @@ pub fn dilate(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
     out
 }
 
+/// The pixels `x0..x1 × y0..y1` a set of points spans, clamped to a `w × h` image (empty, with
+/// `x1 == x0` or `y1 == y0`, when the points lie outside it).
+pub fn pixel_box(pts: &[[f64; 2]], w: usize, h: usize) -> (usize, usize, usize, usize) {
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for p in pts {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let clamp = |v: f64, n: usize| {
+        if v.is_nan() {
+            0
+        } else {
+            v.clamp(0.0, n as f64) as usize
+        }
+    };
+    let (x0, y0) = (clamp(lo[0].floor(), w), clamp(lo[1].floor(), h));
+    let (x1, y1) = (clamp(hi[0].ceil(), w), clamp(hi[1].ceil(), h));
+    (x0, y0, x1.max(x0), y1.max(y0))
+}
+
 /// A summed-area table: `sum(x0, y0, x1, y1)` counts a rectangle in O(1).
 #[derive(Debug, Clone)]
 pub struct Integral {

@@ -158,32 +158,7 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         let inv = fwd.inverse().ok_or("a pose with zero scale")?;
         let (tw, th) = (plane.w as f64, plane.h as f64);
         let pts = [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]].map(|q| fwd.apply(q));
-        let x0 = pts
-            .iter()
-            .map(|q| q[0])
-            .fold(f64::MAX, f64::min)
-            .floor()
-            .max(0.0) as usize;
-        let y0 = pts
-            .iter()
-            .map(|q| q[1])
-            .fold(f64::MAX, f64::min)
-            .floor()
-            .max(0.0) as usize;
-        let x1 = (pts
-            .iter()
-            .map(|q| q[0])
-            .fold(f64::MIN, f64::max)
-            .ceil()
-            .max(0.0) as usize)
-            .min(w);
-        let y1 = (pts
-            .iter()
-            .map(|q| q[1])
-            .fold(f64::MIN, f64::max)
-            .ceil()
-            .max(0.0) as usize)
-            .min(h);
+        let (x0, y0, x1, y1) = raster::pixel_box(&pts, w, h);
         layers.push(Layer {
             index,
             placed: p,
@@ -384,7 +359,7 @@ fn truth_of(
         // The code and one module of quiet zone around it.
         let c = centre(&code);
         let grown = code.map(|q| [c[0] + (q[0] - c[0]) * 1.18, c[1] + (q[1] - c[1]) * 1.18]);
-        let (x0, y0, x1, y1) = quad_bbox(&grown, tray.width, tray.height);
+        let (x0, y0, x1, y1) = raster::pixel_box(&grown, tray.width, tray.height);
         let mut visible = x1 > x0 && y1 > y0;
         let inside_image = grown.iter().all(|q| {
             q[0] >= 0.0 && q[1] >= 0.0 && q[0] < tray.width as f64 && q[1] < tray.height as f64
@@ -474,36 +449,6 @@ fn centre(q: &[[f64; 2]; 4]) -> [f64; 2] {
         q.iter().map(|p| p[0]).sum::<f64>() / 4.0,
         q.iter().map(|p| p[1]).sum::<f64>() / 4.0,
     ]
-}
-
-fn quad_bbox(q: &[[f64; 2]; 4], w: usize, h: usize) -> (usize, usize, usize, usize) {
-    let x0 = q
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::MAX, f64::min)
-        .floor()
-        .max(0.0) as usize;
-    let y0 = q
-        .iter()
-        .map(|p| p[1])
-        .fold(f64::MAX, f64::min)
-        .floor()
-        .max(0.0) as usize;
-    let x1 = (q
-        .iter()
-        .map(|p| p[0])
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .max(0.0) as usize)
-        .min(w);
-    let y1 = (q
-        .iter()
-        .map(|p| p[1])
-        .fold(f64::MIN, f64::max)
-        .ceil()
-        .max(0.0) as usize)
-        .min(h);
-    (x0, y0, x1, y1)
 }
 
 /// Piles `members` (library id, side) into a `w × h` tray: random poses drawn towards the

@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use super::grid::OccupancyGrid;
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
-use crate::mission::value::{Kind, Value, parse_yaml};
+use crate::mission::value::{Kind, Value, parse_yaml, unknown_keys};
 use crate::plan::{Cell, Passable, Reachable};
 
 /// A small hospital robot's radius when the library does not say.
@@ -205,7 +205,7 @@ impl Ward {
                 "expected `map:`, `robot:` and `locations:`",
             )]);
         };
-        unknown_keys(file, entries, KEYS, "location library", &mut d);
+        unknown_keys("ward::key", file, entries, KEYS, "location library", &mut d);
         // The map.
         let mut map = None;
         let mut map_path = PathBuf::new();
@@ -284,9 +284,9 @@ impl Ward {
         if let Some(r) = doc.get("robot") {
             match r.as_map() {
                 Some(re) => {
-                    unknown_keys(file, re, ROBOT_KEYS, "robot", &mut d);
+                    unknown_keys("ward::key", file, re, ROBOT_KEYS, "robot", &mut d);
                     if let Some(v) = r.get("radius_m") {
-                        match number(v) {
+                        match v.number() {
                             Some(x) if x > 0.0 && x < 5.0 => radius_m = x,
                             _ => d.push(
                                 at(
@@ -403,39 +403,6 @@ impl Ward {
     }
 }
 
-fn number(v: &Value) -> Option<f64> {
-    match v.kind {
-        Kind::Int(i) => Some(i as f64),
-        Kind::Float(x) if x.is_finite() => Some(x),
-        _ => None,
-    }
-}
-
-fn unknown_keys(
-    file: &Arc<SourceFile>,
-    entries: &[(crate::mission::value::Key, Value)],
-    known: &[&str],
-    what: &str,
-    d: &mut Vec<Diagnostic>,
-) {
-    for (k, _) in entries {
-        if !known.contains(&k.name.as_str()) {
-            let mut diag = Diagnostic::at(
-                "ward::key",
-                file,
-                k.span,
-                format!("unknown key `{}` in the {what}", k.name),
-                "unknown key",
-            );
-            diag = match did_you_mean(&k.name, known.iter().copied()) {
-                Some(s) => diag.with_help(format!("did you mean `{s}`?")),
-                None => diag.with_help(format!("the {what} has: {}", known.join(", "))),
-            };
-            d.push(diag);
-        }
-    }
-}
-
 fn parse_location(
     file: &Arc<SourceFile>,
     name: String,
@@ -468,6 +435,7 @@ fn parse_location(
         return None;
     };
     unknown_keys(
+        "ward::key",
         file,
         entries,
         LOCATION_KEYS,
@@ -478,9 +446,9 @@ fn parse_location(
     let mut pose = [0.0; 3];
     match v.get("pose") {
         Some(p) => match &p.kind {
-            Kind::Seq(items) if items.len() == 3 && items.iter().all(|i| number(i).is_some()) => {
+            Kind::Seq(items) if items.len() == 3 && items.iter().all(|i| i.number().is_some()) => {
                 for (o, i) in pose.iter_mut().zip(items) {
-                    *o = number(i).unwrap_or(0.0);
+                    *o = i.number().unwrap_or(0.0);
                 }
                 let theta = pose[2];
                 if theta.abs() > 2.0 * PI + 1e-9 {
