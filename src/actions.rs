@@ -290,9 +290,9 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
         let id = identify::identify(&img, &lib, &opt);
         let seen: Vec<String> = id.instruments.iter().map(|f| f.id.clone()).collect();
         cx.note(format!(
-            "{} instruments seen in {:.0} ms{}",
+            // No wall-clock time here: the trace is the same for the same seed, byte for byte.
+            "{} instruments seen{}",
             seen.len(),
-            (id.timing.0 + id.timing.1) * 1000.0,
             if id.cycles.is_empty() {
                 String::new()
             } else {

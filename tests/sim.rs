@@ -130,7 +130,9 @@ fn a_door_blocked_for_good_fails_with_the_reason_and_does_not_spin() {
 #[test]
 fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
     let ward = ward();
-    let tree = mission("mission: m\ntree:\n  sequence:\n    - navigate: or_2\n    - dock: {}\n");
+    let tree = mission(
+        "mission: m\ntree:\n  sequence:\n    - navigate: central_supply\n    - identify: {}\n    - navigate: or_2\n    - dock: {}\n",
+    );
     let trace = |seed: u64| {
         let buf = std::rc::Rc::new(std::cell::RefCell::new(Vec::new()));
         struct Shared(std::rc::Rc<std::cell::RefCell<Vec<u8>>>);
@@ -164,6 +166,10 @@ fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
     };
     let a = trace(7);
     assert!(a.len() > 10_000);
+    assert!(
+        String::from_utf8_lossy(&a).contains("instruments seen"),
+        "identify ran"
+    );
     assert_eq!(a, trace(7));
     assert_ne!(a, trace(8));
 }

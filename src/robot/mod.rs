@@ -151,3 +151,25 @@ pub trait Robot {
         self.set_wheels(0.0, 0.0);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn camera_pixels_map_to_the_robot_frame() {
+        let cam = Geometry::default().camera.unwrap();
+        // The image centre is straight ahead.
+        let c = cam.to_robot([800.0, 600.0]);
+        assert!((c[0] - 0.45).abs() < 1e-12 && c[1].abs() < 1e-12);
+        // Up the image is farther ahead; right in the image is to the robot's right.
+        let up = cam.to_robot([800.0, 100.0]);
+        assert!((up[0] - (0.45 + 0.15)).abs() < 1e-9 && up[1].abs() < 1e-12);
+        let right = cam.to_robot([1300.0, 600.0]);
+        assert!((right[1] + 0.15).abs() < 1e-9);
+        // Directions: image up is the robot's forward, image right its right.
+        let pi = std::f64::consts::PI;
+        assert!(cam.angle_to_robot(-pi / 2.0).abs() < 1e-12);
+        assert!((cam.angle_to_robot(0.0) + pi / 2.0).abs() < 1e-12);
+    }
+}

@@ -401,6 +401,26 @@ impl Robot for SimRobot {
     }
 }
 
+/// A tray at `loc` holding `placed`, under random light.
+fn lit_tray(
+    loc: &crate::world::Location,
+    placed: Vec<crate::vision::scene::Placed>,
+    (width, height): (usize, usize),
+    rng: &mut Rng,
+) -> SimTray {
+    let lighting = crate::vision::scene::Lighting::random(rng);
+    SimTray {
+        location: loc.name.clone(),
+        pose: loc.pose,
+        tray: crate::vision::scene::Tray {
+            width,
+            height,
+            placed,
+            lighting,
+        },
+    }
+}
+
 /// The trays of a dry run: the scenario's fixed trays where it gives them, and at every other
 /// source location one of every instrument in the ward's library, piled at random (by `seed`
 /// and the location's name) and lit at random. No trays when the ward has no library.
@@ -504,17 +524,7 @@ pub fn trays_for(
                 p.z = z;
             }
         }
-        let tray = scene::Tray {
-            width: w,
-            height: h,
-            placed,
-            lighting: scene::Lighting::random(&mut rng),
-        };
-        out.push(SimTray {
-            location: loc.name.clone(),
-            pose: loc.pose,
-            tray,
-        });
+        out.push(lit_tray(loc, placed, (w, h), &mut rng));
     }
     if !d.is_empty() {
         return Err(d);
@@ -540,17 +550,7 @@ pub fn trays_for(
             .collect();
         let placed = scene::pile(lib, &members, w, h, false, &mut rng)
             .map_err(|e| vec![Diagnostic::new("sim::tray", e)])?;
-        let tray = scene::Tray {
-            width: w,
-            height: h,
-            placed,
-            lighting: scene::Lighting::random(&mut rng),
-        };
-        out.push(SimTray {
-            location: loc.name.clone(),
-            pose: loc.pose,
-            tray,
-        });
+        out.push(lit_tray(loc, placed, (w, h), &mut rng));
     }
     Ok(out)
 }
