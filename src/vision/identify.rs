@@ -412,7 +412,10 @@ impl Identification {
             point: [f.pose.x, f.pose.y],
             ratio: 0.0,
         };
-        let mut best_at = 0;
+        // Ties (a box wholly on the instrument fits in many places) go to the most contact,
+        // then to the point deepest inside the instrument (the most of it in a quarter box).
+        let inner = (half / 2).max(1);
+        let mut best_key = (0, 0);
         for y in (y0..y1).step_by(2) {
             for x in (x0..x1).step_by(2) {
                 if occ[y * w + x] & bit == 0 {
@@ -422,13 +425,17 @@ impl Identification {
                 let a_t = it.sum(lx - half, ly - half, lx + half + 1, ly + half + 1);
                 let a_o = io.sum(lx - half, ly - half, lx + half + 1, ly + half + 1);
                 let r = a_t as f64 / a_o.max(1) as f64;
-                if r > best.ratio || (r == best.ratio && a_t > best_at) {
+                if r < best.ratio || (r == best.ratio && a_t < best_key.0) {
+                    continue;
+                }
+                let deep = it.sum(lx - inner, ly - inner, lx + inner + 1, ly + inner + 1);
+                if r > best.ratio || a_t > best_key.0 || deep > best_key.1 {
                     best = Pick {
                         index: k,
                         point: [x as f64 + 0.5, y as f64 + 0.5],
                         ratio: r,
                     };
-                    best_at = a_t;
+                    best_key = (a_t, deep);
                 }
             }
         }
@@ -658,4 +665,129 @@ fn decide(
             distances: (d2, d1),
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn found(id: &str, bbox: (usize, usize, usize, usize)) -> Found {
+        Found {
+            id: id.into(),
+            instrument: id.into(),
+            kind: "test".into(),
+            side: "front".into(),
+            code: Code {
+                text: id.into(),
+                corners: [[0.0; 2]; 4],
+            },
+            affine: Affine::IDENTITY,
+            pose: Pose4 {
+                x: 0.0,
+                y: 0.0,
+                angle: 0.0,
+                scale: 1.0,
+            },
+            area_px: 0,
+            touches_unknown: false,
+            lib_index: (0, 0),
+            bbox,
+            inv: Affine::IDENTITY,
+        }
+    }
+
+    /// Two bars: a long horizontal one (bit 0) crossed near its left end by a vertical one
+    /// (bit 1), which lies on it.
+    fn crossing() -> Identification {
+        let (w, h) = (200, 120);
+        let mut occupancy = vec![0u64; w * h];
+        for y in 50..70 {
+            for x in 50..150 {
+                occupancy[y * w + x] |= 1;
+            }
+        }
+        for y in 20..100 {
+            for x in 60..80 {
+                occupancy[y * w + x] |= 2;
+            }
+        }
+        Identification {
+            size: (w, h),
+            instruments: vec![
+                found("bar", (50, 50, 150, 70)),
+                found("cross", (60, 20, 80, 100)),
+            ],
+            unknown_codes: vec![],
+            occlusions: vec![Occlusion {
+                upper: 1,
+                lower: 0,
+                overlap_px: 400,
+                distances: (0.1, 0.5),
+            }],
+            cycles: vec![],
+            next: None,
+            unexplained_px: 0,
+            timing: (0.0, 0.0),
+            occupancy,
+            unknown: vec![false; w * h],
+        }
+    }
+
+    #[test]
+    fn the_pick_point_keeps_the_gripper_clear_of_other_instruments() {
+        let id = crossing();
+        let opt = Options::default();
+        // The bar: the box (41 px) must clear the cross (x < 80) and stay on the bar (x < 150).
+        let p = id.pick_point(0, &opt);
+        assert!((100.0..=130.0).contains(&p.point[0]), "{p:?}");
+        // … and in the middle of the bar's width.
+        assert!((58.0..=62.0).contains(&p.point[1]), "{p:?}");
+        assert_eq!(
+            p.ratio,
+            (41 * 20) as f64,
+            "the whole bar width under the box, nothing else"
+        );
+        // The cross: at its ends, away from the bar.
+        let q = id.pick_point(1, &opt);
+        assert!(q.point[1] < 30.0 || q.point[1] > 90.0, "{q:?}");
+    }
+
+    #[test]
+    fn choose_takes_what_nothing_lies_on_and_names_what_buries_the_rest() {
+        let id = crossing();
+        let opt = Options::default();
+        assert_eq!(id.occluders(0), vec![1]);
+        assert_eq!(id.occluded(1), vec![0]);
+        assert_eq!(id.choose(|_| true, &opt).unwrap().index, 1);
+        assert_eq!(
+            id.choose(|f| f.id == "bar", &opt),
+            Err(NoPick::Occluded(vec!["cross".into()]))
+        );
+        assert_eq!(id.choose(|f| f.id == "none", &opt), Err(NoPick::NotSeen));
+    }
+
+    #[test]
+    fn a_cycle_still_yields_its_least_occluded_member() {
+        let mut id = crossing();
+        // Make it a cycle: the bar also lies on the cross.
+        id.occlusions.push(Occlusion {
+            upper: 0,
+            lower: 1,
+            overlap_px: 10,
+            distances: (0.1, 0.5),
+        });
+        id.cycles = crate::vision::scene::cycles_of(2, &[[1, 0], [0, 1]]);
+        assert_eq!(id.cycles, vec![vec![0, 1]]);
+        let p = id.choose(|_| true, &Options::default()).unwrap();
+        // Both are occluded once; the cross lies under 10 px only, the bar under 400.
+        assert_eq!(p.index, 1);
+    }
+
+    #[test]
+    fn otsu_splits_two_levels() {
+        let mut v = vec![40u8; 1000];
+        v.extend(vec![180u8; 300]);
+        let t = otsu(&v);
+        assert!((40..180).contains(&t), "{t}");
+    }
 }
