@@ -6,11 +6,12 @@ params:
   sort_to: { type: location, default: sorting, doc: where the bins are }
 blackboard:
   sorted: 0
+  seen: -1                        # what identify saw last (it writes `seen`; 0: an empty tray)
 tree:
   sequence:
     - navigate: { to: $tray }
     - repeat:
-        until: failure            # identify fails when the tray is empty
+        until: failure            # ends when identify finds nothing more to pick
         do:
           sequence:
             - retry:
@@ -23,4 +24,8 @@ tree:
             - place: {}           # the bin for the instrument's kind
             - script: "sorted += 1"
             - navigate: { to: $tray }
+    - fallback:                   # done only if the tray is really empty
+        - condition: seen == 0
+        - fail: "stopped with instruments still in the tray (identify saw {seen}); the trace says why"
     - log: "tray cleared: {sorted} instruments sorted"
+    - dock: {}

@@ -8,6 +8,7 @@
 pub mod actions;
 pub mod bt;
 pub mod diag;
+pub mod grip;
 pub mod mission;
 pub mod nav;
 pub mod plan;

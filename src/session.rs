@@ -60,6 +60,10 @@ pub struct Summary {
     pub estimated_pose: [f64; 3],
     /// Wall-clock seconds.
     pub wall_s: f64,
+    /// Every pick: the instrument, attempts, why it failed.
+    pub picks: Vec<crate::grip::PickRecord>,
+    /// Every instrument put down: where, in which bin.
+    pub delivered: Vec<crate::grip::Delivery>,
 }
 
 impl Summary {
@@ -87,7 +91,26 @@ impl Summary {
             doc["failed_node"] = f.path.clone().into();
             doc["reason"] = f.reason.clone().into();
         }
+        if !self.picks.is_empty() || !self.delivered.is_empty() {
+            doc["picks"] = serde_json::json!(self.picks);
+            doc["delivered"] = serde_json::json!(self.delivered);
+            doc["bins"] = serde_json::json!(self.bins());
+        }
         doc
+    }
+
+    /// How many instruments went into each bin (`location/bin`; `location` alone for a table).
+    pub fn bins(&self) -> std::collections::BTreeMap<String, usize> {
+        let mut m = std::collections::BTreeMap::new();
+        for d in &self.delivered {
+            let key = if d.bin.is_empty() {
+                d.to.clone()
+            } else {
+                format!("{}/{}", d.to, d.bin)
+            };
+            *m.entry(key).or_insert(0) += 1;
+        }
+        m
     }
 }
 
@@ -208,6 +231,16 @@ pub fn dry_run(
     if let Some(lib) = &ward.library {
         sim = sim.with_trays(lib.clone(), trays);
     }
+    let stations = ward
+        .locations
+        .iter()
+        .map(|l| crate::sim::Station {
+            name: l.name.clone(),
+            pose: l.pose,
+            bins: l.bins.clone(),
+        })
+        .collect();
+    sim = sim.with_stations(stations);
     let world = RobotWorld::new(sim, ward, start);
     let registry = crate::actions::for_robot::<SimRobot>();
     let engine = ScriptEngine::default();
@@ -252,6 +285,8 @@ pub fn dry_run(
         let world = ex.world_mut();
         world.robot.advance(period);
         world.sense(now.as_secs_f64());
+        let RobotWorld { grip, robot, .. } = world;
+        grip.service(robot, now.as_secs_f64());
         let t = now.as_secs_f64();
         let mut new_shapes = Vec::new();
         for (name, shape) in world.robot.obstacles_at(t) {
@@ -307,8 +342,39 @@ pub fn dry_run(
             }
         }
     });
-    // Whatever happened, the robot ends safe.
+    // Whatever happened, the robot ends safe: wheels stopped, the magnet released with the
+    // demagnetizing waveform if it may be on.
     ex.world_mut().robot.stop();
+    {
+        let t0 = ex.now().as_secs_f64();
+        let world = ex.world_mut();
+        let on = world.grip.held.is_some()
+            || world.grip.current_a.abs() > 0.0
+            || world.grip.pending_release.is_some();
+        if on {
+            let i0 = world
+                .grip
+                .held
+                .as_ref()
+                .map_or(world.grip.current_a.abs(), |h| h.current_a)
+                .max(0.5);
+            if world.grip.pending_release.is_none() {
+                world.grip.pending_release = Some(crate::grip::Release::new(
+                    i0,
+                    t0,
+                    &crate::grip::GripConfig::default(),
+                ));
+            }
+            world.grip.held = None;
+            let mut t = t0;
+            let RobotWorld { grip, robot, .. } = world;
+            while grip.service(robot, t) && t < t0 + 10.0 {
+                robot.advance(period);
+                t += period.as_secs_f64();
+            }
+            robot.set_magnet(0.0);
+        }
+    }
     let trace = ex.take_trace();
     let world = ex.into_world();
     let truth = world.robot.true_pose();
@@ -327,6 +393,8 @@ pub fn dry_run(
         true_pose: truth,
         estimated_pose: est,
         wall_s: wall.elapsed().as_secs_f64(),
+        picks: world.grip.picks.clone(),
+        delivered: world.grip.deliveries.clone(),
     };
     let log = RunLog {
         plans: world.log.plans.clone(),

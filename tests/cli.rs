@@ -244,14 +244,19 @@ fn bad_params_are_diagnostics() {
 
 #[test]
 fn robot_actions_without_an_implementation_are_refused_by_name() {
-    let o = errand(&["run", "missions/fetch.yaml"]);
+    let dir = std::env::temp_dir().join(format!("errand-unimpl-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let m = dir.join("m.yaml");
+    std::fs::write(
+        &m,
+        "mission: m\ntree:\n  sequence:\n    - navigate: central_supply\n    - detect_circles: {}\n    - wait_for_request: {}\n",
+    )
+    .unwrap();
+    let o = errand(&["run", m.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
-    assert!(err.contains("`pick`") && err.contains("`deliver`"), "{err}");
-    assert!(
-        !err.contains("`navigate`") && !err.contains("`identify`"),
-        "{err}"
-    );
+    assert!(err.contains("`detect_circles`") && err.contains("`wait_for_request`"), "{err}");
+    assert!(!err.contains("`navigate`"), "{err}");
 }
 
 #[test]

@@ -134,6 +134,8 @@ pub struct RobotWorld<R: Robot> {
     pub config: NavConfig,
     /// What navigation did.
     pub log: NavLog,
+    /// What the gripper holds and has done.
+    pub grip: crate::grip::GripState,
     /// Obstacles met and when: marked on the costmap until forgotten.
     marks: Vec<(Cell, f64)>,
     /// The ward's map inflated by radius + margin: where paths go.
@@ -150,6 +152,18 @@ pub struct RobotWorld<R: Robot> {
 }
 
 impl<R: Robot> RobotWorld<R> {
+    /// The location the robot believes it stands at (within 0.5 m of its pose), if any.
+    pub fn location_here(&self) -> Option<&crate::world::Location> {
+        let p = self.odometry.pose();
+        self.ward
+            .locations
+            .iter()
+            .map(|l| ((l.pose[0] - p[0]).hypot(l.pose[1] - p[1]), l))
+            .filter(|(d, _)| *d <= 0.5)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, l)| l)
+    }
+
     /// The robot in the ward, its dead reckoning starting at `start`.
     pub fn new(robot: R, ward: Arc<Ward>, start: [f64; 3]) -> Self {
         let config = NavConfig::default();
@@ -163,6 +177,7 @@ impl<R: Robot> RobotWorld<R> {
             odometry,
             config,
             log: NavLog::default(),
+            grip: crate::grip::GripState::default(),
             marks: Vec::new(),
             roomy,
             safe,

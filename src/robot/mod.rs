@@ -3,8 +3,8 @@
 //! Everything above this trait — planning, path following, avoidance, dead reckoning — is errand's
 //! own code and runs unchanged against the simulator (`sim::SimRobot`) and a real robot. The
 //! trait is deliberately low level: wheel speeds in, encoder ticks, a heading and ultrasonic
-//! ranges out, and a camera looking down at the tray in front of it. (Arm, force, load cell and
-//! magnet join it with gripping.)
+//! ranges out, a camera looking down at the tray in front of it, and an arm carrying the compliant
+//! electromagnetic gripper (position, contact force, load cell, magnet current).
 
 use std::time::Duration;
 
@@ -25,6 +25,35 @@ pub struct Geometry {
     pub sonars: Vec<Sonar>,
     /// The tray camera, if the robot has one.
     pub camera: Option<Camera>,
+    /// The arm with the electromagnetic gripper, if the robot has one.
+    pub arm: Option<Arm>,
+}
+
+/// The arm: it carries the electromagnetic gripper (passive compliance in z and two tilts, a
+/// load cell above the magnet) over the work surface in front of the robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Arm {
+    /// Gripper speed, m/s.
+    pub speed_mps: f64,
+    /// Where the gripper rests, robot frame `[x forward, y left, z up]`, metres (z above the
+    /// work surface).
+    pub rest: [f64; 3],
+    /// The strongest magnet current the driver gives, amperes.
+    pub max_current_a: f64,
+    /// Bin pitch at a destination: bin `i` of `n` lies at `[bin_ahead_m, pitch · (i − (n − 1)/2)]`.
+    pub bin_pitch_m: f64,
+    /// How far ahead the bins are.
+    pub bin_ahead_m: f64,
+}
+
+impl Arm {
+    /// Where bin `i` of `n` at a location lies in the robot frame (x, y), metres.
+    pub fn bin_position(&self, i: usize, n: usize) -> [f64; 2] {
+        [
+            self.bin_ahead_m,
+            self.bin_pitch_m * (i as f64 - (n.max(1) - 1) as f64 / 2.0),
+        ]
+    }
 }
 
 /// A camera looking straight down at the work surface in front of the robot, its image plane
@@ -103,6 +132,13 @@ impl Default for Geometry {
                 mm_per_px: 0.3,
                 ahead_m: 0.45,
             }),
+            arm: Some(Arm {
+                speed_mps: 0.25,
+                rest: [0.25, 0.0, 0.30],
+                max_current_a: 2.0,
+                bin_pitch_m: 0.12,
+                bin_ahead_m: 0.45,
+            }),
         }
     }
 }
@@ -144,6 +180,33 @@ pub trait Robot {
     /// The tray camera's picture (grey).
     fn capture(&mut self) -> Result<image::GrayImage, RobotError> {
         Err(RobotError::Fault("this robot has no camera".into()))
+    }
+
+    /// Sends the gripper towards `target` (robot frame, metres; z above the work surface). It
+    /// moves at the arm's speed; it stops where it meets something (the compliant joint gives).
+    fn move_arm(&mut self, target: [f64; 3]) -> Result<(), RobotError> {
+        let _ = target;
+        Err(RobotError::Fault("this robot has no arm".into()))
+    }
+
+    /// Where the gripper is (robot frame, metres), if the robot has an arm.
+    fn arm_position(&self) -> Option<[f64; 3]> {
+        None
+    }
+
+    /// The contact force on the gripper, newtons (0 in free air).
+    fn contact_force(&self) -> f64 {
+        0.0
+    }
+
+    /// The load cell: grams hanging from the gripper.
+    fn load_cell(&self) -> f64 {
+        0.0
+    }
+
+    /// Sets the electromagnet's current, amperes (negative reverses it).
+    fn set_magnet(&mut self, current_a: f64) {
+        let _ = current_a;
     }
 
     /// Stops the wheels at once.

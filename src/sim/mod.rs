@@ -8,11 +8,13 @@
 //!
 //! Architecture invariant: nothing depends on `sim` but the command line and tests.
 
+mod gripper;
 mod scenario;
 
 use std::f64::consts::PI;
 use std::time::Duration;
 
+pub use gripper::{Drop, GripFaults, Station, THICKNESS_M};
 pub use scenario::{Noise, Obstacle, Scenario, Shape, Start, TrayItem, TraySpec};
 
 use crate::robot::{Geometry, Robot, RobotError};
@@ -83,6 +85,11 @@ pub struct SimRobot {
     trays: Vec<SimTray>,
     library: Option<std::sync::Arc<crate::vision::library::Library>>,
     captures: u64,
+    gripper: gripper::Gripper,
+}
+
+fn geometry_rest() -> [f64; 3] {
+    Geometry::default().arm.map_or([0.0; 3], |a| a.rest)
 }
 
 /// A tray of instruments at a location: what the camera sees when the robot stands there.
@@ -139,6 +146,7 @@ impl SimRobot {
             trays: Vec::new(),
             library: None,
             captures: 0,
+            gripper: gripper::Gripper::new(geometry_rest(), seed),
         };
         robot.sense();
         robot
@@ -353,7 +361,39 @@ impl Robot for SimRobot {
                 self.trail.push((self.time, self.x, self.y));
             }
         }
+        self.step_arm(steps as f64 * STEP);
         self.sense();
+    }
+
+    fn move_arm(&mut self, target: [f64; 3]) -> Result<(), RobotError> {
+        if !target.iter().all(|v| v.is_finite())
+            || target[0].hypot(target[1]) > 1.0
+            || target[2] > 0.6
+        {
+            return Err(RobotError::Fault(format!(
+                "the arm cannot reach ({:.2}, {:.2}, {:.2})",
+                target[0], target[1], target[2]
+            )));
+        }
+        self.gripper.target = target;
+        Ok(())
+    }
+
+    fn arm_position(&self) -> Option<[f64; 3]> {
+        Some(self.gripper.pos)
+    }
+
+    fn contact_force(&self) -> f64 {
+        self.gripper.force
+    }
+
+    fn load_cell(&self) -> f64 {
+        self.held_grams()
+    }
+
+    fn set_magnet(&mut self, current_a: f64) {
+        let max = self.geometry.arm.as_ref().map_or(0.0, |a| a.max_current_a);
+        self.magnet(current_a.clamp(-max, max));
     }
 
     fn capture(&mut self) -> Result<image::GrayImage, RobotError> {

@@ -464,7 +464,22 @@ impl Identification {
 fn unexplained(img: &GrayImage, occupancy: &[u64], opt: &Options) -> Vec<bool> {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw = img.as_raw();
-    let t = otsu(raw);
+    // Otsu splits instruments from the tray; on a nearly empty tray it would split the tray's
+    // own texture, so the threshold stays well above the tray's level (the median grey).
+    let median = {
+        let mut hist = [0usize; 256];
+        for &v in raw {
+            hist[v as usize] += 1;
+        }
+        let mut acc = 0;
+        (0..256)
+            .find(|&i| {
+                acc += hist[i];
+                acc * 2 >= raw.len()
+            })
+            .unwrap_or(0) as u8
+    };
+    let t = otsu(raw).max(median.saturating_add(40));
     let covered: Vec<bool> = occupancy.iter().map(|&o| o != 0).collect();
     let near = raster::dilate(&covered, w, h, 3);
     let mut cand: Vec<bool> = raw.iter().zip(&near).map(|(&v, &n)| v > t && !n).collect();

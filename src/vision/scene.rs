@@ -48,7 +48,7 @@ pub struct Lighting {
     pub shadow: [f64; 2],
     /// How much a shadow darkens (0: none, 1: black).
     pub shadow_depth: f64,
-    /// Number of specular highlights.
+    /// Specular highlights: about this many in every twelve instruments catch one.
     pub highlights: u32,
     /// Gaussian blur, pixels.
     pub blur: f64,
@@ -250,13 +250,12 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
             *v *= 1.0 - lt.shadow_depth as f32 * s;
         }
     }
-    // Highlights: elongated specular streaks along random instruments.
-    for _ in 0..lt.highlights {
-        if tray.placed.is_empty() {
-            break;
+    // Highlights: elongated specular streaks, on about `highlights` of every twelve instruments
+    // (shiny steel catches the light here and there, not all on one instrument).
+    for (k, p) in tray.placed.iter().enumerate() {
+        if rng.uniform() >= lt.highlights as f64 / 12.0 {
+            continue;
         }
-        let k = (rng.uniform() * tray.placed.len() as f64) as usize % tray.placed.len();
-        let p = &tray.placed[k];
         let along = (rng.uniform() - 0.5) * 250.0 * p.pose.scale;
         let (s, c) = p.pose.angle.sin_cos();
         let (cx, cy) = (p.pose.x + c * along, p.pose.y + s * along);

@@ -1,0 +1,431 @@
+//! Gripping with the compliant electromagnetic gripper (the seed's section IV), as state machines
+//! that a robot action steps once per control tick, against any [`Robot`]:
+//!
+//! - [`PickManoeuvre`]: move above the pick point at the approach height h (default 8 cm), descend
+//!   along z until the contact force reaches F_c (the compliant joint lets the magnet settle flat
+//!   on the instrument), energize with the instrument's calibrated current, lift, verify by load
+//!   cell against the instrument's weight. A failed verification releases what hangs there with
+//!   the demagnetizing waveform before it reports.
+//! - [`Release`]: I = I0·e^(−t)·cos(ωt), ω = 20, for three seconds (5 % of I0 left), then 0:
+//!   oscillating and decaying, so no residual magnetism holds the instrument.
+//! - [`PlaceManoeuvre`]: over a bin, down to the drop height, release, check the load cell is
+//!   empty.
+
+use crate::robot::Robot;
+
+/// Tunables of the gripper's manoeuvres.
+#[derive(Debug, Clone)]
+pub struct GripConfig {
+    /// Height above the work surface to start the descent from, metres (the seed's h).
+    pub approach_m: f64,
+    /// Contact force that means full contact, newtons (the seed's F_c).
+    pub contact_n: f64,
+    /// Time the magnet is given to take hold before lifting, seconds.
+    pub settle_s: f64,
+    /// How far the load cell may be from the instrument's weight, as a fraction of it.
+    pub weight_tolerance: f64,
+    /// The release waveform's length, seconds.
+    pub release_s: f64,
+    /// Its angular frequency, rad/s.
+    pub omega: f64,
+    /// The longest any one motion may take, seconds.
+    pub motion_timeout_s: f64,
+    /// Height a placed instrument is dropped from, metres.
+    pub drop_m: f64,
+}
+
+impl Default for GripConfig {
+    fn default() -> Self {
+        GripConfig {
+            approach_m: 0.08,
+            contact_n: 2.0,
+            settle_s: 0.3,
+            weight_tolerance: 0.3,
+            release_s: 3.0,
+            omega: 20.0,
+            motion_timeout_s: 10.0,
+            drop_m: 0.10,
+        }
+    }
+}
+
+/// What a manoeuvre did this tick.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    /// Still moving.
+    Running,
+    /// Finished as asked.
+    Done,
+    /// Could not: why (the robot is safe: the magnet released).
+    Failed(String),
+}
+
+/// The demagnetizing release: I = I0·e^(−t)·cos(ωt).
+#[derive(Debug, Clone)]
+pub struct Release {
+    i0: f64,
+    start: f64,
+    duration: f64,
+    omega: f64,
+}
+
+impl Release {
+    /// A release from current `i0` starting at `now` (seconds).
+    pub fn new(i0: f64, now: f64, cfg: &GripConfig) -> Self {
+        Release {
+            i0,
+            start: now,
+            duration: cfg.release_s,
+            omega: cfg.omega,
+        }
+    }
+
+    /// The waveform's current at `now`.
+    pub fn current(&self, now: f64) -> f64 {
+        let t = (now - self.start).max(0.0);
+        if t >= self.duration {
+            0.0
+        } else {
+            self.i0 * (-t).exp() * (self.omega * t).cos()
+        }
+    }
+
+    /// Drives the magnet for this tick; true when the waveform has ended (current 0).
+    pub fn step<R: Robot + ?Sized>(&self, robot: &mut R, now: f64) -> bool {
+        let i = self.current(now);
+        robot.set_magnet(i);
+        now - self.start >= self.duration
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Phase {
+    Above,
+    Descend,
+    Energize,
+    Lift,
+    Verify,
+    Releasing(Release, String),
+}
+
+/// One pick attempt at a point.
+#[derive(Debug, Clone)]
+pub struct PickManoeuvre {
+    at: [f64; 2],
+    current_a: f64,
+    expected_g: f64,
+    cfg: GripConfig,
+    phase: Phase,
+    since: f64,
+}
+
+fn near(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
+    (a[0] - b[0]).abs() < tol && (a[1] - b[1]).abs() < tol && (a[2] - b[2]).abs() < tol
+}
+
+impl PickManoeuvre {
+    /// A pick at `at` (robot frame, metres) with `current_a`, expecting `expected_g` on the load
+    /// cell, starting at `now`.
+    pub fn new(at: [f64; 2], current_a: f64, expected_g: f64, cfg: GripConfig, now: f64) -> Self {
+        PickManoeuvre {
+            at,
+            current_a,
+            expected_g,
+            cfg,
+            phase: Phase::Above,
+            since: now,
+        }
+    }
+
+    fn to(&mut self, phase: Phase, now: f64) {
+        self.phase = phase;
+        self.since = now;
+    }
+
+    fn release(&mut self, why: String, now: f64) {
+        let r = Release::new(self.current_a, now, &self.cfg);
+        self.to(Phase::Releasing(r, why), now);
+    }
+
+    /// Advances the manoeuvre by one control tick.
+    pub fn step<R: Robot + ?Sized>(&mut self, robot: &mut R, now: f64) -> Step {
+        let Some(pos) = robot.arm_position() else {
+            return Step::Failed("this robot has no arm".into());
+        };
+        let [x, y] = self.at;
+        let h = self.cfg.approach_m;
+        let elapsed = now - self.since;
+        let timed_out = elapsed > self.cfg.motion_timeout_s;
+        match self.phase.clone() {
+            Phase::Above => {
+                let target = [x, y, h];
+                if let Err(e) = robot.move_arm(target) {
+                    return Step::Failed(e.to_string());
+                }
+                if near(pos, target, 0.003) {
+                    self.to(Phase::Descend, now);
+                } else if timed_out {
+                    return Step::Failed(format!(
+                        "the arm did not reach ({x:.3}, {y:.3}) at {h:.2} m"
+                    ));
+                }
+                Step::Running
+            }
+            Phase::Descend => {
+                // Aim below the surface: the compliant joint stops the magnet on what is there.
+                let _ = robot.move_arm([x, y, -0.02]);
+                if robot.contact_force() >= self.cfg.contact_n {
+                    let _ = robot.move_arm([x, y, pos[2]]);
+                    robot.set_magnet(self.current_a);
+                    self.to(Phase::Energize, now);
+                } else if pos[2] <= -0.015 || timed_out {
+                    let _ = robot.move_arm([x, y, h]);
+                    return Step::Failed(format!(
+                        "no contact: the gripper met nothing at ({x:.3}, {y:.3})"
+                    ));
+                }
+                Step::Running
+            }
+            Phase::Energize => {
+                robot.set_magnet(self.current_a);
+                if elapsed >= self.cfg.settle_s {
+                    let _ = robot.move_arm([x, y, h]);
+                    self.to(Phase::Lift, now);
+                }
+                Step::Running
+            }
+            Phase::Lift => {
+                let _ = robot.move_arm([x, y, h]);
+                if pos[2] >= h - 0.003 {
+                    self.to(Phase::Verify, now);
+                } else if timed_out {
+                    self.release("the arm could not lift".into(), now);
+                }
+                Step::Running
+            }
+            Phase::Verify => {
+                let g = robot.load_cell();
+                let tol = self.cfg.weight_tolerance * self.expected_g;
+                if (g - self.expected_g).abs() <= tol.max(3.0) {
+                    Step::Done
+                } else {
+                    let why = if g < 3.0 {
+                        format!(
+                            "load cell read {g:.0} g (expected {:.0} g): nothing held",
+                            self.expected_g
+                        )
+                    } else if g > self.expected_g {
+                        format!(
+                            "load cell read {g:.0} g (expected {:.0} g): another instrument came along",
+                            self.expected_g
+                        )
+                    } else {
+                        format!(
+                            "load cell read {g:.0} g (expected {:.0} g)",
+                            self.expected_g
+                        )
+                    };
+                    self.release(why, now);
+                    Step::Running
+                }
+            }
+            Phase::Releasing(r, why) => {
+                if r.step(robot, now) {
+                    Step::Failed(why)
+                } else {
+                    Step::Running
+                }
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum PlacePhase {
+    Over,
+    Down,
+    Releasing(Release),
+    Up,
+}
+
+/// Putting the held instrument down over a point (a bin, a staging table).
+#[derive(Debug, Clone)]
+pub struct PlaceManoeuvre {
+    at: [f64; 2],
+    current_a: f64,
+    cfg: GripConfig,
+    phase: PlacePhase,
+    since: f64,
+}
+
+impl PlaceManoeuvre {
+    /// A place at `at` (robot frame, metres), the magnet at `current_a` now.
+    pub fn new(at: [f64; 2], current_a: f64, cfg: GripConfig, now: f64) -> Self {
+        PlaceManoeuvre {
+            at,
+            current_a,
+            cfg,
+            phase: PlacePhase::Over,
+            since: now,
+        }
+    }
+
+    /// Advances the manoeuvre by one control tick.
+    pub fn step<R: Robot + ?Sized>(&mut self, robot: &mut R, now: f64) -> Step {
+        let Some(pos) = robot.arm_position() else {
+            return Step::Failed("this robot has no arm".into());
+        };
+        let [x, y] = self.at;
+        let high = self.cfg.approach_m + self.cfg.drop_m;
+        let timed_out = now - self.since > self.cfg.motion_timeout_s;
+        match self.phase.clone() {
+            PlacePhase::Over => {
+                let target = [x, y, high];
+                if let Err(e) = robot.move_arm(target) {
+                    return Step::Failed(e.to_string());
+                }
+                if near(pos, target, 0.003) {
+                    self.phase = PlacePhase::Down;
+                    self.since = now;
+                } else if timed_out {
+                    return Step::Failed("the arm did not reach the bin".into());
+                }
+                Step::Running
+            }
+            PlacePhase::Down => {
+                let target = [x, y, self.cfg.drop_m];
+                let _ = robot.move_arm(target);
+                if near(pos, target, 0.003) || timed_out {
+                    self.phase =
+                        PlacePhase::Releasing(Release::new(self.current_a, now, &self.cfg));
+                    self.since = now;
+                }
+                Step::Running
+            }
+            PlacePhase::Releasing(r) => {
+                if r.step(robot, now) {
+                    let _ = robot.move_arm([x, y, high]);
+                    self.phase = PlacePhase::Up;
+                    self.since = now;
+                }
+                Step::Running
+            }
+            PlacePhase::Up => {
+                // Rise, then read the load cell: what still hangs there stuck to the magnet.
+                let _ = robot.move_arm([x, y, high]);
+                if (pos[2] >= high - 0.003 && now - self.since >= 0.5) || timed_out {
+                    let g = robot.load_cell();
+                    if g > 3.0 {
+                        return Step::Failed(format!(
+                            "the instrument stuck to the magnet (load cell {g:.0} g after the release)"
+                        ));
+                    }
+                    return Step::Done;
+                }
+                Step::Running
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_release_waveform_oscillates_decays_and_ends_at_zero() {
+        let cfg = GripConfig::default();
+        let r = Release::new(1.0, 10.0, &cfg);
+        assert_eq!(r.current(10.0), 1.0);
+        // Half a period later (π/20 s) the current has reversed.
+        assert!(r.current(10.0 + std::f64::consts::PI / 20.0) < -0.8);
+        // Decaying as e^-t.
+        let t = std::f64::consts::TAU / 20.0 * 9.0;
+        assert!((r.current(10.0 + t) - (-t).exp()).abs() < 1e-9);
+        assert_eq!(r.current(13.0), 0.0);
+        assert_eq!(r.current(20.0), 0.0);
+    }
+}
+
+/// An instrument the gripper holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Held {
+    /// Library id.
+    pub id: String,
+    /// Its name in the picture it was identified in (`clamp-kelly#2`).
+    pub instance: String,
+    /// Its kind (the bin it is sorted into).
+    pub kind: String,
+    /// Its weight, grams.
+    pub weight_g: f64,
+    /// The current holding it, amperes.
+    pub current_a: f64,
+    /// Where it was picked.
+    pub from: String,
+}
+
+/// One pick, as the summary reports it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PickRecord {
+    /// The instrument (its name in the picture).
+    pub id: String,
+    /// Where.
+    pub at: String,
+    /// Attempts it took.
+    pub attempts: u32,
+    /// Whether it ended held.
+    pub ok: bool,
+    /// Why the last attempt failed, if it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// One instrument put down, as the summary reports it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Delivery {
+    /// Library id.
+    pub id: String,
+    /// The location.
+    pub to: String,
+    /// The bin there (empty: set down on the table).
+    pub bin: String,
+}
+
+/// What gripping has done in a run, and what it holds now.
+#[derive(Debug, Clone, Default)]
+pub struct GripState {
+    /// What hangs from the magnet.
+    pub held: Option<Held>,
+    /// The current last set, amperes.
+    pub current_a: f64,
+    /// A release still under way (after a halt): stepped every tick until done.
+    pub pending_release: Option<Release>,
+    /// Instruments given up on, by location: (location, library id, pixel where it was).
+    pub failed: Vec<(String, String, [f64; 2])>,
+    /// Every pick.
+    pub picks: Vec<PickRecord>,
+    /// Every instrument put down.
+    pub deliveries: Vec<Delivery>,
+}
+
+impl GripState {
+    /// Whether `id` at pixel `px` of the tray at `location` was given up on.
+    pub fn gave_up_on(&self, location: &str, id: &str, px: [f64; 2]) -> bool {
+        self.failed
+            .iter()
+            .any(|(l, i, p)| l == location && i == id && (p[0] - px[0]).hypot(p[1] - px[1]) < 40.0)
+    }
+
+    /// Steps a pending release; true while one is under way.
+    pub fn service<R: Robot + ?Sized>(&mut self, robot: &mut R, now: f64) -> bool {
+        if let Some(r) = &self.pending_release {
+            if r.step(robot, now) {
+                self.pending_release = None;
+                self.current_a = 0.0;
+                return false;
+            }
+            return true;
+        }
+        false
+    }
+}
