@@ -1,18 +1,29 @@
 # Fetch one instrument from a source tray and deliver it.
 mission: fetch
-doc: Fetch an instrument from a tray and deliver it to a destination's bin.
+doc: Fetch an instrument from a tray and deliver it to a destination's bin, digging it out of the pile when it is buried.
 params:
   item: { type: item, default: scissors-mayo, doc: the instrument to fetch }
   from: { type: location, default: central_supply, doc: where its tray is }
   to: { type: location, default: or_3, doc: where it goes }
+  aside: { type: location, default: staging, doc: where instruments lying on it are set aside }
 tree:
   sequence:
     - navigate: { to: $from }
-    - retry:
-        times: 3                        # up to three candidates from the pile
-        do:
-          sequence:
-            - identify: { item: $item }   # best non-occluded candidate -> blackboard `target`
-            - pick: { attempts: 2 }       # same instrument twice, then identify moves on
+    - fallback:
+        - retry:
+            times: 16                     # look again after each instrument set aside
+            do:
+              fallback:
+                - sequence:               # the item lies free: take it
+                    - identify: { item: $item }
+                    - pick: { attempts: 2 }   # the same instrument twice, then look again
+                - force_failure:          # it is buried: set aside one instrument lying on it
+                    sequence:
+                      - identify: { on: $item }
+                      - pick: { attempts: 2 }
+                      - navigate: { to: $aside }
+                      - place: {}
+                      - navigate: { to: $from }
+        - fail: "could not free {item} from the pile at {from}; the trace says why"
     - navigate: { to: $to }
     - deliver: { at: $to }

@@ -3,15 +3,31 @@
 
 let destinations = ["or_1", "or_2", "or_3"];
 let kinds = ["scissors", "forceps", "clamp"];
+// Two supply rooms share the work: instruments set aside while digging stay set aside.
+let sources = ["central_supply", "sterile_store"];
 
 let rounds = [];
+let n = 0;
 for to in destinations {
+    let from = sources[n % sources.len()];
+    n += 1;
     for kind in kinds {
         rounds.push(named(sequence([
-            navigate("central_supply"),
-            retry(3, sequence([
-                identify(#{ kind: kind }),
-                pick(#{ attempts: 2 }),
+            navigate(from),
+            retry(12, fallback([
+                // One of this kind lies free: take it (the same one twice, then look again).
+                sequence([
+                    identify(#{ kind: kind }),
+                    pick(#{ attempts: 2 }),
+                ]),
+                // All are buried: set aside one instrument lying on them, then look again.
+                force_failure(sequence([
+                    identify(#{ on_kind: kind }),
+                    pick(#{ attempts: 2 }),
+                    navigate("staging"),
+                    place(),
+                    navigate(from),
+                ])),
             ])),
             navigate(to),
             deliver(to),

@@ -58,6 +58,11 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
                 "only instruments of this kind (scissors, forceps, ...)",
             ),
             ArgSpec::maybe(
+                "on_kind",
+                TEXT,
+                "only instruments lying on instruments of this kind (to dig one out), as `on` does for one instrument",
+            ),
+            ArgSpec::maybe(
                 "on",
                 ITEM,
                 "only instruments lying on this one (to dig it out); when its code is hidden, those lying on unidentified parts of the pile",
@@ -299,86 +304,146 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
         let item = cx.text("item").filter(|s| !s.trim().is_empty());
         let kind = cx.text("kind").filter(|s| !s.trim().is_empty());
         let opt = identify::Options::default();
-        let id = identify::identify(&img, &lib, &opt);
+        let mut id = identify::identify(&img, &lib, &opt);
+        // A pick that found its instrument held down is evidence against the vision: only a
+        // heavier instrument holds a magnet pick down, so of the decisions that put it on a
+        // heavier one, the least sure is turned round — one more for every time a pick gave up
+        // on it here.
+        let here = cx
+            .world
+            .location_here()
+            .map(|l| l.name.clone())
+            .unwrap_or_default();
+        let mut flipped = false;
+        for k in 0..id.instruments.len() {
+            let f = &id.instruments[k];
+            let times = cx
+                .world
+                .grip
+                .times_given_up(&here, &f.instrument, [f.pose.x, f.pose.y]);
+            if times == 0 {
+                continue;
+            }
+            let weight = |j: usize| {
+                lib.instrument(&id.instruments[j].instrument)
+                    .map_or(0.0, |i| i.weight_g)
+            };
+            let mut above: Vec<usize> = (0..id.occlusions.len())
+                .filter(|&i| {
+                    id.occlusions[i].upper == k && weight(id.occlusions[i].lower) > weight(k)
+                })
+                .collect();
+            let sure = |o: &identify::Occlusion| {
+                (o.distances.1 - o.distances.0) / (o.distances.1 + o.distances.0).max(1e-9)
+            };
+            above.sort_by(|&a, &b| sure(&id.occlusions[a]).total_cmp(&sure(&id.occlusions[b])));
+            for &i in above.iter().take(times) {
+                let o = &mut id.occlusions[i];
+                std::mem::swap(&mut o.upper, &mut o.lower);
+                flipped = true;
+            }
+        }
+        if flipped {
+            let edges: Vec<[usize; 2]> = id.occlusions.iter().map(|o| [o.upper, o.lower]).collect();
+            id.cycles = crate::vision::scene::cycles_of(id.instruments.len(), &edges);
+        }
         let seen: Vec<String> = id.instruments.iter().map(|f| f.id.clone()).collect();
         // Unidentified parts of the pile count as one more: the tray is not empty.
         let count = seen.len() as i64 + (id.unexplained_px > 0) as i64;
         if let Err(e) = cx.set("seen", rhai::Dynamic::from(count)) {
             return cx.fail(e);
         }
-        cx.note(format!(
-            // No wall-clock time here: the trace is the same for the same seed, byte for byte.
-            "{} instruments seen{}",
-            seen.len(),
-            if id.cycles.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "; occlusion cycles: {}",
-                    id.cycles
-                        .iter()
-                        .map(|c| c
-                            .iter()
-                            .map(|&k| id.instruments[k].id.as_str())
-                            .collect::<Vec<_>>()
-                            .join(" > "))
-                        .collect::<Vec<_>>()
-                        .join("; ")
-                )
-            }
-        ));
-        let here = cx
-            .world
-            .location_here()
-            .map(|l| l.name.clone())
-            .unwrap_or_default();
+        let cycles: Vec<String> = id
+            .cycles
+            .iter()
+            .map(|c| {
+                c.iter()
+                    .map(|&k| id.instruments[k].id.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" > ")
+            })
+            .collect();
+        // No wall-clock time here: the trace is the same for the same seed, byte for byte.
+        cx.note(if cycles.is_empty() {
+            format!("{} instruments seen", seen.len())
+        } else {
+            format!(
+                "{} instruments seen; occlusion cycles: {}",
+                seen.len(),
+                cycles.join("; ")
+            )
+        });
         let on = cx.text("on").filter(|s| !s.trim().is_empty());
-        // Digging: the instruments lying on `on`; when its code is hidden, those lying on or
-        // beside parts of the pile no code explains.
-        let beneath: Option<Vec<usize>> =
-            on.as_ref().map(
-                |o| match id.instruments.iter().position(|f| &f.instrument == o) {
-                    Some(k) => id.occluders(k),
-                    None => (0..id.instruments.len())
+        let on_kind = cx.text("on_kind").filter(|s| !s.trim().is_empty());
+        let n = id.instruments.len();
+        // Digging: whatever lies on `on` (or on any `on_kind`), and on those, and so on (so that
+        // the free one on top of the heap is taken first). When none is seen (codes hidden),
+        // instruments lying on or beside parts of the pile no code explains come first, then any.
+        let mut pools: Vec<Vec<usize>> = Vec::new();
+        let buried: Option<(String, Vec<usize>)> = match (&on, &on_kind) {
+            (Some(o), _) => Some((
+                o.clone(),
+                (0..n)
+                    .filter(|&k| &id.instruments[k].instrument == o)
+                    .collect(),
+            )),
+            (None, Some(kd)) => Some((
+                format!("every {kd}"),
+                (0..n).filter(|&k| &id.instruments[k].kind == kd).collect(),
+            )),
+            (None, None) => None,
+        };
+        match buried {
+            None => pools.push((0..n).collect()),
+            Some((what, roots)) if !roots.is_empty() => {
+                let mut heap: Vec<usize> = Vec::new();
+                let mut todo: Vec<usize> = roots.iter().flat_map(|&k| id.occluders(k)).collect();
+                while let Some(j) = todo.pop() {
+                    if !roots.contains(&j) && !heap.contains(&j) {
+                        heap.push(j);
+                        todo.extend(id.occluders(j));
+                    }
+                }
+                if heap.is_empty() {
+                    return cx.fail(format!("{what}: not buried, nothing lies on it"));
+                }
+                pools.push(heap);
+            }
+            Some(_) => {
+                pools.push(
+                    (0..n)
                         .filter(|&k| id.instruments[k].touches_unknown)
                         .collect(),
-                },
-            );
-        if let (Some(o), Some(b)) = (&on, &beneath)
-            && b.is_empty()
-        {
-            let seen_it = id.instruments.iter().any(|f| &f.instrument == o);
-            return cx.fail(if seen_it {
-                format!("{o} is not buried: nothing lies on it")
-            } else {
-                format!("{o} not seen, and nothing lies on an unidentified part of the pile")
-            });
+                );
+                pools.push((0..n).collect());
+            }
         }
         let grip = &cx.world.grip;
-        let wanted = |f: &identify::Found, skip_failed: bool| {
-            let k = id
-                .instruments
-                .iter()
-                .position(|g| std::ptr::eq(g, f))
-                .unwrap_or(usize::MAX);
+        let index_of = |f: &identify::Found| id.instruments.iter().position(|g| std::ptr::eq(g, f));
+        let wanted = |f: &identify::Found, pool: &[usize], skip_failed: bool| {
             item.as_deref().is_none_or(|i| f.instrument == i)
                 && kind.as_deref().is_none_or(|k| f.kind == k)
-                && beneath.as_ref().is_none_or(|b| b.contains(&k))
+                && index_of(f).is_some_and(|k| pool.contains(&k))
                 && !(skip_failed && grip.gave_up_on(&here, &f.instrument, [f.pose.x, f.pose.y]))
         };
-        // Instruments a pick gave up on are skipped — unless nothing else can be picked, when
-        // they get another chance (a slip is not forever).
-        let choice = match id.choose(|f| wanted(f, true), &opt) {
-            Err(_)
-                if id
-                    .instruments
-                    .iter()
-                    .any(|f| wanted(f, false) && !wanted(f, true)) =>
-            {
-                id.choose(|f| wanted(f, false), &opt)
+        // Each pool in turn, skipping instruments a pick gave up on; then the same pools with
+        // them (a slip is not forever). The first pool's failure is the one reported.
+        let mut choice = None;
+        let mut first_err = None;
+        'pools: for skip_failed in [true, false] {
+            for pool in &pools {
+                match id.choose(|f| wanted(f, pool, skip_failed), &opt) {
+                    Ok(p) => {
+                        choice = Some(Ok(p));
+                        break 'pools;
+                    }
+                    Err(e) => {
+                        first_err.get_or_insert(e);
+                    }
+                }
             }
-            c => c,
-        };
+        }
+        let choice = choice.unwrap_or_else(|| Err(first_err.unwrap_or(identify::NoPick::NotSeen)));
         match choice {
             Ok(pick) => {
                 let f = &id.instruments[pick.index];

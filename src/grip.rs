@@ -416,6 +416,16 @@ impl GripState {
             .any(|(l, i, p)| l == location && i == id && (p[0] - px[0]).hypot(p[1] - px[1]) < 40.0)
     }
 
+    /// How many times picks gave up on `id` at pixel `px` of the tray at `location`.
+    pub fn times_given_up(&self, location: &str, id: &str, px: [f64; 2]) -> usize {
+        self.failed
+            .iter()
+            .filter(|(l, i, p)| {
+                l == location && i == id && (p[0] - px[0]).hypot(p[1] - px[1]) < 40.0
+            })
+            .count()
+    }
+
     /// Steps a pending release; true while one is under way.
     pub fn service<R: Robot + ?Sized>(&mut self, robot: &mut R, now: f64) -> bool {
         if let Some(r) = &self.pending_release {

@@ -5,8 +5,8 @@
 //!   stacked as the tray's heights say) or the tray floor, the compliant joint gives and the
 //!   contact force grows with how far below the surface it is sent.
 //! - Energized in contact, the magnet takes the instrument on top under it when the current is
-//!   at least 80 % of that instrument's calibrated current — unless something lies on it (it is
-//!   held back) or a random slip loses it. Over 160 % of the calibrated current it also drags the
+//!   at least 80 % of that instrument's calibrated current — unless something heavier lies on it
+//!   (it is held back; lighter ones slide off) or a random slip loses it. Over 160 % of the calibrated current it also drags the
 //!   instrument beneath along (the load cell shows the extra weight).
 //! - When the current falls to zero, what hangs there drops — if the current oscillated through
 //!   zero several times on the way (the demagnetizing waveform). Cut abruptly, residual
@@ -305,7 +305,10 @@ impl SimRobot {
         if self.gripper.rng.uniform() < self.gripper.faults.slip {
             return;
         }
-        let pinned = (0..placed.len()).any(|b| b != top && self.lies_on(t, top, b));
+        // Held down by anything heavier lying on it; lighter ones slide off as it rises.
+        let weight = |k: usize| lib.instrument(&placed[k].id).map_or(0.0, |i| i.weight_g);
+        let pinned = (0..placed.len())
+            .any(|b| b != top && weight(b) > weight(top) && self.lies_on(t, top, b));
         if pinned {
             return;
         }
