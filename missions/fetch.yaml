@@ -9,21 +9,19 @@ params:
 tree:
   sequence:
     - navigate: { to: $from }
-    - fallback:
-        - retry:
-            times: 16                     # look again after each instrument set aside
-            do:
-              fallback:
-                - sequence:               # the item lies free: take it
-                    - identify: { item: $item }
-                    - pick: { attempts: 2 }   # the same instrument twice, then look again
-                - force_failure:          # it is buried: set aside one instrument lying on it
-                    sequence:
-                      - identify: { on: $item }
-                      - pick: { attempts: 2 }
-                      - navigate: { to: $aside }
-                      - place: {}
-                      - navigate: { to: $from }
-        - fail: "could not free {item} from the pile at {from}; the trace says why"
+    - retry:
+        times: 16                         # look again after each instrument set aside
+        do:
+          fallback:
+            - force_failure:              # buried: set aside one instrument lying on it
+                sequence:
+                  - identify: { on: $item }   # fails at once when nothing lies on it
+                  - pick: { attempts: 2 }
+                  - navigate: { to: $aside }
+                  - place: {}
+                  - navigate: { to: $from }
+            - sequence:                   # free: take it
+                - identify: { item: $item }
+                - pick: { attempts: 2 }   # the same instrument twice, then look again
     - navigate: { to: $to }
     - deliver: { at: $to }

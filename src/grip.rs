@@ -205,6 +205,7 @@ impl PickManoeuvre {
             }
             Phase::Verify => {
                 let g = robot.load_cell();
+                let g = if g.abs() < 0.5 { 0.0 } else { g };
                 let tol = self.cfg.weight_tolerance * self.expected_g;
                 if (g - self.expected_g).abs() <= tol.max(3.0) {
                     Step::Done

@@ -619,6 +619,35 @@ fn run(o: &RunOptions) -> ExitCode {
                 String::new()
             }
         );
+        for d in &summary.delivered {
+            if d.bin.is_empty() {
+                println!("  set down {} at {}", d.id, d.to);
+            } else {
+                println!("  delivered {} to {}, {} bin", d.id, d.to, d.bin);
+            }
+        }
+        for p in &summary.picks {
+            match (&p.reason, p.ok) {
+                (_, true) if p.attempts > 1 => {
+                    println!("  picked {} at {} in {} attempts", p.id, p.at, p.attempts)
+                }
+                (Some(why), false) => println!(
+                    "  gave up picking {} at {} after {} attempts: {why}",
+                    p.id, p.at, p.attempts
+                ),
+                _ => {}
+            }
+        }
+        let picked = summary.picks.iter().filter(|p| p.ok).count();
+        if !summary.picks.is_empty() {
+            let attempts: u32 = summary.picks.iter().map(|p| p.attempts).sum();
+            println!("  {picked} instruments picked in {attempts} attempts");
+        }
+        let bins = summary.bins();
+        if !bins.is_empty() {
+            let tally: Vec<String> = bins.iter().map(|(k, n)| format!("{k} {n}")).collect();
+            println!("  bins: {}", tally.join(", "));
+        }
     }
     if summary.ok() {
         ExitCode::SUCCESS

@@ -227,6 +227,7 @@ pub fn dry_run(
 ) -> Result<(Summary, RunLog, Option<Trace>), Vec<Diagnostic>> {
     let start = start_pose(&ward, &scenario).map_err(|d| vec![d])?;
     let trays = crate::sim::trays_for(&ward, &scenario, cfg.seed)?;
+    let faults = scenario.faults.grip.clone();
     let mut sim = SimRobot::new(ward.map.clone(), start, scenario, cfg.seed);
     if let Some(lib) = &ward.library {
         sim = sim.with_trays(lib.clone(), trays);
@@ -240,7 +241,7 @@ pub fn dry_run(
             bins: l.bins.clone(),
         })
         .collect();
-    sim = sim.with_stations(stations);
+    sim = sim.with_stations(stations).with_grip_faults(faults);
     let world = RobotWorld::new(sim, ward, start);
     let registry = crate::actions::for_robot::<SimRobot>();
     let engine = ScriptEngine::default();

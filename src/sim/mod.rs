@@ -15,7 +15,7 @@ use std::f64::consts::PI;
 use std::time::Duration;
 
 pub use gripper::{Drop, GripFaults, Station, THICKNESS_M};
-pub use scenario::{Noise, Obstacle, Scenario, Shape, Start, TrayItem, TraySpec};
+pub use scenario::{Faults, Noise, Obstacle, Scenario, Shape, Start, TrayItem, TraySpec};
 
 use crate::robot::{Geometry, Robot, RobotError};
 use crate::world::OccupancyGrid;
@@ -441,6 +441,17 @@ impl Robot for SimRobot {
     }
 }
 
+/// Smudges codes at the scenario's rate (a separate draw per instrument, made only when the rate
+/// is not zero, so trays without faults stay as they were).
+fn smudge(placed: &mut [crate::vision::scene::Placed], rate: f64, rng: &mut Rng) {
+    if rate <= 0.0 {
+        return;
+    }
+    for p in placed {
+        p.smudged = rng.uniform() < rate;
+    }
+}
+
 /// A tray at `loc` holding `placed`, under random light.
 fn lit_tray(
     loc: &crate::world::Location,
@@ -564,6 +575,7 @@ pub fn trays_for(
                 p.z = z;
             }
         }
+        smudge(&mut placed, scenario.faults.smudge, &mut rng);
         out.push(lit_tray(loc, placed, (w, h), &mut rng));
     }
     if !d.is_empty() {
@@ -588,8 +600,9 @@ pub fn trays_for(
                 )
             })
             .collect();
-        let placed = scene::pile(lib, &members, w, h, false, &mut rng)
+        let mut placed = scene::pile(lib, &members, w, h, false, &mut rng)
             .map_err(|e| vec![Diagnostic::new("sim::tray", e)])?;
+        smudge(&mut placed, scenario.faults.smudge, &mut rng);
         out.push(lit_tray(loc, placed, (w, h), &mut rng));
     }
     Ok(out)

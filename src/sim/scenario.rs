@@ -195,6 +195,26 @@ pub struct Scenario {
     /// Trays whose contents the scenario fixes (other source locations get one of every
     /// instrument in the library).
     pub trays: Vec<TraySpec>,
+    /// How often the gripper and the vision go wrong.
+    pub faults: Faults,
+}
+
+/// Faults a dry run raises: the gripper's, and the vision's (smudged codes).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Faults {
+    /// The gripper's fault rates.
+    pub grip: super::GripFaults,
+    /// Chance that an instrument's code is smudged past reading (dirty-side debris).
+    pub smudge: f64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Faults {
+            grip: super::GripFaults::default(),
+            smudge: 0.0,
+        }
+    }
 }
 
 /// A tray's contents as a scenario fixes them.
@@ -240,11 +260,13 @@ impl Default for Scenario {
             noise: Noise::default(),
             obstacles: Vec::new(),
             trays: Vec::new(),
+            faults: Faults::default(),
         }
     }
 }
 
-const KEYS: &[&str] = &["scenario", "start", "noise", "obstacles", "trays"];
+const KEYS: &[&str] = &["scenario", "start", "noise", "obstacles", "trays", "faults"];
+const FAULT_KEYS: &[&str] = &["slip", "stick", "stick_abrupt", "smudge"];
 const TRAY_ITEM_KEYS: &[&str] = &["id", "side", "at", "z"];
 const NOISE_KEYS: &[&str] = &["encoder", "slip", "heading_drift", "sonar_m"];
 const OBSTACLE_KEYS: &[&str] = &[
@@ -374,6 +396,40 @@ impl Scenario {
                     v.span,
                     format!("`obstacles` is a list, found {}", v.describe()),
                     "expected a list",
+                )),
+            }
+        }
+        if let Some(v) = doc.get("faults") {
+            match v.as_map() {
+                Some(entries) => {
+                    unknown(entries, FAULT_KEYS, "the faults", &mut d);
+                    for (k, fv) in entries {
+                        let Some(x) = fv.number().filter(|x| (0.0..=1.0).contains(x)) else {
+                            if FAULT_KEYS.contains(&k.name.as_str()) {
+                                d.push(at(
+                                    fv.span,
+                                    format!("`{}` is a chance between 0 and 1, found {fv}", k.name),
+                                    "not a chance",
+                                ));
+                            }
+                            continue;
+                        };
+                        match k.name.as_str() {
+                            "slip" => s.faults.grip.slip = x,
+                            "stick" => s.faults.grip.stick = x,
+                            "stick_abrupt" => s.faults.grip.stick_abrupt = x,
+                            "smudge" => s.faults.smudge = x,
+                            _ => {}
+                        }
+                    }
+                }
+                None => d.push(at(
+                    v.span,
+                    format!(
+                        "`faults` maps fault names to chances, found {}",
+                        v.describe()
+                    ),
+                    "expected a mapping",
                 )),
             }
         }

@@ -29,6 +29,9 @@ pub struct Placed {
     /// another at one end. Non-zero only for the members of an occlusion cycle.
     #[serde(default)]
     pub tilt: [f64; 2],
+    /// Whether its code is smudged past reading (debris on the dirty side).
+    #[serde(default)]
+    pub smudged: bool,
 }
 
 impl Placed {
@@ -220,6 +223,26 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         cov_of[l.index] = cov;
     }
     coverage.extend(cov_of);
+    // Smudged codes: a dark smear over most of the code where it shows.
+    for (k, p) in tray.placed.iter().enumerate() {
+        if !p.smudged {
+            continue;
+        }
+        let (_, side) = lookup(lib, &p.id, &p.side)?;
+        let fwd = Affine::from_pose(&p.pose, side.center());
+        let code = side.corners.map(|c| fwd.apply(c));
+        let (x0, y0, x1, y1) = raster::pixel_box(&code, w, h);
+        let c = centre(&code);
+        let r = 0.45 * (code[0][0] - code[2][0]).hypot(code[0][1] - code[2][1]);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let d = ((x as f64 - c[0]) / r).powi(2) + ((y as f64 - c[1]) / (0.6 * r)).powi(2);
+                if d <= 1.0 && top_id[y * w + x] == k as i16 {
+                    value[y * w + x] = 0.1 * value[y * w + x] + 80.0;
+                }
+            }
+        }
+    }
     let lt = &tray.lighting;
     // Drop shadows: darker where something higher is offset towards the light.
     if lt.shadow_depth > 0.0 {
@@ -501,6 +524,7 @@ pub fn pile(
             pose,
             z: order[k] as f64 + 1.0,
             tilt: [0.0, 0.0],
+            smudged: false,
         });
     }
     if cycle {

@@ -1,0 +1,4 @@
+# The electromagnet holds nothing: every pick fails, and the mission must end cleanly with the
+# reason and the robot safe.
+scenario: dead_magnet
+faults: { slip: 1.0 }
