@@ -64,6 +64,10 @@ pub struct Summary {
     pub picks: Vec<crate::grip::PickRecord>,
     /// Every instrument put down: where, in which bin.
     pub delivered: Vec<crate::grip::Delivery>,
+    /// The simulator's truth: where every instrument that left the gripper really landed.
+    pub true_drops: Vec<crate::sim::Drop>,
+    /// The magnet current when the run ended (after the safe stop), amperes.
+    pub magnet_a: f64,
 }
 
 impl Summary {
@@ -396,6 +400,8 @@ pub fn dry_run(
         wall_s: wall.elapsed().as_secs_f64(),
         picks: world.grip.picks.clone(),
         delivered: world.grip.deliveries.clone(),
+        true_drops: world.robot.drops().to_vec(),
+        magnet_a: world.robot.magnet_current(),
     };
     let log = RunLog {
         plans: world.log.plans.clone(),

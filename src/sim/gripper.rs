@@ -116,6 +116,16 @@ impl SimRobot {
         &self.gripper.drops
     }
 
+    /// The magnet's current now, amperes.
+    pub fn magnet_current(&self) -> f64 {
+        self.gripper.current
+    }
+
+    /// What hangs from the magnet (library ids).
+    pub fn holding(&self) -> Vec<String> {
+        self.gripper.held.iter().map(|p| p.id.clone()).collect()
+    }
+
     /// Sets the gripper's fault rates.
     pub fn with_grip_faults(mut self, faults: GripFaults) -> Self {
         self.gripper.faults = faults;

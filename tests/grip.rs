@@ -1,0 +1,209 @@
+//! Picking and delivering end to end in the simulator, and the simulated gripper's physics
+//! through the `Robot` trait: contact, calibrated current, load cell, residual magnetism.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use errand::robot::Robot;
+use errand::session::{RunConfig, Summary, dry_run};
+use errand::sim::{Scenario, SimRobot, Station};
+use errand::world::Ward;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn ward() -> Arc<Ward> {
+    Arc::new(Ward::load(&root().join("locations.yaml")).unwrap())
+}
+
+fn run(mission: &str, params: &[(&str, &str)], scenario: Scenario, seed: u64) -> Summary {
+    let specs = errand::actions::declared::<()>().specs();
+    let mut tree = errand::mission::load(&root().join(mission), &specs).unwrap();
+    let params: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    errand::mission::apply_params(&mut tree, &params).unwrap();
+    let cfg = RunConfig {
+        seed,
+        period: Duration::from_millis(50),
+        max_time: Duration::from_secs(4 * 3600),
+        realtime: false,
+        trace: None,
+        interrupt: None,
+    };
+    dry_run(&tree, ward(), scenario, cfg, |_| {}).unwrap().0
+}
+
+fn kind_of(id: &str) -> String {
+    let w = ward();
+    w.library.as_ref().unwrap().instrument(id).unwrap().kind.clone()
+}
+
+#[test]
+fn fetch_digs_the_mayo_scissors_out_and_delivers_them_to_or_3() {
+    let s = run("missions/fetch.yaml", &[], Scenario::default(), 1);
+    assert!(s.ok(), "{:?}", s.failure);
+    let last = s.delivered.last().unwrap();
+    assert_eq!((last.id.as_str(), last.to.as_str(), last.bin.as_str()), ("scissors-mayo", "or_3", "scissors"));
+    // It was buried: others were set aside first, at staging, and only there.
+    assert!(s.delivered.len() > 1);
+    assert!(s.delivered[..s.delivered.len() - 1].iter().all(|d| d.to == "staging" && d.bin.is_empty()));
+    // The simulator agrees: what the robot says it put down is where it really landed.
+    assert_eq!(s.true_drops.len(), s.delivered.len());
+    for (said, truth) in s.delivered.iter().zip(&s.true_drops) {
+        assert_eq!((&said.id, &said.to, &said.bin), (&truth.id, &truth.location, &truth.bin));
+    }
+    assert_eq!(s.magnet_a, 0.0);
+}
+
+#[test]
+fn singulate_clears_the_tray_into_the_bins_for_each_kind() {
+    let s = run("missions/singulate.yaml", &[], Scenario::default(), 3);
+    assert!(s.ok(), "{:?}", s.failure);
+    assert_eq!(s.true_drops.len(), 16, "every instrument of the library left the tray");
+    for d in &s.true_drops {
+        assert_eq!(d.location, "sorting");
+        assert_eq!(d.bin, kind_of(&d.id), "{} in the wrong bin", d.id);
+    }
+    let tally: usize = s.bins().values().sum();
+    assert_eq!(tally, 16);
+    assert!(s.picks.iter().all(|p| p.attempts >= 1));
+}
+
+#[test]
+fn a_dead_magnet_ends_the_mission_cleanly_with_the_cause() {
+    let sc = Scenario::load(&root().join("scenarios/dead_magnet.yaml")).unwrap();
+    let s = run("missions/fetch.yaml", &[("item", "forceps-adson")], sc, 1);
+    assert!(!s.ok());
+    let f = s.failure.unwrap();
+    assert!(f.path.ends_with("pick[1]"), "{}", f.path);
+    assert!(f.reason.contains("load cell read 0 g") && f.reason.contains("after 2 attempts on forceps-adson"), "{}", f.reason);
+    assert_eq!(s.magnet_a, 0.0, "the magnet was left on");
+    assert!(s.true_drops.is_empty());
+}
+
+#[test]
+fn restock_delivers_one_of_each_kind_to_every_operating_room() {
+    let s = run("missions/restock.rhai", &[], Scenario::default(), 1);
+    assert!(s.ok(), "{:?}", s.failure);
+    let bins = s.bins();
+    for or in ["or_1", "or_2", "or_3"] {
+        for kind in ["scissors", "forceps", "clamp"] {
+            assert_eq!(bins.get(&format!("{or}/{kind}")), Some(&1), "{bins:?}");
+        }
+    }
+}
+
+/// A robot at the central supply with one instrument in its tray, straight under the camera.
+fn robot_at_tray(id: &str, yaml_extra: &str) -> (SimRobot, Arc<Ward>) {
+    let ward = ward();
+    let dir = std::env::temp_dir().join(format!("errand-grip-{}-{id}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("s.yaml");
+    std::fs::write(
+        &p,
+        format!("scenario: one\nstart: central_supply\n{yaml_extra}trays:\n  central_supply:\n    - {{ id: {id}, side: front, at: [800, 600, 0.0], z: 1 }}\n"),
+    )
+    .unwrap();
+    let sc = Scenario::load(&p).unwrap();
+    let trays = errand::sim::trays_for(&ward, &sc, 1).unwrap();
+    let start = ward.location("central_supply").unwrap().pose;
+    let stations = ward.locations.iter().map(|l| Station { name: l.name.clone(), pose: l.pose, bins: l.bins.clone() }).collect();
+    let faults = sc.faults.grip.clone();
+    let r = SimRobot::new(ward.map.clone(), start, sc, 1)
+        .with_trays(ward.library.clone().unwrap(), trays)
+        .with_stations(stations)
+        .with_grip_faults(faults);
+    (r, ward)
+}
+
+/// Moves the gripper to `to` (or until it stops), ticking the simulator.
+fn arm_to(r: &mut SimRobot, to: [f64; 3]) {
+    r.move_arm(to).unwrap();
+    for _ in 0..200 {
+        r.advance(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn the_gripper_needs_contact_and_current_and_releases_only_with_the_waveform() {
+    // The scalpel handle's label pad is its template's grip point: where its pose puts it.
+    let (mut r, ward) = robot_at_tray("scalpel-handle-3", "faults: { slip: 0.0, stick_abrupt: 1.0 }\n");
+    let lib = ward.library.clone().unwrap();
+    let inst = lib.instrument("scalpel-handle-3").unwrap();
+    let side = &inst.sides[0];
+    let pose = errand::vision::geometry::Pose4 { x: 800.0, y: 600.0, angle: 0.0, scale: 1.0 };
+    let px = errand::vision::geometry::Affine::from_pose(&pose, side.center()).apply(side.grip.unwrap());
+    let cam = r.geometry().camera.clone().unwrap();
+    let [x, y] = cam.to_robot(px);
+    // Down onto it: contact at one instrument's thickness.
+    arm_to(&mut r, [x, y, 0.08]);
+    arm_to(&mut r, [x, y, -0.01]);
+    assert!(r.contact_force() > 2.0);
+    let z = r.arm_position().unwrap()[2];
+    assert!((z - errand::sim::THICKNESS_M).abs() < 1e-9, "stopped at {z}");
+    // Too little current holds nothing.
+    r.set_magnet(0.5 * inst.magnet_current_a);
+    arm_to(&mut r, [x, y, 0.08]);
+    assert_eq!(r.load_cell(), 0.0);
+    r.set_magnet(0.0);
+    for _ in 0..10 {
+        r.advance(Duration::from_millis(50));
+    }
+    // The calibrated current lifts it: the load cell reads its weight.
+    arm_to(&mut r, [x, y, -0.01]);
+    r.set_magnet(inst.magnet_current_a);
+    arm_to(&mut r, [x, y, 0.08]);
+    assert_eq!(r.load_cell(), inst.weight_g);
+    assert_eq!(r.holding(), vec!["scalpel-handle-3".to_string()]);
+    // Cut abruptly, residual magnetism keeps it (this scenario: always).
+    r.set_magnet(0.0);
+    for _ in 0..10 {
+        r.advance(Duration::from_millis(50));
+    }
+    assert_eq!(r.holding().len(), 1, "an abrupt cut released it");
+    // The demagnetizing waveform lets it go, back into the tray under the gripper.
+    let cfg = errand::grip::GripConfig::default();
+    let rel = errand::grip::Release::new(inst.magnet_current_a, 0.0, &cfg);
+    let mut t = 0.0;
+    while !rel.step(&mut r, t) {
+        r.advance(Duration::from_millis(50));
+        t += 0.05;
+    }
+    for _ in 0..10 {
+        r.advance(Duration::from_millis(50));
+    }
+    assert!(r.holding().is_empty(), "the waveform did not release it");
+    assert_eq!(r.load_cell(), 0.0);
+    assert_eq!(r.trays()[0].tray.placed.len(), 1, "it went back into the tray");
+}
+
+#[test]
+fn too_much_current_drags_the_instrument_beneath_along() {
+    let ward = ward();
+    let dir = std::env::temp_dir().join(format!("errand-grip-drag-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("s.yaml");
+    // Two scalpel handles crossed at their label pads, the no. 4 on top.
+    std::fs::write(
+        &p,
+        "scenario: two\nstart: central_supply\nfaults: { slip: 0.0 }\ntrays:\n  central_supply:\n    - { id: scalpel-handle-3, side: front, at: [800, 600, 0.0], z: 1 }\n    - { id: scalpel-handle-4, side: front, at: [800, 600, 1.5708], z: 2 }\n",
+    )
+    .unwrap();
+    let sc = Scenario::load(&p).unwrap();
+    let trays = errand::sim::trays_for(&ward, &sc, 1).unwrap();
+    let start = ward.location("central_supply").unwrap().pose;
+    let mut r = SimRobot::new(ward.map.clone(), start, sc, 1).with_trays(ward.library.clone().unwrap(), trays);
+    let lib = ward.library.clone().unwrap();
+    let top = lib.instrument("scalpel-handle-4").unwrap();
+    let under = lib.instrument("scalpel-handle-3").unwrap();
+    let cam = r.geometry().camera.clone().unwrap();
+    let [x, y] = cam.to_robot([800.0, 600.0]);
+    arm_to(&mut r, [x, y, 0.08]);
+    arm_to(&mut r, [x, y, -0.01]);
+    // Two instruments thick where they cross.
+    assert!((r.arm_position().unwrap()[2] - 2.0 * errand::sim::THICKNESS_M).abs() < 1e-9);
+    r.set_magnet((2.0 * top.magnet_current_a).min(2.0));
+    arm_to(&mut r, [x, y, 0.08]);
+    assert_eq!(r.load_cell(), top.weight_g + under.weight_g, "{:?}", r.holding());
+}
