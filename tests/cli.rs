@@ -100,10 +100,10 @@ fn usage_errors_exit_2() {
 #[test]
 fn tree_prints_text_dot_and_btcpp() {
     let text = stdout(&errand(&["tree", "missions/fetch.yaml"]));
-    assert!(text.contains("├── retry times=3"), "{text}");
+    assert!(text.contains("├── retry times=16"), "{text}");
     let dot = stdout(&errand(&["tree", "missions/fetch.yaml", "--format", "dot"]));
     assert!(dot.starts_with("digraph mission {") && dot.trim_end().ends_with('}'));
-    assert_eq!(dot.matches(" -> ").count(), 7, "{dot}");
+    assert_eq!(dot.matches(" -> ").count(), 15, "{dot}");
 }
 
 #[test]

@@ -21,7 +21,10 @@ fn ward() -> Arc<Ward> {
 fn run(mission: &str, params: &[(&str, &str)], scenario: Scenario, seed: u64) -> Summary {
     let specs = errand::actions::declared::<()>().specs();
     let mut tree = errand::mission::load(&root().join(mission), &specs).unwrap();
-    let params: Vec<(String, String)> = params.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    let params: Vec<(String, String)> = params
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
     errand::mission::apply_params(&mut tree, &params).unwrap();
     let cfg = RunConfig {
         seed,
@@ -36,7 +39,13 @@ fn run(mission: &str, params: &[(&str, &str)], scenario: Scenario, seed: u64) ->
 
 fn kind_of(id: &str) -> String {
     let w = ward();
-    w.library.as_ref().unwrap().instrument(id).unwrap().kind.clone()
+    w.library
+        .as_ref()
+        .unwrap()
+        .instrument(id)
+        .unwrap()
+        .kind
+        .clone()
 }
 
 #[test]
@@ -44,14 +53,24 @@ fn fetch_digs_the_mayo_scissors_out_and_delivers_them_to_or_3() {
     let s = run("missions/fetch.yaml", &[], Scenario::default(), 1);
     assert!(s.ok(), "{:?}", s.failure);
     let last = s.delivered.last().unwrap();
-    assert_eq!((last.id.as_str(), last.to.as_str(), last.bin.as_str()), ("scissors-mayo", "or_3", "scissors"));
+    assert_eq!(
+        (last.id.as_str(), last.to.as_str(), last.bin.as_str()),
+        ("scissors-mayo", "or_3", "scissors")
+    );
     // It was buried: others were set aside first, at staging, and only there.
     assert!(s.delivered.len() > 1);
-    assert!(s.delivered[..s.delivered.len() - 1].iter().all(|d| d.to == "staging" && d.bin.is_empty()));
+    assert!(
+        s.delivered[..s.delivered.len() - 1]
+            .iter()
+            .all(|d| d.to == "staging" && d.bin.is_empty())
+    );
     // The simulator agrees: what the robot says it put down is where it really landed.
     assert_eq!(s.true_drops.len(), s.delivered.len());
     for (said, truth) in s.delivered.iter().zip(&s.true_drops) {
-        assert_eq!((&said.id, &said.to, &said.bin), (&truth.id, &truth.location, &truth.bin));
+        assert_eq!(
+            (&said.id, &said.to, &said.bin),
+            (&truth.id, &truth.location, &truth.bin)
+        );
     }
     assert_eq!(s.magnet_a, 0.0);
 }
@@ -60,7 +79,11 @@ fn fetch_digs_the_mayo_scissors_out_and_delivers_them_to_or_3() {
 fn singulate_clears_the_tray_into_the_bins_for_each_kind() {
     let s = run("missions/singulate.yaml", &[], Scenario::default(), 3);
     assert!(s.ok(), "{:?}", s.failure);
-    assert_eq!(s.true_drops.len(), 16, "every instrument of the library left the tray");
+    assert_eq!(
+        s.true_drops.len(),
+        16,
+        "every instrument of the library left the tray"
+    );
     for d in &s.true_drops {
         assert_eq!(d.location, "sorting");
         assert_eq!(d.bin, kind_of(&d.id), "{} in the wrong bin", d.id);
@@ -77,7 +100,12 @@ fn a_dead_magnet_ends_the_mission_cleanly_with_the_cause() {
     assert!(!s.ok());
     let f = s.failure.unwrap();
     assert!(f.path.ends_with("pick[1]"), "{}", f.path);
-    assert!(f.reason.contains("load cell read 0 g") && f.reason.contains("after 2 attempts on forceps-adson"), "{}", f.reason);
+    assert!(
+        f.reason.contains("load cell read 0 g")
+            && f.reason.contains("after 2 attempts on forceps-adson"),
+        "{}",
+        f.reason
+    );
     assert_eq!(s.magnet_a, 0.0, "the magnet was left on");
     assert!(s.true_drops.is_empty());
 }
@@ -108,7 +136,15 @@ fn robot_at_tray(id: &str, yaml_extra: &str) -> (SimRobot, Arc<Ward>) {
     let sc = Scenario::load(&p).unwrap();
     let trays = errand::sim::trays_for(&ward, &sc, 1).unwrap();
     let start = ward.location("central_supply").unwrap().pose;
-    let stations = ward.locations.iter().map(|l| Station { name: l.name.clone(), pose: l.pose, bins: l.bins.clone() }).collect();
+    let stations = ward
+        .locations
+        .iter()
+        .map(|l| Station {
+            name: l.name.clone(),
+            pose: l.pose,
+            bins: l.bins.clone(),
+        })
+        .collect();
     let faults = sc.faults.grip.clone();
     let r = SimRobot::new(ward.map.clone(), start, sc, 1)
         .with_trays(ward.library.clone().unwrap(), trays)
@@ -128,12 +164,21 @@ fn arm_to(r: &mut SimRobot, to: [f64; 3]) {
 #[test]
 fn the_gripper_needs_contact_and_current_and_releases_only_with_the_waveform() {
     // The scalpel handle's label pad is its template's grip point: where its pose puts it.
-    let (mut r, ward) = robot_at_tray("scalpel-handle-3", "faults: { slip: 0.0, stick_abrupt: 1.0 }\n");
+    let (mut r, ward) = robot_at_tray(
+        "scalpel-handle-3",
+        "faults: { slip: 0.0, stick_abrupt: 1.0 }\n",
+    );
     let lib = ward.library.clone().unwrap();
     let inst = lib.instrument("scalpel-handle-3").unwrap();
     let side = &inst.sides[0];
-    let pose = errand::vision::geometry::Pose4 { x: 800.0, y: 600.0, angle: 0.0, scale: 1.0 };
-    let px = errand::vision::geometry::Affine::from_pose(&pose, side.center()).apply(side.grip.unwrap());
+    let pose = errand::vision::geometry::Pose4 {
+        x: 800.0,
+        y: 600.0,
+        angle: 0.0,
+        scale: 1.0,
+    };
+    let px =
+        errand::vision::geometry::Affine::from_pose(&pose, side.center()).apply(side.grip.unwrap());
     let cam = r.geometry().camera.clone().unwrap();
     let [x, y] = cam.to_robot(px);
     // Down onto it: contact at one instrument's thickness.
@@ -141,7 +186,10 @@ fn the_gripper_needs_contact_and_current_and_releases_only_with_the_waveform() {
     arm_to(&mut r, [x, y, -0.01]);
     assert!(r.contact_force() > 2.0);
     let z = r.arm_position().unwrap()[2];
-    assert!((z - errand::sim::THICKNESS_M).abs() < 1e-9, "stopped at {z}");
+    assert!(
+        (z - errand::sim::THICKNESS_M).abs() < 1e-9,
+        "stopped at {z}"
+    );
     // Too little current holds nothing.
     r.set_magnet(0.5 * inst.magnet_current_a);
     arm_to(&mut r, [x, y, 0.08]);
@@ -175,7 +223,11 @@ fn the_gripper_needs_contact_and_current_and_releases_only_with_the_waveform() {
     }
     assert!(r.holding().is_empty(), "the waveform did not release it");
     assert_eq!(r.load_cell(), 0.0);
-    assert_eq!(r.trays()[0].tray.placed.len(), 1, "it went back into the tray");
+    assert_eq!(
+        r.trays()[0].tray.placed.len(),
+        1,
+        "it went back into the tray"
+    );
 }
 
 #[test]
@@ -193,7 +245,8 @@ fn too_much_current_drags_the_instrument_beneath_along() {
     let sc = Scenario::load(&p).unwrap();
     let trays = errand::sim::trays_for(&ward, &sc, 1).unwrap();
     let start = ward.location("central_supply").unwrap().pose;
-    let mut r = SimRobot::new(ward.map.clone(), start, sc, 1).with_trays(ward.library.clone().unwrap(), trays);
+    let mut r = SimRobot::new(ward.map.clone(), start, sc, 1)
+        .with_trays(ward.library.clone().unwrap(), trays);
     let lib = ward.library.clone().unwrap();
     let top = lib.instrument("scalpel-handle-4").unwrap();
     let under = lib.instrument("scalpel-handle-3").unwrap();
@@ -205,5 +258,10 @@ fn too_much_current_drags_the_instrument_beneath_along() {
     assert!((r.arm_position().unwrap()[2] - 2.0 * errand::sim::THICKNESS_M).abs() < 1e-9);
     r.set_magnet((2.0 * top.magnet_current_a).min(2.0));
     arm_to(&mut r, [x, y, 0.08]);
-    assert_eq!(r.load_cell(), top.weight_g + under.weight_g, "{:?}", r.holding());
+    assert_eq!(
+        r.load_cell(),
+        top.weight_g + under.weight_g,
+        "{:?}",
+        r.holding()
+    );
 }
