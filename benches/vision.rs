@@ -37,7 +37,7 @@ fn main() {
     std::fs::create_dir_all(&dir).unwrap();
     // The scenes, made once per (count, seed).
     let stamp = dir.join("STAMP");
-    let want = format!("{count} {seed}");
+    let want = format!("{count} {seed} v{}", scene::GENERATOR);
     if std::fs::read_to_string(&stamp).ok().as_deref() != Some(want.as_str()) {
         for e in std::fs::read_dir(&dir).unwrap() {
             let _ = std::fs::remove_file(e.unwrap().path());

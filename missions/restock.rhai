@@ -1,10 +1,10 @@
-// Restock: deliver one instrument of each requested kind to every destination.
+// Restock: deliver one instrument of each requested kind to every destination of the ward.
 // A Rhai mission: the loops below build the same kind of tree a YAML mission spells out.
 
-let destinations = ["or_1", "or_2", "or_3"];
+let destinations = locations("destination");    // from the location library, in its order
 let kinds = ["scissors", "forceps", "clamp"];
-// Two supply rooms share the work: instruments set aside while digging stay set aside.
-let sources = ["central_supply", "sterile_store"];
+// The supply rooms share the work: instruments set aside while digging stay set aside.
+let sources = locations("source");
 
 let rounds = [];
 let n = 0;

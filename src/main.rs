@@ -282,7 +282,7 @@ fn main() -> ExitCode {
                     resolution,
                 },
         } => map_from_text(&text, &out, cell, resolution),
-        Command::Tree { mission, format } => tree(&mission, format),
+        Command::Tree { mission, format } => tree(&cli.locations, &mission, format),
         Command::Run {
             mission,
             params,
@@ -394,7 +394,7 @@ fn check(locations: &Path, missions: &[PathBuf], brief: bool) -> ExitCode {
         );
     }
     for path in missions {
-        match mission::load(path, &specs).and_then(|t| {
+        match mission::load_in(path, &specs, &ward).and_then(|t| {
             let d = mission::check_ward(&t, &ward);
             if d.is_empty() { Ok(t) } else { Err(d) }
         }) {
@@ -431,9 +431,14 @@ fn check(locations: &Path, missions: &[PathBuf], brief: bool) -> ExitCode {
     }
 }
 
-fn tree(path: &std::path::Path, format: TreeFormat) -> ExitCode {
+fn tree(locations: &Path, path: &std::path::Path, format: TreeFormat) -> ExitCode {
     let specs = registry().specs();
-    match mission::load(path, &specs) {
+    // The ward when there is one: Rhai missions may loop over its locations.
+    let loaded = match Ward::load(locations) {
+        Ok(w) => mission::load_in(path, &specs, &w),
+        Err(_) => mission::load(path, &specs),
+    };
+    match loaded {
         Ok(t) => {
             let out = match format {
                 TreeFormat::Text => bt::export::text(&t),
@@ -489,7 +494,7 @@ fn run(o: &RunOptions) -> ExitCode {
         }
     };
     let specs = registry().specs();
-    let mut tree = match mission::load(&o.mission, &specs) {
+    let mut tree = match mission::load_in(&o.mission, &specs, &ward) {
         Ok(t) => t,
         Err(d) => {
             report(d);

@@ -766,3 +766,25 @@ fn a_scenario_tray_with_a_typo_points_at_it() {
         "{e}"
     );
 }
+
+#[test]
+fn a_rhai_mission_lists_the_wards_locations_and_needs_the_ward_to() {
+    let o = errand(&["tree", "missions/restock.rhai"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = stdout(&o);
+    for or in ["or_1", "or_2", "or_3"] {
+        assert!(text.contains(&format!("scissors to {or}")), "{text}");
+    }
+    let o = errand(&[
+        "--locations",
+        "no/such/locations.yaml",
+        "tree",
+        "missions/restock.rhai",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("locations(...) needs the ward"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -20,7 +20,7 @@ fn ward() -> Arc<Ward> {
 
 fn run(mission: &str, params: &[(&str, &str)], scenario: Scenario, seed: u64) -> Summary {
     let specs = errand::actions::declared::<()>().specs();
-    let mut tree = errand::mission::load(&root().join(mission), &specs).unwrap();
+    let mut tree = errand::mission::load_in(&root().join(mission), &specs, &ward()).unwrap();
     let params: Vec<(String, String)> = params
         .iter()
         .map(|(k, v)| (k.to_string(), v.to_string()))

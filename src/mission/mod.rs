@@ -192,6 +192,8 @@ struct Doc {
 /// Every file of one mission, the root first.
 struct Docs {
     docs: Vec<Doc>,
+    /// The ward's locations (name, kind), for Rhai missions that loop over them.
+    catalog: Vec<(String, String)>,
 }
 
 impl Docs {
@@ -202,9 +204,35 @@ impl Docs {
 
 /// Loads and checks the mission at `path` against the given action signatures.
 pub fn load(path: &Path, actions: &[ActionSpec]) -> Result<Tree, Vec<Diagnostic>> {
+    load_with(path, actions, Vec::new())
+}
+
+/// [`load`] for a mission that runs in `ward`: Rhai missions can list its locations
+/// (`locations("destination")`).
+pub fn load_in(
+    path: &Path,
+    actions: &[ActionSpec],
+    ward: &crate::world::Ward,
+) -> Result<Tree, Vec<Diagnostic>> {
+    let catalog = ward
+        .locations
+        .iter()
+        .map(|l| (l.name.clone(), l.kind.name().to_string()))
+        .collect();
+    load_with(path, actions, catalog)
+}
+
+fn load_with(
+    path: &Path,
+    actions: &[ActionSpec],
+    catalog: Vec<(String, String)>,
+) -> Result<Tree, Vec<Diagnostic>> {
     let mut diags = Diagnostics::default();
     let engine = ScriptEngine::default();
-    let mut docs = Docs { docs: Vec::new() };
+    let mut docs = Docs {
+        docs: Vec::new(),
+        catalog,
+    };
     let display = path.display().to_string();
     match read_file(path, &display) {
         Ok(file) => load_doc(&mut docs, path.to_path_buf(), file, actions, &mut diags),
@@ -218,7 +246,10 @@ pub fn load(path: &Path, actions: &[ActionSpec]) -> Result<Tree, Vec<Diagnostic>
 pub fn load_text(name: &str, text: &str, actions: &[ActionSpec]) -> Result<Tree, Vec<Diagnostic>> {
     let mut diags = Diagnostics::default();
     let engine = ScriptEngine::default();
-    let mut docs = Docs { docs: Vec::new() };
+    let mut docs = Docs {
+        docs: Vec::new(),
+        catalog: Vec::new(),
+    };
     let file = SourceFile::new(name, text);
     load_doc(&mut docs, PathBuf::from(name), file, actions, &mut diags);
     finish(docs, actions, &engine, diags)
@@ -319,7 +350,7 @@ fn load_doc(
     } else {
         let parsed = match front {
             Front::Yaml => value::parse_yaml(&file),
-            Front::Rhai => rhai_front::parse_rhai(&file, actions),
+            Front::Rhai => rhai_front::parse_rhai(&file, actions, &docs.catalog),
         };
         match parsed {
             Ok(v) => Some(v),

@@ -81,9 +81,11 @@ fn with_do(ctx: &NativeCallContext, mut args: Map, child: Dynamic) -> Dynamic {
 pub(super) fn parse_rhai(
     file: &Arc<SourceFile>,
     actions: &[ActionSpec],
+    catalog: &[(String, String)],
 ) -> Result<Value, Diagnostic> {
     let mut se = ScriptEngine::new(Limits::default());
     register(se.engine_mut(), actions);
+    register_ward(se.engine_mut(), catalog);
     let mut scope = Scope::new();
     let result = se.eval_script(file.text(), &mut scope).map_err(|mut e| {
         if let Some(rest) = e.message.strip_prefix("Function not found: ") {
@@ -197,6 +199,25 @@ fn to_value(d: &Dynamic, file: &SourceFile, inherited: Span, depth: u32) -> Valu
         kind,
         span: inherited,
     }
+}
+
+/// `locations()` and `locations(kind)`: the names of the ward's locations (of a kind), in the
+/// library's order — for missions that loop over the destinations.
+fn register_ward(engine: &mut rhai::Engine, catalog: &[(String, String)]) {
+    let all: Vec<(String, String)> = catalog.to_vec();
+    let names = move |kind: Option<&str>| -> Result<Array, Box<rhai::EvalAltResult>> {
+        if all.is_empty() {
+            return Err("locations(...) needs the ward: errand reads ./locations.yaml, or the file given with --locations".into());
+        }
+        Ok(all
+            .iter()
+            .filter(|(_, k)| kind.is_none_or(|want| k == want))
+            .map(|(n, _)| Dynamic::from(n.clone()))
+            .collect())
+    };
+    let by_kind = names.clone();
+    engine.register_fn("locations", move || names(None));
+    engine.register_fn("locations", move |kind: &str| by_kind(Some(kind)));
 }
 
 fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {

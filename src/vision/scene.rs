@@ -11,6 +11,9 @@ use super::library::Library;
 use super::raster::{self, Plane};
 use crate::sim::Rng;
 
+/// Version of the scene generator: scenes made by another version differ for the same seed.
+pub const GENERATOR: u32 = 2;
+
 /// Camera image size of the demo tray camera.
 pub const DEFAULT_SIZE: (usize, usize) = (1600, 1200);
 
