@@ -1,0 +1,350 @@
+//! `pick`, `place`, `deliver` and `release`: the gripper's manoeuvres (`grip`) on the
+//! blackboard's `target`, with the world's record of what is held, given up and put down.
+
+/// A field of the blackboard's `target` map.
+fn target_field(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<rhai::Dynamic> {
+    let t = cx.get("target")?;
+    let m = t.try_cast::<rhai::Map>()?;
+    m.get(key).cloned()
+}
+
+fn target_f64(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<f64> {
+    target_field(cx, key)?.as_float().ok()
+}
+
+fn target_text(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<String> {
+    target_field(cx, key)?.into_string().ok()
+}
+
+/// `pick`: the pick manoeuvre on `target`, `attempts` times on the same instrument.
+pub(super) struct Pick {
+    pub(super) man: Option<crate::grip::PickManoeuvre>,
+    pub(super) attempt: u32,
+}
+
+impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pick {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        if let Some(h) = &cx.world.grip.held {
+            return cx.fail(format!("the gripper already holds {}", h.instance));
+        }
+        let (Some(x), Some(y), Some(id)) = (
+            target_f64(cx, "x"),
+            target_f64(cx, "y"),
+            target_text(cx, "id"),
+        ) else {
+            return cx.fail("no `target` to pick: identify one first");
+        };
+        self.attempt = 1;
+        let now = cx.now.as_secs_f64();
+        self.man = Some(self.manoeuvre(cx, x, y, now));
+        let instance = target_text(cx, "instance").unwrap_or(id);
+        cx.note(format!("picking {instance} at ({x:.3}, {y:.3}), attempt 1"));
+        self.running(cx)
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let now = cx.now.as_secs_f64();
+        let Some(man) = self.man.as_mut() else {
+            return cx.fail("pick was not started");
+        };
+        let step = man.step(&mut cx.world.robot, now);
+        let id = target_text(cx, "id").unwrap_or_default();
+        let instance = target_text(cx, "instance").unwrap_or_else(|| id.clone());
+        let here = cx
+            .world
+            .location_here()
+            .map(|l| l.name.clone())
+            .unwrap_or_default();
+        match step {
+            crate::grip::Step::Running => crate::bt::Status::Running,
+            crate::grip::Step::Done => {
+                self.man = None;
+                let current = target_f64(cx, "current_a").unwrap_or(0.0);
+                cx.world.grip.current_a = current;
+                cx.world.grip.held = Some(crate::grip::Held {
+                    id: id.clone(),
+                    instance: instance.clone(),
+                    kind: target_text(cx, "kind").unwrap_or_default(),
+                    weight_g: target_f64(cx, "weight_g").unwrap_or(0.0),
+                    current_a: current,
+                    from: here.clone(),
+                });
+                cx.world.grip.picks.push(crate::grip::PickRecord {
+                    id: instance.clone(),
+                    at: here,
+                    attempts: self.attempt,
+                    ok: true,
+                    reason: None,
+                });
+                cx.note(format!(
+                    "holding {instance} ({:.0} g on the load cell)",
+                    cx.world.robot.load_cell()
+                ));
+                match cx.set("held", rhai::Dynamic::from(id)) {
+                    Ok(()) => crate::bt::Status::Success,
+                    Err(e) => cx.fail(e),
+                }
+            }
+            crate::grip::Step::Failed(why) => {
+                let attempts = cx.int("attempts").unwrap_or(2).max(1) as u32;
+                if self.attempt < attempts {
+                    self.attempt += 1;
+                    cx.note(format!("{why}; attempt {} on {instance}", self.attempt));
+                    let (x, y) = (
+                        target_f64(cx, "x").unwrap_or(0.0),
+                        target_f64(cx, "y").unwrap_or(0.0),
+                    );
+                    self.man = Some(self.manoeuvre(cx, x, y, now));
+                    return crate::bt::Status::Running;
+                }
+                self.man = None;
+                let px = [
+                    target_f64(cx, "cx").unwrap_or(0.0),
+                    target_f64(cx, "cy").unwrap_or(0.0),
+                ];
+                cx.world.grip.failed.push((here.clone(), id, px));
+                cx.world.grip.picks.push(crate::grip::PickRecord {
+                    id: instance.clone(),
+                    at: here,
+                    attempts: self.attempt,
+                    ok: false,
+                    reason: Some(why.clone()),
+                });
+                let _ = cx.world.robot.move_arm(
+                    cx.world
+                        .robot
+                        .geometry()
+                        .arm
+                        .as_ref()
+                        .map_or([0.25, 0.0, 0.3], |a| a.rest),
+                );
+                cx.fail(format!(
+                    "{why} after {} attempts on {instance}",
+                    self.attempt
+                ))
+            }
+        }
+    }
+
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+        if self.man.take().is_some() {
+            safe_release(cx);
+        }
+    }
+}
+
+impl Pick {
+    fn manoeuvre<W>(
+        &self,
+        cx: &crate::bt::ActionContext<'_, W>,
+        x: f64,
+        y: f64,
+        now: f64,
+    ) -> crate::grip::PickManoeuvre {
+        let cfg = crate::grip::GripConfig {
+            approach_m: cx.float("approach").unwrap_or(0.08),
+            ..Default::default()
+        };
+        crate::grip::PickManoeuvre::new(
+            [x, y],
+            target_f64(cx, "current_a").unwrap_or(0.8),
+            target_f64(cx, "weight_g").unwrap_or(0.0),
+            cfg,
+            now,
+        )
+    }
+}
+
+/// Halting while the magnet may be on: the demagnetizing release runs on from the next tick
+/// (the world steps it), so the robot is left safe.
+fn safe_release<R: crate::robot::Robot>(
+    cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+) {
+    let now = cx.now.as_secs_f64();
+    let i0 = cx
+        .world
+        .grip
+        .current_a
+        .max(cx.world.grip.held.as_ref().map_or(0.0, |h| h.current_a))
+        .max(0.5);
+    cx.world.grip.pending_release = Some(crate::grip::Release::new(
+        i0,
+        now,
+        &crate::grip::GripConfig::default(),
+    ));
+    cx.world.grip.held = None;
+}
+
+/// `place` and `deliver`: the held instrument into a bin here (or onto the table where there are
+/// no bins).
+pub(super) struct Place {
+    pub(super) man: Option<crate::grip::PlaceManoeuvre>,
+    pub(super) deliver: bool,
+    pub(super) to: (String, String),
+}
+
+impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Place {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let Some(held) = cx.world.grip.held.clone() else {
+            return cx.fail("the gripper holds nothing to place");
+        };
+        let Some(loc) = cx.world.location_here().cloned() else {
+            return cx.fail("not at a location: navigate to one first");
+        };
+        if self.deliver {
+            let at = cx.text("at").unwrap_or_default();
+            if loc.name != at {
+                return cx.fail(format!(
+                    "the robot is at {}, not at {at}: navigate there first",
+                    loc.name
+                ));
+            }
+        }
+        let Some(arm) = cx.world.robot.geometry().arm.clone() else {
+            return cx.fail("this robot has no arm");
+        };
+        let bin = cx.text("bin").filter(|b| !b.trim().is_empty());
+        let spot = if loc.bins.is_empty() {
+            if let Some(b) = bin {
+                return cx.fail(format!("{} has no bins (asked for `{b}`)", loc.name));
+            }
+            self.to = (loc.name.clone(), String::new());
+            [arm.bin_ahead_m, 0.0]
+        } else {
+            let want = bin.unwrap_or_else(|| held.kind.clone());
+            let Some(i) = loc.bins.iter().position(|b| *b == want) else {
+                return cx.fail(format!(
+                    "{} has no bin for {want} (bins: {})",
+                    loc.name,
+                    loc.bins.join(", ")
+                ));
+            };
+            self.to = (loc.name.clone(), want);
+            arm.bin_position(i, loc.bins.len())
+        };
+        let now = cx.now.as_secs_f64();
+        self.man = Some(crate::grip::PlaceManoeuvre::new(
+            spot,
+            held.current_a,
+            crate::grip::GripConfig::default(),
+            now,
+        ));
+        self.running(cx)
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let now = cx.now.as_secs_f64();
+        let Some(man) = self.man.as_mut() else {
+            return cx.fail("place was not started");
+        };
+        match man.step(&mut cx.world.robot, now) {
+            crate::grip::Step::Running => crate::bt::Status::Running,
+            crate::grip::Step::Done => {
+                self.man = None;
+                let held = cx.world.grip.held.take();
+                cx.world.grip.current_a = 0.0;
+                let (to, bin) = self.to.clone();
+                if let Some(h) = held {
+                    cx.note(if bin.is_empty() {
+                        format!("set {} down at {to}", h.instance)
+                    } else {
+                        format!("placed {} in the {bin} bin at {to}", h.instance)
+                    });
+                    cx.world
+                        .grip
+                        .deliveries
+                        .push(crate::grip::Delivery { id: h.id, to, bin });
+                }
+                crate::bt::Status::Success
+            }
+            crate::grip::Step::Failed(why) => {
+                self.man = None;
+                cx.fail(why)
+            }
+        }
+    }
+
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+        if self.man.take().is_some() {
+            safe_release(cx);
+        }
+    }
+}
+
+/// `release`: the demagnetizing waveform, wherever the gripper is.
+pub(super) struct ReleaseNow(pub(super) Option<crate::grip::Release>);
+
+impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for ReleaseNow {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let i0 = cx
+            .world
+            .grip
+            .held
+            .as_ref()
+            .map_or(cx.world.grip.current_a, |h| h.current_a)
+            .max(0.5);
+        self.0 = Some(crate::grip::Release::new(
+            i0,
+            cx.now.as_secs_f64(),
+            &crate::grip::GripConfig::default(),
+        ));
+        self.running(cx)
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let Some(r) = &self.0 else {
+            return cx.fail("release was not started");
+        };
+        if !r.step(&mut cx.world.robot, cx.now.as_secs_f64()) {
+            return crate::bt::Status::Running;
+        }
+        self.0 = None;
+        cx.world.grip.current_a = 0.0;
+        if let Some(h) = cx.world.grip.held.take() {
+            let here = cx
+                .world
+                .location_here()
+                .map(|l| l.name.clone())
+                .unwrap_or_default();
+            cx.note(format!(
+                "released {} at {}",
+                h.instance,
+                if here.is_empty() {
+                    "no location"
+                } else {
+                    &here
+                }
+            ));
+            cx.world.grip.deliveries.push(crate::grip::Delivery {
+                id: h.id,
+                to: here,
+                bin: String::new(),
+            });
+        }
+        crate::bt::Status::Success
+    }
+
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+        if self.0.take().is_some() {
+            safe_release(cx);
+        }
+    }
+}

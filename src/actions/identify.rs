@@ -1,0 +1,258 @@
+//! `identify`: the tray camera's picture through the vision pipeline (`vision::identify`),
+//! with the choices a mission asks for (an item, a kind, what lies on a buried one) and the
+//! lessons of failed picks.
+
+/// `identify`: the tray camera's picture through the vision pipeline; the chosen instrument
+/// goes to the blackboard as `target`.
+pub(super) struct Identify;
+
+impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Identify {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        use crate::vision::identify::{self, NoPick};
+        let Some(lib) = cx.world.ward.library.clone() else {
+            return cx.fail(match &cx.world.ward.templates {
+                Some(dir) => format!(
+                    "the ward has no template library: {} holds no library.yaml",
+                    dir.display()
+                ),
+                None => "the ward names no template library (`templates:` in its location library)"
+                    .to_string(),
+            });
+        };
+        let Some(camera) = cx.world.robot.geometry().camera.clone() else {
+            return cx.fail("this robot has no camera");
+        };
+        let img = match cx.world.robot.capture() {
+            Ok(i) => i,
+            Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
+        };
+        // An empty name (a text parameter left empty) means any.
+        let item = cx.text("item").filter(|s| !s.trim().is_empty());
+        let kind = cx.text("kind").filter(|s| !s.trim().is_empty());
+        let opt = identify::Options::default();
+        let mut id = identify::identify(&img, &lib, &opt);
+        // A pick that found its instrument held down is evidence against the vision: only a
+        // heavier instrument holds a magnet pick down, so of the decisions that put it on a
+        // heavier one, the least sure is turned round — one more for every time a pick gave up
+        // on it here.
+        let here = cx
+            .world
+            .location_here()
+            .map(|l| l.name.clone())
+            .unwrap_or_default();
+        let mut flipped = false;
+        for k in 0..id.instruments.len() {
+            let f = &id.instruments[k];
+            let times = cx
+                .world
+                .grip
+                .times_given_up(&here, &f.instrument, [f.pose.x, f.pose.y]);
+            if times == 0 {
+                continue;
+            }
+            let weight = |j: usize| {
+                lib.instrument(&id.instruments[j].instrument)
+                    .map_or(0.0, |i| i.weight_g)
+            };
+            let mut above: Vec<usize> = (0..id.occlusions.len())
+                .filter(|&i| {
+                    id.occlusions[i].upper == k && weight(id.occlusions[i].lower) > weight(k)
+                })
+                .collect();
+            let sure = |o: &identify::Occlusion| {
+                (o.distances.1 - o.distances.0) / (o.distances.1 + o.distances.0).max(1e-9)
+            };
+            above.sort_by(|&a, &b| sure(&id.occlusions[a]).total_cmp(&sure(&id.occlusions[b])));
+            for &i in above.iter().take(times) {
+                let o = &mut id.occlusions[i];
+                std::mem::swap(&mut o.upper, &mut o.lower);
+                flipped = true;
+            }
+        }
+        if flipped {
+            let edges: Vec<[usize; 2]> = id.occlusions.iter().map(|o| [o.upper, o.lower]).collect();
+            id.cycles = crate::vision::scene::cycles_of(id.instruments.len(), &edges);
+        }
+        let seen: Vec<String> = id.instruments.iter().map(|f| f.id.clone()).collect();
+        // Unidentified parts of the pile count as one more: the tray is not empty.
+        let count = seen.len() as i64 + (id.unexplained_px > 0) as i64;
+        if let Err(e) = cx.set("seen", rhai::Dynamic::from(count)) {
+            return cx.fail(e);
+        }
+        let cycles: Vec<String> = id
+            .cycles
+            .iter()
+            .map(|c| {
+                c.iter()
+                    .map(|&k| id.instruments[k].id.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" > ")
+            })
+            .collect();
+        // No wall-clock time here: the trace is the same for the same seed, byte for byte.
+        cx.note(if cycles.is_empty() {
+            format!("{} instruments seen", seen.len())
+        } else {
+            format!(
+                "{} instruments seen; occlusion cycles: {}",
+                seen.len(),
+                cycles.join("; ")
+            )
+        });
+        let on = cx.text("on").filter(|s| !s.trim().is_empty());
+        let on_kind = cx.text("on_kind").filter(|s| !s.trim().is_empty());
+        let n = id.instruments.len();
+        // Digging: whatever lies on `on` (or on any `on_kind`), and on those, and so on (so that
+        // the free one on top of the heap is taken first). When none is seen (codes hidden),
+        // instruments lying on or beside parts of the pile no code explains come first, then any.
+        let mut pools: Vec<Vec<usize>> = Vec::new();
+        let buried: Option<(String, Vec<usize>)> = match (&on, &on_kind) {
+            (Some(o), _) => Some((
+                o.clone(),
+                (0..n)
+                    .filter(|&k| &id.instruments[k].instrument == o)
+                    .collect(),
+            )),
+            (None, Some(kd)) => Some((
+                format!("every {kd}"),
+                (0..n).filter(|&k| &id.instruments[k].kind == kd).collect(),
+            )),
+            (None, None) => None,
+        };
+        match buried {
+            None => pools.push((0..n).collect()),
+            Some((what, roots)) if !roots.is_empty() => {
+                let mut heap: Vec<usize> = Vec::new();
+                let mut todo: Vec<usize> = roots.iter().flat_map(|&k| id.occluders(k)).collect();
+                while let Some(j) = todo.pop() {
+                    if !roots.contains(&j) && !heap.contains(&j) {
+                        heap.push(j);
+                        todo.extend(id.occluders(j));
+                    }
+                }
+                if heap.is_empty() {
+                    return cx.fail(format!("{what}: not buried, nothing lies on it"));
+                }
+                pools.push(heap);
+            }
+            Some(_) => {
+                pools.push(
+                    (0..n)
+                        .filter(|&k| id.instruments[k].touches_unknown)
+                        .collect(),
+                );
+                pools.push((0..n).collect());
+            }
+        }
+        let grip = &cx.world.grip;
+        let index_of = |f: &identify::Found| id.instruments.iter().position(|g| std::ptr::eq(g, f));
+        let wanted = |f: &identify::Found, pool: &[usize], skip_failed: bool| {
+            item.as_deref().is_none_or(|i| f.instrument == i)
+                && kind.as_deref().is_none_or(|k| f.kind == k)
+                && index_of(f).is_some_and(|k| pool.contains(&k))
+                && !(skip_failed && grip.gave_up_on(&here, &f.instrument, [f.pose.x, f.pose.y]))
+        };
+        // Each pool in turn, skipping instruments a pick gave up on; then the same pools with
+        // them (a slip is not forever). The first pool's failure is the one reported.
+        let mut choice = None;
+        let mut first_err = None;
+        'pools: for skip_failed in [true, false] {
+            for pool in &pools {
+                match id.choose(|f| wanted(f, pool, skip_failed), &opt) {
+                    Ok(p) => {
+                        choice = Some(Ok(p));
+                        break 'pools;
+                    }
+                    Err(e) => {
+                        first_err.get_or_insert(e);
+                    }
+                }
+            }
+        }
+        let choice = choice.unwrap_or_else(|| Err(first_err.unwrap_or(identify::NoPick::NotSeen)));
+        match choice {
+            Ok(pick) => {
+                let f = &id.instruments[pick.index];
+                let inst = lib.instrument(&f.instrument);
+                let [x, y] = camera.to_robot(pick.point);
+                let mut m = rhai::Map::new();
+                m.insert("id".into(), f.instrument.clone().into());
+                m.insert("instance".into(), f.id.clone().into());
+                m.insert("kind".into(), f.kind.clone().into());
+                m.insert("side".into(), f.side.clone().into());
+                m.insert("x".into(), x.into());
+                m.insert("y".into(), y.into());
+                m.insert("angle".into(), camera.angle_to_robot(f.pose.angle).into());
+                m.insert("u".into(), pick.point[0].into());
+                m.insert("v".into(), pick.point[1].into());
+                m.insert(
+                    "current_a".into(),
+                    inst.map_or(0.0, |i| i.magnet_current_a).into(),
+                );
+                m.insert("weight_g".into(), inst.map_or(0.0, |i| i.weight_g).into());
+                m.insert("on_top".into(), id.occluders(pick.index).is_empty().into());
+                m.insert("cx".into(), f.pose.x.into());
+                m.insert("cy".into(), f.pose.y.into());
+                cx.note(format!(
+                    "chose {} ({}) at pixel ({:.0}, {:.0}) = {:.3} m ahead, {:.3} m left",
+                    f.id, f.side, pick.point[0], pick.point[1], x, y
+                ));
+                match cx.set("target", rhai::Dynamic::from_map(m)) {
+                    Ok(()) => crate::bt::Status::Success,
+                    Err(e) => cx.fail(e),
+                }
+            }
+            Err(NoPick::NotSeen) => {
+                let wanted = match (&item, &kind) {
+                    (Some(i), _) => format!("{i} not seen"),
+                    (None, Some(k)) => format!("no {k} seen"),
+                    (None, None) => "no instrument seen".to_string(),
+                };
+                let hidden: Vec<&str> = id
+                    .instruments
+                    .iter()
+                    .filter(|f| f.touches_unknown)
+                    .map(|f| f.id.as_str())
+                    .collect();
+                let unexplained = if id.unexplained_px == 0 {
+                    String::new()
+                } else if hidden.is_empty() {
+                    "; part of the pile carries no readable code".to_string()
+                } else {
+                    format!(
+                        "; instruments with hidden codes lie under or beside {}",
+                        hidden.join(", ")
+                    )
+                };
+                if seen.is_empty() && id.unexplained_px == 0 {
+                    cx.fail(format!("{wanted}: nothing in the tray"))
+                } else {
+                    cx.fail(format!(
+                        "{wanted} in the tray (seen: {}){unexplained}",
+                        seen.join(", ")
+                    ))
+                }
+            }
+            Err(NoPick::Occluded(on)) => {
+                let wanted = match (&item, &kind) {
+                    (Some(i), _) => i.clone(),
+                    (None, Some(k)) => format!("every {k}"),
+                    (None, None) => "every instrument".to_string(),
+                };
+                cx.fail(format!("{wanted} occluded by {}", on.join(", ")))
+            }
+        }
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        self.start(cx)
+    }
+
+    fn halt(&mut self, _cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {}
+}

@@ -1,0 +1,75 @@
+//! `navigate` and `dock`: the navigator (`nav`) driven one control tick at a time.
+
+/// `navigate` and `dock` over a robot in a ward.
+pub(super) struct Navigate {
+    pub(super) nav: Option<crate::nav::Navigator>,
+    pub(super) to_dock: bool,
+}
+
+impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Navigate {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let to = cx.arg("to");
+        let (name, goal) = match (self.to_dock, crate::mission::pose_value(&to)) {
+            (false, Some(pose)) => (format!("({:.2}, {:.2})", pose[0], pose[1]), pose),
+            _ => {
+                let name = if self.to_dock {
+                    cx.world.ward.dock.clone()
+                } else {
+                    to.into_string().unwrap_or_default()
+                };
+                let Some(loc) = cx.world.ward.location(&name) else {
+                    return cx.fail(format!("unknown location `{name}`"));
+                };
+                (name, loc.pose)
+            }
+        };
+        let timeout = cx.float("timeout").unwrap_or(600.0);
+        let speed = cx.float("speed").unwrap_or(0.5);
+        let now = cx.now.as_secs_f64();
+        match crate::nav::Navigator::start(cx.world, goal, &name, timeout, speed, now) {
+            Ok(nav) => {
+                cx.note(format!(
+                    "to {name}: {:.1} m planned",
+                    nav.distance_left(cx.world)
+                ));
+                self.nav = Some(nav);
+                self.running(cx)
+            }
+            Err(e) => {
+                cx.world.robot.stop();
+                cx.fail(e)
+            }
+        }
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        let Some(nav) = self.nav.as_mut() else {
+            return cx.fail("navigate was not started");
+        };
+        match nav.step(cx.world, cx.now.as_secs_f64()) {
+            crate::nav::NavStep::Running => crate::bt::Status::Running,
+            crate::nav::NavStep::Arrived => {
+                self.nav = None;
+                cx.world.log.distance_left = None;
+                crate::bt::Status::Success
+            }
+            crate::nav::NavStep::Failed(why) => {
+                self.nav = None;
+                cx.world.log.distance_left = None;
+                cx.fail(why)
+            }
+        }
+    }
+
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+        self.nav = None;
+        cx.world.log.distance_left = None;
+        cx.world.robot.stop();
+    }
+}
