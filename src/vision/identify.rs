@@ -121,6 +121,9 @@ pub struct Identification {
     unknown: Vec<bool>,
 }
 
+/// An occlusion decision whose hypotheses differ by less than this (relative) is not sure.
+const SURE: f64 = 0.1;
+
 /// How many instruments one picture can reason about (bits of the occupancy map).
 pub const MAX_INSTRUMENTS: usize = 64;
 
@@ -362,23 +365,32 @@ impl Identification {
                 .unwrap_or(in_cycle[0]);
             vec![least]
         };
-        let mut best: Option<(bool, f64, usize, Pick)> = None;
+        // Preferred: nothing unexplained touches it, then every decision that puts it on top is
+        // sure (the closer hypothesis clearly closer), then the best pick ratio, then the largest.
+        let mut best: Option<((bool, bool, f64, usize), Pick)> = None;
         for k in pool {
             let pick = self.pick_point(k, opt);
             let key = (
                 !self.instruments[k].touches_unknown,
+                self.on_top_sureness(k) >= SURE,
                 pick.ratio,
                 self.instruments[k].area_px,
             );
-            let better = match &best {
-                None => true,
-                Some((t, r, a, _)) => (key.0, key.1, key.2) > (*t, *r, *a),
-            };
-            if better {
-                best = Some((key.0, key.1, key.2, pick));
+            if best.as_ref().is_none_or(|(b, _)| key > *b) {
+                best = Some((key, pick));
             }
         }
-        best.map(|b| b.3).ok_or(NoPick::NotSeen)
+        best.map(|b| b.1).ok_or(NoPick::NotSeen)
+    }
+
+    /// How sure the decisions are that put instrument `k` on others: the smallest relative
+    /// margin between the two hypotheses' distances (1 when it lies on nothing).
+    pub fn on_top_sureness(&self, k: usize) -> f64 {
+        self.occlusions
+            .iter()
+            .filter(|o| o.upper == k)
+            .map(|o| (o.distances.1 - o.distances.0) / (o.distances.1 + o.distances.0).max(1e-9))
+            .fold(1.0, f64::min)
     }
 
     /// Step 6, the point of instrument `k` where a gripper-sized box holds the most of it and the
