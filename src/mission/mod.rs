@@ -62,6 +62,7 @@ pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
             }
         }
     }
+    out.extend(check_bins(tree, ward));
     for (name, loc) in &tree.locations_used {
         match ward.location(name) {
             None => {
@@ -96,6 +97,87 @@ pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
                     );
                 }
             }
+        }
+    }
+    out
+}
+
+/// A mission that fetches one known instrument and delivers it to a destination with bins
+/// needs a bin there for the instrument's kind (or the bin it names): caught before the drive.
+fn check_bins(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
+    use crate::bt::{Arg, NodeKind};
+    let Some(lib) = &ward.library else {
+        return Vec::new();
+    };
+    let resolve = |arg: &Arg, scope: usize| -> Option<String> {
+        let text = match arg {
+            Arg::Lit(d) => d.clone().into_string().ok(),
+            Arg::Ref(name) if scope == 0 => tree
+                .params
+                .iter()
+                .find(|p| &p.name == name)
+                .and_then(|p| p.default.clone())
+                .and_then(|d| d.into_string().ok()),
+            Arg::Ref(_) => None,
+        }?;
+        (!text.trim().is_empty()).then_some(text)
+    };
+    let arg_of = |node: &crate::bt::Node, name: &str| -> Option<String> {
+        match &node.kind {
+            NodeKind::Action { args, .. } => args
+                .iter()
+                .find(|a| a.name == name)
+                .and_then(|a| resolve(&a.value, node.scope)),
+            _ => None,
+        }
+    };
+    let is = |node: &crate::bt::Node, action: &str| matches!(&node.kind, NodeKind::Action { action: a, .. } if a == action);
+    // The one instrument the mission identifies by name, if it names exactly one.
+    let mut items: Vec<String> = tree
+        .nodes
+        .iter()
+        .filter(|n| is(n, "identify"))
+        .filter_map(|n| arg_of(n, "item"))
+        .collect();
+    items.sort();
+    items.dedup();
+    let fetches_one = tree
+        .nodes
+        .iter()
+        .filter(|n| is(n, "identify"))
+        .all(|n| arg_of(n, "item").is_some() || arg_of(n, "on").is_some());
+    let kind = match (items.as_slice(), fetches_one) {
+        ([one], true) => lib.instrument(one).map(|i| (one.clone(), i.kind.clone())),
+        _ => None,
+    };
+    let mut out = Vec::new();
+    for node in tree.nodes.iter().filter(|n| is(n, "deliver")) {
+        let (Some(at), Some(loc)) = (arg_of(node, "at"), node.loc.as_ref()) else {
+            continue;
+        };
+        let Some(dest) = ward.location(&at) else {
+            continue;
+        };
+        if dest.bins.is_empty() {
+            continue;
+        }
+        let bin = arg_of(node, "bin");
+        let (want, why) = match (&bin, &kind) {
+            (Some(b), _) => (b.clone(), format!("no bin `{b}`")),
+            (None, Some((id, k))) => (k.clone(), format!("no bin for {k}, the kind of {id}")),
+            (None, None) => continue,
+        };
+        if !dest.bins.contains(&want) {
+            out.push(
+                Diagnostic::at(
+                    "mission::no_bin",
+                    &loc.file,
+                    loc.span,
+                    format!("{at} has {why}"),
+                    "delivered here",
+                )
+                .with_help(format!("{at}'s bins: {}", dest.bins.join(", "))),
+            );
         }
     }
     out
