@@ -417,6 +417,31 @@ impl GripState {
             .any(|(l, i, p)| l == location && i == id && (p[0] - px[0]).hypot(p[1] - px[1]) < 40.0)
     }
 
+    /// The current a release should start from: what holds the instrument, or the last set
+    /// (at least 0.5 A, enough to oscillate through zero).
+    pub fn release_current(&self) -> f64 {
+        self.held
+            .as_ref()
+            .map_or(0.0, |h| h.current_a)
+            .max(self.current_a.abs())
+            .max(0.5)
+    }
+
+    /// Whether the magnet may be on: something held, a current set, a release under way.
+    pub fn magnet_may_be_on(&self) -> bool {
+        self.held.is_some() || self.current_a.abs() > 0.0 || self.pending_release.is_some()
+    }
+
+    /// Starts a release that [`Self::service`] steps from now on (unless one is under way); what
+    /// is held counts as let go.
+    pub fn begin_release(&mut self, now: f64) {
+        if self.pending_release.is_none() {
+            let i0 = self.release_current();
+            self.pending_release = Some(Release::new(i0, now, &GripConfig::default()));
+        }
+        self.held = None;
+    }
+
     /// How many times picks gave up on `id` at pixel `px` of the tray at `location`.
     pub fn times_given_up(&self, location: &str, id: &str, px: [f64; 2]) -> usize {
         self.failed

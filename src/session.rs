@@ -353,24 +353,8 @@ pub fn dry_run(
     {
         let t0 = ex.now().as_secs_f64();
         let world = ex.world_mut();
-        let on = world.grip.held.is_some()
-            || world.grip.current_a.abs() > 0.0
-            || world.grip.pending_release.is_some();
-        if on {
-            let i0 = world
-                .grip
-                .held
-                .as_ref()
-                .map_or(world.grip.current_a.abs(), |h| h.current_a)
-                .max(0.5);
-            if world.grip.pending_release.is_none() {
-                world.grip.pending_release = Some(crate::grip::Release::new(
-                    i0,
-                    t0,
-                    &crate::grip::GripConfig::default(),
-                ));
-            }
-            world.grip.held = None;
+        if world.grip.magnet_may_be_on() {
+            world.grip.begin_release(t0);
             let mut t = t0;
             let RobotWorld { grip, robot, .. } = world;
             while grip.service(robot, t) && t < t0 + 10.0 {

@@ -167,18 +167,7 @@ fn safe_release<R: crate::robot::Robot>(
     cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
 ) {
     let now = cx.now.as_secs_f64();
-    let i0 = cx
-        .world
-        .grip
-        .current_a
-        .max(cx.world.grip.held.as_ref().map_or(0.0, |h| h.current_a))
-        .max(0.5);
-    cx.world.grip.pending_release = Some(crate::grip::Release::new(
-        i0,
-        now,
-        &crate::grip::GripConfig::default(),
-    ));
-    cx.world.grip.held = None;
+    cx.world.grip.begin_release(now);
 }
 
 /// `place` and `deliver`: the held instrument into a bin here (or onto the table where there are
@@ -291,13 +280,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Re
         &mut self,
         cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
     ) -> crate::bt::Status {
-        let i0 = cx
-            .world
-            .grip
-            .held
-            .as_ref()
-            .map_or(cx.world.grip.current_a, |h| h.current_a)
-            .max(0.5);
+        let i0 = cx.world.grip.release_current();
         self.0 = Some(crate::grip::Release::new(
             i0,
             cx.now.as_secs_f64(),

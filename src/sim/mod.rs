@@ -402,21 +402,19 @@ impl Robot for SimRobot {
                 "the simulator has no template library to draw trays with".into(),
             ));
         };
-        let near = self
-            .trays
-            .iter()
-            .map(|t| ((t.pose[0] - self.x).hypot(t.pose[1] - self.y), t))
-            .min_by(|a, b| a.0.total_cmp(&b.0));
-        let (d, tray) = match near {
-            Some((d, t)) => (d, t),
-            None => {
+        // The same test as the arm's reach: the tray the robot stands at.
+        let Some(t) = self.tray_here() else {
+            let near = self
+                .trays
+                .iter()
+                .map(|t| ((t.pose[0] - self.x).hypot(t.pose[1] - self.y), t))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((d, tray)) = near else {
                 return Err(RobotError::Fault(
                     "there is no tray anywhere in this ward".into(),
                 ));
-            }
-        };
-        let turn = crate::vision::geometry::angle_diff(self.theta, tray.pose[2]).abs();
-        if d > TRAY_VIEW.0 || turn > TRAY_VIEW.1 {
+            };
+            let turn = crate::vision::geometry::angle_diff(self.theta, tray.pose[2]).abs();
             return Err(RobotError::Fault(format!(
                 "no tray in view: the nearest is at {}, {d:.2} m away{}",
                 tray.location,
@@ -426,10 +424,10 @@ impl Robot for SimRobot {
                     String::new()
                 }
             )));
-        }
+        };
         // A new picture each time: the same light, fresh sensor noise.
         self.captures += 1;
-        let mut shot = tray.tray.clone();
+        let mut shot = self.trays[t].tray.clone();
         shot.lighting.seed ^= self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         crate::vision::scene::render(&lib, &shot)
             .map(|(img, _, _)| img)
