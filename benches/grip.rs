@@ -59,6 +59,7 @@ fn main() {
             realtime: false,
             trace: None,
             interrupt: None,
+            cancel: None,
         };
         let (s, _, _) = dry_run(&tree, ward.clone(), sc, cfg, |_| {}).unwrap();
         instruments += n;

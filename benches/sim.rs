@@ -19,6 +19,7 @@ fn cfg(seed: u64) -> RunConfig {
         realtime: false,
         trace: None,
         interrupt: None,
+        cancel: None,
     }
 }
 

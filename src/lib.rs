@@ -9,6 +9,7 @@ pub mod actions;
 pub mod bt;
 pub mod diag;
 pub mod grip;
+pub mod link;
 pub mod mission;
 pub mod nav;
 pub mod plan;

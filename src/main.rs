@@ -76,7 +76,8 @@ enum Command {
         /// Stop (and fail) a run that has not finished after this much mission time.
         #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = parse_duration_arg)]
         max_time: f64,
-        /// The robot: `sim` (the built-in simulator).
+        /// The robot: `sim` (the built-in simulator), `serial:PATH[@BAUD]` or `tcp:HOST:PORT`
+        /// (a controller speaking docs/robot-protocol.md).
         #[arg(long, default_value = "sim", value_name = "ROBOT")]
         robot: String,
         /// Seed of the simulator's randomness.
@@ -157,6 +158,10 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         overlay: Option<PathBuf>,
     },
+    /// The simulated robot behind the robot link (docs/robot-protocol.md): hardware-in-the-loop
+    /// testing without hardware. `run --robot serial:PATH` against it, in lockstep, gives the
+    /// same outcome and trace as `run --robot sim` with the same seed.
+    RobotSim(cli::link::RobotSimArgs),
     /// Generated trays of instruments, with ground truth.
     Scene {
         #[command(subcommand)]
@@ -310,6 +315,7 @@ fn main() -> ExitCode {
             png,
         }),
         Command::Render { trace, png } => render(&cli.locations, &trace, &png),
+        Command::RobotSim(a) => cli::link::robot_sim(&cli.locations, &a),
         Command::Barcodes { image, json } => cli::vision::barcodes(&image, json),
         Command::Identify {
             image,
@@ -471,13 +477,17 @@ struct RunOptions {
 }
 
 fn run(o: &RunOptions) -> ExitCode {
-    if o.robot != "sim" {
-        eprintln!(
-            "error: --robot {}: this build drives the simulator only (`--robot sim`); serial and TCP robots come with the serial link",
-            o.robot
-        );
-        return ExitCode::from(2);
-    }
+    let link = if o.robot == "sim" {
+        None
+    } else {
+        match errand::robot::remote::parse_spec(&o.robot) {
+            Ok(l) => Some(l),
+            Err(e) => {
+                eprintln!("error: --robot: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    };
     if !(o.rate.is_finite() && o.rate > 0.0 && o.rate <= 10_000.0) {
         eprintln!("error: --rate must be between 0 and 10000 Hz");
         return ExitCode::from(2);
@@ -540,17 +550,18 @@ fn run(o: &RunOptions) -> ExitCode {
         // Without the handler Ctrl-C still ends the process; the run is then just not halted.
         let _ = signal_hook::flag::register(signal, interrupt.clone());
     }
-    let cfg = errand::session::RunConfig {
+    let mut cfg = errand::session::RunConfig {
         seed: o.seed,
         period: Duration::from_secs_f64(1.0 / o.rate),
         max_time: Duration::from_secs_f64(o.max_time),
         realtime: o.realtime,
         trace,
         interrupt: Some(interrupt),
+        cancel: None,
     };
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !o.json;
     let mut last_shown = -1.0;
-    let result = errand::session::dry_run(&tree, ward.clone(), scenario, cfg, |p| {
+    let show = |p: &errand::session::Progress| {
         for (t, line) in &p.notes {
             if live {
                 eprint!("\r\x1b[K");
@@ -568,7 +579,34 @@ fn run(o: &RunOptions) -> ExitCode {
                 p.t, p.node, p.pose[0], p.pose[1]
             );
         }
-    });
+    };
+    let result = match link {
+        None => errand::session::dry_run(&tree, ward.clone(), scenario, cfg, show),
+        Some(link) => {
+            use errand::robot::remote::{Remote, RemoteConfig};
+            let start = match errand::session::start_pose(&ward, &scenario) {
+                Ok(s) => s,
+                Err(d) => {
+                    report(vec![d]);
+                    return ExitCode::from(1);
+                }
+            };
+            let remote = match Remote::connect(&link, RemoteConfig::default()) {
+                Ok(r) => r,
+                Err(e) => {
+                    report(vec![
+                        Diagnostic::new("run::robot_link", e)
+                            .with_help("is the controller on and connected? `errand robot-sim --pty` serves the simulator on a pseudo-terminal"),
+                    ]);
+                    return ExitCode::from(1);
+                }
+            };
+            // Real hardware keeps real time: the host paces its ticks to it.
+            cfg.realtime |= remote.clock() == errand::robot::wire::Clock::Realtime;
+            errand::session::run_robot(&tree, ward.clone(), remote, start, cfg, show)
+                .map(|end| (end.summary, end.log, end.trace))
+        }
+    };
     if live {
         eprint!("\r\x1b[K");
     }
@@ -611,13 +649,17 @@ fn run(o: &RunOptions) -> ExitCode {
         };
         println!("mission `{}`: {result}", summary.mission);
         println!(
-            "  {:.1} s mission time ({:.0}× real time), {:.2} m driven, {} replans, {} obstacles met, dead-reckoning error {:.3} m{}",
+            "  {:.1} s mission time ({:.0}× real time), {:.2} m driven, {} replans, {} obstacles met, {}{}",
             summary.sim_time_s,
             summary.sim_time_s / summary.wall_s.max(1e-6),
             summary.distance_m,
             summary.replans,
             summary.obstacles_met,
-            summary.dr_error_m,
+            if summary.truth_known {
+                format!("dead-reckoning error {:.3} m", summary.dr_error_m)
+            } else {
+                "no ground truth (a real robot)".to_string()
+            },
             if summary.collisions > 0 {
                 format!(", {} COLLISIONS", summary.collisions)
             } else {

@@ -29,6 +29,8 @@ pub struct RunConfig {
     pub trace: Option<Trace>,
     /// Set (by a signal handler) to halt the run: the tree is halted, the robot stopped.
     pub interrupt: Option<Arc<AtomicBool>>,
+    /// Set to cancel the run (a request cancelled over the link): halted the same way.
+    pub cancel: Option<Arc<AtomicBool>>,
 }
 
 /// What a technician reads at the end.
@@ -68,6 +70,9 @@ pub struct Summary {
     pub true_drops: Vec<crate::sim::Drop>,
     /// The magnet current when the run ended (after the safe stop), amperes.
     pub magnet_a: f64,
+    /// Whether the robot knows the truth (a simulator): without it `true_pose`, `dr_error_m` and
+    /// `magnet_a` are NaN, `collisions` 0, `true_drops` empty and `distance_m` dead-reckoned.
+    pub truth_known: bool,
 }
 
 impl Summary {
@@ -91,6 +96,12 @@ impl Summary {
             "true_pose": self.true_pose,
             "estimated_pose": self.estimated_pose,
         });
+        if !self.truth_known {
+            // A real robot: nobody knows where it truly is.
+            doc["dr_error_m"] = serde_json::Value::Null;
+            doc["true_pose"] = serde_json::Value::Null;
+            doc["collisions"] = serde_json::Value::Null;
+        }
         if let Some(f) = &self.failure {
             doc["failed_node"] = f.path.clone().into();
             doc["reason"] = f.reason.clone().into();
@@ -221,18 +232,13 @@ pub fn start_pose(ward: &Ward, scenario: &Scenario) -> Result<[f64; 3], Diagnost
     }
 }
 
-/// Runs `tree` against the simulated robot in `ward`.
-pub fn dry_run(
-    tree: &Tree,
-    ward: Arc<Ward>,
-    scenario: Scenario,
-    mut cfg: RunConfig,
-    mut progress: impl FnMut(&Progress),
-) -> Result<(Summary, RunLog, Option<Trace>), Vec<Diagnostic>> {
-    let start = start_pose(&ward, &scenario).map_err(|d| vec![d])?;
-    let trays = crate::sim::trays_for(&ward, &scenario, cfg.seed)?;
+/// The simulated robot for a run in `ward` under `scenario`: its start, the trays at the
+/// sources, the stations with their bins, the scenario's grip faults.
+pub fn sim_robot(ward: &Ward, scenario: Scenario, seed: u64) -> Result<(SimRobot, [f64; 3]), Vec<Diagnostic>> {
+    let start = start_pose(ward, &scenario).map_err(|d| vec![d])?;
+    let trays = crate::sim::trays_for(ward, &scenario, seed)?;
     let faults = scenario.faults.grip.clone();
-    let mut sim = SimRobot::new(ward.map.clone(), start, scenario, cfg.seed);
+    let mut sim = SimRobot::new(ward.map.clone(), start, scenario, seed);
     if let Some(lib) = &ward.library {
         sim = sim.with_trays(lib.clone(), trays);
     }
@@ -245,9 +251,48 @@ pub fn dry_run(
             bins: l.bins.clone(),
         })
         .collect();
-    sim = sim.with_stations(stations).with_grip_faults(faults);
-    let world = RobotWorld::new(sim, ward, start);
-    let registry = crate::actions::for_robot::<SimRobot>();
+    Ok((sim.with_stations(stations).with_grip_faults(faults), start))
+}
+
+/// Runs `tree` against the simulated robot in `ward`.
+pub fn dry_run(
+    tree: &Tree,
+    ward: Arc<Ward>,
+    scenario: Scenario,
+    cfg: RunConfig,
+    progress: impl FnMut(&Progress),
+) -> Result<(Summary, RunLog, Option<Trace>), Vec<Diagnostic>> {
+    let (sim, start) = sim_robot(&ward, scenario, cfg.seed)?;
+    let end = run_robot(tree, ward, sim, start, cfg, progress)?;
+    Ok((end.summary, end.log, end.trace))
+}
+
+/// What [`run_robot`] hands back: the run's account, and the robot with where it believes it
+/// stands, for the next mission.
+pub struct RunEnd<R> {
+    /// What a technician reads.
+    pub summary: Summary,
+    /// What the run leaves for pictures.
+    pub log: RunLog,
+    /// The trace, if one was recorded.
+    pub trace: Option<Trace>,
+    /// The robot.
+    pub robot: R,
+    /// Its dead-reckoned pose at the end.
+    pub pose: [f64; 3],
+}
+
+/// Runs `tree` on `robot` (the simulator, or a real robot over its link) standing at `start`.
+pub fn run_robot<R: Robot + 'static>(
+    tree: &Tree,
+    ward: Arc<Ward>,
+    robot: R,
+    start: [f64; 3],
+    mut cfg: RunConfig,
+    mut progress: impl FnMut(&Progress),
+) -> Result<RunEnd<R>, Vec<Diagnostic>> {
+    let world = RobotWorld::new(robot, ward, start);
+    let registry = crate::actions::for_robot::<R>();
     let engine = ScriptEngine::default();
     let mut ex = Executor::new(tree, &registry, &engine, world).map_err(|missing| {
         vec![
@@ -281,10 +326,14 @@ pub fn dry_run(
     let mut obstacles_seen: Vec<String> = Vec::new();
     let mut shapes = Vec::new();
     let interrupt = cfg.interrupt.clone();
+    let cancel = cfg.cancel.clone();
     let outcome = ex.run_with(cfg.max_time, |ex| {
         ticks += 1;
         if interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
             ex.stop("interrupted (Ctrl-C): the tree was halted and the robot stopped");
+        }
+        if cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+            ex.stop("cancelled by request: the tree was halted and the robot stopped");
         }
         let now = ex.now();
         let world = ex.world_mut();
@@ -292,9 +341,13 @@ pub fn dry_run(
         world.sense(now.as_secs_f64());
         let RobotWorld { grip, robot, .. } = world;
         grip.service(robot, now.as_secs_f64());
+        if let Some(why) = world.robot.lost() {
+            ex.stop(format!("lost the robot: {why}"));
+        }
+        let world = ex.world_mut();
         let t = now.as_secs_f64();
         let mut new_shapes = Vec::new();
-        for (name, shape) in world.robot.obstacles_at(t) {
+        for (name, shape) in world.robot.scenario_obstacles(t) {
             if !obstacles_seen.contains(&name) {
                 obstacles_seen.push(name.clone());
                 shapes.push(shape);
@@ -305,7 +358,7 @@ pub fn dry_run(
         let new_hits: Vec<(f64, f64)> = world.log.hits[hits_seen..].to_vec();
         plans_seen = world.log.plans.len();
         hits_seen = world.log.hits.len();
-        let truth = world.robot.true_pose();
+        let truth = world.robot.truth();
         let est = world.odometry.pose();
         if robotic && let Some(trace) = ex.trace_mut() {
             for p in new_plans {
@@ -323,11 +376,11 @@ pub fn dry_run(
             }
             if ticks.is_multiple_of(5) {
                 let r = |v: f64| (v * 1000.0).round() / 1000.0;
-                trace.record(Event::data(
-                    now,
-                    "pose",
-                    serde_json::json!({"true": [r(truth[0]), r(truth[1]), r(truth[2])], "estimate": [r(est[0]), r(est[1]), r(est[2])]}),
-                ));
+                let mut pose = serde_json::json!({"estimate": [r(est[0]), r(est[1]), r(est[2])]});
+                if let Some(truth) = truth {
+                    pose["true"] = serde_json::json!([r(truth[0]), r(truth[1]), r(truth[2])]);
+                }
+                trace.record(Event::data(now, "pose", pose));
             }
         }
         let notes = ex.take_notes();
@@ -357,7 +410,7 @@ pub fn dry_run(
             world.grip.begin_release(t0);
             let mut t = t0;
             let RobotWorld { grip, robot, .. } = world;
-            while grip.service(robot, t) && t < t0 + 10.0 {
+            while robot.lost().is_none() && grip.service(robot, t) && t < t0 + 10.0 {
                 robot.advance(period);
                 t += period.as_secs_f64();
             }
@@ -365,39 +418,52 @@ pub fn dry_run(
         }
     }
     let trace = ex.take_trace();
-    let world = ex.into_world();
-    let truth = world.robot.true_pose();
+    let mut world = ex.into_world();
     let est = world.odometry.pose();
+    let truth = world.robot.truth();
+    let known = world.robot.truth_summary();
+    let estimate: Vec<(f64, f64)> = world.log.estimate.iter().map(|&(_, x, y)| (x, y)).collect();
+    let dead_reckoned: f64 = estimate
+        .windows(2)
+        .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+        .sum();
     let summary = Summary {
         mission: tree.name.clone(),
         status: outcome.status,
         sim_time_s: outcome.time.as_secs_f64(),
         ticks: outcome.ticks,
         failure: outcome.failure,
-        distance_m: world.robot.distance_driven(),
+        distance_m: known.as_ref().map_or(dead_reckoned, |k| k.distance_m),
         replans: world.log.replans,
         obstacles_met: world.log.obstacles_met,
-        dr_error_m: (truth[0] - est[0]).hypot(truth[1] - est[1]),
-        collisions: world.robot.collisions(),
-        true_pose: truth,
+        dr_error_m: truth.map_or(f64::NAN, |t| (t[0] - est[0]).hypot(t[1] - est[1])),
+        collisions: known.as_ref().map_or(0, |k| k.collisions),
+        true_pose: truth.unwrap_or([f64::NAN; 3]),
         estimated_pose: est,
         wall_s: wall.elapsed().as_secs_f64(),
         picks: world.grip.picks.clone(),
         delivered: world.grip.deliveries.clone(),
-        true_drops: world.robot.drops().to_vec(),
-        magnet_a: world.robot.magnet_current(),
+        true_drops: known.as_ref().map_or_else(Vec::new, |k| k.drops.clone()),
+        magnet_a: known.as_ref().map_or(f64::NAN, |k| k.magnet_a),
+        truth_known: known.is_some() && truth.is_some(),
     };
     let log = RunLog {
         plans: world.log.plans.clone(),
         truth: world
             .robot
-            .trail()
+            .true_trail()
             .iter()
             .map(|&(_, x, y)| (x, y))
             .collect(),
-        estimate: world.log.estimate.iter().map(|&(_, x, y)| (x, y)).collect(),
+        estimate,
         hits: world.log.hits.clone(),
         obstacles: shapes,
     };
-    Ok((summary, log, trace))
+    Ok(RunEnd {
+        summary,
+        log,
+        trace,
+        robot: world.robot,
+        pose: est,
+    })
 }

@@ -33,6 +33,7 @@ fn run(mission: &str, params: &[(&str, &str)], scenario: Scenario, seed: u64) ->
         realtime: false,
         trace: None,
         interrupt: None,
+        cancel: None,
     };
     dry_run(&tree, ward(), scenario, cfg, |_| {}).unwrap().0
 }

@@ -41,6 +41,7 @@ fn run(
         realtime: false,
         trace: None,
         interrupt: None,
+        cancel: None,
     };
     let (s, log, _) = dry_run(tree, ward.clone(), sc, cfg, |_| {}).unwrap();
     (s, log)
@@ -152,6 +153,7 @@ fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
             realtime: false,
             trace: Some(Trace::writer(Box::new(Shared(buf.clone())))),
             interrupt: None,
+            cancel: None,
         };
         let (_, _, t) = dry_run(
             &tree,

@@ -8,6 +8,9 @@
 
 use std::time::Duration;
 
+pub mod remote;
+pub mod wire;
+
 /// The robot's fixed geometry: what dead reckoning and the sensor model need to know.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Geometry {
@@ -213,6 +216,47 @@ pub trait Robot {
     fn stop(&mut self) {
         self.set_wheels(0.0, 0.0);
     }
+
+    /// The link to the robot is gone for good (a pulled cable, a controller that stopped
+    /// answering): the run halts the mission with this reason. Sticky; `None` for a simulator.
+    fn lost(&self) -> Option<String> {
+        None
+    }
+
+    /// Where the robot truly is — only a simulator knows (a real robot: `None`). For traces and
+    /// summaries; errand's own logic never reads it.
+    fn truth(&self) -> Option<[f64; 3]> {
+        None
+    }
+
+    /// The true trajectory, sampled every 0.1 s: (t, x, y), if known.
+    fn true_trail(&self) -> Vec<(f64, f64, f64)> {
+        Vec::new()
+    }
+
+    /// The scenario's obstacles that are there at time `t` (a simulator's truth).
+    fn scenario_obstacles(&self, t: f64) -> Vec<(String, crate::sim::Shape)> {
+        let _ = t;
+        Vec::new()
+    }
+
+    /// What only a simulator knows at the end of a run, if anything.
+    fn truth_summary(&mut self) -> Option<TruthSummary> {
+        None
+    }
+}
+
+/// A simulator's account of a run: what truly happened, beside what errand believed.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct TruthSummary {
+    /// Metres truly driven.
+    pub distance_m: f64,
+    /// Times the robot touched something.
+    pub collisions: u32,
+    /// The magnet's current, amperes.
+    pub magnet_a: f64,
+    /// Where every instrument that left the gripper truly landed.
+    pub drops: Vec<crate::sim::Drop>,
 }
 
 #[cfg(test)]

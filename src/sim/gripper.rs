@@ -56,7 +56,7 @@ impl Default for GripFaults {
 }
 
 /// Where a dropped instrument went.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Drop {
     /// Library id.
     pub id: String,

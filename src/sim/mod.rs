@@ -10,6 +10,7 @@
 
 mod gripper;
 mod scenario;
+pub mod serve;
 
 use std::f64::consts::PI;
 use std::time::Duration;
@@ -436,6 +437,27 @@ impl Robot for SimRobot {
 
     fn fault(&mut self) -> Option<RobotError> {
         self.fault.take()
+    }
+
+    fn truth(&self) -> Option<[f64; 3]> {
+        Some(SimRobot::true_pose(self))
+    }
+
+    fn true_trail(&self) -> Vec<(f64, f64, f64)> {
+        self.trail.clone()
+    }
+
+    fn scenario_obstacles(&self, t: f64) -> Vec<(String, Shape)> {
+        SimRobot::obstacles_at(self, t)
+    }
+
+    fn truth_summary(&mut self) -> Option<crate::robot::TruthSummary> {
+        Some(crate::robot::TruthSummary {
+            distance_m: self.distance,
+            collisions: self.collisions,
+            magnet_a: self.magnet_current(),
+            drops: self.drops().to_vec(),
+        })
     }
 }
 

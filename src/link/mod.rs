@@ -1,0 +1,5 @@
+//! The serial link: lines with NMEA-style checksums ([`line`]), and the ward's requests to the
+//! robot (`FETCH … FROM … TO …`): their parser, the journal that keeps every accepted request,
+//! and the server that runs them.
+
+pub mod line;

@@ -1,0 +1,589 @@
+//! The robot link's messages: what errand (the host) and a robot controller say to each other,
+//! one checksummed ASCII line each. `docs/robot-protocol.md` is the specification for a firmware
+//! author; this module is its single implementation, used by both ends (the host,
+//! [`super::remote`], and the simulator behind the link, `sim::serve`).
+//!
+//! ```text
+//! host:        <seq> <COMMAND> [args...]*HH
+//! controller:  <seq> OK [payload]*HH  |  <seq> ERR <reason>*HH  |  <seq> DATA <i> <base64>*HH
+//! ```
+//! Numbers are decimal, SI units (m, m/s, rad, s, N, A; grams on the load cell); reals are
+//! written so they parse back to the same `f64`, which keeps a lockstep run over the link
+//! identical to one in-process.
+
+use crate::robot::{Arm, Camera, Geometry, Sonar};
+
+/// The protocol's version, sent in `HELLO`.
+pub const VERSION: u32 = 1;
+
+/// Picture bytes per `DATA` line (base64: 4/3 as many characters).
+pub const CHUNK_BYTES: usize = 2304;
+
+/// The longest line either side sends (a `DATA` line, a `TRUTH` reply).
+pub const MAX_WIRE_LINE: usize = 65_536;
+
+/// A command from the host.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    /// Who are you: the controller's clock, geometry and sensors.
+    Hello,
+    /// Let this many microseconds pass (lockstep) / the host's period (real time); answered with
+    /// the sensor state.
+    Tick(u64),
+    /// The sensor state now.
+    State,
+    /// Wheel speeds, m/s.
+    Wheels(f64, f64),
+    /// Send the gripper towards this point (robot frame, m).
+    Arm([f64; 3]),
+    /// Magnet current, A.
+    Magnet(f64),
+    /// Stop the wheels now.
+    Stop,
+    /// A picture from the tray camera.
+    Capture,
+    /// Part `i` of the last picture again (one that arrived garbled).
+    Chunk(usize),
+    /// What truly happened (simulators only).
+    Truth,
+}
+
+impl Command {
+    /// The command as sent, without sequence number and checksum.
+    pub fn text(&self) -> String {
+        match self {
+            Command::Hello => format!("HELLO {VERSION}"),
+            Command::Tick(us) => format!("TICK {us}"),
+            Command::State => "STATE".into(),
+            Command::Wheels(l, r) => format!("WHEELS {l} {r}"),
+            Command::Arm(p) => format!("ARM {} {} {}", p[0], p[1], p[2]),
+            Command::Magnet(a) => format!("MAGNET {a}"),
+            Command::Stop => "STOP".into(),
+            Command::Capture => "CAPTURE".into(),
+            Command::Chunk(i) => format!("CHUNK {i}"),
+            Command::Truth => "TRUTH".into(),
+        }
+    }
+
+    /// Parses a command (the part after the sequence number).
+    pub fn parse(text: &str) -> Result<Command, String> {
+        let mut words = text.split_ascii_whitespace();
+        let name = words.next().ok_or("empty command")?;
+        let args: Vec<&str> = words.collect();
+        let reals = |n: usize| -> Result<Vec<f64>, String> {
+            if args.len() != n {
+                return Err(format!("{name} takes {n} numbers, got {}", args.len()));
+            }
+            args.iter()
+                .map(|a| {
+                    a.parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite())
+                        .ok_or_else(|| format!("{name}: `{a}` is not a finite number"))
+                })
+                .collect()
+        };
+        let none = |c: Command| {
+            if args.is_empty() {
+                Ok(c)
+            } else {
+                Err(format!("{name} takes no arguments"))
+            }
+        };
+        match name {
+            "HELLO" => match args.as_slice() {
+                [v] if v.parse() == Ok(VERSION) => Ok(Command::Hello),
+                [v] => Err(format!("protocol version {v} is not spoken here (this is {VERSION})")),
+                _ => Err("HELLO takes the protocol version".into()),
+            },
+            "TICK" => match args.as_slice() {
+                [us] => us
+                    .parse()
+                    .ok()
+                    .filter(|&us| us <= 10_000_000)
+                    .map(Command::Tick)
+                    .ok_or_else(|| format!("TICK: `{us}` is not a number of microseconds up to 10 s")),
+                _ => Err("TICK takes microseconds".into()),
+            },
+            "STATE" => none(Command::State),
+            "WHEELS" => reals(2).map(|v| Command::Wheels(v[0], v[1])),
+            "ARM" => reals(3).map(|v| Command::Arm([v[0], v[1], v[2]])),
+            "MAGNET" => reals(1).map(|v| Command::Magnet(v[0])),
+            "STOP" => none(Command::Stop),
+            "CAPTURE" => none(Command::Capture),
+            "CHUNK" => match args.as_slice() {
+                [i] => i
+                    .parse()
+                    .map(Command::Chunk)
+                    .map_err(|_| format!("CHUNK: `{i}` is not a part number")),
+                _ => Err("CHUNK takes a part number".into()),
+            },
+            "TRUTH" => none(Command::Truth),
+            _ => Err(format!("unknown command `{}`", name.escape_default())),
+        }
+    }
+}
+
+/// One line from the controller.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reply {
+    /// Done; what it answers (may be empty).
+    Ok(String),
+    /// Refused or failed; why.
+    Err(String),
+    /// Part `i` of a picture, base64.
+    Data(usize, String),
+}
+
+/// Splits a line body (checksum already removed) into sequence number and reply.
+pub fn parse_reply(body: &str) -> Option<(u32, Reply)> {
+    let (seq, rest) = body.split_once(' ').unwrap_or((body, ""));
+    let seq: u32 = seq.parse().ok()?;
+    let (kind, rest) = rest.split_once(' ').unwrap_or((rest, ""));
+    Some((
+        seq,
+        match kind {
+            "OK" => Reply::Ok(rest.to_string()),
+            "ERR" => Reply::Err(rest.to_string()),
+            "DATA" => {
+                let (i, data) = rest.split_once(' ')?;
+                Reply::Data(i.parse().ok()?, data.to_string())
+            }
+            _ => return None,
+        },
+    ))
+}
+
+/// How the controller keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Clock {
+    /// Time passes only on `TICK` (a simulator): the host need not pace itself.
+    Lockstep,
+    /// Time is the wall clock (real hardware): the host paces its ticks.
+    Realtime,
+}
+
+/// The controller's `HELLO` answer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hello {
+    /// What it calls itself (no spaces).
+    pub name: String,
+    /// Its clock.
+    pub clock: Clock,
+    /// Its geometry and sensors.
+    pub geometry: Geometry,
+}
+
+fn join(v: &[f64], sep: &str) -> String {
+    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(sep)
+}
+
+fn reals(text: &str, sep: char, n: usize, what: &str) -> Result<Vec<f64>, String> {
+    let v: Vec<f64> = text
+        .split(sep)
+        .map(|x| x.parse::<f64>().map_err(|_| format!("{what}: `{x}` is not a number")))
+        .collect::<Result<_, _>>()?;
+    if v.len() != n {
+        return Err(format!("{what}: {n} numbers expected, got {}", v.len()));
+    }
+    Ok(v)
+}
+
+impl Hello {
+    /// The payload of the `OK` answer.
+    pub fn text(&self) -> String {
+        let g = &self.geometry;
+        let mut s = format!(
+            "errand-robot {VERSION} name={} clock={} wheel_base={} wheel_radius={} ticks_per_rev={} radius={} max_speed={} sonars={}",
+            self.name,
+            match self.clock {
+                Clock::Lockstep => "lockstep",
+                Clock::Realtime => "realtime",
+            },
+            g.wheel_base_m,
+            g.wheel_radius_m,
+            g.ticks_per_rev,
+            g.radius_m,
+            g.max_speed_mps,
+            g.sonars
+                .iter()
+                .map(|s| join(&[s.angle, s.cone, s.min_m, s.max_m], ":"))
+                .collect::<Vec<_>>()
+                .join(","),
+        );
+        if let Some(c) = &g.camera {
+            s += &format!(" camera={}:{}:{}:{}", c.width, c.height, c.mm_per_px, c.ahead_m);
+        }
+        if let Some(a) = &g.arm {
+            s += &format!(
+                " arm={}",
+                join(
+                    &[
+                        a.speed_mps,
+                        a.rest[0],
+                        a.rest[1],
+                        a.rest[2],
+                        a.max_current_a,
+                        a.bin_pitch_m,
+                        a.bin_ahead_m
+                    ],
+                    ":"
+                )
+            );
+        }
+        s
+    }
+
+    /// Parses the payload of the `OK` answer to `HELLO`.
+    pub fn parse(text: &str) -> Result<Hello, String> {
+        let mut words = text.split_ascii_whitespace();
+        if words.next() != Some("errand-robot") {
+            return Err("the answer to HELLO does not start with `errand-robot`".into());
+        }
+        match words.next() {
+            Some(v) if v.parse() == Ok(VERSION) => {}
+            v => {
+                return Err(format!(
+                    "the controller speaks protocol version {}, errand speaks {VERSION}",
+                    v.unwrap_or("?")
+                ));
+            }
+        }
+        let mut name = String::from("robot");
+        let mut clock = None;
+        let mut g = Geometry {
+            sonars: Vec::new(),
+            camera: None,
+            arm: None,
+            ..Geometry::default()
+        };
+        let mut seen = Vec::new();
+        for w in words {
+            let (k, v) = w
+                .split_once('=')
+                .ok_or_else(|| format!("`{w}` is not key=value"))?;
+            let num = || -> Result<f64, String> {
+                v.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x > 0.0)
+                    .ok_or_else(|| format!("{k}: `{v}` is not a positive number"))
+            };
+            match k {
+                "name" => name = v.to_string(),
+                "clock" => {
+                    clock = Some(match v {
+                        "lockstep" => Clock::Lockstep,
+                        "realtime" => Clock::Realtime,
+                        _ => return Err(format!("clock: `{v}` is neither lockstep nor realtime")),
+                    })
+                }
+                "wheel_base" => g.wheel_base_m = num()?,
+                "wheel_radius" => g.wheel_radius_m = num()?,
+                "ticks_per_rev" => {
+                    g.ticks_per_rev = v
+                        .parse()
+                        .ok()
+                        .filter(|&t| t > 0)
+                        .ok_or_else(|| format!("ticks_per_rev: `{v}` is not a positive integer"))?
+                }
+                "radius" => g.radius_m = num()?,
+                "max_speed" => g.max_speed_mps = num()?,
+                "sonars" => {
+                    for s in v.split(',').filter(|s| !s.is_empty()) {
+                        let x = reals(s, ':', 4, "sonars")?;
+                        g.sonars.push(Sonar {
+                            angle: x[0],
+                            cone: x[1],
+                            min_m: x[2],
+                            max_m: x[3],
+                        });
+                    }
+                }
+                "camera" => {
+                    let x = reals(v, ':', 4, "camera")?;
+                    if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0 {
+                        return Err(format!("camera: `{v}` is not width:height:mm_per_px:ahead"));
+                    }
+                    g.camera = Some(Camera {
+                        width: x[0] as u32,
+                        height: x[1] as u32,
+                        mm_per_px: x[2],
+                        ahead_m: x[3],
+                    });
+                }
+                "arm" => {
+                    let x = reals(v, ':', 7, "arm")?;
+                    g.arm = Some(Arm {
+                        speed_mps: x[0],
+                        rest: [x[1], x[2], x[3]],
+                        max_current_a: x[4],
+                        bin_pitch_m: x[5],
+                        bin_ahead_m: x[6],
+                    });
+                }
+                // Keys from a newer controller are not errand's business.
+                _ => {}
+            }
+            seen.push(k.to_string());
+        }
+        for need in ["clock", "wheel_base", "wheel_radius", "ticks_per_rev", "radius", "max_speed"] {
+            if !seen.iter().any(|s| s == need) {
+                return Err(format!("the answer to HELLO lacks `{need}=`"));
+            }
+        }
+        Ok(Hello {
+            name,
+            clock: clock.unwrap_or(Clock::Realtime),
+            geometry: g,
+        })
+    }
+}
+
+/// The sensors at one instant: the answer to `TICK` and `STATE`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct State {
+    /// The controller's clock, s.
+    pub t: f64,
+    /// Cumulative encoder ticks, left and right.
+    pub encoders: (i64, i64),
+    /// Heading, rad.
+    pub heading: f64,
+    /// Each sonar's range, m (`None`: no echo).
+    pub sonar: Vec<Option<f64>>,
+    /// The gripper's position, m (robot frame).
+    pub arm: Option<[f64; 3]>,
+    /// Contact force, N.
+    pub force: f64,
+    /// Load cell, g.
+    pub load: f64,
+    /// The true pose (simulators only).
+    pub truth: Option<[f64; 3]>,
+    /// A fault since the last state (`collision: ...` or any text).
+    pub fault: Option<String>,
+}
+
+impl State {
+    /// The payload of the `OK` answer.
+    pub fn text(&self) -> String {
+        let mut s = format!(
+            "t={} enc={},{} hdg={} son={} force={} load={}",
+            self.t,
+            self.encoders.0,
+            self.encoders.1,
+            self.heading,
+            self.sonar
+                .iter()
+                .map(|r| r.map_or("-".to_string(), |r| r.to_string()))
+                .collect::<Vec<_>>()
+                .join(","),
+            self.force,
+            self.load
+        );
+        if let Some(a) = self.arm {
+            s += &format!(" arm={}", join(&a, ","));
+        }
+        if let Some(p) = self.truth {
+            s += &format!(" truth={}", join(&p, ","));
+        }
+        if let Some(f) = &self.fault {
+            // The fault is the rest of the line: no line ends in it.
+            let clean: String = f
+                .chars()
+                .map(|c| if c.is_ascii_graphic() || c == ' ' { c } else { '?' })
+                .collect();
+            s += &format!(" fault={clean}");
+        }
+        s
+    }
+
+    /// Parses the payload of the `OK` answer to `TICK` / `STATE`.
+    pub fn parse(text: &str) -> Result<State, String> {
+        let (fields, fault) = match text.find("fault=") {
+            Some(i) => (&text[..i], Some(text[i + 6..].trim().to_string())),
+            None => (text, None),
+        };
+        let mut st = State {
+            fault,
+            ..State::default()
+        };
+        let mut have = 0u8;
+        for w in fields.split_ascii_whitespace() {
+            let (k, v) = w
+                .split_once('=')
+                .ok_or_else(|| format!("`{w}` is not key=value"))?;
+            let real = |v: &str| -> Result<f64, String> {
+                v.parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| format!("{k}: `{v}` is not a finite number"))
+            };
+            match k {
+                "t" => st.t = real(v)?,
+                "enc" => {
+                    let (l, r) = v
+                        .split_once(',')
+                        .ok_or_else(|| format!("enc: `{v}` is not left,right"))?;
+                    let tick = |x: &str| x.parse::<i64>().map_err(|_| format!("enc: `{x}` is not an integer"));
+                    st.encoders = (tick(l)?, tick(r)?);
+                    have |= 1;
+                }
+                "hdg" => {
+                    st.heading = real(v)?;
+                    have |= 2;
+                }
+                "son" => {
+                    st.sonar = v
+                        .split(',')
+                        .filter(|s| !s.is_empty())
+                        .map(|r| if r == "-" { Ok(None) } else { real(r).map(Some) })
+                        .collect::<Result<_, _>>()?;
+                }
+                "force" => st.force = real(v)?,
+                "load" => st.load = real(v)?,
+                "arm" => {
+                    let x = reals(v, ',', 3, "arm")?;
+                    st.arm = Some([x[0], x[1], x[2]]);
+                }
+                "truth" => {
+                    let x = reals(v, ',', 3, "truth")?;
+                    st.truth = Some([x[0], x[1], x[2]]);
+                }
+                _ => {}
+            }
+        }
+        if have != 3 {
+            return Err("a state needs enc= and hdg=".into());
+        }
+        Ok(st)
+    }
+}
+
+const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+/// Standard base64 with padding.
+pub fn base64(bytes: &[u8]) -> String {
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for c in bytes.chunks(3) {
+        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        for i in 0..4 {
+            if i <= c.len() {
+                out.push(B64[(n >> (18 - 6 * i) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// Decodes standard base64 (padding optional); `None` on any other byte.
+pub fn unbase64(text: &str) -> Option<Vec<u8>> {
+    let text = text.trim_end_matches('=');
+    let mut out = Vec::with_capacity(text.len() * 3 / 4);
+    let (mut acc, mut bits) = (0u32, 0);
+    for b in text.bytes() {
+        let v = match b {
+            b'A'..=b'Z' => b - b'A',
+            b'a'..=b'z' => b - b'a' + 26,
+            b'0'..=b'9' => b - b'0' + 52,
+            b'+' => 62,
+            b'/' => 63,
+            _ => return None,
+        };
+        acc = acc << 6 | v as u32;
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Some(out)
+}
+
+/// The first line of the answer to `CAPTURE`: `PNG <bytes> <crc32 hex> <chunks>`.
+pub fn picture_header(png: &[u8]) -> String {
+    format!(
+        "PNG {} {:08x} {}",
+        png.len(),
+        crc32fast::hash(png),
+        png.len().div_ceil(CHUNK_BYTES)
+    )
+}
+
+/// Parses a picture header: bytes, CRC-32, chunks.
+pub fn parse_picture_header(text: &str) -> Option<(usize, u32, usize)> {
+    let w: Vec<&str> = text.split_ascii_whitespace().collect();
+    match w.as_slice() {
+        ["PNG", n, crc, chunks] => {
+            let n: usize = n.parse().ok()?;
+            let chunks: usize = chunks.parse().ok()?;
+            // At most a 64 MB picture; the chunk count must fit the size.
+            (n <= 64 << 20 && chunks == n.div_ceil(CHUNK_BYTES))
+                .then_some((n, u32::from_str_radix(crc, 16).ok()?, chunks))
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn commands_round_trip() {
+        for c in [
+            Command::Hello,
+            Command::Tick(50_000),
+            Command::State,
+            Command::Wheels(0.1 + 0.2, -1.0 / 3.0),
+            Command::Arm([0.45, -0.0123456789, 0.08]),
+            Command::Magnet(-0.75),
+            Command::Stop,
+            Command::Capture,
+            Command::Chunk(17),
+            Command::Truth,
+        ] {
+            assert_eq!(Command::parse(&c.text()), Ok(c));
+        }
+        for bad in ["", "WHEELS 1", "WHEELS 1 nan", "ARM 1 2 inf", "TICK -5", "HELLO 9", "STOP now", "JUMP"] {
+            assert!(Command::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn hello_and_state_round_trip() {
+        let h = Hello {
+            name: "robot-sim".into(),
+            clock: Clock::Lockstep,
+            geometry: Geometry::default(),
+        };
+        assert_eq!(Hello::parse(&h.text()), Ok(h));
+        let s = State {
+            t: 12.05,
+            encoders: (123_456, -7),
+            heading: -3.0000000000000004,
+            sonar: vec![Some(1.25), None, Some(0.1 + 0.2)],
+            arm: Some([0.25, 0.0, 0.3]),
+            force: 2.000001,
+            load: 81.5,
+            truth: Some([1.0, 2.0, 0.5]),
+            fault: Some("collision: touched wall at (1.00, 2.00)".into()),
+        };
+        assert_eq!(State::parse(&s.text()), Ok(s));
+        assert!(State::parse("t=1 hdg=0").is_err());
+        assert!(State::parse("enc=1 hdg=0").is_err());
+        assert!(State::parse("enc=1,2 hdg=x").is_err());
+    }
+
+    #[test]
+    fn base64_round_trips() {
+        for n in 0..40 {
+            let bytes: Vec<u8> = (0..n).map(|i| (i * 37 + 11) as u8).collect();
+            assert_eq!(unbase64(&base64(&bytes)).unwrap(), bytes);
+        }
+        assert_eq!(base64(b"Man"), "TWFu");
+        assert_eq!(base64(b"Ma"), "TWE=");
+        assert!(unbase64("TW!u").is_none());
+    }
+}
