@@ -162,6 +162,9 @@ enum Command {
     /// testing without hardware. `run --robot serial:PATH` against it, in lockstep, gives the
     /// same outcome and trace as `run --robot sim` with the same seed.
     RobotSim(cli::link::RobotSimArgs),
+    /// Take the ward's requests over a serial line (`FETCH <item> [FROM <loc>] [TO <loc>]`,
+    /// STATUS, CANCEL, HELP; docs/serial-requests.md), journal them and run each as a mission.
+    Serve(cli::link::ServeArgs),
     /// Generated trays of instruments, with ground truth.
     Scene {
         #[command(subcommand)]
@@ -247,7 +250,7 @@ fn parse_kv(s: &str) -> Result<(String, String), String> {
     }
 }
 
-fn parse_duration_arg(s: &str) -> Result<f64, String> {
+pub(crate) fn parse_duration_arg(s: &str) -> Result<f64, String> {
     mission::parse_duration(s)
 }
 
@@ -316,6 +319,7 @@ fn main() -> ExitCode {
         }),
         Command::Render { trace, png } => render(&cli.locations, &trace, &png),
         Command::RobotSim(a) => cli::link::robot_sim(&cli.locations, &a),
+        Command::Serve(a) => cli::link::serve(&cli.locations, &a),
         Command::Barcodes { image, json } => cli::vision::barcodes(&image, json),
         Command::Identify {
             image,
@@ -550,7 +554,7 @@ fn run(o: &RunOptions) -> ExitCode {
         // Without the handler Ctrl-C still ends the process; the run is then just not halted.
         let _ = signal_hook::flag::register(signal, interrupt.clone());
     }
-    let mut cfg = errand::session::RunConfig {
+    let cfg = errand::session::RunConfig {
         seed: o.seed,
         period: Duration::from_secs_f64(1.0 / o.rate),
         max_time: Duration::from_secs_f64(o.max_time),
@@ -601,8 +605,6 @@ fn run(o: &RunOptions) -> ExitCode {
                     return ExitCode::from(1);
                 }
             };
-            // Real hardware keeps real time: the host paces its ticks to it.
-            cfg.realtime |= remote.clock() == errand::robot::wire::Clock::Realtime;
             errand::session::run_robot(&tree, ward.clone(), remote, start, cfg, show)
                 .map(|end| (end.summary, end.log, end.trace))
         }

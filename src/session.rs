@@ -234,7 +234,11 @@ pub fn start_pose(ward: &Ward, scenario: &Scenario) -> Result<[f64; 3], Diagnost
 
 /// The simulated robot for a run in `ward` under `scenario`: its start, the trays at the
 /// sources, the stations with their bins, the scenario's grip faults.
-pub fn sim_robot(ward: &Ward, scenario: Scenario, seed: u64) -> Result<(SimRobot, [f64; 3]), Vec<Diagnostic>> {
+pub fn sim_robot(
+    ward: &Ward,
+    scenario: Scenario,
+    seed: u64,
+) -> Result<(SimRobot, [f64; 3]), Vec<Diagnostic>> {
     let start = start_pose(ward, &scenario).map_err(|d| vec![d])?;
     let trays = crate::sim::trays_for(ward, &scenario, seed)?;
     let faults = scenario.faults.grip.clone();
@@ -291,6 +295,8 @@ pub fn run_robot<R: Robot + 'static>(
     mut cfg: RunConfig,
     mut progress: impl FnMut(&Progress),
 ) -> Result<RunEnd<R>, Vec<Diagnostic>> {
+    // Real hardware keeps real time: the run paces its ticks to it.
+    let realtime = cfg.realtime || robot.realtime();
     let world = RobotWorld::new(robot, ward, start);
     let registry = crate::actions::for_robot::<R>();
     let engine = ScriptEngine::default();
@@ -319,7 +325,6 @@ pub fn run_robot<R: Robot + 'static>(
     }
     let wall = Instant::now();
     let period = cfg.period;
-    let realtime = cfg.realtime;
     let mut plans_seen = 0;
     let mut hits_seen = 0;
     let mut ticks = 0u64;
@@ -329,7 +334,10 @@ pub fn run_robot<R: Robot + 'static>(
     let cancel = cfg.cancel.clone();
     let outcome = ex.run_with(cfg.max_time, |ex| {
         ticks += 1;
-        if interrupt.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+        if interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+        {
             ex.stop("interrupted (Ctrl-C): the tree was halted and the robot stopped");
         }
         if cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
@@ -366,8 +374,12 @@ pub fn run_robot<R: Robot + 'static>(
             }
             for (name, shape) in new_shapes {
                 let outline = match shape {
-                    crate::sim::Shape::Circle { x, y, r } => serde_json::json!({"name": name, "circle": [x, y, r]}),
-                    crate::sim::Shape::Rect { x0, y0, x1, y1 } => serde_json::json!({"name": name, "rect": [x0, y0, x1, y1]}),
+                    crate::sim::Shape::Circle { x, y, r } => {
+                        serde_json::json!({"name": name, "circle": [x, y, r]})
+                    }
+                    crate::sim::Shape::Rect { x0, y0, x1, y1 } => {
+                        serde_json::json!({"name": name, "rect": [x0, y0, x1, y1]})
+                    }
                 };
                 trace.record(Event::data(now, "obstacle", outline));
             }

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use errand::diag::Diagnostic;
-use errand::link::line::{open_serial, Port};
+use errand::link::line::{Port, open_serial};
 use errand::sim::serve::{LinkOptions, RobotServer};
 use errand::world::Ward;
 
@@ -151,7 +151,9 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> ExitCode {
         let shown = listener
             .local_addr()
             .map_or(addr.clone(), |a| a.to_string());
-        announce(&format!("robot-sim: serving the simulated robot on tcp:{shown}"));
+        announce(&format!(
+            "robot-sim: serving the simulated robot on tcp:{shown}"
+        ));
         while !stop.load(Ordering::Relaxed) {
             match listener.accept() {
                 Ok((stream, peer)) => {
@@ -173,5 +175,144 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> ExitCode {
 fn serve_until<P: Port>(server: &mut RobotServer, port: P, stop: &AtomicBool, what: &str) {
     if let Some(why) = server.serve(port, stop) {
         eprintln!("robot-sim: {what}: {why}");
+    }
+}
+
+/// `errand serve`.
+#[derive(clap::Args)]
+pub struct ServeArgs {
+    /// The serial device the ward's requests arrive on.
+    #[arg(long, value_name = "PATH")]
+    port: String,
+    /// Its baud rate.
+    #[arg(long, default_value_t = 115_200)]
+    baud: u32,
+    /// The mission each request runs: its `item`, `from` and `to` parameters come from
+    /// `FETCH <item> [FROM <location>] [TO <location>]`.
+    #[arg(long, default_value = "missions/fetch.yaml", value_name = "FILE")]
+    mission: PathBuf,
+    /// Where accepted requests are kept (JSON lines, fsync'd before each OK).
+    #[arg(long, default_value = "errand-journal.jsonl", value_name = "FILE")]
+    journal: PathBuf,
+    /// The robot: `sim`, `serial:PATH[@BAUD]` or `tcp:HOST:PORT`.
+    #[arg(long, default_value = "sim", value_name = "ROBOT")]
+    robot: String,
+    /// Seed of the simulator's randomness.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// What the simulated world does.
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Control rate in Hz.
+    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
+    rate: f64,
+    /// A mission still running after this much mission time fails.
+    #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = crate::parse_duration_arg)]
+    max_time: f64,
+    /// Pace simulated missions to the wall clock (as --speed 1).
+    #[arg(long)]
+    realtime: bool,
+    /// Pace simulated missions at this many times real time.
+    #[arg(long, value_name = "FACTOR", conflicts_with = "realtime")]
+    speed: Option<f64>,
+}
+
+/// `errand serve`: takes requests until SIGINT / SIGTERM.
+pub fn serve(locations: &Path, a: &ServeArgs) -> ExitCode {
+    use errand::link::server::{RobotChoice, ServeConfig};
+    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 10_000.0) {
+        eprintln!("error: --rate must be between 0 and 10000 Hz");
+        return ExitCode::from(2);
+    }
+    if a.speed.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
+        eprintln!("error: --speed must be a positive factor");
+        return ExitCode::from(2);
+    }
+    let robot = if a.robot == "sim" {
+        None
+    } else {
+        match errand::robot::remote::parse_spec(&a.robot) {
+            Ok(l) => Some(l),
+            Err(e) => {
+                eprintln!("error: --robot: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    };
+    let ward = match load_ward(locations) {
+        Ok(w) => w,
+        Err(c) => return c,
+    };
+    let scenario = match load_scenario(a.scenario.as_deref()) {
+        Ok(s) => s,
+        Err(c) => return c,
+    };
+    let specs = errand::actions::declared::<()>().specs();
+    let mission = match errand::mission::load_in(&a.mission, &specs, &ward) {
+        Ok(t) => t,
+        Err(d) => {
+            report(d);
+            return ExitCode::from(1);
+        }
+    };
+    if !mission.params.iter().any(|p| p.name == "item") {
+        report(vec![
+            Diagnostic::new(
+                "serve::mission",
+                format!(
+                    "{} has no `item` parameter for FETCH <item> to set",
+                    a.mission.display()
+                ),
+            )
+            .with_help("serve runs a mission like missions/fetch.yaml, with `item`, `from` and `to` parameters"),
+        ]);
+        return ExitCode::from(1);
+    }
+    let mut problems = errand::mission::check_ward(&mission, &ward);
+    problems.extend(errand::mission::check_param_locations(&mission, &ward));
+    drop(mission);
+    if !problems.is_empty() {
+        report(problems);
+        return ExitCode::from(1);
+    }
+    let (journal, replay) = match errand::link::journal::Journal::open(&a.journal) {
+        Ok(j) => j,
+        Err(d) => {
+            report(d);
+            return ExitCode::from(1);
+        }
+    };
+    if replay.torn {
+        eprintln!(
+            "serve: dropped a torn last line from {} (written when a crash interrupted it; never acknowledged)",
+            a.journal.display()
+        );
+    }
+    let cfg = ServeConfig {
+        port: a.port.clone(),
+        baud: a.baud,
+        mission: a.mission.clone(),
+        ward,
+        robot: match robot {
+            Some(l) => RobotChoice::Link(l),
+            None => RobotChoice::Sim(Box::new(scenario), a.seed),
+        },
+        period: Duration::from_secs_f64(1.0 / a.rate),
+        max_time: Duration::from_secs_f64(a.max_time),
+        speed: if a.realtime { Some(1.0) } else { a.speed },
+    };
+    let stop = stop_flag();
+    eprintln!(
+        "serve: taking requests on {} ({} baud), journal {}",
+        a.port,
+        a.baud,
+        a.journal.display()
+    );
+    match errand::link::server::serve(cfg, journal, replay, stop) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            report(vec![Diagnostic::new("serve::port", e)]);
+            ExitCode::from(1)
+        }
     }
 }

@@ -224,7 +224,9 @@ impl<P: Port> Lines<P> {
                 Err(e)
                     if matches!(
                         e.kind(),
-                        io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted
+                        io::ErrorKind::TimedOut
+                            | io::ErrorKind::WouldBlock
+                            | io::ErrorKind::Interrupted
                     ) => {}
                 Err(e) => return Got::Closed(e.to_string()),
             }
@@ -240,7 +242,10 @@ mod tests {
     fn checksums_frame_and_unframe() {
         let l = with_checksum("FETCH scissors-mayo");
         assert_eq!(unframe(&l), Framed::Checked("FETCH scissors-mayo"));
-        assert_eq!(unframe(&format!("${l}")), Framed::Checked("FETCH scissors-mayo"));
+        assert_eq!(
+            unframe(&format!("${l}")),
+            Framed::Checked("FETCH scissors-mayo")
+        );
         // NMEA's own example sentence.
         assert_eq!(
             unframe("$GPGLL,5300.97914,N,00259.98174,E,125926,A*28"),

@@ -224,9 +224,13 @@ pub fn check_param_locations(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diag
                 "param::location",
                 format!("parameter `{}`: unknown location `{name}`", p.name),
             );
-            if let Some(s) = crate::diag::did_you_mean(&name, ward.names()) {
-                d = d.with_help(format!("did you mean `{s}`?"));
-            }
+            d = match crate::diag::did_you_mean(&name, ward.names()) {
+                Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                None => d.with_help(format!(
+                    "the ward's locations: {}",
+                    ward.names().collect::<Vec<_>>().join(", ")
+                )),
+            };
             out.push(d);
         }
     }

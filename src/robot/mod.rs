@@ -217,6 +217,12 @@ pub trait Robot {
         self.set_wheels(0.0, 0.0);
     }
 
+    /// The robot keeps wall-clock time (real hardware): a run paces its ticks to it. A
+    /// simulator lets time pass only when told (`advance`).
+    fn realtime(&self) -> bool {
+        false
+    }
+
     /// The link to the robot is gone for good (a pulled cable, a controller that stopped
     /// answering): the run halts the mission with this reason. Sticky; `None` for a simulator.
     fn lost(&self) -> Option<String> {

@@ -100,7 +100,10 @@ impl Conn {
             }
             first = false;
             if let Err(e) = self.lines.send(&line) {
-                return Err(Failed::Lost(format!("{}: cannot send: {e}", self.what)));
+                return Err(Failed::Lost(format!(
+                    "{}: the link is gone (cannot send: {e})",
+                    self.what
+                )));
             }
             let deadline = Instant::now() + timeout;
             match self.answer(seq, deadline, picture.as_deref_mut()) {
@@ -169,7 +172,9 @@ impl Conn {
             };
             match reply {
                 // The controller got a garbled line (maybe ours): send again at once.
-                Reply::Err(why) if why == "checksum" && (s == seq || s == 0) => return Ok(Heard::Garbled),
+                Reply::Err(why) if why == "checksum" && (s == seq || s == 0) => {
+                    return Ok(Heard::Garbled);
+                }
                 _ if s != seq => {
                     // An answer to an earlier command, repeated: not ours.
                     self.stats.bad_lines += 1;
@@ -192,13 +197,19 @@ impl Conn {
 
     /// Reads a picture's `DATA` lines as they stream in, then asks for each part that did not
     /// arrive intact again (`CHUNK i`), so a noisy line costs a few parts, not the picture.
-    fn picture(&mut self, seq: u32, header: &str, deadline: Instant, out: &mut Vec<u8>) -> Result<bool, String> {
+    fn picture(
+        &mut self,
+        seq: u32,
+        header: &str,
+        deadline: Instant,
+        out: &mut Vec<u8>,
+    ) -> Result<bool, String> {
         let Some((len, crc, chunks)) = wire::parse_picture_header(header) else {
             self.stats.bad_lines += 1;
             return Ok(false);
         };
         let mut parts: Vec<Option<Vec<u8>>> = vec![None; chunks];
-        while chunks > 0 {
+        while parts.last().is_some_and(Option::is_none) {
             // Each part should follow the one before quickly; a long gap means the stream is over.
             let gap = (Instant::now() + self.cfg.timeout).min(deadline);
             let line = match self.lines.next_line(gap) {
@@ -221,14 +232,15 @@ impl Conn {
             }
         }
         for round in 0..2 {
-            for i in 0..chunks {
-                if parts[i].is_some() {
-                    continue;
-                }
+            let missing: Vec<usize> = (0..chunks).filter(|&i| parts[i].is_none()).collect();
+            for i in missing {
                 self.stats.bad_lines += 1;
-                match self.call(&Command::Chunk(i), None) {
+                let again = self.call(&Command::Chunk(i), None);
+                match again {
                     Ok(d) => parts[i] = wire::unbase64(&d),
-                    Err(Failed::Refused(why)) => return Err(format!("part {i} of the picture: {why}")),
+                    Err(Failed::Refused(why)) => {
+                        return Err(format!("part {i} of the picture: {why}"));
+                    }
                     Err(Failed::Lost(why)) => return Err(why),
                 }
             }
@@ -236,7 +248,8 @@ impl Conn {
             for p in parts.iter().flatten() {
                 out.extend_from_slice(p);
             }
-            if parts.iter().all(Option::is_some) && out.len() == len && crc32fast::hash(out) == crc {
+            if parts.iter().all(Option::is_some) && out.len() == len && crc32fast::hash(out) == crc
+            {
                 return Ok(true);
             }
             if round == 0 {
@@ -253,7 +266,11 @@ fn fault_from(text: &str) -> RobotError {
     if let Some(c) = text.strip_prefix("collision: ") {
         RobotError::Collision(c.to_string())
     } else {
-        RobotError::Fault(text.strip_prefix("robot fault: ").unwrap_or(text).to_string())
+        RobotError::Fault(
+            text.strip_prefix("robot fault: ")
+                .unwrap_or(text)
+                .to_string(),
+        )
     }
 }
 
@@ -446,9 +463,9 @@ impl Remote {
 
     fn note_refusal(&mut self, what: &str, r: Result<String, Option<String>>) {
         if let Err(Some(why)) = r {
-            self.faults
-                .borrow_mut()
-                .push(RobotError::Fault(format!("the controller refused {what}: {why}")));
+            self.faults.borrow_mut().push(RobotError::Fault(format!(
+                "the controller refused {what}: {why}"
+            )));
         }
     }
 }
@@ -489,7 +506,11 @@ impl Robot for Remote {
             if let Some(p) = st.truth {
                 // Sampled as the simulator samples its own trail: every 0.1 s.
                 let slot = |t: f64| (t * 10.0).round() as i64;
-                if self.trail.last().is_none_or(|&(t, _, _)| slot(t) != slot(st.t)) {
+                if self
+                    .trail
+                    .last()
+                    .is_none_or(|&(t, _, _)| slot(t) != slot(st.t))
+                {
                     self.trail.push((st.t, p[0], p[1]));
                 }
             }
@@ -499,7 +520,11 @@ impl Robot for Remote {
     fn fault(&mut self) -> Option<RobotError> {
         self.refresh();
         let mut f = self.faults.borrow_mut();
-        if f.is_empty() { None } else { Some(f.remove(0)) }
+        if f.is_empty() {
+            None
+        } else {
+            Some(f.remove(0))
+        }
     }
 
     fn capture(&mut self) -> Result<image::GrayImage, RobotError> {
@@ -507,7 +532,10 @@ impl Robot for Remote {
             return Err(RobotError::Fault(why));
         }
         let mut png = Vec::new();
-        let r = self.conn.borrow_mut().call(&Command::Capture, Some(&mut png));
+        let r = self
+            .conn
+            .borrow_mut()
+            .call(&Command::Capture, Some(&mut png));
         match r {
             Ok(_) => image::load_from_memory_with_format(&png, image::ImageFormat::Png)
                 .map(|i| i.to_luma8())
@@ -522,7 +550,9 @@ impl Robot for Remote {
 
     fn move_arm(&mut self, target: [f64; 3]) -> Result<(), RobotError> {
         if !target.iter().all(|v| v.is_finite()) {
-            return Err(RobotError::Fault("the arm was sent to a point that is not finite".into()));
+            return Err(RobotError::Fault(
+                "the arm was sent to a point that is not finite".into(),
+            ));
         }
         match self.command(&Command::Arm(target)) {
             Ok(_) => Ok(()),
@@ -548,7 +578,11 @@ impl Robot for Remote {
     }
 
     fn set_magnet(&mut self, current_a: f64) {
-        let a = if current_a.is_finite() { current_a } else { 0.0 };
+        let a = if current_a.is_finite() {
+            current_a
+        } else {
+            0.0
+        };
         if self.lost().is_some() {
             self.shout(&Command::Magnet(if a == 0.0 { 0.0 } else { a }));
             return;
@@ -569,6 +603,10 @@ impl Robot for Remote {
 
     fn lost(&self) -> Option<String> {
         self.lost.borrow().clone()
+    }
+
+    fn realtime(&self) -> bool {
+        self.hello.clock == Clock::Realtime
     }
 
     fn truth(&self) -> Option<[f64; 3]> {

@@ -93,7 +93,9 @@ impl Command {
         match name {
             "HELLO" => match args.as_slice() {
                 [v] if v.parse() == Ok(VERSION) => Ok(Command::Hello),
-                [v] => Err(format!("protocol version {v} is not spoken here (this is {VERSION})")),
+                [v] => Err(format!(
+                    "protocol version {v} is not spoken here (this is {VERSION})"
+                )),
                 _ => Err("HELLO takes the protocol version".into()),
             },
             "TICK" => match args.as_slice() {
@@ -102,7 +104,9 @@ impl Command {
                     .ok()
                     .filter(|&us| us <= 10_000_000)
                     .map(Command::Tick)
-                    .ok_or_else(|| format!("TICK: `{us}` is not a number of microseconds up to 10 s")),
+                    .ok_or_else(|| {
+                        format!("TICK: `{us}` is not a number of microseconds up to 10 s")
+                    }),
                 _ => Err("TICK takes microseconds".into()),
             },
             "STATE" => none(Command::State),
@@ -175,13 +179,19 @@ pub struct Hello {
 }
 
 fn join(v: &[f64], sep: &str) -> String {
-    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(sep)
+    v.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(sep)
 }
 
 fn reals(text: &str, sep: char, n: usize, what: &str) -> Result<Vec<f64>, String> {
     let v: Vec<f64> = text
         .split(sep)
-        .map(|x| x.parse::<f64>().map_err(|_| format!("{what}: `{x}` is not a number")))
+        .map(|x| {
+            x.parse::<f64>()
+                .map_err(|_| format!("{what}: `{x}` is not a number"))
+        })
         .collect::<Result<_, _>>()?;
     if v.len() != n {
         return Err(format!("{what}: {n} numbers expected, got {}", v.len()));
@@ -212,7 +222,10 @@ impl Hello {
                 .join(","),
         );
         if let Some(c) = &g.camera {
-            s += &format!(" camera={}:{}:{}:{}", c.width, c.height, c.mm_per_px, c.ahead_m);
+            s += &format!(
+                " camera={}:{}:{}:{}",
+                c.width, c.height, c.mm_per_px, c.ahead_m
+            );
         }
         if let Some(a) = &g.arm {
             s += &format!(
@@ -280,11 +293,10 @@ impl Hello {
                 "wheel_base" => g.wheel_base_m = num()?,
                 "wheel_radius" => g.wheel_radius_m = num()?,
                 "ticks_per_rev" => {
-                    g.ticks_per_rev = v
-                        .parse()
-                        .ok()
-                        .filter(|&t| t > 0)
-                        .ok_or_else(|| format!("ticks_per_rev: `{v}` is not a positive integer"))?
+                    g.ticks_per_rev =
+                        v.parse().ok().filter(|&t| t > 0).ok_or_else(|| {
+                            format!("ticks_per_rev: `{v}` is not a positive integer")
+                        })?
                 }
                 "radius" => g.radius_m = num()?,
                 "max_speed" => g.max_speed_mps = num()?,
@@ -301,7 +313,8 @@ impl Hello {
                 }
                 "camera" => {
                     let x = reals(v, ':', 4, "camera")?;
-                    if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0 {
+                    if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0
+                    {
                         return Err(format!("camera: `{v}` is not width:height:mm_per_px:ahead"));
                     }
                     g.camera = Some(Camera {
@@ -326,7 +339,14 @@ impl Hello {
             }
             seen.push(k.to_string());
         }
-        for need in ["clock", "wheel_base", "wheel_radius", "ticks_per_rev", "radius", "max_speed"] {
+        for need in [
+            "clock",
+            "wheel_base",
+            "wheel_radius",
+            "ticks_per_rev",
+            "radius",
+            "max_speed",
+        ] {
             if !seen.iter().any(|s| s == need) {
                 return Err(format!("the answer to HELLO lacks `{need}=`"));
             }
@@ -389,7 +409,13 @@ impl State {
             // The fault is the rest of the line: no line ends in it.
             let clean: String = f
                 .chars()
-                .map(|c| if c.is_ascii_graphic() || c == ' ' { c } else { '?' })
+                .map(|c| {
+                    if c.is_ascii_graphic() || c == ' ' {
+                        c
+                    } else {
+                        '?'
+                    }
+                })
                 .collect();
             s += &format!(" fault={clean}");
         }
@@ -423,7 +449,10 @@ impl State {
                     let (l, r) = v
                         .split_once(',')
                         .ok_or_else(|| format!("enc: `{v}` is not left,right"))?;
-                    let tick = |x: &str| x.parse::<i64>().map_err(|_| format!("enc: `{x}` is not an integer"));
+                    let tick = |x: &str| {
+                        x.parse::<i64>()
+                            .map_err(|_| format!("enc: `{x}` is not an integer"))
+                    };
                     st.encoders = (tick(l)?, tick(r)?);
                     have |= 1;
                 }
@@ -435,7 +464,13 @@ impl State {
                     st.sonar = v
                         .split(',')
                         .filter(|s| !s.is_empty())
-                        .map(|r| if r == "-" { Ok(None) } else { real(r).map(Some) })
+                        .map(|r| {
+                            if r == "-" {
+                                Ok(None)
+                            } else {
+                                real(r).map(Some)
+                            }
+                        })
                         .collect::<Result<_, _>>()?;
                 }
                 "force" => st.force = real(v)?,
@@ -464,7 +499,9 @@ const B64: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz012
 pub fn base64(bytes: &[u8]) -> String {
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+        let n = (c[0] as u32) << 16
+            | (*c.get(1).unwrap_or(&0) as u32) << 8
+            | *c.get(2).unwrap_or(&0) as u32;
         for i in 0..4 {
             if i <= c.len() {
                 out.push(B64[(n >> (18 - 6 * i) & 63) as usize] as char);
@@ -519,8 +556,11 @@ pub fn parse_picture_header(text: &str) -> Option<(usize, u32, usize)> {
             let n: usize = n.parse().ok()?;
             let chunks: usize = chunks.parse().ok()?;
             // At most a 64 MB picture; the chunk count must fit the size.
-            (n <= 64 << 20 && chunks == n.div_ceil(CHUNK_BYTES))
-                .then_some((n, u32::from_str_radix(crc, 16).ok()?, chunks))
+            (n <= 64 << 20 && chunks == n.div_ceil(CHUNK_BYTES)).then_some((
+                n,
+                u32::from_str_radix(crc, 16).ok()?,
+                chunks,
+            ))
         }
         _ => None,
     }
@@ -546,7 +586,16 @@ mod tests {
         ] {
             assert_eq!(Command::parse(&c.text()), Ok(c));
         }
-        for bad in ["", "WHEELS 1", "WHEELS 1 nan", "ARM 1 2 inf", "TICK -5", "HELLO 9", "STOP now", "JUMP"] {
+        for bad in [
+            "",
+            "WHEELS 1",
+            "WHEELS 1 nan",
+            "ARM 1 2 inf",
+            "TICK -5",
+            "HELLO 9",
+            "STOP now",
+            "JUMP",
+        ] {
             assert!(Command::parse(bad).is_err(), "{bad}");
         }
     }

@@ -111,7 +111,10 @@ impl RobotServer {
         let (seq, rest) = body.split_once(' ').unwrap_or((body, ""));
         let Ok(seq) = seq.parse::<u32>() else {
             self.stats.refused += 1;
-            return vec![format!("0 ERR `{}` is not a sequence number", seq.escape_default())];
+            return vec![format!(
+                "0 ERR `{}` is not a sequence number",
+                seq.escape_default()
+            )];
         };
         if let Some((last, lines)) = &self.last
             && *last == seq
@@ -246,7 +249,13 @@ fn fault_text(e: &crate::robot::RobotError) -> String {
 /// Text safe to put on one line.
 fn plain(s: &str) -> String {
     s.chars()
-        .map(|c| if c.is_ascii_graphic() || c == ' ' { c } else { '?' })
+        .map(|c| {
+            if c.is_ascii_graphic() || c == ' ' {
+                c
+            } else {
+                '?'
+            }
+        })
         .collect()
 }
 
@@ -283,8 +292,13 @@ mod tests {
         assert_eq!(s.answer(b"9 TICK 50000*00"), vec!["9 ERR checksum"]);
         assert!(s.answer(b"9 TICK 50000")[0].contains("checksum (*HH) is required"));
         assert!(s.answer(with_checksum("x TICK").as_bytes())[0].starts_with("0 ERR"));
-        assert!(s.answer(with_checksum("3 FLY 1").as_bytes())[0].starts_with("3 ERR unknown command"));
-        assert!(s.answer(with_checksum("4 ARM 5 0 0").as_bytes())[0].starts_with("4 ERR the arm cannot reach"));
+        assert!(
+            s.answer(with_checksum("3 FLY 1").as_bytes())[0].starts_with("3 ERR unknown command")
+        );
+        assert!(
+            s.answer(with_checksum("4 ARM 5 0 0").as_bytes())[0]
+                .starts_with("4 ERR the arm cannot reach")
+        );
         assert_eq!(s.answer(&[0xff, 0xfe]), vec!["0 ERR checksum"]);
         assert_eq!(s.robot.time(), 0.0);
     }

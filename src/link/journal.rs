@@ -1,0 +1,333 @@
+//! The request journal: every accepted request and what became of it, one JSON line per event,
+//! flushed to disk (`fsync`) before the requester hears `OK`. A server restarted on the same
+//! journal knows what was waiting (it runs it) and what was running when it stopped (it reports
+//! it failed, explicitly: the robot's state then is unknown).
+//!
+//! A line torn by a crash mid-write (the last, without its line end) was never acknowledged and
+//! is dropped; any other line that does not parse is a diagnostic at its line and column.
+
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::diag::{Diagnostic, SourceFile, Span};
+
+/// One event in the journal.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Entry {
+    /// A request was accepted (before its `OK`).
+    Accepted {
+        /// Its id.
+        id: u64,
+        /// The instrument.
+        item: String,
+        /// Source, if given.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        from: Option<String>,
+        /// Destination, if given.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        to: Option<String>,
+        /// When, milliseconds since the Unix epoch.
+        at_ms: u64,
+    },
+    /// Its mission started.
+    Started {
+        /// The request.
+        id: u64,
+    },
+    /// It succeeded.
+    Done {
+        /// The request.
+        id: u64,
+    },
+    /// It failed (or was cancelled, or interrupted).
+    Failed {
+        /// The request.
+        id: u64,
+        /// Why.
+        reason: String,
+    },
+}
+
+impl Entry {
+    /// The request the event is about.
+    pub fn id(&self) -> u64 {
+        match self {
+            Entry::Accepted { id, .. }
+            | Entry::Started { id }
+            | Entry::Done { id }
+            | Entry::Failed { id, .. } => *id,
+        }
+    }
+}
+
+/// An accepted request as the journal holds it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Accepted {
+    /// Its id.
+    pub id: u64,
+    /// The instrument.
+    pub item: String,
+    /// Source, if given.
+    pub from: Option<String>,
+    /// Destination, if given.
+    pub to: Option<String>,
+}
+
+/// What the journal says, read back.
+#[derive(Debug, Clone, Default)]
+pub struct Replay {
+    /// The id the next request gets.
+    pub next_id: u64,
+    /// Accepted and not finished, in order; `true`: its mission had started.
+    pub pending: Vec<(Accepted, bool)>,
+    /// Finished requests: id → `None` done, `Some(reason)` failed.
+    pub finished: BTreeMap<u64, Option<String>>,
+    /// A torn last line was dropped.
+    pub torn: bool,
+}
+
+/// The journal file, open for appending.
+#[derive(Debug)]
+pub struct Journal {
+    file: File,
+    path: PathBuf,
+}
+
+fn corrupt(src: &std::sync::Arc<SourceFile>, start: usize, len: usize, msg: String) -> Diagnostic {
+    Diagnostic::at(
+        "journal::corrupt",
+        src,
+        Span::new(start, len),
+        msg,
+        "this line",
+    )
+    .with_help(
+        "the journal is errand's record of accepted requests: repair or delete this line (keep a copy), or start with a new --journal",
+    )
+}
+
+impl Journal {
+    /// Opens (or creates) the journal at `path` and reads what it holds.
+    pub fn open(path: &Path) -> Result<(Journal, Replay), Vec<Diagnostic>> {
+        let io = |e: std::io::Error| {
+            vec![Diagnostic::new(
+                "journal::io",
+                format!("cannot use the journal {}: {e}", path.display()),
+            )]
+        };
+        let bytes = match std::fs::read(path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+            Err(e) => return Err(io(e)),
+        };
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        let src = SourceFile::new(path.display().to_string(), text.clone());
+        let mut replay = Replay {
+            next_id: 1,
+            ..Replay::default()
+        };
+        let mut keep = text.len();
+        let mut problems = Vec::new();
+        let mut offset = 0;
+        let mut started: BTreeMap<u64, bool> = BTreeMap::new();
+        let mut order: Vec<Accepted> = Vec::new();
+        for raw in text.split_inclusive('\n') {
+            let start = offset;
+            offset += raw.len();
+            let line = raw.trim_end_matches(['\n', '\r']);
+            if line.trim().is_empty() {
+                continue;
+            }
+            let entry: Entry = match serde_json::from_str(line) {
+                Ok(e) => e,
+                Err(_) if !raw.ends_with('\n') => {
+                    // Torn by a crash mid-write: never acknowledged.
+                    replay.torn = true;
+                    keep = start;
+                    break;
+                }
+                Err(e) => {
+                    let col = e.column().saturating_sub(1).min(line.len());
+                    problems.push(corrupt(
+                        &src,
+                        start + col,
+                        1,
+                        format!("the journal's line does not parse: {e}"),
+                    ));
+                    continue;
+                }
+            };
+            let id = entry.id();
+            let known = started.contains_key(&id);
+            let finished = replay.finished.contains_key(&id);
+            match entry {
+                Entry::Accepted {
+                    id, item, from, to, ..
+                } => {
+                    if known || finished {
+                        problems.push(corrupt(
+                            &src,
+                            start,
+                            line.len(),
+                            format!("request {id} is accepted twice"),
+                        ));
+                        continue;
+                    }
+                    started.insert(id, false);
+                    replay.next_id = replay.next_id.max(id + 1);
+                    order.push(Accepted { id, item, from, to });
+                }
+                Entry::Started { id } if known && !finished => {
+                    started.insert(id, true);
+                }
+                Entry::Done { id } if known && !finished => {
+                    replay.finished.insert(id, None);
+                }
+                Entry::Failed { id, reason } if known && !finished => {
+                    replay.finished.insert(id, Some(reason));
+                }
+                other => problems.push(corrupt(
+                    &src,
+                    start,
+                    line.len(),
+                    format!(
+                        "request {} {} before it was accepted or after it finished",
+                        other.id(),
+                        match other {
+                            Entry::Started { .. } => "starts",
+                            Entry::Done { .. } => "is done",
+                            _ => "fails",
+                        }
+                    ),
+                )),
+            }
+        }
+        if !problems.is_empty() {
+            return Err(problems);
+        }
+        replay.pending = order
+            .into_iter()
+            .filter(|a| !replay.finished.contains_key(&a.id))
+            .map(|a| {
+                let s = started[&a.id];
+                (a, s)
+            })
+            .collect();
+        let file = OpenOptions::new()
+            .create(true)
+            .read(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        if keep < bytes.len() {
+            file.set_len(keep as u64).map_err(io)?;
+        } else if !bytes.is_empty() && !bytes.ends_with(b"\n") {
+            // The last line is whole but lacks its end: give it one.
+            (&file).write_all(b"\n").map_err(io)?;
+        }
+        Ok((
+            Journal {
+                file,
+                path: path.to_path_buf(),
+            },
+            replay,
+        ))
+    }
+
+    /// Appends an event and waits until it is on disk.
+    pub fn append(&mut self, e: &Entry) -> std::io::Result<()> {
+        let mut line = serde_json::to_string(e).map_err(std::io::Error::other)?;
+        line.push('\n');
+        self.file.write_all(line.as_bytes())?;
+        self.file.sync_data()
+    }
+
+    /// Where it is.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("errand-journal-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn accepted(id: u64) -> Entry {
+        Entry::Accepted {
+            id,
+            item: "scissors-mayo".into(),
+            from: None,
+            to: Some("or_3".into()),
+            at_ms: 1,
+        }
+    }
+
+    #[test]
+    fn replays_what_was_pending() {
+        let p = dir("replay").join("j.jsonl");
+        let (mut j, r) = Journal::open(&p).unwrap();
+        assert_eq!((r.next_id, r.pending.len()), (1, 0));
+        for e in [
+            accepted(1),
+            Entry::Started { id: 1 },
+            Entry::Done { id: 1 },
+            accepted(2),
+            Entry::Started { id: 2 },
+            accepted(3),
+        ] {
+            j.append(&e).unwrap();
+        }
+        drop(j);
+        let (_, r) = Journal::open(&p).unwrap();
+        assert_eq!(r.next_id, 4);
+        assert_eq!(r.finished.get(&1), Some(&None));
+        let pending: Vec<(u64, bool)> = r.pending.iter().map(|(a, s)| (a.id, *s)).collect();
+        assert_eq!(pending, vec![(2, true), (3, false)]);
+        assert_eq!(r.pending[0].0.to.as_deref(), Some("or_3"));
+    }
+
+    #[test]
+    fn a_torn_last_line_is_dropped_and_a_bad_one_pointed_at() {
+        let d = dir("torn");
+        let p = d.join("j.jsonl");
+        let whole = serde_json::to_string(&accepted(1)).unwrap();
+        std::fs::write(&p, format!("{whole}\n{{\"event\":\"acc")).unwrap();
+        let (mut j, r) = Journal::open(&p).unwrap();
+        assert!(r.torn);
+        assert_eq!(r.pending.len(), 1);
+        j.append(&Entry::Done { id: 1 }).unwrap();
+        drop(j);
+        let (_, r) = Journal::open(&p).unwrap();
+        assert!(!r.torn && r.pending.is_empty());
+
+        let p = d.join("bad.jsonl");
+        std::fs::write(
+            &p,
+            format!("{whole}\n{{\"event\":\"done\",\"id\":\"one\"}}\n{whole}\n"),
+        )
+        .unwrap();
+        let e = Journal::open(&p).unwrap_err();
+        assert_eq!(e.len(), 2, "{e:?}");
+        assert_eq!(e[0].line_col().unwrap().0, 2);
+        assert!(e[1].message.contains("accepted twice"));
+        assert_eq!(e[1].line_col(), Some((3, 1)));
+        std::fs::write(&p, "{\"event\":\"done\",\"id\":5}\n").unwrap();
+        assert!(
+            Journal::open(&p).unwrap_err()[0]
+                .message
+                .contains("before it was accepted")
+        );
+    }
+}

@@ -1,0 +1,491 @@
+//! The serial link end to end, over real pseudo-terminals (and TCP loopback): `errand serve`
+//! taking requests, `errand robot-sim` behind the robot protocol, `errand run --robot serial:`.
+
+use std::io::{BufRead, BufReader};
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use errand::link::line::{Framed, Got, Lines, unframe, with_checksum};
+use serialport::TTYPort;
+
+const BIN: &str = env!("CARGO_BIN_EXE_errand");
+
+/// A child process killed when the test ends, however it ends.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Proc {
+    fn signal(&self, sig: &str) {
+        let ok = Command::new("kill")
+            .args([sig, &self.0.id().to_string()])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "kill {sig}");
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("errand-link-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The ward's terminal: the master side of a pseudo-terminal whose slave `errand serve` opens.
+struct Terminal {
+    lines: Lines<TTYPort>,
+    _slave: TTYPort,
+    path: String,
+    seen: Vec<String>,
+}
+
+impl Terminal {
+    fn new() -> Terminal {
+        let (master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
+        // The pair's descriptors are inheritable: were the server started by this test to
+        // inherit the master, unplugging the terminal would not hang its line up.
+        for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
+            unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
+        }
+        let path = serialport::SerialPort::name(&slave).unwrap();
+        Terminal {
+            lines: Lines::new(master),
+            _slave: slave,
+            path,
+            seen: Vec::new(),
+        }
+    }
+
+    fn type_line(&mut self, line: &str) {
+        // A terminal's Enter sends a carriage return.
+        std::io::Write::write_all(self.lines.port(), format!("{line}\r").as_bytes()).unwrap();
+    }
+
+    /// Reads lines until one satisfies `want`; fails with the transcript after `secs`.
+    fn expect(&mut self, secs: u64, want: impl Fn(&str) -> bool) -> String {
+        let deadline = Instant::now() + Duration::from_secs(secs);
+        loop {
+            match self.lines.next_line(deadline) {
+                Got::Line(b) => {
+                    let l = String::from_utf8(b).unwrap();
+                    self.seen.push(l.clone());
+                    if want(&l) {
+                        return l;
+                    }
+                }
+                Got::TooLong => panic!("a line too long"),
+                Got::Timeout | Got::Closed(_) => {
+                    panic!(
+                        "not seen within {secs} s; the terminal saw:\n{}",
+                        self.seen.join("\n")
+                    )
+                }
+            }
+        }
+    }
+}
+
+fn serve(port: &str, journal: &Path, extra: &[&str]) -> Proc {
+    let mut args = vec![
+        "serve",
+        "--port",
+        port,
+        "--journal",
+        journal.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    // What the server says on stderr goes beside the journal, for a failing test's reader.
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(journal.with_extension("log"))
+        .unwrap();
+    Proc(
+        Command::new(BIN)
+            .args(&args)
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap(),
+    )
+}
+
+fn journal_events(p: &Path) -> Vec<String> {
+    std::fs::read_to_string(p)
+        .unwrap_or_default()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            format!("{} {}", v["event"].as_str().unwrap(), v["id"])
+        })
+        .collect()
+}
+
+/// The quick request: the Adson forceps lie free in the central supply tray (seed 1).
+const QUICK: &str = "FETCH forceps-adson FROM central_supply TO or_3";
+
+#[test]
+fn a_fetch_from_request_line_to_done_with_checksums() {
+    let d = scratch("fetch");
+    let journal = d.join("journal.jsonl");
+    let mut t = Terminal::new();
+    let _s = serve(&t.path, &journal, &[]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(&with_checksum(QUICK));
+    let ok = t.expect(20, |l| l.starts_with("OK"));
+    // Checksummed request, checksummed answers.
+    assert_eq!(unframe(&ok), Framed::Checked("OK 1"));
+    t.expect(20, |l| l.starts_with("PROGRESS 1 started"));
+    let done = t.expect(120, |l| l.starts_with("DONE") || l.starts_with("FAILED"));
+    assert_eq!(unframe(&done), Framed::Checked("DONE 1"), "{:?}", t.seen);
+    assert!(t.seen.iter().any(|l| l.starts_with("PROGRESS 1 deliver")));
+    assert_eq!(
+        journal_events(&journal),
+        ["accepted 1", "started 1", "done 1"]
+    );
+    // Plain lines get plain answers.
+    t.type_line("status");
+    assert_eq!(t.expect(10, |l| l.starts_with("STATUS")), "STATUS idle");
+}
+
+#[test]
+fn bad_lines_are_answered_and_never_acted_on() {
+    let d = scratch("bad");
+    let journal = d.join("journal.jsonl");
+    let mut t = Terminal::new();
+    let _s = serve(&t.path, &journal, &[]);
+    std::thread::sleep(Duration::from_millis(300));
+    // A corrupted line: one character changed after the checksum was computed.
+    let good = with_checksum("FETCH forceps-adson");
+    t.type_line(&good.replace("adson", "adsom"));
+    assert_eq!(t.expect(10, |l| l.starts_with("ERR")), "ERR checksum");
+    t.type_line("FETCH forceps-adsom");
+    let e = t.expect(10, |l| l.starts_with("ERR"));
+    assert!(e.contains("did you mean `forceps-adson`"), "{e}");
+    t.type_line("FETCH forceps-adson TO nowhere");
+    let e = t.expect(10, |l| l.starts_with("ERR"));
+    assert!(
+        e.contains("unknown location `nowhere`") && e.contains("or_3"),
+        "{e}"
+    );
+    t.type_line("FECTH forceps-adson");
+    assert!(
+        t.expect(10, |l| l.starts_with("ERR"))
+            .contains("did you mean FETCH")
+    );
+    std::io::Write::write_all(t.lines.port(), &[0xff, 0x00, b'\r']).unwrap();
+    t.expect(10, |l| l.starts_with("ERR"));
+    let long = format!("FETCH {}\r", "x".repeat(5000));
+    std::io::Write::write_all(t.lines.port(), long.as_bytes()).unwrap();
+    assert!(t.expect(10, |l| l.starts_with("ERR")).contains("too long"));
+    t.type_line("CANCEL 1");
+    assert!(
+        t.expect(10, |l| l.starts_with("ERR"))
+            .contains("no request 1")
+    );
+    t.type_line("HELP");
+    t.expect(10, |l| l == "OK");
+    assert!(t.seen.iter().any(|l| l.starts_with("HELP FETCH")));
+    assert!(journal_events(&journal).is_empty(), "nothing was accepted");
+}
+
+#[test]
+fn requests_queue_and_cancel() {
+    let d = scratch("cancel");
+    let journal = d.join("journal.jsonl");
+    let mut t = Terminal::new();
+    // Real time: the first mission is still running while the others arrive.
+    let _s = serve(&t.path, &journal, &["--realtime"]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(QUICK);
+    assert_eq!(t.expect(10, |l| l.starts_with("OK")), "OK 1");
+    t.expect(10, |l| l.starts_with("PROGRESS 1 started"));
+    t.type_line("FETCH scissors-mayo");
+    assert_eq!(t.expect(10, |l| l.starts_with("OK")), "OK 2");
+    t.type_line("STATUS");
+    let running = t.expect(10, |l| l.starts_with("STATUS 1"));
+    assert!(running.contains("running forceps-adson"), "{running}");
+    let queued = t.expect(10, |l| l.starts_with("STATUS 2"));
+    assert!(queued.contains("queued scissors-mayo"), "{queued}");
+    t.type_line("CANCEL 2");
+    t.expect(10, |l| l == "OK 2");
+    assert_eq!(
+        t.expect(10, |l| l.starts_with("FAILED 2")),
+        "FAILED 2 cancelled before it started"
+    );
+    t.type_line("CANCEL 1");
+    t.expect(10, |l| l == "OK 1");
+    let f = t.expect(20, |l| l.starts_with("FAILED 1") || l.starts_with("DONE 1"));
+    assert!(f.contains("cancelled by request"), "{f}");
+    t.type_line("CANCEL 1");
+    assert!(
+        t.expect(10, |l| l.starts_with("ERR"))
+            .contains("already finished")
+    );
+    assert_eq!(
+        journal_events(&journal),
+        [
+            "accepted 1",
+            "started 1",
+            "accepted 2",
+            "failed 2",
+            "failed 1"
+        ]
+    );
+}
+
+#[test]
+fn a_killed_server_restarted_on_its_journal_reports_and_resumes() {
+    let d = scratch("restart");
+    let journal = d.join("journal.jsonl");
+    let mut t = Terminal::new();
+    let s = serve(&t.path, &journal, &["--realtime"]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 1");
+    t.expect(10, |l| l.starts_with("PROGRESS 1 started"));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 2");
+    // Killed mid-mission: no chance to write anything more.
+    s.signal("-KILL");
+    drop(s);
+    assert_eq!(
+        journal_events(&journal),
+        ["accepted 1", "started 1", "accepted 2"]
+    );
+    let _s = serve(&t.path, &journal, &[]);
+    let f = t.expect(20, |l| l.starts_with("FAILED 1"));
+    assert!(f.contains("interrupted"), "{f}");
+    t.expect(20, |l| l == "PROGRESS 2 resumed from the journal");
+    t.expect(120, |l| l == "DONE 2");
+    // New requests get new ids.
+    t.type_line("FETCH forceps-adson");
+    t.expect(10, |l| l == "OK 3");
+    assert_eq!(
+        &journal_events(&journal)[..6],
+        [
+            "accepted 1",
+            "started 1",
+            "accepted 2",
+            "failed 1",
+            "started 2",
+            "done 2"
+        ]
+    );
+}
+
+#[test]
+fn a_vanished_port_is_reopened_and_nothing_said_is_lost() {
+    let d = scratch("vanish");
+    let journal = d.join("journal.jsonl");
+    let link = d.join("ward-port");
+    let mut t = Terminal::new();
+    std::os::unix::fs::symlink(&t.path, &link).unwrap();
+    // At 20× real time the mission (a minute) outlasts the unplugged cable.
+    let _s = serve(link.to_str().unwrap(), &journal, &["--speed", "20"]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 1");
+    t.expect(10, |l| l.starts_with("PROGRESS 1 started"));
+    // The cable is pulled mid-mission; the mission ends while it is out ...
+    drop(t);
+    std::thread::sleep(Duration::from_millis(4000));
+    // ... and plugged in again, the device reappearing under the same name (as udev's
+    // /dev/serial/by-id links do).
+    let mut t = Terminal::new();
+    let tmp = d.join("ward-port.new");
+    std::os::unix::fs::symlink(&t.path, &tmp).unwrap();
+    std::fs::rename(&tmp, &link).unwrap();
+    let done = t.expect(120, |l| {
+        l.starts_with("DONE 1") || l.starts_with("FAILED 1")
+    });
+    assert_eq!(done, "DONE 1", "{:?}", t.seen);
+    t.type_line("STATUS");
+    assert_eq!(t.expect(10, |l| l.starts_with("STATUS")), "STATUS idle");
+}
+
+/// `errand robot-sim` with `args`; the address it serves on (its first line).
+fn robot_sim(args: &[&str]) -> (Proc, String) {
+    let mut child = Command::new(BIN)
+        .arg("robot-sim")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    let at = first
+        .split_whitespace()
+        .last()
+        .unwrap_or_default()
+        .to_string();
+    assert!(first.starts_with("robot-sim: serving"), "{first}");
+    (Proc(child), at)
+}
+
+fn run(args: &[&str]) -> (std::process::Output, serde_json::Value) {
+    let out = Command::new(BIN)
+        .arg("run")
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let doc = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|_| panic!("no JSON; stderr: {}", String::from_utf8_lossy(&out.stderr)));
+    (out, doc)
+}
+
+#[test]
+fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
+    let d = scratch("lockstep");
+    let (sim_trace, pty_trace, tcp_trace) = (
+        d.join("sim.jsonl"),
+        d.join("pty.jsonl"),
+        d.join("tcp.jsonl"),
+    );
+    let mission = [
+        "missions/fetch.yaml",
+        "--param",
+        "item=forceps-adson",
+        "--seed",
+        "1",
+    ];
+    let (o, sim) = run(&[&mission[..], &["--trace", sim_trace.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{sim}");
+    // Over a pseudo-terminal.
+    let (_rs, path) = robot_sim(&["--pty", "--seed", "1"]);
+    let robot = format!("serial:{path}");
+    let (o, pty) = run(&[
+        &mission[..],
+        &["--robot", &robot, "--trace", pty_trace.to_str().unwrap()],
+    ]
+    .concat());
+    assert!(o.status.success(), "{pty}");
+    assert_eq!(pty, sim);
+    assert_eq!(
+        std::fs::read(&pty_trace).unwrap(),
+        std::fs::read(&sim_trace).unwrap()
+    );
+    // Over TCP, through a line that garbles 3 % of what the robot says.
+    let (_rs, addr) = robot_sim(&[
+        "--listen",
+        "127.0.0.1:0",
+        "--seed",
+        "1",
+        "--line-noise",
+        "0.03",
+    ]);
+    let (o, tcp) = run(&[
+        &mission[..],
+        &["--robot", &addr, "--trace", tcp_trace.to_str().unwrap()],
+    ]
+    .concat());
+    assert!(o.status.success(), "{tcp}");
+    assert_eq!(tcp, sim);
+    assert_eq!(
+        std::fs::read(&tcp_trace).unwrap(),
+        std::fs::read(&sim_trace).unwrap()
+    );
+}
+
+#[test]
+fn a_pulled_cable_or_a_silent_controller_fails_the_mission_clearly() {
+    for (signal, says) in [("-KILL", "the link is gone"), ("-STOP", "does not answer")] {
+        let (rs, path) = robot_sim(&["--pty"]);
+        let robot = format!("serial:{path}");
+        let child = Command::new(BIN)
+            .args([
+                "run",
+                "missions/fetch.yaml",
+                "--robot",
+                &robot,
+                "--realtime",
+                "--json",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(1500));
+        rs.signal(signal);
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let reason = doc["reason"].as_str().unwrap();
+        assert!(
+            reason.starts_with("lost the robot") && reason.contains(says),
+            "{signal}: {reason}"
+        );
+        assert!(
+            doc["true_pose"].is_null(),
+            "a robot over a link has no ground truth"
+        );
+        if signal == "-STOP" {
+            rs.signal("-CONT");
+        }
+    }
+    // Nobody there at all.
+    let out = Command::new(BIN)
+        .args([
+            "run",
+            "missions/fetch.yaml",
+            "--robot",
+            "serial:/dev/errand-no-such-port",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot open /dev/errand-no-such-port"));
+    let out = Command::new(BIN)
+        .args(["run", "missions/fetch.yaml", "--robot", "usb:3"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn the_server_survives_losing_its_robot_and_reconnects() {
+    let d = scratch("robotloss");
+    let journal = d.join("journal.jsonl");
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let (rs, _) = robot_sim(&["--listen", &addr]);
+    let mut t = Terminal::new();
+    let robot = format!("tcp:{addr}");
+    let _s = serve(&t.path, &journal, &["--robot", &robot, "--realtime"]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 1");
+    t.expect(10, |l| l.starts_with("PROGRESS 1 started"));
+    std::thread::sleep(Duration::from_millis(800));
+    rs.signal("-KILL");
+    drop(rs);
+    let f = t.expect(20, |l| l.starts_with("FAILED 1") || l.starts_with("DONE 1"));
+    assert!(f.contains("lost the robot"), "{f}");
+    // Still taking requests; a request while the robot is away fails saying so.
+    t.type_line("FETCH forceps-adson");
+    t.expect(10, |l| l == "OK 2");
+    let f = t.expect(20, |l| l.starts_with("FAILED 2") || l.starts_with("DONE 2"));
+    assert!(f.contains("cannot reach the robot"), "{f}");
+    // The robot is back: the next request connects again and runs.
+    let (_rs, _) = robot_sim(&["--listen", &addr]);
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 3");
+    t.expect(20, |l| l.starts_with("PROGRESS 3 started"));
+}
