@@ -224,16 +224,20 @@ impl RobotServer {
     }
 
     fn send<P: Port>(&mut self, lines: &mut Lines<P>, out: &[String]) {
+        // One write for the whole answer: one segment on TCP, one wake-up for the host.
+        let mut buf = Vec::new();
         for l in out {
-            let mut framed = with_checksum(l).into_bytes();
+            let start = buf.len();
+            buf.extend_from_slice(with_checksum(l).as_bytes());
             if self.opts.line_noise > 0.0 && self.rng.uniform() < self.opts.line_noise {
                 self.stats.garbled += 1;
-                let i = (self.rng.uniform() * framed.len() as f64) as usize % framed.len();
-                framed[i] = if framed[i] == b'#' { b'%' } else { b'#' };
+                let n = buf.len() - start;
+                let i = start + (self.rng.uniform() * n as f64) as usize % n;
+                buf[i] = if buf[i] == b'#' { b'%' } else { b'#' };
             }
-            let _ = std::io::Write::write_all(lines.port(), &framed);
-            let _ = std::io::Write::write_all(lines.port(), b"\r\n");
+            buf.extend_from_slice(b"\r\n");
         }
+        let _ = std::io::Write::write_all(lines.port(), &buf);
         let _ = std::io::Write::flush(lines.port());
     }
 }
