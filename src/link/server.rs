@@ -116,6 +116,30 @@ fn unix_ms() -> u64 {
 /// The mission for a request: the template with the request's parameters, checked against the
 /// ward. `Err`: why not, in one line.
 pub fn mission_for(template: &Tree, ward: &Ward, req: &Accepted) -> Result<Tree, String> {
+    use crate::world::LocationKind as K;
+    // Instruments come from a tray and go to a bin or a table.
+    for (word, name, kinds) in [
+        ("FROM", &req.from, &[K::Source][..]),
+        ("TO", &req.to, &[K::Destination, K::Staging][..]),
+    ] {
+        let Some(name) = name else { continue };
+        let Some(loc) = ward.location(name) else { continue };
+        if !kinds.contains(&loc.kind) {
+            let fit: Vec<&str> = ward
+                .locations
+                .iter()
+                .filter(|l| kinds.contains(&l.kind))
+                .map(|l| l.name.as_str())
+                .collect();
+            return Err(format!(
+                "{word} {name}: {name} is a {}, not a {} ({}: {})",
+                loc.kind.name(),
+                kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(" or "),
+                if word == "FROM" { "sources" } else { "destinations" },
+                fit.join(", ")
+            ));
+        }
+    }
     let mut tree = template.clone();
     let mut params = vec![("item".to_string(), req.item.clone())];
     if let Some(f) = &req.from {
