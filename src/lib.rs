@@ -16,6 +16,7 @@ pub mod plan;
 pub mod render;
 pub mod robot;
 pub mod script;
+pub mod servo;
 pub mod session;
 pub mod sim;
 pub mod trace;

@@ -158,6 +158,24 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         overlay: Option<PathBuf>,
     },
+    /// Circles in a picture (finger rings, bosses): Ballard's Hough transform with gradient
+    /// direction; centre, radius and score of each.
+    Circles {
+        /// The picture (PNG, PGM, BMP).
+        image: PathBuf,
+        /// Smallest radius, pixels.
+        #[arg(long, default_value_t = 8.0, value_name = "R")]
+        min_r: f64,
+        /// Largest radius, pixels.
+        #[arg(long, default_value_t = 80.0, value_name = "R")]
+        max_r: f64,
+        /// Print one JSON document.
+        #[arg(long)]
+        json: bool,
+        /// Draw the circles found on the picture.
+        #[arg(long, value_name = "FILE")]
+        overlay: Option<PathBuf>,
+    },
     /// The simulated robot behind the robot link (docs/robot-protocol.md): hardware-in-the-loop
     /// testing without hardware. `run --robot serial:PATH` against it, in lockstep, gives the
     /// same outcome and trace as `run --robot sim` with the same seed.
@@ -318,6 +336,13 @@ fn main() -> ExitCode {
             png,
         }),
         Command::Render { trace, png } => render(&cli.locations, &trace, &png),
+        Command::Circles {
+            image,
+            min_r,
+            max_r,
+            json,
+            overlay,
+        } => cli::vision::circles(&image, min_r, max_r, json, overlay.as_deref()),
         Command::RobotSim(a) => cli::link::robot_sim(&cli.locations, &a),
         Command::Serve(a) => cli::link::serve(&cli.locations, &a),
         Command::Barcodes { image, json } => cli::vision::barcodes(&image, json),

@@ -563,7 +563,11 @@ fn run_input_mistakes_are_diagnostics() {
     // Not a serial device: a diagnostic, exit 1; not a robot at all: a usage error.
     let o = errand(&["run", "missions/patrol.yaml", "--robot", "serial:/dev/null"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("cannot open /dev/null"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot open /dev/null"),
+        "{}",
+        stderr(&o)
+    );
     let o = errand(&["run", "missions/patrol.yaml", "--robot", "bluetooth"]);
     assert_eq!(o.status.code(), Some(2));
     let o = errand(&["render", "missions/patrol.yaml", "--png", "/tmp/x.png"]);

@@ -179,7 +179,10 @@ fn bad_lines_are_answered_and_never_acted_on() {
     );
     t.type_line("FETCH forceps-adson FROM or_3");
     let e = t.expect(10, |l| l.starts_with("ERR"));
-    assert!(e.contains("or_3 is a destination, not a source") && e.contains("central_supply"), "{e}");
+    assert!(
+        e.contains("or_3 is a destination, not a source") && e.contains("central_supply"),
+        "{e}"
+    );
     t.type_line("FECTH forceps-adson");
     assert!(
         t.expect(10, |l| l.starts_with("ERR"))

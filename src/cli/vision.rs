@@ -281,3 +281,62 @@ pub fn identify(
 pub fn ward_templates(locations: &Path) -> std::path::PathBuf {
     errand::world::templates_dir(locations).unwrap_or_else(|| "templates".into())
 }
+
+/// `errand circles IMAGE [--min-r R] [--max-r R] [--json] [--overlay FILE]`.
+pub fn circles(
+    image: &Path,
+    min_r: f64,
+    max_r: f64,
+    json: bool,
+    overlay: Option<&Path>,
+) -> ExitCode {
+    if !(min_r.is_finite()
+        && max_r.is_finite()
+        && min_r >= 1.0
+        && max_r >= min_r
+        && max_r <= 4096.0)
+    {
+        eprintln!("error: the radius range must satisfy 1 ≤ --min-r ≤ --max-r ≤ 4096 (pixels)");
+        return ExitCode::from(2);
+    }
+    let img = match load_gray(image) {
+        Ok(i) => i,
+        Err(c) => return c,
+    };
+    let opts = errand::vision::hough::CircleOptions {
+        min_r,
+        max_r,
+        ..Default::default()
+    };
+    let t0 = std::time::Instant::now();
+    let found = errand::vision::hough::detect_circles(&img, &opts);
+    let ms = t0.elapsed().as_secs_f64() * 1000.0;
+    if let Some(path) = overlay {
+        let pic = errand::vision::hough::overlay(&img, &found);
+        if let Err(e) = pic.save(path) {
+            crate::report(vec![errand::diag::Diagnostic::new(
+                "circles::overlay",
+                format!("cannot write {}: {e}", path.display()),
+            )]);
+            return ExitCode::from(1);
+        }
+    }
+    if json {
+        println!("{}", serde_json::json!({ "circles": found }));
+    } else {
+        for c in &found {
+            match c.inner_r {
+                Some(i) => println!(
+                    "({:.1}, {:.1})\tr {:.1} (and {:.1})\tscore {:.2}",
+                    c.x, c.y, c.r, i, c.score
+                ),
+                None => println!(
+                    "({:.1}, {:.1})\tr {:.1}\tscore {:.2}",
+                    c.x, c.y, c.r, c.score
+                ),
+            }
+        }
+        eprintln!("{} circles in {ms:.1} ms", found.len());
+    }
+    ExitCode::SUCCESS
+}

@@ -123,7 +123,9 @@ pub fn mission_for(template: &Tree, ward: &Ward, req: &Accepted) -> Result<Tree,
         ("TO", &req.to, &[K::Destination, K::Staging][..]),
     ] {
         let Some(name) = name else { continue };
-        let Some(loc) = ward.location(name) else { continue };
+        let Some(loc) = ward.location(name) else {
+            continue;
+        };
         if !kinds.contains(&loc.kind) {
             let fit: Vec<&str> = ward
                 .locations
@@ -134,8 +136,16 @@ pub fn mission_for(template: &Tree, ward: &Ward, req: &Accepted) -> Result<Tree,
             return Err(format!(
                 "{word} {name}: {name} is a {}, not a {} ({}: {})",
                 loc.kind.name(),
-                kinds.iter().map(|k| k.name()).collect::<Vec<_>>().join(" or "),
-                if word == "FROM" { "sources" } else { "destinations" },
+                kinds
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(" or "),
+                if word == "FROM" {
+                    "sources"
+                } else {
+                    "destinations"
+                },
                 fit.join(", ")
             ));
         }

@@ -1,0 +1,85 @@
+//! Hough circles on generated trays with known rings (`vision::rings`): recall, precision,
+//! centre error and time, at 2048×1536 and 1024×768 with the radius range bounded. The pictures
+//! and their truth are written to `target/circles-bench/` for `benches/peers/circles_peers.py`
+//! (OpenCV's HoughCircles on the same files).
+//!
+//! Run with `cargo bench --bench circles` (`--count N`, default 40 per size; `--seed S`).
+
+use std::path::Path;
+use std::time::Instant;
+
+use errand::vision::hough::{CircleOptions, detect_circles};
+use errand::vision::rings::{RingScene, Score, render, score};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |name: &str, default: u64| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    };
+    let count = arg("--count", 40);
+    let seed = arg("--seed", 2026);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/circles-bench");
+    for (name, w, h, min_r, max_r) in [
+        ("2048x1536", 2048, 1536, 14.0, 60.0),
+        ("1024x768", 1024, 768, 8.0, 30.0),
+    ] {
+        let dir = root.join(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let opts = CircleOptions {
+            min_r,
+            max_r,
+            ..CircleOptions::default()
+        };
+        let mut total = Score::default();
+        let mut times = Vec::new();
+        for i in 0..count {
+            let scene = RingScene {
+                width: w,
+                height: h,
+                seed: seed * 1000 + i,
+                rings: 10 + (i % 7) as usize,
+                min_r,
+                max_r,
+                clutter: 60,
+                occluded: 0.3,
+                noise: 6.0,
+                blur: 1.0,
+            };
+            let (img, truth) = render(&scene);
+            let stem = format!("{i:03}");
+            img.save(dir.join(format!("{stem}.png"))).unwrap();
+            std::fs::write(
+                dir.join(format!("{stem}.json")),
+                serde_json::to_string(&serde_json::json!({"scene": scene, "rings": truth}))
+                    .unwrap(),
+            )
+            .unwrap();
+            let t0 = Instant::now();
+            let found = detect_circles(&img, &opts);
+            times.push(t0.elapsed().as_secs_f64() * 1e3);
+            total.add(&score(&found, &truth, 1.5, 0.6));
+        }
+        times.sort_by(f64::total_cmp);
+        let mut errs = total.centre_errors.clone();
+        errs.sort_by(f64::total_cmp);
+        println!(
+            "errand {name} (r {min_r}–{max_r}, {count} pictures, {} rings): recall {:.1} % ({}/{}), precision {:.1} % ({}/{}), centre error median {:.2} px p95 {:.2} px, time median {:.1} ms p90 {:.1} ms",
+            total.rings,
+            total.recall() * 100.0,
+            total.found,
+            total.rings,
+            total.precision() * 100.0,
+            total.correct,
+            total.detections,
+            errs.get(errs.len() / 2).copied().unwrap_or(f64::NAN),
+            errs.get(errs.len() * 95 / 100).copied().unwrap_or(f64::NAN),
+            times[times.len() / 2],
+            times[times.len() * 9 / 10],
+        );
+    }
+}
