@@ -266,3 +266,96 @@ fn too_much_current_drags_the_instrument_beneath_along() {
         r.holding()
     );
 }
+
+/// A scenario from YAML text.
+fn scenario(text: &str) -> Scenario {
+    let p = std::env::temp_dir().join(format!("errand-grip-scenario-{}.yaml", std::process::id()));
+    std::fs::write(&p, text).unwrap();
+    let s = Scenario::load(&p).unwrap();
+    let _ = std::fs::remove_file(&p);
+    s
+}
+
+#[test]
+fn align_corrects_an_arm_out_of_calibration() {
+    let offset = scenario("scenario: arm_offset\narm_offset: [0.012, -0.008]\n");
+    // Without the gripper camera, picks at the tray camera's coordinates land 14 mm off: the
+    // forceps are not held.
+    let plain = run(
+        "missions/fetch.yaml",
+        &[("item", "forceps-adson")],
+        offset.clone(),
+        1,
+    );
+    assert!(!plain.ok());
+    assert!(plain.picks.iter().all(|p| !p.ok), "{:?}", plain.picks);
+    // Servoing onto the forceps' code first: picked, delivered, truly in the forceps bin.
+    let specs = errand::actions::declared::<()>().specs();
+    let tree =
+        errand::mission::load_in(&root().join("missions/fetch_aligned.yaml"), &specs, &ward())
+            .unwrap();
+    let cfg = RunConfig {
+        seed: 1,
+        period: Duration::from_millis(50),
+        max_time: Duration::from_secs(3600),
+        realtime: false,
+        trace: Some(errand::trace::Trace::memory()),
+        interrupt: None,
+        cancel: None,
+    };
+    let (s, _, trace) = dry_run(&tree, ward(), offset, cfg, |_| {}).unwrap();
+    assert!(s.ok(), "{:?}", s.failure);
+    assert_eq!(s.true_drops.len(), 1);
+    assert_eq!(
+        (
+            s.true_drops[0].id.as_str(),
+            s.true_drops[0].location.as_str(),
+            s.true_drops[0].bin.as_str()
+        ),
+        ("forceps-adson", "or_3", "forceps")
+    );
+    // The correction the servo found is the arm's error, turned round, within 1.5 mm.
+    let note = trace
+        .unwrap()
+        .events()
+        .iter()
+        .find_map(|e| e.text.clone().filter(|t| t.starts_with("aligned on")))
+        .expect("align notes its correction");
+    let moved: Vec<f64> = note
+        .split("moved by (")
+        .nth(1)
+        .and_then(|r| r.split(") mm").next())
+        .unwrap()
+        .split(", ")
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(
+        (moved[0] + 12.0).abs() < 1.5 && (moved[1] - 8.0).abs() < 1.5,
+        "{note}"
+    );
+}
+
+#[test]
+fn detect_circles_finds_the_finger_rings_of_scissors() {
+    let dir = std::env::temp_dir().join(format!("errand-rings-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mission = dir.join("rings.yaml");
+    std::fs::write(
+        &mission,
+        "mission: rings\ntree:\n  sequence:\n    - navigate: { to: central_supply }\n    - identify: { item: scissors-iris }\n    - detect_circles: { within: 0.09, min_r: 8, max_r: 40, expect: 2 }\n    - condition: \"circles.len() >= 2 && circles[0].r_m > 0.003 && circles[0].r_m < 0.008\"\n",
+    )
+    .unwrap();
+    let specs = errand::actions::declared::<()>().specs();
+    let tree = errand::mission::load_in(&mission, &specs, &ward()).unwrap();
+    let cfg = RunConfig {
+        seed: 1,
+        period: Duration::from_millis(50),
+        max_time: Duration::from_secs(600),
+        realtime: false,
+        trace: None,
+        interrupt: None,
+        cancel: None,
+    };
+    let (s, _, _) = dry_run(&tree, ward(), Scenario::default(), cfg, |_| {}).unwrap();
+    assert!(s.ok(), "{:?}", s.failure);
+}

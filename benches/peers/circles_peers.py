@@ -1,11 +1,11 @@
 """OpenCV's HoughCircles on the pictures `cargo bench --bench circles` wrote, scored as errand is.
 
     python3 -m venv /tmp/peers && /tmp/peers/bin/pip install opencv-python-headless numpy
-    /tmp/peers/bin/python benches/peers/circles_peers.py target/circles-bench
+    /tmp/peers/bin/python benches/peers/circles_peers.py target/circles-bench [--alt]
 
 For each size, OpenCV's parameters (HOUGH_GRADIENT: Canny's high threshold `param1`, the
 accumulator threshold `param2`, a 5x5 Gaussian blur first or not; HOUGH_GRADIENT_ALT: `param2`
-the circle quality) are tuned for the best F1 on the first 10 pictures, then every picture is
+the circle quality) are tuned for the best F1 on the first 6 pictures, then every picture is
 scored with them: a detection is a ring's when its centre is within 1.5 px and its radius within
 max(2 px, 8 %) of the ring's outer or inner radius; rings with under 60 % of their edge in view
 are not required. OpenCV's pixel centres are at integers, errand's at +0.5: shifted. The radius
@@ -91,22 +91,26 @@ def evaluate(pics, method, p1, p2, blur, min_r, max_r, timed=False):
 
 
 def main():
-    root = sys.argv[1] if len(sys.argv) > 1 else "target/circles-bench"
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    root = args[0] if args else "target/circles-bench"
     for name in sorted(os.listdir(root), reverse=True):
         pics = load(os.path.join(root, name))
         if not pics:
             continue
         scene = pics[0][1]["scene"]
         min_r, max_r = scene["min_r"], scene["max_r"]
-        for label, method, grid in [
+        methods = [
             ("HOUGH_GRADIENT", cv2.HOUGH_GRADIENT,
-             [(p1, p2, b) for p1 in (60, 100, 150) for p2 in (12, 16, 20, 25, 30, 40) for b in (False, True)]),
+             [(p1, p2, b) for p1 in (100, 150) for p2 in (15, 20, 30) for b in (False, True)]),
             ("HOUGH_GRADIENT_ALT", cv2.HOUGH_GRADIENT_ALT,
-             [(p1, p2, b) for p1 in (100, 200, 300) for p2 in (0.5, 0.6, 0.7, 0.8, 0.9) for b in (False, True)]),
-        ]:
+             [(p1, p2, b) for p1 in (150, 300) for p2 in (0.6, 0.8) for b in (False, True)]),
+        ]
+        if "--alt" not in sys.argv:
+            methods = methods[:1]
+        for label, method, grid in methods:
             best = None
             for p1, p2, b in grid:
-                r, p, _, _, _ = evaluate(pics[:10], method, p1, p2, b, min_r, max_r)
+                r, p, _, _, _ = evaluate(pics[:6], method, p1, p2, b, min_r, max_r)
                 f1 = 2 * r * p / (r + p) if r + p > 0 else 0
                 if best is None or f1 > best[0]:
                     best = (f1, p1, p2, b)

@@ -2,17 +2,23 @@
 //! blackboard's `target`, with the world's record of what is held, given up and put down.
 
 /// A field of the blackboard's `target` map.
-fn target_field(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<rhai::Dynamic> {
+pub(super) fn target_field(
+    cx: &crate::bt::ActionContext<'_, impl Sized>,
+    key: &str,
+) -> Option<rhai::Dynamic> {
     let t = cx.get("target")?;
     let m = t.try_cast::<rhai::Map>()?;
     m.get(key).cloned()
 }
 
-fn target_f64(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<f64> {
+pub(super) fn target_f64(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<f64> {
     target_field(cx, key)?.as_float().ok()
 }
 
-fn target_text(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<String> {
+pub(super) fn target_text(
+    cx: &crate::bt::ActionContext<'_, impl Sized>,
+    key: &str,
+) -> Option<String> {
     target_field(cx, key)?.into_string().ok()
 }
 

@@ -196,6 +196,19 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
                 m.insert("on_top".into(), id.occluders(pick.index).is_empty().into());
                 m.insert("cx".into(), f.pose.x.into());
                 m.insert("cy".into(), f.pose.y.into());
+                // Its code's corners (in the code's own order) in the robot frame: what the
+                // gripper camera looks for when `align` servos onto it.
+                let corners: rhai::Array = f
+                    .code
+                    .corners
+                    .iter()
+                    .map(|c| {
+                        let [x, y] = camera.to_robot(*c);
+                        rhai::Dynamic::from_array(vec![x.into(), y.into()])
+                    })
+                    .collect();
+                m.insert("code".into(), corners.into());
+                m.insert("code_text".into(), f.code.text.clone().into());
                 cx.note(format!(
                     "chose {} ({}) at pixel ({:.0}, {:.0}) = {:.3} m ahead, {:.3} m left",
                     f.id, f.side, pick.point[0], pick.point[1], x, y

@@ -10,10 +10,12 @@ use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, Registry, ValueType};
 mod grip;
 mod identify;
 mod navigate;
+mod servo;
 
 use grip::{Pick, Place, ReleaseNow};
 use identify::Identify;
 use navigate::Navigate;
+use servo::{Align, DetectCircles};
 
 const LOCATION: ArgType = ArgType::Value(ValueType::Location);
 const PLACE: ArgType = ArgType::Value(ValueType::Place);
@@ -148,26 +150,41 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     },
     ActionSpec {
         name: "align",
-        doc: "Visual servoing: moves the arm camera until the target's image features reach their desired positions (v = −λ L⁺ e). Fails on divergence or timeout.",
+        doc: "Visual servoing: moves the gripper camera until the target's code corners reach where they must be seen from above its pick point (v = −λ L⁺ e, the point interaction matrix, translation only), then corrects the target's pick point. Fails on divergence, a lost code or timeout.",
         args: &[
-            ArgSpec::optional("gain", FLOAT, "0.5", "λ of the control law"),
+            ArgSpec::optional("gain", FLOAT, "2.0", "λ of the control law, 1/s"),
             ArgSpec::optional(
                 "tolerance",
                 FLOAT,
-                "0.001",
-                "feature error at which it has converged",
+                "0.005",
+                "feature error (normalised image units, 4 corners) at which it has converged",
+            ),
+            ArgSpec::optional(
+                "height",
+                FLOAT,
+                "0.08",
+                "the gripper's height above the pick point, m",
             ),
             ArgSpec::optional("timeout", DURATION, "10s", "give up after this long"),
         ],
-        outputs: &[],
+        outputs: &[OutputSpec {
+            name: "target",
+            ty: ValueType::Any,
+            doc: "the target, its pick point corrected to where the gripper camera saw its code",
+        }],
         shorthand: None,
     },
     ActionSpec {
         name: "detect_circles",
-        doc: "Finds circles in the camera image with the gradient-direction Hough transform (e.g. the two finger rings of closed scissors).",
+        doc: "Finds circles in the tray camera's picture with the gradient-direction Hough transform (e.g. the two finger rings of closed scissors).",
         args: &[
-            ArgSpec::optional("min_r", FLOAT, "5", "smallest radius, px"),
+            ArgSpec::optional("min_r", FLOAT, "8", "smallest radius, px"),
             ArgSpec::optional("max_r", FLOAT, "60", "largest radius, px"),
+            ArgSpec::maybe(
+                "within",
+                FLOAT,
+                "only circles whose centre lies this near the target's centre, m",
+            ),
             ArgSpec::maybe(
                 "expect",
                 ArgType::Count,
@@ -177,7 +194,7 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
         outputs: &[OutputSpec {
             name: "circles",
             ty: ValueType::Any,
-            doc: "the circles found: centre, radius, score",
+            doc: "the circles found, strongest first: x, y (robot frame, m), u, v (px), r (px), r_m, score",
         }],
         shorthand: None,
     },
@@ -208,7 +225,8 @@ pub fn declared<W>() -> Registry<W> {
 }
 
 /// The registry for a robot in a ward: every robot action declared, the ones this build can run
-/// implemented (`navigate`, `dock`, `identify`, `pick`, `place`, `deliver`, `release`).
+/// implemented (`navigate`, `dock`, `identify`, `pick`, `place`, `deliver`, `release`,
+/// `align`, `detect_circles`).
 pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<crate::nav::RobotWorld<R>> {
     let mut r = declared();
     let spec = |name: &str| {
@@ -257,6 +275,8 @@ pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<crate::nav::Rob
         }),
     );
     r.register(spec("release"), Box::new(|| Box::new(ReleaseNow(None))));
+    r.register(spec("align"), Box::new(|| Box::new(Align::default())));
+    r.register(spec("detect_circles"), Box::new(|| Box::new(DetectCircles)));
     r.register(
         spec("dock"),
         Box::new(|| {

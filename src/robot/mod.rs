@@ -47,6 +47,44 @@ pub struct Arm {
     pub bin_pitch_m: f64,
     /// How far ahead the bins are.
     pub bin_ahead_m: f64,
+    /// The camera in the gripper, if it has one.
+    pub camera: Option<ArmCamera>,
+}
+
+/// A camera in the gripper's axis, looking straight down past the magnet (eye in hand): image
+/// up is the robot's forward, image right its right, as for the tray camera.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmCamera {
+    /// Image width, pixels.
+    pub width: u32,
+    /// Image height, pixels.
+    pub height: u32,
+    /// Focal length, pixels.
+    pub focal_px: f64,
+    /// How far the lens sits above the magnet's face, metres.
+    pub lens_m: f64,
+}
+
+impl ArmCamera {
+    /// A pixel in normalised image coordinates (unit focal length; x right, y down).
+    pub fn normalised(&self, px: [f64; 2]) -> [f64; 2] {
+        [
+            (px[0] - self.width as f64 / 2.0) / self.focal_px,
+            (px[1] - self.height as f64 / 2.0) / self.focal_px,
+        ]
+    }
+
+    /// The point of the work surface at normalised image coordinates `x` seen from the camera
+    /// at depth `depth`, as an offset from the gripper's axis in the robot frame (metres).
+    pub fn to_robot_offset(&self, x: [f64; 2], depth: f64) -> [f64; 2] {
+        [-x[1] * depth, -x[0] * depth]
+    }
+
+    /// A camera velocity (its own frame: x right, y down, z down the optical axis) as a gripper
+    /// velocity in the robot frame (x forward, y left, z up).
+    pub fn velocity_to_robot(v: [f64; 3]) -> [f64; 3] {
+        [-v[1], -v[0], -v[2]]
+    }
 }
 
 impl Arm {
@@ -141,6 +179,12 @@ impl Default for Geometry {
                 max_current_a: 2.0,
                 bin_pitch_m: 0.12,
                 bin_ahead_m: 0.45,
+                camera: Some(ArmCamera {
+                    width: 320,
+                    height: 240,
+                    focal_px: 400.0,
+                    lens_m: 0.03,
+                }),
             }),
         }
     }
@@ -183,6 +227,13 @@ pub trait Robot {
     /// The tray camera's picture (grey).
     fn capture(&mut self) -> Result<image::GrayImage, RobotError> {
         Err(RobotError::Fault("this robot has no camera".into()))
+    }
+
+    /// The gripper camera's picture (grey), if the arm has a camera.
+    fn capture_arm(&mut self) -> Result<image::GrayImage, RobotError> {
+        Err(RobotError::Fault(
+            "this robot has no camera in its gripper".into(),
+        ))
     }
 
     /// Sends the gripper towards `target` (robot frame, metres; z above the work surface). It

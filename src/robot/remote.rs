@@ -85,7 +85,7 @@ impl Conn {
         self.seq = self.seq.wrapping_add(1).max(1);
         let seq = self.seq;
         let line = with_checksum(&format!("{seq} {}", cmd.text()));
-        let timeout = if matches!(cmd, Command::Capture) {
+        let timeout = if matches!(cmd, Command::Capture | Command::ArmCapture) {
             self.cfg.capture_timeout
         } else {
             self.cfg.timeout
@@ -461,6 +461,25 @@ impl Remote {
         }
     }
 
+    /// A picture (`CAPTURE` or `CAPTURE ARM`), decoded.
+    fn picture(&mut self, cmd: &Command) -> Result<image::GrayImage, RobotError> {
+        if let Some(why) = self.lost() {
+            return Err(RobotError::Fault(why));
+        }
+        let mut png = Vec::new();
+        let r = self.conn.borrow_mut().call(cmd, Some(&mut png));
+        match r {
+            Ok(_) => image::load_from_memory_with_format(&png, image::ImageFormat::Png)
+                .map(|i| i.to_luma8())
+                .map_err(|e| RobotError::Fault(format!("the camera's picture is not a PNG: {e}"))),
+            Err(Failed::Refused(why)) => Err(RobotError::Fault(why)),
+            Err(Failed::Lost(why)) => {
+                self.lose(why.clone());
+                Err(RobotError::Fault(why))
+            }
+        }
+    }
+
     fn note_refusal(&mut self, what: &str, r: Result<String, Option<String>>) {
         if let Err(Some(why)) = r {
             self.faults.borrow_mut().push(RobotError::Fault(format!(
@@ -528,24 +547,11 @@ impl Robot for Remote {
     }
 
     fn capture(&mut self) -> Result<image::GrayImage, RobotError> {
-        if let Some(why) = self.lost() {
-            return Err(RobotError::Fault(why));
-        }
-        let mut png = Vec::new();
-        let r = self
-            .conn
-            .borrow_mut()
-            .call(&Command::Capture, Some(&mut png));
-        match r {
-            Ok(_) => image::load_from_memory_with_format(&png, image::ImageFormat::Png)
-                .map(|i| i.to_luma8())
-                .map_err(|e| RobotError::Fault(format!("the camera's picture is not a PNG: {e}"))),
-            Err(Failed::Refused(why)) => Err(RobotError::Fault(why)),
-            Err(Failed::Lost(why)) => {
-                self.lose(why.clone());
-                Err(RobotError::Fault(why))
-            }
-        }
+        self.picture(&Command::Capture)
+    }
+
+    fn capture_arm(&mut self) -> Result<image::GrayImage, RobotError> {
+        self.picture(&Command::ArmCapture)
     }
 
     fn move_arm(&mut self, target: [f64; 3]) -> Result<(), RobotError> {

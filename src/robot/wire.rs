@@ -11,7 +11,7 @@
 //! written so they parse back to the same `f64`, which keeps a lockstep run over the link
 //! identical to one in-process.
 
-use crate::robot::{Arm, Camera, Geometry, Sonar};
+use crate::robot::{Arm, ArmCamera, Camera, Geometry, Sonar};
 
 /// The protocol's version, sent in `HELLO`.
 pub const VERSION: u32 = 1;
@@ -42,6 +42,8 @@ pub enum Command {
     Stop,
     /// A picture from the tray camera.
     Capture,
+    /// A picture from the gripper's camera.
+    ArmCapture,
     /// Part `i` of the last picture again (one that arrived garbled).
     Chunk(usize),
     /// What truly happened (simulators only).
@@ -60,6 +62,7 @@ impl Command {
             Command::Magnet(a) => format!("MAGNET {a}"),
             Command::Stop => "STOP".into(),
             Command::Capture => "CAPTURE".into(),
+            Command::ArmCapture => "CAPTURE ARM".into(),
             Command::Chunk(i) => format!("CHUNK {i}"),
             Command::Truth => "TRUTH".into(),
         }
@@ -114,7 +117,11 @@ impl Command {
             "ARM" => reals(3).map(|v| Command::Arm([v[0], v[1], v[2]])),
             "MAGNET" => reals(1).map(|v| Command::Magnet(v[0])),
             "STOP" => none(Command::Stop),
-            "CAPTURE" => none(Command::Capture),
+            "CAPTURE" => match args.as_slice() {
+                [] => Ok(Command::Capture),
+                ["ARM"] => Ok(Command::ArmCapture),
+                _ => Err("CAPTURE takes nothing, or ARM for the gripper's camera".into()),
+            },
             "CHUNK" => match args.as_slice() {
                 [i] => i
                     .parse()
@@ -243,6 +250,12 @@ impl Hello {
                     ":"
                 )
             );
+            if let Some(c) = &a.camera {
+                s += &format!(
+                    " armcam={}:{}:{}:{}",
+                    c.width, c.height, c.focal_px, c.lens_m
+                );
+            }
         }
         s
     }
@@ -271,6 +284,7 @@ impl Hello {
             ..Geometry::default()
         };
         let mut seen = Vec::new();
+        let mut arm_camera = None;
         for w in words {
             let (k, v) = w
                 .split_once('=')
@@ -332,7 +346,25 @@ impl Hello {
                         max_current_a: x[4],
                         bin_pitch_m: x[5],
                         bin_ahead_m: x[6],
+                        camera: arm_camera.take(),
                     });
+                }
+                "armcam" => {
+                    let x = reals(v, ':', 4, "armcam")?;
+                    if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0
+                    {
+                        return Err(format!("armcam: `{v}` is not width:height:focal_px:lens"));
+                    }
+                    let c = ArmCamera {
+                        width: x[0] as u32,
+                        height: x[1] as u32,
+                        focal_px: x[2],
+                        lens_m: x[3],
+                    };
+                    match g.arm.as_mut() {
+                        Some(a) => a.camera = Some(c),
+                        None => arm_camera = Some(c),
+                    }
                 }
                 // Keys from a newer controller are not errand's business.
                 _ => {}
@@ -581,6 +613,7 @@ mod tests {
             Command::Magnet(-0.75),
             Command::Stop,
             Command::Capture,
+            Command::ArmCapture,
             Command::Chunk(17),
             Command::Truth,
         ] {

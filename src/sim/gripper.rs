@@ -43,6 +43,9 @@ pub struct GripFaults {
     pub stick_abrupt: f64,
     /// Chance that an instrument stays stuck even after the waveform.
     pub stick: f64,
+    /// The arm's calibration error: where the gripper truly is, relative to where it reports
+    /// being (robot frame, metres).
+    pub arm_offset: [f64; 2],
 }
 
 impl Default for GripFaults {
@@ -51,6 +54,7 @@ impl Default for GripFaults {
             slip: 0.03,
             stick_abrupt: 0.6,
             stick: 0.0,
+            arm_offset: [0.0, 0.0],
         }
     }
 }
@@ -156,8 +160,14 @@ impl SimRobot {
         })
     }
 
+    /// Where the gripper truly is over the surface when it reports `pos` (robot frame, x and y).
+    pub(super) fn tip_at(&self, pos: [f64; 3]) -> [f64; 2] {
+        let o = self.gripper.faults.arm_offset;
+        [pos[0] + o[0], pos[1] + o[1]]
+    }
+
     /// The camera pixel under a robot-frame point.
-    fn pixel_of(&self, p: [f64; 2]) -> Option<[f64; 2]> {
+    pub(super) fn pixel_of(&self, p: [f64; 2]) -> Option<[f64; 2]> {
         let cam = self.geometry.camera.as_ref()?;
         let m = cam.mm_per_px / 1000.0;
         let (cx, cy) = (cam.width as f64 / 2.0, cam.height as f64 / 2.0);
@@ -271,7 +281,8 @@ impl SimRobot {
         // The pile (or the floor, or what hangs from the magnet) stops the gripper; the joint
         // gives and pushes back.
         let hanging = self.gripper.held.len() as f64 * THICKNESS_M;
-        let surface = self.surface_at([next[0], next[1]]) + hanging;
+        let tip = self.tip_at(next);
+        let surface = self.surface_at(tip) + hanging;
         let mut force = 0.0;
         if next[2] <= surface {
             force = (STIFFNESS * (surface - self.gripper.target[2])).clamp(0.0, 30.0);
@@ -297,7 +308,7 @@ impl SimRobot {
         self.gripper.tried = true;
         let (Some(t), Some(px), Some(lib)) = (
             self.tray_here(),
-            self.pixel_of([self.gripper.pos[0], self.gripper.pos[1]]),
+            self.pixel_of(self.tip_at(self.gripper.pos)),
             self.library.clone(),
         ) else {
             return;

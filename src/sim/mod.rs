@@ -86,6 +86,8 @@ pub struct SimRobot {
     trays: Vec<SimTray>,
     library: Option<std::sync::Arc<crate::vision::library::Library>>,
     captures: u64,
+    /// The gripper camera's view: a clean picture of the tray it was drawn from, by tray state.
+    arm_view: Option<(u64, image::GrayImage)>,
     gripper: gripper::Gripper,
 }
 
@@ -147,6 +149,7 @@ impl SimRobot {
             trays: Vec::new(),
             library: None,
             captures: 0,
+            arm_view: None,
             gripper: gripper::Gripper::new(geometry_rest(), seed),
         };
         robot.sense();
@@ -439,6 +442,59 @@ impl Robot for SimRobot {
         self.fault.take()
     }
 
+    fn capture_arm(&mut self) -> Result<image::GrayImage, RobotError> {
+        let Some(cam) = self.geometry.arm.as_ref().and_then(|a| a.camera.clone()) else {
+            return Err(RobotError::Fault(
+                "this robot has no camera in its gripper".into(),
+            ));
+        };
+        let Some(lib) = self.library.clone() else {
+            return Err(RobotError::Fault(
+                "the simulator has no template library to draw trays with".into(),
+            ));
+        };
+        let Some(t) = self.tray_here() else {
+            return Err(RobotError::Fault(
+                "the gripper's camera sees no tray: the robot is not at one".into(),
+            ));
+        };
+        // The tray as the tray camera would see it, clean (rendered once per state of the tray),
+        // looked at from the gripper: the surface is parallel to the image, so the view is a
+        // scale and a shift of that picture; then fresh sensor noise.
+        let key = tray_key(&self.trays[t].tray);
+        if self.arm_view.as_ref().is_none_or(|(k, _)| *k != key) {
+            let mut clean = self.trays[t].tray.clone();
+            clean.lighting.noise = 0.0;
+            let img = crate::vision::scene::render(&lib, &clean)
+                .map(|(img, _, _)| img)
+                .map_err(RobotError::Fault)?;
+            self.arm_view = Some((key, img));
+        }
+        let Some((_, top)) = &self.arm_view else {
+            unreachable!()
+        };
+        let tip = self.tip_at(self.gripper.pos);
+        let depth = (self.gripper.pos[2] + cam.lens_m).max(0.01);
+        let top_px: Vec<f32> = top.as_raw().iter().map(|&v| v as f32).collect();
+        let (tw, th) = (top.width() as usize, top.height() as usize);
+        self.captures += 1;
+        let mut rng = Rng::new(self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xa2c);
+        let mut raw = Vec::with_capacity((cam.width * cam.height) as usize);
+        for v in 0..cam.height {
+            for u in 0..cam.width {
+                let x = cam.normalised([u as f64 + 0.5, v as f64 + 0.5]);
+                let off = cam.to_robot_offset(x, depth);
+                let p = [tip[0] + off[0], tip[1] + off[1]];
+                let g = self
+                    .pixel_of(p)
+                    .and_then(|q| crate::vision::raster::sample(&top_px, tw, th, q[0], q[1]))
+                    .unwrap_or(40.0) as f64;
+                raw.push((g + 2.0 * rng.normal()).round().clamp(0.0, 255.0) as u8);
+            }
+        }
+        Ok(image::GrayImage::from_raw(cam.width, cam.height, raw).expect("w*h pixels"))
+    }
+
     fn truth(&self) -> Option<[f64; 3]> {
         Some(SimRobot::true_pose(self))
     }
@@ -459,6 +515,20 @@ impl Robot for SimRobot {
             drops: self.drops().to_vec(),
         })
     }
+}
+
+/// What identifies a tray's state for the gripper camera's cache: its instruments and poses.
+fn tray_key(t: &crate::vision::scene::Tray) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in &t.placed {
+        for v in [p.pose.x, p.pose.y, p.pose.angle, p.z] {
+            h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+        }
+        for b in p.id.bytes() {
+            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h ^ t.placed.len() as u64
 }
 
 /// Smudges codes at the scenario's rate (a separate draw per instrument, made only when the rate

@@ -265,7 +265,15 @@ impl Default for Scenario {
     }
 }
 
-const KEYS: &[&str] = &["scenario", "start", "noise", "obstacles", "trays", "faults"];
+const KEYS: &[&str] = &[
+    "scenario",
+    "start",
+    "noise",
+    "obstacles",
+    "trays",
+    "faults",
+    "arm_offset",
+];
 const FAULT_KEYS: &[&str] = &["slip", "stick", "stick_abrupt", "smudge"];
 const TRAY_ITEM_KEYS: &[&str] = &["id", "side", "at", "z"];
 const NOISE_KEYS: &[&str] = &["encoder", "slip", "heading_drift", "sonar_m"];
@@ -430,6 +438,28 @@ impl Scenario {
                         v.describe()
                     ),
                     "expected a mapping",
+                )),
+            }
+        }
+        if let Some(v) = doc.get("arm_offset") {
+            let xy = match &v.kind {
+                Kind::Seq(items) if items.len() == 2 => {
+                    let n: Vec<Option<f64>> = items.iter().map(|i| i.number()).collect();
+                    match (n[0], n[1]) {
+                        (Some(a), Some(b)) if a.abs() <= 0.05 && b.abs() <= 0.05 => Some([a, b]),
+                        _ => None,
+                    }
+                }
+                _ => None,
+            };
+            match xy {
+                Some(xy) => s.faults.grip.arm_offset = xy,
+                None => d.push(at(
+                    v.span,
+                    format!(
+                        "`arm_offset` is [forward, left] in metres, each within ±0.05, found {v}"
+                    ),
+                    "expected two numbers",
                 )),
             }
         }

@@ -171,32 +171,39 @@ impl RobotServer {
                 r.stop();
                 ok(String::new())
             }
-            Command::Capture => match r.capture() {
-                Ok(img) => {
-                    let mut png = Vec::new();
-                    let enc = image::codecs::png::PngEncoder::new_with_quality(
-                        &mut png,
-                        image::codecs::png::CompressionType::Fast,
-                        image::codecs::png::FilterType::Sub,
-                    );
-                    if let Err(e) = image::ImageEncoder::write_image(
-                        enc,
-                        img.as_raw(),
-                        img.width(),
-                        img.height(),
-                        image::ExtendedColorType::L8,
-                    ) {
-                        return vec![format!("{seq} ERR cannot encode the picture: {e}")];
+            Command::Capture | Command::ArmCapture => {
+                let shot = if matches!(cmd, Command::Capture) {
+                    r.capture()
+                } else {
+                    r.capture_arm()
+                };
+                match shot {
+                    Ok(img) => {
+                        let mut png = Vec::new();
+                        let enc = image::codecs::png::PngEncoder::new_with_quality(
+                            &mut png,
+                            image::codecs::png::CompressionType::Fast,
+                            image::codecs::png::FilterType::Sub,
+                        );
+                        if let Err(e) = image::ImageEncoder::write_image(
+                            enc,
+                            img.as_raw(),
+                            img.width(),
+                            img.height(),
+                            image::ExtendedColorType::L8,
+                        ) {
+                            return vec![format!("{seq} ERR cannot encode the picture: {e}")];
+                        }
+                        let mut lines = vec![format!("{seq} OK {}", wire::picture_header(&png))];
+                        for (i, c) in png.chunks(wire::CHUNK_BYTES).enumerate() {
+                            lines.push(format!("{seq} DATA {i} {}", wire::base64(c)));
+                        }
+                        self.picture = png;
+                        lines
                     }
-                    let mut lines = vec![format!("{seq} OK {}", wire::picture_header(&png))];
-                    for (i, c) in png.chunks(wire::CHUNK_BYTES).enumerate() {
-                        lines.push(format!("{seq} DATA {i} {}", wire::base64(c)));
-                    }
-                    self.picture = png;
-                    lines
+                    Err(e) => vec![format!("{seq} ERR {}", plain(&fault_text(&e)))],
                 }
-                Err(e) => vec![format!("{seq} ERR {}", plain(&fault_text(&e)))],
-            },
+            }
             Command::Chunk(i) => match self.picture.chunks(wire::CHUNK_BYTES).nth(*i) {
                 Some(c) => ok(wire::base64(c)),
                 None => vec![format!("{seq} ERR the last picture has no part {i}")],

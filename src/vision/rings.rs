@@ -164,13 +164,15 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
                 tone,
             ));
         } else {
-            let big = s.max_r * 1.5;
+            // Jaws and blades: elongated (at most half as wide as long), so no blob is a
+            // circle the truth does not know of.
+            let rx = u(&mut rng, 6.0, s.max_r * 1.5);
             shapes.push((
                 Shape::Blob {
                     x: u(&mut rng, 0.0, w),
                     y: u(&mut rng, 0.0, h),
-                    rx: u(&mut rng, 6.0, big),
-                    ry: u(&mut rng, 3.0, big * 0.4),
+                    rx,
+                    ry: rx * u(&mut rng, 0.15, 0.5),
                     a: u(&mut rng, 0.0, std::f64::consts::PI),
                 },
                 tone,
@@ -271,22 +273,30 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
             }
         }
     }
-    // How much of each ring's outer edge is still the ring's (not painted over by a shape drawn
-    // after it).
-    for (k, t) in truth.iter_mut().enumerate() {
+    // How much of each ring's outer edge can be seen: not painted over by a shape drawn after
+    // it, and standing out from what lies beneath it (a dark ring on a dark shaft has no edge
+    // there).
+    let value = |x: f64, y: f64| {
+        let (xi, yi) = (x.floor().max(0.0) as usize, y.floor().max(0.0) as usize);
+        px[yi.min(h as usize - 1) * wi + xi.min(wi - 1)]
+    };
+    for t in truth.iter_mut() {
         let ring_at = shapes
             .iter()
             .position(|(sh, _)| matches!(sh, Shape::Ring { x, y, .. } if *x == t.x && *y == t.y))
             .unwrap_or(0);
-        let _ = k;
         let n = 360;
         let seen = (0..n)
             .filter(|i| {
                 let a = *i as f64 / n as f64 * std::f64::consts::TAU;
-                let (ex, ey) = (t.x + t.r * a.cos(), t.y + t.r * a.sin());
-                !shapes[ring_at + 1..]
+                let (c, s) = (a.cos(), a.sin());
+                let (ex, ey) = (t.x + t.r * c, t.y + t.r * s);
+                let covered = shapes[ring_at + 1..]
                     .iter()
-                    .any(|(sh, _)| sh.cover(ex, ey) > 0.5)
+                    .any(|(sh, _)| sh.cover(ex, ey) > 0.5);
+                let inside = value(t.x + (t.r - 1.5) * c, t.y + (t.r - 1.5) * s);
+                let outside = value(t.x + (t.r + 2.0) * c, t.y + (t.r + 2.0) * s);
+                !covered && (inside - outside).abs() >= 20.0
             })
             .count();
         t.visible = seen as f64 / n as f64;

@@ -1,0 +1,285 @@
+//! `align` (image-based visual servoing of the gripper camera onto the target's code) and
+//! `detect_circles` (Hough circles in the tray camera's picture).
+
+use super::grip::{target_f64, target_field, target_text};
+use crate::bt::{ActionContext, Status};
+use crate::nav::RobotWorld;
+use crate::robot::{ArmCamera, Robot};
+
+/// `align`: servo state.
+#[derive(Default)]
+pub(super) struct Align {
+    /// Where the corners must be seen, normalised image coordinates.
+    desired: Vec<[f64; 2]>,
+    /// The code to look for.
+    text: String,
+    /// Phase: false while going above the believed pick point.
+    servoing: bool,
+    started: f64,
+    last: f64,
+    first_error: Option<f64>,
+    misses: u32,
+    steps: u32,
+    /// Where the servo began, for the note.
+    from: [f64; 2],
+}
+
+impl Align {
+    fn stop_arm<R: Robot>(w: &mut RobotWorld<R>) {
+        if let Some(p) = w.robot.arm_position() {
+            let _ = w.robot.move_arm(p);
+        }
+    }
+}
+
+impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
+    fn start(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) -> Status {
+        let Some(cam) = cx
+            .world
+            .robot
+            .geometry()
+            .arm
+            .as_ref()
+            .and_then(|a| a.camera.clone())
+        else {
+            return cx.fail("this robot has no camera in its gripper");
+        };
+        let (Some(x), Some(y), Some(text), Some(code)) = (
+            target_f64(cx, "x"),
+            target_f64(cx, "y"),
+            target_text(cx, "code_text"),
+            target_field(cx, "code").and_then(|c| c.try_cast::<rhai::Array>()),
+        ) else {
+            return cx.fail("no `target` with a code to align on: identify one first");
+        };
+        let corners: Vec<[f64; 2]> = code
+            .into_iter()
+            .filter_map(|c| {
+                let a = c.try_cast::<rhai::Array>()?;
+                Some([a.first()?.as_float().ok()?, a.get(1)?.as_float().ok()?])
+            })
+            .collect();
+        if corners.len() != 4 {
+            return cx.fail("the target's code has no four corners");
+        }
+        let h = cx.float("height").unwrap_or(0.08).clamp(0.02, 0.4);
+        // Seen from straight above the pick point at height h, a corner at offset (dx, dy)
+        // (robot frame) is at normalised x = −dy/Z, y = −dx/Z.
+        let z = h + cam.lens_m;
+        self.desired = corners
+            .iter()
+            .map(|c| [-(c[1] - y) / z, -(c[0] - x) / z])
+            .collect();
+        self.text = text;
+        self.servoing = false;
+        self.started = cx.now.as_secs_f64();
+        self.last = self.started;
+        self.first_error = None;
+        self.misses = 0;
+        self.steps = 0;
+        self.from = [x, y];
+        if let Err(e) = cx.world.robot.move_arm([x, y, h]) {
+            return cx.fail(format!("cannot move the arm above the target: {e}"));
+        }
+        self.running(cx)
+    }
+
+    fn running(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) -> Status {
+        let now = cx.now.as_secs_f64();
+        let dt = (now - self.last).max(1e-3);
+        self.last = now;
+        let timeout = cx.duration("timeout").map_or(10.0, |d| d.as_secs_f64());
+        if now - self.started > timeout {
+            Self::stop_arm(cx.world);
+            return cx.fail(format!(
+                "did not converge in {timeout:.1} s ({} steps, feature error {:.4})",
+                self.steps,
+                self.first_error.unwrap_or(f64::NAN)
+            ));
+        }
+        let Some(pos) = cx.world.robot.arm_position() else {
+            return cx.fail("the arm reports no position");
+        };
+        if !self.servoing {
+            let h = cx.float("height").unwrap_or(0.08).clamp(0.02, 0.4);
+            let d = (pos[0] - self.from[0])
+                .hypot(pos[1] - self.from[1])
+                .hypot(pos[2] - h);
+            if d > 0.002 {
+                return Status::Running;
+            }
+            self.servoing = true;
+        }
+        let cam: ArmCamera = match cx
+            .world
+            .robot
+            .geometry()
+            .arm
+            .as_ref()
+            .and_then(|a| a.camera.clone())
+        {
+            Some(c) => c,
+            None => return cx.fail("this robot has no camera in its gripper"),
+        };
+        let img = match cx.world.robot.capture_arm() {
+            Ok(i) => i,
+            Err(e) => {
+                Self::stop_arm(cx.world);
+                return cx.fail(format!("the gripper camera: {e}"));
+            }
+        };
+        let seen = crate::vision::datamatrix::read(&img)
+            .into_iter()
+            .find(|c| c.text == self.text);
+        let Some(code) = seen else {
+            self.misses += 1;
+            if self.misses > 5 {
+                Self::stop_arm(cx.world);
+                return cx.fail(format!(
+                    "lost sight of the code {} in the gripper camera",
+                    self.text
+                ));
+            }
+            return Status::Running;
+        };
+        self.misses = 0;
+        let s: Vec<[f64; 2]> = code.corners.iter().map(|c| cam.normalised(*c)).collect();
+        let depth = pos[2] + cam.lens_m;
+        let e = crate::servo::error(&s, &self.desired);
+        let e0 = *self.first_error.get_or_insert(e);
+        let tol = cx.float("tolerance").unwrap_or(0.005);
+        if e < tol {
+            Self::stop_arm(cx.world);
+            let (dx, dy) = (pos[0] - self.from[0], pos[1] - self.from[1]);
+            cx.note(format!(
+                "aligned on {} in {} steps: pick point moved by ({:.1}, {:.1}) mm, feature error {e:.4}",
+                self.text,
+                self.steps,
+                dx * 1000.0,
+                dy * 1000.0
+            ));
+            let Some(mut m) = cx.get("target").and_then(|t| t.try_cast::<rhai::Map>()) else {
+                return cx.fail("the target vanished from the blackboard");
+            };
+            m.insert("x".into(), pos[0].into());
+            m.insert("y".into(), pos[1].into());
+            m.insert("aligned".into(), true.into());
+            return match cx.set("target", rhai::Dynamic::from_map(m)) {
+                Ok(()) => Status::Success,
+                Err(why) => cx.fail(why),
+            };
+        }
+        if e > 3.0 * e0.max(tol) {
+            Self::stop_arm(cx.world);
+            return cx.fail(format!("diverged: feature error {e:.4}, from {e0:.4}"));
+        }
+        let gain = cx.float("gain").unwrap_or(2.0);
+        let z = vec![depth; 4];
+        let Some(v) = crate::servo::velocity(
+            &s,
+            &self.desired,
+            &z,
+            gain,
+            [true, true, true, false, false, false],
+        ) else {
+            Self::stop_arm(cx.world);
+            return cx.fail("the interaction matrix has no usable rank");
+        };
+        let mut vr = ArmCamera::velocity_to_robot([v[0], v[1], v[2]]);
+        // No faster than the arm goes.
+        let speed = cx
+            .world
+            .robot
+            .geometry()
+            .arm
+            .as_ref()
+            .map_or(0.25, |a| a.speed_mps);
+        let n = (vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2]).sqrt();
+        if n > speed {
+            vr.iter_mut().for_each(|c| *c *= speed / n);
+        }
+        self.steps += 1;
+        let next = [
+            pos[0] + vr[0] * dt,
+            pos[1] + vr[1] * dt,
+            (pos[2] + vr[2] * dt).max(0.02),
+        ];
+        if let Err(e) = cx.world.robot.move_arm(next) {
+            return cx.fail(format!("the arm: {e}"));
+        }
+        Status::Running
+    }
+
+    fn halt(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) {
+        Self::stop_arm(cx.world);
+    }
+}
+
+/// `detect_circles`: the tray camera's picture through `vision::hough`.
+pub(super) struct DetectCircles;
+
+impl<R: Robot> crate::bt::Action<RobotWorld<R>> for DetectCircles {
+    fn start(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) -> Status {
+        let Some(camera) = cx.world.robot.geometry().camera.clone() else {
+            return cx.fail("this robot has no camera");
+        };
+        let img = match cx.world.robot.capture() {
+            Ok(i) => i,
+            Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
+        };
+        let (min_r, max_r) = (
+            cx.float("min_r").unwrap_or(8.0),
+            cx.float("max_r").unwrap_or(60.0),
+        );
+        if !(min_r >= 1.0 && max_r >= min_r && max_r <= 4096.0) {
+            return cx.fail(format!(
+                "the radius range {min_r}–{max_r} px is not 1 ≤ min_r ≤ max_r ≤ 4096"
+            ));
+        }
+        let opts = crate::vision::hough::CircleOptions {
+            min_r,
+            max_r,
+            ..Default::default()
+        };
+        let mut found = crate::vision::hough::detect_circles(&img, &opts);
+        let within = cx.float("within");
+        if let Some(d) = within {
+            let (Some(tx), Some(ty)) = (target_f64(cx, "cx"), target_f64(cx, "cy")) else {
+                return cx.fail("`within` needs a `target`: identify one first");
+            };
+            let px = d * 1000.0 / camera.mm_per_px;
+            found.retain(|c| (c.x - tx).hypot(c.y - ty) <= px);
+        }
+        let m = camera.mm_per_px / 1000.0;
+        let list: rhai::Array = found
+            .iter()
+            .map(|c| {
+                let [x, y] = camera.to_robot([c.x, c.y]);
+                let mut e = rhai::Map::new();
+                e.insert("x".into(), x.into());
+                e.insert("y".into(), y.into());
+                e.insert("u".into(), c.x.into());
+                e.insert("v".into(), c.y.into());
+                e.insert("r".into(), c.r.into());
+                e.insert("r_m".into(), (c.r * m).into());
+                e.insert("score".into(), c.score.into());
+                rhai::Dynamic::from_map(e)
+            })
+            .collect();
+        let n = list.len();
+        cx.note(format!(
+            "{n} circles{}",
+            within.map_or(String::new(), |d| format!(
+                " within {:.0} mm of the target",
+                d * 1000.0
+            ))
+        ));
+        if let Err(e) = cx.set("circles", list.into()) {
+            return cx.fail(e);
+        }
+        match cx.int("expect") {
+            Some(k) if (n as i64) < k => cx.fail(format!("{n} circles found, {k} expected")),
+            _ => Status::Success,
+        }
+    }
+}
