@@ -265,10 +265,21 @@ fn centre_votes(e: &Edges, o: &CircleOptions) -> Vec<f32> {
             // × 16 kept: the row pass does not divide.
             let src = &acc[y * w..(y + 1) * w];
             let at = |i: isize| src[i.clamp(0, w as isize - 1) as usize] as u32;
-            for (x, o) in out.iter_mut().enumerate() {
+            let edge = |x: usize| {
                 let x = x as isize;
-                let v = at(x - 2) + 4 * at(x - 1) + 6 * at(x) + 4 * at(x + 1) + at(x + 2);
-                *o = v.min(u16::MAX as u32) as u16;
+                (at(x - 2) + 4 * at(x - 1) + 6 * at(x) + 4 * at(x + 1) + at(x + 2))
+                    .min(u16::MAX as u32) as u16
+            };
+            for x in (0..w.min(2)).chain(w.saturating_sub(2).max(2)..w) {
+                out[x] = edge(x);
+            }
+            for x in 2..w.saturating_sub(2) {
+                let v = src[x - 2] as u32
+                    + 4 * src[x - 1] as u32
+                    + 6 * src[x] as u32
+                    + 4 * src[x + 1] as u32
+                    + src[x + 2] as u32;
+                out[x] = v.min(u16::MAX as u32) as u16;
             }
         }
     });
@@ -321,8 +332,18 @@ fn peaks(acc: &[f32], w: usize, h: usize, floor: f32, radius: usize) -> Vec<(usi
     let r = radius as isize;
     for y in 1..h.saturating_sub(1) {
         for x in 1..w - 1 {
-            let v = acc[y * w + x];
-            if v < floor {
+            let i = y * w + x;
+            let v = acc[i];
+            if v < floor
+                || acc[i - 1] > v
+                || acc[i + 1] > v
+                || acc[i - w] > v
+                || acc[i + w] > v
+                || acc[i - w - 1] > v
+                || acc[i - w + 1] > v
+                || acc[i + w - 1] > v
+                || acc[i + w + 1] > v
+            {
                 continue;
             }
             let mut best = true;
