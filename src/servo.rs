@@ -220,7 +220,7 @@ mod tests {
     fn translation_only_servoing_of_a_gripper_camera() {
         // A camera looking straight down that can only translate reaches the features of a
         // translated copy of its view.
-        let pts = vec![
+        let pts = [
             [0.02, 0.01, 0.0],
             [0.03, 0.01, 0.0],
             [0.03, 0.02, 0.0],

@@ -255,11 +255,11 @@ fn robot_actions_without_an_implementation_are_refused_by_name() {
     let o = errand(&["run", m.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
+    assert!(err.contains("`wait_for_request`"), "{err}");
     assert!(
-        err.contains("`detect_circles`") && err.contains("`wait_for_request`"),
+        !err.contains("`navigate`") && !err.contains("`detect_circles`"),
         "{err}"
     );
-    assert!(!err.contains("`navigate`"), "{err}");
 }
 
 #[test]

@@ -136,7 +136,7 @@ impl Shape {
 
 /// Draws the scene: the picture and the rings in it.
 pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
-    let mut rng = Rng::new(s.seed ^ 0x0c1c_1e5);
+    let mut rng = Rng::new(s.seed ^ 0x00c1_c1e5);
     let (w, h) = (s.width.max(16) as f64, s.height.max(16) as f64);
     let u = |rng: &mut Rng, a: f64, b: f64| a + (b - a) * rng.uniform();
     // Painter's order: clutter, rings, occluders; each shape with its grey.
