@@ -49,6 +49,7 @@ fn main() {
                 occluded: 0.3,
                 noise: 6.0,
                 blur: 1.0,
+                tilted: 0.0,
             };
             let (img, truth) = render(&scene);
             let stem = format!("{i:03}");

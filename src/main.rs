@@ -169,6 +169,10 @@ enum Command {
         /// Largest radius, pixels.
         #[arg(long, default_value_t = 80.0, value_name = "R")]
         max_r: f64,
+        /// Look for ellipses too (tilted circles): centres the circle test cannot explain,
+        /// fitted as conics.
+        #[arg(long)]
+        ellipses: bool,
         /// Print one JSON document.
         #[arg(long)]
         json: bool,
@@ -340,9 +344,10 @@ fn main() -> ExitCode {
             image,
             min_r,
             max_r,
+            ellipses,
             json,
             overlay,
-        } => cli::vision::circles(&image, min_r, max_r, json, overlay.as_deref()),
+        } => cli::vision::circles(&image, min_r, max_r, ellipses, json, overlay.as_deref()),
         Command::RobotSim(a) => cli::link::robot_sim(&cli.locations, &a),
         Command::Serve(a) => cli::link::serve(&cli.locations, &a),
         Command::Barcodes { image, json } => cli::vision::barcodes(&image, json),

@@ -19,6 +19,10 @@ struct Case {
     blur: f64,
     min_recall: f64,
     min_precision: f64,
+    #[serde(default)]
+    tilted: f64,
+    #[serde(default)]
+    ellipses: bool,
 }
 
 #[test]
@@ -40,10 +44,12 @@ fn circles_are_found_where_they_are() {
                 occluded: c.occluded,
                 noise: c.noise,
                 blur: c.blur,
+                tilted: c.tilted,
             });
             let opts = CircleOptions {
                 min_r: c.min_r,
                 max_r: c.max_r,
+                ellipses: c.ellipses,
                 ..CircleOptions::default()
             };
             let found = detect_circles(&img, &opts);
@@ -77,6 +83,7 @@ fn ring_scenes_are_deterministic_and_occlusion_is_measured() {
         occluded: 1.0,
         noise: 3.0,
         blur: 1.0,
+        tilted: 0.0,
     };
     let (a, ta) = render(&s);
     let (b, tb) = render(&s);
@@ -105,6 +112,7 @@ fn errand_circles_on_the_command_line() {
         occluded: 0.0,
         noise: 3.0,
         blur: 1.0,
+        tilted: 0.0,
     });
     let png = dir.join("rings.png");
     img.save(&png).unwrap();

@@ -282,11 +282,12 @@ pub fn ward_templates(locations: &Path) -> std::path::PathBuf {
     errand::world::templates_dir(locations).unwrap_or_else(|| "templates".into())
 }
 
-/// `errand circles IMAGE [--min-r R] [--max-r R] [--json] [--overlay FILE]`.
+/// `errand circles IMAGE [--min-r R] [--max-r R] [--ellipses] [--json] [--overlay FILE]`.
 pub fn circles(
     image: &Path,
     min_r: f64,
     max_r: f64,
+    ellipses: bool,
     json: bool,
     overlay: Option<&Path>,
 ) -> ExitCode {
@@ -306,6 +307,7 @@ pub fn circles(
     let opts = errand::vision::hough::CircleOptions {
         min_r,
         max_r,
+        ellipses,
         ..Default::default()
     };
     let t0 = std::time::Instant::now();
@@ -325,6 +327,16 @@ pub fn circles(
         println!("{}", serde_json::json!({ "circles": found }));
     } else {
         for c in &found {
+            if let Some([a, b, t]) = c.ellipse {
+                println!(
+                    "({:.1}, {:.1})\tellipse {a:.1} × {b:.1} at {:.0}°\tscore {:.2}",
+                    c.x,
+                    c.y,
+                    t.to_degrees(),
+                    c.score
+                );
+                continue;
+            }
             match c.inner_r {
                 Some(i) => println!(
                     "({:.1}, {:.1})\tr {:.1} (and {:.1})\tscore {:.2}",

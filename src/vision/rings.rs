@@ -36,6 +36,9 @@ pub struct RingScene {
     /// Blur, pixels (σ).
     #[serde(default)]
     pub blur: f64,
+    /// Fraction of rings seen tilted (ellipses, minor/major 0.55–0.9).
+    #[serde(default)]
+    pub tilted: f64,
 }
 
 /// A ring drawn: centre, outer and inner radius (0: a solid disc), and how much of its outer
@@ -52,6 +55,10 @@ pub struct TrueRing {
     pub inner_r: f64,
     /// Fraction of the outer edge left visible by occluders.
     pub visible: f64,
+    /// A tilted ring: minor/major axis ratio and the major axis's angle (radians); `r` and
+    /// `inner_r` are then semi-major axes.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt: Option<[f64; 2]>,
 }
 
 enum Shape {
@@ -60,6 +67,8 @@ enum Shape {
         y: f64,
         r: f64,
         inner: f64,
+        squash: f64,
+        angle: f64,
     },
     Bar {
         x0: f64,
@@ -81,13 +90,25 @@ impl Shape {
     /// Coverage of pixel centre (px, py), anti-aliased over one pixel.
     fn cover(&self, px: f64, py: f64) -> f64 {
         let sd = match *self {
-            Shape::Ring { x, y, r, inner } => {
-                let d = (px - x).hypot(py - y);
-                if inner > 0.0 {
+            Shape::Ring {
+                x,
+                y,
+                r,
+                inner,
+                squash,
+                angle,
+            } => {
+                // In the ellipse's frame, its minor axis stretched to a circle; distances come
+                // back shrunk by the squash (exact across the minor axis, close elsewhere).
+                let (s, c) = angle.sin_cos();
+                let (u, v) = ((px - x) * c + (py - y) * s, -(px - x) * s + (py - y) * c);
+                let d = u.hypot(v / squash);
+                let sd = if inner > 0.0 {
                     (d - r).max(inner - d)
                 } else {
                     d - r
-                }
+                };
+                sd * squash
             }
             Shape::Bar {
                 x0,
@@ -204,12 +225,21 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
         } else {
             u(&mut rng, 225.0, 250.0)
         };
+        let tilt = (s.tilted > 0.0 && rng.uniform() < s.tilted).then(|| {
+            [
+                u(&mut rng, 0.55, 0.9),
+                u(&mut rng, 0.0, std::f64::consts::PI),
+            ]
+        });
+        let [squash, angle] = tilt.unwrap_or([1.0, 0.0]);
         shapes.push((
             Shape::Ring {
                 x,
                 y,
                 r,
                 inner: inner.max(0.0),
+                squash,
+                angle,
             },
             tone,
         ));
@@ -219,6 +249,7 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
             r,
             inner_r: inner.max(0.0),
             visible: 1.0,
+            tilt,
         });
     }
     let mut occluders = Vec::new();
@@ -289,13 +320,20 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
         let seen = (0..n)
             .filter(|i| {
                 let a = *i as f64 / n as f64 * std::f64::consts::TAU;
-                let (c, s) = (a.cos(), a.sin());
-                let (ex, ey) = (t.x + t.r * c, t.y + t.r * s);
+                let [squash, tilt] = t.tilt.unwrap_or([1.0, 0.0]);
+                let (st, ct) = tilt.sin_cos();
+                let at = |r: f64| {
+                    let (u, v) = (r * a.cos(), r * squash * a.sin());
+                    (t.x + u * ct - v * st, t.y + u * st + v * ct)
+                };
+                let (ex, ey) = at(t.r);
                 let covered = shapes[ring_at + 1..]
                     .iter()
                     .any(|(sh, _)| sh.cover(ex, ey) > 0.5);
-                let inside = value(t.x + (t.r - 1.5) * c, t.y + (t.r - 1.5) * s);
-                let outside = value(t.x + (t.r + 2.0) * c, t.y + (t.r + 2.0) * s);
+                let (ix, iy) = at(t.r - 1.5 / squash);
+                let (ox, oy) = at(t.r + 2.0 / squash);
+                let inside = value(ix, iy);
+                let outside = value(ox, oy);
                 !covered && (inside - outside).abs() >= 20.0
             })
             .count();
@@ -406,14 +444,24 @@ pub fn score(
         ..Score::default()
     };
     let fits = |r: f64, t: f64| t > 0.0 && (r - t).abs() <= (0.08 * t).max(2.0);
+    // A circle found matches an upright ring's radius; an ellipse found matches a tilted ring's
+    // axes (or an upright ring's radius with both).
+    let shape_fits = |c: &Circle, t: &TrueRing| {
+        let sq = t.tilt.map_or(1.0, |k| k[0]);
+        let (a, b) = c.ellipse.map_or((c.r, c.r), |e| (e[0], e[1]));
+        if t.tilt.is_some() && c.ellipse.is_none() {
+            return false;
+        }
+        [t.r, t.inner_r]
+            .iter()
+            .any(|&r| fits(a, r) && fits(b, r * sq))
+    };
     for c in found {
         let best = truth
             .iter()
             .enumerate()
             .filter(|(i, t)| {
-                !used[*i]
-                    && (c.x - t.x).hypot(c.y - t.y) <= max_centre_error
-                    && (fits(c.r, t.r) || fits(c.r, t.inner_r))
+                !used[*i] && (c.x - t.x).hypot(c.y - t.y) <= max_centre_error && shape_fits(c, t)
             })
             .min_by(|a, b| {
                 let da = (c.x - a.1.x).hypot(c.y - a.1.y);

@@ -68,3 +68,20 @@
   blur: 1.0
   min_recall: 0.95
   min_precision: 0.95
+- name: tilted rings, as ellipses
+  width: 1024
+  height: 768
+  seeds: [13, 14, 15, 16, 17, 18]
+  rings: 10
+  min_r: 10
+  max_r: 30
+  clutter: 20
+  occluded: 0.0
+  noise: 4
+  blur: 1.0
+  tilted: 1.0
+  ellipses: true
+  # Ellipses are harder (an ellipse's normals do not meet at its centre): measured 87 % / 98 %
+  # over six seeds (BENCHMARKS.md).
+  min_recall: 0.85
+  min_precision: 0.9
