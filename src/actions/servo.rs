@@ -25,6 +25,15 @@ pub(super) struct Align {
 }
 
 impl Align {
+    /// The gripper camera, if the arm has one.
+    fn camera<R: Robot>(w: &RobotWorld<R>) -> Option<ArmCamera> {
+        w.robot
+            .geometry()
+            .arm
+            .as_ref()
+            .and_then(|a| a.camera.clone())
+    }
+
     fn stop_arm<R: Robot>(w: &mut RobotWorld<R>) {
         if let Some(p) = w.robot.arm_position() {
             let _ = w.robot.move_arm(p);
@@ -34,14 +43,7 @@ impl Align {
 
 impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
     fn start(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) -> Status {
-        let Some(cam) = cx
-            .world
-            .robot
-            .geometry()
-            .arm
-            .as_ref()
-            .and_then(|a| a.camera.clone())
-        else {
+        let Some(cam) = Self::camera(cx.world) else {
             return cx.fail("this robot has no camera in its gripper");
         };
         let (Some(x), Some(y), Some(text), Some(code)) = (
@@ -110,16 +112,8 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             }
             self.servoing = true;
         }
-        let cam: ArmCamera = match cx
-            .world
-            .robot
-            .geometry()
-            .arm
-            .as_ref()
-            .and_then(|a| a.camera.clone())
-        {
-            Some(c) => c,
-            None => return cx.fail("this robot has no camera in its gripper"),
+        let Some(cam) = Self::camera(cx.world) else {
+            return cx.fail("this robot has no camera in its gripper");
         };
         let img = match cx.world.robot.capture_arm() {
             Ok(i) => i,

@@ -89,12 +89,10 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> ExitCode {
         eprintln!("error: --line-noise must be between 0 and 0.5");
         return ExitCode::from(2);
     }
-    let ward = match load_ward(locations) {
-        Ok(w) => w,
-        Err(c) => return c,
-    };
-    let scenario = match load_scenario(a.scenario.as_deref()) {
-        Ok(s) => s,
+    let (ward, scenario) = match load_ward(locations)
+        .and_then(|w| load_scenario(a.scenario.as_deref()).map(|s| (w, s)))
+    {
+        Ok(ws) => ws,
         Err(c) => return c,
     };
     let (sim, _) = match errand::session::sim_robot(&ward, scenario, a.seed) {
@@ -239,12 +237,10 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> ExitCode {
             }
         }
     };
-    let ward = match load_ward(locations) {
-        Ok(w) => w,
-        Err(c) => return c,
-    };
-    let scenario = match load_scenario(a.scenario.as_deref()) {
-        Ok(s) => s,
+    let (ward, scenario) = match load_ward(locations)
+        .and_then(|w| load_scenario(a.scenario.as_deref()).map(|s| (w, s)))
+    {
+        Ok(ws) => ws,
         Err(c) => return c,
     };
     let specs = errand::actions::declared::<()>().specs();

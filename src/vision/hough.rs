@@ -384,53 +384,78 @@ struct RadiusVotes {
 
 const RBIN: f64 = 0.25;
 
-fn radius_votes(e: &Edges, o: &CircleOptions, cx: f64, cy: f64) -> RadiusVotes {
-    let n = (o.max_r / RBIN).ceil() as usize + 2;
-    let mut bins = vec![0f32; n];
-    let mut points = vec![(0.0, 0.0, 0.0); n];
-    let cos_tol = o.angle_tolerance.cos() as f32;
-    let y0 = ((cy - o.max_r - 1.0).floor().max(0.0)) as usize;
-    let y1 = ((cy + o.max_r + 1.0).ceil() as usize).min(e.h);
-    let (r0sq, r1sq) = ((o.min_r - 1.0).max(0.0).powi(2), (o.max_r + 1.0).powi(2));
+/// Visits the edge pixels between distances `lo` and `hi` of (cx, cy) whose gradient points at
+/// (or away from) it within `cos_tol` (|cos| of the angle): `f(k, dx, dy, d, cos)` with `k` the
+/// edge's index.
+fn in_band(
+    e: &Edges,
+    cx: f64,
+    cy: f64,
+    lo: f64,
+    hi: f64,
+    cos_tol: f32,
+    mut f: impl FnMut(usize, f64, f64, f64, f32),
+) {
+    let (lo2, hi2) = (lo.max(0.0).powi(2), hi.powi(2));
+    let y0 = ((cy - hi - 1.0).floor().max(0.0)) as usize;
+    let y1 = ((cy + hi + 1.0).ceil().max(0.0) as usize).min(e.h);
     for y in y0..y1 {
         let dyc = y as f64 + 0.5 - cy;
-        if dyc * dyc > r1sq {
+        if dyc * dyc > hi2 {
             continue;
         }
         let (a, b) = (e.row_start[y] as usize, e.row_start[y + 1] as usize);
         // Edge pixels of the row are in x order: narrow to the span of the circle.
-        let half = (r1sq - dyc * dyc).sqrt();
+        let half = (hi2 - dyc * dyc).sqrt();
         let xa = (cx - half).floor().max(0.0) as u32 + (y * e.w) as u32;
-        let xb = (cx + half).ceil() as u32 + (y * e.w) as u32;
-        let lo = a + e.at[a..b].partition_point(|&i| i < xa);
-        for k in lo..b {
+        let xb = (cx + half).ceil().max(0.0) as u32 + (y * e.w) as u32;
+        let start = a + e.at[a..b].partition_point(|&i| i < xa);
+        for k in start..b {
             let i = e.at[k];
             if i > xb {
                 break;
             }
             let dxc = (i as usize % e.w) as f64 + 0.5 - cx;
             let d2 = dxc * dxc + dyc * dyc;
-            if d2 < r0sq || d2 > r1sq || d2 < 1.0 {
+            if d2 < lo2 || d2 > hi2 || d2 < 1.0 {
                 continue;
             }
             let d = d2.sqrt();
             let (gx, gy) = e.dir[k];
             let c = (gx * dxc as f32 + gy * dyc as f32) / d as f32;
-            if c.abs() < cos_tol {
-                continue;
+            if c.abs() >= cos_tol {
+                f(k, dxc, dyc, d, c);
             }
+        }
+    }
+}
+
+fn radius_votes(e: &Edges, o: &CircleOptions, cx: f64, cy: f64) -> RadiusVotes {
+    let n = (o.max_r / RBIN).ceil() as usize + 2;
+    let mut bins = vec![0f32; n];
+    let mut points = vec![(0.0, 0.0, 0.0); n];
+    let cos_tol = o.angle_tolerance.cos() as f32;
+    in_band(
+        e,
+        cx,
+        cy,
+        o.min_r - 1.0,
+        o.max_r + 1.0,
+        cos_tol,
+        |k, dx, dy, d, c| {
             let bin = (d / RBIN) as usize;
             if bin < n {
                 bins[bin] += 1.0;
                 // Where this pixel puts the centre: d along its own gradient line.
                 let s = if c > 0.0 { -1.0 } else { 1.0 };
+                let (gx, gy) = e.dir[k];
                 let p = &mut points[bin];
-                p.0 += (i as usize % e.w) as f64 + 0.5 + s * gx as f64 * d;
-                p.1 += (y as f64 + 0.5) + s * gy as f64 * d;
+                p.0 += cx + dx + s * gx as f64 * d;
+                p.1 += cy + dy + s * gy as f64 * d;
                 p.2 += 1.0;
             }
-        }
-    }
+        },
+    );
     RadiusVotes { bins, points }
 }
 
@@ -492,38 +517,10 @@ fn coverage(e: &Edges, o: &CircleOptions, cx: f64, cy: f64, r: f64) -> f64 {
     let dr = (0.03 * r).max(1.0);
     let mut hit = [false; SECTORS];
     let cos_tol = o.angle_tolerance.cos() as f32;
-    let y0 = ((cy - r - dr - 1.0).floor().max(0.0)) as usize;
-    let y1 = ((cy + r + dr + 1.0).ceil() as usize).min(e.h);
-    let (lo2, hi2) = ((r - dr).max(0.0).powi(2), (r + dr).powi(2));
-    for y in y0..y1 {
-        let dyc = y as f64 + 0.5 - cy;
-        if dyc * dyc > hi2 {
-            continue;
-        }
-        let (a, b) = (e.row_start[y] as usize, e.row_start[y + 1] as usize);
-        let half = (hi2 - dyc * dyc).sqrt();
-        let xa = (cx - half).floor().max(0.0) as u32 + (y * e.w) as u32;
-        let xb = (cx + half).ceil() as u32 + (y * e.w) as u32;
-        let lo = a + e.at[a..b].partition_point(|&i| i < xa);
-        for k in lo..b {
-            let i = e.at[k];
-            if i > xb {
-                break;
-            }
-            let dxc = (i as usize % e.w) as f64 + 0.5 - cx;
-            let d2 = dxc * dxc + dyc * dyc;
-            if d2 < lo2 || d2 > hi2 {
-                continue;
-            }
-            let d = d2.sqrt();
-            let (gx, gy) = e.dir[k];
-            if ((gx * dxc as f32 + gy * dyc as f32) / d as f32).abs() < cos_tol {
-                continue;
-            }
-            let a = dyc.atan2(dxc) + std::f64::consts::PI;
-            hit[((a / std::f64::consts::TAU * SECTORS as f64) as usize).min(SECTORS - 1)] = true;
-        }
-    }
+    in_band(e, cx, cy, r - dr, r + dr, cos_tol, |_, dx, dy, _, _| {
+        let a = dy.atan2(dx) + std::f64::consts::PI;
+        hit[((a / std::f64::consts::TAU * SECTORS as f64) as usize).min(SECTORS - 1)] = true;
+    });
     hit.iter().filter(|&&h| h).count() as f64 / SECTORS as f64
 }
 
@@ -811,29 +808,19 @@ fn ellipse_of(c: [f64; 6]) -> Option<(f64, f64, f64, f64, f64)> {
 /// whose gradient points roughly at it, a conic through random fives of them (RANSAC), the one
 /// most of them lie on refitted to those; kept when its edge covers `min_score` of it.
 fn fit_ellipse(e: &Edges, o: &CircleOptions, cx: f64, cy: f64) -> Option<Circle> {
-    let cos_tol = 0.7f32.cos();
-    let (lo2, hi2) = ((0.5 * o.min_r).powi(2), (o.max_r + 1.0).powi(2));
     let mut pts: Vec<(f64, f64, f32, f32)> = Vec::new();
-    let y0 = ((cy - o.max_r - 1.0).floor().max(0.0)) as usize;
-    let y1 = ((cy + o.max_r + 1.0).ceil() as usize).min(e.h);
-    for y in y0..y1 {
-        let (a, b) = (e.row_start[y] as usize, e.row_start[y + 1] as usize);
-        for k in a..b {
-            let i = e.at[k] as usize;
-            let (px, py) = ((i % e.w) as f64 + 0.5, y as f64 + 0.5);
-            let (dx, dy) = (px - cx, py - cy);
-            let d2 = dx * dx + dy * dy;
-            if d2 < lo2 || d2 > hi2 {
-                continue;
-            }
+    in_band(
+        e,
+        cx,
+        cy,
+        0.5 * o.min_r,
+        o.max_r + 1.0,
+        0.7f32.cos(),
+        |k, dx, dy, _, _| {
             let (gx, gy) = e.dir[k];
-            let d = d2.sqrt() as f32;
-            if ((gx * dx as f32 + gy * dy as f32) / d).abs() < cos_tol {
-                continue;
-            }
-            pts.push((px, py, gx, gy));
-        }
-    }
+            pts.push((cx + dx, cy + dy, gx, gy));
+        },
+    );
     if pts.len() < 24 {
         return None;
     }
