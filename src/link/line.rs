@@ -14,6 +14,19 @@ use std::time::{Duration, Instant};
 /// The longest request line, bytes.
 pub const MAX_LINE: usize = 256;
 
+/// `text` fit for one line: every character but printable ASCII and space becomes `instead`.
+pub fn printable(text: &str, instead: char) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_ascii_graphic() || c == ' ' {
+                c
+            } else {
+                instead
+            }
+        })
+        .collect()
+}
+
 /// The XOR of `bytes`, NMEA's checksum.
 pub fn checksum(bytes: &[u8]) -> u8 {
     bytes.iter().fold(0, |a, b| a ^ b)

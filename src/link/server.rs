@@ -671,7 +671,10 @@ fn run_one<R: Robot + 'static>(
                 std::thread::sleep(wait);
             }
             for (_, note) in &p.notes {
-                shared.say(format!("PROGRESS {id} {}", one_line(note)), checked);
+                shared.say(
+                    format!("PROGRESS {id} {}", crate::link::line::printable(note, ' ')),
+                    checked,
+                );
             }
             let leaf = p
                 .node
@@ -711,20 +714,7 @@ fn run_one<R: Robot + 'static>(
         Ok(())
     } else {
         Err(end.summary.failure.map_or("failed".into(), |f| {
-            one_line(&format!("{}: {}", f.path, f.reason))
+            crate::link::line::printable(&format!("{}: {}", f.path, f.reason), ' ')
         }))
     }
-}
-
-/// Text on one line of the protocol.
-fn one_line(s: &str) -> String {
-    s.chars()
-        .map(|c| {
-            if c.is_ascii_graphic() || c == ' ' {
-                c
-            } else {
-                ' '
-            }
-        })
-        .collect()
 }

@@ -439,16 +439,7 @@ impl State {
         }
         if let Some(f) = &self.fault {
             // The fault is the rest of the line: no line ends in it.
-            let clean: String = f
-                .chars()
-                .map(|c| {
-                    if c.is_ascii_graphic() || c == ' ' {
-                        c
-                    } else {
-                        '?'
-                    }
-                })
-                .collect();
+            let clean = crate::link::line::printable(f, '?');
             s += &format!(" fault={clean}");
         }
         s

@@ -161,7 +161,10 @@ impl RobotServer {
             }
             Command::Arm(p) => match r.move_arm(*p) {
                 Ok(()) => ok(String::new()),
-                Err(e) => vec![format!("{seq} ERR {}", plain(&fault_text(&e)))],
+                Err(e) => vec![format!(
+                    "{seq} ERR {}",
+                    crate::link::line::printable(&fault_text(&e), '?')
+                )],
             },
             Command::Magnet(a) => {
                 r.set_magnet(*a);
@@ -201,7 +204,10 @@ impl RobotServer {
                         self.picture = png;
                         lines
                     }
-                    Err(e) => vec![format!("{seq} ERR {}", plain(&fault_text(&e)))],
+                    Err(e) => vec![format!(
+                        "{seq} ERR {}",
+                        crate::link::line::printable(&fault_text(&e), '?')
+                    )],
                 }
             }
             Command::Chunk(i) => match self.picture.chunks(wire::CHUNK_BYTES).nth(*i) {
@@ -255,19 +261,6 @@ fn fault_text(e: &crate::robot::RobotError) -> String {
         crate::robot::RobotError::Fault(s) => s.clone(),
         other => other.to_string(),
     }
-}
-
-/// Text safe to put on one line.
-fn plain(s: &str) -> String {
-    s.chars()
-        .map(|c| {
-            if c.is_ascii_graphic() || c == ' ' {
-                c
-            } else {
-                '?'
-            }
-        })
-        .collect()
 }
 
 #[cfg(test)]

@@ -127,6 +127,23 @@ fn binomial_row(src: &[u16], out: &mut [u16]) {
     }
 }
 
+/// `[1 4 6 4 1]` down the column at row `y` of `src` (`w` wide, `h` high; border rows
+/// replicated): `put(x, sum)` for each x.
+#[inline]
+fn binomial_column(src: &[u16], w: usize, h: usize, y: usize, mut put: impl FnMut(usize, u32)) {
+    let r = |dy: isize| {
+        let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
+        &src[yy * w..(yy + 1) * w]
+    };
+    let (a, b, c, d, e) = (r(-2), r(-1), r(0), r(1), r(2));
+    for x in 0..w {
+        put(
+            x,
+            a[x] as u32 + 4 * b[x] as u32 + 6 * c[x] as u32 + 4 * d[x] as u32 + e[x] as u32,
+        );
+    }
+}
+
 /// Blur (binomial 5 taps, both ways), Sobel, thin to local maxima across the edge, threshold.
 fn edges(img: &GrayImage, threshold: f32) -> Edges {
     let (w, h) = (img.width() as usize, img.height() as usize);
@@ -143,17 +160,7 @@ fn edges(img: &GrayImage, threshold: f32) -> Edges {
     let mut blur = vec![0u16; w * h];
     by_rows(&mut blur, w, n, |y0, rows| {
         for (k, out) in rows.chunks_mut(w).enumerate() {
-            let y = y0 + k;
-            let r = |dy: isize| {
-                let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
-                &tmp[yy * w..(yy + 1) * w]
-            };
-            let (a, b, c, d, e) = (r(-2), r(-1), r(0), r(1), r(2));
-            for x in 0..w {
-                let v =
-                    a[x] as u32 + 4 * b[x] as u32 + 6 * c[x] as u32 + 4 * d[x] as u32 + e[x] as u32;
-                out[x] = (v >> 4) as u16;
-            }
+            binomial_column(&tmp, w, h, y0 + k, |x, v| out[x] = (v >> 4) as u16);
         }
     });
     // Sobel: gradients in grey levels × 16 × 8.
@@ -286,17 +293,7 @@ fn centre_votes(e: &Edges, o: &CircleOptions) -> Vec<f32> {
     let mut out = vec![0f32; w * h];
     by_rows(&mut out, w, n, |y0, rows| {
         for (k, o) in rows.chunks_mut(w).enumerate() {
-            let y = y0 + k;
-            let r = |dy: isize| {
-                let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
-                &tmp[yy * w..(yy + 1) * w]
-            };
-            let (a, b, c, d, e) = (r(-2), r(-1), r(0), r(1), r(2));
-            for x in 0..w {
-                let v =
-                    a[x] as u32 + 4 * b[x] as u32 + 6 * c[x] as u32 + 4 * d[x] as u32 + e[x] as u32;
-                o[x] = v as f32 / 256.0;
-            }
+            binomial_column(&tmp, w, h, y0 + k, |x, v| o[x] = v as f32 / 256.0);
         }
     });
     out
