@@ -200,7 +200,13 @@ mod tests {
         // After 150 steps (6 s): e^−3 of the start, within 15 %.
         let ratio = e[150] / e[0];
         assert!((ratio / (-3.0f64).exp() - 1.0).abs() < 0.15, "{ratio}");
-        // Below 1e-3 after ln(e0/1e-3)/(λ·dt) ≈ 308 steps.
+        // The feature error as ViSP's tutorials measure it, `task.getError().sumSquare()`
+        // (‖s − s*‖²): below 1e-3 within the tutorial's 150 iterations, first at ≈ 135 (where
+        // ‖e‖ = e0·exp(−λ·dt·k) reaches √1e-3).
+        let first = e.iter().position(|&x| x * x < 1e-3).unwrap();
+        assert!((125..=145).contains(&first), "{first}");
+        assert!(e[150] * e[150] < 1e-3, "{}", e[150] * e[150]);
+        // The norm itself is below 1e-3 after ln(e0/1e-3)/(λ·dt) ≈ 308 steps.
         let n = e.len() - 1;
         assert!(
             e[n] < 1e-3 && (280..=330).contains(&n),
