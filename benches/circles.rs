@@ -3,7 +3,8 @@
 //! and their truth are written to `target/circles-bench/` for `benches/peers/circles_peers.py`
 //! (OpenCV's HoughCircles on the same files).
 //!
-//! Run with `cargo bench --bench circles` (`--count N`, default 40 per size; `--seed S`).
+//! Run with `cargo bench --bench circles` (`--count N`, default 40 per size; `--seed S`;
+//! `--repeat K`, default 5: a picture's time is the best of K runs).
 
 use std::path::Path;
 use std::time::Instant;
@@ -22,6 +23,8 @@ fn main() {
     };
     let count = arg("--count", 40);
     let seed = arg("--seed", 2026);
+    // Each picture's time is the best of this many runs: this VM's neighbours come and go.
+    let repeat = arg("--repeat", 5).max(1);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/circles-bench");
     for (name, w, h, min_r, max_r) in [
         ("2048x1536", 2048, 1536, 14.0, 60.0),
@@ -60,16 +63,21 @@ fn main() {
                     .unwrap(),
             )
             .unwrap();
-            let t0 = Instant::now();
-            let found = detect_circles(&img, &opts);
-            times.push(t0.elapsed().as_secs_f64() * 1e3);
+            let mut best = f64::INFINITY;
+            let mut found = Vec::new();
+            for _ in 0..repeat {
+                let t0 = Instant::now();
+                found = detect_circles(&img, &opts);
+                best = best.min(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            times.push(best);
             total.add(&score(&found, &truth, 1.5, 0.6));
         }
         times.sort_by(f64::total_cmp);
         let mut errs = total.centre_errors.clone();
         errs.sort_by(f64::total_cmp);
         println!(
-            "errand {name} (r {min_r}–{max_r}, {count} pictures, {} rings): recall {:.1} % ({}/{}), precision {:.1} % ({}/{}), centre error median {:.2} px p95 {:.2} px, time median {:.1} ms p90 {:.1} ms",
+            "errand {name} (r {min_r}–{max_r}, {count} pictures, {} rings): recall {:.1} % ({}/{}), precision {:.1} % ({}/{}), centre error median {:.2} px p95 {:.2} px, time (best of {repeat}) median {:.1} ms p90 {:.1} ms",
             total.rings,
             total.recall() * 100.0,
             total.found,

@@ -1,7 +1,7 @@
 """OpenCV's HoughCircles on the pictures `cargo bench --bench circles` wrote, scored as errand is.
 
     python3 -m venv /tmp/peers && /tmp/peers/bin/pip install opencv-python-headless numpy
-    /tmp/peers/bin/python benches/peers/circles_peers.py target/circles-bench [--alt]
+    /tmp/peers/bin/python benches/peers/circles_peers.py target/circles-bench [--alt] [--repeat=K]
 
 For each size, OpenCV's parameters (HOUGH_GRADIENT: Canny's high threshold `param1`, the
 accumulator threshold `param2`, a 5x5 Gaussian blur first or not; HOUGH_GRADIENT_ALT: `param2`
@@ -23,6 +23,9 @@ import cv2
 import numpy as np
 
 cv2.setNumThreads(os.cpu_count() or 1)
+
+# Each picture's time is the best of this many runs (`--repeat K`), as the errand bench does.
+REPEAT = next((int(a.split("=")[1]) for a in sys.argv if a.startswith("--repeat=")), 5)
 
 
 def load(d):
@@ -72,13 +75,16 @@ def run(img, method, p1, p2, blur, min_r, max_r):
     return [(float(x) + 0.5, float(y) + 0.5, float(r)) for x, y, r in c[0]]
 
 
-def evaluate(pics, method, p1, p2, blur, min_r, max_r, timed=False):
+def evaluate(pics, method, p1, p2, blur, min_r, max_r, repeat=1):
     tot = [0, 0, 0, 0]
     errs, times = [], []
     for img, truth in pics:
-        t0 = time.perf_counter()
-        found = run(img, method, p1, p2, blur, min_r, max_r)
-        times.append((time.perf_counter() - t0) * 1e3)
+        best = math.inf
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            found = run(img, method, p1, p2, blur, min_r, max_r)
+            best = min(best, (time.perf_counter() - t0) * 1e3)
+        times.append(best)
         need, f, n, c, e = score(found, truth)
         tot[0] += need
         tot[1] += f
@@ -116,14 +122,14 @@ def main():
                     best = (f1, p1, p2, b)
             _, p1, p2, b = best
             evaluate(pics[:2], method, p1, p2, b, min_r, max_r)  # warm up
-            r, p, tot, errs, times = evaluate(pics, method, p1, p2, b, min_r, max_r, timed=True)
+            r, p, tot, errs, times = evaluate(pics, method, p1, p2, b, min_r, max_r, repeat=REPEAT)
             errs.sort()
             times.sort()
             print(
                 f"OpenCV {cv2.__version__} {label} {name} (r {min_r}-{max_r}, {len(pics)} pictures, {tot[0]} rings; "
                 f"param1={p1} param2={p2} blur={b}): recall {100 * r:.1f} % ({tot[1]}/{tot[0]}), "
                 f"precision {100 * p:.1f} % ({tot[3]}/{tot[2]}), centre error median "
-                f"{errs[len(errs) // 2] if errs else float('nan'):.2f} px, time median {times[len(times) // 2]:.1f} ms "
+                f"{errs[len(errs) // 2] if errs else float('nan'):.2f} px, time (best of {REPEAT}) median {times[len(times) // 2]:.1f} ms "
                 f"p90 {times[len(times) * 9 // 10]:.1f} ms"
             )
 

@@ -84,219 +84,551 @@ struct Edges {
     row_start: Vec<u32>,
 }
 
-/// Rows `0..h` split into `parts` bands, run by that many threads, each writing its own rows of
-/// `out` (`w` values a row).
-fn by_rows<T: Send>(out: &mut [T], w: usize, parts: usize, f: impl Fn(usize, &mut [T]) + Sync) {
-    let h = out.len() / w.max(1);
-    let band = h.div_ceil(parts.max(1)).max(1);
-    std::thread::scope(|s| {
-        for (k, chunk) in out.chunks_mut(band * w).enumerate() {
-            let f = &f;
-            s.spawn(move || f(k * band, chunk));
-        }
-    });
-}
-
 /// The threads the pixel passes use.
 fn threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(4))
 }
 
-/// `[1 4 6 4 1]` along a row of `src` into `out`, the border replicated.
+/// `[1 4 6 4 1]` along a row: `out[x] = Σ taps · src[x + k − 2]`, the border replicated.
+/// The sums are at most 16 × 4095 (`src` holds at most 12 bits), so `u16` holds them.
 #[inline]
-fn binomial_row(src: &[u16], out: &mut [u16]) {
+fn binomial_row<S: Copy + Into<u32>>(src: &[S], out: &mut [u16]) {
     let w = src.len();
-    let at = |i: isize| src[i.clamp(0, w as isize - 1) as usize] as u32;
-    for x in 0..w.min(2) {
+    let v = |i: isize| src[i.clamp(0, w as isize - 1) as usize].into();
+    let tap = |x: usize| {
         let x = x as isize;
-        out[x as usize] =
-            ((at(x - 2) + 4 * at(x - 1) + 6 * at(x) + 4 * at(x + 1) + at(x + 2)) >> 4) as u16;
-    }
-    for x in 2..w.saturating_sub(2) {
-        let v = src[x - 2] as u32
-            + 4 * src[x - 1] as u32
-            + 6 * src[x] as u32
-            + 4 * src[x + 1] as u32
-            + src[x + 2] as u32;
-        out[x] = (v >> 4) as u16;
-    }
-    for x in w.saturating_sub(2).max(2)..w {
-        let x = x as isize;
-        out[x as usize] =
-            ((at(x - 2) + 4 * at(x - 1) + 6 * at(x) + 4 * at(x + 1) + at(x + 2)) >> 4) as u16;
-    }
-}
-
-/// `[1 4 6 4 1]` down the column at row `y` of `src` (`w` wide, `h` high; border rows
-/// replicated): `put(x, sum)` for each x.
-#[inline]
-fn binomial_column(src: &[u16], w: usize, h: usize, y: usize, mut put: impl FnMut(usize, u32)) {
-    let r = |dy: isize| {
-        let yy = (y as isize + dy).clamp(0, h as isize - 1) as usize;
-        &src[yy * w..(yy + 1) * w]
+        (v(x - 2) + 4 * v(x - 1) + 6 * v(x) + 4 * v(x + 1) + v(x + 2)).min(u16::MAX as u32) as u16
     };
-    let (a, b, c, d, e) = (r(-2), r(-1), r(0), r(1), r(2));
-    for x in 0..w {
-        put(
-            x,
-            a[x] as u32 + 4 * b[x] as u32 + 6 * c[x] as u32 + 4 * d[x] as u32 + e[x] as u32,
-        );
+    if w < 5 {
+        for (x, o) in out.iter_mut().enumerate() {
+            *o = tap(x);
+        }
+        return;
+    }
+    // The inner part as five shifted slices: no bounds checks, vectorised.
+    let (a, b, c, d, e) = (
+        &src[..w - 4],
+        &src[1..w - 3],
+        &src[2..w - 2],
+        &src[3..w - 1],
+        &src[4..],
+    );
+    for ((((o, &a), &b), (&c, &d)), &e) in out[2..w - 2]
+        .iter_mut()
+        .zip(a)
+        .zip(b)
+        .zip(c.iter().zip(d))
+        .zip(e)
+    {
+        let s: u32 = a.into() + 4 * b.into() + 6 * c.into() + 4 * d.into() + e.into();
+        *o = s.min(u16::MAX as u32) as u16;
+    }
+    for x in [0, 1, w - 2, w - 1] {
+        out[x] = tap(x);
     }
 }
 
-/// Blur (binomial 5 taps, both ways), Sobel, thin to local maxima across the edge, threshold.
-fn edges(img: &GrayImage, threshold: f32) -> Edges {
+/// Edge pixels of rows `y0..y1` (one band, one thread), worked in strips of [`STRIP`] rows so
+/// the intermediate rows stay in cache: blur (binomial 5 taps, both ways), Sobel, thin to local
+/// maxima across the edge, threshold `t` (|gx| + |gy| of the blurred grey's Sobel, × 16).
+/// Returns the band's edges and the index of each row's first.
+fn edge_band(
+    img: &GrayImage,
+    t: u16,
+    y0: usize,
+    y1: usize,
+) -> (Vec<u32>, Vec<(f32, f32)>, Vec<u32>) {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let n = threads();
-    // Grey × 16, so the blur keeps its fractions.
-    let src: Vec<u16> = img.as_raw().iter().map(|&v| (v as u16) << 4).collect();
-    let mut tmp = vec![0u16; w * h];
-    by_rows(&mut tmp, w, n, |y0, rows| {
-        for (k, out) in rows.chunks_mut(w).enumerate() {
-            let y = y0 + k;
-            binomial_row(&src[y * w..(y + 1) * w], out);
-        }
-    });
-    let mut blur = vec![0u16; w * h];
-    by_rows(&mut blur, w, n, |y0, rows| {
-        for (k, out) in rows.chunks_mut(w).enumerate() {
-            binomial_column(&tmp, w, h, y0 + k, |x, v| out[x] = (v >> 4) as u16);
-        }
-    });
-    // Sobel: gradients in grey levels × 16 × 8.
-    let mut gxy = vec![(0i16, 0i16); w * h];
-    by_rows(&mut gxy, w, n, |y0, rows| {
-        for (k, out) in rows.chunks_mut(w).enumerate() {
-            let y = y0 + k;
-            if y == 0 || y + 1 >= h {
-                continue;
-            }
-            let (r0, r1, r2) = (
-                &blur[(y - 1) * w..y * w],
-                &blur[y * w..(y + 1) * w],
-                &blur[(y + 1) * w..(y + 2) * w],
-            );
-            for x in 1..w - 1 {
-                let sx = (r0[x + 1] as i32 - r0[x - 1] as i32)
-                    + 2 * (r1[x + 1] as i32 - r1[x - 1] as i32)
-                    + (r2[x + 1] as i32 - r2[x - 1] as i32);
-                let sy = (r2[x - 1] as i32 + 2 * r2[x] as i32 + r2[x + 1] as i32)
-                    - (r0[x - 1] as i32 + 2 * r0[x] as i32 + r0[x + 1] as i32);
-                out[x] = ((sx >> 1) as i16, (sy >> 1) as i16);
-            }
-        }
-    });
-    // |gx| + |gy| in the threshold's units (grey levels × 8): the stored values are × 8.
-    let t = (threshold * 8.0) as i32;
-    let mag = |i: usize| {
-        let (a, b) = gxy[i];
-        (a as i32).abs() + (b as i32).abs()
-    };
-    // Non-maximum suppression across the edge (4 directions), then the threshold.
+    let src = img.as_raw();
     let mut at = Vec::new();
     let mut dir = Vec::new();
+    let mut starts = Vec::with_capacity(y1 - y0);
+    // Row buffers for a strip: the row pass (rows s0 − 4 … s1 + 4), the column pass
+    // (s0 − 2 … s1 + 2), the Sobel (s0 − 1 … s1 + 1).
+    let mut hb = vec![0u16; (STRIP + 8) * w];
+    let mut bl = vec![0u16; (STRIP + 4) * w];
+    let mut gx = vec![0i16; (STRIP + 2) * w];
+    let mut gy = vec![0i16; (STRIP + 2) * w];
+    let mut mag = vec![0u16; (STRIP + 2) * w];
+    let clamp = |y: isize| y.clamp(0, h as isize - 1) as usize;
+    let mut s0 = y0;
+    while s0 < y1 {
+        let s1 = (s0 + STRIP).min(y1);
+        let rows = s1 - s0;
+        // Grey × 16 after the row pass; row k of `hb` is picture row clamp(s0 − 4 + k).
+        for k in 0..rows + 8 {
+            let y = clamp(s0 as isize - 4 + k as isize);
+            binomial_row_u8(&src[y * w..(y + 1) * w], &mut hb[k * w..(k + 1) * w]);
+        }
+        // × 16 still after the column pass (which divides by 16); row k of `bl` is picture
+        // row s0 − 2 + k, its taps rows k … k + 4 of `hb` (the border replicated by the clamp).
+        for k in 0..rows + 4 {
+            let taps = |j: usize| &hb[(k + j) * w..(k + j + 1) * w];
+            binomial_column5_small(
+                [taps(0), taps(1), taps(2), taps(3), taps(4)],
+                &mut bl[k * w..(k + 1) * w],
+            );
+        }
+        // Sobel: row k of `mag` is picture row s0 − 1 + k (0 at the picture's border rows).
+        for k in 0..rows + 2 {
+            let y = s0 as isize - 1 + k as isize;
+            let (ox, oy, om) = (
+                &mut gx[k * w..(k + 1) * w],
+                &mut gy[k * w..(k + 1) * w],
+                &mut mag[k * w..(k + 1) * w],
+            );
+            if y < 1 || y as usize + 1 >= h || w < 3 {
+                om.fill(0);
+                continue;
+            }
+            sobel_row(
+                &bl[k * w..(k + 1) * w],
+                &bl[(k + 1) * w..(k + 2) * w],
+                &bl[(k + 2) * w..(k + 3) * w],
+                ox,
+                oy,
+                om,
+            );
+            om[0] = 0;
+            om[w - 1] = 0;
+        }
+        // Thinning: row y = s0 + k is row k + 1 of `mag`.
+        for k in 0..rows {
+            let y = s0 + k;
+            starts.push(at.len() as u32);
+            if y == 0 || y + 1 >= h || w < 3 {
+                continue;
+            }
+            let r = (k + 1) * w;
+            let row = &mag[r..r + w];
+            // Most of a picture is below the threshold: skip it sixteen pixels at a time.
+            for (c, chunk) in row.chunks(16).enumerate() {
+                // `m − (t − 1)`, saturating: non-zero where m ≥ t (SSE2 has no unsigned max).
+                if chunk.iter().fold(0, |a, &m| a | m.saturating_sub(t - 1)) == 0 {
+                    continue;
+                }
+                for (o, &m) in chunk.iter().enumerate() {
+                    let x = c * 16 + o;
+                    if m < t || x == 0 || x + 1 >= w {
+                        continue;
+                    }
+                    let i = r + x;
+                    let (gx, gy) = (gx[i] as i32, gy[i] as i32);
+                    let (ax, ay) = (gx.abs(), gy.abs());
+                    // tan(22.5°) ≈ 106/256
+                    let (j, k) = if ay * 256 <= ax * 106 {
+                        (i - 1, i + 1)
+                    } else if ax * 256 <= ay * 106 {
+                        (i - w, i + w)
+                    } else if (gx > 0) == (gy > 0) {
+                        (i - w - 1, i + w + 1)
+                    } else {
+                        (i - w + 1, i + w - 1)
+                    };
+                    if m < mag[j] || m <= mag[k] {
+                        continue;
+                    }
+                    let (fx, fy) = (gx as f32, gy as f32);
+                    let norm = (fx * fx + fy * fy).sqrt();
+                    at.push((y * w + x) as u32);
+                    dir.push((fx / norm, fy / norm));
+                }
+            }
+        }
+        s0 = s1;
+    }
+    (at, dir, starts)
+}
+
+/// Rows a strip of [`edge_band`] works at once.
+const STRIP: usize = 64;
+
+/// `[1 4 6 4 1]` across five rows, divided by 16 (so any `u16` rows give a `u16`).
+#[inline]
+fn binomial_column5(rows: [&[u16]; 5], out: &mut [u16]) {
+    let [a, b, c, d, e] = rows;
+    let n = out
+        .len()
+        .min(a.len())
+        .min(b.len())
+        .min(c.len())
+        .min(d.len())
+        .min(e.len());
+    let (a, b, c, d, e, o) = (&a[..n], &b[..n], &c[..n], &d[..n], &e[..n], &mut out[..n]);
+    for x in 0..n {
+        let s = a[x] as u32 + 4 * b[x] as u32 + 6 * c[x] as u32 + 4 * d[x] as u32 + e[x] as u32;
+        o[x] = (s >> 4) as u16;
+    }
+}
+
+/// Sobel of the middle of three rows (grey × 16: |gx|, |gy| ≤ 4 × 4080, their sum fits 15
+/// bits, so `i16` holds every step) into `ox`, `oy`, `om` (= |gx| + |gy|), pixels 1 … w − 2.
+#[inline]
+fn sobel_row(r0: &[u16], r1: &[u16], r2: &[u16], ox: &mut [i16], oy: &mut [i16], om: &mut [u16]) {
+    let w = r0.len();
+    let m = w - 2;
+    // Equal-length slices, one index: no bounds checks, vectorised (eight lanes of i16).
+    let (a0, a1, a2) = (&r0[..m], &r1[..m], &r2[..m]);
+    let (b0, b2) = (&r0[1..m + 1], &r2[1..m + 1]);
+    let (c0, c1, c2) = (&r0[2..m + 2], &r1[2..m + 2], &r2[2..m + 2]);
+    let (ox, oy, om) = (&mut ox[1..m + 1], &mut oy[1..m + 1], &mut om[1..m + 1]);
+    for x in 0..m {
+        let sx = (c0[x] as i16 - a0[x] as i16)
+            + 2 * (c1[x] as i16 - a1[x] as i16)
+            + (c2[x] as i16 - a2[x] as i16);
+        let sy = (a2[x] as i16 + 2 * b2[x] as i16 + c2[x] as i16)
+            - (a0[x] as i16 + 2 * b0[x] as i16 + c0[x] as i16);
+        ox[x] = sx;
+        oy[x] = sy;
+        om[x] = (sx.abs() + sy.abs()) as u16;
+    }
+}
+
+/// `[1 4 6 4 1]` along a row of grey levels, the border replicated: at most 16 × 255, so
+/// `u16` holds every step (eight lanes).
+#[inline]
+fn binomial_row_u8(src: &[u8], out: &mut [u16]) {
+    let w = src.len();
+    if w < 5 {
+        binomial_row(src, out);
+        return;
+    }
+    let (a, b, c, d, e) = (
+        &src[..w - 4],
+        &src[1..w - 3],
+        &src[2..w - 2],
+        &src[3..w - 1],
+        &src[4..],
+    );
+    let o = &mut out[2..w - 2];
+    for x in 0..w - 4 {
+        o[x] = a[x] as u16 + 4 * b[x] as u16 + 6 * c[x] as u16 + 4 * d[x] as u16 + e[x] as u16;
+    }
+    let v = |i: isize| src[i.clamp(0, w as isize - 1) as usize] as u16;
+    for x in [0, 1, w - 2, w - 1] {
+        let i = x as isize;
+        out[x] = v(i - 2) + 4 * v(i - 1) + 6 * v(i) + 4 * v(i + 1) + v(i + 2);
+    }
+}
+
+/// `[1 4 6 4 1]` across five rows of at most 16 × 255 (a row pass of grey levels), divided by
+/// 16: `u16` holds every step.
+#[inline]
+fn binomial_column5_small(rows: [&[u16]; 5], out: &mut [u16]) {
+    let [a, b, c, d, e] = rows;
+    let n = out
+        .len()
+        .min(a.len())
+        .min(b.len())
+        .min(c.len())
+        .min(d.len())
+        .min(e.len());
+    let (a, b, c, d, e, o) = (&a[..n], &b[..n], &c[..n], &d[..n], &e[..n], &mut out[..n]);
+    for x in 0..n {
+        o[x] = (a[x] + 4 * b[x] + 6 * c[x] + 4 * d[x] + e[x]) >> 4;
+    }
+}
+
+/// Edge pixels of a grey picture and the centre votes they cast (see [`vote`]): each of up
+/// to [`threads`] threads finds the edges of its band of rows ([`edge_band`]) and votes them
+/// into its own accumulator; the accumulators' sum is the picture's.
+fn edges_and_votes(img: &GrayImage, o: &CircleOptions) -> (Edges, Vec<Vec<u16>>) {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let t = ((o.edge_threshold.max(0.0) * 16.0).min(u16::MAX as f32) as u16).max(1);
+    let n = if w * h < 1 << 17 { 1 } else { threads() };
+    let band = h.div_ceil(n).max(1);
+    let work = |k: usize| {
+        let (at, dir, starts) = edge_band(img, t, k * band, ((k + 1) * band).min(h));
+        let mut acc = vec![0u16; w * h];
+        vote(&mut acc, w, h, &at, &dir, o);
+        (at, dir, starts, acc)
+    };
+    let parts: Vec<_> = if n <= 1 {
+        vec![work(0)]
+    } else {
+        std::thread::scope(|s| {
+            let work = &work;
+            let handles: Vec<_> = (1..h.div_ceil(band))
+                .map(|k| s.spawn(move || work(k)))
+                .collect();
+            let mut parts = vec![work(0)];
+            parts.extend(
+                handles
+                    .into_iter()
+                    .map(|t| t.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
+            );
+            parts
+        })
+    };
+    let total: usize = parts.iter().map(|p| p.0.len()).sum();
+    let mut at = Vec::with_capacity(total);
+    let mut dir = Vec::with_capacity(total);
     let mut row_start = Vec::with_capacity(h + 1);
-    for y in 0..h {
-        row_start.push(at.len() as u32);
-        if y == 0 || y + 1 >= h {
-            continue;
-        }
-        for x in 1..w - 1 {
-            let i = y * w + x;
-            let m = mag(i);
-            if m < t {
-                continue;
-            }
-            let (gx, gy) = (gxy[i].0 as i32, gxy[i].1 as i32);
-            let (ax, ay) = (gx.abs(), gy.abs());
-            // tan(22.5°) ≈ 106/256
-            let (j, k) = if ay * 256 <= ax * 106 {
-                (i - 1, i + 1)
-            } else if ax * 256 <= ay * 106 {
-                (i - w, i + w)
-            } else if (gx > 0) == (gy > 0) {
-                (i - w - 1, i + w + 1)
-            } else {
-                (i - w + 1, i + w - 1)
-            };
-            if m < mag(j) || m <= mag(k) {
-                continue;
-            }
-            let (fx, fy) = (gx as f32, gy as f32);
-            let norm = (fx * fx + fy * fy).sqrt();
-            at.push(i as u32);
-            dir.push((fx / norm, fy / norm));
-        }
+    let mut accs = Vec::with_capacity(parts.len());
+    for (a, d, st, acc) in parts {
+        let base = at.len() as u32;
+        row_start.extend(st.iter().map(|s| s + base));
+        at.extend(a);
+        dir.extend(d);
+        accs.push(acc);
     }
     row_start.push(at.len() as u32);
-    Edges {
+    let e = Edges {
         w,
         h,
         at,
         dir,
         row_start,
+    };
+    (e, accs)
+}
+
+/// The centre votes of edge pixels `at` (directions `dir`) into `acc` (`w` × `h`): each votes
+/// along its gradient line, both ways (a ring is dark on light or light on dark), from `min_r`
+/// to `max_r`, each cell counting up to [`VOTE_MAX`].
+fn vote(acc: &mut [u16], w: usize, h: usize, at: &[u32], dir: &[(f32, f32)], o: &CircleOptions) {
+    let (r0, r1) = (o.min_r.max(1.0) as f32, o.max_r as f32);
+    let steps = (r1 - r0).ceil().max(1.0) as usize + 1;
+    // Positions in 16.16 fixed point: one add a step, no float-to-int conversion.
+    const ONE: f32 = 65536.0;
+    let fixed = w < 1 << 14 && h < 1 << 14;
+    let mut y = 0;
+    for (&i, &(dx, dy)) in at.iter().zip(dir) {
+        let i = i as usize;
+        // The edges are in row order: the row by counting, not dividing.
+        while (y + 1) * w <= i {
+            y += 1;
+        }
+        let (px, py) = ((i - y * w) as f32 + 0.5, y as f32 + 0.5);
+        for s in [1.0f32, -1.0] {
+            let (sx, sy) = (s * dx, s * dy);
+            // The steps that stay inside: 0 ≤ p + (r0 + k)·d < size along both axes.
+            let inside = |p: f32, d: f32, size: f32| -> f32 {
+                if d > 1e-6 {
+                    (size - p) / d - r0
+                } else if d < -1e-6 {
+                    -p / d - r0
+                } else {
+                    f32::INFINITY
+                }
+            };
+            let limit = inside(px, sx, w as f32).min(inside(py, sy, h as f32));
+            if limit <= 0.0 {
+                continue;
+            }
+            // Up to the limit, a step to spare against rounding: every vote is checked below.
+            let n = (limit.ceil() as usize + 1).min(steps);
+            let (cx, cy) = (px + sx * r0, py + sy * r0);
+            if fixed {
+                let (mut fx, mut fy) = ((cx * ONE) as i32, (cy * ONE) as i32);
+                let (dfx, dfy) = ((sx * ONE) as i32, (sy * ONE) as i32);
+                for _ in 0..n {
+                    // A negative coordinate becomes a huge u32: rejected too.
+                    let (x, y) = ((fx >> 16) as u32, (fy >> 16) as u32);
+                    if x < w as u32 && y < h as u32 {
+                        let a = &mut acc[y as usize * w + x as usize];
+                        *a = (*a + 1).min(VOTE_MAX);
+                    }
+                    fx += dfx;
+                    fy += dfy;
+                }
+            } else {
+                let (mut x, mut y) = (cx, cy);
+                for _ in 0..n {
+                    if x >= 0.0 && y >= 0.0 && x < w as f32 && y < h as f32 {
+                        let j = y as usize * w + x as usize;
+                        acc[j] = (acc[j] + 1).min(VOTE_MAX);
+                    }
+                    x += sx;
+                    y += sy;
+                }
+            }
+        }
     }
 }
 
-/// The centre accumulator: every edge pixel votes along its gradient line, both ways (a ring is
-/// dark on light or light on dark), from `min_r` to `max_r`; then smoothed by h.
-fn centre_votes(e: &Edges, o: &CircleOptions) -> Vec<f32> {
-    let (w, h) = (e.w, e.h);
-    let mut acc = vec![0u16; w * h];
-    let (r0, r1) = (o.min_r.max(1.0) as f32, o.max_r as f32);
-    let steps = (r1 - r0).ceil().max(1.0) as usize + 1;
-    for (k, &i) in e.at.iter().enumerate() {
-        let (px, py) = ((i as usize % w) as f32 + 0.5, (i as usize / w) as f32 + 0.5);
-        let (dx, dy) = e.dir[k];
-        for s in [1.0f32, -1.0] {
-            let (sx, sy) = (s * dx, s * dy);
-            let mut cx = px + sx * r0;
-            let mut cy = py + sy * r0;
-            for _ in 0..steps {
-                if cx < 0.0 || cy < 0.0 || cx >= w as f32 || cy >= h as f32 {
-                    break;
-                }
-                let j = cy as usize * w + cx as usize;
-                acc[j] = acc[j].saturating_add(1);
-                cx += sx;
-                cy += sy;
-            }
-        }
+/// The most votes a cell of the centre accumulator counts (a circle of radius 4096 would give
+/// its centre some 25,000; the ones sought give a few hundred). 16 × this fits `u16`, so the
+/// smoothing's row pass runs in eight lanes.
+const VOTE_MAX: u16 = 4095;
+
+/// `[1 4 6 4 1]` along a row of at most [`VOTE_MAX`], the border replicated: `u16` holds every
+/// step.
+#[inline]
+fn binomial_row_votes(src: &[u16], out: &mut [u16]) {
+    let w = src.len();
+    if w < 5 {
+        binomial_row(src, out);
+        return;
     }
-    // A_s = A * h: h a Gaussian of σ = 1 (binomial [1 4 6 4 1] / 16 both ways).
-    let n = threads();
-    let mut tmp = vec![0u16; w * h];
-    by_rows(&mut tmp, w, n, |y0, rows| {
-        for (k, out) in rows.chunks_mut(w).enumerate() {
-            let y = y0 + k;
-            // × 16 kept: the row pass does not divide.
-            let src = &acc[y * w..(y + 1) * w];
-            let at = |i: isize| src[i.clamp(0, w as isize - 1) as usize] as u32;
-            let edge = |x: usize| {
-                let x = x as isize;
-                (at(x - 2) + 4 * at(x - 1) + 6 * at(x) + 4 * at(x + 1) + at(x + 2))
-                    .min(u16::MAX as u32) as u16
+    let (a, b, c, d, e) = (
+        &src[..w - 4],
+        &src[1..w - 3],
+        &src[2..w - 2],
+        &src[3..w - 1],
+        &src[4..],
+    );
+    let o = &mut out[2..w - 2];
+    for x in 0..w - 4 {
+        o[x] = a[x] + 4 * b[x] + 6 * c[x] + 4 * d[x] + e[x];
+    }
+    let v = |i: isize| src[i.clamp(0, w as isize - 1) as usize];
+    for x in [0, 1, w - 2, w - 1] {
+        let i = x as isize;
+        out[x] = v(i - 2) + 4 * v(i - 1) + 6 * v(i) + 4 * v(i + 1) + v(i + 2);
+    }
+}
+
+/// A peak of the smoothed centre accumulator.
+#[derive(Debug, Clone, Copy)]
+struct Peak {
+    x: usize,
+    y: usize,
+    /// Smoothed votes × 16.
+    v: u16,
+    /// How far it stands above the mean of the sixteen cells 4 away ([`RING4`]), votes.
+    contrast: f32,
+}
+
+/// The peaks of the smoothed centre accumulator (`A_s = A * h`, h a Gaussian of σ = 1:
+/// binomial `[1 4 6 4 1] / 16` both ways) of the sum of the accumulators `accs`: its local
+/// maxima at or above `floor` (votes × 16; each the greatest within 2 cells, a tie going to
+/// the first in raster order), strongest first. Bands of rows on up to [`threads`] threads,
+/// strips of [`STRIP`] rows in each; the smoothed accumulator itself is never kept whole.
+fn smooth_and_peaks(accs: &[Vec<u16>], w: usize, h: usize, floor: u16) -> Vec<Peak> {
+    if w < 3 || h < 3 {
+        return Vec::new();
+    }
+    let n = if w * h < 1 << 17 { 1 } else { threads() };
+    let band = h.div_ceil(n).max(1);
+    let work = |k: usize| smooth_band(accs, w, h, floor.max(1), k * band, ((k + 1) * band).min(h));
+    let mut found: Vec<Peak> = if n <= 1 {
+        work(0)
+    } else {
+        std::thread::scope(|s| {
+            let work = &work;
+            let handles: Vec<_> = (1..h.div_ceil(band))
+                .map(|k| s.spawn(move || work(k)))
+                .collect();
+            let mut found = work(0);
+            for t in handles {
+                found.extend(t.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+            }
+            found
+        })
+    };
+    found.sort_by_key(|p| std::cmp::Reverse(p.v));
+    found
+}
+
+/// [`smooth_and_peaks`] for rows `y0..y1`.
+fn smooth_band(
+    accs: &[Vec<u16>],
+    w: usize,
+    h: usize,
+    floor: u16,
+    y0: usize,
+    y1: usize,
+) -> Vec<Peak> {
+    const R: usize = 2;
+    // Rows of smoothed accumulator kept around a strip: the contrast looks 4 away.
+    const HALO: usize = 4;
+    let clamp = |y: isize| y.clamp(0, h as isize - 1) as usize;
+    let mut sum = vec![0u16; w];
+    let mut hb = vec![0u16; (STRIP + 2 * HALO + 4) * w];
+    let mut sm = vec![0u16; (STRIP + 2 * HALO) * w];
+    let mut found = Vec::new();
+    let mut s0 = y0;
+    while s0 < y1 {
+        let s1 = (s0 + STRIP).min(y1);
+        let rows = s1 - s0;
+        // Row pass: row k of `hb` is accumulator row clamp(s0 − HALO − 2 + k).
+        for k in 0..rows + 2 * HALO + 4 {
+            let y = clamp(s0 as isize - HALO as isize - 2 + k as isize);
+            let rows = y * w..(y + 1) * w;
+            let src = match accs {
+                [one] => &one[rows],
+                [first, more @ ..] => {
+                    sum.copy_from_slice(&first[rows.clone()]);
+                    for a in more {
+                        for (s, &v) in sum.iter_mut().zip(&a[rows.clone()]) {
+                            *s = (*s + v).min(VOTE_MAX);
+                        }
+                    }
+                    &sum
+                }
+                [] => &sum,
             };
-            for x in (0..w.min(2)).chain(w.saturating_sub(2).max(2)..w) {
-                out[x] = edge(x);
+            binomial_row_votes(src, &mut hb[k * w..(k + 1) * w]);
+        }
+        // Column pass: row k of `sm` is row s0 − HALO + k (rows outside the picture are never
+        // looked at: the windows are clipped below).
+        for k in 0..rows + 2 * HALO {
+            let taps = |j: usize| &hb[(k + j) * w..(k + j + 1) * w];
+            binomial_column5(
+                [taps(0), taps(1), taps(2), taps(3), taps(4)],
+                &mut sm[k * w..(k + 1) * w],
+            );
+        }
+        let k = |yy: usize| yy + HALO - s0;
+        let at = |xx: usize, yy: usize| sm[k(yy) * w + xx];
+        for y in s0..s1 {
+            if y == 0 || y + 1 >= h {
+                continue;
             }
-            for x in 2..w.saturating_sub(2) {
-                let v = src[x - 2] as u32
-                    + 4 * src[x - 1] as u32
-                    + 6 * src[x] as u32
-                    + 4 * src[x + 1] as u32
-                    + src[x + 2] as u32;
-                out[x] = v.min(u16::MAX as u32) as u16;
+            let (lo, hi) = (y.saturating_sub(R), (y + R + 1).min(h));
+            let row = &sm[k(y) * w..(k(y) + 1) * w];
+            // Few cells reach the floor and beat both neighbours in the row: sixteen at a time
+            // first (`b.saturating_sub(a) == 0` is a ≥ b, in SSE2's instructions).
+            let (left, mid, right) = (&row[..w - 2], &row[1..w - 1], &row[2..]);
+            let lim = floor - 1;
+            for (c, ((l, m), r)) in left
+                .chunks(16)
+                .zip(mid.chunks(16))
+                .zip(right.chunks(16))
+                .enumerate()
+            {
+                let any = l.iter().zip(m).zip(r).fold(0u16, |a, ((&l, &v), &r)| {
+                    let hit = (v.saturating_sub(lim) != 0)
+                        & (l.saturating_sub(v) == 0)
+                        & (r.saturating_sub(v) == 0);
+                    a | hit as u16
+                });
+                if any == 0 {
+                    continue;
+                }
+                for x in c * 16 + 1..c * 16 + 1 + m.len() {
+                    let v = row[x];
+                    if v < floor || row[x - 1] > v || row[x + 1] > v {
+                        continue;
+                    }
+                    // The greatest of its window; a tie goes to the first in raster order.
+                    let (x0, x1) = (x.saturating_sub(R), (x + R + 1).min(w));
+                    let beaten = (lo..hi).any(|yy| {
+                        (x0..x1).any(|xx| {
+                            let u = at(xx, yy);
+                            u > v || (u == v && (yy, xx) < (y, x))
+                        })
+                    });
+                    if beaten {
+                        continue;
+                    }
+                    let (mut s, mut n) = (0.0, 0);
+                    for (dx, dy) in RING4 {
+                        let (xx, yy) = (x as isize + dx, y as isize + dy);
+                        if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < h {
+                            s += at(xx as usize, yy as usize) as f32;
+                            n += 1;
+                        }
+                    }
+                    let contrast = (v as f32 - s / n.max(1) as f32) / 16.0;
+                    found.push(Peak { x, y, v, contrast });
+                }
             }
         }
-    });
-    let mut out = vec![0f32; w * h];
-    by_rows(&mut out, w, n, |y0, rows| {
-        for (k, o) in rows.chunks_mut(w).enumerate() {
-            binomial_column(&tmp, w, h, y0 + k, |x, v| o[x] = v as f32 / 256.0);
-        }
-    });
-    out
+        s0 = s1;
+    }
+    found
 }
 
 /// How far a centre's peak must stand above its surroundings 4 px away, in floors (2 keeps
@@ -323,58 +655,12 @@ const RING4: [(isize, isize); 16] = [
     (4, -2),
 ];
 
-/// Local maxima of the smoothed accumulator above `floor`, strongest first.
-fn peaks(acc: &[f32], w: usize, h: usize, floor: f32, radius: usize) -> Vec<(usize, usize, f32)> {
-    let mut out = Vec::new();
-    let r = radius as isize;
-    for y in 1..h.saturating_sub(1) {
-        for x in 1..w - 1 {
-            let i = y * w + x;
-            let v = acc[i];
-            if v < floor
-                || acc[i - 1] > v
-                || acc[i + 1] > v
-                || acc[i - w] > v
-                || acc[i + w] > v
-                || acc[i - w - 1] > v
-                || acc[i - w + 1] > v
-                || acc[i + w - 1] > v
-                || acc[i + w + 1] > v
-            {
-                continue;
-            }
-            let mut best = true;
-            'n: for dy in -r..=r {
-                let yy = y as isize + dy;
-                if yy < 0 || yy >= h as isize {
-                    continue;
-                }
-                for dx in -r..=r {
-                    let xx = x as isize + dx;
-                    if xx < 0 || xx >= w as isize || (dx == 0 && dy == 0) {
-                        continue;
-                    }
-                    let u = acc[yy as usize * w + xx as usize];
-                    // Ties go to the first in raster order.
-                    if u > v || (u == v && (dy < 0 || (dy == 0 && dx < 0))) {
-                        best = false;
-                        break 'n;
-                    }
-                }
-            }
-            if best {
-                out.push((x, y, v));
-            }
-        }
-    }
-    out.sort_by(|a, b| b.2.total_cmp(&a.2));
-    out
-}
-
 /// Radius votes at a centre: edge pixels within the radius range whose gradient points at (or
 /// away from) it, by distance in quarter pixels.
 struct RadiusVotes {
     bins: Vec<f32>,
+    /// The bins smoothed by [`RadiusKernel`], each divided by its circumference.
+    smooth: Vec<f64>,
     /// Sums for the refined centre: for each bin, Σx, Σy of the voting pixels' centre estimates.
     points: Vec<(f64, f64, f64)>,
 }
@@ -407,19 +693,26 @@ fn in_band(
         let xa = (cx - half).floor().max(0.0) as u32 + (y * e.w) as u32;
         let xb = (cx + half).ceil().max(0.0) as u32 + (y * e.w) as u32;
         let start = a + e.at[a..b].partition_point(|&i| i < xa);
+        let row0 = (y * e.w) as u32;
+        let ct2 = cos_tol * cos_tol;
         for k in start..b {
             let i = e.at[k];
             if i > xb {
                 break;
             }
-            let dxc = (i as usize % e.w) as f64 + 0.5 - cx;
+            let dxc = (i - row0) as f64 + 0.5 - cx;
             let d2 = dxc * dxc + dyc * dyc;
             if d2 < lo2 || d2 > hi2 || d2 < 1.0 {
                 continue;
             }
-            let d = d2.sqrt();
+            // The direction test squared first: most pixels fail it, and need no root.
             let (gx, gy) = e.dir[k];
-            let c = (gx * dxc as f32 + gy * dyc as f32) / d as f32;
+            let dot = gx * dxc as f32 + gy * dyc as f32;
+            if dot * dot < ct2 * d2 as f32 {
+                continue;
+            }
+            let d = d2.sqrt();
+            let c = dot / d as f32;
             if c.abs() >= cos_tol {
                 f(k, dxc, dyc, d, c);
             }
@@ -427,8 +720,43 @@ fn in_band(
     }
 }
 
-fn radius_votes(e: &Edges, o: &CircleOptions, cx: f64, cy: f64) -> RadiusVotes {
-    let n = (o.max_r / RBIN).ceil() as usize + 2;
+/// The Gaussian of width Δr(r) = max(0.75, 2 % of r) the radius votes are smoothed with, for
+/// each bin: its first bin and weights (out to ±2Δr).
+struct RadiusKernel {
+    taps: Vec<(usize, Vec<f64>)>,
+}
+
+impl RadiusKernel {
+    fn new(o: &CircleOptions) -> Self {
+        let n = (o.max_r / RBIN).ceil() as usize + 2;
+        let taps = (0..n)
+            .map(|b| {
+                let r = (b as f64 + 0.5) * RBIN;
+                let dr = (0.02 * r).max(0.75);
+                let span = (2.0 * dr / RBIN).ceil() as usize;
+                let lo = b.saturating_sub(span);
+                let hi = (b + span).min(n - 1);
+                let wts = (lo..=hi)
+                    .map(|k| {
+                        let rr = (k as f64 + 0.5) * RBIN;
+                        (-(rr - r).powi(2) / (2.0 * dr * dr)).exp()
+                    })
+                    .collect();
+                (lo, wts)
+            })
+            .collect();
+        RadiusKernel { taps }
+    }
+}
+
+fn radius_votes(
+    e: &Edges,
+    o: &CircleOptions,
+    kernel: &RadiusKernel,
+    cx: f64,
+    cy: f64,
+) -> RadiusVotes {
+    let n = kernel.taps.len();
     let mut bins = vec![0f32; n];
     let mut points = vec![(0.0, 0.0, 0.0); n];
     let cos_tol = o.angle_tolerance.cos() as f32;
@@ -453,7 +781,23 @@ fn radius_votes(e: &Edges, o: &CircleOptions, cx: f64, cy: f64) -> RadiusVotes {
             }
         },
     );
-    RadiusVotes { bins, points }
+    // Smoothed and normalised by the circumference: a fraction, comparable across radii.
+    let lo = (o.min_r / RBIN) as usize;
+    let hi = ((o.max_r / RBIN) as usize).min(n - 1);
+    let mut smooth = vec![0.0; n];
+    for (b, (k0, wts)) in kernel.taps.iter().enumerate().take(hi + 1).skip(lo) {
+        let s: f64 = wts
+            .iter()
+            .zip(&bins[*k0..])
+            .map(|(w, &v)| w * v as f64)
+            .sum();
+        smooth[b] = s / (2.0 * std::f64::consts::PI * (b as f64 + 0.5) * RBIN);
+    }
+    RadiusVotes {
+        bins,
+        points,
+        smooth,
+    }
 }
 
 /// The strongest radius among `votes` (smoothed by a Gaussian of width Δr(r) = max(0.75,
@@ -472,15 +816,7 @@ fn best_radius(
         if skip.is_some_and(|(a, z)| r > a && r < z) {
             continue;
         }
-        let dr = (0.02 * r).max(0.75);
-        let span = (2.0 * dr / RBIN).ceil() as usize;
-        let mut s = 0.0;
-        for k in b.saturating_sub(span)..=(b + span).min(n - 1) {
-            let rr = (k as f64 + 0.5) * RBIN;
-            s += v.bins[k] as f64 * (-(rr - r).powi(2) / (2.0 * dr * dr)).exp();
-        }
-        // Normalised by the circumference: a fraction, comparable across radii.
-        let score = s / (2.0 * std::f64::consts::PI * r);
+        let score = v.smooth[b];
         if best.is_none_or(|(_, bs, _)| score > bs) {
             best = Some((r, score, b));
         }
@@ -534,10 +870,26 @@ pub fn detect_circles(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
     if o.min_r < 12.0 || w < 64 || h < 64 {
         return detect_full(img, o);
     }
-    let half = GrayImage::from_fn(img.width() / 2, img.height() / 2, |x, y| {
-        let p = |dx: u32, dy: u32| img.get_pixel(2 * x + dx, 2 * y + dy).0[0] as u16;
-        image::Luma([((p(0, 0) + p(1, 0) + p(0, 1) + p(1, 1) + 2) / 4) as u8])
-    });
+    let (hw, hh) = (w / 2, h / 2);
+    let src = img.as_raw();
+    let mut px = Vec::with_capacity(hw * hh);
+    for y in 0..hh {
+        let (a, b) = (
+            &src[2 * y * w..(2 * y + 1) * w],
+            &src[(2 * y + 1) * w..(2 * y + 2) * w],
+        );
+        px.extend(
+            a.chunks_exact(2)
+                .zip(b.chunks_exact(2))
+                .take(hw)
+                .map(|(p, q)| {
+                    ((p[0] as u16 + p[1] as u16 + q[0] as u16 + q[1] as u16 + 2) / 4) as u8
+                }),
+        );
+    }
+    let Some(half) = GrayImage::from_raw(hw as u32, hh as u32, px) else {
+        return detect_full(img, o);
+    };
     let coarse = detect_full(
         &half,
         &CircleOptions {
@@ -599,38 +951,27 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
     if w < 8 || h < 8 {
         return Vec::new();
     }
-    let e = edges(img, o.edge_threshold);
-    let acc = centre_votes(&e, o);
+    let (e, votes) = edges_and_votes(img, o);
     // A circle of radius r whose edge is found over a fraction `min_score` gives ≈ 0.9·2πr·s
     // votes near its centre; h (σ = 1) spreads them over ≈ 2πσ² cells, and the directions
     // scatter: half of that is the floor.
-    let floor = (0.9 * o.min_r * o.min_score * 0.5) as f32;
-    let mut cands = peaks(&acc, w, h, floor.max(1.0), 2);
+    let floor = ((0.9 * o.min_r * o.min_score * 0.5) as f32).max(1.0);
+    let need = if o.ellipses { 0.5 * CONTRAST } else { CONTRAST };
+    // A centre stands `need` floors above its surroundings, so at least that high itself.
+    let mut cands = smooth_and_peaks(&votes, w, h, (floor * need.max(1.0) * 16.0) as u16);
+    drop(votes);
     // Votes converging on a point, not a plateau: straight edges (shafts, crossing bars) spread
     // their votes in bands; only a peak standing above its surroundings 4 px away is a centre.
     // An ellipse's normals do not all meet at its centre: its peak stands out less, so the
     // ellipse search takes candidates half as prominent.
-    let contrast = |&(x, y, v): &(usize, usize, f32)| {
-        let mut s = 0.0;
-        let mut n = 0;
-        for (dx, dy) in RING4 {
-            let (xx, yy) = (x as isize + dx, y as isize + dy);
-            if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < h {
-                s += acc[yy as usize * w + xx as usize];
-                n += 1;
-            }
-        }
-        v - s / n.max(1) as f32
-    };
-    let need = if o.ellipses { 0.5 * CONTRAST } else { CONTRAST };
-    cands.retain(|c| contrast(c) >= floor * need);
+    cands.retain(|c| c.contrast >= floor * need);
 
+    let kernel = RadiusKernel::new(o);
     let mut found: Vec<Circle> = Vec::new();
     let mut unexplained = Vec::new();
     for cand in cands.into_iter().take(4000) {
-        let (x, y, _) = cand;
-        let (mut cx, mut cy) = (x as f64 + 0.5, y as f64 + 0.5);
-        if contrast(&cand) < floor * CONTRAST {
+        let (mut cx, mut cy) = (cand.x as f64 + 0.5, cand.y as f64 + 0.5);
+        if cand.contrast < floor * CONTRAST {
             if !found
                 .iter()
                 .any(|c| (c.x - cx).hypot(c.y - cy) < o.min_distance)
@@ -649,7 +990,7 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
             unexplained.push((cx, cy));
         }
         // Radius at the peak; the centre refined by the votes of that radius, once.
-        let mut votes = radius_votes(&e, o, cx, cy);
+        let mut votes = radius_votes(&e, o, &kernel, cx, cy);
         let Some((_, _, b)) = best_radius(&votes, o, None) else {
             continue;
         };
@@ -666,7 +1007,7 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
             if (nx - cx).hypot(ny - cy) < 2.0 {
                 cx = nx;
                 cy = ny;
-                votes = radius_votes(&e, o, cx, cy);
+                votes = radius_votes(&e, o, &kernel, cx, cy);
             }
         }
         let Some((r, density, _)) = best_radius(&votes, o, None) else {
@@ -993,6 +1334,167 @@ mod tests {
         );
         assert!((a - 30.0).abs() < 0.8 && (b - 24.0).abs() < 0.8, "{c:?}");
         assert!(c[0].score > 0.8);
+    }
+
+    /// A reproducible noise source for the reference tests.
+    fn noise(seed: u64) -> impl FnMut() -> u64 {
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        }
+    }
+
+    /// `[1 4 6 4 1]` at (x, y) of `v` (`w` wide) along one axis, the border replicated.
+    fn tap(v: &[u32], w: usize, h: usize, x: usize, y: usize, across: bool) -> u32 {
+        let k = [1, 4, 6, 4, 1];
+        (0..5)
+            .map(|j| {
+                let d = j as isize - 2;
+                let (xx, yy) = if across {
+                    ((x as isize + d).clamp(0, w as isize - 1) as usize, y)
+                } else {
+                    (x, (y as isize + d).clamp(0, h as isize - 1) as usize)
+                };
+                k[j] * v[yy * w + xx]
+            })
+            .sum()
+    }
+
+    /// The edges, written the plain way: whole-picture passes, no strips, no bands.
+    fn plain_edges(img: &GrayImage, threshold: f32) -> Vec<u32> {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let g: Vec<u32> = img.as_raw().iter().map(|&p| p as u32).collect();
+        let rows: Vec<u32> = (0..w * h).map(|i| tap(&g, w, h, i % w, i / w, true)).collect();
+        let blur: Vec<i32> = (0..w * h)
+            .map(|i| (tap(&rows, w, h, i % w, i / w, false) >> 4) as i32)
+            .collect();
+        let mut gx = vec![0i32; w * h];
+        let mut gy = vec![0i32; w * h];
+        let mut mag = vec![0i32; w * h];
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                let b = |dx: isize, dy: isize| {
+                    blur[(y as isize + dy) as usize * w + (x as isize + dx) as usize]
+                };
+                let sx = b(1, -1) - b(-1, -1) + 2 * (b(1, 0) - b(-1, 0)) + b(1, 1) - b(-1, 1);
+                let sy = b(-1, 1) + 2 * b(0, 1) + b(1, 1) - b(-1, -1) - 2 * b(0, -1) - b(1, -1);
+                let i = y * w + x;
+                (gx[i], gy[i], mag[i]) = (sx, sy, sx.abs() + sy.abs());
+            }
+        }
+        let t = (threshold * 16.0) as i32;
+        let mut out = Vec::new();
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                let i = y * w + x;
+                let (ax, ay) = (gx[i].abs(), gy[i].abs());
+                let (j, k) = if ay * 256 <= ax * 106 {
+                    (i - 1, i + 1)
+                } else if ax * 256 <= ay * 106 {
+                    (i - w, i + w)
+                } else if (gx[i] > 0) == (gy[i] > 0) {
+                    (i - w - 1, i + w + 1)
+                } else {
+                    (i - w + 1, i + w - 1)
+                };
+                if mag[i] >= t && mag[i] >= mag[j] && mag[i] > mag[k] {
+                    out.push(i as u32);
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_banded_passes_agree_with_plain_ones() {
+        // Sizes with one strip, many strips, a last strip of one row, and two bands.
+        for (w, h, seed) in [(37, 20, 1), (53, 300, 2), (29, 129, 3), (700, 400, 4)] {
+            let mut rnd = noise(seed);
+            // Blobs and noise: edges of every direction.
+            let img = GrayImage::from_fn(w, h, |x, y| {
+                let v = ((x as f64 / 7.0).sin() * (y as f64 / 5.0).cos() * 90.0 + 128.0) as i64;
+                image::Luma([(v + (rnd() % 40) as i64 - 20).clamp(0, 255) as u8])
+            });
+            let o = CircleOptions::default();
+            let (e, accs) = edges_and_votes(&img, &o);
+            assert_eq!(e.at, plain_edges(&img, o.edge_threshold), "{w}×{h}");
+            let (w, h) = (w as usize, h as usize);
+            for y in 0..h {
+                let row = &e.at[e.row_start[y] as usize..e.row_start[y + 1] as usize];
+                assert!(row.iter().all(|&i| i as usize / w == y));
+            }
+            // The votes: each edge's rays, stepped plainly.
+            let mut plain = vec![0u32; w * h];
+            let (r0, r1) = (o.min_r as f32, o.max_r as f32);
+            for (&i, &(dx, dy)) in e.at.iter().zip(&e.dir) {
+                let (px, py) = ((i as usize % w) as f32 + 0.5, (i as usize / w) as f32 + 0.5);
+                for s in [1.0f32, -1.0] {
+                    for k in 0..=(r1 - r0).ceil() as usize {
+                        let t = r0 + k as f32;
+                        let (x, y) = (px + s * dx * t, py + s * dy * t);
+                        if x < 0.0 || y < 0.0 || x >= w as f32 || y >= h as f32 {
+                            break;
+                        }
+                        plain[y as usize * w + x as usize] += 1;
+                    }
+                }
+            }
+            let total: Vec<u32> = (0..w * h)
+                .map(|i| accs.iter().map(|a| a[i] as u32).sum())
+                .collect();
+            // Fixed-point stepping (3·10⁻⁴ px off after 22 steps at most) may land a vote in
+            // the next cell where a ray grazes a border between cells (for every pixel of a
+            // straight edge alike): the totals agree, and most cells.
+            let differ = total.iter().zip(&plain).filter(|(a, b)| a != b).count();
+            assert!(differ * 20 < w * h, "{w}×{h}: {differ} cells differ");
+            let (st, sp): (u32, u32) = (total.iter().sum(), plain.iter().sum());
+            assert!(st.abs_diff(sp) * 1000 <= sp, "{st} votes, plainly {sp}");
+
+            // The peaks, against the plain smoothing and window search on the same votes.
+            let acc: Vec<u32> = total.clone();
+            let rows: Vec<u32> = (0..w * h).map(|i| tap(&acc, w, h, i % w, i / w, true)).collect();
+            let sm: Vec<u32> = (0..w * h)
+                .map(|i| tap(&rows, w, h, i % w, i / w, false) >> 4)
+                .collect();
+            let floor = 40;
+            let mut want = Vec::new();
+            for y in 1..h - 1 {
+                for x in 1..w - 1 {
+                    let v = sm[y * w + x];
+                    if v < floor {
+                        continue;
+                    }
+                    let beaten = (y.saturating_sub(2)..(y + 3).min(h)).any(|yy| {
+                        (x.saturating_sub(2)..(x + 3).min(w)).any(|xx| {
+                            let u = sm[yy * w + xx];
+                            u > v || (u == v && (yy, xx) < (y, x))
+                        })
+                    });
+                    if !beaten {
+                        want.push((x, y, v as u16));
+                    }
+                }
+            }
+            let merged = vec![total.iter().map(|&v| v.min(VOTE_MAX as u32) as u16).collect()];
+            let mut got: Vec<(usize, usize, u16)> = smooth_and_peaks(&merged, w, h, floor as u16)
+                .into_iter()
+                .map(|p| (p.x, p.y, p.v))
+                .collect();
+            got.sort();
+            want.sort();
+            assert_eq!(got, want, "{w}×{h}");
+            // And with the accumulators as the threads left them, unsummed.
+            let mut split: Vec<(usize, usize, u16)> =
+                smooth_and_peaks(&accs, w, h, floor as u16)
+                    .into_iter()
+                    .map(|p| (p.x, p.y, p.v))
+                    .collect();
+            split.sort();
+            assert_eq!(split, got, "{w}×{h}");
+        }
     }
 
     #[test]
