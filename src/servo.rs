@@ -15,8 +15,26 @@
 //!
 //! and `v = (vx, vy, vz, ωx, ωy, ωz)` is the camera's velocity in its own frame. A controller
 //! may use only some of the six (the arm's gripper camera translates but does not turn): `L` then
-//! keeps those columns. The set-based (non-vector space) controller of the seed is not here: its
-//! `D(S)` is not given in a form that can be implemented as stated.
+//! keeps those columns.
+//!
+//! The seed's second law, set-based (non-vector space) control, takes the features as a *set*
+//! `S` (no feature is paired with its desired one) and stabilises it at the desired set `Ŝ`:
+//!
+//! ```text
+//! u = −α · D(S) / (D(S)ᵀ D(S)) · [ Σ_{x∈S} d²_Ŝ(x) + Σ_{x̂∈Ŝ} d²_S(x̂) ]
+//! ```
+//!
+//! with `d_A(x)` the distance from `x` to the nearest point `Π_A(x)` of the set `A`. The seed
+//! leaves `D(S)` to its source; for a finite set of image points moving by `ẋ = L(x) u` it is
+//! the derivative of the bracket `W` along `u` (halved), which follows from the definition:
+//!
+//! ```text
+//! D(S) = Σ_{x∈S} L(x)ᵀ (x − Π_Ŝ(x)) − Σ_{x̂∈Ŝ} L(Π_S(x̂))ᵀ (x̂ − Π_S(x̂))
+//! ```
+//!
+//! so that `Ẇ = 2 D(S)ᵀ u = −2α W`: the bracket falls as `e^(−2αt)` wherever `D(S) ≠ 0`
+//! (in the vector-space case, with each nearest point the matching one, `W = 2 ‖e‖²` and
+//! `D = 2 Lᵀ e`). [`set_velocity`] is this law; [`velocity`] the classic one.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 
@@ -64,6 +82,98 @@ pub fn velocity(
         out[c] = v[k];
     }
     out.iter().all(|x| x.is_finite()).then_some(out)
+}
+
+/// The set-based law: the camera velocity taking the feature set `s` (points at depths `z`)
+/// to the set `desired`, neither ordered, using the velocity components `dofs` marks; `gain` is
+/// α. `None` when a set is empty, a depth is not positive, or `D(S)` vanishes away from the
+/// goal (a point where the law cannot tell which way to go).
+pub fn set_velocity(
+    s: &[[f64; 2]],
+    desired: &[[f64; 2]],
+    z: &[f64],
+    gain: f64,
+    dofs: [bool; 6],
+    step: Option<f64>,
+) -> Option<[f64; 6]> {
+    if s.is_empty() || desired.is_empty() || s.len() != z.len() {
+        return None;
+    }
+    if z.iter().any(|&d| !(d.is_finite() && d > 1e-6)) {
+        return None;
+    }
+    let nearest = |p: [f64; 2], set: &[[f64; 2]]| -> (usize, f64) {
+        set.iter()
+            .enumerate()
+            .map(|(i, q)| (i, (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap_or((0, f64::INFINITY))
+    };
+    // The pairs the two sums make: (point of S whose motion counts, its sign, the residual).
+    let mut pairs = Vec::with_capacity(s.len() + desired.len());
+    let mut bracket = 0.0;
+    for (i, &x) in s.iter().enumerate() {
+        let (j, d2) = nearest(x, desired);
+        bracket += d2;
+        pairs.push((i, 1.0, [x[0] - desired[j][0], x[1] - desired[j][1]]));
+    }
+    for &xh in desired {
+        let (j, d2) = nearest(xh, s);
+        bracket += d2;
+        pairs.push((j, -1.0, [xh[0] - s[j][0], xh[1] - s[j][1]]));
+    }
+    if bracket == 0.0 {
+        return Some([0.0; 6]);
+    }
+    let rows: Vec<[[f64; 6]; 2]> = s
+        .iter()
+        .zip(z)
+        .map(|(p, &z)| point_rows(p[0], p[1], z))
+        .collect();
+    let mut d = [0.0f64; 6];
+    for &(i, sign, e) in &pairs {
+        for (c, dc) in d.iter_mut().enumerate() {
+            if dofs[c] {
+                *dc += sign * (rows[i][0][c] * e[0] + rows[i][1][c] * e[1]);
+            }
+        }
+    }
+    let dd: f64 = d.iter().map(|v| v * v).sum();
+    if !dd.is_finite() || dd <= 1e-24 || !bracket.is_finite() {
+        return None;
+    }
+    // The seed's step along −D, held to where the linearised bracket is least: moving by −κD
+    // changes each residual by ∓κ L D, and Σ r·(±L D) = DᵀD, so the least is at
+    // κ = DᵀD / Σ‖L D‖². Past it a discrete step would overshoot in the directions L moves
+    // features most (the continuous law never does).
+    let moved: f64 = pairs
+        .iter()
+        .map(|&(i, _, _)| {
+            let m = |r: usize| (0..6).map(|c| rows[i][r][c] * d[c]).sum::<f64>();
+            m(0).powi(2) + m(1).powi(2)
+        })
+        .sum();
+    let mut k = gain * bracket / dd;
+    if let Some(dt) = step.filter(|&dt| dt > 0.0 && moved > 0.0) {
+        k = k.min(dd / moved / dt);
+    }
+    let out = d.map(|v| -k * v);
+    out.iter().all(|x| x.is_finite()).then_some(out)
+}
+
+/// The seed's bracket for two point sets: `Σ_{x∈S} d²_Ŝ(x) + Σ_{x̂∈Ŝ} d²_S(x̂)` (0 when the
+/// sets are equal, whatever their order).
+pub fn set_distance(s: &[[f64; 2]], desired: &[[f64; 2]]) -> f64 {
+    let one_way = |a: &[[f64; 2]], b: &[[f64; 2]]| -> f64 {
+        a.iter()
+            .map(|p| {
+                b.iter()
+                    .map(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .sum()
+    };
+    one_way(s, desired) + one_way(desired, s)
 }
 
 /// The norm of `s − desired`.
@@ -220,6 +330,110 @@ mod tests {
         assert!(v[n - 1] < v[0] / 100.0);
         let goal = CameraPose::new([0.0, 0.0, 0.75], [0.0; 3]);
         assert!((cam.t - goal.t).norm() < 2e-3, "{:?}", cam.t);
+    }
+
+    /// The set-based law on a set given in another order, six velocities: the bracket W falls
+    /// at every step, first as e^(−2αt); then slower, as the seed's choice of u (the shortest
+    /// with Ẇ = −2αW, along D) is a steepest descent, slow along the directions the features
+    /// hardly move in.
+    #[test]
+    fn set_based_servoing_converges_without_correspondences() {
+        let (pts, _, _) = scenario();
+        let goal = CameraPose::new([0.0, 0.0, 0.75], [0.0; 3]);
+        // The desired set, listed in another order than the scene's points.
+        let desired: Vec<[f64; 2]> = [2, 0, 3, 1]
+            .iter()
+            .map(|&i| goal.project(pts[i]).0)
+            .collect();
+        let d = std::f64::consts::PI / 180.0;
+        let mut cam = CameraPose::new([0.05, -0.03, 0.9], [4.0 * d, -3.0 * d, 15.0 * d]);
+        let (alpha, dt) = (0.5, 0.04);
+        let mut w = Vec::new();
+        for _ in 0..400 {
+            let (s, z): (Vec<[f64; 2]>, Vec<f64>) = pts.iter().map(|p| cam.project(*p)).unzip();
+            w.push(set_distance(&s, &desired));
+            let v = set_velocity(&s, &desired, &z, alpha, [true; 6], Some(dt)).unwrap();
+            cam = cam.moved(v, dt);
+        }
+        assert!(w.windows(2).all(|p| p[1] < p[0]), "{w:?}");
+        let per_step = (w[100] / w[0]).powf(1.0 / 100.0);
+        let want = (-2.0 * alpha * dt).exp();
+        assert!((per_step - want).abs() < 0.005, "{per_step} vs {want}");
+        assert!(w[399] < 5e-4 * w[0], "{}", w[399]);
+        // A set is a set: the same velocity whatever order the features come in.
+        let (s, z): (Vec<[f64; 2]>, Vec<f64>) = pts.iter().map(|p| cam.project(*p)).unzip();
+        let a = set_velocity(&s, &desired, &z, alpha, [true; 6], Some(dt)).unwrap();
+        let (mut s2, mut z2) = (s.clone(), z.clone());
+        s2.reverse();
+        z2.reverse();
+        let b = set_velocity(&s2, &desired, &z2, alpha, [true; 6], Some(dt)).unwrap();
+        assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12));
+        let at_goal = set_velocity(&desired, &desired, &[0.75; 4], 0.5, [true; 6], None);
+        assert_eq!(at_goal, Some([0.0; 6]));
+        assert!(set_velocity(&[], &desired, &[], 0.5, [true; 6], None).is_none());
+    }
+
+    /// The gripper camera's case: translation only, looking down on a code 1 cm across from
+    /// 12 cm, the arm 8 mm off; the corners unordered. It ends within 0.1 mm.
+    #[test]
+    fn set_based_servoing_of_a_gripper_camera() {
+        let pts = [
+            [0.02, 0.01, 0.0],
+            [0.03, 0.01, 0.0],
+            [0.03, 0.02, 0.0],
+            [0.02, 0.02, 0.0],
+        ];
+        let goal = CameraPose::new([-0.025, -0.015, 0.12], [0.0; 3]);
+        let desired: Vec<[f64; 2]> = [3, 1, 0, 2]
+            .iter()
+            .map(|&i| goal.project(pts[i]).0)
+            .collect();
+        let mut cam = CameraPose::new([-0.031, -0.01, 0.12], [0.0; 3]);
+        let dt = 0.05;
+        let mut w = Vec::new();
+        for _ in 0..200 {
+            let (s, z): (Vec<_>, Vec<_>) = pts.iter().map(|p| cam.project(*p)).unzip();
+            w.push(set_distance(&s, &desired));
+            let v = set_velocity(
+                &s,
+                &desired,
+                &z,
+                2.0,
+                [true, true, true, false, false, false],
+                Some(dt),
+            )
+            .unwrap();
+            cam = cam.moved(v, dt);
+        }
+        assert!(w.windows(2).all(|p| p[1] <= p[0]), "{w:?}");
+        assert!((cam.t - goal.t).norm() < 1e-4, "{:?}", cam.t);
+    }
+
+    /// From the four-point scenario's start (50° about the axis) the set-based law turns the
+    /// camera on towards the square's other fit a quarter turn on (the same set), but crawls:
+    /// the bracket only halves in 600 steps. (BENCHMARKS.md has the figures.)
+    #[test]
+    fn set_based_servoing_from_fifty_degrees() {
+        let (pts, start, desired) = scenario();
+        let mut cam = start;
+        let mut w = Vec::new();
+        for _ in 0..600 {
+            let (s, z): (Vec<[f64; 2]>, Vec<f64>) = pts.iter().map(|p| cam.project(*p)).unzip();
+            w.push(set_distance(&s, &desired));
+            let Some(v) = set_velocity(&s, &desired, &z, 0.5, [true; 6], Some(0.04)) else {
+                break;
+            };
+            cam = cam.moved(v, 0.04);
+        }
+        assert_eq!(w.len(), 600);
+        assert!(w.windows(2).all(|p| p[1] <= p[0]));
+        assert!(
+            w[599] < 0.6 * w[0] && w[599] > 0.1 * w[0],
+            "{} → {}",
+            w[0],
+            w[599]
+        );
+        assert!(cam.r.scaled_axis().z > 50f64.to_radians());
     }
 
     #[test]

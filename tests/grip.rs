@@ -289,50 +289,63 @@ fn align_corrects_an_arm_out_of_calibration() {
     );
     assert!(!plain.ok());
     assert!(plain.picks.iter().all(|p| !p.ok), "{:?}", plain.picks);
-    // Servoing onto the forceps' code first: picked, delivered, truly in the forceps bin.
+    // Servoing onto the forceps' code first, by either law: picked, delivered, truly in the
+    // forceps bin.
     let specs = errand::actions::declared::<()>().specs();
-    let tree =
-        errand::mission::load_in(&root().join("missions/fetch_aligned.yaml"), &specs, &ward())
-            .unwrap();
-    let cfg = RunConfig {
-        seed: 1,
-        period: Duration::from_millis(50),
-        max_time: Duration::from_secs(3600),
-        realtime: false,
-        trace: Some(errand::trace::Trace::memory()),
-        interrupt: None,
-        cancel: None,
-    };
-    let (s, _, trace) = dry_run(&tree, ward(), offset, cfg, |_| {}).unwrap();
-    assert!(s.ok(), "{:?}", s.failure);
-    assert_eq!(s.true_drops.len(), 1);
-    assert_eq!(
-        (
-            s.true_drops[0].id.as_str(),
-            s.true_drops[0].location.as_str(),
-            s.true_drops[0].bin.as_str()
-        ),
-        ("forceps-adson", "or_3", "forceps")
-    );
-    // The correction the servo found is the arm's error, turned round, within 1.5 mm.
-    let note = trace
-        .unwrap()
-        .events()
-        .iter()
-        .find_map(|e| e.text.clone().filter(|t| t.starts_with("aligned on")))
-        .expect("align notes its correction");
-    let moved: Vec<f64> = note
-        .split("moved by (")
-        .nth(1)
-        .and_then(|r| r.split(") mm").next())
-        .unwrap()
-        .split(", ")
-        .map(|v| v.parse().unwrap())
-        .collect();
-    assert!(
-        (moved[0] + 12.0).abs() < 1.5 && (moved[1] - 8.0).abs() < 1.5,
-        "{note}"
-    );
+    let text = std::fs::read_to_string(root().join("missions/fetch_aligned.yaml")).unwrap();
+    for mode in ["ibvs", "set"] {
+        let path = root().join(format!(
+            "target/fetch_aligned_{mode}_{}.yaml",
+            std::process::id()
+        ));
+        std::fs::write(
+            &path,
+            text.replace("- align: {}", &format!("- align: {{ mode: {mode} }}")),
+        )
+        .unwrap();
+        let tree = errand::mission::load_in(&path, &specs, &ward());
+        let _ = std::fs::remove_file(&path);
+        let tree = tree.unwrap();
+        let cfg = RunConfig {
+            seed: 1,
+            period: Duration::from_millis(50),
+            max_time: Duration::from_secs(3600),
+            realtime: false,
+            trace: Some(errand::trace::Trace::memory()),
+            interrupt: None,
+            cancel: None,
+        };
+        let (s, _, trace) = dry_run(&tree, ward(), offset.clone(), cfg, |_| {}).unwrap();
+        assert!(s.ok(), "{mode}: {:?}", s.failure);
+        assert_eq!(s.true_drops.len(), 1);
+        assert_eq!(
+            (
+                s.true_drops[0].id.as_str(),
+                s.true_drops[0].location.as_str(),
+                s.true_drops[0].bin.as_str()
+            ),
+            ("forceps-adson", "or_3", "forceps")
+        );
+        // The correction the servo found is the arm's error, turned round, within 1.5 mm.
+        let note = trace
+            .unwrap()
+            .events()
+            .iter()
+            .find_map(|e| e.text.clone().filter(|t| t.starts_with("aligned on")))
+            .expect("align notes its correction");
+        let moved: Vec<f64> = note
+            .split("moved by (")
+            .nth(1)
+            .and_then(|r| r.split(") mm").next())
+            .unwrap()
+            .split(", ")
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert!(
+            (moved[0] + 12.0).abs() < 1.5 && (moved[1] - 8.0).abs() < 1.5,
+            "{mode}: {note}"
+        );
+    }
 }
 
 #[test]

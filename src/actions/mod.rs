@@ -150,9 +150,15 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     },
     ActionSpec {
         name: "align",
-        doc: "Visual servoing: moves the gripper camera until the target's code corners reach where they must be seen from above its pick point (v = −λ L⁺ e, the point interaction matrix, translation only), then corrects the target's pick point. Fails on divergence, a lost code or timeout.",
+        doc: "Visual servoing: moves the gripper camera until the target's code corners reach where they must be seen from above its pick point (v = −λ L⁺ e with the point interaction matrix, or the seed's set-based law with `mode: set`; translation only), then corrects the target's pick point. Fails on divergence, a lost code or timeout.",
         args: &[
             ArgSpec::optional("gain", FLOAT, "2.0", "λ of the control law, 1/s"),
+            ArgSpec::optional(
+                "mode",
+                ArgType::Choice(&["ibvs", "set"]),
+                "ibvs",
+                "`ibvs`: v = −λ L⁺ e, corner to corner; `set`: the seed's set-based (non-vector space) law, the corners as a set, no corner paired with its desired one",
+            ),
             ArgSpec::optional(
                 "tolerance",
                 FLOAT,

@@ -22,6 +22,8 @@ pub(super) struct Align {
     steps: u32,
     /// Where the servo began, for the note.
     from: [f64; 2],
+    /// `mode: set`: the seed's set-based law, the corners as a set.
+    set_based: bool,
 }
 
 impl Align {
@@ -73,6 +75,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             .map(|c| [-(c[1] - y) / z, -(c[0] - x) / z])
             .collect();
         self.text = text;
+        self.set_based = cx.text("mode").is_some_and(|m| m == "set");
         self.servoing = false;
         self.started = cx.now.as_secs_f64();
         self.last = self.started;
@@ -139,18 +142,24 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         self.misses = 0;
         let s: Vec<[f64; 2]> = code.corners.iter().map(|c| cam.normalised(*c)).collect();
         let depth = pos[2] + cam.lens_m;
-        let e = crate::servo::error(&s, &self.desired);
+        // As sets, the error is √(W/2): ‖s − s*‖ again when each corner's nearest is its own.
+        let e = if self.set_based {
+            (crate::servo::set_distance(&s, &self.desired) / 2.0).sqrt()
+        } else {
+            crate::servo::error(&s, &self.desired)
+        };
         let e0 = *self.first_error.get_or_insert(e);
         let tol = cx.float("tolerance").unwrap_or(0.005);
         if e < tol {
             Self::stop_arm(cx.world);
             let (dx, dy) = (pos[0] - self.from[0], pos[1] - self.from[1]);
             cx.note(format!(
-                "aligned on {} in {} steps: pick point moved by ({:.1}, {:.1}) mm, feature error {e:.4}",
+                "aligned on {} in {} steps: pick point moved by ({:.1}, {:.1}) mm, feature error {e:.4} ({})",
                 self.text,
                 self.steps,
                 dx * 1000.0,
-                dy * 1000.0
+                dy * 1000.0,
+                if self.set_based { "set-based" } else { "IBVS" }
             ));
             let Some(mut m) = cx.get("target").and_then(|t| t.try_cast::<rhai::Map>()) else {
                 return cx.fail("the target vanished from the blackboard");
@@ -169,15 +178,19 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         }
         let gain = cx.float("gain").unwrap_or(2.0);
         let z = vec![depth; 4];
-        let Some(v) = crate::servo::velocity(
-            &s,
-            &self.desired,
-            &z,
-            gain,
-            [true, true, true, false, false, false],
-        ) else {
+        let translate = [true, true, true, false, false, false];
+        let v = if self.set_based {
+            crate::servo::set_velocity(&s, &self.desired, &z, gain, translate, Some(dt))
+        } else {
+            crate::servo::velocity(&s, &self.desired, &z, gain, translate)
+        };
+        let Some(v) = v else {
             Self::stop_arm(cx.world);
-            return cx.fail("the interaction matrix has no usable rank");
+            return cx.fail(if self.set_based {
+                "the set-based law cannot tell which way to go (D(S) = 0 away from the goal)"
+            } else {
+                "the interaction matrix has no usable rank"
+            });
         };
         let mut vr = ArmCamera::velocity_to_robot([v[0], v[1], v[2]]);
         // No faster than the arm goes.

@@ -1367,7 +1367,9 @@ mod tests {
     fn plain_edges(img: &GrayImage, threshold: f32) -> Vec<u32> {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let g: Vec<u32> = img.as_raw().iter().map(|&p| p as u32).collect();
-        let rows: Vec<u32> = (0..w * h).map(|i| tap(&g, w, h, i % w, i / w, true)).collect();
+        let rows: Vec<u32> = (0..w * h)
+            .map(|i| tap(&g, w, h, i % w, i / w, true))
+            .collect();
         let blur: Vec<i32> = (0..w * h)
             .map(|i| (tap(&rows, w, h, i % w, i / w, false) >> 4) as i32)
             .collect();
@@ -1455,7 +1457,9 @@ mod tests {
 
             // The peaks, against the plain smoothing and window search on the same votes.
             let acc: Vec<u32> = total.clone();
-            let rows: Vec<u32> = (0..w * h).map(|i| tap(&acc, w, h, i % w, i / w, true)).collect();
+            let rows: Vec<u32> = (0..w * h)
+                .map(|i| tap(&acc, w, h, i % w, i / w, true))
+                .collect();
             let sm: Vec<u32> = (0..w * h)
                 .map(|i| tap(&rows, w, h, i % w, i / w, false) >> 4)
                 .collect();
@@ -1478,7 +1482,12 @@ mod tests {
                     }
                 }
             }
-            let merged = vec![total.iter().map(|&v| v.min(VOTE_MAX as u32) as u16).collect()];
+            let merged = vec![
+                total
+                    .iter()
+                    .map(|&v| v.min(VOTE_MAX as u32) as u16)
+                    .collect(),
+            ];
             let mut got: Vec<(usize, usize, u16)> = smooth_and_peaks(&merged, w, h, floor as u16)
                 .into_iter()
                 .map(|p| (p.x, p.y, p.v))
@@ -1487,11 +1496,10 @@ mod tests {
             want.sort();
             assert_eq!(got, want, "{w}×{h}");
             // And with the accumulators as the threads left them, unsummed.
-            let mut split: Vec<(usize, usize, u16)> =
-                smooth_and_peaks(&accs, w, h, floor as u16)
-                    .into_iter()
-                    .map(|p| (p.x, p.y, p.v))
-                    .collect();
+            let mut split: Vec<(usize, usize, u16)> = smooth_and_peaks(&accs, w, h, floor as u16)
+                .into_iter()
+                .map(|p| (p.x, p.y, p.v))
+                .collect();
             split.sort();
             assert_eq!(split, got, "{w}×{h}");
         }
