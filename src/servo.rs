@@ -300,6 +300,17 @@ mod tests {
         (pts, start, desired)
     }
 
+    /// A code's corners 1 cm apart on the table, and a camera 12 cm straight above it.
+    fn code_from_above() -> ([[f64; 3]; 4], CameraPose) {
+        let pts = [
+            [0.02, 0.01, 0.0],
+            [0.03, 0.01, 0.0],
+            [0.03, 0.02, 0.0],
+            [0.02, 0.02, 0.0],
+        ];
+        (pts, CameraPose::new([-0.025, -0.015, 0.12], [0.0; 3]))
+    }
+
     #[test]
     fn the_four_point_scenario_converges() {
         let (pts, start, desired) = scenario();
@@ -377,13 +388,7 @@ mod tests {
     /// 12 cm, the arm 8 mm off; the corners unordered. It ends within 0.1 mm.
     #[test]
     fn set_based_servoing_of_a_gripper_camera() {
-        let pts = [
-            [0.02, 0.01, 0.0],
-            [0.03, 0.01, 0.0],
-            [0.03, 0.02, 0.0],
-            [0.02, 0.02, 0.0],
-        ];
-        let goal = CameraPose::new([-0.025, -0.015, 0.12], [0.0; 3]);
+        let (pts, goal) = code_from_above();
         let desired: Vec<[f64; 2]> = [3, 1, 0, 2]
             .iter()
             .map(|&i| goal.project(pts[i]).0)
@@ -440,13 +445,7 @@ mod tests {
     fn translation_only_servoing_of_a_gripper_camera() {
         // A camera looking straight down that can only translate reaches the features of a
         // translated copy of its view.
-        let pts = [
-            [0.02, 0.01, 0.0],
-            [0.03, 0.01, 0.0],
-            [0.03, 0.02, 0.0],
-            [0.02, 0.02, 0.0],
-        ];
-        let goal = CameraPose::new([-0.025, -0.015, 0.12], [0.0; 3]);
+        let (pts, goal) = code_from_above();
         let desired: Vec<[f64; 2]> = pts.iter().map(|p| goal.project(*p).0).collect();
         let mut cam = CameraPose::new([-0.03, -0.01, 0.2], [0.0; 3]);
         for _ in 0..400 {

@@ -84,20 +84,47 @@ struct Edges {
     row_start: Vec<u32>,
 }
 
+/// `f(y0, y1)` for the bands of rows of a `w` × `h` picture, one a thread (the first on the
+/// calling one), up to [`threads`] of them; one band when the picture is small (a gripper
+/// camera's, a window around one circle: spawning would cost more than the work). The results
+/// in band order.
+fn by_bands<T: Send>(w: usize, h: usize, f: impl Fn(usize, usize) -> T + Sync) -> Vec<T> {
+    let n = if w * h < 1 << 17 { 1 } else { threads() };
+    let band = h.div_ceil(n).max(1);
+    let bands = h.div_ceil(band);
+    if bands <= 1 {
+        return vec![f(0, h)];
+    }
+    std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> = (1..bands)
+            .map(|k| s.spawn(move || f(k * band, ((k + 1) * band).min(h))))
+            .collect();
+        let mut out = vec![f(0, band)];
+        out.extend(
+            handles
+                .into_iter()
+                .map(|t| t.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
+        );
+        out
+    })
+}
+
 /// The threads the pixel passes use.
 fn threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(4))
 }
 
-/// `[1 4 6 4 1]` along a row: `out[x] = Σ taps · src[x + k − 2]`, the border replicated.
-/// The sums are at most 16 × 4095 (`src` holds at most 12 bits), so `u16` holds them.
+/// `[1 4 6 4 1]` along a row: `out[x] = Σ taps · src[x + k − 2]`, the border replicated. The
+/// values are at most 4095 (grey levels, or votes capped at [`VOTE_MAX`]), so 16 × that fits
+/// `u16` and every step runs in eight lanes.
 #[inline]
-fn binomial_row<S: Copy + Into<u32>>(src: &[S], out: &mut [u16]) {
+fn binomial_row<S: Copy + Into<u16>>(src: &[S], out: &mut [u16]) {
     let w = src.len();
     let v = |i: isize| src[i.clamp(0, w as isize - 1) as usize].into();
     let tap = |x: usize| {
         let x = x as isize;
-        (v(x - 2) + 4 * v(x - 1) + 6 * v(x) + 4 * v(x + 1) + v(x + 2)).min(u16::MAX as u32) as u16
+        v(x - 2) + 4 * v(x - 1) + 6 * v(x) + 4 * v(x + 1) + v(x + 2)
     };
     if w < 5 {
         for (x, o) in out.iter_mut().enumerate() {
@@ -113,15 +140,9 @@ fn binomial_row<S: Copy + Into<u32>>(src: &[S], out: &mut [u16]) {
         &src[3..w - 1],
         &src[4..],
     );
-    for ((((o, &a), &b), (&c, &d)), &e) in out[2..w - 2]
-        .iter_mut()
-        .zip(a)
-        .zip(b)
-        .zip(c.iter().zip(d))
-        .zip(e)
-    {
-        let s: u32 = a.into() + 4 * b.into() + 6 * c.into() + 4 * d.into() + e.into();
-        *o = s.min(u16::MAX as u32) as u16;
+    let o = &mut out[2..w - 2];
+    for x in 0..w - 4 {
+        o[x] = a[x].into() + 4 * b[x].into() + 6 * c[x].into() + 4 * d[x].into() + e[x].into();
     }
     for x in [0, 1, w - 2, w - 1] {
         out[x] = tap(x);
@@ -158,13 +179,13 @@ fn edge_band(
         // Grey × 16 after the row pass; row k of `hb` is picture row clamp(s0 − 4 + k).
         for k in 0..rows + 8 {
             let y = clamp(s0 as isize - 4 + k as isize);
-            binomial_row_u8(&src[y * w..(y + 1) * w], &mut hb[k * w..(k + 1) * w]);
+            binomial_row(&src[y * w..(y + 1) * w], &mut hb[k * w..(k + 1) * w]);
         }
         // × 16 still after the column pass (which divides by 16); row k of `bl` is picture
         // row s0 − 2 + k, its taps rows k … k + 4 of `hb` (the border replicated by the clamp).
         for k in 0..rows + 4 {
             let taps = |j: usize| &hb[(k + j) * w..(k + j + 1) * w];
-            binomial_column5_small(
+            binomial_column5(
                 [taps(0), taps(1), taps(2), taps(3), taps(4)],
                 &mut bl[k * w..(k + 1) * w],
             );
@@ -284,82 +305,18 @@ fn sobel_row(r0: &[u16], r1: &[u16], r2: &[u16], ox: &mut [i16], oy: &mut [i16],
     }
 }
 
-/// `[1 4 6 4 1]` along a row of grey levels, the border replicated: at most 16 × 255, so
-/// `u16` holds every step (eight lanes).
-#[inline]
-fn binomial_row_u8(src: &[u8], out: &mut [u16]) {
-    let w = src.len();
-    if w < 5 {
-        binomial_row(src, out);
-        return;
-    }
-    let (a, b, c, d, e) = (
-        &src[..w - 4],
-        &src[1..w - 3],
-        &src[2..w - 2],
-        &src[3..w - 1],
-        &src[4..],
-    );
-    let o = &mut out[2..w - 2];
-    for x in 0..w - 4 {
-        o[x] = a[x] as u16 + 4 * b[x] as u16 + 6 * c[x] as u16 + 4 * d[x] as u16 + e[x] as u16;
-    }
-    let v = |i: isize| src[i.clamp(0, w as isize - 1) as usize] as u16;
-    for x in [0, 1, w - 2, w - 1] {
-        let i = x as isize;
-        out[x] = v(i - 2) + 4 * v(i - 1) + 6 * v(i) + 4 * v(i + 1) + v(i + 2);
-    }
-}
-
-/// `[1 4 6 4 1]` across five rows of at most 16 × 255 (a row pass of grey levels), divided by
-/// 16: `u16` holds every step.
-#[inline]
-fn binomial_column5_small(rows: [&[u16]; 5], out: &mut [u16]) {
-    let [a, b, c, d, e] = rows;
-    let n = out
-        .len()
-        .min(a.len())
-        .min(b.len())
-        .min(c.len())
-        .min(d.len())
-        .min(e.len());
-    let (a, b, c, d, e, o) = (&a[..n], &b[..n], &c[..n], &d[..n], &e[..n], &mut out[..n]);
-    for x in 0..n {
-        o[x] = (a[x] + 4 * b[x] + 6 * c[x] + 4 * d[x] + e[x]) >> 4;
-    }
-}
-
 /// Edge pixels of a grey picture and the centre votes they cast (see [`vote`]): each of up
 /// to [`threads`] threads finds the edges of its band of rows ([`edge_band`]) and votes them
 /// into its own accumulator; the accumulators' sum is the picture's.
 fn edges_and_votes(img: &GrayImage, o: &CircleOptions) -> (Edges, Vec<Vec<u16>>) {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let t = ((o.edge_threshold.max(0.0) * 16.0).min(u16::MAX as f32) as u16).max(1);
-    let n = if w * h < 1 << 17 { 1 } else { threads() };
-    let band = h.div_ceil(n).max(1);
-    let work = |k: usize| {
-        let (at, dir, starts) = edge_band(img, t, k * band, ((k + 1) * band).min(h));
+    let parts = by_bands(w, h, |y0, y1| {
+        let (at, dir, starts) = edge_band(img, t, y0, y1);
         let mut acc = vec![0u16; w * h];
         vote(&mut acc, w, h, &at, &dir, o);
         (at, dir, starts, acc)
-    };
-    let parts: Vec<_> = if n <= 1 {
-        vec![work(0)]
-    } else {
-        std::thread::scope(|s| {
-            let work = &work;
-            let handles: Vec<_> = (1..h.div_ceil(band))
-                .map(|k| s.spawn(move || work(k)))
-                .collect();
-            let mut parts = vec![work(0)];
-            parts.extend(
-                handles
-                    .into_iter()
-                    .map(|t| t.join().unwrap_or_else(|p| std::panic::resume_unwind(p))),
-            );
-            parts
-        })
-    };
+    });
     let total: usize = parts.iter().map(|p| p.0.len()).sum();
     let mut at = Vec::with_capacity(total);
     let mut dir = Vec::with_capacity(total);
@@ -452,33 +409,6 @@ fn vote(acc: &mut [u16], w: usize, h: usize, at: &[u32], dir: &[(f32, f32)], o: 
 /// smoothing's row pass runs in eight lanes.
 const VOTE_MAX: u16 = 4095;
 
-/// `[1 4 6 4 1]` along a row of at most [`VOTE_MAX`], the border replicated: `u16` holds every
-/// step.
-#[inline]
-fn binomial_row_votes(src: &[u16], out: &mut [u16]) {
-    let w = src.len();
-    if w < 5 {
-        binomial_row(src, out);
-        return;
-    }
-    let (a, b, c, d, e) = (
-        &src[..w - 4],
-        &src[1..w - 3],
-        &src[2..w - 2],
-        &src[3..w - 1],
-        &src[4..],
-    );
-    let o = &mut out[2..w - 2];
-    for x in 0..w - 4 {
-        o[x] = a[x] + 4 * b[x] + 6 * c[x] + 4 * d[x] + e[x];
-    }
-    let v = |i: isize| src[i.clamp(0, w as isize - 1) as usize];
-    for x in [0, 1, w - 2, w - 1] {
-        let i = x as isize;
-        out[x] = v(i - 2) + 4 * v(i - 1) + 6 * v(i) + 4 * v(i + 1) + v(i + 2);
-    }
-}
-
 /// A peak of the smoothed centre accumulator.
 #[derive(Debug, Clone, Copy)]
 struct Peak {
@@ -499,24 +429,11 @@ fn smooth_and_peaks(accs: &[Vec<u16>], w: usize, h: usize, floor: u16) -> Vec<Pe
     if w < 3 || h < 3 {
         return Vec::new();
     }
-    let n = if w * h < 1 << 17 { 1 } else { threads() };
-    let band = h.div_ceil(n).max(1);
-    let work = |k: usize| smooth_band(accs, w, h, floor.max(1), k * band, ((k + 1) * band).min(h));
-    let mut found: Vec<Peak> = if n <= 1 {
-        work(0)
-    } else {
-        std::thread::scope(|s| {
-            let work = &work;
-            let handles: Vec<_> = (1..h.div_ceil(band))
-                .map(|k| s.spawn(move || work(k)))
-                .collect();
-            let mut found = work(0);
-            for t in handles {
-                found.extend(t.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
-            }
-            found
-        })
-    };
+    let mut found: Vec<Peak> =
+        by_bands(w, h, |y0, y1| smooth_band(accs, w, h, floor.max(1), y0, y1))
+            .into_iter()
+            .flatten()
+            .collect();
     found.sort_by_key(|p| std::cmp::Reverse(p.v));
     found
 }
@@ -559,7 +476,7 @@ fn smooth_band(
                 }
                 [] => &sum,
             };
-            binomial_row_votes(src, &mut hb[k * w..(k + 1) * w]);
+            binomial_row(src, &mut hb[k * w..(k + 1) * w]);
         }
         // Column pass: row k of `sm` is row s0 − HALO + k (rows outside the picture are never
         // looked at: the windows are clipped below).
