@@ -1,5 +1,6 @@
 //! Hough circles on generated trays with known rings (`vision::rings`): recall, precision,
-//! centre error and time, at 2048×1536 and 1024×768 with the radius range bounded. The pictures
+//! centre error and time, at 2048×1536 and 1024×768 with the radius range bounded; then tilted
+//! rings as ellipses (`ellipses: true`, at most 12 pictures). The pictures
 //! and their truth are written to `target/circles-bench/` for `benches/peers/circles_peers.py`
 //! (OpenCV's HoughCircles on the same files).
 //!
@@ -26,43 +27,68 @@ fn main() {
     // Each picture's time is the best of this many runs: this VM's neighbours come and go.
     let repeat = arg("--repeat", 5).max(1);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/circles-bench");
-    for (name, w, h, min_r, max_r) in [
-        ("2048x1536", 2048, 1536, 14.0, 60.0),
-        ("1024x768", 1024, 768, 8.0, 30.0),
+    // The two sizes OpenCV is compared on (their pictures written for the peer), then tilted
+    // rings found as ellipses (no peer: OpenCV has no Hough ellipse), as in the tests' last case.
+    for (name, w, h, min_r, max_r, tilted) in [
+        ("2048x1536", 2048, 1536, 14.0, 60.0, false),
+        ("1024x768", 1024, 768, 8.0, 30.0, false),
+        ("1024x768 tilted, --ellipses", 1024, 768, 10.0, 30.0, true),
     ] {
         let dir = root.join(name);
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
+        if !tilted {
+            let _ = std::fs::remove_dir_all(&dir);
+            std::fs::create_dir_all(&dir).unwrap();
+        }
         let opts = CircleOptions {
             min_r,
             max_r,
+            ellipses: tilted,
             ..CircleOptions::default()
         };
+        let count = if tilted { count.min(12) } else { count };
         let mut total = Score::default();
         let mut times = Vec::new();
         for i in 0..count {
-            let scene = RingScene {
-                width: w,
-                height: h,
-                seed: seed * 1000 + i,
-                rings: 10 + (i % 7) as usize,
-                min_r,
-                max_r,
-                clutter: 60,
-                occluded: 0.3,
-                noise: 6.0,
-                blur: 1.0,
-                tilted: 0.0,
+            let scene = if tilted {
+                RingScene {
+                    width: w,
+                    height: h,
+                    seed: seed * 1000 + 500 + i,
+                    rings: 10,
+                    min_r,
+                    max_r,
+                    clutter: 20,
+                    occluded: 0.0,
+                    noise: 4.0,
+                    blur: 1.0,
+                    tilted: 1.0,
+                }
+            } else {
+                RingScene {
+                    width: w,
+                    height: h,
+                    seed: seed * 1000 + i,
+                    rings: 10 + (i % 7) as usize,
+                    min_r,
+                    max_r,
+                    clutter: 60,
+                    occluded: 0.3,
+                    noise: 6.0,
+                    blur: 1.0,
+                    tilted: 0.0,
+                }
             };
             let (img, truth) = render(&scene);
-            let stem = format!("{i:03}");
-            img.save(dir.join(format!("{stem}.png"))).unwrap();
-            std::fs::write(
-                dir.join(format!("{stem}.json")),
-                serde_json::to_string(&serde_json::json!({"scene": scene, "rings": truth}))
-                    .unwrap(),
-            )
-            .unwrap();
+            if !tilted {
+                let stem = format!("{i:03}");
+                img.save(dir.join(format!("{stem}.png"))).unwrap();
+                std::fs::write(
+                    dir.join(format!("{stem}.json")),
+                    serde_json::to_string(&serde_json::json!({"scene": scene, "rings": truth}))
+                        .unwrap(),
+                )
+                .unwrap();
+            }
             let mut best = f64::INFINITY;
             let mut found = Vec::new();
             for _ in 0..repeat {
