@@ -868,6 +868,17 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
     if w < 8 || h < 8 {
         return Vec::new();
     }
+    // No edge pixel is farther than the diagonal from a centre in the picture: a larger
+    // max_r finds nothing more, and would only widen the radius tables.
+    let diagonal = (w as f64).hypot(h as f64);
+    if o.min_r > diagonal {
+        return Vec::new();
+    }
+    let clipped = CircleOptions {
+        max_r: o.max_r.min(diagonal),
+        ..o.clone()
+    };
+    let o = &clipped;
     let (e, votes) = edges_and_votes(img, o);
     // A circle of radius r whose edge is found over a fraction `min_score` gives ≈ 0.9·2πr·s
     // votes near its centre; h (σ = 1) spreads them over ≈ 2πσ² cells, and the directions
@@ -1419,6 +1430,45 @@ mod tests {
                 .collect();
             split.sort();
             assert_eq!(split, got, "{w}×{h}");
+        }
+    }
+
+    #[test]
+    fn hostile_pictures_and_options_do_not_panic() {
+        // Overflow checks are on in tests: the fixed-size arithmetic of the passes must hold
+        // on the harshest pictures (a pixel checkerboard of 0 and 255: the largest gradients
+        // everywhere; noise; one-pixel-wide and tiny pictures), with every radius range.
+        let mut rnd = noise(9);
+        let pictures = [
+            GrayImage::from_fn(64, 48, |x, y| {
+                image::Luma([if (x + y) % 2 == 0 { 0 } else { 255 }])
+            }),
+            GrayImage::from_fn(97, 33, |_, _| image::Luma([(rnd() % 2 * 255) as u8])),
+            GrayImage::from_fn(8, 8, |x, _| image::Luma([(x * 30) as u8])),
+            GrayImage::from_fn(9, 300, |_, y| image::Luma([(y % 7 * 36) as u8])),
+            GrayImage::from_fn(300, 9, |x, _| {
+                image::Luma([if x % 3 == 0 { 255 } else { 0 }])
+            }),
+            GrayImage::from_fn(420, 340, |x, y| {
+                let d = (x as f64 - 210.0).hypot(y as f64 - 170.0);
+                image::Luma([if (d as u32 / 3) % 2 == 0 { 0 } else { 255 }])
+            }),
+        ];
+        for img in &pictures {
+            for (min_r, max_r) in [(1.0, 4.0), (0.5, 4096.0), (8.0, 80.0), (12.0, 200.0)] {
+                for ellipses in [false, true] {
+                    let o = CircleOptions {
+                        min_r,
+                        max_r,
+                        ellipses,
+                        edge_threshold: 1.0,
+                        ..CircleOptions::default()
+                    };
+                    for c in detect_circles(img, &o) {
+                        assert!(c.x.is_finite() && c.y.is_finite() && c.r.is_finite());
+                    }
+                }
+            }
         }
     }
 
