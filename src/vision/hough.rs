@@ -1451,7 +1451,11 @@ mod tests {
             }),
             GrayImage::from_fn(420, 340, |x, y| {
                 let d = (x as f64 - 210.0).hypot(y as f64 - 170.0);
-                image::Luma([if (d as u32 / 3) % 2 == 0 { 0 } else { 255 }])
+                image::Luma([if (d as u32 / 3).is_multiple_of(2) {
+                    0
+                } else {
+                    255
+                }])
             }),
         ];
         for img in &pictures {
