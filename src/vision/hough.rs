@@ -110,6 +110,39 @@ fn by_bands<T: Send>(w: usize, h: usize, f: impl Fn(usize, usize) -> T + Sync) -
     })
 }
 
+/// `f` of each item, in order; on up to [`threads`] threads (items dealt round-robin) when
+/// `parallel` and there are enough of them to be worth a spawn.
+fn par_map<T: Sync, R: Send>(items: &[T], parallel: bool, f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+    let parts = if parallel && items.len() >= 8 {
+        threads()
+    } else {
+        1
+    };
+    if parts <= 1 {
+        return items.iter().map(&f).collect();
+    }
+    let mut out: Vec<Option<R>> = std::thread::scope(|s| {
+        let f = &f;
+        let work = move |part: usize| -> Vec<(usize, R)> {
+            (part..items.len())
+                .step_by(parts)
+                .map(|i| (i, f(&items[i])))
+                .collect()
+        };
+        let handles: Vec<_> = (1..parts).map(|k| s.spawn(move || work(k))).collect();
+        let mut all = work(0);
+        for t in handles {
+            all.extend(t.join().unwrap_or_else(|p| std::panic::resume_unwind(p)));
+        }
+        let mut out: Vec<Option<R>> = (0..items.len()).map(|_| None).collect();
+        for (i, r) in all {
+            out[i] = Some(r);
+        }
+        out
+    });
+    out.iter_mut().filter_map(Option::take).collect()
+}
+
 /// The threads the pixel passes use.
 fn threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get().min(4))
@@ -862,6 +895,58 @@ pub fn detect_circles(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
     found
 }
 
+/// The circle at a candidate centre (cx, cy): the radius at the peak of its radius votes, the
+/// centre refined once by the votes of that radius, a ring's second edge; `None` when the
+/// circumference found falls short of `min_score`.
+fn measure(
+    e: &Edges,
+    o: &CircleOptions,
+    kernel: &RadiusKernel,
+    cx: f64,
+    cy: f64,
+) -> Option<Circle> {
+    let (mut cx, mut cy) = (cx, cy);
+    let mut votes = radius_votes(e, o, kernel, cx, cy);
+    let (_, _, b) = best_radius(&votes, o, None)?;
+    let span = 4;
+    let (mut sx, mut sy, mut sn) = (0.0, 0.0, 0.0);
+    for k in b.saturating_sub(span)..=(b + span).min(votes.points.len() - 1) {
+        let p = votes.points[k];
+        sx += p.0;
+        sy += p.1;
+        sn += p.2;
+    }
+    if sn > 0.0 {
+        let (nx, ny) = (sx / sn, sy / sn);
+        if (nx - cx).hypot(ny - cy) < 2.0 {
+            cx = nx;
+            cy = ny;
+            votes = radius_votes(e, o, kernel, cx, cy);
+        }
+    }
+    let (r, density, _) = best_radius(&votes, o, None)?;
+    if density < o.min_score {
+        return None;
+    }
+    let score = coverage(e, o, cx, cy, r);
+    if score < o.min_score {
+        return None;
+    }
+    // A ring has a second edge at the same centre.
+    let gap = (0.15 * r).max(2.0);
+    let inner_r = best_radius(&votes, o, Some((r - gap, r + gap)))
+        .filter(|&(r2, s, _)| s >= o.min_score && coverage(e, o, cx, cy, r2) >= o.min_score)
+        .map(|(r2, _, _)| r2);
+    Some(Circle {
+        x: cx,
+        y: cy,
+        r,
+        inner_r,
+        score,
+        ellipse: None,
+    })
+}
+
 /// [`detect_circles`] at the picture's own resolution.
 fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
     let (w, h) = (img.width() as usize, img.height() as usize);
@@ -895,87 +980,52 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
     cands.retain(|c| c.contrast >= floor * need);
 
     let kernel = RadiusKernel::new(o);
+    cands.truncate(4000);
+    // Each centre prominent enough is measured on its own (in parallel on a large picture: they
+    // are independent); then taken in order of strength, a circle near one already found
+    // giving way to it.
+    let strong: Vec<usize> = (0..cands.len())
+        .filter(|&i| cands[i].contrast >= floor * CONTRAST)
+        .collect();
+    let big = w * h >= 1 << 17;
+    let mut measured: Vec<Option<Circle>> = vec![None; cands.len()];
+    let results = par_map(&strong, big, |&i| {
+        let c = &cands[i];
+        measure(&e, o, &kernel, c.x as f64 + 0.5, c.y as f64 + 0.5)
+    });
+    for (&i, c) in strong.iter().zip(results) {
+        measured[i] = c;
+    }
     let mut found: Vec<Circle> = Vec::new();
     let mut unexplained = Vec::new();
-    for cand in cands.into_iter().take(4000) {
-        let (mut cx, mut cy) = (cand.x as f64 + 0.5, cand.y as f64 + 0.5);
-        if cand.contrast < floor * CONTRAST {
-            if !found
+    for (cand, circle) in cands.iter().zip(measured) {
+        let (cx, cy) = (cand.x as f64 + 0.5, cand.y as f64 + 0.5);
+        let near = |found: &[Circle], x: f64, y: f64| {
+            found
                 .iter()
-                .any(|c| (c.x - cx).hypot(c.y - cy) < o.min_distance)
-            {
+                .any(|c| (c.x - x).hypot(c.y - y) < o.min_distance)
+        };
+        if cand.contrast < floor * CONTRAST {
+            if !near(&found, cx, cy) {
                 unexplained.push((cx, cy));
             }
             continue;
         }
-        if found
-            .iter()
-            .any(|c| (c.x - cx).hypot(c.y - cy) < o.min_distance)
-        {
+        if near(&found, cx, cy) {
             continue;
         }
-        if o.ellipses {
-            unexplained.push((cx, cy));
-        }
-        // Radius at the peak; the centre refined by the votes of that radius, once.
-        let mut votes = radius_votes(&e, o, &kernel, cx, cy);
-        let Some((_, _, b)) = best_radius(&votes, o, None) else {
-            continue;
-        };
-        let span = 4;
-        let (mut sx, mut sy, mut sn) = (0.0, 0.0, 0.0);
-        for k in b.saturating_sub(span)..=(b + span).min(votes.points.len() - 1) {
-            let p = votes.points[k];
-            sx += p.0;
-            sy += p.1;
-            sn += p.2;
-        }
-        if sn > 0.0 {
-            let (nx, ny) = (sx / sn, sy / sn);
-            if (nx - cx).hypot(ny - cy) < 2.0 {
-                cx = nx;
-                cy = ny;
-                votes = radius_votes(&e, o, &kernel, cx, cy);
-            }
-        }
-        let Some((r, density, _)) = best_radius(&votes, o, None) else {
-            continue;
-        };
-        if density < o.min_score {
-            continue;
-        }
-        let score = coverage(&e, o, cx, cy, r);
-        if score < o.min_score {
-            continue;
-        }
-        // A ring has a second edge at the same centre.
-        let gap = (0.15 * r).max(2.0);
-        let inner_r = best_radius(&votes, o, Some((r - gap, r + gap)))
-            .filter(|&(r2, s, _)| s >= o.min_score && coverage(&e, o, cx, cy, r2) >= o.min_score)
-            .map(|(r2, _, _)| r2);
-        if found
-            .iter()
-            .any(|c| (c.x - cx).hypot(c.y - cy) < o.min_distance)
-        {
-            continue;
-        }
-        found.push(Circle {
-            x: cx,
-            y: cy,
-            r,
-            inner_r,
-            score,
-            ellipse: None,
-        });
-        if o.ellipses {
-            unexplained.pop();
+        match circle {
+            Some(c) if !near(&found, c.x, c.y) => found.push(c),
+            _ if o.ellipses => unexplained.push((cx, cy)),
+            _ => {}
         }
     }
     // Tilted circles: a circle found may be an ellipse seen nearly round — the better fit wins;
     // then centres the circle test could not explain, fitted as ellipses.
     if o.ellipses {
-        for c in found.iter_mut() {
-            if let Some(el) = fit_ellipse(&e, o, c.x, c.y)
+        let fits = par_map(&found, big, |c| fit_ellipse(&e, o, c.x, c.y));
+        for (c, fit) in found.iter_mut().zip(fits) {
+            if let Some(el) = fit
                 && let Some([a, b, _]) = el.ellipse
                 && a > 1.08 * b
                 && el.score >= c.score
@@ -995,14 +1045,21 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
         }
         found = kept;
     }
-    for (cx, cy) in unexplained.into_iter().take(60) {
-        if found
+    // The fits at the centres still unexplained by the circles (in parallel: each is on its
+    // own), then taken in order, an ellipse near one already taken giving way.
+    let explained = |found: &[Circle], cx: f64, cy: f64| {
+        found
             .iter()
             .any(|c| (c.x - cx).hypot(c.y - cy) < o.min_distance.max(0.5 * c.r))
-        {
+    };
+    unexplained.truncate(60);
+    unexplained.retain(|&(cx, cy)| !explained(&found, cx, cy));
+    let fits = par_map(&unexplained, big, |&(cx, cy)| fit_ellipse(&e, o, cx, cy));
+    for (&(cx, cy), fit) in unexplained.iter().zip(fits) {
+        if explained(&found, cx, cy) {
             continue;
         }
-        if let Some(el) = fit_ellipse(&e, o, cx, cy)
+        if let Some(el) = fit
             && !found
                 .iter()
                 .any(|c| (c.x - el.x).hypot(c.y - el.y) < o.min_distance)
