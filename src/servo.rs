@@ -337,7 +337,7 @@ mod tests {
         // The camera's speed falls too, and it ends where it should.
         let speed = |s: &Step| s.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
         let v: Vec<f64> = steps[..n].iter().map(speed).collect();
-        assert!(v[10..].windows(2).all(|w| w[1] <= w[0] * 1.0001), "{v:?}");
+        assert!(v.windows(2).all(|w| w[1] <= w[0] * 1.0001), "{v:?}");
         assert!(v[n - 1] < v[0] / 100.0);
         let goal = CameraPose::new([0.0, 0.0, 0.75], [0.0; 3]);
         assert!((cam.t - goal.t).norm() < 2e-3, "{:?}", cam.t);
