@@ -201,8 +201,6 @@ fn edge_band(
     // (s0 − 2 … s1 + 2), the Sobel (s0 − 1 … s1 + 1).
     let mut hb = vec![0u16; (STRIP + 8) * w];
     let mut bl = vec![0u16; (STRIP + 4) * w];
-    let mut gx = vec![0i16; (STRIP + 2) * w];
-    let mut gy = vec![0i16; (STRIP + 2) * w];
     let mut mag = vec![0u16; (STRIP + 2) * w];
     let clamp = |y: isize| y.clamp(0, h as isize - 1) as usize;
     let mut s0 = y0;
@@ -223,14 +221,11 @@ fn edge_band(
                 &mut bl[k * w..(k + 1) * w],
             );
         }
-        // Sobel: row k of `mag` is picture row s0 − 1 + k (0 at the picture's border rows).
+        // Sobel: row k of `mag` is picture row s0 − 1 + k (0 at the picture's border rows),
+        // its rows k … k + 2 of `bl`.
         for k in 0..rows + 2 {
             let y = s0 as isize - 1 + k as isize;
-            let (ox, oy, om) = (
-                &mut gx[k * w..(k + 1) * w],
-                &mut gy[k * w..(k + 1) * w],
-                &mut mag[k * w..(k + 1) * w],
-            );
+            let om = &mut mag[k * w..(k + 1) * w];
             if y < 1 || y as usize + 1 >= h || w < 3 {
                 om.fill(0);
                 continue;
@@ -239,14 +234,12 @@ fn edge_band(
                 &bl[k * w..(k + 1) * w],
                 &bl[(k + 1) * w..(k + 2) * w],
                 &bl[(k + 2) * w..(k + 3) * w],
-                ox,
-                oy,
                 om,
             );
             om[0] = 0;
             om[w - 1] = 0;
         }
-        // Thinning: row y = s0 + k is row k + 1 of `mag`.
+        // Thinning: row y = s0 + k is row k + 1 of `mag`, row k + 2 of `bl`.
         for k in 0..rows {
             let y = s0 + k;
             starts.push(at.len() as u32);
@@ -255,6 +248,8 @@ fn edge_band(
             }
             let r = (k + 1) * w;
             let row = &mag[r..r + w];
+            let (b0, b2) = (&bl[(k + 1) * w..(k + 2) * w], &bl[(k + 3) * w..(k + 4) * w]);
+            let b1 = &bl[(k + 2) * w..(k + 3) * w];
             // Most of a picture is below the threshold: skip it sixteen pixels at a time.
             for (c, chunk) in row.chunks(16).enumerate() {
                 // `m − (t − 1)`, saturating: non-zero where m ≥ t (SSE2 has no unsigned max).
@@ -267,7 +262,11 @@ fn edge_band(
                         continue;
                     }
                     let i = r + x;
-                    let (gx, gy) = (gx[i] as i32, gy[i] as i32);
+                    // The gradient again, for the few pixels above the threshold.
+                    let p = |row: &[u16], dx: usize| row[x + dx - 1] as i32;
+                    let gx = p(b0, 2) - p(b0, 0) + 2 * (p(b1, 2) - p(b1, 0)) + p(b2, 2) - p(b2, 0);
+                    let gy =
+                        p(b2, 0) + 2 * p(b2, 1) + p(b2, 2) - p(b0, 0) - 2 * p(b0, 1) - p(b0, 2);
                     let (ax, ay) = (gx.abs(), gy.abs());
                     // tan(22.5°) ≈ 106/256
                     let (j, k) = if ay * 256 <= ax * 106 {
@@ -316,24 +315,22 @@ fn binomial_column5(rows: [&[u16]; 5], out: &mut [u16]) {
 }
 
 /// Sobel of the middle of three rows (grey × 16: |gx|, |gy| ≤ 4 × 4080, their sum fits 15
-/// bits, so `i16` holds every step) into `ox`, `oy`, `om` (= |gx| + |gy|), pixels 1 … w − 2.
+/// bits, so `i16` holds every step): `om` = |gx| + |gy|, pixels 1 … w − 2.
 #[inline]
-fn sobel_row(r0: &[u16], r1: &[u16], r2: &[u16], ox: &mut [i16], oy: &mut [i16], om: &mut [u16]) {
+fn sobel_row(r0: &[u16], r1: &[u16], r2: &[u16], om: &mut [u16]) {
     let w = r0.len();
     let m = w - 2;
     // Equal-length slices, one index: no bounds checks, vectorised (eight lanes of i16).
     let (a0, a1, a2) = (&r0[..m], &r1[..m], &r2[..m]);
     let (b0, b2) = (&r0[1..m + 1], &r2[1..m + 1]);
     let (c0, c1, c2) = (&r0[2..m + 2], &r1[2..m + 2], &r2[2..m + 2]);
-    let (ox, oy, om) = (&mut ox[1..m + 1], &mut oy[1..m + 1], &mut om[1..m + 1]);
+    let om = &mut om[1..m + 1];
     for x in 0..m {
         let sx = (c0[x] as i16 - a0[x] as i16)
             + 2 * (c1[x] as i16 - a1[x] as i16)
             + (c2[x] as i16 - a2[x] as i16);
         let sy = (a2[x] as i16 + 2 * b2[x] as i16 + c2[x] as i16)
             - (a0[x] as i16 + 2 * b0[x] as i16 + c0[x] as i16);
-        ox[x] = sx;
-        oy[x] = sy;
         om[x] = (sx.abs() + sy.abs()) as u16;
     }
 }
