@@ -881,15 +881,18 @@ pub fn detect_circles(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
                     .total_cmp(&(b.x - cx).hypot(b.y - cy))
             });
         if let Some(f) = best
-            && !found
-                .iter()
-                .any(|g| (g.x - f.x).hypot(g.y - f.y) < o.min_distance)
+            && !near(&found, f.x, f.y, o.min_distance)
         {
             found.push(f);
         }
     }
     found.sort_by(|a, b| b.score.total_cmp(&a.score));
     found
+}
+
+/// Whether a circle of `found` has its centre within `d` of (x, y).
+fn near(found: &[Circle], x: f64, y: f64, d: f64) -> bool {
+    found.iter().any(|c| (c.x - x).hypot(c.y - y) < d)
 }
 
 /// The circle at a candidate centre (cx, cy): the radius at the peak of its radius votes, the
@@ -997,22 +1000,17 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
     let mut unexplained = Vec::new();
     for (cand, circle) in cands.iter().zip(measured) {
         let (cx, cy) = (cand.x as f64 + 0.5, cand.y as f64 + 0.5);
-        let near = |found: &[Circle], x: f64, y: f64| {
-            found
-                .iter()
-                .any(|c| (c.x - x).hypot(c.y - y) < o.min_distance)
-        };
         if cand.contrast < floor * CONTRAST {
-            if !near(&found, cx, cy) {
+            if !near(&found, cx, cy, o.min_distance) {
                 unexplained.push((cx, cy));
             }
             continue;
         }
-        if near(&found, cx, cy) {
+        if near(&found, cx, cy, o.min_distance) {
             continue;
         }
         match circle {
-            Some(c) if !near(&found, c.x, c.y) => found.push(c),
+            Some(c) if !near(&found, c.x, c.y, o.min_distance) => found.push(c),
             _ if o.ellipses => unexplained.push((cx, cy)),
             _ => {}
         }
@@ -1033,10 +1031,7 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
         // Two circles that fitted to one ellipse are one.
         let mut kept: Vec<Circle> = Vec::new();
         for c in std::mem::take(&mut found) {
-            if !kept
-                .iter()
-                .any(|k| (k.x - c.x).hypot(k.y - c.y) < o.min_distance)
-            {
+            if !near(&kept, c.x, c.y, o.min_distance) {
                 kept.push(c);
             }
         }
@@ -1057,9 +1052,7 @@ fn detect_full(img: &GrayImage, o: &CircleOptions) -> Vec<Circle> {
             continue;
         }
         if let Some(el) = fit
-            && !found
-                .iter()
-                .any(|c| (c.x - el.x).hypot(c.y - el.y) < o.min_distance)
+            && !near(&found, el.x, el.y, o.min_distance)
         {
             found.push(el);
         }
