@@ -10,8 +10,9 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use errand::rng::Rng;
 use errand::session::{RunConfig, dry_run};
-use errand::sim::{Rng, Scenario};
+use errand::sim::Scenario;
 use errand::world::Ward;
 
 fn main() {

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use errand::link::line::{Got, Lines, Port};
+use errand::line::{Got, Lines, Port};
 use errand::robot::Robot;
 use errand::robot::remote::{Remote, RemoteConfig};
 use errand::sim::serve::{LinkOptions, RobotServer};
@@ -119,28 +119,28 @@ fn main() {
     // a byte) on a real serial line, which a pseudo-terminal does not throttle.
     let (sim, _) = errand::session::sim_robot(&ward, errand::sim::Scenario::default(), 1).unwrap();
     let mut srv = RobotServer::new(sim, LinkOptions::default());
-    let req = errand::link::line::with_checksum("123 TICK 50000");
+    let req = errand::line::with_checksum("123 TICK 50000");
     let ans = srv.answer(req.as_bytes());
-    let bytes = req.len() + 2 + errand::link::line::with_checksum(&ans[0]).len() + 2;
+    let bytes = req.len() + 2 + errand::line::with_checksum(&ans[0]).len() + 2;
     println!(
         "a TICK exchange is {bytes} bytes: {:.1} ms on the wire at 115200 baud",
         bytes as f64 * 10.0 / 115_200.0 * 1e3
     );
 
     let (m, _s, name) = pty();
-    let client = errand::link::line::open_serial(&name, 115_200).unwrap();
+    let client = errand::line::open_serial(&name, 115_200).unwrap();
     commands(&ward, m, Box::new(client), "pty (115200 baud set)");
     let (m, _s, name) = pty();
-    let client = errand::link::line::open_serial(&name, 115_200).unwrap();
+    let client = errand::line::open_serial(&name, 115_200).unwrap();
     echo(m, Box::new(client), "pty (115200 baud set)");
 
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = listener.local_addr().unwrap().to_string();
-    let client = errand::link::line::open_tcp(&addr, Duration::from_secs(1)).unwrap();
+    let client = errand::line::open_tcp(&addr, Duration::from_secs(1)).unwrap();
     let (far, _) = listener.accept().unwrap();
     far.set_nodelay(true).unwrap();
     commands(&ward, far, Box::new(client), "TCP loopback");
-    let client = errand::link::line::open_tcp(&addr, Duration::from_secs(1)).unwrap();
+    let client = errand::line::open_tcp(&addr, Duration::from_secs(1)).unwrap();
     let (far, _) = listener.accept().unwrap();
     far.set_nodelay(true).unwrap();
     echo(far, Box::new(client), "TCP loopback");

@@ -10,8 +10,8 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 use std::time::Duration;
 
+use errand::actions::RobotWorld;
 use errand::bt::{Executor, Status};
-use errand::nav::RobotWorld;
 use errand::robot::{Geometry, Robot, RobotError};
 use errand::script::ScriptEngine;
 use errand::world::Ward;
@@ -80,10 +80,10 @@ fn main() {
     let outcome = ex.run_with(Duration::from_secs(600), |ex| {
         let now = ex.now().as_secs_f64();
         let w = ex.world_mut();
-        w.robot.advance(period);
-        w.sense(now);
+        w.nav.robot.advance(period);
+        w.nav.sense(now);
     });
-    let p = ex.world().robot.pose;
+    let p = ex.world().nav.robot.pose;
     println!(
         "{:?} after {:.1} s, the robot at ({:.2}, {:.2})",
         outcome.status,

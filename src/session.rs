@@ -6,12 +6,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::actions::RobotWorld;
 use crate::bt::{Executor, Failure, Status, Tree};
 use crate::diag::Diagnostic;
-use crate::nav::RobotWorld;
+use crate::render::RunLog;
 use crate::robot::Robot;
 use crate::script::ScriptEngine;
-use crate::sim::{Scenario, SimRobot, Start};
+use crate::sim::{Scenario, SimRobot};
 use crate::trace::{Event, Trace};
 use crate::world::Ward;
 
@@ -67,7 +68,7 @@ pub struct Summary {
     /// Every instrument put down: where, in which bin.
     pub delivered: Vec<crate::grip::Delivery>,
     /// The simulator's truth: where every instrument that left the gripper really landed.
-    pub true_drops: Vec<crate::sim::Drop>,
+    pub true_drops: Vec<crate::robot::truth::Landing>,
     /// The magnet current when the run ended (after the safe stop), amperes.
     pub magnet_a: f64,
     /// Whether the robot knows the truth (a simulator): without it `true_pose`, `dr_error_m` and
@@ -129,69 +130,75 @@ impl Summary {
     }
 }
 
-/// What a run leaves for pictures.
-#[derive(Debug, Clone, Default)]
-pub struct RunLog {
-    /// Planned paths.
-    pub plans: Vec<Vec<(f64, f64)>>,
-    /// The true trajectory.
-    pub truth: Vec<(f64, f64)>,
-    /// The dead-reckoned trajectory.
-    pub estimate: Vec<(f64, f64)>,
-    /// Where sonars saw what stopped the robot.
-    pub hits: Vec<(f64, f64)>,
-    /// Obstacles of the scenario that appeared.
-    pub obstacles: Vec<crate::sim::Shape>,
-}
-
-impl RunLog {
-    /// The run as a trace recorded it (`plan`, `pose`, `hit` and `obstacle` events), to draw it
-    /// again later (`errand render`).
-    pub fn from_trace(events: &[Event]) -> RunLog {
-        let pt = |v: &serde_json::Value| -> Option<(f64, f64)> {
-            Some((v.get(0)?.as_f64()?, v.get(1)?.as_f64()?))
+/// The summary as a technician reads it at the end of `errand run`: the outcome, the figures of
+/// the drive, then every instrument put down and every pick that was hard or given up.
+impl std::fmt::Display for Summary {
+    fn fmt(&self, out: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let result = if self.ok() {
+            "success".to_string()
+        } else {
+            let f = self.failure.as_ref();
+            format!(
+                "failure: {}{}",
+                f.map_or("failed".into(), |f| format!("{}: {}", f.path, f.reason)),
+                f.and_then(|f| f.loc.as_ref())
+                    .map(|l| format!(" ({})", l.display()))
+                    .unwrap_or_default()
+            )
         };
-        let nums = |v: &serde_json::Value| -> Option<Vec<f64>> {
-            v.as_array()?.iter().map(|x| x.as_f64()).collect()
-        };
-        let mut log = RunLog::default();
-        for e in events {
-            let Some(d) = &e.data else { continue };
-            match e.event.as_str() {
-                "plan" => {
-                    if let Some(a) = d.as_array() {
-                        log.plans.push(a.iter().filter_map(pt).collect());
-                    }
-                }
-                "pose" => {
-                    if let Some(p) = d.get("true").and_then(pt) {
-                        log.truth.push(p);
-                    }
-                    if let Some(p) = d.get("estimate").and_then(pt) {
-                        log.estimate.push(p);
-                    }
-                }
-                "hit" => log.hits.extend(pt(d)),
-                "obstacle" => {
-                    if let Some(c) = d.get("circle").and_then(nums).filter(|c| c.len() == 3) {
-                        log.obstacles.push(crate::sim::Shape::Circle {
-                            x: c[0],
-                            y: c[1],
-                            r: c[2],
-                        });
-                    } else if let Some(r) = d.get("rect").and_then(nums).filter(|r| r.len() == 4) {
-                        log.obstacles.push(crate::sim::Shape::Rect {
-                            x0: r[0],
-                            y0: r[1],
-                            x1: r[2],
-                            y1: r[3],
-                        });
-                    }
-                }
+        writeln!(out, "mission `{}`: {result}", self.mission)?;
+        writeln!(
+            out,
+            "  {:.1} s mission time ({:.0}× real time), {:.2} m driven, {} replans, {} obstacles met, {}{}",
+            self.sim_time_s,
+            self.sim_time_s / self.wall_s.max(1e-6),
+            self.distance_m,
+            self.replans,
+            self.obstacles_met,
+            if self.truth_known {
+                format!("dead-reckoning error {:.3} m", self.dr_error_m)
+            } else {
+                "no ground truth (a real robot)".to_string()
+            },
+            if self.collisions > 0 {
+                format!(", {} COLLISIONS", self.collisions)
+            } else {
+                String::new()
+            }
+        )?;
+        for d in &self.delivered {
+            if d.bin.is_empty() {
+                writeln!(out, "  set down {} at {}", d.id, d.to)?;
+            } else {
+                writeln!(out, "  delivered {} to {}, {} bin", d.id, d.to, d.bin)?;
+            }
+        }
+        for p in &self.picks {
+            match (&p.reason, p.ok) {
+                (_, true) if p.attempts > 1 => writeln!(
+                    out,
+                    "  picked {} at {} in {} attempts",
+                    p.id, p.at, p.attempts
+                )?,
+                (Some(why), false) => writeln!(
+                    out,
+                    "  gave up picking {} at {} after {} attempts: {why}",
+                    p.id, p.at, p.attempts
+                )?,
                 _ => {}
             }
         }
-        log
+        let picked = self.picks.iter().filter(|p| p.ok).count();
+        if !self.picks.is_empty() {
+            let attempts: u32 = self.picks.iter().map(|p| p.attempts).sum();
+            writeln!(out, "  {picked} instruments picked in {attempts} attempts")?;
+        }
+        let bins = self.bins();
+        if !bins.is_empty() {
+            let tally: Vec<String> = bins.iter().map(|(k, n)| format!("{k} {n}")).collect();
+            writeln!(out, "  bins: {}", tally.join(", "))?;
+        }
+        Ok(())
     }
 }
 
@@ -209,29 +216,6 @@ pub struct Progress {
     pub distance_left: Option<f64>,
 }
 
-/// The start pose a scenario asks for.
-pub fn start_pose(ward: &Ward, scenario: &Scenario) -> Result<[f64; 3], Diagnostic> {
-    let by_name = |name: &str| {
-        ward.location(name).map(|l| l.pose).ok_or_else(|| {
-            Diagnostic::new(
-                "scenario::start",
-                format!("the scenario starts at `{name}`, which is not a location"),
-            )
-        })
-    };
-    match &scenario.start {
-        Start::Dock => by_name(&ward.dock),
-        Start::Location(n) => by_name(n),
-        Start::Pose(p) => match ward.problem_at(p[0], p[1]) {
-            None => Ok(*p),
-            Some(why) => Err(Diagnostic::new(
-                "scenario::start",
-                format!("the scenario's start pose: {why}"),
-            )),
-        },
-    }
-}
-
 /// The simulated robot for a run in `ward` under `scenario`: its start, the trays at the
 /// sources, the stations with their bins, the scenario's grip faults.
 pub fn sim_robot(
@@ -239,7 +223,7 @@ pub fn sim_robot(
     scenario: Scenario,
     seed: u64,
 ) -> Result<(SimRobot, [f64; 3]), Vec<Diagnostic>> {
-    let start = start_pose(ward, &scenario).map_err(|d| vec![d])?;
+    let start = ward.start_pose(&scenario.start).map_err(|d| vec![d])?;
     let trays = crate::sim::trays_for(ward, &scenario, seed)?;
     let faults = scenario.faults.grip.clone();
     let mut sim = SimRobot::new(ward.map.clone(), start, scenario, seed);
@@ -345,39 +329,40 @@ pub fn run_robot<R: Robot + 'static>(
         }
         let now = ex.now();
         let world = ex.world_mut();
-        world.robot.advance(period);
-        world.sense(now.as_secs_f64());
-        let RobotWorld { grip, robot, .. } = world;
+        world.nav.robot.advance(period);
+        world.nav.sense(now.as_secs_f64());
+        let RobotWorld { grip, nav, .. } = world;
+        let robot = &mut nav.robot;
         grip.service(robot, now.as_secs_f64());
-        if let Some(why) = world.robot.lost() {
+        if let Some(why) = world.nav.robot.lost() {
             ex.stop(format!("lost the robot: {why}"));
         }
         let world = ex.world_mut();
         let t = now.as_secs_f64();
         let mut new_shapes = Vec::new();
-        for (name, shape) in world.robot.scenario_obstacles(t) {
+        for (name, shape) in world.nav.robot.scenario_obstacles(t) {
             if !obstacles_seen.contains(&name) {
                 obstacles_seen.push(name.clone());
                 shapes.push(shape);
                 new_shapes.push((name, shape));
             }
         }
-        let new_plans: Vec<Vec<(f64, f64)>> = world.log.plans[plans_seen..].to_vec();
-        let new_hits: Vec<(f64, f64)> = world.log.hits[hits_seen..].to_vec();
-        plans_seen = world.log.plans.len();
-        hits_seen = world.log.hits.len();
-        let truth = world.robot.truth();
-        let est = world.odometry.pose();
+        let new_plans: Vec<Vec<(f64, f64)>> = world.nav.log.plans[plans_seen..].to_vec();
+        let new_hits: Vec<(f64, f64)> = world.nav.log.hits[hits_seen..].to_vec();
+        plans_seen = world.nav.log.plans.len();
+        hits_seen = world.nav.log.hits.len();
+        let truth = world.nav.robot.truth();
+        let est = world.nav.odometry.pose();
         if robotic && let Some(trace) = ex.trace_mut() {
             for p in new_plans {
                 trace.record(Event::data(now, "plan", serde_json::json!(p)));
             }
             for (name, shape) in new_shapes {
                 let outline = match shape {
-                    crate::sim::Shape::Circle { x, y, r } => {
+                    crate::robot::truth::Shape::Circle { x, y, r } => {
                         serde_json::json!({"name": name, "circle": [x, y, r]})
                     }
-                    crate::sim::Shape::Rect { x0, y0, x1, y1 } => {
+                    crate::robot::truth::Shape::Rect { x0, y0, x1, y1 } => {
                         serde_json::json!({"name": name, "rect": [x0, y0, x1, y1]})
                     }
                 };
@@ -396,7 +381,7 @@ pub fn run_robot<R: Robot + 'static>(
             }
         }
         let notes = ex.take_notes();
-        let distance_left = ex.world().log.distance_left;
+        let distance_left = ex.world().nav.log.distance_left;
         let node = ex.running_path().unwrap_or("").to_string();
         progress(&Progress {
             t,
@@ -414,14 +399,15 @@ pub fn run_robot<R: Robot + 'static>(
     });
     // Whatever happened, the robot ends safe: wheels stopped, the magnet released with the
     // demagnetizing waveform if it may be on.
-    ex.world_mut().robot.stop();
+    ex.world_mut().nav.robot.stop();
     {
         let t0 = ex.now().as_secs_f64();
         let world = ex.world_mut();
         if world.grip.magnet_may_be_on() {
             world.grip.begin_release(t0);
             let mut t = t0;
-            let RobotWorld { grip, robot, .. } = world;
+            let RobotWorld { grip, nav, .. } = world;
+            let robot = &mut nav.robot;
             while robot.lost().is_none() && grip.service(robot, t) && t < t0 + 10.0 {
                 robot.advance(period);
                 t += period.as_secs_f64();
@@ -431,10 +417,16 @@ pub fn run_robot<R: Robot + 'static>(
     }
     let trace = ex.take_trace();
     let mut world = ex.into_world();
-    let est = world.odometry.pose();
-    let truth = world.robot.truth();
-    let known = world.robot.truth_summary();
-    let estimate: Vec<(f64, f64)> = world.log.estimate.iter().map(|&(_, x, y)| (x, y)).collect();
+    let est = world.nav.odometry.pose();
+    let truth = world.nav.robot.truth();
+    let known = world.nav.robot.truth_summary();
+    let estimate: Vec<(f64, f64)> = world
+        .nav
+        .log
+        .estimate
+        .iter()
+        .map(|&(_, x, y)| (x, y))
+        .collect();
     let dead_reckoned: f64 = estimate
         .windows(2)
         .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
@@ -446,8 +438,8 @@ pub fn run_robot<R: Robot + 'static>(
         ticks: outcome.ticks,
         failure: outcome.failure,
         distance_m: known.as_ref().map_or(dead_reckoned, |k| k.distance_m),
-        replans: world.log.replans,
-        obstacles_met: world.log.obstacles_met,
+        replans: world.nav.log.replans,
+        obstacles_met: world.nav.log.obstacles_met,
         dr_error_m: truth.map_or(f64::NAN, |t| (t[0] - est[0]).hypot(t[1] - est[1])),
         collisions: known.as_ref().map_or(0, |k| k.collisions),
         true_pose: truth.unwrap_or([f64::NAN; 3]),
@@ -460,22 +452,23 @@ pub fn run_robot<R: Robot + 'static>(
         truth_known: known.is_some() && truth.is_some(),
     };
     let log = RunLog {
-        plans: world.log.plans.clone(),
+        plans: world.nav.log.plans.clone(),
         truth: world
+            .nav
             .robot
             .true_trail()
             .iter()
             .map(|&(_, x, y)| (x, y))
             .collect(),
         estimate,
-        hits: world.log.hits.clone(),
+        hits: world.nav.log.hits.clone(),
         obstacles: shapes,
     };
     Ok(RunEnd {
         summary,
         log,
         trace,
-        robot: world.robot,
+        robot: world.nav.robot,
         pose: est,
     })
 }

@@ -9,8 +9,6 @@ use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use crate::bt::Status;
-
 /// One line of the trace.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
@@ -44,19 +42,13 @@ fn secs(t: Duration) -> f64 {
 
 impl Event {
     /// A node changed status.
-    pub fn status(
-        t: Duration,
-        path: &str,
-        from: Status,
-        to: Status,
-        reason: Option<String>,
-    ) -> Self {
+    pub fn status(t: Duration, path: &str, from: &str, to: &str, reason: Option<String>) -> Self {
         Event {
             t: secs(t),
             event: "status".into(),
             path: path.into(),
-            from: Some(from.as_str().into()),
-            to: Some(to.as_str().into()),
+            from: Some(from.into()),
+            to: Some(to.into()),
             reason,
             text: None,
             data: None,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use errand::link::line::{Framed, Got, Lines, unframe, with_checksum};
+use errand::line::{Framed, Got, Lines, unframe, with_checksum};
 use serialport::TTYPort;
 
 const BIN: &str = env!("CARGO_BIN_EXE_errand");

@@ -8,22 +8,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use errand::bt::Executor;
+use errand::rng::Rng;
 use errand::script::ScriptEngine;
-
-/// A small deterministic generator (xorshift), enough to pick places and bytes.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
 
 fn inputs() -> Vec<(String, Vec<u8>)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -79,7 +65,7 @@ fn truncated_missions_never_panic() {
 #[test]
 fn mutated_missions_never_panic() {
     const NOISE: &[u8] = b" \t\n:-[]{}#$\"'|>&*!%@`0123456789.,=()+\\\xff\xc3";
-    let mut rng = Rng(0x5eed_e77a_d000_0001);
+    let mut rng = Rng::new(0x5eed_e77a_d000_0001);
     for (name, bytes) in inputs() {
         for _ in 0..40 {
             let mut b = bytes.clone();
@@ -134,7 +120,7 @@ fn mutated_wards_maps_and_images_never_panic() {
         .unwrap()
         .replace("ward.pgm", dir.join("ward.pgm").to_str().unwrap());
     let pgm = std::fs::read(root.join("maps/ward.pgm")).unwrap();
-    let mut rng = Rng(0x0dd_ba11);
+    let mut rng = Rng::new(0x0dd_ba11);
     for round in 0..150 {
         let lib = dir.join("locations.yaml");
         std::fs::write(&lib, mutate(&mut rng, locations.as_bytes())).unwrap();
@@ -188,7 +174,7 @@ fn mutated_scenarios_never_panic() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = std::env::temp_dir().join(format!("errand-fuzz-scen-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut rng = Rng(0x5ca1_ab1e);
+    let mut rng = Rng::new(0x5ca1_ab1e);
     for e in std::fs::read_dir(root.join("scenarios")).unwrap() {
         let text = std::fs::read(e.unwrap().path()).unwrap();
         for round in 0..40 {
@@ -214,7 +200,7 @@ fn mutated_template_libraries_scenes_and_trays_never_panic() {
     }
     let yaml = std::fs::read(root.join("templates/library.yaml")).unwrap();
     let png = std::fs::read(root.join("templates/forceps-adson.front.png")).unwrap();
-    let mut rng = Rng(0x7e57_ab1e);
+    let mut rng = Rng::new(0x7e57_ab1e);
     for round in 0..60 {
         std::fs::write(dir.join("library.yaml"), mutate(&mut rng, &yaml)).unwrap();
         // Damage one template now and then.

@@ -33,7 +33,7 @@ fn run(
     ward: &Arc<Ward>,
     sc: Scenario,
     seed: u64,
-) -> (Summary, errand::session::RunLog) {
+) -> (Summary, errand::render::RunLog) {
     let cfg = RunConfig {
         seed,
         period: Duration::from_millis(50),
@@ -48,7 +48,7 @@ fn run(
 }
 
 /// The true trajectory never enters an occupied or unknown map cell.
-fn stays_on_free_floor(ward: &Ward, log: &errand::session::RunLog) {
+fn stays_on_free_floor(ward: &Ward, log: &errand::render::RunLog) {
     for &(x, y) in &log.truth {
         let c = ward.map.cell_at(x, y).expect("on the map");
         assert!(

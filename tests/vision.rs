@@ -223,7 +223,7 @@ fn an_occlusion_cycle_is_reported_and_still_gives_a_choice() {
     .collect();
     let mut found_cycle = false;
     for seed in 0..6 {
-        let mut rng = errand::sim::Rng::new(seed);
+        let mut rng = errand::rng::Rng::new(seed);
         let placed = scene::pile(&lib, &members, 1200, 1000, true, &mut rng).unwrap();
         let tray = scene::Tray {
             width: 1200,

@@ -28,10 +28,10 @@ pub(super) struct Pick {
     pub(super) attempt: u32,
 }
 
-impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pick {
+impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
     fn start(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         if let Some(h) = &cx.world.grip.held {
             return cx.fail(format!("the gripper already holds {}", h.instance));
@@ -53,17 +53,18 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pi
 
     fn running(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let now = cx.now.as_secs_f64();
         let Some(man) = self.man.as_mut() else {
             return cx.fail("pick was not started");
         };
-        let step = man.step(&mut cx.world.robot, now);
+        let step = man.step(&mut cx.world.nav.robot, now);
         let id = target_text(cx, "id").unwrap_or_default();
         let instance = target_text(cx, "instance").unwrap_or_else(|| id.clone());
         let here = cx
             .world
+            .nav
             .location_here()
             .map(|l| l.name.clone())
             .unwrap_or_default();
@@ -90,7 +91,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pi
                 });
                 cx.note(format!(
                     "holding {instance} ({:.0} g on the load cell)",
-                    cx.world.robot.load_cell()
+                    cx.world.nav.robot.load_cell()
                 ));
                 match cx.set("held", rhai::Dynamic::from(id)) {
                     Ok(()) => crate::bt::Status::Success,
@@ -122,8 +123,9 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pi
                     ok: false,
                     reason: Some(why.clone()),
                 });
-                let _ = cx.world.robot.move_arm(
+                let _ = cx.world.nav.robot.move_arm(
                     cx.world
+                        .nav
                         .robot
                         .geometry()
                         .arm
@@ -138,7 +140,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pi
         }
     }
 
-    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
         if self.man.take().is_some() {
             safe_release(cx);
         }
@@ -170,7 +172,7 @@ impl Pick {
 /// Halting while the magnet may be on: the demagnetizing release runs on from the next tick
 /// (the world steps it), so the robot is left safe.
 fn safe_release<R: crate::robot::Robot>(
-    cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+    cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
 ) {
     let now = cx.now.as_secs_f64();
     cx.world.grip.begin_release(now);
@@ -184,15 +186,15 @@ pub(super) struct Place {
     pub(super) to: (String, String),
 }
 
-impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Place {
+impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
     fn start(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let Some(held) = cx.world.grip.held.clone() else {
             return cx.fail("the gripper holds nothing to place");
         };
-        let Some(loc) = cx.world.location_here().cloned() else {
+        let Some(loc) = cx.world.nav.location_here().cloned() else {
             return cx.fail("not at a location: navigate to one first");
         };
         if self.deliver {
@@ -204,7 +206,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pl
                 ));
             }
         }
-        let Some(arm) = cx.world.robot.geometry().arm.clone() else {
+        let Some(arm) = cx.world.nav.robot.geometry().arm.clone() else {
             return cx.fail("this robot has no arm");
         };
         let bin = cx.text("bin").filter(|b| !b.trim().is_empty());
@@ -238,13 +240,13 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pl
 
     fn running(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let now = cx.now.as_secs_f64();
         let Some(man) = self.man.as_mut() else {
             return cx.fail("place was not started");
         };
-        match man.step(&mut cx.world.robot, now) {
+        match man.step(&mut cx.world.nav.robot, now) {
             crate::grip::Step::Running => crate::bt::Status::Running,
             crate::grip::Step::Done => {
                 self.man = None;
@@ -271,7 +273,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pl
         }
     }
 
-    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
         if self.man.take().is_some() {
             safe_release(cx);
         }
@@ -281,10 +283,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Pl
 /// `release`: the demagnetizing waveform, wherever the gripper is.
 pub(super) struct ReleaseNow(pub(super) Option<crate::grip::Release>);
 
-impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for ReleaseNow {
+impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for ReleaseNow {
     fn start(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let i0 = cx.world.grip.release_current();
         self.0 = Some(crate::grip::Release::new(
@@ -297,12 +299,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Re
 
     fn running(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let Some(r) = &self.0 else {
             return cx.fail("release was not started");
         };
-        if !r.step(&mut cx.world.robot, cx.now.as_secs_f64()) {
+        if !r.step(&mut cx.world.nav.robot, cx.now.as_secs_f64()) {
             return crate::bt::Status::Running;
         }
         self.0 = None;
@@ -310,6 +312,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Re
         if let Some(h) = cx.world.grip.held.take() {
             let here = cx
                 .world
+                .nav
                 .location_here()
                 .map(|l| l.name.clone())
                 .unwrap_or_default();
@@ -331,7 +334,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Re
         crate::bt::Status::Success
     }
 
-    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
         if self.0.take().is_some() {
             safe_release(cx);
         }

@@ -6,14 +6,14 @@
 /// goes to the blackboard as `target`.
 pub(super) struct Identify;
 
-impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Identify {
+impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identify {
     fn start(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         use crate::vision::identify::{self, NoPick};
-        let Some(lib) = cx.world.ward.library.clone() else {
-            return cx.fail(match &cx.world.ward.templates {
+        let Some(lib) = cx.world.nav.ward.library.clone() else {
+            return cx.fail(match &cx.world.nav.ward.templates {
                 Some(dir) => format!(
                     "the ward has no template library: {} holds no library.yaml",
                     dir.display()
@@ -22,10 +22,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
                     .to_string(),
             });
         };
-        let Some(camera) = cx.world.robot.geometry().camera.clone() else {
+        let Some(camera) = cx.world.nav.robot.geometry().camera.clone() else {
             return cx.fail("this robot has no camera");
         };
-        let img = match cx.world.robot.capture() {
+        let img = match cx.world.nav.robot.capture() {
             Ok(i) => i,
             Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
         };
@@ -40,6 +40,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
         // on it here.
         let here = cx
             .world
+            .nav
             .location_here()
             .map(|l| l.name.clone())
             .unwrap_or_default();
@@ -74,7 +75,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
         }
         if flipped {
             let edges: Vec<[usize; 2]> = id.occlusions.iter().map(|o| [o.upper, o.lower]).collect();
-            id.cycles = crate::vision::scene::cycles_of(id.instruments.len(), &edges);
+            id.cycles = crate::vision::identify::cycles_of(id.instruments.len(), &edges);
         }
         let seen: Vec<String> = id.instruments.iter().map(|f| f.id.clone()).collect();
         // Unidentified parts of the pile count as one more: the tray is not empty.
@@ -262,10 +263,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Id
 
     fn running(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         self.start(cx)
     }
 
-    fn halt(&mut self, _cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {}
+    fn halt(&mut self, _cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {}
 }

@@ -11,11 +11,13 @@ mod grip;
 mod identify;
 mod navigate;
 mod servo;
+mod world;
 
 use grip::{Pick, Place, ReleaseNow};
 use identify::Identify;
 use navigate::Navigate;
 use servo::{Align, DetectCircles};
+pub use world::RobotWorld;
 
 const LOCATION: ArgType = ArgType::Value(ValueType::Location);
 const PLACE: ArgType = ArgType::Value(ValueType::Place);
@@ -233,7 +235,7 @@ pub fn declared<W>() -> Registry<W> {
 /// The registry for a robot in a ward: every robot action declared, the ones this build can run
 /// implemented (`navigate`, `dock`, `identify`, `pick`, `place`, `deliver`, `release`,
 /// `align`, `detect_circles`).
-pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<crate::nav::RobotWorld<R>> {
+pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> {
     let mut r = declared();
     let spec = |name: &str| {
         *ROBOT_ACTIONS

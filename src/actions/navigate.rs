@@ -6,21 +6,21 @@ pub(super) struct Navigate {
     pub(super) to_dock: bool,
 }
 
-impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Navigate {
+impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigate {
     fn start(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let to = cx.arg("to");
-        let (name, goal) = match (self.to_dock, crate::mission::pose_value(&to)) {
+        let (name, goal) = match (self.to_dock, crate::bt::vocabulary::pose_value(&to)) {
             (false, Some(pose)) => (format!("({:.2}, {:.2})", pose[0], pose[1]), pose),
             _ => {
                 let name = if self.to_dock {
-                    cx.world.ward.dock.clone()
+                    cx.world.nav.ward.dock.clone()
                 } else {
                     to.into_string().unwrap_or_default()
                 };
-                let Some(loc) = cx.world.ward.location(&name) else {
+                let Some(loc) = cx.world.nav.ward.location(&name) else {
                     return cx.fail(format!("unknown location `{name}`"));
                 };
                 (name, loc.pose)
@@ -29,17 +29,17 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Na
         let timeout = cx.float("timeout").unwrap_or(600.0);
         let speed = cx.float("speed").unwrap_or(0.5);
         let now = cx.now.as_secs_f64();
-        match crate::nav::Navigator::start(cx.world, goal, &name, timeout, speed, now) {
+        match crate::nav::Navigator::start(&mut cx.world.nav, goal, &name, timeout, speed, now) {
             Ok(nav) => {
                 cx.note(format!(
                     "to {name}: {:.1} m planned",
-                    nav.distance_left(cx.world)
+                    nav.distance_left(&cx.world.nav)
                 ));
                 self.nav = Some(nav);
                 self.running(cx)
             }
             Err(e) => {
-                cx.world.robot.stop();
+                cx.world.nav.robot.stop();
                 cx.fail(e)
             }
         }
@@ -47,29 +47,29 @@ impl<R: crate::robot::Robot> crate::bt::Action<crate::nav::RobotWorld<R>> for Na
 
     fn running(
         &mut self,
-        cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let Some(nav) = self.nav.as_mut() else {
             return cx.fail("navigate was not started");
         };
-        match nav.step(cx.world, cx.now.as_secs_f64()) {
+        match nav.step(&mut cx.world.nav, cx.now.as_secs_f64()) {
             crate::nav::NavStep::Running => crate::bt::Status::Running,
             crate::nav::NavStep::Arrived => {
                 self.nav = None;
-                cx.world.log.distance_left = None;
+                cx.world.nav.log.distance_left = None;
                 crate::bt::Status::Success
             }
             crate::nav::NavStep::Failed(why) => {
                 self.nav = None;
-                cx.world.log.distance_left = None;
+                cx.world.nav.log.distance_left = None;
                 cx.fail(why)
             }
         }
     }
 
-    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, crate::nav::RobotWorld<R>>) {
+    fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
         self.nav = None;
-        cx.world.log.distance_left = None;
-        cx.world.robot.stop();
+        cx.world.nav.log.distance_left = None;
+        cx.world.nav.robot.stop();
     }
 }

@@ -1,9 +1,9 @@
 //! `align` (image-based visual servoing of the gripper camera onto the target's code) and
 //! `detect_circles` (Hough circles in the tray camera's picture).
 
+use super::RobotWorld;
 use super::grip::{target_f64, target_field, target_text};
 use crate::bt::{ActionContext, Status};
-use crate::nav::RobotWorld;
 use crate::robot::{ArmCamera, Robot};
 
 /// `align`: servo state.
@@ -29,7 +29,8 @@ pub(super) struct Align {
 impl Align {
     /// The gripper camera, if the arm has one.
     fn camera<R: Robot>(w: &RobotWorld<R>) -> Option<ArmCamera> {
-        w.robot
+        w.nav
+            .robot
             .geometry()
             .arm
             .as_ref()
@@ -37,8 +38,8 @@ impl Align {
     }
 
     fn stop_arm<R: Robot>(w: &mut RobotWorld<R>) {
-        if let Some(p) = w.robot.arm_position() {
-            let _ = w.robot.move_arm(p);
+        if let Some(p) = w.nav.robot.arm_position() {
+            let _ = w.nav.robot.move_arm(p);
         }
     }
 }
@@ -83,7 +84,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         self.misses = 0;
         self.steps = 0;
         self.from = [x, y];
-        if let Err(e) = cx.world.robot.move_arm([x, y, h]) {
+        if let Err(e) = cx.world.nav.robot.move_arm([x, y, h]) {
             return cx.fail(format!("cannot move the arm above the target: {e}"));
         }
         self.running(cx)
@@ -102,7 +103,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
                 self.first_error.unwrap_or(f64::NAN)
             ));
         }
-        let Some(pos) = cx.world.robot.arm_position() else {
+        let Some(pos) = cx.world.nav.robot.arm_position() else {
             return cx.fail("the arm reports no position");
         };
         if !self.servoing {
@@ -118,7 +119,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         let Some(cam) = Self::camera(cx.world) else {
             return cx.fail("this robot has no camera in its gripper");
         };
-        let img = match cx.world.robot.capture_arm() {
+        let img = match cx.world.nav.robot.capture_arm() {
             Ok(i) => i,
             Err(e) => {
                 Self::stop_arm(cx.world);
@@ -196,6 +197,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         // No faster than the arm goes.
         let speed = cx
             .world
+            .nav
             .robot
             .geometry()
             .arm
@@ -211,7 +213,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             pos[1] + vr[1] * dt,
             (pos[2] + vr[2] * dt).max(0.02),
         ];
-        if let Err(e) = cx.world.robot.move_arm(next) {
+        if let Err(e) = cx.world.nav.robot.move_arm(next) {
             return cx.fail(format!("the arm: {e}"));
         }
         Status::Running
@@ -227,10 +229,10 @@ pub(super) struct DetectCircles;
 
 impl<R: Robot> crate::bt::Action<RobotWorld<R>> for DetectCircles {
     fn start(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) -> Status {
-        let Some(camera) = cx.world.robot.geometry().camera.clone() else {
+        let Some(camera) = cx.world.nav.robot.geometry().camera.clone() else {
             return cx.fail("this robot has no camera");
         };
-        let img = match cx.world.robot.capture() {
+        let img = match cx.world.nav.robot.capture() {
             Ok(i) => i,
             Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
         };

@@ -414,7 +414,13 @@ impl<'t, W> Executor<'t, W> {
             } else {
                 None
             };
-            let event = Event::status(self.now, &self.tree.node(id).path, prev, status, reason);
+            let event = Event::status(
+                self.now,
+                &self.tree.node(id).path,
+                prev.as_str(),
+                status.as_str(),
+                reason,
+            );
             if let Some(trace) = &mut self.trace {
                 trace.record(event);
             }

@@ -197,7 +197,7 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
             let default = a
                 .default
                 .map(|d| match a.ty.value_type() {
-                    Some(super::ValueType::Duration) => crate::mission::parse_duration(d)
+                    Some(super::ValueType::Duration) => super::duration::parse_duration(d)
                         .map_or_else(|_| d.to_string(), |s| s.to_string()),
                     _ => d.to_string(),
                 })

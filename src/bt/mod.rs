@@ -12,6 +12,7 @@ mod action;
 mod blackboard;
 mod controls;
 mod decorators;
+pub mod duration;
 mod executor;
 pub mod export;
 mod leaves;

@@ -5,6 +5,14 @@
 
 use rhai::Dynamic;
 
+/// `[x, y, theta]` from a value of type [`ValueType::Pose`] at run time (a place argument given
+/// as a pose rather than a location name).
+pub fn pose_value(d: &Dynamic) -> Option<[f64; 3]> {
+    let a = d.clone().try_cast::<rhai::Array>()?;
+    let n: Vec<f64> = a.iter().filter_map(|x| x.as_float().ok()).collect();
+    (n.len() == 3).then(|| [n[0], n[1], n[2]])
+}
+
 /// The type of a value a technician writes: a parameter, a blackboard variable or an argument.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ValueType {

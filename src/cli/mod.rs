@@ -1,4 +1,185 @@
-//! Commands of the command line that have grown their own file.
+//! The command line, one file a command. Each command takes its own `#[derive(Args)]` struct and
+//! returns an [`Outcome`]; `main` turns it into an exit code in one place ([`finish`]).
+//!
+//! Exit codes: 0 success, 1 a mission failed or an input is invalid (with a diagnostic), 2 a
+//! usage error.
 
-pub mod link;
+pub mod check;
+pub mod map;
+pub mod nodes;
+pub mod plan;
+pub mod render;
+pub mod robot_sim;
+pub mod run;
+pub mod serve;
+pub mod tree;
 pub mod vision;
+
+use std::io::Write;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use errand::diag::Diagnostic;
+use errand::world::Ward;
+
+/// Why a command did not do its job, as the user is told it.
+#[derive(Debug)]
+pub enum Failure {
+    /// The arguments are wrong: `error: …`, exit 2.
+    Usage(String),
+    /// An input is wrong, each problem at its place: miette reports, exit 1.
+    Diagnostics(Vec<Diagnostic>),
+    /// Something could not be done (a file not written): `error: …`, exit 1.
+    Error(String),
+}
+
+impl From<Vec<Diagnostic>> for Failure {
+    fn from(d: Vec<Diagnostic>) -> Self {
+        Failure::Diagnostics(d)
+    }
+}
+
+impl From<Diagnostic> for Failure {
+    fn from(d: Diagnostic) -> Self {
+        Failure::Diagnostics(vec![d])
+    }
+}
+
+/// What a command hands back: its exit code when it ran (a mission that failed ran, and exits
+/// 1 after its summary), or why it could not.
+pub type Outcome = Result<ExitCode, Failure>;
+
+/// The one place an outcome becomes an exit code.
+pub fn finish(outcome: Outcome) -> ExitCode {
+    match outcome {
+        Ok(code) => code,
+        Err(Failure::Usage(why)) => {
+            eprintln!("error: {why}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Diagnostics(d)) => {
+            report(d);
+            ExitCode::from(1)
+        }
+        Err(Failure::Error(why)) => {
+            eprintln!("error: {why}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Exit 0 when `ok`, else 1.
+pub fn status(ok: bool) -> ExitCode {
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Diagnostics as miette renders them, on stderr.
+pub fn report(diags: Vec<Diagnostic>) {
+    let mut err = std::io::stderr().lock();
+    for d in diags {
+        let _ = writeln!(err, "{:?}", miette::Report::new(d));
+    }
+}
+
+/// A diagnostic without a place in a file.
+pub fn problem(code: &'static str, message: String) -> Failure {
+    Failure::Diagnostics(vec![Diagnostic::new(code, message)])
+}
+
+/// The ward, refused when any of its locations cannot be used.
+pub fn usable_ward(locations: &Path) -> Result<Arc<Ward>, Failure> {
+    let w = Ward::load(locations)?;
+    if w.problems.is_empty() {
+        Ok(Arc::new(w))
+    } else {
+        Err(w.problems.into())
+    }
+}
+
+/// `--scenario`, or the default one (a well-kept robot, no obstacles, starting at the dock).
+pub fn scenario(path: Option<&Path>) -> Result<errand::sim::Scenario, Failure> {
+    Ok(match path {
+        Some(p) => errand::sim::Scenario::load(p)?,
+        None => errand::sim::Scenario::default(),
+    })
+}
+
+/// `--robot`: `None` for the simulator, else the controller's link.
+pub fn robot_link(spec: &str) -> Result<Option<errand::robot::remote::Link>, Failure> {
+    if spec == "sim" {
+        return Ok(None);
+    }
+    errand::robot::remote::parse_spec(spec)
+        .map(Some)
+        .map_err(|e| Failure::Usage(format!("--robot: {e}")))
+}
+
+/// `--rate`: a control rate errand can keep.
+pub fn check_rate(rate: f64) -> Result<(), Failure> {
+    if rate.is_finite() && rate > 0.0 && rate <= 10_000.0 {
+        Ok(())
+    } else {
+        Err(Failure::Usage(
+            "--rate must be between 0 and 10000 Hz".into(),
+        ))
+    }
+}
+
+/// A flag SIGINT and SIGTERM set, so a run halts its tree and stops the robot.
+pub fn stop_flag() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // Without the handler Ctrl-C still ends the process; the run is then just not halted.
+        let _ = signal_hook::flag::register(signal, stop.clone());
+    }
+    stop
+}
+
+/// A picture written, or the diagnostic `code` saying why not.
+pub fn save_png(img: &image::RgbImage, path: &Path, code: &'static str) -> Result<(), Failure> {
+    img.save(path)
+        .map_err(|e| problem(code, format!("cannot write {}: {e}", path.display())))
+}
+
+/// `NAME=VALUE` for `--param`.
+pub fn parse_kv(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((k, v)) if !k.trim().is_empty() => Ok((k.trim().to_string(), v.to_string())),
+        _ => Err(format!("`{s}` is not NAME=VALUE")),
+    }
+}
+
+/// A duration as technicians write it (`2h`, `90 s`), in seconds.
+pub fn parse_duration_arg(s: &str) -> Result<f64, String> {
+    errand::bt::duration::parse_duration(s)
+}
+
+/// Where the library's log lines (`log` facade) go: stderr, each behind the command's name.
+struct StderrLog(&'static str);
+
+impl log::Log for StderrLog {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= log::Level::Info
+    }
+
+    fn log(&self, r: &log::Record) {
+        if self.enabled(r.metadata()) {
+            eprintln!("{}: {}", self.0, r.args());
+        }
+    }
+
+    fn flush(&self) {}
+}
+
+/// Sends the library's log lines to stderr as `prefix: …`.
+pub fn log_to_stderr(prefix: &'static str) {
+    if log::set_logger(Box::leak(Box::new(StderrLog(prefix)))).is_ok() {
+        log::set_max_level(log::LevelFilter::Info);
+    }
+}

@@ -1,109 +1,174 @@
-//! `errand templates`, `scene`, `barcodes` and `identify`.
+//! `errand templates`, `scene`, `barcodes`, `identify` and `circles`: the vision pipeline on
+//! pictures, and the generated pictures it is measured on.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use errand::diag::Diagnostic;
 
 use errand::vision::identify;
 use errand::vision::library::Library;
 use errand::vision::synth;
 
+use super::{Failure, Outcome};
+
+/// Generated trays of instruments, with ground truth.
+#[derive(clap::Subcommand)]
+pub enum SceneCommand {
+    /// Pile instruments into trays under varied lighting: a PNG and a ground-truth JSON each.
+    Generate {
+        /// The template library.
+        #[arg(long, default_value = "templates", value_name = "DIR")]
+        templates: PathBuf,
+        /// How many scenes.
+        #[arg(long, default_value_t = 10)]
+        count: usize,
+        /// Seed of the series: the same seed makes the same scenes.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Where to write them.
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// Picture width, pixels.
+        #[arg(long, default_value_t = 1600)]
+        width: usize,
+        /// Picture height, pixels.
+        #[arg(long, default_value_t = 1200)]
+        height: usize,
+    },
+}
+
+/// The instrument template library.
+#[derive(clap::Subcommand)]
+pub enum TemplatesCommand {
+    /// Draw the demo library (synthetic instruments with real DataMatrix codes), reproducibly.
+    Generate {
+        /// Where to write library.yaml and the images.
+        #[arg(long, default_value = "templates", value_name = "DIR")]
+        out: PathBuf,
+    },
+}
+
+/// Every DataMatrix code in a picture, with its text and four corners.
+#[derive(clap::Args)]
+pub struct BarcodesArgs {
+    /// The picture (PNG, PGM, BMP).
+    image: PathBuf,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Which instruments in a tray lie on top, and where to grip the next one.
+#[derive(clap::Args)]
+pub struct IdentifyArgs {
+    /// The tray picture.
+    #[arg(required_unless_present = "eval")]
+    image: Option<PathBuf>,
+    /// Measure the pipeline over the scenes (`scene generate`) in this directory instead.
+    #[arg(long, value_name = "DIR", conflicts_with = "image")]
+    eval: Option<PathBuf>,
+    /// The template library (default: the ward's, else ./templates).
+    #[arg(long, value_name = "DIR")]
+    templates: Option<PathBuf>,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+    /// Draw codes, template edges, the occupancy map and the pick point.
+    #[arg(long, value_name = "FILE")]
+    overlay: Option<PathBuf>,
+}
+
+/// Circles in a picture (finger rings, bosses): Ballard's Hough transform with gradient
+/// direction; centre, radius and score of each.
+#[derive(clap::Args)]
+pub struct CirclesArgs {
+    /// The picture (PNG, PGM, BMP).
+    image: PathBuf,
+    /// Smallest radius, pixels.
+    #[arg(long, default_value_t = 8.0, value_name = "R")]
+    min_r: f64,
+    /// Largest radius, pixels.
+    #[arg(long, default_value_t = 80.0, value_name = "R")]
+    max_r: f64,
+    /// Look for ellipses too (tilted circles): centres the circle test cannot explain,
+    /// fitted as conics.
+    #[arg(long)]
+    ellipses: bool,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+    /// Draw the circles found on the picture.
+    #[arg(long, value_name = "FILE")]
+    overlay: Option<PathBuf>,
+}
+
 /// `errand templates generate --out DIR`.
-pub fn templates_generate(out: &Path) -> ExitCode {
-    match synth::generate(out) {
-        Ok(n) => {
-            eprintln!(
-                "wrote {n} instruments (two sides each) and library.yaml to {}",
-                out.display()
-            );
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
-    }
+pub fn templates(c: &TemplatesCommand) -> Outcome {
+    let TemplatesCommand::Generate { out } = c;
+    let n = synth::generate(out).map_err(|e| Failure::Error(e.to_string()))?;
+    eprintln!(
+        "wrote {n} instruments (two sides each) and library.yaml to {}",
+        out.display()
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `errand scene generate --templates DIR --count N --seed S --out DIR`.
-pub fn scene_generate(
-    templates: &Path,
-    count: usize,
-    seed: u64,
-    out: &Path,
-    size: (usize, usize),
-) -> ExitCode {
-    let lib = match Library::load(templates) {
-        Ok(l) => l,
-        Err(d) => {
-            crate::report(d);
-            return ExitCode::FAILURE;
-        }
-    };
-    if let Err(e) = std::fs::create_dir_all(out) {
-        eprintln!("error: cannot create {}: {e}", out.display());
-        return ExitCode::FAILURE;
-    }
+pub fn scene(c: &SceneCommand) -> Outcome {
+    let SceneCommand::Generate {
+        templates,
+        count,
+        seed,
+        out,
+        width,
+        height,
+    } = c;
+    let (count, seed, size) = (*count, *seed, (*width, *height));
+    let lib = Library::load(templates)?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| Failure::Error(format!("cannot create {}: {e}", out.display())))?;
     for i in 0..count {
-        let scene = match errand::vision::scene::generate_one(&lib, seed, i, size) {
-            Ok(s) => s,
-            Err(e) => {
-                eprintln!("error: scene {i}: {e}");
-                return ExitCode::FAILURE;
-            }
-        };
+        let scene = errand::vision::scene::generate_one(&lib, seed, i, size)
+            .map_err(|e| Failure::Error(format!("scene {i}: {e}")))?;
         let stem = out.join(format!("scene_{i:04}"));
         let png = stem.with_extension("png");
-        if let Err(e) = scene.image.save(&png) {
-            eprintln!("error: cannot write {}: {e}", png.display());
-            return ExitCode::FAILURE;
-        }
+        scene
+            .image
+            .save(&png)
+            .map_err(|e| Failure::Error(format!("cannot write {}: {e}", png.display())))?;
         let json = stem.with_extension("json");
         let doc = serde_json::json!({ "image": png.file_name().map(|f| f.to_string_lossy().to_string()), "truth": scene.truth, "tray": scene.tray });
-        if let Err(e) = std::fs::write(
+        std::fs::write(
             &json,
             serde_json::to_string_pretty(&doc).unwrap_or_default(),
-        ) {
-            eprintln!("error: cannot write {}: {e}", json.display());
-            return ExitCode::FAILURE;
-        }
+        )
+        .map_err(|e| Failure::Error(format!("cannot write {}: {e}", json.display())))?;
     }
     eprintln!("wrote {count} scenes to {}", out.display());
-    ExitCode::SUCCESS
+    Ok(ExitCode::SUCCESS)
 }
 
-fn load_gray(path: &Path) -> Result<image::GrayImage, ExitCode> {
+fn load_gray(path: &Path) -> Result<image::GrayImage, Failure> {
     match image::open(path) {
-        Ok(i) if i.width() as u64 * i.height() as u64 > 64_000_000 => {
-            let d = errand::diag::Diagnostic::new(
-                "vision::image",
-                format!(
-                    "{} is {}×{} pixels: more than the 64 megapixels errand looks at",
-                    path.display(),
-                    i.width(),
-                    i.height()
-                ),
-            );
-            crate::report(vec![d]);
-            Err(ExitCode::FAILURE)
-        }
+        Ok(i) if i.width() as u64 * i.height() as u64 > 64_000_000 => Err(Diagnostic::new(
+            "vision::image",
+            format!(
+                "{} is {}×{} pixels: more than the 64 megapixels errand looks at",
+                path.display(),
+                i.width(),
+                i.height()
+            ),
+        )
+        .into()),
         Ok(i) => Ok(i.to_luma8()),
-        Err(e) => {
-            let d = errand::diag::Diagnostic::new(
-                "vision::image",
-                format!("cannot read the image {}: {e}", path.display()),
-            )
-            .with_help("errand reads PNG, PGM/PPM and BMP pictures");
-            crate::report(vec![d]);
-            Err(ExitCode::FAILURE)
-        }
+        Err(e) => Err(Diagnostic::new(
+            "vision::image",
+            format!("cannot read the image {}: {e}", path.display()),
+        )
+        .with_help("errand reads PNG, PGM/PPM and BMP pictures")
+        .into()),
     }
-}
-
-fn load_library(templates: &Path) -> Result<Library, ExitCode> {
-    Library::load(templates).map_err(|d| {
-        crate::report(d);
-        ExitCode::FAILURE
-    })
 }
 
 fn corners_json(c: &[[f64; 2]; 4]) -> serde_json::Value {
@@ -119,11 +184,9 @@ fn round2(v: f64) -> f64 {
 }
 
 /// `errand barcodes IMAGE [--json]`.
-pub fn barcodes(image: &Path, json: bool) -> ExitCode {
-    let img = match load_gray(image) {
-        Ok(i) => i,
-        Err(c) => return c,
-    };
+pub fn barcodes(a: &BarcodesArgs) -> Outcome {
+    let json = a.json;
+    let img = load_gray(&a.image)?;
     let t0 = std::time::Instant::now();
     let mut codes = errand::vision::datamatrix::read(&img);
     let ms = t0.elapsed().as_secs_f64() * 1000.0;
@@ -148,60 +211,38 @@ pub fn barcodes(image: &Path, json: bool) -> ExitCode {
         }
         eprintln!("{} codes in {ms:.1} ms", codes.len());
     }
-    ExitCode::SUCCESS
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `errand identify IMAGE [--json] [--overlay FILE]` and `errand identify --eval DIR`.
-pub fn identify(
-    image: Option<&Path>,
-    eval: Option<&Path>,
-    templates: &Path,
-    json: bool,
-    overlay: Option<&Path>,
-) -> ExitCode {
-    let lib = match load_library(templates) {
-        Ok(l) => l,
-        Err(c) => return c,
-    };
+pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
+    let templates = a
+        .templates
+        .clone()
+        .unwrap_or_else(|| ward_templates(locations));
+    let json = a.json;
+    let lib = Library::load(&templates)?;
     let opt = identify::Options::default();
-    if let Some(dir) = eval {
-        let cases = match errand::vision::eval::cases(dir) {
-            Ok(c) => c,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::FAILURE;
-            }
-        };
-        return match errand::vision::eval::evaluate(&lib, &cases, &opt) {
-            Ok(r) => {
-                if json {
-                    println!("{}", serde_json::to_string(&r).unwrap_or_default());
-                } else {
-                    print!("{}", r.table());
-                }
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        };
-    }
-    let Some(image) = image else {
-        eprintln!("error: name an IMAGE, or --eval DIR");
-        return ExitCode::from(2);
-    };
-    let img = match load_gray(image) {
-        Ok(i) => i,
-        Err(c) => return c,
-    };
-    let id = identify::identify(&img, &lib, &opt);
-    if let Some(path) = overlay {
-        let pic = errand::vision::overlay::draw(&img, &id);
-        if let Err(e) = pic.save(path) {
-            eprintln!("error: cannot write {}: {e}", path.display());
-            return ExitCode::FAILURE;
+    if let Some(dir) = &a.eval {
+        let cases = errand::vision::eval::cases(dir).map_err(|e| Failure::Error(e.to_string()))?;
+        let r = errand::vision::eval::evaluate(&lib, &cases, &opt)
+            .map_err(|e| Failure::Error(e.to_string()))?;
+        if json {
+            println!("{}", serde_json::to_string(&r).unwrap_or_default());
+        } else {
+            print!("{}", r.table());
         }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(image) = &a.image else {
+        return Err(Failure::Usage("name an IMAGE, or --eval DIR".into()));
+    };
+    let img = load_gray(image)?;
+    let id = identify::identify(&img, &lib, &opt);
+    if let Some(path) = &a.overlay {
+        let pic = errand::vision::overlay::draw(&img, &id);
+        pic.save(path)
+            .map_err(|e| Failure::Error(format!("cannot write {}: {e}", path.display())))?;
     }
     let names = |v: Vec<usize>| -> Vec<String> {
         v.into_iter()
@@ -274,36 +315,28 @@ pub fn identify(
             id.timing.0 * 1000.0
         );
     }
-    ExitCode::SUCCESS
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The ward's template directory when its location library names one, else `./templates`.
-pub fn ward_templates(locations: &Path) -> std::path::PathBuf {
+fn ward_templates(locations: &Path) -> PathBuf {
     errand::world::templates_dir(locations).unwrap_or_else(|| "templates".into())
 }
 
 /// `errand circles IMAGE [--min-r R] [--max-r R] [--ellipses] [--json] [--overlay FILE]`.
-pub fn circles(
-    image: &Path,
-    min_r: f64,
-    max_r: f64,
-    ellipses: bool,
-    json: bool,
-    overlay: Option<&Path>,
-) -> ExitCode {
+pub fn circles(a: &CirclesArgs) -> Outcome {
+    let (min_r, max_r, ellipses, json) = (a.min_r, a.max_r, a.ellipses, a.json);
     if !(min_r.is_finite()
         && max_r.is_finite()
         && min_r >= 1.0
         && max_r >= min_r
         && max_r <= 4096.0)
     {
-        eprintln!("error: the radius range must satisfy 1 ≤ --min-r ≤ --max-r ≤ 4096 (pixels)");
-        return ExitCode::from(2);
+        return Err(Failure::Usage(
+            "the radius range must satisfy 1 ≤ --min-r ≤ --max-r ≤ 4096 (pixels)".into(),
+        ));
     }
-    let img = match load_gray(image) {
-        Ok(i) => i,
-        Err(c) => return c,
-    };
+    let img = load_gray(&a.image)?;
     let opts = errand::vision::hough::CircleOptions {
         min_r,
         max_r,
@@ -313,15 +346,9 @@ pub fn circles(
     let t0 = std::time::Instant::now();
     let found = errand::vision::hough::detect_circles(&img, &opts);
     let ms = t0.elapsed().as_secs_f64() * 1000.0;
-    if let Some(path) = overlay {
+    if let Some(path) = &a.overlay {
         let pic = errand::vision::hough::overlay(&img, &found);
-        if let Err(e) = pic.save(path) {
-            crate::report(vec![errand::diag::Diagnostic::new(
-                "circles::overlay",
-                format!("cannot write {}: {e}", path.display()),
-            )]);
-            return ExitCode::from(1);
-        }
+        super::save_png(&pic, path, "circles::overlay")?;
     }
     if json {
         println!("{}", serde_json::json!({ "circles": found }));
@@ -350,5 +377,5 @@ pub fn circles(
         }
         eprintln!("{} circles in {ms:.1} ms", found.len());
     }
-    ExitCode::SUCCESS
+    Ok(ExitCode::SUCCESS)
 }

@@ -11,7 +11,7 @@
 //! optional `*HH` checksum makes the server check the line and checksum its answers; backspace
 //! edits the line as typed. Anything else is answered `ERR <why>` and never acted on.
 
-use super::line::{Framed, unframe};
+use crate::line::{Framed, unframe};
 
 /// A request, parsed.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -202,7 +202,7 @@ pub fn help() -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::line::with_checksum;
+    use crate::line::with_checksum;
 
     fn req(line: &str) -> Request {
         parse(line.as_bytes()).unwrap().unwrap().request

@@ -15,9 +15,9 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use super::journal::{Accepted, Entry, Journal};
-use super::line::{Got, Lines, Port, open_serial, with_checksum};
 use super::request::{self, Request};
 use crate::bt::Tree;
+use crate::line::{Got, Lines, Port, open_serial, with_checksum};
 use crate::robot::Robot;
 use crate::robot::remote::{Link, Remote, RemoteConfig};
 use crate::session::{RunConfig, RunEnd};
@@ -150,7 +150,6 @@ pub fn mission_for(template: &Tree, ward: &Ward, req: &Accepted) -> Result<Tree,
             ));
         }
     }
-    let mut tree = template.clone();
     let mut params = vec![("item".to_string(), req.item.clone())];
     if let Some(f) = &req.from {
         params.push(("from".into(), f.clone()));
@@ -158,20 +157,13 @@ pub fn mission_for(template: &Tree, ward: &Ward, req: &Accepted) -> Result<Tree,
     if let Some(t) = &req.to {
         params.push(("to".into(), t.clone()));
     }
-    let one = |d: &crate::diag::Diagnostic| match &d.help {
-        Some(h) => format!("{}: {h}", d.message),
-        None => d.message.clone(),
-    };
-    if let Err(d) = crate::mission::apply_params(&mut tree, &params) {
-        return Err(one(&d[0]));
-    }
-    let mut problems = crate::mission::missing_params(&tree);
-    problems.extend(crate::mission::check_param_locations(&tree, ward));
-    problems.extend(crate::mission::check_ward(&tree, ward));
-    match problems.first() {
-        Some(d) => Err(one(d)),
-        None => Ok(tree),
-    }
+    crate::mission::prepare(template, ward, &params).map_err(|d| match d.first() {
+        Some(d) => match &d.help {
+            Some(h) => format!("{}: {h}", d.message),
+            None => d.message.clone(),
+        },
+        None => "the mission cannot run".into(),
+    })
 }
 
 /// Loads the mission file for this thread.
@@ -297,7 +289,7 @@ fn port_loop(
             if Instant::now() >= retry_at {
                 retry_at = Instant::now() + Duration::from_millis(250);
                 if let Ok(p) = open_serial(&cfg.port, cfg.baud) {
-                    eprintln!("serve: {} is back", cfg.port);
+                    log::info!("{} is back", cfg.port);
                     lines = Some(Lines::new(p));
                     continue;
                 }
@@ -312,10 +304,7 @@ fn port_loop(
             unsent.pop_front();
         }
         if !unsent.is_empty() {
-            eprintln!(
-                "serve: cannot write to {}; waiting for it to return",
-                cfg.port
-            );
+            log::warn!("cannot write to {}; waiting for it to return", cfg.port);
             lines = None;
             continue;
         }
@@ -324,7 +313,7 @@ fn port_loop(
                 Ok(v) => unsent.extend(v),
                 Err(why) => {
                     // The journal cannot be written: accept nothing more.
-                    eprintln!("serve: {why}");
+                    log::error!("{why}");
                     unsent.push_back(Out {
                         text: format!("ERR {why}; the server stops"),
                         checked: false,
@@ -335,16 +324,13 @@ fn port_loop(
             Got::TooLong => unsent.push_back(Out {
                 text: format!(
                     "ERR line too long (at most {} characters)",
-                    super::line::MAX_LINE
+                    crate::line::MAX_LINE
                 ),
                 checked: false,
             }),
             Got::Timeout => {}
             Got::Closed(why) => {
-                eprintln!(
-                    "serve: {} is gone ({why}); waiting for it to return",
-                    cfg.port
-                );
+                log::warn!("{} is gone ({why}); waiting for it to return", cfg.port);
                 lines = None;
             }
         }
@@ -672,7 +658,7 @@ fn run_one<R: Robot + 'static>(
             }
             for (_, note) in &p.notes {
                 shared.say(
-                    format!("PROGRESS {id} {}", crate::link::line::printable(note, ' ')),
+                    format!("PROGRESS {id} {}", crate::line::printable(note, ' ')),
                     checked,
                 );
             }
@@ -714,7 +700,7 @@ fn run_one<R: Robot + 'static>(
         Ok(())
     } else {
         Err(end.summary.failure.map_or("failed".into(), |f| {
-            crate::link::line::printable(&format!("{}: {}", f.path, f.reason), ' ')
+            crate::line::printable(&format!("{}: {}", f.path, f.reason), ' ')
         }))
     }
 }

@@ -6,9 +6,8 @@ use std::sync::Arc;
 
 use rhai::{Array, Dynamic, Scope};
 
-use super::params::parse_duration;
-use super::value::{Key, Kind, Value};
 use super::{Docs, Front};
+use crate::bt::duration::parse_duration;
 use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, builtin};
 use crate::bt::{
     ActionArg, ActionSpec, Arg, ArgSpec, ArgType, Children, LogPiece, Node, NodeId, NodeKind,
@@ -16,6 +15,7 @@ use crate::bt::{
 };
 use crate::diag::{Diagnostic, Diagnostics, Loc, SourceFile, Span, did_you_mean};
 use crate::script::{ScriptEngine, ScriptError};
+use crate::yaml::{Key, Kind, Value};
 
 /// Top-level keys of a mission file.
 const MISSION_KEYS: &[&str] = &["mission", "doc", "params", "blackboard", "tree"];
@@ -1279,7 +1279,7 @@ impl<'a> Builder<'a> {
                 {
                     self.use_item(name, l);
                 } else if a.ty == ArgType::Value(ValueType::Place)
-                    && let Some(pose) = pose_of(&d)
+                    && let Some(pose) = crate::bt::vocabulary::pose_value(&d)
                 {
                     self.poses_used.push((pose, l));
                 }
@@ -1466,13 +1466,6 @@ impl<'a> Builder<'a> {
         }
         ok.then_some(pieces)
     }
-}
-
-/// `[x, y, theta]` from its runtime form.
-pub(super) fn pose_of(d: &Dynamic) -> Option<[f64; 3]> {
-    let a = d.clone().try_cast::<Array>()?;
-    let n: Vec<f64> = a.iter().filter_map(|x| x.as_float().ok()).collect();
-    (n.len() == 3).then(|| [n[0], n[1], n[2]])
 }
 
 /// Where to point for a node's body: its own text, or its key when the body has none (a block

@@ -1,7 +1,7 @@
 //! Missions: what a technician writes, turned into a checked [`Tree`].
 //!
-//! Two front ends — YAML (`value::parse_yaml`, serde-saphyr with spans) and Rhai (`rhai_front`,
-//! builder functions) — produce the same spanned [`value::Value`]; `build` turns it into a tree,
+//! Two front ends — YAML (`yaml::parse_yaml`, serde-saphyr with spans) and Rhai (`rhai_front`,
+//! builder functions) — produce the same spanned [`crate::yaml::Value`]; `build` turns it into a tree,
 //! checking every node, argument, type, `$reference` and script against the node vocabulary and
 //! the action registry, and reporting every problem with its place, not only the first.
 //! `subtree:` includes are loaded here too; include cycles are found with petgraph.
@@ -11,7 +11,7 @@
 mod build;
 mod params;
 mod rhai_front;
-pub mod value;
+mod ward;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -22,241 +22,10 @@ use crate::bt::{ActionSpec, Tree};
 use crate::diag::{Diagnostic, Diagnostics, SourceFile, Span};
 use crate::script::ScriptEngine;
 
-pub use params::{apply_params, missing_params, parse_duration};
-use value::{Kind, Value};
-
-/// Checks the mission against the ward: every location it names must be in the library and
-/// usable by the robot (on the map, on free floor, reachable from the dock). Each problem points
-/// at the mission line that names the location.
-pub fn check_ward(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
-    for (pose, loc) in &tree.poses_used {
-        if let Some(p) = ward.problem_at(pose[0], pose[1]) {
-            out.push(
-                Diagnostic::at(
-                    "mission::unusable_pose",
-                    &loc.file,
-                    loc.span,
-                    format!("this pose cannot be reached: {p}"),
-                    "this pose",
-                )
-                .with_help("poses are [x, y, theta] in map metres and radians, on free floor"),
-            );
-        }
-    }
-    if let Some(lib) = &ward.library {
-        for (id, loc) in &tree.items_used {
-            if lib.instrument(id).is_none() {
-                let mut d = Diagnostic::at(
-                    "mission::unknown_item",
-                    &loc.file,
-                    loc.span,
-                    format!("unknown instrument `{id}`"),
-                    "not in the template library",
-                );
-                d = match lib.suggest(id) {
-                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                    None => d.with_help(format!("{} lists the instruments", lib.file.name())),
-                };
-                out.push(d);
-            }
-        }
-    }
-    out.extend(check_bins(tree, ward));
-    for (name, loc) in &tree.locations_used {
-        match ward.location(name) {
-            None => {
-                let mut d = Diagnostic::at(
-                    "mission::unknown_location",
-                    &loc.file,
-                    loc.span,
-                    format!("unknown location `{name}`"),
-                    "not in the location library",
-                );
-                d = match crate::diag::did_you_mean(name, ward.names()) {
-                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                    None => d.with_help(format!(
-                        "{} has: {}",
-                        ward.file.name(),
-                        ward.names().collect::<Vec<_>>().join(", ")
-                    )),
-                };
-                out.push(d);
-            }
-            Some(l) => {
-                if let Some(p) = &l.problem {
-                    out.push(
-                        Diagnostic::at(
-                            "mission::unusable_location",
-                            &loc.file,
-                            loc.span,
-                            format!("location `{name}` cannot be used: {p}"),
-                            "named here",
-                        )
-                        .with_help(format!("fix its pose in {}", ward.file.name())),
-                    );
-                }
-            }
-        }
-    }
-    out
-}
-
-/// A mission that fetches one known instrument and delivers it to a destination with bins
-/// needs a bin there for the instrument's kind (or the bin it names): caught before the drive.
-fn check_bins(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
-    use crate::bt::{Arg, NodeKind};
-    let Some(lib) = &ward.library else {
-        return Vec::new();
-    };
-    let resolve = |arg: &Arg, scope: usize| -> Option<String> {
-        let text = match arg {
-            Arg::Lit(d) => d.clone().into_string().ok(),
-            Arg::Ref(name) if scope == 0 => tree
-                .params
-                .iter()
-                .find(|p| &p.name == name)
-                .and_then(|p| p.default.clone())
-                .and_then(|d| d.into_string().ok()),
-            Arg::Ref(_) => None,
-        }?;
-        (!text.trim().is_empty()).then_some(text)
-    };
-    let arg_of = |node: &crate::bt::Node, name: &str| -> Option<String> {
-        match &node.kind {
-            NodeKind::Action { args, .. } => args
-                .iter()
-                .find(|a| a.name == name)
-                .and_then(|a| resolve(&a.value, node.scope)),
-            _ => None,
-        }
-    };
-    let is = |node: &crate::bt::Node, action: &str| matches!(&node.kind, NodeKind::Action { action: a, .. } if a == action);
-    // The one instrument the mission identifies by name, if it names exactly one.
-    let mut items: Vec<String> = tree
-        .nodes
-        .iter()
-        .filter(|n| is(n, "identify"))
-        .filter_map(|n| arg_of(n, "item"))
-        .collect();
-    items.sort();
-    items.dedup();
-    let fetches_one = tree
-        .nodes
-        .iter()
-        .filter(|n| is(n, "identify"))
-        .all(|n| arg_of(n, "item").is_some() || arg_of(n, "on").is_some());
-    let kind = match (items.as_slice(), fetches_one) {
-        ([one], true) => lib.instrument(one).map(|i| (one.clone(), i.kind.clone())),
-        _ => None,
-    };
-    let mut out = Vec::new();
-    for node in tree.nodes.iter().filter(|n| is(n, "deliver")) {
-        let (Some(at), Some(loc)) = (arg_of(node, "at"), node.loc.as_ref()) else {
-            continue;
-        };
-        let Some(dest) = ward.location(&at) else {
-            continue;
-        };
-        if dest.bins.is_empty() {
-            continue;
-        }
-        let bin = arg_of(node, "bin");
-        let (want, why) = match (&bin, &kind) {
-            (Some(b), _) => (b.clone(), format!("no bin `{b}`")),
-            (None, Some((id, k))) => (k.clone(), format!("no bin for {k}, the kind of {id}")),
-            (None, None) => continue,
-        };
-        if !dest.bins.contains(&want) {
-            out.push(
-                Diagnostic::at(
-                    "mission::no_bin",
-                    &loc.file,
-                    loc.span,
-                    format!("{at} has {why}"),
-                    "delivered here",
-                )
-                .with_help(format!("{at}'s bins: {}", dest.bins.join(", "))),
-            );
-        }
-    }
-    out
-}
-
-/// Checks the values of the root mission's location and instrument parameters (after
-/// `--param` overrides) against the ward and its template library.
-pub fn check_param_locations(tree: &Tree, ward: &crate::world::Ward) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
-    for p in &tree.params {
-        if p.ty == crate::bt::ValueType::Item
-            && let (Some(lib), Some(id)) = (
-                &ward.library,
-                p.default
-                    .as_ref()
-                    .and_then(|d| d.clone().into_string().ok()),
-            )
-            && lib.instrument(&id).is_none()
-        {
-            let mut d = Diagnostic::new(
-                "param::item",
-                format!("parameter `{}`: unknown instrument `{id}`", p.name),
-            );
-            if let Some(s) = lib.suggest(&id) {
-                d = d.with_help(format!("did you mean `{s}`?"));
-            }
-            out.push(d);
-        }
-        if !matches!(
-            p.ty,
-            crate::bt::ValueType::Location | crate::bt::ValueType::Place
-        ) {
-            continue;
-        }
-        let Some(name) = p
-            .default
-            .as_ref()
-            .and_then(|d| d.clone().into_string().ok())
-        else {
-            continue;
-        };
-        if ward.location(&name).is_none() {
-            let mut d = Diagnostic::new(
-                "param::location",
-                format!("parameter `{}`: unknown location `{name}`", p.name),
-            );
-            d = match crate::diag::did_you_mean(&name, ward.names()) {
-                Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                None => d.with_help(format!(
-                    "the ward's locations: {}",
-                    ward.names().collect::<Vec<_>>().join(", ")
-                )),
-            };
-            out.push(d);
-        }
-    }
-    out
-}
-
-/// `[x, y, theta]` from a place argument's runtime value, when it is a pose.
-pub fn pose_value(d: &rhai::Dynamic) -> Option<[f64; 3]> {
-    build::pose_of(d)
-}
-
-/// Formats seconds the way a technician writes them: `2 s`, `250 ms`, `1.5 min`.
-pub fn format_seconds(s: f64) -> String {
-    if s > 0.0 && s < 1.0 {
-        format!("{} ms", trim_float(s * 1000.0))
-    } else if s >= 120.0 {
-        format!("{} min", trim_float(s / 60.0))
-    } else {
-        format!("{} s", trim_float(s))
-    }
-}
-
-fn trim_float(x: f64) -> String {
-    let s = format!("{:.3}", x);
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
-}
+pub use crate::bt::duration::{format_seconds, parse_duration};
+use crate::yaml::{Kind, Value};
+pub use params::{apply_params, missing_params};
+pub use ward::{check_in_ward, check_param_locations, check_ward, prepare};
 
 /// Which front end a file is read with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -435,7 +204,7 @@ fn load_doc(
         None
     } else {
         let parsed = match front {
-            Front::Yaml => value::parse_yaml(&file),
+            Front::Yaml => crate::yaml::parse_yaml(&file),
             Front::Rhai => rhai_front::parse_rhai(&file, actions, &docs.catalog),
         };
         match parsed {

@@ -2,38 +2,9 @@
 
 use rhai::{Array, Dynamic};
 
+use crate::bt::duration::parse_duration;
 use crate::bt::{Tree, ValueType};
 use crate::diag::{Diagnostic, did_you_mean};
-
-/// Parses a duration: `2s`, `2 s`, `250ms`, `1.5min`, `1h`, or a plain number of seconds.
-/// Returns seconds.
-pub fn parse_duration(s: &str) -> Result<f64, String> {
-    let t = s.trim();
-    let split = t
-        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+')))
-        .unwrap_or(t.len());
-    let (num, unit) = t.split_at(split);
-    let n: f64 = num
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{s}` is not a duration: write e.g. `2s`, `250ms` or `1.5min`"))?;
-    let scale = match unit.trim() {
-        "" | "s" | "sec" | "secs" | "second" | "seconds" => 1.0,
-        "ms" | "msec" | "millis" => 0.001,
-        "min" | "mins" | "minute" | "minutes" => 60.0,
-        "h" | "hr" | "hour" | "hours" => 3600.0,
-        other => {
-            return Err(format!(
-                "unknown time unit `{other}` in `{s}`: use ms, s, min or h"
-            ));
-        }
-    };
-    let v = n * scale;
-    if !v.is_finite() || v < 0.0 {
-        return Err(format!("`{s}` is not a duration of zero or more"));
-    }
-    Ok(v)
-}
 
 /// Parses a value of type `ty` from command-line text (`--param`, serial requests).
 pub fn parse_typed(ty: ValueType, s: &str) -> Result<Dynamic, String> {
@@ -146,17 +117,6 @@ pub fn missing_params(tree: &Tree) -> Vec<Diagnostic> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn durations_in_the_units_technicians_use() {
-        assert_eq!(parse_duration("2s"), Ok(2.0));
-        assert_eq!(parse_duration("250 ms"), Ok(0.25));
-        assert_eq!(parse_duration("1.5min"), Ok(90.0));
-        assert_eq!(parse_duration("3"), Ok(3.0));
-        assert!(parse_duration("5 parsecs").is_err());
-        assert!(parse_duration("-1s").is_err());
-        assert!(parse_duration("s").is_err());
-    }
 
     #[test]
     fn typed_values_from_text() {

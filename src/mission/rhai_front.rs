@@ -17,11 +17,11 @@ use std::sync::Arc;
 
 use rhai::{Array, Dynamic, Map, NativeCallContext, Scope};
 
-use super::value::{Key, Kind, Value};
 use crate::bt::ActionSpec;
 use crate::bt::vocabulary::{BUILTINS, Category, Children};
 use crate::diag::{Diagnostic, SourceFile, Span};
 use crate::script::{Limits, ScriptEngine};
+use crate::yaml::{Key, Kind, Value};
 
 /// The hidden key that carries a node's place in the script.
 const AT: &str = "__at";

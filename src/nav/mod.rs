@@ -6,18 +6,12 @@
 //! Everything here reads the robot only through `robot::Robot`, so it runs unchanged on the
 //! simulator and on the real robot.
 
-use std::f64::consts::PI;
 use std::sync::Arc;
 
+use crate::geom::wrap_angle;
 use crate::plan::{Algorithm, Cell, Passable, Planner};
 use crate::robot::Robot;
 use crate::world::Ward;
-
-/// Angle wrapped to (−π, π].
-pub fn wrap(a: f64) -> f64 {
-    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if w <= -PI { w + 2.0 * PI } else { w }
-}
 
 /// Dead reckoning: distance from the mean of the wheel encoders, direction from the heading
 /// sensor (offset so it reads the start pose's theta at the start).
@@ -46,8 +40,8 @@ impl Odometry {
         let dl = (l - self.ticks.0) as f64 * self.metres_per_tick;
         let dr = (r - self.ticks.1) as f64 * self.metres_per_tick;
         self.ticks = (l, r);
-        let theta = wrap(robot.heading() - self.heading_offset);
-        let mid = self.pose[2] + wrap(theta - self.pose[2]) / 2.0;
+        let theta = wrap_angle(robot.heading() - self.heading_offset);
+        let mid = self.pose[2] + wrap_angle(theta - self.pose[2]) / 2.0;
         let d = (dl + dr) / 2.0;
         self.pose[0] += d * mid.cos();
         self.pose[1] += d * mid.sin();
@@ -122,8 +116,9 @@ pub struct NavLog {
     pub distance_left: Option<f64>,
 }
 
-/// The world robot actions act on: the robot, the ward, and errand's own state about them.
-pub struct RobotWorld<R: Robot> {
+/// The robot in the ward as navigation sees it: the robot, the ward, the dead-reckoned pose and
+/// the costmap state that avoidance keeps between ticks.
+pub struct Navigation<R: Robot> {
     /// The robot (simulated or real).
     pub robot: R,
     /// The ward it is in.
@@ -134,8 +129,6 @@ pub struct RobotWorld<R: Robot> {
     pub config: NavConfig,
     /// What navigation did.
     pub log: NavLog,
-    /// What the gripper holds and has done.
-    pub grip: crate::grip::GripState,
     /// Obstacles met and when: marked on the costmap until forgotten.
     marks: Vec<(Cell, f64)>,
     /// The ward's map inflated by radius + margin: where paths go.
@@ -151,7 +144,7 @@ pub struct RobotWorld<R: Robot> {
     ticks: u64,
 }
 
-impl<R: Robot> RobotWorld<R> {
+impl<R: Robot> Navigation<R> {
     /// The location the robot believes it stands at (within 0.5 m of its pose), if any.
     pub fn location_here(&self) -> Option<&crate::world::Location> {
         let p = self.odometry.pose();
@@ -171,13 +164,12 @@ impl<R: Robot> RobotWorld<R> {
         let safe = ward.map.passable(ward.radius_m + 0.08);
         let odometry = Odometry::new(start, &robot);
         let clearance = ward.map.clearance();
-        RobotWorld {
+        Navigation {
             robot,
             ward,
             odometry,
             config,
             log: NavLog::default(),
-            grip: crate::grip::GripState::default(),
             marks: Vec::new(),
             roomy,
             safe,
@@ -419,7 +411,7 @@ impl<R: Robot> RobotWorld<R> {
         self.clear_ahead_of(&self.echoes, 0.05)
     }
 
-    /// Like [`RobotWorld::clear_ahead`] over every echo, walls included: the bumper of last
+    /// Like [`Navigation::clear_ahead`] over every echo, walls included: the bumper of last
     /// resort when dead reckoning has drifted and the map no longer lines up.
     fn clear_ahead_raw(&self) -> f64 {
         let all: Vec<(usize, f64)> = self
@@ -506,7 +498,7 @@ pub struct Navigator {
 impl Navigator {
     /// Plans to `goal` (named `name` in reasons) and starts following.
     pub fn start<R: Robot>(
-        w: &mut RobotWorld<R>,
+        w: &mut Navigation<R>,
         goal: [f64; 3],
         name: &str,
         timeout_s: f64,
@@ -533,7 +525,7 @@ impl Navigator {
     }
 
     /// Distance left along the path, metres (from the estimate).
-    pub fn distance_left<R: Robot>(&self, w: &RobotWorld<R>) -> f64 {
+    pub fn distance_left<R: Robot>(&self, w: &Navigation<R>) -> f64 {
         let p = w.odometry.pose();
         let mut d = 0.0;
         let mut prev = (p[0], p[1]);
@@ -545,7 +537,7 @@ impl Navigator {
     }
 
     /// One control step: read, decide, command the wheels.
-    pub fn step<R: Robot>(&mut self, w: &mut RobotWorld<R>, now: f64) -> NavStep {
+    pub fn step<R: Robot>(&mut self, w: &mut Navigation<R>, now: f64) -> NavStep {
         if let Some(fault) = w.robot.fault() {
             w.robot.stop();
             return NavStep::Failed(format!("{fault} on the way to {}", self.name));
@@ -618,7 +610,7 @@ impl Navigator {
                 return NavStep::Running;
             }
             Phase::Turning => {
-                let e = wrap(self.goal[2] - p[2]);
+                let e = wrap_angle(self.goal[2] - p[2]);
                 if e.abs() < cfg.heading_tolerance {
                     w.robot.stop();
                     return NavStep::Arrived;
@@ -673,7 +665,7 @@ impl Navigator {
             }
         }
         let target = self.path[self.next.min(self.path.len() - 1)];
-        let alpha = wrap((target.1 - p[1]).atan2(target.0 - p[0]) - p[2]);
+        let alpha = wrap_angle((target.1 - p[1]).atan2(target.0 - p[0]) - p[2]);
         let (v, omega) = if alpha.abs() > 0.5 {
             (0.0, 1.2 * alpha.signum())
         } else {

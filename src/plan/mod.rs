@@ -566,17 +566,6 @@ mod tests {
         Passable::from_fn(w, h, |c, r| rows[r as usize].as_bytes()[c as usize] == b'.')
     }
 
-    /// A deterministic generator for random grids.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0
-        }
-    }
-
     #[test]
     fn corners_are_not_cut() {
         let g = grid(&["..", "#."]);
@@ -613,22 +602,25 @@ mod tests {
 
     #[test]
     fn jps_matches_astar_on_random_grids() {
-        let mut rng = Rng(0xfeed_beef);
+        let mut rng = crate::rng::Rng::new(0xfeed_beef);
         let mut p = Planner::new();
         for round in 0..300 {
             // Some grids wider and taller than a 64-cell word, to cross word boundaries.
             let max = if round % 3 == 0 { 200 } else { 40 };
-            let (w, h) = (3 + (rng.next() % max) as u32, 3 + (rng.next() % max) as u32);
-            let density = rng.next() % 45;
-            let g = Passable::from_fn(w, h, |_, _| rng.next() % 100 >= density);
+            let (w, h) = (
+                3 + (rng.next_u64() % max) as u32,
+                3 + (rng.next_u64() % max) as u32,
+            );
+            let density = rng.next_u64() % 45;
+            let g = Passable::from_fn(w, h, |_, _| rng.next_u64() % 100 >= density);
             for _ in 0..10 {
                 let s = (
-                    (rng.next() % w as u64) as u32,
-                    (rng.next() % h as u64) as u32,
+                    (rng.next_u64() % w as u64) as u32,
+                    (rng.next_u64() % h as u64) as u32,
                 );
                 let t = (
-                    (rng.next() % w as u64) as u32,
-                    (rng.next() % h as u64) as u32,
+                    (rng.next_u64() % w as u64) as u32,
+                    (rng.next_u64() % h as u64) as u32,
                 );
                 let a = p.plan(&g, s, t, Algorithm::AStar);
                 let j = p.plan(&g, s, t, Algorithm::Jps);

@@ -9,7 +9,10 @@
 use std::time::Duration;
 
 pub mod remote;
+pub mod truth;
 pub mod wire;
+
+pub use truth::TruthSummary;
 
 /// The robot's fixed geometry: what dead reckoning and the sensor model need to know.
 #[derive(Debug, Clone, PartialEq)]
@@ -292,7 +295,7 @@ pub trait Robot {
     }
 
     /// The scenario's obstacles that are there at time `t` (a simulator's truth).
-    fn scenario_obstacles(&self, t: f64) -> Vec<(String, crate::sim::Shape)> {
+    fn scenario_obstacles(&self, t: f64) -> Vec<(String, truth::Shape)> {
         let _ = t;
         Vec::new()
     }
@@ -301,19 +304,6 @@ pub trait Robot {
     fn truth_summary(&mut self) -> Option<TruthSummary> {
         None
     }
-}
-
-/// A simulator's account of a run: what truly happened, beside what errand believed.
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub struct TruthSummary {
-    /// Metres truly driven.
-    pub distance_m: f64,
-    /// Times the robot touched something.
-    pub collisions: u32,
-    /// The magnet's current, amperes.
-    pub magnet_a: f64,
-    /// Where every instrument that left the gripper truly landed.
-    pub drops: Vec<crate::sim::Drop>,
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use super::wire::{self, Clock, Command, Hello, Reply, State};
 use super::{Geometry, Robot, RobotError, TruthSummary};
-use crate::link::line::{Framed, Got, Lines, Port, open_serial, open_tcp, unframe, with_checksum};
+use crate::line::{Framed, Got, Lines, Port, open_serial, open_tcp, unframe, with_checksum};
 
 /// Timeouts and retries of the link.
 #[derive(Debug, Clone)]

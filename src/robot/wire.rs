@@ -439,7 +439,7 @@ impl State {
         }
         if let Some(f) = &self.fault {
             // The fault is the rest of the line: no line ends in it.
-            let clean = crate::link::line::printable(f, '?');
+            let clean = crate::line::printable(f, '?');
             s += &format!(" fault={clean}");
         }
         s

@@ -14,7 +14,9 @@
 //! - A dropped instrument lands in the bin under the gripper at a location with bins, back in
 //!   the tray at a tray, on the table at any other location, else on the floor.
 
-use super::{Rng, SimRobot};
+use super::SimRobot;
+use crate::rng::Rng;
+use crate::robot::truth::Landing;
 use crate::vision::geometry::{Affine, Pose4};
 use crate::vision::scene::Placed;
 
@@ -59,17 +61,6 @@ impl Default for GripFaults {
     }
 }
 
-/// Where a dropped instrument went.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Drop {
-    /// Library id.
-    pub id: String,
-    /// The location (empty: the floor between locations).
-    pub location: String,
-    /// The bin there (empty: no bin: the table, the tray, the floor).
-    pub bin: String,
-}
-
 /// The gripper's state in the simulator.
 #[derive(Debug, Clone)]
 pub struct Gripper {
@@ -87,7 +78,7 @@ pub struct Gripper {
     /// How long the current has been (nearly) zero while on, seconds.
     off_for: f64,
     pub(super) held: Vec<Placed>,
-    pub(super) drops: Vec<Drop>,
+    pub(super) drops: Vec<Landing>,
     pub(super) faults: GripFaults,
     pub(super) stations: Vec<Station>,
     rng: Rng,
@@ -116,7 +107,7 @@ impl Gripper {
 
 impl SimRobot {
     /// Where things dropped from the gripper went, in order.
-    pub fn drops(&self) -> &[Drop] {
+    pub fn drops(&self) -> &[Landing] {
         &self.gripper.drops
     }
 
@@ -146,8 +137,7 @@ impl SimRobot {
     fn station_here(&self) -> Option<&Station> {
         self.gripper.stations.iter().find(|s| {
             (s.pose[0] - self.x).hypot(s.pose[1] - self.y) <= super::TRAY_VIEW.0
-                && crate::vision::geometry::angle_diff(self.theta, s.pose[2]).abs()
-                    <= super::TRAY_VIEW.1
+                && crate::geom::angle_diff(self.theta, s.pose[2]).abs() <= super::TRAY_VIEW.1
         })
     }
 
@@ -155,8 +145,7 @@ impl SimRobot {
     pub(super) fn tray_here(&self) -> Option<usize> {
         self.trays.iter().position(|t| {
             (t.pose[0] - self.x).hypot(t.pose[1] - self.y) <= super::TRAY_VIEW.0
-                && crate::vision::geometry::angle_diff(self.theta, t.pose[2]).abs()
-                    <= super::TRAY_VIEW.1
+                && crate::geom::angle_diff(self.theta, t.pose[2]).abs() <= super::TRAY_VIEW.1
         })
     }
 
@@ -440,7 +429,7 @@ impl SimRobot {
             }
             _ => (String::new(), String::new()),
         };
-        self.gripper.drops.push(Drop {
+        self.gripper.drops.push(Landing {
             id: p.id,
             location,
             bin,

@@ -12,12 +12,13 @@ mod gripper;
 mod scenario;
 pub mod serve;
 
-use std::f64::consts::PI;
 use std::time::Duration;
 
-pub use gripper::{Drop, GripFaults, Station, THICKNESS_M};
-pub use scenario::{Faults, Noise, Obstacle, Scenario, Shape, Start, TrayItem, TraySpec};
+pub use gripper::{GripFaults, Station, THICKNESS_M};
+pub use scenario::{Faults, Noise, Obstacle, Scenario, TrayItem, TraySpec};
 
+use crate::rng::Rng;
+use crate::robot::truth::Shape;
 use crate::robot::{Geometry, Robot, RobotError};
 use crate::world::OccupancyGrid;
 
@@ -25,38 +26,6 @@ use crate::world::OccupancyGrid;
 const STEP: f64 = 0.01;
 /// Wheel acceleration limit, m/s².
 const ACCEL: f64 = 1.5;
-
-/// A small deterministic generator (SplitMix64), so a seed means the same run everywhere.
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
-
-impl Rng {
-    /// A generator for this seed.
-    pub fn new(seed: u64) -> Self {
-        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
-    }
-
-    /// 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Standard normal (Box–Muller).
-    pub fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
-    }
-}
 
 /// The simulated robot and the world it drives in.
 pub struct SimRobot {
@@ -314,8 +283,7 @@ impl Robot for SimRobot {
     }
 
     fn heading(&self) -> f64 {
-        let h = self.theta + self.heading_bias;
-        (h + PI).rem_euclid(2.0 * PI) - PI
+        crate::geom::wrap_angle(self.theta + self.heading_bias)
     }
 
     fn ultrasonic(&self) -> Vec<Option<f64>> {
@@ -357,7 +325,7 @@ impl Robot for SimRobot {
                 self.distance += (nx - self.x).hypot(ny - self.y);
                 self.x = nx;
                 self.y = ny;
-                self.theta = (self.theta + dth + PI).rem_euclid(2.0 * PI) - PI;
+                self.theta = crate::geom::wrap_angle(self.theta + dth);
             }
             self.heading_bias += noise.heading_drift * STEP.sqrt() * self.rng.normal();
             self.time = t;
@@ -418,7 +386,7 @@ impl Robot for SimRobot {
                     "there is no tray anywhere in this ward".into(),
                 ));
             };
-            let turn = crate::vision::geometry::angle_diff(self.theta, tray.pose[2]).abs();
+            let turn = crate::geom::angle_diff(self.theta, tray.pose[2]).abs();
             return Err(RobotError::Fault(format!(
                 "no tray in view: the nearest is at {}, {d:.2} m away{}",
                 tray.location,

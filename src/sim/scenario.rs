@@ -14,7 +14,9 @@ use std::path::Path;
 use std::sync::Arc;
 
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
-use crate::mission::value::{Kind, Value, parse_yaml};
+use crate::robot::truth::Shape;
+use crate::world::Start;
+use crate::yaml::{Kind, Value, parse_yaml};
 
 /// Sensor and drive imperfections.
 #[derive(Debug, Clone, PartialEq)]
@@ -37,100 +39,6 @@ impl Default for Noise {
             slip: 0.002,
             heading_drift: 0.0002,
             sonar_m: 0.01,
-        }
-    }
-}
-
-/// An obstacle's outline.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Shape {
-    /// Centre and radius.
-    Circle {
-        /// Centre x.
-        x: f64,
-        /// Centre y.
-        y: f64,
-        /// Radius.
-        r: f64,
-    },
-    /// Two opposite corners.
-    Rect {
-        /// Lowest x.
-        x0: f64,
-        /// Lowest y.
-        y0: f64,
-        /// Highest x.
-        x1: f64,
-        /// Highest y.
-        y1: f64,
-    },
-}
-
-impl Shape {
-    /// Distance from a point to the shape (0 inside).
-    pub fn distance(&self, px: f64, py: f64) -> f64 {
-        match *self {
-            Shape::Circle { x, y, r } => ((px - x).hypot(py - y) - r).max(0.0),
-            Shape::Rect { x0, y0, x1, y1 } => {
-                let dx = (x0 - px).max(px - x1).max(0.0);
-                let dy = (y0 - py).max(py - y1).max(0.0);
-                dx.hypot(dy)
-            }
-        }
-    }
-
-    /// Distance along the ray from (px, py) with unit direction (c, s) to the shape, if it hits.
-    pub fn ray(&self, px: f64, py: f64, c: f64, s: f64) -> Option<f64> {
-        match *self {
-            Shape::Circle { x, y, r } => {
-                let (ox, oy) = (px - x, py - y);
-                let b = ox * c + oy * s;
-                let q = ox * ox + oy * oy - r * r;
-                let disc = b * b - q;
-                if disc < 0.0 {
-                    return None;
-                }
-                let t = -b - disc.sqrt();
-                if t >= 0.0 {
-                    Some(t)
-                } else if q <= 0.0 {
-                    Some(0.0)
-                } else {
-                    None
-                }
-            }
-            Shape::Rect { x0, y0, x1, y1 } => {
-                // Slab method.
-                let (mut tmin, mut tmax) = (0.0f64, f64::INFINITY);
-                for (p, d, lo, hi) in [(px, c, x0, x1), (py, s, y0, y1)] {
-                    if d.abs() < 1e-12 {
-                        if p < lo || p > hi {
-                            return None;
-                        }
-                    } else {
-                        let (a, b) = ((lo - p) / d, (hi - p) / d);
-                        tmin = tmin.max(a.min(b));
-                        tmax = tmax.min(a.max(b));
-                    }
-                }
-                (tmin <= tmax).then_some(tmin)
-            }
-        }
-    }
-
-    fn moved(&self, dx: f64, dy: f64) -> Shape {
-        match *self {
-            Shape::Circle { x, y, r } => Shape::Circle {
-                x: x + dx,
-                y: y + dy,
-                r,
-            },
-            Shape::Rect { x0, y0, x1, y1 } => Shape::Rect {
-                x0: x0 + dx,
-                y0: y0 + dy,
-                x1: x1 + dx,
-                y1: y1 + dy,
-            },
         }
     }
 }
@@ -168,17 +76,6 @@ impl Obstacle {
         let f = if len > 0.0 { travelled / len } else { 0.0 };
         Some(self.shape.moved((tx - cx) * f, (ty - cy) * f))
     }
-}
-
-/// Where the robot starts.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Start {
-    /// At the ward's dock.
-    Dock,
-    /// At a named location.
-    Location(String),
-    /// At a pose.
-    Pose([f64; 3]),
 }
 
 /// What the world does in one dry run.
@@ -315,7 +212,7 @@ impl Scenario {
                 "expected `scenario:`, `obstacles:`, ...",
             )]);
         };
-        let unknown = |entries: &[(crate::mission::value::Key, Value)],
+        let unknown = |entries: &[(crate::yaml::Key, Value)],
                        known: &[&str],
                        what: &str,
                        d: &mut Vec<Diagnostic>| {

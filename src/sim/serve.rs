@@ -10,8 +10,9 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use super::{Rng, SimRobot};
-use crate::link::line::{Framed, Got, Lines, Port, unframe, with_checksum};
+use super::SimRobot;
+use crate::line::{Framed, Got, Lines, Port, unframe, with_checksum};
+use crate::rng::Rng;
 use crate::robot::Robot;
 use crate::robot::wire::{self, Clock, Command, Hello, State};
 
@@ -65,7 +66,7 @@ impl RobotServer {
 
     /// Serves one connection until it closes (the reason) or `stop` is set (`None`).
     pub fn serve<P: Port>(&mut self, port: P, stop: &AtomicBool) -> Option<String> {
-        let mut lines = Lines::with_max(port, crate::link::line::MAX_LINE);
+        let mut lines = Lines::with_max(port, crate::line::MAX_LINE);
         loop {
             if stop.load(Ordering::Relaxed) {
                 return None;
@@ -163,7 +164,7 @@ impl RobotServer {
                 Ok(()) => ok(String::new()),
                 Err(e) => vec![format!(
                     "{seq} ERR {}",
-                    crate::link::line::printable(&fault_text(&e), '?')
+                    crate::line::printable(&fault_text(&e), '?')
                 )],
             },
             Command::Magnet(a) => {
@@ -206,7 +207,7 @@ impl RobotServer {
                     }
                     Err(e) => vec![format!(
                         "{seq} ERR {}",
-                        crate::link::line::printable(&fault_text(&e), '?')
+                        crate::line::printable(&fault_text(&e), '?')
                     )],
                 }
             }

@@ -566,8 +566,7 @@ mod tests {
             let k = &codes[0].corners;
             // The code's top edge (TL → TR) turns with the image.
             let got = (k[1][1] - k[0][1]).atan2(k[1][0] - k[0][0]);
-            let diff = (got - a).rem_euclid(std::f64::consts::TAU);
-            let diff = diff.min(std::f64::consts::TAU - diff);
+            let diff = crate::geom::angle_diff(got, a).abs();
             assert!(diff < 0.05, "at {deg}°: top edge at {}°", got.to_degrees());
         }
     }

@@ -5,10 +5,10 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::geometry::angle_diff;
 use super::identify::{self, Identification, Options};
 use super::library::Library;
 use super::scene::Truth;
+use crate::geom::angle_diff;
 
 /// One scene's image and truth.
 pub struct Case {

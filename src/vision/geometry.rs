@@ -112,16 +112,6 @@ impl Affine {
     }
 }
 
-/// The difference of two angles, wrapped to −π…π.
-pub fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(std::f64::consts::TAU);
-    if d > std::f64::consts::PI {
-        d - std::f64::consts::TAU
-    } else {
-        d
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,7 +131,7 @@ mod tests {
         let fit = Affine::fit(&src, &dst).unwrap();
         let got = fit.pose(center);
         assert!((got.x - pose.x).abs() < 1e-6 && (got.y - pose.y).abs() < 1e-6);
-        assert!(angle_diff(got.angle, pose.angle).abs() < 1e-9);
+        assert!(crate::geom::angle_diff(got.angle, pose.angle).abs() < 1e-9);
         assert!((got.scale - pose.scale).abs() < 1e-9);
         let back = fit.inverse().unwrap().apply(fit.apply([5.0, 7.0]));
         assert!((back[0] - 5.0).abs() < 1e-9 && (back[1] - 7.0).abs() < 1e-9);

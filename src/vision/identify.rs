@@ -261,7 +261,7 @@ pub fn from_codes(
     }
     // 5. The occlusion graph.
     let edges: Vec<[usize; 2]> = occlusions.iter().map(|o| [o.upper, o.lower]).collect();
-    let cycles = super::scene::cycles_of(instruments.len(), &edges);
+    let cycles = cycles_of(instruments.len(), &edges);
     let mut id = Identification {
         size: (w, h),
         instruments,
@@ -694,6 +694,26 @@ fn decide(
     })
 }
 
+/// Strongly connected groups (more than one member) of an "a lies on b" relation.
+pub fn cycles_of(n: usize, above: &[[usize; 2]]) -> Vec<Vec<usize>> {
+    let mut g = petgraph::graph::DiGraph::<(), ()>::new();
+    let nodes: Vec<_> = (0..n).map(|_| g.add_node(())).collect();
+    for &[a, b] in above {
+        g.add_edge(nodes[a], nodes[b], ());
+    }
+    let mut out: Vec<Vec<usize>> = petgraph::algo::tarjan_scc(&g)
+        .into_iter()
+        .filter(|c| c.len() > 1)
+        .map(|c| {
+            let mut v: Vec<usize> = c.iter().map(|n| n.index()).collect();
+            v.sort_unstable();
+            v
+        })
+        .collect();
+    out.sort();
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -803,7 +823,7 @@ mod tests {
             overlap_px: 10,
             distances: (0.1, 0.5),
         });
-        id.cycles = crate::vision::scene::cycles_of(2, &[[1, 0], [0, 1]]);
+        id.cycles = cycles_of(2, &[[1, 0], [0, 1]]);
         assert_eq!(id.cycles, vec![vec![0, 1]]);
         let p = id.choose(|_| true, &Options::default()).unwrap();
         // Both are occluded once; the cross lies under 10 px only, the bar under 400.

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use image::GrayImage;
 
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
-use crate::mission::value::{Kind, Value, parse_yaml, unknown_keys};
+use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
 
 /// One side of an instrument, as it lies in a tray.
 #[derive(Debug, Clone)]

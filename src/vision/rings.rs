@@ -7,7 +7,7 @@ use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
 use super::hough::Circle;
-use crate::sim::Rng;
+use crate::rng::Rng;
 
 /// What to draw.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::geometry::{Affine, Pose4};
 use super::library::Library;
 use super::raster::{self, Plane};
-use crate::sim::Rng;
+use crate::rng::Rng;
 
 /// Version of the scene generator: scenes made by another version differ for the same seed.
 pub const GENERATOR: u32 = 2;
@@ -441,32 +441,12 @@ fn truth_of(
             }
         }
     }
-    let cycles = cycles_of(n, &above);
+    let cycles = super::identify::cycles_of(n, &above);
     Ok(Truth {
         instruments,
         above,
         cycles,
     })
-}
-
-/// Strongly connected groups (more than one member) of an "a lies on b" relation.
-pub fn cycles_of(n: usize, above: &[[usize; 2]]) -> Vec<Vec<usize>> {
-    let mut g = petgraph::graph::DiGraph::<(), ()>::new();
-    let nodes: Vec<_> = (0..n).map(|_| g.add_node(())).collect();
-    for &[a, b] in above {
-        g.add_edge(nodes[a], nodes[b], ());
-    }
-    let mut out: Vec<Vec<usize>> = petgraph::algo::tarjan_scc(&g)
-        .into_iter()
-        .filter(|c| c.len() > 1)
-        .map(|c| {
-            let mut v: Vec<usize> = c.iter().map(|n| n.index()).collect();
-            v.sort_unstable();
-            v
-        })
-        .collect();
-    out.sort();
-    out
 }
 
 fn centre(q: &[[f64; 2]; 4]) -> [f64; 2] {

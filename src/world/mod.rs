@@ -13,7 +13,7 @@ mod ward;
 use std::path::Path;
 
 pub use grid::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
-pub use ward::{DEFAULT_RADIUS_M, Location, LocationKind, Ward, templates_dir};
+pub use ward::{DEFAULT_RADIUS_M, Location, LocationKind, Start, Ward, templates_dir};
 
 use crate::diag::Diagnostic;
 

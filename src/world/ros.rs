@@ -11,7 +11,7 @@ use std::sync::Arc;
 
 use super::grid::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
-use crate::mission::value::{Kind, Value, parse_yaml};
+use crate::yaml::{Kind, Value, parse_yaml};
 
 /// How pixel shades become occupancy values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -18,8 +18,8 @@ use std::sync::Arc;
 
 use super::grid::OccupancyGrid;
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
-use crate::mission::value::{Kind, Value, parse_yaml, unknown_keys};
 use crate::plan::{Cell, Passable, Reachable};
+use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
 
 /// A small hospital robot's radius when the library does not say.
 pub const DEFAULT_RADIUS_M: f64 = 0.25;
@@ -117,7 +117,42 @@ const KEYS: &[&str] = &["map", "templates", "robot", "locations"];
 const ROBOT_KEYS: &[&str] = &["radius_m", "dock"];
 const LOCATION_KEYS: &[&str] = &["pose", "kind", "bins"];
 
+/// Where a run starts in the ward.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Start {
+    /// At the ward's dock.
+    Dock,
+    /// At a named location.
+    Location(String),
+    /// At a pose.
+    Pose([f64; 3]),
+}
+
 impl Ward {
+    /// The pose a run starting at `start` starts from: the dock's, a location's, or a pose the
+    /// robot can stand on.
+    pub fn start_pose(&self, start: &Start) -> Result<[f64; 3], Diagnostic> {
+        let by_name = |name: &str| {
+            self.location(name).map(|l| l.pose).ok_or_else(|| {
+                Diagnostic::new(
+                    "scenario::start",
+                    format!("the scenario starts at `{name}`, which is not a location"),
+                )
+            })
+        };
+        match start {
+            Start::Dock => by_name(&self.dock),
+            Start::Location(n) => by_name(n),
+            Start::Pose(p) => match self.problem_at(p[0], p[1]) {
+                None => Ok(*p),
+                Some(why) => Err(Diagnostic::new(
+                    "scenario::start",
+                    format!("the scenario's start pose: {why}"),
+                )),
+            },
+        }
+    }
+
     /// The location called `name`.
     pub fn location(&self, name: &str) -> Option<&Location> {
         self.locations.iter().find(|l| l.name == name)

@@ -26,7 +26,10 @@ pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, after: &Arg) 
         ex.reset_children(id);
         ex.fail_with(
             id,
-            format!("timed out after {}", crate::mission::format_seconds(after)),
+            format!(
+                "timed out after {}",
+                crate::bt::duration::format_seconds(after)
+            ),
         );
         return Status::Failure;
     }

@@ -1,6 +1,9 @@
-//! The spanned document both mission front ends produce: YAML through serde-saphyr, Rhai through
-//! the builder functions. Everything after this point (node building, checks) works on [`Value`]s,
-//! so both front ends get the same checks and the same diagnostics.
+//! The spanned document every errand file is read into: missions (YAML through serde-saphyr,
+//! Rhai through the builder functions), the ward's `locations.yaml`, map_server YAML, template
+//! libraries and scenarios. Everything after this point (node building, checks) works on
+//! [`Value`]s, so every file gets the same kind of checks and diagnostics, each at its place.
+//!
+//! Architecture invariant: a leaf beside `diag`; it knows no file format's meaning.
 
 use std::fmt;
 use std::sync::Arc;

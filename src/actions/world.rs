@@ -1,0 +1,27 @@
+//! The world robot actions act on: the robot in the ward as navigation keeps it, and what the
+//! gripper holds and has done. The session's control loop owns it between ticks.
+
+use std::sync::Arc;
+
+use crate::grip::GripState;
+use crate::nav::Navigation;
+use crate::robot::Robot;
+use crate::world::Ward;
+
+/// The robot, the ward, and errand's own account of them.
+pub struct RobotWorld<R: Robot> {
+    /// The robot, the ward, the dead-reckoned pose and the costmap.
+    pub nav: Navigation<R>,
+    /// What the gripper holds and has done.
+    pub grip: GripState,
+}
+
+impl<R: Robot> RobotWorld<R> {
+    /// The robot in the ward, its dead reckoning starting at `start`, holding nothing.
+    pub fn new(robot: R, ward: Arc<Ward>, start: [f64; 3]) -> Self {
+        RobotWorld {
+            nav: Navigation::new(robot, ward, start),
+            grip: GripState::default(),
+        }
+    }
+}

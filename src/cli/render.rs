@@ -1,0 +1,56 @@
+//! `errand render`: a run drawn again from its trace.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use errand::diag::{Diagnostic, SourceFile, Span};
+use errand::render::RunLog;
+use errand::world::Ward;
+
+use super::{Outcome, problem};
+
+/// Draw a run from its trace: map, planned paths, true and dead-reckoned trajectories.
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// The trace (JSON lines) written by `run --trace`.
+    trace: PathBuf,
+    /// The picture to write.
+    #[arg(long, value_name = "FILE")]
+    png: PathBuf,
+}
+
+/// The picture written to `--png`.
+pub fn render(locations: &Path, a: &RenderArgs) -> Outcome {
+    let text = std::fs::read_to_string(&a.trace).map_err(|e| {
+        problem(
+            "render::read",
+            format!("cannot read the trace {}: {e}", a.trace.display()),
+        )
+    })?;
+    let events = errand::trace::read(&text).map_err(|(line, why)| {
+        let file = SourceFile::new(a.trace.display().to_string(), text.clone());
+        let at = file.offset_of(line, 1);
+        let len = text[at..].find('\n').unwrap_or(text.len() - at);
+        Diagnostic::at(
+            "render::trace",
+            &file,
+            Span::new(at, len),
+            format!("line {line} is not a trace event: {why}"),
+            "this line",
+        )
+        .with_help("a trace is what `errand run --trace FILE` writes: one JSON event a line")
+    })?;
+    let ward = Ward::load(locations)?;
+    let log = RunLog::from_trace(&events);
+    if log.truth.is_empty() {
+        return Err(Diagnostic::new(
+            "render::empty",
+            format!("{} has no robot poses to draw", a.trace.display()),
+        )
+        .with_help("only runs that drive the robot record poses")
+        .into());
+    }
+    let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
+    super::save_png(&img, &a.png, "render::png")?;
+    Ok(ExitCode::SUCCESS)
+}

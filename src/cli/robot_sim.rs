@@ -1,0 +1,129 @@
+//! `errand robot-sim`: the simulated robot behind the robot link (docs/robot-protocol.md), on a
+//! serial device, a pseudo-terminal or TCP: hardware-in-the-loop testing without hardware.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use errand::line::{Port, open_serial};
+use errand::sim::serve::{LinkOptions, RobotServer};
+
+use super::{Failure, Outcome, problem};
+
+/// The simulated robot behind the robot link (docs/robot-protocol.md): hardware-in-the-loop
+/// testing without hardware. `run --robot serial:PATH` against it, in lockstep, gives the
+/// same outcome and trace as `run --robot sim` with the same seed.
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("where").required(true).args(["port", "pty", "listen"])))]
+pub struct RobotSimArgs {
+    /// Serve on this serial device (e.g. one end of a null-modem cable).
+    #[arg(long, value_name = "PATH")]
+    port: Option<String>,
+    /// Make a pseudo-terminal and serve on it; its path is printed on the first line.
+    #[arg(long)]
+    pty: bool,
+    /// Serve on TCP: `HOST:PORT` (port 0: any; the address is printed on the first line).
+    #[arg(long, value_name = "HOST:PORT")]
+    listen: Option<String>,
+    /// Baud rate of --port.
+    #[arg(long, default_value_t = 115_200)]
+    baud: u32,
+    /// Seed of the simulator's randomness (as `run --seed`).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// What the simulated world does (as `run --scenario`).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Garble this fraction of the lines the simulator sends (tests the host's retries).
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    line_noise: f64,
+}
+
+fn announce(line: &str) {
+    println!("{line}");
+    let _ = std::io::stdout().flush();
+}
+
+/// `errand robot-sim`: serves until interrupted; the simulated robot keeps its state from one
+/// connection to the next, as a real robot does.
+pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
+    if !(0.0..=0.5).contains(&a.line_noise) {
+        return Err(Failure::Usage(
+            "--line-noise must be between 0 and 0.5".into(),
+        ));
+    }
+    let ward = super::usable_ward(locations)?;
+    let scenario = super::scenario(a.scenario.as_deref())?;
+    let (sim, _) = errand::session::sim_robot(&ward, scenario, a.seed)?;
+    let mut server = RobotServer::new(
+        sim,
+        LinkOptions {
+            line_noise: a.line_noise,
+            seed: a.seed,
+        },
+    );
+    let stop = super::stop_flag();
+    let fail = |msg: String| -> Outcome { Err(problem("robot_sim::port", msg)) };
+    if a.pty {
+        let (master, slave) = match serialport::TTYPort::pair() {
+            Ok(p) => p,
+            Err(e) => return fail(format!("cannot make a pseudo-terminal: {e}")),
+        };
+        let name = serialport::SerialPort::name(&slave).unwrap_or_default();
+        announce(&format!("robot-sim: serving the simulated robot on {name}"));
+        // The slave stays open here too, so the pseudo-terminal outlives each host's connection.
+        let _keep = slave;
+        serve_until(&mut server, master, &stop, "the pseudo-terminal");
+    } else if let Some(path) = &a.port {
+        let mut first = true;
+        while !stop.load(Ordering::Relaxed) {
+            match open_serial(path, a.baud) {
+                Ok(port) => {
+                    if first {
+                        announce(&format!("robot-sim: serving the simulated robot on {path}"));
+                        first = false;
+                    }
+                    serve_until(&mut server, port, &stop, path);
+                }
+                Err(e) if first => return fail(e),
+                // The cable was pulled: wait for the port to come back.
+                Err(_) => std::thread::sleep(Duration::from_millis(200)),
+            }
+        }
+    } else if let Some(addr) = &a.listen {
+        let listener = match std::net::TcpListener::bind(addr) {
+            Ok(l) => l,
+            Err(e) => return fail(format!("cannot listen on {addr}: {e}")),
+        };
+        let _ = listener.set_nonblocking(true);
+        let shown = listener
+            .local_addr()
+            .map_or(addr.clone(), |a| a.to_string());
+        announce(&format!(
+            "robot-sim: serving the simulated robot on tcp:{shown}"
+        ));
+        while !stop.load(Ordering::Relaxed) {
+            match listener.accept() {
+                Ok((stream, peer)) => {
+                    let _ = stream.set_nonblocking(false);
+                    let _ = stream.set_nodelay(true);
+                    serve_until(&mut server, stream, &stop, &peer.to_string());
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+    }
+    eprintln!(
+        "robot-sim: {} commands, {} answered again, {} lines refused, {} garbled on purpose",
+        server.stats.commands, server.stats.repeated, server.stats.refused, server.stats.garbled
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn serve_until<P: Port>(server: &mut RobotServer, port: P, stop: &AtomicBool, what: &str) {
+    if let Some(why) = server.serve(port, stop) {
+        eprintln!("robot-sim: {what}: {why}");
+    }
+}

@@ -1,0 +1,147 @@
+//! `errand run`: a mission on the simulator (a dry run) or on a controller over its link.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use errand::diag::Diagnostic;
+use errand::robot::remote::{Remote, RemoteConfig};
+use errand::session::{Progress, RunConfig};
+use errand::trace::Trace;
+
+use super::{Failure, Outcome, status};
+
+/// Run a mission.
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// The mission file.
+    mission: PathBuf,
+    /// Set a parameter: --param item=scissors-mayo (repeatable).
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = super::parse_kv)]
+    params: Vec<(String, String)>,
+    /// Write the trace (JSON lines) to this file.
+    #[arg(long, value_name = "FILE")]
+    trace: Option<PathBuf>,
+    /// Print the summary as one JSON document on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Tick at wall-clock pace instead of as fast as possible.
+    #[arg(long)]
+    realtime: bool,
+    /// Control rate in Hz.
+    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
+    rate: f64,
+    /// Stop (and fail) a run that has not finished after this much mission time.
+    #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = super::parse_duration_arg)]
+    max_time: f64,
+    /// The robot: `sim` (the built-in simulator), `serial:PATH[@BAUD]` or `tcp:HOST:PORT`
+    /// (a controller speaking docs/robot-protocol.md).
+    #[arg(long, default_value = "sim", value_name = "ROBOT")]
+    robot: String,
+    /// Seed of the simulator's randomness.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// What the world does in the dry run (obstacles, noise, start).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Draw the map, planned paths, true and dead-reckoned trajectories, obstacles met.
+    #[arg(long, value_name = "FILE")]
+    png: Option<PathBuf>,
+}
+
+/// The summary on stdout (text, or `--json`), progress on stderr; exit 1 when the mission
+/// failed.
+pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
+    let link = super::robot_link(&a.robot)?;
+    super::check_rate(a.rate)?;
+    if link.is_some() && a.scenario.is_some() {
+        return Err(Failure::Usage(
+            "--scenario describes the simulator's world; a real robot starts where it stands, at the ward's dock".into(),
+        ));
+    }
+    let ward = super::usable_ward(locations)?;
+    let specs = errand::actions::declared::<()>().specs();
+    let template = errand::mission::load_in(&a.mission, &specs, &ward)?;
+    let tree = errand::mission::prepare(&template, &ward, &a.params)?;
+    let scenario = super::scenario(a.scenario.as_deref())?;
+    let trace = match &a.trace {
+        Some(path) => Some(Trace::writer(Box::new(
+            std::fs::File::create(path).map_err(|e| {
+                super::problem(
+                    "run::trace",
+                    format!("cannot write the trace to {}: {e}", path.display()),
+                )
+            })?,
+        ))),
+        None => None,
+    };
+    let cfg = RunConfig {
+        seed: a.seed,
+        period: Duration::from_secs_f64(1.0 / a.rate),
+        max_time: Duration::from_secs_f64(a.max_time),
+        realtime: a.realtime,
+        trace,
+        interrupt: Some(super::stop_flag()),
+        cancel: None,
+    };
+    let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !a.json;
+    let show = progress_line(live);
+    let (summary, log, trace) = match link {
+        None => errand::session::dry_run(&tree, ward.clone(), scenario, cfg, show),
+        Some(link) => {
+            let start = ward.start_pose(&errand::world::Start::Dock)?;
+            let remote = Remote::connect(&link, RemoteConfig::default()).map_err(|e| {
+                Diagnostic::new("run::robot_link", e).with_help(
+                    "is the controller on and connected? `errand robot-sim --pty` serves the simulator on a pseudo-terminal",
+                )
+            })?;
+            errand::session::run_robot(&tree, ward.clone(), remote, start, cfg, show)
+                .map(|end| (end.summary, end.log, end.trace))
+        }
+    }
+    .inspect_err(|_| clear_line(live))?;
+    clear_line(live);
+    if let Some(mut t) = trace
+        && let Err(e) = t.finish()
+    {
+        eprintln!("error: writing the trace failed: {e}");
+    }
+    if let Some(png) = &a.png {
+        let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
+        super::save_png(&img, png, "run::png")?;
+    }
+    if a.json {
+        println!("{}", summary.json());
+    } else {
+        print!("{summary}");
+    }
+    Ok(status(summary.ok()))
+}
+
+fn clear_line(live: bool) {
+    if live {
+        eprint!("\r\x1b[K");
+    }
+}
+
+/// What the run shows while it goes: each logged line, and on a terminal one line that keeps
+/// being rewritten with the running node and the pose.
+fn progress_line(live: bool) -> impl FnMut(&Progress) {
+    let mut last_shown = -1.0;
+    move |p: &Progress| {
+        for (t, line) in &p.notes {
+            clear_line(live);
+            eprintln!("[{:>8.2} s] {line}", t.as_secs_f64());
+        }
+        if live && p.t - last_shown >= 0.5 {
+            last_shown = p.t;
+            let left = p
+                .distance_left
+                .map(|d| format!(", {d:.1} m to go"))
+                .unwrap_or_default();
+            eprint!(
+                "\r\x1b[K[{:>8.2} s] {} at ({:.2}, {:.2}){left}",
+                p.t, p.node, p.pose[0], p.pose[1]
+            );
+        }
+    }
+}

@@ -1,0 +1,247 @@
+//! A mission against the ward it runs in: the locations, poses and instruments it names, a bin
+//! at each destination for what it fetches, and its parameters' values. [`prepare`] is what
+//! `run` and `serve` both do before a mission may move the robot.
+
+use crate::bt::Tree;
+use crate::diag::Diagnostic;
+use crate::world::Ward;
+
+/// The mission `template` with `params` applied (`--param item=…`, a request's `FETCH … FROM …
+/// TO …`), ready to run in `ward`: every parameter has a value and everything the mission names
+/// is in the ward. `Err`: every problem, parameters first.
+pub fn prepare(
+    template: &Tree,
+    ward: &Ward,
+    params: &[(String, String)],
+) -> Result<Tree, Vec<Diagnostic>> {
+    let mut tree = template.clone();
+    super::apply_params(&mut tree, params)?;
+    let mut problems = super::missing_params(&tree);
+    problems.extend(check_in_ward(&tree, ward));
+    if problems.is_empty() {
+        Ok(tree)
+    } else {
+        Err(problems)
+    }
+}
+
+/// Everything [`prepare`] checks against the ward, for a mission whose parameters may still be
+/// open (`serve` checks its template once at the start): the parameters' values first, then
+/// what the tree itself names.
+pub fn check_in_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+    let mut problems = check_param_locations(tree, ward);
+    problems.extend(check_ward(tree, ward));
+    problems
+}
+
+/// Checks the mission against the ward: every location it names must be in the library and
+/// usable by the robot (on the map, on free floor, reachable from the dock). Each problem points
+/// at the mission line that names the location.
+pub fn check_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for (pose, loc) in &tree.poses_used {
+        if let Some(p) = ward.problem_at(pose[0], pose[1]) {
+            out.push(
+                Diagnostic::at(
+                    "mission::unusable_pose",
+                    &loc.file,
+                    loc.span,
+                    format!("this pose cannot be reached: {p}"),
+                    "this pose",
+                )
+                .with_help("poses are [x, y, theta] in map metres and radians, on free floor"),
+            );
+        }
+    }
+    if let Some(lib) = &ward.library {
+        for (id, loc) in &tree.items_used {
+            if lib.instrument(id).is_none() {
+                let mut d = Diagnostic::at(
+                    "mission::unknown_item",
+                    &loc.file,
+                    loc.span,
+                    format!("unknown instrument `{id}`"),
+                    "not in the template library",
+                );
+                d = match lib.suggest(id) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help(format!("{} lists the instruments", lib.file.name())),
+                };
+                out.push(d);
+            }
+        }
+    }
+    out.extend(check_bins(tree, ward));
+    for (name, loc) in &tree.locations_used {
+        match ward.location(name) {
+            None => {
+                let mut d = Diagnostic::at(
+                    "mission::unknown_location",
+                    &loc.file,
+                    loc.span,
+                    format!("unknown location `{name}`"),
+                    "not in the location library",
+                );
+                d = match crate::diag::did_you_mean(name, ward.names()) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help(format!(
+                        "{} has: {}",
+                        ward.file.name(),
+                        ward.names().collect::<Vec<_>>().join(", ")
+                    )),
+                };
+                out.push(d);
+            }
+            Some(l) => {
+                if let Some(p) = &l.problem {
+                    out.push(
+                        Diagnostic::at(
+                            "mission::unusable_location",
+                            &loc.file,
+                            loc.span,
+                            format!("location `{name}` cannot be used: {p}"),
+                            "named here",
+                        )
+                        .with_help(format!("fix its pose in {}", ward.file.name())),
+                    );
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A mission that fetches one known instrument and delivers it to a destination with bins
+/// needs a bin there for the instrument's kind (or the bin it names): caught before the drive.
+fn check_bins(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+    use crate::bt::{Arg, NodeKind};
+    let Some(lib) = &ward.library else {
+        return Vec::new();
+    };
+    let resolve = |arg: &Arg, scope: usize| -> Option<String> {
+        let text = match arg {
+            Arg::Lit(d) => d.clone().into_string().ok(),
+            Arg::Ref(name) if scope == 0 => tree
+                .params
+                .iter()
+                .find(|p| &p.name == name)
+                .and_then(|p| p.default.clone())
+                .and_then(|d| d.into_string().ok()),
+            Arg::Ref(_) => None,
+        }?;
+        (!text.trim().is_empty()).then_some(text)
+    };
+    let arg_of = |node: &crate::bt::Node, name: &str| -> Option<String> {
+        match &node.kind {
+            NodeKind::Action { args, .. } => args
+                .iter()
+                .find(|a| a.name == name)
+                .and_then(|a| resolve(&a.value, node.scope)),
+            _ => None,
+        }
+    };
+    let is = |node: &crate::bt::Node, action: &str| matches!(&node.kind, NodeKind::Action { action: a, .. } if a == action);
+    // The one instrument the mission identifies by name, if it names exactly one.
+    let mut items: Vec<String> = tree
+        .nodes
+        .iter()
+        .filter(|n| is(n, "identify"))
+        .filter_map(|n| arg_of(n, "item"))
+        .collect();
+    items.sort();
+    items.dedup();
+    let fetches_one = tree
+        .nodes
+        .iter()
+        .filter(|n| is(n, "identify"))
+        .all(|n| arg_of(n, "item").is_some() || arg_of(n, "on").is_some());
+    let kind = match (items.as_slice(), fetches_one) {
+        ([one], true) => lib.instrument(one).map(|i| (one.clone(), i.kind.clone())),
+        _ => None,
+    };
+    let mut out = Vec::new();
+    for node in tree.nodes.iter().filter(|n| is(n, "deliver")) {
+        let (Some(at), Some(loc)) = (arg_of(node, "at"), node.loc.as_ref()) else {
+            continue;
+        };
+        let Some(dest) = ward.location(&at) else {
+            continue;
+        };
+        if dest.bins.is_empty() {
+            continue;
+        }
+        let bin = arg_of(node, "bin");
+        let (want, why) = match (&bin, &kind) {
+            (Some(b), _) => (b.clone(), format!("no bin `{b}`")),
+            (None, Some((id, k))) => (k.clone(), format!("no bin for {k}, the kind of {id}")),
+            (None, None) => continue,
+        };
+        if !dest.bins.contains(&want) {
+            out.push(
+                Diagnostic::at(
+                    "mission::no_bin",
+                    &loc.file,
+                    loc.span,
+                    format!("{at} has {why}"),
+                    "delivered here",
+                )
+                .with_help(format!("{at}'s bins: {}", dest.bins.join(", "))),
+            );
+        }
+    }
+    out
+}
+
+/// Checks the values of the root mission's location and instrument parameters (after
+/// `--param` overrides) against the ward and its template library.
+pub fn check_param_locations(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for p in &tree.params {
+        if p.ty == crate::bt::ValueType::Item
+            && let (Some(lib), Some(id)) = (
+                &ward.library,
+                p.default
+                    .as_ref()
+                    .and_then(|d| d.clone().into_string().ok()),
+            )
+            && lib.instrument(&id).is_none()
+        {
+            let mut d = Diagnostic::new(
+                "param::item",
+                format!("parameter `{}`: unknown instrument `{id}`", p.name),
+            );
+            if let Some(s) = lib.suggest(&id) {
+                d = d.with_help(format!("did you mean `{s}`?"));
+            }
+            out.push(d);
+        }
+        if !matches!(
+            p.ty,
+            crate::bt::ValueType::Location | crate::bt::ValueType::Place
+        ) {
+            continue;
+        }
+        let Some(name) = p
+            .default
+            .as_ref()
+            .and_then(|d| d.clone().into_string().ok())
+        else {
+            continue;
+        };
+        if ward.location(&name).is_none() {
+            let mut d = Diagnostic::new(
+                "param::location",
+                format!("parameter `{}`: unknown location `{name}`", p.name),
+            );
+            d = match crate::diag::did_you_mean(&name, ward.names()) {
+                Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                None => d.with_help(format!(
+                    "the ward's locations: {}",
+                    ward.names().collect::<Vec<_>>().join(", ")
+                )),
+            };
+            out.push(d);
+        }
+    }
+    out
+}
