@@ -28,7 +28,8 @@ fn main() {
     let lib = ward.library.clone().unwrap();
     let specs = errand::actions::declared::<()>().specs();
     let tree = errand::mission::load(&root.join("missions/singulate.yaml"), &specs).unwrap();
-    let dir = std::env::temp_dir().join(format!("errand-bench-grip-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let (mut cleared, mut wrong, mut instruments, mut delivered, mut attempts) =
         (0, 0, 0usize, 0usize, 0u32);
@@ -55,12 +56,8 @@ fn main() {
         let sc = Scenario::load(&p).unwrap();
         let cfg = RunConfig {
             seed,
-            period: Duration::from_millis(50),
             max_time: Duration::from_secs(4 * 3600),
-            realtime: false,
-            trace: None,
-            interrupt: None,
-            cancel: None,
+            ..RunConfig::default()
         };
         let (s, _, _) = dry_run(&tree, ward.clone(), sc, cfg, |_| {}).unwrap();
         instruments += n;

@@ -14,12 +14,8 @@ use errand::world::Ward;
 fn cfg(seed: u64) -> RunConfig {
     RunConfig {
         seed,
-        period: Duration::from_millis(50),
         max_time: Duration::from_secs(3600),
-        realtime: false,
-        trace: None,
-        interrupt: None,
-        cancel: None,
+        ..RunConfig::default()
     }
 }
 

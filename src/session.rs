@@ -34,6 +34,22 @@ pub struct RunConfig {
     pub cancel: Option<Arc<AtomicBool>>,
 }
 
+impl Default for RunConfig {
+    /// `errand run`'s defaults: seed 1, 20 Hz, two hours of mission time, as fast as the
+    /// machine goes, no trace, nothing to halt it.
+    fn default() -> Self {
+        RunConfig {
+            seed: 1,
+            period: Duration::from_millis(50),
+            max_time: Duration::from_secs(2 * 3600),
+            realtime: false,
+            trace: None,
+            interrupt: None,
+            cancel: None,
+        }
+    }
+}
+
 /// What a technician reads at the end.
 #[derive(Debug, Clone)]
 pub struct Summary {

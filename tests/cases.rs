@@ -7,6 +7,10 @@
 //! contain `text` and FILE (relative to `tests/cases/`) defaults to the case itself. A first line
 //! `run` means the mission must check, then fail when run with the test actions: the failure's
 //! node must be at LINE:COL and its reason contain `text`. Lines starting with `#` are comments.
+//!
+//! One case by name: `ERRAND_CASE=include_cycle cargo test --test cases` (any part of the
+//! name). A changed message is one command: `ERRAND_BLESS=1 cargo test --test cases` rewrites
+//! every `.expect` (comments kept) with what the cases now produce; review it with `git diff`.
 
 mod support;
 
@@ -57,10 +61,17 @@ fn parse_expect(path: &Path) -> (bool, Vec<Expected>) {
 
 fn cases() -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cases");
+    let only = std::env::var("ERRAND_CASE").ok();
     let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "expect"))
+        .filter(|p| {
+            only.as_deref().is_none_or(|o| {
+                p.file_stem()
+                    .is_some_and(|s| s.to_string_lossy().contains(o))
+            })
+        })
         .collect();
     v.sort();
     v
@@ -79,21 +90,32 @@ fn mission_for(expect: &Path) -> PathBuf {
 #[test]
 fn every_broken_mission_gives_its_diagnostics() {
     let cases = cases();
-    assert!(cases.len() >= 25, "only {} cases", cases.len());
+    match std::env::var("ERRAND_CASE") {
+        Ok(only) => assert!(
+            !cases.is_empty(),
+            "no case in tests/cases/ is named like `{only}`"
+        ),
+        Err(_) => assert!(cases.len() >= 25, "only {} cases", cases.len()),
+    }
+    let bless = std::env::var_os("ERRAND_BLESS").is_some_and(|v| v != "0");
     let registry = support::registry();
     let specs = registry.specs();
     let ward =
         errand::world::Ward::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("locations.yaml"))
             .unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cases");
-    // Paths in diagnostics are as given: load relative to the cases directory.
-    std::env::set_current_dir(&root).unwrap();
+    // Files in diagnostics are named as loaded; the cases name them relative to their directory.
+    let relative = |f: &str| -> String {
+        Path::new(f)
+            .strip_prefix(&root)
+            .map_or(f.to_string(), |p| p.to_string_lossy().into_owned())
+    };
     let mut failures = Vec::new();
     for expect in &cases {
         let mission = mission_for(expect);
         let name = mission.file_name().unwrap().to_str().unwrap().to_string();
         let (run, expected) = parse_expect(expect);
-        let result = errand::mission::load(Path::new(&name), &specs).and_then(|t| {
+        let result = errand::mission::load(&mission, &specs).and_then(|t| {
             let d = errand::mission::check_ward(&t, &ward);
             if d.is_empty() { Ok(t) } else { Err(d) }
         });
@@ -119,12 +141,22 @@ fn every_broken_mission_gives_its_diagnostics() {
                 ));
                 continue;
             };
-            let e = &expected[0];
             let (l, c) = f
                 .loc
                 .as_ref()
                 .map(|l| l.file.line_col(l.span.start))
                 .unwrap_or((0, 0));
+            if bless {
+                write_expect(
+                    expect,
+                    &["run".to_string(), format!("{l}:{c} {}", f.reason)],
+                );
+                continue;
+            }
+            let Some(e) = expected.first() else {
+                failures.push(format!("{name}: `run` names no LINE:COL of the failure"));
+                continue;
+            };
             if (l, c) != (e.line, e.col) || !f.reason.contains(&e.text) {
                 failures.push(format!(
                     "{name}: expected {}:{} {:?}, got {l}:{c} {:?}",
@@ -146,12 +178,28 @@ fn every_broken_mission_gives_its_diagnostics() {
                 let file = d
                     .file
                     .as_ref()
-                    .map(|f| f.name().to_string())
+                    .map(|f| relative(f.name()))
                     .unwrap_or_default();
                 let (l, c) = d.line_col().unwrap_or((0, 0));
-                (file, l, c, d.message.clone())
+                let message = d.message.replace(&format!("{}/", root.display()), "");
+                (file, l, c, message)
             })
             .collect();
+        if bless {
+            let lines: Vec<String> = got
+                .iter()
+                .map(|(file, l, c, m)| {
+                    let m = m.replace('\n', " ");
+                    if *file == name {
+                        format!("{l}:{c} {m}")
+                    } else {
+                        format!("{file}:{l}:{c} {m}")
+                    }
+                })
+                .collect();
+            write_expect(expect, &lines);
+            continue;
+        }
         let mut unmatched: Vec<bool> = vec![true; got.len()];
         for e in &expected {
             let file = e.file.clone().unwrap_or_else(|| name.clone());
@@ -190,4 +238,23 @@ fn every_broken_mission_gives_its_diagnostics() {
         failures.len(),
         failures.join("\n")
     );
+}
+
+/// `ERRAND_BLESS=1`: the `.expect` file rewritten with what the case produces now, its comment
+/// lines kept at the top.
+fn write_expect(path: &Path, lines: &[String]) {
+    let old = std::fs::read_to_string(path).unwrap_or_default();
+    let mut text: String = old
+        .lines()
+        .filter(|l| l.trim_start().starts_with('#'))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    for l in lines {
+        text.push_str(l);
+        text.push('\n');
+    }
+    if text != old {
+        std::fs::write(path, text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        eprintln!("blessed {}", path.display());
+    }
 }

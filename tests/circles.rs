@@ -99,7 +99,8 @@ fn ring_scenes_are_deterministic_and_occlusion_is_measured() {
 
 #[test]
 fn errand_circles_on_the_command_line() {
-    let dir = std::env::temp_dir().join(format!("errand-circles-cli-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let (img, truth) = render(&RingScene {
         width: 640,

@@ -1,5 +1,7 @@
 //! The command line end to end: exit codes, output shapes, and what a technician sees.
 
+mod support;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -168,7 +170,8 @@ fn btcpp_export_is_behaviortree_cpp_4_xml_with_a_nodes_model() {
 
 #[test]
 fn run_writes_the_same_trace_every_time() {
-    let dir = std::env::temp_dir().join(format!("errand-cli-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let mission = dir.join("count.yaml");
     std::fs::write(
@@ -244,7 +247,8 @@ fn bad_params_are_diagnostics() {
 
 #[test]
 fn robot_actions_without_an_implementation_are_refused_by_name() {
-    let dir = std::env::temp_dir().join(format!("errand-unimpl-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let m = dir.join("m.yaml");
     std::fs::write(
@@ -312,10 +316,7 @@ fn plan_between_two_locations_of_the_ward() {
 #[test]
 fn plan_in_cells_on_a_moving_ai_map() {
     let map = "../shared/data/movingai/street/Berlin_0_256.map";
-    if !Path::new(env!("CARGO_MANIFEST_DIR")).join(map).exists() {
-        eprintln!("skipped: no shared data");
-        return;
-    }
+    support::shared_data("movingai/street/Berlin_0_256.map");
     // Scenario 3 of Berlin_0_256.map.scen: (38, 240) → (40, 241), optimal 2.41421356.
     let o = errand(&[
         "plan", "--map", map, "--cells", "--from", "38,240", "--to", "40,241", "--json",
@@ -399,7 +400,8 @@ fn plan_points_off_the_map_and_unknown_names_are_diagnostics() {
 
 #[test]
 fn plan_draws_the_map_and_the_path() {
-    let png = std::env::temp_dir().join(format!("errand-plan-{}.png", std::process::id()));
+    let png_tmp = tempfile::tempdir().unwrap();
+    let png = png_tmp.path().join("file.png");
     let o = errand(&[
         "plan",
         "--from",
@@ -420,7 +422,8 @@ fn plan_draws_the_map_and_the_path() {
 
 #[test]
 fn check_points_at_the_mission_line_naming_an_unusable_location() {
-    let dir = std::env::temp_dir().join(format!("errand-ward-cli-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let m = dir.join("to_or1.yaml");
     std::fs::write(&m, "mission: to_or1\ntree:\n  navigate: { to: or_1 }\n").unwrap();
@@ -446,7 +449,8 @@ fn check_points_at_the_mission_line_naming_an_unusable_location() {
 
 #[test]
 fn run_dry_runs_a_mission_in_the_simulator() {
-    let dir = std::env::temp_dir().join(format!("errand-run-sim-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let trace = dir.join("t.jsonl");
     let png = dir.join("run.png");
@@ -505,7 +509,8 @@ fn run_dry_runs_a_mission_in_the_simulator() {
 
 #[test]
 fn a_blocked_mission_fails_with_the_node_and_the_reason() {
-    let dir = std::env::temp_dir().join(format!("errand-run-blocked-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let m = dir.join("to_or1.yaml");
     std::fs::write(
@@ -606,11 +611,11 @@ fn ctrl_c_halts_the_run_and_reports_where_it_was() {
     assert!(doc["sim_time_s"].as_f64().unwrap() < 5.0);
 }
 
-fn vision_tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("errand-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn vision_tmp(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("errand-cli-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
@@ -633,7 +638,8 @@ fn barcodes_prints_text_and_four_corners() {
 
 #[test]
 fn scene_generate_then_identify_json_overlay_and_eval() {
-    let dir = vision_tmp("scenes");
+    let dir_tmp = vision_tmp("scenes");
+    let dir = dir_tmp.path().to_path_buf();
     let d = dir.to_str().unwrap();
     let o = errand(&[
         "scene",
@@ -708,7 +714,8 @@ fn identify_mistakes_exit_1_or_2() {
         "{}",
         stderr(&o)
     );
-    let dir = vision_tmp("noscenes");
+    let dir_tmp = vision_tmp("noscenes");
+    let dir = dir_tmp.path().to_path_buf();
     let o = errand(&["identify", "--eval", dir.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("no scenes"), "{}", stderr(&o));
@@ -750,7 +757,8 @@ fn inspect_dry_run_identifies_on_the_tray_and_a_buried_item_names_its_occluder()
 
 #[test]
 fn a_scenario_tray_with_a_typo_points_at_it() {
-    let dir = vision_tmp("tray");
+    let dir_tmp = vision_tmp("tray");
+    let dir = dir_tmp.path().to_path_buf();
     let bad = dir.join("tray.yaml");
     std::fs::write(
         &bad,

@@ -28,12 +28,8 @@ fn run(mission: &str, params: &[(&str, &str)], scenario: Scenario, seed: u64) ->
     errand::mission::apply_params(&mut tree, &params).unwrap();
     let cfg = RunConfig {
         seed,
-        period: Duration::from_millis(50),
         max_time: Duration::from_secs(4 * 3600),
-        realtime: false,
-        trace: None,
-        interrupt: None,
-        cancel: None,
+        ..RunConfig::default()
     };
     dry_run(&tree, ward(), scenario, cfg, |_| {}).unwrap().0
 }
@@ -126,7 +122,8 @@ fn restock_delivers_one_of_each_kind_to_every_operating_room() {
 /// A robot at the central supply with one instrument in its tray, straight under the camera.
 fn robot_at_tray(id: &str, yaml_extra: &str) -> (SimRobot, Arc<Ward>) {
     let ward = ward();
-    let dir = std::env::temp_dir().join(format!("errand-grip-{}-{id}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("s.yaml");
     std::fs::write(
@@ -234,7 +231,8 @@ fn the_gripper_needs_contact_and_current_and_releases_only_with_the_waveform() {
 #[test]
 fn too_much_current_drags_the_instrument_beneath_along() {
     let ward = ward();
-    let dir = std::env::temp_dir().join(format!("errand-grip-drag-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("s.yaml");
     // Two scalpel handles crossed at their label pads, the no. 4 on top.
@@ -269,7 +267,8 @@ fn too_much_current_drags_the_instrument_beneath_along() {
 
 /// A scenario from YAML text.
 fn scenario(text: &str) -> Scenario {
-    let p = std::env::temp_dir().join(format!("errand-grip-scenario-{}.yaml", std::process::id()));
+    let p_tmp = tempfile::tempdir().unwrap();
+    let p = p_tmp.path().join("file.yaml");
     std::fs::write(&p, text).unwrap();
     let s = Scenario::load(&p).unwrap();
     let _ = std::fs::remove_file(&p);
@@ -293,11 +292,9 @@ fn align_corrects_an_arm_out_of_calibration() {
     // forceps bin.
     let specs = errand::actions::declared::<()>().specs();
     let text = std::fs::read_to_string(root().join("missions/fetch_aligned.yaml")).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
     for mode in ["ibvs", "set"] {
-        let path = root().join(format!(
-            "target/fetch_aligned_{mode}_{}.yaml",
-            std::process::id()
-        ));
+        let path = tmp.path().join(format!("fetch_aligned_{mode}.yaml"));
         std::fs::write(
             &path,
             text.replace("- align: {}", &format!("- align: {{ mode: {mode} }}")),
@@ -307,13 +304,9 @@ fn align_corrects_an_arm_out_of_calibration() {
         let _ = std::fs::remove_file(&path);
         let tree = tree.unwrap();
         let cfg = RunConfig {
-            seed: 1,
-            period: Duration::from_millis(50),
             max_time: Duration::from_secs(3600),
-            realtime: false,
             trace: Some(errand::trace::Trace::memory()),
-            interrupt: None,
-            cancel: None,
+            ..RunConfig::default()
         };
         let (s, _, trace) = dry_run(&tree, ward(), offset.clone(), cfg, |_| {}).unwrap();
         assert!(s.ok(), "{mode}: {:?}", s.failure);
@@ -350,7 +343,8 @@ fn align_corrects_an_arm_out_of_calibration() {
 
 #[test]
 fn detect_circles_finds_the_finger_rings_of_scissors() {
-    let dir = std::env::temp_dir().join(format!("errand-rings-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let mission = dir.join("rings.yaml");
     std::fs::write(
@@ -361,13 +355,8 @@ fn detect_circles_finds_the_finger_rings_of_scissors() {
     let specs = errand::actions::declared::<()>().specs();
     let tree = errand::mission::load_in(&mission, &specs, &ward()).unwrap();
     let cfg = RunConfig {
-        seed: 1,
-        period: Duration::from_millis(50),
         max_time: Duration::from_secs(600),
-        realtime: false,
-        trace: None,
-        interrupt: None,
-        cancel: None,
+        ..RunConfig::default()
     };
     let (s, _, _) = dry_run(&tree, ward(), Scenario::default(), cfg, |_| {}).unwrap();
     assert!(s.ok(), "{:?}", s.failure);

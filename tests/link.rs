@@ -3,7 +3,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::os::fd::AsRawFd;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -33,11 +33,11 @@ impl Proc {
     }
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("errand-link-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn scratch(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("errand-link-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 /// The ward's terminal: the master side of a pseudo-terminal whose slave `errand serve` opens.
@@ -135,7 +135,8 @@ const QUICK: &str = "FETCH forceps-adson FROM central_supply TO or_3";
 
 #[test]
 fn a_fetch_from_request_line_to_done_with_checksums() {
-    let d = scratch("fetch");
+    let d_tmp = scratch("fetch");
+    let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
     let mut t = Terminal::new();
     let _s = serve(&t.path, &journal, &[]);
@@ -159,7 +160,8 @@ fn a_fetch_from_request_line_to_done_with_checksums() {
 
 #[test]
 fn bad_lines_are_answered_and_never_acted_on() {
-    let d = scratch("bad");
+    let d_tmp = scratch("bad");
+    let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
     let mut t = Terminal::new();
     let _s = serve(&t.path, &journal, &[]);
@@ -206,7 +208,8 @@ fn bad_lines_are_answered_and_never_acted_on() {
 
 #[test]
 fn requests_queue_and_cancel() {
-    let d = scratch("cancel");
+    let d_tmp = scratch("cancel");
+    let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
     let mut t = Terminal::new();
     // Real time: the first mission is still running while the others arrive.
@@ -251,7 +254,8 @@ fn requests_queue_and_cancel() {
 
 #[test]
 fn a_killed_server_restarted_on_its_journal_reports_and_resumes() {
-    let d = scratch("restart");
+    let d_tmp = scratch("restart");
+    let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
     let mut t = Terminal::new();
     let s = serve(&t.path, &journal, &["--realtime"]);
@@ -291,7 +295,8 @@ fn a_killed_server_restarted_on_its_journal_reports_and_resumes() {
 
 #[test]
 fn a_vanished_port_is_reopened_and_nothing_said_is_lost() {
-    let d = scratch("vanish");
+    let d_tmp = scratch("vanish");
+    let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
     let link = d.join("ward-port");
     let mut t = Terminal::new();
@@ -355,7 +360,8 @@ fn run(args: &[&str]) -> (std::process::Output, serde_json::Value) {
 
 #[test]
 fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
-    let d = scratch("lockstep");
+    let d_tmp = scratch("lockstep");
+    let d = d_tmp.path().to_path_buf();
     let (sim_trace, pty_trace, tcp_trace) = (
         d.join("sim.jsonl"),
         d.join("pty.jsonl"),
@@ -463,7 +469,8 @@ fn a_pulled_cable_or_a_silent_controller_fails_the_mission_clearly() {
 
 #[test]
 fn the_server_survives_losing_its_robot_and_reconnects() {
-    let d = scratch("robotloss");
+    let d_tmp = scratch("robotloss");
+    let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()

@@ -5,15 +5,13 @@
 
 use std::path::{Path, PathBuf};
 
+mod support;
+
 use errand::plan::{Algorithm, NoPath, Planner};
 use errand::world::movingai;
 
-fn scenario_files() -> Option<Vec<PathBuf>> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/movingai");
-    if !root.is_dir() {
-        eprintln!("skipped: ../shared/data/movingai is not there");
-        return None;
-    }
+fn scenario_files() -> Vec<PathBuf> {
+    let root = support::shared_data("movingai");
     let mut out = Vec::new();
     for dir in std::fs::read_dir(&root).unwrap() {
         for f in std::fs::read_dir(dir.unwrap().path()).unwrap() {
@@ -24,7 +22,7 @@ fn scenario_files() -> Option<Vec<PathBuf>> {
         }
     }
     out.sort();
-    Some(out)
+    out
 }
 
 /// `X.map.scen` and `X.map.sample200.scen` belong to `X.map` in the same directory.
@@ -36,9 +34,7 @@ fn map_of(scen: &Path) -> PathBuf {
 
 #[test]
 fn every_scenario_is_planned_at_its_optimal_length() {
-    let Some(files) = scenario_files() else {
-        return;
-    };
+    let files = scenario_files();
     assert!(files.len() >= 9, "{files:?}");
     let mut planner = Planner::new();
     let (mut checked, mut failures) = (0, Vec::new());

@@ -110,7 +110,8 @@ fn mutate(rng: &mut Rng, bytes: &[u8]) -> Vec<u8> {
 #[test]
 fn mutated_wards_maps_and_images_never_panic() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("errand-fuzz-ward-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let map_yaml = root.join("maps/ward.yaml");
     let locations = std::fs::read_to_string(root.join("locations.yaml"))
@@ -140,10 +141,8 @@ fn mutated_wards_maps_and_images_never_panic() {
         assert!(r.is_ok(), "round {round} panicked");
     }
     for scen in ["street/Berlin_0_256.map", "dao/arena.map"] {
-        let p = root.join("../shared/data/movingai").join(scen);
-        let Ok(text) = std::fs::read(&p) else {
-            continue;
-        };
+        let p = support::shared_data(&format!("movingai/{scen}"));
+        let text = std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
         for _ in 0..30 {
             let t = String::from_utf8_lossy(&mutate(&mut rng, &text)).into_owned();
             let r = std::panic::catch_unwind(|| {
@@ -172,7 +171,8 @@ fn mutated_wards_maps_and_images_never_panic() {
 #[test]
 fn mutated_scenarios_never_panic() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("errand-fuzz-scen-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let mut rng = Rng::new(0x5ca1_ab1e);
     for e in std::fs::read_dir(root.join("scenarios")).unwrap() {
@@ -192,7 +192,8 @@ fn mutated_scenarios_never_panic() {
 #[test]
 fn mutated_template_libraries_scenes_and_trays_never_panic() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("errand-fuzz-lib-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     for e in std::fs::read_dir(root.join("templates")).unwrap() {
         let p = e.unwrap().path();

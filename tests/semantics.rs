@@ -351,7 +351,8 @@ fn a_runaway_script_fails_its_node_and_the_run_goes_on() {
 
 #[test]
 fn subtrees_run_with_their_own_parameters() {
-    let dir = std::env::temp_dir().join(format!("errand-subtree-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("inner.yaml"),

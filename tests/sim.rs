@@ -36,12 +36,8 @@ fn run(
 ) -> (Summary, errand::render::RunLog) {
     let cfg = RunConfig {
         seed,
-        period: Duration::from_millis(50),
         max_time: Duration::from_secs(1800),
-        realtime: false,
-        trace: None,
-        interrupt: None,
-        cancel: None,
+        ..RunConfig::default()
     };
     let (s, log, _) = dry_run(tree, ward.clone(), sc, cfg, |_| {}).unwrap();
     (s, log)
@@ -148,12 +144,9 @@ fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
         }
         let cfg = RunConfig {
             seed,
-            period: Duration::from_millis(50),
             max_time: Duration::from_secs(1800),
-            realtime: false,
             trace: Some(Trace::writer(Box::new(Shared(buf.clone())))),
-            interrupt: None,
-            cancel: None,
+            ..RunConfig::default()
         };
         let (_, _, t) = dry_run(
             &tree,
@@ -178,7 +171,8 @@ fn the_same_seed_and_scenario_give_the_same_trace_byte_for_byte() {
 
 #[test]
 fn scenario_files_with_mistakes_are_diagnostics() {
-    let dir = std::env::temp_dir().join(format!("errand-scen-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("bad.yaml");
     std::fs::write(

@@ -88,16 +88,17 @@ fn shipped() -> Library {
     Library::load(&root().join("templates")).expect("the shipped library loads")
 }
 
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("errand-vision-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn temp_dir(name: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("errand-vision-{name}-"))
+        .tempdir()
+        .unwrap()
 }
 
 #[test]
 fn templates_generate_reproduces_the_shipped_library_byte_for_byte() {
-    let dir = temp_dir("templates");
+    let dir_tmp = temp_dir("templates");
+    let dir = dir_tmp.path().to_path_buf();
     let n = errand::vision::synth::generate(&dir).unwrap();
     assert!(n >= 12);
     let mut names: Vec<String> = std::fs::read_dir(root().join("templates"))
@@ -187,7 +188,8 @@ fn scenes(seed: u64, n: usize) -> Vec<(GrayImage, scene::Truth)> {
 fn identify_finds_poses_occlusions_and_a_free_instrument_on_generated_trays() {
     let lib = shipped();
     let opt = identify::Options::default();
-    let dir = temp_dir("eval");
+    let dir_tmp = temp_dir("eval");
+    let dir = dir_tmp.path().to_path_buf();
     for (i, (img, truth)) in scenes(99, 8).into_iter().enumerate() {
         let png = format!("scene_{i:04}.png");
         img.save(dir.join(&png)).unwrap();
@@ -312,7 +314,8 @@ fn nothing_in_an_empty_tray_and_no_panic_on_odd_pictures() {
 
 /// A copy of the shipped library with `library.yaml` replaced.
 fn library_with(name: &str, yaml: &str) -> PathBuf {
-    let dir = temp_dir(name);
+    let dir_tmp = temp_dir(name);
+    let dir = dir_tmp.path().to_path_buf();
     for e in std::fs::read_dir(root().join("templates")).unwrap() {
         let p = e.unwrap().path();
         std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();

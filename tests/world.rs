@@ -3,16 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
+mod support;
+
 use errand::world::{self, Ward, ros};
 
-fn shared() -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if p.is_dir() {
-        Some(p)
-    } else {
-        eprintln!("skipped: ../shared/data is not there");
-        None
-    }
+fn shared() -> PathBuf {
+    support::shared_data("")
 }
 
 fn expected_grid(shared: &Path) -> Vec<i8> {
@@ -32,7 +28,7 @@ fn expected_grid(shared: &Path) -> Vec<i8> {
 
 #[test]
 fn nav2_test_map_reads_as_map_server_reads_it_in_every_format() {
-    let Some(shared) = shared() else { return };
+    let shared = shared();
     let dir = shared.join("ros_maps/nav2_map_server_test");
     let expected = expected_grid(&shared);
     assert_eq!(expected.len(), 100);
@@ -55,7 +51,7 @@ fn nav2_test_map_reads_as_map_server_reads_it_in_every_format() {
 
 #[test]
 fn an_invalid_image_is_rejected_with_a_diagnostic_at_the_image_line() {
-    let Some(shared) = shared() else { return };
+    let shared = shared();
     let path = shared.join("ros_maps/nav2_map_server_test/invalid_image.yaml");
     let err = world::load_map(&path).unwrap_err();
     assert_eq!(err.len(), 1);
@@ -65,7 +61,8 @@ fn an_invalid_image_is_rejected_with_a_diagnostic_at_the_image_line() {
 
 #[test]
 fn map_server_modes_and_negate() {
-    let dir = std::env::temp_dir().join(format!("errand-modes-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     // Shades 0, 64, 128, 191, 255 in one row, with an alpha channel on the last pixel.
     let mut img = image::RgbaImage::new(5, 1);
@@ -99,7 +96,7 @@ fn map_server_modes_and_negate() {
 
 #[test]
 fn every_ros_map_in_the_shared_data_loads() {
-    let Some(shared) = shared() else { return };
+    let shared = shared();
     let mut n = 0;
     for dir in std::fs::read_dir(shared.join("ros_maps")).unwrap() {
         for f in std::fs::read_dir(dir.unwrap().path()).unwrap() {
@@ -158,7 +155,8 @@ fn the_shipped_ward_map_is_what_its_drawing_makes() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let drawing = std::fs::read_to_string(root.join("maps/ward.txt")).unwrap();
     let grid = world::textmap::parse(&drawing, 0.5, 0.05).unwrap();
-    let dir = std::env::temp_dir().join(format!("errand-ward-{}", std::process::id()));
+    let dir_tmp = tempfile::tempdir().unwrap();
+    let dir = dir_tmp.path().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     world::textmap::write_ros(&grid, &dir.join("ward.yaml")).unwrap();
     for f in ["ward.pgm", "ward.yaml"] {

@@ -81,7 +81,7 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         realtime: a.realtime,
         trace,
         interrupt: Some(super::stop_flag()),
-        cancel: None,
+        ..RunConfig::default()
     };
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !a.json;
     let show = progress_line(live);

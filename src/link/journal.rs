@@ -257,11 +257,11 @@ impl Journal {
 mod tests {
     use super::*;
 
-    fn dir(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("errand-journal-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        d
+    fn dir(name: &str) -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix(&format!("errand-journal-{name}-"))
+            .tempdir()
+            .unwrap()
     }
 
     fn accepted(id: u64) -> Entry {
@@ -276,7 +276,8 @@ mod tests {
 
     #[test]
     fn replays_what_was_pending() {
-        let p = dir("replay").join("j.jsonl");
+        let tmp = dir("replay");
+        let p = tmp.path().join("j.jsonl");
         let (mut j, r) = Journal::open(&p).unwrap();
         assert_eq!((r.next_id, r.pending.len()), (1, 0));
         for e in [
@@ -300,7 +301,8 @@ mod tests {
 
     #[test]
     fn a_torn_last_line_is_dropped_and_a_bad_one_pointed_at() {
-        let d = dir("torn");
+        let d_tmp = dir("torn");
+        let d = d_tmp.path().to_path_buf();
         let p = d.join("j.jsonl");
         let whole = serde_json::to_string(&accepted(1)).unwrap();
         std::fs::write(&p, format!("{whole}\n{{\"event\":\"acc")).unwrap();

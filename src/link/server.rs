@@ -639,10 +639,9 @@ fn run_one<R: Robot + 'static>(
         },
         period: cfg.period,
         max_time: cfg.max_time,
-        realtime: false,
-        trace: None,
         interrupt: Some(interrupt.clone()),
         cancel: Some(cancel),
+        ..RunConfig::default()
     };
     let wall = Instant::now();
     let end: RunEnd<R> =

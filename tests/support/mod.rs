@@ -99,3 +99,17 @@ pub fn registry() -> Registry<TestWorld> {
     );
     r
 }
+
+/// `../shared/data/SUB` beside the checkout, where CI and every developer machine have the
+/// shared data. A test that needs it fails, saying where it looked, rather than pass on nothing.
+pub fn shared_data(sub: &str) -> std::path::PathBuf {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data")
+        .join(sub);
+    assert!(
+        p.exists(),
+        "{} is missing: the tests read the shared data from ../shared/data beside the checkout (as CI lays it out)",
+        p.display()
+    );
+    p
+}
