@@ -1,6 +1,73 @@
 //! `pick`, `place`, `deliver` and `release`: the gripper's manoeuvres (`grip`) on the
 //! blackboard's `target`, with the world's record of what is held, given up and put down.
 
+use super::{FLOAT, LOCATION, TEXT};
+use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, ValueType};
+
+/// `release`: its signature, which `check` validates missions against.
+pub const RELEASE: ActionSpec = ActionSpec {
+    name: "release",
+    doc: "Releases whatever the gripper holds, with the demagnetizing waveform I = I0·e^(−t)·cos(ωt).",
+    args: &[],
+    outputs: &[],
+    shorthand: None,
+};
+
+/// `deliver`: its signature, which `check` validates missions against.
+pub const DELIVER: ActionSpec = ActionSpec {
+    name: "deliver",
+    doc: "Places the held instrument in the destination's bin for its kind and releases it with the demagnetizing waveform. The robot must be at the destination (navigate there first).",
+    args: &[
+        ArgSpec::required("at", LOCATION, "the destination"),
+        ArgSpec::maybe(
+            "bin",
+            TEXT,
+            "the bin; the one for the instrument's kind when not given",
+        ),
+    ],
+    outputs: &[],
+    shorthand: Some("at"),
+};
+
+/// `place`: its signature, which `check` validates missions against.
+pub const PLACE: ActionSpec = ActionSpec {
+    name: "place",
+    doc: "Puts the held instrument down here (a staging area or a bin) and releases it with the demagnetizing waveform.",
+    args: &[ArgSpec::maybe(
+        "bin",
+        TEXT,
+        "the bin to place into; the one for the instrument's kind when not given",
+    )],
+    outputs: &[],
+    shorthand: Some("bin"),
+};
+
+/// `pick`: its signature, which `check` validates missions against.
+pub const PICK: ActionSpec = ActionSpec {
+    name: "pick",
+    doc: "Picks the identified `target` with the electromagnetic gripper: above the point at the approach height, down until contact force, energize at the instrument's calibrated current, lift, verify by load cell. Retries the same instrument, then fails so identify moves on.",
+    args: &[
+        ArgSpec::optional(
+            "attempts",
+            ArgType::Count,
+            "2",
+            "tries on the same instrument",
+        ),
+        ArgSpec::optional(
+            "approach",
+            FLOAT,
+            "0.08",
+            "height above the pick point before descending, m",
+        ),
+    ],
+    outputs: &[OutputSpec {
+        name: "held",
+        ty: ValueType::Item,
+        doc: "the instrument in the gripper",
+    }],
+    shorthand: None,
+};
+
 /// A field of the blackboard's `target` map.
 pub(super) fn target_field(
     cx: &crate::bt::ActionContext<'_, impl Sized>,

@@ -2,6 +2,50 @@
 //! with the choices a mission asks for (an item, a kind, what lies on a buried one) and the
 //! lessons of failed picks.
 
+use super::{ITEM, TEXT};
+use crate::bt::{ActionSpec, ArgSpec, OutputSpec, ValueType};
+
+/// `identify`: its signature, which `check` validates missions against.
+pub const IDENTIFY: ActionSpec = ActionSpec {
+    name: "identify",
+    doc: "Captures the tray, reads every DataMatrix code, estimates poses, reasons about occlusion and chooses an instrument that nothing lies on, with its pick point. Fails with the reason (e.g. \"occluded by X, Y\") when nothing pickable is seen.",
+    args: &[
+        ArgSpec::maybe(
+            "item",
+            ITEM,
+            "the instrument wanted; any pickable one when not given",
+        ),
+        ArgSpec::maybe(
+            "kind",
+            TEXT,
+            "only instruments of this kind (scissors, forceps, ...)",
+        ),
+        ArgSpec::maybe(
+            "on_kind",
+            TEXT,
+            "only instruments lying on instruments of this kind (to dig one out), as `on` does for one instrument",
+        ),
+        ArgSpec::maybe(
+            "on",
+            ITEM,
+            "only instruments lying on this one (to dig it out); when its code is hidden, those lying on unidentified parts of the pile",
+        ),
+    ],
+    outputs: &[
+        OutputSpec {
+            name: "target",
+            ty: ValueType::Any,
+            doc: "the chosen instrument: id, kind, pick point in the robot frame",
+        },
+        OutputSpec {
+            name: "seen",
+            ty: ValueType::Int,
+            doc: "how many instruments the camera saw (written even when identify fails: 0 is an empty tray)",
+        },
+    ],
+    shorthand: Some("item"),
+};
+
 /// `identify`: the tray camera's picture through the vision pipeline; the chosen instrument
 /// goes to the blackboard as `target`.
 pub(super) struct Identify;

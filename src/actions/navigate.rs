@@ -1,5 +1,39 @@
 //! `navigate` and `dock`: the navigator (`nav`) driven one control tick at a time.
 
+use super::{DURATION, FLOAT, WHERE};
+use crate::bt::{ActionSpec, ArgSpec};
+
+/// `dock`: its signature, which `check` validates missions against.
+pub const DOCK: ActionSpec = ActionSpec {
+    name: "dock",
+    doc: "Navigates to the robot's dock (`robot.dock` in the location library) and docks.",
+    args: &[ArgSpec::optional(
+        "timeout",
+        DURATION,
+        "10min",
+        "give up after this long",
+    )],
+    outputs: &[],
+    shorthand: None,
+};
+
+/// `navigate`: its signature, which `check` validates missions against.
+pub const NAVIGATE: ActionSpec = ActionSpec {
+    name: "navigate",
+    doc: "Plans with A* from the dead-reckoned pose to the location and follows the path, stopping for and replanning around obstacles the ultrasonic sensors see. Succeeds within tolerance of the goal; fails when no path is left or the time is up.",
+    args: &[
+        ArgSpec::required(
+            "to",
+            WHERE,
+            "where to go: a name from the location library, or a pose [x, y, theta]",
+        ),
+        ArgSpec::optional("timeout", DURATION, "10min", "give up after this long"),
+        ArgSpec::optional("speed", FLOAT, "0.5", "cruise speed, m/s"),
+    ],
+    outputs: &[],
+    shorthand: Some("to"),
+};
+
 /// `navigate` and `dock` over a robot in a ward.
 pub(super) struct Navigate {
     pub(super) nav: Option<crate::nav::Navigator>,

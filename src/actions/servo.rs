@@ -1,10 +1,45 @@
-//! `align` (image-based visual servoing of the gripper camera onto the target's code) and
-//! `detect_circles` (Hough circles in the tray camera's picture).
+//! `align`: image-based visual servoing of the gripper camera onto the target's code.
 
 use super::RobotWorld;
 use super::grip::{target_f64, target_field, target_text};
+use super::{DURATION, FLOAT};
 use crate::bt::{ActionContext, Status};
+use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, ValueType};
 use crate::robot::{ArmCamera, Robot};
+
+/// `align`: its signature, which `check` validates missions against.
+pub const ALIGN: ActionSpec = ActionSpec {
+    name: "align",
+    doc: "Visual servoing: moves the gripper camera until the target's code corners reach where they must be seen from above its pick point (v = −λ L⁺ e with the point interaction matrix, or the seed's set-based law with `mode: set`; translation only), then corrects the target's pick point. Fails on divergence, a lost code or timeout.",
+    args: &[
+        ArgSpec::optional("gain", FLOAT, "2.0", "λ of the control law, 1/s"),
+        ArgSpec::optional(
+            "mode",
+            ArgType::Choice(&["ibvs", "set"]),
+            "ibvs",
+            "`ibvs`: v = −λ L⁺ e, corner to corner; `set`: the seed's set-based (non-vector space) law, the corners as a set, no corner paired with its desired one",
+        ),
+        ArgSpec::optional(
+            "tolerance",
+            FLOAT,
+            "0.005",
+            "feature error (normalised image units, 4 corners) at which it has converged",
+        ),
+        ArgSpec::optional(
+            "height",
+            FLOAT,
+            "0.08",
+            "the gripper's height above the pick point, m",
+        ),
+        ArgSpec::optional("timeout", DURATION, "10s", "give up after this long"),
+    ],
+    outputs: &[OutputSpec {
+        name: "target",
+        ty: ValueType::Any,
+        doc: "the target, its pick point corrected to where the gripper camera saw its code",
+    }],
+    shorthand: None,
+};
 
 /// `align`: servo state.
 #[derive(Default)]
@@ -221,74 +256,5 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
 
     fn halt(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) {
         Self::stop_arm(cx.world);
-    }
-}
-
-/// `detect_circles`: the tray camera's picture through `vision::hough`.
-pub(super) struct DetectCircles;
-
-impl<R: Robot> crate::bt::Action<RobotWorld<R>> for DetectCircles {
-    fn start(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) -> Status {
-        let Some(camera) = cx.world.nav.robot.geometry().camera.clone() else {
-            return cx.fail("this robot has no camera");
-        };
-        let img = match cx.world.nav.robot.capture() {
-            Ok(i) => i,
-            Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
-        };
-        let (min_r, max_r) = (
-            cx.float("min_r").unwrap_or(8.0),
-            cx.float("max_r").unwrap_or(60.0),
-        );
-        if !(min_r >= 1.0 && max_r >= min_r && max_r <= 4096.0) {
-            return cx.fail(format!(
-                "the radius range {min_r}–{max_r} px is not 1 ≤ min_r ≤ max_r ≤ 4096"
-            ));
-        }
-        let opts = crate::vision::hough::CircleOptions {
-            min_r,
-            max_r,
-            ..Default::default()
-        };
-        let mut found = crate::vision::hough::detect_circles(&img, &opts);
-        let within = cx.float("within");
-        if let Some(d) = within {
-            let (Some(tx), Some(ty)) = (target_f64(cx, "cx"), target_f64(cx, "cy")) else {
-                return cx.fail("`within` needs a `target`: identify one first");
-            };
-            let px = d * 1000.0 / camera.mm_per_px;
-            found.retain(|c| (c.x - tx).hypot(c.y - ty) <= px);
-        }
-        let m = camera.mm_per_px / 1000.0;
-        let list: rhai::Array = found
-            .iter()
-            .map(|c| {
-                let [x, y] = camera.to_robot([c.x, c.y]);
-                let mut e = rhai::Map::new();
-                e.insert("x".into(), x.into());
-                e.insert("y".into(), y.into());
-                e.insert("u".into(), c.x.into());
-                e.insert("v".into(), c.y.into());
-                e.insert("r".into(), c.r.into());
-                e.insert("r_m".into(), (c.r * m).into());
-                e.insert("score".into(), c.score.into());
-                rhai::Dynamic::from_map(e)
-            })
-            .collect();
-        let n = list.len();
-        cx.note(format!(
-            "{n} circles{}",
-            within.map_or(String::new(), |d| format!(
-                " within {:.0} mm of the target",
-                d * 1000.0
-            ))
-        ));
-        if let Err(e) = cx.set("circles", list.into()) {
-            return cx.fail(e);
-        }
-        match cx.int("expect") {
-            Some(k) if (n as i64) < k => cx.fail(format!("{n} circles found, {k} expected")),
-            _ => Status::Success,
-        }
     }
 }

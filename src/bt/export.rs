@@ -6,6 +6,7 @@ use std::fmt::Write;
 
 use super::action::ActionSpec;
 use super::tree::{Arg, LogPiece, NodeId, NodeKind, Tree};
+use super::vocabulary::{BtCpp, builtin};
 
 /// The tree as indented text, one node a line, with its arguments and guard.
 pub fn text(tree: &Tree) -> String {
@@ -61,7 +62,7 @@ fn label(tree: &Tree, id: NodeId) -> String {
     s
 }
 
-fn one_line(s: &str) -> String {
+pub(crate) fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
@@ -131,14 +132,14 @@ fn esc_xml(s: &str) -> String {
 }
 
 /// A value as a BehaviorTree.CPP port: `{name}` for a blackboard reference.
-fn port(a: &Arg) -> String {
+pub(crate) fn port(a: &Arg) -> String {
     match a {
         Arg::Ref(n) => format!("{{{n}}}"),
         lit => lit.display(),
     }
 }
 
-fn msec(a: &Arg) -> String {
+pub(crate) fn msec(a: &Arg) -> String {
     match a {
         Arg::Ref(n) => format!("{{{n}}}"),
         Arg::Lit(d) => {
@@ -152,7 +153,7 @@ fn msec(a: &Arg) -> String {
     }
 }
 
-fn pieces(p: &[LogPiece]) -> String {
+pub(crate) fn pieces(p: &[LogPiece]) -> String {
     p.iter()
         .map(|x| match x {
             LogPiece::Text(t) => t.clone(),
@@ -174,17 +175,13 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
     let _ = writeln!(out, "  <BehaviorTree ID=\"{}\">", esc_xml(&tree.name));
     xml_node(tree, actions, tree.root, 2, &mut out);
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
-    let mut own_log = false;
-    let mut own_fail = false;
-    for n in &tree.nodes {
-        own_log |= matches!(n.kind, NodeKind::Log { .. });
-        own_fail |= matches!(n.kind, NodeKind::Fail { .. });
-    }
-    if own_log {
-        out.push_str("    <Action ID=\"Log\">\n      <input_port name=\"message\" type=\"std::string\">what to write</input_port>\n      <input_port name=\"level\" type=\"std::string\" default=\"info\">info, warn or error</input_port>\n    </Action>\n");
-    }
-    if own_fail {
-        out.push_str("    <Action ID=\"Fail\">\n      <input_port name=\"reason\" type=\"std::string\">why</input_port>\n    </Action>\n");
+    // errand's own leaves, declared once each, in the order of the node table.
+    for t in super::vocabulary::BUILTINS {
+        if let Some(model) = t.btcpp_model
+            && tree.nodes.iter().any(|n| n.type_name == t.name)
+        {
+            out.push_str(model);
+        }
     }
     for name in tree.actions_used() {
         let Some(spec) = actions.iter().find(|a| a.name == name) else {
@@ -236,79 +233,6 @@ fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: 
         attrs.push(("_skipIf".into(), format!("!({})", one_line(g))));
     }
     let tag: String = match &n.kind {
-        NodeKind::Sequence => "Sequence".into(),
-        NodeKind::Fallback => "Fallback".into(),
-        NodeKind::ReactiveSequence => "ReactiveSequence".into(),
-        NodeKind::ReactiveFallback => "ReactiveFallback".into(),
-        NodeKind::Parallel { success, failure } => {
-            attrs.push((
-                "success_count".into(),
-                success.map_or("-1".into(), |s| s.to_string()),
-            ));
-            attrs.push(("failure_count".into(), failure.to_string()));
-            "Parallel".into()
-        }
-        NodeKind::Retry { times } => {
-            attrs.push(("num_attempts".into(), port(times)));
-            "RetryUntilSuccessful".into()
-        }
-        NodeKind::Repeat { times: Some(t) } => {
-            attrs.push(("num_cycles".into(), port(t)));
-            "Repeat".into()
-        }
-        NodeKind::Repeat { times: None } => {
-            // errand's `until: failure` succeeds when the loop ends; BT.CPP's loop fails then.
-            let _ = writeln!(out, "{pad}<ForceSuccess>");
-            let inner = format!("{pad}  ");
-            let _ = writeln!(out, "{inner}<KeepRunningUntilFailure{}>", attr_text(&attrs));
-            for &c in &n.children {
-                xml_node(tree, actions, c, depth + 2, out);
-            }
-            let _ = writeln!(
-                out,
-                "{inner}</KeepRunningUntilFailure>\n{pad}</ForceSuccess>"
-            );
-            return;
-        }
-        NodeKind::Timeout { after } => {
-            attrs.push(("msec".into(), msec(after)));
-            "Timeout".into()
-        }
-        NodeKind::Invert => "Inverter".into(),
-        NodeKind::ForceSuccess => "ForceSuccess".into(),
-        NodeKind::ForceFailure => "ForceFailure".into(),
-        NodeKind::Delay { by } => {
-            attrs.push(("delay_msec".into(), msec(by)));
-            "Delay".into()
-        }
-        NodeKind::Condition { source, .. } => {
-            attrs.push(("code".into(), one_line(source)));
-            "ScriptCondition".into()
-        }
-        NodeKind::Script { source, .. } => {
-            attrs.push(("code".into(), one_line(source)));
-            "Script".into()
-        }
-        NodeKind::Wait { duration } => {
-            attrs.push(("msec".into(), msec(duration)));
-            "Sleep".into()
-        }
-        NodeKind::Log { message, level } => {
-            attrs.push(("message".into(), pieces(message)));
-            attrs.push(("level".into(), level.clone()));
-            "Log".into()
-        }
-        NodeKind::Fail { reason } => {
-            attrs.push(("reason".into(), pieces(reason)));
-            "Fail".into()
-        }
-        NodeKind::Subtree { .. } => {
-            // One <BehaviorTree> only: the included tree is written in place.
-            for &c in &n.children {
-                xml_node(tree, actions, c, depth, out);
-            }
-            return;
-        }
         NodeKind::Action { action, args } => {
             for a in args.iter().filter(|a| a.given) {
                 attrs.push((a.name.to_string(), port(&a.value)));
@@ -321,6 +245,27 @@ fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: 
             }
             action.clone()
         }
+        kind => match builtin(&n.type_name).map(|t| (t.btcpp)(kind, &mut attrs)) {
+            Some(BtCpp::Tag(tag)) => tag.to_string(),
+            Some(BtCpp::Wrapped { outer, inner }) => {
+                let _ = writeln!(out, "{pad}<{outer}>");
+                let indent = format!("{pad}  ");
+                let _ = writeln!(out, "{indent}<{inner}{}>", attr_text(&attrs));
+                for &c in &n.children {
+                    xml_node(tree, actions, c, depth + 2, out);
+                }
+                let _ = writeln!(out, "{indent}</{inner}>\n{pad}</{outer}>");
+                return;
+            }
+            Some(BtCpp::Inline) => {
+                for &c in &n.children {
+                    xml_node(tree, actions, c, depth, out);
+                }
+                return;
+            }
+            // Every node is a built-in or an action: the loader makes no other.
+            None => n.type_name.clone(),
+        },
     };
     if n.children.is_empty() {
         let _ = writeln!(out, "{pad}<{tag}{}/>", attr_text(&attrs));

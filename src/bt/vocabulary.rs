@@ -3,7 +3,10 @@
 //! it, `tree --format btcpp` declares its ports from it, and the technician's reference is printed
 //! from it (`errand nodes`). Robot actions declare themselves the same way ([`super::ActionSpec`]).
 
-use rhai::Dynamic;
+use rhai::{AST, Dynamic};
+
+use super::tree::{Arg, LogPiece, NodeKind};
+use crate::diag::Loc;
 
 /// `[x, y, theta]` from a value of type [`ValueType::Pose`] at run time (a place argument given
 /// as a pose rather than a location name).
@@ -251,7 +254,57 @@ pub enum Children {
     Many,
 }
 
-/// A built-in node type.
+/// What a node's builder is given by the mission loader: its arguments, checked against their
+/// types, and a way to say what is wrong with them at their place. `mission` implements it; each
+/// node's builder, in the node's own file, uses it (as BehaviorTree.CPP's nodes read their ports).
+pub trait NodeArgs {
+    /// Whether the mission gives the argument `name`.
+    fn given(&self, name: &str) -> bool;
+    /// The argument `name` as the executor takes it (a literal or a `$reference`); `None` when
+    /// it is not given or is wrong (then reported).
+    fn arg(&mut self, name: &str) -> Option<Arg>;
+    /// The argument `name` as a literal known at load time (it shapes the tree, like
+    /// `parallel`'s counts): `Ok(None)` when not given, `Err` when wrong (reported).
+    fn literal(&mut self, name: &str) -> Result<Option<Dynamic>, ()>;
+    /// The argument `name` compiled as a Rhai expression (`condition`) or statements: its
+    /// source, the compiled script, and where it is written.
+    fn script(&mut self, name: &str, condition: bool) -> Option<(String, Box<AST>, Option<Loc>)>;
+    /// The argument `name` as text with `{name}` placeholders.
+    fn template(&mut self, name: &str) -> Option<Vec<LogPiece>>;
+    /// How many children the node has.
+    fn children(&self) -> usize;
+    /// Reports a problem at the argument `at`'s value (the node's key when `None`).
+    fn problem(
+        &mut self,
+        at: Option<&str>,
+        code: &'static str,
+        message: String,
+        label: &'static str,
+        help: String,
+    );
+    /// The `subtree` node: the mission file it names, loaded and checked in place.
+    fn subtree(&mut self) -> Option<NodeKind>;
+}
+
+/// How a node is written in BehaviorTree.CPP 4 XML (`tree --format btcpp`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BtCpp {
+    /// As this tag, with the attributes the node added.
+    Tag(&'static str),
+    /// As `inner` inside `outer` (a node BT.CPP spells as two).
+    Wrapped {
+        /// The outer tag.
+        outer: &'static str,
+        /// The inner tag, carrying the attributes.
+        inner: &'static str,
+    },
+    /// Its children in its place (a subtree, inlined into the one `<BehaviorTree>`).
+    Inline,
+}
+
+/// A built-in node type: the one place its name meets its arguments, its builder and its
+/// BehaviorTree.CPP form. Each node's entry lives in the node's own file; [`BUILTINS`] lists
+/// them.
 #[derive(Debug, Clone, Copy)]
 pub struct NodeType {
     /// Its key in the mission file.
@@ -266,228 +319,34 @@ pub struct NodeType {
     pub children: Children,
     /// What it does and what it returns, for the reference.
     pub doc: &'static str,
+    /// Makes the node from its checked arguments.
+    pub build: fn(&mut dyn NodeArgs) -> Option<NodeKind>,
+    /// Its BehaviorTree.CPP tag, adding its attributes.
+    pub btcpp: fn(&NodeKind, &mut Vec<(String, String)>) -> BtCpp,
+    /// Its declaration in `<TreeNodesModel>`, for nodes BT.CPP does not have (`Log`, `Fail`).
+    pub btcpp_model: Option<&'static str>,
 }
 
-const NO_ARGS: &[ArgSpec] = &[];
-const UNTIL: &[&str] = &["failure"];
-
-/// Every built-in node.
+/// Every built-in node: the one list of them. A node owns its entry in its own file.
 pub const BUILTINS: &[NodeType] = &[
-    NodeType {
-        name: "sequence",
-        category: Category::Control,
-        args: NO_ARGS,
-        shorthand: None,
-        children: Children::Many,
-        doc: "Ticks children in order; fails as soon as one fails, succeeds when all have succeeded.",
-    },
-    NodeType {
-        name: "fallback",
-        category: Category::Control,
-        args: NO_ARGS,
-        shorthand: None,
-        children: Children::Many,
-        doc: "Ticks children in order; succeeds as soon as one succeeds, fails when all have failed.",
-    },
-    NodeType {
-        name: "reactive_sequence",
-        category: Category::Control,
-        args: NO_ARGS,
-        shorthand: None,
-        children: Children::Many,
-        doc: "Like sequence, but re-checks earlier children every tick and halts a running one when an earlier child fails.",
-    },
-    NodeType {
-        name: "reactive_fallback",
-        category: Category::Control,
-        args: NO_ARGS,
-        shorthand: None,
-        children: Children::Many,
-        doc: "Like fallback, but re-tries earlier children every tick and halts a running one when an earlier child succeeds.",
-    },
-    NodeType {
-        name: "parallel",
-        category: Category::Control,
-        args: &[
-            ArgSpec::maybe(
-                "success",
-                ArgType::Count,
-                "children that must succeed (default: all)",
-            ),
-            ArgSpec::optional(
-                "failure",
-                ArgType::Count,
-                "1",
-                "children whose failure fails the parallel",
-            ),
-        ],
-        shorthand: None,
-        children: Children::Many,
-        doc: "Ticks all children every tick; succeeds when `success` of them have, fails when `failure` of them have (or success is out of reach), halting the rest.",
-    },
-    NodeType {
-        name: "retry",
-        category: Category::Decorator,
-        args: &[ArgSpec::required(
-            "times",
-            ArgType::Count,
-            "attempts in all, the first included",
-        )],
-        shorthand: None,
-        children: Children::One,
-        doc: "Runs the child again after a failure, up to `times` attempts; succeeds on the first success.",
-    },
-    NodeType {
-        name: "repeat",
-        category: Category::Decorator,
-        args: &[
-            ArgSpec::maybe("times", ArgType::Count, "successful runs to make"),
-            ArgSpec::maybe(
-                "until",
-                ArgType::Choice(UNTIL),
-                "`failure`: repeat until the child fails, then succeed",
-            ),
-        ],
-        shorthand: None,
-        children: Children::One,
-        doc: "Runs the child `times` times (fails if it fails), or until it fails (`until: failure`, then succeeds).",
-    },
-    NodeType {
-        name: "timeout",
-        category: Category::Decorator,
-        args: &[ArgSpec::required(
-            "after",
-            ArgType::Value(ValueType::Duration),
-            "how long the child may run",
-        )],
-        shorthand: None,
-        children: Children::One,
-        doc: "Halts the child and fails when it has run longer than `after`.",
-    },
-    NodeType {
-        name: "invert",
-        category: Category::Decorator,
-        args: NO_ARGS,
-        shorthand: None,
-        children: Children::One,
-        doc: "Success becomes failure and failure success.",
-    },
-    NodeType {
-        name: "force_success",
-        category: Category::Decorator,
-        args: NO_ARGS,
-        shorthand: None,
-        children: Children::One,
-        doc: "Succeeds when the child finishes, whatever its result.",
-    },
-    NodeType {
-        name: "force_failure",
-        category: Category::Decorator,
-        args: NO_ARGS,
-        shorthand: None,
-        children: Children::One,
-        doc: "Fails when the child finishes, whatever its result.",
-    },
-    NodeType {
-        name: "delay",
-        category: Category::Decorator,
-        args: &[ArgSpec::required(
-            "for",
-            ArgType::Value(ValueType::Duration),
-            "how long to wait before starting the child",
-        )],
-        shorthand: None,
-        children: Children::One,
-        doc: "Waits, then runs the child and returns its result.",
-    },
-    NodeType {
-        name: "condition",
-        category: Category::Leaf,
-        args: &[ArgSpec::required(
-            "if",
-            ArgType::Expr,
-            "a Rhai expression over the blackboard",
-        )],
-        shorthand: Some("if"),
-        children: Children::None,
-        doc: "Succeeds when the expression is true, fails when it is false.",
-    },
-    NodeType {
-        name: "script",
-        category: Category::Leaf,
-        args: &[ArgSpec::required(
-            "do",
-            ArgType::Script,
-            "Rhai statements; they may change blackboard variables",
-        )],
-        shorthand: Some("do"),
-        children: Children::None,
-        doc: "Runs the statements and succeeds; fails if they raise an error or run away.",
-    },
-    NodeType {
-        name: "wait",
-        category: Category::Leaf,
-        args: &[ArgSpec::required(
-            "for",
-            ArgType::Value(ValueType::Duration),
-            "how long",
-        )],
-        shorthand: Some("for"),
-        children: Children::None,
-        doc: "Runs for the given time, then succeeds.",
-    },
-    NodeType {
-        name: "log",
-        category: Category::Leaf,
-        args: &[
-            ArgSpec::required(
-                "message",
-                ArgType::Template,
-                "what to write; {name} inserts a value",
-            ),
-            ArgSpec::optional(
-                "level",
-                ArgType::Choice(&["info", "warn", "error"]),
-                "info",
-                "how loud",
-            ),
-        ],
-        shorthand: Some("message"),
-        children: Children::None,
-        doc: "Writes a line to the trace and the terminal, then succeeds.",
-    },
-    NodeType {
-        name: "fail",
-        category: Category::Leaf,
-        args: &[ArgSpec::optional(
-            "reason",
-            ArgType::Template,
-            "failed on purpose",
-            "why; becomes the mission's failure reason",
-        )],
-        shorthand: Some("reason"),
-        children: Children::None,
-        doc: "Fails with the reason.",
-    },
-    NodeType {
-        name: "subtree",
-        category: Category::Leaf,
-        args: &[
-            ArgSpec::required(
-                "file",
-                ArgType::File,
-                "the mission file to run, relative to this one",
-            ),
-            ArgSpec::maybe(
-                "params",
-                ArgType::Params,
-                "its parameters: literal values or $references",
-            ),
-        ],
-        shorthand: Some("file"),
-        children: Children::None,
-        doc: "Runs another mission's tree with its own blackboard; returns its result.",
-    },
+    super::controls::sequence::NODE,
+    super::controls::fallback::NODE,
+    super::controls::reactive_sequence::NODE,
+    super::controls::reactive_fallback::NODE,
+    super::controls::parallel::NODE,
+    super::decorators::retry::NODE,
+    super::decorators::repeat::NODE,
+    super::decorators::timeout::NODE,
+    super::decorators::invert::NODE,
+    super::decorators::force::SUCCESS_NODE,
+    super::decorators::force::FAILURE_NODE,
+    super::decorators::delay::NODE,
+    super::leaves::condition::NODE,
+    super::leaves::script::NODE,
+    super::leaves::wait::NODE,
+    super::leaves::log::NODE,
+    super::leaves::fail::NODE,
+    super::leaves::subtree::NODE,
 ];
 
 /// The built-in node called `name`.

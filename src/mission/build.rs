@@ -8,7 +8,7 @@ use rhai::{Array, Dynamic, Scope};
 
 use super::{Docs, Front};
 use crate::bt::duration::parse_duration;
-use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, builtin};
+use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, NodeArgs, builtin};
 use crate::bt::{
     ActionArg, ActionSpec, Arg, ArgSpec, ArgType, Children, LogPiece, Node, NodeId, NodeKind,
     NodeType, ParamDecl, ScopeDecl, Tree, ValueType, Var,
@@ -931,135 +931,17 @@ impl<'a> Builder<'a> {
             }
             Spec::Builtin(t) => t,
         };
-        let name = spec.name;
-        let req = |this: &mut Self, arg: &str| -> Option<Arg> {
-            let (a, v) = get(arg)?;
-            this.arg(ctx, a, v, name)
+        let mut args = BuiltinArgs {
+            b: self,
+            ctx,
+            node: spec.name,
+            key,
+            args,
+            children,
+            n_children,
+            path,
         };
-        Some(match name {
-            "sequence" => NodeKind::Sequence,
-            "fallback" => NodeKind::Fallback,
-            "reactive_sequence" => NodeKind::ReactiveSequence,
-            "reactive_fallback" => NodeKind::ReactiveFallback,
-            "parallel" => {
-                let threshold = |this: &mut Self, arg: &str| -> Result<Option<usize>, ()> {
-                    let Some((a, v)) = get(arg) else {
-                        return Ok(None);
-                    };
-                    match literal(a.ty, v) {
-                        Ok(d) => {
-                            let n = d.as_int().unwrap_or(1) as usize;
-                            if n > n_children {
-                                let msg = format!(
-                                    "`parallel` has {n_children} children, so `{arg}: {n}` can never be reached"
-                                );
-                                this.err(
-                                    ctx,
-                                    "mission::parallel",
-                                    v.span,
-                                    msg,
-                                    "more than the children",
-                                );
-                                this.help(format!("use at most {n_children}"));
-                                Err(())
-                            } else {
-                                Ok(Some(n))
-                            }
-                        }
-                        Err(e) => {
-                            this.bad_arg(ctx, name, a, v, &e);
-                            Err(())
-                        }
-                    }
-                };
-                let success = threshold(self, "success");
-                let failure = threshold(self, "failure");
-                NodeKind::Parallel {
-                    success: success.ok()?,
-                    failure: failure.ok()?.unwrap_or(1),
-                }
-            }
-            "retry" => NodeKind::Retry {
-                times: req(self, "times")?,
-            },
-            "repeat" => {
-                let times = get("times");
-                let until = get("until");
-                match (times, until) {
-                    (Some(_), Some((_, u))) => {
-                        let msg = "`repeat` takes `times` or `until`, not both".to_string();
-                        self.err(ctx, "mission::repeat", u.span, msg, "one too many");
-                        self.help("`times: N` repeats N times; `until: failure` repeats until the child fails");
-                        return None;
-                    }
-                    (None, None) => {
-                        let msg = "`repeat` needs `times: N` or `until: failure`".to_string();
-                        self.err(ctx, "mission::repeat", key.span, msg, "how often?");
-                        self.help("`times: N` repeats N times; `until: failure` repeats until the child fails");
-                        return None;
-                    }
-                    (Some(_), None) => NodeKind::Repeat {
-                        times: Some(req(self, "times")?),
-                    },
-                    (None, Some(_)) => {
-                        req(self, "until")?;
-                        NodeKind::Repeat { times: None }
-                    }
-                }
-            }
-            "timeout" => NodeKind::Timeout {
-                after: req(self, "after")?,
-            },
-            "invert" => NodeKind::Invert,
-            "force_success" => NodeKind::ForceSuccess,
-            "force_failure" => NodeKind::ForceFailure,
-            "delay" => NodeKind::Delay {
-                by: req(self, "for")?,
-            },
-            "wait" => NodeKind::Wait {
-                duration: req(self, "for")?,
-            },
-            "condition" => {
-                let (_, v) = get("if")?;
-                let (source, ast) = self.script(ctx, v, true)?;
-                NodeKind::Condition {
-                    source,
-                    ast: Box::new(ast),
-                    origin: self.script_origin(ctx, v),
-                }
-            }
-            "script" => {
-                let (_, v) = get("do")?;
-                let (source, ast) = self.script(ctx, v, false)?;
-                NodeKind::Script {
-                    source,
-                    ast: Box::new(ast),
-                    origin: self.script_origin(ctx, v),
-                }
-            }
-            "log" => {
-                let (_, m) = get("message")?;
-                let message = self.template(ctx, m)?;
-                let level = match get("level") {
-                    Some((a, v)) => literal(a.ty, v)
-                        .map_err(|e| self.bad_arg(ctx, name, a, v, &e))
-                        .ok()?
-                        .into_string()
-                        .unwrap_or_default(),
-                    None => "info".into(),
-                };
-                NodeKind::Log { message, level }
-            }
-            "fail" => {
-                let reason = match get("reason") {
-                    Some((_, v)) => self.template(ctx, v)?,
-                    None => vec![LogPiece::Text("failed on purpose".into())],
-                };
-                NodeKind::Fail { reason }
-            }
-            "subtree" => return self.subtree(ctx, key, args, children, path),
-            other => unreachable!("built-in node `{other}` has no builder"),
-        })
+        (spec.build)(&mut args)
     }
 
     fn subtree(
@@ -1465,6 +1347,88 @@ impl<'a> Builder<'a> {
             pieces.push(LogPiece::Text(lit));
         }
         ok.then_some(pieces)
+    }
+}
+
+/// What a built-in node's builder (in its own file under `bt/`) sees of the loader: its
+/// arguments, checked here, and problems reported at their place.
+struct BuiltinArgs<'b, 'a, 'v> {
+    b: &'b mut Builder<'a>,
+    ctx: Ctx,
+    node: &'static str,
+    key: &'v Key,
+    args: &'v [(&'static ArgSpec, &'v Value)],
+    children: &'v mut Vec<NodeId>,
+    n_children: usize,
+    path: &'v str,
+}
+
+impl<'v> BuiltinArgs<'_, '_, 'v> {
+    fn get(&self, name: &str) -> Option<(&'static ArgSpec, &'v Value)> {
+        let args: &'v [(&'static ArgSpec, &'v Value)] = self.args;
+        args.iter()
+            .find(|(a, _)| a.name == name)
+            .map(|(a, v)| (*a, *v))
+    }
+}
+
+impl NodeArgs for BuiltinArgs<'_, '_, '_> {
+    fn given(&self, name: &str) -> bool {
+        self.get(name).is_some()
+    }
+
+    fn arg(&mut self, name: &str) -> Option<Arg> {
+        let (a, v) = self.get(name)?;
+        self.b.arg(self.ctx, a, v, self.node)
+    }
+
+    fn literal(&mut self, name: &str) -> Result<Option<Dynamic>, ()> {
+        let Some((a, v)) = self.get(name) else {
+            return Ok(None);
+        };
+        literal(a.ty, v)
+            .map(Some)
+            .map_err(|e| self.b.bad_arg(self.ctx, self.node, a, v, &e))
+    }
+
+    fn script(
+        &mut self,
+        name: &str,
+        condition: bool,
+    ) -> Option<(String, Box<rhai::AST>, Option<Loc>)> {
+        let (_, v) = self.get(name)?;
+        let (source, ast) = self.b.script(self.ctx, v, condition)?;
+        Some((source, Box::new(ast), self.b.script_origin(self.ctx, v)))
+    }
+
+    fn template(&mut self, name: &str) -> Option<Vec<LogPiece>> {
+        let (_, v) = self.get(name)?;
+        self.b.template(self.ctx, v)
+    }
+
+    fn children(&self) -> usize {
+        self.n_children
+    }
+
+    fn problem(
+        &mut self,
+        at: Option<&str>,
+        code: &'static str,
+        message: String,
+        label: &'static str,
+        help: String,
+    ) {
+        let span = match at.and_then(|n| self.get(n)) {
+            Some((_, v)) => v.span,
+            None => self.key.span,
+        };
+        self.b.err(self.ctx, code, span, message, label);
+        self.b.help(help);
+    }
+
+    fn subtree(&mut self) -> Option<NodeKind> {
+        self.b
+            .subtree(self.ctx, self.key, self.args, self.children, self.path)
     }
 }
 

@@ -9,6 +9,72 @@
 
 use super::super::executor::Executor;
 use super::super::{NodeId, Status};
+use crate::bt::NodeKind;
+use crate::bt::vocabulary::{ArgSpec, ArgType, BtCpp, Category, Children, NodeArgs, NodeType};
+
+/// `parallel` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
+/// form.
+pub const NODE: NodeType = NodeType {
+    name: "parallel",
+    category: Category::Control,
+    args: &[
+        ArgSpec::maybe(
+            "success",
+            ArgType::Count,
+            "children that must succeed (default: all)",
+        ),
+        ArgSpec::optional(
+            "failure",
+            ArgType::Count,
+            "1",
+            "children whose failure fails the parallel",
+        ),
+    ],
+    shorthand: None,
+    children: Children::Many,
+    doc: "Ticks all children every tick; succeeds when `success` of them have, fails when `failure` of them have (or success is out of reach), halting the rest.",
+    build,
+    btcpp,
+    btcpp_model: None,
+};
+
+fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
+    let n = a.children();
+    let count = |a: &mut dyn NodeArgs, arg: &str| -> Result<Option<usize>, ()> {
+        let Some(d) = a.literal(arg)? else {
+            return Ok(None);
+        };
+        let k = d.as_int().unwrap_or(1) as usize;
+        if k > n {
+            a.problem(
+                Some(arg),
+                "mission::parallel",
+                format!("`parallel` has {n} children, so `{arg}: {k}` can never be reached"),
+                "more than the children",
+                format!("use at most {n}"),
+            );
+            return Err(());
+        }
+        Ok(Some(k))
+    };
+    let success = count(a, "success");
+    let failure = count(a, "failure");
+    Some(NodeKind::Parallel {
+        success: success.ok()?,
+        failure: failure.ok()?.unwrap_or(1),
+    })
+}
+
+fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
+    if let NodeKind::Parallel { success, failure } = kind {
+        attrs.push((
+            "success_count".into(),
+            success.map_or("-1".into(), |s| s.to_string()),
+        ));
+        attrs.push(("failure_count".into(), failure.to_string()));
+    }
+    BtCpp::Tag("Parallel")
+}
 
 pub(in crate::bt) fn tick<W>(
     ex: &mut Executor<'_, W>,

@@ -15,6 +15,73 @@
 use super::super::executor::Executor;
 use super::super::{Arg, NodeId, Status};
 use super::{SAME_TICK_RERUNS, child};
+use crate::bt::NodeKind;
+use crate::bt::export::port;
+use crate::bt::vocabulary::{ArgSpec, ArgType, BtCpp, Category, Children, NodeArgs, NodeType};
+
+/// `repeat` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
+/// form.
+pub const NODE: NodeType = NodeType {
+    name: "repeat",
+    category: Category::Decorator,
+    args: &[
+        ArgSpec::maybe("times", ArgType::Count, "successful runs to make"),
+        ArgSpec::maybe(
+            "until",
+            ArgType::Choice(&["failure"]),
+            "`failure`: repeat until the child fails, then succeed",
+        ),
+    ],
+    shorthand: None,
+    children: Children::One,
+    doc: "Runs the child `times` times (fails if it fails), or until it fails (`until: failure`, then succeeds).",
+    build,
+    btcpp,
+    btcpp_model: None,
+};
+
+fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
+    const HOW: &str = "`times: N` repeats N times; `until: failure` repeats until the child fails";
+    match (a.given("times"), a.given("until")) {
+        (true, true) => {
+            let msg = "`repeat` takes `times` or `until`, not both".to_string();
+            a.problem(
+                Some("until"),
+                "mission::repeat",
+                msg,
+                "one too many",
+                HOW.into(),
+            );
+            None
+        }
+        (false, false) => {
+            let msg = "`repeat` needs `times: N` or `until: failure`".to_string();
+            a.problem(None, "mission::repeat", msg, "how often?", HOW.into());
+            None
+        }
+        (true, false) => Some(NodeKind::Repeat {
+            times: Some(a.arg("times")?),
+        }),
+        (false, true) => {
+            a.arg("until")?;
+            Some(NodeKind::Repeat { times: None })
+        }
+    }
+}
+
+fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
+    match kind {
+        NodeKind::Repeat { times: Some(t) } => {
+            attrs.push(("num_cycles".into(), port(t)));
+            BtCpp::Tag("Repeat")
+        }
+        // errand's `until: failure` succeeds when the loop ends; BT.CPP's loop fails then.
+        _ => BtCpp::Wrapped {
+            outer: "ForceSuccess",
+            inner: "KeepRunningUntilFailure",
+        },
+    }
+}
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, times: Option<&Arg>) -> Status {
     let times = match times.map(|t| ex.resolve_count(id, t)).transpose() {

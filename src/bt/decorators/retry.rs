@@ -10,6 +10,40 @@
 use super::super::executor::Executor;
 use super::super::{Arg, NodeId, Status};
 use super::{SAME_TICK_RERUNS, child};
+use crate::bt::NodeKind;
+use crate::bt::export::port;
+use crate::bt::vocabulary::{ArgSpec, ArgType, BtCpp, Category, Children, NodeArgs, NodeType};
+
+/// `retry` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
+/// form.
+pub const NODE: NodeType = NodeType {
+    name: "retry",
+    category: Category::Decorator,
+    args: &[ArgSpec::required(
+        "times",
+        ArgType::Count,
+        "attempts in all, the first included",
+    )],
+    shorthand: None,
+    children: Children::One,
+    doc: "Runs the child again after a failure, up to `times` attempts; succeeds on the first success.",
+    build,
+    btcpp,
+    btcpp_model: None,
+};
+
+fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
+    Some(NodeKind::Retry {
+        times: a.arg("times")?,
+    })
+}
+
+fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
+    if let NodeKind::Retry { times } = kind {
+        attrs.push(("num_attempts".into(), port(times)));
+    }
+    BtCpp::Tag("RetryUntilSuccessful")
+}
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId, times: &Arg) -> Status {
     let times = match ex.resolve_count(id, times) {

@@ -7,7 +7,44 @@ use rhai::AST;
 use super::super::executor::Executor;
 use super::super::executor::Why;
 use super::super::{NodeId, Status};
+use crate::bt::NodeKind;
+use crate::bt::export::one_line;
+use crate::bt::vocabulary::{ArgSpec, ArgType, BtCpp, Category, Children, NodeArgs, NodeType};
 use crate::diag::Loc;
+
+/// `condition` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
+/// form.
+pub const NODE: NodeType = NodeType {
+    name: "condition",
+    category: Category::Leaf,
+    args: &[ArgSpec::required(
+        "if",
+        ArgType::Expr,
+        "a Rhai expression over the blackboard",
+    )],
+    shorthand: Some("if"),
+    children: Children::None,
+    doc: "Succeeds when the expression is true, fails when it is false.",
+    build,
+    btcpp,
+    btcpp_model: None,
+};
+
+fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
+    let (source, ast, origin) = a.script("if", true)?;
+    Some(NodeKind::Condition {
+        source,
+        ast,
+        origin,
+    })
+}
+
+fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
+    if let NodeKind::Condition { source, .. } = kind {
+        attrs.push(("code".into(), one_line(source)));
+    }
+    BtCpp::Tag("ScriptCondition")
+}
 
 pub(in crate::bt) fn tick<W>(
     ex: &mut Executor<'_, W>,

@@ -6,6 +6,43 @@
 
 use super::super::executor::Executor;
 use super::super::{Arg, NodeId, Status};
+use crate::bt::NodeKind;
+use crate::bt::vocabulary::{ArgSpec, ArgType, BtCpp, Category, Children, NodeArgs, NodeType};
+
+/// `subtree` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
+/// form.
+pub const NODE: NodeType = NodeType {
+    name: "subtree",
+    category: Category::Leaf,
+    args: &[
+        ArgSpec::required(
+            "file",
+            ArgType::File,
+            "the mission file to run, relative to this one",
+        ),
+        ArgSpec::maybe(
+            "params",
+            ArgType::Params,
+            "its parameters: literal values or $references",
+        ),
+    ],
+    shorthand: Some("file"),
+    children: Children::None,
+    doc: "Runs another mission's tree with its own blackboard; returns its result.",
+    build,
+    btcpp,
+    btcpp_model: None,
+};
+
+fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
+    a.subtree()
+}
+
+fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
+    // One <BehaviorTree> only: the included tree is written in place.
+    let _ = (kind, attrs);
+    BtCpp::Inline
+}
 
 pub(in crate::bt) fn tick<W>(
     ex: &mut Executor<'_, W>,
