@@ -206,12 +206,8 @@ fn line(
     b: (f64, f64),
     colour: Rgb<u8>,
 ) {
-    let n = ((b.0 - a.0).hypot(b.1 - a.1) / (map.resolution / 2.0))
-        .ceil()
-        .max(1.0) as usize;
-    for i in 0..=n {
-        let f = i as f64 / n as f64;
-        let (x, y) = (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f);
+    let n = ((b.0 - a.0).hypot(b.1 - a.1) / (map.resolution / 2.0)).ceil() as usize;
+    for [x, y] in crate::geom::points_along([a.0, a.1], [b.0, b.1], n) {
         if let Some(c) = map.cell_at(x, y) {
             let (px, py) = (c.0 * k + k / 2, c.1 * k + k / 2);
             if px < img.width() && py < img.height() {

@@ -249,7 +249,8 @@ fn convert(raw: Spanned<Raw>, text: &str) -> Value {
 }
 
 /// Reports every key of `entries` that is not one of `known` (`code` names the diagnostic;
-/// `what` the mapping, as in "unknown key `x` in the robot"), with the likeliest meant key.
+/// `what` the mapping, as in "unknown key `x` in the robot"), with the likeliest meant key, or
+/// the keys it has. Every file format errand reads says it this one way.
 pub fn unknown_keys(
     code: &'static str,
     file: &Arc<SourceFile>,
@@ -264,12 +265,12 @@ pub fn unknown_keys(
                 code,
                 file,
                 k.span,
-                format!("unknown key `{}` in the {what}", k.name),
+                format!("unknown key `{}` in {what}", k.name),
                 "unknown key",
             );
             diag = match crate::diag::did_you_mean(&k.name, known.iter().copied()) {
                 Some(s) => diag.with_help(format!("did you mean `{s}`?")),
-                None => diag.with_help(format!("the {what} has: {}", known.join(", "))),
+                None => diag.with_help(format!("{what} has: {}", known.join(", "))),
             };
             d.push(diag);
         }

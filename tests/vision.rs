@@ -313,15 +313,15 @@ fn nothing_in_an_empty_tray_and_no_panic_on_odd_pictures() {
 }
 
 /// A copy of the shipped library with `library.yaml` replaced.
-fn library_with(name: &str, yaml: &str) -> PathBuf {
+fn library_with(name: &str, yaml: &str) -> tempfile::TempDir {
     let dir_tmp = temp_dir(name);
-    let dir = dir_tmp.path().to_path_buf();
+    let dir = dir_tmp.path();
     for e in std::fs::read_dir(root().join("templates")).unwrap() {
         let p = e.unwrap().path();
         std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
     }
     std::fs::write(dir.join("library.yaml"), yaml).unwrap();
-    dir
+    dir_tmp
 }
 
 #[test]
@@ -365,8 +365,9 @@ fn library_mistakes_point_at_their_line_and_column() {
     ];
     for (name, yaml, msg, (_, col)) in cases {
         assert_ne!(yaml, good, "case {name} changed nothing");
-        let dir = library_with(name, &yaml);
-        let err = Library::load(&dir).expect_err(name);
+        let dir_tmp = library_with(name, &yaml);
+        let dir = dir_tmp.path();
+        let err = Library::load(dir).expect_err(name);
         let d = &err[0];
         assert!(d.message.contains(msg), "{name}: {}", d.message);
         let (line, c) = d.line_col().expect("a place");
@@ -378,6 +379,5 @@ fn library_mistakes_point_at_their_line_and_column() {
             .unwrap()
             + 1;
         assert_eq!((line, c), (changed, col), "{name}: {}", d.message);
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -254,6 +254,10 @@ pub enum Children {
     Many,
 }
 
+/// A problem with an argument, already reported at its place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Reported;
+
 /// What a node's builder is given by the mission loader: its arguments, checked against their
 /// types, and a way to say what is wrong with them at their place. `mission` implements it; each
 /// node's builder, in the node's own file, uses it (as BehaviorTree.CPP's nodes read their ports).
@@ -265,7 +269,7 @@ pub trait NodeArgs {
     fn arg(&mut self, name: &str) -> Option<Arg>;
     /// The argument `name` as a literal known at load time (it shapes the tree, like
     /// `parallel`'s counts): `Ok(None)` when not given, `Err` when wrong (reported).
-    fn literal(&mut self, name: &str) -> Result<Option<Dynamic>, ()>;
+    fn literal(&mut self, name: &str) -> Result<Option<Dynamic>, Reported>;
     /// The argument `name` compiled as a Rhai expression (`condition`) or statements: its
     /// source, the compiled script, and where it is written.
     fn script(&mut self, name: &str, condition: bool) -> Option<(String, Box<AST>, Option<Loc>)>;
@@ -325,6 +329,30 @@ pub struct NodeType {
     pub btcpp: fn(&NodeKind, &mut Vec<(String, String)>) -> BtCpp,
     /// Its declaration in `<TreeNodesModel>`, for nodes BT.CPP does not have (`Log`, `Fail`).
     pub btcpp_model: Option<&'static str>,
+}
+
+impl NodeType {
+    /// A node without arguments (sequence, invert, ...).
+    pub const fn plain(
+        name: &'static str,
+        category: Category,
+        children: Children,
+        doc: &'static str,
+        build: fn(&mut dyn NodeArgs) -> Option<NodeKind>,
+        btcpp: fn(&NodeKind, &mut Vec<(String, String)>) -> BtCpp,
+    ) -> NodeType {
+        NodeType {
+            name,
+            category,
+            args: &[],
+            shorthand: None,
+            children,
+            doc,
+            build,
+            btcpp,
+            btcpp_model: None,
+        }
+    }
 }
 
 /// Every built-in node: the one list of them. A node owns its entry in its own file.

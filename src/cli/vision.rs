@@ -347,7 +347,7 @@ pub fn circles(a: &CirclesArgs) -> Outcome {
     let found = errand::vision::hough::detect_circles(&img, &opts);
     let ms = t0.elapsed().as_secs_f64() * 1000.0;
     if let Some(path) = &a.overlay {
-        let pic = errand::vision::hough::overlay(&img, &found);
+        let pic = errand::vision::overlay::circles(&img, &found);
         super::save_png(&pic, path, "circles::overlay")?;
     }
     if json {

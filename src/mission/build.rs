@@ -8,7 +8,7 @@ use rhai::{Array, Dynamic, Scope};
 
 use super::{Docs, Front};
 use crate::bt::duration::parse_duration;
-use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, NodeArgs, builtin};
+use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, NodeArgs, Reported, builtin};
 use crate::bt::{
     ActionArg, ActionSpec, Arg, ArgSpec, ArgType, Children, LogPiece, Node, NodeId, NodeKind,
     NodeType, ParamDecl, ScopeDecl, Tree, ValueType, Var,
@@ -1382,13 +1382,14 @@ impl NodeArgs for BuiltinArgs<'_, '_, '_> {
         self.b.arg(self.ctx, a, v, self.node)
     }
 
-    fn literal(&mut self, name: &str) -> Result<Option<Dynamic>, ()> {
+    fn literal(&mut self, name: &str) -> Result<Option<Dynamic>, Reported> {
         let Some((a, v)) = self.get(name) else {
             return Ok(None);
         };
-        literal(a.ty, v)
-            .map(Some)
-            .map_err(|e| self.b.bad_arg(self.ctx, self.node, a, v, &e))
+        literal(a.ty, v).map(Some).map_err(|e| {
+            self.b.bad_arg(self.ctx, self.node, a, v, &e);
+            Reported
+        })
     }
 
     fn script(

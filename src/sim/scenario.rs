@@ -13,10 +13,10 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
+use crate::diag::{Diagnostic, SourceFile, Span};
 use crate::robot::truth::Shape;
 use crate::world::Start;
-use crate::yaml::{Kind, Value, parse_yaml};
+use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
 
 /// Sensor and drive imperfections.
 #[derive(Debug, Clone, PartialEq)]
@@ -216,20 +216,7 @@ impl Scenario {
                        known: &[&str],
                        what: &str,
                        d: &mut Vec<Diagnostic>| {
-            for (k, _) in entries {
-                if !known.contains(&k.name.as_str()) {
-                    let mut diag = at(
-                        k.span,
-                        format!("unknown key `{}` in {what}", k.name),
-                        "unknown key",
-                    );
-                    diag = match did_you_mean(&k.name, known.iter().copied()) {
-                        Some(s) => diag.with_help(format!("did you mean `{s}`?")),
-                        None => diag.with_help(format!("{what} has: {}", known.join(", "))),
-                    };
-                    d.push(diag);
-                }
-            }
+            unknown_keys("scenario::field", file, entries, known, what, d)
         };
         unknown(entries, KEYS, "the scenario", &mut d);
         let mut s = Scenario::default();
@@ -461,19 +448,14 @@ fn obstacle(
         ));
         return None;
     };
-    for (k, _) in entries {
-        if !OBSTACLE_KEYS.contains(&k.name.as_str()) {
-            let mut diag = at(
-                k.span,
-                format!("unknown key `{}` in an obstacle", k.name),
-                "unknown key",
-            );
-            if let Some(s) = did_you_mean(&k.name, OBSTACLE_KEYS.iter().copied()) {
-                diag = diag.with_help(format!("did you mean `{s}`?"));
-            }
-            d.push(diag);
-        }
-    }
+    unknown_keys(
+        "scenario::obstacle",
+        file,
+        entries,
+        OBSTACLE_KEYS,
+        "an obstacle",
+        d,
+    );
     let before = d.len();
     let name = o
         .get("name")

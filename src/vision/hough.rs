@@ -1240,47 +1240,6 @@ fn fit_ellipse(e: &Edges, o: &CircleOptions, cx: f64, cy: f64) -> Option<Circle>
     })
 }
 
-/// The picture with its circles drawn: each boundary in red (a ring's second edge in orange),
-/// the centre as a cross.
-pub fn overlay(img: &GrayImage, circles: &[Circle]) -> image::RgbImage {
-    let mut out = image::RgbImage::from_fn(img.width(), img.height(), |x, y| {
-        let v = img.get_pixel(x, y).0[0];
-        image::Rgb([v, v, v])
-    });
-    let mut put = |x: f64, y: f64, c: [u8; 3]| {
-        if x >= 0.0 && y >= 0.0 && (x as u32) < out.width() && (y as u32) < out.height() {
-            out.put_pixel(x as u32, y as u32, image::Rgb(c));
-        }
-    };
-    for c in circles {
-        if let Some([a, b, t]) = c.ellipse {
-            let (st, ct) = t.sin_cos();
-            let n = (2.0 * std::f64::consts::PI * a * 1.5).ceil().max(16.0) as usize;
-            for k in 0..n {
-                let s = k as f64 / n as f64 * std::f64::consts::TAU;
-                let (u, v) = (a * s.cos(), b * s.sin());
-                put(c.x + u * ct - v * st, c.y + u * st + v * ct, [40, 200, 230]);
-            }
-        }
-        for (r, colour) in [
-            (Some(c.r).filter(|_| c.ellipse.is_none()), [230, 30, 30]),
-            (c.inner_r, [255, 150, 0]),
-        ] {
-            let Some(r) = r else { continue };
-            let n = (2.0 * std::f64::consts::PI * r * 1.5).ceil().max(16.0) as usize;
-            for k in 0..n {
-                let a = k as f64 / n as f64 * std::f64::consts::TAU;
-                put(c.x + r * a.cos(), c.y + r * a.sin(), colour);
-            }
-        }
-        for d in -3..=3 {
-            put(c.x + d as f64, c.y, [40, 220, 40]);
-            put(c.x, c.y + d as f64, [40, 220, 40]);
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

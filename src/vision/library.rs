@@ -121,7 +121,7 @@ impl Library {
                 "expected `instruments:`",
             )]);
         };
-        unknown_keys("templates::key", file, top, KEYS, "library", &mut d);
+        unknown_keys("templates::key", file, top, KEYS, "the library", &mut d);
         let Some(list) = doc.get("instruments") else {
             d.push(at(
                 doc.span,
@@ -156,7 +156,7 @@ impl Library {
                 file,
                 entries,
                 INSTRUMENT_KEYS,
-                "instrument",
+                "the instrument",
                 &mut d,
             );
             let text = |key: &str, d: &mut Vec<Diagnostic>| -> Option<String> {
@@ -336,7 +336,7 @@ fn parse_side(
         d.push(at(v.span, format!("side `{name}` is a mapping with `barcode`, `image` and `barcode_corners`, found {}", v.describe()), "expected a mapping"));
         return None;
     };
-    unknown_keys("templates::key", file, entries, SIDE_KEYS, "side", d);
+    unknown_keys("templates::key", file, entries, SIDE_KEYS, "the side", d);
     let barcode = match v.get("barcode") {
         Some(b) => match &b.kind {
             Kind::Str(s) if !s.is_empty() => Some(s.clone()),

@@ -103,10 +103,8 @@ fn quad(img: &mut RgbImage, q: &[[f64; 2]; 4], c: Rgb<u8>) {
 }
 
 fn segment(img: &mut RgbImage, a: [f64; 2], b: [f64; 2], c: Rgb<u8>) {
-    let n = ((b[0] - a[0]).hypot(b[1] - a[1]).ceil() as usize).max(1);
-    for i in 0..=n {
-        let t = i as f64 / n as f64;
-        let (x, y) = (a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t);
+    let n = (b[0] - a[0]).hypot(b[1] - a[1]).ceil() as usize;
+    for [x, y] in crate::geom::points_along(a, b, n) {
         for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
             let (px, py) = (x as i64 + dx, y as i64 + dy);
             if px >= 0 && py >= 0 && (px as u32) < img.width() && (py as u32) < img.height() {
@@ -114,4 +112,45 @@ fn segment(img: &mut RgbImage, a: [f64; 2], b: [f64; 2], c: Rgb<u8>) {
             }
         }
     }
+}
+
+/// The picture with its circles drawn: each boundary in red (a ring's second edge in orange),
+/// the centre as a cross.
+pub fn circles(img: &GrayImage, circles: &[super::hough::Circle]) -> RgbImage {
+    let mut out = image::RgbImage::from_fn(img.width(), img.height(), |x, y| {
+        let v = img.get_pixel(x, y).0[0];
+        image::Rgb([v, v, v])
+    });
+    let mut put = |x: f64, y: f64, c: [u8; 3]| {
+        if x >= 0.0 && y >= 0.0 && (x as u32) < out.width() && (y as u32) < out.height() {
+            out.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+    };
+    for c in circles {
+        if let Some([a, b, t]) = c.ellipse {
+            let (st, ct) = t.sin_cos();
+            let n = (2.0 * std::f64::consts::PI * a * 1.5).ceil().max(16.0) as usize;
+            for k in 0..n {
+                let s = k as f64 / n as f64 * std::f64::consts::TAU;
+                let (u, v) = (a * s.cos(), b * s.sin());
+                put(c.x + u * ct - v * st, c.y + u * st + v * ct, [40, 200, 230]);
+            }
+        }
+        for (r, colour) in [
+            (Some(c.r).filter(|_| c.ellipse.is_none()), [230, 30, 30]),
+            (c.inner_r, [255, 150, 0]),
+        ] {
+            let Some(r) = r else { continue };
+            let n = (2.0 * std::f64::consts::PI * r * 1.5).ceil().max(16.0) as usize;
+            for k in 0..n {
+                let a = k as f64 / n as f64 * std::f64::consts::TAU;
+                put(c.x + r * a.cos(), c.y + r * a.sin(), colour);
+            }
+        }
+        for d in -3..=3 {
+            put(c.x + d as f64, c.y, [40, 220, 40]);
+            put(c.x, c.y + d as f64, [40, 220, 40]);
+        }
+    }
+    out
 }

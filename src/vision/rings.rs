@@ -354,39 +354,20 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
     )
 }
 
+/// A Gaussian blur (σ in pixels, taps to 3σ) through `raster`'s separable convolution.
 fn blur(px: &[f64], w: usize, h: usize, sigma: f64) -> Vec<f64> {
-    let r = (3.0 * sigma).ceil() as isize;
-    let mut k: Vec<f64> = (-r..=r)
-        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
-        .collect();
-    let s: f64 = k.iter().sum();
-    k.iter_mut().for_each(|v| *v /= s);
-    let mut tmp = vec![0.0; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            tmp[y * w + x] = k
-                .iter()
-                .enumerate()
-                .map(|(t, kv)| {
-                    kv * px[y * w + (x as isize + t as isize - r).clamp(0, w as isize - 1) as usize]
-                })
-                .sum();
-        }
-    }
-    let mut out = vec![0.0; w * h];
-    for y in 0..h {
-        for x in 0..w {
-            out[y * w + x] = k
-                .iter()
-                .enumerate()
-                .map(|(t, kv)| {
-                    kv * tmp
-                        [(y as isize + t as isize - r).clamp(0, h as isize - 1) as usize * w + x]
-                })
-                .sum();
-        }
-    }
-    out
+    use super::raster::{Plane, blur, gaussian_kernel};
+    let r = (3.0 * sigma).ceil() as usize;
+    let plane = Plane {
+        w,
+        h,
+        px: px.iter().map(|&v| v as f32).collect(),
+    };
+    blur(&plane, &gaussian_kernel(2 * r + 1, sigma as f32))
+        .px
+        .into_iter()
+        .map(f64::from)
+        .collect()
 }
 
 /// How detections compare with the truth.

@@ -96,6 +96,8 @@ fn parse_params(
             "expected `image:`, `resolution:`, ...",
         )]);
     };
+    // map_server ignores keys it does not know, so errand refuses only what looks like a typo
+    // of one it does (`resolutoin:`), not every extra key as `yaml::unknown_keys` does.
     for (k, _) in entries {
         if !KEYS.contains(&k.name.as_str())
             && let Some(s) = did_you_mean(&k.name, KEYS.iter().copied())

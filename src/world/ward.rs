@@ -240,7 +240,14 @@ impl Ward {
                 "expected `map:`, `robot:` and `locations:`",
             )]);
         };
-        unknown_keys("ward::key", file, entries, KEYS, "location library", &mut d);
+        unknown_keys(
+            "ward::key",
+            file,
+            entries,
+            KEYS,
+            "the location library",
+            &mut d,
+        );
         // The map.
         let mut map = None;
         let mut map_path = PathBuf::new();
@@ -319,7 +326,7 @@ impl Ward {
         if let Some(r) = doc.get("robot") {
             match r.as_map() {
                 Some(re) => {
-                    unknown_keys("ward::key", file, re, ROBOT_KEYS, "robot", &mut d);
+                    unknown_keys("ward::key", file, re, ROBOT_KEYS, "the robot", &mut d);
                     if let Some(v) = r.get("radius_m") {
                         match v.number() {
                             Some(x) if x > 0.0 && x < 5.0 => radius_m = x,
@@ -474,7 +481,7 @@ fn parse_location(
         file,
         entries,
         LOCATION_KEYS,
-        &format!("location `{name}`"),
+        &format!("the location `{name}`"),
         d,
     );
     let before = d.len();

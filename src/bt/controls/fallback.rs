@@ -10,31 +10,17 @@
 use super::super::executor::Executor;
 use super::super::{NodeId, Status};
 use crate::bt::NodeKind;
-use crate::bt::vocabulary::{BtCpp, Category, Children, NodeArgs, NodeType};
+use crate::bt::vocabulary::{BtCpp, Category, Children, NodeType};
 
-/// `fallback` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
-/// form.
-pub const NODE: NodeType = NodeType {
-    name: "fallback",
-    category: Category::Control,
-    args: &[],
-    shorthand: None,
-    children: Children::Many,
-    doc: "Ticks children in order; succeeds as soon as one succeeds, fails when all have failed.",
-    build,
-    btcpp,
-    btcpp_model: None,
-};
-
-fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
-    let _ = a;
-    Some(NodeKind::Fallback)
-}
-
-fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
-    let _ = (kind, attrs);
-    BtCpp::Tag("Fallback")
-}
+/// `fallback` in the node table; BehaviorTree.CPP's `Fallback`.
+pub const NODE: NodeType = NodeType::plain(
+    "fallback",
+    Category::Control,
+    Children::Many,
+    "Ticks children in order; succeeds as soon as one succeeds, fails when all have failed.",
+    |_| Some(NodeKind::Fallback),
+    |_, _| BtCpp::Tag("Fallback"),
+);
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
     super::in_order(ex, id, Status::Success)

@@ -10,7 +10,9 @@
 use super::super::executor::Executor;
 use super::super::{NodeId, Status};
 use crate::bt::NodeKind;
-use crate::bt::vocabulary::{ArgSpec, ArgType, BtCpp, Category, Children, NodeArgs, NodeType};
+use crate::bt::vocabulary::{
+    ArgSpec, ArgType, BtCpp, Category, Children, NodeArgs, NodeType, Reported,
+};
 
 /// `parallel` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
 /// form.
@@ -40,7 +42,7 @@ pub const NODE: NodeType = NodeType {
 
 fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
     let n = a.children();
-    let count = |a: &mut dyn NodeArgs, arg: &str| -> Result<Option<usize>, ()> {
+    let count = |a: &mut dyn NodeArgs, arg: &str| -> Result<Option<usize>, Reported> {
         let Some(d) = a.literal(arg)? else {
             return Ok(None);
         };
@@ -53,7 +55,7 @@ fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
                 "more than the children",
                 format!("use at most {n}"),
             );
-            return Err(());
+            return Err(Reported);
         }
         Ok(Some(k))
     };

@@ -9,31 +9,17 @@
 use super::super::executor::Executor;
 use super::super::{NodeId, Status};
 use crate::bt::NodeKind;
-use crate::bt::vocabulary::{BtCpp, Category, Children, NodeArgs, NodeType};
+use crate::bt::vocabulary::{BtCpp, Category, Children, NodeType};
 
-/// `reactive_fallback` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
-/// form.
-pub const NODE: NodeType = NodeType {
-    name: "reactive_fallback",
-    category: Category::Control,
-    args: &[],
-    shorthand: None,
-    children: Children::Many,
-    doc: "Like fallback, but re-tries earlier children every tick and halts a running one when an earlier child succeeds.",
-    build,
-    btcpp,
-    btcpp_model: None,
-};
-
-fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
-    let _ = a;
-    Some(NodeKind::ReactiveFallback)
-}
-
-fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
-    let _ = (kind, attrs);
-    BtCpp::Tag("ReactiveFallback")
-}
+/// `reactive_fallback` in the node table; BehaviorTree.CPP's `ReactiveFallback`.
+pub const NODE: NodeType = NodeType::plain(
+    "reactive_fallback",
+    Category::Control,
+    Children::Many,
+    "Like fallback, but re-tries earlier children every tick and halts a running one when an earlier child succeeds.",
+    |_| Some(NodeKind::ReactiveFallback),
+    |_, _| BtCpp::Tag("ReactiveFallback"),
+);
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
     super::reactive(ex, id, Status::Success)

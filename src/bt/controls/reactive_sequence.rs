@@ -9,31 +9,17 @@
 use super::super::executor::Executor;
 use super::super::{NodeId, Status};
 use crate::bt::NodeKind;
-use crate::bt::vocabulary::{BtCpp, Category, Children, NodeArgs, NodeType};
+use crate::bt::vocabulary::{BtCpp, Category, Children, NodeType};
 
-/// `reactive_sequence` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
-/// form.
-pub const NODE: NodeType = NodeType {
-    name: "reactive_sequence",
-    category: Category::Control,
-    args: &[],
-    shorthand: None,
-    children: Children::Many,
-    doc: "Like sequence, but re-checks earlier children every tick and halts a running one when an earlier child fails.",
-    build,
-    btcpp,
-    btcpp_model: None,
-};
-
-fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
-    let _ = a;
-    Some(NodeKind::ReactiveSequence)
-}
-
-fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
-    let _ = (kind, attrs);
-    BtCpp::Tag("ReactiveSequence")
-}
+/// `reactive_sequence` in the node table; BehaviorTree.CPP's `ReactiveSequence`.
+pub const NODE: NodeType = NodeType::plain(
+    "reactive_sequence",
+    Category::Control,
+    Children::Many,
+    "Like sequence, but re-checks earlier children every tick and halts a running one when an earlier child fails.",
+    |_| Some(NodeKind::ReactiveSequence),
+    |_, _| BtCpp::Tag("ReactiveSequence"),
+);
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
     super::reactive(ex, id, Status::Failure)

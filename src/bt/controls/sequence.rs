@@ -9,31 +9,17 @@
 use super::super::executor::Executor;
 use super::super::{NodeId, Status};
 use crate::bt::NodeKind;
-use crate::bt::vocabulary::{BtCpp, Category, Children, NodeArgs, NodeType};
+use crate::bt::vocabulary::{BtCpp, Category, Children, NodeType};
 
-/// `sequence` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
-/// form.
-pub const NODE: NodeType = NodeType {
-    name: "sequence",
-    category: Category::Control,
-    args: &[],
-    shorthand: None,
-    children: Children::Many,
-    doc: "Ticks children in order; fails as soon as one fails, succeeds when all have succeeded.",
-    build,
-    btcpp,
-    btcpp_model: None,
-};
-
-fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
-    let _ = a;
-    Some(NodeKind::Sequence)
-}
-
-fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
-    let _ = (kind, attrs);
-    BtCpp::Tag("Sequence")
-}
+/// `sequence` in the node table; BehaviorTree.CPP's `Sequence`.
+pub const NODE: NodeType = NodeType::plain(
+    "sequence",
+    Category::Control,
+    Children::Many,
+    "Ticks children in order; fails as soon as one fails, succeeds when all have succeeded.",
+    |_| Some(NodeKind::Sequence),
+    |_, _| BtCpp::Tag("Sequence"),
+);
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
     super::in_order(ex, id, Status::Failure)

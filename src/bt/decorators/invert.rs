@@ -4,31 +4,17 @@ use super::super::executor::{Executor, Why};
 use super::super::{NodeId, Status};
 use super::child;
 use crate::bt::NodeKind;
-use crate::bt::vocabulary::{BtCpp, Category, Children, NodeArgs, NodeType};
+use crate::bt::vocabulary::{BtCpp, Category, Children, NodeType};
 
-/// `invert` in the node table: its arguments, how it is built from them, and its BehaviorTree.CPP
-/// form.
-pub const NODE: NodeType = NodeType {
-    name: "invert",
-    category: Category::Decorator,
-    args: &[],
-    shorthand: None,
-    children: Children::One,
-    doc: "Success becomes failure and failure success.",
-    build,
-    btcpp,
-    btcpp_model: None,
-};
-
-fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
-    let _ = a;
-    Some(NodeKind::Invert)
-}
-
-fn btcpp(kind: &NodeKind, attrs: &mut Vec<(String, String)>) -> BtCpp {
-    let _ = (kind, attrs);
-    BtCpp::Tag("Inverter")
-}
+/// `invert` in the node table; BehaviorTree.CPP's `Inverter`.
+pub const NODE: NodeType = NodeType::plain(
+    "invert",
+    Category::Decorator,
+    Children::One,
+    "Success becomes failure and failure success.",
+    |_| Some(NodeKind::Invert),
+    |_, _| BtCpp::Tag("Inverter"),
+);
 
 pub(in crate::bt) fn tick<W>(ex: &mut Executor<'_, W>, id: NodeId) -> Status {
     let c = child(ex, id);

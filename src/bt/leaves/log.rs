@@ -40,7 +40,7 @@ fn build(a: &mut dyn NodeArgs) -> Option<NodeKind> {
     let level = match a.literal("level") {
         Ok(Some(d)) => d.into_string().unwrap_or_default(),
         Ok(None) => "info".into(),
-        Err(()) => return None,
+        Err(_) => return None,
     };
     Some(NodeKind::Log { message, level })
 }
