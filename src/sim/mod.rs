@@ -8,14 +8,18 @@
 //!
 //! Architecture invariant: nothing depends on `sim` but the command line and tests.
 
+mod cameras;
 mod gripper;
 mod scenario;
 pub mod serve;
+mod sonar;
+mod trays;
 
 use std::time::Duration;
 
 pub use gripper::{GripFaults, Station, THICKNESS_M};
 pub use scenario::{Faults, Noise, Obstacle, Scenario, TrayItem, TraySpec};
+pub use trays::trays_for;
 
 use crate::rng::Rng;
 use crate::robot::truth::Shape;
@@ -175,96 +179,6 @@ impl SimRobot {
             .filter_map(|o| o.at(t).map(|s| (o.name.clone(), s)))
             .collect()
     }
-
-    /// Whether a disc of the robot's radius at (x, y) touches a wall or an obstacle; its name.
-    fn touches(&self, x: f64, y: f64, t: f64) -> Option<String> {
-        let r = self.geometry.radius_m;
-        let res = self.map.resolution;
-        let steps = (r / res).ceil() as i64 + 1;
-        if let Some(c) = self.map.cell_at(x, y) {
-            for dy in -steps..=steps {
-                for dx in -steps..=steps {
-                    let (cx, cy) = (c.0 as i64 + dx, c.1 as i64 + dy);
-                    if cx < 0
-                        || cy < 0
-                        || cx >= self.map.width as i64
-                        || cy >= self.map.height as i64
-                    {
-                        continue;
-                    }
-                    let cell = (cx as u32, cy as u32);
-                    let v = self.map.get(cell);
-                    if (0..50).contains(&v) {
-                        continue;
-                    }
-                    // Distance from (x, y) to the cell's square.
-                    let (mx, my) = self.map.centre(cell);
-                    let ddx = ((x - mx).abs() - res / 2.0).max(0.0);
-                    let ddy = ((y - my).abs() - res / 2.0).max(0.0);
-                    if ddx * ddx + ddy * ddy < r * r {
-                        return Some(if v < 0 {
-                            "unknown space".into()
-                        } else {
-                            "a wall".into()
-                        });
-                    }
-                }
-            }
-        } else {
-            return Some("the edge of the map".into());
-        }
-        for o in &self.scenario.obstacles {
-            if let Some(shape) = o.at(t)
-                && shape.distance(x, y) < r
-            {
-                return Some(o.name.clone());
-            }
-        }
-        None
-    }
-
-    /// Range along a ray from (x, y) in direction a to the first wall or obstacle, if within max.
-    fn cast(&self, x: f64, y: f64, a: f64, max: f64) -> Option<f64> {
-        let (s, c) = a.sin_cos();
-        let mut best: Option<f64> = None;
-        for o in &self.scenario.obstacles {
-            if let Some(shape) = o.at(self.time)
-                && let Some(hit) = shape.ray(x, y, c, s)
-                && hit <= max
-            {
-                best = Some(best.map_or(hit, |b: f64| b.min(hit)));
-            }
-        }
-        let wall = self.map.ray(&self.clearance, x, y, a, max);
-        match best {
-            Some(b) if b < wall => Some(b),
-            _ if wall < max => Some(wall),
-            _ => best,
-        }
-    }
-
-    fn sense(&mut self) {
-        let n_rays = 5;
-        let noise = self.scenario.noise.sonar_m;
-        for i in 0..self.geometry.sonars.len() {
-            let sonar = self.geometry.sonars[i].clone();
-            let a = self.theta + sonar.angle;
-            // The sensor sits on the robot's rim; the echo is the nearest in its cone.
-            let (sx, sy) = (
-                self.x + self.geometry.radius_m * a.cos(),
-                self.y + self.geometry.radius_m * a.sin(),
-            );
-            let mut nearest: Option<f64> = None;
-            for k in 0..n_rays {
-                let off = sonar.cone * (k as f64 / (n_rays - 1) as f64 - 0.5);
-                if let Some(d) = self.cast(sx, sy, a + off, sonar.max_m) {
-                    nearest = Some(nearest.map_or(d, |n: f64| n.min(d)));
-                }
-            }
-            self.sonar[i] =
-                nearest.map(|d| (d + noise * self.rng.normal()).clamp(sonar.min_m, sonar.max_m));
-        }
-    }
 }
 
 impl Robot for SimRobot {
@@ -369,41 +283,7 @@ impl Robot for SimRobot {
     }
 
     fn capture(&mut self) -> Result<image::GrayImage, RobotError> {
-        let Some(lib) = self.library.clone() else {
-            return Err(RobotError::Fault(
-                "the simulator has no template library to draw trays with".into(),
-            ));
-        };
-        // The same test as the arm's reach: the tray the robot stands at.
-        let Some(t) = self.tray_here() else {
-            let near = self
-                .trays
-                .iter()
-                .map(|t| ((t.pose[0] - self.x).hypot(t.pose[1] - self.y), t))
-                .min_by(|a, b| a.0.total_cmp(&b.0));
-            let Some((d, tray)) = near else {
-                return Err(RobotError::Fault(
-                    "there is no tray anywhere in this ward".into(),
-                ));
-            };
-            let turn = crate::geom::angle_diff(self.theta, tray.pose[2]).abs();
-            return Err(RobotError::Fault(format!(
-                "no tray in view: the nearest is at {}, {d:.2} m away{}",
-                tray.location,
-                if d <= TRAY_VIEW.0 {
-                    format!(", and the robot faces {:.0}° off it", turn.to_degrees())
-                } else {
-                    String::new()
-                }
-            )));
-        };
-        // A new picture each time: the same light, fresh sensor noise.
-        self.captures += 1;
-        let mut shot = self.trays[t].tray.clone();
-        shot.lighting.seed ^= self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        crate::vision::scene::render(&lib, &shot)
-            .map(|(img, _, _)| img)
-            .map_err(RobotError::Fault)
+        self.tray_picture()
     }
 
     fn fault(&mut self) -> Option<RobotError> {
@@ -411,56 +291,7 @@ impl Robot for SimRobot {
     }
 
     fn capture_arm(&mut self) -> Result<image::GrayImage, RobotError> {
-        let Some(cam) = self.geometry.arm.as_ref().and_then(|a| a.camera.clone()) else {
-            return Err(RobotError::Fault(
-                "this robot has no camera in its gripper".into(),
-            ));
-        };
-        let Some(lib) = self.library.clone() else {
-            return Err(RobotError::Fault(
-                "the simulator has no template library to draw trays with".into(),
-            ));
-        };
-        let Some(t) = self.tray_here() else {
-            return Err(RobotError::Fault(
-                "the gripper's camera sees no tray: the robot is not at one".into(),
-            ));
-        };
-        // The tray as the tray camera would see it, clean (rendered once per state of the tray),
-        // looked at from the gripper: the surface is parallel to the image, so the view is a
-        // scale and a shift of that picture; then fresh sensor noise.
-        let key = tray_key(&self.trays[t].tray);
-        if self.arm_view.as_ref().is_none_or(|(k, _)| *k != key) {
-            let mut clean = self.trays[t].tray.clone();
-            clean.lighting.noise = 0.0;
-            let img = crate::vision::scene::render(&lib, &clean)
-                .map(|(img, _, _)| img)
-                .map_err(RobotError::Fault)?;
-            self.arm_view = Some((key, img));
-        }
-        let Some((_, top)) = &self.arm_view else {
-            unreachable!()
-        };
-        let tip = self.tip_at(self.gripper.pos);
-        let depth = (self.gripper.pos[2] + cam.lens_m).max(0.01);
-        let top_px: Vec<f32> = top.as_raw().iter().map(|&v| v as f32).collect();
-        let (tw, th) = (top.width() as usize, top.height() as usize);
-        self.captures += 1;
-        let mut rng = Rng::new(self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xa2c);
-        let mut raw = Vec::with_capacity((cam.width * cam.height) as usize);
-        for v in 0..cam.height {
-            for u in 0..cam.width {
-                let x = cam.normalised([u as f64 + 0.5, v as f64 + 0.5]);
-                let off = cam.to_robot_offset(x, depth);
-                let p = [tip[0] + off[0], tip[1] + off[1]];
-                let g = self
-                    .pixel_of(p)
-                    .and_then(|q| crate::vision::raster::sample(&top_px, tw, th, q[0], q[1]))
-                    .unwrap_or(40.0) as f64;
-                raw.push((g + 2.0 * rng.normal()).round().clamp(0.0, 255.0) as u8);
-            }
-        }
-        Ok(image::GrayImage::from_raw(cam.width, cam.height, raw).expect("w*h pixels"))
+        self.gripper_picture()
     }
 
     fn truth(&self) -> Option<[f64; 3]> {
@@ -483,185 +314,4 @@ impl Robot for SimRobot {
             drops: self.drops().to_vec(),
         })
     }
-}
-
-/// What identifies a tray's state for the gripper camera's cache: its instruments and poses.
-fn tray_key(t: &crate::vision::scene::Tray) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in &t.placed {
-        for v in [p.pose.x, p.pose.y, p.pose.angle, p.z] {
-            h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
-        }
-        for b in p.id.bytes() {
-            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-    h ^ t.placed.len() as u64
-}
-
-/// Smudges codes at the scenario's rate (a separate draw per instrument, made only when the rate
-/// is not zero, so trays without faults stay as they were).
-fn smudge(placed: &mut [crate::vision::scene::Placed], rate: f64, rng: &mut Rng) {
-    if rate <= 0.0 {
-        return;
-    }
-    for p in placed {
-        p.smudged = rng.uniform() < rate;
-    }
-}
-
-/// A tray at `loc` holding `placed`, under random light.
-fn lit_tray(
-    loc: &crate::world::Location,
-    placed: Vec<crate::vision::scene::Placed>,
-    (width, height): (usize, usize),
-    rng: &mut Rng,
-) -> SimTray {
-    let lighting = crate::vision::scene::Lighting::random(rng);
-    SimTray {
-        location: loc.name.clone(),
-        pose: loc.pose,
-        tray: crate::vision::scene::Tray {
-            width,
-            height,
-            placed,
-            lighting,
-        },
-    }
-}
-
-/// The trays of a dry run: the scenario's fixed trays where it gives them, and at every other
-/// source location one of every instrument in the ward's library, piled at random (by `seed`
-/// and the location's name) and lit at random. No trays when the ward has no library.
-pub fn trays_for(
-    ward: &crate::world::Ward,
-    scenario: &Scenario,
-    seed: u64,
-) -> Result<Vec<SimTray>, Vec<crate::diag::Diagnostic>> {
-    use crate::diag::{Diagnostic, did_you_mean};
-    use crate::vision::scene;
-    let Some(lib) = &ward.library else {
-        return Ok(Vec::new());
-    };
-    let camera = Geometry::default()
-        .camera
-        .expect("the default robot has a camera");
-    let (w, h) = (camera.width as usize, camera.height as usize);
-    let mut d = Vec::new();
-    let mut out = Vec::new();
-    let name_seed = |name: &str| {
-        name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-            (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
-        })
-    };
-    for spec in &scenario.trays {
-        let Some(loc) = ward.location(&spec.location) else {
-            let mut diag = Diagnostic::at(
-                "scenario::tray",
-                &spec.file,
-                spec.span,
-                format!("a tray at `{}`, which is not a location", spec.location),
-                "unknown location",
-            );
-            if let Some(s) = did_you_mean(&spec.location, ward.names()) {
-                diag = diag.with_help(format!("did you mean `{s}`?"));
-            }
-            d.push(diag);
-            continue;
-        };
-        let mut members = Vec::new();
-        let mut rng = Rng::new(seed ^ name_seed(&spec.location));
-        for item in &spec.items {
-            let Some(inst) = lib.instrument(&item.id) else {
-                let mut diag = Diagnostic::at(
-                    "scenario::tray",
-                    &spec.file,
-                    item.span,
-                    format!("unknown instrument `{}`", item.id),
-                    "not in the template library",
-                );
-                if let Some(s) = lib.suggest(&item.id) {
-                    diag = diag.with_help(format!("did you mean `{s}`?"));
-                }
-                d.push(diag);
-                continue;
-            };
-            let side = match &item.side {
-                Some(s) if inst.sides.iter().any(|x| &x.name == s) => s.clone(),
-                Some(s) => {
-                    let names: Vec<&str> = inst.sides.iter().map(|x| x.name.as_str()).collect();
-                    d.push(
-                        Diagnostic::at(
-                            "scenario::tray",
-                            &spec.file,
-                            item.span,
-                            format!("`{}` has no side `{s}`", item.id),
-                            "unknown side",
-                        )
-                        .with_help(format!("its sides: {}", names.join(", "))),
-                    );
-                    continue;
-                }
-                None => inst.sides[(rng.next_u64() % inst.sides.len() as u64) as usize]
-                    .name
-                    .clone(),
-            };
-            members.push((inst.id.clone(), side));
-        }
-        if !d.is_empty() {
-            continue;
-        }
-        let mut placed = scene::pile(lib, &members, w, h, false, &mut rng).map_err(|e| {
-            vec![Diagnostic::at(
-                "scenario::tray",
-                &spec.file,
-                spec.span,
-                e,
-                "this tray",
-            )]
-        })?;
-        for (p, item) in placed.iter_mut().zip(&spec.items) {
-            if let Some([x, y, a]) = item.at {
-                p.pose = crate::vision::geometry::Pose4 {
-                    x,
-                    y,
-                    angle: a,
-                    scale: 1.0,
-                };
-            }
-            if let Some(z) = item.z {
-                p.z = z;
-            }
-        }
-        smudge(&mut placed, scenario.faults.smudge, &mut rng);
-        out.push(lit_tray(loc, placed, (w, h), &mut rng));
-    }
-    if !d.is_empty() {
-        return Err(d);
-    }
-    for loc in &ward.locations {
-        if loc.kind != crate::world::LocationKind::Source
-            || out.iter().any(|t| t.location == loc.name)
-        {
-            continue;
-        }
-        let mut rng = Rng::new(seed ^ name_seed(&loc.name));
-        let members: Vec<(String, String)> = lib
-            .instruments
-            .iter()
-            .map(|i| {
-                (
-                    i.id.clone(),
-                    i.sides[(rng.next_u64() % i.sides.len() as u64) as usize]
-                        .name
-                        .clone(),
-                )
-            })
-            .collect();
-        let mut placed = scene::pile(lib, &members, w, h, false, &mut rng)
-            .map_err(|e| vec![Diagnostic::new("sim::tray", e)])?;
-        smudge(&mut placed, scenario.faults.smudge, &mut rng);
-        out.push(lit_tray(loc, placed, (w, h), &mut rng));
-    }
-    Ok(out)
 }

@@ -1,0 +1,273 @@
+//! `errand serve`: requests from the ward over a serial line, queued, journaled, run one after
+//! another as missions on one robot.
+//!
+//! Two threads. The *port* thread owns the request port: it answers each line at once (a
+//! request is journaled before its `OK`), writes what the missions report, and when the port
+//! vanishes (a pulled cable) it keeps the answers and reopens the port until it is back. The
+//! *worker* thread takes requests off the queue and runs the mission for each, with the request's
+//! parameters, on the same robot — the simulator (kept from one request to the next, as a real
+//! robot is) or a controller over its link (reconnected when the link was lost).
+
+mod port;
+mod worker;
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+use super::journal::{Accepted, Entry, Journal};
+use super::request::{self, Request};
+use crate::bt::Tree;
+use crate::line::{Got, Lines, Port, open_serial, with_checksum};
+use crate::robot::Robot;
+use crate::robot::remote::{Link, Remote, RemoteConfig};
+use crate::session::{RunConfig, RunEnd};
+use crate::sim::Scenario;
+use crate::world::Ward;
+use port::{port_loop, send};
+use worker::work;
+
+/// Which robot the missions run on.
+#[derive(Debug, Clone)]
+pub enum RobotChoice {
+    /// The simulator, with this scenario and seed.
+    Sim(Box<Scenario>, u64),
+    /// A controller over its link.
+    Link(Link),
+}
+
+/// How to serve.
+pub struct ServeConfig {
+    /// The request port's device path.
+    pub port: String,
+    /// Its baud rate.
+    pub baud: u32,
+    /// The mission file each request runs, with parameters `item`, `from`, `to` (already checked
+    /// to load: each thread loads its own copy, as Rhai's values stay on their thread).
+    pub mission: std::path::PathBuf,
+    /// The ward.
+    pub ward: Arc<Ward>,
+    /// The robot.
+    pub robot: RobotChoice,
+    /// Control period.
+    pub period: Duration,
+    /// A mission that runs longer fails.
+    pub max_time: Duration,
+    /// Pace simulated missions at this many times real time (`None`: as fast as they go). A
+    /// robot that keeps real time is always run in real time.
+    pub speed: Option<f64>,
+}
+
+/// One line to send, checksummed or not.
+struct Out {
+    text: String,
+    checked: bool,
+}
+
+struct Job {
+    req: Accepted,
+    checked: bool,
+}
+
+struct Running {
+    job: Job,
+    node: String,
+    t: f64,
+    cancel: Arc<AtomicBool>,
+}
+
+struct State {
+    queue: VecDeque<Job>,
+    running: Option<Running>,
+    finished: std::collections::BTreeMap<u64, Option<String>>,
+    journal: Journal,
+    next_id: u64,
+    closing: bool,
+}
+
+struct Shared {
+    state: Mutex<State>,
+    wake: Condvar,
+    out: Mutex<Sender<Out>>,
+}
+
+impl Shared {
+    fn say(&self, text: String, checked: bool) {
+        if let Ok(tx) = self.out.lock() {
+            let _ = tx.send(Out { text, checked });
+        }
+    }
+
+    /// Appends to the journal; a journal that cannot be written stops the server (nothing may
+    /// be accepted that is not on disk).
+    fn journal(st: &mut State, e: &Entry) -> Result<(), String> {
+        st.journal.append(e).map_err(|err| {
+            format!(
+                "cannot write the journal {}: {err}",
+                st.journal.path().display()
+            )
+        })
+    }
+}
+
+fn unix_ms() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as u64)
+}
+
+/// The mission for a request: the template with the request's parameters, checked against the
+/// ward. `Err`: why not, in one line.
+pub fn mission_for(template: &Tree, ward: &Ward, req: &Accepted) -> Result<Tree, String> {
+    use crate::world::LocationKind as K;
+    // Instruments come from a tray and go to a bin or a table.
+    for (word, name, kinds) in [
+        ("FROM", &req.from, &[K::Source][..]),
+        ("TO", &req.to, &[K::Destination, K::Staging][..]),
+    ] {
+        let Some(name) = name else { continue };
+        let Some(loc) = ward.location(name) else {
+            continue;
+        };
+        if !kinds.contains(&loc.kind) {
+            let fit: Vec<&str> = ward
+                .locations
+                .iter()
+                .filter(|l| kinds.contains(&l.kind))
+                .map(|l| l.name.as_str())
+                .collect();
+            return Err(format!(
+                "{word} {name}: {name} is a {}, not a {} ({}: {})",
+                loc.kind.name(),
+                kinds
+                    .iter()
+                    .map(|k| k.name())
+                    .collect::<Vec<_>>()
+                    .join(" or "),
+                if word == "FROM" {
+                    "sources"
+                } else {
+                    "destinations"
+                },
+                fit.join(", ")
+            ));
+        }
+    }
+    let mut params = vec![("item".to_string(), req.item.clone())];
+    if let Some(f) = &req.from {
+        params.push(("from".into(), f.clone()));
+    }
+    if let Some(t) = &req.to {
+        params.push(("to".into(), t.clone()));
+    }
+    crate::mission::prepare(template, ward, &params).map_err(|d| match d.first() {
+        Some(d) => match &d.help {
+            Some(h) => format!("{}: {h}", d.message),
+            None => d.message.clone(),
+        },
+        None => "the mission cannot run".into(),
+    })
+}
+
+/// Loads the mission file for this thread.
+fn load_mission(cfg: &ServeConfig) -> Result<Tree, String> {
+    let specs = crate::actions::declared::<()>().specs();
+    crate::mission::load_in(&cfg.mission, &specs, &cfg.ward).map_err(|d| {
+        d.first()
+            .map_or("the mission does not load".into(), |d| d.one_line())
+    })
+}
+
+/// Serves until `stop` is set. `Err`: the journal or the port could not be used at the start.
+pub fn serve(
+    cfg: ServeConfig,
+    journal: Journal,
+    replay: super::journal::Replay,
+    stop: Arc<AtomicBool>,
+) -> Result<(), String> {
+    let mission = load_mission(&cfg)?;
+    let (tx, rx) = channel();
+    let shared = Arc::new(Shared {
+        state: Mutex::new(State {
+            queue: VecDeque::new(),
+            running: None,
+            finished: replay.finished.clone(),
+            journal,
+            next_id: replay.next_id.max(1),
+            closing: false,
+        }),
+        wake: Condvar::new(),
+        out: Mutex::new(tx),
+    });
+    // What the journal left: interrupted missions fail explicitly, waiting ones run.
+    {
+        let mut st = shared.state.lock().map_err(|_| "state poisoned")?;
+        for (req, started) in replay.pending {
+            if started {
+                let reason = "interrupted: errand serve stopped while this mission ran; check where the robot is and what its gripper holds".to_string();
+                Shared::journal(
+                    &mut st,
+                    &Entry::Failed {
+                        id: req.id,
+                        reason: reason.clone(),
+                    },
+                )?;
+                st.finished.insert(req.id, Some(reason.clone()));
+                shared.say(format!("FAILED {} {reason}", req.id), false);
+            } else {
+                shared.say(
+                    format!("PROGRESS {} resumed from the journal", req.id),
+                    false,
+                );
+                st.queue.push_back(Job {
+                    req,
+                    checked: false,
+                });
+            }
+        }
+    }
+    let port = open_serial(&cfg.port, cfg.baud)?;
+    let cfg = Arc::new(cfg);
+    let worker = {
+        let (shared, cfg, stop) = (shared.clone(), cfg.clone(), stop.clone());
+        std::thread::Builder::new()
+            .name("errand-missions".into())
+            .spawn(move || match &cfg.robot {
+                RobotChoice::Sim(scenario, seed) => {
+                    let (scenario, seed) = ((**scenario).clone(), *seed);
+                    let ward = cfg.ward.clone();
+                    work(&shared, &cfg, &stop, move || {
+                        crate::session::sim_robot(&ward, scenario.clone(), seed)
+                            .map(|(r, _)| r)
+                            .map_err(|d| d.first().map_or(String::new(), |d| d.message.clone()))
+                    })
+                }
+                RobotChoice::Link(link) => {
+                    let link = link.clone();
+                    work(&shared, &cfg, &stop, move || {
+                        Remote::connect(&link, RemoteConfig::default())
+                    })
+                }
+            })
+            .map_err(|e| format!("cannot start the mission thread: {e}"))?
+    };
+    let (mut lines, mut unsent) = port_loop(&shared, &cfg, &mission, port, &rx, &stop);
+    // Stopping: the running mission is halted (the worker sees `stop`), then whatever it and
+    // the port had left to say is said, if the port is there.
+    if let Ok(mut st) = shared.state.lock() {
+        st.closing = true;
+    }
+    shared.wake.notify_all();
+    let _ = worker.join();
+    unsent.extend(rx.try_iter());
+    if let Some(l) = lines.as_mut() {
+        for o in unsent.drain(..) {
+            if send(l, &o).is_err() {
+                break;
+            }
+        }
+    }
+    Ok(())
+}

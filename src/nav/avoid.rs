@@ -1,0 +1,167 @@
+//! Avoidance: echoes the map does not explain, marked on the costmap; the footprint's sweep
+//! checked against every echo in the robot's own frame, and against the walls on the estimate;
+//! how far is clear straight ahead.
+
+use super::Navigation;
+use crate::robot::Robot;
+
+impl<R: Robot> Navigation<R> {
+    /// Each sonar's echo, when the map does not explain it (a person, a cart, a closed door):
+    /// (sonar index, range). Walls the map has are the planner's business, not avoidance's.
+    pub fn unexplained_echoes(&self) -> Vec<(usize, f64)> {
+        self.echoes.clone()
+    }
+
+    pub(super) fn find_unexplained_echoes(&self) -> Vec<(usize, f64)> {
+        let p = self.odometry.pose();
+        let g = self.robot.geometry();
+        let mut out = Vec::new();
+        for (i, (s, range)) in g.sonars.iter().zip(self.robot.ultrasonic()).enumerate() {
+            let Some(d) = range else { continue };
+            let a = p[2] + s.angle;
+            let (sx, sy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
+            // The nearest the map explains across the cone.
+            // Sampled more finely than any sensor model would, so a door frame's corner at the
+            // edge of the cone is explained too.
+            let expected = (0..9)
+                .map(|k| k as f64 / 8.0 - 0.5)
+                .map(|f| {
+                    self.ward
+                        .map
+                        .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m)
+                })
+                .fold(f64::INFINITY, f64::min);
+            if d >= expected - self.config.unexplained_m {
+                continue;
+            }
+            // An echo from right beside a wall is the wall, seen from a pose a little off the
+            // estimate (door frames' corners are where that shows).
+            let (hx, hy) = (
+                p[0] + (g.radius_m + d) * a.cos(),
+                p[1] + (g.radius_m + d) * a.sin(),
+            );
+            let near_wall = self.ward.map.cell_at(hx, hy).is_none_or(|c| {
+                let k = self.clearance[c.1 as usize * self.ward.map.width as usize + c.0 as usize];
+                (k as f64) * self.ward.map.resolution
+                    <= self.config.unexplained_m + self.ward.map.resolution
+            });
+            if !near_wall {
+                out.push((i, d));
+            }
+        }
+        out
+    }
+
+    pub(super) fn mark_hits(&mut self, now: f64) -> usize {
+        let p = self.odometry.pose();
+        let g = self.robot.geometry().clone();
+        let mut added = 0;
+        for (i, d) in self.unexplained_echoes() {
+            if d >= 1.5 {
+                continue;
+            }
+            let a = p[2] + g.sonars[i].angle;
+            // Obstacles have depth: mark the echo and a little behind it, across the cone.
+            for (depth, spread) in [(0.0, 0.0), (0.15, 0.0), (0.3, 0.0), (0.0, -0.5), (0.0, 0.5)] {
+                let aa = a + spread * g.sonars[i].cone;
+                let dist = g.radius_m + d + depth;
+                let (hx, hy) = (p[0] + dist * aa.cos(), p[1] + dist * aa.sin());
+                if let Some(c) = self.ward.map.cell_at(hx, hy) {
+                    if !self
+                        .marks
+                        .iter()
+                        .any(|(m, _)| m.0.abs_diff(c.0) <= 1 && m.1.abs_diff(c.1) <= 1)
+                    {
+                        added += 1;
+                    }
+                    self.marks.push((c, now));
+                    if depth == 0.0 && spread == 0.0 {
+                        self.log.hits.push((hx, hy));
+                    }
+                }
+            }
+        }
+        added
+    }
+
+    /// Whether driving at (v, ω) for `dt` keeps the robot's footprint off every echo, walls
+    /// included, in the robot's own frame: a check that does not depend on the estimate, so
+    /// drift cannot fool it. Each echo may lie anywhere across its cone: the cone's edges and
+    /// axis are all tested.
+    pub(super) fn sweep_clear(&self, v: f64, omega: f64, dt: f64) -> bool {
+        let g = self.robot.geometry();
+        let r = g.radius_m + 0.01;
+        let ranges = self.robot.ultrasonic();
+        let mut points = Vec::with_capacity(15);
+        for (s, range) in g.sonars.iter().zip(&ranges) {
+            let Some(d) = range else { continue };
+            for f in [-0.5, 0.0, 0.5] {
+                let a = s.angle + f * s.cone;
+                let dist = g.radius_m + d;
+                points.push((dist * a.cos(), dist * a.sin()));
+            }
+        }
+        (1..=3).all(|k| {
+            let t = dt * k as f64 / 3.0;
+            let th = omega * t / 2.0;
+            let (cx, cy) = (v * t * th.cos(), v * t * th.sin());
+            points.iter().all(|&(px, py)| {
+                // Only points the robot moves toward count: it is already clear of the rest.
+                let now = px.hypot(py);
+                let then = (px - cx).hypot(py - cy);
+                then >= r || then >= now
+            })
+        })
+    }
+
+    /// Whether driving at (v, ω) for `dt` keeps the robot's estimated footprint off the walls.
+    pub(super) fn safe_after(&self, v: f64, omega: f64, dt: f64) -> bool {
+        let p = self.odometry.pose();
+        (1..=3).all(|k| {
+            let t = dt * k as f64 / 3.0;
+            let th = p[2] + omega * t / 2.0;
+            let (x, y) = (p[0] + v * t * th.cos(), p[1] + v * t * th.sin());
+            self.ward
+                .map
+                .cell_at(x, y)
+                .is_some_and(|c| self.safe.is_free(c))
+        })
+    }
+
+    /// How far the robot can drive straight ahead before an obstacle the map does not have:
+    /// echoes whose point lies in the band the robot sweeps (its width plus a little), measured
+    /// from the robot's front. Infinity when nothing is in the way.
+    pub(super) fn clear_ahead(&self) -> f64 {
+        self.clear_ahead_of(&self.echoes, 0.05)
+    }
+
+    /// Like [`Navigation::clear_ahead`] over every echo, walls included: the bumper of last
+    /// resort when dead reckoning has drifted and the map no longer lines up.
+    pub(super) fn clear_ahead_raw(&self) -> f64 {
+        let all: Vec<(usize, f64)> = self
+            .robot
+            .ultrasonic()
+            .into_iter()
+            .enumerate()
+            .filter_map(|(i, r)| r.map(|d| (i, d)))
+            .collect();
+        self.clear_ahead_of(&all, 0.02)
+    }
+
+    pub(super) fn clear_ahead_of(&self, echoes: &[(usize, f64)], extra: f64) -> f64 {
+        let g = self.robot.geometry();
+        let band = g.radius_m + extra;
+        let mut clear = f64::INFINITY;
+        for &(i, d) in echoes {
+            let s = &g.sonars[i];
+            // The echo's point on the cone's axis, in the robot's frame.
+            let dist = g.radius_m + d;
+            let (fx, fy) = (dist * s.angle.cos(), dist * s.angle.sin());
+            if fx > 0.0 && fy.abs() < band {
+                let ahead = fx - (band * band - fy * fy).max(0.0).sqrt().min(g.radius_m);
+                clear = clear.min(ahead.max(0.0));
+            }
+        }
+        clear
+    }
+}

@@ -1,0 +1,96 @@
+//! What the simulated robot touches and what its ultrasonic sensors hear: collisions with the
+//! map and the scenario's obstacles, and each sonar's cone ray-cast against both.
+
+use super::SimRobot;
+
+impl SimRobot {
+    /// Whether a disc of the robot's radius at (x, y) touches a wall or an obstacle; its name.
+    pub(super) fn touches(&self, x: f64, y: f64, t: f64) -> Option<String> {
+        let r = self.geometry.radius_m;
+        let res = self.map.resolution;
+        let steps = (r / res).ceil() as i64 + 1;
+        if let Some(c) = self.map.cell_at(x, y) {
+            for dy in -steps..=steps {
+                for dx in -steps..=steps {
+                    let (cx, cy) = (c.0 as i64 + dx, c.1 as i64 + dy);
+                    if cx < 0
+                        || cy < 0
+                        || cx >= self.map.width as i64
+                        || cy >= self.map.height as i64
+                    {
+                        continue;
+                    }
+                    let cell = (cx as u32, cy as u32);
+                    let v = self.map.get(cell);
+                    if (0..50).contains(&v) {
+                        continue;
+                    }
+                    // Distance from (x, y) to the cell's square.
+                    let (mx, my) = self.map.centre(cell);
+                    let ddx = ((x - mx).abs() - res / 2.0).max(0.0);
+                    let ddy = ((y - my).abs() - res / 2.0).max(0.0);
+                    if ddx * ddx + ddy * ddy < r * r {
+                        return Some(if v < 0 {
+                            "unknown space".into()
+                        } else {
+                            "a wall".into()
+                        });
+                    }
+                }
+            }
+        } else {
+            return Some("the edge of the map".into());
+        }
+        for o in &self.scenario.obstacles {
+            if let Some(shape) = o.at(t)
+                && shape.distance(x, y) < r
+            {
+                return Some(o.name.clone());
+            }
+        }
+        None
+    }
+
+    /// Range along a ray from (x, y) in direction a to the first wall or obstacle, if within max.
+    pub(super) fn cast(&self, x: f64, y: f64, a: f64, max: f64) -> Option<f64> {
+        let (s, c) = a.sin_cos();
+        let mut best: Option<f64> = None;
+        for o in &self.scenario.obstacles {
+            if let Some(shape) = o.at(self.time)
+                && let Some(hit) = shape.ray(x, y, c, s)
+                && hit <= max
+            {
+                best = Some(best.map_or(hit, |b: f64| b.min(hit)));
+            }
+        }
+        let wall = self.map.ray(&self.clearance, x, y, a, max);
+        match best {
+            Some(b) if b < wall => Some(b),
+            _ if wall < max => Some(wall),
+            _ => best,
+        }
+    }
+
+    pub(super) fn sense(&mut self) {
+        let n_rays = 5;
+        let noise = self.scenario.noise.sonar_m;
+        for i in 0..self.geometry.sonars.len() {
+            let sonar = self.geometry.sonars[i].clone();
+            let a = self.theta + sonar.angle;
+            // The sensor sits on the robot's rim; the echo is the nearest in its cone.
+            let (sx, sy) = (
+                self.x + self.geometry.radius_m * a.cos(),
+                self.y + self.geometry.radius_m * a.sin(),
+            );
+            let mut nearest: Option<f64> = None;
+            for k in 0..n_rays {
+                let off = sonar.cone * (k as f64 / (n_rays - 1) as f64 - 0.5);
+                if let Some(d) = self.cast(sx, sy, a + off, sonar.max_m) {
+                    nearest = Some(nearest.map_or(d, |n: f64| n.min(d)));
+                }
+            }
+            self.sonar[i] =
+                nearest.map(|d| (d + noise * self.rng.normal()).clamp(sonar.min_m, sonar.max_m));
+        }
+    }
+}
