@@ -112,28 +112,76 @@ impl Port for serialport::TTYPort {
     }
 }
 
+/// Why a port could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The serial device is not there, not a terminal, or not ours to open.
+    #[error("cannot open {path}: {source}")]
+    Serial {
+        /// The device.
+        path: String,
+        /// What the system said.
+        source: serialport::Error,
+    },
+    /// The host name does not resolve.
+    #[error("cannot resolve {addr}: {source}")]
+    Resolve {
+        /// `host:port` as given.
+        addr: String,
+        /// What the resolver said.
+        source: io::Error,
+    },
+    /// The name resolves to nothing.
+    #[error("{addr} resolves to no address")]
+    NoAddress {
+        /// `host:port` as given.
+        addr: String,
+    },
+    /// Nobody answered at the address (the last one tried, when it resolves to several).
+    #[error("cannot connect to {addr}: {source}")]
+    Connect {
+        /// `host:port` as given.
+        addr: String,
+        /// What the connection attempt said.
+        source: io::Error,
+    },
+}
+
 /// Opens a serial device (or a pseudo-terminal's slave side) raw, 8N1, without flow control.
-pub fn open_serial(path: &str, baud: u32) -> Result<serialport::TTYPort, String> {
+pub fn open_serial(path: &str, baud: u32) -> Result<serialport::TTYPort, OpenError> {
     serialport::new(path, baud)
         .timeout(Duration::from_millis(100))
         .open_native()
-        .map_err(|e| format!("cannot open {path}: {e}"))
+        .map_err(|source| OpenError::Serial {
+            path: path.to_string(),
+            source,
+        })
 }
 
 /// Connects to `host:port` with a timeout, Nagle off (one short line per message).
-pub fn open_tcp(addr: &str, timeout: Duration) -> Result<TcpStream, String> {
+pub fn open_tcp(addr: &str, timeout: Duration) -> Result<TcpStream, OpenError> {
     use std::net::ToSocketAddrs;
     let addrs = addr
         .to_socket_addrs()
-        .map_err(|e| format!("cannot resolve {addr}: {e}"))?;
-    let mut last = format!("{addr} resolves to no address");
+        .map_err(|source| OpenError::Resolve {
+            addr: addr.to_string(),
+            source,
+        })?;
+    let mut last = OpenError::NoAddress {
+        addr: addr.to_string(),
+    };
     for a in addrs {
         match TcpStream::connect_timeout(&a, timeout) {
             Ok(s) => {
                 let _ = s.set_nodelay(true);
                 return Ok(s);
             }
-            Err(e) => last = format!("cannot connect to {addr}: {e}"),
+            Err(source) => {
+                last = OpenError::Connect {
+                    addr: addr.to_string(),
+                    source,
+                }
+            }
         }
     }
     Err(last)

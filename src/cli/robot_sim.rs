@@ -87,7 +87,7 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
                     }
                     serve_until(&mut server, port, &stop, path);
                 }
-                Err(e) if first => return fail(e),
+                Err(e) if first => return fail(e.to_string()),
                 // The cable was pulled: wait for the port to come back.
                 Err(_) => std::thread::sleep(Duration::from_millis(200)),
             }

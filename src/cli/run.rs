@@ -90,7 +90,7 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         Some(link) => {
             let start = ward.start_pose(&errand::world::Start::Dock)?;
             let remote = Remote::connect(&link, RemoteConfig::default()).map_err(|e| {
-                Diagnostic::new("run::robot_link", e).with_help(
+                Diagnostic::new("run::robot_link", e.to_string()).with_help(
                     "is the controller on and connected? `errand robot-sim --pty` serves the simulator on a pseudo-terminal",
                 )
             })?;

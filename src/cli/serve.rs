@@ -107,6 +107,6 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         a.journal.display()
     );
     errand::link::server::serve(cfg, journal, replay, stop)
-        .map_err(|e| problem("serve::port", e))?;
+        .map_err(|e| problem("serve::port", e.to_string()))?;
     Ok(ExitCode::SUCCESS)
 }

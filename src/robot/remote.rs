@@ -294,8 +294,52 @@ impl std::fmt::Debug for Remote {
     }
 }
 
+/// Why a `--robot` value names no link.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SpecError {
+    /// `serial:PATH@BAUD` with a baud rate that is not a positive number.
+    #[error("`{0}` is not a baud rate")]
+    Baud(String),
+    /// `serial:` alone.
+    #[error("serial: needs a device path, e.g. serial:/dev/ttyUSB0")]
+    NoPath,
+    /// `tcp:` without a port.
+    #[error("tcp: needs HOST:PORT, e.g. tcp:127.0.0.1:7070")]
+    NoPort,
+    /// Neither `serial:` nor `tcp:`.
+    #[error("`{0}` is not a robot: use sim, serial:PATH[@BAUD] or tcp:HOST:PORT")]
+    Unknown(String),
+}
+
+/// Why a controller could not be reached.
+#[derive(Debug, thiserror::Error)]
+pub enum ConnectError {
+    /// The port did not open.
+    #[error(transparent)]
+    Open(#[from] crate::line::OpenError),
+    /// The controller's `HELLO` could not be read.
+    #[error("{link}: {why}")]
+    Hello {
+        /// The link, as `serial:PATH` or `tcp:ADDR`.
+        link: String,
+        /// What was wrong with it.
+        why: String,
+    },
+    /// The controller refused `HELLO`.
+    #[error("{link}: HELLO refused: {why}")]
+    Refused {
+        /// The link.
+        link: String,
+        /// The controller's reason.
+        why: String,
+    },
+    /// The link went silent or garbled beyond the retries.
+    #[error("{0}")]
+    Lost(String),
+}
+
 /// Parses a `--robot` value naming a link: `serial:PATH[@BAUD]` or `tcp:HOST:PORT`.
-pub fn parse_spec(spec: &str) -> Result<Link, String> {
+pub fn parse_spec(spec: &str) -> Result<Link, SpecError> {
     if let Some(rest) = spec.strip_prefix("serial:") {
         let (path, baud) = match rest.rsplit_once('@') {
             Some((p, b)) => (
@@ -303,23 +347,21 @@ pub fn parse_spec(spec: &str) -> Result<Link, String> {
                 b.parse()
                     .ok()
                     .filter(|&b| b > 0)
-                    .ok_or_else(|| format!("`{b}` is not a baud rate"))?,
+                    .ok_or_else(|| SpecError::Baud(b.to_string()))?,
             ),
             None => (rest, 115_200),
         };
         if path.is_empty() {
-            return Err("serial: needs a device path, e.g. serial:/dev/ttyUSB0".into());
+            return Err(SpecError::NoPath);
         }
         Ok(Link::Serial(path.to_string(), baud))
     } else if let Some(addr) = spec.strip_prefix("tcp:") {
         if !addr.contains(':') {
-            return Err("tcp: needs HOST:PORT, e.g. tcp:127.0.0.1:7070".into());
+            return Err(SpecError::NoPort);
         }
         Ok(Link::Tcp(addr.to_string()))
     } else {
-        Err(format!(
-            "`{spec}` is not a robot: use sim, serial:PATH[@BAUD] or tcp:HOST:PORT"
-        ))
+        Err(SpecError::Unknown(spec.to_string()))
     }
 }
 
@@ -334,7 +376,7 @@ pub enum Link {
 
 impl Link {
     /// Opens the port.
-    pub fn open(&self, timeout: Duration) -> Result<Box<dyn Port>, String> {
+    pub fn open(&self, timeout: Duration) -> Result<Box<dyn Port>, crate::line::OpenError> {
         match self {
             Link::Serial(path, baud) => Ok(Box::new(open_serial(path, *baud)?)),
             Link::Tcp(addr) => Ok(Box::new(open_tcp(addr, timeout)?)),
@@ -352,13 +394,17 @@ impl Link {
 
 impl Remote {
     /// Connects to the controller at `link` and asks it who it is.
-    pub fn connect(link: &Link, cfg: RemoteConfig) -> Result<Remote, String> {
+    pub fn connect(link: &Link, cfg: RemoteConfig) -> Result<Remote, ConnectError> {
         let port = link.open(cfg.timeout.max(Duration::from_secs(2)))?;
         Remote::over(port, &link.name(), cfg)
     }
 
     /// Talks to a controller over an open port (`what` names it in messages).
-    pub fn over(port: Box<dyn Port>, what: &str, cfg: RemoteConfig) -> Result<Remote, String> {
+    pub fn over(
+        port: Box<dyn Port>,
+        what: &str,
+        cfg: RemoteConfig,
+    ) -> Result<Remote, ConnectError> {
         let mut lines = Lines::with_max(port, wire::MAX_WIRE_LINE);
         lines.discard();
         let mut conn = Conn {
@@ -369,9 +415,17 @@ impl Remote {
             what: what.to_string(),
         };
         let hello = match conn.call(&Command::Hello, None) {
-            Ok(p) => Hello::parse(&p).map_err(|e| format!("{what}: {e}"))?,
-            Err(Failed::Refused(why)) => return Err(format!("{what}: HELLO refused: {why}")),
-            Err(Failed::Lost(why)) => return Err(why),
+            Ok(p) => Hello::parse(&p).map_err(|why| ConnectError::Hello {
+                link: what.to_string(),
+                why,
+            })?,
+            Err(Failed::Refused(why)) => {
+                return Err(ConnectError::Refused {
+                    link: what.to_string(),
+                    why,
+                });
+            }
+            Err(Failed::Lost(why)) => return Err(ConnectError::Lost(why)),
         };
         let r = Remote {
             conn: RefCell::new(conn),
@@ -384,7 +438,7 @@ impl Remote {
         };
         r.refresh();
         match r.lost() {
-            Some(why) => Err(why),
+            Some(why) => Err(ConnectError::Lost(why)),
             None => Ok(r),
         }
     }

@@ -180,14 +180,34 @@ fn load_mission(cfg: &ServeConfig) -> Result<Tree, String> {
     })
 }
 
+/// Why `serve` could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// The mission each request runs does not load.
+    #[error("{0}")]
+    Mission(String),
+    /// The journal cannot be written.
+    #[error("{0}")]
+    Journal(String),
+    /// The request port does not open.
+    #[error(transparent)]
+    Port(#[from] crate::line::OpenError),
+    /// The mission thread could not be started.
+    #[error("cannot start the mission thread: {0}")]
+    Thread(std::io::Error),
+    /// A thread panicked holding the queue.
+    #[error("state poisoned")]
+    Poisoned,
+}
+
 /// Serves until `stop` is set. `Err`: the journal or the port could not be used at the start.
 pub fn serve(
     cfg: ServeConfig,
     journal: Journal,
     replay: super::journal::Replay,
     stop: Arc<AtomicBool>,
-) -> Result<(), String> {
-    let mission = load_mission(&cfg)?;
+) -> Result<(), ServeError> {
+    let mission = load_mission(&cfg).map_err(ServeError::Mission)?;
     let (tx, rx) = channel();
     let shared = Arc::new(Shared {
         state: Mutex::new(State {
@@ -203,7 +223,7 @@ pub fn serve(
     });
     // What the journal left: interrupted missions fail explicitly, waiting ones run.
     {
-        let mut st = shared.state.lock().map_err(|_| "state poisoned")?;
+        let mut st = shared.state.lock().map_err(|_| ServeError::Poisoned)?;
         for (req, started) in replay.pending {
             if started {
                 let reason = "interrupted: errand serve stopped while this mission ran; check where the robot is and what its gripper holds".to_string();
@@ -213,7 +233,8 @@ pub fn serve(
                         id: req.id,
                         reason: reason.clone(),
                     },
-                )?;
+                )
+                .map_err(ServeError::Journal)?;
                 st.finished.insert(req.id, Some(reason.clone()));
                 shared.say(format!("FAILED {} {reason}", req.id), false);
             } else {
@@ -247,11 +268,11 @@ pub fn serve(
                 RobotChoice::Link(link) => {
                     let link = link.clone();
                     work(&shared, &cfg, &stop, move || {
-                        Remote::connect(&link, RemoteConfig::default())
+                        Remote::connect(&link, RemoteConfig::default()).map_err(|e| e.to_string())
                     })
                 }
             })
-            .map_err(|e| format!("cannot start the mission thread: {e}"))?
+            .map_err(ServeError::Thread)?
     };
     let (mut lines, mut unsent) = port_loop(&shared, &cfg, &mission, port, &rx, &stop);
     // Stopping: the running mission is halted (the worker sees `stop`), then whatever it and
