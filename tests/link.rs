@@ -307,7 +307,10 @@ fn a_vanished_port_is_reopened_and_nothing_said_is_lost() {
     t.type_line(QUICK);
     t.expect(10, |l| l == "OK 1");
     t.expect(10, |l| l.starts_with("PROGRESS 1 started"));
-    // The cable is pulled mid-mission; the mission ends while it is out ...
+    // The cable is pulled mid-mission (udev removes the by-id link as the device goes, so the
+    // server cannot reopen a recycled /dev/pts number another test holds); the mission ends
+    // while it is out ...
+    std::fs::remove_file(&link).unwrap();
     drop(t);
     std::thread::sleep(Duration::from_millis(4000));
     // ... and plugged in again, the device reappearing under the same name (as udev's

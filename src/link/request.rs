@@ -60,26 +60,89 @@ fn edited(raw: &[u8]) -> Vec<u8> {
     out
 }
 
+/// Why a request line is refused: answered `ERR <reason>`, and nothing changes.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RequestError {
+    /// Bytes that are not ASCII text.
+    #[error("not ASCII text")]
+    NotAscii,
+    /// A control character (shown escaped).
+    #[error("control character {0} in the line")]
+    Control(String),
+    /// A `*HH` checksum that does not match.
+    #[error("checksum")]
+    Checksum,
+    /// A command given the wrong arguments: what it takes.
+    #[error("{verb} takes {takes}")]
+    Takes {
+        /// The command.
+        verb: &'static str,
+        /// What it takes, as a phrase.
+        takes: String,
+    },
+    /// A verb nobody speaks, with the likeliest meant one.
+    #[error("unknown command `{word}`: did you mean {meant}?")]
+    Misspelt {
+        /// As typed (cut short).
+        word: String,
+        /// The verb it looks like.
+        meant: &'static str,
+    },
+    /// A verb nobody speaks.
+    #[error("unknown command `{0}` (HELP lists the commands)")]
+    Unknown(String),
+    /// A name longer than a name may be.
+    #[error("the {what} name is longer than {MAX_NAME} characters")]
+    NameTooLong {
+        /// `instrument` or `location`.
+        what: &'static str,
+    },
+    /// A name with characters a name may not have.
+    #[error("`{name}` is not a valid {what} name (letters, digits, - _ .)")]
+    BadName {
+        /// As typed (cut short).
+        name: String,
+        /// `instrument` or `location`.
+        what: &'static str,
+    },
+    /// A word after the instrument that is neither FROM nor TO.
+    #[error("`{0}` after the instrument: expected FROM <location> or TO <location>")]
+    Unexpected(String),
+    /// FROM or TO without a location.
+    #[error("{0} needs a location")]
+    NoLocation(String),
+    /// FROM or TO twice.
+    #[error("{0} given twice")]
+    Twice(String),
+}
+
+fn takes(verb: &'static str, takes: &str) -> RequestError {
+    RequestError::Takes {
+        verb,
+        takes: takes.to_string(),
+    }
+}
+
 /// Parses one line (line end already removed). `Ok(None)`: nothing to answer (blank).
-pub fn parse(raw: &[u8]) -> Result<Option<Parsed>, String> {
+pub fn parse(raw: &[u8]) -> Result<Option<Parsed>, RequestError> {
     let bytes = edited(raw);
     let Ok(text) = std::str::from_utf8(&bytes) else {
-        return Err("not ASCII text".into());
+        return Err(RequestError::NotAscii);
     };
     if let Some(c) = text
         .chars()
         .find(|c| !(c.is_ascii_graphic() || *c == ' ' || *c == '\t'))
     {
         return Err(if c.is_ascii() {
-            format!("control character {} in the line", c.escape_default())
+            RequestError::Control(c.escape_default().to_string())
         } else {
-            "not ASCII text".into()
+            RequestError::NotAscii
         });
     }
     let (body, checked) = match unframe(text.trim()) {
         Framed::Checked(b) => (b, true),
         Framed::Plain(b) => (b, false),
-        Framed::BadChecksum => return Err("checksum".into()),
+        Framed::BadChecksum => return Err(RequestError::Checksum),
     };
     let words: Vec<&str> = body.split_ascii_whitespace().collect();
     let Some(verb) = words.first() else {
@@ -92,20 +155,28 @@ pub fn parse(raw: &[u8]) -> Result<Option<Parsed>, String> {
         "HELP" | "?" => no_args("HELP", args, Request::Help)?,
         "CANCEL" => match args {
             [id] => Request::Cancel(id.parse().map_err(|_| {
-                format!("CANCEL takes a request id (a number), not `{}`", shown(id))
+                takes(
+                    "CANCEL",
+                    &format!("a request id (a number), not `{}`", shown(id)),
+                )
             })?),
-            [] => return Err("CANCEL takes the id of the request to cancel (see STATUS)".into()),
-            _ => return Err("CANCEL takes one request id".into()),
+            [] => {
+                return Err(takes(
+                    "CANCEL",
+                    "the id of the request to cancel (see STATUS)",
+                ));
+            }
+            _ => return Err(takes("CANCEL", "one request id")),
         },
         other => {
             let verbs = ["FETCH", "STATUS", "CANCEL", "HELP"];
             return Err(
                 match crate::diag::did_you_mean(other, verbs.iter().copied()) {
-                    Some(v) => format!("unknown command `{}`: did you mean {v}?", shown(verb)),
-                    None => format!(
-                        "unknown command `{}` (HELP lists the commands)",
-                        shown(verb)
-                    ),
+                    Some(meant) => RequestError::Misspelt {
+                        word: shown(verb),
+                        meant,
+                    },
+                    None => RequestError::Unknown(shown(verb)),
                 },
             );
         }
@@ -122,43 +193,42 @@ fn shown(w: &str) -> String {
     }
 }
 
-fn no_args(verb: &str, args: &[&str], r: Request) -> Result<Request, String> {
+fn no_args(verb: &'static str, args: &[&str], r: Request) -> Result<Request, RequestError> {
     if args.is_empty() {
         Ok(r)
     } else {
-        Err(format!("{verb} takes no arguments"))
+        Err(takes(verb, "no arguments"))
     }
 }
 
-fn name(what: &str, w: &str) -> Result<String, String> {
+fn name(what: &'static str, w: &str) -> Result<String, RequestError> {
     if w.len() > MAX_NAME {
-        return Err(format!(
-            "the {what} name is longer than {MAX_NAME} characters"
-        ));
+        return Err(RequestError::NameTooLong { what });
     }
     if !w
         .chars()
         .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
     {
-        return Err(format!(
-            "`{}` is not a valid {what} name (letters, digits, - _ .)",
-            shown(w)
-        ));
+        return Err(RequestError::BadName {
+            name: shown(w),
+            what,
+        });
     }
     Ok(w.to_string())
 }
 
-fn fetch(args: &[&str]) -> Result<Request, String> {
+fn fetch(args: &[&str]) -> Result<Request, RequestError> {
     let Some((item, mut rest)) = args.split_first() else {
-        return Err(
-            "FETCH takes an instrument: FETCH <item> [FROM <location>] [TO <location>]".into(),
-        );
+        return Err(takes(
+            "FETCH",
+            "an instrument: FETCH <item> [FROM <location>] [TO <location>]",
+        ));
     };
     if item.eq_ignore_ascii_case("FROM") || item.eq_ignore_ascii_case("TO") {
-        return Err(
-            "FETCH takes an instrument first: FETCH <item> [FROM <location>] [TO <location>]"
-                .into(),
-        );
+        return Err(takes(
+            "FETCH",
+            "an instrument first: FETCH <item> [FROM <location>] [TO <location>]",
+        ));
     }
     let item = name("instrument", item)?;
     let (mut from, mut to) = (None, None);
@@ -167,18 +237,15 @@ fn fetch(args: &[&str]) -> Result<Request, String> {
             "FROM" => &mut from,
             "TO" => &mut to,
             _ => {
-                return Err(format!(
-                    "`{}` after the instrument: expected FROM <location> or TO <location>",
-                    shown(kw)
-                ));
+                return Err(RequestError::Unexpected(shown(kw)));
             }
         };
         let kw = kw.to_ascii_uppercase();
         let Some((loc, after)) = after.split_first() else {
-            return Err(format!("{kw} needs a location"));
+            return Err(RequestError::NoLocation(kw));
         };
         if slot.is_some() {
-            return Err(format!("{kw} given twice"));
+            return Err(RequestError::Twice(kw));
         }
         *slot = Some(name("location", loc)?);
         rest = after;
@@ -241,7 +308,7 @@ mod tests {
 
     #[test]
     fn hostile_lines_are_answered_not_acted_on() {
-        let err = |line: &[u8]| parse(line).unwrap_err();
+        let err = |line: &[u8]| parse(line).unwrap_err().to_string();
         assert_eq!(err(b"FETCH scissors-mayo*00"), "checksum");
         assert_eq!(err(b"STATUS*4"), "checksum");
         assert!(err(b"FECTH scissors-mayo").contains("did you mean FETCH"));

@@ -323,7 +323,7 @@ pub enum ConnectError {
         /// The link, as `serial:PATH` or `tcp:ADDR`.
         link: String,
         /// What was wrong with it.
-        why: String,
+        why: super::wire::WireError,
     },
     /// The controller refused `HELLO`.
     #[error("{link}: HELLO refused: {why}")]

@@ -22,6 +22,79 @@ pub const CHUNK_BYTES: usize = 2304;
 /// The longest line either side sends (a `DATA` line, a `TRUTH` reply).
 pub const MAX_WIRE_LINE: usize = 65_536;
 
+/// Why a line of the robot link does not parse: said back as `ERR <reason>` by the controller's
+/// side, reported as the link's fault by errand's.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum WireError {
+    /// A line with no command.
+    #[error("empty command")]
+    Empty,
+    /// A command nobody speaks (escaped for the line).
+    #[error("unknown command `{0}`")]
+    Unknown(String),
+    /// A command given the wrong arguments: what it takes.
+    #[error("{command} takes {takes}")]
+    Takes {
+        /// The command.
+        command: String,
+        /// What it takes, as a phrase.
+        takes: String,
+    },
+    /// A value that is not what its field needs (`problem` says how).
+    #[error("{field}: `{value}` {problem}")]
+    Value {
+        /// The command or key.
+        field: String,
+        /// The value as written.
+        value: String,
+        /// What is wrong, as a phrase (`is not a finite number`).
+        problem: &'static str,
+    },
+    /// A list of numbers of the wrong length.
+    #[error("{field}: {expected} numbers expected, got {got}")]
+    Count {
+        /// The key.
+        field: String,
+        /// How many it needs.
+        expected: usize,
+        /// How many it has.
+        got: usize,
+    },
+    /// A word of a `HELLO` answer or a state that is not `key=value`.
+    #[error("`{0}` is not key=value")]
+    NotKeyValue(String),
+    /// A `HELLO` in a protocol version errand does not speak.
+    #[error("protocol version {0} is not spoken here (this is {VERSION})")]
+    Version(String),
+    /// A controller answering `HELLO` in another protocol version.
+    #[error("the controller speaks protocol version {0}, errand speaks {VERSION}")]
+    ControllerVersion(String),
+    /// An answer to `HELLO` from something that is not an errand robot.
+    #[error("the answer to HELLO does not start with `errand-robot`")]
+    NotARobot,
+    /// An answer to `HELLO` without a key errand needs.
+    #[error("the answer to HELLO lacks `{0}=`")]
+    Lacks(&'static str),
+    /// A state without the encoders or the heading.
+    #[error("a state needs enc= and hdg=")]
+    Incomplete,
+}
+
+fn value(field: &str, value: &str, problem: &'static str) -> WireError {
+    WireError::Value {
+        field: field.to_string(),
+        value: value.to_string(),
+        problem,
+    }
+}
+
+fn takes(command: &str, takes: &str) -> WireError {
+    WireError::Takes {
+        command: command.to_string(),
+        takes: takes.to_string(),
+    }
+}
+
 /// A command from the host.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Command {
@@ -69,20 +142,20 @@ impl Command {
     }
 
     /// Parses a command (the part after the sequence number).
-    pub fn parse(text: &str) -> Result<Command, String> {
+    pub fn parse(text: &str) -> Result<Command, WireError> {
         let mut words = text.split_ascii_whitespace();
-        let name = words.next().ok_or("empty command")?;
+        let name = words.next().ok_or(WireError::Empty)?;
         let args: Vec<&str> = words.collect();
-        let reals = |n: usize| -> Result<Vec<f64>, String> {
+        let reals = |n: usize| -> Result<Vec<f64>, WireError> {
             if args.len() != n {
-                return Err(format!("{name} takes {n} numbers, got {}", args.len()));
+                return Err(takes(name, &format!("{n} numbers, got {}", args.len())));
             }
             args.iter()
                 .map(|a| {
                     a.parse::<f64>()
                         .ok()
                         .filter(|v| v.is_finite())
-                        .ok_or_else(|| format!("{name}: `{a}` is not a finite number"))
+                        .ok_or_else(|| value(name, a, "is not a finite number"))
                 })
                 .collect()
         };
@@ -90,16 +163,14 @@ impl Command {
             if args.is_empty() {
                 Ok(c)
             } else {
-                Err(format!("{name} takes no arguments"))
+                Err(takes(name, "no arguments"))
             }
         };
         match name {
             "HELLO" => match args.as_slice() {
                 [v] if v.parse() == Ok(VERSION) => Ok(Command::Hello),
-                [v] => Err(format!(
-                    "protocol version {v} is not spoken here (this is {VERSION})"
-                )),
-                _ => Err("HELLO takes the protocol version".into()),
+                [v] => Err(WireError::Version(v.to_string())),
+                _ => Err(takes("HELLO", "the protocol version")),
             },
             "TICK" => match args.as_slice() {
                 [us] => us
@@ -107,10 +178,8 @@ impl Command {
                     .ok()
                     .filter(|&us| us <= 10_000_000)
                     .map(Command::Tick)
-                    .ok_or_else(|| {
-                        format!("TICK: `{us}` is not a number of microseconds up to 10 s")
-                    }),
-                _ => Err("TICK takes microseconds".into()),
+                    .ok_or_else(|| value("TICK", us, "is not a number of microseconds up to 10 s")),
+                _ => Err(takes("TICK", "microseconds")),
             },
             "STATE" => none(Command::State),
             "WHEELS" => reals(2).map(|v| Command::Wheels(v[0], v[1])),
@@ -120,17 +189,17 @@ impl Command {
             "CAPTURE" => match args.as_slice() {
                 [] => Ok(Command::Capture),
                 ["ARM"] => Ok(Command::ArmCapture),
-                _ => Err("CAPTURE takes nothing, or ARM for the gripper's camera".into()),
+                _ => Err(takes("CAPTURE", "nothing, or ARM for the gripper's camera")),
             },
             "CHUNK" => match args.as_slice() {
                 [i] => i
                     .parse()
                     .map(Command::Chunk)
-                    .map_err(|_| format!("CHUNK: `{i}` is not a part number")),
-                _ => Err("CHUNK takes a part number".into()),
+                    .map_err(|_| value("CHUNK", i, "is not a part number")),
+                _ => Err(takes("CHUNK", "a part number")),
             },
             "TRUTH" => none(Command::Truth),
-            _ => Err(format!("unknown command `{}`", name.escape_default())),
+            _ => Err(WireError::Unknown(name.escape_default().to_string())),
         }
     }
 }
@@ -192,16 +261,20 @@ fn join(v: &[f64], sep: &str) -> String {
         .join(sep)
 }
 
-fn reals(text: &str, sep: char, n: usize, what: &str) -> Result<Vec<f64>, String> {
+fn reals(text: &str, sep: char, n: usize, what: &str) -> Result<Vec<f64>, WireError> {
     let v: Vec<f64> = text
         .split(sep)
         .map(|x| {
             x.parse::<f64>()
-                .map_err(|_| format!("{what}: `{x}` is not a number"))
+                .map_err(|_| value(what, x, "is not a number"))
         })
         .collect::<Result<_, _>>()?;
     if v.len() != n {
-        return Err(format!("{what}: {n} numbers expected, got {}", v.len()));
+        return Err(WireError::Count {
+            field: what.to_string(),
+            expected: n,
+            got: v.len(),
+        });
     }
     Ok(v)
 }
@@ -261,18 +334,15 @@ impl Hello {
     }
 
     /// Parses the payload of the `OK` answer to `HELLO`.
-    pub fn parse(text: &str) -> Result<Hello, String> {
+    pub fn parse(text: &str) -> Result<Hello, WireError> {
         let mut words = text.split_ascii_whitespace();
         if words.next() != Some("errand-robot") {
-            return Err("the answer to HELLO does not start with `errand-robot`".into());
+            return Err(WireError::NotARobot);
         }
         match words.next() {
             Some(v) if v.parse() == Ok(VERSION) => {}
             v => {
-                return Err(format!(
-                    "the controller speaks protocol version {}, errand speaks {VERSION}",
-                    v.unwrap_or("?")
-                ));
+                return Err(WireError::ControllerVersion(v.unwrap_or("?").to_string()));
             }
         }
         let mut name = String::from("robot");
@@ -288,12 +358,12 @@ impl Hello {
         for w in words {
             let (k, v) = w
                 .split_once('=')
-                .ok_or_else(|| format!("`{w}` is not key=value"))?;
-            let num = || -> Result<f64, String> {
+                .ok_or_else(|| WireError::NotKeyValue(w.to_string()))?;
+            let num = || -> Result<f64, WireError> {
                 v.parse::<f64>()
                     .ok()
                     .filter(|x| x.is_finite() && *x > 0.0)
-                    .ok_or_else(|| format!("{k}: `{v}` is not a positive number"))
+                    .ok_or_else(|| value(k, v, "is not a positive number"))
             };
             match k {
                 "name" => name = v.to_string(),
@@ -301,16 +371,17 @@ impl Hello {
                     clock = Some(match v {
                         "lockstep" => Clock::Lockstep,
                         "realtime" => Clock::Realtime,
-                        _ => return Err(format!("clock: `{v}` is neither lockstep nor realtime")),
+                        _ => return Err(value("clock", v, "is neither lockstep nor realtime")),
                     })
                 }
                 "wheel_base" => g.wheel_base_m = num()?,
                 "wheel_radius" => g.wheel_radius_m = num()?,
                 "ticks_per_rev" => {
-                    g.ticks_per_rev =
-                        v.parse().ok().filter(|&t| t > 0).ok_or_else(|| {
-                            format!("ticks_per_rev: `{v}` is not a positive integer")
-                        })?
+                    g.ticks_per_rev = v
+                        .parse()
+                        .ok()
+                        .filter(|&t| t > 0)
+                        .ok_or_else(|| value("ticks_per_rev", v, "is not a positive integer"))?
                 }
                 "radius" => g.radius_m = num()?,
                 "max_speed" => g.max_speed_mps = num()?,
@@ -329,7 +400,7 @@ impl Hello {
                     let x = reals(v, ':', 4, "camera")?;
                     if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0
                     {
-                        return Err(format!("camera: `{v}` is not width:height:mm_per_px:ahead"));
+                        return Err(value("camera", v, "is not width:height:mm_per_px:ahead"));
                     }
                     g.camera = Some(Camera {
                         width: x[0] as u32,
@@ -353,7 +424,7 @@ impl Hello {
                     let x = reals(v, ':', 4, "armcam")?;
                     if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0
                     {
-                        return Err(format!("armcam: `{v}` is not width:height:focal_px:lens"));
+                        return Err(value("armcam", v, "is not width:height:focal_px:lens"));
                     }
                     let c = ArmCamera {
                         width: x[0] as u32,
@@ -380,7 +451,7 @@ impl Hello {
             "max_speed",
         ] {
             if !seen.iter().any(|s| s == need) {
-                return Err(format!("the answer to HELLO lacks `{need}=`"));
+                return Err(WireError::Lacks(need));
             }
         }
         Ok(Hello {
@@ -446,7 +517,7 @@ impl State {
     }
 
     /// Parses the payload of the `OK` answer to `TICK` / `STATE`.
-    pub fn parse(text: &str) -> Result<State, String> {
+    pub fn parse(text: &str) -> Result<State, WireError> {
         let (fields, fault) = match text.find("fault=") {
             Some(i) => (&text[..i], Some(text[i + 6..].trim().to_string())),
             None => (text, None),
@@ -459,22 +530,22 @@ impl State {
         for w in fields.split_ascii_whitespace() {
             let (k, v) = w
                 .split_once('=')
-                .ok_or_else(|| format!("`{w}` is not key=value"))?;
-            let real = |v: &str| -> Result<f64, String> {
+                .ok_or_else(|| WireError::NotKeyValue(w.to_string()))?;
+            let real = |v: &str| -> Result<f64, WireError> {
                 v.parse::<f64>()
                     .ok()
                     .filter(|x| x.is_finite())
-                    .ok_or_else(|| format!("{k}: `{v}` is not a finite number"))
+                    .ok_or_else(|| value(k, v, "is not a finite number"))
             };
             match k {
                 "t" => st.t = real(v)?,
                 "enc" => {
                     let (l, r) = v
                         .split_once(',')
-                        .ok_or_else(|| format!("enc: `{v}` is not left,right"))?;
+                        .ok_or_else(|| value("enc", v, "is not left,right"))?;
                     let tick = |x: &str| {
                         x.parse::<i64>()
-                            .map_err(|_| format!("enc: `{x}` is not an integer"))
+                            .map_err(|_| value("enc", x, "is not an integer"))
                     };
                     st.encoders = (tick(l)?, tick(r)?);
                     have |= 1;
@@ -510,7 +581,7 @@ impl State {
             }
         }
         if have != 3 {
-            return Err("a state needs enc= and hdg=".into());
+            return Err(WireError::Incomplete);
         }
         Ok(st)
     }

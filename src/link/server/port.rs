@@ -94,7 +94,7 @@ pub(super) fn answer(
         Ok(None) => return Ok(Vec::new()),
         Err(why) => {
             // A line with a checksum gets its error checksummed; a garbled one cannot tell.
-            let checked = bytes.contains(&b'*') && why != "checksum";
+            let checked = bytes.contains(&b'*') && why != request::RequestError::Checksum;
             return Ok(vec![Out {
                 text: format!("ERR {why}"),
                 checked,
