@@ -188,3 +188,13 @@ pub(super) fn is_identifier(s: &str) -> bool {
         .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
         && c.all(|x| x.is_ascii_alphanumeric() || x == '_')
 }
+
+/// The argument called `name` among a node's checked arguments, with its value.
+pub(super) fn arg_named<'v>(
+    args: &[(&'static ArgSpec, &'v Value)],
+    name: &str,
+) -> Option<(&'static ArgSpec, &'v Value)> {
+    args.iter()
+        .find(|(a, _)| a.name == name)
+        .map(|(a, v)| (*a, *v))
+}

@@ -404,11 +404,7 @@ impl<'a> Builder<'a> {
         n_children: usize,
         path: &str,
     ) -> Option<NodeKind> {
-        let get = |name: &str| {
-            args.iter()
-                .find(|(a, _)| a.name == name)
-                .map(|(a, v)| (*a, *v))
-        };
+        let get = |name: &str| arg_named(args, name);
         let spec = match spec {
             Spec::Action(a) => {
                 let mut out = Vec::with_capacity(a.args.len());
@@ -466,10 +462,7 @@ struct BuiltinArgs<'b, 'a, 'v> {
 
 impl<'v> BuiltinArgs<'_, '_, 'v> {
     fn get(&self, name: &str) -> Option<(&'static ArgSpec, &'v Value)> {
-        let args: &'v [(&'static ArgSpec, &'v Value)] = self.args;
-        args.iter()
-            .find(|(a, _)| a.name == name)
-            .map(|(a, v)| (*a, *v))
+        arg_named(self.args, name)
     }
 }
 

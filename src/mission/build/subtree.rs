@@ -11,11 +11,7 @@ impl<'a> Builder<'a> {
         children: &mut Vec<NodeId>,
         path: &str,
     ) -> Option<NodeKind> {
-        let get = |name: &str| {
-            args.iter()
-                .find(|(a, _)| a.name == name)
-                .map(|(a, v)| (*a, *v))
-        };
+        let get = |name: &str| arg_named(args, name);
         let (_, file_v) = get("file")?;
         let Some(rel) = file_v.as_str() else {
             let msg = format!("`file` is a path, found {}", file_v.describe());
