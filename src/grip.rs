@@ -271,6 +271,11 @@ impl PlaceManoeuvre {
         }
     }
 
+    /// Whether the release over the bin has begun (halting now should let it finish).
+    pub fn letting_go(&self) -> bool {
+        matches!(self.phase, PlacePhase::Releasing(_) | PlacePhase::Up)
+    }
+
     /// Advances the manoeuvre by one control tick.
     pub fn step<R: Robot + ?Sized>(&mut self, robot: &mut R, now: f64) -> Step {
         let Some(pos) = robot.arm_position() else {
@@ -349,7 +354,7 @@ mod tests {
 }
 
 /// An instrument the gripper holds.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Held {
     /// Library id.
     pub id: String,
@@ -388,8 +393,11 @@ pub struct Delivery {
     pub id: String,
     /// The location.
     pub to: String,
-    /// The bin there (empty: set down on the table).
+    /// The bin there (empty: set down on the table, or on the floor where `to` is empty).
     pub bin: String,
+    /// Put down by the mission's `on_halt:` policy, not by a node that finished.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub on_halt: bool,
 }
 
 /// What gripping has done in a run, and what it holds now.

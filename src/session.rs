@@ -3,11 +3,11 @@
 //! trace, the pictures' data).
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::actions::RobotWorld;
-use crate::bt::{Executor, Failure, Status, Tree};
+use crate::bt::{Executor, Failure, OnHalt, Status, Tree};
 use crate::diag::Diagnostic;
 use crate::render::RunLog;
 use crate::robot::Robot;
@@ -28,10 +28,13 @@ pub struct RunConfig {
     pub realtime: bool,
     /// Where status changes and measurements go.
     pub trace: Option<Trace>,
-    /// Set (by a signal handler) to halt the run: the tree is halted, the robot stopped.
-    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Set (by a signal handler, to the signal's number) to halt the run: the tree is halted,
+    /// the robot stopped. 0: no signal.
+    pub interrupt: Option<Arc<AtomicUsize>>,
     /// Set to cancel the run (a request cancelled over the link): halted the same way.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// What the gripper already holds at the start (left held by the previous mission).
+    pub held: Option<crate::grip::Held>,
 }
 
 impl Default for RunConfig {
@@ -46,6 +49,7 @@ impl Default for RunConfig {
             trace: None,
             interrupt: None,
             cancel: None,
+            held: None,
         }
     }
 }
@@ -90,6 +94,11 @@ pub struct Summary {
     /// Whether the robot knows the truth (a simulator): without it `true_pose`, `dr_error_m` and
     /// `magnet_a` are NaN, `collisions` 0, `true_drops` empty and `distance_m` dead-reckoned.
     pub truth_known: bool,
+    /// What the gripper still holds at the end (the magnet on).
+    pub held: Option<crate::grip::Held>,
+    /// What the mission's `on_halt:` policy did with a held instrument, when the run halted
+    /// holding one.
+    pub on_halt: Option<String>,
 }
 
 impl Summary {
@@ -123,10 +132,18 @@ impl Summary {
             doc["failed_node"] = f.path.clone().into();
             doc["reason"] = f.reason.clone().into();
         }
-        if !self.picks.is_empty() || !self.delivered.is_empty() {
+        if !self.picks.is_empty() || !self.delivered.is_empty() || self.held.is_some() {
             doc["picks"] = serde_json::json!(self.picks);
             doc["delivered"] = serde_json::json!(self.delivered);
             doc["bins"] = serde_json::json!(self.bins());
+            doc["held"] = serde_json::json!(self.held);
+            if self.truth_known {
+                doc["true_drops"] = serde_json::json!(self.true_drops);
+                doc["magnet_a"] = serde_json::json!(self.magnet_a);
+            }
+        }
+        if let Some(what) = &self.on_halt {
+            doc["on_halt"] = what.clone().into();
         }
         doc
     }
@@ -134,7 +151,7 @@ impl Summary {
     /// How many instruments went into each bin (`location/bin`; `location` alone for a table).
     pub fn bins(&self) -> std::collections::BTreeMap<String, usize> {
         let mut m = std::collections::BTreeMap::new();
-        for d in &self.delivered {
+        for d in self.delivered.iter().filter(|d| !d.to.is_empty()) {
             let key = if d.bin.is_empty() {
                 d.to.clone()
             } else {
@@ -182,11 +199,46 @@ impl std::fmt::Display for Summary {
                 String::new()
             }
         )?;
+        if let Some(what) = &self.on_halt {
+            writeln!(out, "  {what}")?;
+        }
         for d in &self.delivered {
-            if d.bin.is_empty() {
-                writeln!(out, "  set down {} at {}", d.id, d.to)?;
+            let halted = if d.on_halt { " (on_halt)" } else { "" };
+            if d.to.is_empty() {
+                writeln!(out, "  let {} go between locations{halted}", d.id)?;
+            } else if d.bin.is_empty() {
+                writeln!(out, "  set down {} at {}{halted}", d.id, d.to)?;
             } else {
-                writeln!(out, "  delivered {} to {}, {} bin", d.id, d.to, d.bin)?;
+                writeln!(
+                    out,
+                    "  delivered {} to {}, {} bin{halted}",
+                    d.id, d.to, d.bin
+                )?;
+            }
+        }
+        if let Some(h) = &self.held {
+            writeln!(
+                out,
+                "  HOLDING {} (picked at {}): the magnet is on at {:.2} A, the robot stopped at ({:.2}, {:.2})",
+                h.instance, h.from, h.current_a, self.estimated_pose[0], self.estimated_pose[1]
+            )?;
+        }
+        if self.truth_known {
+            // The simulator's truth beside errand's account: anything that did not land where
+            // errand believes it put it.
+            for l in &self.true_drops {
+                let believed = self
+                    .delivered
+                    .iter()
+                    .any(|d| d.id == l.id && d.to == l.location && d.bin == l.bin);
+                if !believed {
+                    let at = match (l.location.as_str(), l.bin.as_str()) {
+                        ("", _) => "on the floor between locations".to_string(),
+                        (loc, "") => format!("at {loc}, not in a bin"),
+                        (loc, bin) => format!("in the {bin} bin at {loc}"),
+                    };
+                    writeln!(out, "  truth: {} landed {at}", l.id)?;
+                }
             }
         }
         for p in &self.picks {
@@ -284,66 +336,63 @@ pub struct RunEnd<R> {
     pub robot: R,
     /// Its dead-reckoned pose at the end.
     pub pose: [f64; 3],
+    /// What it still holds (the magnet on), for the next mission.
+    pub held: Option<crate::grip::Held>,
 }
 
-/// Runs `tree` on `robot` (the simulator, or a real robot over its link) standing at `start`.
-pub fn run_robot<R: Robot + 'static>(
-    tree: &Tree,
-    ward: Arc<Ward>,
-    robot: R,
-    start: [f64; 3],
-    mut cfg: RunConfig,
-    mut progress: impl FnMut(&Progress),
-) -> Result<RunEnd<R>, Vec<Diagnostic>> {
-    // Real hardware keeps real time: the run paces its ticks to it.
-    let realtime = cfg.realtime || robot.realtime();
-    let world = RobotWorld::new(robot, ward, start);
-    let registry = crate::actions::for_robot::<R>();
-    let engine = ScriptEngine::default();
-    let mut ex = Executor::new(tree, &registry, &engine, world).map_err(|missing| {
-        vec![
-            Diagnostic::new(
-                "run::no_implementation",
-                format!(
-                    "this build of errand cannot run {}",
-                    missing
-                        .iter()
-                        .map(|m| format!("`{m}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
-            .with_help(
-                "these actions are declared (so the mission checks) but not implemented yet",
-            ),
-        ]
-    })?;
-    ex = ex.with_period(cfg.period);
-    let robotic = !tree.actions_used().is_empty();
-    if let Some(t) = cfg.trace.take() {
-        ex = ex.with_trace(t);
-    }
-    let wall = Instant::now();
-    let period = cfg.period;
-    let mut plans_seen = 0;
-    let mut hits_seen = 0;
-    let mut ticks = 0u64;
-    let mut obstacles_seen: Vec<String> = Vec::new();
-    let mut shapes = Vec::new();
-    let interrupt = cfg.interrupt.clone();
-    let cancel = cfg.cancel.clone();
-    let outcome = ex.run_with(cfg.max_time, |ex| {
-        ticks += 1;
-        if interrupt
+/// What the control loop keeps between ticks: what it has already traced and shown, and what
+/// may stop the run.
+struct Watch {
+    period: Duration,
+    realtime: bool,
+    robotic: bool,
+    wall: Instant,
+    plans_seen: usize,
+    hits_seen: usize,
+    ticks: u64,
+    obstacles_seen: Vec<String>,
+    shapes: Vec<crate::robot::truth::Shape>,
+    interrupt: Option<Arc<AtomicUsize>>,
+    cancel: Option<Arc<AtomicBool>>,
+}
+
+/// Why a run halts on signal `n`, as the summary says it.
+pub fn signal_reason(n: usize) -> String {
+    let what = match n {
+        2 => "interrupted (Ctrl-C, SIGINT)".to_string(),
+        15 => "stopped by SIGTERM".to_string(),
+        1 => "stopped by SIGHUP (the terminal closed)".to_string(),
+        n => format!("stopped by signal {n}"),
+    };
+    format!("{what}: the tree was halted and the robot stopped")
+}
+
+impl Watch {
+    /// After each tick: the physics and the sensors, the gripper's pending release, what may
+    /// stop the run, the trace, progress, pacing.
+    fn between<R: Robot>(
+        &mut self,
+        ex: &mut Executor<'_, RobotWorld<R>>,
+        progress: &mut impl FnMut(&Progress),
+    ) {
+        self.ticks += 1;
+        if let Some(n) = self
+            .interrupt
+            .as_ref()
+            .map(|f| f.load(Ordering::Relaxed))
+            .filter(|&n| n != 0)
+        {
+            ex.stop(signal_reason(n));
+        }
+        if self
+            .cancel
             .as_ref()
             .is_some_and(|f| f.load(Ordering::Relaxed))
         {
-            ex.stop("interrupted (Ctrl-C): the tree was halted and the robot stopped");
-        }
-        if cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
             ex.stop("cancelled by request: the tree was halted and the robot stopped");
         }
         let now = ex.now();
+        let period = self.period;
         let world = ex.world_mut();
         world.nav.robot.advance(period);
         world.nav.sense(now.as_secs_f64());
@@ -357,19 +406,34 @@ pub fn run_robot<R: Robot + 'static>(
         let t = now.as_secs_f64();
         let mut new_shapes = Vec::new();
         for (name, shape) in world.nav.robot.scenario_obstacles(t) {
-            if !obstacles_seen.contains(&name) {
-                obstacles_seen.push(name.clone());
-                shapes.push(shape);
+            if !self.obstacles_seen.contains(&name) {
+                self.obstacles_seen.push(name.clone());
+                self.shapes.push(shape);
                 new_shapes.push((name, shape));
             }
         }
-        let new_plans: Vec<Vec<(f64, f64)>> = world.nav.log.plans[plans_seen..].to_vec();
-        let new_hits: Vec<(f64, f64)> = world.nav.log.hits[hits_seen..].to_vec();
-        plans_seen = world.nav.log.plans.len();
-        hits_seen = world.nav.log.hits.len();
+        let new_plans: Vec<Vec<(f64, f64)>> = world
+            .nav
+            .log
+            .plans
+            .get(self.plans_seen..)
+            .unwrap_or_default()
+            .to_vec();
+        let new_hits: Vec<(f64, f64)> = world
+            .nav
+            .log
+            .hits
+            .get(self.hits_seen..)
+            .unwrap_or_default()
+            .to_vec();
+        self.plans_seen = world.nav.log.plans.len();
+        self.hits_seen = world.nav.log.hits.len();
         let truth = world.nav.robot.truth();
         let est = world.nav.odometry.pose();
-        if robotic && let Some(trace) = ex.trace_mut() {
+        let ticks = self.ticks;
+        if self.robotic
+            && let Some(trace) = ex.trace_mut()
+        {
             for p in new_plans {
                 trace.record(Event::data(now, "plan", serde_json::json!(p)));
             }
@@ -406,33 +470,183 @@ pub fn run_robot<R: Robot + 'static>(
             node,
             distance_left,
         });
-        if realtime {
-            let due = wall + ex.now();
+        if self.realtime {
+            let due = self.wall + ex.now();
             if let Some(w) = due.checked_duration_since(Instant::now()) {
                 std::thread::sleep(w);
             }
         }
-    });
-    // Whatever happened, the robot ends safe: wheels stopped, the magnet released with the
-    // demagnetizing waveform if it may be on.
+    }
+}
+
+/// How long `on_halt: { carry_to: … }` may take to carry a held instrument to its safe place.
+const CARRY_LIMIT: Duration = Duration::from_secs(600);
+
+/// Runs `tree` on `robot` (the simulator, or a real robot over its link) standing at `start`.
+pub fn run_robot<R: Robot + 'static>(
+    tree: &Tree,
+    ward: Arc<Ward>,
+    robot: R,
+    start: [f64; 3],
+    mut cfg: RunConfig,
+    mut progress: impl FnMut(&Progress),
+) -> Result<RunEnd<R>, Vec<Diagnostic>> {
+    // Real hardware keeps real time: the run paces its ticks to it.
+    let realtime = cfg.realtime || robot.realtime();
+    let mut world = RobotWorld::new(robot, ward, start);
+    world.on_halt = tree.on_halt.clone();
+    world.grip.held = cfg.held.take();
+    if let Some(h) = &world.grip.held {
+        world.grip.current_a = h.current_a;
+    }
+    let registry = crate::actions::for_robot::<R>();
+    let engine = ScriptEngine::default();
+    let no_implementation = |missing: Vec<String>| {
+        vec![
+            Diagnostic::new(
+                "run::no_implementation",
+                format!(
+                    "this build of errand cannot run {}",
+                    missing
+                        .iter()
+                        .map(|m| format!("`{m}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+            .with_help(
+                "these actions are declared (so the mission checks) but not implemented yet",
+            ),
+        ]
+    };
+    let mut ex = Executor::new(tree, &registry, &engine, world).map_err(no_implementation)?;
+    ex = ex.with_period(cfg.period);
+    if let Some(t) = cfg.trace.take() {
+        ex = ex.with_trace(t);
+    }
+    let mut watch = Watch {
+        period: cfg.period,
+        realtime,
+        robotic: !tree.actions_used().is_empty(),
+        wall: Instant::now(),
+        plans_seen: 0,
+        hits_seen: 0,
+        ticks: 0,
+        obstacles_seen: Vec::new(),
+        shapes: Vec::new(),
+        interrupt: cfg.interrupt.clone(),
+        cancel: cfg.cancel.clone(),
+    };
+    let period = cfg.period;
+    let outcome = ex.run_with(cfg.max_time, |ex| watch.between(ex, &mut progress));
     ex.world_mut().nav.robot.stop();
-    {
-        let t0 = ex.now().as_secs_f64();
-        let world = ex.world_mut();
-        if world.grip.magnet_may_be_on() {
-            world.grip.begin_release(t0);
-            let mut t = t0;
-            let RobotWorld { grip, nav, .. } = world;
-            let robot = &mut nav.robot;
-            while robot.lost().is_none() && grip.service(robot, t) && t < t0 + 10.0 {
-                robot.advance(period);
-                t += period.as_secs_f64();
+    let mut clock = ex.now();
+    debug_assert_eq!(clock, outcome.time);
+    let mut trace = ex.take_trace();
+    let mut world = ex.into_world();
+    let finished = matches!(outcome.status, Status::Success | Status::Skipped);
+    let mut on_halt = None;
+    if let Some(h) = world.grip.held.clone().filter(|_| !finished) {
+        match &tree.on_halt {
+            OnHalt::Hold => {}
+            OnHalt::Release => {
+                let here = world
+                    .nav
+                    .location_here()
+                    .map(|l| l.name.clone())
+                    .unwrap_or_default();
+                on_halt = Some(format!(
+                    "on_halt: release: let {} go {}",
+                    h.instance,
+                    if here.is_empty() {
+                        "between locations".to_string()
+                    } else {
+                        format!("at {here}")
+                    }
+                ));
+                world.grip.deliveries.push(crate::grip::Delivery {
+                    id: h.id,
+                    to: here,
+                    bin: String::new(),
+                    on_halt: true,
+                });
+                world.grip.begin_release(clock.as_secs_f64());
             }
-            robot.set_magnet(0.0);
+            OnHalt::CarryTo(to) => {
+                if let Some(carry) = tree.recovery.as_deref() {
+                    // A fresh signal stops the carrying too (and the instrument stays held); a
+                    // cancelled request still has its instrument carried away.
+                    if let Some(f) = &watch.interrupt {
+                        f.store(0, Ordering::Relaxed);
+                    }
+                    watch.cancel = None;
+                    let mut carrier = Executor::new(carry, &registry, &engine, world)
+                        .map_err(no_implementation)?
+                        .with_period(period)
+                        .with_clock(clock);
+                    if let Some(t) = trace.take() {
+                        carrier = carrier.with_trace(t);
+                    }
+                    let carried =
+                        carrier.run_with(CARRY_LIMIT, |ex| watch.between(ex, &mut progress));
+                    carrier.world_mut().nav.robot.stop();
+                    clock = carrier.now();
+                    trace = carrier.take_trace();
+                    world = carrier.into_world();
+                    if carried.status == Status::Success {
+                        on_halt = Some(format!(
+                            "on_halt: carried {} to {to} and put it down",
+                            h.instance
+                        ));
+                        if let Some(d) = world.grip.deliveries.last_mut() {
+                            d.on_halt = true;
+                        }
+                    } else {
+                        on_halt = Some(format!(
+                            "on_halt: could not carry {} to {to} ({}); holding it",
+                            h.instance,
+                            carried
+                                .failure
+                                .as_ref()
+                                .map_or("stopped", |f| f.reason.as_str())
+                        ));
+                    }
+                }
+            }
         }
     }
-    let trace = ex.take_trace();
-    let mut world = ex.into_world();
+    // Mission time: the tree's, and carrying a held instrument away; not the safe stop.
+    let mission_time = clock;
+    // The robot ends safe: wheels stopped; a release under way (or a magnet that may be on with
+    // nothing held) runs the demagnetizing waveform down to 0; a held instrument stays held.
+    if let Some(h) = &world.grip.held {
+        let i = h.current_a;
+        world.nav.robot.set_magnet(i);
+        world.grip.current_a = i;
+        if on_halt.is_none() && !finished {
+            on_halt = Some(format!(
+                "on_halt: hold: {} held with the magnet on, the robot stopped",
+                h.instance
+            ));
+        }
+    } else if world.grip.magnet_may_be_on() {
+        let t0 = clock.as_secs_f64();
+        world.grip.begin_release(t0);
+        let mut t = t0;
+        let RobotWorld { grip, nav, .. } = &mut world;
+        let robot = &mut nav.robot;
+        while robot.lost().is_none() && grip.service(robot, t) && t < t0 + 10.0 {
+            robot.advance(period);
+            t += period.as_secs_f64();
+        }
+        robot.set_magnet(0.0);
+        // Let what was let go land before the account is read.
+        let settle = t + 0.3;
+        while robot.lost().is_none() && t < settle {
+            robot.advance(period);
+            t += period.as_secs_f64();
+        }
+    }
     let est = world.nav.odometry.pose();
     let truth = world.nav.robot.truth();
     let known = world.nav.robot.truth_summary();
@@ -450,7 +664,7 @@ pub fn run_robot<R: Robot + 'static>(
     let summary = Summary {
         mission: tree.name.clone(),
         status: outcome.status,
-        sim_time_s: outcome.time.as_secs_f64(),
+        sim_time_s: mission_time.as_secs_f64(),
         ticks: outcome.ticks,
         failure: outcome.failure,
         distance_m: known.as_ref().map_or(dead_reckoned, |k| k.distance_m),
@@ -460,12 +674,14 @@ pub fn run_robot<R: Robot + 'static>(
         collisions: known.as_ref().map_or(0, |k| k.collisions),
         true_pose: truth.unwrap_or([f64::NAN; 3]),
         estimated_pose: est,
-        wall_s: wall.elapsed().as_secs_f64(),
+        wall_s: watch.wall.elapsed().as_secs_f64(),
         picks: world.grip.picks.clone(),
         delivered: world.grip.deliveries.clone(),
         true_drops: known.as_ref().map_or_else(Vec::new, |k| k.drops.clone()),
         magnet_a: known.as_ref().map_or(f64::NAN, |k| k.magnet_a),
         truth_known: known.is_some() && truth.is_some(),
+        held: world.grip.held.clone(),
+        on_halt,
     };
     let log = RunLog {
         plans: world.nav.log.plans.clone(),
@@ -478,12 +694,13 @@ pub fn run_robot<R: Robot + 'static>(
             .collect(),
         estimate,
         hits: world.nav.log.hits.clone(),
-        obstacles: shapes,
+        obstacles: watch.shapes,
     };
     Ok(RunEnd {
         summary,
         log,
         trace,
+        held: world.grip.held,
         robot: world.nav.robot,
         pose: est,
     })

@@ -361,3 +361,103 @@ fn detect_circles_finds_the_finger_rings_of_scissors() {
     let (s, _, _) = dry_run(&tree, ward(), Scenario::default(), cfg, |_| {}).unwrap();
     assert!(s.ok(), "{:?}", s.failure);
 }
+
+/// `fetch.yaml` with `on_halt:` set, stopped by `--max-time` a minute in: the robot has picked
+/// the first instrument lying on the scissors and is carrying it to staging.
+fn fetch_halted_while_carrying(on_halt: Option<&str>) -> Summary {
+    let text = std::fs::read_to_string(root().join("missions/fetch.yaml")).unwrap();
+    let text = match on_halt {
+        Some(p) => text.replacen("tree:", &format!("on_halt: {p}\ntree:"), 1),
+        None => text,
+    };
+    let specs = errand::actions::declared::<()>().specs();
+    let name = root().join("missions/fetch_on_halt.yaml");
+    let template = errand::mission::load_text(&name.to_string_lossy(), &text, &specs).unwrap();
+    let tree = errand::mission::prepare(&template, &ward(), &[]).unwrap();
+    let cfg = RunConfig {
+        max_time: Duration::from_secs(60),
+        ..RunConfig::default()
+    };
+    dry_run(&tree, ward(), Scenario::default(), cfg, |_| {})
+        .unwrap()
+        .0
+}
+
+#[test]
+fn a_halted_run_holds_what_it_carries_by_default_and_says_so() {
+    let s = fetch_halted_while_carrying(None);
+    assert!(!s.ok());
+    let held = s.held.as_ref().expect("still held");
+    assert_eq!(held.from, "central_supply");
+    // Nothing fell: the magnet is on, the simulator's truth agrees.
+    assert!(s.true_drops.is_empty(), "{:?}", s.true_drops);
+    assert!(s.magnet_a > 0.5, "{}", s.magnet_a);
+    let text = s.to_string();
+    assert!(
+        text.contains(&format!("HOLDING {}", held.instance)),
+        "{text}"
+    );
+    assert!(text.contains("on_halt: hold"), "{text}");
+    let doc = s.json();
+    assert_eq!(doc["held"]["id"], held.id.as_str());
+    assert_eq!(doc["true_drops"], serde_json::json!([]));
+    // The same with the policy written out.
+    let s2 = fetch_halted_while_carrying(Some("hold"));
+    assert_eq!(s2.held, s.held);
+}
+
+#[test]
+fn carry_to_takes_a_held_instrument_to_the_safe_place_and_puts_it_down() {
+    let s = fetch_halted_while_carrying(Some("{ carry_to: staging }"));
+    assert!(!s.ok());
+    assert!(s.held.is_none());
+    let last = s.delivered.last().unwrap();
+    assert_eq!((last.to.as_str(), last.on_halt), ("staging", true));
+    // It truly landed there, and the magnet is off.
+    assert!(
+        s.true_drops
+            .iter()
+            .any(|l| l.id == last.id && l.location == "staging"),
+        "{:?}",
+        s.true_drops
+    );
+    assert_eq!(s.magnet_a, 0.0);
+    assert!(s.to_string().contains("on_halt: carried"), "{s}");
+    assert!(s.sim_time_s > 60.0, "carrying took time: {}", s.sim_time_s);
+}
+
+#[test]
+fn release_lets_go_where_the_robot_is_and_the_summary_says_where() {
+    let s = fetch_halted_while_carrying(Some("release"));
+    assert!(s.held.is_none());
+    let last = s.delivered.last().unwrap();
+    assert_eq!((last.to.as_str(), last.on_halt), ("", true));
+    assert!(
+        s.true_drops
+            .iter()
+            .any(|l| l.id == last.id && l.location.is_empty()),
+        "{:?}",
+        s.true_drops
+    );
+    assert!(s.to_string().contains("between locations"), "{s}");
+    assert_eq!(s.json()["true_drops"][0]["location"], "");
+}
+
+#[test]
+fn on_halt_is_checked_where_it_is_written() {
+    let specs = errand::actions::declared::<()>().specs();
+    for (policy, says) in [
+        ("drop", "`on_halt` is `hold`, `release` or"),
+        ("{ carry_to: 3 }", "`carry_to` needs a location name"),
+    ] {
+        let text = format!("mission: m\non_halt: {policy}\ntree:\n  wait: 1s\n");
+        let e = errand::mission::load_text("m.yaml", &text, &specs).unwrap_err();
+        assert!(e[0].message.contains(says), "{}", e[0].message);
+        assert_eq!(e[0].line_col().unwrap().0, 2);
+    }
+    // A safe place the ward does not have is refused by the ward check.
+    let text = "mission: m\non_halt: { carry_to: roof }\ntree:\n  wait: 1s\n";
+    let t = errand::mission::load_text("m.yaml", text, &specs).unwrap();
+    let e = errand::mission::prepare(&t, &ward(), &[]).unwrap_err();
+    assert!(e[0].message.contains("roof"), "{}", e[0].message);
+}

@@ -326,10 +326,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
                     } else {
                         format!("placed {} in the {bin} bin at {to}", h.instance)
                     });
-                    cx.world
-                        .grip
-                        .deliveries
-                        .push(crate::grip::Delivery { id: h.id, to, bin });
+                    cx.world.grip.deliveries.push(crate::grip::Delivery {
+                        id: h.id,
+                        to,
+                        bin,
+                        on_halt: false,
+                    });
                 }
                 crate::bt::Status::Success
             }
@@ -341,8 +343,42 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
     }
 
     fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
-        if self.man.take().is_some() {
+        let Some(man) = self.man.take() else {
+            return;
+        };
+        if man.letting_go() {
+            // Over the bin with the release under way: finish it; the instrument is put down
+            // where it was meant to go.
+            let held = cx.world.grip.held.clone();
             safe_release(cx);
+            if let Some(h) = held {
+                let (to, bin) = self.to.clone();
+                cx.world.grip.deliveries.push(crate::grip::Delivery {
+                    id: h.id,
+                    to,
+                    bin,
+                    on_halt: true,
+                });
+            }
+        } else if cx.world.on_halt == crate::bt::OnHalt::Release {
+            safe_release(cx);
+        } else {
+            keep_holding(cx);
+        }
+    }
+}
+
+/// Halted before letting go: the instrument stays held (the magnet at its holding current),
+/// the arm stops where it is.
+fn keep_holding<R: crate::robot::Robot>(
+    cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
+) {
+    if let Some(h) = &cx.world.grip.held {
+        let i = h.current_a;
+        cx.world.nav.robot.set_magnet(i);
+        cx.world.grip.current_a = i;
+        if let Some(at) = cx.world.nav.robot.arm_position() {
+            let _ = cx.world.nav.robot.move_arm(at);
         }
     }
 }
@@ -396,6 +432,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Release
                 id: h.id,
                 to: here,
                 bin: String::new(),
+                on_halt: false,
             });
         }
         crate::bt::Status::Success
@@ -403,7 +440,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Release
 
     fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
         if self.0.take().is_some() {
-            safe_release(cx);
+            if cx.world.grip.held.is_some() && cx.world.on_halt != crate::bt::OnHalt::Release {
+                // Halted mid-waveform: take hold again rather than let go here.
+                keep_holding(cx);
+            } else {
+                safe_release(cx);
+            }
         }
     }
 }

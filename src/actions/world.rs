@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use crate::bt::OnHalt;
 use crate::grip::GripState;
 use crate::nav::Navigation;
 use crate::robot::Robot;
@@ -14,6 +15,9 @@ pub struct RobotWorld<R: Robot> {
     pub nav: Navigation<R>,
     /// What the gripper holds and has done.
     pub grip: GripState,
+    /// The mission's policy for a held instrument when a node is halted: `place` and `release`
+    /// halted mid-way keep holding unless it is [`OnHalt::Release`].
+    pub on_halt: OnHalt,
 }
 
 impl<R: Robot> RobotWorld<R> {
@@ -22,6 +26,7 @@ impl<R: Robot> RobotWorld<R> {
         RobotWorld {
             nav: Navigation::new(robot, ward, start),
             grip: GripState::default(),
+            on_halt: OnHalt::Hold,
         }
     }
 }

@@ -171,6 +171,12 @@ impl<'t, W> Executor<'t, W> {
         self
     }
 
+    /// Starts the clock at `now` (a tree run after another on the same world keeps its time).
+    pub fn with_clock(mut self, now: Duration) -> Self {
+        self.now = now;
+        self
+    }
+
     /// Records every status change and event into `trace`.
     pub fn with_trace(mut self, trace: Trace) -> Self {
         self.trace = Some(trace);

@@ -22,7 +22,9 @@ pub mod vocabulary;
 pub use action::{Action, ActionContext, ActionSpec, Factory, OutputSpec, Registry};
 pub use blackboard::Blackboard;
 pub use executor::{Executor, Failure, Outcome};
-pub use tree::{ActionArg, Arg, LogPiece, Node, NodeId, NodeKind, ParamDecl, ScopeDecl, Tree, Var};
+pub use tree::{
+    ActionArg, Arg, LogPiece, Node, NodeId, NodeKind, OnHalt, ParamDecl, ScopeDecl, Tree, Var,
+};
 pub use vocabulary::{ArgSpec, ArgType, Category, Children, NodeType, ValueType};
 
 /// What a node answers when ticked.

@@ -216,6 +216,23 @@ pub struct ScopeDecl {
     pub vars: Vec<Var>,
 }
 
+/// What a run does with an instrument still held when it ends without having put it down
+/// (Ctrl-C, SIGTERM, a cancelled request, `--max-time`, any failure): the mission's
+/// `on_halt:`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum OnHalt {
+    /// Stop the wheels and keep the magnet on: the instrument stays held where the robot stands
+    /// until a technician (or the next mission) puts it down. The default: nothing falls.
+    #[default]
+    Hold,
+    /// Drive to this location and put it down there (its bin for the instrument's kind, or on
+    /// its table); if that fails too, hold.
+    CarryTo(String),
+    /// Release it with the demagnetizing waveform wherever the robot is (errand's behaviour
+    /// before `on_halt:`); where it went is reported.
+    Release,
+}
+
 /// A loaded, checked mission.
 #[derive(Debug, Clone)]
 pub struct Tree {
@@ -239,6 +256,10 @@ pub struct Tree {
     pub items_used: Vec<(String, Loc)>,
     /// Every pose literal given where a place is expected, with where it is written.
     pub poses_used: Vec<([f64; 3], Loc)>,
+    /// What to do with an instrument still held when the run halts.
+    pub on_halt: OnHalt,
+    /// For [`OnHalt::CarryTo`]: the tree that carries it there (navigate, then place).
+    pub recovery: Option<Box<Tree>>,
 }
 
 impl Tree {

@@ -19,7 +19,7 @@ use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize};
 
 use errand::diag::Diagnostic;
 use errand::world::Ward;
@@ -131,12 +131,28 @@ pub fn check_rate(rate: f64) -> Result<(), Failure> {
     }
 }
 
-/// A flag SIGINT and SIGTERM set, so a run halts its tree and stops the robot.
+/// A flag SIGINT and SIGTERM set, so a server stops.
 pub fn stop_flag() -> Arc<AtomicBool> {
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        // Without the handler Ctrl-C still ends the process; the run is then just not halted.
+        // Without the handler Ctrl-C still ends the process; the server is then just not
+        // stopped in order.
         let _ = signal_hook::flag::register(signal, stop.clone());
+    }
+    stop
+}
+
+/// A number SIGINT, SIGTERM and SIGHUP set to theirs, so a run halts its tree, stops the
+/// robot and says which signal it was.
+pub fn signal_number() -> Arc<AtomicUsize> {
+    let stop = Arc::new(AtomicUsize::new(0));
+    for signal in [
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGHUP,
+    ] {
+        // Without the handler Ctrl-C still ends the process; the run is then just not halted.
+        let _ = signal_hook::flag::register_usize(signal, stop.clone(), signal as usize);
     }
     stop
 }

@@ -80,7 +80,7 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         max_time: Duration::from_secs_f64(a.max_time),
         realtime: a.realtime,
         trace,
-        interrupt: Some(super::stop_flag()),
+        interrupt: Some(super::signal_number()),
         ..RunConfig::default()
     };
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !a.json;

@@ -143,7 +143,7 @@ pub(super) fn run_one<R: Robot + 'static>(
     let checked = job.checked;
     let mut last_leaf = String::new();
     let mut last_status = Instant::now();
-    let interrupt = Arc::new(AtomicBool::new(false));
+    let interrupt = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let run_cfg = RunConfig {
         seed: match &cfg.robot {
             RobotChoice::Sim(_, s) => *s,
@@ -159,7 +159,7 @@ pub(super) fn run_one<R: Robot + 'static>(
     let end: RunEnd<R> =
         crate::session::run_robot(&tree, cfg.ward.clone(), r, start, run_cfg, |p| {
             if stop.load(Ordering::Relaxed) {
-                interrupt.store(true, Ordering::Relaxed);
+                interrupt.store(15, Ordering::Relaxed);
             }
             if let Some(speed) = cfg.speed
                 && let Some(wait) = (wall + Duration::from_secs_f64(p.t / speed))

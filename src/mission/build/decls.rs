@@ -30,6 +30,7 @@ impl<'a> Builder<'a> {
         let mut params_v = None;
         let mut vars_v = None;
         let mut tree_v = None;
+        let mut on_halt = (OnHalt::Hold, None);
         for (k, v) in entries {
             match k.name.as_str() {
                 "mission" => match v.as_str() {
@@ -46,6 +47,11 @@ impl<'a> Builder<'a> {
                     }
                 },
                 "doc" => {}
+                "on_halt" => {
+                    if let Some(policy) = self.on_halt(file_ctx, v) {
+                        on_halt = (policy, Some(v.span));
+                    }
+                }
                 "params" => params_v = Some(v),
                 "blackboard" => vars_v = Some(v),
                 "tree" => tree_v = Some((k, v)),
@@ -156,8 +162,46 @@ impl<'a> Builder<'a> {
             Header {
                 name: mission_name,
                 params,
+                on_halt,
             },
         ))
+    }
+
+    /// Parses `on_halt:`: `hold`, `release`, or `{carry_to: LOCATION}`.
+    fn on_halt(&mut self, ctx: Ctx, v: &Value) -> Option<OnHalt> {
+        match (v.as_str(), v.as_map()) {
+            (Some("hold"), _) => return Some(OnHalt::Hold),
+            (Some("release"), _) => return Some(OnHalt::Release),
+            (_, Some([(k, to)])) if k.name == "carry_to" => match to.as_str() {
+                Some(name) if !name.trim().is_empty() => {
+                    return Some(OnHalt::CarryTo(name.to_string()));
+                }
+                _ => {
+                    self.err(
+                        ctx,
+                        "mission::on_halt",
+                        to.span,
+                        format!("`carry_to` needs a location name, found {}", to.describe()),
+                        "expected a location from the location library",
+                    );
+                    self.help("e.g. `on_halt: { carry_to: staging }`");
+                    return None;
+                }
+            },
+            _ => {}
+        }
+        self.err(
+            ctx,
+            "mission::on_halt",
+            v.span,
+            format!(
+                "`on_halt` is `hold`, `release` or `{{ carry_to: LOCATION }}`, not {}",
+                v.describe()
+            ),
+            "what to do with a held instrument when the run halts",
+        );
+        self.help("`hold` (the default) keeps the magnet on and the robot stopped; `carry_to` drives it to a safe place and puts it down; `release` lets it go where the robot stands");
+        None
     }
 
     /// Parses `params:` (constants) or `blackboard:` (variables) into variables of a scope.

@@ -19,14 +19,14 @@ use crate::bt::duration::parse_duration;
 use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, NodeArgs, Reported, builtin};
 use crate::bt::{
     ActionArg, ActionSpec, Arg, ArgSpec, ArgType, Children, LogPiece, Node, NodeId, NodeKind,
-    NodeType, ParamDecl, ScopeDecl, Tree, ValueType, Var,
+    NodeType, OnHalt, ParamDecl, ScopeDecl, Tree, ValueType, Var,
 };
 use crate::diag::{Diagnostic, Diagnostics, Loc, SourceFile, Span, did_you_mean};
 use crate::script::{ScriptEngine, ScriptError};
 use crate::yaml::{Key, Kind, Value};
 
 /// Top-level keys of a mission file.
-const MISSION_KEYS: &[&str] = &["mission", "doc", "params", "blackboard", "tree"];
+const MISSION_KEYS: &[&str] = &["mission", "doc", "on_halt", "params", "blackboard", "tree"];
 
 pub(super) fn build(
     docs: &Docs,
@@ -48,6 +48,28 @@ pub(super) fn build(
     };
     let (root, header) = b.mission(0, "")?;
     let doc = &docs.docs[0];
+    let (on_halt, on_halt_span) = header.on_halt;
+    let mut recovery = None;
+    if let (OnHalt::CarryTo(to), Some(span)) = (&on_halt, on_halt_span) {
+        let loc = Loc {
+            file: doc.file.clone(),
+            span,
+        };
+        b.locations_used.push((to.clone(), loc));
+        match carry_tree(to, actions) {
+            Ok(t) => recovery = Some(Box::new(t)),
+            Err(why) => {
+                let ctx = Ctx { doc: 0, scope: 0 };
+                b.err(
+                    ctx,
+                    "mission::on_halt",
+                    span,
+                    format!("cannot carry a held instrument: {why}"),
+                    "here",
+                );
+            }
+        }
+    }
     Some(Tree {
         name: header.name,
         file: doc.file.name().to_string(),
@@ -58,6 +80,22 @@ pub(super) fn build(
         locations_used: b.locations_used,
         items_used: b.items_used,
         poses_used: b.poses_used,
+        on_halt,
+        recovery,
+    })
+}
+
+/// The tree `on_halt: { carry_to: TO }` runs: navigate there, put the instrument down.
+fn carry_tree(to: &str, actions: &[ActionSpec]) -> Result<Tree, String> {
+    let text = format!(
+        "mission: on_halt\ntree:\n  sequence:\n    - navigate: {}\n    - place: {{}}\n",
+        serde_json::Value::from(to)
+    );
+    super::load_text("on_halt", &text, actions).map_err(|d| {
+        d.first().map_or_else(
+            || "the carrying tree did not build".into(),
+            |d| d.message.clone(),
+        )
     })
 }
 
@@ -98,6 +136,8 @@ impl Spec<'_> {
 struct Header {
     name: String,
     params: Vec<ParamDecl>,
+    /// `on_halt:`, and where it is written.
+    on_halt: (OnHalt, Option<Span>),
 }
 
 /// Where a node is being built: which file, which scope.
