@@ -705,3 +705,24 @@ pub fn run_robot<R: Robot + 'static>(
         pose: est,
     })
 }
+
+/// Lets go of what the gripper holds, where the robot stands, with the demagnetizing waveform
+/// from `i0` amperes (a technician's `RELEASE`, a hand under it): the load cell's reading after
+/// it, grams.
+pub fn release_here<R: Robot>(robot: &mut R, i0: f64, period: Duration) -> f64 {
+    robot.stop();
+    let release = crate::grip::Release::new(i0.max(0.5), 0.0, &crate::grip::GripConfig::default());
+    let mut t = 0.0;
+    while robot.lost().is_none() && !release.step(robot, t) {
+        robot.advance(period);
+        t += period.as_secs_f64();
+    }
+    robot.set_magnet(0.0);
+    // What was let go lands (the simulator drops it once the current has stayed at 0).
+    let settle = t + 0.3;
+    while robot.lost().is_none() && t < settle {
+        robot.advance(period);
+        t += period.as_secs_f64();
+    }
+    robot.load_cell()
+}

@@ -127,6 +127,8 @@ fn journal_events(p: &Path) -> Vec<String> {
             let v: serde_json::Value = serde_json::from_str(l).unwrap();
             format!("{} {}", v["event"].as_str().unwrap(), v["id"])
         })
+        // Where the robot stood between missions: not a request's event.
+        .filter(|e| !e.starts_with("robot "))
         .collect()
 }
 
@@ -499,9 +501,130 @@ fn the_server_survives_losing_its_robot_and_reconnects() {
     t.expect(10, |l| l == "OK 2");
     let f = t.expect(20, |l| l.starts_with("FAILED 2") || l.starts_with("DONE 2"));
     assert!(f.contains("cannot reach the robot"), "{f}");
-    // The robot is back: the next request connects again and runs.
+    // The robot is back, but where it stands after losing it mid-mission nobody knows: the
+    // next request waits for a technician, then runs.
     let (_rs, _) = robot_sim(&["--listen", &addr]);
     t.type_line(QUICK);
     t.expect(10, |l| l == "OK 3");
+    let e = t.expect(20, |l| l.starts_with("ERR 1 request(s) wait"));
+    assert!(
+        e.contains("position is unknown") && e.contains("HOMED"),
+        "{e}"
+    );
+    t.type_line("HOMED");
+    t.expect(10, |l| l == "OK");
+    t.expect(10, |l| l.starts_with("STATUS robot at its dock"));
     t.expect(20, |l| l.starts_with("PROGRESS 3 started"));
+}
+
+#[test]
+fn a_restarted_server_does_not_move_a_robot_it_cannot_place() {
+    let d_tmp = scratch("whereami");
+    let d = d_tmp.path().to_path_buf();
+    let journal = d.join("journal.jsonl");
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    // The robot outlives the server, as a real one does.
+    let (_rs, _) = robot_sim(&["--listen", &addr]);
+    let robot = format!("tcp:{addr}");
+    let mut t = Terminal::new();
+    let s = serve(&t.path, &journal, &["--robot", &robot, "--realtime"]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 1");
+    t.expect(10, |l| l.starts_with("PROGRESS 1 started"));
+    std::thread::sleep(Duration::from_millis(1500));
+    s.signal("-KILL");
+    drop(s);
+    // Restarted: the robot has moved since it was last seen at the dock.
+    let s = serve(&t.path, &journal, &["--robot", &robot, "--realtime"]);
+    t.expect(20, |l| l.starts_with("FAILED 1"));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 2");
+    let e = t.expect(20, |l| l.starts_with("ERR 1 request(s) wait"));
+    assert!(
+        e.contains("position is unknown") && e.contains("while a mission ran"),
+        "{e}"
+    );
+    t.type_line("STATUS");
+    t.expect(10, |l| {
+        l.starts_with("STATUS waiting: the robot's position is unknown")
+    });
+    // Nothing moves until a technician says where it is; a pose in a wall is refused.
+    std::thread::sleep(Duration::from_millis(1000));
+    assert!(
+        !t.seen.iter().any(|l| l.starts_with("PROGRESS 2 started")),
+        "{:?}",
+        t.seen
+    );
+    t.type_line("POSE 1000 1000 0");
+    let e = t.expect(10, |l| l.starts_with("ERR POSE"));
+    assert!(e.contains("off the map"), "{e}");
+    t.type_line("HOMED");
+    t.expect(10, |l| l == "OK");
+    t.expect(10, |l| l.starts_with("STATUS robot at its dock"));
+    t.expect(20, |l| l.starts_with("PROGRESS 2 started"));
+    t.type_line("CANCEL 2");
+    t.expect(20, |l| l.starts_with("FAILED 2"));
+    // Stopped while idle and started again: the encoders count what they counted, so the
+    // robot has not moved and requests run at once.
+    s.signal("-TERM");
+    drop(s);
+    let _s = serve(&t.path, &journal, &["--robot", &robot, "--realtime"]);
+    std::thread::sleep(Duration::from_millis(500));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 3");
+    t.expect(20, |l| l.starts_with("PROGRESS 3 started"));
+}
+
+#[test]
+fn an_instrument_left_held_by_a_halted_request_waits_for_a_technician() {
+    let d_tmp = scratch("held");
+    let d = d_tmp.path().to_path_buf();
+    let journal = d.join("journal.jsonl");
+    let mut t = Terminal::new();
+    // Forty seconds: the forceps are picked and on their way when the time is up.
+    let _s = serve(&t.path, &journal, &["--max-time", "40s"]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 1");
+    t.expect(60, |l| l.starts_with("FAILED 1"));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 2");
+    let e = t.expect(20, |l| l.starts_with("ERR 1 request(s) wait"));
+    assert!(e.contains("still holds forceps-adson"), "{e}");
+    t.type_line("RELEASE");
+    t.expect(10, |l| l == "OK");
+    let r = t.expect(20, |l| l.starts_with("STATUS released"));
+    assert!(r.contains("the gripper is empty"), "{r}");
+    t.expect(20, |l| l.starts_with("PROGRESS 2 started"));
+}
+
+#[test]
+fn a_second_server_on_the_same_journal_is_refused() {
+    let d_tmp = scratch("lock");
+    let journal = d_tmp.path().join("journal.jsonl");
+    let t = Terminal::new();
+    let _first = serve(&t.path, &journal, &[]);
+    std::thread::sleep(Duration::from_millis(500));
+    let second = Command::new(BIN)
+        .args(["serve", "--port", &t.path, "--journal"])
+        .arg(&journal)
+        .output()
+        .unwrap();
+    assert_eq!(second.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(err.contains("is in use by"), "{err}");
+    // A journal that is no file at all.
+    let o = Command::new(BIN)
+        .args(["serve", "--port", &t.path, "--journal", "/dev/full"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("not a regular file"), "{err}");
 }

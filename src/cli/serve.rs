@@ -48,6 +48,9 @@ pub struct ServeArgs {
     /// Pace simulated missions at this many times real time.
     #[arg(long, value_name = "FACTOR", conflicts_with = "realtime")]
     speed: Option<f64>,
+    /// The most requests that may wait; more are answered `ERR` until some have run.
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    max_queue: usize,
 }
 
 /// Takes requests until SIGINT / SIGTERM.
@@ -97,6 +100,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         period: Duration::from_secs_f64(1.0 / a.rate),
         max_time: Duration::from_secs_f64(a.max_time),
         speed: if a.realtime { Some(1.0) } else { a.speed },
+        max_queue: a.max_queue,
     };
     let stop = super::stop_flag();
     super::log_to_stderr("serve");
@@ -106,7 +110,9 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         a.baud,
         a.journal.display()
     );
-    errand::link::server::serve(cfg, journal, replay, stop)
-        .map_err(|e| problem("serve::port", e.to_string()))?;
+    errand::link::server::serve(cfg, journal, replay, stop).map_err(|e| match e {
+        errand::link::server::ServeError::Stopped(_) => problem("serve::stopped", e.to_string()),
+        _ => problem("serve::port", e.to_string()),
+    })?;
     Ok(ExitCode::SUCCESS)
 }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::diag::{Diagnostic, SourceFile, Span};
 
 /// One event in the journal.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Entry {
     /// A request was accepted (before its `OK`).
@@ -51,6 +51,16 @@ pub enum Entry {
         /// Why.
         reason: String,
     },
+    /// Where the robot stood after a mission (or a technician's HOMED / POSE / RELEASE).
+    Robot {
+        /// The dead-reckoned pose, map frame.
+        pose: [f64; 3],
+        /// Left and right encoder counts.
+        enc: [i64; 2],
+        /// The instrument held, if any.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        held: Option<String>,
+    },
 }
 
 impl Entry {
@@ -61,8 +71,22 @@ impl Entry {
             | Entry::Started { id }
             | Entry::Done { id }
             | Entry::Failed { id, .. } => *id,
+            Entry::Robot { .. } => 0,
         }
     }
+}
+
+/// Where the robot stood between missions, by errand's account, with the controller's
+/// encoder counts then: a restart that finds the same counts knows the robot has not moved.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Standing {
+    /// The dead-reckoned pose, map frame.
+    pub pose: [f64; 3],
+    /// Left and right encoder counts.
+    pub enc: [i64; 2],
+    /// The instrument the gripper held (its name in the picture), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub held: Option<String>,
 }
 
 /// An accepted request as the journal holds it.
@@ -89,6 +113,10 @@ pub struct Replay {
     pub finished: BTreeMap<u64, Option<String>>,
     /// A torn last line was dropped.
     pub torn: bool,
+    /// The journal was empty: the first start, with the robot at its dock.
+    pub first_start: bool,
+    /// Where the robot stood when the last mission ended, unless another started after it.
+    pub standing: Option<Standing>,
 }
 
 /// The journal file, open for appending.
@@ -97,6 +125,9 @@ pub struct Journal {
     file: File,
     path: PathBuf,
 }
+
+/// The largest journal `serve` reads at start (about two million requests).
+pub const MAX_JOURNAL_BYTES: u64 = 256 * 1024 * 1024;
 
 fn corrupt(src: &std::sync::Arc<SourceFile>, start: usize, len: usize, msg: String) -> Diagnostic {
     Diagnostic::at(
@@ -120,15 +151,63 @@ impl Journal {
                 format!("cannot use the journal {}: {e}", path.display()),
             )]
         };
-        let bytes = match std::fs::read(path) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
-            Err(e) => return Err(io(e)),
-        };
+        // Opened (or created) and locked before it is read: one server per journal, for as long
+        // as the process lives (the lock goes with the file when the process ends, however).
+        let file = OpenOptions::new()
+            .create(true)
+            .read(true)
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        let meta = file.metadata().map_err(io)?;
+        if !meta.is_file() {
+            return Err(vec![
+                Diagnostic::new(
+                    "journal::not_a_file",
+                    format!("the journal {} is not a regular file", path.display()),
+                )
+                .with_help("--journal names a file errand appends to (it is created if missing)"),
+            ]);
+        }
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(vec![
+                    Diagnostic::new(
+                        "journal::locked",
+                        format!(
+                            "the journal {} is in use by another `errand serve`",
+                            path.display()
+                        ),
+                    )
+                    .with_help(
+                        "one server per journal: stop the other server first, or give this one its own --journal",
+                    ),
+                ]);
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
+        if meta.len() > MAX_JOURNAL_BYTES {
+            return Err(vec![
+                Diagnostic::new(
+                    "journal::too_large",
+                    format!(
+                        "the journal {} is {} MB, more than errand reads ({} MB)",
+                        path.display(),
+                        meta.len() / 1_000_000,
+                        MAX_JOURNAL_BYTES / 1_000_000
+                    ),
+                )
+                .with_help("archive it and start with a new --journal (the queue's pending requests are at its end)"),
+            ]);
+        }
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut (&file), &mut bytes).map_err(io)?;
         let text = String::from_utf8_lossy(&bytes).into_owned();
         let src = SourceFile::new(path.display().to_string(), text.clone());
         let mut replay = Replay {
             next_id: 1,
+            first_start: text.trim().is_empty(),
             ..Replay::default()
         };
         let mut keep = text.len();
@@ -162,6 +241,10 @@ impl Journal {
                     continue;
                 }
             };
+            if let Entry::Robot { pose, enc, held } = entry {
+                replay.standing = Some(Standing { pose, enc, held });
+                continue;
+            }
             let id = entry.id();
             let known = started.contains_key(&id);
             let finished = replay.finished.contains_key(&id);
@@ -184,6 +267,8 @@ impl Journal {
                 }
                 Entry::Started { id } if known && !finished => {
                     started.insert(id, true);
+                    // The robot moves from here on: where it stood no longer holds.
+                    replay.standing = None;
                 }
                 Entry::Done { id } if known && !finished => {
                     replay.finished.insert(id, None);
@@ -218,12 +303,6 @@ impl Journal {
                 (a, s)
             })
             .collect();
-        let file = OpenOptions::new()
-            .create(true)
-            .read(true)
-            .append(true)
-            .open(path)
-            .map_err(io)?;
         if keep < bytes.len() {
             file.set_len(keep as u64).map_err(io)?;
         } else if !bytes.is_empty() && !bytes.ends_with(b"\n") {
@@ -297,6 +376,33 @@ mod tests {
         let pending: Vec<(u64, bool)> = r.pending.iter().map(|(a, s)| (a.id, *s)).collect();
         assert_eq!(pending, vec![(2, true), (3, false)]);
         assert_eq!(r.pending[0].0.to.as_deref(), Some("or_3"));
+    }
+
+    #[test]
+    fn one_journal_one_server() {
+        let tmp = dir("lock");
+        let p = tmp.path().join("j.jsonl");
+        let (mut first, _) = Journal::open(&p).unwrap();
+        let e = Journal::open(&p).unwrap_err();
+        assert_eq!(e[0].code, "journal::locked");
+        assert!(
+            e[0].message.contains("in use by another `errand serve`"),
+            "{}",
+            e[0].message
+        );
+        // The refused second server wrote nothing: the first goes on, and after it the journal
+        // opens again.
+        first.append(&accepted(1)).unwrap();
+        drop(first);
+        let (_, r) = Journal::open(&p).unwrap();
+        assert_eq!(r.pending.len(), 1);
+        // Not a regular file.
+        let e = Journal::open(tmp.path()).unwrap_err();
+        assert!(
+            e[0].message.contains("cannot use the journal") || e[0].code == "journal::not_a_file",
+            "{}",
+            e[0].message
+        );
     }
 
     #[test]

@@ -6,6 +6,9 @@
 //! STATUS                                           → STATUS … lines, then OK
 //! CANCEL <id>                                      → OK <id> (then FAILED <id> cancelled …)
 //! HELP                                             → HELP … lines, then OK
+//! HOMED                                            → OK (a technician: the robot stands at its dock)
+//! POSE <x> <y> <theta>                             → OK (a technician: the robot stands there)
+//! RELEASE                                          → OK (a technician: let go of what the gripper holds, here)
 //! ```
 //! Words are case-insensitive (item and location names are not changed, only matched); an
 //! optional `*HH` checksum makes the server check the line and checksum its answers; backspace
@@ -14,7 +17,7 @@
 use crate::line::{Framed, unframe};
 
 /// A request, parsed.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Request {
     /// Fetch an instrument.
     Fetch {
@@ -31,10 +34,16 @@ pub enum Request {
     Cancel(u64),
     /// The commands.
     Help,
+    /// A technician says the robot stands at its dock.
+    Homed,
+    /// A technician says the robot stands at this pose (map frame: metres, metres, radians).
+    Pose([f64; 3]),
+    /// A technician asks the gripper to let go of what it holds, where the robot stands.
+    Release,
 }
 
 /// A received line, understood.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Parsed {
     /// The request.
     pub request: Request,
@@ -153,6 +162,9 @@ pub fn parse(raw: &[u8]) -> Result<Option<Parsed>, RequestError> {
         "FETCH" => fetch(args)?,
         "STATUS" => no_args("STATUS", args, Request::Status)?,
         "HELP" | "?" => no_args("HELP", args, Request::Help)?,
+        "HOMED" => no_args("HOMED", args, Request::Homed)?,
+        "RELEASE" => no_args("RELEASE", args, Request::Release)?,
+        "POSE" => pose(args)?,
         "CANCEL" => match args {
             [id] => Request::Cancel(id.parse().map_err(|_| {
                 takes(
@@ -169,7 +181,9 @@ pub fn parse(raw: &[u8]) -> Result<Option<Parsed>, RequestError> {
             _ => return Err(takes("CANCEL", "one request id")),
         },
         other => {
-            let verbs = ["FETCH", "STATUS", "CANCEL", "HELP"];
+            let verbs = [
+                "FETCH", "STATUS", "CANCEL", "HELP", "HOMED", "POSE", "RELEASE",
+            ];
             return Err(
                 match crate::diag::did_you_mean(other, verbs.iter().copied()) {
                     Some(meant) => RequestError::Misspelt {
@@ -217,6 +231,29 @@ fn name(what: &'static str, w: &str) -> Result<String, RequestError> {
     Ok(w.to_string())
 }
 
+/// The largest coordinate a `POSE` may give, metres (no ward is 10 km across).
+const MAX_COORD_M: f64 = 10_000.0;
+
+fn pose(args: &[&str]) -> Result<Request, RequestError> {
+    const TAKES: &str = "x y theta: metres, metres, radians (e.g. POSE 12.5 3.0 1.57)";
+    let [x, y, t] = args else {
+        return Err(takes("POSE", TAKES));
+    };
+    let mut v = [0.0; 3];
+    for (slot, w) in v.iter_mut().zip([x, y, t]) {
+        match w.parse::<f64>() {
+            Ok(n) if n.is_finite() && n.abs() <= MAX_COORD_M => *slot = n,
+            _ => {
+                return Err(takes(
+                    "POSE",
+                    &format!("numbers ({TAKES}), not `{}`", shown(w)),
+                ));
+            }
+        }
+    }
+    Ok(Request::Pose(v))
+}
+
 fn fetch(args: &[&str]) -> Result<Request, RequestError> {
     let Some((item, mut rest)) = args.split_first() else {
         return Err(takes(
@@ -259,6 +296,9 @@ pub fn help() -> Vec<String> {
         "HELP FETCH <item> [FROM <location>] [TO <location>]  fetch an instrument; answered OK <id>, then DONE <id> or FAILED <id> <reason>",
         "HELP STATUS  what runs and what waits",
         "HELP CANCEL <id>  cancel a waiting or running request",
+        "HELP HOMED  the robot stands at its dock (after a restart or a lost link, requests wait for this or POSE)",
+        "HELP POSE <x> <y> <theta>  the robot stands at this pose (metres, metres, radians)",
+        "HELP RELEASE  let go of what the gripper holds, where the robot stands (have a hand under it)",
         "HELP lines may end in *HH (XOR checksum of the text before it); answers then carry one too",
     ]
     .iter()
@@ -296,6 +336,18 @@ mod tests {
         assert_eq!(req("status"), Request::Status);
         assert_eq!(req("CANCEL 12"), Request::Cancel(12));
         assert_eq!(req("?"), Request::Help);
+        assert_eq!(req("homed"), Request::Homed);
+        assert_eq!(req("POSE 12.5 -3 1.57"), Request::Pose([12.5, -3.0, 1.57]));
+        assert_eq!(req("release"), Request::Release);
+        for bad in [
+            "POSE 1 2",
+            "POSE 1 2 nan",
+            "POSE 1e300 2 0",
+            "POSE a b c",
+            "HOMED now",
+        ] {
+            assert!(parse(bad.as_bytes()).is_err(), "{bad}");
+        }
         // Typed with a slip, corrected with backspace.
         assert_eq!(req("STATSU\x08\x08US"), Request::Status);
         let p = parse(with_checksum("FETCH scissors-mayo").as_bytes())

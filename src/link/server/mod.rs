@@ -58,6 +58,8 @@ pub struct ServeConfig {
     /// Pace simulated missions at this many times real time (`None`: as fast as they go). A
     /// robot that keeps real time is always run in real time.
     pub speed: Option<f64>,
+    /// The most requests that may wait; more are answered `ERR` (the queue is full).
+    pub max_queue: usize,
 }
 
 /// One line to send, checksummed or not.
@@ -85,6 +87,23 @@ struct State {
     journal: Journal,
     next_id: u64,
     closing: bool,
+    /// Why the server had to stop (the journal could not be written): `serve` then fails.
+    failure: Option<String>,
+    /// A technician's word about the robot, for the worker to act on.
+    fix: Option<Fix>,
+    /// Why waiting requests do not run (the robot's position unknown, an instrument held).
+    blocked: Option<String>,
+}
+
+/// What a technician tells the server about the robot between missions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fix {
+    /// It stands at its dock.
+    Homed,
+    /// It stands here.
+    Pose([f64; 3]),
+    /// Let go of what the gripper holds, here.
+    Release,
 }
 
 struct Shared {
@@ -103,12 +122,15 @@ impl Shared {
     /// Appends to the journal; a journal that cannot be written stops the server (nothing may
     /// be accepted that is not on disk).
     fn journal(st: &mut State, e: &Entry) -> Result<(), String> {
-        st.journal.append(e).map_err(|err| {
-            format!(
+        let why = match st.journal.append(e) {
+            Ok(()) => return Ok(()),
+            Err(err) => format!(
                 "cannot write the journal {}: {err}",
                 st.journal.path().display()
-            )
-        })
+            ),
+        };
+        st.failure.get_or_insert_with(|| why.clone());
+        Err(why)
     }
 }
 
@@ -180,9 +202,12 @@ fn load_mission(cfg: &ServeConfig) -> Result<Tree, String> {
     })
 }
 
-/// Why `serve` could not start.
+/// Why `serve` could not start, or had to stop.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
+    /// It ran, then had to stop (what was accepted stays in the journal).
+    #[error("stopped: {0}; the requests accepted are in the journal and run at the next start")]
+    Stopped(String),
     /// The mission each request runs does not load.
     #[error("{0}")]
     Mission(String),
@@ -208,6 +233,7 @@ pub fn serve(
     stop: Arc<AtomicBool>,
 ) -> Result<(), ServeError> {
     let mission = load_mission(&cfg).map_err(ServeError::Mission)?;
+    let replay_standing = (replay.first_start, replay.standing.clone());
     let (tx, rx) = channel();
     let shared = Arc::new(Shared {
         state: Mutex::new(State {
@@ -217,6 +243,9 @@ pub fn serve(
             journal,
             next_id: replay.next_id.max(1),
             closing: false,
+            failure: None,
+            fix: None,
+            blocked: None,
         }),
         wake: Condvar::new(),
         out: Mutex::new(tx),
@@ -257,18 +286,23 @@ pub fn serve(
             .name("errand-missions".into())
             .spawn(move || match &cfg.robot {
                 RobotChoice::Sim(scenario, seed) => {
+                    // The simulator starts afresh with every server: it knows where it starts.
                     let (scenario, seed) = ((**scenario).clone(), *seed);
                     let ward = cfg.ward.clone();
-                    work(&shared, &cfg, &stop, move || {
+                    let standing = worker::Standing::at_start(&replay_standing);
+                    work(&shared, &cfg, &stop, standing, move || {
                         crate::session::sim_robot(&ward, scenario.clone(), seed)
-                            .map(|(r, _)| r)
+                            .map(|(r, start)| (r, Some(start)))
                             .map_err(|d| d.first().map_or(String::new(), |d| d.message.clone()))
                     })
                 }
                 RobotChoice::Link(link) => {
                     let link = link.clone();
-                    work(&shared, &cfg, &stop, move || {
-                        Remote::connect(&link, RemoteConfig::default()).map_err(|e| e.to_string())
+                    let standing = worker::Standing::at_start(&replay_standing);
+                    work(&shared, &cfg, &stop, standing, move || {
+                        Remote::connect(&link, RemoteConfig::default())
+                            .map(|r| (r, None))
+                            .map_err(|e| e.to_string())
                     })
                 }
             })
@@ -290,5 +324,9 @@ pub fn serve(
             }
         }
     }
-    Ok(())
+    match shared.state.lock().map(|mut st| st.failure.take()) {
+        Ok(None) => Ok(()),
+        Ok(Some(why)) => Err(ServeError::Stopped(why)),
+        Err(_) => Err(ServeError::Poisoned),
+    }
 }

@@ -129,11 +129,35 @@ pub(super) fn answer(
                     i + usize::from(st.running.is_some())
                 )));
             }
+            if let Some(why) = &st.blocked {
+                v.push(out(format!("STATUS waiting: {why}")));
+            }
             if v.is_empty() {
                 v.push(out("STATUS idle".into()));
             }
             v.push(out("OK".into()));
             v
+        }
+        Request::Homed | Request::Pose(_) | Request::Release => {
+            let fix = match parsed.request {
+                Request::Homed => Fix::Homed,
+                Request::Pose(p) => Fix::Pose(p),
+                _ => Fix::Release,
+            };
+            if let Some(r) = &st.running {
+                vec![out(format!(
+                    "ERR request {} is running: the robot is moving (CANCEL it first)",
+                    r.job.req.id
+                ))]
+            } else if let Fix::Pose(p) = fix
+                && let Some(why) = cfg.ward.problem_at(p[0], p[1])
+            {
+                vec![out(format!("ERR POSE {:.2} {:.2}: {why}", p[0], p[1]))]
+            } else {
+                st.fix = Some(fix);
+                shared.wake.notify_all();
+                vec![out("OK".into())]
+            }
         }
         Request::Cancel(id) => {
             if let Some(r) = st.running.as_ref().filter(|r| r.job.req.id == id) {
@@ -183,6 +207,12 @@ pub(super) fn answer(
         Request::Fetch { item, from, to } => {
             if st.closing {
                 return Ok(vec![out("ERR the server is stopping".into())]);
+            }
+            if st.queue.len() >= cfg.max_queue {
+                return Ok(vec![out(format!(
+                    "ERR the queue is full ({} requests waiting): try again later, or CANCEL one",
+                    st.queue.len()
+                ))]);
             }
             let req = Accepted {
                 id: st.next_id,

@@ -3,13 +3,171 @@
 
 use super::port::describe;
 use super::*;
+use crate::link::journal::Standing as JournalStanding;
+
+/// Journals where the robot stands (and what it holds) when errand knows, so a restart can tell
+/// whether it has moved since; remembers it for a reconnection.
+fn record<R: Robot>(shared: &Shared, standing: &mut Standing<R>) {
+    let (Some(r), Some(pose)) = (&standing.robot, standing.pose) else {
+        return;
+    };
+    let (l, rr) = r.encoders();
+    let held = standing.held.as_ref().map(|h| h.instance.clone());
+    standing.mark = Some(JournalStanding {
+        pose,
+        enc: [l, rr],
+        held: held.clone(),
+    });
+    if let Ok(mut st) = shared.state.lock() {
+        let entry = Entry::Robot {
+            pose,
+            enc: [l, rr],
+            held,
+        };
+        if let Err(why) = Shared::journal(&mut st, &entry) {
+            shared.say(format!("ERR {why}"), false);
+        }
+    }
+}
+
+/// What the worker knows of the robot between missions.
+pub(super) struct Standing<R> {
+    robot: Option<R>,
+    /// Where it stands, by errand's account; `None`: unknown (requests wait).
+    pose: Option<[f64; 3]>,
+    /// What the gripper holds (the magnet on).
+    held: Option<crate::grip::Held>,
+    /// The first connection of a server on a new journal: the robot stands at its dock.
+    first_start: bool,
+    /// Where it stood when it was last seen, with the encoder counts then.
+    mark: Option<JournalStanding>,
+    /// Why the position is unknown, for the technician.
+    unknown_why: String,
+    /// What the gripper's load cell read on connecting, grams, when something hung there.
+    hanging_g: Option<f64>,
+}
+
+impl<R: Robot> Standing<R> {
+    /// What a server knows at its start, from its journal.
+    pub(super) fn at_start((first_start, mark): &(bool, Option<JournalStanding>)) -> Self {
+        Standing {
+            robot: None,
+            pose: None,
+            held: None,
+            first_start: *first_start,
+            mark: mark.clone(),
+            unknown_why: String::new(),
+            hanging_g: None,
+        }
+    }
+
+    /// Connects when there is no robot, and works out where it stands: where the simulator
+    /// starts; the dock on a new journal; where it was last seen if its encoders still count
+    /// the same (it has not moved); else unknown.
+    fn connect(
+        &mut self,
+        cfg: &ServeConfig,
+        connect: &mut impl FnMut() -> Result<(R, Option<[f64; 3]>), String>,
+    ) -> Result<(), String> {
+        if self.robot.is_some() {
+            return Ok(());
+        }
+        let (r, start) = connect().map_err(|e| format!("cannot reach the robot: {e}"))?;
+        let (l, rr) = r.encoders();
+        self.pose = match (start, &self.mark) {
+            (Some(p), _) => Some(p),
+            (None, _) if self.first_start => cfg.ward.location(&cfg.ward.dock).map(|l| l.pose),
+            (None, Some(m)) if m.enc == [l, rr] => Some(m.pose),
+            (None, Some(m)) => {
+                self.unknown_why = format!(
+                    "the robot's position is unknown: its encoders read {l},{rr}, not {},{} as when it was last seen at ({:.2}, {:.2})",
+                    m.enc[0], m.enc[1], m.pose[0], m.pose[1]
+                );
+                None
+            }
+            (None, None) => {
+                self.unknown_why = "the robot's position is unknown: errand serve restarted (or lost its robot) while a mission ran".into();
+                None
+            }
+        };
+        self.first_start = false;
+        let g = r.load_cell();
+        self.hanging_g = (self.held.is_none() && g > 3.0).then_some(g);
+        self.robot = Some(r);
+        Ok(())
+    }
+
+    /// Why requests may not run now, if they may not.
+    fn blocked(&self) -> Option<String> {
+        if self.robot.is_some() && self.pose.is_none() {
+            return Some(format!(
+                "{}; when it stands at its dock send HOMED, or POSE <x> <y> <theta>",
+                self.unknown_why
+            ));
+        }
+        if let Some(h) = &self.held {
+            return Some(format!(
+                "the gripper still holds {} (picked at {}; the magnet is on): send RELEASE with a hand under it",
+                h.instance, h.from
+            ));
+        }
+        if let Some(g) = self.hanging_g {
+            return Some(format!(
+                "the gripper holds something ({g:.0} g on its load cell, the magnet on): send RELEASE with a hand under it"
+            ));
+        }
+        None
+    }
+
+    /// Acts on a technician's word.
+    fn apply(&mut self, fix: Fix, cfg: &ServeConfig) -> String {
+        match fix {
+            Fix::Homed => {
+                let Some(dock) = cfg.ward.location(&cfg.ward.dock).map(|l| l.pose) else {
+                    return "ERR the ward has no dock".into();
+                };
+                self.pose = Some(dock);
+                format!(
+                    "STATUS robot at its dock `{}` ({:.2}, {:.2})",
+                    cfg.ward.dock, dock[0], dock[1]
+                )
+            }
+            Fix::Pose(p) => {
+                self.pose = Some(p);
+                format!(
+                    "STATUS robot at ({:.2}, {:.2}) heading {:.2} rad",
+                    p[0], p[1], p[2]
+                )
+            }
+            Fix::Release => {
+                let Some(r) = self.robot.as_mut() else {
+                    return "ERR no robot to release".into();
+                };
+                let i0 = self.held.as_ref().map_or(1.0, |h| h.current_a);
+                let g = crate::session::release_here(r, i0, cfg.period);
+                let what = self
+                    .held
+                    .take()
+                    .map_or("what the gripper held".to_string(), |h| h.instance);
+                if g > 3.0 {
+                    self.hanging_g = Some(g);
+                    format!("ERR released {what}, but {g:.0} g still hang on the gripper")
+                } else {
+                    self.hanging_g = None;
+                    format!("STATUS released {what}; the gripper is empty")
+                }
+            }
+        }
+    }
+}
 
 /// The worker: runs queued requests one after another on one robot.
 pub(super) fn work<R: Robot + 'static>(
     shared: &Shared,
     cfg: &ServeConfig,
     stop: &AtomicBool,
-    mut connect: impl FnMut() -> Result<R, String>,
+    mut standing: Standing<R>,
+    mut connect: impl FnMut() -> Result<(R, Option<[f64; 3]>), String>,
 ) {
     let template = match load_mission(cfg) {
         Ok(t) => t,
@@ -19,11 +177,15 @@ pub(super) fn work<R: Robot + 'static>(
             return;
         }
     };
-    let mut robot: Option<R> = None;
-    let mut pose: Option<[f64; 3]> = None;
+    let mut said_blocked: Option<String> = None;
     loop {
-        // The next job, journaled as started.
-        let (job, cancel) = {
+        // A technician's word, or the next job, journaled as started.
+        enum Next {
+            Fix(Fix),
+            Job(Job, Arc<AtomicBool>),
+            Connect,
+        }
+        let next = {
             let Ok(mut st) = shared.state.lock() else {
                 return;
             };
@@ -31,35 +193,100 @@ pub(super) fn work<R: Robot + 'static>(
                 if st.closing || stop.load(Ordering::Relaxed) {
                     return;
                 }
+                if let Some(fix) = st.fix.take() {
+                    break Next::Fix(fix);
+                }
                 if !st.queue.is_empty() {
-                    break;
+                    if standing.robot.is_none() {
+                        break Next::Connect;
+                    }
+                    st.blocked = standing.blocked();
+                    if st.blocked.is_none() {
+                        break Next::Job(
+                            match st.queue.pop_front() {
+                                Some(j) => j,
+                                None => continue,
+                            },
+                            Arc::new(AtomicBool::new(false)),
+                        );
+                    }
+                    if said_blocked != st.blocked {
+                        said_blocked = st.blocked.clone();
+                        if let Some(why) = &st.blocked {
+                            shared.say(
+                                format!("ERR {} request(s) wait: {why}", st.queue.len()),
+                                false,
+                            );
+                        }
+                    }
                 }
                 st = match shared.wake.wait_timeout(st, Duration::from_millis(200)) {
                     Ok((g, _)) => g,
                     Err(_) => return,
                 };
             }
-            let Some(job) = st.queue.pop_front() else {
+        };
+        let (job, cancel) = match next {
+            Next::Connect => {
+                let connected = standing.connect(cfg, &mut connect);
+                if connected.is_ok() {
+                    record(shared, &mut standing);
+                }
+                if let Err(why) = connected {
+                    // Each waiting request fails in turn, as before: the robot cannot be reached.
+                    let Ok(mut st) = shared.state.lock() else {
+                        return;
+                    };
+                    if let Some(job) = st.queue.pop_front() {
+                        let id = job.req.id;
+                        let entry = Entry::Failed {
+                            id,
+                            reason: why.clone(),
+                        };
+                        if let Err(e) = Shared::journal(&mut st, &entry) {
+                            shared.say(format!("ERR {e}"), job.checked);
+                        }
+                        st.finished.insert(id, Some(why.clone()));
+                        shared.say(format!("FAILED {id} {why}"), job.checked);
+                    }
+                }
                 continue;
-            };
-            if let Err(why) = Shared::journal(&mut st, &Entry::Started { id: job.req.id }) {
-                // Not on disk: do not run it; it stays accepted and waiting for the next start.
-                shared.say(format!("ERR {why}"), job.checked);
-                st.closing = true;
-                stop.store(true, Ordering::Relaxed);
-                return;
             }
-            let cancel = Arc::new(AtomicBool::new(false));
-            st.running = Some(Running {
-                job: Job {
-                    req: job.req.clone(),
-                    checked: job.checked,
-                },
-                node: String::new(),
-                t: 0.0,
-                cancel: cancel.clone(),
-            });
-            (job, cancel)
+            Next::Fix(fix) => {
+                if let Err(why) = standing.connect(cfg, &mut connect) {
+                    shared.say(format!("ERR {why}"), false);
+                    continue;
+                }
+                let said = standing.apply(fix, cfg);
+                shared.say(said, false);
+                said_blocked = None;
+                record(shared, &mut standing);
+                continue;
+            }
+            Next::Job(job, cancel) => {
+                let Ok(mut st) = shared.state.lock() else {
+                    return;
+                };
+                if let Err(why) = Shared::journal(&mut st, &Entry::Started { id: job.req.id }) {
+                    // Not on disk: do not run it; it stays accepted and waiting for the next start.
+                    shared.say(format!("ERR {why}"), job.checked);
+                    st.closing = true;
+                    stop.store(true, Ordering::Relaxed);
+                    return;
+                }
+                // The robot moves from here on: where it was last seen no longer holds.
+                standing.mark = None;
+                st.running = Some(Running {
+                    job: Job {
+                        req: job.req.clone(),
+                        checked: job.checked,
+                    },
+                    node: String::new(),
+                    t: 0.0,
+                    cancel: cancel.clone(),
+                });
+                (job, cancel)
+            }
         };
         let id = job.req.id;
         let checked = job.checked;
@@ -67,17 +294,8 @@ pub(super) fn work<R: Robot + 'static>(
             format!("PROGRESS {id} started: {}", describe(&job.req)),
             checked,
         );
-        let outcome = run_one(
-            shared,
-            cfg,
-            &template,
-            &job,
-            cancel,
-            stop,
-            &mut robot,
-            &mut pose,
-            &mut connect,
-        );
+        let outcome = run_one(shared, cfg, &template, &job, cancel, stop, &mut standing);
+        record(shared, &mut standing);
         let Ok(mut st) = shared.state.lock() else {
             return;
         };
@@ -122,22 +340,11 @@ pub(super) fn run_one<R: Robot + 'static>(
     job: &Job,
     cancel: Arc<AtomicBool>,
     stop: &AtomicBool,
-    robot: &mut Option<R>,
-    pose: &mut Option<[f64; 3]>,
-    connect: &mut impl FnMut() -> Result<R, String>,
+    standing: &mut Standing<R>,
 ) -> Result<(), String> {
     let tree = mission_for(template, &cfg.ward, &job.req)?;
-    let r = match robot.take() {
-        Some(r) => r,
-        None => connect().map_err(|e| format!("cannot reach the robot: {e}"))?,
-    };
-    let start = match *pose {
-        Some(p) => p,
-        None => cfg
-            .ward
-            .location(&cfg.ward.dock)
-            .map(|l| l.pose)
-            .ok_or("the ward has no dock to start from")?,
+    let (Some(r), Some(start)) = (standing.robot.take(), standing.pose) else {
+        return Err("the robot is not connected or its position is unknown".into());
     };
     let id = job.req.id;
     let checked = job.checked;
@@ -153,6 +360,7 @@ pub(super) fn run_one<R: Robot + 'static>(
         max_time: cfg.max_time,
         interrupt: Some(interrupt.clone()),
         cancel: Some(cancel),
+        held: standing.held.take(),
         ..RunConfig::default()
     };
     let wall = Instant::now();
@@ -199,13 +407,16 @@ pub(super) fn run_one<R: Robot + 'static>(
             d.first()
                 .map_or("the mission cannot run".into(), |d| d.message.clone())
         })?;
-    // A robot whose link was lost is let go; the next request connects again, and assumes
-    // the robot was brought back to the dock (where it is after a fault is anybody's guess).
+    // A robot whose link was lost is let go; the next request connects again and finds out
+    // where it stands (its encoders), or waits for a technician's HOMED / POSE.
+    standing.held = end.held;
     if end.robot.lost().is_none() {
-        *pose = Some(end.pose);
-        *robot = Some(end.robot);
+        standing.pose = Some(end.pose);
+        standing.robot = Some(end.robot);
     } else {
-        *pose = None;
+        standing.pose = None;
+        standing.unknown_why =
+            "the robot's position is unknown: its link was lost during a mission".into();
     }
     if end.summary.ok() {
         Ok(())
