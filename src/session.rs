@@ -501,6 +501,14 @@ pub fn run_robot<R: Robot + 'static>(
     }
     let registry = crate::actions::for_robot::<R>();
     let engine = ScriptEngine::default();
+    // A signal or a cancel stops a running script at once, not when it ends.
+    let (interrupt, cancel) = (cfg.interrupt.clone(), cfg.cancel.clone());
+    engine.halt_when(move || {
+        interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed) != 0)
+            || cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed))
+    });
     let no_implementation = |missing: Vec<String>| {
         vec![
             Diagnostic::new(

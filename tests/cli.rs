@@ -804,3 +804,60 @@ fn a_rhai_mission_lists_the_wards_locations_and_needs_the_ward_to() {
         stderr(&o)
     );
 }
+
+#[test]
+fn long_scripts_cannot_stall_the_control_loop_nor_a_signal() {
+    let dir = vision_tmp("scripts");
+    // One tick of a `repeat` around a legal script: bounded, and said so.
+    let long = dir.path().join("long.yaml");
+    std::fs::write(
+        &long,
+        "mission: long\nblackboard:\n  s: { type: int, default: 0 }\ntree:\n  repeat:\n    times: 1000000\n    do:\n      script: \"for i in 0..200000 { s += i; }\"\n",
+    )
+    .unwrap();
+    let t0 = std::time::Instant::now();
+    let o = errand(&["run", long.to_str().unwrap(), "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        t0.elapsed() < std::time::Duration::from_secs(5),
+        "{:?}",
+        t0.elapsed()
+    );
+    let doc = json(&o);
+    assert!(
+        doc["reason"]
+            .as_str()
+            .unwrap()
+            .contains("in one control tick"),
+        "{doc}"
+    );
+    // A script busy in every tick: SIGTERM halts the run at once, and says it was SIGTERM.
+    let slow = dir.path().join("slow.yaml");
+    std::fs::write(
+        &slow,
+        "mission: slow\nblackboard:\n  s: { type: int, default: 0 }\ntree:\n  repeat:\n    until: failure\n    do:\n      sequence:\n        - script: \"for i in 0..40000 { s += i; }\"\n        - wait: 10ms\n",
+    )
+    .unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_errand"))
+        .args(["run", slow.to_str().unwrap(), "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let sent = std::time::Instant::now();
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        sent.elapsed() < std::time::Duration::from_millis(1000),
+        "{:?}",
+        sent.elapsed()
+    );
+    assert_eq!(o.status.code(), Some(1));
+    let doc = json(&o);
+    assert!(doc["reason"].as_str().unwrap().contains("SIGTERM"), "{doc}");
+}

@@ -245,6 +245,7 @@ impl<'t, W> Executor<'t, W> {
             self.failure = None;
         }
         self.ticks += 1;
+        self.scripts.begin_tick();
         let status = self.tick_node(root);
         self.now += self.period;
         status

@@ -30,6 +30,9 @@ pub struct Limits {
     pub max_map_size: usize,
     /// Wall-clock time per evaluation.
     pub max_wall: Duration,
+    /// Wall-clock time all evaluations of one control tick may take together (a `repeat`
+    /// around a script runs it many times in one tick).
+    pub max_wall_per_tick: Duration,
 }
 
 impl Default for Limits {
@@ -43,6 +46,7 @@ impl Default for Limits {
             max_array_size: 100_000,
             max_map_size: 10_000,
             max_wall: Duration::from_millis(250),
+            max_wall_per_tick: Duration::from_millis(250),
         }
     }
 }
@@ -129,7 +133,22 @@ pub struct ScriptEngine {
     engine: Engine,
     printed: Rc<RefCell<Vec<String>>>,
     deadline: Rc<Cell<Option<Instant>>>,
+    /// Why the running evaluation was stopped, if it was.
+    stopped: Rc<Cell<Option<Stop>>>,
+    /// Polled while a script runs: true when the run must halt now (a signal, a cancel).
+    halt: Rc<RefCell<Option<Box<dyn Fn() -> bool>>>>,
+    /// Script time spent in the current control tick.
+    tick_used: Cell<Duration>,
     limits: Limits,
+}
+
+/// Why an evaluation was stopped before it ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Stop {
+    /// It ran past its own time limit, or the tick's.
+    Time,
+    /// The run is being halted.
+    Halt,
 }
 
 impl std::fmt::Debug for ScriptEngine {
@@ -162,14 +181,20 @@ impl ScriptEngine {
             })
         });
         let deadline: Rc<Cell<Option<Instant>>> = Rc::new(Cell::new(None));
-        let d = deadline.clone();
+        let stopped: Rc<Cell<Option<Stop>>> = Rc::new(Cell::new(None));
+        let halt: Rc<RefCell<Option<Box<dyn Fn() -> bool>>>> = Rc::new(RefCell::new(None));
+        let (d, st, h) = (deadline.clone(), stopped.clone(), halt.clone());
         engine.on_progress(move |ops| {
-            // Reading the clock costs ~20 ns: look at it every 4096 operations only.
-            if ops % 4096 == 0
-                && let Some(t) = d.get()
-                && Instant::now() > t
-            {
-                return Some(Dynamic::from("time limit"));
+            // Reading the clock costs ~20 ns: look at it every 1024 operations only.
+            if ops % 1024 == 0 {
+                if d.get().is_some_and(|t| Instant::now() > t) {
+                    st.set(Some(Stop::Time));
+                    return Some(Dynamic::from("time limit"));
+                }
+                if h.borrow().as_ref().is_some_and(|f| f()) {
+                    st.set(Some(Stop::Halt));
+                    return Some(Dynamic::from("halted"));
+                }
             }
             None
         });
@@ -177,6 +202,9 @@ impl ScriptEngine {
             engine,
             printed,
             deadline,
+            stopped,
+            halt,
+            tick_used: Cell::new(Duration::ZERO),
             limits,
         }
     }
@@ -211,10 +239,10 @@ impl ScriptEngine {
 
     /// Evaluates a prepared condition; anything but a boolean result is an error.
     pub fn eval_condition(&self, ast: &AST, scope: &mut Scope) -> Result<bool, ScriptError> {
-        self.arm();
+        let started = self.arm()?;
         let r = self.engine.eval_ast_with_scope::<Dynamic>(scope, ast);
-        self.deadline.set(None);
-        let v = r.map_err(|e| ScriptError::from_eval(&e))?;
+        let v = r.map_err(|e| self.error(&e, started))?;
+        self.disarm(started);
         v.as_bool().map_err(|t| ScriptError {
             message: format!("the condition gave {t}, not true or false"),
             line: Some(1),
@@ -226,20 +254,35 @@ impl ScriptEngine {
     /// Runs prepared statements; `let` variables do not outlive the script.
     pub fn run_script(&self, ast: &AST, scope: &mut Scope) -> Result<(), ScriptError> {
         let len = scope.len();
-        self.arm();
+        let started = self.arm()?;
         let r = self.engine.run_ast_with_scope(scope, ast);
-        self.deadline.set(None);
         scope.rewind(len);
-        r.map_err(|e| ScriptError::from_eval(&e))
+        r.map_err(|e| self.error(&e, started))?;
+        self.disarm(started);
+        Ok(())
     }
 
     /// Evaluates a whole script and returns its value (Rhai missions).
     pub fn eval_script(&self, src: &str, scope: &mut Scope) -> Result<Dynamic, ScriptError> {
         let ast = self.compile_script(src, scope)?;
-        self.arm();
+        // A whole script (loading a Rhai mission) is not part of a control tick.
+        self.begin_tick();
+        let started = self.arm()?;
         let r = self.engine.eval_ast_with_scope::<Dynamic>(scope, &ast);
-        self.deadline.set(None);
-        r.map_err(|e| ScriptError::from_eval(&e))
+        let v = r.map_err(|e| self.error(&e, started))?;
+        self.disarm(started);
+        Ok(v)
+    }
+
+    /// A new control tick: its scripts share [`Limits::max_wall_per_tick`] afresh.
+    pub fn begin_tick(&self) {
+        self.tick_used.set(Duration::ZERO);
+    }
+
+    /// Polls `halt` while scripts run (every thousand operations or so): when it says true the
+    /// script stops at once, so a signal halts the run within a control period.
+    pub fn halt_when(&self, halt: impl Fn() -> bool + 'static) {
+        *self.halt.borrow_mut() = Some(Box::new(halt));
     }
 
     /// What `print` and `debug` wrote since the last call.
@@ -247,9 +290,54 @@ impl ScriptEngine {
         std::mem::take(&mut self.printed.borrow_mut())
     }
 
-    fn arm(&self) {
+    /// Sets the deadline of the evaluation starting now: its own limit, or what is left of the
+    /// tick's; refuses to start when the tick has none left.
+    fn arm(&self) -> Result<Instant, ScriptError> {
+        let left = self
+            .limits
+            .max_wall_per_tick
+            .saturating_sub(self.tick_used.get());
+        if left.is_zero() {
+            return Err(self.tick_spent());
+        }
+        let now = Instant::now();
+        self.stopped.set(None);
         self.deadline
-            .set(Some(Instant::now() + self.limits.max_wall));
+            .set(Some(now + self.limits.max_wall.min(left)));
+        Ok(now)
+    }
+
+    fn disarm(&self, started: Instant) {
+        self.deadline.set(None);
+        self.tick_used.set(self.tick_used.get() + started.elapsed());
+    }
+
+    fn tick_spent(&self) -> ScriptError {
+        ScriptError {
+            message: format!(
+                "scripts ran more than {} ms in one control tick (a `repeat` around a long script?): make the script shorter, or let the loop run over several ticks",
+                self.limits.max_wall_per_tick.as_millis()
+            ),
+            line: None,
+            col: None,
+            runaway: true,
+        }
+    }
+
+    /// An evaluation's error, told by why it was stopped.
+    fn error(&self, e: &EvalAltResult, started: Instant) -> ScriptError {
+        self.disarm(started);
+        let mut err = ScriptError::from_eval(e);
+        match self.stopped.take() {
+            Some(Stop::Halt) => {
+                err.message = "stopped: the run is being halted".into();
+            }
+            Some(Stop::Time) if self.tick_used.get() >= self.limits.max_wall_per_tick => {
+                err.message = self.tick_spent().message;
+            }
+            _ => {}
+        }
+        err
     }
 }
 
@@ -322,6 +410,60 @@ mod tests {
         let ast = e.compile_script("loop { retries += 1; }", &s).unwrap();
         let err = e.run_script(&ast, &mut s).unwrap_err();
         assert!(err.runaway, "{err:?}");
+    }
+
+    #[test]
+    fn scripts_share_a_time_budget_per_tick() {
+        let e = ScriptEngine::new(Limits {
+            max_wall_per_tick: Duration::from_millis(40),
+            ..Limits::default()
+        });
+        let mut s = scope();
+        // Legal, and about 10 ms each here; 20 runs in one tick would be 200 ms.
+        let ast = e
+            .compile_script("let t = 0; for i in 0..20000 { t += i; }", &s)
+            .unwrap();
+        let t0 = Instant::now();
+        let mut failed = None;
+        for n in 0..20 {
+            if let Err(err) = e.run_script(&ast, &mut s) {
+                failed = Some((n, err));
+                break;
+            }
+        }
+        let (n, err) = failed.expect("the tick's budget stops them");
+        assert!(n < 20 && err.runaway, "{n} {err:?}");
+        assert!(
+            err.message.contains("in one control tick"),
+            "{}",
+            err.message
+        );
+        assert!(
+            t0.elapsed() < Duration::from_millis(150),
+            "{:?}",
+            t0.elapsed()
+        );
+        // The next tick has its budget again.
+        e.begin_tick();
+        e.run_script(&ast, &mut s).unwrap();
+    }
+
+    #[test]
+    fn a_halt_stops_a_running_script_at_once() {
+        let e = ScriptEngine::default();
+        let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+        let f = flag.clone();
+        e.halt_when(move || f.load(std::sync::atomic::Ordering::Relaxed));
+        let mut s = scope();
+        let ast = e.compile_script("loop { retries += 1; }", &s).unwrap();
+        let t0 = Instant::now();
+        let err = e.run_script(&ast, &mut s).unwrap_err();
+        assert!(
+            t0.elapsed() < Duration::from_millis(20),
+            "{:?}",
+            t0.elapsed()
+        );
+        assert!(err.message.contains("halted"), "{}", err.message);
     }
 
     #[test]
