@@ -628,3 +628,84 @@ fn a_second_server_on_the_same_journal_is_refused() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("not a regular file"), "{err}");
 }
+
+/// A controller on loopback that answers `HELLO` with `hello` and every other command with the
+/// next of `states` (the last one repeated).
+fn scripted_controller(hello: String, states: Vec<String>) -> String {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    std::thread::spawn(move || {
+        let Ok((stream, _)) = listener.accept() else {
+            return;
+        };
+        let mut out = stream.try_clone().unwrap();
+        let mut n = 0;
+        for line in BufReader::new(stream).lines() {
+            let Ok(line) = line else { return };
+            let body = match unframe(line.trim()) {
+                Framed::Checked(b) | Framed::Plain(b) => b.to_string(),
+                Framed::BadChecksum => continue,
+            };
+            let mut words = body.split_whitespace();
+            let seq = words.next().unwrap_or("0").to_string();
+            let payload = if words.next() == Some("HELLO") {
+                hello.clone()
+            } else {
+                let s = states[n.min(states.len() - 1)].clone();
+                n += 1;
+                s
+            };
+            let reply = with_checksum(&format!("{seq} OK {payload}"));
+            if std::io::Write::write_all(&mut out, format!("{reply}\n").as_bytes()).is_err() {
+                return;
+            }
+        }
+    });
+    addr
+}
+
+#[test]
+fn impossible_controller_data_is_refused_at_the_link_with_the_reason() {
+    use errand::robot::Robot;
+    use errand::robot::remote::{Link, Remote, RemoteConfig};
+    use errand::robot::wire::{Clock, Hello};
+    let hello = || {
+        Hello {
+            name: "fake".into(),
+            clock: Clock::Lockstep,
+            geometry: errand::robot::Geometry::default(),
+        }
+        .text()
+    };
+    // A HELLO with an absurd radius: refused on connecting, naming the key.
+    let bad_hello = hello().replacen(" radius=", " radius=1e300 old_radius=", 1);
+    let addr = scripted_controller(bad_hello, vec!["t=0 enc=0,0 hdg=0".into()]);
+    let e = Remote::connect(&Link::Tcp(addr), RemoteConfig::default())
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("radius: `1e300` is not a robot radius"), "{e}");
+    // Encoders that jump to i64::MAX between two states 50 ms apart: a controller fault.
+    let addr = scripted_controller(
+        hello(),
+        vec![
+            "t=0 enc=0,0 hdg=0".into(),
+            "t=0.05 enc=9223372036854775807,0 hdg=0".into(),
+        ],
+    );
+    let mut r = Remote::connect(&Link::Tcp(addr), RemoteConfig::default()).unwrap();
+    r.advance(Duration::from_millis(50));
+    let _ = r.encoders();
+    let why = r.lost().expect("lost");
+    assert!(
+        why.contains("controller fault") && why.contains("left encoder jumped"),
+        "{why}"
+    );
+    // A NaN sonar range: the state makes no sense, and the link says which field.
+    let addr = scripted_controller(hello(), vec!["t=0 enc=0,0 hdg=0 son=nan".into()]);
+    let e = Remote::connect(&Link::Tcp(addr), RemoteConfig::default())
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("son") && e.contains("nan"), "{e}");
+}

@@ -279,6 +279,8 @@ pub struct Remote {
     conn: RefCell<Conn>,
     hello: Hello,
     state: RefCell<State>,
+    /// A state has been accepted (the next must follow from it).
+    seen: RefCell<bool>,
     stale: RefCell<bool>,
     faults: RefCell<Vec<RobotError>>,
     lost: RefCell<Option<String>>,
@@ -431,6 +433,7 @@ impl Remote {
             conn: RefCell::new(conn),
             hello,
             state: RefCell::new(State::default()),
+            seen: RefCell::new(false),
             stale: RefCell::new(true),
             faults: RefCell::new(Vec::new()),
             lost: RefCell::new(None),
@@ -502,9 +505,16 @@ impl Remote {
     fn accept(&self, payload: &str) {
         match State::parse(payload) {
             Ok(mut s) => {
+                if let Some(why) = self.implausible(&s) {
+                    return self.lose(format!(
+                        "{}: a controller fault: {why}",
+                        self.conn.borrow().what
+                    ));
+                }
                 if let Some(f) = s.fault.take() {
                     self.faults.borrow_mut().push(fault_from(&f));
                 }
+                *self.seen.borrow_mut() = true;
                 *self.state.borrow_mut() = s;
                 *self.stale.borrow_mut() = false;
             }
@@ -513,6 +523,39 @@ impl Remote {
                 self.conn.borrow().what
             )),
         }
+    }
+
+    /// Why a state cannot follow the last one, if it cannot: its clock went back, or the wheels
+    /// turned further than the robot's top speed allows in the time between (with a generous
+    /// margin for a late answer).
+    fn implausible(&self, s: &State) -> Option<String> {
+        if !*self.seen.borrow() {
+            return None;
+        }
+        let prev = self.state.borrow();
+        let dt = s.t - prev.t;
+        if dt < -1e-6 {
+            return Some(format!(
+                "its clock went back from t={} to t={}",
+                prev.t, s.t
+            ));
+        }
+        let g = &self.hello.geometry;
+        let allowed_m = 2.0 * g.max_speed_mps * dt.max(0.0) + 0.05;
+        let per_tick = g.metres_per_tick();
+        for (side, a, b) in [
+            ("left", prev.encoders.0, s.encoders.0),
+            ("right", prev.encoders.1, s.encoders.1),
+        ] {
+            let moved = (b as f64 - a as f64).abs() * per_tick;
+            if !(moved <= allowed_m) {
+                return Some(format!(
+                    "the {side} encoder jumped from {a} to {b} ({moved:.3e} m) in {dt:.3} s; the robot's top speed is {} m/s",
+                    g.max_speed_mps
+                ));
+            }
+        }
+        None
     }
 
     /// A picture (`CAPTURE` or `CAPTURE ARM`), decoded.

@@ -80,6 +80,40 @@ pub enum WireError {
     Incomplete,
 }
 
+/// What a robot errand drives can be: the range of each `HELLO` number (a value outside is a
+/// controller's fault, refused at the link rather than blamed later on something else).
+const HELLO_RANGES: &[(&str, f64, f64, &str)] = &[
+    (
+        "wheel_base",
+        0.05,
+        5.0,
+        "is not a wheel base between 0.05 and 5 m",
+    ),
+    (
+        "wheel_radius",
+        0.005,
+        1.0,
+        "is not a wheel radius between 0.005 and 1 m",
+    ),
+    (
+        "radius",
+        0.05,
+        5.0,
+        "is not a robot radius between 0.05 and 5 m",
+    ),
+    (
+        "max_speed",
+        0.01,
+        10.0,
+        "is not a top speed between 0.01 and 10 m/s",
+    ),
+];
+
+/// The longest sonar range, force (N) and load (g) a state may report.
+const MAX_RANGE_M: f64 = 100.0;
+const MAX_FORCE_N: f64 = 10_000.0;
+const MAX_LOAD_G: f64 = 1_000_000.0;
+
 fn value(field: &str, value: &str, problem: &'static str) -> WireError {
     WireError::Value {
         field: field.to_string(),
@@ -360,10 +394,17 @@ impl Hello {
                 .split_once('=')
                 .ok_or_else(|| WireError::NotKeyValue(w.to_string()))?;
             let num = || -> Result<f64, WireError> {
-                v.parse::<f64>()
+                let x = v
+                    .parse::<f64>()
                     .ok()
                     .filter(|x| x.is_finite() && *x > 0.0)
-                    .ok_or_else(|| value(k, v, "is not a positive number"))
+                    .ok_or_else(|| value(k, v, "is not a positive number"))?;
+                match HELLO_RANGES.iter().find(|(key, ..)| *key == k) {
+                    Some((_, lo, hi, problem)) if !(*lo..=*hi).contains(&x) => {
+                        Err(value(k, v, problem))
+                    }
+                    _ => Ok(x),
+                }
             };
             match k {
                 "name" => name = v.to_string(),
@@ -380,14 +421,31 @@ impl Hello {
                     g.ticks_per_rev = v
                         .parse()
                         .ok()
-                        .filter(|&t| t > 0)
-                        .ok_or_else(|| value("ticks_per_rev", v, "is not a positive integer"))?
+                        .filter(|&t| t > 0 && t <= 10_000_000)
+                        .ok_or_else(|| {
+                            value(
+                                "ticks_per_rev",
+                                v,
+                                "is not an integer between 1 and 10000000",
+                            )
+                        })?
                 }
                 "radius" => g.radius_m = num()?,
                 "max_speed" => g.max_speed_mps = num()?,
                 "sonars" => {
                     for s in v.split(',').filter(|s| !s.is_empty()) {
                         let x = reals(s, ':', 4, "sonars")?;
+                        if x[0].abs() > 7.0
+                            || !(x[1] > 0.0 && x[1] <= 3.2)
+                            || !(0.0..20.0).contains(&x[2])
+                            || !(x[3] > x[2] && x[3] <= 20.0)
+                        {
+                            return Err(value(
+                                "sonars",
+                                s,
+                                "is not angle:cone:min:max (radians, 0 < cone ≤ π, 0 ≤ min < max ≤ 20 m)",
+                            ));
+                        }
                         g.sonars.push(Sonar {
                             angle: x[0],
                             cone: x[1],
@@ -398,7 +456,13 @@ impl Hello {
                 }
                 "camera" => {
                     let x = reals(v, ':', 4, "camera")?;
-                    if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0
+                    if x[0] < 1.0
+                        || x[1] < 1.0
+                        || x[0] > 20_000.0
+                        || x[1] > 20_000.0
+                        || x[2] <= 0.0
+                        || x[2] > 100.0
+                        || x[3].abs() > 5.0
                     {
                         return Err(value("camera", v, "is not width:height:mm_per_px:ahead"));
                     }
@@ -411,6 +475,18 @@ impl Hello {
                 }
                 "arm" => {
                     let x = reals(v, ':', 7, "arm")?;
+                    if !(x[0] > 0.0 && x[0] <= 10.0)
+                        || x[1..4].iter().any(|c| c.abs() > 3.0)
+                        || !(x[4] > 0.0 && x[4] <= 100.0)
+                        || !(x[5] > 0.0 && x[5] <= 2.0)
+                        || x[6].abs() > 3.0
+                    {
+                        return Err(value(
+                            "arm",
+                            v,
+                            "is not speed:x:y:z:max_current:bin_pitch:bin_ahead within an arm's reach (m/s ≤ 10, |m| ≤ 3, A ≤ 100)",
+                        ));
+                    }
                     g.arm = Some(Arm {
                         speed_mps: x[0],
                         rest: [x[1], x[2], x[3]],
@@ -422,7 +498,13 @@ impl Hello {
                 }
                 "armcam" => {
                     let x = reals(v, ':', 4, "armcam")?;
-                    if x[0] < 1.0 || x[1] < 1.0 || x[0] > 20_000.0 || x[1] > 20_000.0 || x[2] <= 0.0
+                    if x[0] < 1.0
+                        || x[1] < 1.0
+                        || x[0] > 20_000.0
+                        || x[1] > 20_000.0
+                        || x[2] <= 0.0
+                        || x[2] > 100_000.0
+                        || x[3].abs() > 3.0
                     {
                         return Err(value("armcam", v, "is not width:height:focal_px:lens"));
                     }
@@ -562,13 +644,22 @@ impl State {
                             if r == "-" {
                                 Ok(None)
                             } else {
-                                real(r).map(Some)
+                                match real(r)? {
+                                    x if (0.0..=MAX_RANGE_M).contains(&x) => Ok(Some(x)),
+                                    _ => Err(value("son", r, "is not a range between 0 and 100 m")),
+                                }
                             }
                         })
                         .collect::<Result<_, _>>()?;
                 }
-                "force" => st.force = real(v)?,
-                "load" => st.load = real(v)?,
+                "force" => match real(v)? {
+                    x if x.abs() <= MAX_FORCE_N => st.force = x,
+                    _ => return Err(value("force", v, "is beyond 10 kN")),
+                },
+                "load" => match real(v)? {
+                    x if x.abs() <= MAX_LOAD_G => st.load = x,
+                    _ => return Err(value("load", v, "is beyond 1000 kg")),
+                },
                 "arm" => {
                     let x = reals(v, ',', 3, "arm")?;
                     st.arm = Some([x[0], x[1], x[2]]);
@@ -691,6 +782,40 @@ mod tests {
         assert!(State::parse("t=1 hdg=0").is_err());
         assert!(State::parse("enc=1 hdg=0").is_err());
         assert!(State::parse("enc=1,2 hdg=x").is_err());
+        // Impossible values are refused with the reason.
+        for (bad, says) in [
+            ("enc=1,2 hdg=0 son=nan", "not a finite number"),
+            ("enc=1,2 hdg=0 son=-1", "not a range"),
+            ("enc=1,2 hdg=0 son=1e300", "not a range"),
+            ("enc=1,2 hdg=0 load=1e300", "beyond"),
+            ("enc=99999999999999999999,0 hdg=0", "not an integer"),
+        ] {
+            let e = State::parse(bad).unwrap_err().to_string();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+        let hello = Hello {
+            name: "r".into(),
+            clock: Clock::Lockstep,
+            geometry: Geometry::default(),
+        }
+        .text();
+        for (key, bad) in [
+            ("radius", "1e300"),
+            ("wheel_base", "1e-300"),
+            ("max_speed", "1e9"),
+            ("ticks_per_rev", "18446744073709551615"),
+        ] {
+            let text = hello
+                .split(' ')
+                .map(|w| match w.split_once('=') {
+                    Some((k, _)) if k == key => format!("{k}={bad}"),
+                    _ => w.to_string(),
+                })
+                .collect::<Vec<_>>()
+                .join(" ");
+            let e = Hello::parse(&text).unwrap_err().to_string();
+            assert!(e.starts_with(key), "{key}={bad}: {e}");
+        }
     }
 
     #[test]
