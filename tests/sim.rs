@@ -224,3 +224,40 @@ fn long_runs_stay_safe_and_navigate_goes_to_poses_too() {
         s.true_pose
     );
 }
+
+#[test]
+fn the_physics_follows_any_control_rate() {
+    // Above 100 Hz a tick is shorter than the physics step: it used to be stretched to a whole
+    // step, so the robot drove twice as far as time allowed.
+    let tree = errand::mission::load(
+        &root().join("missions/patrol.yaml"),
+        &errand::actions::declared::<()>().specs(),
+    )
+    .unwrap();
+    let ward = ward();
+    let at = |hz: f64| {
+        let cfg = RunConfig {
+            period: Duration::from_secs_f64(1.0 / hz),
+            max_time: Duration::from_secs(1800),
+            ..RunConfig::default()
+        };
+        dry_run(&tree, ward.clone(), Scenario::default(), cfg, |_| {})
+            .unwrap()
+            .0
+    };
+    let base = at(20.0);
+    assert!(base.ok());
+    for hz in [30.0, 250.0] {
+        let s = at(hz);
+        assert!(s.ok(), "{hz} Hz: {:?}", s.failure);
+        let close = |a: f64, b: f64| (a - b).abs() / b < 0.03;
+        assert!(
+            close(s.sim_time_s, base.sim_time_s) && close(s.distance_m, base.distance_m),
+            "{hz} Hz: {:.1} s, {:.2} m; 20 Hz: {:.1} s, {:.2} m",
+            s.sim_time_s,
+            s.distance_m,
+            base.sim_time_s,
+            base.distance_m
+        );
+    }
+}

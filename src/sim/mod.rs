@@ -205,16 +205,24 @@ impl Robot for SimRobot {
     }
 
     fn advance(&mut self, dt: Duration) {
-        let steps = (dt.as_secs_f64() / STEP).round().max(1.0) as u32;
+        // Physics in steps of STEP; a period that is no whole number of them (a rate above
+        // 100 Hz, or an odd one) is cut into equal shorter steps, so time is never stretched.
+        let ratio = dt.as_secs_f64() / STEP;
+        let (steps, h) = if ratio >= 1.0 && (ratio - ratio.round()).abs() < 1e-9 {
+            (ratio.round() as u32, STEP)
+        } else {
+            let n = ratio.ceil().max(1.0);
+            (n as u32, dt.as_secs_f64() / n)
+        };
         let noise = self.scenario.noise.clone();
         let per_tick = 1.0 / self.geometry.metres_per_tick();
         for _ in 0..steps {
             // Wheels follow the command within the acceleration limit.
-            let dv = ACCEL * STEP;
+            let dv = ACCEL * h;
             self.wheel.0 += (self.cmd.0 - self.wheel.0).clamp(-dv, dv);
             self.wheel.1 += (self.cmd.1 - self.wheel.1).clamp(-dv, dv);
             // The encoders count wheel rotation; the ground moves less when a wheel slips.
-            let (wl, wr) = (self.wheel.0 * STEP, self.wheel.1 * STEP);
+            let (wl, wr) = (self.wheel.0 * h, self.wheel.1 * h);
             self.ticks.0 += wl * per_tick * (1.0 + noise.encoder * self.rng.normal());
             self.ticks.1 += wr * per_tick * (1.0 + noise.encoder * self.rng.normal());
             let gl = wl * (1.0 - self.slip.0.abs() - noise.slip * 0.1 * self.rng.normal().abs());
@@ -223,7 +231,7 @@ impl Robot for SimRobot {
             let dth = (gr - gl) / self.geometry.wheel_base_m;
             let mid = self.theta + dth / 2.0;
             let (nx, ny) = (self.x + d * mid.cos(), self.y + d * mid.sin());
-            let t = self.time + STEP;
+            let t = self.time + h;
             if d.abs() > 1e-12
                 && let Some(what) = self.touches(nx, ny, t)
             {
@@ -241,13 +249,13 @@ impl Robot for SimRobot {
                 self.y = ny;
                 self.theta = crate::geom::wrap_angle(self.theta + dth);
             }
-            self.heading_bias += noise.heading_drift * STEP.sqrt() * self.rng.normal();
+            self.heading_bias += noise.heading_drift * h.sqrt() * self.rng.normal();
             self.time = t;
-            if (self.time * 10.0).round() as i64 != ((self.time - STEP) * 10.0).round() as i64 {
+            if (self.time * 10.0).round() as i64 != ((self.time - h) * 10.0).round() as i64 {
                 self.trail.push((self.time, self.x, self.y));
             }
         }
-        self.step_arm(steps as f64 * STEP);
+        self.step_arm(steps as f64 * h);
         self.sense();
     }
 
