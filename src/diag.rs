@@ -18,9 +18,27 @@ pub struct SourceFile {
 
 impl SourceFile {
     /// A file with its display name (the path as the user gave it) and its text.
+    ///
+    /// A lone carriage return (an old Mac line end) counts as a line end, as YAML has it: it is
+    /// kept as a line feed, byte for byte, so offsets do not move.
     pub fn new(name: impl Into<String>, text: impl Into<String>) -> Arc<Self> {
         let name = name.into();
-        let text = text.into();
+        let mut text = text.into();
+        if text.contains('\r') {
+            let bytes: Vec<u8> = text
+                .bytes()
+                .enumerate()
+                .map(|(i, b)| {
+                    if b == b'\r' && text.as_bytes().get(i + 1) != Some(&b'\n') {
+                        b'\n'
+                    } else {
+                        b
+                    }
+                })
+                .collect();
+            // Only one ASCII byte changed for another: still UTF-8.
+            text = String::from_utf8(bytes).unwrap_or(text);
+        }
         Arc::new(SourceFile {
             named: NamedSource::new(name.clone(), text),
             name,
@@ -251,9 +269,40 @@ impl Diagnostic {
     }
 }
 
+/// The widest line a report shows as a snippet; past it (a minified file, a file with no line
+/// ends) the report gives the place as `file:line:column` instead (miette's renderer cannot
+/// draw columns past 65,535).
+const MAX_SNIPPET_LINE: usize = 4096;
+
+impl Diagnostic {
+    /// Whether a labelled line is too wide to show.
+    fn too_wide(&self) -> bool {
+        let Some(file) = &self.file else {
+            return false;
+        };
+        let text = file.text();
+        self.labels.iter().any(|(span, _)| {
+            let at = floor_char_boundary(text, span.start.min(text.len()));
+            let start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+            let end = text[at..].find('\n').map_or(text.len(), |i| at + i);
+            end - start > MAX_SNIPPET_LINE || span.len > MAX_SNIPPET_LINE
+        })
+    }
+}
+
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)
+        f.write_str(&self.message)?;
+        if self.too_wide()
+            && let (Some(file), Some((line, col))) = (&self.file, self.line_col())
+        {
+            write!(
+                f,
+                " (at {}:{line}:{col}; the line is too long to show)",
+                file.name()
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -271,11 +320,17 @@ impl miette::Diagnostic for Diagnostic {
     }
 
     fn source_code(&self) -> Option<&dyn SourceCode> {
+        if self.too_wide() {
+            return None;
+        }
         self.file.as_ref().map(|f| &f.named as &dyn SourceCode)
     }
 
     fn labels(&self) -> Option<Box<dyn Iterator<Item = LabeledSpan> + '_>> {
         self.file.as_ref()?;
+        if self.too_wide() {
+            return None;
+        }
         let text_len = self.file.as_ref().map_or(0, |f| f.text().len());
         Some(Box::new(self.labels.iter().enumerate().map(
             move |(i, (span, label))| {
@@ -361,6 +416,20 @@ mod tests {
         assert_eq!(line_col(t, d), (2, 4));
         assert_eq!(offset_of(t, 2, 4), d);
         assert_eq!(offset_of(t, 9, 1), t.len());
+    }
+
+    #[test]
+    fn reports_survive_any_line_and_line_end() {
+        // A problem past column 65,535: the place in words, no snippet, no panic.
+        let text = format!("a: [{}x]", "1, ".repeat(30_000));
+        let f = SourceFile::new("wide.yaml", text.clone());
+        let d = Diagnostic::at("t", &f, Span::new(text.len() - 2, 1), "bad", "here");
+        let shown = format!("{:?}", miette::Report::new(d));
+        assert!(shown.contains("bad (at wide.yaml:1:90005"), "{shown}");
+        // Bare carriage returns end lines.
+        let f = SourceFile::new("cr.yaml", "a: 1\rb: 2\rc: x");
+        assert_eq!(f.line_col(10), (3, 1));
+        assert_eq!(f.text().len(), 14);
     }
 
     #[test]

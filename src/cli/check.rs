@@ -36,7 +36,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
         Ok(w) => w,
         Err(d) => {
             print_diags(d, a.brief);
-            println!("bad {}  the ward cannot be loaded", locations.display());
+            outln!("bad {}  the ward cannot be loaded", locations.display());
             return Ok(status(false));
         }
     };
@@ -44,7 +44,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
     if !ward.problems.is_empty() {
         bad += 1;
         print_diags(ward.problems.clone(), a.brief);
-        println!(
+        outln!(
             "bad {}  {} unusable locations",
             locations.display(),
             ward.problems.len()
@@ -55,7 +55,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
             let d = mission::check_ward(&t, &ward);
             if d.is_empty() { Ok(t) } else { Err(d) }
         }) {
-            Ok(t) => println!(
+            Ok(t) => outln!(
                 "ok  {}  mission `{}`: {} nodes, {} params",
                 path.display(),
                 t.name,
@@ -66,7 +66,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
                 bad += 1;
                 let n = diags.len();
                 print_diags(diags, a.brief);
-                println!(
+                outln!(
                     "bad {}  {n} problem{}",
                     path.display(),
                     if n == 1 { "" } else { "s" }
@@ -75,7 +75,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
         }
     }
     if a.missions.len() > 1 {
-        println!(
+        outln!(
             "checked {} missions: {} ok, {bad} with problems",
             a.missions.len(),
             a.missions.len() - bad

@@ -43,7 +43,7 @@ fn from_text(text: &Path, out: &Path, cell: f64, resolution: f64) -> Outcome {
         .map_err(|e| problem("map::text", format!("{}: {e}", text.display())))?;
     errand::world::textmap::write_ros(&grid, out)
         .map_err(|e| problem("map::write", format!("cannot write {}: {e}", out.display())))?;
-    println!(
+    outln!(
         "wrote {} ({}×{} px, {} m/px)",
         out.display(),
         grid.width,

@@ -4,6 +4,22 @@
 //! Exit codes: 0 success, 1 a mission failed or an input is invalid (with a diagnostic), 2 a
 //! usage error.
 
+/// `println!` for what a command writes on stdout, without the panic when stdout is gone (a
+/// pipe closed early: `errand run … | head -1`): the first failure is kept, and [`finish`]
+/// reports it as the command's failure.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_out(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+/// `print!` for stdout; see [`outln!`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::write_out(format_args!($($arg)*))
+    };
+}
+
 pub mod check;
 pub mod map;
 pub mod nodes;
@@ -51,8 +67,30 @@ impl From<Diagnostic> for Failure {
 /// 1 after its summary), or why it could not.
 pub type Outcome = Result<ExitCode, Failure>;
 
+/// Why stdout could not be written, once it could not.
+static STDOUT_FAILED: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+
+/// Writes to stdout; after a failure (a closed pipe, a full disk) nothing more is tried.
+pub fn write_out(args: std::fmt::Arguments<'_>) {
+    let Ok(mut failed) = STDOUT_FAILED.lock() else {
+        return;
+    };
+    if failed.is_some() {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
+        *failed = Some(e.to_string());
+    }
+}
+
 /// The one place an outcome becomes an exit code.
 pub fn finish(outcome: Outcome) -> ExitCode {
+    let stdout_failed = STDOUT_FAILED.lock().ok().and_then(|mut f| f.take());
+    if let (Some(why), Ok(_)) = (&stdout_failed, &outcome) {
+        eprintln!("error: cannot write the output: {why}");
+        return ExitCode::from(1);
+    }
     match outcome {
         Ok(code) => code,
         Err(Failure::Usage(why)) => {
@@ -157,8 +195,87 @@ pub fn signal_number() -> Arc<AtomicUsize> {
     stop
 }
 
+/// What an output file holds, to tell it from a file errand must not write over.
+#[derive(Clone, Copy)]
+pub enum OutputKind {
+    /// A trace: JSON lines of events.
+    Trace,
+    /// A PNG picture.
+    Png,
+}
+
+/// Refuses to write `path` when that would destroy an input: a file this command reads (the
+/// mission, the ward, its map, a scenario, anything in the template library), or an existing
+/// file that is not already what is being written (a trace over `locations.yaml`, a picture over
+/// a map). Devices and pipes (`/dev/stdout`) are fine.
+pub fn output_file(
+    path: &Path,
+    kind: OutputKind,
+    inputs: &[&Path],
+    input_dirs: &[&Path],
+    flag: &str,
+) -> Result<(), Failure> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(()); // Not there yet.
+    };
+    if !meta.is_file() {
+        return if meta.is_dir() {
+            Err(Failure::Usage(format!(
+                "{flag} {}: is a directory, not a file",
+                path.display()
+            )))
+        } else {
+            Ok(())
+        };
+    }
+    let canon = std::fs::canonicalize(path).ok();
+    let same = |p: &Path| canon.is_some() && std::fs::canonicalize(p).ok() == canon;
+    if let Some(i) = inputs.iter().find(|p| same(p)) {
+        return Err(Failure::Usage(format!(
+            "{flag} {}: that is {}, which this command reads; write the output elsewhere",
+            path.display(),
+            i.display()
+        )));
+    }
+    if let Some(d) = input_dirs.iter().find(|d| {
+        let d = std::fs::canonicalize(d).ok();
+        canon
+            .as_ref()
+            .zip(d.as_ref())
+            .is_some_and(|(c, d)| c.starts_with(d))
+    }) {
+        return Err(Failure::Usage(format!(
+            "{flag} {}: that is inside {}, which this command reads; write the output elsewhere",
+            path.display(),
+            d.display()
+        )));
+    }
+    let mut head = [0u8; 8];
+    let n = std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read(&mut f, &mut head))
+        .unwrap_or(0);
+    let looks_right = n == 0
+        || match kind {
+            OutputKind::Trace => head[..n].starts_with(b"{\"t\":"),
+            OutputKind::Png => head[..n].starts_with(b"\x89PNG"),
+        };
+    if looks_right {
+        Ok(())
+    } else {
+        Err(Failure::Usage(format!(
+            "{flag} {}: the file exists and is not {}; errand does not write over it (remove it first, or choose another file)",
+            path.display(),
+            match kind {
+                OutputKind::Trace => "a trace",
+                OutputKind::Png => "a PNG picture",
+            }
+        )))
+    }
+}
+
 /// A picture written, or the diagnostic `code` saying why not.
 pub fn save_png(img: &image::RgbImage, path: &Path, code: &'static str) -> Result<(), Failure> {
+    output_file(path, OutputKind::Png, &[], &[], "the picture")?;
     img.save(path)
         .map_err(|e| problem(code, format!("cannot write {}: {e}", path.display())))
 }

@@ -6,7 +6,7 @@ use super::Outcome;
 
 /// The reference on stdout, from the node table and the action registry.
 pub fn nodes() -> Outcome {
-    print!(
+    out!(
         "{}",
         errand::bt::export::reference(errand::actions::ROBOT_ACTIONS)
     );

@@ -170,6 +170,11 @@ pub fn plan(locations: &Path, a: &PlanArgs) -> Outcome {
     if let Some(png) = &a.png {
         let cells = result.as_ref().map(|p| p.cells.as_slice()).unwrap_or(&[]);
         let img = errand::render::plan_picture(&map, &passable, cells, start, goal);
+        let mut inputs: Vec<&Path> = a.map.iter().map(|p| p.as_path()).collect();
+        if let Some(w) = &ward {
+            inputs.push(&w.map_path);
+        }
+        super::output_file(png, super::OutputKind::Png, &inputs, &[], "--png")?;
         super::save_png(&img, png, "plan::png")?;
     }
     match result {
@@ -183,9 +188,9 @@ pub fn plan(locations: &Path, a: &PlanArgs) -> Outcome {
                     "time_ms": elapsed.as_secs_f64() * 1e3,
                     "path": p.cells.iter().map(|&c| point(c)).collect::<Vec<_>>(),
                 });
-                println!("{doc}");
+                outln!("{doc}");
             } else {
-                println!(
+                outln!(
                     "path: {:.3} m ({:.3} cells, {} steps), {} cells expanded, {:.3} ms",
                     p.length * res,
                     p.length,
@@ -210,9 +215,9 @@ pub fn plan(locations: &Path, a: &PlanArgs) -> Outcome {
                     "path": [],
                     "reason": why.to_string(),
                 });
-                println!("{doc}");
+                outln!("{doc}");
             } else {
-                println!("no path: {why} ({expanded} cells expanded)");
+                outln!("no path: {why} ({expanded} cells expanded)");
             }
             Ok(status(false))
         }

@@ -51,6 +51,8 @@ pub fn render(locations: &Path, a: &RenderArgs) -> Outcome {
         .into());
     }
     let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
+    let inputs = [a.trace.as_path(), locations, &ward.map_path];
+    super::output_file(&a.png, super::OutputKind::Png, &inputs, &[], "--png")?;
     super::save_png(&img, &a.png, "render::png")?;
     Ok(ExitCode::SUCCESS)
 }

@@ -42,7 +42,7 @@ pub struct RobotSimArgs {
 }
 
 fn announce(line: &str) {
-    println!("{line}");
+    outln!("{line}");
     let _ = std::io::stdout().flush();
 }
 

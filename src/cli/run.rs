@@ -63,6 +63,16 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
     let template = errand::mission::load_in(&a.mission, &specs, &ward)?;
     let tree = errand::mission::prepare(&template, &ward, &a.params)?;
     let scenario = super::scenario(a.scenario.as_deref())?;
+    // Outputs never destroy inputs.
+    let mut inputs: Vec<&Path> = vec![&a.mission, locations, &ward.map_path];
+    inputs.extend(a.scenario.as_deref());
+    let dirs: Vec<&Path> = ward.templates.as_deref().into_iter().collect();
+    if let Some(t) = &a.trace {
+        super::output_file(t, super::OutputKind::Trace, &inputs, &dirs, "--trace")?;
+    }
+    if let Some(p) = &a.png {
+        super::output_file(p, super::OutputKind::Png, &inputs, &dirs, "--png")?;
+    }
     let trace = match &a.trace {
         Some(path) => Some(Trace::writer(Box::new(
             std::fs::File::create(path).map_err(|e| {
@@ -100,21 +110,23 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
     }
     .inspect_err(|_| clear_line(live))?;
     clear_line(live);
+    let mut trace_failed = false;
     if let Some(mut t) = trace
         && let Err(e) = t.finish()
     {
         eprintln!("error: writing the trace failed: {e}");
+        trace_failed = true;
     }
     if let Some(png) = &a.png {
         let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
         super::save_png(&img, png, "run::png")?;
     }
     if a.json {
-        println!("{}", summary.json());
+        outln!("{}", summary.json());
     } else {
-        print!("{summary}");
+        out!("{summary}");
     }
-    Ok(status(summary.ok()))
+    Ok(status(summary.ok() && !trace_failed))
 }
 
 fn clear_line(live: bool) {

@@ -39,6 +39,6 @@ pub fn tree(locations: &Path, a: &TreeArgs) -> Outcome {
         TreeFormat::Dot => bt::export::dot(&t),
         TreeFormat::Btcpp => bt::export::btcpp(&t, &specs),
     };
-    print!("{out}");
+    out!("{out}");
     Ok(ExitCode::SUCCESS)
 }

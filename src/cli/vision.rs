@@ -44,8 +44,11 @@ pub enum TemplatesCommand {
     /// Draw the demo library (synthetic instruments with real DataMatrix codes), reproducibly.
     Generate {
         /// Where to write library.yaml and the images.
-        #[arg(long, default_value = "templates", value_name = "DIR")]
+        #[arg(long, value_name = "DIR")]
         out: PathBuf,
+        /// Replace a library already there.
+        #[arg(long)]
+        force: bool,
     },
 }
 
@@ -105,7 +108,13 @@ pub struct CirclesArgs {
 
 /// `errand templates generate --out DIR`.
 pub fn templates(c: &TemplatesCommand) -> Outcome {
-    let TemplatesCommand::Generate { out } = c;
+    let TemplatesCommand::Generate { out, force } = c;
+    if !force && out.join("library.yaml").exists() {
+        return Err(Failure::Usage(format!(
+            "{} already holds a template library: errand does not write over it (give another --out, or --force to replace it)",
+            out.display()
+        )));
+    }
     let n = synth::generate(out).map_err(|e| Failure::Error(e.to_string()))?;
     eprintln!(
         "wrote {n} instruments (two sides each) and library.yaml to {}",
@@ -200,13 +209,21 @@ pub fn barcodes(a: &BarcodesArgs) -> Outcome {
             .iter()
             .map(|c| serde_json::json!({ "text": c.text, "corners": corners_json(&c.corners) }))
             .collect();
-        println!("{}", serde_json::json!({ "codes": list }));
+        outln!("{}", serde_json::json!({ "codes": list }));
     } else {
         for c in &codes {
             let k = &c.corners;
-            println!(
+            outln!(
                 "{}\t({:.1}, {:.1}) ({:.1}, {:.1}) ({:.1}, {:.1}) ({:.1}, {:.1})",
-                c.text, k[0][0], k[0][1], k[1][0], k[1][1], k[2][0], k[2][1], k[3][0], k[3][1]
+                c.text,
+                k[0][0],
+                k[0][1],
+                k[1][0],
+                k[1][1],
+                k[2][0],
+                k[2][1],
+                k[3][0],
+                k[3][1]
             );
         }
         eprintln!("{} codes in {ms:.1} ms", codes.len());
@@ -228,9 +245,9 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
         let r = errand::vision::eval::evaluate(&lib, &cases, &opt)
             .map_err(|e| Failure::Error(e.to_string()))?;
         if json {
-            println!("{}", serde_json::to_string(&r).unwrap_or_default());
+            outln!("{}", serde_json::to_string(&r).unwrap_or_default());
         } else {
-            print!("{}", r.table());
+            out!("{}", r.table());
         }
         return Ok(ExitCode::SUCCESS);
     }
@@ -268,14 +285,14 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
             serde_json::json!({ "id": id.instruments[p.index].id, "pick_point": [round2(p.point[0]), round2(p.point[1])] })
         });
         let cycles: Vec<_> = id.cycles.iter().map(|c| names(c.clone())).collect();
-        println!(
+        outln!(
             "{}",
             serde_json::json!({ "instruments": instruments, "next": next, "cycles": cycles })
         );
     } else {
         for (k, f) in id.instruments.iter().enumerate() {
             let on = names(id.occluders(k));
-            println!(
+            outln!(
                 "{:<28} {:<5} x {:7.1} y {:7.1} angle {:7.1}° scale {:.3}{}",
                 f.id,
                 f.side,
@@ -291,10 +308,10 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
             );
         }
         for c in &id.cycles {
-            println!("occlusion cycle: {}", names(c.clone()).join(" > "));
+            outln!("occlusion cycle: {}", names(c.clone()).join(" > "));
         }
         for c in &id.unknown_codes {
-            println!(
+            outln!(
                 "unknown code {:?} at ({:.0}, {:.0})",
                 c.text,
                 c.center()[0],
@@ -302,11 +319,13 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
             );
         }
         match &id.next {
-            Some(p) => println!(
+            Some(p) => outln!(
                 "next: {} at ({:.1}, {:.1})",
-                id.instruments[p.index].id, p.point[0], p.point[1]
+                id.instruments[p.index].id,
+                p.point[0],
+                p.point[1]
             ),
-            None => println!("next: nothing to pick"),
+            None => outln!("next: nothing to pick"),
         }
         eprintln!(
             "{} instruments in {:.1} ms (codes {:.1} ms)",
@@ -351,11 +370,11 @@ pub fn circles(a: &CirclesArgs) -> Outcome {
         super::save_png(&pic, path, "circles::overlay")?;
     }
     if json {
-        println!("{}", serde_json::json!({ "circles": found }));
+        outln!("{}", serde_json::json!({ "circles": found }));
     } else {
         for c in &found {
             if let Some([a, b, t]) = c.ellipse {
-                println!(
+                outln!(
                     "({:.1}, {:.1})\tellipse {a:.1} × {b:.1} at {:.0}°\tscore {:.2}",
                     c.x,
                     c.y,
@@ -365,13 +384,20 @@ pub fn circles(a: &CirclesArgs) -> Outcome {
                 continue;
             }
             match c.inner_r {
-                Some(i) => println!(
+                Some(i) => outln!(
                     "({:.1}, {:.1})\tr {:.1} (and {:.1})\tscore {:.2}",
-                    c.x, c.y, c.r, i, c.score
+                    c.x,
+                    c.y,
+                    c.r,
+                    i,
+                    c.score
                 ),
-                None => println!(
+                None => outln!(
                     "({:.1}, {:.1})\tr {:.1}\tscore {:.2}",
-                    c.x, c.y, c.r, c.score
+                    c.x,
+                    c.y,
+                    c.r,
+                    c.score
                 ),
             }
         }

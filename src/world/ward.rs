@@ -300,9 +300,28 @@ impl Ward {
             },
             None => None,
         };
-        // The template library: a broken one is the ward's problem; a missing one only
-        // matters to missions that look at trays.
+        // The template library: named, it must be there (a mission would otherwise drive to a
+        // tray before finding out); not named, only missions that look at trays mind.
         let library = match (&templates, doc.get("templates")) {
+            (Some(tdir), Some(v)) if !tdir.join("library.yaml").is_file() => {
+                d.push(
+                    at(
+                        v.span,
+                        format!(
+                            "the template library {} is missing: {}",
+                            tdir.display(),
+                            if tdir.is_dir() {
+                                "the directory has no library.yaml"
+                            } else {
+                                "no such directory"
+                            }
+                        ),
+                        "this directory",
+                    )
+                    .with_help("the path is relative to the location library; make a library with `errand templates generate --out DIR`, or remove `templates:` for a ward without trays"),
+                );
+                None
+            }
             (Some(dir), Some(v)) if dir.join("library.yaml").is_file() => {
                 match crate::vision::library::Library::load(dir) {
                     Ok(l) => Some(Arc::new(l)),
