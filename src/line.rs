@@ -7,6 +7,9 @@
 //! A port is a serial device (`serialport`, no libudev) or a TCP stream; reading waits until a
 //! deadline and tells a quiet line from a dead one.
 
+// Bytes from a serial line flow through here: no indexing that could panic.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing))]
+
 use std::io::{self, Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
@@ -244,7 +247,10 @@ impl<P: Port> Lines<P> {
     pub fn next_line(&mut self, deadline: Instant) -> Got {
         loop {
             // A complete line already buffered?
-            while let Some(i) = self.buf[self.scanned..]
+            while let Some(i) = self
+                .buf
+                .get(self.scanned..)
+                .unwrap_or_default()
                 .iter()
                 .position(|&b| b == b'\n' || b == b'\r')
             {
@@ -280,7 +286,8 @@ impl<P: Port> Lines<P> {
                 Ok(0) => return Got::Closed("end of file: the other side closed the link".into()),
                 Ok(n) => {
                     self.bytes_in += n as u64;
-                    self.buf.extend_from_slice(&chunk[..n]);
+                    self.buf
+                        .extend_from_slice(chunk.get(..n).unwrap_or_default());
                 }
                 Err(e)
                     if matches!(

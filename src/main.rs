@@ -2,6 +2,13 @@
 //! what it returns into an exit code in one place (`cli::finish`). Every command lives in
 //! `src/cli/`, one file each; all behaviour lives in the library.
 
+// No panics on any input: unwrap, expect and panic are refused outside tests; each exception
+// carries an `allow` with the reason it cannot fail.
+#![cfg_attr(
+    not(test),
+    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 

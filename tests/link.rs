@@ -680,10 +680,10 @@ fn impossible_controller_data_is_refused_at_the_link_with_the_reason() {
     // A HELLO with an absurd radius: refused on connecting, naming the key.
     let bad_hello = hello().replacen(" radius=", " radius=1e300 old_radius=", 1);
     let addr = scripted_controller(bad_hello, vec!["t=0 enc=0,0 hdg=0".into()]);
-    let e = Remote::connect(&Link::Tcp(addr), RemoteConfig::default())
-        .err()
-        .expect("refused")
-        .to_string();
+    let Err(e) = Remote::connect(&Link::Tcp(addr), RemoteConfig::default()) else {
+        panic!("connected to a controller that makes no sense");
+    };
+    let e = e.to_string();
     assert!(e.contains("radius: `1e300` is not a robot radius"), "{e}");
     // Encoders that jump to i64::MAX between two states 50 ms apart: a controller fault.
     let addr = scripted_controller(
@@ -703,9 +703,9 @@ fn impossible_controller_data_is_refused_at_the_link_with_the_reason() {
     );
     // A NaN sonar range: the state makes no sense, and the link says which field.
     let addr = scripted_controller(hello(), vec!["t=0 enc=0,0 hdg=0 son=nan".into()]);
-    let e = Remote::connect(&Link::Tcp(addr), RemoteConfig::default())
-        .err()
-        .expect("refused")
-        .to_string();
+    let Err(e) = Remote::connect(&Link::Tcp(addr), RemoteConfig::default()) else {
+        panic!("connected to a controller that makes no sense");
+    };
+    let e = e.to_string();
     assert!(e.contains("son") && e.contains("nan"), "{e}");
 }

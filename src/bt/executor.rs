@@ -617,7 +617,9 @@ impl<'t, W> Executor<'t, W> {
         let Some(mut action) = self.actions[idx].take() else {
             return Status::Failure;
         };
-        let spec = self.specs[idx].expect("action nodes have specs");
+        let Some(spec) = self.specs[idx] else {
+            return Status::Failure;
+        };
         let scope_i = self.tree.node(id).scope;
         let mut reason = None;
         let mut events = Vec::new();

@@ -6,6 +6,9 @@
 //! A line torn by a crash mid-write (the last, without its line end) was never acknowledged and
 //! is dropped; any other line that does not parse is a diagnostic at its line and column.
 
+// Bytes from a serial line flow through here: no indexing that could panic.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing))]
+
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -299,7 +302,7 @@ impl Journal {
             .into_iter()
             .filter(|a| !replay.finished.contains_key(&a.id))
             .map(|a| {
-                let s = started[&a.id];
+                let s = started.get(&a.id).copied().unwrap_or(false);
                 (a, s)
             })
             .collect();

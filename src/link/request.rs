@@ -14,6 +14,9 @@
 //! optional `*HH` checksum makes the server check the line and checksum its answers; backspace
 //! edits the line as typed. Anything else is answered `ERR <why>` and never acted on.
 
+// Bytes from a serial line flow through here: no indexing that could panic.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing))]
+
 use crate::line::{Framed, unframe};
 
 /// A request, parsed.
@@ -157,7 +160,7 @@ pub fn parse(raw: &[u8]) -> Result<Option<Parsed>, RequestError> {
     let Some(verb) = words.first() else {
         return Ok(None);
     };
-    let args = &words[1..];
+    let args = words.get(1..).unwrap_or_default();
     let request = match verb.to_ascii_uppercase().as_str() {
         "FETCH" => fetch(args)?,
         "STATUS" => no_args("STATUS", args, Request::Status)?,
@@ -200,8 +203,8 @@ pub fn parse(raw: &[u8]) -> Result<Option<Parsed>, RequestError> {
 
 /// A word as the user typed it, cut short for an answer.
 fn shown(w: &str) -> String {
-    if w.len() > 24 {
-        format!("{}…", &w[..24])
+    if w.chars().count() > 24 {
+        format!("{}…", w.chars().take(24).collect::<String>())
     } else {
         w.to_string()
     }

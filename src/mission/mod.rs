@@ -321,7 +321,9 @@ fn find_cycles(docs: &Docs, diags: &mut Diagnostics) {
         }
         let members: Vec<usize> = scc.iter().map(|n| g[*n]).collect();
         // Order the cycle by following edges from the lowest-numbered file.
-        let start = *members.iter().min().expect("an SCC is never empty");
+        let Some(&start) = members.iter().min() else {
+            continue; // petgraph never returns an empty component.
+        };
         let mut order = vec![start];
         let mut cur = start;
         loop {

@@ -548,7 +548,7 @@ impl Remote {
             ("right", prev.encoders.1, s.encoders.1),
         ] {
             let moved = (b as f64 - a as f64).abs() * per_tick;
-            if !(moved <= allowed_m) {
+            if moved.is_nan() || moved > allowed_m {
                 return Some(format!(
                     "the {side} encoder jumped from {a} to {b} ({moved:.3e} m) in {dt:.3} s; the robot's top speed is {} m/s",
                     g.max_speed_mps

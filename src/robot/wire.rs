@@ -11,6 +11,9 @@
 //! written so they parse back to the same `f64`, which keeps a lockstep run over the link
 //! identical to one in-process.
 
+// Bytes from a serial line flow through here: no indexing that could panic.
+#![cfg_attr(not(test), deny(clippy::indexing_slicing))]
+
 use crate::robot::{Arm, ArmCamera, Camera, Geometry, Sonar};
 
 /// The protocol's version, sent in `HELLO`.
@@ -180,19 +183,6 @@ impl Command {
         let mut words = text.split_ascii_whitespace();
         let name = words.next().ok_or(WireError::Empty)?;
         let args: Vec<&str> = words.collect();
-        let reals = |n: usize| -> Result<Vec<f64>, WireError> {
-            if args.len() != n {
-                return Err(takes(name, &format!("{n} numbers, got {}", args.len())));
-            }
-            args.iter()
-                .map(|a| {
-                    a.parse::<f64>()
-                        .ok()
-                        .filter(|v| v.is_finite())
-                        .ok_or_else(|| value(name, a, "is not a finite number"))
-                })
-                .collect()
-        };
         let none = |c: Command| {
             if args.is_empty() {
                 Ok(c)
@@ -216,9 +206,9 @@ impl Command {
                 _ => Err(takes("TICK", "microseconds")),
             },
             "STATE" => none(Command::State),
-            "WHEELS" => reals(2).map(|v| Command::Wheels(v[0], v[1])),
-            "ARM" => reals(3).map(|v| Command::Arm([v[0], v[1], v[2]])),
-            "MAGNET" => reals(1).map(|v| Command::Magnet(v[0])),
+            "WHEELS" => numbers(name, &args).map(|[l, r]| Command::Wheels(l, r)),
+            "ARM" => numbers(name, &args).map(Command::Arm),
+            "MAGNET" => numbers(name, &args).map(|[a]| Command::Magnet(a)),
             "STOP" => none(Command::Stop),
             "CAPTURE" => match args.as_slice() {
                 [] => Ok(Command::Capture),
@@ -236,6 +226,22 @@ impl Command {
             _ => Err(WireError::Unknown(name.escape_default().to_string())),
         }
     }
+}
+
+/// A command's `N` finite numbers.
+fn numbers<const N: usize>(name: &str, args: &[&str]) -> Result<[f64; N], WireError> {
+    let mut v = [0.0; N];
+    if args.len() != N {
+        return Err(takes(name, &format!("{N} numbers, got {}", args.len())));
+    }
+    for (slot, a) in v.iter_mut().zip(args) {
+        *slot = a
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| value(name, a, "is not a finite number"))?;
+    }
+    Ok(v)
 }
 
 /// One line from the controller.
@@ -295,7 +301,7 @@ fn join(v: &[f64], sep: &str) -> String {
         .join(sep)
 }
 
-fn reals(text: &str, sep: char, n: usize, what: &str) -> Result<Vec<f64>, WireError> {
+fn reals<const N: usize>(text: &str, sep: char, what: &str) -> Result<[f64; N], WireError> {
     let v: Vec<f64> = text
         .split(sep)
         .map(|x| {
@@ -303,14 +309,12 @@ fn reals(text: &str, sep: char, n: usize, what: &str) -> Result<Vec<f64>, WireEr
                 .map_err(|_| value(what, x, "is not a number"))
         })
         .collect::<Result<_, _>>()?;
-    if v.len() != n {
-        return Err(WireError::Count {
-            field: what.to_string(),
-            expected: n,
-            got: v.len(),
-        });
-    }
-    Ok(v)
+    let got = v.len();
+    v.try_into().map_err(|_| WireError::Count {
+        field: what.to_string(),
+        expected: N,
+        got,
+    })
 }
 
 impl Hello {
@@ -434,12 +438,14 @@ impl Hello {
                 "max_speed" => g.max_speed_mps = num()?,
                 "sonars" => {
                     for s in v.split(',').filter(|s| !s.is_empty()) {
-                        let x = reals(s, ':', 4, "sonars")?;
-                        if x[0].abs() > 7.0
-                            || !(x[1] > 0.0 && x[1] <= 3.2)
-                            || !(0.0..20.0).contains(&x[2])
-                            || !(x[3] > x[2] && x[3] <= 20.0)
-                        {
+                        let x = reals::<4>(s, ':', "sonars")?;
+                        let plausible = x[0].abs() <= 7.0
+                            && x[1] > 0.0
+                            && x[1] <= 3.2
+                            && (0.0..20.0).contains(&x[2])
+                            && x[3] > x[2]
+                            && x[3] <= 20.0;
+                        if !plausible {
                             return Err(value(
                                 "sonars",
                                 s,
@@ -455,7 +461,7 @@ impl Hello {
                     }
                 }
                 "camera" => {
-                    let x = reals(v, ':', 4, "camera")?;
+                    let x = reals::<4>(v, ':', "camera")?;
                     if x[0] < 1.0
                         || x[1] < 1.0
                         || x[0] > 20_000.0
@@ -474,7 +480,7 @@ impl Hello {
                     });
                 }
                 "arm" => {
-                    let x = reals(v, ':', 7, "arm")?;
+                    let x = reals::<7>(v, ':', "arm")?;
                     if !(x[0] > 0.0 && x[0] <= 10.0)
                         || x[1..4].iter().any(|c| c.abs() > 3.0)
                         || !(x[4] > 0.0 && x[4] <= 100.0)
@@ -497,7 +503,7 @@ impl Hello {
                     });
                 }
                 "armcam" => {
-                    let x = reals(v, ':', 4, "armcam")?;
+                    let x = reals::<4>(v, ':', "armcam")?;
                     if x[0] < 1.0
                         || x[1] < 1.0
                         || x[0] > 20_000.0
@@ -661,11 +667,11 @@ impl State {
                     _ => return Err(value("load", v, "is beyond 1000 kg")),
                 },
                 "arm" => {
-                    let x = reals(v, ',', 3, "arm")?;
+                    let x = reals::<3>(v, ',', "arm")?;
                     st.arm = Some([x[0], x[1], x[2]]);
                 }
                 "truth" => {
-                    let x = reals(v, ',', 3, "truth")?;
+                    let x = reals::<3>(v, ',', "truth")?;
                     st.truth = Some([x[0], x[1], x[2]]);
                 }
                 _ => {}

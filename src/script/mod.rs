@@ -136,11 +136,14 @@ pub struct ScriptEngine {
     /// Why the running evaluation was stopped, if it was.
     stopped: Rc<Cell<Option<Stop>>>,
     /// Polled while a script runs: true when the run must halt now (a signal, a cancel).
-    halt: Rc<RefCell<Option<Box<dyn Fn() -> bool>>>>,
+    halt: HaltCheck,
     /// Script time spent in the current control tick.
     tick_used: Cell<Duration>,
     limits: Limits,
 }
+
+/// What a running script polls to learn that the run is being halted.
+type HaltCheck = Rc<RefCell<Option<Box<dyn Fn() -> bool>>>>;
 
 /// Why an evaluation was stopped before it ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -182,7 +185,7 @@ impl ScriptEngine {
         });
         let deadline: Rc<Cell<Option<Instant>>> = Rc::new(Cell::new(None));
         let stopped: Rc<Cell<Option<Stop>>> = Rc::new(Cell::new(None));
-        let halt: Rc<RefCell<Option<Box<dyn Fn() -> bool>>>> = Rc::new(RefCell::new(None));
+        let halt: HaltCheck = Rc::new(RefCell::new(None));
         let (d, st, h) = (deadline.clone(), stopped.clone(), halt.clone());
         engine.on_progress(move |ops| {
             // Reading the clock costs ~20 ns: look at it every 1024 operations only.

@@ -96,6 +96,7 @@ impl SimRobot {
                 raw.push((g + 2.0 * rng.normal()).round().clamp(0.0, 255.0) as u8);
             }
         }
+        #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
         Ok(image::GrayImage::from_raw(cam.width, cam.height, raw).expect("w*h pixels"))
     }
 }

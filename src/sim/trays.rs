@@ -47,6 +47,7 @@ pub fn trays_for(
     let Some(lib) = &ward.library else {
         return Ok(Vec::new());
     };
+    #[allow(clippy::expect_used)] // `Geometry::default()` is errand's own robot, camera and all.
     let camera = Geometry::default()
         .camera
         .expect("the default robot has a camera");

@@ -40,6 +40,7 @@ impl Plane {
             .iter()
             .map(|&v| v.round().clamp(0.0, 255.0) as u8)
             .collect();
+        #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
         GrayImage::from_raw(self.w as u32, self.h as u32, raw).expect("w*h values")
     }
 

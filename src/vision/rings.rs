@@ -349,6 +349,7 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
         .map(|v| (v + s.noise * nrng.normal()).round().clamp(0.0, 255.0) as u8)
         .collect();
     (
+        #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
         GrayImage::from_raw(w as u32, h as u32, raw).expect("w*h pixels"),
         truth,
     )

@@ -175,6 +175,7 @@ impl<'a> Builder<'a> {
     ) -> &mut Diagnostic {
         let d = Diagnostic::at(code, self.file(ctx), span, msg, label);
         self.diags.push(d);
+        #[allow(clippy::expect_used)] // Pushed on the line above: the list is not empty.
         self.diags.0.last_mut().expect("just pushed")
     }
 

@@ -318,12 +318,10 @@ impl<'a> Builder<'a> {
             (Children::None, Kind::Null) => &[],
             (Children::None, _) => match spec.shorthand() {
                 Some(s) => {
-                    let a = spec
-                        .args()
-                        .iter()
-                        .find(|a| a.name == s)
-                        .expect("shorthand names an argument");
-                    args.push((a, body));
+                    // A shorthand names one of the node's arguments (vocabulary tests hold it).
+                    if let Some(a) = spec.args().iter().find(|a| a.name == s) {
+                        args.push((a, body));
+                    }
                     &[]
                 }
                 None => {
