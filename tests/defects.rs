@@ -1,0 +1,214 @@
+//! The reliability campaign's defects (issue #15), one test each, through the command line as a
+//! technician meets them: outputs that destroyed inputs, panics, messages, unbounded inputs,
+//! paths that left the ward.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+const BIN: &str = env!("CARGO_BIN_EXE_errand");
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn errand_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A ward of its own in a temporary directory: the demo ward's map and locations, no templates
+/// (the patrol does not look at trays), and the patrol mission.
+fn temp_ward(name: &str) -> (tempfile::TempDir, PathBuf) {
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!("errand-defects-{name}-"))
+        .tempdir()
+        .unwrap();
+    let d = tmp.path().to_path_buf();
+    std::fs::create_dir_all(d.join("maps")).unwrap();
+    for f in ["maps/ward.yaml", "maps/ward.pgm", "missions/patrol.yaml"] {
+        std::fs::create_dir_all(d.join(f).parent().unwrap()).unwrap();
+        std::fs::copy(root().join(f), d.join(f)).unwrap();
+    }
+    let locations = std::fs::read_to_string(root().join("locations.yaml"))
+        .unwrap()
+        .replace("templates: templates/\n", "");
+    std::fs::write(d.join("locations.yaml"), locations).unwrap();
+    (tmp, d)
+}
+
+fn no_panic(o: &Output) {
+    let e = stderr(o);
+    assert!(!e.contains("panicked"), "{e}");
+    assert_ne!(o.status.code(), Some(101), "{e}");
+}
+
+#[test]
+fn a_trace_or_picture_never_overwrites_an_input() {
+    let (_t, d) = temp_ward("overwrite");
+    let before = std::fs::read(d.join("locations.yaml")).unwrap();
+    for (flag, target) in [
+        ("--trace", "locations.yaml"),
+        ("--trace", "missions/patrol.yaml"),
+        ("--png", "maps/ward.pgm"),
+        ("--png", "maps/ward.yaml"),
+    ] {
+        let o = errand_in(&d, &["run", "missions/patrol.yaml", flag, target]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {target}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains("which this command reads") || e.contains("does not write over it"),
+            "{e}"
+        );
+    }
+    assert_eq!(std::fs::read(d.join("locations.yaml")).unwrap(), before);
+    assert_eq!(
+        std::fs::read(d.join("maps/ward.pgm")).unwrap(),
+        std::fs::read(root().join("maps/ward.pgm")).unwrap()
+    );
+    // Any other file that is not a trace is not written over either.
+    std::fs::write(d.join("notes.txt"), "keep me").unwrap();
+    let o = errand_in(&d, &["run", "missions/patrol.yaml", "--trace", "notes.txt"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("is not a trace"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(d.join("notes.txt")).unwrap(),
+        "keep me"
+    );
+    // A trace over an earlier trace is fine.
+    let o = errand_in(&d, &["run", "missions/patrol.yaml", "--trace", "t.jsonl"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = errand_in(&d, &["run", "missions/patrol.yaml", "--trace", "t.jsonl"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn a_trace_that_cannot_be_written_fails_the_run() {
+    let (_t, d) = temp_ward("full");
+    let o = errand_in(&d, &["run", "missions/patrol.yaml", "--trace", "/dev/full"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("writing the trace failed"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_closed_stdout_is_an_exit_code_not_a_panic() {
+    let (_t, d) = temp_ward("pipe");
+    let mut child = Command::new(BIN)
+        .args(["run", "missions/patrol.yaml", "--trace", "/dev/stdout"])
+        .current_dir(&d)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read one line, then close the pipe (`| head -1`).
+    let mut out = child.stdout.take().unwrap();
+    let mut first = [0u8; 64];
+    let n = std::io::Read::read(&mut out, &mut first).unwrap();
+    assert!(n > 0);
+    drop(out);
+    let o = child.wait_with_output().unwrap();
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("Broken pipe"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_problem_past_column_65535_is_reported_not_panicked() {
+    let (_t, d) = temp_ward("wide");
+    let wide = format!(
+        "mission: m\ntree:\n  sequence: [{}bogus: 1]\n",
+        "wait: 1s, ".repeat(7000)
+    );
+    std::fs::write(d.join("wide.yaml"), wide).unwrap();
+    for cmd in ["check", "tree", "run"] {
+        let o = errand_in(&d, &[cmd, "wide.yaml"]);
+        no_panic(&o);
+        assert_eq!(o.status.code(), Some(1), "{cmd}");
+        assert!(
+            stderr(&o).contains("wide.yaml:3:70014"),
+            "{cmd}: {}",
+            stderr(&o)
+        );
+    }
+    // The same in the ward's own file.
+    let loc = std::fs::read_to_string(d.join("locations.yaml")).unwrap();
+    let loc = loc.replace(
+        "robot: { radius_m: 0.25, dock: dock }",
+        &format!(
+            "robot: {{ radius_m: 0.25,{} dock: dock, bogus: 1 }}",
+            " ".repeat(70_000)
+        ),
+    );
+    std::fs::write(d.join("locations.yaml"), loc).unwrap();
+    let o = errand_in(&d, &["check", "missions/patrol.yaml"]);
+    no_panic(&o);
+    assert_eq!(o.status.code(), Some(1));
+}
+
+#[test]
+fn bare_carriage_returns_are_line_ends() {
+    let (_t, d) = temp_ward("cr");
+    std::fs::write(
+        d.join("cr.yaml"),
+        "mission: m\rtree:\r  sequence:\r    - wait: 1s\r    - bogus: 2\r",
+    )
+    .unwrap();
+    let o = errand_in(&d, &["check", "cr.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("cr.yaml:5:7"), "{}", stderr(&o));
+}
+
+#[test]
+fn templates_generate_does_not_replace_a_library_unasked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = errand_in(tmp.path(), &["templates", "generate"]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "--out is required: {}",
+        stderr(&o)
+    );
+    std::fs::write(tmp.path().join("library.yaml"), "instruments: []\n").unwrap();
+    let o = errand_in(tmp.path(), &["templates", "generate", "--out", "."]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("already holds a template library"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("library.yaml")).unwrap(),
+        "instruments: []\n"
+    );
+}
+
+#[test]
+fn a_missing_template_library_fails_the_check_before_the_robot_moves() {
+    let (_t, d) = temp_ward("notemplates");
+    let loc = std::fs::read_to_string(d.join("locations.yaml")).unwrap();
+    std::fs::write(
+        d.join("locations.yaml"),
+        loc.replace(
+            "map: maps/ward.yaml\n",
+            "map: maps/ward.yaml\ntemplates: nowhere/\n",
+        ),
+    )
+    .unwrap();
+    let o = errand_in(&d, &["check", "missions/patrol.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("template library"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("is missing"), "{}", stderr(&o));
+    let o = errand_in(&d, &["run", "missions/patrol.yaml", "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(o.stdout.is_empty(), "the run never started");
+}
