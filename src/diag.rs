@@ -5,6 +5,7 @@
 //! A diagnostic without a file (a bad `--param`, say) is still a diagnostic, just without a snippet.
 
 use std::fmt;
+use std::path::Path;
 use std::sync::Arc;
 
 use miette::{LabeledSpan, NamedSource, SourceCode};
@@ -63,6 +64,102 @@ impl SourceFile {
     /// The byte offset of a 1-based line and column (in characters), clamped to the text.
     pub fn offset_of(&self, line: usize, col: usize) -> usize {
         offset_of(self.text(), line, col)
+    }
+}
+
+/// The largest text file errand reads (missions, `locations.yaml`, maps, scenarios, template
+/// libraries, traces): 64 MB, or `ERRAND_MAX_INPUT_MB` megabytes.
+pub fn max_input_bytes() -> u64 {
+    std::env::var("ERRAND_MAX_INPUT_MB")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .filter(|&mb| mb > 0)
+        .map_or(64 * 1_000_000, |mb| mb.saturating_mul(1_000_000))
+}
+
+/// Reads a text file a technician wrote, `what` naming it in messages (`the scenario`): a
+/// missing or unreadable file, a directory, a pipe or device (which could be endless), a file
+/// larger than [`max_input_bytes`], or text that is not UTF-8 (pointed at, with its line) is a
+/// diagnostic with code `code`.
+pub fn read_text(
+    path: &Path,
+    name: &str,
+    code: &'static str,
+    what: &str,
+) -> Result<Arc<SourceFile>, Diagnostic> {
+    let name = name.to_string();
+    let refuse = |msg: String, help: &str| Diagnostic::new(code, msg).with_help(help.to_string());
+    let meta = std::fs::metadata(path).map_err(|e| {
+        refuse(
+            format!("cannot read {what} {name}: {e}"),
+            if e.kind() == std::io::ErrorKind::NotFound {
+                "check the path; a path in a file is relative to that file, a path on the command line to the directory errand runs in"
+            } else {
+                "check the file's permissions"
+            },
+        )
+    })?;
+    if meta.is_dir() {
+        return Err(refuse(
+            format!("cannot read {what} {name}: it is a directory"),
+            "give the file itself",
+        ));
+    }
+    if !meta.is_file() {
+        return Err(refuse(
+            format!(
+                "cannot read {what} {name}: it is not a regular file (a pipe, socket or device)"
+            ),
+            "errand reads files; save the input to a file first",
+        ));
+    }
+    let limit = max_input_bytes();
+    if meta.len() > limit {
+        return Err(refuse(
+            format!(
+                "{what} {name} is {} MB, more than the {} MB errand reads",
+                meta.len().div_ceil(1_000_000),
+                limit / 1_000_000
+            ),
+            "is it the right file? set ERRAND_MAX_INPUT_MB to read larger ones",
+        ));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| {
+            std::io::Read::read_to_end(&mut std::io::Read::take(f, limit + 1), &mut bytes)
+        })
+        .map_err(|e| {
+            refuse(
+                format!("cannot read {what} {name}: {e}"),
+                "check the file's permissions",
+            )
+        })?;
+    if bytes.len() as u64 > limit {
+        return Err(refuse(
+            format!(
+                "{what} {name} grew past the {} MB errand reads",
+                limit / 1_000_000
+            ),
+            "is it still being written?",
+        ));
+    }
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok(SourceFile::new(name, text)),
+        Err(e) => {
+            let at = e.utf8_error().valid_up_to();
+            let byte = e.as_bytes().get(at).copied().unwrap_or(0);
+            let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
+            let file = SourceFile::new(name.clone(), text);
+            Err(Diagnostic::at(
+                code,
+                &file,
+                Span::new(at, 1),
+                format!("{what} {name} is not UTF-8 text (byte 0x{byte:02X})"),
+                "this byte is not UTF-8",
+            )
+            .with_help("save the file as UTF-8 (most editors: File > Save with encoding > UTF-8)"))
+        }
     }
 }
 

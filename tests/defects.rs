@@ -212,3 +212,209 @@ fn a_missing_template_library_fails_the_check_before_the_robot_moves() {
     assert_eq!(o.status.code(), Some(1));
     assert!(o.stdout.is_empty(), "the run never started");
 }
+
+/// Runs errand in `dir` with an environment variable set.
+fn errand_env(dir: &Path, env: (&str, &str), args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .env(env.0, env.1)
+        .output()
+        .unwrap()
+}
+
+fn quick(o: &Output, t0: std::time::Instant, says: &str) {
+    no_panic(o);
+    assert!(
+        t0.elapsed() < std::time::Duration::from_secs(20),
+        "took {:?}",
+        t0.elapsed()
+    );
+    assert!(matches!(o.status.code(), Some(1 | 2)), "{}", stderr(o));
+    let e = stderr(o).split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(e.contains(says), "expected `{says}` in: {e}");
+}
+
+#[test]
+fn endless_and_oversized_inputs_are_refused_with_the_limit() {
+    let (_t, d) = temp_ward("limits");
+    let t0 = std::time::Instant::now();
+    // Devices, pipes and directories are not files.
+    let o = errand_in(&d, &["check", "/dev/zero"]);
+    quick(&o, t0, "not a regular file");
+    let fifo = d.join("fifo.yaml");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = errand_in(&d, &["check", "fifo.yaml"]);
+    quick(&o, t0, "not a regular file");
+    let o = errand_in(&d, &["check", "maps"]);
+    quick(&o, t0, "is a directory");
+    let o = errand_in(
+        &d,
+        &["run", "missions/patrol.yaml", "--scenario", "/dev/zero"],
+    );
+    quick(&o, t0, "not a regular file");
+    let o = errand_in(
+        &d,
+        &["--locations", "/dev/zero", "check", "missions/patrol.yaml"],
+    );
+    quick(&o, t0, "not a regular file");
+    // A file past the size limit, which a user may raise.
+    let big = format!(
+        "mission: m\ndoc: \"{}\"\ntree:\n  wait: 1s\n",
+        "x".repeat(1_200_000)
+    );
+    std::fs::write(d.join("big.yaml"), big).unwrap();
+    let o = errand_env(&d, ("ERRAND_MAX_INPUT_MB", "1"), &["check", "big.yaml"]);
+    quick(&o, t0, "more than the 1 MB errand reads");
+    let o = errand_env(&d, ("ERRAND_MAX_INPUT_MB", "2"), &["check", "big.yaml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn maps_are_bounded_in_cells_resolution_and_robot_size() {
+    let (_t, d) = temp_ward("maps");
+    let t0 = std::time::Instant::now();
+    let map = std::fs::read_to_string(d.join("maps/ward.yaml")).unwrap();
+    for res in ["0.00005", "1e-300"] {
+        std::fs::write(
+            d.join("maps/ward.yaml"),
+            map.replace("resolution: 0.05", &format!("resolution: {res}")),
+        )
+        .unwrap();
+        let o = errand_in(&d, &["check", "missions/patrol.yaml"]);
+        quick(&o, t0, "between 0.001 and 100");
+    }
+    std::fs::write(d.join("maps/ward.yaml"), &map).unwrap();
+    // A small PNG that unpacks into a picture far larger than any floor.
+    image::GrayImage::from_pixel(12_000, 12_000, image::Luma([255]))
+        .save(d.join("maps/huge.png"))
+        .unwrap();
+    assert!(std::fs::metadata(d.join("maps/huge.png")).unwrap().len() < 2_000_000);
+    std::fs::write(
+        d.join("maps/huge.yaml"),
+        "image: huge.png\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n",
+    )
+    .unwrap();
+    let o = errand_in(
+        &d,
+        &[
+            "plan",
+            "--map",
+            "maps/huge.yaml",
+            "--from",
+            "1,1",
+            "--to",
+            "2,2",
+        ],
+    );
+    quick(&o, t0, "12000×12000 pixels");
+    // The robot's radius against the cells.
+    let o = errand_in(
+        &d,
+        &["plan", "--from", "dock", "--to", "or_3", "--radius", "5000"],
+    );
+    quick(&o, t0, "at most 100");
+    // Drawings.
+    std::fs::write(d.join("drawing.txt"), "####\n#..#\n####\n").unwrap();
+    let o = errand_in(
+        &d,
+        &[
+            "map",
+            "from-text",
+            "drawing.txt",
+            "--out",
+            "m.yaml",
+            "--cell",
+            "1e300",
+        ],
+    );
+    quick(&o, t0, "more than the 25 million");
+    let o = errand_in(
+        &d,
+        &[
+            "map",
+            "from-text",
+            "drawing.txt",
+            "--out",
+            "m.yaml",
+            "--cell",
+            "1000",
+            "--resolution",
+            "0.001",
+        ],
+    );
+    quick(&o, t0, "more than the 25 million");
+    let o = errand_in(
+        &d,
+        &[
+            "map",
+            "from-text",
+            "drawing.txt",
+            "--out",
+            "m.yaml",
+            "--resolution",
+            "0",
+        ],
+    );
+    quick(&o, t0, "at least 0.001");
+}
+
+#[test]
+fn pictures_and_searches_are_bounded() {
+    let (_t, d) = temp_ward("pictures");
+    let t0 = std::time::Instant::now();
+    let o = errand_in(
+        &d,
+        &[
+            "scene",
+            "generate",
+            "--templates",
+            &root().join("templates").to_string_lossy(),
+            "--out",
+            "s",
+            "--width",
+            "100000",
+            "--height",
+            "100000",
+        ],
+    );
+    quick(&o, t0, "64 to 8000 pixels");
+    image::GrayImage::from_pixel(2000, 2000, image::Luma([90]))
+        .save(d.join("plain.png"))
+        .unwrap();
+    let o = errand_in(
+        &d,
+        &["circles", "plain.png", "--min-r", "1", "--max-r", "4096"],
+    );
+    quick(&o, t0, "more than the 4e9");
+    // A picture cut short, and a 0×0 BMP.
+    let bytes = std::fs::read(d.join("plain.png")).unwrap();
+    std::fs::write(d.join("cut.png"), &bytes[..bytes.len() / 3]).unwrap();
+    let o = errand_in(&d, &["barcodes", "cut.png"]);
+    quick(&o, t0, "cut.png");
+    assert!(
+        !stderr(&o).contains("failed to fill whole buffer"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn a_non_utf8_ward_is_pointed_at() {
+    let (_t, d) = temp_ward("latin1");
+    let mut loc = std::fs::read(d.join("locations.yaml")).unwrap();
+    let at = loc.windows(5).position(|w| w == b"or_1:").unwrap();
+    loc.splice(at..at + 1, [0xF6u8]); // `ö` in Latin-1
+    std::fs::write(d.join("locations.yaml"), &loc).unwrap();
+    let o = errand_in(&d, &["check", "missions/patrol.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("not UTF-8 text (byte 0xF6)"), "{e}");
+    assert!(e.contains("locations.yaml:"), "with its line: {e}");
+}

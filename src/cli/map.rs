@@ -37,9 +37,13 @@ pub fn map(c: &MapCommand) -> Outcome {
 }
 
 fn from_text(text: &Path, out: &Path, cell: f64, resolution: f64) -> Outcome {
-    let drawing = std::fs::read_to_string(text)
-        .map_err(|e| problem("map::read", format!("cannot read {}: {e}", text.display())))?;
-    let grid = errand::world::textmap::parse(&drawing, cell, resolution)
+    let drawing = errand::diag::read_text(
+        text,
+        &text.display().to_string(),
+        "map::read",
+        "the drawing",
+    )?;
+    let grid = errand::world::textmap::parse(drawing.text(), cell, resolution)
         .map_err(|e| problem("map::text", format!("{}: {e}", text.display())))?;
     errand::world::textmap::write_ros(&grid, out)
         .map_err(|e| problem("map::write", format!("cannot write {}: {e}", out.display())))?;

@@ -130,6 +130,9 @@ pub fn plan(locations: &Path, a: &PlanArgs) -> Outcome {
             .or(ward.as_ref().map(|w| w.radius_m))
             .unwrap_or(errand::world::DEFAULT_RADIUS_M)
     };
+    if let Err(why) = errand::plan::inflation_cells(radius, map.resolution) {
+        return Err(Failure::Usage(format!("--radius: {why}")));
+    }
     if !(radius.is_finite() && radius >= 0.0) {
         return Err(Failure::Usage(
             "--radius must be zero or more metres".into(),

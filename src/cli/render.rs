@@ -7,7 +7,7 @@ use errand::diag::{Diagnostic, SourceFile, Span};
 use errand::render::RunLog;
 use errand::world::Ward;
 
-use super::{Outcome, problem};
+use super::Outcome;
 
 /// Draw a run from its trace: map, planned paths, true and dead-reckoned trajectories.
 #[derive(clap::Args)]
@@ -21,12 +21,14 @@ pub struct RenderArgs {
 
 /// The picture written to `--png`.
 pub fn render(locations: &Path, a: &RenderArgs) -> Outcome {
-    let text = std::fs::read_to_string(&a.trace).map_err(|e| {
-        problem(
-            "render::read",
-            format!("cannot read the trace {}: {e}", a.trace.display()),
-        )
-    })?;
+    let text = errand::diag::read_text(
+        &a.trace,
+        &a.trace.display().to_string(),
+        "render::read",
+        "the trace",
+    )?
+    .text()
+    .to_string();
     let events = errand::trace::read(&text).map_err(|(line, why)| {
         let file = SourceFile::new(a.trace.display().to_string(), text.clone());
         let at = file.offset_of(line, 1);

@@ -134,6 +134,16 @@ pub fn scene(c: &SceneCommand) -> Outcome {
         height,
     } = c;
     let (count, seed, size) = (*count, *seed, (*width, *height));
+    if !(64..=8000).contains(width) || !(64..=8000).contains(height) {
+        return Err(Failure::Usage(format!(
+            "--width {width} --height {height}: a scene is 64 to 8000 pixels on a side"
+        )));
+    }
+    if count > 100_000 {
+        return Err(Failure::Usage(format!(
+            "--count {count}: at most 100000 scenes a run"
+        )));
+    }
     let lib = Library::load(templates)?;
     std::fs::create_dir_all(out)
         .map_err(|e| Failure::Error(format!("cannot create {}: {e}", out.display())))?;
@@ -159,24 +169,11 @@ pub fn scene(c: &SceneCommand) -> Outcome {
 }
 
 fn load_gray(path: &Path) -> Result<image::GrayImage, Failure> {
-    match image::open(path) {
-        Ok(i) if i.width() as u64 * i.height() as u64 > 64_000_000 => Err(Diagnostic::new(
-            "vision::image",
-            format!(
-                "{} is {}×{} pixels: more than the 64 megapixels errand looks at",
-                path.display(),
-                i.width(),
-                i.height()
-            ),
-        )
-        .into()),
+    match errand::vision::picture::open(path, "the image", errand::vision::picture::max_pixels()) {
         Ok(i) => Ok(i.to_luma8()),
-        Err(e) => Err(Diagnostic::new(
-            "vision::image",
-            format!("cannot read the image {}: {e}", path.display()),
-        )
-        .with_help("errand reads PNG, PGM/PPM and BMP pictures")
-        .into()),
+        Err(e) => Err(Diagnostic::new("vision::image", e)
+            .with_help("errand reads PNG, PGM/PPM and BMP pictures")
+            .into()),
     }
 }
 
@@ -356,6 +353,16 @@ pub fn circles(a: &CirclesArgs) -> Outcome {
         ));
     }
     let img = load_gray(&a.image)?;
+    // The accumulator's work grows with the pixels times the radii searched.
+    let work = f64::from(img.width()) * f64::from(img.height()) * (max_r - min_r + 1.0);
+    if work > 4e9 {
+        return Err(Failure::Usage(format!(
+            "searching {}×{} pixels for radii {min_r}…{max_r} is {:.1e} pixel-radii, more than the 4e9 errand searches in one go: narrow --min-r/--max-r, or crop the picture",
+            img.width(),
+            img.height(),
+            work
+        )));
+    }
     let opts = errand::vision::hough::CircleOptions {
         min_r,
         max_r,

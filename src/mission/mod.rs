@@ -145,34 +145,7 @@ fn dedup(diags: Diagnostics) -> Vec<Diagnostic> {
 /// Reads a file as UTF-8 text, with a diagnostic for a missing, unreadable, empty or non-UTF-8
 /// file.
 fn read_file(path: &Path, display: &str) -> Result<Arc<SourceFile>, Diagnostic> {
-    let bytes = std::fs::read(path).map_err(|e| {
-        Diagnostic::new("mission::read", format!("cannot read {display}: {e}")).with_help(
-            if e.kind() == std::io::ErrorKind::NotFound {
-                "check the path; it is relative to the directory you run errand in"
-            } else {
-                "check the file's permissions"
-            },
-        )
-    })?;
-    match String::from_utf8(bytes) {
-        Ok(text) => Ok(SourceFile::new(display, text)),
-        Err(e) => {
-            let at = e.utf8_error().valid_up_to();
-            let byte = e.as_bytes()[at];
-            let text = String::from_utf8_lossy(e.as_bytes()).into_owned();
-            let file = SourceFile::new(display, text);
-            Err(Diagnostic::at(
-                "mission::encoding",
-                &file,
-                Span::new(at, 1),
-                format!("{display} is not UTF-8 text (byte 0x{byte:02X})"),
-                "this byte is not UTF-8",
-            )
-            .with_help(
-                "save the mission as UTF-8 (most editors: File > Save with encoding > UTF-8)",
-            ))
-        }
-    }
+    crate::diag::read_text(path, display, "mission::read", "the mission")
 }
 
 fn load_doc(

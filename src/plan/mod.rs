@@ -91,6 +91,21 @@ impl fmt::Debug for Passable {
     }
 }
 
+/// The largest robot radius, in cells, a map is inflated by (the kernel grows with its square).
+pub const MAX_INFLATE_CELLS: f64 = 100.0;
+
+/// A robot radius in cells of `resolution` metres, or why it cannot be used.
+pub fn inflation_cells(radius_m: f64, resolution: f64) -> Result<f64, String> {
+    let cells = radius_m / resolution;
+    if cells.is_finite() && cells <= MAX_INFLATE_CELLS {
+        Ok(cells)
+    } else {
+        Err(format!(
+            "a robot radius of {radius_m} m is {cells:.0} cells on a map of {resolution} m cells; errand plans with at most {MAX_INFLATE_CELLS} (use a map with coarser cells)"
+        ))
+    }
+}
+
 impl Passable {
     /// A grid where `free(col, row)` says which cells may be entered.
     pub fn from_fn(width: u32, height: u32, mut free: impl FnMut(u32, u32) -> bool) -> Self {
@@ -159,6 +174,9 @@ impl Passable {
         if radius <= 0.0 {
             return self.clone();
         }
+        // Callers check `inflation_cells` first and say why; this only keeps a caller that did
+        // not from allocating without bound.
+        let radius = radius.min(MAX_INFLATE_CELLS);
         let r = radius.ceil() as i64;
         let r2 = radius * radius + 1e-9;
         let offsets: Vec<(i64, i64)> = (-r..=r)

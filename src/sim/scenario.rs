@@ -189,13 +189,8 @@ impl Scenario {
     /// Reads a scenario file; every problem is reported.
     pub fn load(path: &Path) -> Result<Scenario, Vec<Diagnostic>> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            vec![Diagnostic::new(
-                "scenario::read",
-                format!("cannot read the scenario {name}: {e}"),
-            )]
-        })?;
-        let file = SourceFile::new(name, text);
+        let file = crate::diag::read_text(path, &name, "scenario::read", "the scenario")
+            .map_err(|d| vec![d])?;
         let doc = parse_yaml(&file).map_err(|d| vec![d])?;
         Self::from_doc(&file, &doc)
     }

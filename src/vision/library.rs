@@ -84,15 +84,11 @@ impl Library {
             path.to_path_buf()
         };
         let name = file_path.display().to_string();
-        let text = std::fs::read_to_string(&file_path).map_err(|e| {
-            vec![
-                Diagnostic::new(
-                    "templates::read",
-                    format!("cannot read the template library {name}: {e}"),
-                )
-                .with_help("`errand templates generate --out DIR` makes the demo library"),
-            ]
-        })?;
+        let text =
+            crate::diag::read_text(&file_path, &name, "templates::read", "the template library")
+                .map_err(|d| vec![d])?
+                .text()
+                .to_string();
         let file = SourceFile::new(name, text);
         let doc = parse_yaml(&file).map_err(|d| vec![d])?;
         let dir = file_path
@@ -364,7 +360,11 @@ fn parse_side(
             match iv.as_str() {
                 Some(rel) => {
                     let path = dir.join(rel);
-                    match image::open(&path) {
+                    match super::picture::open(
+                        &path,
+                        "the template image",
+                        super::picture::max_pixels(),
+                    ) {
                         Ok(img) => {
                             let g = img.to_luma8();
                             if g.width() > 4096 || g.height() > 4096 {
@@ -382,11 +382,7 @@ fn parse_side(
                             }
                         }
                         Err(e) => {
-                            d.push(at(
-                                iv.span,
-                                format!("cannot read the template image {}: {e}", path.display()),
-                                "unreadable image",
-                            ));
+                            d.push(at(iv.span, e, "unreadable image"));
                             None
                         }
                     }

@@ -54,9 +54,10 @@ pub fn parse(text: &str) -> Result<OccupancyGrid, String> {
 
 /// Reads a `.map` file.
 pub fn load(path: &Path) -> Result<OccupancyGrid, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    let name = path.display().to_string();
+    let file = crate::diag::read_text(path, &name, "map::read", "the map")
+        .map_err(|d| d.message.clone())?;
+    parse(file.text()).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// One benchmark problem.

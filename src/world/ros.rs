@@ -69,13 +69,7 @@ pub fn load(path: &Path) -> Result<OccupancyGrid, Vec<Diagnostic>> {
 /// `image:` is written.
 pub fn load_params(path: &Path) -> Result<(Arc<SourceFile>, MapParams, Span), Vec<Diagnostic>> {
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        vec![
-            Diagnostic::new("map::read", format!("cannot read the map {name}: {e}"))
-                .with_help("give the map's YAML file (map_server format) or a Moving AI .map file"),
-        ]
-    })?;
-    let file = SourceFile::new(name, text);
+    let file = crate::diag::read_text(path, &name, "map::read", "the map").map_err(|d| vec![d])?;
     let doc = parse_yaml(&file).map_err(|d| vec![d])?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     parse_params(&file, &doc, &dir)
@@ -150,14 +144,19 @@ fn parse_params(
     let mut resolution = 0.0;
     match doc.get("resolution") {
         Some(v) => match number(v) {
-            Some(r) if r > 0.0 => resolution = r,
-            _ => diags.push(Diagnostic::at(
-                "map::resolution",
-                file,
-                v.span,
-                format!("`resolution` must be a positive number of metres per pixel, found {v}"),
-                "not a resolution",
-            )),
+            Some(r) if (0.001..=100.0).contains(&r) => resolution = r,
+            _ => diags.push(
+                Diagnostic::at(
+                    "map::resolution",
+                    file,
+                    v.span,
+                    format!(
+                        "`resolution` must be metres per pixel between 0.001 and 100, found {v}"
+                    ),
+                    "not a resolution",
+                )
+                .with_help("hospital maps are usually 0.05 (5 cm a pixel)"),
+            ),
         },
         None => diags.push(missing("resolution", "metres per pixel")),
     }
@@ -259,15 +258,20 @@ fn parse_params(
     ))
 }
 
+/// The most cells a map may have: 25 million (a 250 m square floor at 5 cm), or
+/// `ERRAND_MAX_MAP_CELLS`.
+pub fn max_map_cells() -> u64 {
+    std::env::var("ERRAND_MAX_MAP_CELLS")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(25_000_000)
+}
+
 /// Reads the image with the map's parameters, as map_server does.
 pub fn load_image(p: &MapParams) -> Result<OccupancyGrid, String> {
     let shown = p.image.display();
-    let img = image::ImageReader::open(&p.image)
-        .map_err(|e| format!("cannot open the map image {shown}: {e}"))?
-        .with_guessed_format()
-        .map_err(|e| format!("cannot read the map image {shown}: {e}"))?
-        .decode()
-        .map_err(|e| format!("cannot decode the map image {shown}: {e}"))?;
+    let img = crate::vision::picture::open(&p.image, "the map image", max_map_cells())?;
     let has_alpha = img.color().has_alpha();
     let rgba = img.to_rgba16();
     let (w, h) = rgba.dimensions();

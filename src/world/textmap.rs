@@ -18,6 +18,11 @@ pub fn parse(text: &str, cell_m: f64, resolution: f64) -> Result<OccupancyGrid, 
     if w == 0 {
         return Err("the drawing is empty".into());
     }
+    if !(cell_m.is_finite() && resolution.is_finite() && cell_m > 0.0 && resolution >= 0.001) {
+        return Err(format!(
+            "--cell {cell_m} and --resolution {resolution} must be finite, positive metres, the resolution at least 0.001 m"
+        ));
+    }
     let scale = cell_m / resolution;
     if !(scale >= 1.0 && (scale - scale.round()).abs() < 1e-9) {
         return Err(format!(
@@ -25,7 +30,16 @@ pub fn parse(text: &str, cell_m: f64, resolution: f64) -> Result<OccupancyGrid, 
         ));
     }
     let k = scale.round() as usize;
-    let (pw, ph) = (w * k, rows.len() * k);
+    let (pw, ph) = (w.saturating_mul(k), rows.len().saturating_mul(k));
+    let cells_n = (pw as u64).saturating_mul(ph as u64);
+    let max = super::ros::max_map_cells();
+    if cells_n > max {
+        return Err(format!(
+            "the map would be {pw}×{ph} cells ({:.0} million), more than the {} million a map may have (ERRAND_MAX_MAP_CELLS raises it): a coarser --resolution or a smaller --cell",
+            cells_n as f64 / 1e6,
+            max / 1_000_000
+        ));
+    }
     let mut cells = vec![UNKNOWN; pw * ph];
     for (r, row) in rows.iter().enumerate() {
         for (c, ch) in row.chars().enumerate() {

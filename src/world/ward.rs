@@ -210,16 +210,13 @@ impl Ward {
     /// Reads and checks `locations.yaml`; every problem is reported.
     pub fn load(path: &Path) -> Result<Ward, Vec<Diagnostic>> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            vec![
-                Diagnostic::new(
-                    "ward::read",
-                    format!("cannot read the location library {name}: {e}"),
-                )
-                .with_help("errand reads ./locations.yaml, or the file given with --locations"),
-            ]
-        })?;
-        let file = SourceFile::new(name, text);
+        let file = crate::diag::read_text(path, &name, "ward::read", "the location library")
+            .map_err(|d| {
+                let help = d.help.clone().unwrap_or_default();
+                vec![d.with_help(format!(
+                    "{help}; errand reads ./locations.yaml, or the file given with --locations"
+                ))]
+            })?;
         let doc = parse_yaml(&file).map_err(|d| vec![d])?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::from_doc(&file, &doc, &dir)
@@ -410,6 +407,14 @@ impl Ward {
         let Some(map) = map else {
             return Err(d);
         };
+        if let Err(why) = crate::plan::inflation_cells(radius_m, map.resolution) {
+            d.push(at(
+                doc.get("robot").map_or(Span::new(0, 0), |r| r.span),
+                why,
+                "the robot",
+            ));
+            return Err(d);
+        }
         let passable = map.passable(radius_m);
         let dock_cell = match locations.iter().find(|l| l.name == dock.0) {
             Some(l) => map.cell_at(l.pose[0], l.pose[1]),
