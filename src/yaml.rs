@@ -277,12 +277,64 @@ pub fn unknown_keys(
     }
 }
 
+/// The deepest nesting a YAML file may have.
+const MAX_DEPTH: usize = 200;
+
+/// The most values (scalars, lists, mappings) one YAML file may hold: 250,000, or
+/// `ERRAND_MAX_YAML_NODES`.
+pub fn max_yaml_nodes() -> usize {
+    std::env::var("ERRAND_MAX_YAML_NODES")
+        .ok()
+        .and_then(|v| v.trim().parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(250_000)
+}
+
+/// serde-saphyr's words for a file beyond a limit or with more than one document, said for a
+/// technician: the limit, and what to do.
+fn plain_words(message: &str) -> Option<(String, &'static str)> {
+    if message.contains("multiple YAML documents") {
+        return Some((
+            "the file holds more than one YAML document (a `---` line between them)".into(),
+            "a file is one document: remove the `---` and what follows, or put it in a file of its own",
+        ));
+    }
+    let breach = message.split("budget breached: ").nth(1)?;
+    let kind = breach.split([' ', '{']).next().unwrap_or("");
+    Some(match kind {
+        "Depth" => (
+            format!("the file nests deeper than {MAX_DEPTH} levels"),
+            "nest less: move a deep branch into a file of its own (`subtree:`)",
+        ),
+        "Nodes" | "Events" => (
+            format!(
+                "the file holds more than {} YAML values, the most errand reads",
+                max_yaml_nodes()
+            ),
+            "is it the right file? set ERRAND_MAX_YAML_NODES to read larger ones",
+        ),
+        "Aliases" | "Anchors" => (
+            "the file uses more YAML anchors or aliases (`&x`, `*x`) than errand allows".into(),
+            "write the values out instead of repeating them through aliases",
+        ),
+        _ => (
+            format!("the file is beyond what errand reads ({kind})"),
+            "is it the right file?",
+        ),
+    })
+}
+
 /// Parses a YAML document into a spanned [`Value`]; syntax errors (tabs, duplicate keys, unclosed
 /// quotes, bad indentation the parser can see) become one diagnostic at their place.
 pub fn parse_yaml(file: &Arc<SourceFile>) -> Result<Value, Diagnostic> {
     let text = file.text();
+    let nodes = max_yaml_nodes();
     let options = serde_saphyr::options! {
-        budget: serde_saphyr::budget! { max_depth: 200, max_events: 1_000_000 },
+        budget: serde_saphyr::budget! {
+            max_depth: MAX_DEPTH,
+            max_nodes: nodes,
+            max_events: nodes.saturating_mul(4),
+        },
     };
     match serde_saphyr::from_str_with_options::<Spanned<Raw>>(text, options) {
         Ok(raw) => Ok(convert(raw, text)),
@@ -316,6 +368,9 @@ fn yaml_error(file: &Arc<SourceFile>, e: &serde_saphyr::Error) -> Diagnostic {
         .map(|l| span_of(&l, file.text()))
         .unwrap_or_default();
     let span = Span::new(span.start, span.len.max(1));
+    if let Some((words, help)) = plain_words(&message) {
+        return Diagnostic::at("yaml::limit", file, span, words, "here").with_help(help);
+    }
     let help = if message.contains("tab") {
         "YAML indents with spaces only: replace the tab with spaces"
     } else if message.contains("duplicate") {

@@ -418,3 +418,35 @@ fn a_non_utf8_ward_is_pointed_at() {
     assert!(e.contains("not UTF-8 text (byte 0xF6)"), "{e}");
     assert!(e.contains("locations.yaml:"), "with its line: {e}");
 }
+
+#[test]
+fn yaml_limits_and_extra_documents_are_said_plainly() {
+    let (_t, d) = temp_ward("yamlwords");
+    let many = format!(
+        "mission: m\ntree:\n  sequence:\n{}",
+        "    - wait: 1s\n".repeat(90_000)
+    );
+    let deep = format!("mission: m\ntree: {}{}\n", "[".repeat(250), "]".repeat(250));
+    let multi = "mission: a\ntree: {wait: 1s}\n---\nmission: b\ntree: {wait: 1s}\n";
+    for (name, text, says) in [
+        ("many.yaml", many.as_str(), "more than 250000 YAML values"),
+        ("deep.yaml", deep.as_str(), "nests deeper than 200 levels"),
+        ("multi.yaml", multi, "more than one YAML document"),
+    ] {
+        std::fs::write(d.join(name), text).unwrap();
+        let o = errand_in(&d, &["check", name]);
+        assert_eq!(o.status.code(), Some(1));
+        let e = stderr(&o);
+        assert!(e.contains(says), "{name}: {e}");
+        assert!(
+            !e.contains("budget breached") && !e.contains("from_str_multiple"),
+            "{e}"
+        );
+    }
+    let o = errand_env(
+        &d,
+        ("ERRAND_MAX_YAML_NODES", "1000000"),
+        &["check", "many.yaml"],
+    );
+    assert!(!stderr(&o).contains("YAML values"), "{}", stderr(&o));
+}
