@@ -67,6 +67,46 @@ impl SourceFile {
     }
 }
 
+/// Whether paths in data files may lead outside the directory tree they belong to.
+static ALLOW_OUTSIDE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Lets paths in data files (`map:`, `templates:`, `image:`, `subtree:`) lead anywhere
+/// (`errand --allow-outside`).
+pub fn allow_paths_outside(allow: bool) {
+    ALLOW_OUTSIDE.store(allow, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Refuses `path`, named in a data file, when it leads outside `root` (the ward's directory, the
+/// mission's, the map's): `../../etc/shadow` and a symbolic link out are refused before anything
+/// is read, so nothing of another file is ever shown. A path that does not exist is let through
+/// (reading it then fails, showing nothing of it).
+pub fn inside(path: &Path, root: &Path) -> Result<(), String> {
+    if ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed) {
+        return Ok(());
+    }
+    let root = if root.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        root
+    };
+    let (Ok(p), Ok(r)) = (std::fs::canonicalize(path), std::fs::canonicalize(root)) else {
+        return Ok(());
+    };
+    if p.starts_with(&r) {
+        Ok(())
+    } else {
+        Err(format!(
+            "{} leads outside {} (to {}); errand follows paths in data files only within the directory they belong to",
+            path.display(),
+            root.display(),
+            p.display()
+        ))
+    }
+}
+
+/// The help for a path refused by [`inside`].
+pub const OUTSIDE_HELP: &str = "move the file under that directory, or run errand with --allow-outside to follow paths anywhere";
+
 /// The largest text file errand reads (missions, `locations.yaml`, maps, scenarios, template
 /// libraries, traces): 64 MB, or `ERRAND_MAX_INPUT_MB` megabytes.
 pub fn max_input_bytes() -> u64 {

@@ -31,6 +31,10 @@ struct Cli {
         default_value = "locations.yaml"
     )]
     locations: PathBuf,
+    /// Follow paths in data files (`map:`, `templates:`, `image:`, `subtree:`) outside the
+    /// directory of the file that names them. Off: such a path is refused, nothing of it read.
+    #[arg(long, global = true)]
+    allow_outside: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -82,6 +86,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    errand::diag::allow_paths_outside(cli.allow_outside);
     let ward = &cli.locations;
     cli::finish(match &cli.command {
         Command::Check(a) => cli::check::check(ward, a),

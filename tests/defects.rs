@@ -450,3 +450,102 @@ fn yaml_limits_and_extra_documents_are_said_plainly() {
     );
     assert!(!stderr(&o).contains("YAML values"), "{}", stderr(&o));
 }
+
+#[test]
+fn paths_in_data_files_stay_in_their_directory_and_nothing_else_is_shown() {
+    let (_t, d) = temp_ward("paths");
+    // A secret beside the ward, not in it.
+    let secret_dir = tempfile::tempdir().unwrap();
+    let secret = secret_dir.path().join("shadow");
+    std::fs::write(&secret, "root:$6$very-secret-hash:19000:0:99999:7:::\n").unwrap();
+    let loc = std::fs::read_to_string(d.join("locations.yaml")).unwrap();
+    let rel = pathdiff(&secret, &d);
+    std::fs::write(
+        d.join("locations.yaml"),
+        loc.replace("map: maps/ward.yaml", &format!("map: {rel}")),
+    )
+    .unwrap();
+    let o = errand_in(&d, &["check", "missions/patrol.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("leads") && e.contains("outside"), "{e}");
+    assert!(!e.contains("very-secret-hash"), "{e}");
+    assert!(e.contains("--allow-outside"), "{e}");
+    // A symbolic link out is the same.
+    std::os::unix::fs::symlink(&secret, d.join("maps/link.yaml")).unwrap();
+    std::fs::write(
+        d.join("locations.yaml"),
+        loc.replace("map: maps/ward.yaml", "map: maps/link.yaml"),
+    )
+    .unwrap();
+    let o = errand_in(&d, &["check", "missions/patrol.yaml"]);
+    assert!(stderr(&o).contains("outside"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("very-secret-hash"), "{}", stderr(&o));
+    std::fs::write(d.join("locations.yaml"), &loc).unwrap();
+    // A map image, and a subtree, leaving their directories.
+    std::fs::write(
+        d.join("maps/escape.yaml"),
+        format!("image: {}\nresolution: 0.05\norigin: [0, 0, 0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.25\n", pathdiff(&secret, &d.join("maps"))),
+    )
+    .unwrap();
+    let o = errand_in(
+        &d,
+        &[
+            "plan",
+            "--map",
+            "maps/escape.yaml",
+            "--from",
+            "1,1",
+            "--to",
+            "2,2",
+        ],
+    );
+    assert!(stderr(&o).contains("outside"), "{}", stderr(&o));
+    std::fs::create_dir_all(d.join("missions/sub")).unwrap();
+    std::fs::write(
+        d.join("missions/sub/m.yaml"),
+        format!(
+            "mission: m\ntree:\n  subtree: {}\n",
+            pathdiff(&secret, &d.join("missions/sub"))
+        ),
+    )
+    .unwrap();
+    let o = errand_in(&d, &["check", "missions/sub/m.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("outside"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("very-secret-hash"), "{}", stderr(&o));
+    // Inside is fine: a subtree in a sibling directory of the root mission's tree.
+    std::fs::write(
+        d.join("missions/sub/ok.yaml"),
+        "mission: ok\ntree:\n  subtree: ../patrol.yaml\n",
+    )
+    .unwrap();
+    let o = errand_in(&d, &["check", "missions/sub/ok.yaml"]);
+    assert!(
+        stderr(&o).contains("outside"),
+        "the root's directory is missions/sub: {}",
+        stderr(&o)
+    );
+    // And the user may allow it.
+    let o = errand_in(&d, &["--allow-outside", "check", "missions/sub/ok.yaml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// `to` relative to `from` (both absolute), with as many `..` as it takes.
+fn pathdiff(to: &Path, from: &Path) -> String {
+    let to = std::fs::canonicalize(to).unwrap();
+    let from = std::fs::canonicalize(from).unwrap();
+    let common = to
+        .components()
+        .zip(from.components())
+        .take_while(|(a, b)| a == b)
+        .count();
+    let ups = from.components().count() - common;
+    let mut out: Vec<String> = vec!["..".to_string(); ups];
+    out.extend(
+        to.components()
+            .skip(common)
+            .map(|c| c.as_os_str().to_string_lossy().into_owned()),
+    );
+    out.join("/")
+}

@@ -193,6 +193,14 @@ fn load_doc(
         collect_subtree_refs(v, &mut refs);
     }
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    // Includes stay inside the root mission's directory tree.
+    let root = docs
+        .docs
+        .first()
+        .map_or(path.as_path(), |d| d.path.as_path())
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
     let mut includes = Vec::new();
     let mut to_load = Vec::new();
     for (rel, span) in refs {
@@ -212,7 +220,12 @@ fn load_doc(
             continue;
         }
         let display = target.display().to_string();
-        match read_file(&target, &display) {
+        let read = crate::diag::inside(&target, &root)
+            .map_err(|why| {
+                Diagnostic::new("mission::outside", why).with_help(crate::diag::OUTSIDE_HELP)
+            })
+            .and_then(|()| read_file(&target, &display));
+        match read {
             Ok(sub) => load_doc(docs, target, sub, actions, diags),
             Err(mut d) => {
                 // The problem is reported where the file is named.
@@ -224,7 +237,10 @@ fn load_doc(
                     format!("subtree file `{rel}` cannot be loaded: {reason}"),
                     "named here",
                 )
-                .with_help("the path is relative to the file that includes it");
+                .with_help(match d.help.as_deref() {
+                    Some(h) if h == crate::diag::OUTSIDE_HELP => h,
+                    _ => "the path is relative to the file that includes it",
+                });
                 diags.push(d);
             }
         }

@@ -360,11 +360,14 @@ fn parse_side(
             match iv.as_str() {
                 Some(rel) => {
                     let path = dir.join(rel);
-                    match super::picture::open(
-                        &path,
-                        "the template image",
-                        super::picture::max_pixels(),
-                    ) {
+                    let opened = crate::diag::inside(&path, dir).and_then(|()| {
+                        super::picture::open(
+                            &path,
+                            "the template image",
+                            super::picture::max_pixels(),
+                        )
+                    });
+                    match opened {
                         Ok(img) => {
                             let g = img.to_luma8();
                             if g.width() > 4096 || g.height() > 4096 {

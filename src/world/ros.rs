@@ -127,10 +127,22 @@ fn parse_params(
     let mut image_span = Span::default();
     match doc.get("image") {
         Some(v) => match v.as_str() {
-            Some(s) if !s.trim().is_empty() => {
-                image = Some(dir.join(s));
-                image_span = v.span;
-            }
+            Some(s) if !s.trim().is_empty() => match crate::diag::inside(&dir.join(s), dir) {
+                Ok(()) => {
+                    image = Some(dir.join(s));
+                    image_span = v.span;
+                }
+                Err(why) => diags.push(
+                    Diagnostic::at(
+                        "map::outside",
+                        file,
+                        v.span,
+                        format!("the map image {why}"),
+                        "this image",
+                    )
+                    .with_help(crate::diag::OUTSIDE_HELP),
+                ),
+            },
             _ => diags.push(Diagnostic::at(
                 "map::image",
                 file,

@@ -252,7 +252,10 @@ impl Ward {
             Some(v) => match v.as_str() {
                 Some(rel) => {
                     map_path = dir.join(rel);
-                    match super::load_map(&map_path) {
+                    let loaded = crate::diag::inside(&map_path, dir)
+                        .map_err(|why| vec![Diagnostic::new("ward::outside", why)])
+                        .and_then(|()| super::load_map(&map_path));
+                    match loaded {
                         Ok(m) => map = Some(m),
                         Err(errs) => {
                             let why = errs.first().map(|e| e.message.clone()).unwrap_or_default();
@@ -262,7 +265,13 @@ impl Ward {
                                     format!("the ward's map cannot be loaded: {why}"),
                                     "this map",
                                 )
-                                .with_help("the path is relative to the location library"),
+                                .with_help(
+                                    if why.contains("leads outside") {
+                                        crate::diag::OUTSIDE_HELP
+                                    } else {
+                                        "the path is relative to the location library"
+                                    },
+                                ),
                             );
                             d.extend(errs.into_iter().filter(|e| e.file.is_some()));
                         }
@@ -285,7 +294,20 @@ impl Ward {
         }
         let templates = match doc.get("templates") {
             Some(v) => match v.as_str() {
-                Some(rel) => Some(dir.join(rel)),
+                Some(rel) => match crate::diag::inside(&dir.join(rel), dir) {
+                    Ok(()) => Some(dir.join(rel)),
+                    Err(why) => {
+                        d.push(
+                            at(
+                                v.span,
+                                format!("the template library {why}"),
+                                "this directory",
+                            )
+                            .with_help(crate::diag::OUTSIDE_HELP),
+                        );
+                        None
+                    }
+                },
                 None => {
                     d.push(at(
                         v.span,
