@@ -14,6 +14,9 @@ use miette::{LabeledSpan, NamedSource, SourceCode};
 #[derive(Debug)]
 pub struct SourceFile {
     name: String,
+    text: String,
+    /// What reports show: the text with control characters (a terminal escape, a bell) as `?`,
+    /// byte for byte, so a crafted file cannot drive the terminal it is reported on.
     named: NamedSource<String>,
 }
 
@@ -40,9 +43,26 @@ impl SourceFile {
             // Only one ASCII byte changed for another: still UTF-8.
             text = String::from_utf8(bytes).unwrap_or(text);
         }
+        let shown = if text
+            .bytes()
+            .any(|b| (b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r')) || b == 0x7f)
+        {
+            text.chars()
+                .map(|c| {
+                    if c.is_control() && !matches!(c, '\t' | '\n' | '\r') && c.len_utf8() == 1 {
+                        '?'
+                    } else {
+                        c
+                    }
+                })
+                .collect()
+        } else {
+            text.clone()
+        };
         Arc::new(SourceFile {
-            named: NamedSource::new(name.clone(), text),
+            named: NamedSource::new(printable_name(&name), shown),
             name,
+            text,
         })
     }
 
@@ -53,7 +73,7 @@ impl SourceFile {
 
     /// The whole text.
     pub fn text(&self) -> &str {
-        self.named.inner()
+        &self.text
     }
 
     /// 1-based line and column (in characters) of a byte offset.
@@ -201,6 +221,21 @@ pub fn read_text(
             .with_help("save the file as UTF-8 (most editors: File > Save with encoding > UTF-8)"))
         }
     }
+}
+
+/// Text as reports show it: control characters but the line end as `?` (what a message quotes
+/// from a file cannot drive the terminal).
+fn shown(text: &str) -> String {
+    text.chars()
+        .map(|c| if c.is_control() && c != '\n' { '?' } else { c })
+        .collect()
+}
+
+/// A file name as reports show it: control characters as `?`.
+fn printable_name(name: &str) -> String {
+    name.chars()
+        .map(|c| if c.is_control() { '?' } else { c })
+        .collect()
 }
 
 /// 1-based line and column (in characters) of a byte offset into `text`.
@@ -429,7 +464,7 @@ impl Diagnostic {
 
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.message)?;
+        f.write_str(&shown(&self.message))?;
         if self.too_wide()
             && let (Some(file), Some((line, col))) = (&self.file, self.line_col())
         {
@@ -453,7 +488,7 @@ impl miette::Diagnostic for Diagnostic {
     fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
         self.help
             .as_ref()
-            .map(|h| Box::new(h) as Box<dyn fmt::Display>)
+            .map(|h| Box::new(shown(h)) as Box<dyn fmt::Display>)
     }
 
     fn source_code(&self) -> Option<&dyn SourceCode> {

@@ -709,3 +709,74 @@ fn impossible_controller_data_is_refused_at_the_link_with_the_reason() {
     let e = e.to_string();
     assert!(e.contains("son") && e.contains("nan"), "{e}");
 }
+
+#[test]
+fn robot_sim_listens_on_loopback_and_drops_an_idle_client() {
+    let (_rs, at) = robot_sim(&["--listen", "0", "--idle-timeout", "1s"]);
+    assert!(at.starts_with("tcp:127.0.0.1:"), "{at}");
+    let addr = at.trim_start_matches("tcp:").to_string();
+    // A client that connects and says nothing...
+    let idle = std::net::TcpStream::connect(&addr).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    // ...does not keep the robot from the next host for long.
+    let t0 = Instant::now();
+    let r = errand::robot::remote::Remote::connect(
+        &errand::robot::remote::Link::Tcp(addr),
+        errand::robot::remote::RemoteConfig::default(),
+    );
+    assert!(r.is_ok(), "the next host got the robot");
+    assert!(t0.elapsed() < Duration::from_secs(5), "{:?}", t0.elapsed());
+    drop(idle);
+}
+
+#[test]
+fn a_crafted_journal_never_reaches_the_terminal_raw() {
+    let d_tmp = scratch("crafted");
+    let journal = d_tmp.path().join("journal.jsonl");
+    // A request whose "instrument" ends the line and clears the screen, then fakes an answer.
+    std::fs::write(
+        &journal,
+        "{\"event\":\"accepted\",\"id\":1,\"item\":\"x\\r\\nDONE 999\\u001b[2J\",\"at_ms\":1}\n",
+    )
+    .unwrap();
+    let t = Terminal::new();
+    let o = Command::new(BIN)
+        .args(["serve", "--port", &t.path, "--journal"])
+        .arg(&journal)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no request could"), "{err}");
+    assert!(
+        !err.contains('\u{1b}'),
+        "a terminal escape reached stderr: {err:?}"
+    );
+    // A raw escape in the journal's bytes is shown as `?` in the report.
+    std::fs::write(&journal, "{\"event\":\"started\",\"id\":1}\u{1b}[2J\n").unwrap();
+    let o = Command::new(BIN)
+        .args(["serve", "--port", &t.path, "--journal"])
+        .arg(&journal)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains('\u{1b}'), "{err:?}");
+}
+
+#[test]
+fn the_queue_is_bounded() {
+    let d_tmp = scratch("queue");
+    let journal = d_tmp.path().join("journal.jsonl");
+    let mut t = Terminal::new();
+    let _s = serve(&t.path, &journal, &["--realtime", "--max-queue", "1"]);
+    std::thread::sleep(Duration::from_millis(300));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 1");
+    t.expect(10, |l| l.starts_with("PROGRESS 1 started"));
+    t.type_line(QUICK);
+    t.expect(10, |l| l == "OK 2");
+    t.type_line(QUICK);
+    let e = t.expect(10, |l| l.starts_with("ERR"));
+    assert!(e.contains("the queue is full"), "{e}");
+}

@@ -24,9 +24,14 @@ pub struct RobotSimArgs {
     /// Make a pseudo-terminal and serve on it; its path is printed on the first line.
     #[arg(long)]
     pty: bool,
-    /// Serve on TCP: `HOST:PORT` (port 0: any; the address is printed on the first line).
-    #[arg(long, value_name = "HOST:PORT")]
+    /// Serve on TCP: `PORT` on loopback (127.0.0.1), or `HOST:PORT` (port 0: any; the address
+    /// is printed on the first line). The link has no authentication: anyone who can reach the
+    /// port drives the robot, so keep it on loopback or a closed network.
+    #[arg(long, value_name = "[HOST:]PORT")]
     listen: Option<String>,
+    /// Close a TCP connection that has sent nothing for this long, so the next host can connect.
+    #[arg(long, default_value = "10s", value_name = "DURATION", value_parser = super::parse_duration_arg)]
+    idle_timeout: f64,
     /// Baud rate of --port.
     #[arg(long, default_value_t = 115_200)]
     baud: u32,
@@ -93,7 +98,18 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
             }
         }
     } else if let Some(addr) = &a.listen {
-        let listener = match std::net::TcpListener::bind(addr) {
+        let addr = if addr.parse::<u16>().is_ok() {
+            format!("127.0.0.1:{addr}")
+        } else {
+            addr.clone()
+        };
+        if !(a.idle_timeout.is_finite() && a.idle_timeout > 0.0) {
+            return Err(Failure::Usage(
+                "--idle-timeout must be a positive duration".into(),
+            ));
+        }
+        let idle = Duration::from_secs_f64(a.idle_timeout);
+        let listener = match std::net::TcpListener::bind(&addr) {
             Ok(l) => l,
             Err(e) => return fail(format!("cannot listen on {addr}: {e}")),
         };
@@ -101,6 +117,11 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
         let shown = listener
             .local_addr()
             .map_or(addr.clone(), |a| a.to_string());
+        if listener.local_addr().is_ok_and(|a| !a.ip().is_loopback()) {
+            eprintln!(
+                "robot-sim: warning: listening on {shown}, beyond this machine; the robot link has no authentication (anyone who reaches the port drives the robot)"
+            );
+        }
         announce(&format!(
             "robot-sim: serving the simulated robot on tcp:{shown}"
         ));
@@ -109,7 +130,9 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
                 Ok((stream, peer)) => {
                     let _ = stream.set_nonblocking(false);
                     let _ = stream.set_nodelay(true);
-                    serve_until(&mut server, stream, &stop, &peer.to_string());
+                    if let Some(why) = server.serve_for(stream, &stop, Some(idle)) {
+                        eprintln!("robot-sim: {peer}: {why}");
+                    }
                 }
                 Err(_) => std::thread::sleep(Duration::from_millis(20)),
             }

@@ -255,6 +255,21 @@ impl Journal {
                 Entry::Accepted {
                     id, item, from, to, ..
                 } => {
+                    let names_ok = std::iter::once(&item)
+                        .chain(from.iter())
+                        .chain(to.iter())
+                        .all(|n| crate::link::request::valid_name(n));
+                    if !names_ok {
+                        problems.push(corrupt(
+                            &src,
+                            start,
+                            line.len(),
+                            format!(
+                                "request {id} names an instrument or location no request could"
+                            ),
+                        ));
+                        continue;
+                    }
                     if known || finished {
                         problems.push(corrupt(
                             &src,

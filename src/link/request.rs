@@ -218,6 +218,14 @@ fn no_args(verb: &'static str, args: &[&str], r: Request) -> Result<Request, Req
     }
 }
 
+/// Whether `w` could be an instrument or location name in a request.
+pub fn valid_name(w: &str) -> bool {
+    !w.is_empty()
+        && w.len() <= MAX_NAME
+        && w.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+}
+
 fn name(what: &'static str, w: &str) -> Result<String, RequestError> {
     if w.len() > MAX_NAME {
         return Err(RequestError::NameTooLong { what });

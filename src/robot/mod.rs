@@ -271,6 +271,10 @@ pub trait Robot {
         self.set_wheels(0.0, 0.0);
     }
 
+    /// Between missions: show the robot the host is still there (and learn whether it is),
+    /// without moving it. A link sends `STATE`; a simulator in this process needs nothing.
+    fn keep_alive(&mut self) {}
+
     /// The robot keeps wall-clock time (real hardware): a run paces its ticks to it. A
     /// simulator lets time pass only when told (`advance`).
     fn realtime(&self) -> bool {

@@ -712,6 +712,11 @@ impl Robot for Remote {
         self.hello.clock == Clock::Realtime
     }
 
+    fn keep_alive(&mut self) {
+        *self.stale.borrow_mut() = true;
+        self.refresh();
+    }
+
     fn truth(&self) -> Option<[f64; 3]> {
         self.state.borrow().truth
     }

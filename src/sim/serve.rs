@@ -66,10 +66,30 @@ impl RobotServer {
 
     /// Serves one connection until it closes (the reason) or `stop` is set (`None`).
     pub fn serve<P: Port>(&mut self, port: P, stop: &AtomicBool) -> Option<String> {
+        self.serve_for(port, stop, None)
+    }
+
+    /// [`Self::serve`], closing a connection that has sent nothing for `idle` (a host that
+    /// stopped talking must not keep the robot from the next one).
+    pub fn serve_for<P: Port>(
+        &mut self,
+        port: P,
+        stop: &AtomicBool,
+        idle: Option<Duration>,
+    ) -> Option<String> {
         let mut lines = Lines::with_max(port, crate::line::MAX_LINE);
+        let mut heard = Instant::now();
         loop {
             if stop.load(Ordering::Relaxed) {
                 return None;
+            }
+            if let Some(idle) = idle
+                && heard.elapsed() > idle
+            {
+                return Some(format!(
+                    "nothing received for {:.0} s: closed, for the next host",
+                    idle.as_secs_f64()
+                ));
             }
             let line = match lines.next_line(Instant::now() + Duration::from_millis(200)) {
                 Got::Line(b) => b,
@@ -81,6 +101,7 @@ impl RobotServer {
                 Got::Timeout => continue,
                 Got::Closed(why) => return Some(why),
             };
+            heard = Instant::now();
             let answer = self.answer(&line);
             self.send(&mut lines, &answer);
         }

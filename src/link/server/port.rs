@@ -75,10 +75,13 @@ pub(super) fn port_loop(
 }
 
 pub(super) fn send<P: Port>(l: &mut Lines<P>, o: &Out) -> std::io::Result<()> {
+    // One line of printable ASCII, whatever it quotes (a journal's text, a controller's reason):
+    // no line end and no terminal escape reaches the ward's terminal.
+    let text = crate::line::printable(&o.text, '?');
     if o.checked {
-        l.send(&with_checksum(&o.text))
+        l.send(&with_checksum(&text))
     } else {
-        l.send(&o.text)
+        l.send(&text)
     }
 }
 

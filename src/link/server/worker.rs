@@ -30,6 +30,9 @@ fn record<R: Robot>(shared: &Shared, standing: &mut Standing<R>) {
     }
 }
 
+/// How often an idle server shows a connected robot it is still there.
+const KEEP_ALIVE: Duration = Duration::from_secs(2);
+
 /// What the worker knows of the robot between missions.
 pub(super) struct Standing<R> {
     robot: Option<R>,
@@ -178,12 +181,14 @@ pub(super) fn work<R: Robot + 'static>(
         }
     };
     let mut said_blocked: Option<String> = None;
+    let mut alive = Instant::now();
     loop {
         // A technician's word, or the next job, journaled as started.
         enum Next {
             Fix(Fix),
             Job(Job, Arc<AtomicBool>),
             Connect,
+            KeepAlive,
         }
         let next = {
             let Ok(mut st) = shared.state.lock() else {
@@ -195,6 +200,9 @@ pub(super) fn work<R: Robot + 'static>(
                 }
                 if let Some(fix) = st.fix.take() {
                     break Next::Fix(fix);
+                }
+                if standing.robot.is_some() && alive.elapsed() > KEEP_ALIVE {
+                    break Next::KeepAlive;
                 }
                 if !st.queue.is_empty() {
                     if standing.robot.is_none() {
@@ -227,6 +235,24 @@ pub(super) fn work<R: Robot + 'static>(
             }
         };
         let (job, cancel) = match next {
+            Next::KeepAlive => {
+                alive = Instant::now();
+                if let Some(r) = standing.robot.as_mut() {
+                    r.keep_alive();
+                    if let Some(why) = r.lost() {
+                        // It stood still: where it was last seen holds if its encoders agree.
+                        standing.robot = None;
+                        shared.say(
+                            crate::line::printable(
+                                &format!("ERR lost the robot while idle: {why}"),
+                                ' ',
+                            ),
+                            false,
+                        );
+                    }
+                }
+                continue;
+            }
             Next::Connect => {
                 let connected = standing.connect(cfg, &mut connect);
                 if connected.is_ok() {
