@@ -78,7 +78,7 @@ fn every_problem_in_a_file_is_reported_and_good_files_still_pass() {
 fn a_missing_file_is_a_diagnostic_not_a_crash() {
     let o = errand(&["check", "missions/nope.yaml"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("cannot read missions/nope.yaml"));
+    assert!(stderr(&o).contains("cannot read the mission missions/nope.yaml"));
 }
 
 #[test]
@@ -427,7 +427,9 @@ fn check_points_at_the_mission_line_naming_an_unusable_location() {
     std::fs::create_dir_all(&dir).unwrap();
     let m = dir.join("to_or1.yaml");
     std::fs::write(&m, "mission: to_or1\ntree:\n  navigate: { to: or_1 }\n").unwrap();
+    // The case shares the demo ward's map, outside its directory.
     let o = errand(&[
+        "--allow-outside",
         "check",
         "--brief",
         "--locations",

@@ -119,7 +119,7 @@ fn every_ros_map_in_the_shared_data_loads() {
                         e[0].message
                     );
                     assert!(
-                        e[0].message.contains("cannot open the map image"),
+                        e[0].message.contains("cannot read the map image"),
                         "{}",
                         e[0].message
                     );
@@ -174,6 +174,9 @@ fn the_shipped_ward_map_is_what_its_drawing_makes() {
 /// `LINE:COL text` (the message contains `text`).
 #[test]
 fn every_broken_location_library_gives_its_diagnostics() {
+    // The cases share the demo ward's map (`../../maps/ward.yaml`), outside their directory:
+    // as `errand --allow-outside`. (No test in this file relies on paths being refused.)
+    errand::diag::allow_paths_outside(true);
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/ward_cases");
     let mut cases: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()

@@ -74,7 +74,11 @@ pub fn open(path: &Path, what: &str, max_px: u64) -> Result<DynamicImage, String
 /// A decoder's error in a technician's words.
 fn words(e: &image::ImageError) -> String {
     let raw = e.to_string();
-    if raw.contains("failed to fill whole buffer") || raw.contains("unexpected end of file") {
+    if raw.contains("dimensions (0x") || raw.contains("x0 w/") {
+        // The decoder calls a picture of no pixels "too large".
+        "it has no pixels (0 wide or 0 high)".into()
+    } else if raw.contains("failed to fill whole buffer") || raw.contains("unexpected end of file")
+    {
         "the file ends before its pixels do (cut short in copying?)".into()
     } else if raw.contains("Memory limit exceeded") || raw.contains("limit") {
         "it needs more memory than its size allows".into()
@@ -92,13 +96,13 @@ mod tests {
     #[test]
     fn pictures_are_bounded_before_they_are_decoded() {
         let tmp = tempfile::tempdir().unwrap();
-        // A PNG header claiming 40,000 × 40,000 pixels, then nothing.
-        let img = image::GrayImage::new(40_000, 1);
+        // A picture larger than the limit: refused from its header, with both figures.
+        let img = image::GrayImage::new(4_000, 500);
         let p = tmp.path().join("wide.png");
         img.save(&p).unwrap();
         let e = open(&p, "the picture", 1_000_000).unwrap_err();
         assert!(
-            e.contains("40000×1 pixels") && e.contains("more than the 1 megapixels"),
+            e.contains("4000×500 pixels") && e.contains("more than the 1 megapixels"),
             "{e}"
         );
         // Cut short.
