@@ -130,11 +130,17 @@ pub const OUTSIDE_HELP: &str = "move the file under that directory, or run erran
 /// The largest text file errand reads (missions, `locations.yaml`, maps, scenarios, template
 /// libraries, traces): 64 MB, or `ERRAND_MAX_INPUT_MB` megabytes.
 pub fn max_input_bytes() -> u64 {
-    std::env::var("ERRAND_MAX_INPUT_MB")
+    env_limit("ERRAND_MAX_INPUT_MB", 64).saturating_mul(1_000_000)
+}
+
+/// A limit a user may raise through the environment variable `name` (a positive whole number),
+/// else `default`.
+pub fn env_limit(name: &str, default: u64) -> u64 {
+    std::env::var(name)
         .ok()
         .and_then(|v| v.trim().parse::<u64>().ok())
-        .filter(|&mb| mb > 0)
-        .map_or(64 * 1_000_000, |mb| mb.saturating_mul(1_000_000))
+        .filter(|&n| n > 0)
+        .unwrap_or(default)
 }
 
 /// Reads a text file a technician wrote, `what` naming it in messages (`the scenario`): a

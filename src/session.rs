@@ -648,12 +648,7 @@ pub fn run_robot<R: Robot + 'static>(
             t += period.as_secs_f64();
         }
         robot.set_magnet(0.0);
-        // Let what was let go land before the account is read.
-        let settle = t + 0.3;
-        while robot.lost().is_none() && t < settle {
-            robot.advance(period);
-            t += period.as_secs_f64();
-        }
+        settle(robot, period);
     }
     let est = world.nav.odometry.pose();
     let truth = world.nav.robot.truth();
@@ -726,11 +721,16 @@ pub fn release_here<R: Robot>(robot: &mut R, i0: f64, period: Duration) -> f64 {
         t += period.as_secs_f64();
     }
     robot.set_magnet(0.0);
-    // What was let go lands (the simulator drops it once the current has stayed at 0).
-    let settle = t + 0.3;
-    while robot.lost().is_none() && t < settle {
+    settle(robot, period);
+    robot.load_cell()
+}
+
+/// With the magnet at 0, lets 0.3 s pass so that what was let go lands (the simulator drops it
+/// once the current has stayed at zero) before anyone reads the load cell or the truth.
+fn settle<R: Robot>(robot: &mut R, period: Duration) {
+    let mut t = 0.0;
+    while robot.lost().is_none() && t < 0.3 {
         robot.advance(period);
         t += period.as_secs_f64();
     }
-    robot.load_cell()
 }

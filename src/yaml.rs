@@ -283,11 +283,7 @@ const MAX_DEPTH: usize = 200;
 /// The most values (scalars, lists, mappings) one YAML file may hold: 250,000, or
 /// `ERRAND_MAX_YAML_NODES`.
 pub fn max_yaml_nodes() -> usize {
-    std::env::var("ERRAND_MAX_YAML_NODES")
-        .ok()
-        .and_then(|v| v.trim().parse::<usize>().ok())
-        .filter(|&n| n > 0)
-        .unwrap_or(250_000)
+    usize::try_from(crate::diag::env_limit("ERRAND_MAX_YAML_NODES", 250_000)).unwrap_or(usize::MAX)
 }
 
 /// serde-saphyr's words for a file beyond a limit or with more than one document, said for a

@@ -330,6 +330,16 @@ fn a_vanished_port_is_reopened_and_nothing_said_is_lost() {
 }
 
 /// `errand robot-sim` with `args`; the address it serves on (its first line).
+/// A loopback address whose port is free now (for a robot-sim that must come back on it).
+fn free_loopback_address() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    format!("127.0.0.1:{port}")
+}
+
 fn robot_sim(args: &[&str]) -> (Proc, String) {
     let mut child = Command::new(BIN)
         .arg("robot-sim")
@@ -477,12 +487,7 @@ fn the_server_survives_losing_its_robot_and_reconnects() {
     let d_tmp = scratch("robotloss");
     let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let addr = format!("127.0.0.1:{port}");
+    let addr = free_loopback_address();
     let (rs, _) = robot_sim(&["--listen", &addr]);
     let mut t = Terminal::new();
     let robot = format!("tcp:{addr}");
@@ -522,12 +527,7 @@ fn a_restarted_server_does_not_move_a_robot_it_cannot_place() {
     let d_tmp = scratch("whereami");
     let d = d_tmp.path().to_path_buf();
     let journal = d.join("journal.jsonl");
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let addr = format!("127.0.0.1:{port}");
+    let addr = free_loopback_address();
     // The robot outlives the server, as a real one does.
     let (_rs, _) = robot_sim(&["--listen", &addr]);
     let robot = format!("tcp:{addr}");

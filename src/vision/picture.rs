@@ -9,11 +9,7 @@ use image::{DynamicImage, ImageReader};
 
 /// The most pixels errand decodes from one picture: 64 megapixels, or `ERRAND_MAX_MEGAPIXELS`.
 pub fn max_pixels() -> u64 {
-    std::env::var("ERRAND_MAX_MEGAPIXELS")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok())
-        .filter(|&mp| mp > 0)
-        .map_or(64_000_000, |mp| mp.saturating_mul(1_000_000))
+    crate::diag::env_limit("ERRAND_MAX_MEGAPIXELS", 64).saturating_mul(1_000_000)
 }
 
 /// Opens the picture at `path` (PNG, PGM/PPM, BMP): `what` names it in messages (`the map

@@ -273,11 +273,7 @@ fn parse_params(
 /// The most cells a map may have: 25 million (a 250 m square floor at 5 cm), or
 /// `ERRAND_MAX_MAP_CELLS`.
 pub fn max_map_cells() -> u64 {
-    std::env::var("ERRAND_MAX_MAP_CELLS")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok())
-        .filter(|&n| n > 0)
-        .unwrap_or(25_000_000)
+    crate::diag::env_limit("ERRAND_MAX_MAP_CELLS", 25_000_000)
 }
 
 /// Reads the image with the map's parameters, as map_server does.
