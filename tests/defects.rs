@@ -322,47 +322,19 @@ fn maps_are_bounded_in_cells_resolution_and_robot_size() {
     quick(&o, t0, "at most 100");
     // Drawings.
     std::fs::write(d.join("drawing.txt"), "####\n#..#\n####\n").unwrap();
-    let o = errand_in(
-        &d,
-        &[
-            "map",
-            "from-text",
-            "drawing.txt",
-            "--out",
-            "m.yaml",
-            "--cell",
-            "1e300",
-        ],
-    );
-    quick(&o, t0, "more than the 25 million");
-    let o = errand_in(
-        &d,
-        &[
-            "map",
-            "from-text",
-            "drawing.txt",
-            "--out",
-            "m.yaml",
-            "--cell",
-            "1000",
-            "--resolution",
-            "0.001",
-        ],
-    );
-    quick(&o, t0, "more than the 25 million");
-    let o = errand_in(
-        &d,
-        &[
-            "map",
-            "from-text",
-            "drawing.txt",
-            "--out",
-            "m.yaml",
-            "--resolution",
-            "0",
-        ],
-    );
-    quick(&o, t0, "at least 0.001");
+    for (scale, says) in [
+        (&["--cell", "1e300"][..], "more than the 25 million"),
+        (
+            &["--cell", "1000", "--resolution", "0.001"][..],
+            "more than the 25 million",
+        ),
+        (&["--resolution", "0"][..], "at least 0.001"),
+    ] {
+        let mut args = vec!["map", "from-text", "drawing.txt", "--out", "m.yaml"];
+        args.extend_from_slice(scale);
+        let o = errand_in(&d, &args);
+        quick(&o, t0, says);
+    }
 }
 
 #[test]
