@@ -5,11 +5,16 @@
 //! [`bt::Tree`]; [`bt::Executor`] ticks it on a deterministic clock and records a [`trace`].
 //! `ARCHITECTURE.md` is the code map.
 
-// No panics on any input: unwrap, expect and panic are refused outside tests; each exception
-// carries an `allow` with the reason it cannot fail.
+// No panics on any input: unwrap, expect, panic and unchecked indexing are refused outside
+// tests; each exception carries an `allow` with the reason it cannot fail.
 #![cfg_attr(
     not(test),
-    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
 )]
 
 pub mod actions;

@@ -2,11 +2,16 @@
 //! what it returns into an exit code in one place (`cli::finish`). Every command lives in
 //! `src/cli/`, one file each; all behaviour lives in the library.
 
-// No panics on any input: unwrap, expect and panic are refused outside tests; each exception
-// carries an `allow` with the reason it cannot fail.
+// No panics on any input: unwrap, expect, panic and unchecked indexing are refused outside
+// tests; each exception carries an `allow` with the reason it cannot fail.
 #![cfg_attr(
     not(test),
-    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
 )]
 
 use std::path::PathBuf;

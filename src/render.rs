@@ -1,5 +1,9 @@
 //! Pictures: maps with what happened on them, as PNG files a technician opens, and the
 //! [`RunLog`] of what a run leaves to draw (kept by the session, or read back from a trace).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the canvas's own width and height, and each buffer is sized from them"
+)]
 
 use image::{Rgb, RgbImage};
 

@@ -35,6 +35,10 @@
 //! so that `Ẇ = 2 D(S)ᵀ u = −2α W`: the bracket falls as `e^(−2αt)` wherever `D(S) ≠ 0`
 //! (in the vector-space case, with each nearest point the matching one, `W = 2 ‖e‖²` and
 //! `D = 2 Lᵀ e`). [`set_velocity`] is this law; [`velocity`] the classic one.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "fixed-size feature and Jacobian tables: indices run over the 4 corners and 6 degrees of freedom the tables are sized for"
+)]
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 

@@ -109,7 +109,7 @@ impl Summary {
 
     /// The summary as the `--json` document.
     pub fn json(&self) -> serde_json::Value {
-        let mut doc = serde_json::json!({
+        let mut json = serde_json::json!({
             "mission": self.mission,
             "status": if self.ok() { "success" } else { "failure" },
             "sim_time_s": self.sim_time_s,
@@ -122,30 +122,33 @@ impl Summary {
             "true_pose": self.true_pose,
             "estimated_pose": self.estimated_pose,
         });
+        let Some(doc) = json.as_object_mut() else {
+            return json;
+        };
         if !self.truth_known {
             // A real robot: nobody knows where it truly is.
-            doc["dr_error_m"] = serde_json::Value::Null;
-            doc["true_pose"] = serde_json::Value::Null;
-            doc["collisions"] = serde_json::Value::Null;
+            doc.insert("dr_error_m".into(), serde_json::Value::Null);
+            doc.insert("true_pose".into(), serde_json::Value::Null);
+            doc.insert("collisions".into(), serde_json::Value::Null);
         }
         if let Some(f) = &self.failure {
-            doc["failed_node"] = f.path.clone().into();
-            doc["reason"] = f.reason.clone().into();
+            doc.insert("failed_node".into(), f.path.clone().into());
+            doc.insert("reason".into(), f.reason.clone().into());
         }
         if !self.picks.is_empty() || !self.delivered.is_empty() || self.held.is_some() {
-            doc["picks"] = serde_json::json!(self.picks);
-            doc["delivered"] = serde_json::json!(self.delivered);
-            doc["bins"] = serde_json::json!(self.bins());
-            doc["held"] = serde_json::json!(self.held);
+            doc.insert("picks".into(), serde_json::json!(self.picks));
+            doc.insert("delivered".into(), serde_json::json!(self.delivered));
+            doc.insert("bins".into(), serde_json::json!(self.bins()));
+            doc.insert("held".into(), serde_json::json!(self.held));
             if self.truth_known {
-                doc["true_drops"] = serde_json::json!(self.true_drops);
-                doc["magnet_a"] = serde_json::json!(self.magnet_a);
+                doc.insert("true_drops".into(), serde_json::json!(self.true_drops));
+                doc.insert("magnet_a".into(), serde_json::json!(self.magnet_a));
             }
         }
         if let Some(what) = &self.on_halt {
-            doc["on_halt"] = what.clone().into();
+            doc.insert("on_halt".into(), what.clone().into());
         }
-        doc
+        json
     }
 
     /// How many instruments went into each bin (`location/bin`; `location` alone for a table).
@@ -453,10 +456,18 @@ impl Watch {
             }
             if ticks.is_multiple_of(5) {
                 let r = |v: f64| (v * 1000.0).round() / 1000.0;
-                let mut pose = serde_json::json!({"estimate": [r(est[0]), r(est[1]), r(est[2])]});
+                let mut pose = serde_json::Map::new();
+                pose.insert(
+                    "estimate".into(),
+                    serde_json::json!([r(est[0]), r(est[1]), r(est[2])]),
+                );
                 if let Some(truth) = truth {
-                    pose["true"] = serde_json::json!([r(truth[0]), r(truth[1]), r(truth[2])]);
+                    pose.insert(
+                        "true".into(),
+                        serde_json::json!([r(truth[0]), r(truth[1]), r(truth[2])]),
+                    );
                 }
+                let pose = serde_json::Value::Object(pose);
                 trace.record(Event::data(now, "pose", pose));
             }
         }
@@ -661,8 +672,9 @@ pub fn run_robot<R: Robot + 'static>(
         .map(|&(_, x, y)| (x, y))
         .collect();
     let dead_reckoned: f64 = estimate
-        .windows(2)
-        .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+        .iter()
+        .zip(estimate.iter().skip(1))
+        .map(|(a, b)| (b.0 - a.0).hypot(b.1 - a.1))
         .sum();
     let summary = Summary {
         mission: tree.name.clone(),

@@ -1,6 +1,10 @@
 //! `identify`: the tray camera's picture through the vision pipeline (`vision::identify`),
 //! with the choices a mission asks for (an item, a kind, what lies on a buried one) and the
 //! lessons of failed picks.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "indices of an identification into its own `instruments` and `occlusions`, made by `vision::identify` for those vectors"
+)]
 
 use super::{ITEM, TEXT};
 use crate::bt::{ActionSpec, ArgSpec, OutputSpec, ValueType};

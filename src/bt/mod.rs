@@ -7,6 +7,10 @@
 //! The node taxonomy is the file tree: `controls/` (sequence, fallback, parallel and their reactive
 //! forms), `decorators/` (retry, repeat, timeout, invert, force_*, delay), `leaves/` (condition,
 //! script, wait, log, fail, subtree, action). Each file starts with its node's semantics.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "node ids and scope ids index the tree's own arenas: `mission::build` issues each one as it pushes the node or scope, and the executor sizes its state to the arena when it is made"
+)]
 
 mod action;
 mod blackboard;

@@ -13,7 +13,7 @@ use crate::diag::Loc;
 pub fn pose_value(d: &Dynamic) -> Option<[f64; 3]> {
     let a = d.clone().try_cast::<rhai::Array>()?;
     let n: Vec<f64> = a.iter().filter_map(|x| x.as_float().ok()).collect();
-    (n.len() == 3).then(|| [n[0], n[1], n[2]])
+    n.try_into().ok()
 }
 
 /// The type of a value a technician writes: a parameter, a blackboard variable or an argument.

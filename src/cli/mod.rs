@@ -256,8 +256,8 @@ pub fn output_file(
         .unwrap_or(0);
     let looks_right = n == 0
         || match kind {
-            OutputKind::Trace => head[..n].starts_with(b"{\"t\":"),
-            OutputKind::Png => head[..n].starts_with(b"\x89PNG"),
+            OutputKind::Trace => head.get(..n).is_some_and(|h| h.starts_with(b"{\"t\":")),
+            OutputKind::Png => head.get(..n).is_some_and(|h| h.starts_with(b"\x89PNG")),
         };
     if looks_right {
         Ok(())

@@ -258,11 +258,10 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
         pic.save(path)
             .map_err(|e| Failure::Error(format!("cannot write {}: {e}", path.display())))?;
     }
-    let names = |v: Vec<usize>| -> Vec<String> {
-        v.into_iter()
-            .map(|k| id.instruments[k].id.clone())
-            .collect()
-    };
+    // The identification's own indices; a `?` would mean identify broke its invariant.
+    let name_of = |k: usize| id.instruments.get(k).map_or("?", |i| i.id.as_str());
+    let names =
+        |v: Vec<usize>| -> Vec<String> { v.into_iter().map(|k| name_of(k).to_string()).collect() };
     if json {
         let instruments: Vec<_> = id
             .instruments
@@ -279,7 +278,7 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
             })
             .collect();
         let next = id.next.as_ref().map(|p| {
-            serde_json::json!({ "id": id.instruments[p.index].id, "pick_point": [round2(p.point[0]), round2(p.point[1])] })
+            serde_json::json!({ "id": name_of(p.index), "pick_point": [round2(p.point[0]), round2(p.point[1])] })
         });
         let cycles: Vec<_> = id.cycles.iter().map(|c| names(c.clone())).collect();
         outln!(
@@ -318,7 +317,7 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
         match &id.next {
             Some(p) => outln!(
                 "next: {} at ({:.1}, {:.1})",
-                id.instruments[p.index].id,
+                name_of(p.index),
                 p.point[0],
                 p.point[1]
             ),

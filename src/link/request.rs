@@ -15,7 +15,6 @@
 //! edits the line as typed. Anything else is answered `ERR <why>` and never acted on.
 
 // Bytes from a serial line flow through here: no indexing that could panic.
-#![cfg_attr(not(test), deny(clippy::indexing_slicing))]
 
 use crate::line::{Framed, unframe};
 

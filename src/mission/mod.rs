@@ -296,15 +296,18 @@ fn collect_subtree_refs(v: &Value, out: &mut Vec<(String, Span)>) {
 fn find_cycles(docs: &Docs, diags: &mut Diagnostics) {
     let mut g: DiGraph<usize, Span> = DiGraph::new();
     let idx: Vec<NodeIndex> = (0..docs.docs.len()).map(|i| g.add_node(i)).collect();
-    for (i, d) in docs.docs.iter().enumerate() {
+    for (from, d) in idx.iter().zip(&docs.docs) {
         for (target, span) in &d.includes {
-            if let Some(j) = docs.index_of(target) {
-                g.add_edge(idx[i], idx[j], *span);
+            if let Some(to) = docs.index_of(target).and_then(|j| idx.get(j)) {
+                g.add_edge(*from, *to, *span);
             }
         }
     }
     for scc in petgraph::algo::tarjan_scc(&g) {
-        let cyclic = scc.len() > 1 || g.contains_edge(scc[0], scc[0]);
+        let cyclic = match scc.as_slice() {
+            [one] => g.contains_edge(*one, *one),
+            more => more.len() > 1,
+        };
         if !cyclic {
             continue;
         }
@@ -316,9 +319,11 @@ fn find_cycles(docs: &Docs, diags: &mut Diagnostics) {
         let mut order = vec![start];
         let mut cur = start;
         loop {
-            let next = docs.docs[cur]
-                .includes
-                .iter()
+            let next = docs
+                .docs
+                .get(cur)
+                .into_iter()
+                .flat_map(|d| &d.includes)
                 .filter_map(|(t, _)| docs.index_of(t))
                 .find(|j| members.contains(j) && (*j == start || !order.contains(j)));
             match next {
@@ -333,11 +338,11 @@ fn find_cycles(docs: &Docs, diags: &mut Diagnostics) {
         let names: Vec<String> = order
             .iter()
             .chain(std::iter::once(&start))
-            .map(|&i| docs.docs[i].file.name().to_string())
+            .filter_map(|&i| docs.docs.get(i))
+            .map(|d| d.file.name().to_string())
             .collect();
         let chain = names.join(" → ");
-        for &i in &order {
-            let d = &docs.docs[i];
+        for d in order.iter().filter_map(|&i| docs.docs.get(i)) {
             for (target, span) in &d.includes {
                 if docs.index_of(target).is_some_and(|j| members.contains(&j)) {
                     diags.push(

@@ -82,7 +82,8 @@ pub fn apply_params(
         match parse_typed(p.ty, text) {
             Ok(v) => {
                 p.default = Some(v.clone());
-                if let Some(var) = tree.scopes[0].vars.iter_mut().find(|v| &v.name == name) {
+                let root = tree.scopes.first_mut().map(|s| s.vars.iter_mut());
+                if let Some(var) = root.into_iter().flatten().find(|v| &v.name == name) {
                     var.initial = v;
                 }
             }

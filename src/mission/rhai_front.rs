@@ -256,13 +256,13 @@ fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {
                     },
                 );
             }
-            (Category::Decorator, Children::One) if t.args.is_empty() => {
-                engine.register_fn(name, move |ctx: NativeCallContext, child: Map| {
-                    node(&ctx, name, Dynamic::from(child))
-                });
-            }
             (Category::Decorator, Children::One) => {
-                let first = t.args[0].name;
+                let Some(first) = t.args.first().map(|a| a.name) else {
+                    engine.register_fn(name, move |ctx: NativeCallContext, child: Map| {
+                        node(&ctx, name, Dynamic::from(child))
+                    });
+                    continue;
+                };
                 engine.register_fn(
                     name,
                     move |ctx: NativeCallContext, value: Dynamic, child: Map| {

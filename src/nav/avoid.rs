@@ -41,7 +41,7 @@ impl<R: Robot> Navigation<R> {
                 p[1] + (g.radius_m + d) * a.sin(),
             );
             let near_wall = self.ward.map.cell_at(hx, hy).is_none_or(|c| {
-                let k = self.clearance[c.1 as usize * self.ward.map.width as usize + c.0 as usize];
+                let k = self.ward.map.clearance_of(&self.clearance, c);
                 (k as f64) * self.ward.map.resolution
                     <= self.config.unexplained_m + self.ward.map.resolution
             });
@@ -60,10 +60,13 @@ impl<R: Robot> Navigation<R> {
             if d >= 1.5 {
                 continue;
             }
-            let a = p[2] + g.sonars[i].angle;
+            let Some(sonar) = g.sonars.get(i) else {
+                continue;
+            };
+            let a = p[2] + sonar.angle;
             // Obstacles have depth: mark the echo and a little behind it, across the cone.
             for (depth, spread) in [(0.0, 0.0), (0.15, 0.0), (0.3, 0.0), (0.0, -0.5), (0.0, 0.5)] {
-                let aa = a + spread * g.sonars[i].cone;
+                let aa = a + spread * sonar.cone;
                 let dist = g.radius_m + d + depth;
                 let (hx, hy) = (p[0] + dist * aa.cos(), p[1] + dist * aa.sin());
                 if let Some(c) = self.ward.map.cell_at(hx, hy) {
@@ -153,7 +156,9 @@ impl<R: Robot> Navigation<R> {
         let band = g.radius_m + extra;
         let mut clear = f64::INFINITY;
         for &(i, d) in echoes {
-            let s = &g.sonars[i];
+            let Some(s) = g.sonars.get(i) else {
+                continue;
+            };
             // The echo's point on the cone's axis, in the robot's frame.
             let dist = g.radius_m + d;
             let (fx, fy) = (dist * s.angle.cos(), dist * s.angle.sin());

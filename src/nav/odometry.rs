@@ -61,7 +61,7 @@ const WALL_GAIN: f64 = 0.3;
 impl<R: Robot> Navigation<R> {
     pub(super) fn clearance_at(&self, x: f64, y: f64) -> f64 {
         self.ward.map.cell_at(x, y).map_or(0.0, |c| {
-            self.clearance[c.1 as usize * self.ward.map.width as usize + c.0 as usize] as f64
+            self.ward.map.clearance_of(&self.clearance, c) as f64
         })
     }
 
@@ -74,11 +74,11 @@ impl<R: Robot> Navigation<R> {
         let g = self.robot.geometry().clone();
         let res = self.ward.map.resolution;
         let (mut sx, mut sy, mut n) = (0.0, 0.0, 0);
-        for (i, r) in self.robot.ultrasonic().into_iter().enumerate() {
+        // A controller's readings beyond its declared sonars have no geometry: they are left out.
+        for (s, r) in g.sonars.iter().zip(self.robot.ultrasonic()) {
             let Some(d) = r.filter(|d| *d < 1.5) else {
                 continue;
             };
-            let s = &g.sonars[i];
             let a = p[2] + s.angle;
             let (ox, oy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
             let e = self.ward.map.ray(&self.clearance, ox, oy, a, s.max_m);

@@ -76,7 +76,7 @@ impl Navigator {
         let p = w.odometry.pose();
         let mut d = 0.0;
         let mut prev = (p[0], p[1]);
-        for &q in &self.path[self.next.min(self.path.len())..] {
+        for &q in self.path.iter().skip(self.next) {
             d += (q.0 - prev.0).hypot(q.1 - prev.1);
             prev = q;
         }
@@ -204,14 +204,22 @@ impl Navigator {
         }
         // Pure pursuit: the point `lookahead` ahead along the path.
         while self.next + 1 < self.path.len() {
-            let q = self.path[self.next];
+            let Some(q) = self.path.get(self.next) else {
+                break;
+            };
             if (q.0 - p[0]).hypot(q.1 - p[1]) < cfg.lookahead_m {
                 self.next += 1;
             } else {
                 break;
             }
         }
-        let target = self.path[self.next.min(self.path.len() - 1)];
+        // A path always has its goal; without one there is nowhere to pursue but the goal.
+        let target = self
+            .path
+            .get(self.next)
+            .or(self.path.last())
+            .copied()
+            .unwrap_or((self.goal[0], self.goal[1]));
         let alpha = wrap_angle((target.1 - p[1]).atan2(target.0 - p[0]) - p[2]);
         let (v, omega) = if alpha.abs() > 0.5 {
             (0.0, 1.2 * alpha.signum())

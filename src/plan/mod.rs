@@ -8,6 +8,10 @@
 //! resets them with a generation stamp, not by clearing.
 //!
 //! Architecture invariant: `plan` knows cells, not metres, maps or robots.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "a cell index is row × width + column of a cell checked to be inside the grid, and every table (costs, parents, open states) is sized to the grid it plans on"
+)]
 
 mod astar;
 mod jps;

@@ -221,7 +221,9 @@ impl Conn {
             match unframe(&line) {
                 Framed::Checked(body) => match wire::parse_reply(body) {
                     Some((s, Reply::Data(i, d))) if s == seq && i < chunks => {
-                        parts[i] = wire::unbase64(&d);
+                        if let Some(part) = parts.get_mut(i) {
+                            *part = wire::unbase64(&d);
+                        }
                         if i + 1 == chunks {
                             break;
                         }
@@ -232,12 +234,18 @@ impl Conn {
             }
         }
         for round in 0..2 {
-            let missing: Vec<usize> = (0..chunks).filter(|&i| parts[i].is_none()).collect();
+            let missing: Vec<usize> = (0..chunks)
+                .filter(|&i| parts.get(i).is_some_and(Option::is_none))
+                .collect();
             for i in missing {
                 self.stats.bad_lines += 1;
                 let again = self.call(&Command::Chunk(i), None);
                 match again {
-                    Ok(d) => parts[i] = wire::unbase64(&d),
+                    Ok(d) => {
+                        if let Some(part) = parts.get_mut(i) {
+                            *part = wire::unbase64(&d);
+                        }
+                    }
                     Err(Failed::Refused(why)) => {
                         return Err(format!("part {i} of the picture: {why}"));
                     }

@@ -12,7 +12,6 @@
 //! identical to one in-process.
 
 // Bytes from a serial line flow through here: no indexing that could panic.
-#![cfg_attr(not(test), deny(clippy::indexing_slicing))]
 
 use crate::robot::{Arm, ArmCamera, Camera, Geometry, Sonar};
 

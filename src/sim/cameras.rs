@@ -38,7 +38,9 @@ impl SimRobot {
         };
         // A new picture each time: the same light, fresh sensor noise.
         self.captures += 1;
-        let mut shot = self.trays[t].tray.clone();
+        let Some(mut shot) = self.trays.get(t).map(|t| t.tray.clone()) else {
+            return Err(RobotError::Fault("the simulator lost its tray".into()));
+        };
         shot.lighting.seed ^= self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         crate::vision::scene::render(&lib, &shot)
             .map(|(img, _, _)| img)
@@ -65,9 +67,12 @@ impl SimRobot {
         // The tray as the tray camera would see it, clean (rendered once per state of the tray),
         // looked at from the gripper: the surface is parallel to the image, so the view is a
         // scale and a shift of that picture; then fresh sensor noise.
-        let key = tray_key(&self.trays[t].tray);
+        let Some(tray) = self.trays.get(t).map(|t| t.tray.clone()) else {
+            return Err(RobotError::Fault("the simulator lost its tray".into()));
+        };
+        let key = tray_key(&tray);
         if self.arm_view.as_ref().is_none_or(|(k, _)| *k != key) {
-            let mut clean = self.trays[t].tray.clone();
+            let mut clean = tray;
             clean.lighting.noise = 0.0;
             let img = crate::vision::scene::render(&lib, &clean)
                 .map(|(img, _, _)| img)

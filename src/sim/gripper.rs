@@ -13,6 +13,10 @@
 //!   magnetism keeps an instrument stuck with probability `stick_abrupt`.
 //! - A dropped instrument lands in the bin under the gripper at a location with bins, back in
 //!   the tray at a tray, on the table at any other location, else on the floor.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "tray indices come from `tray_here` and instrument indices from searches over the same tray's `placed`, both within the simulator's own vectors"
+)]
 
 use super::SimRobot;
 use crate::rng::Rng;

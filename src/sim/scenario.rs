@@ -178,9 +178,13 @@ const OBSTACLE_KEYS: &[&str] = &[
     "name", "circle", "rect", "from_s", "until_s", "move_to", "speed",
 ];
 
-fn numbers(v: &Value, n: usize) -> Option<Vec<f64>> {
+/// `v` as exactly `N` numbers.
+fn numbers<const N: usize>(v: &Value) -> Option<[f64; N]> {
     match &v.kind {
-        Kind::Seq(items) if items.len() == n => items.iter().map(Value::number).collect(),
+        Kind::Seq(items) => {
+            let found: Option<Vec<f64>> = items.iter().map(Value::number).collect();
+            found?.try_into().ok()
+        }
         _ => None,
     }
 }
@@ -226,9 +230,9 @@ impl Scenario {
             }
         }
         if let Some(v) = doc.get("start") {
-            match (&v.kind, numbers(v, 3)) {
+            match (&v.kind, numbers::<3>(v)) {
                 (Kind::Str(n), _) => s.start = Start::Location(n.clone()),
-                (_, Some(p)) => s.start = Start::Pose([p[0], p[1], p[2]]),
+                (_, Some(p)) => s.start = Start::Pose(p),
                 _ => d.push(at(
                     v.span,
                     format!("`start` is a location name or [x, y, theta], found {v}"),
@@ -321,14 +325,8 @@ impl Scenario {
             }
         }
         if let Some(v) = doc.get("arm_offset") {
-            let xy = match &v.kind {
-                Kind::Seq(items) if items.len() == 2 => {
-                    let n: Vec<Option<f64>> = items.iter().map(|i| i.number()).collect();
-                    match (n[0], n[1]) {
-                        (Some(a), Some(b)) if a.abs() <= 0.05 && b.abs() <= 0.05 => Some([a, b]),
-                        _ => None,
-                    }
-                }
+            let xy = match numbers(v) {
+                Some([a, b]) if a.abs() <= 0.05 && b.abs() <= 0.05 => Some([a, b]),
                 _ => None,
             };
             match xy {
@@ -381,8 +379,8 @@ impl Scenario {
                                     };
                                     let side = it.get("side").and_then(Value::as_str).map(str::to_string);
                                     let pose = match it.get("at") {
-                                        Some(a) => match numbers(a, 3) {
-                                            Some(p) => Some([p[0], p[1], p[2]]),
+                                        Some(a) => match numbers::<3>(a) {
+                                            Some(p) => Some(p),
                                             None => {
                                                 d.push(at(a.span, format!("`at` is [x, y, angle] in camera pixels and radians, found {a}"), "not a pose"));
                                                 None
@@ -457,12 +455,8 @@ fn obstacle(
         .and_then(Value::as_str)
         .map_or(format!("obstacle {}", i + 1), str::to_string);
     let shape = match (o.get("circle"), o.get("rect")) {
-        (Some(c), None) => match numbers(c, 3) {
-            Some(v) if v[2] > 0.0 => Some(Shape::Circle {
-                x: v[0],
-                y: v[1],
-                r: v[2],
-            }),
+        (Some(c), None) => match numbers(c) {
+            Some([x, y, r]) if r > 0.0 => Some(Shape::Circle { x, y, r }),
             _ => {
                 d.push(at(
                     c.span,
@@ -472,13 +466,8 @@ fn obstacle(
                 None
             }
         },
-        (None, Some(r)) => match numbers(r, 4) {
-            Some(v) if v[0] < v[2] && v[1] < v[3] => Some(Shape::Rect {
-                x0: v[0],
-                y0: v[1],
-                x1: v[2],
-                y1: v[3],
-            }),
+        (None, Some(r)) => match numbers(r) {
+            Some([x0, y0, x1, y1]) if x0 < x1 && y0 < y1 => Some(Shape::Rect { x0, y0, x1, y1 }),
             _ => {
                 d.push(at(
                     r.span,
@@ -514,8 +503,8 @@ fn obstacle(
     let from_s = time("from_s", 0.0, d);
     let until_s = time("until_s", f64::INFINITY, d);
     let move_to = match o.get("move_to") {
-        Some(m) => match numbers(m, 2) {
-            Some(p) => {
+        Some(m) => match numbers(m) {
+            Some([x, y]) => {
                 let speed = match o.get("speed") {
                     Some(sv) => sv.number().filter(|x| *x > 0.0).unwrap_or_else(|| {
                         d.push(at(
@@ -527,7 +516,7 @@ fn obstacle(
                     }),
                     None => 1.0,
                 };
-                Some(((p[0], p[1]), speed))
+                Some(((x, y), speed))
             }
             None => {
                 d.push(at(

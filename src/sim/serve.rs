@@ -268,7 +268,9 @@ impl RobotServer {
                 self.stats.garbled += 1;
                 let n = buf.len() - start;
                 let i = start + (self.rng.uniform() * n as f64) as usize % n;
-                buf[i] = if buf[i] == b'#' { b'%' } else { b'#' };
+                if let Some(b) = buf.get_mut(i) {
+                    *b = if *b == b'#' { b'%' } else { b'#' };
+                }
             }
             buf.extend_from_slice(b"\r\n");
         }

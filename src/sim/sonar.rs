@@ -74,8 +74,9 @@ impl SimRobot {
     pub(super) fn sense(&mut self) {
         let n_rays = 5;
         let noise = self.scenario.noise.sonar_m;
-        for i in 0..self.geometry.sonars.len() {
-            let sonar = self.geometry.sonars[i].clone();
+        let sonars = self.geometry.sonars.clone();
+        let mut readings = Vec::with_capacity(sonars.len());
+        for sonar in sonars {
             let a = self.theta + sonar.angle;
             // The sensor sits on the robot's rim; the echo is the nearest in its cone.
             let (sx, sy) = (
@@ -89,8 +90,10 @@ impl SimRobot {
                     nearest = Some(nearest.map_or(d, |n: f64| n.min(d)));
                 }
             }
-            self.sonar[i] =
-                nearest.map(|d| (d + noise * self.rng.normal()).clamp(sonar.min_m, sonar.max_m));
+            readings.push(
+                nearest.map(|d| (d + noise * self.rng.normal()).clamp(sonar.min_m, sonar.max_m)),
+            );
         }
+        self.sonar = readings;
     }
 }

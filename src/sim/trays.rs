@@ -107,9 +107,7 @@ pub fn trays_for(
                     );
                     continue;
                 }
-                None => inst.sides[(rng.next_u64() % inst.sides.len() as u64) as usize]
-                    .name
-                    .clone(),
+                None => any_side(inst, &mut rng),
             };
             members.push((inst.id.clone(), side));
         }
@@ -154,14 +152,7 @@ pub fn trays_for(
         let members: Vec<(String, String)> = lib
             .instruments
             .iter()
-            .map(|i| {
-                (
-                    i.id.clone(),
-                    i.sides[(rng.next_u64() % i.sides.len() as u64) as usize]
-                        .name
-                        .clone(),
-                )
-            })
+            .map(|i| (i.id.clone(), any_side(i, &mut rng)))
             .collect();
         let mut placed = scene::pile(lib, &members, w, h, false, &mut rng)
             .map_err(|e| vec![Diagnostic::new("sim::tray", e)])?;
@@ -169,4 +160,12 @@ pub fn trays_for(
         out.push(lit_tray(loc, placed, (w, h), &mut rng));
     }
     Ok(out)
+}
+
+/// A side of `inst` drawn at random (a library instrument has at least one; none gives "").
+fn any_side(inst: &crate::vision::library::Instrument, rng: &mut Rng) -> String {
+    let n = inst.sides.len().max(1) as u64;
+    inst.sides
+        .get((rng.next_u64() % n) as usize)
+        .map_or_else(String::new, |s| s.name.clone())
 }

@@ -7,6 +7,10 @@
 //! line) are grouped into regions, each region is cropped at full resolution and decoded, and a
 //! decoded code is painted out so the next code in the same region can be read. Codes are told
 //! apart by position, never by text: two instruments of one kind carry the same code.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use image::GrayImage;
 use rxing::common::HybridBinarizer;

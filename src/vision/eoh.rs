@@ -2,6 +2,10 @@
 //! orientations (unsigned, 9 bins, magnitude-weighted, split linearly between neighbouring
 //! bins) of 2 × 2 overlapping blocks of the mask's bounding box — 36 values, L2-normalised, so
 //! contrast does not matter, only where edges run and which way.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use super::raster::{self, Plane};
 

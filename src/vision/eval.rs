@@ -1,4 +1,8 @@
 //! `errand identify --eval DIR`: the pipeline measured against generated scenes' ground truth.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -1,5 +1,9 @@
 //! Affine transforms between a template and an image, and the 4-DOF pose (x, y, angle, scale)
 //! they carry.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use nalgebra::{DMatrix, DVector};
 

@@ -12,6 +12,10 @@
 //! Foreground that no detected instrument explains (an instrument whose code is hidden) counts
 //! as "other instruments" for the pick point, and an instrument touching it is chosen last: it
 //! may lie underneath.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use std::time::Instant;
 

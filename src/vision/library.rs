@@ -292,8 +292,8 @@ impl Library {
     /// The instrument and side a barcode text belongs to.
     pub fn by_barcode(&self, text: &str) -> Option<(&Instrument, &Side)> {
         let &(i, s) = self.by_code.get(text)?;
-        let inst = &self.instruments[i];
-        Some((inst, &inst.sides[s]))
+        let inst = self.instruments.get(i)?;
+        Some((inst, inst.sides.get(s)?))
     }
 
     /// The instrument called `id`.
@@ -410,8 +410,8 @@ fn parse_side(
         }
     };
     let corners = match v.get("barcode_corners") {
-        Some(c) => match points(c, 4) {
-            Some(p) => Some(([p[0], p[1], p[2], p[3]], c.span)),
+        Some(c) => match points::<4>(c) {
+            Some(p) => Some((p, c.span)),
             None => {
                 d.push(at(
                     c.span,
@@ -431,14 +431,8 @@ fn parse_side(
         }
     };
     let grip = match v.get("grip") {
-        Some(g) => match points(
-            &Value {
-                kind: Kind::Seq(vec![g.clone()]),
-                span: g.span,
-            },
-            1,
-        ) {
-            Some(p) => Some((p[0], g.span)),
+        Some(g) => match point(g) {
+            Some(p) => Some((p, g.span)),
             None => {
                 d.push(at(
                     g.span,
@@ -491,24 +485,30 @@ fn parse_side(
 }
 
 fn polygon_area(p: &[[f64; 2]; 4]) -> f64 {
-    (0..4)
-        .map(|i| p[i][0] * p[(i + 1) % 4][1] - p[(i + 1) % 4][0] * p[i][1])
+    let next = p.iter().cycle().skip(1);
+    p.iter()
+        .zip(next)
+        .map(|(a, b)| a[0] * b[1] - b[0] * a[1])
         .sum::<f64>()
         / 2.0
 }
 
-fn points(v: &Value, n: usize) -> Option<Vec<[f64; 2]>> {
+/// `v` as an `[x, y]` point.
+fn point(v: &Value) -> Option<[f64; 2]> {
+    match &v.kind {
+        Kind::Seq(xy) => match xy.as_slice() {
+            [x, y] => Some([x.number()?, y.number()?]),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// `v` as exactly `N` `[x, y]` points.
+fn points<const N: usize>(v: &Value) -> Option<[[f64; 2]; N]> {
     let Kind::Seq(items) = &v.kind else {
         return None;
     };
-    if items.len() != n {
-        return None;
-    }
-    items
-        .iter()
-        .map(|p| match &p.kind {
-            Kind::Seq(xy) if xy.len() == 2 => Some([xy[0].number()?, xy[1].number()?]),
-            _ => None,
-        })
-        .collect()
+    let found: Option<Vec<[f64; 2]>> = items.iter().map(point).collect();
+    found?.try_into().ok()
 }

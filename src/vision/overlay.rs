@@ -2,6 +2,10 @@
 //! tint per instrument, each transformed template's edges in its own colour, the codes read
 //! (green), foreground nothing explains (hatched red), and the pick point with the gripper's
 //! box.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use image::{GrayImage, Rgb, RgbImage};
 

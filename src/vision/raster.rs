@@ -1,5 +1,9 @@
 //! Small image operations on float planes: what the vision pipeline needs and nothing more
 //! (Gaussian blur, Sobel gradients, bilinear sampling, box and disc dilation, integral images).
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use image::GrayImage;
 

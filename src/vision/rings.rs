@@ -2,6 +2,10 @@
 //! finger rings of instruments (annuli of brushed steel, a few solid discs: screw heads, pivot
 //! bosses) among clutter (shafts, jaws, blobs), partly covered by what lies on them, under uneven
 //! light, blurred, with sensor noise. Deterministic for a seed.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use image::GrayImage;
 use serde::{Deserialize, Serialize};

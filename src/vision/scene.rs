@@ -2,6 +2,10 @@
 //! then an occlusion cycle) and rendering the camera's view under varied lighting (gain, an
 //! illumination gradient, drop shadows, highlights, blur, sensor noise), with the ground truth.
 //! `errand scene generate` and the simulator's camera both use it.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 use image::GrayImage;
 use serde::{Deserialize, Serialize};

@@ -42,9 +42,23 @@ impl OccupancyGrid {
         }
     }
 
-    /// The value of a cell (column, row from the top).
+    /// A cell's entry in a table from [`OccupancyGrid::clearance`]; 0 (not free) for a cell off
+    /// the map or a table of another map.
+    pub fn clearance_of(&self, clearance: &[u16], c: Cell) -> u16 {
+        if c.0 >= self.width || c.1 >= self.height {
+            return 0;
+        }
+        let i = c.1 as usize * self.width as usize + c.0 as usize;
+        clearance.get(i).copied().unwrap_or(0)
+    }
+
+    /// The value of a cell (column, row from the top); a cell off the map is occupied.
     pub fn get(&self, c: Cell) -> i8 {
-        self.cells[c.1 as usize * self.width as usize + c.0 as usize]
+        if c.0 >= self.width || c.1 >= self.height {
+            return OCCUPIED;
+        }
+        let i = c.1 as usize * self.width as usize + c.0 as usize;
+        self.cells.get(i).copied().unwrap_or(OCCUPIED)
     }
 
     /// The cells in `nav_msgs/OccupancyGrid` order: the bottom row first.
@@ -97,6 +111,11 @@ impl OccupancyGrid {
     /// For each cell, how many cells away (Chebyshev, centre to centre) the nearest cell that is
     /// not free is — a lower bound of the Euclidean distance, so a ray may safely jump that far
     /// (less one cell) when casting sonar echoes. Off-map counts as not free.
+    #[allow(
+        clippy::indexing_slicing,
+        reason = "`d` and `cells` are both width × height (checked in `new`); every index is a \
+                  row and column inside those bounds"
+    )]
     pub fn clearance(&self) -> Vec<u16> {
         let (w, h) = (self.width as usize, self.height as usize);
         let mut d = vec![u16::MAX; w * h];
@@ -143,7 +162,7 @@ impl OccupancyGrid {
             let Some(cell) = self.cell_at(x + c * d, y + s * d) else {
                 return d;
             };
-            let k = clearance[cell.1 as usize * self.width as usize + cell.0 as usize];
+            let k = self.clearance_of(clearance, cell);
             if k == 0 {
                 return d;
             }

@@ -89,17 +89,19 @@ pub fn parse_scenarios(text: &str) -> Result<Vec<Scenario>, String> {
                 f.len()
             ));
         }
+        let field = |i: usize| f.get(i).copied().unwrap_or("");
         let num = |i: usize| -> Result<u32, String> {
-            f[i].parse::<u32>()
-                .map_err(|_| format!("line {}: `{}` is not a cell coordinate", n + 1, f[i]))
+            field(i)
+                .parse::<u32>()
+                .map_err(|_| format!("line {}: `{}` is not a cell coordinate", n + 1, field(i)))
         };
         out.push(Scenario {
             bucket: num(0)?,
             start: (num(4)?, num(5)?),
             goal: (num(6)?, num(7)?),
-            optimal: f[8]
+            optimal: field(8)
                 .parse::<f64>()
-                .map_err(|_| format!("line {}: `{}` is not a length", n + 1, f[8]))?,
+                .map_err(|_| format!("line {}: `{}` is not a length", n + 1, field(8)))?,
         });
     }
     Ok(out)

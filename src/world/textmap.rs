@@ -57,7 +57,9 @@ pub fn parse(text: &str, cell_m: f64, resolution: f64) -> Result<OccupancyGrid, 
             };
             for y in 0..k {
                 let start = (r * k + y) * pw + c * k;
-                cells[start..start + k].fill(v);
+                if let Some(run) = cells.get_mut(start..start + k) {
+                    run.fill(v);
+                }
             }
         }
     }

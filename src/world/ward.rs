@@ -541,7 +541,7 @@ fn parse_location(
                 let theta = pose[2];
                 if theta.abs() > 2.0 * PI + 1e-9 {
                     let mut diag = at(
-                        items[2].span,
+                        items.get(2).map_or(p.span, |i| i.span),
                         format!("location `{name}`: the angle {theta} is not in radians (−2π…2π)"),
                         "angle out of range",
                     );

@@ -1,6 +1,10 @@
 //! From a spanned document to a checked [`Tree`]: every node, argument, type, `$reference`,
 //! script and template is checked here, against the node vocabulary and the action signatures.
 //! Problems are collected, never thrown: a technician sees all of them in one `check`.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "document, scope and node ids index the builder's own vectors, issued by the builder as it pushes each entry"
+)]
 
 mod args;
 mod decls;

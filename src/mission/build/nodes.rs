@@ -307,10 +307,9 @@ impl<'a> Builder<'a> {
                     msg,
                     "expected a node",
                 );
-                self.help(if spec.args().is_empty() {
-                    format!("write the node under `{n}:`, indented")
-                } else {
-                    format!("write `{n}: {{ {}: ..., do: NODE }}`", spec.args()[0].name)
+                self.help(match spec.args().first() {
+                    None => format!("write the node under `{n}:`, indented"),
+                    Some(first) => format!("write `{n}: {{ {}: ..., do: NODE }}`", first.name),
                 });
                 return None;
             }

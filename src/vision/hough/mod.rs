@@ -15,6 +15,10 @@
 //!
 //! Pixel coordinates: pixel (0, 0) covers 0…1, its centre is (0.5, 0.5), as in the rest of
 //! `vision`.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
+)]
 
 mod centres;
 mod edges;
