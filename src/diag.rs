@@ -374,6 +374,11 @@ impl Loc {
     }
 }
 
+/// `1 node`, `2 nodes`: a count with its noun in the right number.
+pub fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 /// One problem, with where it is, what is wrong there, and what to do about it.
 #[derive(Debug, Clone)]
 pub struct Diagnostic {
@@ -435,6 +440,52 @@ impl Diagnostic {
         let file = self.file.as_ref()?;
         let (span, _) = self.labels.first()?;
         Some(file.line_col(span.start))
+    }
+
+    /// The problem as one JSON object, as `check --json` prints it (one per line, like cargo's
+    /// `--message-format=json`): `code`, `severity`, `message`, `file`, the primary place
+    /// (`line`, `column`, `end_line`, `end_column`: 1-based, columns in characters), every
+    /// label with its place, and `help`.
+    pub fn json(&self) -> serde_json::Value {
+        let place = |span: &Span| -> serde_json::Value {
+            match &self.file {
+                Some(f) => {
+                    let (line, column) = f.line_col(span.start);
+                    let (end_line, end_column) = f.line_col(span.start + span.len);
+                    serde_json::json!({
+                        "line": line, "column": column,
+                        "end_line": end_line, "end_column": end_column,
+                    })
+                }
+                None => serde_json::Value::Null,
+            }
+        };
+        let labels: Vec<serde_json::Value> = self
+            .labels
+            .iter()
+            .map(|(span, label)| {
+                let mut l = place(span);
+                if let Some(m) = l.as_object_mut() {
+                    m.insert("label".into(), label.clone().into());
+                }
+                l
+            })
+            .collect();
+        let mut doc = serde_json::json!({
+            "code": format!("errand::{}", self.code),
+            "severity": "error",
+            "message": self.message,
+            "file": self.file.as_ref().map(|f| f.name().to_string()),
+            "labels": labels,
+            "help": self.help,
+        });
+        if let (Some(m), Some(serde_json::Value::Object(at))) = (
+            doc.as_object_mut(),
+            self.labels.first().map(|(span, _)| place(span)),
+        ) {
+            m.extend(at);
+        }
+        doc
     }
 
     /// `file:line:column: message`, one line, for logs and tests.

@@ -28,14 +28,11 @@ mod cli;
     about = "Check, dry-run and run hospital robot missions"
 )]
 struct Cli {
-    /// The ward: its location library (map, templates, names).
-    #[arg(
-        long,
-        global = true,
-        value_name = "FILE",
-        default_value = "locations.yaml"
-    )]
-    locations: PathBuf,
+    /// The ward: its location library (map, templates, names). Without it, errand looks for
+    /// `locations.yaml` in the current directory and its parents, then beside the mission file
+    /// and in its parents, as cargo finds `Cargo.toml`.
+    #[arg(long, global = true, value_name = "FILE")]
+    locations: Option<PathBuf>,
     /// Follow paths in data files (`map:`, `templates:`, `image:`, `subtree:`) outside the
     /// directory of the file that names them. Off: such a path is refused, nothing of it read.
     #[arg(long, global = true)]
@@ -62,7 +59,7 @@ enum Command {
     /// Draw a run from its trace: map, planned paths, true and dead-reckoned trajectories.
     Render(cli::render::RenderArgs),
     /// List every node and action a mission can use, with their arguments.
-    Nodes,
+    Nodes(cli::nodes::NodesArgs),
     /// Every DataMatrix code in a picture, with its text and four corners.
     Barcodes(cli::vision::BarcodesArgs),
     /// Which instruments in a tray lie on top, and where to grip the next one.
@@ -92,7 +89,14 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     errand::diag::allow_paths_outside(cli.allow_outside);
-    let ward = &cli.locations;
+    let missions: Vec<&std::path::Path> = match &cli.command {
+        Command::Check(a) => a.missions(),
+        Command::Tree(a) => vec![a.mission()],
+        Command::Run(a) => vec![a.mission()],
+        Command::Serve(a) => vec![a.mission()],
+        _ => Vec::new(),
+    };
+    let ward = &cli::find_ward(cli.locations.as_deref(), &missions);
     cli::finish(match &cli.command {
         Command::Check(a) => cli::check::check(ward, a),
         Command::Tree(a) => cli::tree::tree(ward, a),
@@ -100,7 +104,7 @@ fn main() -> ExitCode {
         Command::Plan(a) => cli::plan::plan(ward, a),
         Command::Map { command } => cli::map::map(command),
         Command::Render(a) => cli::render::render(ward, a),
-        Command::Nodes => cli::nodes::nodes(),
+        Command::Nodes(a) => cli::nodes::nodes(a),
         Command::Barcodes(a) => cli::vision::barcodes(a),
         Command::Identify(a) => cli::vision::identify(ward, a),
         Command::Circles(a) => cli::vision::circles(a),

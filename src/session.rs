@@ -253,8 +253,10 @@ impl std::fmt::Display for Summary {
                 )?,
                 (Some(why), false) => writeln!(
                     out,
-                    "  gave up picking {} at {} after {} attempts: {why}",
-                    p.id, p.at, p.attempts
+                    "  gave up picking {} at {} after {}: {why}",
+                    p.id,
+                    p.at,
+                    crate::diag::count(p.attempts as usize, "attempt", "attempts")
                 )?,
                 _ => {}
             }
@@ -262,7 +264,12 @@ impl std::fmt::Display for Summary {
         let picked = self.picks.iter().filter(|p| p.ok).count();
         if !self.picks.is_empty() {
             let attempts: u32 = self.picks.iter().map(|p| p.attempts).sum();
-            writeln!(out, "  {picked} instruments picked in {attempts} attempts")?;
+            writeln!(
+                out,
+                "  {} picked in {}",
+                crate::diag::count(picked, "instrument", "instruments"),
+                crate::diag::count(attempts as usize, "attempt", "attempts")
+            )?;
         }
         let bins = self.bins();
         if !bins.is_empty() {

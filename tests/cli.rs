@@ -246,24 +246,16 @@ fn bad_params_are_diagnostics() {
 }
 
 #[test]
-fn robot_actions_without_an_implementation_are_refused_by_name() {
-    let dir_tmp = tempfile::tempdir().unwrap();
-    let dir = dir_tmp.path().to_path_buf();
-    std::fs::create_dir_all(&dir).unwrap();
-    let m = dir.join("m.yaml");
-    std::fs::write(
-        &m,
-        "mission: m\ntree:\n  sequence:\n    - navigate: central_supply\n    - detect_circles: {}\n    - wait_for_request: {}\n",
-    )
-    .unwrap();
-    let o = errand(&["run", m.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(1));
-    let err = stderr(&o);
-    assert!(err.contains("`wait_for_request`"), "{err}");
-    assert!(
-        !err.contains("`navigate`") && !err.contains("`detect_circles`"),
-        "{err}"
-    );
+fn every_robot_action_the_reference_lists_is_implemented() {
+    // Nothing declared may be a stub: a mission that checks must be able to run.
+    let registry = errand::actions::for_robot::<errand::sim::SimRobot>();
+    for spec in errand::actions::ROBOT_ACTIONS {
+        assert!(
+            registry.runnable(spec.name),
+            "`{}` is declared but has no implementation",
+            spec.name
+        );
+    }
 }
 
 #[test]

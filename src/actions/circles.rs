@@ -97,7 +97,10 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for DetectCircles {
             return cx.fail(e);
         }
         match cx.int("expect") {
-            Some(k) if (n as i64) < k => cx.fail(format!("{n} circles found, {k} expected")),
+            Some(k) if (n as i64) < k => cx.fail(format!(
+                "{} found, {k} expected",
+                crate::diag::count(n, "circle", "circles")
+            )),
             _ => Status::Success,
         }
     }

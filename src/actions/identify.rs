@@ -143,7 +143,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
             .collect();
         // No wall-clock time here: the trace is the same for the same seed, byte for byte.
         cx.note(if cycles.is_empty() {
-            format!("{} instruments seen", seen.len())
+            crate::diag::count(seen.len(), "instrument seen", "instruments seen")
         } else {
             format!(
                 "{} instruments seen; occlusion cycles: {}",

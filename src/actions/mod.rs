@@ -5,7 +5,7 @@
 //! `grip` and reaches the robot only through the `Robot` trait; an action declared here without an
 //! implementation in this build makes `errand run` refuse the mission with the action's name.
 
-use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, Registry, ValueType};
+use crate::bt::{ActionSpec, ArgType, Registry, ValueType};
 
 mod circles;
 mod grip;
@@ -39,25 +39,7 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     grip::RELEASE,
     servo::ALIGN,
     circles::DETECT_CIRCLES,
-    WAIT_FOR_REQUEST,
 ];
-
-/// `wait_for_request`: its signature, which `check` validates missions against.
-const WAIT_FOR_REQUEST: ActionSpec = ActionSpec {
-    name: "wait_for_request",
-    doc: "Waits for the next request from the serial link and puts it on the blackboard.",
-    args: &[ArgSpec::maybe(
-        "timeout",
-        DURATION,
-        "give up after this long; wait for ever when not given",
-    )],
-    outputs: &[OutputSpec {
-        name: "request",
-        ty: ValueType::Any,
-        doc: "the request: item, from, to, id",
-    }],
-    shorthand: None,
-};
 
 /// A registry with every robot action declared (signatures only).
 pub fn declared<W>() -> Registry<W> {

@@ -72,14 +72,45 @@ impl ValueType {
         ValueType::Any,
     ];
 
+    /// Other names a mission file may use for a type (`type: text` is `type: string`).
+    pub const ALIASES: &'static [(&'static str, ValueType)] = &[
+        ("text", ValueType::Text),
+        ("str", ValueType::Text),
+        ("integer", ValueType::Int),
+        ("number", ValueType::Float),
+        ("boolean", ValueType::Bool),
+    ];
+
     /// The type called `name` in a mission file.
     pub fn from_name(name: &str) -> Option<ValueType> {
-        match name {
-            "str" | "text" => Some(ValueType::Text),
-            "integer" => Some(ValueType::Int),
-            "number" => Some(ValueType::Float),
-            "boolean" => Some(ValueType::Bool),
-            _ => ValueType::ALL.into_iter().find(|t| t.name() == name),
+        ValueType::ALL
+            .into_iter()
+            .find(|t| t.name() == name)
+            .or_else(|| {
+                ValueType::ALIASES
+                    .iter()
+                    .find(|(a, _)| *a == name)
+                    .map(|(_, t)| *t)
+            })
+    }
+
+    /// What a value of the type is and how it is written, for the reference.
+    pub const fn doc(self) -> &'static str {
+        match self {
+            ValueType::Bool => "`true` or `false`",
+            ValueType::Int => "a whole number: `3`, `-1`",
+            ValueType::Float => "a number: `0.5`, `2` (a whole number fits)",
+            ValueType::Text => "text: `hello`, `\"a: quoted text\"`",
+            ValueType::Duration => {
+                "a duration: `2s`, `250ms`, `1.5min`, `1h`, or a number of seconds; held as seconds"
+            }
+            ValueType::Location => "the name of a location in the ward's `locations.yaml`",
+            ValueType::Item => "the id of an instrument in the ward's template library",
+            ValueType::Pose => "`[x, y, theta]`: map metres and radians",
+            ValueType::Place => "where to go: a location's name, or a pose `[x, y, theta]`",
+            ValueType::Any => {
+                "whatever is given (an action's output, such as `identify`'s `target`)"
+            }
         }
     }
 

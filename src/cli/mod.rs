@@ -32,7 +32,7 @@ pub mod tree;
 pub mod vision;
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize};
@@ -128,6 +128,42 @@ pub fn report(diags: Vec<Diagnostic>) {
 /// A diagnostic without a place in a file.
 pub fn problem(code: &'static str, message: String) -> Failure {
     Failure::Diagnostics(vec![Diagnostic::new(code, message)])
+}
+
+/// The file a ward is named by.
+const WARD_FILE: &str = "locations.yaml";
+
+/// Where the ward is, as cargo finds `Cargo.toml`: `--locations` when given; else
+/// `locations.yaml` in the current directory or the nearest parent that has one; else beside the
+/// first mission (or in the nearest parent of its directory) that has one. When none has one,
+/// `locations.yaml`, whose absence the loader then reports with this search in its help.
+pub fn find_ward(given: Option<&Path>, missions: &[&Path]) -> PathBuf {
+    if let Some(p) = given {
+        return p.to_path_buf();
+    }
+    if let Ok(cwd) = std::env::current_dir() {
+        for (up, dir) in cwd.ancestors().enumerate() {
+            if dir.join(WARD_FILE).is_file() {
+                // Relative, as the user would write it: `locations.yaml`, `../locations.yaml`.
+                return PathBuf::from("../".repeat(up)).join(WARD_FILE);
+            }
+        }
+    }
+    for m in missions {
+        let Ok(abs) = std::path::absolute(m) else {
+            continue;
+        };
+        if let Some(found) = abs
+            .parent()
+            .into_iter()
+            .flat_map(Path::ancestors)
+            .map(|d| d.join(WARD_FILE))
+            .find(|f| f.is_file())
+        {
+            return found;
+        }
+    }
+    PathBuf::from(WARD_FILE)
 }
 
 /// The ward, refused when any of its locations cannot be used.

@@ -48,6 +48,13 @@ pub struct RunArgs {
     png: Option<PathBuf>,
 }
 
+impl RunArgs {
+    /// The mission file.
+    pub fn mission(&self) -> &std::path::Path {
+        &self.mission
+    }
+}
+
 /// The summary on stdout (text, or `--json`), progress on stderr; exit 1 when the mission
 /// failed.
 pub fn run(locations: &Path, a: &RunArgs) -> Outcome {

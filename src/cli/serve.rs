@@ -53,6 +53,13 @@ pub struct ServeArgs {
     max_queue: usize,
 }
 
+impl ServeArgs {
+    /// The mission file.
+    pub fn mission(&self) -> &std::path::Path {
+        &self.mission
+    }
+}
+
 /// Takes requests until SIGINT / SIGTERM.
 pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     super::check_rate(a.rate)?;

@@ -19,6 +19,13 @@ pub struct TreeArgs {
     format: TreeFormat,
 }
 
+impl TreeArgs {
+    /// The mission file.
+    pub fn mission(&self) -> &std::path::Path {
+        &self.mission
+    }
+}
+
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum TreeFormat {
     Text,

@@ -164,7 +164,11 @@ pub fn scene(c: &SceneCommand) -> Outcome {
         )
         .map_err(|e| Failure::Error(format!("cannot write {}: {e}", json.display())))?;
     }
-    eprintln!("wrote {count} scenes to {}", out.display());
+    eprintln!(
+        "wrote {} to {}",
+        errand::diag::count(count, "scene", "scenes"),
+        out.display()
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -223,7 +227,10 @@ pub fn barcodes(a: &BarcodesArgs) -> Outcome {
                 k[3][1]
             );
         }
-        eprintln!("{} codes in {ms:.1} ms", codes.len());
+        eprintln!(
+            "{} in {ms:.1} ms",
+            errand::diag::count(codes.len(), "code", "codes")
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -407,7 +414,10 @@ pub fn circles(a: &CirclesArgs) -> Outcome {
                 ),
             }
         }
-        eprintln!("{} circles in {ms:.1} ms", found.len());
+        eprintln!(
+            "{} in {ms:.1} ms",
+            errand::diag::count(found.len(), "circle", "circles")
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -24,6 +24,7 @@ use crate::script::ScriptEngine;
 
 pub use crate::bt::duration::{format_seconds, parse_duration};
 use crate::yaml::{Kind, Value};
+pub use build::MISSION_KEYS;
 pub use params::{apply_params, missing_params};
 pub use ward::{check_in_ward, check_param_locations, check_ward, prepare};
 
@@ -74,7 +75,29 @@ pub fn load_in(
         .iter()
         .map(|l| (l.name.clone(), l.kind.name().to_string()))
         .collect();
-    load_with(path, actions, catalog)
+    let mut diags = Diagnostics::default();
+    let engine = ScriptEngine::default();
+    let mut docs = Docs {
+        docs: Vec::new(),
+        catalog,
+    };
+    let display = path.display().to_string();
+    match read_file(path, &display) {
+        Ok(file) => load_doc(&mut docs, path.to_path_buf(), file, actions, &mut diags),
+        Err(d) => return Err(vec![d]),
+    }
+    match build_all(docs, actions, &engine, diags) {
+        (Some(t), d) if d.is_empty() => Ok(t),
+        // Every problem in one round: the names the tree uses are checked against the ward even
+        // when some of its nodes are wrong (a node typo does not hide a location typo).
+        (Some(partial), mut d) => {
+            for w in check_ward(&partial, ward) {
+                d.push(w);
+            }
+            Err(dedup(d))
+        }
+        (None, d) => Err(dedup(d)),
+    }
 }
 
 fn load_with(
@@ -114,17 +137,28 @@ fn finish(
     docs: Docs,
     actions: &[ActionSpec],
     engine: &ScriptEngine,
-    mut diags: Diagnostics,
+    diags: Diagnostics,
 ) -> Result<Tree, Vec<Diagnostic>> {
+    match build_all(docs, actions, engine, diags) {
+        (Some(t), d) if d.is_empty() => Ok(t),
+        (_, d) => Err(dedup(d)),
+    }
+}
+
+/// The tree as far as it can be built (`None` when not at all: an include cycle, no `tree:`),
+/// with every problem found on the way.
+fn build_all(
+    docs: Docs,
+    actions: &[ActionSpec],
+    engine: &ScriptEngine,
+    mut diags: Diagnostics,
+) -> (Option<Tree>, Diagnostics) {
     find_cycles(&docs, &mut diags);
     if !diags.is_empty() {
-        return Err(dedup(diags));
+        return (None, diags);
     }
     let tree = build::build(&docs, actions, engine, &mut diags);
-    match tree {
-        Some(t) if diags.is_empty() => Ok(t),
-        _ => Err(dedup(diags)),
-    }
+    (tree, diags)
 }
 
 fn dedup(diags: Diagnostics) -> Vec<Diagnostic> {

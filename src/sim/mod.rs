@@ -18,7 +18,9 @@ mod trays;
 use std::time::Duration;
 
 pub use gripper::{GripFaults, Station, THICKNESS_M};
-pub use scenario::{Faults, Noise, Obstacle, Scenario, TrayItem, TraySpec};
+pub use scenario::{
+    FORMAT as SCENARIO_FORMAT, Faults, Noise, Obstacle, Scenario, TrayItem, TraySpec,
+};
 pub use trays::trays_for;
 
 use crate::rng::Rng;

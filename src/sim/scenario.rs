@@ -178,6 +178,15 @@ const OBSTACLE_KEYS: &[&str] = &[
     "name", "circle", "rect", "from_s", "until_s", "move_to", "speed",
 ];
 
+/// Every key a scenario may hold, by where it is written: what `docs/files.md` must describe.
+pub const FORMAT: &[(&str, &[&str])] = &[
+    ("scenario", KEYS),
+    ("noise", NOISE_KEYS),
+    ("obstacle", OBSTACLE_KEYS),
+    ("tray instrument", TRAY_ITEM_KEYS),
+    ("faults", FAULT_KEYS),
+];
+
 /// `v` as exactly `N` numbers.
 fn numbers<const N: usize>(v: &Value) -> Option<[f64; N]> {
     match &v.kind {

@@ -75,6 +75,13 @@ const INSTRUMENT_KEYS: &[&str] = &[
 ];
 const SIDE_KEYS: &[&str] = &["barcode", "image", "barcode_corners", "grip"];
 
+/// Every key `library.yaml` may hold, by where it is written: what `docs/files.md` must describe.
+pub const FORMAT: &[(&str, &[&str])] = &[
+    ("library.yaml", KEYS),
+    ("instrument", INSTRUMENT_KEYS),
+    ("side", SIDE_KEYS),
+];
+
 impl Library {
     /// Reads `DIR/library.yaml` (or the file itself when `path` is one) and its images.
     pub fn load(path: &Path) -> Result<Library, Vec<Diagnostic>> {

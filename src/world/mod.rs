@@ -10,6 +10,8 @@ pub mod ros;
 pub mod textmap;
 mod ward;
 
+pub use ward::FORMAT as LOCATIONS_FORMAT;
+
 use std::path::Path;
 
 pub use grid::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};

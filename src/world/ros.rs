@@ -53,6 +53,9 @@ const KEYS: &[&str] = &[
     "mode",
 ];
 
+/// Every key a map YAML may hold: what `docs/files.md` must describe.
+pub const FORMAT: &[(&str, &[&str])] = &[("map", KEYS)];
+
 /// Reads a map YAML and its image.
 pub fn load(path: &Path) -> Result<OccupancyGrid, Vec<Diagnostic>> {
     let (file, params, image_span) = load_params(path)?;

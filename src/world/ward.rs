@@ -117,6 +117,14 @@ const KEYS: &[&str] = &["map", "templates", "robot", "locations"];
 const ROBOT_KEYS: &[&str] = &["radius_m", "dock"];
 const LOCATION_KEYS: &[&str] = &["pose", "kind", "bins"];
 
+/// Every key `locations.yaml` may hold, by where it is written (the file, `robot:`, a location):
+/// what `docs/files.md` must describe.
+pub const FORMAT: &[(&str, &[&str])] = &[
+    ("locations.yaml", KEYS),
+    ("robot", ROBOT_KEYS),
+    ("location", LOCATION_KEYS),
+];
+
 /// Where a run starts in the ward.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Start {

@@ -277,7 +277,17 @@ impl<'a> Builder<'a> {
                                     let names = ValueType::ALL.map(|t| t.name());
                                     match did_you_mean(s, names) {
                                         Some(n) => self.help(format!("did you mean `{n}`?")),
-                                        None => self.help(format!("types: {}", names.join(", "))),
+                                        None => {
+                                            let also: Vec<&str> = ValueType::ALIASES
+                                                .iter()
+                                                .map(|(a, _)| *a)
+                                                .collect();
+                                            self.help(format!(
+                                                "types: {} (also written: {}); docs/missions.md has them all",
+                                                names.join(", "),
+                                                also.join(", ")
+                                            ))
+                                        }
                                     }
                                 }
                                 None => {

@@ -29,8 +29,8 @@ use crate::diag::{Diagnostic, Diagnostics, Loc, SourceFile, Span, did_you_mean};
 use crate::script::{ScriptEngine, ScriptError};
 use crate::yaml::{Key, Kind, Value};
 
-/// Top-level keys of a mission file.
-const MISSION_KEYS: &[&str] = &["mission", "doc", "on_halt", "params", "blackboard", "tree"];
+/// The top-level keys of a mission file: what `docs/missions.md` must describe.
+pub const MISSION_KEYS: &[&str] = &["mission", "doc", "on_halt", "params", "blackboard", "tree"];
 
 pub(super) fn build(
     docs: &Docs,
