@@ -252,8 +252,11 @@ fn endless_and_oversized_inputs_are_refused_with_the_limit() {
     );
     let o = errand_in(&d, &["check", "fifo.yaml"]);
     quick(&o, t0, "not a regular file");
-    let o = errand_in(&d, &["check", "maps"]);
+    // `check DIR` checks the missions in it; a directory where a file is expected is an error.
+    let o = errand_in(&d, &["tree", "maps"]);
     quick(&o, t0, "is a directory");
+    let o = errand_in(&d, &["check", "maps"]);
+    quick(&o, t0, "holds no mission");
     let o = errand_in(
         &d,
         &["run", "missions/patrol.yaml", "--scenario", "/dev/zero"],

@@ -39,6 +39,7 @@ enum Style {
 }
 
 fn print_diags(diags: Vec<Diagnostic>, style: Style) {
+    let diags: Vec<Diagnostic> = diags.into_iter().map(super::explained).collect();
     match style {
         Style::Brief => {
             for d in &diags {

@@ -121,7 +121,7 @@ pub fn status(ok: bool) -> ExitCode {
 pub fn report(diags: Vec<Diagnostic>) {
     let mut err = std::io::stderr().lock();
     for d in diags {
-        let _ = writeln!(err, "{:?}", miette::Report::new(d));
+        let _ = writeln!(err, "{:?}", miette::Report::new(explained(d)));
     }
 }
 
@@ -163,7 +163,24 @@ pub fn find_ward(given: Option<&Path>, missions: &[&Path]) -> PathBuf {
             return found;
         }
     }
+    WARD_NOT_FOUND.store(true, std::sync::atomic::Ordering::Relaxed);
     PathBuf::from(WARD_FILE)
+}
+
+/// Set when no `locations.yaml` was found and none was given: the ward's read error then says
+/// where errand looked.
+static WARD_NOT_FOUND: AtomicBool = AtomicBool::new(false);
+
+/// A diagnostic with what the command line knows added: where the ward was looked for.
+pub fn explained(d: Diagnostic) -> Diagnostic {
+    if d.code == "ward::read" && WARD_NOT_FOUND.load(std::sync::atomic::Ordering::Relaxed) {
+        d.with_help(
+            "no locations.yaml in this directory or its parents, nor beside the mission: run \
+             errand inside a ward's directory, or give the ward with --locations FILE",
+        )
+    } else {
+        d
+    }
 }
 
 /// The ward, refused when any of its locations cannot be used.

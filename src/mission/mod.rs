@@ -86,18 +86,23 @@ pub fn load_in(
         Ok(file) => load_doc(&mut docs, path.to_path_buf(), file, actions, &mut diags),
         Err(d) => return Err(vec![d]),
     }
-    match build_all(docs, actions, &engine, diags) {
-        (Some(t), d) if d.is_empty() => Ok(t),
-        // Every problem in one round: the names the tree uses are checked against the ward even
-        // when some of its nodes are wrong (a node typo does not hide a location typo).
-        (Some(partial), mut d) => {
-            for w in check_ward(&partial, ward) {
-                d.push(w);
-            }
-            Err(dedup(d))
-        }
-        (None, d) => Err(dedup(d)),
+    // Every problem in one round: the names the tree uses are checked against the ward even
+    // when some of its nodes are wrong (a node typo does not hide a location typo).
+    let (built, mut d) = build_all(docs, actions, &engine, diags);
+    let used = match built {
+        Some(Ok(t)) if d.is_empty() => return Ok(t),
+        Some(Ok(t)) => build::Used {
+            locations: t.locations_used,
+            items: t.items_used,
+            poses: t.poses_used,
+        },
+        Some(Err(used)) => used,
+        None => return Err(dedup(d)),
+    };
+    for w in ward::check_used(&used.locations, &used.items, &used.poses, ward) {
+        d.push(w);
     }
+    Err(dedup(d))
 }
 
 fn load_with(
@@ -140,25 +145,25 @@ fn finish(
     diags: Diagnostics,
 ) -> Result<Tree, Vec<Diagnostic>> {
     match build_all(docs, actions, engine, diags) {
-        (Some(t), d) if d.is_empty() => Ok(t),
+        (Some(Ok(t)), d) if d.is_empty() => Ok(t),
         (_, d) => Err(dedup(d)),
     }
 }
 
-/// The tree as far as it can be built (`None` when not at all: an include cycle, no `tree:`),
-/// with every problem found on the way.
+/// The tree, or what it uses as far as it could be built (`None` when it could not be started:
+/// an include cycle), with every problem found on the way.
 fn build_all(
     docs: Docs,
     actions: &[ActionSpec],
     engine: &ScriptEngine,
     mut diags: Diagnostics,
-) -> (Option<Tree>, Diagnostics) {
+) -> (Option<Result<Tree, build::Used>>, Diagnostics) {
     find_cycles(&docs, &mut diags);
     if !diags.is_empty() {
         return (None, diags);
     }
     let tree = build::build(&docs, actions, engine, &mut diags);
-    (tree, diags)
+    (Some(tree), diags)
 }
 
 fn dedup(diags: Diagnostics) -> Vec<Diagnostic> {

@@ -3,7 +3,7 @@
 //! `run` and `serve` both do before a mission may move the robot.
 
 use crate::bt::Tree;
-use crate::diag::Diagnostic;
+use crate::diag::{Diagnostic, Loc};
 use crate::world::Ward;
 
 /// The mission `template` with `params` applied (`--param item=…`, a request's `FETCH … FROM …
@@ -38,8 +38,36 @@ pub fn check_in_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
 /// usable by the robot (on the map, on free floor, reachable from the dock). Each problem points
 /// at the mission line that names the location.
 pub fn check_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+    let bins = check_bins(tree, ward);
+    names_and_poses(
+        &tree.locations_used,
+        &tree.items_used,
+        &tree.poses_used,
+        bins,
+        ward,
+    )
+}
+
+/// The same check for the names and poses a mission uses when its tree could not be built
+/// (bins are left out: they need the tree).
+pub fn check_used(
+    locations: &[(String, Loc)],
+    items: &[(String, Loc)],
+    poses: &[([f64; 3], Loc)],
+    ward: &Ward,
+) -> Vec<Diagnostic> {
+    names_and_poses(locations, items, poses, Vec::new(), ward)
+}
+
+fn names_and_poses(
+    locations: &[(String, Loc)],
+    items: &[(String, Loc)],
+    poses: &[([f64; 3], Loc)],
+    bins: Vec<Diagnostic>,
+    ward: &Ward,
+) -> Vec<Diagnostic> {
     let mut out = Vec::new();
-    for (pose, loc) in &tree.poses_used {
+    for (pose, loc) in poses {
         if let Some(p) = ward.problem_at(pose[0], pose[1]) {
             out.push(
                 Diagnostic::at(
@@ -54,7 +82,7 @@ pub fn check_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
         }
     }
     if let Some(lib) = &ward.library {
-        for (id, loc) in &tree.items_used {
+        for (id, loc) in items {
             if lib.instrument(id).is_none() {
                 let mut d = Diagnostic::at(
                     "mission::unknown_item",
@@ -71,8 +99,8 @@ pub fn check_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
             }
         }
     }
-    out.extend(check_bins(tree, ward));
-    for (name, loc) in &tree.locations_used {
+    out.extend(bins);
+    for (name, loc) in locations {
         match ward.location(name) {
             None => {
                 let mut d = Diagnostic::at(

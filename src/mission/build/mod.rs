@@ -37,7 +37,7 @@ pub(super) fn build(
     actions: &[ActionSpec],
     engine: &ScriptEngine,
     diags: &mut Diagnostics,
-) -> Option<Tree> {
+) -> Result<Tree, Used> {
     let mut b = Builder {
         docs,
         actions,
@@ -50,7 +50,13 @@ pub(super) fn build(
         items_used: Vec::new(),
         poses_used: Vec::new(),
     };
-    let (root, header) = b.mission(0, "")?;
+    let Some((root, header)) = b.mission(0, "") else {
+        return Err(Used {
+            locations: b.locations_used,
+            items: b.items_used,
+            poses: b.poses_used,
+        });
+    };
     let doc = &docs.docs[0];
     let (on_halt, on_halt_span) = header.on_halt;
     let mut recovery = None;
@@ -74,7 +80,7 @@ pub(super) fn build(
             }
         }
     }
-    Some(Tree {
+    Ok(Tree {
         name: header.name,
         file: doc.file.name().to_string(),
         params: header.params,
@@ -87,6 +93,14 @@ pub(super) fn build(
         on_halt,
         recovery,
     })
+}
+
+/// The names and poses a mission uses, as far as its tree could be built: what the ward check
+/// still looks at when some nodes are wrong.
+pub(super) struct Used {
+    pub locations: Vec<(String, Loc)>,
+    pub items: Vec<(String, Loc)>,
+    pub poses: Vec<([f64; 3], Loc)>,
 }
 
 /// The tree `on_halt: { carry_to: TO }` runs: navigate there, put the instrument down.

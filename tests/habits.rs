@@ -1,0 +1,250 @@
+//! The command-line habits people bring from cargo and ripgrep: the ward found from where errand
+//! runs, whole directories checked, every problem in one round, JSON lines, counts in the right
+//! number.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn errand_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_errand"))
+        .args(args)
+        .current_dir(dir)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("errand runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn the_ward_is_found_from_a_subdirectory_and_from_beside_the_mission() {
+    // `cd missions && errand check patrol.yaml`: the ward is in the parent.
+    let o = errand_in(&root().join("missions"), &["check", "patrol.yaml"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).starts_with("ok  patrol.yaml"),
+        "{}",
+        text(&o.stdout)
+    );
+
+    // From a directory with no ward anywhere above it: the one beside the mission.
+    let away = tempfile::tempdir().expect("a temp dir");
+    let mission = root().join("missions/patrol.yaml");
+    let o = errand_in(away.path(), &["check", mission.to_str().expect("UTF-8")]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+
+    // Nowhere: the error says where errand looked and what to do.
+    std::fs::write(
+        away.path().join("m.yaml"),
+        "mission: m\ntree:\n  wait: 1s\n",
+    )
+    .expect("write");
+    let o = errand_in(away.path(), &["check", "m.yaml"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("no locations.yaml in this directory or its parents"),
+        "{err}"
+    );
+    assert!(err.contains("--locations"), "{err}");
+
+    // --locations still wins.
+    let ward = root().join("locations.yaml");
+    let o = errand_in(
+        away.path(),
+        &[
+            "--locations",
+            ward.to_str().expect("UTF-8"),
+            "check",
+            "m.yaml",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}
+
+#[test]
+fn check_dir_checks_every_mission_under_it_and_nothing_else() {
+    let o = errand_in(&root(), &["check", "missions"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let out = text(&o.stdout);
+    let shipped = std::fs::read_dir(root().join("missions"))
+        .expect("missions/")
+        .filter_map(Result::ok)
+        .filter(|e| {
+            e.path()
+                .extension()
+                .is_some_and(|x| x == "yaml" || x == "rhai")
+        })
+        .count();
+    assert!(
+        out.contains(&format!("checked {shipped} missions: {shipped} ok")),
+        "{out}"
+    );
+
+    // The ward's own directory: its scenarios, maps and library are not missions.
+    let o = errand_in(&root(), &["check", "scenarios"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        text(&o.stderr).contains("holds no mission"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+#[test]
+fn a_node_typo_does_not_hide_the_location_and_item_typos() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let m = dir.path().join("three.yaml");
+    std::fs::write(
+        &m,
+        "mission: three\ntree:\n  sequence:\n    - navigat: or_1\n    - navigate: or9\n    - identify: { item: scisors-mayo }\n",
+    )
+    .expect("write");
+    let ward = root().join("locations.yaml");
+    let o = errand_in(
+        dir.path(),
+        &[
+            "--locations",
+            ward.to_str().expect("UTF-8"),
+            "check",
+            "--brief",
+            "three.yaml",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    for (line, what) in [
+        ("three.yaml:4:7:", "unknown node `navigat`"),
+        ("three.yaml:5:17:", "unknown location `or9`"),
+        ("three.yaml:6:25:", "unknown instrument `scisors-mayo`"),
+    ] {
+        assert!(
+            err.lines().any(|l| l.starts_with(line) && l.contains(what)),
+            "{what} at {line} is not reported:\n{err}"
+        );
+    }
+    assert!(
+        text(&o.stdout).contains("3 problems"),
+        "{}",
+        text(&o.stdout)
+    );
+}
+
+#[test]
+fn check_json_is_one_object_a_line_with_places() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    std::fs::write(
+        dir.path().join("bad.yaml"),
+        "mission: bad\ntree:\n  sequence:\n    - navigate: or3\n",
+    )
+    .expect("write");
+    std::fs::write(
+        dir.path().join("good.yaml"),
+        "mission: good\ntree:\n  wait: 1s\n",
+    )
+    .expect("write");
+    let ward = root().join("locations.yaml");
+    let o = errand_in(
+        dir.path(),
+        &[
+            "--locations",
+            ward.to_str().expect("UTF-8"),
+            "check",
+            "--json",
+            "bad.yaml",
+            "good.yaml",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1));
+    let lines: Vec<serde_json::Value> = text(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l}")))
+        .collect();
+    let reasons: Vec<&str> = lines
+        .iter()
+        .map(|l| l["reason"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(reasons, ["diagnostic", "checked", "checked", "finished"]);
+    let d = &lines[0];
+    assert_eq!(d["code"], "errand::mission::unknown_location");
+    assert_eq!(d["severity"], "error");
+    assert_eq!(d["file"], "bad.yaml");
+    assert_eq!(
+        (d["line"].as_u64(), d["column"].as_u64()),
+        (Some(4), Some(17))
+    );
+    assert_eq!(
+        (d["end_line"].as_u64(), d["end_column"].as_u64()),
+        (Some(4), Some(20))
+    );
+    assert_eq!(d["help"], "did you mean `or_3`?");
+    assert_eq!(lines[1]["ok"], false);
+    assert_eq!(lines[2]["ok"], true);
+    assert_eq!(lines[2]["nodes"], 1);
+    assert_eq!(lines[3]["bad"], 1);
+    assert!(o.stderr.is_empty(), "stderr: {}", text(&o.stderr));
+}
+
+#[test]
+fn counts_are_in_the_right_number() {
+    let o = errand_in(&root(), &["check", "missions/patrol.yaml"]);
+    let out = text(&o.stdout);
+    assert!(out.contains("10 nodes, 1 param\n"), "{out}");
+    // One instrument alone in the tray, a gripper that never slips: one pick, one attempt.
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let scenario = dir.path().join("one.yaml");
+    std::fs::write(
+        &scenario,
+        "scenario: one\ntrays:\n  central_supply:\n    - { id: scissors-mayo, side: front, at: [800, 600, 0.0], z: 1 }\nfaults: { slip: 0.0 }\n",
+    )
+    .expect("write");
+    let o = errand_in(
+        &root(),
+        &[
+            "run",
+            "missions/fetch.yaml",
+            "--scenario",
+            scenario.to_str().expect("UTF-8"),
+        ],
+    );
+    let out = text(&o.stdout);
+    assert!(o.status.success(), "{out}{}", text(&o.stderr));
+    assert!(
+        out.contains("  1 instrument picked in 1 attempt\n"),
+        "{out}"
+    );
+}
+
+#[test]
+fn nodes_json_lists_every_node_and_action_with_typed_arguments() {
+    let o = errand_in(&root(), &["nodes", "--json"]);
+    assert!(o.status.success());
+    let doc: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON document");
+    let names = |k: &str| -> Vec<String> {
+        doc[k]
+            .as_array()
+            .expect("a list")
+            .iter()
+            .map(|n| n["name"].as_str().unwrap_or("").to_string())
+            .collect()
+    };
+    assert!(names("nodes").contains(&"retry".to_string()));
+    assert!(names("actions").contains(&"navigate".to_string()));
+    assert!(names("types").contains(&"duration".to_string()));
+    let navigate = doc["actions"]
+        .as_array()
+        .and_then(|a| a.iter().find(|n| n["name"] == "navigate"))
+        .expect("navigate");
+    let to = navigate["args"]
+        .as_array()
+        .and_then(|a| a.iter().find(|x| x["name"] == "to"))
+        .expect("navigate's `to`");
+    assert_eq!(to["required"], true);
+    assert_eq!(to["value_type"], "place");
+}
