@@ -37,6 +37,12 @@ struct Cli {
     /// directory of the file that names them. Off: such a path is refused, nothing of it read.
     #[arg(long, global = true)]
     allow_outside: bool,
+    /// Only results and problems: no progress, counts or a mission's log lines on stderr.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
+    /// Tell more: the library's debug lines (-vv: everything).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
     #[command(subcommand)]
     command: Command,
 }
@@ -84,10 +90,15 @@ enum Command {
         #[command(subcommand)]
         command: cli::vision::TemplatesCommand,
     },
+    /// Shell completions: `errand completions bash > /etc/bash_completion.d/errand`.
+    Completions(cli::completions::CompletionsArgs),
+    /// The manual page (roff): `errand man | man -l -`, or `--out DIR` for one page a command.
+    Man(cli::completions::ManArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    cli::set_verbosity(cli.quiet, cli.verbose);
     errand::diag::allow_paths_outside(cli.allow_outside);
     let missions: Vec<&std::path::Path> = match &cli.command {
         Command::Check(a) => a.missions(),
@@ -112,5 +123,7 @@ fn main() -> ExitCode {
         Command::Serve(a) => cli::serve::serve(ward, a),
         Command::Scene { command } => cli::vision::scene(command),
         Command::Templates { command } => cli::vision::templates(command),
+        Command::Completions(a) => cli::completions::completions::<Cli>(a),
+        Command::Man(a) => cli::completions::man::<Cli>(a),
     })
 }

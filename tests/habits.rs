@@ -248,3 +248,84 @@ fn nodes_json_lists_every_node_and_action_with_typed_arguments() {
     assert_eq!(to["required"], true);
     assert_eq!(to["value_type"], "place");
 }
+
+#[test]
+fn bash_completes_commands_and_options_from_the_generated_script() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let o = errand_in(&root(), &["completions", "bash"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let script = dir.path().join("errand.bash");
+    std::fs::write(&script, &o.stdout).expect("write the script");
+    // Bash itself runs the completion function, as it would at a prompt after TAB.
+    let complete = |words: &str| -> String {
+        let w: Vec<&str> = words.split_whitespace().collect();
+        let n = w.len() - 1;
+        // Bash calls the function with the command, the word being completed and the one before.
+        let prog = format!(
+            "source {}; COMP_WORDS=({words}); COMP_CWORD={n}; _errand errand {} {}; echo \"${{COMPREPLY[@]}}\"",
+            script.display(),
+            w[n],
+            w[n - 1]
+        );
+        let out = Command::new("bash")
+            .args(["-c", &prog])
+            .output()
+            .expect("bash runs (install bash)");
+        text(&out.stdout)
+    };
+    assert_eq!(complete("errand ch").trim(), "check");
+    let run = complete("errand run --sc");
+    assert!(run.split_whitespace().any(|w| w == "--scenario"), "{run}");
+}
+
+#[test]
+fn the_manual_page_renders_with_man() {
+    let o = errand_in(&root(), &["man"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).starts_with(".ie"),
+        "not roff: {}",
+        text(&o.stdout)
+    );
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let page = dir.path().join("errand.1");
+    std::fs::write(&page, &o.stdout).expect("write the page");
+    let shown = Command::new("man")
+        .args(["-l", page.to_str().expect("UTF-8")])
+        .env("MANPAGER", "cat")
+        .env("MANWIDTH", "100")
+        .output()
+        .expect("man runs (install man-db)");
+    let shown = text(&shown.stdout);
+    assert!(
+        shown.contains("errand - Check, dry-run and run hospital robot missions"),
+        "{shown}"
+    );
+    assert!(shown.contains("--locations"), "{shown}");
+
+    // One page a command.
+    let out = dir.path().join("pages");
+    let o = errand_in(&root(), &["man", "--out", out.to_str().expect("UTF-8")]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    for page in ["errand.1", "errand-run.1", "errand-check.1"] {
+        assert!(out.join(page).is_file(), "no {page}");
+    }
+}
+
+#[test]
+fn quiet_leaves_only_results_and_problems() {
+    let o = errand_in(&root(), &["-q", "run", "missions/patrol.yaml"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("mission `patrol`: success"));
+    assert!(o.stderr.is_empty(), "stderr under -q: {}", text(&o.stderr));
+    let o = errand_in(&root(), &["run", "missions/patrol.yaml"]);
+    assert!(
+        text(&o.stderr).contains("patrol starts"),
+        "{}",
+        text(&o.stderr)
+    );
+
+    let o = errand_in(&root(), &["check", "-q", "missions"]);
+    assert!(o.status.success());
+    assert!(o.stdout.is_empty(), "{}", text(&o.stdout));
+}

@@ -177,6 +177,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
                     "what": "mission", "mission": t.name, "nodes": t.len(), "params": t.params.len(),
                 }),
             ),
+            Ok(_) if super::quiet() => {}
             Ok(t) => outln!(
                 "ok  {}  mission `{}`: {}, {}",
                 path.display(),
@@ -209,7 +210,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
             "{}",
             serde_json::json!({"reason": "finished", "ok": bad == 0, "files": files.len(), "bad": bad})
         );
-    } else if files.len() > 1 {
+    } else if files.len() > 1 && !super::quiet() {
         outln!(
             "checked {}: {} ok, {bad} with problems",
             count(files.len(), "mission", "missions"),

@@ -20,7 +20,18 @@ macro_rules! out {
     };
 }
 
+/// `eprintln!` for what a command tells on the side (progress, counts, a mission's log lines):
+/// silent under `-q`. Errors and warnings use `eprintln!`: `-q` never hides a problem.
+macro_rules! note {
+    ($($arg:tt)*) => {
+        if !$crate::cli::quiet() {
+            eprintln!($($arg)*);
+        }
+    };
+}
+
 pub mod check;
+pub mod completions;
 pub mod map;
 pub mod nodes;
 pub mod plan;
@@ -128,6 +139,30 @@ pub fn report(diags: Vec<Diagnostic>) {
 /// A diagnostic without a place in a file.
 pub fn problem(code: &'static str, message: String) -> Failure {
     Failure::Diagnostics(vec![Diagnostic::new(code, message)])
+}
+
+/// How much a command tells: -1 under `-q`, 0 by default, 1 and more with each `-v`.
+static VERBOSITY: std::sync::atomic::AtomicI8 = std::sync::atomic::AtomicI8::new(0);
+
+/// Sets how much commands tell (`-q`, `-v`), and the library's log level with it: warnings and
+/// errors always, information by default, debug with `-v`, everything with `-vv`.
+pub fn set_verbosity(quiet: bool, verbose: u8) {
+    let v: i8 = if quiet { -1 } else { verbose.min(2) as i8 };
+    VERBOSITY.store(v, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether `-q` was given.
+pub fn quiet() -> bool {
+    VERBOSITY.load(std::sync::atomic::Ordering::Relaxed) < 0
+}
+
+fn log_level() -> log::LevelFilter {
+    match VERBOSITY.load(std::sync::atomic::Ordering::Relaxed) {
+        i8::MIN..=-1 => log::LevelFilter::Warn,
+        0 => log::LevelFilter::Info,
+        1 => log::LevelFilter::Debug,
+        _ => log::LevelFilter::Trace,
+    }
 }
 
 /// The file a ward is named by.
@@ -351,7 +386,7 @@ struct StderrLog(&'static str);
 
 impl log::Log for StderrLog {
     fn enabled(&self, m: &log::Metadata) -> bool {
-        m.level() <= log::Level::Info
+        m.level() <= log_level()
     }
 
     fn log(&self, r: &log::Record) {
@@ -366,6 +401,6 @@ impl log::Log for StderrLog {
 /// Sends the library's log lines to stderr as `prefix: …`.
 pub fn log_to_stderr(prefix: &'static str) {
     if log::set_logger(Box::leak(Box::new(StderrLog(prefix)))).is_ok() {
-        log::set_max_level(log::LevelFilter::Info);
+        log::set_max_level(log_level());
     }
 }

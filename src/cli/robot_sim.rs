@@ -138,9 +138,12 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
             }
         }
     }
-    eprintln!(
+    note!(
         "robot-sim: {} commands, {} answered again, {} lines refused, {} garbled on purpose",
-        server.stats.commands, server.stats.repeated, server.stats.refused, server.stats.garbled
+        server.stats.commands,
+        server.stats.repeated,
+        server.stats.refused,
+        server.stats.garbled
     );
     Ok(ExitCode::SUCCESS)
 }

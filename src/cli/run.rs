@@ -149,9 +149,9 @@ fn progress_line(live: bool) -> impl FnMut(&Progress) {
     move |p: &Progress| {
         for (t, line) in &p.notes {
             clear_line(live);
-            eprintln!("[{:>8.2} s] {line}", t.as_secs_f64());
+            note!("[{:>8.2} s] {line}", t.as_secs_f64());
         }
-        if live && p.t - last_shown >= 0.5 {
+        if live && !super::quiet() && p.t - last_shown >= 0.5 {
             last_shown = p.t;
             let left = p
                 .distance_left

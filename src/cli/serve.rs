@@ -111,7 +111,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     };
     let stop = super::stop_flag();
     super::log_to_stderr("serve");
-    eprintln!(
+    note!(
         "serve: taking requests on {} ({} baud), journal {}",
         a.port,
         a.baud,

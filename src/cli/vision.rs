@@ -116,7 +116,7 @@ pub fn templates(c: &TemplatesCommand) -> Outcome {
         )));
     }
     let n = synth::generate(out).map_err(|e| Failure::Error(e.to_string()))?;
-    eprintln!(
+    note!(
         "wrote {n} instruments (two sides each) and library.yaml to {}",
         out.display()
     );
@@ -164,7 +164,7 @@ pub fn scene(c: &SceneCommand) -> Outcome {
         )
         .map_err(|e| Failure::Error(format!("cannot write {}: {e}", json.display())))?;
     }
-    eprintln!(
+    note!(
         "wrote {} to {}",
         errand::diag::count(count, "scene", "scenes"),
         out.display()
@@ -227,7 +227,7 @@ pub fn barcodes(a: &BarcodesArgs) -> Outcome {
                 k[3][1]
             );
         }
-        eprintln!(
+        note!(
             "{} in {ms:.1} ms",
             errand::diag::count(codes.len(), "code", "codes")
         );
@@ -330,7 +330,7 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
             ),
             None => outln!("next: nothing to pick"),
         }
-        eprintln!(
+        note!(
             "{} instruments in {:.1} ms (codes {:.1} ms)",
             id.instruments.len(),
             (id.timing.0 + id.timing.1) * 1000.0,
@@ -414,7 +414,7 @@ pub fn circles(a: &CirclesArgs) -> Outcome {
                 ),
             }
         }
-        eprintln!(
+        note!(
             "{} in {ms:.1} ms",
             errand::diag::count(found.len(), "circle", "circles")
         );
