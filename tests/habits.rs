@@ -329,3 +329,32 @@ fn quiet_leaves_only_results_and_problems() {
     assert!(o.status.success());
     assert!(o.stdout.is_empty(), "{}", text(&o.stdout));
 }
+
+#[test]
+fn a_slipped_pick_is_not_reported_as_not_seen_when_it_is_seen() {
+    // The slipped forceps fell under a needle holder: identify must say so, not "not seen
+    // (seen: ..., forceps-adson, ...)".
+    let o = errand_in(
+        &root(),
+        &[
+            "run",
+            "missions/fetch_aligned.yaml",
+            "--seed",
+            "8",
+            "--scenario",
+            "scenarios/slippery_gripper.yaml",
+        ],
+    );
+    let out = text(&o.stdout);
+    for line in out.lines() {
+        if let Some((what, seen)) = line.split_once(" not seen in the tray (seen: ") {
+            let item = what.rsplit(' ').next().unwrap_or("");
+            let seen = seen.split(')').next().unwrap_or("");
+            assert!(
+                !seen.split(", ").any(|s| s == item),
+                "contradiction: {line}"
+            );
+        }
+    }
+    assert!(out.contains("forceps-adson occluded by"), "{out}");
+}

@@ -205,19 +205,19 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                 && !(skip_failed && grip.gave_up_on(&here, &f.instrument, [f.pose.x, f.pose.y]))
         };
         // Each pool in turn, skipping instruments a pick gave up on; then the same pools with
-        // them (a slip is not forever). The first pool's failure is the one reported.
+        // them (a slip is not forever). The failure reported is the first pool's with every
+        // instrument counted: the pass that skips some would call a skipped one "not seen".
         let mut choice = None;
         let mut first_err = None;
         'pools: for skip_failed in [true, false] {
-            for pool in &pools {
+            for (i, pool) in pools.iter().enumerate() {
                 match id.choose(|f| wanted(f, pool, skip_failed), &opt) {
                     Ok(p) => {
                         choice = Some(Ok(p));
                         break 'pools;
                     }
-                    Err(e) => {
-                        first_err.get_or_insert(e);
-                    }
+                    Err(e) if i == 0 && !skip_failed => first_err = Some(e),
+                    Err(_) => {}
                 }
             }
         }
