@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=schemas/locations.schema.json
 # The demo ward's location library: its map, the instrument templates for its trays, the robot,
 # and every place a mission may name. Poses are [x, y, theta] in map metres and radians.
 map: maps/ward.yaml

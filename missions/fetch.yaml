@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/mission.schema.json
 # Fetch one instrument from a source tray and deliver it.
 mission: fetch
 doc: Fetch an instrument from a tray and deliver it to a destination's bin, digging it out of the pile when it is buried.

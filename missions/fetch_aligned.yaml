@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/mission.schema.json
 # Fetch one instrument, servoing the gripper camera onto it before each pick: the pick point
 # the tray camera gave is corrected where the gripper camera sees the instrument's code (an arm
 # out of calibration still picks true; try --scenario scenarios/arm_offset.yaml).

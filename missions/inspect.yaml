@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/mission.schema.json
 # Look at a source tray and report what lies on top: the instrument identify would hand to
 # pick, with its pick point. A dry run shows what the camera sees before a real fetch.
 mission: inspect

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/mission.schema.json
 # Visit the operating rooms in turn and come back to the dock.
 mission: patrol
 doc: A round of the ward's operating rooms, pausing at each, then back to the dock.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/mission.schema.json
 # The dirty-side job: clear a tray, sorting every instrument into the bin for its kind.
 mission: singulate
 doc: Pick every instrument from the tray, top first, and sort it into the bin for its kind.

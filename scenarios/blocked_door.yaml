@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 # The corridor door of OR 3 is blocked: the robot must go round through the sterile store.
 scenario: blocked_door
 start: dock

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 # The Mayo scissors lie under DeBakey forceps in the central supply tray: asking for them names
 # what lies on them; asking for anything gets an instrument nothing lies on.
 scenario: buried_scissors

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 # A cart left in the main corridor, on the way from the dock to the operating rooms.
 scenario: cart_in_corridor
 start: dock

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 # OR 1's only door is blocked for good: a mission going there must fail, with the reason.
 scenario: or1_sealed
 start: dock

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/scenario.schema.json
 # A person crosses the corridor in front of the robot, then leaves.
 scenario: person_crossing
 start: dock

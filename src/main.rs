@@ -90,6 +90,8 @@ enum Command {
         #[command(subcommand)]
         command: cli::vision::TemplatesCommand,
     },
+    /// The JSON Schema of a file kind (mission, locations, library, scenario), for editors.
+    Schema(cli::schema::SchemaArgs),
     /// Shell completions: `errand completions bash > /etc/bash_completion.d/errand`.
     Completions(cli::completions::CompletionsArgs),
     /// The manual page (roff): `errand man | man -l -`, or `--out DIR` for one page a command.
@@ -123,6 +125,7 @@ fn main() -> ExitCode {
         Command::Serve(a) => cli::serve::serve(ward, a),
         Command::Scene { command } => cli::vision::scene(command),
         Command::Templates { command } => cli::vision::templates(command),
+        Command::Schema(a) => cli::schema::schema(a),
         Command::Completions(a) => cli::completions::completions::<Cli>(a),
         Command::Man(a) => cli::completions::man::<Cli>(a),
     })

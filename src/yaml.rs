@@ -8,6 +8,8 @@
 use std::fmt;
 use std::sync::Arc;
 
+pub mod format;
+
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde_saphyr::Spanned;
 

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schemas/library.schema.json
 # The demo instrument library, made by `errand templates generate`: each side of each
 # instrument on black, its DataMatrix code's corners (TL, TR, BR, BL) and default grip
 # point in template pixels, and the calibrated magnet current for picking it.

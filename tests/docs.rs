@@ -81,6 +81,17 @@ fn section<'a>(page: &'a str, heading: &str) -> &'a str {
     &rest[..end]
 }
 
+fn assert_format_described(
+    page: &str,
+    name: &str,
+    heading: &str,
+    format: &'static errand::yaml::format::Section,
+) {
+    let keys: Vec<(&str, Vec<&str>)> = format.all().iter().map(|s| (s.name, s.keys())).collect();
+    let keys: Vec<(&str, &[&str])> = keys.iter().map(|(n, k)| (*n, k.as_slice())).collect();
+    assert_described(page, name, heading, &keys);
+}
+
 fn assert_described(page: &str, name: &str, heading: &str, format: &[(&str, &[&str])]) {
     let part = section(page, heading);
     let mut missing = Vec::new();
@@ -101,25 +112,25 @@ fn assert_described(page: &str, name: &str, heading: &str, format: &[(&str, &[&s
 #[test]
 fn every_key_the_loaders_read_is_described_in_files_md() {
     let page = read("docs/files.md");
-    assert_described(
+    assert_format_described(
         &page,
         "docs/files.md",
         "## `locations.yaml`",
         errand::world::LOCATIONS_FORMAT,
     );
-    assert_described(
+    assert_format_described(
         &page,
         "docs/files.md",
         "## The template library",
         errand::vision::library::FORMAT,
     );
-    assert_described(
+    assert_format_described(
         &page,
         "docs/files.md",
         "## Scenarios",
         errand::sim::SCENARIO_FORMAT,
     );
-    assert_described(
+    assert_format_described(
         &page,
         "docs/files.md",
         "### ROS map_server YAML",

@@ -38,6 +38,7 @@ pub mod plan;
 pub mod render;
 pub mod robot_sim;
 pub mod run;
+pub mod schema;
 pub mod serve;
 pub mod tree;
 pub mod vision;

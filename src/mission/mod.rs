@@ -11,6 +11,7 @@
 mod build;
 mod params;
 mod rhai_front;
+pub mod schema;
 mod ward;
 
 use std::path::{Path, PathBuf};

@@ -16,6 +16,7 @@ use std::sync::Arc;
 use crate::diag::{Diagnostic, SourceFile, Span};
 use crate::robot::truth::Shape;
 use crate::world::Start;
+use crate::yaml::format::{self, Field, Section};
 use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
 
 /// Sensor and drive imperfections.
@@ -162,30 +163,157 @@ impl Default for Scenario {
     }
 }
 
-const KEYS: &[&str] = &[
-    "scenario",
-    "start",
-    "noise",
-    "obstacles",
-    "trays",
-    "faults",
-    "arm_offset",
-];
-const FAULT_KEYS: &[&str] = &["slip", "stick", "stick_abrupt", "smudge"];
-const TRAY_ITEM_KEYS: &[&str] = &["id", "side", "at", "z"];
-const NOISE_KEYS: &[&str] = &["encoder", "slip", "heading_drift", "sonar_m"];
-const OBSTACLE_KEYS: &[&str] = &[
-    "name", "circle", "rect", "from_s", "until_s", "move_to", "speed",
-];
-
-/// Every key a scenario may hold, by where it is written: what `docs/files.md` must describe.
-pub const FORMAT: &[(&str, &[&str])] = &[
-    ("scenario", KEYS),
-    ("noise", NOISE_KEYS),
-    ("obstacle", OBSTACLE_KEYS),
-    ("tray instrument", TRAY_ITEM_KEYS),
-    ("faults", FAULT_KEYS),
-];
+/// A scenario file, declared: what the loader accepts, `errand schema scenario` and
+/// `docs/files.md` describe.
+pub const FORMAT: &Section = &Section {
+    name: "scenario",
+    doc: "What the world does to the robot in a dry run: where it starts, what is in its way, what lies in the trays, what goes wrong.",
+    fields: &[
+        Field::optional("scenario", format::Shape::Text, "its name in reports"),
+        Field::optional(
+            "start",
+            format::Shape::PoseOrName,
+            "where the robot starts: a location's name or [x, y, theta] (default the dock)",
+        ),
+        Field::optional(
+            "noise",
+            format::Shape::Map(NOISE),
+            "sensor and drive imperfections",
+        ),
+        Field::optional(
+            "obstacles",
+            format::Shape::ListOf(OBSTACLE),
+            "what the map does not show",
+        ),
+        Field::optional(
+            "trays",
+            format::Shape::NamedLists(TRAY_ITEM),
+            "source locations mapped to the instruments their trays hold",
+        ),
+        Field::optional(
+            "faults",
+            format::Shape::Map(FAULTS),
+            "chances that things go wrong",
+        ),
+        Field::optional(
+            "arm_offset",
+            format::Shape::Numbers(2),
+            "[forward, left] metres (at most 0.05 each): where the gripper truly lands relative to where the arm reports",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+const NOISE: &Section = &Section {
+    name: "noise",
+    doc: "Sensor and drive imperfections (σ of each).",
+    fields: &[
+        Field::optional(
+            "encoder",
+            format::Shape::Number,
+            "relative noise of each encoder increment",
+        ),
+        Field::optional(
+            "slip",
+            format::Shape::Number,
+            "each wheel's fixed slip, drawn per run",
+        ),
+        Field::optional(
+            "heading_drift",
+            format::Shape::Number,
+            "random walk of the heading sensor's bias, rad/√s",
+        ),
+        Field::optional(
+            "sonar_m",
+            format::Shape::Number,
+            "ultrasonic range noise, metres",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+const OBSTACLE: &Section = &Section {
+    name: "obstacle",
+    doc: "A person, a cart, a closed door: a circle or a rectangle, maybe walking.",
+    fields: &[
+        Field::optional("name", format::Shape::Text, "what reports call it"),
+        Field::optional(
+            "circle",
+            format::Shape::Numbers(3),
+            "[x, y, radius], metres",
+        ),
+        Field::optional(
+            "rect",
+            format::Shape::Numbers(4),
+            "[x0, y0, x1, y1] with x0 < x1 and y0 < y1, metres",
+        ),
+        Field::optional("from_s", format::Shape::Number, "when it appears, seconds"),
+        Field::optional("until_s", format::Shape::Number, "when it goes, seconds"),
+        Field::optional(
+            "move_to",
+            format::Shape::Numbers(2),
+            "[x, y]: where its centre walks to",
+        ),
+        Field::optional(
+            "speed",
+            format::Shape::Positive,
+            "how fast it walks, m/s (default 1)",
+        ),
+    ],
+    exactly_one_of: &["circle", "rect"],
+};
+const TRAY_ITEM: &Section = &Section {
+    name: "tray instrument",
+    doc: "An instrument a scenario puts in a tray.",
+    fields: &[
+        Field::required(
+            "id",
+            format::Shape::Text,
+            "an instrument of the template library",
+        ),
+        Field::optional(
+            "side",
+            format::Shape::Text,
+            "which side lies up (default: random)",
+        ),
+        Field::optional(
+            "at",
+            format::Shape::Numbers(3),
+            "[x, y, angle]: camera pixels and radians (default: random)",
+        ),
+        Field::optional(
+            "z",
+            format::Shape::Int,
+            "the stacking order: higher lies on lower",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+const FAULTS: &Section = &Section {
+    name: "faults",
+    doc: "Chances, from 0 to 1, that things go wrong.",
+    fields: &[
+        Field::optional(
+            "slip",
+            format::Shape::Fraction,
+            "a pick that should hold slips off anyway",
+        ),
+        Field::optional(
+            "stick",
+            format::Shape::Fraction,
+            "an instrument stays stuck even after the demagnetizing waveform",
+        ),
+        Field::optional(
+            "stick_abrupt",
+            format::Shape::Fraction,
+            "an instrument stays stuck when the current is cut without the waveform",
+        ),
+        Field::optional(
+            "smudge",
+            format::Shape::Fraction,
+            "an instrument's code is smudged past reading",
+        ),
+    ],
+    exactly_one_of: &[],
+};
 
 /// `v` as exactly `N` numbers.
 fn numbers<const N: usize>(v: &Value) -> Option<[f64; N]> {
@@ -226,7 +354,7 @@ impl Scenario {
                        d: &mut Vec<Diagnostic>| {
             unknown_keys("scenario::field", file, entries, known, what, d)
         };
-        unknown(entries, KEYS, "the scenario", &mut d);
+        unknown(entries, &FORMAT.keys(), "the scenario", &mut d);
         let mut s = Scenario::default();
         if let Some(v) = doc.get("scenario") {
             match v.as_str() {
@@ -252,10 +380,10 @@ impl Scenario {
         if let Some(v) = doc.get("noise") {
             match v.as_map() {
                 Some(ne) => {
-                    unknown(ne, NOISE_KEYS, "`noise`", &mut d);
+                    unknown(ne, &NOISE.keys(), "`noise`", &mut d);
                     for (k, nv) in ne {
                         let Some(x) = nv.number().filter(|x| (0.0..=1.0).contains(x)) else {
-                            if NOISE_KEYS.contains(&k.name.as_str()) {
+                            if NOISE.keys().contains(&k.name.as_str()) {
                                 d.push(at(
                                     nv.span,
                                     format!(
@@ -302,10 +430,10 @@ impl Scenario {
         if let Some(v) = doc.get("faults") {
             match v.as_map() {
                 Some(entries) => {
-                    unknown(entries, FAULT_KEYS, "the faults", &mut d);
+                    unknown(entries, &FAULTS.keys(), "the faults", &mut d);
                     for (k, fv) in entries {
                         let Some(x) = fv.number().filter(|x| (0.0..=1.0).contains(x)) else {
-                            if FAULT_KEYS.contains(&k.name.as_str()) {
+                            if FAULTS.keys().contains(&k.name.as_str()) {
                                 d.push(at(
                                     fv.span,
                                     format!("`{}` is a chance between 0 and 1, found {fv}", k.name),
@@ -381,7 +509,7 @@ impl Scenario {
                                     spec.items.push(TrayItem { id, side, at: None, z: None, span: it.span });
                                 }
                                 Kind::Map(entries) => {
-                                    unknown(entries, TRAY_ITEM_KEYS, "a tray instrument", &mut d);
+                                    unknown(entries, &TRAY_ITEM.keys(), "a tray instrument", &mut d);
                                     let Some(id) = it.get("id").and_then(Value::as_str) else {
                                         d.push(at(it.span, "a tray instrument needs `id:`".into(), "missing id"));
                                         continue;
@@ -454,7 +582,7 @@ fn obstacle(
         "scenario::obstacle",
         file,
         entries,
-        OBSTACLE_KEYS,
+        &OBSTACLE.keys(),
         "an obstacle",
         d,
     );

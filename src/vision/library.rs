@@ -8,6 +8,7 @@ use std::sync::Arc;
 use image::GrayImage;
 
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
+use crate::yaml::format::{Field, Section, Shape};
 use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
 
 /// One side of an instrument, as it lies in a tray.
@@ -64,23 +65,74 @@ pub struct Library {
     by_code: HashMap<String, (usize, usize)>,
 }
 
-const KEYS: &[&str] = &["instruments"];
-const INSTRUMENT_KEYS: &[&str] = &[
-    "id",
-    "name",
-    "kind",
-    "weight_g",
-    "magnet_current_a",
-    "sides",
-];
-const SIDE_KEYS: &[&str] = &["barcode", "image", "barcode_corners", "grip"];
-
-/// Every key `library.yaml` may hold, by where it is written: what `docs/files.md` must describe.
-pub const FORMAT: &[(&str, &[&str])] = &[
-    ("library.yaml", KEYS),
-    ("instrument", INSTRUMENT_KEYS),
-    ("side", SIDE_KEYS),
-];
+/// `library.yaml`, declared: what the loader accepts, `errand schema library` and
+/// `docs/files.md` describe.
+pub const FORMAT: &Section = &Section {
+    name: "library.yaml",
+    doc: "The template library: one entry per instrument, with a picture of each side and where its DataMatrix code lies in it.",
+    fields: &[Field::required(
+        "instruments",
+        Shape::ListOf(INSTRUMENT),
+        "the instruments",
+    )],
+    exactly_one_of: &[],
+};
+const INSTRUMENT: &Section = &Section {
+    name: "instrument",
+    doc: "An instrument of the library.",
+    fields: &[
+        Field::required(
+            "id",
+            Shape::Text,
+            "its unique id: what missions and requests name",
+        ),
+        Field::optional("name", Shape::Text, "its name for people"),
+        Field::required("kind", Shape::Text, "its sorting class (bins are per kind)"),
+        Field::required(
+            "weight_g",
+            Shape::Positive,
+            "grams: the load cell's check after a pick",
+        ),
+        Field::required(
+            "magnet_current_a",
+            Shape::Positive,
+            "amperes: the calibrated pick current",
+        ),
+        Field::required(
+            "sides",
+            Shape::NamedMaps(SIDE),
+            "its sides (front, back), at least one",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+const SIDE: &Section = &Section {
+    name: "side",
+    doc: "One side of an instrument as the camera sees it.",
+    fields: &[
+        Field::required(
+            "barcode",
+            Shape::Text,
+            "the DataMatrix text printed on this side; unique in the library",
+        ),
+        Field::required(
+            "image",
+            Shape::Text,
+            "the side on black (0 is background), relative to library.yaml",
+        ),
+        Field::required(
+            "barcode_corners",
+            Shape::Points(4),
+            "the code's own corners TL, TR, BR, BL, template pixels",
+        ),
+        Field::optional(
+            "grip",
+            Shape::Numbers(2),
+            "the default grip point, template pixels",
+        ),
+    ],
+    exactly_one_of: &[],
+};
 
 impl Library {
     /// Reads `DIR/library.yaml` (or the file itself when `path` is one) and its images.
@@ -124,7 +176,14 @@ impl Library {
                 "expected `instruments:`",
             )]);
         };
-        unknown_keys("templates::key", file, top, KEYS, "the library", &mut d);
+        unknown_keys(
+            "templates::key",
+            file,
+            top,
+            &FORMAT.keys(),
+            "the library",
+            &mut d,
+        );
         let Some(list) = doc.get("instruments") else {
             d.push(at(
                 doc.span,
@@ -158,7 +217,7 @@ impl Library {
                 "templates::key",
                 file,
                 entries,
-                INSTRUMENT_KEYS,
+                &INSTRUMENT.keys(),
                 "the instrument",
                 &mut d,
             );
@@ -339,7 +398,7 @@ fn parse_side(
         d.push(at(v.span, format!("side `{name}` is a mapping with `barcode`, `image` and `barcode_corners`, found {}", v.describe()), "expected a mapping"));
         return None;
     };
-    unknown_keys("templates::key", file, entries, SIDE_KEYS, "the side", d);
+    unknown_keys("templates::key", file, entries, &SIDE.keys(), "the side", d);
     let barcode = match v.get("barcode") {
         Some(b) => match &b.kind {
             Kind::Str(s) if !s.is_empty() => Some(s.clone()),

@@ -11,6 +11,7 @@ use std::sync::Arc;
 
 use super::grid::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
+use crate::yaml::format::{Field, Section, Shape};
 use crate::yaml::{Kind, Value, parse_yaml};
 
 /// How pixel shades become occupancy values.
@@ -43,18 +44,38 @@ pub struct MapParams {
     pub mode: MapMode,
 }
 
-const KEYS: &[&str] = &[
-    "image",
-    "resolution",
-    "origin",
-    "negate",
-    "occupied_thresh",
-    "free_thresh",
-    "mode",
-];
-
-/// Every key a map YAML may hold: what `docs/files.md` must describe.
-pub const FORMAT: &[(&str, &[&str])] = &[("map", KEYS)];
+/// A map_server map YAML, declared: the keys the loader accepts, which `docs/files.md`
+/// describes.
+pub const FORMAT: &Section = &Section {
+    name: "map",
+    doc: "A ROS map_server map: the image and how its shades become occupancy.",
+    fields: &[
+        Field::required(
+            "image",
+            Shape::Text,
+            "the picture (PGM, PNG or BMP), relative to this file",
+        ),
+        Field::required("resolution", Shape::Positive, "metres per pixel"),
+        Field::required(
+            "origin",
+            Shape::Pose,
+            "[x, y, yaw] of the lower-left corner",
+        ),
+        Field::required("negate", Shape::ZeroOrOne, "1 when white means occupied"),
+        Field::required(
+            "occupied_thresh",
+            Shape::Fraction,
+            "above this occupancy a cell is occupied",
+        ),
+        Field::required("free_thresh", Shape::Fraction, "below this it is free"),
+        Field::optional(
+            "mode",
+            Shape::Choice(&["trinary", "scale", "raw"]),
+            "how shades become values (default trinary)",
+        ),
+    ],
+    exactly_one_of: &[],
+};
 
 /// Reads a map YAML and its image.
 pub fn load(path: &Path) -> Result<OccupancyGrid, Vec<Diagnostic>> {
@@ -96,8 +117,8 @@ fn parse_params(
     // map_server ignores keys it does not know, so errand refuses only what looks like a typo
     // of one it does (`resolutoin:`), not every extra key as `yaml::unknown_keys` does.
     for (k, _) in entries {
-        if !KEYS.contains(&k.name.as_str())
-            && let Some(s) = did_you_mean(&k.name, KEYS.iter().copied())
+        if !FORMAT.keys().contains(&k.name.as_str())
+            && let Some(s) = did_you_mean(&k.name, FORMAT.keys())
         {
             diags.push(
                 Diagnostic::at(

@@ -19,6 +19,7 @@ use std::sync::Arc;
 use super::grid::OccupancyGrid;
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
 use crate::plan::{Cell, Passable, Reachable};
+use crate::yaml::format::{Field, Section, Shape};
 use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
 
 /// A small hospital robot's radius when the library does not say.
@@ -39,13 +40,16 @@ pub enum LocationKind {
     Waypoint,
 }
 
+/// The kinds' names in `locations.yaml`.
+const KIND_NAMES: [&str; 5] = ["dock", "source", "destination", "staging", "waypoint"];
+
 impl LocationKind {
     const ALL: [(&'static str, LocationKind); 5] = [
-        ("dock", LocationKind::Dock),
-        ("source", LocationKind::Source),
-        ("destination", LocationKind::Destination),
-        ("staging", LocationKind::Staging),
-        ("waypoint", LocationKind::Waypoint),
+        (KIND_NAMES[0], LocationKind::Dock),
+        (KIND_NAMES[1], LocationKind::Source),
+        (KIND_NAMES[2], LocationKind::Destination),
+        (KIND_NAMES[3], LocationKind::Staging),
+        (KIND_NAMES[4], LocationKind::Waypoint),
     ];
 
     /// Its name in `locations.yaml`.
@@ -113,17 +117,66 @@ impl std::fmt::Debug for Ward {
     }
 }
 
-const KEYS: &[&str] = &["map", "templates", "robot", "locations"];
-const ROBOT_KEYS: &[&str] = &["radius_m", "dock"];
-const LOCATION_KEYS: &[&str] = &["pose", "kind", "bins"];
-
-/// Every key `locations.yaml` may hold, by where it is written (the file, `robot:`, a location):
-/// what `docs/files.md` must describe.
-pub const FORMAT: &[(&str, &[&str])] = &[
-    ("locations.yaml", KEYS),
-    ("robot", ROBOT_KEYS),
-    ("location", LOCATION_KEYS),
-];
+/// `locations.yaml`, declared: what the loader accepts, `errand schema locations` and
+/// `docs/files.md` describe.
+pub const FORMAT: &Section = &Section {
+    name: "locations.yaml",
+    doc: "The ward: its map, its template library, the robot and every place a mission may name.",
+    fields: &[
+        Field::required(
+            "map",
+            Shape::Text,
+            "the occupancy map (ROS map_server YAML), relative to this file",
+        ),
+        Field::optional(
+            "templates",
+            Shape::Text,
+            "the template library: a directory with library.yaml, or the file itself",
+        ),
+        Field::optional("robot", Shape::Map(ROBOT), "the robot as planning sees it"),
+        Field::required(
+            "locations",
+            Shape::NamedMaps(LOCATION),
+            "the named places, in the order locations() gives them",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+const ROBOT: &Section = &Section {
+    name: "robot",
+    doc: "The robot as planning sees it.",
+    fields: &[
+        Field::optional(
+            "radius_m",
+            Shape::Positive,
+            "the robot's radius, metres (default 0.25): walls are inflated by it",
+        ),
+        Field::optional(
+            "dock",
+            Shape::Text,
+            "the location where the robot rests (default `dock`)",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+const LOCATION: &Section = &Section {
+    name: "location",
+    doc: "A named place.",
+    fields: &[
+        Field::required("pose", Shape::Pose, "[x, y, theta]: map metres and radians"),
+        Field::optional(
+            "kind",
+            Shape::Choice(&KIND_NAMES),
+            "what the place is for (default waypoint)",
+        ),
+        Field::optional(
+            "bins",
+            Shape::Words,
+            "the instrument kinds this place has a bin for",
+        ),
+    ],
+    exactly_one_of: &[],
+};
 
 /// Where a run starts in the ward.
 #[derive(Debug, Clone, PartialEq)]
@@ -249,7 +302,7 @@ impl Ward {
             "ward::key",
             file,
             entries,
-            KEYS,
+            &FORMAT.keys(),
             "the location library",
             &mut d,
         );
@@ -372,7 +425,7 @@ impl Ward {
         if let Some(r) = doc.get("robot") {
             match r.as_map() {
                 Some(re) => {
-                    unknown_keys("ward::key", file, re, ROBOT_KEYS, "the robot", &mut d);
+                    unknown_keys("ward::key", file, re, &ROBOT.keys(), "the robot", &mut d);
                     if let Some(v) = r.get("radius_m") {
                         match v.number() {
                             Some(x) if x > 0.0 && x < 5.0 => radius_m = x,
@@ -534,7 +587,7 @@ fn parse_location(
         "ward::key",
         file,
         entries,
-        LOCATION_KEYS,
+        &LOCATION.keys(),
         &format!("the location `{name}`"),
         d,
     );
