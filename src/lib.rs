@@ -20,6 +20,7 @@
 pub mod actions;
 pub mod bt;
 pub mod diag;
+pub mod edit;
 pub mod geom;
 pub mod grip;
 pub mod line;

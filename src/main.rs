@@ -90,6 +90,9 @@ enum Command {
         #[command(subcommand)]
         command: cli::vision::TemplatesCommand,
     },
+    /// The language server for editors (over stdio): check's diagnostics as you type,
+    /// completion, hover, go to definition (docs/editors.md).
+    Lsp(cli::lsp::LspArgs),
     /// The JSON Schema of a file kind (mission, locations, library, scenario), for editors.
     Schema(cli::schema::SchemaArgs),
     /// Shell completions: `errand completions bash > /etc/bash_completion.d/errand`.
@@ -126,6 +129,7 @@ fn main() -> ExitCode {
         Command::Scene { command } => cli::vision::scene(command),
         Command::Templates { command } => cli::vision::templates(command),
         Command::Schema(a) => cli::schema::schema(a),
+        Command::Lsp(a) => cli::lsp::lsp(cli.locations.as_deref(), a),
         Command::Completions(a) => cli::completions::completions::<Cli>(a),
         Command::Man(a) => cli::completions::man::<Cli>(a),
     })

@@ -71,6 +71,33 @@ pub fn load_in(
     actions: &[ActionSpec],
     ward: &crate::world::Ward,
 ) -> Result<Tree, Vec<Diagnostic>> {
+    let display = path.display().to_string();
+    let file = read_file(path, &display).map_err(|d| vec![d])?;
+    load_source_in(path, file, actions, ward)
+}
+
+/// Everything `errand check` says of a mission held in memory (an editor's unsaved buffer) at
+/// `path` in `ward`: its problems and the ward's verdict on what it names. Subtrees are read
+/// from disk, relative to `path`.
+pub fn check_text_in(
+    path: &Path,
+    text: &str,
+    actions: &[ActionSpec],
+    ward: &crate::world::Ward,
+) -> Vec<Diagnostic> {
+    let file = SourceFile::new(path.display().to_string(), text.to_string());
+    match load_source_in(path, file, actions, ward) {
+        Ok(t) => check_ward(&t, ward),
+        Err(d) => d,
+    }
+}
+
+fn load_source_in(
+    path: &Path,
+    file: Arc<SourceFile>,
+    actions: &[ActionSpec],
+    ward: &crate::world::Ward,
+) -> Result<Tree, Vec<Diagnostic>> {
     let catalog = ward
         .locations
         .iter()
@@ -82,11 +109,7 @@ pub fn load_in(
         docs: Vec::new(),
         catalog,
     };
-    let display = path.display().to_string();
-    match read_file(path, &display) {
-        Ok(file) => load_doc(&mut docs, path.to_path_buf(), file, actions, &mut diags),
-        Err(d) => return Err(vec![d]),
-    }
+    load_doc(&mut docs, path.to_path_buf(), file, actions, &mut diags);
     // Every problem in one round: the names the tree uses are checked against the ward even
     // when some of its nodes are wrong (a node typo does not hide a location typo).
     let (built, mut d) = build_all(docs, actions, &engine, diags);
