@@ -392,6 +392,8 @@ pub struct Diagnostic {
     pub labels: Vec<(Span, String)>,
     /// What to do about it.
     pub help: Option<String>,
+    /// A warning: said, but not a reason to refuse the file.
+    pub warning: bool,
 }
 
 impl Diagnostic {
@@ -403,6 +405,7 @@ impl Diagnostic {
             file: None,
             labels: Vec::new(),
             help: None,
+            warning: false,
         }
     }
 
@@ -420,7 +423,14 @@ impl Diagnostic {
             file: Some(file.clone()),
             labels: vec![(span, label.into())],
             help: None,
+            warning: false,
         }
+    }
+
+    /// Makes it a warning.
+    pub fn as_warning(mut self) -> Self {
+        self.warning = true;
+        self
     }
 
     /// Adds the help line.
@@ -473,7 +483,7 @@ impl Diagnostic {
             .collect();
         let mut doc = serde_json::json!({
             "code": format!("errand::{}", self.code),
-            "severity": "error",
+            "severity": if self.warning { "warning" } else { "error" },
             "message": self.message,
             "file": self.file.as_ref().map(|f| f.name().to_string()),
             "labels": labels,
@@ -540,6 +550,14 @@ impl std::error::Error for Diagnostic {}
 impl miette::Diagnostic for Diagnostic {
     fn code<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {
         Some(Box::new(format!("errand::{}", self.code)))
+    }
+
+    fn severity(&self) -> Option<miette::Severity> {
+        Some(if self.warning {
+            miette::Severity::Warning
+        } else {
+            miette::Severity::Error
+        })
     }
 
     fn help<'a>(&'a self) -> Option<Box<dyn fmt::Display + 'a>> {

@@ -358,3 +358,80 @@ fn a_slipped_pick_is_not_reported_as_not_seen_when_it_is_seen() {
     }
     assert!(out.contains("forceps-adson occluded by"), "{out}");
 }
+
+#[test]
+fn trees_that_cannot_end_are_warned_about_not_refused() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    std::fs::write(
+        dir.path().join("forever.yaml"),
+        "mission: forever\ntree:\n  reactive_sequence:\n    - repeat:\n        until: failure\n        do:\n          log: tick\n    - navigate: or_3\n",
+    )
+    .expect("write");
+    std::fs::write(
+        dir.path().join("bounded.yaml"),
+        "mission: bounded\ntree:\n  reactive_sequence:\n    - repeat:\n        until: failure\n        do:\n          condition: \"true\"\n    - navigate: or_3\n",
+    )
+    .expect("write");
+    let ward = root().join("locations.yaml");
+    let ward = ward.to_str().expect("UTF-8");
+    let o = errand_in(
+        dir.path(),
+        &["--locations", ward, "check", "--brief", "forever.yaml"],
+    );
+    // A warning, not an error: the check passes.
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("forever.yaml:4:7: this `repeat` has no way out"),
+        "{err}"
+    );
+    assert!(
+        err.contains("forever.yaml:4:7: this child of `reactive_sequence` never stops running, so the child after it never runs"),
+        "{err}"
+    );
+    assert!(
+        text(&o.stdout).contains("(2 warnings)"),
+        "{}",
+        text(&o.stdout)
+    );
+
+    let o = errand_in(
+        dir.path(),
+        &["--locations", ward, "check", "--json", "forever.yaml"],
+    );
+    let first: serde_json::Value =
+        serde_json::from_str(text(&o.stdout).lines().next().unwrap_or("")).expect("JSON");
+    assert_eq!(first["severity"], "warning");
+    assert_eq!(first["code"], "errand::mission::cannot_end");
+
+    // A child that can fail gives the loop its way out: nothing to say.
+    let o = errand_in(
+        dir.path(),
+        &["--locations", ward, "check", "--brief", "bounded.yaml"],
+    );
+    assert!(o.status.success());
+    assert!(o.stderr.is_empty(), "{}", text(&o.stderr));
+    // The shipped missions are clean.
+    let o = errand_in(&root(), &["check", "--brief", "missions"]);
+    assert!(o.stderr.is_empty(), "{}", text(&o.stderr));
+}
+
+#[test]
+fn tree_json_is_the_tree_with_arguments_and_places() {
+    let o = errand_in(&root(), &["tree", "--json", "missions/patrol.yaml"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let t: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON document");
+    assert_eq!(t["mission"], "patrol");
+    assert_eq!(t["nodes"], 10);
+    assert_eq!(t["on_halt"], "hold");
+    assert_eq!(t["params"][0]["name"], "pause");
+    assert_eq!(t["params"][0]["type"], "duration");
+    let root_node = &t["root"];
+    assert_eq!(root_node["type"], "sequence");
+    let kids = root_node["children"].as_array().expect("children");
+    assert_eq!(kids.len(), 9);
+    assert_eq!(kids[1]["type"], "navigate");
+    assert_eq!(kids[1]["args"]["to"], "or_1");
+    assert_eq!(kids[1]["at"]["file"], "missions/patrol.yaml");
+    assert!(kids[1]["at"]["line"].as_u64().is_some_and(|l| l > 5));
+}

@@ -62,6 +62,55 @@ fn label(tree: &Tree, id: NodeId) -> String {
     s
 }
 
+/// The tree as one JSON document (`tree --json`): the mission, its parameters, and each node
+/// with its type, name, path, arguments as written, guard, place in the file and children.
+pub fn json(tree: &Tree) -> serde_json::Value {
+    fn node(tree: &Tree, id: NodeId) -> serde_json::Value {
+        let n = tree.node(id);
+        let args: serde_json::Map<String, serde_json::Value> = n
+            .shown_args
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone().into()))
+            .collect();
+        let at = n.loc.as_ref().map(|l| {
+            let (line, column) = l.file.line_col(l.span.start);
+            serde_json::json!({"file": l.file.name(), "line": line, "column": column})
+        });
+        serde_json::json!({
+            "type": n.type_name,
+            "name": n.name,
+            "path": n.path,
+            "args": args,
+            "when": n.guard.as_ref().map(|(g, _)| one_line(g)),
+            "at": at,
+            "children": n.children.iter().map(|&c| node(tree, c)).collect::<Vec<_>>(),
+        })
+    }
+    let params: Vec<serde_json::Value> = tree
+        .params
+        .iter()
+        .map(|p| {
+            serde_json::json!({
+                "name": p.name,
+                "type": p.ty.name(),
+                "default": p.default.as_ref().map(shown),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "mission": tree.name,
+        "file": tree.file,
+        "nodes": tree.len(),
+        "params": params,
+        "on_halt": match &tree.on_halt {
+            super::OnHalt::Hold => serde_json::json!("hold"),
+            super::OnHalt::Release => serde_json::json!("release"),
+            super::OnHalt::CarryTo(to) => serde_json::json!({"carry_to": to}),
+        },
+        "root": node(tree, tree.root),
+    })
+}
+
 pub(crate) fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }

@@ -20,6 +20,7 @@ pub mod duration;
 mod executor;
 pub mod export;
 mod leaves;
+pub mod lint;
 pub mod reference;
 mod tree;
 pub mod vocabulary;

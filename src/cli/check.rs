@@ -170,21 +170,37 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
             let d = mission::check_ward(&t, &ward);
             if d.is_empty() { Ok(t) } else { Err(d) }
         }) {
-            Ok(t) if json => checked(
-                path,
-                true,
-                serde_json::json!({
-                    "what": "mission", "mission": t.name, "nodes": t.len(), "params": t.params.len(),
-                }),
-            ),
-            Ok(_) if super::quiet() => {}
-            Ok(t) => outln!(
-                "ok  {}  mission `{}`: {}, {}",
-                path.display(),
-                t.name,
-                count(t.len(), "node", "nodes"),
-                count(t.params.len(), "param", "params")
-            ),
+            Ok(t) => {
+                let warned = mission::warnings(&t);
+                let n = warned.len();
+                print_diags(warned, style);
+                if json {
+                    // `checked` below, with the warnings counted.
+                } else if !super::quiet() {
+                    outln!(
+                        "ok  {}  mission `{}`: {}, {}{}",
+                        path.display(),
+                        t.name,
+                        count(t.len(), "node", "nodes"),
+                        count(t.params.len(), "param", "params"),
+                        if n == 0 {
+                            String::new()
+                        } else {
+                            format!(" ({})", count(n, "warning", "warnings"))
+                        }
+                    );
+                }
+                if json {
+                    checked(
+                        path,
+                        true,
+                        serde_json::json!({
+                            "what": "mission", "mission": t.name, "nodes": t.len(),
+                            "params": t.params.len(), "warnings": n,
+                        }),
+                    );
+                }
+            }
             Err(diags) => {
                 bad += 1;
                 let n = diags.len();

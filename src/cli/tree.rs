@@ -17,6 +17,9 @@ pub struct TreeArgs {
     /// Output format.
     #[arg(long, value_enum, default_value_t = TreeFormat::Text)]
     format: TreeFormat,
+    /// The tree as one JSON document (nodes with their arguments, guards and places).
+    #[arg(long, conflicts_with = "format")]
+    json: bool,
 }
 
 impl TreeArgs {
@@ -41,6 +44,10 @@ pub fn tree(locations: &Path, a: &TreeArgs) -> Outcome {
         Ok(w) => mission::load_in(&a.mission, &specs, &w),
         Err(_) => mission::load(&a.mission, &specs),
     }?;
+    if a.json {
+        outln!("{}", bt::export::json(&t));
+        return Ok(ExitCode::SUCCESS);
+    }
     let out = match a.format {
         TreeFormat::Text => bt::export::text(&t),
         TreeFormat::Dot => bt::export::dot(&t),

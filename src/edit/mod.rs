@@ -177,7 +177,7 @@ pub fn diagnostics(
     let found = match ward {
         Some(w) => crate::mission::check_text_in(path, text, actions, w),
         None => match crate::mission::load_text(&path.display().to_string(), text, actions) {
-            Ok(_) => Vec::new(),
+            Ok(t) => crate::mission::warnings(&t),
             Err(d) => d,
         },
     };
@@ -187,7 +187,7 @@ pub fn diagnostics(
             .file
             .as_ref()
             .map_or_else(|| path.to_path_buf(), |f| PathBuf::from(f.name()));
-        let j = lsp_diagnostic(d, 1);
+        let j = lsp_diagnostic(d, if d.warning { 2 } else { 1 });
         match out.iter_mut().find(|(p, _)| *p == file) {
             Some((_, list)) => list.push(j),
             None => out.push((file, vec![j])),

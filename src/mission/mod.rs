@@ -76,6 +76,28 @@ pub fn load_in(
     load_source_in(path, file, actions, ward)
 }
 
+/// What `check` warns about in a tree that builds: parts that cannot end as written
+/// (`bt::lint`), each at the node's place. Warnings do not fail a check.
+pub fn warnings(tree: &Tree) -> Vec<Diagnostic> {
+    crate::bt::lint::lint(tree)
+        .into_iter()
+        .filter_map(|w| {
+            let loc = tree.node(w.node).loc.as_ref()?;
+            Some(
+                Diagnostic::at(
+                    "mission::cannot_end",
+                    &loc.file,
+                    loc.span,
+                    w.message,
+                    "here",
+                )
+                .with_help(w.help)
+                .as_warning(),
+            )
+        })
+        .collect()
+}
+
 /// Everything `errand check` says of a mission held in memory (an editor's unsaved buffer) at
 /// `path` in `ward`: its problems and the ward's verdict on what it names. Subtrees are read
 /// from disk, relative to `path`.
@@ -87,7 +109,11 @@ pub fn check_text_in(
 ) -> Vec<Diagnostic> {
     let file = SourceFile::new(path.display().to_string(), text.to_string());
     match load_source_in(path, file, actions, ward) {
-        Ok(t) => check_ward(&t, ward),
+        Ok(t) => {
+            let mut d = check_ward(&t, ward);
+            d.extend(warnings(&t));
+            d
+        }
         Err(d) => d,
     }
 }
