@@ -435,3 +435,47 @@ fn tree_json_is_the_tree_with_arguments_and_places() {
     assert_eq!(kids[1]["at"]["file"], "missions/patrol.yaml");
     assert!(kids[1]["at"]["line"].as_u64().is_some_and(|l| l > 5));
 }
+
+#[test]
+fn btcpp_export_declares_the_parameters_and_converts_seconds_to_milliseconds() {
+    let o = errand_in(
+        &root(),
+        &["tree", "--format", "btcpp", "missions/patrol.yaml"],
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let xml = text(&o.stdout);
+    let doc = roxmltree::Document::parse(&xml).expect("well-formed XML");
+    // The mission's parameter, as a port of its tree, with its type and default (seconds).
+    let model = doc
+        .descendants()
+        .find(|n| n.has_tag_name("SubTree") && n.attribute("ID") == Some("patrol"))
+        .expect("<SubTree ID=\"patrol\"> in <TreeNodesModel>");
+    let port = model
+        .children()
+        .find(|n| n.has_tag_name("input_port"))
+        .expect("a port");
+    assert_eq!(port.attribute("name"), Some("pause"));
+    assert_eq!(port.attribute("type"), Some("double"));
+    assert_eq!(
+        port.attribute("default")
+            .and_then(|d| d.parse::<f64>().ok()),
+        Some(10.0)
+    );
+    // `wait: $pause` (seconds) sleeps `pause * 1000` milliseconds, not `pause` of them.
+    let sleeps: Vec<_> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("Sleep"))
+        .collect();
+    assert_eq!(sleeps.len(), 3);
+    for s in &sleeps {
+        assert_eq!(s.attribute("msec"), Some("{pause_msec}"), "{xml}");
+        let script = s
+            .prev_sibling_element()
+            .expect("the conversion just before the Sleep");
+        assert_eq!(script.attribute("code"), Some("pause_msec := pause * 1000"));
+        assert!(
+            s.parent_element()
+                .is_some_and(|p| p.has_tag_name("Sequence"))
+        );
+    }
+}

@@ -224,6 +224,26 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
     let _ = writeln!(out, "  <BehaviorTree ID=\"{}\">", esc_xml(&tree.name));
     xml_node(tree, actions, tree.root, 2, &mut out);
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
+    // The mission's parameters, as the ports of its tree (what a host sets, or a SubTree
+    // remaps), with their types and defaults (durations in seconds).
+    if !tree.params.is_empty() {
+        let _ = writeln!(out, "    <SubTree ID=\"{}\">", esc_xml(&tree.name));
+        for p in &tree.params {
+            let default = p
+                .default
+                .as_ref()
+                .map(|d| format!(" default=\"{}\"", esc_xml(&shown(d))))
+                .unwrap_or_default();
+            let _ = writeln!(
+                out,
+                "      <input_port name=\"{}\" type=\"{}\"{default}>{}</input_port>",
+                esc_xml(&p.name),
+                p.ty.cpp_type(),
+                esc_xml(p.doc.as_deref().unwrap_or(""))
+            );
+        }
+        out.push_str("    </SubTree>\n");
+    }
     // errand's own leaves, declared once each, in the order of the node table.
     for t in super::vocabulary::BUILTINS {
         if let Some(model) = t.btcpp_model
@@ -316,6 +336,30 @@ fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: 
             None => n.type_name.clone(),
         },
     };
+    // BT.CPP's time ports are milliseconds; errand's durations are seconds. A literal is
+    // converted here (`msec`); a `$reference` is converted by a Script just before the node,
+    // into `{NAME_msec}`, the two in a Sequence (the Script always succeeds, so the Sequence's
+    // result is the node's).
+    let conversions: Vec<String> = attrs
+        .iter_mut()
+        .filter(|(k, _)| k.ends_with("msec"))
+        .filter_map(|(_, v)| {
+            let name = v.strip_prefix('{')?.strip_suffix('}')?.to_string();
+            *v = format!("{{{name}_msec}}");
+            Some(format!("{name}_msec := {name} * 1000"))
+        })
+        .collect();
+    let (pad, depth) = if conversions.is_empty() {
+        (pad, depth)
+    } else {
+        let _ = writeln!(out, "{pad}<Sequence>");
+        let _ = writeln!(
+            out,
+            "{pad}  <Script code=\"{}\"/>",
+            esc_xml(&conversions.join("; "))
+        );
+        (format!("{pad}  "), depth + 1)
+    };
     if n.children.is_empty() {
         let _ = writeln!(out, "{pad}<{tag}{}/>", attr_text(&attrs));
     } else {
@@ -324,6 +368,9 @@ fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: 
             xml_node(tree, actions, c, depth + 1, out);
         }
         let _ = writeln!(out, "{pad}</{tag}>");
+    }
+    if !conversions.is_empty() {
+        let _ = writeln!(out, "{}</Sequence>", "  ".repeat(depth - 1));
     }
 }
 

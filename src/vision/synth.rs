@@ -616,12 +616,14 @@ impl Design {
     }
 }
 
-/// Writes the demo library into `dir`: one PNG per side and `library.yaml`. Returns the number
-/// of instruments.
+/// Writes the demo library into `dir`: one PNG per side and `library.yaml`, whose first line
+/// names the library's JSON Schema where a ward keeps it (`schemas/` beside `templates/`).
+/// Returns the number of instruments.
 pub fn generate(dir: &Path) -> Result<usize, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let mut yaml = String::from(
-        "# The demo instrument library, made by `errand templates generate`: each side of each\n\
+        "# yaml-language-server: $schema=../schemas/library.schema.json\n\
+         # The demo instrument library, made by `errand templates generate`: each side of each\n\
          # instrument on black, its DataMatrix code's corners (TL, TR, BR, BL) and default grip\n\
          # point in template pixels, and the calibrated magnet current for picking it.\n\
          instruments:\n",
