@@ -29,11 +29,13 @@ fn value(t: ValueType) -> Json {
         ValueType::Bool => json!({"anyOf": [{"type": "boolean"}, reference()]}),
         ValueType::Int => json!({"anyOf": [{"type": "integer"}, reference()]}),
         ValueType::Float => json!({"anyOf": [{"type": "number"}, reference()]}),
-        ValueType::Duration => json!({"anyOf": [
-            {"type": "number", "minimum": 0},
-            {"type": "string", "pattern": DURATION},
-            reference(),
-        ]}),
+        ValueType::Duration => {
+            json!({"title": "duration (2s, 250ms, 1.5min, or seconds)", "anyOf": [
+                {"type": "number", "minimum": 0},
+                {"type": "string", "pattern": DURATION},
+                reference(),
+            ]})
+        }
         ValueType::Text | ValueType::Location | ValueType::Item => json!({"type": "string"}),
         ValueType::Pose => json!({"anyOf": [pose(), reference()]}),
         ValueType::Place => json!({"anyOf": [{"type": "string"}, pose()]}),
@@ -195,6 +197,7 @@ pub fn schema(actions: &[ActionSpec]) -> Json {
         "$defs": {
             "declarations": declarations,
             "node": {
+                "title": "node",
                 "type": "object",
                 "description": "a node: its kind as the key, its arguments or children as the value, and maybe `name:` and `when:`",
                 "properties": kinds,
