@@ -93,6 +93,11 @@ enum Command {
     /// The language server for editors (over stdio): check's diagnostics as you type,
     /// completion, hover, go to definition (docs/editors.md).
     Lsp(cli::lsp::LspArgs),
+    /// Missions from other tools' trees: `errand import btcpp FILE.xml`.
+    Import {
+        #[command(subcommand)]
+        command: cli::import::ImportCommand,
+    },
     /// The JSON Schema of a file kind (mission, locations, library, scenario), for editors.
     Schema(cli::schema::SchemaArgs),
     /// Shell completions: `errand completions bash > /etc/bash_completion.d/errand`.
@@ -129,6 +134,7 @@ fn main() -> ExitCode {
         Command::Scene { command } => cli::vision::scene(command),
         Command::Templates { command } => cli::vision::templates(command),
         Command::Schema(a) => cli::schema::schema(a),
+        Command::Import { command } => cli::import::import(command),
         Command::Lsp(a) => cli::lsp::lsp(cli.locations.as_deref(), a),
         Command::Completions(a) => cli::completions::completions::<Cli>(a),
         Command::Man(a) => cli::completions::man::<Cli>(a),

@@ -222,7 +222,31 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
         esc_xml(&tree.name)
     );
     let _ = writeln!(out, "  <BehaviorTree ID=\"{}\">", esc_xml(&tree.name));
-    xml_node(tree, actions, tree.root, 2, &mut out);
+    // The blackboard's variables start at their values: a Script named `errand blackboard`
+    // ahead of the root (BT.CPP has no declarations; `import btcpp` reads it back as them).
+    let vars: Vec<String> = tree
+        .scopes
+        .first()
+        .map(|s| {
+            s.vars
+                .iter()
+                .filter(|v| !v.constant && v.loc.is_some())
+                .map(|v| format!("{} := {}", v.name, shown(&v.initial)))
+                .collect()
+        })
+        .unwrap_or_default();
+    if vars.is_empty() {
+        xml_node(tree, actions, tree.root, 2, &mut out);
+    } else {
+        out.push_str("    <Sequence>\n");
+        let _ = writeln!(
+            out,
+            "      <Script name=\"errand blackboard\" code=\"{}\"/>",
+            esc_xml(&vars.join("; "))
+        );
+        xml_node(tree, actions, tree.root, 3, &mut out);
+        out.push_str("    </Sequence>\n");
+    }
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
     // The mission's parameters, as the ports of its tree (what a host sets, or a SubTree
     // remaps), with their types and defaults (durations in seconds).

@@ -32,6 +32,7 @@ macro_rules! note {
 
 pub mod check;
 pub mod completions;
+pub mod import;
 pub mod lsp;
 pub mod map;
 pub mod nodes;

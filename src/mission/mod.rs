@@ -9,6 +9,7 @@
 //! Architecture invariant: `mission` knows node vocabulary and action signatures, never robots.
 
 mod build;
+pub mod import;
 mod params;
 mod rhai_front;
 pub mod schema;

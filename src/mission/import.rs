@@ -1,0 +1,494 @@
+//! `errand import btcpp`: a BehaviorTree.CPP 4 tree as an errand mission (YAML text), or the
+//! reason it cannot be one, at its line in the XML.
+//!
+//! Mapped: the controls (`Sequence`, `Fallback`, their reactive forms, `Parallel`), the
+//! decorators (`Inverter`, `ForceSuccess`, `ForceFailure`, `RetryUntilSuccessful`, `Repeat`,
+//! `Timeout`, `Delay`, `KeepRunningUntilFailure`), `Sleep`, `AlwaysSuccess`, `AlwaysFailure`,
+//! `Script`, `ScriptCondition`, `SubTree` (inlined, without port remapping), `_skipIf`, errand's
+//! own nodes and actions as `tree --format btcpp` writes them (with their `{port}` values), and
+//! the main tree's `<SubTree>` model as the mission's parameters. Everything else — a custom
+//! action errand does not have, `_successIf`, remapped subtree ports — is refused by name.
+//! The YAML is checked by the mission loader before it is given back.
+
+use std::fmt::Write;
+
+use roxmltree::{Document, Node};
+
+use crate::bt::ActionSpec;
+use crate::bt::vocabulary::builtin;
+
+/// Why a tree cannot be imported: what, and the line of the XML it is on.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Refused {
+    /// 1-based line in the XML (0 when the problem is the whole file).
+    pub line: u32,
+    /// What cannot be mapped, and why.
+    pub why: String,
+}
+
+fn refuse<T>(n: Node, why: String) -> Result<T, Refused> {
+    let line = n.document().text_pos_at(n.range().start).row;
+    Err(Refused { line, why })
+}
+
+/// A YAML scalar: quoted unless it is plainly safe.
+fn scalar(s: &str) -> String {
+    let plain = !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | '$'))
+        && !matches!(s, "true" | "false" | "null" | "yes" | "no");
+    if plain {
+        s.to_string()
+    } else {
+        serde_json::Value::from(s).to_string()
+    }
+}
+
+/// A node written as a list item at `col` (`- kind:`), written as a mapping value instead: the
+/// dash becomes a space, so the node's own keys (`name:`, `when:`) stay aligned with its kind.
+fn as_value(item: &str, col: usize) -> String {
+    let pad = " ".repeat(col);
+    item.replacen(&format!("{pad}- "), &format!("{pad}  "), 1)
+}
+
+/// A port value: `{name}` is a blackboard entry, `$name` in errand.
+fn port(v: &str) -> String {
+    match v.strip_prefix('{').and_then(|r| r.strip_suffix('}')) {
+        Some(name) => format!("${name}"),
+        None => v.to_string(),
+    }
+}
+
+/// Milliseconds as a duration errand reads, or a `{name_msec}` port back to `$name`.
+fn millis(v: &str) -> Option<String> {
+    if let Some(name) = v
+        .strip_prefix('{')
+        .and_then(|r| r.strip_suffix('}'))
+        .and_then(|r| r.strip_suffix("_msec"))
+    {
+        return Some(format!("${name}"));
+    }
+    let ms: f64 = v.trim().parse().ok()?;
+    Some(format!("{}ms", ms))
+}
+
+struct Importer<'a, 'd> {
+    doc: &'a Document<'d>,
+    actions: &'a [ActionSpec],
+    /// Subtrees being inlined (a cycle is refused).
+    stack: Vec<String>,
+    /// Names scripts assign: the mission's blackboard.
+    assigned: Vec<String>,
+    /// Variables and their initial values, from errand's own `errand blackboard` Script.
+    blackboard: Vec<(String, String)>,
+}
+
+/// The name `tree --format btcpp` gives the Script that starts the blackboard's variables.
+const BLACKBOARD: &str = "errand blackboard";
+
+const SKIPPED_ATTRS: &[&str] = &["name", "_skipIf", "ID", "_description"];
+
+impl<'a, 'd> Importer<'a, 'd> {
+    fn tree(&self, id: &str) -> Option<Node<'a, 'd>> {
+        let doc: &'a Document<'d> = self.doc;
+        doc.root_element()
+            .children()
+            .find(|n| n.has_tag_name("BehaviorTree") && n.attribute("ID") == Some(id))
+    }
+
+    fn elements<'n>(n: Node<'n, 'd>) -> Vec<Node<'n, 'd>> {
+        n.children().filter(Node::is_element).collect()
+    }
+
+    /// The node `n` as YAML lines at `indent`, as a list item when `item`.
+    fn node(&mut self, n: Node<'a, 'd>, indent: usize, out: &mut String) -> Result<(), Refused> {
+        let pad = " ".repeat(indent);
+        let tag = n.tag_name().name();
+        for a in n.attributes() {
+            if a.name().starts_with('_') && a.name() != "_skipIf" && a.name() != "_description" {
+                return refuse(
+                    n,
+                    format!(
+                        "`{tag}` has `{}`, which errand has no equivalent for",
+                        a.name()
+                    ),
+                );
+            }
+        }
+        let mut head = String::new();
+        if let Some(name) = n.attribute("name") {
+            let _ = writeln!(head, "{pad}  name: {}", scalar(name));
+        }
+        if let Some(g) = n.attribute("_skipIf") {
+            let cond = match g.strip_prefix("!(").and_then(|r| r.strip_suffix(')')) {
+                Some(inner) => inner.to_string(),
+                None => format!("!({g})"),
+            };
+            let _ = writeln!(head, "{pad}  when: {}", scalar(&cond));
+        }
+        let kids = Self::elements(n);
+        let control = |name: &str| -> Option<&'static str> {
+            Some(match name {
+                "Sequence" => "sequence",
+                "Fallback" => "fallback",
+                "ReactiveSequence" => "reactive_sequence",
+                "ReactiveFallback" => "reactive_fallback",
+                _ => return None,
+            })
+        };
+        let one_child = |this: &mut Self, out: &mut String, at: usize| -> Result<(), Refused> {
+            match kids.as_slice() {
+                [c] => this.node(*c, at, out),
+                _ => refuse(
+                    n,
+                    format!("`{tag}` needs exactly one child, it has {}", kids.len()),
+                ),
+            }
+        };
+        // errand's blackboard ahead of the root: declarations, read back by `btcpp`.
+        if tag == "Sequence"
+            && let [script, inner] = kids.as_slice()
+            && script.has_tag_name("Script")
+            && script.attribute("name") == Some(BLACKBOARD)
+        {
+            for stmt in script.attribute("code").unwrap_or("").split(';') {
+                if let Some((k, v)) = stmt.split_once(":=") {
+                    self.blackboard
+                        .push((k.trim().to_string(), v.trim().to_string()));
+                }
+            }
+            return self.node(*inner, indent, out);
+        }
+        // `repeat: { until: failure }`: succeeds when its child fails, as errand writes it.
+        if tag == "ForceSuccess"
+            && let [keep] = kids.as_slice()
+            && keep.has_tag_name("KeepRunningUntilFailure")
+            && keep.attributes().len() == 0
+        {
+            let inner_kids = Self::elements(*keep);
+            let [child] = inner_kids.as_slice() else {
+                return refuse(
+                    *keep,
+                    "`KeepRunningUntilFailure` needs exactly one child".into(),
+                );
+            };
+            let _ = writeln!(out, "{pad}- repeat:\n{pad}    until: failure\n{pad}    do:");
+            let mut inner = String::new();
+            self.node(*child, indent + 6, &mut inner)?;
+            out.push_str(&as_value(&inner, indent + 6));
+            out.push_str(&head);
+            return Ok(());
+        }
+        // errand's own conversion of a `$duration` to milliseconds, written back as it was.
+        if tag == "Sequence"
+            && let [script, inner] = kids.as_slice()
+            && script.has_tag_name("Script")
+            && script
+                .attribute("code")
+                .is_some_and(|c| c.split(';').all(|p| p.contains("_msec := ")))
+        {
+            return self.node(*inner, indent, out);
+        }
+        if let Some(kind) = control(tag) {
+            let _ = writeln!(out, "{pad}- {kind}:");
+            for c in kids {
+                self.node(c, indent + 4, out)?;
+            }
+            out.push_str(&head);
+            return Ok(());
+        }
+        let deco = |args: String| (args, true);
+        let (line, children) = match tag {
+            "Parallel" => {
+                let s = n
+                    .attribute("success_count")
+                    .or(n.attribute("success_threshold"))
+                    .unwrap_or("-1");
+                let f = n
+                    .attribute("failure_count")
+                    .or(n.attribute("failure_threshold"))
+                    .unwrap_or("1");
+                let count = |v: &str| -> i64 {
+                    let k: i64 = v.parse().unwrap_or(1);
+                    if k < 0 { kids.len() as i64 + 1 + k } else { k }
+                };
+                let _ = writeln!(
+                    out,
+                    "{pad}- parallel:\n{pad}    success: {}\n{pad}    failure: {}\n{pad}    do:",
+                    count(s),
+                    count(f)
+                );
+                for c in kids {
+                    self.node(c, indent + 6, out)?;
+                }
+                out.push_str(&head);
+                return Ok(());
+            }
+            "Inverter" => deco("invert:".into()),
+            "ForceSuccess" => deco("force_success:".into()),
+            "ForceFailure" => deco("force_failure:".into()),
+            "RetryUntilSuccessful" | "RetryUntilSuccesful" => deco(format!(
+                "retry:\n{pad}    times: {}",
+                port(n.attribute("num_attempts").unwrap_or("1"))
+            )),
+            "Repeat" => deco(format!(
+                "repeat:\n{pad}    times: {}",
+                port(n.attribute("num_cycles").unwrap_or("1"))
+            )),
+            "Timeout" => match n.attribute("msec").and_then(millis) {
+                Some(t) => deco(format!("timeout:\n{pad}    after: {}", scalar(&t))),
+                None => return refuse(n, "`Timeout` needs `msec`".into()),
+            },
+            "Delay" => match n.attribute("delay_msec").and_then(millis) {
+                Some(t) => deco(format!("delay:\n{pad}    for: {}", scalar(&t))),
+                None => return refuse(n, "`Delay` needs `delay_msec`".into()),
+            },
+            "KeepRunningUntilFailure" => {
+                let _ = writeln!(
+                    out,
+                    "{pad}- force_failure:\n{pad}    repeat:\n{pad}      until: failure\n{pad}      do:"
+                );
+                let mut inner = String::new();
+                one_child(self, &mut inner, indent + 8)?;
+                out.push_str(&as_value(&inner, indent + 8));
+                out.push_str(&head);
+                return Ok(());
+            }
+            "Sleep" => match n.attribute("msec").and_then(millis) {
+                Some(t) => (format!("wait: {}", scalar(&t)), false),
+                None => return refuse(n, "`Sleep` needs `msec`".into()),
+            },
+            "AlwaysSuccess" => ("wait: 0s".into(), false),
+            "AlwaysFailure" => ("fail: \"AlwaysFailure\"".into(), false),
+            "Script" | "ScriptCondition" => {
+                let code = n.attribute("code").unwrap_or("");
+                let rhai = code.replace(":=", "=");
+                for stmt in code.split(';') {
+                    if let Some((lhs, _)) = stmt.split_once(":=") {
+                        let v = lhs.trim().to_string();
+                        if !self.assigned.contains(&v) {
+                            self.assigned.push(v);
+                        }
+                    }
+                }
+                let kind = if tag == "Script" {
+                    "script"
+                } else {
+                    "condition"
+                };
+                (format!("{kind}: {}", scalar(&rhai)), false)
+            }
+            "SubTree" => {
+                let id = n.attribute("ID").unwrap_or("");
+                if let Some(a) = n
+                    .attributes()
+                    .find(|a| !SKIPPED_ATTRS.contains(&a.name()) && a.name() != "_autoremap")
+                {
+                    return refuse(
+                        n,
+                        format!(
+                            "`SubTree {id}` remaps the port `{}`: errand inlines subtrees without remapping",
+                            a.name()
+                        ),
+                    );
+                }
+                if self.stack.iter().any(|s| s == id) {
+                    return refuse(n, format!("`SubTree {id}` includes itself"));
+                }
+                let Some(t) = self.tree(id) else {
+                    return refuse(
+                        n,
+                        format!("there is no `<BehaviorTree ID=\"{id}\">` in this file"),
+                    );
+                };
+                let roots = Self::elements(t);
+                let [root] = roots.as_slice() else {
+                    return refuse(t, format!("`{id}` must have one root node"));
+                };
+                self.stack.push(id.to_string());
+                let r = self.node(*root, indent, out);
+                self.stack.pop();
+                return r;
+            }
+            "Log" => {
+                let msg = n.attribute("message").unwrap_or("");
+                (format!("log: {}", scalar(msg)), false)
+            }
+            "Fail" => (
+                format!(
+                    "fail: {}",
+                    scalar(n.attribute("reason").unwrap_or("failed"))
+                ),
+                false,
+            ),
+            other => match self.actions.iter().find(|a| a.name == other) {
+                Some(spec) => {
+                    let mut args = Vec::new();
+                    for a in n.attributes() {
+                        if SKIPPED_ATTRS.contains(&a.name()) {
+                            continue;
+                        }
+                        if spec.outputs.iter().any(|o| o.name == a.name()) {
+                            continue; // an output port: the blackboard entry of its name
+                        }
+                        if !spec.args.iter().any(|x| x.name == a.name()) {
+                            return refuse(n, format!("`{other}` has no argument `{}`", a.name()));
+                        }
+                        args.push(format!("{}: {}", a.name(), scalar(&port(a.value()))));
+                    }
+                    (format!("{other}: {{ {} }}", args.join(", ")), false)
+                }
+                None if builtin(&other.to_lowercase()).is_some() => {
+                    return refuse(
+                        n,
+                        format!(
+                            "`{other}` is not written as BehaviorTree.CPP writes errand's `{}`",
+                            other.to_lowercase()
+                        ),
+                    );
+                }
+                None => {
+                    let names: Vec<&str> = self.actions.iter().map(|a| a.name).collect();
+                    return refuse(
+                        n,
+                        format!(
+                            "`{other}` is not a node errand has (its actions: {})",
+                            names.join(", ")
+                        ),
+                    );
+                }
+            },
+        };
+        let _ = writeln!(out, "{pad}- {line}");
+        if children {
+            let _ = writeln!(out, "{pad}    do:");
+            let mut inner = String::new();
+            one_child(self, &mut inner, indent + 6)?;
+            // `do:` takes one node, not a list of one.
+            out.push_str(&as_value(&inner, indent + 6));
+        } else if !kids.is_empty() {
+            return refuse(n, format!("`{tag}` takes no children"));
+        }
+        out.push_str(&head);
+        Ok(())
+    }
+}
+
+/// The mission (YAML text) for the BehaviorTree.CPP XML `xml`, named after its main tree.
+pub fn btcpp(xml: &str, actions: &[ActionSpec]) -> Result<String, Refused> {
+    let doc = Document::parse(xml).map_err(|e| Refused {
+        line: e.pos().row,
+        why: format!("not XML: {e}"),
+    })?;
+    let root = doc.root_element();
+    if !root.has_tag_name("root") {
+        return refuse(
+            root,
+            "a BehaviorTree.CPP file has `<root>` at the top".into(),
+        );
+    }
+    if let Some(f) = root.attribute("BTCPP_format")
+        && f != "4"
+    {
+        return refuse(root, format!("BTCPP_format {f}: errand reads format 4"));
+    }
+    let trees: Vec<Node> = root
+        .children()
+        .filter(|n| n.has_tag_name("BehaviorTree"))
+        .collect();
+    let main = match root.attribute("main_tree_to_execute") {
+        Some(id) => trees
+            .iter()
+            .find(|t| t.attribute("ID") == Some(id))
+            .copied(),
+        None if trees.len() == 1 => trees.first().copied(),
+        None => trees
+            .iter()
+            .find(|t| t.attribute("ID") == Some("MainTree"))
+            .copied(),
+    };
+    let Some(main) = main else {
+        return refuse(
+            root,
+            format!(
+                "which tree is the mission? {} trees and no `main_tree_to_execute`",
+                trees.len()
+            ),
+        );
+    };
+    let id = main.attribute("ID").unwrap_or("imported").to_string();
+    let tops = Importer::elements(main);
+    let [top] = tops.as_slice() else {
+        return refuse(main, format!("`{id}` must have one root node"));
+    };
+    let mut im = Importer {
+        doc: &doc,
+        actions,
+        stack: vec![id.clone()],
+        assigned: Vec::new(),
+        blackboard: Vec::new(),
+    };
+    let mut body = String::new();
+    im.node(*top, 2, &mut body)?;
+    // The root is one node under `tree:`, not a list item.
+    let body = as_value(&body, 2);
+    let body: String = body
+        .lines()
+        .map(|l| l.strip_prefix("  ").unwrap_or(l))
+        .map(|l| format!("  {l}\n"))
+        .collect();
+    let mut out = format!("mission: {}\n", scalar(&id));
+    // The main tree's model: the mission's parameters.
+    let model = root
+        .children()
+        .filter(|n| n.has_tag_name("TreeNodesModel"))
+        .flat_map(|m| m.children())
+        .find(|n| n.has_tag_name("SubTree") && n.attribute("ID") == Some(id.as_str()));
+    let mut declared: Vec<String> = Vec::new();
+    if let Some(m) = model {
+        let ports: Vec<Node> = m
+            .children()
+            .filter(|p| p.has_tag_name("input_port"))
+            .collect();
+        if !ports.is_empty() {
+            out.push_str("params:\n");
+        }
+        for p in ports {
+            let name = p.attribute("name").unwrap_or("");
+            let ty = match p.attribute("type").unwrap_or("") {
+                "bool" => "bool",
+                "int" | "unsigned" | "long" => "int",
+                "double" | "float" => "float",
+                "std::vector<double>" => "pose",
+                "std::string" => "string",
+                _ => "any",
+            };
+            let mut decl = format!("type: {ty}");
+            if let Some(d) = p.attribute("default") {
+                let _ = write!(decl, ", default: {}", scalar(d));
+            }
+            if let Some(doc) = p.text().map(str::trim).filter(|t| !t.is_empty()) {
+                let _ = write!(decl, ", doc: {}", scalar(doc));
+            }
+            let _ = writeln!(out, "  {name}: {{ {decl} }}");
+            declared.push(name.to_string());
+        }
+    }
+    let vars: Vec<&String> = im
+        .assigned
+        .iter()
+        .filter(|v| !declared.contains(v) && !im.blackboard.iter().any(|(b, _)| b == *v))
+        .collect();
+    if !vars.is_empty() || !im.blackboard.is_empty() {
+        out.push_str("blackboard:\n");
+        for (k, v) in &im.blackboard {
+            let _ = writeln!(out, "  {k}: {v}");
+        }
+        for v in vars {
+            let _ = writeln!(out, "  {v}: {{ type: any }}");
+        }
+    }
+    out.push_str("tree:\n");
+    out.push_str(&body);
+    Ok(out)
+}
