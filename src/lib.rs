@@ -35,6 +35,7 @@ pub mod script;
 pub mod servo;
 pub mod session;
 pub mod sim;
+pub mod study;
 pub mod trace;
 pub mod vision;
 pub mod world;

@@ -55,6 +55,9 @@ enum Command {
     Tree(cli::tree::TreeArgs),
     /// Run a mission.
     Run(cli::run::RunArgs),
+    /// Dry-run a mission many times with faults drawn for each run: success rate, times,
+    /// failures by cause, pictures (docs/studies.md); `sim merge` puts shards together.
+    Sim(cli::sim::SimArgs),
     /// Plan a path on a map: between two locations of the ward, or two points.
     Plan(cli::plan::PlanArgs),
     /// Maps: make a map_server map from a text drawing.
@@ -115,6 +118,7 @@ fn main() -> ExitCode {
         Command::Tree(a) => vec![a.mission()],
         Command::Run(a) => vec![a.mission()],
         Command::Serve(a) => vec![a.mission()],
+        Command::Sim(a) => a.mission().into_iter().collect(),
         _ => Vec::new(),
     };
     let ward = &cli::find_ward(cli.locations.as_deref(), &missions);
@@ -122,6 +126,7 @@ fn main() -> ExitCode {
         Command::Check(a) => cli::check::check(ward, a),
         Command::Tree(a) => cli::tree::tree(ward, a),
         Command::Run(a) => cli::run::run(ward, a),
+        Command::Sim(a) => cli::sim::sim(ward, a),
         Command::Plan(a) => cli::plan::plan(ward, a),
         Command::Map { command } => cli::map::map(command),
         Command::Render(a) => cli::render::render(ward, a),

@@ -133,6 +133,12 @@ fn every_key_the_loaders_read_is_described_in_files_md() {
     assert_format_described(
         &page,
         "docs/files.md",
+        "## Fault profiles",
+        errand::study::profile::FORMAT,
+    );
+    assert_format_described(
+        &page,
+        "docs/files.md",
         "### ROS map_server YAML",
         errand::world::ros::FORMAT,
     );

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const KINDS: [&str; 4] = ["mission", "locations", "library", "scenario"];
+const KINDS: [&str; 5] = ["mission", "locations", "library", "scenario", "faults"];
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -59,7 +59,11 @@ fn shipped() -> Vec<(PathBuf, &'static str)> {
         (root().join("locations.yaml"), "locations"),
         (root().join("templates/library.yaml"), "library"),
     ];
-    for (dir, kind) in [("missions", "mission"), ("scenarios", "scenario")] {
+    for (dir, kind) in [
+        ("missions", "mission"),
+        ("scenarios", "scenario"),
+        ("faults", "faults"),
+    ] {
         let mut files: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
             .expect("the directory")
             .filter_map(Result::ok)

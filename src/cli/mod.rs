@@ -42,6 +42,7 @@ pub mod robot_sim;
 pub mod run;
 pub mod schema;
 pub mod serve;
+pub mod sim;
 pub mod tree;
 pub mod vision;
 

@@ -43,6 +43,10 @@ pub struct RunArgs {
     /// What the world does in the dry run (obstacles, noise, start).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
+    /// A fault profile (docs/studies.md): the faults it draws for --seed, as run SEED of
+    /// `errand sim --faults FILE` drew them.
+    #[arg(long, value_name = "FILE")]
+    faults: Option<PathBuf>,
     /// Draw the map, planned paths, true and dead-reckoned trajectories, obstacles met.
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
@@ -65,14 +69,26 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
             "--scenario describes the simulator's world; a real robot starts where it stands, at the ward's dock".into(),
         ));
     }
+    if link.is_some() && a.faults.is_some() {
+        return Err(Failure::Usage(
+            "--faults draws the simulator's faults; a real robot brings its own".into(),
+        ));
+    }
     let ward = super::usable_ward(locations)?;
     let specs = errand::actions::declared::<()>().specs();
     let template = errand::mission::load_in(&a.mission, &specs, &ward)?;
     let tree = errand::mission::prepare(&template, &ward, &a.params)?;
-    let scenario = super::scenario(a.scenario.as_deref())?;
+    let base = super::scenario(a.scenario.as_deref())?;
+    let profile = match &a.faults {
+        Some(p) => Some(errand::study::Profile::load(p)?),
+        None => None,
+    };
+    // The same scenario as run SEED of `errand sim` with these files.
+    let (scenario, drawn) = errand::study::scenario_for(&base, profile.as_ref(), &ward, a.seed);
     // Outputs never destroy inputs.
     let mut inputs: Vec<&Path> = vec![&a.mission, locations, &ward.map_path];
     inputs.extend(a.scenario.as_deref());
+    inputs.extend(a.faults.as_deref());
     let dirs: Vec<&Path> = ward.templates.as_deref().into_iter().collect();
     if let Some(t) = &a.trace {
         super::output_file(t, super::OutputKind::Trace, &inputs, &dirs, "--trace")?;
@@ -129,7 +145,49 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         super::save_png(&img, png, "run::png")?;
     }
     if a.json {
-        outln!("{}", summary.json());
+        let mut doc = summary.json();
+        if let Some(o) = doc.as_object_mut() {
+            let sim = a.robot == "sim";
+            // Every result names its inputs.
+            o.insert(
+                "mission_file".into(),
+                a.mission.display().to_string().into(),
+            );
+            o.insert(
+                "params".into(),
+                serde_json::json!(
+                    a.params
+                        .iter()
+                        .cloned()
+                        .collect::<std::collections::BTreeMap<_, _>>()
+                ),
+            );
+            o.insert("robot".into(), a.robot.clone().into());
+            o.insert(
+                "seed".into(),
+                if sim {
+                    a.seed.into()
+                } else {
+                    serde_json::Value::Null
+                },
+            );
+            o.insert(
+                "scenario".into(),
+                serde_json::json!(a.scenario.as_ref().map(|p| p.display().to_string())),
+            );
+            let faults = match (&a.faults, &drawn) {
+                (Some(p), Some(d)) => {
+                    let mut f = serde_json::json!(d);
+                    if let Some(m) = f.as_object_mut() {
+                        m.insert("profile".into(), p.display().to_string().into());
+                    }
+                    f
+                }
+                _ => serde_json::Value::Null,
+            };
+            o.insert("faults".into(), faults);
+        }
+        outln!("{doc}");
     } else {
         out!("{summary}");
     }

@@ -16,6 +16,8 @@ pub enum Kind {
     Library,
     /// A scenario for dry runs.
     Scenario,
+    /// A fault profile for dry-run studies (`sim --faults`).
+    Faults,
 }
 
 /// Print the JSON Schema of a file kind.
@@ -44,6 +46,11 @@ pub fn of(kind: Kind) -> serde_json::Value {
             errand::sim::SCENARIO_FORMAT,
             "urn:errand:schema:scenario",
             "errand scenario",
+        ),
+        Kind::Faults => schema(
+            errand::study::profile::FORMAT,
+            "urn:errand:schema:faults",
+            "errand fault profile",
         ),
     }
 }

@@ -97,13 +97,20 @@ pub struct Scenario {
     pub faults: Faults,
 }
 
-/// Faults a dry run raises: the gripper's, and the vision's (smudged codes).
+/// Faults a dry run raises: the gripper's, the vision's (smudged codes, the light) and the
+/// ultrasonic sensors'.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Faults {
     /// The gripper's fault rates.
     pub grip: super::GripFaults,
     /// Chance that an instrument's code is smudged past reading (dirty-side debris).
     pub smudge: f64,
+    /// Factor on every tray's light (1: as drawn; a dim lamp is below 1, glare above).
+    pub lighting_gain: f64,
+    /// Chance that an ultrasonic reading is missing (no echo came back).
+    pub sonar_dropout: f64,
+    /// Chance that an ultrasonic reading is a ghost: an echo at a random range with nothing there.
+    pub sonar_ghost: f64,
 }
 
 impl Default for Faults {
@@ -111,6 +118,9 @@ impl Default for Faults {
         Faults {
             grip: super::GripFaults::default(),
             smudge: 0.0,
+            lighting_gain: 1.0,
+            sonar_dropout: 0.0,
+            sonar_ghost: 0.0,
         }
     }
 }
@@ -194,6 +204,11 @@ pub const FORMAT: &Section = &Section {
             "faults",
             format::Shape::Map(FAULTS),
             "chances that things go wrong",
+        ),
+        Field::optional(
+            "lighting_gain",
+            format::Shape::Positive,
+            "factor on every tray's light, at most 4 (below 1 a dim lamp, above 1 glare)",
         ),
         Field::optional(
             "arm_offset",
@@ -310,6 +325,16 @@ const FAULTS: &Section = &Section {
             "smudge",
             format::Shape::Fraction,
             "an instrument's code is smudged past reading",
+        ),
+        Field::optional(
+            "sonar_dropout",
+            format::Shape::Fraction,
+            "an ultrasonic reading is missing (no echo came back)",
+        ),
+        Field::optional(
+            "sonar_ghost",
+            format::Shape::Fraction,
+            "an ultrasonic reading is a ghost echo at a random range",
         ),
     ],
     exactly_one_of: &[],
@@ -447,6 +472,8 @@ impl Scenario {
                             "stick" => s.faults.grip.stick = x,
                             "stick_abrupt" => s.faults.grip.stick_abrupt = x,
                             "smudge" => s.faults.smudge = x,
+                            "sonar_dropout" => s.faults.sonar_dropout = x,
+                            "sonar_ghost" => s.faults.sonar_ghost = x,
                             _ => {}
                         }
                     }
@@ -458,6 +485,16 @@ impl Scenario {
                         v.describe()
                     ),
                     "expected a mapping",
+                )),
+            }
+        }
+        if let Some(v) = doc.get("lighting_gain") {
+            match v.number().filter(|g| *g > 0.0 && *g <= 4.0) {
+                Some(g) => s.faults.lighting_gain = g,
+                None => d.push(at(
+                    v.span,
+                    format!("`lighting_gain` is a factor above 0 and at most 4, found {v}"),
+                    "not a gain",
                 )),
             }
         }

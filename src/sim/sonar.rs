@@ -90,9 +90,17 @@ impl SimRobot {
                     nearest = Some(nearest.map_or(d, |n: f64| n.min(d)));
                 }
             }
-            readings.push(
-                nearest.map(|d| (d + noise * self.rng.normal()).clamp(sonar.min_m, sonar.max_m)),
-            );
+            let mut reading =
+                nearest.map(|d| (d + noise * self.rng.normal()).clamp(sonar.min_m, sonar.max_m));
+            // Faults draw only when they are set, so runs without them stay as they were.
+            let f = &self.scenario.faults;
+            if f.sonar_dropout > 0.0 && self.rng.uniform() < f.sonar_dropout {
+                reading = None;
+            }
+            if f.sonar_ghost > 0.0 && self.rng.uniform() < f.sonar_ghost {
+                reading = Some(sonar.min_m + (sonar.max_m - sonar.min_m) * self.rng.uniform());
+            }
+            readings.push(reading);
         }
         self.sonar = readings;
     }

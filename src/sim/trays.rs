@@ -159,6 +159,9 @@ pub fn trays_for(
         smudge(&mut placed, scenario.faults.smudge, &mut rng);
         out.push(lit_tray(loc, placed, (w, h), &mut rng));
     }
+    for t in &mut out {
+        t.tray.lighting.gain *= scenario.faults.lighting_gain;
+    }
     Ok(out)
 }
 

@@ -23,6 +23,8 @@ pub enum Shape {
     ZeroOrOne,
     /// Exactly this many numbers: `[x, y]`, `[x, y, r]`.
     Numbers(usize),
+    /// A number, or `[low, high]`: a range a value is drawn from.
+    Range,
     /// `[x, y, theta]`: metres and radians.
     Pose,
     /// A location's name or a pose.
@@ -149,6 +151,7 @@ fn shape_schema(shape: Shape) -> Json {
         Shape::Int => json!({"type": "integer"}),
         Shape::ZeroOrOne => json!({"enum": [0, 1]}),
         Shape::Numbers(n) => numbers(n),
+        Shape::Range => json!({"anyOf": [{"type": "number"}, numbers(2)]}),
         Shape::Pose => numbers(3),
         Shape::PoseOrName => json!({"anyOf": [{"type": "string"}, numbers(3)]}),
         Shape::Points(n) => json!({
