@@ -173,6 +173,43 @@ fn scenes_are_the_same_for_the_same_seed_and_differ_otherwise() {
     assert!(a.truth.instruments.len() >= 8);
 }
 
+#[test]
+fn a_tray_drawn_again_around_what_changed_is_the_tray_drawn_whole() {
+    // What the simulator's camera does after each pick: only around the instrument taken out
+    // (or moved, or put back), value for value what drawing the whole tray gives.
+    let lib = shipped();
+    for (seed, index) in [(5, 3), (11, 0), (2, 7)] {
+        let s = scene::generate_one(&lib, seed, index, scene::DEFAULT_SIZE).unwrap();
+        let before = s.tray;
+        let plane = scene::clean_plane(&lib, &before).unwrap();
+        let mut taken = before.clone();
+        taken.placed.remove(index % taken.placed.len());
+        let mut moved = taken.clone();
+        moved.placed[0].pose.x += 37.0;
+        moved.placed[0].pose.angle += 0.4;
+        for now in [&taken, &moved] {
+            let whole = scene::clean_plane(&lib, now).unwrap();
+            let part = scene::update_plane(&lib, &before, &plane, now)
+                .unwrap()
+                .expect("a small change is drawn in part");
+            let differ = whole
+                .px
+                .iter()
+                .zip(&part.px)
+                .filter(|(a, b)| a != b)
+                .count();
+            assert_eq!(differ, 0, "seed {seed}: {differ} pixels differ");
+        }
+        let mut relit = before.clone();
+        relit.lighting.gain *= 1.1;
+        assert!(
+            scene::update_plane(&lib, &before, &plane, &relit)
+                .unwrap()
+                .is_none()
+        );
+    }
+}
+
 /// Generated scenes and their truth, in memory.
 fn scenes(seed: u64, n: usize) -> Vec<(GrayImage, scene::Truth)> {
     let lib = shipped();

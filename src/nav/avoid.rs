@@ -23,15 +23,16 @@ impl<R: Robot> Navigation<R> {
             // The nearest the map explains across the cone.
             // Sampled more finely than any sensor model would, so a door frame's corner at the
             // edge of the cone is explained too.
-            let expected = (0..9)
-                .map(|k| k as f64 / 8.0 - 0.5)
-                .map(|f| {
-                    self.ward
-                        .map
-                        .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m)
-                })
-                .fold(f64::INFINITY, f64::min);
-            if d >= expected - self.config.unexplained_m {
+            // Explained as soon as one ray of the cone explains it (the nearest would too): most
+            // echoes are the walls the first ray meets.
+            let explained = (0..9).map(|k| k as f64 / 8.0 - 0.5).any(|f| {
+                let expected = self
+                    .ward
+                    .map
+                    .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m);
+                d >= expected - self.config.unexplained_m
+            });
+            if explained {
                 continue;
             }
             // An echo from right beside a wall is the wall, seen from a pose a little off the

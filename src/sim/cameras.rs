@@ -1,5 +1,6 @@
-//! The simulated cameras: the tray camera renders the tray the robot stands at (fresh sensor noise
-//! each picture), the gripper camera warps a clean picture of the tray, cached per tray state.
+//! The simulated cameras: the tray camera shows the tray the robot stands at — drawn once per
+//! state of the tray (its contents and light), fresh sensor noise on each picture — and the
+//! gripper camera warps the same clean picture.
 
 use super::{SimRobot, TRAY_VIEW};
 use crate::rng::Rng;
@@ -36,15 +37,63 @@ impl SimRobot {
                 }
             )));
         };
-        // A new picture each time: the same light, fresh sensor noise.
+        // A new picture each time: the same tray and light, fresh sensor noise.
         self.captures += 1;
-        let Some(mut shot) = self.trays.get(t).map(|t| t.tray.clone()) else {
+        let sigma = self.trays.get(t).map_or(0.0, |t| t.tray.lighting.noise);
+        let seed = self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x7a1;
+        let view = self.clean_view(&lib, t)?;
+        Ok(if sigma > 0.0 {
+            crate::vision::scene::with_noise(&view.plane, sigma, seed)
+        } else {
+            view.plane.to_gray()
+        })
+    }
+
+    /// The clean picture of tray `t` as it is now, drawn when the tray changed since the last.
+    fn clean_view(
+        &mut self,
+        lib: &crate::vision::library::Library,
+        t: usize,
+    ) -> Result<&View, RobotError> {
+        let Some(tray) = self.trays.get(t).map(|t| &t.tray) else {
             return Err(RobotError::Fault("the simulator lost its tray".into()));
         };
-        shot.lighting.seed ^= self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        crate::vision::scene::render(&lib, &shot)
-            .map(|(img, _, _)| img)
-            .map_err(RobotError::Fault)
+        let key = tray_key(tray);
+        if self.view.as_ref().is_none_or(|v| v.key != key) {
+            let mut clean = tray.clone();
+            clean.lighting.noise = 0.0;
+            // Drawn again only around what changed since the last picture (an instrument
+            // taken out, put back), when the last picture was of this tray.
+            let old = self.view.take().filter(|v| v.tray_index == t);
+            let part = match &old {
+                Some(v) => crate::vision::scene::update_plane(lib, &v.tray, &v.plane, &clean)
+                    .map_err(RobotError::Fault)?,
+                None => None,
+            };
+            let plane = match part {
+                Some(p) => p,
+                None => {
+                    crate::vision::scene::clean_plane(lib, &clean).map_err(RobotError::Fault)?
+                }
+            };
+            // What the gripper camera samples: the clean picture as grey levels.
+            let grey = plane
+                .px
+                .iter()
+                .map(|&v| f32::from(crate::vision::raster::round_u8(v)))
+                .collect();
+            self.view = Some(View {
+                key,
+                tray_index: t,
+                tray: clean,
+                plane,
+                grey,
+            });
+        }
+        match &self.view {
+            Some(v) => Ok(v),
+            None => Err(RobotError::Fault("the simulator lost its tray".into())),
+        }
     }
 
     /// What the gripper camera sees now.
@@ -67,25 +116,14 @@ impl SimRobot {
         // The tray as the tray camera would see it, clean (rendered once per state of the tray),
         // looked at from the gripper: the surface is parallel to the image, so the view is a
         // scale and a shift of that picture; then fresh sensor noise.
-        let Some(tray) = self.trays.get(t).map(|t| t.tray.clone()) else {
-            return Err(RobotError::Fault("the simulator lost its tray".into()));
+        let (tw, th) = {
+            let v = self.clean_view(&lib, t)?;
+            (v.plane.w, v.plane.h)
         };
-        let key = tray_key(&tray);
-        if self.arm_view.as_ref().is_none_or(|(k, _)| *k != key) {
-            let mut clean = tray;
-            clean.lighting.noise = 0.0;
-            let img = crate::vision::scene::render(&lib, &clean)
-                .map(|(img, _, _)| img)
-                .map_err(RobotError::Fault)?;
-            self.arm_view = Some((key, img));
-        }
-        let Some((_, top)) = &self.arm_view else {
-            unreachable!()
-        };
+        let view = self.view.take();
+        let top_px: &[f32] = view.as_ref().map_or(&[], |v| v.grey.as_slice());
         let tip = self.tip_at(self.gripper.pos);
         let depth = (self.gripper.pos[2] + cam.lens_m).max(0.01);
-        let top_px: Vec<f32> = top.as_raw().iter().map(|&v| v as f32).collect();
-        let (tw, th) = (top.width() as usize, top.height() as usize);
         self.captures += 1;
         let mut rng = Rng::new(self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xa2c);
         let mut raw = Vec::with_capacity((cam.width * cam.height) as usize);
@@ -96,14 +134,26 @@ impl SimRobot {
                 let p = [tip[0] + off[0], tip[1] + off[1]];
                 let g = self
                     .pixel_of(p)
-                    .and_then(|q| crate::vision::raster::sample(&top_px, tw, th, q[0], q[1]))
+                    .and_then(|q| crate::vision::raster::sample(top_px, tw, th, q[0], q[1]))
                     .unwrap_or(40.0) as f64;
                 raw.push((g + 2.0 * rng.normal()).round().clamp(0.0, 255.0) as u8);
             }
         }
+        self.view = view;
         #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
         Ok(image::GrayImage::from_raw(cam.width, cam.height, raw).expect("w*h pixels"))
     }
+}
+
+/// A tray's clean picture (before sensor noise), for the state `key` of the tray.
+pub(super) struct View {
+    key: u64,
+    /// Which of the simulator's trays, as it was.
+    tray_index: usize,
+    tray: crate::vision::scene::Tray,
+    plane: crate::vision::raster::Plane,
+    /// `plane` rounded to grey levels: what the gripper camera's view is warped from.
+    grey: Vec<f32>,
 }
 
 /// What identifies a tray's state for the gripper camera's cache: its instruments and poses.
@@ -116,6 +166,26 @@ fn tray_key(t: &crate::vision::scene::Tray) -> u64 {
         for b in p.id.bytes() {
             h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
         }
+    }
+    let l = &t.lighting;
+    for v in [
+        l.gain,
+        l.gradient[0],
+        l.gradient[1],
+        l.shadow[0],
+        l.shadow[1],
+        l.shadow_depth,
+        l.blur,
+    ] {
+        h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+    }
+    for v in [
+        l.seed,
+        u64::from(l.highlights),
+        t.width as u64,
+        t.height as u64,
+    ] {
+        h = (h ^ v).wrapping_mul(0x0100_0000_01b3);
     }
     h ^ t.placed.len() as u64
 }

@@ -61,8 +61,9 @@ pub struct SimRobot {
     trays: Vec<SimTray>,
     library: Option<std::sync::Arc<crate::vision::library::Library>>,
     captures: u64,
-    /// The gripper camera's view: a clean picture of the tray it was drawn from, by tray state.
-    arm_view: Option<(u64, image::GrayImage)>,
+    /// The clean picture of the tray last seen, by its state: both cameras' pictures come
+    /// from it.
+    view: Option<cameras::View>,
     gripper: gripper::Gripper,
 }
 
@@ -124,7 +125,7 @@ impl SimRobot {
             trays: Vec::new(),
             library: None,
             captures: 0,
-            arm_view: None,
+            view: None,
             gripper: gripper::Gripper::new(geometry_rest(), seed),
         };
         robot.sense();

@@ -224,7 +224,7 @@ pub fn from_codes(
             let row = &mut occupancy[y * w..(y + 1) * w];
             for (x, cell) in row.iter_mut().enumerate().take(x1).skip(x0) {
                 let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-                let (qx, qy) = (q[0].floor() as i64, q[1].floor() as i64);
+                let (qx, qy) = (raster::floor_i64(q[0]), raster::floor_i64(q[1]));
                 if qx >= 0 && qy >= 0 && qx < tw && qy < th && traw[(qy * tw + qx) as usize] > 0 {
                     *cell |= 1 << k;
                     n += 1;
@@ -587,7 +587,7 @@ fn gain_of(img: &Plane, lib: &Library, f: &Found, occupancy: &[u64], k: usize) -
                 continue;
             }
             let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-            let (qx, qy) = (q[0].floor() as i64, q[1].floor() as i64);
+            let (qx, qy) = (raster::floor_i64(q[0]), raster::floor_i64(q[1]));
             if qx < 0 || qy < 0 || qx >= tw || qy >= th {
                 continue;
             }
@@ -656,7 +656,7 @@ fn decide(
     let sample = |f: &Found, k: usize, x: usize, y: usize| -> Option<f32> {
         let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
         let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-        let (qx, qy) = (q[0].floor() as i64, q[1].floor() as i64);
+        let (qx, qy) = (raster::floor_i64(q[0]), raster::floor_i64(q[1]));
         if qx < 0 || qy < 0 || qx >= t.width() as i64 || qy >= t.height() as i64 {
             return None;
         }

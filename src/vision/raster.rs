@@ -39,11 +39,7 @@ impl Plane {
 
     /// The plane as a grey image, rounded and clamped to 0–255.
     pub fn to_gray(&self) -> GrayImage {
-        let raw = self
-            .px
-            .iter()
-            .map(|&v| v.round().clamp(0.0, 255.0) as u8)
-            .collect();
+        let raw = self.px.iter().map(|&v| round_u8(v)).collect();
         #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
         GrayImage::from_raw(self.w as u32, self.h as u32, raw).expect("w*h values")
     }
@@ -71,8 +67,10 @@ pub fn sample(px: &[f32], w: usize, h: usize, x: f64, y: f64) -> Option<f32> {
     if fx < -0.5 || fy < -0.5 || fx > w as f64 - 0.5 || fy > h as f64 - 0.5 {
         return None;
     }
-    let x0 = fx.floor().max(0.0) as usize;
-    let y0 = fy.floor().max(0.0) as usize;
+    // `fx ≥ −0.5`: the cast truncates what is not negative and saturates the rest to 0, which
+    // is `floor(fx).max(0)` without its call.
+    let x0 = fx as usize;
+    let y0 = fy as usize;
     let x1 = (x0 + 1).min(w - 1);
     let y1 = (y0 + 1).min(h - 1);
     let ax = (fx - x0 as f64).clamp(0.0, 1.0) as f32;
@@ -80,6 +78,26 @@ pub fn sample(px: &[f32], w: usize, h: usize, x: f64, y: f64) -> Option<f32> {
     let top = px[y0 * w + x0] * (1.0 - ax) + px[y0 * w + x1] * ax;
     let bottom = px[y1 * w + x0] * (1.0 - ax) + px[y1 * w + x1] * ax;
     Some(top * (1.0 - ay) + bottom * ay)
+}
+
+/// `v.round().clamp(0.0, 255.0) as u8`, exactly, without the call to `round` (rounding half
+/// away from zero what the cast truncates).
+#[inline]
+pub fn round_u8(v: f32) -> u8 {
+    let c = v.clamp(0.0, 255.0);
+    let t = c as u8;
+    if c - f32::from(t) >= 0.5 {
+        t.saturating_add(1)
+    } else {
+        t
+    }
+}
+
+/// `x.floor() as i64` without the call to `floor` (the cast truncates towards zero).
+#[inline]
+pub fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x { t - 1 } else { t }
 }
 
 /// A normalised 1-D Gaussian kernel of `size` taps (odd) for `sigma`.
@@ -103,13 +121,23 @@ pub fn blur(p: &Plane, kernel: &[f32]) -> Plane {
     for y in 0..h {
         let row = &p.px[y * w..(y + 1) * w];
         let out = &mut tmp.px[y * w..(y + 1) * w];
-        for (x, o) in out.iter_mut().enumerate() {
+        // Where the kernel lies wholly inside the row, tap by tap over the whole span (the same
+        // sums in the same order as one pixel at a time, and vectorised); the borders clamped.
+        let inner = if w > 2 * r { r..w - r } else { 0..0 };
+        for (k, &kv) in kernel.iter().enumerate().filter(|_| !inner.is_empty()) {
+            let n = inner.len();
+            let src = &row[inner.start + k - r..inner.start + k - r + n];
+            for (o, &v) in out[inner.clone()].iter_mut().zip(src) {
+                *o += v * kv;
+            }
+        }
+        for x in (0..w).filter(|x| !inner.contains(x)) {
             let mut s = 0.0;
             for (k, &kv) in kernel.iter().enumerate() {
                 let xx = (x + k).saturating_sub(r).min(w - 1);
                 s += row[xx] * kv;
             }
-            *o = s;
+            out[x] = s;
         }
     }
     let mut out = Plane::new(w, h);
@@ -144,54 +172,72 @@ pub fn sobel(p: &Plane, x: usize, y: usize) -> (f32, f32) {
     (gx, gy)
 }
 
-/// A binary mask dilated by a square of half-size `r` (separable max), row-major `w × h`.
+/// A binary mask dilated by a square of half-size `r` (separable max), row-major `w × h`:
+/// running counts of the set pixels in each window, along the rows and then down the columns
+/// a whole row at a time (so the second pass walks memory in order too), and only over the
+/// box the set pixels span, grown by `r` (all else stays clear).
 pub fn dilate(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
-    if r == 0 {
+    if r == 0 || w == 0 || h == 0 || mask.len() < w * h {
         return mask.to_vec();
     }
-    let mut tmp = vec![false; w * h];
-    for y in 0..h {
-        // Distance to the last set pixel, forward and backward.
-        let row = &mask[y * w..(y + 1) * w];
-        let out = &mut tmp[y * w..(y + 1) * w];
-        let mut last: Option<usize> = None;
-        for x in 0..w {
-            if row[x] {
-                last = Some(x);
-            }
-            if last.is_some_and(|l| x - l <= r) {
-                out[x] = true;
-            }
-        }
-        let mut next: Option<usize> = None;
-        for x in (0..w).rev() {
-            if row[x] {
-                next = Some(x);
-            }
-            if next.is_some_and(|n| n - x <= r) {
-                out[x] = true;
-            }
+    let mut out = vec![false; w * h];
+    // The box of the set pixels.
+    let (mut bx0, mut by0, mut bx1, mut by1) = (w, h, 0, 0);
+    for (y, row) in mask.chunks_exact(w).enumerate().take(h) {
+        if let Some(first) = row.iter().position(|&b| b) {
+            let last = row.iter().rposition(|&b| b).unwrap_or(first);
+            (bx0, bx1) = (bx0.min(first), bx1.max(last + 1));
+            (by0, by1) = (by0.min(y), y + 1);
         }
     }
-    let mut out = vec![false; w * h];
-    for x in 0..w {
-        let mut last: Option<usize> = None;
-        for y in 0..h {
-            if tmp[y * w + x] {
-                last = Some(y);
+    if bx1 <= bx0 {
+        return out;
+    }
+    let (x0, y0, x1, y1) = (
+        bx0.saturating_sub(r),
+        by0.saturating_sub(r),
+        (bx1 + r).min(w),
+        (by1 + r).min(h),
+    );
+    let (ww, wh) = (x1 - x0, y1 - y0);
+    let mut tmp = vec![0u8; ww * wh];
+    for (y, out_row) in (y0..y1).zip(tmp.chunks_exact_mut(ww)) {
+        let row = &mask[y * w + x0..y * w + x1];
+        // The set pixels in row[x − r ..= x + r].
+        let mut count: usize = row.iter().take(r).map(|&b| usize::from(b)).sum();
+        for x in 0..ww {
+            if let Some(&b) = row.get(x + r) {
+                count += usize::from(b);
             }
-            if last.is_some_and(|l| y - l <= r) {
-                out[y * w + x] = true;
+            if x > r {
+                count -= usize::from(row[x - r - 1]);
+            }
+            out_row[x] = u8::from(count > 0);
+        }
+    }
+    // The set pixels of each column in rows y − r ..= y + r.
+    let mut count = vec![0u32; ww];
+    let add = |count: &mut [u32], row: &[u8]| {
+        for (c, &b) in count.iter_mut().zip(row) {
+            *c += u32::from(b);
+        }
+    };
+    for row in tmp.chunks_exact(ww).take(r) {
+        add(&mut count, row);
+    }
+    for y in 0..wh {
+        if let Some(row) = tmp.get((y + r) * ww..(y + r + 1) * ww) {
+            add(&mut count, row);
+        }
+        if y > r {
+            let row = &tmp[(y - r - 1) * ww..(y - r) * ww];
+            for (c, &b) in count.iter_mut().zip(row) {
+                *c -= u32::from(b);
             }
         }
-        let mut next: Option<usize> = None;
-        for y in (0..h).rev() {
-            if tmp[y * w + x] {
-                next = Some(y);
-            }
-            if next.is_some_and(|n| n - y <= r) {
-                out[y * w + x] = true;
-            }
+        let dst = (y0 + y) * w + x0;
+        for (o, &c) in out[dst..dst + ww].iter_mut().zip(&count) {
+            *o = c > 0;
         }
     }
     out
@@ -260,6 +306,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_fast_roundings_are_the_library_s() {
+        let mut rng = crate::rng::Rng::new(3);
+        let mut vals: Vec<f32> = (0..100_000)
+            .map(|_| (rng.uniform() * 300.0 - 20.0) as f32)
+            .collect();
+        vals.extend([
+            0.5,
+            1.5,
+            254.5,
+            255.5,
+            -0.5,
+            0.49999997,
+            f32::NAN,
+            1e9,
+            -1e9,
+        ]);
+        vals.extend((0..600).map(|i| i as f32 / 2.0 - 10.0));
+        for v in vals {
+            assert_eq!(round_u8(v), v.round().clamp(0.0, 255.0) as u8, "{v}");
+            let x = f64::from(v) * 1.37;
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+    }
+
+    #[test]
     fn integral_counts_rectangles() {
         let w = 7;
         let h = 5;
@@ -284,6 +355,51 @@ mod tests {
         let n = d.iter().filter(|&&b| b).count();
         assert_eq!(n, 25);
         assert!(d[2 * w + 2] && d[6 * w + 6] && !d[w + 4]);
+    }
+
+    #[test]
+    fn dilation_and_blur_equal_their_plain_definitions() {
+        let mut rng = crate::rng::Rng::new(7);
+        for (w, h, r) in [(1, 1, 1), (5, 3, 4), (17, 9, 2), (40, 31, 6), (3, 50, 1)] {
+            let m: Vec<bool> = (0..w * h).map(|_| rng.uniform() < 0.05).collect();
+            let d = dilate(&m, w, h, r);
+            for y in 0..h {
+                for x in 0..w {
+                    let any = (y.saturating_sub(r)..(y + r + 1).min(h)).any(|yy| {
+                        (x.saturating_sub(r)..(x + r + 1).min(w)).any(|xx| m[yy * w + xx])
+                    });
+                    assert_eq!(d[y * w + x], any, "{w}×{h} r {r} at ({x}, {y})");
+                }
+            }
+            let p = Plane {
+                w,
+                h,
+                px: (0..w * h).map(|_| (rng.uniform() * 255.0) as f32).collect(),
+            };
+            let k = gaussian_kernel(2 * r + 1, 1.3);
+            let b = blur(&p, &k);
+            // The horizontal pass alone, one pixel at a time, then the same vertical pass.
+            let mut tmp = Plane::new(w, h);
+            for y in 0..h {
+                for x in 0..w {
+                    let mut s = 0.0;
+                    for (j, &kv) in k.iter().enumerate() {
+                        s += p.px[y * w + (x + j).saturating_sub(r).min(w - 1)] * kv;
+                    }
+                    tmp.px[y * w + x] = s;
+                }
+            }
+            let mut want = Plane::new(w, h);
+            for y in 0..h {
+                for (j, &kv) in k.iter().enumerate() {
+                    let yy = (y + j).saturating_sub(r).min(h - 1);
+                    for x in 0..w {
+                        want.px[y * w + x] += tmp.px[yy * w + x] * kv;
+                    }
+                }
+            }
+            assert_eq!(b.px, want.px, "{w}×{h} r {r}");
+        }
     }
 
     #[test]

@@ -16,7 +16,7 @@ use super::raster::{self, Plane};
 use crate::rng::Rng;
 
 /// Version of the scene generator: scenes made by another version differ for the same seed.
-pub const GENERATOR: u32 = 2;
+pub const GENERATOR: u32 = 3;
 
 /// Camera image size of the demo tray camera.
 pub const DEFAULT_SIZE: (usize, usize) = (1600, 1200);
@@ -148,22 +148,107 @@ struct Layer<'a> {
     index: usize,
     placed: &'a Placed,
     inv: Affine,
-    template: &'a Plane,
+    template: Plane,
     bbox: (usize, usize, usize, usize),
 }
 
 /// Renders a tray: the picture, the ground truth, and which instrument shows at each pixel
 /// (`-1`: the towel).
 pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>), String> {
-    let (w, h) = (tray.width, tray.height);
-    let mut planes = Vec::new();
-    for p in &tray.placed {
-        let (inst, side) = lookup(lib, &p.id, &p.side)?;
-        let _ = inst;
-        planes.push((Plane::from_gray(&side.image), side));
+    let c = compose(lib, tray)?;
+    let mut plane = c.plane;
+    let mut rng = c.rng;
+    let noise = tray.lighting.noise;
+    if noise > 0.0 {
+        for v in &mut plane.px {
+            *v += (rng.normal() * noise) as f32;
+        }
     }
+    let img = plane.to_gray();
+    let truth = truth_of(lib, tray, &c.layers, &c.coverage, &c.top_id)?;
+    Ok((img, truth, c.top_id))
+}
+
+/// The tray as the camera sees it before sensor noise: every instrument, smudge, shadow,
+/// highlight, the light and the blur, as grey levels (not yet rounded). What does not change
+/// between two pictures of the same tray; [`with_noise`] makes each picture from it.
+pub fn clean_plane(lib: &Library, tray: &Tray) -> Result<Plane, String> {
+    compose(lib, tray).map(|c| c.plane)
+}
+
+/// A picture of `plane` with fresh sensor noise of σ `sigma` grey levels from `seed`: normal
+/// deviates from a table of 65,536 (drawn once), four pixels per draw of the generator.
+pub fn with_noise(plane: &Plane, sigma: f64, seed: u64) -> GrayImage {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    let table = TABLE.get_or_init(|| {
+        let mut rng = Rng::new(0x6e01_5e7a_b1e5);
+        (0..65536).map(|_| rng.normal() as f32).collect()
+    });
+    let mut rng = Rng::new(seed);
+    let s = sigma as f32;
+    let mut raw = vec![0u8; plane.px.len()];
+    for (out, px) in raw.chunks_mut(4).zip(plane.px.chunks(4)) {
+        let mut bits = rng.next_u64();
+        for (o, &v) in out.iter_mut().zip(px) {
+            let n = table.get((bits & 0xffff) as usize).copied().unwrap_or(0.0);
+            bits >>= 16;
+            *o = raster::round_u8(v + s * n);
+        }
+    }
+    #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
+    GrayImage::from_raw(plane.w as u32, plane.h as u32, raw).expect("w*h values")
+}
+
+/// What [`compose`] leaves: the clean picture, the generator as the noise would go on with it,
+/// and what the ground truth is computed from.
+struct Composed<'a> {
+    plane: Plane,
+    rng: Rng,
+    layers: Vec<Layer<'a>>,
+    coverage: Vec<Vec<f32>>,
+    top_id: Vec<i16>,
+}
+
+/// A window `x0..x1 × y0..y1` of the picture.
+type Window = (usize, usize, usize, usize);
+
+/// Where an instrument's reach ends, pixels around its outline: the drop shadows it casts
+/// (two steps of at most 7 px), their softening (3 px) and the lens blur (at most 4 px).
+const REACH: usize = 32;
+
+/// A generator for one instrument's own draws (its reflectivity, its highlight), from the light
+/// and the instrument alone: taking another instrument out leaves its look as it was.
+fn own_rng(seed: u64, p: &Placed) -> Rng {
+    let mut h = seed ^ 0x5eed_0f_1a_7e;
+    for b in p.id.bytes().chain(p.side.bytes()) {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+    }
+    for v in [p.pose.x, p.pose.y, p.pose.angle, p.pose.scale, p.z] {
+        h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+    }
+    Rng::new(h)
+}
+
+fn compose<'a>(lib: &'a Library, tray: &'a Tray) -> Result<Composed<'a>, String> {
+    compose_in(lib, tray, (0, 0, tray.width, tray.height), true)
+}
+
+/// The clean picture inside `win` (which every pixel's value is computed from: pixels within
+/// [`REACH`] of its edges may differ from a whole picture's), with the ground truth's coverage
+/// when `truth` is set.
+fn compose_in<'a>(
+    lib: &'a Library,
+    tray: &'a Tray,
+    win: Window,
+    truth: bool,
+) -> Result<Composed<'a>, String> {
+    let (w, h) = (tray.width, tray.height);
+    let (wx0, wy0, wx1, wy1) = (win.0.min(w), win.1.min(h), win.2.min(w), win.3.min(h));
+    let (ww, wh) = (wx1.saturating_sub(wx0), wy1.saturating_sub(wy0));
     let mut layers = Vec::new();
-    for (index, (p, (plane, side))) in tray.placed.iter().zip(&planes).enumerate() {
+    for (index, p) in tray.placed.iter().enumerate() {
+        let (_, side) = lookup(lib, &p.id, &p.side)?;
+        let plane = Plane::from_gray(&side.image);
         let fwd = Affine::from_pose(&p.pose, side.center());
         let inv = fwd.inverse().ok_or("a pose with zero scale")?;
         let (tw, th) = (plane.w as f64, plane.h as f64);
@@ -178,40 +263,43 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         });
     }
     layers.sort_by(|a, b| a.placed.z.total_cmp(&b.placed.z));
-    let mut value = vec![TOWEL; w * h];
-    let mut top_z = vec![f32::NEG_INFINITY; w * h];
-    let mut top_id = vec![-1i16; w * h];
-    let mut top_cov = vec![0f32; w * h];
-    let mut rng = Rng::new(tray.lighting.seed ^ 0x5eed);
-    let mut coverage: Vec<Vec<f32>> = Vec::with_capacity(layers.len());
+    let n = ww * wh;
+    let mut value = vec![TOWEL; n];
+    let mut top_z = vec![f32::NEG_INFINITY; n];
+    let mut top_id = vec![-1i16; n];
+    let mut top_cov = vec![0f32; n];
+    let lt = &tray.lighting;
     // Per-instrument reflectivity: steel is not all alike.
     let gains: Vec<f32> = tray
         .placed
         .iter()
-        .map(|_| (0.85 + 0.3 * rng.uniform()) as f32)
+        .map(|p| (0.85 + 0.3 * own_rng(lt.seed, p).uniform()) as f32)
         .collect();
-    let mut cov_of = vec![Vec::new(); tray.placed.len()];
+    let mut coverage = vec![Vec::new(); tray.placed.len()];
     for l in &layers {
-        let (x0, y0, x1, y1) = l.bbox;
-        let bw = x1.saturating_sub(x0);
-        let mut cov = vec![0f32; bw * y1.saturating_sub(y0)];
-        let t = l.template;
-        for y in y0..y1 {
-            for x in x0..x1 {
+        let (bx0, by0, bx1, by1) = l.bbox;
+        let bw = bx1.saturating_sub(bx0);
+        let mut cov = if truth {
+            vec![0f32; bw * by1.saturating_sub(by0)]
+        } else {
+            Vec::new()
+        };
+        let t = &l.template;
+        for y in by0.max(wy0)..by1.min(wy1) {
+            for x in bx0.max(wx0)..bx1.min(wx1) {
                 let q = l.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-                let Some(v) = t.sample(q[0], q[1]) else {
+                // The grey level and the coverage (from the template's own anti-aliased rim:
+                // full inside) share their four texels.
+                let Some((v, c)) = sample_and_cover(t, q) else {
                     continue;
                 };
-                if v <= 0.0 {
+                if v <= 0.0 || c <= 0.02 {
                     continue;
                 }
-                // Coverage from the template's own anti-aliased rim: full inside.
-                let c = mask_cover(t, q);
-                if c <= 0.02 {
-                    continue;
+                if let Some(slot) = cov.get_mut((y - by0) * bw + (x - bx0)) {
+                    *slot = c;
                 }
-                cov[(y - y0) * bw + (x - x0)] = c;
-                let i = y * w + x;
+                let i = (y - wy0) * ww + (x - wx0);
                 let z = l.placed.height_at([x as f64, y as f64]) as f32;
                 let intensity = (v / c.max(0.35)).min(255.0) * gains[l.index];
                 if z > top_z[i] {
@@ -227,9 +315,8 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
                 }
             }
         }
-        cov_of[l.index] = cov;
+        coverage[l.index] = cov;
     }
-    coverage.extend(cov_of);
     // Smudged codes: a dark smear over most of the code where it shows.
     for (k, p) in tray.placed.iter().enumerate() {
         if !p.smudged {
@@ -241,41 +328,48 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         let (x0, y0, x1, y1) = raster::pixel_box(&code, w, h);
         let c = centre(&code);
         let r = 0.45 * (code[0][0] - code[2][0]).hypot(code[0][1] - code[2][1]);
-        for y in y0..y1 {
-            for x in x0..x1 {
+        for y in y0.max(wy0)..y1.min(wy1) {
+            for x in x0.max(wx0)..x1.min(wx1) {
                 let d = ((x as f64 - c[0]) / r).powi(2) + ((y as f64 - c[1]) / (0.6 * r)).powi(2);
-                if d <= 1.0 && top_id[y * w + x] == k as i16 {
-                    value[y * w + x] = 0.1 * value[y * w + x] + 80.0;
+                let i = (y - wy0) * ww + (x - wx0);
+                if d <= 1.0 && top_id[i] == k as i16 {
+                    value[i] = 0.1 * value[i] + 80.0;
                 }
             }
         }
     }
-    let lt = &tray.lighting;
     // Drop shadows: darker where something higher is offset towards the light.
     if lt.shadow_depth > 0.0 {
-        let mut shade = vec![0f32; w * h];
-        for y in 0..h {
-            for x in 0..w {
-                let here = top_z[y * w + x];
+        let mut shade = vec![0f32; n];
+        for y in wy0..wy1 {
+            for x in wx0..wx1 {
+                let here = top_z[(y - wy0) * ww + (x - wx0)];
                 // Height differences are stacking steps; the offset grows with the step.
                 let mut s = 0.0f32;
                 for step in [1.0f64, 2.0] {
                     let sx = x as f64 - lt.shadow[0] * step;
                     let sy = y as f64 - lt.shadow[1] * step;
-                    if sx < 0.0 || sy < 0.0 || sx >= w as f64 || sy >= h as f64 {
+                    if sx < wx0 as f64 || sy < wy0 as f64 || sx >= wx1 as f64 || sy >= wy1 as f64 {
                         continue;
                     }
-                    let there = top_z[sy as usize * w + sx as usize];
+                    let there = top_z[(sy as usize - wy0) * ww + (sx as usize - wx0)];
                     if there > here + 0.5 * step as f32
                         || (here == f32::NEG_INFINITY && there > f32::NEG_INFINITY)
                     {
                         s = 1.0;
                     }
                 }
-                shade[y * w + x] = s;
+                shade[(y - wy0) * ww + (x - wx0)] = s;
             }
         }
-        let soft = raster::blur(&Plane { w, h, px: shade }, &raster::gaussian_kernel(7, 2.0));
+        let soft = raster::blur(
+            &Plane {
+                w: ww,
+                h: wh,
+                px: shade,
+            },
+            &raster::gaussian_kernel(7, 2.0),
+        );
         for (v, s) in value.iter_mut().zip(&soft.px) {
             *v *= 1.0 - lt.shadow_depth as f32 * s;
         }
@@ -283,6 +377,8 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
     // Highlights: elongated specular streaks, on about `highlights` of every twelve instruments
     // (shiny steel catches the light here and there, not all on one instrument).
     for (k, p) in tray.placed.iter().enumerate() {
+        let mut rng = own_rng(lt.seed, p);
+        let _gain = rng.uniform();
         if rng.uniform() >= lt.highlights as f64 / 12.0 {
             continue;
         }
@@ -292,9 +388,13 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         let (la, lb) = (40.0 + 60.0 * rng.uniform(), 4.0 + 6.0 * rng.uniform());
         let amp = (50.0 + 90.0 * rng.uniform()) as f32;
         let r = (la * 3.0) as i64;
-        for y in (cy as i64 - r).max(0)..(cy as i64 + r).min(h as i64) {
-            for x in (cx as i64 - r).max(0)..(cx as i64 + r).min(w as i64) {
-                let i = y as usize * w + x as usize;
+        let (ys, xs) = (
+            (cy as i64 - r).max(wy0 as i64)..(cy as i64 + r).min(wy1 as i64),
+            (cx as i64 - r).max(wx0 as i64)..(cx as i64 + r).min(wx1 as i64),
+        );
+        for y in ys {
+            for x in xs.clone() {
+                let i = (y as usize - wy0) * ww + (x as usize - wx0);
                 if top_id[i] != k as i16 {
                     continue;
                 }
@@ -307,28 +407,130 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
         }
     }
     // Gain and an illumination gradient.
-    for y in 0..h {
-        for x in 0..w {
+    for y in wy0..wy1 {
+        for x in wx0..wx1 {
             let f = lt.gain
                 * (1.0
                     + lt.gradient[0] * (x as f64 - w as f64 / 2.0) / 1000.0
                     + lt.gradient[1] * (y as f64 - h as f64 / 2.0) / 1000.0);
-            value[y * w + x] *= f as f32;
+            value[(y - wy0) * ww + (x - wx0)] *= f as f32;
         }
     }
-    let mut plane = Plane { w, h, px: value };
+    let mut plane = Plane {
+        w: ww,
+        h: wh,
+        px: value,
+    };
     if lt.blur > 0.05 {
         let size = (2.0 * (3.0 * lt.blur).ceil() + 1.0) as usize;
         plane = raster::blur(&plane, &raster::gaussian_kernel(size, lt.blur as f32));
     }
-    if lt.noise > 0.0 {
-        for v in &mut plane.px {
-            *v += (rng.normal() * lt.noise) as f32;
+    Ok(Composed {
+        plane,
+        rng: Rng::new(lt.seed ^ 0x5eed),
+        layers,
+        coverage,
+        top_id,
+    })
+}
+
+/// Where `p` can change the clean picture of a `w × h` tray: its outline grown by [`REACH`].
+fn reach_of(lib: &Library, p: &Placed, w: usize, h: usize) -> Result<Window, String> {
+    let (_, side) = lookup(lib, &p.id, &p.side)?;
+    let fwd = Affine::from_pose(&p.pose, side.center());
+    let (tw, th) = (side.image.width() as f64, side.image.height() as f64);
+    let pts = [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]].map(|q| fwd.apply(q));
+    let (x0, y0, x1, y1) = raster::pixel_box(&pts, w, h);
+    Ok((
+        x0.saturating_sub(REACH),
+        y0.saturating_sub(REACH),
+        (x1 + REACH).min(w),
+        (y1 + REACH).min(h),
+    ))
+}
+
+/// The clean picture of `now` from `before`'s (`plane`), drawing again only around the
+/// instruments that came, went or moved: the same picture, value for value, as
+/// [`clean_plane`] of `now`. `None` when the light or the size changed, or so much moved that
+/// drawing it all is as cheap.
+pub fn update_plane(
+    lib: &Library,
+    before: &Tray,
+    plane: &Plane,
+    now: &Tray,
+) -> Result<Option<Plane>, String> {
+    let same_light =
+        serde_json::to_value(&before.lighting).ok() == serde_json::to_value(&now.lighting).ok();
+    if !same_light
+        || (before.width, before.height) != (now.width, now.height)
+        || (plane.w, plane.h) != (now.width, now.height)
+    {
+        return Ok(None);
+    }
+    let same = |a: &Placed, b: &Placed| {
+        a.id == b.id
+            && a.side == b.side
+            && a.pose == b.pose
+            && a.z == b.z
+            && a.tilt == b.tilt
+            && a.smudged == b.smudged
+    };
+    let mut changed = Vec::new();
+    for p in &before.placed {
+        if !now.placed.iter().any(|q| same(p, q)) {
+            changed.push(reach_of(lib, p, now.width, now.height)?);
         }
     }
-    let img = plane.to_gray();
-    let truth = truth_of(lib, tray, &layers, &coverage, &top_id)?;
-    Ok((img, truth, top_id))
+    for q in &now.placed {
+        if !before.placed.iter().any(|p| same(p, q)) {
+            changed.push(reach_of(lib, q, now.width, now.height)?);
+        }
+    }
+    let area: usize = changed.iter().map(|r| (r.2 - r.0) * (r.3 - r.1)).sum();
+    if area * 2 > now.width * now.height {
+        return Ok(None);
+    }
+    let mut out = plane.clone();
+    for r in changed {
+        // Drawn with a margin of REACH all round, so that every pixel of `r` is exact.
+        let win = (
+            r.0.saturating_sub(REACH),
+            r.1.saturating_sub(REACH),
+            (r.2 + REACH).min(now.width),
+            (r.3 + REACH).min(now.height),
+        );
+        let part = compose_in(lib, now, win, false)?.plane;
+        for y in r.1..r.3 {
+            let src = (y - win.1) * part.w + (r.0 - win.0);
+            let dst = y * out.w + r.0;
+            out.px[dst..dst + (r.2 - r.0)].copy_from_slice(&part.px[src..src + (r.2 - r.0)]);
+        }
+    }
+    Ok(Some(out))
+}
+
+/// The bilinear grey level at `q` and its coverage, `None` outside the template: what
+/// `Plane::sample` and [`mask_cover`] give, read from the four texels once where all four lie
+/// inside.
+#[inline]
+fn sample_and_cover(t: &Plane, q: [f64; 2]) -> Option<(f32, f32)> {
+    let (fx, fy) = (q[0] - 0.5, q[1] - 0.5);
+    if fx < 0.0 || fy < 0.0 || fx >= (t.w as f64 - 1.0) || fy >= (t.h as f64 - 1.0) {
+        let v = t.sample(q[0], q[1])?;
+        return Some((v, if v > 0.0 { mask_cover(t, q) } else { 0.0 }));
+    }
+    let (x0, y0) = (fx as usize, fy as usize);
+    let (ax, ay) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
+    let i = y0 * t.w + x0;
+    let (a, b, c, d) = (t.px[i], t.px[i + 1], t.px[i + t.w], t.px[i + t.w + 1]);
+    let v = (a * (1.0 - ax) + b * ax) * (1.0 - ay) + (c * (1.0 - ax) + d * ax) * ay;
+    if v <= 0.0 {
+        return Some((v, 0.0));
+    }
+    let on = |p: f32| (p > 0.0) as u8 as f32;
+    let top = on(a) * (1.0 - ax) + on(b) * ax;
+    let bottom = on(c) * (1.0 - ax) + on(d) * ax;
+    Some((v, top * (1.0 - ay) + bottom * ay))
 }
 
 /// Coverage of a template pixel position: 1 well inside the instrument, falling to 0 across its

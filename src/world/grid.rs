@@ -78,12 +78,12 @@ impl OccupancyGrid {
     /// The cell holding the point (x, y) in map metres, if it is on the map.
     pub fn cell_at(&self, x: f64, y: f64) -> Option<Cell> {
         let (c, r) = self.cell_coords(x, y)?;
-        let col = c.floor();
-        let row_up = r.floor();
-        if col < 0.0 || row_up < 0.0 || col >= self.width as f64 || row_up >= self.height as f64 {
+        // floor(c) < 0 exactly when c < 0, and floor(c) ≥ width when c ≥ width; in between the
+        // cast truncates as `floor` would (and costs no call).
+        if c < 0.0 || r < 0.0 || c >= self.width as f64 || r >= self.height as f64 {
             return None;
         }
-        Some((col as u32, self.height - 1 - row_up as u32))
+        Some((c as u32, self.height - 1 - r as u32))
     }
 
     /// Fractional (column, row-from-the-bottom) of a point: the inverse of the origin's pose.
@@ -92,6 +92,10 @@ impl OccupancyGrid {
             return None;
         }
         let (dx, dy) = (x - self.origin[0], y - self.origin[1]);
+        if self.origin[2] == 0.0 {
+            // What the rotation below gives for a zero yaw, without computing its sine.
+            return Some((dx / self.resolution, dy / self.resolution));
+        }
         let (s, c) = self.origin[2].sin_cos();
         let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
         Some((u / self.resolution, v / self.resolution))
