@@ -186,7 +186,11 @@ fn progress_bar(plan: &Plan) -> Option<indicatif::ProgressBar> {
     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
     .progress_chars("=> ");
     bar.set_style(style);
-    bar.set_prefix(format!("{} on {} jobs", plan.inputs.mission, plan.jobs));
+    bar.set_prefix(format!(
+        "{} on {}",
+        plan.inputs.mission,
+        errand::diag::count(plan.jobs, "job", "jobs")
+    ));
     Some(bar)
 }
 

@@ -86,8 +86,14 @@ pub fn heat_map(ward: &Ward, study: &Study) -> RgbImage {
             }
         }
         // The name on a white band, so it reads over walls and heat alike.
-        let (tx, ty) = (px + 7, py - 4 * i64::from(s));
         let w = text_width(&l.name, s);
+        // To the right of the mark, or to its left where the picture ends.
+        let tx = if px + 7 + w > i64::from(img.width()) {
+            px - 7 - w
+        } else {
+            px + 7
+        };
+        let ty = py - 4 * i64::from(s);
         fill_rect(&mut img, tx - 1, ty - 1, w + 2, 8 * i64::from(s) + 2, PAPER);
         text(&mut img, tx, ty, &l.name, INK, s);
     }
@@ -126,6 +132,16 @@ fn fill_rect(img: &mut RgbImage, x: i64, y: i64, w: i64, h: i64, c: Rgb<u8>) {
             put(img, xx, yy, c);
         }
     }
+}
+
+/// `v` as a label on an axis whose ticks are `step` apart: as many decimals as tell the ticks
+/// apart.
+fn tick_at(v: f64, step: f64) -> String {
+    if step >= 1.0 || !step.is_finite() || step <= 0.0 {
+        return tick_label(v);
+    }
+    let decimals = (-step.log10()).ceil().clamp(0.0, 6.0) as usize;
+    format!("{v:.decimals$}")
 }
 
 /// A number as an axis label: `1.2k`, `350`, `0.25`.
@@ -202,33 +218,42 @@ pub fn time_histogram(study: &Study) -> RgbImage {
         fill_rect(&mut img, bx, y1 - hok - hbad, wpx, hbad, FAIL);
     }
     let s = &study.stats.mission_time_s;
-    for (name, v) in [("median", s.median), ("p95", s.p95)] {
+    let step = (hi - lo) / 5.0;
+    for (k, (name, v)) in [("median", s.median), ("p95", s.p95)]
+        .into_iter()
+        .enumerate()
+    {
         let x = x0 + (((v - lo) / (hi - lo)) * (x1 - x0) as f64) as i64;
         for y in (y0..y1).step_by(4) {
             fill_rect(&mut img, x, y, 1, 2, INK);
         }
-        text(
-            &mut img,
-            x + 3,
-            y0 - 12,
-            &format!("{name} {v:.0} s"),
-            INK,
-            1,
-        );
+        let label = format!("{name} {} s", tick_at(v, step / 10.0));
+        // Beside its line, inside the picture; the two labels on two rows.
+        let lw = text_width(&label, 1);
+        let lx = if x + 3 + lw > w - 4 {
+            x - 3 - lw
+        } else {
+            x + 3
+        };
+        text(&mut img, lx, y0 - 24 + 12 * k as i64, &label, INK, 1);
     }
     for j in 0..=5 {
         let v = lo + (hi - lo) * f64::from(j) / 5.0;
         let x = x0 + ((x1 - x0) as f64 * f64::from(j) / 5.0) as i64;
         fill_rect(&mut img, x, y1, 1, 5, INK);
-        let l = tick_label(v);
+        let l = tick_at(v, step);
         text(&mut img, x - text_width(&l, 1) / 2, y1 + 10, &l, INK, 1);
     }
     text(&mut img, x0, h - 30, "mission time, s", INK, 2);
     let title = format!(
-        "{}: mission time of {} runs (green succeeded, red failed)",
+        "{}: mission time of {} runs",
         study.inputs.mission, study.stats.runs
     );
-    text(&mut img, 16, 16, &title, INK, 2);
+    text(&mut img, 16, 12, &title, INK, 2);
+    let key = text(&mut img, x1 - 260, h - 28, "succeeded ", INK, 1);
+    fill_rect(&mut img, key, h - 30, 12, 12, OK);
+    let key = text(&mut img, key + 20, h - 28, "failed ", INK, 1);
+    fill_rect(&mut img, key, h - 30, 12, 12, FAIL);
     img
 }
 
@@ -321,8 +346,8 @@ pub fn fault_effects(study: &Study) -> RgbImage {
     }
     for (i, e) in effects.iter().enumerate() {
         let (cx, cy) = (10 + (i as i64 % cols) * pw, 50 + (i as i64 / cols) * ph);
-        let (x0, y0, x1, y1) = (cx + 50, cy + 30, cx + pw - 20, cy + ph - 50);
-        text(&mut img, cx + 10, cy + 8, &e.fault, INK, 2);
+        let (x0, y0, x1, y1) = (cx + 50, cy + 44, cx + pw - 20, cy + ph - 40);
+        text(&mut img, cx + 10, cy + 4, &e.fault, INK, 2);
         let ys: Vec<(String, i64)> = [0.0, 0.5, 1.0]
             .iter()
             .map(|v| {
@@ -347,7 +372,7 @@ pub fn fault_effects(study: &Study) -> RgbImage {
             let label = if e.fault == "blocked_corridor" || e.fault == "person_crossing" {
                 if j == 0 { "no" } else { "yes" }.to_string()
             } else {
-                tick_label((b.low + b.high) / 2.0)
+                tick_at((b.low + b.high) / 2.0, b.high - b.low)
             };
             text(
                 &mut img,

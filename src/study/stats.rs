@@ -136,10 +136,27 @@ pub fn wilson(k: u64, n: u64) -> [f64; 2] {
     [(centre - half).max(0.0), (centre + half).min(1.0)]
 }
 
-/// `reason` with every number (`12`, `-0.35`, `1,198`) written `#`; digits inside a name
-/// (`scalpel-handle-4`, `or_3`) stay.
+/// What groups failures: `reason` up to its first `;` (what follows explains this one case),
+/// without what it says in parentheses (lists of what was seen), every number (`12`, `-0.35`,
+/// `1,198`) written `#`; digits inside a name (`scalpel-handle-4`, `or_3`) stay.
 pub fn pattern(reason: &str) -> String {
-    let chars: Vec<char> = reason.chars().collect();
+    let head = reason.split(';').next().unwrap_or(reason);
+    let mut plain = String::with_capacity(head.len());
+    let mut depth = 0usize;
+    for c in head.chars() {
+        match c {
+            '(' => depth += 1,
+            ')' if depth > 0 => depth -= 1,
+            _ if depth == 0 => plain.push(c),
+            _ => {}
+        }
+    }
+    let chars: Vec<char> = plain
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+        .chars()
+        .collect();
     let mut out = String::with_capacity(reason.len());
     let mut i = 0;
     let in_name = |c: char| c.is_alphanumeric() || c == '_' || c == '-';
@@ -312,18 +329,25 @@ mod tests {
         );
         assert_eq!(wilson(0, 0), [0.0, 1.0]);
         let [lo, hi] = wilson(10, 10);
-        assert!(hi == 1.0 && (lo - 0.7225).abs() < 5e-4, "{lo}");
+        assert!(
+            (hi - 1.0).abs() < 1e-12 && (lo - 0.7225).abs() < 5e-4,
+            "{lo} {hi}"
+        );
     }
 
     #[test]
     fn reasons_group_without_their_numbers() {
         assert_eq!(
-            pattern("touched a wall at (3.21, -4.50) after 1,198 s."),
-            "touched a wall at (#, #) after # s."
+            pattern("touched a wall at 3.21, -4.50 after 1,198 s."),
+            "touched a wall at #, # after # s."
+        );
+        assert_eq!(
+            pattern("scissors-mayo not seen in the tray (seen: a, b); part of the pile is hidden"),
+            "scissors-mayo not seen in the tray"
         );
         assert_eq!(
             pattern("scalpel-handle-4 not seen"),
-            "scalpel-handle-# not seen"
+            "scalpel-handle-4 not seen"
         );
         assert_eq!(pattern("no numbers"), "no numbers");
     }

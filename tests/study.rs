@@ -1,0 +1,460 @@
+//! `errand sim`: dry-run studies end to end — a failed run made again alone by `errand run`,
+//! shards merged into exactly the whole study, fault profiles' mistakes at their place, the
+//! report's pictures opened and looked at, and the progress bar on a real terminal (tmux).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A scratch directory with a short mission (drive to the supply room, look for the scissors)
+/// and a profile that smudges codes at a rate each run draws from 0 to 1: some runs fail, for
+/// reasons a technician would recognise, in a second of wall time each.
+fn scratch() -> tempfile::TempDir {
+    let dir = tempfile::Builder::new()
+        .prefix("errand-study-")
+        .tempdir()
+        .unwrap();
+    std::fs::write(
+        dir.path().join("look.yaml"),
+        "mission: look\ntree:\n  sequence:\n    - navigate: { to: central_supply }\n    - identify: { item: scissors-mayo }\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("smudgy.yaml"),
+        "faults: smudgy\nsmudge: [0, 1]\nlighting_gain: [0.8, 1.2]\nsonar_dropout: [0, 0.05]\n",
+    )
+    .unwrap();
+    dir
+}
+
+fn errand(dir: &Path, args: &[&str]) -> Output {
+    let locations = root().join("locations.yaml");
+    Command::new(env!("CARGO_BIN_EXE_errand"))
+        .current_dir(dir)
+        .arg("--locations")
+        .arg(&locations)
+        .args(args)
+        .output()
+        .expect("errand runs")
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+#[test]
+fn a_failed_run_of_a_study_is_made_again_exactly_by_errand_run() {
+    let dir = scratch();
+    let out = errand(
+        dir.path(),
+        &[
+            "sim",
+            "look.yaml",
+            "--runs",
+            "8",
+            "--faults",
+            "smudgy.yaml",
+            "--json",
+        ],
+    );
+    let study = json(&out);
+    let runs = study.pointer("/runs").and_then(|r| r.as_array()).unwrap();
+    assert_eq!(runs.len(), 8);
+    let failed = runs
+        .iter()
+        .find(|r| r.get("ok") == Some(&serde_json::Value::Bool(false)))
+        .expect("a smudged tray fails some runs");
+    let seed = failed.get("seed").and_then(|s| s.as_u64()).unwrap();
+    let again = errand(
+        dir.path(),
+        &[
+            "run",
+            "look.yaml",
+            "--seed",
+            &seed.to_string(),
+            "--faults",
+            "smudgy.yaml",
+            "--json",
+        ],
+    );
+    assert_eq!(again.status.code(), Some(1), "the run fails again");
+    let run = json(&again);
+    for (in_study, in_run) in [
+        ("sim_time_s", "sim_time_s"),
+        ("distance_m", "distance_m"),
+        ("failed_node", "failed_node"),
+        ("reason", "reason"),
+    ] {
+        assert_eq!(
+            failed.get(in_study),
+            run.get(in_run),
+            "seed {seed}: `{in_study}` differs"
+        );
+    }
+    // The run names its inputs, faults and all.
+    assert_eq!(run.get("seed").and_then(|s| s.as_u64()), Some(seed));
+    assert_eq!(
+        run.pointer("/faults/profile").and_then(|p| p.as_str()),
+        Some("smudgy.yaml")
+    );
+    assert_eq!(
+        run.pointer("/faults/magnitude"),
+        failed.pointer("/faults/magnitude")
+    );
+    assert_eq!(
+        run.get("mission_file").and_then(|p| p.as_str()),
+        Some("look.yaml")
+    );
+    assert_eq!(run.get("scenario"), Some(&serde_json::Value::Null));
+    // The table points at a failure to make again, with the command that does it.
+    let table = errand(
+        dir.path(),
+        &["sim", "look.yaml", "--runs", "8", "--faults", "smudgy.yaml"],
+    );
+    let text = String::from_utf8_lossy(&table.stdout);
+    assert!(text.contains("success   "), "{text}");
+    assert!(text.contains("95 % Wilson"), "{text}");
+    assert!(
+        text.contains("reproduce: errand run look.yaml --seed ")
+            && text.contains(" --faults smudgy.yaml"),
+        "{text}"
+    );
+    assert_eq!(
+        table.status.code(),
+        Some(0),
+        "a study that ran is a success"
+    );
+}
+
+#[test]
+fn merged_shards_equal_the_whole_study_field_by_field() {
+    let dir = scratch();
+    let whole = errand(
+        dir.path(),
+        &[
+            "sim",
+            "look.yaml",
+            "--runs",
+            "6",
+            "--seed",
+            "40",
+            "--faults",
+            "smudgy.yaml",
+            "--jobs",
+            "2",
+            "--json",
+        ],
+    );
+    let whole = json(&whole);
+    let mut files = Vec::new();
+    for i in 1..=3 {
+        let out = errand(
+            dir.path(),
+            &[
+                "sim",
+                "look.yaml",
+                "--runs",
+                "6",
+                "--seed",
+                "40",
+                "--faults",
+                "smudgy.yaml",
+                "--jobs",
+                "1",
+                "--shard",
+                &format!("{i}/3"),
+                "--json",
+            ],
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let shard = json(&out);
+        assert_eq!(
+            shard
+                .pointer("/runs")
+                .and_then(|r| r.as_array())
+                .map(Vec::len),
+            Some(2)
+        );
+        let f = dir.path().join(format!("shard{i}.json"));
+        std::fs::write(&f, &out.stdout).unwrap();
+        files.push(f);
+    }
+    // Given in another order than made.
+    let out = errand(
+        dir.path(),
+        &[
+            "sim",
+            "merge",
+            "shard3.json",
+            "shard1.json",
+            "shard2.json",
+            "--json",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let merged = json(&out);
+    let (w, m) = (whole.as_object().unwrap(), merged.as_object().unwrap());
+    assert_eq!(w.keys().collect::<Vec<_>>(), m.keys().collect::<Vec<_>>());
+    for (key, value) in w {
+        if key == "timing" {
+            continue; // wall time differs from run to run
+        }
+        match (value.as_object(), m.get(key).and_then(|v| v.as_object())) {
+            (Some(a), Some(b)) => {
+                for (k, v) in a {
+                    assert_eq!(Some(v), b.get(k), "`{key}.{k}` differs");
+                }
+                assert_eq!(a.len(), b.len(), "`{key}` has other fields");
+            }
+            _ => assert_eq!(Some(value), m.get(key), "`{key}` differs"),
+        }
+    }
+    // A shard merged twice is refused, naming the run and both files.
+    let out = errand(
+        dir.path(),
+        &["sim", "merge", "shard1.json", "shard2.json", "shard1.json"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("is in both shard1.json and shard1.json"),
+        "{err}"
+    );
+    // So is a result of another study.
+    let other = errand(
+        dir.path(),
+        &[
+            "sim",
+            "look.yaml",
+            "--runs",
+            "6",
+            "--seed",
+            "41",
+            "--shard",
+            "2/3",
+            "--json",
+        ],
+    );
+    std::fs::write(dir.path().join("other.json"), &other.stdout).unwrap();
+    let out = errand(dir.path(), &["sim", "merge", "shard1.json", "other.json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("other.json is a result of another study"),
+        "{err}"
+    );
+}
+
+#[test]
+fn fault_profile_mistakes_are_reported_at_their_line_and_column() {
+    let dir = scratch();
+    std::fs::write(
+        dir.path().join("bad.yaml"),
+        "faults: bad\nslipp: 0.2\nsmudge: [0.5, 0.1]\nlighting_gain: 9\nblocked_corridor: { from_s: [0, 10] }\n",
+    )
+    .unwrap();
+    for cmd in [
+        vec!["sim", "look.yaml", "--runs", "2", "--faults", "bad.yaml"],
+        vec!["run", "look.yaml", "--faults", "bad.yaml"],
+    ] {
+        let out = errand(dir.path(), &cmd);
+        assert_eq!(out.status.code(), Some(1), "{cmd:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        for want in [
+            "bad.yaml:2:1",
+            "did you mean `slip`",
+            "bad.yaml:3:9",
+            "low ≤ high",
+            "bad.yaml:4:16",
+            "bad.yaml:5:19",
+            "needs `chance:`",
+        ] {
+            assert!(err.contains(want), "{cmd:?}: `{want}` missing from:\n{err}");
+        }
+    }
+    let out = errand(
+        dir.path(),
+        &["sim", "look.yaml", "--runs", "2", "--shard", "4/3"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("1 ≤ i ≤ n"));
+}
+
+/// The pixels of `img` near `colour`.
+fn count_near(img: &image::RgbImage, colour: [u8; 3], tol: i32) -> usize {
+    img.pixels()
+        .filter(|p| {
+            p.0.iter()
+                .zip(colour)
+                .all(|(a, b)| (i32::from(*a) - i32::from(b)).abs() <= tol)
+        })
+        .count()
+}
+
+#[test]
+fn the_report_is_json_and_pictures_a_person_can_read() {
+    let dir = scratch();
+    let out = errand(
+        dir.path(),
+        &[
+            "sim",
+            "look.yaml",
+            "--runs",
+            "6",
+            "--faults",
+            "smudgy.yaml",
+            "--report",
+            "report",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = dir.path().join("report");
+    let study: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("study.json")).unwrap()).unwrap();
+    assert_eq!(
+        study.pointer("/stats/runs").and_then(|r| r.as_u64()),
+        Some(6)
+    );
+    let open = |name: &str| {
+        image::open(report.join(name))
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+            .to_rgb8()
+    };
+    // The heat map: the ward drawn, the route to the supply room in heat colours, the
+    // locations marked in blue and named in dark text.
+    let heat = open("heat.png");
+    assert!(heat.width() >= 900, "{}", heat.width());
+    let hot = heat
+        .pixels()
+        .filter(|p| p.0[0] > 130 && p.0[2] < 160 && p.0[0] as i32 - p.0[2] as i32 > 60)
+        .count();
+    assert!(hot > 500, "only {hot} heat pixels");
+    assert!(
+        count_near(&heat, [30, 80, 220], 0) > 20 * 12,
+        "the locations are marked"
+    );
+    assert!(
+        count_near(&heat, [30, 30, 30], 0) > 2000,
+        "labels and title are written"
+    );
+    // The time histogram has bars (green successes, red failures) and labels.
+    let time = open("time.png");
+    assert!(count_near(&time, [40, 150, 80], 0) + count_near(&time, [200, 60, 50], 0) > 200);
+    assert!(count_near(&time, [30, 30, 30], 0) > 1000);
+    // The failure bars are red, one a cause.
+    let failures = open("failures.png");
+    let failed = study
+        .pointer("/stats/failures")
+        .and_then(|f| f.as_array())
+        .unwrap();
+    if !failed.is_empty() {
+        assert!(count_near(&failures, [200, 60, 50], 0) > 16 * 2 * failed.len().min(12));
+    }
+    // One panel a drawn fault, with blue bars where runs succeeded.
+    let faults = open("faults.png");
+    let panels = study
+        .pointer("/stats/by_fault")
+        .and_then(|f| f.as_array())
+        .unwrap();
+    assert_eq!(panels.len(), 3, "smudge, lighting_gain, sonar_dropout");
+    assert!(faults.height() >= 60 + 230);
+    // A report over a file is refused before anything runs.
+    std::fs::write(dir.path().join("taken"), "x").unwrap();
+    let out = errand(
+        dir.path(),
+        &["sim", "look.yaml", "--runs", "1", "--report", "taken"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn piped_output_is_the_result_alone_and_a_terminal_shows_a_progress_bar() {
+    let dir = scratch();
+    let out = errand(dir.path(), &["sim", "look.yaml", "--runs", "2"]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains('\r') && !err.contains("runs,"), "{err:?}");
+    // On a terminal: tmux, as a person would see it.
+    let have = Command::new("tmux").arg("-V").output();
+    assert!(
+        have.is_ok_and(|o| o.status.success()),
+        "this test needs tmux (apt-get install tmux; .ci/run installs it)"
+    );
+    let session = format!("errand-study-{}", std::process::id());
+    let sock = dir.path().join("tmux.sock");
+    let tmux = |args: &[&str]| {
+        Command::new("tmux")
+            .arg("-S")
+            .arg(&sock)
+            .args(args)
+            .output()
+            .expect("tmux runs")
+    };
+    let cmd = format!(
+        "{} --locations {} sim look.yaml --runs 12 --jobs 1 --faults smudgy.yaml; sleep 30",
+        env!("CARGO_BIN_EXE_errand"),
+        root().join("locations.yaml").display()
+    );
+    let started = tmux(&[
+        "new-session",
+        "-d",
+        "-s",
+        &session,
+        "-x",
+        "120",
+        "-y",
+        "40",
+        "-c",
+        dir.path().to_str().unwrap(),
+        &cmd,
+    ]);
+    assert!(
+        started.status.success(),
+        "{}",
+        String::from_utf8_lossy(&started.stderr)
+    );
+    let mut saw_bar = false;
+    let mut screen = String::new();
+    for _ in 0..600 {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let cap = tmux(&["capture-pane", "-p", "-t", &session]);
+        screen = String::from_utf8_lossy(&cap.stdout).into_owned();
+        if screen.contains("look on 1 job [") && screen.contains("/12 runs") {
+            saw_bar = true;
+        }
+        if screen.contains("success   ") {
+            break;
+        }
+    }
+    tmux(&["kill-server"]);
+    assert!(saw_bar, "no progress bar seen; the screen:\n{screen}");
+    assert!(
+        screen.contains("success   "),
+        "no table; the screen:\n{screen}"
+    );
+    assert!(
+        !screen.contains("/12 runs"),
+        "the bar is cleared at the end:\n{screen}"
+    );
+}
