@@ -368,8 +368,15 @@ fn run(args: &[&str]) -> (std::process::Output, serde_json::Value) {
         .arg("--json")
         .output()
         .unwrap();
-    let doc = serde_json::from_slice(&out.stdout)
+    let mut doc: serde_json::Value = serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|_| panic!("no JSON; stderr: {}", String::from_utf8_lossy(&out.stderr)));
+    // What names the run's inputs differs by design (the robot, and a seed only the simulator
+    // has); the outcome is what must be the same.
+    if let Some(o) = doc.as_object_mut() {
+        for key in ["robot", "seed"] {
+            o.remove(key);
+        }
+    }
     (out, doc)
 }
 
