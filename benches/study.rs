@@ -3,6 +3,7 @@
 //!   of 3);
 //! - `errand sim` at 1 and 2 jobs: runs per second and the scaling between them;
 //! - the peak memory of `errand sim` at two run counts (flat in N).
+//!
 //! `cargo bench --bench study -- --rates` adds the success rate and the top failure causes of
 //! every shipped mission under `faults/default.yaml`, 200 runs each (tens of minutes).
 
@@ -23,6 +24,10 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn errand(args: &[&str]) -> (Vec<u8>, f64, i64) {
     let out_file = tempfile::NamedTempFile::new().unwrap();
     let started = Instant::now();
+    #[allow(
+        clippy::zombie_processes,
+        reason = "wait4 below reaps it, and gives its peak memory"
+    )]
     let child = Command::new(env!("CARGO_BIN_EXE_errand"))
         .current_dir(root())
         .args(args)

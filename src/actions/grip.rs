@@ -200,8 +200,8 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                         .map_or([0.25, 0.0, 0.3], |a| a.rest),
                 );
                 cx.fail(format!(
-                    "{why} after {} attempts on {instance}",
-                    self.attempt
+                    "{why} after {} on {instance}",
+                    crate::diag::count(self.attempt as usize, "attempt", "attempts")
                 ))
             }
         }

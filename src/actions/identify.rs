@@ -291,6 +291,8 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                 };
                 if seen.is_empty() && id.unexplained_px == 0 {
                     cx.fail(format!("{wanted}: nothing in the tray"))
+                } else if seen.is_empty() {
+                    cx.fail(format!("{wanted} in the tray (no code read){unexplained}"))
                 } else {
                     cx.fail(format!(
                         "{wanted} in the tray (seen: {}){unexplained}",

@@ -298,7 +298,11 @@ pub fn table(s: &Study) -> String {
         st.distance_m.median, st.distance_m.p95
     );
     if st.runs_with_collisions > 0 {
-        let _ = writeln!(o, "collisions in {} runs", st.runs_with_collisions);
+        let _ = writeln!(
+            o,
+            "collisions in {}",
+            errand::diag::count(st.runs_with_collisions as usize, "run", "runs")
+        );
     }
     if !st.picks.is_empty() {
         let _ = writeln!(o, "picks     attempts per run that tried it:");

@@ -219,7 +219,7 @@ const REACH: usize = 32;
 /// A generator for one instrument's own draws (its reflectivity, its highlight), from the light
 /// and the instrument alone: taking another instrument out leaves its look as it was.
 fn own_rng(seed: u64, p: &Placed) -> Rng {
-    let mut h = seed ^ 0x5eed_0f_1a_7e;
+    let mut h = seed ^ 0x005e_ed0f_1a7e;
     for b in p.id.bytes().chain(p.side.bytes()) {
         h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
     }
