@@ -138,9 +138,9 @@ fn a_failed_run_of_a_study_is_made_again_exactly_by_errand_run() {
 #[test]
 fn merged_shards_equal_the_whole_study_field_by_field() {
     let dir = scratch();
-    let whole = errand(
-        dir.path(),
-        &[
+    // The same study each time: six runs from seed 40 under the smudging profile.
+    let study = |more: &[&str]| {
+        let args = [
             "sim",
             "look.yaml",
             "--runs",
@@ -149,32 +149,14 @@ fn merged_shards_equal_the_whole_study_field_by_field() {
             "40",
             "--faults",
             "smudgy.yaml",
-            "--jobs",
-            "2",
-            "--json",
-        ],
-    );
+        ];
+        errand(dir.path(), &[&args[..], more].concat())
+    };
+    let whole = study(&["--jobs", "2", "--json"]);
     let whole = json(&whole);
     let mut files = Vec::new();
     for i in 1..=3 {
-        let out = errand(
-            dir.path(),
-            &[
-                "sim",
-                "look.yaml",
-                "--runs",
-                "6",
-                "--seed",
-                "40",
-                "--faults",
-                "smudgy.yaml",
-                "--jobs",
-                "1",
-                "--shard",
-                &format!("{i}/3"),
-                "--json",
-            ],
-        );
+        let out = study(&["--jobs", "1", "--shard", &format!("{i}/3"), "--json"]);
         assert!(
             out.status.success(),
             "{}",
