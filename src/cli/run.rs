@@ -43,7 +43,7 @@ pub struct RunArgs {
     /// What the world does in the dry run (obstacles, noise, start).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
-    /// A fault profile (docs/studies.md): the faults it draws for --seed, as run SEED of
+    /// A fault profile (docs/files.md): the faults it draws for --seed, as run SEED of
     /// `errand sim --faults FILE` drew them.
     #[arg(long, value_name = "FILE")]
     faults: Option<PathBuf>,

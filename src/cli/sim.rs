@@ -28,7 +28,7 @@ pub struct SimArgs {
     /// What the world does in every run (obstacles, noise, trays, start).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
-    /// A fault profile (docs/studies.md): each run draws its faults from its rates and ranges.
+    /// A fault profile (docs/files.md): each run draws its faults from its rates and ranges.
     #[arg(long, value_name = "FILE")]
     faults: Option<PathBuf>,
     /// Worker threads (default: the cores).
