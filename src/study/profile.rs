@@ -56,7 +56,7 @@ pub struct Event {
 }
 
 /// A fault profile: every fault it names, with what runs draw it from.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct Profile {
     /// Its name in reports.
     pub name: String,
@@ -68,6 +68,9 @@ pub struct Profile {
     pub blocked_corridor: Option<Event>,
     /// A person crossing a corridor.
     pub person_crossing: Option<Event>,
+    /// Where the events can be placed, worked out once for the ward (its map's path) the
+    /// profile is first drawn in: every run of a study draws in the same ward.
+    corridors: std::sync::OnceLock<(std::path::PathBuf, std::sync::Arc<Spots>)>,
 }
 
 /// The faults one run drew: each fault's magnitude by name, and the obstacles it put on the
@@ -295,6 +298,7 @@ impl Profile {
             ranges: Vec::new(),
             blocked_corridor: None,
             person_crossing: None,
+            corridors: std::sync::OnceLock::new(),
         };
         for f in FORMAT.fields {
             let Some(v) = doc.get(f.key) else { continue };
@@ -333,7 +337,12 @@ impl Profile {
                 out.arm_offset = Some([x * a.cos(), x * a.sin()]);
             }
         }
-        let spots = Spots::new(ward);
+        let events = self.blocked_corridor.is_some() || self.person_crossing.is_some();
+        let spots = if events {
+            self.corridors_of(ward)
+        } else {
+            std::sync::Arc::new(Spots { cells: Vec::new() })
+        };
         if let Some(e) = &self.blocked_corridor {
             let happens = rng.uniform() < e.chance;
             let at = spots.pick(&mut rng);
@@ -378,6 +387,20 @@ impl Profile {
             );
         }
         out
+    }
+}
+
+impl Profile {
+    /// The corridors of `ward`, from the cache when it is the ward they were found in.
+    fn corridors_of(&self, ward: &Ward) -> std::sync::Arc<Spots> {
+        let (path, spots) = self
+            .corridors
+            .get_or_init(|| (ward.map_path.clone(), std::sync::Arc::new(Spots::new(ward))));
+        if *path == ward.map_path {
+            spots.clone()
+        } else {
+            std::sync::Arc::new(Spots::new(ward))
+        }
     }
 }
 
@@ -454,11 +477,12 @@ fn event(
 
 /// Where a corridor can be blocked or crossed: passable cells between walls no more than
 /// 2.4 m apart, at least 1 m from every location (a tray or a dock stays reachable).
+#[derive(Debug)]
 struct Spots {
     cells: Vec<Spot>,
 }
 
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 struct Spot {
     x: f64,
     y: f64,
