@@ -37,6 +37,7 @@ pub mod session;
 pub mod sim;
 pub mod study;
 pub mod trace;
+pub mod view;
 pub mod vision;
 pub mod world;
 pub mod yaml;

@@ -67,6 +67,11 @@ enum Command {
     },
     /// Draw a run from its trace: map, planned paths, true and dead-reckoned trajectories.
     Render(cli::render::RenderArgs),
+    /// A recorded run: replayed in the live view, summed up, exported.
+    Trace {
+        #[command(subcommand)]
+        command: cli::trace::TraceCommand,
+    },
     /// List every node and action a mission can use, with their arguments.
     Nodes(cli::nodes::NodesArgs),
     /// Every DataMatrix code in a picture, with its text and four corners.
@@ -130,6 +135,7 @@ fn main() -> ExitCode {
         Command::Plan(a) => cli::plan::plan(ward, a),
         Command::Map { command } => cli::map::map(command),
         Command::Render(a) => cli::render::render(ward, a),
+        Command::Trace { command } => cli::trace::trace(ward, command),
         Command::Nodes(a) => cli::nodes::nodes(a),
         Command::Barcodes(a) => cli::vision::barcodes(a),
         Command::Identify(a) => cli::vision::identify(ward, a),

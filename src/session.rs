@@ -362,9 +362,14 @@ struct Watch {
     ticks: u64,
     obstacles_seen: Vec<String>,
     shapes: Vec<crate::robot::truth::Shape>,
+    board: serde_json::Map<String, serde_json::Value>,
     interrupt: Option<Arc<AtomicUsize>>,
     cancel: Option<Arc<AtomicBool>>,
 }
+
+/// What the live view stores in [`RunConfig::interrupt`] when a person quits it: no signal's
+/// number, so the summary says who stopped the run.
+pub const QUIT: usize = 1 << 16;
 
 /// Why a run halts on signal `n`, as the summary says it.
 pub fn signal_reason(n: usize) -> String {
@@ -372,6 +377,7 @@ pub fn signal_reason(n: usize) -> String {
         2 => "interrupted (Ctrl-C, SIGINT)".to_string(),
         15 => "stopped by SIGTERM".to_string(),
         1 => "stopped by SIGHUP (the terminal closed)".to_string(),
+        QUIT => "quit from the live view".to_string(),
         n => format!("stopped by signal {n}"),
     };
     format!("{what}: the tree was halted and the robot stopped")
@@ -441,6 +447,11 @@ impl Watch {
         let truth = world.nav.robot.truth();
         let est = world.nav.odometry.pose();
         let ticks = self.ticks;
+        let sonar = if ticks.is_multiple_of(5) {
+            world.nav.robot.ultrasonic()
+        } else {
+            Vec::new()
+        };
         if self.robotic
             && let Some(trace) = ex.trace_mut()
         {
@@ -474,8 +485,19 @@ impl Watch {
                         serde_json::json!([r(truth[0]), r(truth[1]), r(truth[2])]),
                     );
                 }
+                let sonar: Vec<Option<f64>> = sonar.iter().map(|s| s.map(r)).collect();
+                pose.insert("sonar".into(), serde_json::json!(sonar));
                 let pose = serde_json::Value::Object(pose);
                 trace.record(Event::data(now, "pose", pose));
+            }
+        }
+        if self.robotic && ticks.is_multiple_of(5) && ex.trace_mut().is_some() {
+            let board = blackboard_doc(ex);
+            if board != self.board {
+                if let Some(trace) = ex.trace_mut() {
+                    trace.record(Event::data(now, "blackboard", board.clone().into()));
+                }
+                self.board = board;
             }
         }
         let notes = ex.take_notes();
@@ -495,6 +517,54 @@ impl Watch {
             }
         }
     }
+}
+
+/// The trace's first event: the mission and its tree, node by node in depth-first order with
+/// its depth and the name a technician gave it, so a trace alone can show the tree (a replay).
+fn start_event(tree: &Tree, robot: &crate::robot::Geometry) -> serde_json::Value {
+    let mut depth = vec![0usize; tree.len()];
+    let nodes: Vec<serde_json::Value> = (0..tree.len())
+        .map(|i| {
+            let node = tree.node(i as crate::bt::NodeId);
+            let d = depth.get(i).copied().unwrap_or(0);
+            for &c in &node.children {
+                if let Some(slot) = depth.get_mut(c as usize) {
+                    *slot = d + 1;
+                }
+            }
+            let mut n = serde_json::json!({
+                "path": node.path,
+                "type": node.type_name,
+                "depth": d,
+            });
+            if let (Some(name), Some(o)) = (&node.name, n.as_object_mut()) {
+                o.insert("name".into(), name.clone().into());
+            }
+            n
+        })
+        .collect();
+    let sonars: Vec<f64> = robot.sonars.iter().map(|s| s.angle).collect();
+    serde_json::json!({
+        "mission": tree.name,
+        "nodes": nodes,
+        "robot": {"radius_m": robot.radius_m, "sonars": sonars},
+    })
+}
+
+/// The root scope's variables as text, for the trace's `blackboard` events.
+fn blackboard_doc<W>(ex: &Executor<'_, W>) -> serde_json::Map<String, serde_json::Value> {
+    ex.blackboard()
+        .root_values()
+        .into_iter()
+        .map(|(name, v)| {
+            let text = if v.is_string() {
+                v.into_string().unwrap_or_default()
+            } else {
+                v.to_string()
+            };
+            (name, serde_json::Value::String(text))
+        })
+        .collect()
 }
 
 /// How long `on_halt: { carry_to: … }` may take to carry a held instrument to its safe place.
@@ -547,7 +617,9 @@ pub fn run_robot<R: Robot + 'static>(
     };
     let mut ex = Executor::new(tree, &registry, &engine, world).map_err(no_implementation)?;
     ex = ex.with_period(cfg.period);
-    if let Some(t) = cfg.trace.take() {
+    if let Some(mut t) = cfg.trace.take() {
+        let start = start_event(tree, ex.world().nav.robot.geometry());
+        t.record(Event::data(Duration::ZERO, "start", start));
         ex = ex.with_trace(t);
     }
     let mut watch = Watch {
@@ -560,6 +632,7 @@ pub fn run_robot<R: Robot + 'static>(
         ticks: 0,
         obstacles_seen: Vec::new(),
         shapes: Vec::new(),
+        board: serde_json::Map::new(),
         interrupt: cfg.interrupt.clone(),
         cancel: cfg.cancel.clone(),
     };
@@ -705,6 +778,18 @@ pub fn run_robot<R: Robot + 'static>(
         held: world.grip.held.clone(),
         on_halt,
     };
+    if let Some(t) = &mut trace {
+        // The last event says how the run ended, so a trace alone tells it (`trace summary`,
+        // replays), a run stopped by a signal or the time limit included.
+        let mut end = serde_json::json!({
+            "status": if summary.ok() { "success" } else { "failure" },
+        });
+        if let (Some(f), Some(o)) = (&summary.failure, end.as_object_mut()) {
+            o.insert("failed_node".into(), f.path.clone().into());
+            o.insert("reason".into(), f.reason.clone().into());
+        }
+        t.record(Event::data(mission_time, "end", end));
+    }
     let log = RunLog {
         plans: world.nav.log.plans.clone(),
         truth: world

@@ -151,6 +151,32 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                 cycles.join("; ")
             )
         });
+        // What was seen and what lies on what, for the live view, replays and exports; the
+        // pick (or why there is none) is added below.
+        let mut seen_doc = serde_json::json!({
+            "instruments": id.instruments.iter().map(|f| serde_json::json!({
+                "instance": f.id,
+                "id": f.instrument,
+                "kind": f.kind,
+                "side": f.side,
+                "u": (f.pose.x * 10.0).round() / 10.0,
+                "v": (f.pose.y * 10.0).round() / 10.0,
+            })).collect::<Vec<_>>(),
+            "on": id.occlusions.iter().filter_map(|o| Some([
+                id.instruments.get(o.upper)?.id.clone(),
+                id.instruments.get(o.lower)?.id.clone(),
+            ])).collect::<Vec<_>>(),
+            "cycles": cycles,
+            "unexplained_px": id.unexplained_px,
+        });
+        let mut said = |cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
+                        key: &str,
+                        value: serde_json::Value| {
+            if let Some(doc) = seen_doc.as_object_mut() {
+                doc.insert(key.into(), value);
+            }
+            cx.record("identify", std::mem::take(&mut seen_doc));
+        };
         let on = cx.text("on").filter(|s| !s.trim().is_empty());
         let on_kind = cx.text("on_kind").filter(|s| !s.trim().is_empty());
         let n = id.instruments.len();
@@ -222,7 +248,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
             }
         }
         let choice = choice.unwrap_or_else(|| Err(first_err.unwrap_or(identify::NoPick::NotSeen)));
-        match choice {
+        let status = match choice {
             Ok(pick) => {
                 let f = &id.instruments[pick.index];
                 let inst = lib.instrument(&f.instrument);
@@ -262,6 +288,18 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                     "chose {} ({}) at pixel ({:.0}, {:.0}) = {:.3} m ahead, {:.3} m left",
                     f.id, f.side, pick.point[0], pick.point[1], x, y
                 ));
+                let r = |v: f64| (v * 1000.0).round() / 1000.0;
+                said(
+                    cx,
+                    "pick",
+                    serde_json::json!({
+                        "instance": f.id,
+                        "u": r(pick.point[0]),
+                        "v": r(pick.point[1]),
+                        "x": r(x),
+                        "y": r(y),
+                    }),
+                );
                 match cx.set("target", rhai::Dynamic::from_map(m)) {
                     Ok(()) => crate::bt::Status::Success,
                     Err(e) => cx.fail(e),
@@ -308,7 +346,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                 };
                 cx.fail(format!("{wanted} occluded by {}", on.join(", ")))
             }
+        };
+        if status != crate::bt::Status::Success {
+            // Why is in the node's failure.
+            said(cx, "pick", serde_json::Value::Null);
         }
+        status
     }
 
     fn running(

@@ -51,7 +51,15 @@ pub struct ActionContext<'x, W> {
     pub(super) args: &'x [Dynamic],
     pub(super) scope: &'x mut Scope<'static>,
     pub(super) reason: &'x mut Option<String>,
-    pub(super) events: &'x mut Vec<String>,
+    pub(super) events: &'x mut Vec<Said>,
+}
+
+/// What an action said while it ran, for the trace.
+pub(super) enum Said {
+    /// A line of text (an `action` event).
+    Note(String),
+    /// A measurement or result (an event of its own kind, with the node's path).
+    Data(&'static str, serde_json::Value),
 }
 
 impl<W> ActionContext<'_, W> {
@@ -122,7 +130,13 @@ impl<W> ActionContext<'_, W> {
 
     /// Writes a line into the trace (what the action is doing, measured values, ...).
     pub fn note(&mut self, text: impl Into<String>) {
-        self.events.push(text.into());
+        self.events.push(Said::Note(text.into()));
+    }
+
+    /// Writes a result into the trace as an event of its own `kind` (what `identify` saw), for
+    /// the live view, replays and exports to read.
+    pub fn record(&mut self, kind: &'static str, data: serde_json::Value) {
+        self.events.push(Said::Data(kind, data));
     }
 }
 

@@ -14,7 +14,7 @@ use std::time::Duration;
 
 use rhai::Dynamic;
 
-use super::action::{Action, ActionContext, Registry};
+use super::action::{Action, ActionContext, Registry, Said};
 use super::blackboard::Blackboard;
 use super::tree::{Arg, LogPiece, NodeId, NodeKind, Tree};
 use super::{Status, controls, decorators, leaves};
@@ -638,7 +638,16 @@ impl<'t, W> Executor<'t, W> {
         };
         self.actions[idx] = Some(action);
         for e in events {
-            self.note(id, "action", e);
+            match e {
+                Said::Note(text) => self.note(id, "action", text),
+                Said::Data(kind, data) => {
+                    if let Some(trace) = &mut self.trace {
+                        let mut event = Event::data(self.now, kind, data);
+                        event.path.clone_from(&self.tree.node(id).path);
+                        trace.record(event);
+                    }
+                }
+            }
         }
         if status == Status::Failure {
             self.fail_why(id, reason.map_or(Why::ActionFailed, Why::Text));

@@ -33,6 +33,7 @@ macro_rules! note {
 pub mod check;
 pub mod completions;
 pub mod import;
+pub mod live;
 pub mod lsp;
 pub mod map;
 pub mod nodes;
@@ -43,6 +44,7 @@ pub mod run;
 pub mod schema;
 pub mod serve;
 pub mod sim;
+pub mod trace;
 pub mod tree;
 pub mod vision;
 

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use errand::diag::{Diagnostic, SourceFile, Span};
+use errand::diag::Diagnostic;
 use errand::render::RunLog;
 use errand::world::Ward;
 
@@ -21,27 +21,7 @@ pub struct RenderArgs {
 
 /// The picture written to `--png`.
 pub fn render(locations: &Path, a: &RenderArgs) -> Outcome {
-    let text = errand::diag::read_text(
-        &a.trace,
-        &a.trace.display().to_string(),
-        "render::read",
-        "the trace",
-    )?
-    .text()
-    .to_string();
-    let events = errand::trace::read(&text).map_err(|(line, why)| {
-        let file = SourceFile::new(a.trace.display().to_string(), text.clone());
-        let at = file.offset_of(line, 1);
-        let len = text[at..].find('\n').unwrap_or(text.len() - at);
-        Diagnostic::at(
-            "render::trace",
-            &file,
-            Span::new(at, len),
-            format!("line {line} is not a trace event: {why}"),
-            "this line",
-        )
-        .with_help("a trace is what `errand run --trace FILE` writes: one JSON event a line")
-    })?;
+    let events = super::trace::read(&a.trace, ["render::read", "render::trace"])?;
     let ward = Ward::load(locations)?;
     let log = RunLog::from_trace(&events);
     if log.truth.is_empty() {

@@ -50,6 +50,13 @@ pub struct RunArgs {
     /// Draw the map, planned paths, true and dead-reckoned trajectories, obstacles met.
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
+    /// Watch the run in a full-screen terminal view: the tree, the blackboard, the map, the
+    /// last identify result, the log. Keys: space pause, s step, +/- speed, q quit.
+    #[arg(long, conflicts_with = "json")]
+    live: bool,
+    /// With --live, the dry run's starting speed, × real time (changed with +/-).
+    #[arg(long, default_value_t = 1.0, value_name = "X", requires = "live")]
+    speed: f64,
 }
 
 impl RunArgs {
@@ -107,17 +114,52 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         ))),
         None => None,
     };
+    if a.speed.is_nan() || a.speed <= 0.0 {
+        return Err(Failure::Usage(format!(
+            "--speed {} is not a speed: give a factor above 0 (1 is real time)",
+            a.speed
+        )));
+    }
+    let interrupt = super::signal_number();
+    let mut watching = None;
+    let trace = if a.live && super::live::available() {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let screen = super::live::Screen::open()
+            .map_err(|e| super::problem("run::live", format!("cannot take the terminal: {e}")))?;
+        watching = Some(super::live::Live::new(
+            screen,
+            errand::view::Backdrop::of(&ward),
+            rx,
+            a.speed,
+            interrupt.clone(),
+            link.is_some(),
+        ));
+        Some(match trace {
+            Some(t) => t.with_tap(tx),
+            None => Trace::tapped(tx),
+        })
+    } else {
+        if a.live {
+            note!("--live needs a terminal (stdin and stderr); showing the run as lines instead");
+        }
+        trace
+    };
     let cfg = RunConfig {
         seed: a.seed,
         period: Duration::from_secs_f64(1.0 / a.rate),
         max_time: Duration::from_secs_f64(a.max_time),
-        realtime: a.realtime,
+        // The live view paces a dry run itself, at the speed a person chooses.
+        realtime: a.realtime && watching.is_none(),
         trace,
-        interrupt: Some(super::signal_number()),
+        interrupt: Some(interrupt),
         ..RunConfig::default()
     };
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !a.json;
-    let show = progress_line(live);
+    let mut line = progress_line(live && watching.is_none());
+    let show = |p: &Progress| match &mut watching {
+        Some(w) => w.tick(p),
+        None => line(p),
+    };
     let (summary, log, trace) = match link {
         None => errand::session::dry_run(&tree, ward.clone(), scenario, cfg, show),
         Some(link) => {
@@ -132,6 +174,15 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         }
     }
     .inspect_err(|_| clear_line(live))?;
+    if let Some(mut w) = watching.take() {
+        w.finish(errand::view::Outcome {
+            status: if summary.ok() { "success" } else { "failure" }.into(),
+            failure: summary
+                .failure
+                .as_ref()
+                .map(|f| (f.path.clone(), f.reason.clone())),
+        });
+    }
     clear_line(live);
     let mut trace_failed = false;
     if let Some(mut t) = trace

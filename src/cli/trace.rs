@@ -1,0 +1,237 @@
+//! `errand trace`: a recorded run replayed in the live view, summed up, or exported.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use errand::diag::{Diagnostic, SourceFile, Span};
+use errand::trace::Event;
+use errand::view::{Backdrop, Footer, View};
+
+use super::live::{Key, SPEEDS, Screen};
+use super::{Failure, Outcome};
+
+/// What to do with a trace.
+#[derive(clap::Subcommand)]
+pub enum TraceCommand {
+    /// Show a recorded run in the live view, with seeking: space pause, +/- speed, ←/→ 10 s,
+    /// PgUp/PgDn 60 s, Home/End, s one event, q quit.
+    Replay(ReplayArgs),
+    /// How a recorded run ended (the failure's node and cause) and the time spent in each node.
+    Summary(SummaryArgs),
+}
+
+/// `trace replay`.
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// The trace (JSON lines) written by `run --trace`.
+    trace: PathBuf,
+    /// Replay speed, × the run's own time.
+    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    speed: f64,
+}
+
+/// `trace summary`.
+#[derive(clap::Args)]
+pub struct SummaryArgs {
+    /// The trace (JSON lines) written by `run --trace`.
+    trace: PathBuf,
+    /// Print it as one JSON document.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs a `trace` subcommand.
+pub fn trace(locations: &Path, command: &TraceCommand) -> Outcome {
+    match command {
+        TraceCommand::Replay(a) => replay(locations, a),
+        TraceCommand::Summary(a) => summary(a),
+    }
+}
+
+/// The events of the trace at `path`; a line that is no event is a diagnostic at that line.
+/// `codes`: the diagnostics' codes for an unreadable file and for a bad line.
+pub fn read(path: &Path, codes: [&'static str; 2]) -> Result<Vec<Event>, Failure> {
+    let [read_code, line_code] = codes;
+    let text = errand::diag::read_text(path, &path.display().to_string(), read_code, "the trace")?
+        .text()
+        .to_string();
+    let events = errand::trace::read(&text).map_err(|(line, why)| {
+        let file = SourceFile::new(path.display().to_string(), text.clone());
+        let at = file.offset_of(line, 1);
+        let len = text
+            .get(at..)
+            .and_then(|rest| rest.find('\n'))
+            .unwrap_or(text.len().saturating_sub(at));
+        Diagnostic::at(
+            line_code,
+            &file,
+            Span::new(at, len),
+            format!("line {line} is not a trace event: {why}"),
+            "this line",
+        )
+        .with_help("a trace is what `errand run --trace FILE` writes: one JSON event a line")
+    })?;
+    Ok(events)
+}
+
+fn summary(a: &SummaryArgs) -> Outcome {
+    let events = read(&a.trace, ["trace::read", "trace::line"])?;
+    let d = errand::trace::digest(&events);
+    if a.json {
+        outln!("{}", serde_json::json!(d));
+    } else {
+        let name = if d.mission.is_empty() {
+            a.trace.display().to_string()
+        } else {
+            format!("mission `{}`", d.mission)
+        };
+        match (&d.failed_node, &d.reason) {
+            (Some(node), Some(why)) => outln!("{name}: {}: {node}: {why}", d.status),
+            _ => outln!("{name}: {}", d.status),
+        }
+        outln!(
+            "  {:.1} s mission time, {}",
+            d.sim_time_s,
+            errand::diag::count(d.events, "event", "events")
+        );
+        if !d.nodes.is_empty() {
+            outln!("time per node (running, all runs together), most first:");
+            let width = d.nodes.iter().map(|n| n.path.len()).max().unwrap_or(0);
+            for n in &d.nodes {
+                let failed = if n.failures > 0 {
+                    format!(", failed {}×", n.failures)
+                } else {
+                    String::new()
+                };
+                outln!(
+                    "  {:<width$}  {:>8.1} s  {:>3}× run{failed}",
+                    n.path,
+                    n.running_s,
+                    n.runs
+                );
+            }
+        }
+    }
+    Ok(if d.status == "success" {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn replay(locations: &Path, a: &ReplayArgs) -> Outcome {
+    if a.speed.is_nan() || a.speed <= 0.0 {
+        return Err(Failure::Usage(format!(
+            "--speed {} is not a speed: give a factor above 0 (1 is the run's own pace)",
+            a.speed
+        )));
+    }
+    let events = read(&a.trace, ["trace::read", "trace::line"])?;
+    if events.is_empty() {
+        return Err(Diagnostic::new(
+            "trace::empty",
+            format!("{} holds no events", a.trace.display()),
+        )
+        .into());
+    }
+    if !super::live::available() {
+        return Err(Diagnostic::new(
+            "trace::no_terminal",
+            "a replay is shown on a terminal, and stdin or stderr is not one",
+        )
+        .with_help("`errand trace summary TRACE` prints how the run went; `errand render TRACE --png FILE` draws it")
+        .into());
+    }
+    // The map comes from the ward; a trace from elsewhere still replays, without it.
+    let backdrop = super::usable_ward(locations)
+        .map(|w| Backdrop::of(&w))
+        .unwrap_or_default();
+    let end = events.iter().map(|e| e.t).fold(0.0, f64::max);
+    let mut screen = Screen::open()
+        .map_err(|e| super::problem("trace::replay", format!("cannot take the terminal: {e}")))?;
+    let mut player = Player {
+        events: &events,
+        view: View::new(),
+        next: 0,
+        at: 0.0,
+    };
+    let mut speed = super::live::speed_index(a.speed);
+    let mut paused = false;
+    let mut clock = Instant::now();
+    loop {
+        let now = Instant::now();
+        if !paused {
+            let s = SPEEDS.get(speed).copied().unwrap_or(1.0);
+            let dt = now.duration_since(clock).as_secs_f64() * s;
+            player.seek((player.at + if dt.is_finite() { dt } else { end }).min(end));
+            if player.at >= end {
+                paused = true;
+            }
+        }
+        clock = now;
+        let footer = Footer {
+            mode: "replay".into(),
+            keys: "space pause · +/- speed · ←/→ 10 s · PgUp/PgDn 60 s · Home/End · s one event · q quit".into(),
+            pace: super::live::pace_text(paused, SPEEDS.get(speed).copied().unwrap_or(1.0)),
+            position: Some((player.at, end)),
+        };
+        screen.draw(&player.view, &backdrop, &footer);
+        let Some(k) = super::live::key(Duration::from_millis(50)) else {
+            continue;
+        };
+        match k {
+            Key::Quit => break,
+            Key::Pause if player.at >= end => {
+                // At the end, play again from the start.
+                player.seek(0.0);
+                paused = false;
+            }
+            Key::Pause => paused = !paused,
+            Key::Faster => speed = (speed + 1).min(SPEEDS.len() - 1),
+            Key::Slower => speed = speed.saturating_sub(1),
+            Key::Seek(s) => player.seek((player.at + s).clamp(0.0, end)),
+            Key::Start => player.seek(0.0),
+            Key::End => player.seek(end),
+            Key::Step => {
+                paused = true;
+                player.step();
+            }
+        }
+        clock = Instant::now();
+    }
+    drop(screen);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A trace played up to a mission time: forwards by applying the next events, backwards by
+/// folding again from the start (a fetch run's trace takes milliseconds).
+struct Player<'a> {
+    events: &'a [Event],
+    view: View,
+    next: usize,
+    at: f64,
+}
+
+impl Player<'_> {
+    fn seek(&mut self, t: f64) {
+        if t < self.at {
+            self.view = View::new();
+            self.next = 0;
+        }
+        while let Some(e) = self.events.get(self.next).filter(|e| e.t <= t) {
+            self.view.apply(e);
+            self.next += 1;
+        }
+        self.at = t;
+        self.view.t = t;
+    }
+
+    fn step(&mut self) {
+        if let Some(e) = self.events.get(self.next) {
+            self.view.apply(e);
+            self.next += 1;
+            self.at = e.t;
+        }
+    }
+}
