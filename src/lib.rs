@@ -21,6 +21,7 @@ pub mod actions;
 pub mod bt;
 pub mod diag;
 pub mod edit;
+pub mod font;
 pub mod geom;
 pub mod grip;
 pub mod line;

@@ -7,6 +7,7 @@
 
 use image::{Rgb, RgbImage};
 
+pub use crate::font::{text, text_width};
 use crate::plan::{Cell, Passable};
 use crate::robot::truth::Shape;
 use crate::trace::Event;
@@ -229,47 +230,253 @@ fn fill(img: &mut RgbImage, c: u32, r: u32, k: u32, colour: Rgb<u8>) {
     }
 }
 
-/// Writes `s` at pixel (x, y) (its top-left corner) in the 8×8 basic Latin font, each font
-/// pixel `scale` pixels wide; what falls outside the picture is cut off, characters outside
-/// ASCII are drawn as `?`. Returns the x after the last character.
-pub fn text(img: &mut RgbImage, x: i64, y: i64, s: &str, colour: Rgb<u8>, scale: u32) -> i64 {
-    let k = i64::from(scale.max(1));
-    let mut cx = x;
-    for ch in s.chars() {
-        let code = if ch.is_ascii() && !ch.is_ascii_control() {
-            ch as usize
-        } else {
-            b'?' as usize
-        };
-        let glyph = font8x8::legacy::BASIC_LEGACY
-            .get(code)
-            .copied()
-            .unwrap_or([0; 8]);
-        for (row, bits) in glyph.iter().enumerate() {
-            for col in 0..8 {
-                if bits >> col & 1 == 0 {
-                    continue;
-                }
-                for dy in 0..k {
-                    for dx in 0..k {
-                        let (px, py) = (cx + col * k + dx, y + row as i64 * k + dy);
-                        if px >= 0
-                            && py >= 0
-                            && (px as u32) < img.width()
-                            && (py as u32) < img.height()
-                        {
-                            img.put_pixel(px as u32, py as u32, colour);
-                        }
-                    }
-                }
-            }
-        }
-        cx += 8 * k;
-    }
-    cx
+/// What makes a map picture explain itself: a title, a legend, the locations by name, where a
+/// run failed and why.
+#[derive(Debug, Clone, Default)]
+pub struct Caption {
+    /// The first line on top (mission, seed, outcome; or from, to, length).
+    pub title: String,
+    /// More lines under the title.
+    pub lines: Vec<String>,
+    /// Each colour drawn and what it means.
+    pub legend: Vec<(Rgb<u8>, String)>,
+    /// Names and where they are (metres).
+    pub locations: Vec<(String, f64, f64)>,
+    /// Where the run failed (metres) and why.
+    pub failure: Option<((f64, f64), String)>,
 }
 
-/// How wide `s` is in [`text`] at `scale`, pixels.
-pub fn text_width(s: &str, scale: u32) -> i64 {
-    s.chars().count() as i64 * 8 * i64::from(scale.max(1))
+impl Caption {
+    /// A caption titled `title`, naming the ward's locations.
+    pub fn new(title: impl Into<String>, ward: &crate::world::Ward) -> Self {
+        Caption {
+            title: title.into(),
+            locations: ward
+                .locations
+                .iter()
+                .map(|l| (l.name.clone(), l.pose[0], l.pose[1]))
+                .collect(),
+            ..Caption::default()
+        }
+    }
+}
+
+const PAPER: Rgb<u8> = Rgb([255, 255, 255]);
+const INK: Rgb<u8> = Rgb([20, 20, 20]);
+const FAILED: Rgb<u8> = Rgb([230, 0, 0]);
+const LABEL: Rgb<u8> = Rgb([30, 80, 220]);
+
+/// The legend of [`run_picture`].
+pub fn run_legend() -> Vec<(Rgb<u8>, String)> {
+    vec![
+        (Rgb([30, 80, 220]), "true trajectory".into()),
+        (Rgb([240, 150, 20]), "dead-reckoned".into()),
+        (Rgb([120, 140, 200]), "planned paths".into()),
+        (Rgb([220, 0, 200]), "sonar hits that stopped it".into()),
+        (Rgb([150, 100, 50]), "scenario obstacles".into()),
+        (START, "start".into()),
+        (GOAL, "end".into()),
+        (WALL, "wall".into()),
+        (INFLATED, "too near a wall for the centre".into()),
+        (UNKNOWN, "unknown".into()),
+    ]
+}
+
+/// The legend of [`plan_picture`].
+pub fn plan_legend() -> Vec<(Rgb<u8>, String)> {
+    vec![
+        (PATH, "path".into()),
+        (START, "from".into()),
+        (GOAL, "to".into()),
+        (WALL, "wall".into()),
+        (INFLATED, "too near a wall for the centre".into()),
+        (UNKNOWN, "unknown".into()),
+    ]
+}
+
+/// A number of metres that reads well on a scale bar: 1, 2 or 5 times a power of ten.
+pub fn nice_metres(raw: f64) -> f64 {
+    if !(raw.is_finite() && raw > 0.0) {
+        return 1.0;
+    }
+    let p = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .take_while(|&m| m <= raw)
+        .last()
+        .unwrap_or(p)
+}
+
+/// `picture` (a map drawn at [`scale_for`]) with its caption: the title above; the location
+/// names and the failure mark on it; below it the legend, a scale bar in metres and the axes
+/// (north is the map's +y, up the picture).
+pub fn explain(picture: &RgbImage, map: &OccupancyGrid, caption: &Caption) -> RgbImage {
+    let k = scale_for(map.width, map.height);
+    let w = picture.width().max(560);
+    let big = if w >= 900 { 2 } else { 1 };
+    let line_h = 10 * big as i64;
+    let top = 12 + 2 * line_h + caption.lines.len() as i64 * (line_h + 2);
+    // The legend: swatch and label, as many a row as fit.
+    let mut rows: Vec<Vec<&(Rgb<u8>, String)>> = vec![Vec::new()];
+    let mut x = 8i64;
+    for item in &caption.legend {
+        let width = 22 + text_width(&item.1, 1) + 16;
+        if x + width > i64::from(w) - 8
+            && let Some(last) = rows.last()
+            && !last.is_empty()
+        {
+            rows.push(Vec::new());
+            x = 8;
+        }
+        if let Some(last) = rows.last_mut() {
+            last.push(item);
+        }
+        x += width;
+    }
+    let bottom = 16 + rows.len() as i64 * 16 + 40;
+    let h = picture.height() as i64 + top + bottom;
+    let mut img = RgbImage::from_pixel(w, h as u32, PAPER);
+    for (px, py, p) in picture.enumerate_pixels() {
+        img.put_pixel(px, py + top as u32, *p);
+    }
+    text(&mut img, 8, 8, &caption.title, INK, big);
+    for (i, l) in caption.lines.iter().enumerate() {
+        text(
+            &mut img,
+            8,
+            10 + line_h + 4 + i as i64 * (line_h + 2),
+            l,
+            INK,
+            1,
+        );
+    }
+    let to_px = |x: f64, y: f64| -> Option<(i64, i64)> {
+        let c = map.cell_at(x, y)?;
+        Some((i64::from(c.0 * k + k / 2), i64::from(c.1 * k + k / 2) + top))
+    };
+    let s = if k >= 3 { 2 } else { 1 };
+    for (name, x, y) in &caption.locations {
+        let Some((px, py)) = to_px(*x, *y) else {
+            continue;
+        };
+        disc(&mut img, px, py, 4, LABEL);
+        let tw = text_width(name, s);
+        let tx = if px + 7 + tw > i64::from(w) {
+            px - 7 - tw
+        } else {
+            px + 7
+        };
+        let ty = py - 4 * i64::from(s);
+        rect(
+            &mut img,
+            tx - 1,
+            ty - 1,
+            tw + 2,
+            8 * i64::from(s) + 2,
+            PAPER,
+        );
+        text(&mut img, tx, ty, name, LABEL, s);
+    }
+    if let Some(((x, y), why)) = &caption.failure
+        && let Some((px, py)) = to_px(*x, *y)
+    {
+        for d in -10i64..=10 {
+            for t in -1i64..=1 {
+                put(&mut img, px + d, py + d + t, FAILED);
+                put(&mut img, px + d, py - d + t, FAILED);
+            }
+        }
+        let label = format!("failed here: {}", clip(why, 90));
+        let tw = text_width(&label, 1);
+        let tx = (px + 14).min(i64::from(w) - tw - 4).max(4);
+        rect(&mut img, tx - 2, py - 18, tw + 4, 12, PAPER);
+        text(&mut img, tx, py - 16, &label, FAILED, 1);
+    }
+    // Legend rows.
+    let mut y = picture.height() as i64 + top + 10;
+    for row in &rows {
+        let mut x = 8i64;
+        for (colour, label) in row {
+            rect(&mut img, x, y, 16, 10, *colour);
+            rect_outline(&mut img, x, y, 16, 10, INK);
+            x = text(&mut img, x + 22, y + 1, label, INK, 1) + 16;
+        }
+        y += 16;
+    }
+    // Scale bar: about a fifth of the map's width.
+    let metres_per_px = map.resolution / f64::from(k);
+    let metres = nice_metres(f64::from(picture.width()) * metres_per_px / 5.0);
+    let bar = (metres / metres_per_px).round() as i64;
+    let by = h - 24;
+    rect(&mut img, 8, by, bar, 6, INK);
+    for tick in [8, 8 + bar / 2, 8 + bar] {
+        rect(&mut img, tick - 1, by - 4, 2, 10, INK);
+    }
+    let label = if metres >= 1.0 {
+        format!("{metres} m")
+    } else {
+        format!("{} cm", (metres * 100.0).round())
+    };
+    text(&mut img, 16 + bar, by - 1, &label, INK, 1);
+    // Axes: +y (north) up, +x right.
+    let (ax, ay) = (i64::from(w) - 60, h - 14);
+    for d in 0..30 {
+        rect(&mut img, ax, ay - d, 2, 1, INK);
+        rect(&mut img, ax + d, ay, 1, 2, INK);
+    }
+    for d in 0..5 {
+        rect(&mut img, ax - d, ay - 29 + d, 2 * d + 2, 1, INK);
+        rect(&mut img, ax + 29 - d, ay - d, 1, 2 * d + 2, INK);
+    }
+    text(&mut img, ax - 4, ay - 40, "N", INK, 1);
+    text(&mut img, ax + 10, ay - 22, "+y", INK, 1);
+    text(&mut img, ax + 36, ay - 4, "+x", INK, 1);
+    img
+}
+
+fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
+    if x >= 0 && y >= 0 && (x as u32) < img.width() && (y as u32) < img.height() {
+        img.put_pixel(x as u32, y as u32, c);
+    }
+}
+
+fn rect(img: &mut RgbImage, x: i64, y: i64, w: i64, h: i64, c: Rgb<u8>) {
+    for yy in y..y + h {
+        for xx in x..x + w {
+            put(img, xx, yy, c);
+        }
+    }
+}
+
+fn rect_outline(img: &mut RgbImage, x: i64, y: i64, w: i64, h: i64, c: Rgb<u8>) {
+    for xx in x..x + w {
+        put(img, xx, y, c);
+        put(img, xx, y + h - 1, c);
+    }
+    for yy in y..y + h {
+        put(img, x, yy, c);
+        put(img, x + w - 1, yy, c);
+    }
+}
+
+fn disc(img: &mut RgbImage, x: i64, y: i64, r: i64, c: Rgb<u8>) {
+    for dy in -r..=r {
+        for dx in -r..=r {
+            if dx * dx + dy * dy <= r * r {
+                put(img, x + dx, y + dy, c);
+            }
+        }
+    }
+}
+
+/// `s` cut to `n` characters, with an ellipsis when cut.
+pub fn clip(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        let mut out: String = s.chars().take(n.saturating_sub(3)).collect();
+        out.push_str("...");
+        out
+    }
 }

@@ -618,7 +618,13 @@ pub fn run_robot<R: Robot + 'static>(
     let mut ex = Executor::new(tree, &registry, &engine, world).map_err(no_implementation)?;
     ex = ex.with_period(cfg.period);
     if let Some(mut t) = cfg.trace.take() {
-        let start = start_event(tree, ex.world().nav.robot.geometry());
+        let mut start = start_event(tree, ex.world().nav.robot.geometry());
+        // A simulator's seed makes the run again; a real robot's run has none.
+        if ex.world().nav.robot.truth().is_some()
+            && let Some(o) = start.as_object_mut()
+        {
+            o.insert("seed".into(), cfg.seed.into());
+        }
         t.record(Event::data(Duration::ZERO, "start", start));
         ex = ex.with_trace(t);
     }

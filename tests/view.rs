@@ -145,8 +145,11 @@ fn a_live_run_pauses_steps_speeds_up_ends_and_replays_with_seeking() {
         "live",
         "run look.yaml --live --speed 2 --trace look.jsonl",
     );
-    let s = tmux.wait_for("the live view", LONG, |s| {
-        s.contains("dry run") && s.contains("▶ navigate") && s.contains(" Map ")
+    let s = tmux.wait_for("the live view a second into the run", LONG, |s| {
+        s.contains("dry run")
+            && s.contains("▶ navigate")
+            && s.contains(" Map ")
+            && title_time(s) >= 1.0
     });
     assert!(
         s.contains("Tree") && s.contains("Blackboard") && s.contains("Log"),
@@ -327,4 +330,174 @@ fn without_a_terminal_live_falls_back_to_lines_and_replay_says_what_to_use() {
     assert!(err.contains("trace summary"), "{err}");
     let out = errand(dir.path(), &["run", "look.yaml", "--live", "--speed", "0"]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn a_watched_mission_runs_again_when_a_file_it_reads_is_saved() {
+    use std::io::{BufRead, BufReader};
+    use std::sync::{Arc, Mutex};
+    let dir = scratch();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_errand"))
+        .current_dir(dir.path())
+        .arg("--locations")
+        .arg(root().join("locations.yaml"))
+        .args(["run", "look.yaml", "--watch", "--trace", "look.jsonl"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("errand runs");
+    let seen = Arc::new(Mutex::new(String::new()));
+    let readers: Vec<_> = [
+        Box::new(child.stdout.take().unwrap()) as Box<dyn std::io::Read + Send>,
+        Box::new(child.stderr.take().unwrap()),
+    ]
+    .into_iter()
+    .map(|pipe| {
+        let seen = seen.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+                let mut s = seen.lock().unwrap();
+                s.push_str(&line);
+                s.push('\n');
+            }
+        })
+    })
+    .collect();
+    let wait = |what: &str, ok: &dyn Fn(&str) -> bool| {
+        let t0 = Instant::now();
+        loop {
+            let s = seen.lock().unwrap().clone();
+            if ok(&s) {
+                return;
+            }
+            assert!(t0.elapsed() < LONG, "waited for {what}; so far:\n{s}");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    };
+    let successes = |s: &str| s.matches("mission `look`: success").count();
+    wait("the first run", &|s| {
+        successes(s) == 1 && s.contains("watching for saves")
+    });
+    // The trace the run writes is not taken for an edit.
+    std::thread::sleep(Duration::from_millis(500));
+    assert_eq!(successes(&seen.lock().unwrap()), 1);
+    // A typo saved: the new diagnostic, pointed at its place.
+    let good = std::fs::read_to_string(dir.path().join("look.yaml")).unwrap();
+    std::fs::write(
+        dir.path().join("look.yaml"),
+        good.replace("central_supply", "central_suply"),
+    )
+    .unwrap();
+    wait("the diagnostic", &|s| {
+        s.contains("look.yaml saved") && s.contains("central_suply") && s.contains("look.yaml:4")
+    });
+    // Fixed, saved the way editors do (a new file renamed over the old): a new run.
+    std::fs::write(dir.path().join("look.yaml.tmp"), &good).unwrap();
+    std::fs::rename(
+        dir.path().join("look.yaml.tmp"),
+        dir.path().join("look.yaml"),
+    )
+    .unwrap();
+    wait("the second run", &|s| successes(s) == 2);
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    for r in readers {
+        r.join().unwrap();
+    }
+    assert!(
+        status.code().is_some(),
+        "Ctrl-C ends the watch with an exit code"
+    );
+}
+
+#[test]
+fn a_trace_exported_as_mcap_has_each_kind_of_event_on_its_channel() {
+    let dir = scratch();
+    let out = errand(dir.path(), &["run", "look.yaml", "--trace", "look.jsonl"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = errand(
+        dir.path(),
+        &["trace", "export", "look.jsonl", "--mcap", "look.mcap"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("look.jsonl")).unwrap();
+    let events: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let count = |kinds: &[&str]| {
+        events
+            .iter()
+            .filter(|e| kinds.contains(&e["event"].as_str().unwrap()))
+            .count() as u64
+    };
+    let bytes = std::fs::read(dir.path().join("look.mcap")).unwrap();
+    let mut topics: std::collections::BTreeMap<String, u64> = Default::default();
+    let mut schemas: std::collections::BTreeMap<String, String> = Default::default();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        assert_eq!(m.channel.message_encoding, "json");
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .expect("every channel has a schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        let json_schema: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+        let msg: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let validator = jsonschema::validator_for(&json_schema).unwrap();
+        assert!(
+            validator.is_valid(&msg),
+            "{} message does not fit its schema {}: {msg}",
+            m.channel.topic,
+            schema.name
+        );
+        *topics.entry(m.channel.topic.clone()).or_default() += 1;
+        schemas.insert(m.channel.topic.clone(), schema.name.clone());
+    }
+    let poses = count(&["pose"]);
+    assert!(poses > 10);
+    assert_eq!(topics["/robot/pose/estimate"], poses);
+    assert_eq!(topics["/robot/pose/true"], poses);
+    assert_eq!(topics["/sonar"], poses);
+    assert_eq!(topics["/plan"], count(&["plan"]));
+    assert_eq!(topics["/tree/status"], count(&["status", "halted"]));
+    assert_eq!(topics["/log"], count(&["log", "print", "action"]));
+    assert_eq!(topics["/identify"], count(&["identify"]));
+    assert_eq!(topics["/camera/tray"], 1, "the picture identify looked at");
+    assert_eq!(schemas["/robot/pose/true"], "foxglove.PoseInFrame");
+    assert_eq!(schemas["/camera/tray"], "foxglove.CompressedImage");
+    assert_eq!(schemas["/log"], "foxglove.Log");
+    // The picture is a PNG a viewer opens.
+    let pic = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == "/camera/tray")
+        .unwrap();
+    let msg: serde_json::Value = serde_json::from_slice(&pic.data).unwrap();
+    use base64::Engine as _;
+    let png = base64::engine::general_purpose::STANDARD
+        .decode(msg["data"].as_str().unwrap())
+        .unwrap();
+    let img = image::load_from_memory(&png).unwrap();
+    assert!(
+        img.width() >= 256 && img.height() >= 192,
+        "{}×{}",
+        img.width(),
+        img.height()
+    );
+    // The summary section agrees (Foxglove reads it to list the channels).
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    let stats = summary.stats.expect("statistics");
+    assert_eq!(stats.message_count, topics.values().sum::<u64>());
 }

@@ -169,6 +169,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
             "cycles": cycles,
             "unexplained_px": id.unexplained_px,
         });
+        if cx.tracing
+            && let Some(doc) = seen_doc.as_object_mut()
+        {
+            // The picture itself, a quarter across, for replays and exports (Foxglove).
+            doc.insert("picture".into(), picture_png(&img).into());
+        }
         let mut said = |cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
                         key: &str,
                         value: serde_json::Value| {
@@ -362,4 +368,33 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
     }
 
     fn halt(&mut self, _cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {}
+}
+
+/// `img` shrunk four times in each direction (4×4 means), as a base64 PNG.
+fn picture_png(img: &image::GrayImage) -> String {
+    use base64::Engine as _;
+    let (w, h) = (img.width() / 4, img.height() / 4);
+    let small = image::GrayImage::from_fn(w.max(1), h.max(1), |x, y| {
+        let mut sum = 0u32;
+        for dy in 0..4 {
+            for dx in 0..4 {
+                sum += img
+                    .get_pixel_checked(x * 4 + dx, y * 4 + dy)
+                    .map_or(0, |p| u32::from(p.0[0]));
+            }
+        }
+        image::Luma([(sum / 16) as u8])
+    });
+    let mut png = Vec::new();
+    let encoded = image::ImageEncoder::write_image(
+        image::codecs::png::PngEncoder::new(&mut png),
+        small.as_raw(),
+        small.width(),
+        small.height(),
+        image::ExtendedColorType::L8,
+    );
+    match encoded {
+        Ok(()) => base64::engine::general_purpose::STANDARD.encode(&png),
+        Err(_) => String::new(),
+    }
 }

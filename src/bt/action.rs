@@ -47,6 +47,8 @@ pub struct ActionContext<'x, W> {
     pub now: Duration,
     /// When this run of the node started.
     pub started: Duration,
+    /// Whether a trace is recorded (worth spending time on what only a trace shows).
+    pub tracing: bool,
     pub(super) spec: &'x ActionSpec,
     pub(super) args: &'x [Dynamic],
     pub(super) scope: &'x mut Scope<'static>,

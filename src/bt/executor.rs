@@ -628,6 +628,7 @@ impl<'t, W> Executor<'t, W> {
                 world: &mut self.world,
                 now: self.now,
                 started: self.state[idx].started,
+                tracing: self.trace.is_some(),
                 spec: &spec,
                 args: &self.action_args[idx],
                 scope: self.blackboard.scope_mut(scope_i),

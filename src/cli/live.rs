@@ -31,8 +31,24 @@ pub const SPEEDS: [f64; 11] = [
     f64::INFINITY,
 ];
 
+/// `--speed`: a factor above 0, or `max` (as fast as the machine goes).
+pub fn parse_speed(s: &str) -> Result<f64, String> {
+    if s.eq_ignore_ascii_case("max") {
+        return Ok(f64::INFINITY);
+    }
+    match s.parse::<f64>() {
+        Ok(x) if x > 0.0 && x.is_finite() => Ok(x),
+        _ => Err(format!(
+            "`{s}` is not a speed: give a factor above 0 (1 is real time) or `max`"
+        )),
+    }
+}
+
 /// The nearest of [`SPEEDS`] to `x`.
 pub fn speed_index(x: f64) -> usize {
+    if x.is_infinite() {
+        return SPEEDS.len() - 1;
+    }
     SPEEDS
         .iter()
         .enumerate()
@@ -109,6 +125,15 @@ impl Drop for Screen {
     }
 }
 
+/// Whether the terminal is gone: a hung-up terminal polls as quiet or as readable with
+/// nothing to read, never as an error, and the shell that ran errand in it has gone too (errand
+/// is left to init). Nobody can press `q` any more.
+fn orphaned() -> bool {
+    std::os::unix::process::parent_id() == 1
+        || !io::IsTerminal::is_terminal(&io::stdin())
+        || terminal::size().is_err()
+}
+
 /// A key a person pressed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Key {
@@ -131,13 +156,41 @@ pub enum Key {
 }
 
 /// The next key within `wait`, if one is pressed.
+///
+/// Keys are read on a thread of their own and handed over here: crossterm's `poll` never
+/// returns once the terminal has hung up, and a view that waits on it would spin for ever.
 pub fn key(wait: Duration) -> Option<Key> {
-    if !event::poll(wait).unwrap_or(false) {
-        return None;
+    if orphaned() {
+        return Some(Key::Quit);
     }
-    let TermEvent::Key(k) = event::read().ok()? else {
-        return None;
-    };
+    static KEYS: std::sync::OnceLock<std::sync::Mutex<Receiver<Key>>> = std::sync::OnceLock::new();
+    let keys = KEYS.get_or_init(|| {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            loop {
+                let k = match event::read() {
+                    Ok(TermEvent::Key(k)) => map_key(k),
+                    Ok(_) => None,
+                    Err(_) => Some(Key::Quit),
+                };
+                if let Some(k) = k
+                    && (tx.send(k).is_err() || k == Key::Quit && orphaned())
+                {
+                    return;
+                }
+            }
+        });
+        std::sync::Mutex::new(rx)
+    });
+    let rx = keys.lock().ok()?;
+    match rx.recv_timeout(wait) {
+        Ok(k) => Some(k),
+        Err(std::sync::mpsc::RecvTimeoutError::Timeout) => None,
+        Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Some(Key::Quit),
+    }
+}
+
+fn map_key(k: event::KeyEvent) -> Option<Key> {
     if k.kind != KeyEventKind::Press {
         return None;
     }
@@ -286,6 +339,11 @@ impl Live {
             self.redraw(true);
         }
         loop {
+            if self.quit.load(Ordering::Relaxed) != 0 {
+                // A signal (the terminal closed, SIGTERM): the run halts, no more waiting.
+                self.quitting = true;
+                return;
+            }
             let speed = SPEEDS.get(self.speed).copied().unwrap_or(1.0);
             let wait = if self.paused {
                 FRAME
@@ -325,7 +383,9 @@ impl Live {
             return;
         }
         let footer = self.footer(true);
-        loop {
+        // Until `q`, or a signal (SIGHUP when the terminal closes), or ten minutes.
+        let shown = Instant::now();
+        while self.quit.load(Ordering::Relaxed) == 0 && shown.elapsed() < Duration::from_secs(600) {
             self.screen.draw(&self.view, &self.backdrop, &footer);
             if let Some(Key::Quit) = key(Duration::from_millis(250)) {
                 return;

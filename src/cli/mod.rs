@@ -47,6 +47,7 @@ pub mod sim;
 pub mod trace;
 pub mod tree;
 pub mod vision;
+pub mod watch;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -296,6 +297,8 @@ pub enum OutputKind {
     Trace,
     /// A PNG picture.
     Png,
+    /// An MCAP recording.
+    Mcap,
 }
 
 /// Refuses to write `path` when that would destroy an input: a file this command reads (the
@@ -352,6 +355,7 @@ pub fn output_file(
         || match kind {
             OutputKind::Trace => head.get(..n).is_some_and(|h| h.starts_with(b"{\"t\":")),
             OutputKind::Png => head.get(..n).is_some_and(|h| h.starts_with(b"\x89PNG")),
+            OutputKind::Mcap => head.get(..n).is_some_and(|h| h.starts_with(b"\x89MCAP")),
         };
     if looks_right {
         Ok(())
@@ -362,6 +366,7 @@ pub fn output_file(
             match kind {
                 OutputKind::Trace => "a trace",
                 OutputKind::Png => "a PNG picture",
+                OutputKind::Mcap => "an MCAP file",
             }
         )))
     }

@@ -54,9 +54,13 @@ pub struct RunArgs {
     /// last identify result, the log. Keys: space pause, s step, +/- speed, q quit.
     #[arg(long, conflicts_with = "json")]
     live: bool,
-    /// With --live, the dry run's starting speed, × real time (changed with +/-).
-    #[arg(long, default_value_t = 1.0, value_name = "X", requires = "live")]
+    /// With --live, the dry run's starting speed, × real time, or `max` (changed with +/-).
+    #[arg(long, default_value = "1", value_name = "X", requires = "live", value_parser = super::live::parse_speed)]
     speed: f64,
+    /// Check and dry-run again every time the mission, a subtree it includes, the locations,
+    /// the map, the templates, the scenario or the fault profile is saved (Ctrl-C stops).
+    #[arg(long, conflicts_with = "live")]
+    watch: bool,
 }
 
 impl RunArgs {
@@ -64,11 +68,48 @@ impl RunArgs {
     pub fn mission(&self) -> &std::path::Path {
         &self.mission
     }
+
+    /// The files besides the ward's that a run reads: the scenario and the fault profile.
+    pub fn inputs(&self) -> Vec<&Path> {
+        self.scenario
+            .iter()
+            .chain(&self.faults)
+            .map(PathBuf::as_path)
+            .collect()
+    }
+
+    /// The files a run writes (a watch must not take them for edits).
+    pub fn outputs(&self) -> Vec<&Path> {
+        self.trace
+            .iter()
+            .chain(&self.png)
+            .map(PathBuf::as_path)
+            .collect()
+    }
+
+    /// Whether it runs on the simulator.
+    pub fn simulated(&self) -> bool {
+        self.robot == "sim"
+    }
 }
 
 /// The summary on stdout (text, or `--json`), progress on stderr; exit 1 when the mission
 /// failed.
 pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
+    if a.watch {
+        return super::watch::watch(locations, a);
+    }
+    run_once(locations, a, super::signal_number(), None)
+}
+
+/// One run: `interrupt` is the signal flag, `cancel` (a watched file saved) halts it as a
+/// cancelled request is halted.
+pub fn run_once(
+    locations: &Path,
+    a: &RunArgs,
+    interrupt: std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+) -> Outcome {
     let link = super::robot_link(&a.robot)?;
     super::check_rate(a.rate)?;
     if link.is_some() && a.scenario.is_some() {
@@ -114,13 +155,6 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         ))),
         None => None,
     };
-    if a.speed.is_nan() || a.speed <= 0.0 {
-        return Err(Failure::Usage(format!(
-            "--speed {} is not a speed: give a factor above 0 (1 is real time)",
-            a.speed
-        )));
-    }
-    let interrupt = super::signal_number();
     let mut watching = None;
     let trace = if a.live && super::live::available() {
         let (tx, rx) = std::sync::mpsc::channel();
@@ -152,6 +186,7 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
         realtime: a.realtime && watching.is_none(),
         trace,
         interrupt: Some(interrupt),
+        cancel,
         ..RunConfig::default()
     };
     let live = std::io::IsTerminal::is_terminal(&std::io::stderr()) && !a.json;
@@ -193,6 +228,29 @@ pub fn run(locations: &Path, a: &RunArgs) -> Outcome {
     }
     if let Some(png) = &a.png {
         let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
+        let robot = if a.robot == "sim" {
+            format!("seed {}", a.seed)
+        } else {
+            a.robot.clone()
+        };
+        let outcome = if summary.ok() { "success" } else { "FAILED" };
+        let mut caption = errand::render::Caption::new(
+            format!("{} - {robot} - {outcome}", summary.mission),
+            &ward,
+        );
+        caption.lines.push(format!(
+            "{:.1} s mission time, {:.1} m driven, {} replans, {} collisions",
+            summary.sim_time_s, summary.distance_m, summary.replans, summary.collisions
+        ));
+        caption.legend = errand::render::run_legend();
+        if let Some(f) = &summary.failure {
+            caption.failure = log
+                .truth
+                .last()
+                .or(log.estimate.last())
+                .map(|&p| (p, format!("{}: {}", f.path, f.reason)));
+        }
+        let img = errand::render::explain(&img, &ward.map, &caption);
         super::save_png(&img, png, "run::png")?;
     }
     if a.json {

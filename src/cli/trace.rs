@@ -19,6 +19,19 @@ pub enum TraceCommand {
     Replay(ReplayArgs),
     /// How a recorded run ended (the failure's node and cause) and the time spent in each node.
     Summary(SummaryArgs),
+    /// The run as MCAP with JSON-schema channels (poses, path, sonar, node status, log, the tray
+    /// camera's pictures), to open in Foxglove.
+    Export(ExportArgs),
+}
+
+/// `trace export`.
+#[derive(clap::Args)]
+pub struct ExportArgs {
+    /// The trace (JSON lines) written by `run --trace`.
+    trace: PathBuf,
+    /// The MCAP file to write.
+    #[arg(long, value_name = "FILE")]
+    mcap: PathBuf,
 }
 
 /// `trace replay`.
@@ -26,8 +39,8 @@ pub enum TraceCommand {
 pub struct ReplayArgs {
     /// The trace (JSON lines) written by `run --trace`.
     trace: PathBuf,
-    /// Replay speed, × the run's own time.
-    #[arg(long, default_value_t = 1.0, value_name = "X")]
+    /// Replay speed, × the run's own time, or `max`.
+    #[arg(long, default_value = "1", value_name = "X", value_parser = super::live::parse_speed)]
     speed: f64,
 }
 
@@ -46,7 +59,40 @@ pub fn trace(locations: &Path, command: &TraceCommand) -> Outcome {
     match command {
         TraceCommand::Replay(a) => replay(locations, a),
         TraceCommand::Summary(a) => summary(a),
+        TraceCommand::Export(a) => export(a),
     }
+}
+
+fn export(a: &ExportArgs) -> Outcome {
+    let events = read(&a.trace, ["trace::read", "trace::line"])?;
+    super::output_file(
+        &a.mcap,
+        super::OutputKind::Mcap,
+        &[a.trace.as_path()],
+        &[],
+        "--mcap",
+    )?;
+    let file = std::fs::File::create(&a.mcap).map_err(|e| {
+        super::problem(
+            "trace::mcap",
+            format!("cannot write {}: {e}", a.mcap.display()),
+        )
+    })?;
+    let counts =
+        errand::trace::mcap::write(&events, std::io::BufWriter::new(file)).map_err(|e| {
+            super::problem(
+                "trace::mcap",
+                format!("writing {} failed: {e}", a.mcap.display()),
+            )
+        })?;
+    let total: u64 = counts.values().sum();
+    note!(
+        "{}: {} on {} (open it in Foxglove)",
+        a.mcap.display(),
+        errand::diag::count(total as usize, "message", "messages"),
+        errand::diag::count(counts.len(), "channel", "channels")
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 /// The events of the trace at `path`; a line that is no event is a diagnostic at that line.
@@ -121,12 +167,6 @@ fn summary(a: &SummaryArgs) -> Outcome {
 }
 
 fn replay(locations: &Path, a: &ReplayArgs) -> Outcome {
-    if a.speed.is_nan() || a.speed <= 0.0 {
-        return Err(Failure::Usage(format!(
-            "--speed {} is not a speed: give a factor above 0 (1 is the run's own pace)",
-            a.speed
-        )));
-    }
     let events = read(&a.trace, ["trace::read", "trace::line"])?;
     if events.is_empty() {
         return Err(Diagnostic::new(

@@ -42,13 +42,8 @@ fn heat_colour(f: f64) -> Rgb<u8> {
 /// the ward's locations marked and named.
 pub fn heat_map(ward: &Ward, study: &Study) -> RgbImage {
     let map = &ward.map;
-    let base = crate::render::map_picture(map, &ward.passable);
+    let mut img = crate::render::map_picture(map, &ward.passable);
     let k = crate::render::scale_for(map.width, map.height);
-    let top = 40i64;
-    let mut img = RgbImage::from_pixel(base.width(), base.height() + top as u32 + 30, PAPER);
-    for (x, y, p) in base.enumerate_pixels() {
-        img.put_pixel(x, y + top as u32, *p);
-    }
     let most = study
         .heat
         .cells
@@ -66,58 +61,30 @@ pub fn heat_map(ward: &Ward, study: &Study) -> RgbImage {
         let colour = heat_colour((n as f64).ln_1p() / most.ln_1p());
         for y in row * k..(row + 1) * k {
             for x in col * k..(col + 1) * k {
-                if x < img.width() && y + (top as u32) < img.height() {
-                    img.put_pixel(x, y + top as u32, colour);
+                if x < img.width() && y < img.height() {
+                    img.put_pixel(x, y, colour);
                 }
             }
         }
-    }
-    let s = if k >= 3 { 2 } else { 1 };
-    for l in &ward.locations {
-        let Some((c, r)) = map.cell_at(l.pose[0], l.pose[1]) else {
-            continue;
-        };
-        let (px, py) = (i64::from(c * k + k / 2), i64::from(r * k + k / 2) + top);
-        for dy in -4i64..=4 {
-            for dx in -4i64..=4 {
-                if dx * dx + dy * dy <= 16 {
-                    put(&mut img, px + dx, py + dy, Rgb([30, 80, 220]));
-                }
-            }
-        }
-        // The name on a white band, so it reads over walls and heat alike.
-        let w = text_width(&l.name, s);
-        // To the right of the mark, or to its left where the picture ends.
-        let tx = if px + 7 + w > i64::from(img.width()) {
-            px - 7 - w
-        } else {
-            px + 7
-        };
-        let ty = py - 4 * i64::from(s);
-        fill_rect(&mut img, tx - 1, ty - 1, w + 2, 8 * i64::from(s) + 2, PAPER);
-        text(&mut img, tx, ty, &l.name, INK, s);
     }
     let i = &study.inputs;
-    text(
-        &mut img,
-        8,
-        12,
-        &format!(
+    let mut caption = crate::render::Caption::new(
+        format!(
             "{}: where {} runs drove (time per cell, log scale)",
             i.mission, study.stats.runs
         ),
-        INK,
-        2,
+        ward,
     );
-    // The colour scale.
-    let y = i64::from(img.height()) - 22;
-    text(&mut img, 8, y + 2, "less", INK, 1);
-    for x in 0..200 {
-        let colour = heat_colour(f64::from(x) / 199.0);
-        fill_rect(&mut img, 48 + i64::from(x), y, 1, 12, colour);
-    }
-    text(&mut img, 256, y + 2, "more time", INK, 1);
-    img
+    caption.lines.push(format!(
+        "{} of {} runs succeeded; seeds from {}",
+        study.stats.successes, study.stats.runs, i.seed
+    ));
+    caption.legend = vec![
+        (heat_colour(0.05), "driven through briefly".into()),
+        (heat_colour(0.5), "longer".into()),
+        (heat_colour(1.0), "most time".into()),
+    ];
+    crate::render::explain(&img, map, &caption)
 }
 
 fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {

@@ -30,8 +30,122 @@ pub fn colour(k: usize) -> Rgb<u8> {
     ])
 }
 
-/// Draws the overlay.
+/// Draws the overlay, explained: a title (what was seen, what comes next), each instrument
+/// named in its colour, an arrow from each instrument to the one it lies on, the pick point
+/// labelled, and a legend.
 pub fn draw(img: &GrayImage, id: &Identification) -> RgbImage {
+    let mut body = draw_bare(img, id);
+    let name = |k: usize| id.instruments.get(k).map_or("?", |f| f.id.as_str());
+    // Which lies on which: an arrow from the upper instrument's centre to the lower's.
+    let arrow = Rgb([255, 230, 0]);
+    for o in &id.occlusions {
+        let (Some(a), Some(b)) = (id.instruments.get(o.upper), id.instruments.get(o.lower)) else {
+            continue;
+        };
+        let (from, to) = ([a.pose.x, a.pose.y], [b.pose.x, b.pose.y]);
+        let len = (to[0] - from[0]).hypot(to[1] - from[1]);
+        if len < 1.0 {
+            continue;
+        }
+        // Stop short of the lower centre, where its name is written.
+        let end = [
+            to[0] - (to[0] - from[0]) / len * 24.0,
+            to[1] - (to[1] - from[1]) / len * 24.0,
+        ];
+        segment(&mut body, from, end, arrow);
+        let (ux, uy) = ((to[0] - from[0]) / len, (to[1] - from[1]) / len);
+        for side in [-1.0, 1.0] {
+            let tip = [
+                end[0] - 14.0 * ux + side * 7.0 * uy,
+                end[1] - 14.0 * uy - side * 7.0 * ux,
+            ];
+            segment(&mut body, end, tip, arrow);
+        }
+    }
+    let scale = if img.width() >= 1200 { 2 } else { 1 };
+    for (k, f) in id.instruments.iter().enumerate() {
+        let w = crate::font::text_width(&f.id, scale);
+        let (x, y) = (
+            f.pose.x as i64 - w / 2,
+            f.pose.y as i64 - 4 * i64::from(scale),
+        );
+        rect(
+            &mut body,
+            x - 2,
+            y - 2,
+            w + 4,
+            8 * i64::from(scale) + 4,
+            Rgb([0, 0, 0]),
+        );
+        crate::font::text(&mut body, x, y, &f.id, colour(k), scale);
+    }
+    if let Some(p) = &id.next {
+        let label = format!("pick {} here", name(p.index));
+        let w = crate::font::text_width(&label, scale);
+        // Right of the gripper's box, or left of it where the picture ends.
+        let x = if p.point[0] as i64 + 34 + w < i64::from(body.width()) {
+            p.point[0] as i64 + 34
+        } else {
+            p.point[0] as i64 - 34 - w
+        };
+        let y = p.point[1] as i64 - 4 * i64::from(scale);
+        rect(
+            &mut body,
+            x - 2,
+            y - 2,
+            w + 4,
+            8 * i64::from(scale) + 4,
+            Rgb([255, 255, 255]),
+        );
+        crate::font::text(&mut body, x, y, &label, Rgb([220, 0, 0]), scale);
+    }
+    let top = 12 + 10 * i64::from(scale) + 8;
+    let bottom = 24i64;
+    let (w, h) = (body.width(), body.height());
+    let mut out = RgbImage::from_pixel(w.max(480), h + (top + bottom) as u32, Rgb([255, 255, 255]));
+    for (x, y, p) in body.enumerate_pixels() {
+        out.put_pixel(x, y + top as u32, *p);
+    }
+    let ink = Rgb([20, 20, 20]);
+    let title = format!(
+        "identify: {} seen{}{}",
+        id.instruments.len(),
+        match &id.next {
+            Some(p) => format!(", next: {}", name(p.index)),
+            None => ", nothing can be picked".to_string(),
+        },
+        if id.cycles.is_empty() {
+            String::new()
+        } else {
+            format!(", {} occlusion cycle(s)", id.cycles.len())
+        }
+    );
+    crate::font::text(&mut out, 8, 8, &title, ink, scale);
+    let mut x = 8i64;
+    let y = i64::from(out.height()) - 18;
+    for (c, label) in [
+        (Rgb([40, 230, 60]), "code read"),
+        (Rgb([255, 200, 0]), "code not in the library"),
+        (arrow, "arrow: lies on"),
+        (Rgb([230, 40, 40]), "hatched: no code explains it"),
+        (Rgb([255, 30, 30]), "pick point and gripper"),
+    ] {
+        rect(&mut out, x, y, 16, 10, c);
+        x = crate::font::text(&mut out, x + 22, y + 1, label, ink, 1) + 16;
+    }
+    out
+}
+
+fn rect(img: &mut RgbImage, x: i64, y: i64, w: i64, h: i64, c: Rgb<u8>) {
+    for yy in y.max(0)..(y + h).min(i64::from(img.height())) {
+        for xx in x.max(0)..(x + w).min(i64::from(img.width())) {
+            img.put_pixel(xx as u32, yy as u32, c);
+        }
+    }
+}
+
+/// The overlay without its words: tints, edges, codes, the pick.
+fn draw_bare(img: &GrayImage, id: &Identification) -> RgbImage {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let mut out = RgbImage::new(w as u32, h as u32);
     for y in 0..h {

@@ -350,3 +350,5 @@ pub fn digest(events: &[Event]) -> Digest {
         nodes,
     }
 }
+
+pub mod mcap;
