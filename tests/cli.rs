@@ -199,7 +199,14 @@ fn run_writes_the_same_trace_every_time() {
             .iter()
             .any(|e| e.event == "print" && e.text.as_deref() == Some("n=2"))
     );
-    assert!(events.iter().all(|e| !e.path.is_empty()));
+    // Every event but the run's first and last (the tree, how it ended) names its node.
+    assert!(
+        events
+            .iter()
+            .all(|e| !e.path.is_empty() || e.event == "start" || e.event == "end")
+    );
+    assert_eq!(events.first().map(|e| e.event.as_str()), Some("start"));
+    assert_eq!(events.last().map(|e| e.event.as_str()), Some("end"));
     // --json: one document on stdout and nothing else; parameters override defaults.
     let o = errand(&[
         "run",
@@ -405,8 +412,12 @@ fn plan_draws_the_map_and_the_path() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let img = image::open(&png).unwrap().to_rgb8();
-    // The 480×240 ward drawn at 2 px per cell.
-    assert_eq!(img.dimensions(), (960, 480));
+    // The 480×240 ward drawn at 2 px per cell, a title above it, a legend, scale bar and axes
+    // below.
+    assert_eq!(img.width(), 960);
+    assert!(img.height() > 480 + 100, "{}", img.height());
+    let ink = img.pixels().filter(|p| p.0 == [20, 20, 20]).count();
+    assert!(ink > 2000, "title, legend and scale written: {ink} pixels");
     let red = img.pixels().filter(|p| p.0 == [220, 30, 40]).count();
     assert!(red > 300 * 4, "{red} path pixels");
     std::fs::remove_file(&png).ok();

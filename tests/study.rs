@@ -337,8 +337,8 @@ fn the_report_is_json_and_pictures_a_person_can_read() {
         "the locations are marked"
     );
     assert!(
-        count_near(&heat, [30, 30, 30], 0) > 2000,
-        "labels and title are written"
+        count_near(&heat, [20, 20, 20], 0) > 2000,
+        "the title, legend and scale bar are written"
     );
     // The time histogram has bars (green successes, red failures) and labels.
     let time = open("time.png");
