@@ -2,13 +2,15 @@
 //! taking requests, `errand robot-sim` behind the robot protocol, `errand run --robot serial:`.
 
 use std::io::{BufRead, BufReader};
-use std::os::fd::AsRawFd;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use errand::line::{Framed, Got, Lines, unframe, with_checksum};
-use serialport::TTYPort;
+use errand::line::{Framed, unframe, with_checksum};
+
+#[path = "support/ward_terminal.rs"]
+mod ward_terminal;
+use ward_terminal::Terminal;
 
 const BIN: &str = env!("CARGO_BIN_EXE_errand");
 
@@ -38,60 +40,6 @@ fn scratch(name: &str) -> tempfile::TempDir {
         .prefix(&format!("errand-link-{name}-"))
         .tempdir()
         .unwrap()
-}
-
-/// The ward's terminal: the master side of a pseudo-terminal whose slave `errand serve` opens.
-struct Terminal {
-    lines: Lines<TTYPort>,
-    _slave: TTYPort,
-    path: String,
-    seen: Vec<String>,
-}
-
-impl Terminal {
-    fn new() -> Terminal {
-        let (master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
-        // The pair's descriptors are inheritable: were the server started by this test to
-        // inherit the master, unplugging the terminal would not hang its line up.
-        for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
-            unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
-        }
-        let path = serialport::SerialPort::name(&slave).unwrap();
-        Terminal {
-            lines: Lines::new(master),
-            _slave: slave,
-            path,
-            seen: Vec::new(),
-        }
-    }
-
-    fn type_line(&mut self, line: &str) {
-        // A terminal's Enter sends a carriage return.
-        std::io::Write::write_all(self.lines.port(), format!("{line}\r").as_bytes()).unwrap();
-    }
-
-    /// Reads lines until one satisfies `want`; fails with the transcript after `secs`.
-    fn expect(&mut self, secs: u64, want: impl Fn(&str) -> bool) -> String {
-        let deadline = Instant::now() + Duration::from_secs(secs);
-        loop {
-            match self.lines.next_line(deadline) {
-                Got::Line(b) => {
-                    let l = String::from_utf8(b).unwrap();
-                    self.seen.push(l.clone());
-                    if want(&l) {
-                        return l;
-                    }
-                }
-                Got::TooLong => panic!("a line too long"),
-                Got::Timeout | Got::Closed(_) => {
-                    panic!(
-                        "not seen within {secs} s; the terminal saw:\n{}",
-                        self.seen.join("\n")
-                    )
-                }
-            }
-        }
-    }
 }
 
 fn serve(port: &str, journal: &Path, extra: &[&str]) -> Proc {

@@ -6,6 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
+#[path = "support/ward_terminal.rs"]
+mod ward_terminal;
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -137,6 +140,19 @@ fn title_time(screen: &str) -> f64 {
 
 const LONG: Duration = Duration::from_secs(120);
 
+/// `s` on a view paused at `paused_at`: one tick (50 ms of mission time), paused again.
+fn step_one_tick(tmux: &Tmux, paused_at: f64) {
+    tmux.keys(&["s"]);
+    let s = tmux.wait_for("one tick later", LONG, |s| {
+        s.contains("PAUSED") && title_time(s) > paused_at
+    });
+    let stepped = title_time(&s) - paused_at;
+    assert!(
+        (stepped - 0.05).abs() < 0.011,
+        "a step is one tick, not {stepped} s:\n{s}"
+    );
+}
+
 #[test]
 fn a_live_run_pauses_steps_speeds_up_ends_and_replays_with_seeking() {
     let dir = scratch();
@@ -174,15 +190,7 @@ fn a_live_run_pauses_steps_speeds_up_ends_and_replays_with_seeking() {
     );
     assert!(written.contains("\"event\":\"pose\""), "{written}");
     // One tick: 50 ms of mission time, paused again.
-    tmux.keys(&["s"]);
-    let s = tmux.wait_for("one tick later", LONG, |s| {
-        s.contains("PAUSED") && title_time(s) > paused_at
-    });
-    let stepped = title_time(&s) - paused_at;
-    assert!(
-        (stepped - 0.05).abs() < 0.011,
-        "a step is one tick, not {stepped} s:\n{s}"
-    );
+    step_one_tick(&tmux, paused_at);
     // Faster, resume, and watch it end.
     tmux.keys(&["+", "+", "+", "Space"]);
     let s = tmux.wait_for("the end of the run", LONG, |s| s.contains("SUCCESS"));
@@ -250,6 +258,97 @@ fn quitting_the_live_view_halts_the_tree_and_completes_the_trace() {
     assert!(
         text.starts_with("mission `look`: failure: sequence/navigate[0]: quit from the live view"),
         "{text}"
+    );
+}
+
+#[test]
+fn serve_live_shows_the_requests_and_their_missions_pauses_steps_and_stops_safely() {
+    let dir = scratch();
+    let mut ward = ward_terminal::Terminal::new();
+    let journal = dir.path().join("journal.jsonl");
+    let tmux = Tmux::start(
+        dir.path(),
+        "serve",
+        &format!(
+            "serve --port {} --journal {} --mission {} --live --speed 5",
+            ward.path,
+            journal.display(),
+            root().join("missions/fetch.yaml").display()
+        ),
+    );
+    let s = tmux.wait_for("the server's view", LONG, |s| {
+        s.contains("waiting for requests") && s.contains("Requests · 0 waiting")
+    });
+    assert!(s.contains(&format!("serve {}", ward.path)), "{s}");
+    ward.type_line("FETCH forceps-adson FROM central_supply TO or_3");
+    assert_eq!(ward.expect(LONG.as_secs(), |l| l.starts_with("OK")), "OK 1");
+    let s = tmux.wait_for("the request's mission running", LONG, |s| {
+        s.contains("< FETCH forceps-adson FROM central_supply TO or_3")
+            && s.contains("> OK 1")
+            && s.contains("running #1 forceps-adson")
+            && s.contains("▶ navigate")
+            && title_time(s) >= 1.0
+    });
+    assert!(s.contains("item = forceps-adson"), "the blackboard:\n{s}");
+    assert!(s.contains("×5"), "the speed:\n{s}");
+    // Paused: mission time stands still; one step is one tick.
+    tmux.keys(&["Space"]);
+    let s = tmux.wait_for("PAUSED", LONG, |s| s.contains("PAUSED"));
+    std::thread::sleep(Duration::from_millis(300));
+    let paused_at = title_time(&tmux.screen());
+    std::thread::sleep(Duration::from_millis(700));
+    let s2 = tmux.screen();
+    assert_eq!(title_time(&s2), paused_at, "paused, time moved:\n{s}\n{s2}");
+    step_one_tick(&tmux, paused_at);
+    // Faster, resumed: the request is done, on the ward's terminal and on the screen.
+    tmux.keys(&["+", "+", "+", "+", "+", "Space"]);
+    assert_eq!(
+        ward.expect(LONG.as_secs(), |l| l.starts_with("DONE")
+            || l.starts_with("FAILED")),
+        "DONE 1"
+    );
+    let s = tmux.wait_for("the request done", LONG, |s| {
+        s.contains("> DONE 1") && s.contains("1 done")
+    });
+    assert!(s.contains("SUCCESS") && s.contains("×1000"), "{s}");
+    // A second request, slower; `q` while it runs stops the server as SIGTERM would.
+    tmux.keys(&["-", "-", "-", "-", "-"]);
+    tmux.wait_for("×5 again", LONG, |s| s.contains("×5 "));
+    ward.type_line("FETCH scissors-mayo FROM central_supply TO or_3");
+    assert_eq!(ward.expect(LONG.as_secs(), |l| l.starts_with("OK")), "OK 2");
+    tmux.wait_for("the second mission running", LONG, |s| {
+        s.contains("running #2 scissors-mayo") && s.contains("▶ navigate")
+    });
+    tmux.keys(&["q"]);
+    let failed = ward.expect(LONG.as_secs(), |l| {
+        l.starts_with("FAILED") || l.starts_with("DONE")
+    });
+    assert!(
+        failed.starts_with("FAILED 2 interrupted") && failed.contains("quit from the live view"),
+        "{failed}"
+    );
+    let s = tmux.wait_for("the exit", LONG, |s| s.contains("EXIT="));
+    assert!(
+        s.contains("serve: stopped from the live view: 1 done, 1 failed") && s.contains("EXIT=0"),
+        "{s}"
+    );
+    let events: Vec<String> = std::fs::read_to_string(&journal)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .filter(|v| v["event"] != "robot")
+        .map(|v| format!("{} {}", v["event"].as_str().unwrap(), v["id"]))
+        .collect();
+    assert_eq!(
+        events,
+        [
+            "accepted 1",
+            "started 1",
+            "done 1",
+            "accepted 2",
+            "started 2",
+            "failed 2"
+        ]
     );
 }
 

@@ -393,3 +393,105 @@ impl Live {
         }
     }
 }
+
+/// The server a `serve --live` view shows.
+pub struct Served<'a> {
+    /// Its missions' trace events and its own `serve`/`queue` events.
+    pub events: &'a Receiver<Event>,
+    /// The pace its simulated missions keep.
+    pub pace: &'a errand::link::server::Pace,
+    /// Set to stop it.
+    pub stop: &'a std::sync::atomic::AtomicBool,
+    /// Set with `stop` when the view stops it.
+    pub quit: &'a std::sync::atomic::AtomicBool,
+    /// It runs a real robot: no pausing.
+    pub real_robot: bool,
+    /// What the title calls it.
+    pub mode: String,
+}
+
+/// `serve --live`: the server's missions, request port and queue on the screen until the server
+/// ends (`q`, a signal, or the server's own failure). `q` sets `stop`, as SIGTERM does: the
+/// running mission is halted, the robot stopped, the request journaled as interrupted. A
+/// real robot keeps real time: only `q` works.
+pub fn serve(
+    mut screen: Screen,
+    backdrop: Backdrop,
+    server: Served<'_>,
+    ended: impl Fn() -> bool,
+) -> Option<errand::view::Serving> {
+    let Served {
+        events,
+        pace,
+        stop,
+        quit,
+        real_robot,
+        mode,
+    } = server;
+    let mut view = View::new();
+    let (_, speed) = pace.get();
+    let mut speed = speed_index(speed);
+    let mut drawn: Option<Instant> = None;
+    loop {
+        let mut changed = false;
+        while let Ok(e) = events.try_recv() {
+            view.apply(&e);
+            changed = true;
+        }
+        if ended() {
+            // What the server said as it stopped.
+            while let Ok(e) = events.try_recv() {
+                view.apply(&e);
+            }
+            return view.serving;
+        }
+        // Events come when something happens; the clock moves every tick.
+        if !view.rows.is_empty() && view.outcome.is_none() {
+            view.t = view.t.max(pace.now());
+        }
+        let (paused, _) = pace.get();
+        let stopping = stop.load(Ordering::Relaxed);
+        let footer = Footer {
+            mode: mode.clone(),
+            keys: if stopping {
+                "stopping: the running mission is halted, the robot stopped".into()
+            } else if real_robot {
+                "q stop the robot and the server".into()
+            } else {
+                "space pause/resume · s step one tick · +/- speed · q stop the server (halts the mission, stops the robot)".into()
+            },
+            pace: if real_robot {
+                "real time".into()
+            } else {
+                pace_text(paused, SPEEDS.get(speed).copied().unwrap_or(1.0))
+            },
+            position: None,
+        };
+        let since = drawn.map_or(Duration::MAX, |d| d.elapsed());
+        if changed && since >= FRAME || since >= FRAME * 10 {
+            screen.draw(&view, &backdrop, &footer);
+            drawn = Some(Instant::now());
+        }
+        let Some(k) = key(FRAME) else { continue };
+        match k {
+            Key::Quit => {
+                quit.store(true, Ordering::Relaxed);
+                stop.store(true, Ordering::Relaxed);
+            }
+            _ if real_robot || stopping => {}
+            Key::Pause => pace.toggle_pause(),
+            Key::Step => pace.step(),
+            Key::Faster | Key::Slower => {
+                speed = if k == Key::Faster {
+                    (speed + 1).min(SPEEDS.len() - 1)
+                } else {
+                    speed.saturating_sub(1)
+                };
+                pace.set_speed(SPEEDS.get(speed).copied().unwrap_or(1.0));
+            }
+            Key::Seek(_) | Key::Start | Key::End => {}
+        }
+        // Drawn again at once with what the key changed.
+        drawn = None;
+    }
+}

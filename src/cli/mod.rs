@@ -409,6 +409,37 @@ impl log::Log for StderrLog {
     fn flush(&self) {}
 }
 
+/// Where the library's log lines go while a live view holds the terminal: into its log.
+struct ViewLog(std::sync::Mutex<std::sync::mpsc::Sender<errand::trace::Event>>);
+
+impl log::Log for ViewLog {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= log_level()
+    }
+
+    fn log(&self, r: &log::Record) {
+        if self.enabled(r.metadata())
+            && let Ok(tx) = self.0.lock()
+        {
+            let _ = tx.send(errand::trace::Event::note(
+                std::time::Duration::ZERO,
+                "",
+                "log",
+                format!("{}: {}", r.level().as_str().to_lowercase(), r.args()),
+            ));
+        }
+    }
+
+    fn flush(&self) {}
+}
+
+/// Sends the library's log lines into a live view's log.
+pub fn log_to_view(tx: std::sync::mpsc::Sender<errand::trace::Event>) {
+    if log::set_logger(Box::leak(Box::new(ViewLog(std::sync::Mutex::new(tx))))).is_ok() {
+        log::set_max_level(log_level());
+    }
+}
+
 /// Sends the library's log lines to stderr as `prefix: …`.
 pub fn log_to_stderr(prefix: &'static str) {
     if log::set_logger(Box::leak(Box::new(StderrLog(prefix)))).is_ok() {

@@ -3,10 +3,11 @@
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 use std::time::Duration;
 
 use errand::diag::Diagnostic;
-use errand::link::server::{RobotChoice, ServeConfig};
+use errand::link::server::{Pace, RobotChoice, ServeConfig};
 
 use super::{Failure, Outcome, problem};
 
@@ -51,6 +52,12 @@ pub struct ServeArgs {
     /// The most requests that may wait; more are answered `ERR` until some have run.
     #[arg(long, default_value_t = 1000, value_name = "N")]
     max_queue: usize,
+    /// Show the server on a full-screen terminal view: the running mission (tree, blackboard,
+    /// map, identify, log), the lines heard and said on the request port, the queue. Space
+    /// pauses a simulated mission, `s` steps one tick, +/- change its speed (from --speed, else
+    /// real time), q stops the server.
+    #[arg(long)]
+    live: bool,
 }
 
 impl ServeArgs {
@@ -95,7 +102,20 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
             a.journal.display()
         );
     }
-    let cfg = ServeConfig {
+    let live = a.live && super::live::available();
+    if a.live && !live {
+        note!("--live needs a terminal (stdin and stderr); serving with the usual lines instead");
+    }
+    let speed = match (a.realtime, a.speed) {
+        (true, _) => 1.0,
+        (false, Some(s)) => s,
+        // A person watching starts in real time; otherwise as fast as it goes.
+        (false, None) if live => 1.0,
+        (false, None) => f64::INFINITY,
+    };
+    let real_robot = robot.is_some();
+    let backdrop = live.then(|| errand::view::Backdrop::of(&ward));
+    let mut cfg = ServeConfig {
         port: a.port.clone(),
         baud: a.baud,
         mission: a.mission.clone(),
@@ -106,18 +126,78 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         },
         period: Duration::from_secs_f64(1.0 / a.rate),
         max_time: Duration::from_secs_f64(a.max_time),
-        speed: if a.realtime { Some(1.0) } else { a.speed },
+        pace: Arc::new(Pace::new(speed)),
+        watch: None,
         max_queue: a.max_queue,
     };
     let stop = super::stop_flag();
-    super::log_to_stderr("serve");
-    note!(
-        "serve: taking requests on {} ({} baud), journal {}",
-        a.port,
-        a.baud,
-        a.journal.display()
-    );
-    errand::link::server::serve(cfg, journal, replay, stop).map_err(|e| match e {
+    let served = match backdrop {
+        Some(backdrop) => {
+            // The terminal closing stops the server too.
+            let _ = signal_hook::flag::register(signal_hook::consts::SIGHUP, stop.clone());
+            let (tx, rx) = std::sync::mpsc::channel();
+            super::log_to_view(tx.clone());
+            let quit = Arc::new(std::sync::atomic::AtomicBool::new(false));
+            cfg.watch = Some(errand::link::server::Watch::new(tx, quit.clone()));
+            let pace = cfg.pace.clone();
+            let screen = super::live::Screen::open()
+                .map_err(|e| problem("serve::live", format!("cannot take the terminal: {e}")))?;
+            let server = {
+                let stop = stop.clone();
+                std::thread::Builder::new()
+                    .name("errand-serve".into())
+                    .spawn(move || errand::link::server::serve(cfg, journal, replay, stop))
+                    .map_err(|e| problem("serve::live", format!("cannot start the server: {e}")))?
+            };
+            let seen = super::live::serve(
+                screen,
+                backdrop,
+                super::live::Served {
+                    events: &rx,
+                    pace: &pace,
+                    stop: &stop,
+                    quit: &quit,
+                    real_robot,
+                    mode: format!("serve {}", a.port),
+                },
+                || server.is_finished(),
+            );
+            let served = server
+                .join()
+                .unwrap_or(Err(errand::link::server::ServeError::Poisoned));
+            // The view is gone: what it last showed, in one line.
+            if let Some(s) = seen {
+                note!(
+                    "serve: stopped{}: {} done, {} failed, {} waiting (kept in {}){}",
+                    if quit.load(std::sync::atomic::Ordering::Relaxed) {
+                        " from the live view"
+                    } else {
+                        ""
+                    },
+                    s.done,
+                    s.failed,
+                    s.waiting,
+                    a.journal.display(),
+                    s.lines
+                        .back()
+                        .map(|(_, _, l)| format!("; last said: {l}"))
+                        .unwrap_or_default()
+                );
+            }
+            served
+        }
+        None => {
+            super::log_to_stderr("serve");
+            note!(
+                "serve: taking requests on {} ({} baud), journal {}",
+                a.port,
+                a.baud,
+                a.journal.display()
+            );
+            errand::link::server::serve(cfg, journal, replay, stop)
+        }
+    };
+    served.map_err(|e| match e {
         errand::link::server::ServeError::Stopped(_) => problem("serve::stopped", e.to_string()),
         _ => problem("serve::port", e.to_string()),
     })?;

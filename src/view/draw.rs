@@ -38,11 +38,22 @@ pub fn draw(frame: &mut Frame<'_>, view: &View, backdrop: &Backdrop, footer: &Fo
     frame.render_widget(Paragraph::new(title_line(view, footer)), title);
     let [left, right] =
         Layout::horizontal([Constraint::Percentage(38), Constraint::Fill(1)]).areas(body);
+    // A server's requests take the lower part of the left column.
+    let (left, requests) = match &view.serving {
+        Some(_) => {
+            let [l, r] = Layout::vertical([Constraint::Fill(3), Constraint::Fill(2)]).areas(left);
+            (l, Some(r))
+        }
+        None => (left, None),
+    };
     let board_h = (view.blackboard.len() as u16 + 2).clamp(3, left.height / 3 + 1);
     let [tree, board] =
         Layout::vertical([Constraint::Fill(1), Constraint::Length(board_h)]).areas(left);
     draw_tree(frame, view, tree);
     draw_board(frame, view, board);
+    if let (Some(area), Some(serving)) = (requests, &view.serving) {
+        draw_requests(frame, serving, area);
+    }
     let [map, below] =
         Layout::vertical([Constraint::Percentage(62), Constraint::Fill(1)]).areas(right);
     draw_map(frame, view, backdrop, map);
@@ -64,6 +75,9 @@ pub fn draw(frame: &mut Frame<'_>, view: &View, backdrop: &Backdrop, footer: &Fo
 
 fn title_line(view: &View, footer: &Footer) -> Line<'static> {
     let state = match &view.outcome {
+        None if view.serving.is_some() && view.rows.is_empty() => {
+            Span::styled("waiting for requests", Style::new().fg(Color::Gray))
+        }
         None => Span::styled("running", Style::new().fg(Color::Yellow)),
         Some(o) if o.status == "success" => Span::styled(
             "SUCCESS",
@@ -159,6 +173,52 @@ fn draw_board(frame: &mut Frame<'_>, view: &View, area: Rect) {
         .collect();
     frame.render_widget(
         Paragraph::new(lines).block(Block::bordered().title(" Blackboard ")),
+        area,
+    );
+}
+
+/// A server's request port: the queue in the title, the request running, why requests wait,
+/// then the lines heard
+/// (`<`) and said (`>`), newest at the bottom.
+fn draw_requests(frame: &mut Frame<'_>, serving: &super::Serving, area: Rect) {
+    let title = format!(
+        " Requests · {} waiting · {} done · {} failed ",
+        serving.waiting, serving.done, serving.failed,
+    );
+    let mut lines: Vec<Line<'_>> = vec![match &serving.running {
+        Some(r) => Line::styled(format!("running {r}"), Style::new().fg(Color::Yellow)),
+        None => Line::styled("idle", Style::new().fg(Color::Gray)),
+    }];
+    if let Some(why) = &serving.blocked {
+        lines.push(Line::styled(
+            format!("waiting: {why}"),
+            Style::new().fg(Color::Red),
+        ));
+    }
+    let room = (area.height.saturating_sub(2) as usize).saturating_sub(lines.len());
+    lines.extend(
+        serving
+            .lines
+            .iter()
+            .skip(serving.lines.len().saturating_sub(room))
+            .map(|(clock, dir, text)| {
+                let colour = if *dir == '<' {
+                    Color::Cyan
+                } else if text.starts_with("FAILED") || text.starts_with("ERR") {
+                    Color::Red
+                } else if text.starts_with("DONE") {
+                    Color::Green
+                } else {
+                    Color::Reset
+                };
+                Line::from(vec![
+                    Span::styled(format!("{clock} {dir} "), Style::new().fg(Color::Gray)),
+                    Span::styled(text.clone(), Style::new().fg(colour)),
+                ])
+            }),
+    );
+    frame.render_widget(
+        Paragraph::new(lines).block(Block::bordered().title(title)),
         area,
     );
 }

@@ -73,6 +73,26 @@ pub struct View {
     pub log: VecDeque<(f64, String, String)>,
     /// How the run ended, once it has: the root's status and the failure's node and reason.
     pub outcome: Option<Outcome>,
+    /// A server's side (`serve --live`), once it has said anything.
+    pub serving: Option<Serving>,
+}
+
+/// What a server (`errand serve`) shows beside the mission it runs: the lines heard and said on
+/// its request port, and the queue.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Serving {
+    /// (clock `HH:MM:SS` UTC, `<` heard or `>` said, the line), newest last.
+    pub lines: VecDeque<(String, char, String)>,
+    /// Requests waiting.
+    pub waiting: u64,
+    /// The request running (`#id FETCH …`).
+    pub running: Option<String>,
+    /// Requests done.
+    pub done: u64,
+    /// Requests failed.
+    pub failed: u64,
+    /// Why waiting requests do not run.
+    pub blocked: Option<String>,
 }
 
 /// How a run ended.
@@ -148,6 +168,30 @@ impl View {
                 }
             }
             "identify" => self.identify = data.cloned(),
+            "serve" => {
+                let Some(d) = data else { return };
+                let text = |k: &str| d.get(k).and_then(|v| v.as_str()).unwrap_or_default();
+                let serving = self.serving.get_or_insert_with(Serving::default);
+                if serving.lines.len() == LOG_LINES {
+                    serving.lines.pop_front();
+                }
+                serving.lines.push_back((
+                    text("clock").to_string(),
+                    text("dir").chars().next().unwrap_or('>'),
+                    text("line").to_string(),
+                ));
+            }
+            "queue" => {
+                let Some(d) = data else { return };
+                let serving = self.serving.get_or_insert_with(Serving::default);
+                let n = |k: &str| d.get(k).and_then(|v| v.as_u64()).unwrap_or(0);
+                let text = |k: &str| d.get(k).and_then(|v| v.as_str()).map(str::to_string);
+                serving.waiting = n("waiting");
+                serving.done = n("done");
+                serving.failed = n("failed");
+                serving.running = text("running");
+                serving.blocked = text("blocked");
+            }
             "end" => {
                 let Some(d) = data else { return };
                 let text = |k: &str| d.get(k).and_then(|v| v.as_str()).map(str::to_string);
@@ -161,6 +205,16 @@ impl View {
     }
 
     fn start(&mut self, d: &serde_json::Value) {
+        // A server runs one mission after another: each starts on a clean view, the log and
+        // the server's side kept.
+        let log = std::mem::take(&mut self.log);
+        let serving = self.serving.take();
+        let had_run = !self.rows.is_empty();
+        *self = View {
+            log,
+            serving,
+            ..View::new()
+        };
         self.mission = d
             .get("mission")
             .and_then(|m| m.as_str())
@@ -189,6 +243,10 @@ impl View {
                 since: 0.0,
                 reason: None,
             });
+        }
+        if had_run {
+            let line = format!("── mission `{}` starts", self.mission);
+            self.say(0.0, "", &line);
         }
         if let Some(r) = d.get("robot") {
             if let Some(radius) = r.get("radius_m").and_then(|v| v.as_f64()) {

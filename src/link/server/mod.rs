@@ -9,6 +9,7 @@
 //! robot is) or a controller over its link (reconnected when the link was lost).
 
 mod port;
+mod watch;
 mod worker;
 
 use std::collections::VecDeque;
@@ -27,6 +28,7 @@ use crate::session::{RunConfig, RunEnd};
 use crate::sim::Scenario;
 use crate::world::Ward;
 use port::{port_loop, send};
+pub use watch::{Anchor, Pace, Queue, Watch};
 use worker::work;
 
 /// Which robot the missions run on.
@@ -55,9 +57,12 @@ pub struct ServeConfig {
     pub period: Duration,
     /// A mission that runs longer fails.
     pub max_time: Duration,
-    /// Pace simulated missions at this many times real time (`None`: as fast as they go). A
-    /// robot that keeps real time is always run in real time.
-    pub speed: Option<f64>,
+    /// The pace of missions: × real time (infinite: as fast as they go), paused, one tick at a
+    /// time. A robot that keeps real time runs in real time whatever it says.
+    pub pace: Arc<Pace>,
+    /// A person watching (`serve --live`): each mission's trace events, the lines heard and
+    /// said on the request port, the queue.
+    pub watch: Option<Watch>,
     /// The most requests that may wait; more are answered `ERR` (the queue is full).
     pub max_queue: usize,
 }
@@ -316,7 +321,12 @@ pub fn serve(
     }
     shared.wake.notify_all();
     let _ = worker.join();
+    let said = unsent.len();
     unsent.extend(rx.try_iter());
+    port::tell(&cfg, unsent.range(said..));
+    if let Some(w) = &cfg.watch {
+        port::show_queue(&shared, w, &mut None);
+    }
     if let Some(l) = lines.as_mut() {
         for o in unsent.drain(..) {
             if send(l, &o).is_err() {

@@ -16,11 +16,17 @@ pub(super) fn port_loop(
     let mut lines = Some(Lines::new(port));
     let mut unsent: VecDeque<Out> = VecDeque::new();
     let mut retry_at = Instant::now();
+    let mut shown = None;
     loop {
         if stop.load(Ordering::Relaxed) {
             return (lines, unsent);
         }
+        if let Some(w) = &cfg.watch {
+            show_queue(shared, w, &mut shown);
+        }
+        let said = unsent.len();
         unsent.extend(rx.try_iter());
+        tell(cfg, unsent.range(said..));
         let Some(l) = lines.as_mut() else {
             // The port is gone: try it again now and then, keeping what is to be said.
             if Instant::now() >= retry_at {
@@ -45,19 +51,28 @@ pub(super) fn port_loop(
             lines = None;
             continue;
         }
+        let said = unsent.len();
         match l.next_line(Instant::now() + Duration::from_millis(40)) {
-            Got::Line(bytes) => match answer(shared, cfg, mission, &bytes) {
-                Ok(v) => unsent.extend(v),
-                Err(why) => {
-                    // The journal cannot be written: accept nothing more.
-                    log::error!("{why}");
-                    unsent.push_back(Out {
-                        text: format!("ERR {why}; the server stops"),
-                        checked: false,
-                    });
-                    stop.store(true, Ordering::Relaxed);
+            Got::Line(bytes) => {
+                if let Some(w) = &cfg.watch {
+                    w.send(watch::line(
+                        '<',
+                        &crate::line::printable(&String::from_utf8_lossy(&bytes), '?'),
+                    ));
                 }
-            },
+                match answer(shared, cfg, mission, &bytes) {
+                    Ok(v) => unsent.extend(v),
+                    Err(why) => {
+                        // The journal cannot be written: accept nothing more.
+                        log::error!("{why}");
+                        unsent.push_back(Out {
+                            text: format!("ERR {why}; the server stops"),
+                            checked: false,
+                        });
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+            }
             Got::TooLong => unsent.push_back(Out {
                 text: format!(
                     "ERR line too long (at most {} characters)",
@@ -71,6 +86,44 @@ pub(super) fn port_loop(
                 lines = None;
             }
         }
+        tell(cfg, unsent.range(said..));
+    }
+}
+
+/// Shows a watcher the lines about to be said.
+pub(super) fn tell<'a>(cfg: &ServeConfig, said: impl Iterator<Item = &'a Out>) {
+    if let Some(w) = &cfg.watch {
+        for o in said {
+            w.send(watch::line('>', &crate::line::printable(&o.text, '?')));
+        }
+    }
+}
+
+/// Shows a watcher the queue when it has changed since `shown`.
+pub(super) fn show_queue(shared: &Shared, w: &Watch, shown: &mut Option<Queue>) {
+    let Ok(st) = shared.state.lock() else { return };
+    let (mut done, mut failed) = (0, 0);
+    for f in st.finished.values() {
+        if f.is_some() {
+            failed += 1;
+        } else {
+            done += 1;
+        }
+    }
+    let q = Queue {
+        waiting: st.queue.len(),
+        running: st
+            .running
+            .as_ref()
+            .map(|r| format!("#{} {}", r.job.req.id, describe(&r.job.req))),
+        done,
+        failed,
+        blocked: st.blocked.clone(),
+    };
+    drop(st);
+    if shown.as_ref() != Some(&q) {
+        w.send(watch::queue(&q));
+        *shown = Some(q);
     }
 }
 

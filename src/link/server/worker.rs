@@ -387,20 +387,27 @@ pub(super) fn run_one<R: Robot + 'static>(
         interrupt: Some(interrupt.clone()),
         cancel: Some(cancel),
         held: standing.held.take(),
+        trace: cfg
+            .watch
+            .as_ref()
+            .map(|w| crate::trace::Trace::tapped(w.events.clone())),
         ..RunConfig::default()
     };
-    let wall = Instant::now();
+    let mut anchor = Anchor::now();
+    cfg.pace.begin();
     let end: RunEnd<R> =
         crate::session::run_robot(&tree, cfg.ward.clone(), r, start, run_cfg, |p| {
             if stop.load(Ordering::Relaxed) {
-                interrupt.store(15, Ordering::Relaxed);
+                let quit = cfg
+                    .watch
+                    .as_ref()
+                    .is_some_and(|w| w.quit.load(Ordering::Relaxed));
+                interrupt.store(
+                    if quit { crate::session::QUIT } else { 15 },
+                    Ordering::Relaxed,
+                );
             }
-            if let Some(speed) = cfg.speed
-                && let Some(wait) = (wall + Duration::from_secs_f64(p.t / speed))
-                    .checked_duration_since(Instant::now())
-            {
-                std::thread::sleep(wait);
-            }
+            cfg.pace.wait(&mut anchor, p.t, stop);
             for (_, note) in &p.notes {
                 shared.say(
                     format!("PROGRESS {id} {}", crate::line::printable(note, ' ')),
