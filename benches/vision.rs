@@ -102,6 +102,56 @@ fn main() {
         median(times)
     );
 
+    // The same scenes as the robot link would carry them as JPEG (`robot-sim --picture
+    // jpeg:Q`): what each quality costs identify, and what it saves on a 115,200 baud line.
+    println!("\nthe same scenes sent as JPEG (decoded, then identified):");
+    println!(
+        "  {:<8} {:>10} {:>14} {:>9} {:>10} {:>9} {:>9}",
+        "picture", "bytes", "at 115200 Bd", "recall", "occlusion", "top pick", "pose p90"
+    );
+    let line_time = |bytes: usize| {
+        // Base64 (4 characters per 3 bytes) in DATA lines of CHUNK_BYTES bytes, each with its
+        // `seq DATA i ` prefix and `*HH\n`; 10 bits a character on the wire.
+        let chunks = bytes.div_ceil(errand::robot::wire::CHUNK_BYTES);
+        let chars = bytes.div_ceil(3) * 4 + chunks * 16;
+        chars as f64 * 10.0 / 115_200.0
+    };
+    for q in [
+        None,
+        Some(95u8),
+        Some(90),
+        Some(85),
+        Some(75),
+        Some(70),
+        Some(50),
+        Some(30),
+    ] {
+        let sizes = std::cell::RefCell::new(Vec::new());
+        let load = |case: &eval::Case| -> Result<image::GrayImage, String> {
+            let img = image::open(&case.image)
+                .map_err(|e| e.to_string())?
+                .to_luma8();
+            let (_, bytes) =
+                errand::sim::serve::encode_picture(&img, q).map_err(|e| e.to_string())?;
+            sizes.borrow_mut().push(bytes.len() as f64);
+            Ok(image::load_from_memory(&bytes)
+                .map_err(|e| e.to_string())?
+                .to_luma8())
+        };
+        let r = eval::evaluate_with(&lib, &cases, &opt, &load).unwrap();
+        let bytes = median(sizes.into_inner());
+        println!(
+            "  {:<8} {:>10.0} {:>12.1} s {:>8.2}% {:>9.2}% {:>8.2}% {:>6.2} px",
+            q.map_or("PNG".to_string(), |q| format!("JPEG {q}")),
+            bytes,
+            line_time(bytes as usize),
+            100.0 * r.barcode_recall,
+            100.0 * r.occlusion_accuracy,
+            100.0 * r.top_pick_correctness,
+            r.pose_error_px_p90
+        );
+    }
+
     // zxing's blackbox sets, four rotations.
     println!("\nzxing blackbox sets (images read with the expected text, at 0°/90°/180°/270°):");
     for set in ["datamatrix-1", "datamatrix-2", "datamatrix-3"] {

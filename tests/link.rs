@@ -346,8 +346,8 @@ fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
     ];
     let (o, sim) = run(&[&mission[..], &["--trace", sim_trace.to_str().unwrap()]].concat());
     assert!(o.status.success(), "{sim}");
-    // Over a pseudo-terminal.
-    let (_rs, path) = robot_sim(&["--pty", "--seed", "1"]);
+    // Over a pseudo-terminal, pictures as PNG: lossless, so the same to the byte.
+    let (_rs, path) = robot_sim(&["--pty", "--seed", "1", "--picture", "png"]);
     let robot = format!("serial:{path}");
     let (o, pty) = run(&[
         &mission[..],
@@ -368,6 +368,8 @@ fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
         "1",
         "--line-noise",
         "0.03",
+        "--picture",
+        "png",
     ]);
     let (o, tcp) = run(&[
         &mission[..],
@@ -380,6 +382,28 @@ fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
         std::fs::read(&tcp_trace).unwrap(),
         std::fs::read(&sim_trace).unwrap()
     );
+}
+
+#[test]
+fn pictures_sent_as_jpeg_run_the_mission_as_png_does() {
+    // robot-sim's default: JPEG at the quality BENCHMARKS.md chose.
+    let mission = [
+        "missions/fetch.yaml",
+        "--param",
+        "item=forceps-adson",
+        "--seed",
+        "1",
+    ];
+    let (o, sim) = run(&mission);
+    assert!(o.status.success(), "{sim}");
+    for pictures in [&[][..], &["--picture", "jpeg:30"][..]] {
+        let (_rs, addr) =
+            robot_sim(&[&["--listen", "127.0.0.1:0", "--seed", "1"][..], pictures].concat());
+        let (o, jpeg) = run(&[&mission[..], &["--robot", &addr]].concat());
+        assert!(o.status.success(), "{pictures:?}: {jpeg}");
+        assert_eq!(jpeg["status"], "success");
+        assert_eq!(jpeg["delivered"], sim["delivered"], "{pictures:?}: {jpeg}");
+    }
 }
 
 #[test]

@@ -44,6 +44,29 @@ pub struct RobotSimArgs {
     /// Garble this fraction of the lines the simulator sends (tests the host's retries).
     #[arg(long, default_value_t = 0.0, value_name = "P")]
     line_noise: f64,
+    /// How pictures travel: `png` (lossless) or `jpeg:Q` (quality 1–100; a fraction of the
+    /// bytes, so of the time on a slow line: BENCHMARKS.md measures what each costs identify).
+    #[arg(long, default_value = "jpeg:70", value_name = "png|jpeg:Q", value_parser = parse_picture)]
+    picture: Picture,
+}
+
+/// How pictures travel: JPEG at this quality, or PNG (`None`).
+#[derive(Debug, Clone, Copy)]
+struct Picture(Option<u8>);
+
+/// `--picture`: `png`, or `jpeg:Q`.
+fn parse_picture(s: &str) -> Result<Picture, String> {
+    if s.eq_ignore_ascii_case("png") {
+        return Ok(Picture(None));
+    }
+    let q = s
+        .strip_prefix("jpeg:")
+        .or_else(|| s.strip_prefix("JPEG:"))
+        .ok_or_else(|| format!("`{s}` is not `png` or `jpeg:Q`"))?;
+    match q.parse::<u8>() {
+        Ok(q) if (1..=100).contains(&q) => Ok(Picture(Some(q))),
+        _ => Err(format!("`{q}` is not a JPEG quality: give 1 to 100")),
+    }
 }
 
 fn announce(line: &str) {
@@ -67,6 +90,7 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
         LinkOptions {
             line_noise: a.line_noise,
             seed: a.seed,
+            jpeg_quality: a.picture.0,
         },
     );
     let stop = super::stop_flag();

@@ -27,6 +27,8 @@ pub struct RemoteConfig {
     pub capture_timeout: Duration,
     /// How many times a command is sent before the link counts as lost.
     pub tries: u32,
+    /// The tray camera's calibration, the ward's (a controller reports no lens in `HELLO`).
+    pub tray_lens: Option<super::Lens>,
 }
 
 impl Default for RemoteConfig {
@@ -35,6 +37,7 @@ impl Default for RemoteConfig {
             timeout: Duration::from_millis(500),
             capture_timeout: Duration::from_secs(20),
             tries: 3,
+            tray_lens: None,
         }
     }
 }
@@ -204,7 +207,13 @@ impl Conn {
         deadline: Instant,
         out: &mut Vec<u8>,
     ) -> Result<bool, String> {
-        let Some((len, crc, chunks)) = wire::parse_picture_header(header) else {
+        let Some(wire::PictureHeader {
+            format,
+            len,
+            crc,
+            chunks,
+        }) = wire::parse_picture_header(header)
+        else {
             self.stats.bad_lines += 1;
             return Ok(false);
         };
@@ -258,6 +267,12 @@ impl Conn {
             }
             if parts.iter().all(Option::is_some) && out.len() == len && crc32fast::hash(out) == crc
             {
+                if !format.matches(out) {
+                    return Err(format!(
+                        "the picture was announced as {} but its bytes are not one",
+                        format.word()
+                    ));
+                }
                 return Ok(true);
             }
             if round == 0 {
@@ -424,7 +439,7 @@ impl Remote {
             stats: LinkStats::default(),
             what: what.to_string(),
         };
-        let hello = match conn.call(&Command::Hello, None) {
+        let mut hello = match conn.call(&Command::Hello, None) {
             Ok(p) => Hello::parse(&p).map_err(|why| ConnectError::Hello {
                 link: what.to_string(),
                 why,
@@ -437,6 +452,9 @@ impl Remote {
             }
             Err(Failed::Lost(why)) => return Err(ConnectError::Lost(why)),
         };
+        if let Some(c) = hello.geometry.camera.as_mut() {
+            c.lens.clone_from(&conn.cfg.tray_lens);
+        }
         let r = Remote {
             conn: RefCell::new(conn),
             hello,
@@ -571,12 +589,40 @@ impl Remote {
         if let Some(why) = self.lost() {
             return Err(RobotError::Fault(why));
         }
-        let mut png = Vec::new();
-        let r = self.conn.borrow_mut().call(cmd, Some(&mut png));
+        let mut bytes = Vec::new();
+        let r = self.conn.borrow_mut().call(cmd, Some(&mut bytes));
         match r {
-            Ok(_) => image::load_from_memory_with_format(&png, image::ImageFormat::Png)
-                .map(|i| i.to_luma8())
-                .map_err(|e| RobotError::Fault(format!("the camera's picture is not a PNG: {e}"))),
+            Ok(_) => {
+                // The format was checked against the header's word when the bytes arrived.
+                let format = if wire::PictureFormat::Jpeg.matches(&bytes) {
+                    image::ImageFormat::Jpeg
+                } else {
+                    image::ImageFormat::Png
+                };
+                let img = image::load_from_memory_with_format(&bytes, format)
+                    .map(|i| i.to_luma8())
+                    .map_err(|e| {
+                        RobotError::Fault(format!(
+                            "the camera's picture ({format:?}, {} bytes) does not decode: {e}",
+                            bytes.len()
+                        ))
+                    })?;
+                // The camera HELLO described is the one that took it.
+                let cam = match (&self.hello.geometry.camera, cmd) {
+                    (Some(c), Command::Capture) => Some((c.width, c.height)),
+                    _ => None,
+                };
+                match cam {
+                    Some((w, h)) if (img.width(), img.height()) != (w, h) => {
+                        Err(RobotError::Fault(format!(
+                            "the tray camera's picture is {}×{}, not the {w}×{h} HELLO said",
+                            img.width(),
+                            img.height()
+                        )))
+                    }
+                    _ => Ok(img),
+                }
+            }
             Err(Failed::Refused(why)) => Err(RobotError::Fault(why)),
             Err(Failed::Lost(why)) => {
                 self.lose(why.clone());

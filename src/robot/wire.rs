@@ -476,6 +476,8 @@ impl Hello {
                         height: x[1] as u32,
                         mm_per_px: x[2],
                         ahead_m: x[3],
+                        // A calibration is the ward's (locations.yaml), not the controller's.
+                        lens: None,
                     });
                 }
                 "arm" => {
@@ -701,37 +703,108 @@ pub fn unbase64(text: &str) -> Option<Vec<u8>> {
     base64::Engine::decode(&BASE64, text).ok()
 }
 
-/// The first line of the answer to `CAPTURE`: `PNG <bytes> <crc32 hex> <chunks>`.
-pub fn picture_header(png: &[u8]) -> String {
+/// How a picture travels over the link: lossless PNG, or JPEG at a quality the controller
+/// chooses (a fraction of the bytes, so of the time on a slow line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PictureFormat {
+    /// An 8-bit greyscale PNG.
+    Png,
+    /// A greyscale (or colour) baseline or progressive JPEG.
+    Jpeg,
+}
+
+impl PictureFormat {
+    /// Its word in the header.
+    pub fn word(self) -> &'static str {
+        match self {
+            PictureFormat::Png => "PNG",
+            PictureFormat::Jpeg => "JPEG",
+        }
+    }
+
+    /// Whether `bytes` begin as this format's files do.
+    pub fn matches(self, bytes: &[u8]) -> bool {
+        match self {
+            PictureFormat::Png => bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
+            PictureFormat::Jpeg => bytes.starts_with(&[0xff, 0xd8, 0xff]),
+        }
+    }
+}
+
+/// The first line of the answer to `CAPTURE`: `PNG|JPEG <bytes> <crc32 hex> <chunks>`.
+pub fn picture_header(format: PictureFormat, bytes: &[u8]) -> String {
     format!(
-        "PNG {} {:08x} {}",
-        png.len(),
-        crc32fast::hash(png),
-        png.len().div_ceil(CHUNK_BYTES)
+        "{} {} {:08x} {}",
+        format.word(),
+        bytes.len(),
+        crc32fast::hash(bytes),
+        bytes.len().div_ceil(CHUNK_BYTES)
     )
 }
 
-/// Parses a picture header: bytes, CRC-32, chunks.
-pub fn parse_picture_header(text: &str) -> Option<(usize, u32, usize)> {
+/// A picture header: format, bytes, CRC-32, chunks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PictureHeader {
+    /// How the bytes are encoded.
+    pub format: PictureFormat,
+    /// How many bytes.
+    pub len: usize,
+    /// Their CRC-32.
+    pub crc: u32,
+    /// How many `DATA` parts carry them.
+    pub chunks: usize,
+}
+
+/// Parses a picture header.
+pub fn parse_picture_header(text: &str) -> Option<PictureHeader> {
     let w: Vec<&str> = text.split_ascii_whitespace().collect();
-    match w.as_slice() {
-        ["PNG", n, crc, chunks] => {
-            let n: usize = n.parse().ok()?;
-            let chunks: usize = chunks.parse().ok()?;
-            // At most a 64 MB picture; the chunk count must fit the size.
-            (n <= 64 << 20 && chunks == n.div_ceil(CHUNK_BYTES)).then_some((
-                n,
-                u32::from_str_radix(crc, 16).ok()?,
-                chunks,
-            ))
-        }
-        _ => None,
-    }
+    let [word, n, crc, chunks] = w.as_slice() else {
+        return None;
+    };
+    let format = match *word {
+        "PNG" => PictureFormat::Png,
+        "JPEG" => PictureFormat::Jpeg,
+        _ => return None,
+    };
+    let len: usize = n.parse().ok()?;
+    let chunks: usize = chunks.parse().ok()?;
+    // At most a 64 MB picture; the chunk count must fit the size.
+    (len <= 64 << 20 && chunks == len.div_ceil(CHUNK_BYTES)).then_some(PictureHeader {
+        format,
+        len,
+        crc: u32::from_str_radix(crc, 16).ok()?,
+        chunks,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn picture_headers_name_their_format_and_must_fit_their_size() {
+        let png = b"\x89PNG\r\n\x1a\nrest";
+        let h = picture_header(PictureFormat::Png, png);
+        let p = parse_picture_header(&h).unwrap();
+        assert_eq!(
+            (p.format, p.len, p.chunks),
+            (PictureFormat::Png, png.len(), 1)
+        );
+        assert!(p.format.matches(png) && !PictureFormat::Jpeg.matches(png));
+        let jpeg = [0xff, 0xd8, 0xff, 0xe0, 0, 0x10];
+        let p = parse_picture_header(&picture_header(PictureFormat::Jpeg, &jpeg)).unwrap();
+        assert_eq!(p.format, PictureFormat::Jpeg);
+        assert!(p.format.matches(&jpeg) && !PictureFormat::Png.matches(&jpeg));
+        for bad in [
+            "GIF 10 0 1",
+            "JPEG 10 0 2",
+            "JPEG x 0 1",
+            "PNG 10 zz 1",
+            "JPEG 10 0",
+        ] {
+            assert_eq!(parse_picture_header(bad), None, "{bad}");
+        }
+    }
 
     #[test]
     fn commands_round_trip() {

@@ -23,6 +23,46 @@ pub struct LinkOptions {
     pub line_noise: f64,
     /// Seed of the garbling.
     pub seed: u64,
+    /// Send pictures as JPEG at this quality (1–100); `None`: PNG.
+    pub jpeg_quality: Option<u8>,
+}
+
+/// A grey picture as the controller sends it: PNG (fast compression), or JPEG at `quality`.
+pub fn encode_picture(
+    img: &image::GrayImage,
+    jpeg_quality: Option<u8>,
+) -> Result<(wire::PictureFormat, Vec<u8>), image::ImageError> {
+    let mut bytes = Vec::new();
+    let (w, h) = (img.width(), img.height());
+    match jpeg_quality {
+        Some(q) => {
+            let enc =
+                image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, q.clamp(1, 100));
+            image::ImageEncoder::write_image(
+                enc,
+                img.as_raw(),
+                w,
+                h,
+                image::ExtendedColorType::L8,
+            )?;
+            Ok((wire::PictureFormat::Jpeg, bytes))
+        }
+        None => {
+            let enc = image::codecs::png::PngEncoder::new_with_quality(
+                &mut bytes,
+                image::codecs::png::CompressionType::Fast,
+                image::codecs::png::FilterType::Sub,
+            );
+            image::ImageEncoder::write_image(
+                enc,
+                img.as_raw(),
+                w,
+                h,
+                image::ExtendedColorType::L8,
+            )?;
+            Ok((wire::PictureFormat::Png, bytes))
+        }
+    }
 }
 
 /// What the simulator counted on one connection.
@@ -45,7 +85,7 @@ pub struct RobotServer {
     opts: LinkOptions,
     rng: Rng,
     last: Option<(u32, Vec<String>)>,
-    /// The last picture (PNG), for `CHUNK`.
+    /// The last picture (PNG or JPEG), for `CHUNK`.
     picture: Vec<u8>,
     /// What happened.
     pub stats: ServeStats,
@@ -204,26 +244,18 @@ impl RobotServer {
                 };
                 match shot {
                     Ok(img) => {
-                        let mut png = Vec::new();
-                        let enc = image::codecs::png::PngEncoder::new_with_quality(
-                            &mut png,
-                            image::codecs::png::CompressionType::Fast,
-                            image::codecs::png::FilterType::Sub,
-                        );
-                        if let Err(e) = image::ImageEncoder::write_image(
-                            enc,
-                            img.as_raw(),
-                            img.width(),
-                            img.height(),
-                            image::ExtendedColorType::L8,
-                        ) {
-                            return vec![format!("{seq} ERR cannot encode the picture: {e}")];
-                        }
-                        let mut lines = vec![format!("{seq} OK {}", wire::picture_header(&png))];
-                        for (i, c) in png.chunks(wire::CHUNK_BYTES).enumerate() {
+                        let (format, bytes) = match encode_picture(&img, self.opts.jpeg_quality) {
+                            Ok(x) => x,
+                            Err(e) => {
+                                return vec![format!("{seq} ERR cannot encode the picture: {e}")];
+                            }
+                        };
+                        let mut lines =
+                            vec![format!("{seq} OK {}", wire::picture_header(format, &bytes))];
+                        for (i, c) in bytes.chunks(wire::CHUNK_BYTES).enumerate() {
                             lines.push(format!("{seq} DATA {i} {}", wire::base64(c)));
                         }
-                        self.picture = png;
+                        self.picture = bytes;
                         lines
                     }
                     Err(e) => vec![format!(

@@ -143,13 +143,26 @@ pub fn matching(id: &Identification, truth: &Truth) -> Vec<Option<usize>> {
 
 /// Runs the pipeline on every case and measures it.
 pub fn evaluate(lib: &Library, cases: &[Case], opt: &Options) -> Result<Report, String> {
+    evaluate_with(lib, cases, opt, &|case: &Case| {
+        Ok(
+            super::picture::open(&case.image, "the picture", super::picture::max_pixels())?
+                .to_luma8(),
+        )
+    })
+}
+
+/// [`evaluate`] on the pictures `load` makes of each case (its file re-encoded, say).
+pub fn evaluate_with(
+    lib: &Library,
+    cases: &[Case],
+    opt: &Options,
+    load: &dyn Fn(&Case) -> Result<image::GrayImage, String>,
+) -> Result<Report, String> {
     let mut r = Report::default();
     let (mut pos_err, mut ang_err, mut times, mut code_times) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for case in cases {
-        let img = image::open(&case.image)
-            .map_err(|e| format!("cannot read {}: {e}", case.image.display()))?
-            .to_luma8();
+        let img = load(case)?;
         let t0 = Instant::now();
         let id = identify::identify(&img, lib, opt);
         times.push(t0.elapsed().as_secs_f64() * 1000.0);

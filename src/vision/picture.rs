@@ -12,8 +12,8 @@ pub fn max_pixels() -> u64 {
     crate::diag::env_limit("ERRAND_MAX_MEGAPIXELS", 64).saturating_mul(1_000_000)
 }
 
-/// Opens the picture at `path` (PNG, PGM/PPM, BMP): `what` names it in messages (`the map
-/// image`). At most `max_px` pixels.
+/// Opens the picture at `path` (PNG and PGM/PPM of 8 or 16 bits a sample, JPEG, BMP): `what`
+/// names it in messages (`the map image`). At most `max_px` pixels.
 pub fn open(path: &Path, what: &str, max_px: u64) -> Result<DynamicImage, String> {
     let shown = path.display();
     let meta = std::fs::metadata(path).map_err(|e| format!("cannot read {what} {shown}: {e}"))?;
@@ -59,6 +59,12 @@ pub fn open(path: &Path, what: &str, max_px: u64) -> Result<DynamicImage, String
         ));
     }
     let mut r = reader()?;
+    if r.format() == Some(image::ImageFormat::Jpeg) && !jpeg_ends(path) {
+        // zune-jpeg decodes a cut-short file into a picture grey below the cut: refuse it.
+        return Err(format!(
+            "cannot decode {what} {shown}: the file ends before its pixels do (no JPEG end marker; cut short in copying?)"
+        ));
+    }
     let mut limits = image::Limits::default();
     // Up to 16 bytes a pixel (RGBA, 32-bit float), and the decoder's own buffers.
     limits.max_alloc = Some(px.saturating_mul(16).saturating_add(64 << 20));
@@ -66,6 +72,25 @@ pub fn open(path: &Path, what: &str, max_px: u64) -> Result<DynamicImage, String
     r.decode()
         .map_err(|e| format!("cannot decode {what} {shown}: {}", words(&e)))
 }
+
+/// Whether a JPEG file has its end-of-image marker (`FF D9`) in its last kilobyte (cameras may
+/// pad after it).
+fn jpeg_ends(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    let Ok(mut f) = std::fs::File::open(path) else {
+        return false;
+    };
+    let len = f.metadata().map_or(0, |m| m.len());
+    let tail = len.min(1024);
+    let mut buf = Vec::new();
+    if f.seek(SeekFrom::Start(len - tail)).is_err() || f.read_to_end(&mut buf).is_err() {
+        return false;
+    }
+    buf.windows(2).any(|w| w == [0xff, 0xd9])
+}
+
+/// The picture formats errand reads.
+pub const READ: &str = "PNG, JPEG, PGM/PPM or BMP";
 
 /// A decoder's error in a technician's words.
 fn words(e: &image::ImageError) -> String {
@@ -78,8 +103,24 @@ fn words(e: &image::ImageError) -> String {
         "the file ends before its pixels do (cut short in copying?)".into()
     } else if raw.contains("Memory limit exceeded") || raw.contains("limit") {
         "it needs more memory than its size allows".into()
+    } else if let image::ImageError::Unsupported(u) = e
+        && let image::error::ImageFormatHint::Exact(f) = u.format_hint()
+    {
+        let name = f
+            .extensions_str()
+            .first()
+            .map_or_else(|| format!("{f:?}"), |x| x.to_uppercase());
+        format!("it is a {name} picture; errand reads {READ} (convert it, e.g. with `convert`)")
+    } else if let image::ImageError::Decoding(d) = e
+        && let image::error::ImageFormatHint::Exact(f) = d.format_hint()
+    {
+        let name = f
+            .extensions_str()
+            .first()
+            .map_or_else(|| format!("{f:?}"), |x| x.to_uppercase());
+        format!("its bytes are not a whole {name} file ({raw})")
     } else if raw.contains("format could not be determined") || raw.contains("Unsupported") {
-        "not a PNG, PGM/PPM or BMP picture".into()
+        format!("not a picture errand knows ({READ})")
     } else {
         raw
     }
