@@ -304,7 +304,8 @@ pub fn sim_robot(
     let start = ward.start_pose(&scenario.start).map_err(|d| vec![d])?;
     let trays = crate::sim::trays_for(ward, &scenario, seed)?;
     let faults = scenario.faults.grip.clone();
-    let mut sim = SimRobot::new(ward.map.clone(), start, scenario, seed);
+    let mut sim = SimRobot::new(ward.map.clone(), start, scenario, seed)
+        .with_tray_lens(ward.tray_lens.clone());
     if let Some(lib) = &ward.library {
         sim = sim.with_trays(lib.clone(), trays);
     }

@@ -641,6 +641,228 @@ fn barcodes_prints_text_and_four_corners() {
     );
 }
 
+/// `barcodes --json` on `path`: the texts read.
+fn texts_read(path: &std::path::Path) -> Result<Vec<String>, String> {
+    let o = errand(&["barcodes", path.to_str().unwrap(), "--json"]);
+    if !o.status.success() {
+        return Err(stderr(&o));
+    }
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    Ok(v["codes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["text"].as_str().unwrap().to_string())
+        .collect())
+}
+
+#[test]
+fn pictures_are_read_as_png_jpeg_pnm_bmp_and_16_bit_and_other_formats_are_refused_by_name() {
+    let tmp = vision_tmp("formats");
+    let d = tmp.path();
+    let grey = image::open(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("templates/scissors-mayo.front.png"),
+    )
+    .unwrap()
+    .to_luma8();
+    let (w, h) = grey.dimensions();
+    // JPEG as a camera writes it, grey and colour.
+    for (name, q) in [("q90.jpg", 90u8), ("q70.jpeg", 70)] {
+        let mut f = std::fs::File::create(d.join(name)).unwrap();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut f, q)
+            .encode_image(&grey)
+            .unwrap();
+    }
+    image::DynamicImage::ImageLuma8(grey.clone())
+        .to_rgb8()
+        .save(d.join("colour.jpg"))
+        .unwrap();
+    // 16 bits a sample: PNG, and PGM written by hand (big-endian, maxval 65535).
+    let deep = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
+        image::Luma([u16::from(grey.get_pixel(x, y)[0]) * 257])
+    });
+    deep.save(d.join("deep.png")).unwrap();
+    let mut pgm16 = format!("P5\n{w} {h}\n65535\n").into_bytes();
+    for p in deep.pixels() {
+        pgm16.extend_from_slice(&p[0].to_be_bytes());
+    }
+    std::fs::write(d.join("deep.pgm"), pgm16).unwrap();
+    grey.save(d.join("plain.pgm")).unwrap();
+    image::DynamicImage::ImageLuma8(grey.clone())
+        .to_rgb8()
+        .save(d.join("colour.ppm"))
+        .unwrap();
+    grey.save(d.join("plain.bmp")).unwrap();
+    grey.save(d.join("plain.png")).unwrap();
+    for name in [
+        "plain.png",
+        "q90.jpg",
+        "q70.jpeg",
+        "colour.jpg",
+        "deep.png",
+        "deep.pgm",
+        "plain.pgm",
+        "colour.ppm",
+        "plain.bmp",
+    ] {
+        assert_eq!(
+            texts_read(&d.join(name)),
+            Ok(vec!["SCM01F".to_string()]),
+            "{name}"
+        );
+    }
+    // A format errand does not read is named, with what it reads; exit 1.
+    let mut gif = b"GIF89a".to_vec();
+    gif.extend_from_slice(&[1, 0, 1, 0, 0, 0, 0, b';']);
+    std::fs::write(d.join("photo.gif"), gif).unwrap();
+    let e = texts_read(&d.join("photo.gif")).unwrap_err();
+    assert!(
+        e.contains("it is a GIF picture; errand reads PNG, JPEG, PGM/PPM or BMP"),
+        "{e}"
+    );
+    std::fs::write(d.join("notes.jpg"), "a shopping list, not a picture\n").unwrap();
+    let e = texts_read(&d.join("notes.jpg")).unwrap_err();
+    assert!(e.contains("notes.jpg") && e.contains("PNG, JPEG"), "{e}");
+    // A JPEG cut short in copying.
+    let whole = std::fs::read(d.join("q90.jpg")).unwrap();
+    std::fs::write(d.join("cut.jpg"), &whole[..whole.len() / 3]).unwrap();
+    let e = texts_read(&d.join("cut.jpg")).unwrap_err();
+    assert!(e.contains("cut.jpg"), "{e}");
+}
+
+#[test]
+fn identify_eval_measures_photographs_against_a_hand_written_truth() {
+    let tmp = vision_tmp("photos");
+    let d = tmp.path();
+    let o = errand(&[
+        "scene",
+        "generate",
+        "--templates",
+        "templates",
+        "--count",
+        "2",
+        "--seed",
+        "11",
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The photos as a camera would deliver them (JPEG), and what a person saw in each: the
+    // instruments whose labels show, what lies on what among them, the free ones.
+    let mut yaml = String::from("photos:\n");
+    let mut labelled = 0;
+    for i in 0..2 {
+        let doc: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(d.join(format!("scene_{i:04}.json"))).unwrap(),
+        )
+        .unwrap();
+        let img = image::open(d.join(format!("scene_{i:04}.png")))
+            .unwrap()
+            .to_luma8();
+        let mut f = std::fs::File::create(d.join(format!("tray-{i}.jpg"))).unwrap();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut f, 90)
+            .encode_image(&img)
+            .unwrap();
+        let t = &doc["truth"];
+        let ins = t["instruments"].as_array().unwrap();
+        // A person sees every instrument, labelled or not.
+        let shown: Vec<usize> = (0..ins.len()).collect();
+        labelled += ins
+            .iter()
+            .filter(|i| i["code_visible"].as_bool().unwrap())
+            .count();
+        let name = |k: usize| ins[k]["id"].as_str().unwrap().to_string();
+        let above: Vec<(usize, usize)> = t["above"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                (
+                    p[0].as_u64().unwrap() as usize,
+                    p[1].as_u64().unwrap() as usize,
+                )
+            })
+            .collect();
+        let on: Vec<String> = above
+            .iter()
+            .filter(|(a, b)| shown.contains(a) && shown.contains(b))
+            .map(|&(a, b)| format!("\"{} on {}\"", name(a), name(b)))
+            .collect();
+        let free: Vec<String> = shown
+            .iter()
+            .filter(|&&k| !above.iter().any(|&(_, b)| b == k))
+            .map(|&k| name(k))
+            .collect();
+        yaml.push_str(&format!(
+            "  - image: tray-{i}.jpg\n    instruments: [{}]\n    on: [{}]\n    next: [{}]\n",
+            shown
+                .iter()
+                .map(|&k| name(k))
+                .collect::<Vec<_>>()
+                .join(", "),
+            on.join(", "),
+            free.join(", ")
+        ));
+        if i == 0 {
+            // The same photo again, with a truth that allows no pick at all.
+            yaml.push_str("  - image: tray-0.jpg\n    next: []\n");
+        }
+    }
+    std::fs::write(d.join("truth.yaml"), &yaml).unwrap();
+    let o = errand(&["identify", "--eval", d.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}\n{yaml}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(r["photos"], 3);
+    // Every instrument whose label shows is found (some others too, by a corner of theirs),
+    // and nothing that is not there.
+    assert!(r["found"].as_u64().unwrap() >= labelled as u64 + 2, "{r}");
+    assert_eq!(r["extra"], 0, "{r}");
+    // What lies on what: never judged the other way round (a pair whose lower one is a second
+    // copy errand did not find may go unjudged).
+    assert!(r["pairs_right"].as_u64().unwrap() >= 2, "{r}");
+    for e in r["each"].as_array().unwrap() {
+        assert_eq!(e["pairs_reversed"].as_array().unwrap().len(), 0, "{r}");
+    }
+    assert_eq!(r["picks"], 3);
+    assert_eq!(
+        r["picks_right"], 2,
+        "a pick where none may be is wrong: {r}"
+    );
+    assert_eq!(r["each"][1]["pick_right"], false, "{r}");
+    let o = errand(&["identify", "--eval", d.to_str().unwrap()]);
+    let text = stdout(&o);
+    assert!(
+        text.contains("next pick right        66.7% (2 of 3 photos)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("tray-0.jpg: picks ") && text.contains("(WRONG)"),
+        "{text}"
+    );
+
+    // Mistakes in the truth, each at its line and column.
+    std::fs::write(
+        d.join("truth.yaml"),
+        "photos:\n  - image: tray-0.jpg\n    next: [forceps-adsn]\n    on: [\"scissors-iris over clamp-kelly\"]\n  - image: tray-9.jpg\n    instrumens: []\n",
+    )
+    .unwrap();
+    let o = errand(&["identify", "--eval", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    for want in [
+        "`forceps-adsn` is no instrument of the template library",
+        "did you mean `forceps-adson`?",
+        "truth.yaml:3:",
+        "`scissors-iris over clamp-kelly` does not say what lies on what",
+        "truth.yaml:4:",
+        "there is no picture",
+        "unknown key `instrumens` in a photo",
+        "did you mean `instruments`?",
+    ] {
+        assert!(e.contains(want), "{want:?} in:\n{e}");
+    }
+}
+
 #[test]
 fn scene_generate_then_identify_json_overlay_and_eval() {
     let dir_tmp = vision_tmp("scenes");

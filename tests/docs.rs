@@ -139,6 +139,18 @@ fn every_key_the_loaders_read_is_described_in_files_md() {
     assert_format_described(
         &page,
         "docs/files.md",
+        "### The camera calibration",
+        errand::world::camera_info::FORMAT,
+    );
+    assert_format_described(
+        &page,
+        "docs/files.md",
+        "## Ground truth for photographs",
+        errand::vision::photos::FORMAT,
+    );
+    assert_format_described(
+        &page,
+        "docs/files.md",
         "### ROS map_server YAML",
         errand::world::ros::FORMAT,
     );

@@ -418,3 +418,108 @@ fn library_mistakes_point_at_their_line_and_column() {
         assert_eq!((line, c), (changed, col), "{name}: {}", d.message);
     }
 }
+
+/// A tray camera calibrated as a real one is: 6° of forward tilt, barrel distortion and a
+/// little decentring, at the height that sees the tray at the templates' 0.3 mm a pixel.
+fn calibrated_lens(dist: [f64; 5]) -> errand::robot::Lens {
+    let tilt = 6f64.to_radians();
+    let f = 400.0 / (0.3 * tilt.cos());
+    errand::robot::Lens {
+        fx: f,
+        fy: f * 1.002,
+        cx: 812.0,
+        cy: 590.0,
+        dist,
+        height_m: 0.4,
+        tilt,
+    }
+}
+
+#[test]
+fn codes_seen_through_a_tilted_distorted_lens_land_within_2_mm_across_the_tray() {
+    use errand::robot::Robot;
+    let dist = [-0.1, 0.02, 0.0008, -0.0005, 0.0];
+    let mut ward = errand::world::Ward::load(&root().join("locations.yaml")).unwrap();
+    ward.tray_lens = Some(calibrated_lens(dist));
+    let scenario = errand::sim::Scenario {
+        start: errand::world::Start::Location("central_supply".into()),
+        ..errand::sim::Scenario::default()
+    };
+    let (mut sim, _) = errand::session::sim_robot(&ward, scenario, 4).unwrap();
+    let picture = sim.capture().unwrap();
+    let camera = sim.geometry().camera.clone().unwrap();
+    assert!(
+        camera.lens.is_some(),
+        "the simulator's camera has the ward's lens"
+    );
+    let flat = errand::robot::Camera {
+        lens: None,
+        ..camera.clone()
+    };
+    let no_distortion = errand::robot::Camera {
+        lens: Some(calibrated_lens([0.0; 5])),
+        ..camera.clone()
+    };
+    let lib = ward.library.clone().unwrap();
+    let tray = &sim
+        .trays()
+        .iter()
+        .find(|t| t.location == "central_supply")
+        .unwrap()
+        .tray;
+    let (_, truth, _) = scene::render(&lib, tray).unwrap();
+    let id = identify::identify(&picture, &lib, &identify::Options::default());
+    let mut worst = [0.0f64; 3];
+    let mut seen = Vec::new();
+    for f in &id.instruments {
+        let Some(t) = truth
+            .instruments
+            .iter()
+            .find(|t| t.id == f.instrument && t.side == f.side)
+        else {
+            panic!("{} found, not in the tray", f.id);
+        };
+        // The truth: the code's centre on the tray surface, in the robot's frame.
+        let c = t
+            .code
+            .iter()
+            .fold([0.0, 0.0], |a, p| [a[0] + p[0] / 4.0, a[1] + p[1] / 4.0]);
+        let want = flat.to_robot(c);
+        let px = f.code.center();
+        seen.push(px);
+        for (w, cam) in worst.iter_mut().zip([&camera, &no_distortion, &flat]) {
+            let got = cam.to_robot(px);
+            *w = w.max((got[0] - want[0]).hypot(got[1] - want[1]));
+        }
+    }
+    // Across the tray: codes in every quarter of the picture.
+    for (qx, qy) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+        assert!(
+            seen.iter()
+                .any(|p| (p[0] > 800.0) == (qx == 1) && (p[1] > 600.0) == (qy == 1)),
+            "no code in quarter {qx},{qy}: {seen:?}"
+        );
+    }
+    assert!(seen.len() >= 8, "{} codes read", seen.len());
+    assert!(
+        worst[0] < 0.002,
+        "through the lens: {:.2} mm",
+        worst[0] * 1e3
+    );
+    assert!(
+        worst[1] > 0.002,
+        "ignoring the distortion: {:.2} mm",
+        worst[1] * 1e3
+    );
+    assert!(
+        worst[2] > 0.002,
+        "as a flat camera: {:.2} mm",
+        worst[2] * 1e3
+    );
+    println!(
+        "worst code-centre error: lens {:.2} mm, ignoring distortion {:.2} mm, flat camera {:.2} mm",
+        worst[0] * 1e3,
+        worst[1] * 1e3,
+        worst[2] * 1e3
+    );
+}

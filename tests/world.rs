@@ -237,3 +237,117 @@ fn every_broken_location_library_gives_its_diagnostics() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// A ward in a temp directory with the demo map, and `robot:` as given.
+fn ward_with_robot(
+    robot: &str,
+    camera_info: Option<&str>,
+) -> (tempfile::TempDir, Result<Ward, String>) {
+    let dir = tempfile::Builder::new()
+        .prefix("errand-world-camera-")
+        .tempdir()
+        .unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::fs::create_dir(dir.path().join("maps")).unwrap();
+    for f in ["ward.yaml", "ward.pgm"] {
+        std::fs::copy(root.join("maps").join(f), dir.path().join("maps").join(f)).unwrap();
+    }
+    if let Some(text) = camera_info {
+        std::fs::write(dir.path().join("tray_camera.yaml"), text).unwrap();
+    }
+    std::fs::write(
+        dir.path().join("locations.yaml"),
+        format!("map: maps/ward.yaml\nrobot:\n{robot}\nlocations:\n  dock: {{ pose: [1.75, 2.75, 1.5708], kind: dock }}\n"),
+    )
+    .unwrap();
+    let w = Ward::load(&dir.path().join("locations.yaml")).map_err(|d| {
+        d.iter()
+            .map(|x| {
+                let mut out = String::new();
+                miette::GraphicalReportHandler::new_themed(
+                    miette::GraphicalTheme::unicode_nocolor(),
+                )
+                .with_width(400)
+                .render_report(&mut out, x)
+                .unwrap();
+                out
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    (dir, w)
+}
+
+/// What ROS's camera_calibration writes, for a 1600×1200 camera.
+fn camera_info(model: &str, fx: f64, dist: &str) -> String {
+    format!(
+        "image_width: 1600\nimage_height: 1200\ncamera_name: tray\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [{fx}, 0, 812, 0, {fx}, 590, 0, 0, 1]\ndistortion_model: {model}\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [{dist}]\nrectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\nprojection_matrix:\n  rows: 3\n  cols: 4\n  data: [{fx}, 0, 812, 0, 0, {fx}, 590, 0, 0, 0, 1, 0]\n"
+    )
+}
+
+#[test]
+fn the_tray_camera_calibration_is_read_as_ros_writes_it_and_its_mistakes_are_placed() {
+    let robot = "  tray_camera: { calibration: tray_camera.yaml, height_m: 0.4, tilt_deg: 6 }";
+    let fx = 400.0 / (0.3 * 6f64.to_radians().cos());
+    let (_d, w) = ward_with_robot(
+        robot,
+        Some(&camera_info(
+            "plumb_bob",
+            fx,
+            "-0.1, 0.02, 0.0008, -0.0005, 0",
+        )),
+    );
+    let lens = w.unwrap().tray_lens.expect("the lens");
+    assert_eq!((lens.fx, lens.cx, lens.cy), (fx, 812.0, 590.0));
+    assert_eq!(lens.dist, [-0.1, 0.02, 0.0008, -0.0005, 0.0]);
+    assert!((lens.tilt - 6f64.to_radians()).abs() < 1e-12 && lens.height_m == 0.4);
+    // Each mistake, where it is.
+    for (robot, info, want) in [
+        (
+            robot,
+            camera_info("equidistant", fx, "0, 0, 0, 0"),
+            vec!["not `equidistant`", "tray_camera.yaml:8:19"],
+        ),
+        (
+            robot,
+            camera_info("plumb_bob", fx, "0, 0, 0"),
+            vec!["holds 3 numbers, not the 5", "tray_camera.yaml:"],
+        ),
+        (
+            robot,
+            camera_info("plumb_bob", fx, "0, 0, 0, 0, 0")
+                .replace("image_width: 1600", "image_width: 1920"),
+            vec![
+                "the calibration is of a 1920×1200 image, but the tray camera takes 1600×1200",
+                "locations.yaml:",
+            ],
+        ),
+        (
+            robot,
+            camera_info("plumb_bob", 900.0, "0, 0, 0, 0, 0"),
+            vec![
+                "sees 0.447 mm a pixel, not the 0.3 mm",
+                "mount it at 0.269 m",
+            ],
+        ),
+        (
+            "  tray_camera: { calibration: tray_camera.yaml, hieght_m: 0.4 }",
+            camera_info("plumb_bob", fx, "0, 0, 0, 0, 0"),
+            vec![
+                "did you mean `height_m`?",
+                "`tray_camera` has no `height_m`",
+            ],
+        ),
+        (
+            "  tray_camera: { calibration: nowhere.yaml, height_m: 0.4 }",
+            camera_info("plumb_bob", fx, "0, 0, 0, 0, 0"),
+            vec!["nowhere.yaml"],
+        ),
+    ] {
+        let (_d, w) = ward_with_robot(robot, Some(&info));
+        let e = w.map(|_| ()).unwrap_err();
+        for s in want {
+            assert!(e.contains(s), "{s:?} in:\n{e}");
+        }
+    }
+}

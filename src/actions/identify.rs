@@ -266,7 +266,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                 m.insert("side".into(), f.side.clone().into());
                 m.insert("x".into(), x.into());
                 m.insert("y".into(), y.into());
-                m.insert("angle".into(), camera.angle_to_robot(f.pose.angle).into());
+                m.insert(
+                    "angle".into(),
+                    camera
+                        .angle_to_robot_at([f.pose.x, f.pose.y], f.pose.angle)
+                        .into(),
+                );
                 m.insert("u".into(), pick.point[0].into());
                 m.insert("v".into(), pick.point[1].into());
                 m.insert(

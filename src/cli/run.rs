@@ -199,7 +199,11 @@ pub fn run_once(
         None => errand::session::dry_run(&tree, ward.clone(), scenario, cfg, show),
         Some(link) => {
             let start = ward.start_pose(&errand::world::Start::Dock)?;
-            let remote = Remote::connect(&link, RemoteConfig::default()).map_err(|e| {
+            let cfg_link = RemoteConfig {
+                tray_lens: ward.tray_lens.clone(),
+                ..RemoteConfig::default()
+            };
+            let remote = Remote::connect(&link, cfg_link).map_err(|e| {
                 Diagnostic::new("run::robot_link", e.to_string()).with_help(
                     "is the controller on and connected? `errand robot-sim --pty` serves the simulator on a pseudo-terminal",
                 )

@@ -68,7 +68,8 @@ pub struct IdentifyArgs {
     /// The tray picture.
     #[arg(required_unless_present = "eval")]
     image: Option<PathBuf>,
-    /// Measure the pipeline over the scenes (`scene generate`) in this directory instead.
+    /// Measure the pipeline over this directory instead: photographs with a `truth.yaml`
+    /// written by hand (docs/files.md), or scenes made by `scene generate`.
     #[arg(long, value_name = "DIR", conflicts_with = "image")]
     eval: Option<PathBuf>,
     /// The template library (default: the ward's, else ./templates).
@@ -176,7 +177,10 @@ fn load_gray(path: &Path) -> Result<image::GrayImage, Failure> {
     match errand::vision::picture::open(path, "the image", errand::vision::picture::max_pixels()) {
         Ok(i) => Ok(i.to_luma8()),
         Err(e) => Err(Diagnostic::new("vision::image", e)
-            .with_help("errand reads PNG, PGM/PPM and BMP pictures")
+            .with_help(format!(
+                "errand reads {} pictures (8 or 16 bits a sample)",
+                errand::vision::picture::READ
+            ))
             .into()),
     }
 }
@@ -244,6 +248,20 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
     let json = a.json;
     let lib = Library::load(&templates)?;
     let opt = identify::Options::default();
+    if let Some(dir) = &a.eval
+        && dir.join(errand::vision::photos::TRUTH_FILE).exists()
+    {
+        // Photographs with a ground truth written by hand.
+        let photos = errand::vision::photos::load(dir, &lib)?;
+        let r = errand::vision::photos::evaluate(&lib, &photos, &opt)
+            .map_err(|e| Failure::Error(e.to_string()))?;
+        if json {
+            outln!("{}", serde_json::to_string(&r).unwrap_or_default());
+        } else {
+            out!("{}", r.text());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     if let Some(dir) = &a.eval {
         let cases = errand::vision::eval::cases(dir).map_err(|e| Failure::Error(e.to_string()))?;
         let r = errand::vision::eval::evaluate(&lib, &cases, &opt)

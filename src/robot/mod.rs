@@ -100,27 +100,140 @@ impl Arm {
     }
 }
 
-/// A camera looking straight down at the work surface in front of the robot, its image plane
-/// parallel to the surface (so a pixel maps to the robot's frame by a scale and an offset).
+/// The tray camera looking down at the work surface in front of the robot. Without a
+/// [`Lens`] its image plane is parallel to the surface and a pixel maps to the robot's frame by
+/// a scale and an offset; with one (a calibrated camera), through the lens: undistorted, then
+/// projected with the pinhole model onto the surface at the camera's height and tilt. Every
+/// pixel → robot frame conversion goes through [`Camera::to_robot`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Camera {
     /// Image width, pixels.
     pub width: u32,
     /// Image height, pixels.
     pub height: u32,
-    /// Millimetres of surface per pixel.
+    /// Millimetres of surface per pixel (at the image centre, with a lens).
     pub mm_per_px: f64,
-    /// How far ahead of the robot's centre the image centre lies, metres.
+    /// How far ahead of the robot's centre the image centre lies, metres (with a lens: where
+    /// the optical axis meets the surface).
     pub ahead_m: f64,
+    /// The calibrated lens, if the camera has been calibrated.
+    pub lens: Option<Lens>,
+}
+
+/// A calibrated camera (ROS `camera_info`, `plumb_bob`) and its pose over the work surface.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lens {
+    /// Focal lengths, pixels.
+    pub fx: f64,
+    /// Focal length along y, pixels.
+    pub fy: f64,
+    /// Principal point x, pixels.
+    pub cx: f64,
+    /// Principal point y, pixels.
+    pub cy: f64,
+    /// `plumb_bob` distortion: k1, k2, p1, p2, k3.
+    pub dist: [f64; 5],
+    /// The optical centre's height over the surface, metres.
+    pub height_m: f64,
+    /// How far the optical axis leans forward from straight down, radians.
+    pub tilt: f64,
+}
+
+impl Lens {
+    /// Normalised ideal coordinates → distorted ones (OpenCV's and ROS's `plumb_bob`).
+    pub fn distort(&self, [x, y]: [f64; 2]) -> [f64; 2] {
+        let [k1, k2, p1, p2, k3] = self.dist;
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        [
+            x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+            y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+        ]
+    }
+
+    /// Distorted normalised coordinates → ideal ones, by fixed-point iteration as OpenCV's
+    /// `undistortPoints` does (converges for any lens a calibration would accept).
+    pub fn undistort(&self, d: [f64; 2]) -> [f64; 2] {
+        let mut p = d;
+        for _ in 0..20 {
+            let q = self.distort(p);
+            let e = [q[0] - d[0], q[1] - d[1]];
+            p = [p[0] - e[0], p[1] - e[1]];
+            if e[0].abs() + e[1].abs() < 1e-12 {
+                break;
+            }
+        }
+        p
+    }
+
+    /// A pixel → ideal normalised coordinates.
+    pub fn normalised(&self, px: [f64; 2]) -> [f64; 2] {
+        self.undistort([(px[0] - self.cx) / self.fx, (px[1] - self.cy) / self.fy])
+    }
+
+    /// Ideal normalised coordinates → a pixel.
+    pub fn pixel(&self, n: [f64; 2]) -> [f64; 2] {
+        let d = self.distort(n);
+        [d[0] * self.fx + self.cx, d[1] * self.fy + self.cy]
+    }
+
+    /// Where the ray through normalised `n` meets the surface: metres forward of the point
+    /// below the optical axis' foot and to the left (the axis' foot is at `[0, 0]`); `None` for
+    /// a ray that does not reach it.
+    fn on_surface(&self, [x, y]: [f64; 2]) -> Option<[f64; 2]> {
+        // Camera frame: x image right (the robot's right), y image down (towards the robot),
+        // z the optical axis, leaning forward by `tilt` from straight down.
+        let (s, c) = self.tilt.sin_cos();
+        let down = y * s + c;
+        if down <= 1e-9 {
+            return None;
+        }
+        let t = self.height_m / down;
+        // From the optical centre, which stands `height tan(tilt)` behind the axis' foot.
+        Some([t * (s - y * c) - self.height_m * s / c, -t * x])
+    }
+
+    /// Where a surface point (as [`Lens::on_surface`] gives it) is seen: normalised coordinates.
+    fn seen_at(&self, [f, l]: [f64; 2]) -> Option<[f64; 2]> {
+        let (s, c) = self.tilt.sin_cos();
+        let f = f + self.height_m * s / c;
+        let (x, y, z) = (-l, -f * c + self.height_m * s, f * s + self.height_m * c);
+        (z > 1e-9).then(|| [x / z, y / z])
+    }
 }
 
 impl Camera {
     /// A pixel (x right, y down; the image's top edge is the far side) in the robot's frame:
     /// metres forward and to the left of its centre.
     pub fn to_robot(&self, px: [f64; 2]) -> [f64; 2] {
+        if let Some(lens) = &self.lens
+            && let Some([f, l]) = lens.on_surface(lens.normalised(px))
+        {
+            return [self.ahead_m + f, l];
+        }
+        self.orthographic(px)
+    }
+
+    /// [`Camera::to_robot`] for a camera with no lens: a scale and an offset.
+    pub fn orthographic(&self, px: [f64; 2]) -> [f64; 2] {
         let m = self.mm_per_px / 1000.0;
         let (cx, cy) = (self.width as f64 / 2.0, self.height as f64 / 2.0);
         [self.ahead_m + (cy - px[1]) * m, (cx - px[0]) * m]
+    }
+
+    /// Where a point of the surface (robot frame, metres) appears in the picture; `None`
+    /// behind the camera. The inverse of [`Camera::to_robot`].
+    pub fn to_pixel(&self, p: [f64; 2]) -> Option<[f64; 2]> {
+        match &self.lens {
+            Some(lens) => lens
+                .seen_at([p[0] - self.ahead_m, p[1]])
+                .map(|n| lens.pixel(n)),
+            None => {
+                let m = self.mm_per_px / 1000.0;
+                let (cx, cy) = (self.width as f64 / 2.0, self.height as f64 / 2.0);
+                Some([cx - p[1] / m, cy - (p[0] - self.ahead_m) / m])
+            }
+        }
     }
 
     /// A direction in the image (radians, x right, y down) in the robot's frame.
@@ -128,6 +241,18 @@ impl Camera {
         // Image x is the robot's −y, image y its −x: a turn of −90° and a mirror.
         let (s, c) = image_angle.sin_cos();
         (-c).atan2(-s)
+    }
+
+    /// A direction in the image at pixel `px` in the robot's frame: through the lens when
+    /// there is one (a tilted, distorted view turns directions where it bends them).
+    pub fn angle_to_robot_at(&self, px: [f64; 2], image_angle: f64) -> f64 {
+        if self.lens.is_none() {
+            return self.angle_to_robot(image_angle);
+        }
+        let (s, c) = image_angle.sin_cos();
+        let a = self.to_robot(px);
+        let b = self.to_robot([px[0] + 10.0 * c, px[1] + 10.0 * s]);
+        (b[1] - a[1]).atan2(b[0] - a[0])
     }
 }
 
@@ -175,6 +300,7 @@ impl Default for Geometry {
                 height: 1200,
                 mm_per_px: 0.3,
                 ahead_m: 0.45,
+                lens: None,
             }),
             arm: Some(Arm {
                 speed_mps: 0.25,
@@ -329,5 +455,59 @@ mod tests {
         let pi = std::f64::consts::PI;
         assert!(cam.angle_to_robot(-pi / 2.0).abs() < 1e-12);
         assert!((cam.angle_to_robot(0.0) + pi / 2.0).abs() < 1e-12);
+    }
+
+    fn lens(dist: [f64; 5], tilt_deg: f64) -> Lens {
+        let tilt = tilt_deg.to_radians();
+        Lens {
+            fx: 400.0 / (0.3 * tilt.cos()),
+            fy: 400.0 / (0.3 * tilt.cos()),
+            cx: 800.0,
+            cy: 600.0,
+            dist,
+            height_m: 0.4,
+            tilt,
+        }
+    }
+
+    #[test]
+    fn a_lens_without_distortion_or_tilt_is_the_flat_camera_and_any_lens_inverts() {
+        let flat = Geometry::default().camera.unwrap();
+        let straight = Camera {
+            lens: Some(lens([0.0; 5], 0.0)),
+            ..flat.clone()
+        };
+        let bent = Camera {
+            lens: Some(lens([-0.04, 0.01, 0.0008, -0.0005, 0.001], 6.0)),
+            ..flat.clone()
+        };
+        for v in (0..=1200).step_by(150) {
+            for u in (0..=1600).step_by(200) {
+                let px = [f64::from(u), f64::from(v)];
+                let (a, b) = (straight.to_robot(px), flat.to_robot(px));
+                assert!(
+                    (a[0] - b[0]).hypot(a[1] - b[1]) < 1e-9,
+                    "{px:?}: {a:?} {b:?}"
+                );
+                // Through the lens and back.
+                let p = bent.to_robot(px);
+                let q = bent.to_pixel(p).unwrap();
+                assert!(
+                    (q[0] - px[0]).hypot(q[1] - px[1]) < 1e-6,
+                    "{px:?} → {p:?} → {q:?}"
+                );
+                let q = flat.to_pixel(flat.to_robot(px)).unwrap();
+                assert!((q[0] - px[0]).hypot(q[1] - px[1]) < 1e-9);
+            }
+        }
+        // Tilted forward, the top of the picture looks farther ahead than a flat camera's.
+        let top = bent.to_robot([800.0, 0.0]);
+        assert!(top[0] > flat.to_robot([800.0, 0.0])[0] + 0.005, "{top:?}");
+        // Directions through a lens with no distortion or tilt are the flat camera's.
+        let pi = std::f64::consts::PI;
+        for a in [0.0, 0.3, -1.2, pi / 2.0] {
+            let d = straight.angle_to_robot_at([300.0, 900.0], a) - flat.angle_to_robot(a);
+            assert!(d.sin().atan2(d.cos()).abs() < 1e-6, "{a}");
+        }
     }
 }

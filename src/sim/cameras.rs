@@ -42,10 +42,53 @@ impl SimRobot {
         let sigma = self.trays.get(t).map_or(0.0, |t| t.tray.lighting.noise);
         let seed = self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x7a1;
         let view = self.clean_view(&lib, t)?;
+        // Through the lens when the camera is calibrated, else the flat picture itself.
+        let plane = view.lensed.as_ref().unwrap_or(&view.plane);
         Ok(if sigma > 0.0 {
-            crate::vision::scene::with_noise(&view.plane, sigma, seed)
+            crate::vision::scene::with_noise(plane, sigma, seed)
         } else {
-            view.plane.to_gray()
+            plane.to_gray()
+        })
+    }
+
+    /// The flat picture of the surface as a calibrated tray camera sees it: each pixel's ray
+    /// through the lens (distortion and tilt) met with the surface, sampled there; `None` for a
+    /// camera without a lens.
+    fn through_lens(
+        &mut self,
+        flat: &crate::vision::raster::Plane,
+    ) -> Option<crate::vision::raster::Plane> {
+        let cam = self.geometry.camera.clone()?;
+        cam.lens.as_ref()?;
+        let map = match &self.lens_map {
+            Some(m) => m.clone(),
+            None => {
+                let mut m = Vec::with_capacity((cam.width * cam.height) as usize);
+                for v in 0..cam.height {
+                    for u in 0..cam.width {
+                        let p = cam.to_robot([f64::from(u) + 0.5, f64::from(v) + 0.5]);
+                        let q = self.pixel_of(p).unwrap_or([-1e6, -1e6]);
+                        m.push([q[0] as f32, q[1] as f32]);
+                    }
+                }
+                let m = std::sync::Arc::new(m);
+                self.lens_map = Some(m.clone());
+                m
+            }
+        };
+        // Beyond the flat picture lies more of the same tray surface: its nearest edge.
+        let edge = |q: f32, n: usize| f64::from(q).clamp(0.5, n as f64 - 0.5);
+        let px = map
+            .iter()
+            .map(|q| {
+                flat.sample(edge(q[0], flat.w), edge(q[1], flat.h))
+                    .unwrap_or(0.0)
+            })
+            .collect();
+        Some(crate::vision::raster::Plane {
+            w: cam.width as usize,
+            h: cam.height as usize,
+            px,
         })
     }
 
@@ -82,11 +125,13 @@ impl SimRobot {
                 .iter()
                 .map(|&v| f32::from(crate::vision::raster::round_u8(v)))
                 .collect();
+            let lensed = self.through_lens(&plane);
             self.view = Some(View {
                 key,
                 tray_index: t,
                 tray: clean,
                 plane,
+                lensed,
                 grey,
             });
         }
@@ -152,6 +197,8 @@ pub(super) struct View {
     tray_index: usize,
     tray: crate::vision::scene::Tray,
     plane: crate::vision::raster::Plane,
+    /// `plane` as a calibrated tray camera sees it (distorted, tilted), when it is calibrated.
+    lensed: Option<crate::vision::raster::Plane>,
     /// `plane` rounded to grey levels: what the gripper camera's view is warped from.
     grey: Vec<f32>,
 }

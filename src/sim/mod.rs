@@ -64,6 +64,9 @@ pub struct SimRobot {
     /// The clean picture of the tray last seen, by its state: both cameras' pictures come
     /// from it.
     view: Option<cameras::View>,
+    /// With a calibrated tray camera: for each of its pixels, where on the flat picture of
+    /// the surface its ray lands (worked out once).
+    lens_map: Option<std::sync::Arc<Vec<[f32; 2]>>>,
     gripper: gripper::Gripper,
 }
 
@@ -96,6 +99,16 @@ impl std::fmt::Debug for SimRobot {
 }
 
 impl SimRobot {
+    /// The tray camera calibrated with `lens` (the ward's): its pictures are drawn through it.
+    pub fn with_tray_lens(mut self, lens: Option<crate::robot::Lens>) -> Self {
+        if let Some(c) = self.geometry.camera.as_mut() {
+            c.lens = lens;
+        }
+        self.lens_map = None;
+        self.view = None;
+        self
+    }
+
     /// A robot at `start` on `map`, in `scenario`, with randomness from `seed`.
     pub fn new(map: OccupancyGrid, start: [f64; 3], scenario: Scenario, seed: u64) -> Self {
         let geometry = Geometry::default();
@@ -126,6 +139,7 @@ impl SimRobot {
             library: None,
             captures: 0,
             view: None,
+            lens_map: None,
             gripper: gripper::Gripper::new(geometry_rest(), seed),
         };
         robot.sense();

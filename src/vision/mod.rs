@@ -10,6 +10,7 @@ pub mod hough;
 pub mod identify;
 pub mod library;
 pub mod overlay;
+pub mod photos;
 pub mod picture;
 pub mod raster;
 pub mod rings;

@@ -4,6 +4,7 @@
 //! Architecture invariant: `world` is data and checks on it; it plans only through `plan` and
 //! knows nothing of missions' trees or robots' motion.
 
+pub mod camera_info;
 mod grid;
 pub mod movingai;
 pub mod ros;

@@ -99,6 +99,9 @@ pub struct Ward {
     pub templates: Option<PathBuf>,
     /// The template library, when the directory holds one.
     pub library: Option<Arc<crate::vision::library::Library>>,
+    /// The tray camera's calibration (`robot: tray_camera:`), if it has one: the simulator
+    /// draws through it and identify's pixels reach the robot's frame through it.
+    pub tray_lens: Option<crate::robot::Lens>,
     /// The locations, in file order.
     pub locations: Vec<Location>,
     /// Locations the robot cannot use, each pointing into `locations.yaml`. The library still
@@ -155,6 +158,33 @@ const ROBOT: &Section = &Section {
             "dock",
             Shape::Text,
             "the location where the robot rests (default `dock`)",
+        ),
+        Field::optional(
+            "tray_camera",
+            Shape::Map(TRAY_CAMERA),
+            "the tray camera's calibration and pose over the tray (default: no lens, looking straight down)",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+const TRAY_CAMERA: &Section = &Section {
+    name: "tray_camera",
+    doc: "The tray camera, calibrated.",
+    fields: &[
+        Field::required(
+            "calibration",
+            Shape::Text,
+            "its camera_info YAML (ROS camera_calibration, OpenCV), relative to this file",
+        ),
+        Field::required(
+            "height_m",
+            Shape::Positive,
+            "the optical centre's height over the tray surface, metres",
+        ),
+        Field::optional(
+            "tilt_deg",
+            Shape::Number,
+            "how far the optical axis leans forward from straight down, degrees (default 0)",
         ),
     ],
     exactly_one_of: &[],
@@ -422,6 +452,7 @@ impl Ward {
         // The robot.
         let mut radius_m = DEFAULT_RADIUS_M;
         let mut dock = ("dock".to_string(), None);
+        let mut tray_lens = None;
         if let Some(r) = doc.get("robot") {
             match r.as_map() {
                 Some(re) => {
@@ -440,6 +471,9 @@ impl Ward {
                                 .with_help("e.g. `radius_m: 0.25` for a robot 50 cm across"),
                             ),
                         }
+                    }
+                    if let Some(v) = r.get("tray_camera") {
+                        tray_lens = tray_camera(file, dir, v, &mut d);
                     }
                     if let Some(v) = r.get("dock") {
                         match v.as_str() {
@@ -528,6 +562,7 @@ impl Ward {
             dock: dock.0,
             templates,
             library,
+            tray_lens,
             locations: Vec::new(),
             problems: Vec::new(),
             reach,
@@ -699,4 +734,143 @@ pub fn templates_dir(locations: &Path) -> Option<PathBuf> {
             .unwrap_or_default()
             .join(rel),
     )
+}
+
+/// `robot: tray_camera:`: the calibration file read, checked against the tray camera's image
+/// size and scale (templates are matched at `mm_per_px` at the image centre).
+fn tray_camera(
+    file: &Arc<SourceFile>,
+    dir: &Path,
+    v: &Value,
+    d: &mut Vec<Diagnostic>,
+) -> Option<crate::robot::Lens> {
+    let here = |span, msg: String, label: &str| {
+        Diagnostic::at("ward::key", file, span, msg, label.to_string())
+    };
+    let Some(entries) = v.as_map() else {
+        d.push(here(
+            v.span,
+            format!("`tray_camera` is a mapping, found {}", v.describe()),
+            "expected `{ calibration, height_m, tilt_deg }`",
+        ));
+        return None;
+    };
+    unknown_keys(
+        "ward::key",
+        file,
+        entries,
+        &TRAY_CAMERA.keys(),
+        "tray_camera",
+        d,
+    );
+    let mut missing = false;
+    for k in ["calibration", "height_m"] {
+        if v.get(k).is_none() {
+            d.push(here(
+                v.span,
+                format!("`tray_camera` has no `{k}`"),
+                "missing a key",
+            ));
+            missing = true;
+        }
+    }
+    if missing {
+        return None;
+    }
+    let cal = v.get("calibration")?;
+    let Some(rel) = cal.as_str() else {
+        d.push(here(
+            cal.span,
+            format!("`calibration` is a file, found {}", cal.describe()),
+            "expected a path",
+        ));
+        return None;
+    };
+    let path = dir.join(rel);
+    if let Err(why) = crate::diag::inside(&path, dir) {
+        d.push(
+            here(
+                cal.span,
+                format!("the camera calibration {why}"),
+                "this file",
+            )
+            .with_help(crate::diag::OUTSIDE_HELP),
+        );
+        return None;
+    }
+    let hv = v.get("height_m")?;
+    let height_m = match hv.number() {
+        Some(x) if x > 0.01 && x < 10.0 => x,
+        _ => {
+            d.push(here(
+                hv.span,
+                format!("`height_m` is the camera's height in metres, found {hv}"),
+                "not a height",
+            ));
+            return None;
+        }
+    };
+    let tilt = match v.get("tilt_deg") {
+        None => 0.0,
+        Some(t) => match t.number() {
+            Some(x) if x.abs() <= 45.0 => x.to_radians(),
+            _ => {
+                d.push(here(
+                    t.span,
+                    format!("`tilt_deg` is at most 45° either way, found {t}"),
+                    "not a tilt",
+                ));
+                return None;
+            }
+        },
+    };
+    let info = match super::camera_info::load(&path) {
+        Ok(i) => i,
+        Err(mut e) => {
+            d.append(&mut e);
+            return None;
+        }
+    };
+    let cam = crate::robot::Geometry::default().camera?;
+    if info.size != (cam.width, cam.height) {
+        d.push(here(
+            cal.span,
+            format!(
+                "the calibration is of a {}×{} image, but the tray camera takes {}×{}",
+                info.size.0, info.size.1, cam.width, cam.height
+            ),
+            "another image size",
+        ));
+        return None;
+    }
+    let lens = crate::robot::Lens {
+        fx: info.k[0],
+        fy: info.k[1],
+        cx: info.k[2],
+        cy: info.k[3],
+        dist: info.dist,
+        height_m,
+        tilt,
+    };
+    // Templates are matched at the camera's mm per pixel: the lens must see the tray at that
+    // scale where its axis meets it (within 10 %).
+    let seen = 1000.0 * height_m / (tilt.cos() * lens.fx);
+    if (seen / cam.mm_per_px - 1.0).abs() > 0.1 {
+        d.push(
+            here(
+                hv.span,
+                format!(
+                    "at {height_m} m with fx {} px the camera sees {seen:.3} mm a pixel, not the {} mm its templates are matched at",
+                    lens.fx, cam.mm_per_px
+                ),
+                "another scale",
+            )
+            .with_help(format!(
+                "mount it at {:.3} m (or give the height it is at)",
+                cam.mm_per_px * tilt.cos() * lens.fx / 1000.0
+            )),
+        );
+        return None;
+    }
+    Some(lens)
 }

@@ -304,8 +304,13 @@ pub fn serve(
                 RobotChoice::Link(link) => {
                     let link = link.clone();
                     let standing = worker::Standing::at_start(&replay_standing);
+                    let lens = cfg.ward.tray_lens.clone();
                     work(&shared, &cfg, &stop, standing, move || {
-                        Remote::connect(&link, RemoteConfig::default())
+                        let rc = RemoteConfig {
+                            tray_lens: lens.clone(),
+                            ..RemoteConfig::default()
+                        };
+                        Remote::connect(&link, rc)
                             .map(|r| (r, None))
                             .map_err(|e| e.to_string())
                     })

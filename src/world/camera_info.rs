@@ -1,0 +1,313 @@
+//! A calibrated camera as ROS's `camera_calibration` and OpenCV write it: the `camera_info`
+//! YAML (`image_width`, `image_height`, `camera_matrix`, `distortion_model: plumb_bob` with
+//! k1 k2 p1 p2 k3), read exactly, every mistake at its line and column.
+//!
+//! ```yaml
+//! image_width: 1600
+//! image_height: 1200
+//! camera_name: tray
+//! camera_matrix: { rows: 3, cols: 3, data: [1500, 0, 800, 0, 1500, 600, 0, 0, 1] }
+//! distortion_model: plumb_bob
+//! distortion_coefficients: { rows: 1, cols: 5, data: [-0.08, 0.02, 0.0005, -0.0003, 0] }
+//! rectification_matrix: { rows: 3, cols: 3, data: [1, 0, 0, 0, 1, 0, 0, 0, 1] }
+//! projection_matrix: { rows: 3, cols: 4, data: [1500, 0, 800, 0, 0, 1500, 600, 0, 0, 0, 1, 0] }
+//! ```
+
+use std::path::Path;
+use std::sync::Arc;
+
+use crate::diag::{Diagnostic, SourceFile};
+use crate::yaml::format::{Field, Section, Shape};
+use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
+
+/// The `camera_info` file's keys.
+pub const FORMAT: &Section = &Section {
+    name: "camera_info",
+    doc: "a calibrated camera, as ROS camera_calibration and OpenCV write it",
+    fields: &[
+        Field::required(
+            "image_width",
+            Shape::Int,
+            "the calibrated image's width, pixels",
+        ),
+        Field::required("image_height", Shape::Int, "its height, pixels"),
+        Field::optional("camera_name", Shape::Text, "the camera's name (not used)"),
+        Field::required(
+            "camera_matrix",
+            Shape::Map(MATRIX),
+            "K: fx 0 cx / 0 fy cy / 0 0 1, pixels",
+        ),
+        Field::required(
+            "distortion_model",
+            Shape::Choice(&["plumb_bob"]),
+            "the lens model: plumb_bob (k1 k2 p1 p2 k3)",
+        ),
+        Field::required(
+            "distortion_coefficients",
+            Shape::Map(MATRIX),
+            "k1 k2 p1 p2 k3",
+        ),
+        Field::optional(
+            "rectification_matrix",
+            Shape::Map(MATRIX),
+            "R (a stereo pair's; not used by a single camera)",
+        ),
+        Field::optional(
+            "projection_matrix",
+            Shape::Map(MATRIX),
+            "P (the rectified image's; not used: errand undistorts points with K and D)",
+        ),
+    ],
+    exactly_one_of: &[],
+};
+
+const MATRIX: &Section = &Section {
+    name: "matrix",
+    doc: "a matrix, row by row",
+    fields: &[
+        Field::required("rows", Shape::Int, "how many rows"),
+        Field::required("cols", Shape::Int, "how many columns"),
+        Field::required("data", Shape::Words, "its rows×cols numbers, row by row"),
+    ],
+    exactly_one_of: &[],
+};
+
+/// What the calibration says.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraInfo {
+    /// The image size it was calibrated at.
+    pub size: (u32, u32),
+    /// fx, fy, cx, cy, pixels.
+    pub k: [f64; 4],
+    /// k1, k2, p1, p2, k3.
+    pub dist: [f64; 5],
+}
+
+/// Reads a `camera_info` file.
+pub fn load(path: &Path) -> Result<CameraInfo, Vec<Diagnostic>> {
+    let name = path.display().to_string();
+    let file = crate::diag::read_text(path, &name, "camera::read", "the camera calibration")
+        .map_err(|d| vec![d])?;
+    let doc = parse_yaml(&file).map_err(|d| vec![d])?;
+    from_doc(&file, &doc)
+}
+
+fn at(file: &Arc<SourceFile>, v: &Value, msg: String, label: &str) -> Diagnostic {
+    Diagnostic::at("camera::field", file, v.span, msg, label.to_string())
+}
+
+/// A matrix's numbers, checked to be `rows × cols` of them with that shape.
+fn matrix(
+    file: &Arc<SourceFile>,
+    doc: &Value,
+    key: &str,
+    shape: (i64, i64),
+    d: &mut Vec<Diagnostic>,
+) -> Option<Vec<f64>> {
+    let v = doc.get(key)?;
+    let Some(entries) = v.as_map() else {
+        d.push(at(
+            file,
+            v,
+            format!(
+                "`{key}` is a mapping of rows, cols and data, found {}",
+                v.describe()
+            ),
+            "expected `{ rows, cols, data }`",
+        ));
+        return None;
+    };
+    unknown_keys("camera::field", file, entries, &MATRIX.keys(), key, d);
+    let int = |k: &str| match v.get(k).map(|x| &x.kind) {
+        Some(Kind::Int(i)) => Some(*i),
+        _ => None,
+    };
+    if (int("rows"), int("cols")) != (Some(shape.0), Some(shape.1)) {
+        d.push(at(
+            file,
+            v,
+            format!("`{key}` must be {}×{}", shape.0, shape.1),
+            &format!("expected rows: {}, cols: {}", shape.0, shape.1),
+        ));
+        return None;
+    }
+    let Some(data) = v.get("data") else {
+        d.push(at(
+            file,
+            v,
+            format!("`{key}` has no `data`"),
+            "expected `data: [...]`",
+        ));
+        return None;
+    };
+    let Kind::Seq(items) = &data.kind else {
+        d.push(at(
+            file,
+            data,
+            format!(
+                "`{key}.data` is a list of numbers, found {}",
+                data.describe()
+            ),
+            "expected [a, b, ...]",
+        ));
+        return None;
+    };
+    let n = (shape.0 * shape.1) as usize;
+    if items.len() != n {
+        d.push(at(
+            file,
+            data,
+            format!(
+                "`{key}.data` holds {} numbers, not the {n} of a {}×{} matrix",
+                items.len(),
+                shape.0,
+                shape.1
+            ),
+            "wrong count",
+        ));
+        return None;
+    }
+    let mut out = Vec::with_capacity(n);
+    for item in items {
+        match item.number() {
+            Some(x) => out.push(x),
+            None => {
+                d.push(at(
+                    file,
+                    item,
+                    format!("`{key}.data` holds numbers, found {}", item.describe()),
+                    "not a number",
+                ));
+                return None;
+            }
+        }
+    }
+    Some(out)
+}
+
+fn from_doc(file: &Arc<SourceFile>, doc: &Value) -> Result<CameraInfo, Vec<Diagnostic>> {
+    let mut d = Vec::new();
+    let Some(entries) = doc.as_map() else {
+        return Err(vec![at(
+            file,
+            doc,
+            format!(
+                "a camera calibration is a mapping, found {}",
+                doc.describe()
+            ),
+            "expected `image_width:`, `camera_matrix:`, ...",
+        )]);
+    };
+    unknown_keys(
+        "camera::field",
+        file,
+        entries,
+        &FORMAT.keys(),
+        "the camera calibration",
+        &mut d,
+    );
+    for f in FORMAT.fields.iter().filter(|f| f.required) {
+        if doc.get(f.key).is_none() {
+            d.push(
+                at(
+                    file,
+                    doc,
+                    format!("the camera calibration has no `{}`", f.key),
+                    "missing a key",
+                )
+                .with_help(format!("`{}`: {}", f.key, f.doc)),
+            );
+        }
+    }
+    let size = |k: &str, d: &mut Vec<Diagnostic>| {
+        let v = doc.get(k)?;
+        match &v.kind {
+            Kind::Int(i) if (1..=20_000).contains(i) => Some(*i as u32),
+            _ => {
+                d.push(at(
+                    file,
+                    v,
+                    format!("`{k}` is a number of pixels, found {v}"),
+                    "not a size",
+                ));
+                None
+            }
+        }
+    };
+    let (w, h) = (size("image_width", &mut d), size("image_height", &mut d));
+    if let Some(v) = doc.get("distortion_model")
+        && v.as_str() != Some("plumb_bob")
+    {
+        d.push(
+            at(
+                file,
+                v,
+                format!("errand reads the `plumb_bob` lens model, not `{v}`"),
+                "unsupported model",
+            )
+            .with_help("calibrate with the default model (ROS camera_calibration, OpenCV calibrateCamera with 5 coefficients)"),
+        );
+    }
+    let k = matrix(file, doc, "camera_matrix", (3, 3), &mut d);
+    let dist = matrix(file, doc, "distortion_coefficients", (1, 5), &mut d);
+    for (key, shape) in [
+        ("rectification_matrix", (3, 3)),
+        ("projection_matrix", (3, 4)),
+    ] {
+        let _ = matrix(file, doc, key, shape, &mut d);
+    }
+    let mut out = None;
+    if let (Some(w), Some(h), Some(k), Some(dist)) = (w, h, k, dist) {
+        let (fx, fy, cx, cy) = (
+            k.first().copied().unwrap_or(0.0),
+            k.get(4).copied().unwrap_or(0.0),
+            k.get(2).copied().unwrap_or(0.0),
+            k.get(5).copied().unwrap_or(0.0),
+        );
+        let rest = [k.get(1), k.get(3), k.get(6), k.get(7), k.get(8)];
+        let pinhole = rest
+            .iter()
+            .zip([0.0, 0.0, 0.0, 0.0, 1.0])
+            .all(|(v, want)| v.is_some_and(|v| (v - want).abs() < 1e-9));
+        let place = doc.get("camera_matrix").unwrap_or(doc);
+        if !(fx > 0.0 && fy > 0.0 && pinhole) {
+            d.push(at(
+                file,
+                place,
+                "`camera_matrix` is not a camera's: fx and fy above 0, skew 0, last row 0 0 1"
+                    .into(),
+                "not a camera matrix",
+            ));
+        } else if !(0.0..=f64::from(w)).contains(&cx) || !(0.0..=f64::from(h)).contains(&cy) {
+            d.push(at(
+                file,
+                place,
+                format!("the principal point ({cx}, {cy}) lies outside the {w}×{h} image"),
+                "not in the image",
+            ));
+        } else if dist.iter().any(|c| c.abs() > 10.0) {
+            d.push(at(
+                file,
+                doc.get("distortion_coefficients").unwrap_or(doc),
+                "a distortion coefficient above 10 is no lens a calibration accepts".into(),
+                "out of range",
+            ));
+        } else {
+            out = Some(CameraInfo {
+                size: (w, h),
+                k: [fx, fy, cx, cy],
+                dist: [
+                    dist.first().copied().unwrap_or(0.0),
+                    dist.get(1).copied().unwrap_or(0.0),
+                    dist.get(2).copied().unwrap_or(0.0),
+                    dist.get(3).copied().unwrap_or(0.0),
+                    dist.get(4).copied().unwrap_or(0.0),
+                ],
+            });
+        }
+    }
+    match out {
+        Some(c) if d.is_empty() => Ok(c),
+        _ => Err(d),
+    }
+}
