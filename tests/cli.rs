@@ -641,6 +641,22 @@ fn barcodes_prints_text_and_four_corners() {
     );
 }
 
+/// `scene generate` of `count` scenes from `seed` into `out`.
+fn scene_generate(count: u32, seed: u64, out: &str) -> Output {
+    errand(&[
+        "scene",
+        "generate",
+        "--templates",
+        "templates",
+        "--count",
+        &count.to_string(),
+        "--seed",
+        &seed.to_string(),
+        "--out",
+        out,
+    ])
+}
+
 /// `barcodes --json` on `path`: the texts read.
 fn texts_read(path: &std::path::Path) -> Result<Vec<String>, String> {
     let o = errand(&["barcodes", path.to_str().unwrap(), "--json"]);
@@ -734,18 +750,7 @@ fn pictures_are_read_as_png_jpeg_pnm_bmp_and_16_bit_and_other_formats_are_refuse
 fn identify_eval_measures_photographs_against_a_hand_written_truth() {
     let tmp = vision_tmp("photos");
     let d = tmp.path();
-    let o = errand(&[
-        "scene",
-        "generate",
-        "--templates",
-        "templates",
-        "--count",
-        "2",
-        "--seed",
-        "11",
-        "--out",
-        d.to_str().unwrap(),
-    ]);
+    let o = scene_generate(2, 11, d.to_str().unwrap());
     assert!(o.status.success(), "{}", stderr(&o));
     // The photos as a camera would deliver them (JPEG), and what a person saw in each: the
     // instruments whose labels show, what lies on what among them, the free ones.
@@ -868,18 +873,7 @@ fn scene_generate_then_identify_json_overlay_and_eval() {
     let dir_tmp = vision_tmp("scenes");
     let dir = dir_tmp.path().to_path_buf();
     let d = dir.to_str().unwrap();
-    let o = errand(&[
-        "scene",
-        "generate",
-        "--templates",
-        "templates",
-        "--count",
-        "2",
-        "--seed",
-        "3",
-        "--out",
-        d,
-    ]);
+    let o = scene_generate(2, 3, d);
     assert!(o.status.success(), "{}", stderr(&o));
     let truth: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("scene_0000.json")).unwrap())

@@ -328,6 +328,15 @@ fn run(args: &[&str]) -> (std::process::Output, serde_json::Value) {
     (out, doc)
 }
 
+/// The quick mission of the link tests: fetch the Adson forceps, seed 1.
+const FETCH_FORCEPS: [&str; 5] = [
+    "missions/fetch.yaml",
+    "--param",
+    "item=forceps-adson",
+    "--seed",
+    "1",
+];
+
 #[test]
 fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
     let d_tmp = scratch("lockstep");
@@ -337,13 +346,7 @@ fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
         d.join("pty.jsonl"),
         d.join("tcp.jsonl"),
     );
-    let mission = [
-        "missions/fetch.yaml",
-        "--param",
-        "item=forceps-adson",
-        "--seed",
-        "1",
-    ];
+    let mission = FETCH_FORCEPS;
     let (o, sim) = run(&[&mission[..], &["--trace", sim_trace.to_str().unwrap()]].concat());
     assert!(o.status.success(), "{sim}");
     // Over a pseudo-terminal, pictures as PNG: lossless, so the same to the byte.
@@ -387,13 +390,7 @@ fn a_mission_over_the_robot_link_runs_as_in_the_simulator() {
 #[test]
 fn pictures_sent_as_jpeg_run_the_mission_as_png_does() {
     // robot-sim's default: JPEG at the quality BENCHMARKS.md chose.
-    let mission = [
-        "missions/fetch.yaml",
-        "--param",
-        "item=forceps-adson",
-        "--seed",
-        "1",
-    ];
+    let mission = FETCH_FORCEPS;
     let (o, sim) = run(&mission);
     assert!(o.status.success(), "{sim}");
     for pictures in [&[][..], &["--picture", "jpeg:30"][..]] {
