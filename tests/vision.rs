@@ -523,3 +523,101 @@ fn codes_seen_through_a_tilted_distorted_lens_land_within_2_mm_across_the_tray()
         worst[2] * 1e3
     );
 }
+
+#[test]
+fn barcodes_reads_codes_as_cameras_see_them_inverted_faint_mirrored_and_of_one_pixel_modules() {
+    let sym = datamatrix::encode("HARD-CASE-0042").unwrap();
+    let canvas = |img: &GrayImage, bg: u8| {
+        let mut c = GrayImage::from_pixel(320, 240, image::Luma([bg]));
+        image::imageops::overlay(&mut c, img, 120, 90);
+        c
+    };
+    let any = datamatrix::ReadOptions::any_picture();
+    let reads = |img: &GrayImage, opt: &datamatrix::ReadOptions| {
+        datamatrix::read_with(img, opt)
+            .iter()
+            .any(|c| c.text == "HARD-CASE-0042")
+    };
+    // Light on dark: read when asked for, as zxing-cpp does; trays (the default) do not ask.
+    let inverted = canvas(&datamatrix::draw(&sym, 4, 2, 235, 20), 20);
+    assert!(reads(&inverted, &any), "inverted");
+    assert!(!reads(&inverted, &datamatrix::ReadOptions::default()));
+    // Faint: 40 grey levels between ink and paper.
+    let faint = canvas(&datamatrix::draw(&sym, 4, 2, 110, 150), 150);
+    assert!(
+        reads(&faint, &datamatrix::ReadOptions::default()),
+        "low contrast"
+    );
+    // Mirrored (a label seen through its back).
+    let mirrored =
+        image::imageops::flip_horizontal(&canvas(&datamatrix::draw(&sym, 4, 2, 20, 235), 235));
+    assert!(reads(&mirrored, &any), "mirrored");
+    // One pixel a module.
+    let tiny = canvas(&datamatrix::draw(&sym, 1, 2, 20, 235), 235);
+    assert!(reads(&tiny, &any), "one-pixel modules");
+    // And `errand barcodes` reads them all so.
+    let dir = temp_dir("hard");
+    for (name, img) in [("inverted", &inverted), ("tiny", &tiny)] {
+        let p = dir.path().join(format!("{name}.png"));
+        img.save(&p).unwrap();
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_errand"))
+            .args(["barcodes", p.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            String::from_utf8_lossy(&o.stdout).starts_with("HARD-CASE-0042\t"),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
+}
+
+/// The rectangular DataMatrix symbol for `text` (errand's encoder makes square ones).
+fn rectangular(text: &str) -> datamatrix::Symbol {
+    use rxing::Writer;
+    let hints = rxing::EncodeHints {
+        DataMatrixShape: Some(rxing::datamatrix::encoder::SymbolShapeHint::FORCE_RECTANGLE),
+        Margin: Some("0".into()),
+        ..Default::default()
+    };
+    let m = rxing::datamatrix::DataMatrixWriter
+        .encode_with_hints(text, &rxing::BarcodeFormat::DATA_MATRIX, 0, 0, &hints)
+        .unwrap();
+    let (cols, rows) = (m.getWidth() as usize, m.getHeight() as usize);
+    let dark = (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| (r, c)))
+        .map(|(r, c)| m.get(c as u32, r as u32))
+        .collect();
+    datamatrix::Symbol { rows, cols, dark }
+}
+
+#[test]
+fn four_rectangular_codes_touching_in_a_block_are_four_codes() {
+    // Long thin symbols (8 rows), each with a quiet zone of one module: the block is one
+    // candidate region, and a code's mean side is no measure of what else fits in it.
+    let texts = ["BLOCK0-1234", "BLOCK1-5678", "BLOCK2-9012", "BLOCK3-3456"];
+    let syms: Vec<datamatrix::Symbol> = texts.iter().map(|t| rectangular(t)).collect();
+    assert!(
+        syms.iter().all(|s| (s.rows, s.cols) == (8, 32)),
+        "8×32 symbols"
+    );
+    let tiles: Vec<GrayImage> = syms
+        .iter()
+        .map(|s| datamatrix::draw(s, 4, 1, 20, 235))
+        .collect();
+    let (w, h) = (tiles[0].width(), tiles[0].height());
+    let mut img = GrayImage::from_pixel(480, 360, image::Luma([235]));
+    let (x0, y0) = (240 - w, 180 - h);
+    for (j, t) in tiles.iter().enumerate() {
+        let j = j as u32;
+        image::imageops::overlay(
+            &mut img,
+            t,
+            i64::from(x0 + (j % 2) * w),
+            i64::from(y0 + (j / 2) * h),
+        );
+    }
+    let mut read: Vec<String> = datamatrix::read(&img).into_iter().map(|c| c.text).collect();
+    read.sort();
+    assert_eq!(read, texts, "each code once, the one under another too");
+}

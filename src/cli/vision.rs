@@ -202,7 +202,9 @@ pub fn barcodes(a: &BarcodesArgs) -> Outcome {
     let json = a.json;
     let img = load_gray(&a.image)?;
     let t0 = std::time::Instant::now();
-    let mut codes = errand::vision::datamatrix::read(&img);
+    // Any picture, not only a tray's: light codes on dark too, as zxing-cpp reads them.
+    let opt = errand::vision::datamatrix::ReadOptions::any_picture();
+    let mut codes = errand::vision::datamatrix::read_with(&img, &opt);
     let ms = t0.elapsed().as_secs_f64() * 1000.0;
     codes.sort_by(|a, b| {
         a.center()[1]

@@ -80,6 +80,19 @@ impl Code {
             / 4.0
     }
 
+    /// The area of its quadrilateral, square pixels.
+    pub fn area(&self) -> f64 {
+        let k = &self.corners;
+        (0..4)
+            .map(|i| {
+                let (a, b) = (k[i], k[(i + 1) % 4]);
+                a[0] * b[1] - b[0] * a[1]
+            })
+            .sum::<f64>()
+            .abs()
+            / 2.0
+    }
+
     /// Whether `p` lies inside its quadrilateral.
     pub fn contains(&self, p: [f64; 2]) -> bool {
         inside_quad(&self.corners, p)
@@ -115,6 +128,24 @@ pub struct ReadOptions {
     pub whole_image_max_px: usize,
     /// Codes one region may hold before it is given up on.
     pub max_per_region: usize,
+    /// Also look for light codes on dark (as zxing-cpp's `try_invert`): every region that
+    /// yields nothing is tried again inverted. Off for trays, whose labels are printed dark.
+    pub also_inverted: bool,
+    /// Also try small regions at four times their size, for codes of one-pixel modules. Off
+    /// for trays, whose codes have several pixels a module.
+    pub tiny_modules: bool,
+}
+
+impl ReadOptions {
+    /// For any picture, not only a tray's: light codes on dark and one-pixel modules too, as
+    /// zxing-cpp reads photographs (`errand barcodes`).
+    pub fn any_picture() -> Self {
+        ReadOptions {
+            also_inverted: true,
+            tiny_modules: true,
+            ..ReadOptions::default()
+        }
+    }
 }
 
 impl Default for ReadOptions {
@@ -122,6 +153,8 @@ impl Default for ReadOptions {
         ReadOptions {
             whole_image_max_px: 1_000_000,
             max_per_region: 4,
+            also_inverted: false,
+            tiny_modules: false,
         }
     }
 }
@@ -139,7 +172,7 @@ pub fn read_with(img: &GrayImage, opt: &ReadOptions) -> Vec<Code> {
         return found;
     }
     for region in candidate_regions(img) {
-        decode_region(img, region, opt.max_per_region, &mut found);
+        decode_region(img, region, opt, &mut found);
     }
     if w * h <= opt.whole_image_max_px {
         decode_region(
@@ -150,7 +183,7 @@ pub fn read_with(img: &GrayImage, opt: &ReadOptions) -> Vec<Code> {
                 x1: w,
                 y1: h,
             },
-            opt.max_per_region,
+            opt,
             &mut found,
         );
     }
@@ -271,7 +304,8 @@ pub fn candidate_regions(img: &GrayImage) -> Vec<Rect> {
 
 /// Decodes up to `max` codes in `r`, painting each out before looking again; new codes (by
 /// position) are added to `found`.
-fn decode_region(img: &GrayImage, r: Rect, max: usize, found: &mut Vec<Code>) {
+fn decode_region(img: &GrayImage, r: Rect, opt: &ReadOptions, found: &mut Vec<Code>) {
+    let max = opt.max_per_region;
     let (rw, rh) = (r.x1 - r.x0, r.y1 - r.y0);
     if rw < 8 || rh < 8 {
         return;
@@ -283,7 +317,13 @@ fn decode_region(img: &GrayImage, r: Rect, max: usize, found: &mut Vec<Code>) {
         crop.extend_from_slice(&raw[y * w + r.x0..y * w + r.x1]);
     }
     for _ in 0..max {
-        let Some(mut code) = decode_hard(&crop, rw, rh) else {
+        let Some(mut code) = decode_hard(&crop, rw, rh, opt.tiny_modules).or_else(|| {
+            if !opt.also_inverted {
+                return None;
+            }
+            let inverted: Vec<u8> = crop.iter().map(|&v| 255 - v).collect();
+            decode_hard(&inverted, rw, rh, opt.tiny_modules)
+        }) else {
             return;
         };
         for p in &mut code.corners {
@@ -292,12 +332,13 @@ fn decode_region(img: &GrayImage, r: Rect, max: usize, found: &mut Vec<Code>) {
         }
         paint_out(&mut crop, rw, rh, &code, r);
         // A region hardly bigger than this code holds no other.
-        let room = (code.size() * 1.4).powi(2);
+        // (By area: a rectangular code is long and thin, and its mean side says little.)
+        let room = code.area() * 1.4 * 1.4;
         let last = ((rw * rh) as f64) < 2.5 * room;
         let c = code.center();
         let dup = found
             .iter()
-            .any(|f| dist(f.center(), c) < 0.5 * f.size().max(code.size()));
+            .any(|f| f.contains(c) || code.contains(f.center()));
         if !dup {
             found.push(code);
         }
@@ -309,7 +350,7 @@ fn decode_region(img: &GrayImage, r: Rect, max: usize, found: &mut Vec<Code>) {
 
 /// One code in a grey crop, corners in crop pixels; when the crop as it is yields none, the
 /// crop enlarged twice (small modules) and turned by 45° (the detector's weak angle).
-fn decode_hard(crop: &[u8], w: usize, h: usize) -> Option<Code> {
+fn decode_hard(crop: &[u8], w: usize, h: usize, tiny_modules: bool) -> Option<Code> {
     if let Some(c) = decode_one(crop, w, h) {
         return Some(c);
     }
@@ -325,6 +366,18 @@ fn decode_hard(crop: &[u8], w: usize, h: usize) -> Option<Code> {
             p[1] /= 2.0;
         }
         return Some(c);
+    }
+    // A code of one-pixel modules: four times the size, so the detector's edge tracer has
+    // a few pixels a module to follow.
+    if tiny_modules && w * h <= 200 * 200 {
+        let huge = upsample2(&big, w2, h2);
+        if let Some(mut c) = decode_one(&huge, 2 * w2, 2 * h2) {
+            for p in &mut c.corners {
+                p[0] /= 4.0;
+                p[1] /= 4.0;
+            }
+            return Some(c);
+        }
     }
     // Turned by 45° about the centre, into a square that holds the whole crop.
     let side = ((w * w + h * h) as f64).sqrt().ceil() as usize;
@@ -385,13 +438,49 @@ fn upsample2(src: &[u8], w: usize, h: usize) -> Vec<u8> {
     out
 }
 
+/// The crop with its grey levels stretched over 0…255 when they span less than half of it (a
+/// code printed faintly, or lit dimly): between its 1st and 99th percentiles.
+fn stretched(crop: &[u8]) -> Option<Vec<u8>> {
+    let mut hist = [0usize; 256];
+    for &v in crop {
+        hist[v as usize] += 1;
+    }
+    let cut = crop.len() / 100;
+    let (mut lo, mut hi, mut seen) = (0usize, 255usize, 0usize);
+    for (v, &n) in hist.iter().enumerate() {
+        seen += n;
+        if seen > cut {
+            lo = v;
+            break;
+        }
+    }
+    seen = 0;
+    for (v, &n) in hist.iter().enumerate().rev() {
+        seen += n;
+        if seen > cut {
+            hi = v;
+            break;
+        }
+    }
+    let span = hi.saturating_sub(lo);
+    if !(8..128).contains(&span) {
+        return None;
+    }
+    Some(
+        crop.iter()
+            .map(|&v| ((v as usize).saturating_sub(lo) * 255 / span).min(255) as u8)
+            .collect(),
+    )
+}
+
 /// One code in a grey crop, corners in crop pixels.
 fn decode_one(crop: &[u8], w: usize, h: usize) -> Option<Code> {
     let hints = DecodeHints {
         TryHarder: Some(true),
         ..Default::default()
     };
-    let source = Luma8LuminanceSource::new(crop.to_vec(), w as u32, h as u32).ok()?;
+    let pixels = stretched(crop).unwrap_or_else(|| crop.to_vec());
+    let source = Luma8LuminanceSource::new(pixels, w as u32, h as u32).ok()?;
     let mut bitmap = BinaryBitmap::new(HybridBinarizer::new(source));
     let result = DataMatrixReader
         .decode_with_hints(&mut bitmap, &hints)
