@@ -38,6 +38,7 @@ pub mod session;
 pub mod sim;
 pub mod study;
 pub mod trace;
+pub mod vda;
 pub mod view;
 pub mod vision;
 pub mod world;

@@ -88,6 +88,12 @@ enum Command {
     /// Take the ward's requests over a serial line (`FETCH <item> [FROM <loc>] [TO <loc>]`,
     /// STATUS, CANCEL, HELP; docs/serial-requests.md), journal them and run each as a mission.
     Serve(cli::serve::ServeArgs),
+    /// One robot as a VDA 5050 2.1 vehicle on an MQTT broker, for a fleet manager (master
+    /// control) to dispatch: orders, instant actions, state (docs/vda5050.md).
+    Vehicle(cli::vehicle::VehicleArgs),
+    /// Several simulated VDA 5050 vehicles in one process, each with its own seed and dock, for
+    /// dry-running a master control (docs/vda5050.md).
+    FleetSim(cli::vehicle::FleetArgs),
     /// Generated trays of instruments, with ground truth.
     Scene {
         #[command(subcommand)]
@@ -142,6 +148,8 @@ fn main() -> ExitCode {
         Command::Circles(a) => cli::vision::circles(a),
         Command::RobotSim(a) => cli::robot_sim::robot_sim(ward, a),
         Command::Serve(a) => cli::serve::serve(ward, a),
+        Command::Vehicle(a) => cli::vehicle::vehicle(ward, a),
+        Command::FleetSim(a) => cli::vehicle::fleet(ward, a),
         Command::Scene { command } => cli::vision::scene(command),
         Command::Templates { command } => cli::vision::templates(command),
         Command::Schema(a) => cli::schema::schema(a),

@@ -35,6 +35,9 @@ pub struct RunConfig {
     pub cancel: Option<Arc<AtomicBool>>,
     /// What the gripper already holds at the start (left held by the previous mission).
     pub held: Option<crate::grip::Held>,
+    /// Metres the robot has driven since its estimate was last corrected against walls (left
+    /// by the previous mission).
+    pub since_fix_m: f64,
 }
 
 impl Default for RunConfig {
@@ -50,6 +53,7 @@ impl Default for RunConfig {
             interrupt: None,
             cancel: None,
             held: None,
+            since_fix_m: 0.0,
         }
     }
 }
@@ -292,6 +296,8 @@ pub struct Progress {
     pub node: String,
     /// Distance left to the current navigation goal.
     pub distance_left: Option<f64>,
+    /// Metres driven since the estimate was last corrected against walls.
+    pub since_fix_m: f64,
 }
 
 /// The simulated robot for a run in `ward` under `scenario`: its start, the trays at the
@@ -349,6 +355,8 @@ pub struct RunEnd<R> {
     pub pose: [f64; 3],
     /// What it still holds (the magnet on), for the next mission.
     pub held: Option<crate::grip::Held>,
+    /// Metres driven since the estimate was last corrected against walls, for the next mission.
+    pub since_fix_m: f64,
 }
 
 /// What the control loop keeps between ticks: what it has already traced and shown, and what
@@ -504,12 +512,14 @@ impl Watch {
         let notes = ex.take_notes();
         let distance_left = ex.world().nav.log.distance_left;
         let node = ex.running_path().unwrap_or("").to_string();
+        let since_fix_m = ex.world().nav.odometry.since_fix_m;
         progress(&Progress {
             t,
             notes,
             pose: est,
             node,
             distance_left,
+            since_fix_m,
         });
         if self.realtime {
             let due = self.wall + ex.now();
@@ -585,6 +595,7 @@ pub fn run_robot<R: Robot + 'static>(
     let mut world = RobotWorld::new(robot, ward, start);
     world.on_halt = tree.on_halt.clone();
     world.grip.held = cfg.held.take();
+    world.nav.odometry.since_fix_m = cfg.since_fix_m;
     if let Some(h) = &world.grip.held {
         world.grip.current_a = h.current_a;
     }
@@ -814,6 +825,7 @@ pub fn run_robot<R: Robot + 'static>(
         summary,
         log,
         trace,
+        since_fix_m: world.nav.odometry.since_fix_m,
         held: world.grip.held,
         robot: world.nav.robot,
         pose: est,

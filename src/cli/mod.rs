@@ -46,6 +46,7 @@ pub mod serve;
 pub mod sim;
 pub mod trace;
 pub mod tree;
+pub mod vehicle;
 pub mod vision;
 pub mod watch;
 

@@ -13,6 +13,8 @@ pub struct Odometry {
     ticks: (i64, i64),
     heading_offset: f64,
     metres_per_tick: f64,
+    /// Metres driven since the estimate was last corrected against walls.
+    pub since_fix_m: f64,
 }
 
 impl Odometry {
@@ -23,6 +25,7 @@ impl Odometry {
             ticks: robot.encoders(),
             heading_offset: robot.heading() - start[2],
             metres_per_tick: robot.geometry().metres_per_tick(),
+            since_fix_m: 0.0,
         }
     }
 
@@ -35,6 +38,7 @@ impl Odometry {
         let theta = wrap_angle(robot.heading() - self.heading_offset);
         let mid = self.pose[2] + wrap_angle(theta - self.pose[2]) / 2.0;
         let d = (dl + dr) / 2.0;
+        self.since_fix_m += d.abs();
         self.pose[0] += d * mid.cos();
         self.pose[1] += d * mid.sin();
         self.pose[2] = theta;
@@ -49,6 +53,7 @@ impl Odometry {
     pub fn shift(&mut self, dx: f64, dy: f64) {
         self.pose[0] += dx;
         self.pose[1] += dy;
+        self.since_fix_m = 0.0;
     }
 }
 

@@ -31,7 +31,8 @@ use crate::world::OccupancyGrid;
 /// Physics step.
 const STEP: f64 = 0.01;
 /// Wheel acceleration limit, m/s².
-const ACCEL: f64 = 1.5;
+pub const WHEEL_ACCEL_MPS2: f64 = 1.5;
+const ACCEL: f64 = WHEEL_ACCEL_MPS2;
 
 /// The simulated robot and the world it drives in.
 pub struct SimRobot {
