@@ -134,6 +134,9 @@ pub struct Book {
     pub errors: Vec<VdaError>,
 }
 
+/// How many ended instant actions the state keeps.
+pub const KEEP_INSTANT: usize = 64;
+
 /// The kinds of error a new accepted order clears (§6.6.4: reported until an order is taken).
 const ORDER_WARNINGS: [&str; 4] = [
     "validationError",
@@ -246,7 +249,8 @@ impl Book {
             self.errors
                 .retain(|e| !ORDER_WARNINGS.contains(&e.kind.as_str()));
             self.errors.retain(|e| e.kind != "actionFailed");
-            self.actions.retain(|a| a.node_seq.is_none());
+            // §6.10.6: action states are kept until a new order arrives; what still runs stays.
+            self.actions.retain(|a| !a.status.ended());
             self.order_id = order.order_id.clone();
             self.order_update_id = order.order_update_id;
             self.edges = order.edges.clone();
@@ -300,6 +304,33 @@ impl Book {
         });
         self.add_actions_of_nodes(from);
         Taken::Update
+    }
+
+    /// Adds an instant action's state, forgetting the oldest ended instant actions beyond
+    /// [`KEEP_INSTANT`] (2.1 has no action to clear them, and the state must stay small).
+    pub fn add_instant(&mut self, action: Action) -> usize {
+        let ended = |a: &ActionState| a.node_seq.is_none() && a.status.ended();
+        let mut extra = self
+            .actions
+            .iter()
+            .filter(|a| ended(a))
+            .count()
+            .saturating_sub(KEEP_INSTANT - 1);
+        self.actions.retain(|a| {
+            if extra > 0 && ended(a) {
+                extra -= 1;
+                false
+            } else {
+                true
+            }
+        });
+        self.actions.push(ActionState {
+            action,
+            status: Status::Running,
+            result: None,
+            node_seq: None,
+        });
+        self.actions.len() - 1
     }
 
     /// Adds the actions of `nodes[from..]` as WAITING.

@@ -161,7 +161,7 @@ struct Vehicle<'a> {
     halt: Option<Arc<AtomicBool>>,
     halted: Option<Halt>,
     /// A cancelOrder waiting for the step under way to end.
-    cancelling: Vec<usize>,
+    cancelling: Vec<String>,
     /// The last state published (without header and position) and when.
     said: String,
     said_at: Instant,
@@ -360,13 +360,7 @@ impl<'a> Vehicle<'a> {
 
     /// An instant action (§6.9).
     fn instant(&mut self, a: Action, header_id: u64) {
-        let idx = self.book.actions.len();
-        self.book.actions.push(super::order::ActionState {
-            action: a.clone(),
-            status: Status::Running,
-            result: None,
-            node_seq: None,
-        });
+        let idx = self.book.add_instant(a.clone());
         let result: Result<Option<String>, String> = match a.action_type.as_str() {
             "startPause" => {
                 self.paused = true;
@@ -393,7 +387,7 @@ impl<'a> Vehicle<'a> {
                     if self.halt.is_some() {
                         self.stop_step(Halt::Cancel);
                         // FINISHED once the step under way has stopped.
-                        self.cancelling.push(idx);
+                        self.cancelling.push(a.action_id.clone());
                         return;
                     }
                     Ok(None)
@@ -548,20 +542,20 @@ impl<'a> Vehicle<'a> {
             place: self.place_here(),
             deviation_m: super::order::DEFAULT_DEVIATION_M,
         };
-        self.set_action(i, Status::Initializing, None);
+        self.set_action(&a.action_id, Status::Initializing, None);
         self.publish(true);
         if a.action_type == "drop" && self.held.is_none() {
-            self.action_failed(i, "drop: the gripper holds nothing".into());
+            self.action_failed(&a, "drop: the gripper holds nothing".into());
             return Some(robot);
         }
         let tree = match action_tree(self.cfg, &a, &stop) {
             Ok(t) => t,
             Err(why) => {
-                self.action_failed(i, why);
+                self.action_failed(&a, why);
                 return Some(robot);
             }
         };
-        self.set_action(i, Status::Running, None);
+        self.set_action(&a.action_id, Status::Running, None);
         self.publish(true);
         let trace = a.action_type == "detectObject";
         let (robot, end) = self.step(&tree, robot, trace);
@@ -573,22 +567,29 @@ impl<'a> Vehicle<'a> {
         match (end, self.halted) {
             (_, Some(Halt::Cancel | Halt::Quit)) => {
                 let why = "halted: the order was cancelled".to_string();
-                if self.book.actions.get(i).is_some_and(|s| !s.status.ended()) {
-                    self.set_action(i, Status::Failed, Some(why));
+                let ended = self
+                    .book
+                    .actions
+                    .iter()
+                    .rev()
+                    .find(|s| s.action.action_id == a.action_id)
+                    .is_some_and(|s| s.status.ended());
+                if !ended {
+                    self.set_action(&a.action_id, Status::Failed, Some(why));
                 }
             }
             (Ok(summary), _) if summary.ok() => {
                 let result = self.result_of(&a, &summary, trace_events.as_deref());
-                self.set_action(i, Status::Finished, Some(result));
+                self.set_action(&a.action_id, Status::Finished, Some(result));
             }
             (Ok(summary), _) => {
                 let why = summary
                     .failure
                     .as_ref()
                     .map_or_else(|| "it did not end".to_string(), |f| f.reason.clone());
-                self.action_failed(i, format!("{}: {why}", a.action_type));
+                self.action_failed(&a, format!("{}: {why}", a.action_type));
             }
-            (Err(why), _) => self.action_failed(i, why),
+            (Err(why), _) => self.action_failed(&a, why),
         }
         self.halted = None;
         self.publish(true);
@@ -614,8 +615,16 @@ impl<'a> Vehicle<'a> {
             })
     }
 
-    fn set_action(&mut self, i: usize, status: Status, result: Option<String>) {
-        if let Some(s) = self.book.actions.get_mut(i) {
+    /// Sets the state of the action `id` (the latest of that id: master control may reuse an
+    /// instant action's id).
+    fn set_action(&mut self, id: &str, status: Status, result: Option<String>) {
+        if let Some(s) = self
+            .book
+            .actions
+            .iter_mut()
+            .rev()
+            .find(|s| s.action.action_id == id)
+        {
             s.status = status;
             if result.is_some() {
                 s.result = result;
@@ -625,20 +634,13 @@ impl<'a> Vehicle<'a> {
 
     /// An order action failed: FAILED with why, and an error naming it (§6.8.2: failed picks
     /// and drops correspond with an error).
-    fn action_failed(&mut self, i: usize, why: String) {
+    fn action_failed(&mut self, a: &Action, why: String) {
         log::warn!("{}: {why}", self.cfg.me.serial);
-        let refs = self
-            .book
-            .actions
-            .get(i)
-            .map(|s| {
-                vec![
-                    ("actionId".to_string(), s.action.action_id.clone()),
-                    ("actionType".to_string(), s.action.action_type.clone()),
-                ]
-            })
-            .unwrap_or_default();
-        self.set_action(i, Status::Failed, Some(why.clone()));
+        let refs = vec![
+            ("actionId".to_string(), a.action_id.clone()),
+            ("actionType".to_string(), a.action_type.clone()),
+        ];
+        self.set_action(&a.action_id, Status::Failed, Some(why.clone()));
         self.book
             .report(VdaError::warning("actionFailed", why, refs));
     }
@@ -742,8 +744,8 @@ impl<'a> Vehicle<'a> {
         self.halt = None;
         self.velocity = [0.0; 3];
         self.driving = false;
-        for i in std::mem::take(&mut self.cancelling) {
-            self.set_action(i, Status::Finished, None);
+        for id in std::mem::take(&mut self.cancelling) {
+            self.set_action(&id, Status::Finished, None);
         }
         match end {
             Ok(RunEnd {
