@@ -209,7 +209,7 @@ fn fleet(b: &broker::Broker, n: usize) {
     let rss = rss_kib(f.id());
     // Closed loop: each vehicle asked for its state again when the last one came.
     let mut hid = 1000u64;
-    let mut ask = |serial: &str, hid: &mut u64| {
+    let ask = |serial: &str, hid: &mut u64| {
         *hid += 1;
         let mut m = header(serial, *hid);
         m.insert("actions".into(), json!([{"actionType": "stateRequest", "actionId": format!("s{hid}"), "blockingType": "NONE"}]));
