@@ -993,3 +993,65 @@ fn fleet_sim_puts_each_vehicle_at_its_own_dock_and_each_takes_its_own_orders() {
         m.assert_all_valid();
     }
 }
+
+#[test]
+fn a_vehicle_drives_a_robot_over_its_link() {
+    use std::io::BufRead;
+    let broker = Broker::start();
+    let master = Master::connect(&broker, "r5");
+    let mut sim = Command::new(env!("CARGO_BIN_EXE_errand"))
+        .args(["--locations"])
+        .arg(root().join("locations.yaml"))
+        .args(["robot-sim", "--listen", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start robot-sim");
+    let mut first = String::new();
+    std::io::BufReader::new(sim.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    let addr = first
+        .split_whitespace()
+        .last()
+        .unwrap_or_default()
+        .to_string();
+    assert!(first.starts_with("robot-sim: serving"), "{first}");
+    let url = broker.url();
+    // robot-sim prints its address as a --robot spec (`tcp:HOST:PORT`).
+    let robot = if addr.starts_with("tcp:") {
+        addr.clone()
+    } else {
+        format!("tcp:{addr}")
+    };
+    let mut vehicle = Vehicle::spawn(&[
+        "vehicle",
+        "--broker",
+        &url,
+        "--manufacturer",
+        "errand",
+        "--serial",
+        "r5",
+        "--robot",
+        &robot,
+    ]);
+    let (m, s) = master.wait(0, "state", 30, "at the dock", |s| s["lastNodeId"] == "dock");
+    assert_eq!(position(&s), (1.75, 2.75));
+    let mut master = master;
+    master.order(
+        "link",
+        0,
+        0,
+        &[("dock", true, none()), ("corridor_west", true, none())],
+    );
+    let (_, s) = master.wait(m, "state", 120, "at corridor_west", |s| {
+        s["lastNodeId"] == "corridor_west"
+    });
+    let (x, y) = position(&s);
+    assert!((x - 1.75).hypot(y - 6.5) < 0.3, "{s}");
+    let st = vehicle.terminate();
+    assert!(st.success(), "{st:?}\n{}", vehicle.log());
+    let _ = sim.kill();
+    let _ = sim.wait();
+    master.assert_all_valid();
+}

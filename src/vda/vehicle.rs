@@ -170,6 +170,8 @@ struct Vehicle<'a> {
     wall0: Instant,
     /// The step's recent poses, by mission time: velocity and `driving`.
     trail: std::collections::VecDeque<(f64, [f64; 3])>,
+    /// The robot's link is gone for good.
+    robot_lost: bool,
     ended: bool,
 }
 
@@ -206,6 +208,7 @@ pub fn run<R: Robot + 'static>(
         shown_at: Instant::now(),
         wall0: Instant::now(),
         trail: Default::default(),
+        robot_lost: false,
         ended: false,
     };
     // The node the vehicle stands on at the start: the location there, if any.
@@ -226,7 +229,25 @@ pub fn run<R: Robot + 'static>(
         let Some(r) = robot.take().filter(|_| !v.ended) else {
             break;
         };
-        let next = if v.online { v.book.next() } else { Next::Idle };
+        if let Some(why) = r.lost().filter(|_| !v.robot_lost) {
+            // A controller whose link is gone for good: nothing more is driven. errand must be
+            // restarted once the robot is reachable again (docs/vda5050.md).
+            v.robot_lost = true;
+            let why = format!("lost the robot: {why}");
+            v.book.cancel(&why);
+            v.book.report(VdaError {
+                kind: "robotLinkLost".into(),
+                fatal: true,
+                description: why,
+                references: Vec::new(),
+            });
+            v.publish(true);
+        }
+        let next = if v.online && !v.robot_lost {
+            v.book.next()
+        } else {
+            Next::Idle
+        };
         robot = match next {
             Next::Act(i) => v.act(r, i),
             Next::Drive if !v.paused => v.drive(r),
