@@ -374,7 +374,12 @@ impl Book {
             return;
         }
         let stop = self.nodes.remove(0);
-        if !self.edges.is_empty() && stop.node.sequence_id > self.last_node_seq {
+        // The edge that led here (none to an order's first node).
+        if self
+            .edges
+            .first()
+            .is_some_and(|e| e.sequence_id.checked_add(1) == Some(stop.node.sequence_id))
+        {
             self.edges.remove(0);
         }
         self.last_node_id = stop.node.node_id;
@@ -427,7 +432,12 @@ fn shape(order: &Order) -> Result<(), Invalid> {
     let s0 = first.sequence_id;
     let mut horizon = false;
     for (k, n) in order.nodes.iter().enumerate() {
-        let want = s0 + 2 * k as u64;
+        let Some(want) = s0.checked_add(2 * k as u64) else {
+            return Err(invalid(format!(
+                "node `{}`: the sequence ids run past the largest number",
+                n.node_id
+            )));
+        };
         if n.sequence_id != want {
             return Err(invalid(format!(
                 "node `{}` has sequenceId {}; after the first node's {s0} it must be {want} (nodes even, edges odd)",
@@ -449,7 +459,12 @@ fn shape(order: &Order) -> Result<(), Invalid> {
         .zip(order.nodes.iter().zip(order.nodes.iter().skip(1)))
         .enumerate()
     {
-        let want = s0 + 2 * k as u64 + 1;
+        let Some(want) = s0.checked_add(2 * k as u64 + 1) else {
+            return Err(invalid(format!(
+                "edge `{}`: the sequence ids run past the largest number",
+                e.edge_id
+            )));
+        };
         if e.sequence_id != want {
             return Err(invalid(format!(
                 "edge `{}` has sequenceId {}; between nodes {} and {} it must be {want}",
@@ -820,5 +835,67 @@ mod tests {
                 .iter()
                 .any(|(k, v)| k == "actionId" && v == "x")
         );
+    }
+
+    #[test]
+    fn mutated_orders_are_refused_or_taken_never_a_panic() {
+        let w = ward();
+        let me = crate::vda::msg::Identity {
+            interface: "uagv".into(),
+            manufacturer: "errand".into(),
+            serial: "r1".into(),
+        };
+        let good = r#"{"headerId":1,"timestamp":"t","version":"2.1.0","manufacturer":"errand","serialNumber":"r1","orderId":"o","orderUpdateId":0,"nodes":[{"nodeId":"dock","sequenceId":0,"released":true,"actions":[]},{"nodeId":"or_1","sequenceId":2,"released":true,"nodePosition":{"x":3.25,"y":9.75,"mapId":"ward","allowedDeviationXY":0.5},"actions":[{"actionType":"pick","actionId":"p","blockingType":"HARD","actionParameters":[{"key":"loadId","value":"scissors-mayo"}]}]}],"edges":[{"edgeId":"e","sequenceId":1,"released":true,"startNodeId":"dock","endNodeId":"or_1","maxSpeed":0.3,"actions":[]}]}"#;
+        let mut rng = crate::rng::Rng::new(5050);
+        let (mut taken, mut refused) = (0, 0);
+        let specials: [&[u8]; 8] = [
+            b"18446744073709551615",
+            b"-1",
+            b"1e308",
+            b"null",
+            b"[]",
+            b"{}",
+            b"\"\"",
+            b"NaN",
+        ];
+        for _ in 0..3000 {
+            let mut bytes = good.as_bytes().to_vec();
+            for _ in 0..1 + rng.below(3) {
+                if bytes.is_empty() {
+                    break;
+                }
+                let at = rng.below(bytes.len());
+                match rng.below(4) {
+                    0 => bytes.truncate(at),
+                    1 => bytes[at] = (rng.below(95) + 32) as u8,
+                    2 => {
+                        let sp = specials[rng.below(specials.len())];
+                        bytes.splice(at..at, sp.iter().copied());
+                    }
+                    _ => {
+                        let n = (at + 1 + rng.below(8)).min(bytes.len());
+                        bytes.drain(at..n);
+                    }
+                }
+            }
+            let mut b = Book::default();
+            match crate::vda::msg::read::<Order>(&bytes, &me, "order") {
+                Ok(o) => match b.take(o, DOCK, &w, &any) {
+                    Taken::Refused => refused += 1,
+                    _ => {
+                        taken += 1;
+                        // Whatever was taken can be driven and cancelled.
+                        for _ in 0..10 {
+                            if b.next() == Next::Drive {
+                                b.arrive();
+                            }
+                        }
+                        b.cancel("test");
+                    }
+                },
+                Err(_) => refused += 1,
+            }
+        }
+        assert!(taken > 0 && refused > 0, "{taken} taken, {refused} refused");
     }
 }
