@@ -1,5 +1,6 @@
 """DataMatrix codes as cameras see them, errand beside zxing-cpp: one-pixel modules, perspective,
-mirrored, inverted, low contrast, four codes touching in a 2x2 block, each at 0/90/180/270
+mirrored, inverted, low contrast, four codes touching in a 2x2 block, codes touching the
+picture's edge (no quiet zone on that side) and codes one module past it, each at 0/90/180/270
 degrees, with sensor noise; and what each reader makes of them (exact text, false reads).
 
     python3 -m venv /tmp/peers && /tmp/peers/bin/pip install zxing-cpp pillow numpy
@@ -118,7 +119,28 @@ def cases(rng):
         for j, tile in enumerate(tiles):
             block.paste(tile, ((j % 2) * w, (j // 2) * h))
         out.append(("2x2 block", noisy(on_canvas(block, grey=255), rng), texts))
+    for outside, kind in ((0, "touching the edge"), (1, "1 module outside")):
+        for i in range(6):
+            t = f"EDGE{outside}-{i:02d}-{rng.randrange(10**6):06d}"
+            out.append((kind, noisy(at_edge(code(t, 4), i % 4, outside * 4), rng, 2.0), [t]))
     return out
+
+
+def at_edge(tile, side, past, size=(400, 300)):
+    """`tile` on a canvas with its symbol (not its quiet zone) `past` pixels beyond edge `side`
+    (0 left, 1 top, 2 right, 3 bottom)."""
+    a = np.asarray(tile)
+    ys, xs = np.where(a < 128)
+    w, h = size
+    at = [
+        (-xs.min() - past, (h - tile.height) // 2),
+        ((w - tile.width) // 2, -ys.min() - past),
+        (w - 1 - xs.max() + past, (h - tile.height) // 2),
+        ((w - tile.width) // 2, h - 1 - ys.max() + past),
+    ][side]
+    c = Image.new("L", size, 200)
+    c.paste(tile, at)
+    return c
 
 
 def main():
