@@ -189,13 +189,16 @@ pub fn vehicle(locations: &Path, a: &VehicleArgs) -> Outcome {
             errand::vda::vehicle::run(&cfg, remote, start, &rx, &mqtt);
         }
     }
-    mqtt.close(Duration::from_secs(2));
+    let said = mqtt.close(Duration::from_secs(2));
+    let why = errand::session::signal_reason(quit.load(Ordering::Relaxed));
     note!(
-        "vehicle: stopped ({}), OFFLINE sent",
-        errand::session::signal_reason(quit.load(Ordering::Relaxed))
-            .split(':')
-            .next()
-            .unwrap_or("stopped")
+        "vehicle: {}; the robot is stopped{}",
+        why.split(':').next().unwrap_or("stopped"),
+        if said {
+            ", OFFLINE published"
+        } else {
+            " (the broker was not reachable: OFFLINE could not be published)"
+        }
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -241,7 +244,7 @@ pub fn fleet(locations: &Path, a: &FleetArgs) -> Outcome {
                 let (tx, rx) = std::sync::mpsc::channel();
                 let mqtt = Mqtt::connect(&broker, &me, tx)?;
                 errand::vda::vehicle::run(&cfg, sim, start, &rx, &mqtt);
-                mqtt.close(Duration::from_secs(2));
+                let _ = mqtt.close(Duration::from_secs(2));
                 Ok(())
             })
             .map_err(|e| {

@@ -83,6 +83,8 @@ pub struct Mqtt {
     me: Identity,
     ids: Arc<Ids>,
     closing: Arc<AtomicBool>,
+    /// Connected to the broker now.
+    online: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
@@ -118,9 +120,16 @@ impl Mqtt {
             ));
         let (client, mut conn) = Client::new(opts, 256);
         let closing = Arc::new(AtomicBool::new(false));
+        let online = Arc::new(AtomicBool::new(false));
         let thread = {
-            let (client, me, ids, closing) =
-                (client.clone(), me.clone(), ids.clone(), closing.clone());
+            let (client, me, ids, closing, online) = (
+                client.clone(),
+                me.clone(),
+                ids.clone(),
+                closing.clone(),
+                online.clone(),
+            );
+            let where_ = format!("{}:{}", broker.host, broker.port);
             std::thread::Builder::new()
                 .name(format!("mqtt-{}", me.serial))
                 .spawn(move || {
@@ -149,6 +158,7 @@ impl Mqtt {
                                     connection(&me, &ids, "ONLINE"),
                                 );
                                 up = true;
+                                online.store(true, Ordering::Relaxed);
                                 log::info!("{}: connected to the broker", me.serial);
                                 if inbox.send(Inbox::Up).is_err() {
                                     break;
@@ -175,9 +185,17 @@ impl Mqtt {
                                 if up {
                                     log::warn!("{}: lost the broker: {e}", me.serial);
                                     up = false;
+                                    online.store(false, Ordering::Relaxed);
                                     if inbox.send(Inbox::Down(e.to_string())).is_err() {
                                         break;
                                     }
+                                } else if failures.is_multiple_of(10) {
+                                    // A broker never reached (a wrong address, not up yet): said
+                                    // at once, then every tenth try.
+                                    log::warn!(
+                                        "{}: cannot reach the broker at {where_}: {e}; trying again",
+                                        me.serial
+                                    );
                                 }
                                 std::thread::sleep(back_off(failures));
                                 failures = failures.saturating_add(1);
@@ -195,13 +213,16 @@ impl Mqtt {
             me: me.clone(),
             ids,
             closing,
+            online,
             thread: Some(thread),
         })
     }
 
     /// An orderly goodbye (§6.14): OFFLINE on the `connection` topic, then MQTT's disconnect,
-    /// so the broker does not send the will. Waits up to `wait` for it to go out.
-    pub fn close(mut self, wait: Duration) {
+    /// so the broker does not send the will. Waits up to `wait` for it to go out. `false`: the
+    /// broker was not connected, so nothing went out.
+    pub fn close(mut self, wait: Duration) -> bool {
+        let online = self.online.load(Ordering::Relaxed);
         let _ = self.client.try_publish(
             self.me.topic("connection"),
             QoS::AtLeastOnce,
@@ -220,6 +241,7 @@ impl Mqtt {
                 let _ = t.join();
             }
         }
+        online
     }
 }
 
