@@ -999,16 +999,26 @@ fn a_vehicle_drives_a_robot_over_its_link() {
     use std::io::BufRead;
     let broker = Broker::start();
     let master = Master::connect(&broker, "r5");
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_errand"))
-        .args(["--locations"])
-        .arg(root().join("locations.yaml"))
-        .args(["robot-sim", "--listen", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start robot-sim");
+    /// Killed when dropped, a failing test included.
+    struct Killed(Child);
+    impl Drop for Killed {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut sim = Killed(
+        Command::new(env!("CARGO_BIN_EXE_errand"))
+            .args(["--locations"])
+            .arg(root().join("locations.yaml"))
+            .args(["robot-sim", "--listen", "0"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start robot-sim"),
+    );
     let mut first = String::new();
-    std::io::BufReader::new(sim.stdout.take().unwrap())
+    std::io::BufReader::new(sim.0.stdout.take().unwrap())
         .read_line(&mut first)
         .unwrap();
     let addr = first
@@ -1051,7 +1061,5 @@ fn a_vehicle_drives_a_robot_over_its_link() {
     assert!((x - 1.75).hypot(y - 6.5) < 0.3, "{s}");
     let st = vehicle.terminate();
     assert!(st.success(), "{st:?}\n{}", vehicle.log());
-    let _ = sim.kill();
-    let _ = sim.wait();
     master.assert_all_valid();
 }

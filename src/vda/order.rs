@@ -704,7 +704,7 @@ mod tests {
         }
     }
 
-    const DOCK: [f64; 3] = [1.75, 2.75, 1.5708];
+    const DOCK: [f64; 3] = [1.75, 2.75, std::f64::consts::FRAC_PI_2];
     fn any(_: &Action, _: &Stop) -> Result<(), String> {
         Ok(())
     }
