@@ -196,6 +196,16 @@ impl Master {
         self.send("order", Value::Object(m));
     }
 
+    /// An order written out whole: its nodes and edges as JSON.
+    fn order_json(&mut self, id: &str, update: u64, nodes: Value, edges: Value) {
+        let mut o = self.header();
+        o.insert("orderId".into(), id.into());
+        o.insert("orderUpdateId".into(), update.into());
+        o.insert("nodes".into(), nodes);
+        o.insert("edges".into(), edges);
+        self.send("order", Value::Object(o));
+    }
+
     fn send(&self, leaf: &str, body: Value) {
         self.raw(leaf, body.to_string().into_bytes());
     }
@@ -611,22 +621,16 @@ fn pause_resume_and_a_cancel_mid_drive_stop_the_robot_and_fail_what_was_left() {
     );
     // A new order is taken from where it stands (a node at its position).
     let (x, y) = after;
-    let mut o = master.header();
-    o.insert("orderId".into(), "back".into());
-    o.insert("orderUpdateId".into(), 0.into());
-    o.insert(
-        "nodes".into(),
+    master.order_json(
+        "back",
+        0,
         json!([
             {"nodeId": "here", "sequenceId": 0, "released": true, "actions": [],
              "nodePosition": {"x": x, "y": y, "mapId": "ward", "allowedDeviationXY": 0.5}},
             {"nodeId": "dock", "sequenceId": 2, "released": true, "actions": []},
         ]),
-    );
-    o.insert(
-        "edges".into(),
         json!([{"edgeId": "h-d", "sequenceId": 1, "released": true, "startNodeId": "here", "endNodeId": "dock", "actions": [], "maxSpeed": 0.3}]),
     );
-    master.send("order", Value::Object(o));
     master.wait(m, "state", 120, "back at the dock", |s| {
         s["orderId"] == "back" && s["lastNodeId"] == "dock"
     });
@@ -739,22 +743,16 @@ fn bad_input_is_answered_in_state_errors_and_never_moves_the_robot() {
         "noRouteError",
         "wall",
         &|m| {
-            let mut o = m.header();
-            o.insert("orderId".into(), "wall".into());
-            o.insert("orderUpdateId".into(), 0.into());
-            o.insert(
-                "nodes".into(),
-                json!([
+            m.order_json(
+        "wall",
+        0,
+        json!([
                     {"nodeId": "dock", "sequenceId": 0, "released": true, "actions": []},
                     {"nodeId": "wall", "sequenceId": 2, "released": true, "actions": [],
                      "nodePosition": {"x": 0.05, "y": 0.05, "mapId": "ward"}},
                 ]),
-            );
-            o.insert(
-            "edges".into(),
-            json!([{"edgeId": "e", "sequenceId": 1, "released": true, "startNodeId": "dock", "endNodeId": "wall", "actions": []}]),
-        );
-            m.send("order", Value::Object(o));
+        json!([{"edgeId": "e", "sequenceId": 1, "released": true, "startNodeId": "dock", "endNodeId": "wall", "actions": []}]),
+    );
         },
     );
     expect(
@@ -763,21 +761,15 @@ fn bad_input_is_answered_in_state_errors_and_never_moves_the_robot() {
         "validationError",
         "sequenceId",
         &|m| {
-            let mut o = m.header();
-            o.insert("orderId".into(), "seq".into());
-            o.insert("orderUpdateId".into(), 0.into());
-            o.insert(
-                "nodes".into(),
-                json!([
+            m.order_json(
+        "seq",
+        0,
+        json!([
                     {"nodeId": "dock", "sequenceId": 0, "released": true, "actions": []},
                     {"nodeId": "or_1", "sequenceId": 2, "released": true, "actions": []},
                 ]),
-            );
-            o.insert(
-            "edges".into(),
-            json!([{"edgeId": "e", "sequenceId": 5, "released": true, "startNodeId": "dock", "endNodeId": "or_1", "actions": []}]),
-        );
-            m.send("order", Value::Object(o));
+        json!([{"edgeId": "e", "sequenceId": 5, "released": true, "startNodeId": "dock", "endNodeId": "or_1", "actions": []}]),
+    );
         },
     );
     expect(
@@ -956,22 +948,16 @@ fn fleet_sim_puts_each_vehicle_at_its_own_dock_and_each_takes_its_own_orders() {
     // The second vehicle drives from where it stands; the others stay.
     let (x, y) = at[1];
     let m2 = &mut masters[1];
-    let mut o = m2.header();
-    o.insert("orderId".into(), "go".into());
-    o.insert("orderUpdateId".into(), 0.into());
-    o.insert(
-        "nodes".into(),
+    m2.order_json(
+        "go",
+        0,
         json!([
             {"nodeId": "start", "sequenceId": 0, "released": true, "actions": [],
              "nodePosition": {"x": x, "y": y, "theta": std::f64::consts::FRAC_PI_2, "mapId": "ward"}},
             {"nodeId": "corridor_west", "sequenceId": 2, "released": true, "actions": []},
         ]),
-    );
-    o.insert(
-        "edges".into(),
         json!([{"edgeId": "e", "sequenceId": 1, "released": true, "startNodeId": "start", "endNodeId": "corridor_west", "actions": []}]),
     );
-    m2.send("order", Value::Object(o));
     m2.wait(0, "state", 60, "at corridor_west", |s| {
         s["lastNodeId"] == "corridor_west"
     });

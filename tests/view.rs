@@ -211,8 +211,12 @@ fn a_live_run_pauses_steps_speeds_up_ends_and_replays_with_seeking() {
 
     // The same run replayed, with seeking.
     let tmux = Tmux::start(dir.path(), "replay", "trace replay look.jsonl --speed 1000");
-    let s = tmux.wait_for("the replay's end", LONG, |s| s.contains("SUCCESS"));
-    assert!(s.contains("replay look") && s.contains("PAUSED"), "{s}");
+    // The title (SUCCESS) and the footer (PAUSED) are in one frame, but the terminal is written
+    // top to bottom: a capture may fall between them.
+    let s = tmux.wait_for("the replay's end, paused", LONG, |s| {
+        s.contains("SUCCESS") && s.contains("PAUSED")
+    });
+    assert!(s.contains("replay look"), "{s}");
     let end = title_time(&s);
     assert!(s.contains(&format!("t {end:.2} / {end:.2} s")), "{s}");
     tmux.keys(&["Home"]);
