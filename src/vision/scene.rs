@@ -179,24 +179,38 @@ pub fn clean_plane(lib: &Library, tray: &Tray) -> Result<Plane, String> {
 /// A picture of `plane` with fresh sensor noise of σ `sigma` grey levels from `seed`: normal
 /// deviates from a table of 65,536 (drawn once), four pixels per draw of the generator.
 pub fn with_noise(plane: &Plane, sigma: f64, seed: u64) -> GrayImage {
-    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
-    let table = TABLE.get_or_init(|| {
-        let mut rng = Rng::new(0x6e01_5e7a_b1e5);
-        (0..65536).map(|_| rng.normal() as f32).collect()
-    });
+    let table = noise_table();
     let mut rng = Rng::new(seed);
     let s = sigma as f32;
     let mut raw = vec![0u8; plane.px.len()];
-    for (out, px) in raw.chunks_mut(4).zip(plane.px.chunks(4)) {
-        let mut bits = rng.next_u64();
-        for (o, &v) in out.iter_mut().zip(px) {
-            let n = table.get((bits & 0xffff) as usize).copied().unwrap_or(0.0);
-            bits >>= 16;
+    // In blocks: the table's values gathered first (four 16-bit indices from each draw, as
+    // before), then the arithmetic in one straight loop the compiler vectorises. The same
+    // draws in the same order: the same picture, byte for byte.
+    const BLOCK: usize = 4096;
+    let mut noise = [0f32; BLOCK];
+    for (out, px) in raw.chunks_mut(BLOCK).zip(plane.px.chunks(BLOCK)) {
+        for q in noise.chunks_mut(4).take(px.len().div_ceil(4)) {
+            let mut bits = rng.next_u64();
+            for n in q {
+                *n = table.get((bits & 0xffff) as usize).copied().unwrap_or(0.0);
+                bits >>= 16;
+            }
+        }
+        for ((o, &v), &n) in out.iter_mut().zip(px).zip(noise.iter()) {
             *o = raster::round_u8(v + s * n);
         }
     }
     #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
     GrayImage::from_raw(plane.w as u32, plane.h as u32, raw).expect("w*h values")
+}
+
+/// 65,536 draws of the standard normal, made once: a picture's noise is looked up in it.
+fn noise_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut rng = Rng::new(0x6e01_5e7a_b1e5);
+        (0..65536).map(|_| rng.normal() as f32).collect()
+    })
 }
 
 /// What [`compose`] leaves: the clean picture, the generator as the noise would go on with it,
@@ -819,4 +833,49 @@ pub fn generate_one(
     let tray = random_tray(lib, size.0, size.1, &mut rng)?;
     let (image, truth, _) = render(lib, &tray)?;
     Ok(Scene { tray, image, truth })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::indexing_slicing, reason = "tests")]
+    use super::*;
+
+    /// The noise as it was added pixel by pixel before it was done in blocks.
+    fn with_noise_per_pixel(plane: &Plane, sigma: f64, seed: u64) -> Vec<u8> {
+        let table = noise_table();
+        let mut rng = Rng::new(seed);
+        let s = sigma as f32;
+        let mut raw = vec![0u8; plane.px.len()];
+        for (out, px) in raw.chunks_mut(4).zip(plane.px.chunks(4)) {
+            let mut bits = rng.next_u64();
+            for (o, &v) in out.iter_mut().zip(px) {
+                let n = table[(bits & 0xffff) as usize];
+                bits >>= 16;
+                *o = raster::round_u8(v + s * n);
+            }
+        }
+        raw
+    }
+
+    #[test]
+    fn noise_in_blocks_is_the_noise_pixel_by_pixel() {
+        let mut rng = Rng::new(3);
+        for (w, h) in [(1, 1), (3, 5), (64, 64), (1601, 7), (4096, 1), (4095, 3)] {
+            let plane = Plane {
+                w,
+                h,
+                px: (0..w * h)
+                    .map(|_| (rng.uniform() * 300.0 - 20.0) as f32)
+                    .collect(),
+            };
+            for sigma in [0.5, 3.0, 12.0] {
+                let seed = rng.next_u64();
+                assert_eq!(
+                    with_noise(&plane, sigma, seed).into_raw(),
+                    with_noise_per_pixel(&plane, sigma, seed),
+                    "{w}x{h} sigma {sigma}"
+                );
+            }
+        }
+    }
 }
