@@ -412,17 +412,13 @@ impl Identification {
         let bit = 1u64 << k;
         let occ = &self.occupancy;
         let unk = &self.unknown;
-        let at = |i: usize| {
-            let (x, y) = (ex0 + i % bw, ey0 + i / bw);
-            (occ[y * w + x] & bit != 0) as u32
-        };
-        let other = |i: usize| {
-            let (x, y) = (ex0 + i % bw, ey0 + i / bw);
-            let j = y * w + x;
+        let at = |x: usize, y: usize| (occ[(ey0 + y) * w + ex0 + x] & bit != 0) as u32;
+        let other = |x: usize, y: usize| {
+            let j = (ey0 + y) * w + ex0 + x;
             (occ[j] & !bit != 0 || unk[j]) as u32
         };
-        let it = Integral::new(bw, bh, at);
-        let io = Integral::new(bw, bh, other);
+        let it = Integral::of(bw, bh, at);
+        let io = Integral::of(bw, bh, other);
         let mut best = Pick {
             index: k,
             point: [f.pose.x, f.pose.y],

@@ -276,13 +276,21 @@ pub struct Integral {
 impl Integral {
     /// The table of a `w × h` row-major buffer of counts.
     pub fn new(w: usize, h: usize, value: impl Fn(usize) -> u32) -> Self {
+        Integral::of(w, h, |x, y| value(y * w + x))
+    }
+
+    /// The table of the counts `value(x, y)` over `w × h` (no index to split back into x and y:
+    /// a division a pixel saved).
+    pub fn of(w: usize, h: usize, value: impl Fn(usize, usize) -> u32) -> Self {
         let sw = w + 1;
         let mut s = vec![0u32; sw * (h + 1)];
         for y in 0..h {
             let mut row = 0u32;
+            let (above, here) = s.split_at_mut((y + 1) * sw);
+            let above = &above[y * sw..];
             for x in 0..w {
-                row += value(y * w + x);
-                s[(y + 1) * sw + x + 1] = s[y * sw + x + 1] + row;
+                row += value(x, y);
+                here[x + 1] = above[x + 1] + row;
             }
         }
         Integral { w, h, s }
