@@ -108,13 +108,7 @@ impl<R: Robot> Navigation<R> {
     /// The location the robot believes it stands at (within 0.5 m of its pose), if any.
     pub fn location_here(&self) -> Option<&crate::world::Location> {
         let p = self.odometry.pose();
-        self.ward
-            .locations
-            .iter()
-            .map(|l| ((l.pose[0] - p[0]).hypot(l.pose[1] - p[1]), l))
-            .filter(|(d, _)| *d <= 0.5)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, l)| l)
+        self.ward.location_near(p[0], p[1], 0.5)
     }
 
     /// The robot in the ward, its dead reckoning starting at `start`.

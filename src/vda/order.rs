@@ -550,17 +550,7 @@ fn place_all(nodes: &[Node], ward: &Ward) -> Result<Vec<Stop>, Invalid> {
                 }
                 let place = ward
                     .location(&n.node_id)
-                    .or_else(|| {
-                        ward.locations
-                            .iter()
-                            .filter(|l| (l.pose[0] - p.x).hypot(l.pose[1] - p.y) <= deviation_m)
-                            .min_by(|a, b| {
-                                let d = |l: &&crate::world::Location| {
-                                    (l.pose[0] - p.x).hypot(l.pose[1] - p.y)
-                                };
-                                d(a).total_cmp(&d(b))
-                            })
-                    })
+                    .or_else(|| ward.location_near(p.x, p.y, deviation_m))
                     .map(|l| l.name.clone());
                 return Ok(Stop {
                     node: n.clone(),

@@ -212,12 +212,7 @@ pub fn run<R: Robot + 'static>(
         ended: false,
     };
     // The node the vehicle stands on at the start: the location there, if any.
-    if let Some(l) = cfg
-        .ward
-        .locations
-        .iter()
-        .find(|l| (l.pose[0] - start[0]).hypot(l.pose[1] - start[1]) <= 0.05)
-    {
+    if let Some(l) = cfg.ward.location_near(start[0], start[1], 0.05) {
         v.book.last_node_id = l.name.clone();
     }
     let mut robot = Some(robot);
@@ -622,12 +617,8 @@ impl<'a> Vehicle<'a> {
         let p = self.pose;
         self.cfg
             .ward
-            .locations
-            .iter()
-            .map(|l| ((l.pose[0] - p[0]).hypot(l.pose[1] - p[1]), l))
-            .filter(|(d, _)| *d <= super::order::DEFAULT_DEVIATION_M)
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, l)| l.name.clone())
+            .location_near(p[0], p[1], super::order::DEFAULT_DEVIATION_M)
+            .map(|l| l.name.clone())
             .or_else(|| {
                 self.cfg
                     .ward
@@ -971,9 +962,6 @@ impl<'a> Vehicle<'a> {
         let body = self.state();
         let said = Value::Object(body.clone()).to_string();
         if now || said != self.said || self.said_at.elapsed() >= STATE_EVERY {
-            if !now && said == self.said && self.said_at.elapsed() < STATE_EVERY {
-                return;
-            }
             let mut body = body;
             body.insert("agvPosition".into(), self.position());
             body.insert("velocity".into(), self.velocity_doc());

@@ -249,6 +249,16 @@ impl Ward {
         self.locations.iter().find(|l| l.name == name)
     }
 
+    /// The location nearest to (x, y), if one lies within `within` metres.
+    pub fn location_near(&self, x: f64, y: f64, within: f64) -> Option<&Location> {
+        self.locations
+            .iter()
+            .map(|l| ((l.pose[0] - x).hypot(l.pose[1] - y), l))
+            .filter(|(d, _)| *d <= within)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, l)| l)
+    }
+
     /// The names, for suggestions.
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.locations.iter().map(|l| l.name.as_str())
