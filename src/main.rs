@@ -120,7 +120,25 @@ enum Command {
     Man(cli::completions::ManArgs),
 }
 
+/// A dry run allocates and frees picture-sized blocks (a 1600×1200 tray picture is 2–15 MB a
+/// plane) for every picture its camera takes. glibc hands blocks that big back to the kernel at
+/// once, so every new one costs a page fault per 4 KiB touched: a tenth of a `fetch` dry run.
+/// Kept in the heap (up to glibc's ceiling of 32 MiB a block), they are reused.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_large_blocks() {
+    // SAFETY: mallopt only sets the allocator's parameters; it runs first thing in main, before
+    // any other thread exists, and a refused value leaves glibc's default in place.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 256 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_large_blocks() {}
+
 fn main() -> ExitCode {
+    keep_large_blocks();
     let cli = Cli::parse();
     cli::set_verbosity(cli.quiet, cli.verbose);
     errand::diag::allow_paths_outside(cli.allow_outside);
