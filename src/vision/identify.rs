@@ -478,20 +478,17 @@ fn unexplained(img: &GrayImage, occupancy: &[u64], opt: &Options) -> Vec<bool> {
     let raw = img.as_raw();
     // Otsu splits instruments from the tray; on a nearly empty tray it would split the tray's
     // own texture, so the threshold stays well above the tray's level (the median grey).
+    let hist = histogram(raw);
     let median = {
-        let mut hist = [0usize; 256];
-        for &v in raw {
-            hist[v as usize] += 1;
-        }
         let mut acc = 0;
         (0..256)
             .find(|&i| {
-                acc += hist[i];
+                acc += hist[i] as usize;
                 acc * 2 >= raw.len()
             })
             .unwrap_or(0) as u8
     };
-    let t = otsu(raw).max(median.saturating_add(40));
+    let t = otsu_of(&hist).max(median.saturating_add(40));
     let covered: Vec<bool> = occupancy.iter().map(|&o| o != 0).collect();
     let near = raster::dilate(&covered, w, h, 3);
     let mut cand: Vec<bool> = raw.iter().zip(&near).map(|(&v, &n)| v > t && !n).collect();
@@ -539,11 +536,35 @@ fn unexplained(img: &GrayImage, occupancy: &[u64], opt: &Options) -> Vec<bool> {
 
 /// Otsu's threshold of a grey histogram.
 pub fn otsu(raw: &[u8]) -> u8 {
+    otsu_of(&histogram(raw))
+}
+
+/// How many pixels have each grey level (counted in four interleaved tables, so consecutive
+/// equal pixels do not wait on each other's increments).
+fn histogram(raw: &[u8]) -> [u64; 256] {
+    let mut parts = [[0u32; 256]; 4];
+    let mut chunks = raw.chunks_exact(4);
+    for c in &mut chunks {
+        parts[0][c[0] as usize] += 1;
+        parts[1][c[1] as usize] += 1;
+        parts[2][c[2] as usize] += 1;
+        parts[3][c[3] as usize] += 1;
+    }
     let mut hist = [0u64; 256];
-    for &v in raw {
+    for &v in chunks.remainder() {
         hist[v as usize] += 1;
     }
-    let total = raw.len() as f64;
+    for part in &parts {
+        for (h, &n) in hist.iter_mut().zip(part) {
+            *h += u64::from(n);
+        }
+    }
+    hist
+}
+
+/// Otsu's threshold of a histogram.
+fn otsu_of(hist: &[u64; 256]) -> u8 {
+    let total = hist.iter().sum::<u64>() as f64;
     let sum: f64 = hist
         .iter()
         .enumerate()

@@ -173,9 +173,10 @@ pub fn sobel(p: &Plane, x: usize, y: usize) -> (f32, f32) {
 }
 
 /// A binary mask dilated by a square of half-size `r` (separable max), row-major `w × h`:
-/// running counts of the set pixels in each window, along the rows and then down the columns
-/// a whole row at a time (so the second pass walks memory in order too), and only over the
-/// box the set pixels span, grown by `r` (all else stays clear).
+/// along the rows each run of set pixels grown by `r` on both sides, then running counts of
+/// the set pixels in each column's window, a whole row at a time (so the second pass walks
+/// memory in order too), and only over the box the set pixels span, grown by `r` (all else
+/// stays clear).
 pub fn dilate(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
     if r == 0 || w == 0 || h == 0 || mask.len() < w * h {
         return mask.to_vec();
@@ -200,19 +201,15 @@ pub fn dilate(mask: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
         (by1 + r).min(h),
     );
     let (ww, wh) = (x1 - x0, y1 - y0);
+    // Along the rows: each run of set pixels marks itself grown by r on both sides.
     let mut tmp = vec![0u8; ww * wh];
     for (y, out_row) in (y0..y1).zip(tmp.chunks_exact_mut(ww)) {
         let row = &mask[y * w + x0..y * w + x1];
-        // The set pixels in row[x − r ..= x + r].
-        let mut count: usize = row.iter().take(r).map(|&b| usize::from(b)).sum();
-        for x in 0..ww {
-            if let Some(&b) = row.get(x + r) {
-                count += usize::from(b);
-            }
-            if x > r {
-                count -= usize::from(row[x - r - 1]);
-            }
-            out_row[x] = u8::from(count > 0);
+        let mut x = 0;
+        while let Some(a) = row[x..].iter().position(|&b| b).map(|a| x + a) {
+            let b = row[a..].iter().position(|&b| !b).map_or(ww, |b| a + b);
+            out_row[a.saturating_sub(r)..(b + r).min(ww)].fill(1);
+            x = b;
         }
     }
     // The set pixels of each column in rows y − r ..= y + r.
@@ -368,8 +365,16 @@ mod tests {
     #[test]
     fn dilation_and_blur_equal_their_plain_definitions() {
         let mut rng = crate::rng::Rng::new(7);
-        for (w, h, r) in [(1, 1, 1), (5, 3, 4), (17, 9, 2), (40, 31, 6), (3, 50, 1)] {
-            let m: Vec<bool> = (0..w * h).map(|_| rng.uniform() < 0.05).collect();
+        for (w, h, r, p) in [
+            (1, 1, 1, 0.05),
+            (5, 3, 4, 0.05),
+            (17, 9, 2, 0.05),
+            (40, 31, 6, 0.05),
+            (3, 50, 1, 0.05),
+            (40, 31, 3, 0.5),
+            (64, 20, 2, 0.9),
+        ] {
+            let m: Vec<bool> = (0..w * h).map(|_| rng.uniform() < p).collect();
             let d = dilate(&m, w, h, r);
             for y in 0..h {
                 for x in 0..w {
