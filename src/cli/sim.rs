@@ -139,6 +139,9 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
     if jobs == 0 {
         return Err(Failure::Usage("--jobs must be at least 1".into()));
     }
+    // A study runs one mission a job: each picture is read on its own job's thread, so
+    // `--jobs` alone decides how many cores it takes.
+    errand::vision::datamatrix::set_read_threads(1);
     let interrupt = super::signal_number();
     let plan = Plan {
         inputs,

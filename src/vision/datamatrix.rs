@@ -12,6 +12,8 @@
     reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
 )]
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
 use image::GrayImage;
 use rxing::common::HybridBinarizer;
 use rxing::datamatrix::DataMatrixReader;
@@ -166,16 +168,58 @@ pub fn read(img: &GrayImage) -> Vec<Code> {
 
 /// [`read`] with options.
 pub fn read_with(img: &GrayImage, opt: &ReadOptions) -> Vec<Code> {
+    read_on(img, opt, read_threads())
+}
+
+/// [`read_with`] on up to `threads` threads.
+fn read_on(img: &GrayImage, opt: &ReadOptions, threads: usize) -> Vec<Code> {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let mut found: Vec<Code> = Vec::new();
     if w < 8 || h < 8 {
         return found;
     }
-    for region in candidate_regions(img) {
-        decode_region(img, region, opt, &mut found);
+    let regions = candidates(img);
+    // Regions are decoded independently, on several threads when there are several, and their
+    // codes gathered in region order: the same codes whatever the number of threads.
+    let threads = threads.min(regions.len()).max(1);
+    let mut per_region: Vec<Vec<Code>> = vec![Vec::new(); regions.len()];
+    if threads == 1 {
+        for (region, out) in regions.iter().zip(&mut per_region) {
+            *out = decode_region(img, region.rect, Some(region), opt);
+        }
+    } else {
+        let next = AtomicUsize::new(0);
+        let done: Vec<(usize, Vec<Code>)> = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads)
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut mine = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, Ordering::Relaxed);
+                            let Some(region) = regions.get(i) else {
+                                return mine;
+                            };
+                            mine.push((i, decode_region(img, region.rect, Some(region), opt)));
+                        }
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .flat_map(|t| t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        for (i, codes) in done {
+            if let Some(out) = per_region.get_mut(i) {
+                *out = codes;
+            }
+        }
+    }
+    for code in per_region.into_iter().flatten() {
+        add_new(&mut found, code);
     }
     if w * h <= opt.whole_image_max_px {
-        decode_region(
+        let whole = decode_region(
             img,
             Rect {
                 x0: 0,
@@ -183,11 +227,42 @@ pub fn read_with(img: &GrayImage, opt: &ReadOptions) -> Vec<Code> {
                 x1: w,
                 y1: h,
             },
+            None,
             opt,
-            &mut found,
         );
+        for code in whole {
+            add_new(&mut found, code);
+        }
     }
     found
+}
+
+/// Adds `code` to `found` unless it is one already there (by position: either's centre inside
+/// the other).
+fn add_new(found: &mut Vec<Code>, code: Code) {
+    let c = code.center();
+    if !found
+        .iter()
+        .any(|f| f.contains(c) || code.contains(f.center()))
+    {
+        found.push(code);
+    }
+}
+
+/// Threads [`read`] decodes a picture's regions on; 0 for one a core.
+static READ_THREADS: AtomicUsize = AtomicUsize::new(0);
+
+/// Sets how many threads [`read`] decodes a picture's regions on (0: one a core). A process
+/// that already runs one mission a core (`errand sim`) sets 1.
+pub fn set_read_threads(n: usize) {
+    READ_THREADS.store(n, Ordering::Relaxed);
+}
+
+fn read_threads() -> usize {
+    match READ_THREADS.load(Ordering::Relaxed) {
+        0 => std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get),
+        n => n,
+    }
 }
 
 /// A pixel rectangle `x0..x1 × y0..y1`.
@@ -209,47 +284,84 @@ const CELL: usize = 8;
 /// Regions that may hold codes: groups of cells dense in strong gradients, padded by a quiet
 /// zone, at full resolution.
 pub fn candidate_regions(img: &GrayImage) -> Vec<Rect> {
+    candidates(img).into_iter().map(|c| c.rect).collect()
+}
+
+/// A region that may hold codes, with what made it one.
+struct Candidate {
+    rect: Rect,
+    /// The centres of its cells dense in strong gradients, full-resolution pixels.
+    hot: Vec<[f64; 2]>,
+    /// A cell's side, full-resolution pixels.
+    cell_px: f64,
+}
+
+impl Candidate {
+    /// Whether some of its gradient-dense cells lie outside the codes read in it: only then
+    /// can it hold another code. A cell counts as read when its centre lies within a cell of a
+    /// code grown as [`paint_out`] grows it (the cells along a code's edges reach past it).
+    fn more_after(&self, read: &[Code]) -> bool {
+        let grown: Vec<[[f64; 2]; 4]> = read
+            .iter()
+            .map(|code| {
+                let c = code.center();
+                let grow = 1.0 + 1.0 / 6.0 + 2.0 * self.cell_px / code.size().max(1.0);
+                code.corners
+                    .map(|p| [c[0] + (p[0] - c[0]) * grow, c[1] + (p[1] - c[1]) * grow])
+            })
+            .collect();
+        self.hot
+            .iter()
+            .any(|&p| !grown.iter().any(|q| inside_quad(q, p)))
+    }
+}
+
+fn candidates(img: &GrayImage) -> Vec<Candidate> {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let f = if w.max(h) > 900 { 2 } else { 1 };
     let (dw, dh) = (w / f, h / f);
-    let raw = img.as_raw();
-    let mut small = vec![0u16; dw * dh];
-    for y in 0..dh {
-        for x in 0..dw {
-            let mut s = 0u16;
-            for j in 0..f {
-                for i in 0..f {
-                    s += raw[(y * f + j) * w + x * f + i] as u16;
-                }
-            }
-            small[y * dw + x] = s / (f * f) as u16;
-        }
-    }
+    let small = downsampled(img.as_raw(), w, f, dw, dh);
     let (cw, ch) = (dw.div_ceil(CELL), dh.div_ceil(CELL));
     // Per cell: how many strong edges, and the structure tensor of their gradients. A code has
-    // edges running two ways (low coherence); an instrument's outline runs one way.
+    // edges running two ways (low coherence); an instrument's outline runs one way. The sums
+    // are integers: a cell's 64 squared gradients (each at most 255²) stay far below 2²⁴, so
+    // they are the same as summed in f32.
     let mut count = vec![0u32; cw * ch];
     let mut area = vec![0u32; cw * ch];
-    let mut tensor = vec![[0f32; 3]; cw * ch];
+    let mut tensor = vec![[0i32; 3]; cw * ch];
     for y in 1..dh.saturating_sub(1) {
-        for x in 1..dw.saturating_sub(1) {
-            let i = y * dw + x;
-            let gx = small[i + 1] as f32 - small[i - 1] as f32;
-            let gy = small[i + dw] as f32 - small[i - dw] as f32;
-            let c = (y / CELL) * cw + x / CELL;
-            area[c] += 1;
-            if gx.abs().max(gy.abs()) > 40.0 {
-                count[c] += 1;
-                let t = &mut tensor[c];
-                t[0] += gx * gx;
-                t[1] += gy * gy;
-                t[2] += gx * gy;
+        let (up, row, down) = (
+            &small[(y - 1) * dw..y * dw],
+            &small[y * dw..(y + 1) * dw],
+            &small[(y + 1) * dw..(y + 2) * dw],
+        );
+        let cells = (y / CELL) * cw;
+        for cx in 0..cw {
+            let (xa, xb) = ((cx * CELL).max(1), ((cx + 1) * CELL).min(dw - 1));
+            if xa >= xb {
+                continue;
+            }
+            let (mut n, mut t) = (0u32, [0i32; 3]);
+            for x in xa..xb {
+                let gx = row[x + 1] as i32 - row[x - 1] as i32;
+                let gy = down[x] as i32 - up[x] as i32;
+                let strong = (gx.abs().max(gy.abs()) > 40) as i32;
+                n += strong as u32;
+                t[0] += strong * gx * gx;
+                t[1] += strong * gy * gy;
+                t[2] += strong * gx * gy;
+            }
+            let c = cells + cx;
+            area[c] += (xb - xa) as u32;
+            count[c] += n;
+            for (a, b) in tensor[c].iter_mut().zip(t) {
+                *a += b;
             }
         }
     }
     let hot: Vec<bool> = (0..cw * ch)
         .map(|c| {
-            let [xx, yy, xy] = tensor[c];
+            let [xx, yy, xy] = tensor[c].map(|v| v as f32);
             let coherence = ((xx - yy).powi(2) + 4.0 * xy * xy).sqrt() / (xx + yy).max(1e-6);
             area[c] > 0 && count[c] as f32 >= 0.25 * area[c] as f32 && coherence < 0.6
         })
@@ -265,10 +377,11 @@ pub fn candidate_regions(img: &GrayImage) -> Vec<Rect> {
         seen[start] = true;
         stack.push(start);
         let (mut cx0, mut cy0, mut cx1, mut cy1) = (usize::MAX, usize::MAX, 0, 0);
-        let mut cells = 0;
+        let s = CELL * f;
+        let mut cells = Vec::new();
         while let Some(c) = stack.pop() {
-            cells += 1;
             let (cx, cy) = (c % cw, c / cw);
+            cells.push([(cx as f64 + 0.5) * s as f64, (cy as f64 + 0.5) * s as f64]);
             cx0 = cx0.min(cx);
             cy0 = cy0.min(cy);
             cx1 = cx1.max(cx);
@@ -287,28 +400,63 @@ pub fn candidate_regions(img: &GrayImage) -> Vec<Rect> {
                 }
             }
         }
-        if cells < 2 {
+        if cells.len() < 2 {
             continue;
         }
-        let s = CELL * f;
         let pad = s + s / 2;
-        out.push(Rect {
-            x0: (cx0 * s).saturating_sub(pad),
-            y0: (cy0 * s).saturating_sub(pad),
-            x1: ((cx1 + 1) * s + pad).min(w),
-            y1: ((cy1 + 1) * s + pad).min(h),
+        out.push(Candidate {
+            rect: Rect {
+                x0: (cx0 * s).saturating_sub(pad),
+                y0: (cy0 * s).saturating_sub(pad),
+                x1: ((cx1 + 1) * s + pad).min(w),
+                y1: ((cy1 + 1) * s + pad).min(h),
+            },
+            hot: cells,
+            cell_px: s as f64,
         });
     }
     out
 }
 
-/// Decodes up to `max` codes in `r`, painting each out before looking again; new codes (by
-/// position) are added to `found`.
-fn decode_region(img: &GrayImage, r: Rect, opt: &ReadOptions, found: &mut Vec<Code>) {
+/// `raw` (`w` pixels a row) as `dw`×`dh`: itself when `f` is 1, else (`f` is 2) averaged over
+/// 2×2 blocks, rounded down.
+fn downsampled(raw: &[u8], w: usize, f: usize, dw: usize, dh: usize) -> Vec<u8> {
+    if f == 1 {
+        return (0..dh)
+            .flat_map(|y| &raw[y * w..y * w + dw])
+            .copied()
+            .collect();
+    }
+    let mut small = vec![0u8; dw * dh];
+    for (y, out) in small.chunks_exact_mut(dw).enumerate() {
+        let (r0, r1) = (
+            &raw[2 * y * w..][..2 * dw],
+            &raw[(2 * y + 1) * w..][..2 * dw],
+        );
+        for ((o, a), b) in out
+            .iter_mut()
+            .zip(r0.chunks_exact(2))
+            .zip(r1.chunks_exact(2))
+        {
+            *o = ((a[0] as u16 + a[1] as u16 + b[0] as u16 + b[1] as u16) / 4) as u8;
+        }
+    }
+    small
+}
+
+/// Decodes up to `max` codes in `r`, painting each out before looking again while its
+/// `candidate` (if it is one) has gradient-dense cells left outside them.
+fn decode_region(
+    img: &GrayImage,
+    r: Rect,
+    candidate: Option<&Candidate>,
+    opt: &ReadOptions,
+) -> Vec<Code> {
     let max = opt.max_per_region;
     let (rw, rh) = (r.x1 - r.x0, r.y1 - r.y0);
+    let mut read_here: Vec<Code> = Vec::new();
     if rw < 8 || rh < 8 {
-        return;
+        return read_here;
     }
     let w = img.width() as usize;
     let raw = img.as_raw();
@@ -324,7 +472,7 @@ fn decode_region(img: &GrayImage, r: Rect, opt: &ReadOptions, found: &mut Vec<Co
             let inverted: Vec<u8> = crop.iter().map(|&v| 255 - v).collect();
             decode_hard(&inverted, rw, rh, opt.tiny_modules)
         }) else {
-            return;
+            return read_here;
         };
         for p in &mut code.corners {
             p[0] += r.x0 as f64;
@@ -335,17 +483,14 @@ fn decode_region(img: &GrayImage, r: Rect, opt: &ReadOptions, found: &mut Vec<Co
         // (By area: a rectangular code is long and thin, and its mean side says little.)
         let room = code.area() * 1.4 * 1.4;
         let last = ((rw * rh) as f64) < 2.5 * room;
-        let c = code.center();
-        let dup = found
-            .iter()
-            .any(|f| f.contains(c) || code.contains(f.center()));
-        if !dup {
-            found.push(code);
-        }
-        if last {
-            return;
+        read_here.push(code);
+        // Nothing code-like left: another look would only fail, and failing is the slow part
+        // (the crop enlarged and turned).
+        if last || candidate.is_some_and(|c| !c.more_after(&read_here)) {
+            break;
         }
     }
+    read_here
 }
 
 /// One code in a grey crop, corners in crop pixels; when the crop as it is yields none, the
@@ -674,6 +819,24 @@ mod tests {
         let codes = read(&img);
         assert_eq!(codes.len(), 2, "{codes:?}");
         assert!(codes.iter().all(|c| c.text == "FAD02B"));
+    }
+
+    #[test]
+    fn a_picture_of_many_codes_reads_the_same_on_one_thread_and_on_several() {
+        // Twelve codes, turned, on a grey ground, in a picture large enough to be searched at
+        // half resolution as a tray's is.
+        let mut img = GrayImage::from_pixel(1200, 900, image::Luma([200]));
+        for k in 0..12u32 {
+            let sym = encode(&format!("TRAY{k:02}")).unwrap();
+            let code = rotate(&draw(&sym, 5, 2, 30, 220), 0.3 * k as f64, 200);
+            let (x, y) = (40 + (k % 4) * 280, 40 + (k / 4) * 280);
+            image::imageops::overlay(&mut img, &code, x as i64, y as i64);
+        }
+        let one = read_on(&img, &ReadOptions::default(), 1);
+        assert_eq!(one.len(), 12, "{one:?}");
+        for threads in [2, 3, 16] {
+            assert_eq!(read_on(&img, &ReadOptions::default(), threads), one);
+        }
     }
 
     #[test]
