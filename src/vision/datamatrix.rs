@@ -182,40 +182,31 @@ fn read_on(img: &GrayImage, opt: &ReadOptions, threads: usize) -> Vec<Code> {
     // Regions are decoded independently, on several threads when there are several, and their
     // codes gathered in region order: the same codes whatever the number of threads.
     let threads = threads.min(regions.len()).max(1);
-    let mut per_region: Vec<Vec<Code>> = vec![Vec::new(); regions.len()];
-    if threads == 1 {
-        for (region, out) in regions.iter().zip(&mut per_region) {
-            *out = decode_region(img, region.rect, Some(region), opt);
+    let next = AtomicUsize::new(0);
+    // Each worker takes the next region left and keeps its index.
+    let work = || {
+        let mut mine: Vec<(usize, Vec<Code>)> = Vec::new();
+        loop {
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some(region) = regions.get(i) else {
+                return mine;
+            };
+            mine.push((i, decode_region(img, region.rect, Some(region), opt)));
         }
+    };
+    let mut per_region = if threads == 1 {
+        work()
     } else {
-        let next = AtomicUsize::new(0);
-        let done: Vec<(usize, Vec<Code>)> = std::thread::scope(|scope| {
-            let workers: Vec<_> = (0..threads)
-                .map(|_| {
-                    scope.spawn(|| {
-                        let mut mine = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, Ordering::Relaxed);
-                            let Some(region) = regions.get(i) else {
-                                return mine;
-                            };
-                            mine.push((i, decode_region(img, region.rect, Some(region), opt)));
-                        }
-                    })
-                })
-                .collect();
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads).map(|_| scope.spawn(work)).collect();
             workers
                 .into_iter()
                 .flat_map(|t| t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
                 .collect()
-        });
-        for (i, codes) in done {
-            if let Some(out) = per_region.get_mut(i) {
-                *out = codes;
-            }
-        }
-    }
-    for code in per_region.into_iter().flatten() {
+        })
+    };
+    per_region.sort_unstable_by_key(|(i, _)| *i);
+    for code in per_region.into_iter().flat_map(|(_, codes)| codes) {
         add_new(&mut found, code);
     }
     if w * h <= opt.whole_image_max_px {
