@@ -189,9 +189,11 @@ fn a_tray_drawn_again_around_what_changed_is_the_tray_drawn_whole() {
         moved.placed[0].pose.angle += 0.4;
         for now in [&taken, &moved] {
             let whole = scene::clean_plane(&lib, now).unwrap();
-            let part = scene::update_plane(&lib, &before, &plane, now)
-                .unwrap()
-                .expect("a small change is drawn in part");
+            let mut part = plane.clone();
+            assert!(
+                scene::update_plane(&lib, &before, &mut part, now).unwrap(),
+                "a small change is drawn in part"
+            );
             let differ = whole
                 .px
                 .iter()
@@ -202,10 +204,11 @@ fn a_tray_drawn_again_around_what_changed_is_the_tray_drawn_whole() {
         }
         let mut relit = before.clone();
         relit.lighting.gain *= 1.1;
-        assert!(
-            scene::update_plane(&lib, &before, &plane, &relit)
-                .unwrap()
-                .is_none()
+        let mut same = plane.clone();
+        assert!(!scene::update_plane(&lib, &before, &mut same, &relit).unwrap());
+        assert_eq!(
+            same, plane,
+            "a picture that cannot be drawn in part is left as it was"
         );
     }
 }

@@ -141,7 +141,7 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
     }
     // A study runs one mission a job: each picture is read on its own job's thread, so
     // `--jobs` alone decides how many cores it takes.
-    errand::vision::datamatrix::set_read_threads(1);
+    errand::vision::threads::set(1);
     let interrupt = super::signal_number();
     let plan = Plan {
         inputs,

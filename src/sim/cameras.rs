@@ -108,23 +108,19 @@ impl SimRobot {
             // Drawn again only around what changed since the last picture (an instrument
             // taken out, put back), when the last picture was of this tray.
             let old = self.view.take().filter(|v| v.tray_index == t);
-            let part = match &old {
-                Some(v) => crate::vision::scene::update_plane(lib, &v.tray, &v.plane, &clean)
-                    .map_err(RobotError::Fault)?,
-                None => None,
-            };
-            let plane = match part {
+            let mut updated = None;
+            if let Some(mut v) = old
+                && crate::vision::scene::update_plane(lib, &v.tray, &mut v.plane, &clean)
+                    .map_err(RobotError::Fault)?
+            {
+                updated = Some(v.plane);
+            }
+            let plane = match updated {
                 Some(p) => p,
                 None => {
                     crate::vision::scene::clean_plane(lib, &clean).map_err(RobotError::Fault)?
                 }
             };
-            // What the gripper camera samples: the clean picture as grey levels.
-            let grey = plane
-                .px
-                .iter()
-                .map(|&v| f32::from(crate::vision::raster::round_u8(v)))
-                .collect();
             let lensed = self.through_lens(&plane);
             self.view = Some(View {
                 key,
@@ -132,7 +128,7 @@ impl SimRobot {
                 tray: clean,
                 plane,
                 lensed,
-                grey,
+                grey: None,
             });
         }
         match &self.view {
@@ -165,8 +161,19 @@ impl SimRobot {
             let v = self.clean_view(&lib, t)?;
             (v.plane.w, v.plane.h)
         };
-        let view = self.view.take();
-        let top_px: &[f32] = view.as_ref().map_or(&[], |v| v.grey.as_slice());
+        let mut view = self.view.take();
+        // What the gripper camera samples: the clean picture as grey levels (made the first
+        // time the gripper camera looks at this state of the tray).
+        if let Some(v) = view.as_mut().filter(|v| v.grey.is_none()) {
+            v.grey = Some(
+                v.plane
+                    .px
+                    .iter()
+                    .map(|&g| f32::from(crate::vision::raster::round_u8(g)))
+                    .collect(),
+            );
+        }
+        let top_px: &[f32] = view.as_ref().and_then(|v| v.grey.as_deref()).unwrap_or(&[]);
         let tip = self.tip_at(self.gripper.pos);
         let depth = (self.gripper.pos[2] + cam.lens_m).max(0.01);
         self.captures += 1;
@@ -199,8 +206,9 @@ pub(super) struct View {
     plane: crate::vision::raster::Plane,
     /// `plane` as a calibrated tray camera sees it (distorted, tilted), when it is calibrated.
     lensed: Option<crate::vision::raster::Plane>,
-    /// `plane` rounded to grey levels: what the gripper camera's view is warped from.
-    grey: Vec<f32>,
+    /// `plane` rounded to grey levels: what the gripper camera's view is warped from (made
+    /// when it first looks).
+    grey: Option<Vec<f32>>,
 }
 
 /// What identifies a tray's state for the gripper camera's cache: its instruments and poses.

@@ -12,8 +12,6 @@
     reason = "pixel indices come from loops bounded by the picture's own width and height, and every table is sized from them; `fuzz/` drives arbitrary pictures through this code (the `barcodes` and `identify` targets)"
 )]
 
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use image::GrayImage;
 use rxing::common::HybridBinarizer;
 use rxing::datamatrix::DataMatrixReader;
@@ -168,7 +166,7 @@ pub fn read(img: &GrayImage) -> Vec<Code> {
 
 /// [`read`] with options.
 pub fn read_with(img: &GrayImage, opt: &ReadOptions) -> Vec<Code> {
-    read_on(img, opt, read_threads())
+    read_on(img, opt, super::threads::get())
 }
 
 /// [`read_with`] on up to `threads` threads.
@@ -181,32 +179,14 @@ fn read_on(img: &GrayImage, opt: &ReadOptions, threads: usize) -> Vec<Code> {
     let regions = candidates(img);
     // Regions are decoded independently, on several threads when there are several, and their
     // codes gathered in region order: the same codes whatever the number of threads.
-    let threads = threads.min(regions.len()).max(1);
-    let next = AtomicUsize::new(0);
-    // Each worker takes the next region left and keeps its index.
-    let work = || {
-        let mut mine: Vec<(usize, Vec<Code>)> = Vec::new();
-        loop {
-            let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(region) = regions.get(i) else {
-                return mine;
-            };
-            mine.push((i, decode_region(img, region.rect, Some(region), opt)));
-        }
+    let decode = |i: usize| {
+        regions
+            .get(i)
+            .map(|r| decode_region(img, r.rect, Some(r), opt))
+            .unwrap_or_default()
     };
-    let mut per_region = if threads == 1 {
-        work()
-    } else {
-        std::thread::scope(|scope| {
-            let workers: Vec<_> = (0..threads).map(|_| scope.spawn(work)).collect();
-            workers
-                .into_iter()
-                .flat_map(|t| t.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .collect()
-        })
-    };
-    per_region.sort_unstable_by_key(|(i, _)| *i);
-    for code in per_region.into_iter().flat_map(|(_, codes)| codes) {
+    let per_region = super::threads::map_on(threads, regions.len(), decode);
+    for code in per_region.into_iter().flatten() {
         add_new(&mut found, code);
     }
     if w * h <= opt.whole_image_max_px {
@@ -237,22 +217,6 @@ fn add_new(found: &mut Vec<Code>, code: Code) {
         .any(|f| f.contains(c) || code.contains(f.center()))
     {
         found.push(code);
-    }
-}
-
-/// Threads [`read`] decodes a picture's regions on; 0 for one a core.
-static READ_THREADS: AtomicUsize = AtomicUsize::new(0);
-
-/// Sets how many threads [`read`] decodes a picture's regions on (0: one a core). A process
-/// that already runs one mission a core (`errand sim`) sets 1.
-pub fn set_read_threads(n: usize) {
-    READ_THREADS.store(n, Ordering::Relaxed);
-}
-
-fn read_threads() -> usize {
-    match READ_THREADS.load(Ordering::Relaxed) {
-        0 => std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get),
-        n => n,
     }
 }
 

@@ -86,6 +86,28 @@ impl Affine {
         ]
     }
 
+    /// The stretch `[a, b]` of the row at height `y` whose points `[x, y]` go inside the
+    /// rectangle `[0, w] × [0, h]` (bounds solved for, so only up to rounding), `None` when
+    /// none do.
+    pub fn inside_along_row(&self, y: f64, w: f64, h: f64) -> Option<[f64; 2]> {
+        let m = &self.0;
+        let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+        for (row, size) in m.iter().zip([w, h]) {
+            // row[0] x + c stays within 0..size.
+            let c = row[1] * y + row[2];
+            if row[0].abs() < 1e-12 {
+                if !(-1e-6..=size + 1e-6).contains(&c) {
+                    return None;
+                }
+                continue;
+            }
+            let (p, q) = (-c / row[0], (size - c) / row[0]);
+            lo = lo.max(p.min(q));
+            hi = hi.min(p.max(q));
+        }
+        (lo <= hi).then_some([lo, hi])
+    }
+
     /// The inverse, if the linear part is invertible.
     pub fn inverse(&self) -> Option<Affine> {
         let m = &self.0;

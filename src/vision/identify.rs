@@ -21,6 +21,7 @@ use std::time::Instant;
 
 use image::GrayImage;
 
+use super::bitmask::Mask;
 use super::datamatrix::{self, Code};
 use super::eoh;
 use super::geometry::{Affine, Pose4};
@@ -122,7 +123,7 @@ pub struct Identification {
     /// Seconds spent reading codes, and in the rest of the pipeline.
     pub timing: (f64, f64),
     occupancy: Vec<u64>,
-    unknown: Vec<bool>,
+    unknown: Mask,
 }
 
 /// An occlusion decision whose hypotheses differ by less than this (relative) is not sure.
@@ -212,21 +213,20 @@ pub fn from_codes(
             instruments[k].id = format!("{}#{}", instruments[k].instrument, copies + 1);
         }
     }
-    // 3. Occupancy: one bit per instrument.
+    // 3. Occupancy: one bit per instrument; and a bit a pixel for all of them.
     let mut occupancy = vec![0u64; w * h];
+    let mut covered = Mask::new(w, h);
     for (k, f) in instruments.iter_mut().enumerate() {
         let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
-        let (tw, th) = (t.width() as i64, t.height() as i64);
-        let traw = t.as_raw();
         let (x0, y0, x1, y1) = f.bbox;
         let mut n = 0;
         for y in y0..y1 {
+            let (sx0, sx1) = template_span(&f.inv, t, y, x0, x1);
             let row = &mut occupancy[y * w..(y + 1) * w];
-            for (x, cell) in row.iter_mut().enumerate().take(x1).skip(x0) {
-                let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-                let (qx, qy) = (raster::floor_i64(q[0]), raster::floor_i64(q[1]));
-                if qx >= 0 && qy >= 0 && qx < tw && qy < th && traw[(qy * tw + qx) as usize] > 0 {
+            for (x, cell) in row.iter_mut().enumerate().take(sx1).skip(sx0) {
+                if template_at(&f.inv, t, x, y).is_some_and(|v| v > 0) {
                     *cell |= 1 << k;
+                    covered.set(x, y);
                     n += 1;
                 }
             }
@@ -234,31 +234,27 @@ pub fn from_codes(
         f.area_px = n;
     }
     // Foreground nothing found explains.
-    let unknown = unexplained(img, &occupancy, opt);
-    let unexplained_px = unknown.iter().filter(|&&u| u).count();
-    {
-        let near = raster::dilate(&unknown, w, h, 6);
+    let unknown = unexplained(img, &covered, opt);
+    let unexplained_px = unknown.count();
+    if !unknown.is_clear() {
+        let near = unknown.dilated(6);
         for (k, f) in instruments.iter_mut().enumerate() {
             let (x0, y0, x1, y1) = f.bbox;
-            'scan: for y in y0..y1 {
-                for x in x0..x1 {
-                    if near[y * w + x] && occupancy[y * w + x] & (1 << k) != 0 {
-                        f.touches_unknown = true;
-                        break 'scan;
-                    }
-                }
-            }
+            f.touches_unknown = (y0..y1).any(|y| {
+                near.runs(y).into_iter().any(|(a, b)| {
+                    (a.max(x0)..b.min(x1)).any(|x| occupancy[y * w + x] & (1 << k) != 0)
+                })
+            });
         }
     }
     // 4. Occlusion hypotheses for every intersecting pair.
-    let plane = Plane::from_gray(img);
     let gains: Vec<f32> = (0..instruments.len())
-        .map(|k| gain_of(&plane, lib, &instruments[k], &occupancy, k))
+        .map(|k| gain_of(img, lib, &instruments[k], &occupancy, k))
         .collect();
     let mut occlusions = Vec::new();
     for a in 0..instruments.len() {
         for b in a + 1..instruments.len() {
-            if let Some(o) = decide(&plane, lib, &instruments, &gains, &occupancy, a, b, opt) {
+            if let Some(o) = decide(img, lib, &instruments, &gains, &occupancy, a, b, opt) {
                 occlusions.push(o);
             }
         }
@@ -415,7 +411,7 @@ impl Identification {
         let at = |x: usize, y: usize| (occ[(ey0 + y) * w + ex0 + x] & bit != 0) as u32;
         let other = |x: usize, y: usize| {
             let j = (ey0 + y) * w + ex0 + x;
-            (occ[j] & !bit != 0 || unk[j]) as u32
+            (occ[j] & !bit != 0 || unk.get(ex0 + x, ey0 + y)) as u32
         };
         let it = Integral::of(bw, bh, at);
         let io = Integral::of(bw, bh, other);
@@ -467,13 +463,13 @@ impl Identification {
 
     /// Whether (x, y) is foreground no detected instrument explains.
     pub fn unexplained_at(&self, x: usize, y: usize) -> bool {
-        self.unknown[y * self.size.0 + x]
+        self.unknown.get(x, y)
     }
 }
 
 /// Foreground (brighter than the tray by Otsu's threshold) that no instrument's template
-/// covers, in pieces of at least `min_unknown_px`.
-fn unexplained(img: &GrayImage, occupancy: &[u64], opt: &Options) -> Vec<bool> {
+/// covers (nor comes within 3 px of), in pieces of at least `min_unknown_px`.
+fn unexplained(img: &GrayImage, covered: &Mask, opt: &Options) -> Mask {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw = img.as_raw();
     // Otsu splits instruments from the tray; on a nearly empty tray it would split the tray's
@@ -489,49 +485,41 @@ fn unexplained(img: &GrayImage, occupancy: &[u64], opt: &Options) -> Vec<bool> {
             .unwrap_or(0) as u8
     };
     let t = otsu_of(&hist).max(median.saturating_add(40));
-    let covered: Vec<bool> = occupancy.iter().map(|&o| o != 0).collect();
-    let near = raster::dilate(&covered, w, h, 3);
-    let mut cand: Vec<bool> = raw.iter().zip(&near).map(|(&v, &n)| v > t && !n).collect();
+    let mut cand = Mask::above(raw, w, h, t);
+    cand.clear_where(&covered.dilated(3));
     // Keep only large connected pieces.
-    let mut seen = vec![false; w * h];
-    let mut stack = Vec::new();
-    let mut piece = Vec::new();
-    for s in 0..w * h {
-        if !cand[s] || seen[s] {
-            continue;
-        }
-        seen[s] = true;
-        stack.push(s);
-        piece.clear();
-        while let Some(i) = stack.pop() {
-            piece.push(i);
-            let (x, y) = (i % w, i / w);
-            let mut visit = |j: usize| {
-                if cand[j] && !seen[j] {
-                    seen[j] = true;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
-            }
-            if x + 1 < w {
-                visit(i + 1);
-            }
-            if y > 0 {
-                visit(i - w);
-            }
-            if y + 1 < h {
-                visit(i + w);
-            }
-        }
-        if piece.len() < opt.min_unknown_px {
-            for &i in &piece {
-                cand[i] = false;
-            }
-        }
+    cand.pieces_at_least(opt.min_unknown_px)
+}
+
+/// The pixels `x0..x1` of row `y` that can land inside template `t` through `inv` (image →
+/// template): where the row's pixel centres map into the template's rectangle, with two
+/// pixels to spare either side for rounding; `x0..x0` when none.
+fn template_span(inv: &Affine, t: &GrayImage, y: usize, x0: usize, x1: usize) -> (usize, usize) {
+    let Some([a, b]) = inv.inside_along_row(y as f64 + 0.5, t.width() as f64, t.height() as f64)
+    else {
+        return (x0, x0);
+    };
+    // A pixel's centre is x + 0.5.
+    let lo = (a - 0.5).floor() - 2.0;
+    let hi = (b - 0.5).ceil() + 3.0;
+    let clamp = |v: f64| v.clamp(x0 as f64, x1 as f64) as usize;
+    (clamp(lo), clamp(hi).max(clamp(lo)))
+}
+
+/// The template's grey level under image pixel (x, y) (nearest texel), `None` outside it.
+#[inline]
+fn template_at(inv: &Affine, t: &GrayImage, x: usize, y: usize) -> Option<u8> {
+    let q = inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
+    // Negative (or not a number) lies outside; else the cast truncates as floor would.
+    if !(q[0] >= 0.0 && q[1] >= 0.0) {
+        return None;
     }
-    cand
+    let (qx, qy) = (q[0] as u64, q[1] as u64);
+    let (tw, th) = (u64::from(t.width()), u64::from(t.height()));
+    if qx >= tw || qy >= th {
+        return None;
+    }
+    t.as_raw().get((qy * tw + qx) as usize).copied()
 }
 
 /// Otsu's threshold of a grey histogram.
@@ -593,24 +581,22 @@ fn otsu_of(hist: &[u64; 256]) -> u8 {
 
 /// How much brighter instrument `k` looks than its template: the median ratio over pixels only
 /// it covers.
-fn gain_of(img: &Plane, lib: &Library, f: &Found, occupancy: &[u64], k: usize) -> f32 {
+fn gain_of(img: &GrayImage, lib: &Library, f: &Found, occupancy: &[u64], k: usize) -> f32 {
     let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
-    let (tw, th) = (t.width() as i64, t.height() as i64);
+    let w = img.width() as usize;
+    let raw = img.as_raw();
     let (x0, y0, x1, y1) = f.bbox;
     let mut ratios = Vec::new();
     for y in (y0..y1).step_by(3) {
         for x in (x0..x1).step_by(3) {
-            if occupancy[y * img.w + x] != 1 << k {
+            if occupancy[y * w + x] != 1 << k {
                 continue;
             }
-            let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-            let (qx, qy) = (raster::floor_i64(q[0]), raster::floor_i64(q[1]));
-            if qx < 0 || qy < 0 || qx >= tw || qy >= th {
+            let Some(tv) = template_at(&f.inv, t, x, y).map(f32::from) else {
                 continue;
-            }
-            let tv = t.as_raw()[(qy * tw + qx) as usize] as f32;
+            };
             if tv > 60.0 {
-                ratios.push(img.at(x, y) / tv);
+                ratios.push(f32::from(raw[y * w + x]) / tv);
             }
         }
     }
@@ -624,7 +610,7 @@ fn gain_of(img: &Plane, lib: &Library, f: &Found, occupancy: &[u64], k: usize) -
 /// 4. Decides which of `a` and `b` lies on the other, if they intersect enough.
 #[allow(clippy::too_many_arguments)]
 fn decide(
-    img: &Plane,
+    img: &GrayImage,
     lib: &Library,
     found: &[Found],
     gains: &[f32],
@@ -633,7 +619,8 @@ fn decide(
     b: usize,
     opt: &Options,
 ) -> Option<Occlusion> {
-    let (w, h) = (img.w, img.h);
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let raw = img.as_raw();
     let (fa, fb) = (&found[a], &found[b]);
     let x0 = fa.bbox.0.max(fb.bbox.0);
     let y0 = fa.bbox.1.max(fb.bbox.1);
@@ -672,12 +659,7 @@ fn decide(
     let mask = raster::dilate(&inter, rw, rh, opt.dilate_px);
     let sample = |f: &Found, k: usize, x: usize, y: usize| -> Option<f32> {
         let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
-        let q = f.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
-        let (qx, qy) = (raster::floor_i64(q[0]), raster::floor_i64(q[1]));
-        if qx < 0 || qy < 0 || qx >= t.width() as i64 || qy >= t.height() as i64 {
-            return None;
-        }
-        let v = t.as_raw()[(qy as u32 * t.width() + qx as u32) as usize];
+        let v = template_at(&f.inv, t, x, y)?;
         (v > 0).then(|| v as f32 * gains[k])
     };
     let mut input = Plane::new(rw, rh);
@@ -687,7 +669,7 @@ fn decide(
         for x in 0..rw {
             let (gx, gy) = (rx0 + x, ry0 + y);
             let i = y * rw + x;
-            let here = img.at(gx, gy);
+            let here = f32::from(raw[gy * w + gx]);
             input.px[i] = here;
             let va = sample(fa, a, gx, gy);
             let vb = sample(fb, b, gx, gy);
@@ -797,7 +779,7 @@ mod tests {
             unexplained_px: 0,
             timing: (0.0, 0.0),
             occupancy,
-            unknown: vec![false; w * h],
+            unknown: Mask::new(w, h),
         }
     }
 
@@ -849,6 +831,48 @@ mod tests {
         let p = id.choose(|_| true, &Options::default()).unwrap();
         // Both are occluded once; the cross lies under 10 px only, the bar under 400.
         assert_eq!(p.index, 1);
+    }
+
+    #[test]
+    fn the_rows_template_span_holds_every_pixel_the_template_covers() {
+        let mut rng = crate::rng::Rng::new(9);
+        for _ in 0..300 {
+            let (tw, th) = (1 + rng.below(120) as u32, 1 + rng.below(60) as u32);
+            let t = GrayImage::from_fn(tw, th, |_, _| image::Luma([1 + rng.below(250) as u8]));
+            let pose = Pose4 {
+                x: rng.uniform() * 300.0 - 50.0,
+                y: rng.uniform() * 200.0 - 50.0,
+                // Axis-aligned turns too: a row then runs along an edge of the template.
+                angle: match rng.below(3) {
+                    0 => rng.below(4) as f64 * std::f64::consts::FRAC_PI_2,
+                    _ => rng.uniform() * std::f64::consts::TAU,
+                },
+                scale: 0.3 + 2.0 * rng.uniform(),
+            };
+            let fwd = Affine::from_pose(&pose, [tw as f64 / 2.0, th as f64 / 2.0]);
+            let inv = fwd.inverse().unwrap();
+            let (w, h) = (260, 180);
+            for y in 0..h {
+                let (a, b) = template_span(&inv, &t, y, 0, w);
+                for x in 0..w {
+                    // The plain definition: the floor of the mapped centre inside the template.
+                    let q = inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
+                    let inside = q[0].floor() >= 0.0
+                        && q[1].floor() >= 0.0
+                        && q[0].floor() < tw as f64
+                        && q[1].floor() < th as f64;
+                    assert_eq!(
+                        template_at(&inv, &t, x, y).is_some(),
+                        inside,
+                        "{pose:?} {x},{y}"
+                    );
+                    assert!(
+                        !inside || (a..b).contains(&x),
+                        "{pose:?} {x},{y} outside {a}..{b}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

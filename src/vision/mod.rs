@@ -2,6 +2,7 @@
 //! seed's section III), with the DataMatrix reader, the template library and the scene renderer
 //! it needs.
 
+pub mod bitmask;
 pub mod datamatrix;
 pub mod eoh;
 pub mod eval;
@@ -16,3 +17,4 @@ pub mod raster;
 pub mod rings;
 pub mod scene;
 pub mod synth;
+pub mod threads;

@@ -80,17 +80,19 @@ pub fn sample(px: &[f32], w: usize, h: usize, x: f64, y: f64) -> Option<f32> {
     Some(top * (1.0 - ay) + bottom * ay)
 }
 
-/// `v.round().clamp(0.0, 255.0) as u8`, exactly, without the call to `round` (rounding half
-/// away from zero what the cast truncates).
+/// `v.round().clamp(0.0, 255.0) as u8`, exactly (rounding half away from zero), without the
+/// call to `round` nor a branch: adding 2²³ to a value in 0…255 leaves it rounded to the
+/// nearest integer (ties to even) in the low bits of the sum, and a tie that went down is put
+/// up. Loops of it vectorise.
 #[inline]
 pub fn round_u8(v: f32) -> u8 {
-    let c = v.clamp(0.0, 255.0);
-    let t = c as u8;
-    if c - f32::from(t) >= 0.5 {
-        t.saturating_add(1)
-    } else {
-        t
-    }
+    const MAGIC: f32 = 8_388_608.0;
+    // Not a number is 0, as the plain rounding's cast makes it.
+    let c = if v.is_nan() { 0.0 } else { v.clamp(0.0, 255.0) };
+    let sum = c + MAGIC;
+    let nearest = sum.to_bits() & 0x1ff;
+    let tie_down = u32::from(c - (sum - MAGIC) == 0.5);
+    (nearest + tie_down) as u8
 }
 
 /// `x.floor() as i64` without the call to `floor` (the cast truncates towards zero).
@@ -309,6 +311,34 @@ impl Integral {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `round_u8` is the plain rounding at every value near a half or a whole grey level, and
+    /// at random values, negative, past 255 and not a number.
+    #[test]
+    fn round_u8_is_round_then_clamp() {
+        let plain = |v: f32| v.round().clamp(0.0, 255.0) as u8;
+        let mut vals = vec![
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            1e30,
+            -1e30,
+        ];
+        for k in -8..(300 * 8) {
+            let x = k as f32 / 8.0;
+            let (up, down) = (
+                f32::from_bits(x.to_bits().wrapping_add(1)),
+                f32::from_bits(x.to_bits().wrapping_sub(1)),
+            );
+            vals.extend([x, up, down]);
+        }
+        let mut rng = crate::rng::Rng::new(4);
+        vals.extend((0..100_000).map(|_| (rng.uniform() * 400.0 - 50.0) as f32));
+        for v in vals {
+            assert_eq!(round_u8(v), plain(v), "{v} ({:#x})", v.to_bits());
+        }
+    }
 
     #[test]
     fn the_fast_roundings_are_the_library_s() {

@@ -173,43 +173,91 @@ pub fn render(lib: &Library, tray: &Tray) -> Result<(GrayImage, Truth, Vec<i16>)
 /// highlight, the light and the blur, as grey levels (not yet rounded). What does not change
 /// between two pictures of the same tray; [`with_noise`] makes each picture from it.
 pub fn clean_plane(lib: &Library, tray: &Tray) -> Result<Plane, String> {
-    compose(lib, tray).map(|c| c.plane)
+    draw_window(lib, tray, (0, 0, tray.width, tray.height))
+}
+
+/// The clean picture's pixels inside `r`, each as drawing the whole tray gives it: drawn with
+/// a margin of [`REACH`] all round, in bands of rows on [`threads`](super::threads) (each
+/// band with its own margin).
+fn draw_window(lib: &Library, tray: &Tray, r: Window) -> Result<Plane, String> {
+    let (w, h) = (tray.width, tray.height);
+    let (x0, y0, x1, y1) = (r.0.min(w), r.1.min(h), r.2.min(w), r.3.min(h));
+    let (rw, rows) = (x1.saturating_sub(x0), y1.saturating_sub(y0));
+    // Bands of at least 128 rows: the margins are drawn twice.
+    let parts = super::threads::get().min(rows / 128).max(1);
+    let per = rows.div_ceil(parts).max(1);
+    let bands = super::threads::map(parts, |b| {
+        let (b0, b1) = ((y0 + b * per).min(y1), (y0 + (b + 1) * per).min(y1));
+        let win = (
+            x0.saturating_sub(REACH),
+            b0.saturating_sub(REACH),
+            (x1 + REACH).min(w),
+            (b1 + REACH).min(h),
+        );
+        let part = compose_in(lib, tray, win, false)?.plane;
+        let mut out = Vec::with_capacity(rw * (b1 - b0));
+        for y in b0..b1 {
+            let src = (y - win.1) * part.w + (x0 - win.0);
+            out.extend_from_slice(part.px.get(src..src + rw).unwrap_or_default());
+        }
+        Ok::<_, String>(out)
+    });
+    let mut px = Vec::with_capacity(rw * rows);
+    for band in bands {
+        px.extend(band?);
+    }
+    Ok(Plane { w: rw, h: rows, px })
 }
 
 /// A picture of `plane` with fresh sensor noise of σ `sigma` grey levels from `seed`: normal
-/// deviates from a table of 65,536 (drawn once), four pixels per draw of the generator.
+/// deviates from a table of 65,536 (drawn once), four pixels per draw of the generator, in
+/// bands of rows on [`threads`](super::threads) — each band's generator skipped ahead to where
+/// the one stream would be, so the picture is the same whatever the threads.
 pub fn with_noise(plane: &Plane, sigma: f64, seed: u64) -> GrayImage {
     let table = noise_table();
-    let mut rng = Rng::new(seed);
+    let rng = Rng::new(seed);
     let s = sigma as f32;
-    let mut raw = vec![0u8; plane.px.len()];
-    // In blocks: the table's values gathered first (four 16-bit indices from each draw, as
-    // before), then the arithmetic in one straight loop the compiler vectorises. The same
-    // draws in the same order: the same picture, byte for byte.
+    // Bands of whole blocks: a block's first pixel is a multiple of four, one draw in.
     const BLOCK: usize = 4096;
-    let mut noise = [0f32; BLOCK];
-    for (out, px) in raw.chunks_mut(BLOCK).zip(plane.px.chunks(BLOCK)) {
-        for q in noise.chunks_mut(4).take(px.len().div_ceil(4)) {
-            let mut bits = rng.next_u64();
-            for n in q {
-                *n = table.get((bits & 0xffff) as usize).copied().unwrap_or(0.0);
-                bits >>= 16;
+    let n = plane.px.len();
+    let parts = super::threads::get().min(n.div_ceil(BLOCK)).max(1);
+    let per = n.div_ceil(BLOCK).div_ceil(parts) * BLOCK;
+    let mut raw = vec![0u8; n];
+    super::threads::for_chunks(&mut raw, per, |b, out| {
+        let from = b * per;
+        let mut rng = rng.skipped((from / 4) as u64);
+        let px = plane.px.get(from..from + out.len()).unwrap_or_default();
+        // In blocks: the table's values gathered first (four 16-bit indices from each draw),
+        // then the arithmetic in one straight loop the compiler vectorises.
+        let mut noise = [0f32; BLOCK];
+        for (o, px) in out.chunks_mut(BLOCK).zip(px.chunks(BLOCK)) {
+            for q in noise.chunks_exact_mut(4).take(px.len().div_ceil(4)) {
+                // 16-bit indices: always inside the table.
+                let bits = rng.next_u64();
+                q[0] = table[(bits & 0xffff) as usize];
+                q[1] = table[(bits >> 16 & 0xffff) as usize];
+                q[2] = table[(bits >> 32 & 0xffff) as usize];
+                q[3] = table[(bits >> 48) as usize];
+            }
+            for ((o, &v), &e) in o.iter_mut().zip(px).zip(noise.iter()) {
+                *o = raster::round_u8(v + s * e);
             }
         }
-        for ((o, &v), &n) in out.iter_mut().zip(px).zip(noise.iter()) {
-            *o = raster::round_u8(v + s * n);
-        }
-    }
+    });
     #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
     GrayImage::from_raw(plane.w as u32, plane.h as u32, raw).expect("w*h values")
 }
 
 /// 65,536 draws of the standard normal, made once: a picture's noise is looked up in it.
-fn noise_table() -> &'static [f32] {
-    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+fn noise_table() -> &'static [f32; 65536] {
+    static TABLE: std::sync::OnceLock<Box<[f32; 65536]>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         let mut rng = Rng::new(0x6e01_5e7a_b1e5);
-        (0..65536).map(|_| rng.normal() as f32).collect()
+        let mut t = Box::new([0f32; 65536]);
+        for v in t.iter_mut() {
+            *v = rng.normal() as f32;
+        }
+        t
     })
 }
 
@@ -299,8 +347,15 @@ fn compose_in<'a>(
             Vec::new()
         };
         let t = &l.template;
+        let (tw, th) = (t.w as f64, t.h as f64);
         for y in by0.max(wy0)..by1.min(wy1) {
-            for x in bx0.max(wx0)..bx1.min(wx1) {
+            // Only where the row can meet the template (two pixels spare for rounding).
+            let Some([a, b]) = l.inv.inside_along_row(y as f64 + 0.5, tw, th) else {
+                continue;
+            };
+            let lo = ((a - 0.5).floor() - 2.0).max(0.0) as usize;
+            let hi = ((b - 0.5).ceil() + 3.0).max(0.0) as usize;
+            for x in bx0.max(wx0).max(lo)..bx1.min(wx1).min(hi) {
                 let q = l.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
                 // The grey level and the coverage (from the template's own anti-aliased rim:
                 // full inside) share their four texels.
@@ -355,25 +410,35 @@ fn compose_in<'a>(
     // Drop shadows: darker where something higher is offset towards the light.
     if lt.shadow_depth > 0.0 {
         let mut shade = vec![0f32; n];
+        // Where each step's offset lands, column by column and row by row (the same sums as
+        // pixel by pixel), `None` off the window.
+        let land = |v: usize, off: f64, lo: usize, hi: usize| {
+            let s = v as f64 - off;
+            (s >= lo as f64 && s < hi as f64).then(|| s as usize - lo)
+        };
+        let steps = [1.0f64, 2.0];
+        let cols: Vec<[Option<usize>; 2]> = (wx0..wx1)
+            .map(|x| steps.map(|step| land(x, lt.shadow[0] * step, wx0, wx1)))
+            .collect();
         for y in wy0..wy1 {
-            for x in wx0..wx1 {
-                let here = top_z[(y - wy0) * ww + (x - wx0)];
+            let rows = steps.map(|step| land(y, lt.shadow[1] * step, wy0, wy1));
+            let here_row = &top_z[(y - wy0) * ww..(y - wy0 + 1) * ww];
+            let out = &mut shade[(y - wy0) * ww..(y - wy0 + 1) * ww];
+            for ((o, &here), col) in out.iter_mut().zip(here_row).zip(&cols) {
                 // Height differences are stacking steps; the offset grows with the step.
                 let mut s = 0.0f32;
-                for step in [1.0f64, 2.0] {
-                    let sx = x as f64 - lt.shadow[0] * step;
-                    let sy = y as f64 - lt.shadow[1] * step;
-                    if sx < wx0 as f64 || sy < wy0 as f64 || sx >= wx1 as f64 || sy >= wy1 as f64 {
+                for k in 0..2 {
+                    let (Some(sy), Some(sx)) = (rows[k], col[k]) else {
                         continue;
-                    }
-                    let there = top_z[(sy as usize - wy0) * ww + (sx as usize - wx0)];
-                    if there > here + 0.5 * step as f32
+                    };
+                    let there = top_z[sy * ww + sx];
+                    if there > here + 0.5 * steps[k] as f32
                         || (here == f32::NEG_INFINITY && there > f32::NEG_INFINITY)
                     {
                         s = 1.0;
                     }
                 }
-                shade[(y - wy0) * ww + (x - wx0)] = s;
+                *o = s;
             }
         }
         let soft = raster::blur(
@@ -463,23 +528,23 @@ fn reach_of(lib: &Library, p: &Placed, w: usize, h: usize) -> Result<Window, Str
     ))
 }
 
-/// The clean picture of `now` from `before`'s (`plane`), drawing again only around the
+/// Makes `plane`, the clean picture of `before`, that of `now`, drawing again only around the
 /// instruments that came, went or moved: the same picture, value for value, as
-/// [`clean_plane`] of `now`. `None` when the light or the size changed, or so much moved that
-/// drawing it all is as cheap.
+/// [`clean_plane`] of `now`. `false` (and `plane` as it was) when the light or the size
+/// changed, or so much moved that drawing it all is as cheap.
 pub fn update_plane(
     lib: &Library,
     before: &Tray,
-    plane: &Plane,
+    plane: &mut Plane,
     now: &Tray,
-) -> Result<Option<Plane>, String> {
+) -> Result<bool, String> {
     let same_light =
         serde_json::to_value(&before.lighting).ok() == serde_json::to_value(&now.lighting).ok();
     if !same_light
         || (before.width, before.height) != (now.width, now.height)
         || (plane.w, plane.h) != (now.width, now.height)
     {
-        return Ok(None);
+        return Ok(false);
     }
     let same = |a: &Placed, b: &Placed| {
         a.id == b.id
@@ -502,25 +567,21 @@ pub fn update_plane(
     }
     let area: usize = changed.iter().map(|r| (r.2 - r.0) * (r.3 - r.1)).sum();
     if area * 2 > now.width * now.height {
-        return Ok(None);
+        return Ok(false);
     }
-    let mut out = plane.clone();
-    for r in changed {
-        // Drawn with a margin of REACH all round, so that every pixel of `r` is exact.
-        let win = (
-            r.0.saturating_sub(REACH),
-            r.1.saturating_sub(REACH),
-            (r.2 + REACH).min(now.width),
-            (r.3 + REACH).min(now.height),
-        );
-        let part = compose_in(lib, now, win, false)?.plane;
+    // Drawn first, then copied in: an error leaves `plane` as it was.
+    let parts = changed
+        .into_iter()
+        .map(|r| draw_window(lib, now, r).map(|p| (r, p)))
+        .collect::<Result<Vec<_>, String>>()?;
+    for (r, part) in parts {
         for y in r.1..r.3 {
-            let src = (y - win.1) * part.w + (r.0 - win.0);
-            let dst = y * out.w + r.0;
-            out.px[dst..dst + (r.2 - r.0)].copy_from_slice(&part.px[src..src + (r.2 - r.0)]);
+            let src = (y - r.1) * part.w;
+            let dst = y * plane.w + r.0;
+            plane.px[dst..dst + part.w].copy_from_slice(&part.px[src..src + part.w]);
         }
     }
-    Ok(Some(out))
+    Ok(true)
 }
 
 /// The bilinear grey level at `q` and its coverage, `None` outside the template: what
@@ -858,9 +919,37 @@ mod tests {
     }
 
     #[test]
+    fn a_tray_drawn_in_bands_is_the_tray_drawn_in_one() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("templates");
+        let lib = Library::load(&dir).expect("the shipped library loads");
+        for (seed, index) in [(5, 3), (2, 7)] {
+            let s = generate_one(&lib, seed, index, (700, 650)).unwrap();
+            let whole = compose(&lib, &s.tray).unwrap().plane;
+            for threads in [1, 2, 3] {
+                super::super::threads::set(threads);
+                let banded = clean_plane(&lib, &s.tray).unwrap();
+                let differ = whole.px.iter().zip(&banded.px).filter(|(a, b)| a != b);
+                assert_eq!(differ.count(), 0, "seed {seed}, {threads} threads");
+            }
+            super::super::threads::set(0);
+        }
+    }
+
+    #[test]
     fn noise_in_blocks_is_the_noise_pixel_by_pixel() {
         let mut rng = Rng::new(3);
-        for (w, h) in [(1, 1), (3, 5), (64, 64), (1601, 7), (4096, 1), (4095, 3)] {
+        // Several blocks too, so that the bands of several threads meet.
+        let sizes = [
+            (1, 1),
+            (3, 5),
+            (64, 64),
+            (1601, 7),
+            (4096, 1),
+            (4095, 3),
+            (1600, 41),
+            (333, 99),
+        ];
+        for (w, h) in sizes {
             let plane = Plane {
                 w,
                 h,

@@ -1,0 +1,392 @@
+//! Binary pictures a bit a pixel: 64 pixels to a word, each row starting on a new word, the
+//! bits past the width always clear. What the pipeline asks of whole-picture masks — a
+//! threshold, a difference, a square dilation, the connected pieces of at least some size — is
+//! done a word (64 pixels) at a time, and pieces are found run by run instead of pixel by
+//! pixel: a 1600 × 1200 mask is 30,000 words.
+#![allow(
+    clippy::indexing_slicing,
+    reason = "word indices come from loops bounded by the mask's own rows and stride, and every table is sized from them"
+)]
+
+/// A `w × h` binary picture.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Mask {
+    w: usize,
+    h: usize,
+    /// Words a row.
+    stride: usize,
+    words: Vec<u64>,
+}
+
+impl Mask {
+    /// A clear `w × h` mask.
+    pub fn new(w: usize, h: usize) -> Self {
+        let stride = w.div_ceil(64);
+        Mask {
+            w,
+            h,
+            stride,
+            words: vec![0; stride * h],
+        }
+    }
+
+    /// Width, pixels.
+    pub fn width(&self) -> usize {
+        self.w
+    }
+
+    /// Height, pixels.
+    pub fn height(&self) -> usize {
+        self.h
+    }
+
+    /// Whether (x, y) is set (false outside the mask).
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> bool {
+        x < self.w && y < self.h && self.words[y * self.stride + x / 64] >> (x % 64) & 1 != 0
+    }
+
+    /// Sets (x, y); nothing outside the mask.
+    #[inline]
+    pub fn set(&mut self, x: usize, y: usize) {
+        if x < self.w && y < self.h {
+            self.words[y * self.stride + x / 64] |= 1 << (x % 64);
+        }
+    }
+
+    /// The words of row `y` (pixel `x` is bit `x % 64` of word `x / 64`).
+    pub fn row(&self, y: usize) -> &[u64] {
+        &self.words[y * self.stride..(y + 1) * self.stride]
+    }
+
+    /// The pixels of a row-major grey picture brighter than `t`.
+    pub fn above(raw: &[u8], w: usize, h: usize, t: u8) -> Self {
+        let mut m = Mask::new(w, h);
+        if raw.len() < w * h {
+            return m;
+        }
+        for (y, row) in raw.chunks_exact(w.max(1)).take(h).enumerate() {
+            let out = &mut m.words[y * m.stride..(y + 1) * m.stride];
+            for (word, px) in out.iter_mut().zip(row.chunks(64)) {
+                let mut bits = 0u64;
+                for (i, &v) in px.iter().enumerate() {
+                    bits |= u64::from(v > t) << i;
+                }
+                *word = bits;
+            }
+        }
+        m
+    }
+
+    /// A mask from one flag a pixel, row-major.
+    pub fn from_bools(flags: &[bool], w: usize, h: usize) -> Self {
+        let mut m = Mask::new(w, h);
+        for (i, _) in flags.iter().enumerate().take(w * h).filter(|(_, f)| **f) {
+            m.set(i % w, i / w);
+        }
+        m
+    }
+
+    /// One flag a pixel, row-major.
+    pub fn to_bools(&self) -> Vec<bool> {
+        (0..self.w * self.h)
+            .map(|i| self.get(i % self.w, i / self.w))
+            .collect()
+    }
+
+    /// How many pixels are set.
+    pub fn count(&self) -> usize {
+        self.words.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    /// Whether no pixel is set.
+    pub fn is_clear(&self) -> bool {
+        self.words.iter().all(|&w| w == 0)
+    }
+
+    /// Clears the pixels `other` sets (masks of one size; nothing otherwise).
+    pub fn clear_where(&mut self, other: &Mask) {
+        if (other.w, other.h) != (self.w, self.h) {
+            return;
+        }
+        for (a, b) in self.words.iter_mut().zip(&other.words) {
+            *a &= !b;
+        }
+    }
+
+    /// Dilated by a square of half-size `r`: set wherever a set pixel lies within `r` in both x
+    /// and y (as `raster::dilate`).
+    pub fn dilated(&self, r: usize) -> Mask {
+        if r == 0 {
+            return self.clone();
+        }
+        let s = self.stride;
+        // Along the rows, up to 63 pixels of reach at a time.
+        let mut across = self.clone();
+        let mut grown = vec![0u64; s];
+        for y in 0..self.h {
+            let mut left = r;
+            while left > 0 {
+                let d = left.min(63);
+                let row = &across.words[y * s..(y + 1) * s];
+                for (i, out) in grown.iter_mut().enumerate() {
+                    let here = row[i];
+                    let lower = if i > 0 { row[i - 1] } else { 0 };
+                    let higher = row.get(i + 1).copied().unwrap_or(0);
+                    *out = here;
+                    for k in 1..=d {
+                        // Pixel x − k lights x (towards higher x), and pixel x + k lights x.
+                        *out |= here << k | lower >> (64 - k) | here >> k | higher << (64 - k);
+                    }
+                }
+                across.words[y * s..(y + 1) * s].copy_from_slice(&grown);
+                across.clear_padding(y);
+                left -= d;
+            }
+        }
+        // Down the columns: the rows within r.
+        let mut out = Mask::new(self.w, self.h);
+        for y in 0..self.h {
+            let (a, b) = (y.saturating_sub(r), (y + r + 1).min(self.h));
+            let dst = &mut out.words[y * s..(y + 1) * s];
+            for yy in a..b {
+                for (o, &v) in dst.iter_mut().zip(&across.words[yy * s..(yy + 1) * s]) {
+                    *o |= v;
+                }
+            }
+        }
+        out
+    }
+
+    fn clear_padding(&mut self, y: usize) {
+        if !self.w.is_multiple_of(64) && self.stride > 0 {
+            let last = y * self.stride + self.stride - 1;
+            self.words[last] &= (1u64 << (self.w % 64)) - 1;
+        }
+    }
+
+    /// The runs of set pixels of row `y`, as `x0..x1`, left to right.
+    pub fn runs(&self, y: usize) -> Vec<(usize, usize)> {
+        let mut out = Vec::new();
+        let row = self.row(y);
+        let mut start: Option<usize> = None;
+        for (i, &word) in row.iter().enumerate() {
+            let base = i * 64;
+            let mut bit = 0usize;
+            while bit < 64 {
+                // The next change from what we are in (set or clear).
+                let rest = word >> bit;
+                let inside = start.is_some();
+                let step = if inside {
+                    (!rest).trailing_zeros() as usize
+                } else {
+                    rest.trailing_zeros() as usize
+                };
+                if bit + step >= 64 {
+                    break;
+                }
+                bit += step;
+                match start.take() {
+                    Some(a) => out.push((a, base + bit)),
+                    None => start = Some(base + bit),
+                }
+            }
+        }
+        if let Some(a) = start {
+            out.push((a, self.w));
+        }
+        out
+    }
+
+    /// The pieces of at least `min` pixels, a piece being the set pixels joined through their
+    /// four neighbours.
+    pub fn pieces_at_least(&self, min: usize) -> Mask {
+        // Each row's runs; runs of neighbouring rows that share a column are one piece.
+        let mut runs: Vec<(usize, usize, usize)> = Vec::new(); // (y, x0, x1)
+        let mut first = Vec::with_capacity(self.h + 1);
+        for y in 0..self.h {
+            first.push(runs.len());
+            runs.extend(self.runs(y).into_iter().map(|(a, b)| (y, a, b)));
+        }
+        first.push(runs.len());
+        let mut parent: Vec<usize> = (0..runs.len()).collect();
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                parent[i] = parent[parent[i]];
+                i = parent[i];
+            }
+            i
+        }
+        for y in 1..self.h {
+            let (mut i, mut j) = (first[y - 1], first[y]);
+            while i < first[y] && j < first[y + 1] {
+                let (_, a0, a1) = runs[i];
+                let (_, b0, b1) = runs[j];
+                if a0 < b1 && b0 < a1 {
+                    let (ra, rb) = (root(&mut parent, i), root(&mut parent, j));
+                    if ra != rb {
+                        parent[ra.max(rb)] = ra.min(rb);
+                    }
+                }
+                // Move on from whichever run ends first.
+                if a1 <= b1 {
+                    i += 1;
+                } else {
+                    j += 1;
+                }
+            }
+        }
+        let mut size = vec![0usize; runs.len()];
+        for (k, &(_, a, b)) in runs.iter().enumerate() {
+            let r = root(&mut parent, k);
+            size[r] += b - a;
+        }
+        let mut out = Mask::new(self.w, self.h);
+        for (k, &(y, a, b)) in runs.iter().enumerate() {
+            let r = root(&mut parent, k);
+            if size[r] >= min {
+                out.fill_run(y, a, b);
+            }
+        }
+        out
+    }
+
+    /// Sets pixels `a..b` of row `y`.
+    fn fill_run(&mut self, y: usize, a: usize, b: usize) {
+        let b = b.min(self.w);
+        let row = &mut self.words[y * self.stride..(y + 1) * self.stride];
+        let mut x = a;
+        while x < b {
+            let (i, bit) = (x / 64, x % 64);
+            let n = (b - x).min(64 - bit);
+            let ones = if n == 64 {
+                u64::MAX
+            } else {
+                ((1u64 << n) - 1) << bit
+            };
+            row[i] |= ones;
+            x += n;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::indexing_slicing, reason = "tests")]
+    use super::*;
+    use crate::rng::Rng;
+    use crate::vision::raster;
+
+    /// The pieces of at least `min` pixels, by a flood fill pixel by pixel.
+    fn pieces_plain(flags: &[bool], w: usize, h: usize, min: usize) -> Vec<bool> {
+        let mut out = flags.to_vec();
+        let mut seen = vec![false; w * h];
+        for s in 0..w * h {
+            if !flags[s] || seen[s] {
+                continue;
+            }
+            seen[s] = true;
+            let (mut stack, mut piece) = (vec![s], Vec::new());
+            while let Some(i) = stack.pop() {
+                piece.push(i);
+                let (x, y) = (i % w, i / w);
+                let mut near = Vec::new();
+                if x > 0 {
+                    near.push(i - 1);
+                }
+                if x + 1 < w {
+                    near.push(i + 1);
+                }
+                if y > 0 {
+                    near.push(i - w);
+                }
+                if y + 1 < h {
+                    near.push(i + w);
+                }
+                for j in near {
+                    if flags[j] && !seen[j] {
+                        seen[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+            if piece.len() < min {
+                for i in piece {
+                    out[i] = false;
+                }
+            }
+        }
+        out
+    }
+
+    /// Random masks of blobs, sparse and dense, at widths on and off a word.
+    fn masks() -> Vec<(Vec<bool>, usize, usize)> {
+        let mut rng = Rng::new(11);
+        let mut out = Vec::new();
+        for (w, h) in [
+            (1, 1),
+            (5, 3),
+            (63, 9),
+            (64, 7),
+            (65, 12),
+            (130, 40),
+            (200, 77),
+        ] {
+            for density in [0.02, 0.3, 0.6, 0.97] {
+                let flags: Vec<bool> = (0..w * h).map(|_| rng.uniform() < density).collect();
+                out.push((flags, w, h));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn dilation_is_the_plain_square_dilation() {
+        for (flags, w, h) in masks() {
+            for r in [1, 3, 6, 64, 70] {
+                assert_eq!(
+                    Mask::from_bools(&flags, w, h).dilated(r).to_bools(),
+                    raster::dilate(&flags, w, h, r),
+                    "{w}x{h} r {r}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn pieces_are_the_flood_filled_pieces() {
+        for (flags, w, h) in masks() {
+            let m = Mask::from_bools(&flags, w, h);
+            assert_eq!(m.count(), flags.iter().filter(|&&f| f).count());
+            for min in [1, 2, 5, 40, 1000] {
+                assert_eq!(
+                    m.pieces_at_least(min).to_bools(),
+                    pieces_plain(&flags, w, h, min),
+                    "{w}x{h} min {min}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_threshold_and_a_difference_are_pixel_by_pixel() {
+        let mut rng = Rng::new(5);
+        for (w, h) in [(1, 1), (63, 2), (64, 3), (100, 9)] {
+            let raw: Vec<u8> = (0..w * h).map(|_| (rng.next_u64() % 256) as u8).collect();
+            let m = Mask::above(&raw, w, h, 128);
+            assert_eq!(
+                m.to_bools(),
+                raw.iter().map(|&v| v > 128).collect::<Vec<_>>()
+            );
+            let mut d = m.clone();
+            let other = Mask::above(&raw, w, h, 200);
+            d.clear_where(&other);
+            assert_eq!(
+                d.to_bools(),
+                raw.iter().map(|&v| v > 128 && v <= 200).collect::<Vec<_>>()
+            );
+            let runs: usize = (0..h).map(|y| m.runs(y).len()).sum();
+            assert!(runs > 0 || m.is_clear());
+        }
+    }
+}
