@@ -12,10 +12,16 @@ impl<R: Robot> Navigation<R> {
         self.echoes.clone()
     }
 
-    pub(super) fn find_unexplained_echoes(&self) -> Vec<(usize, f64)> {
+    pub(super) fn find_unexplained_echoes(&mut self) -> Vec<(usize, f64)> {
+        const RAYS: usize = 9;
         let p = self.odometry.pose();
         let g = self.robot.geometry();
         let mut out = Vec::new();
+        // Rays cast for another pose are cast again.
+        let key = p.map(f64::to_bits);
+        if self.expected.0 != key || self.expected.1.len() != g.sonars.len() * RAYS {
+            self.expected = (key, vec![f64::NAN; g.sonars.len() * RAYS]);
+        }
         for (i, (s, range)) in g.sonars.iter().zip(self.robot.ultrasonic()).enumerate() {
             let Some(d) = range else { continue };
             let a = p[2] + s.angle;
@@ -25,11 +31,19 @@ impl<R: Robot> Navigation<R> {
             // edge of the cone is explained too.
             // Explained as soon as one ray of the cone explains it (the nearest would too): most
             // echoes are the walls the first ray meets.
-            let explained = (0..9).map(|k| k as f64 / 8.0 - 0.5).any(|f| {
-                let expected = self
-                    .ward
-                    .map
-                    .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m);
+            let explained = (0..RAYS).any(|k| {
+                let f = k as f64 / (RAYS - 1) as f64 - 0.5;
+                let slot = i * RAYS + k;
+                let mut expected = self.expected.1.get(slot).copied().unwrap_or(f64::NAN);
+                if expected.is_nan() {
+                    expected = self
+                        .ward
+                        .map
+                        .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m);
+                    if let Some(e) = self.expected.1.get_mut(slot) {
+                        *e = expected;
+                    }
+                }
                 d >= expected - self.config.unexplained_m
             });
             if explained {

@@ -101,6 +101,9 @@ pub struct Navigation<R: Robot> {
     echoes: Vec<(usize, f64)>,
     /// The map's clearance field, for casting the echoes the map explains.
     clearance: Vec<u16>,
+    /// The ranges the map explains along each sonar's rays, for the estimated pose whose bits
+    /// are first (not a number: not cast yet): the same while the estimate stands still.
+    expected: ([u64; 3], Vec<f64>),
     ticks: u64,
 }
 
@@ -130,6 +133,7 @@ impl<R: Robot> Navigation<R> {
             planner: Planner::new(),
             echoes: Vec::new(),
             clearance,
+            expected: ([0; 3], Vec::new()),
             ticks: 0,
         }
     }

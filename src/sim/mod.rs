@@ -59,6 +59,9 @@ pub struct SimRobot {
     distance: f64,
     trail: Vec<(f64, f64, f64)>,
     clearance: Vec<u16>,
+    /// The walls' range along each sonar ray (sonar by sonar, ray by ray) for the pose whose
+    /// bits are first: what the sonars hear of the map while the robot stands there.
+    walls_seen: ([u64; 3], Vec<f64>),
     trays: Vec<SimTray>,
     library: Option<std::sync::Arc<crate::vision::library::Library>>,
     captures: u64,
@@ -118,6 +121,7 @@ impl SimRobot {
         let slip = (n.slip * rng.normal(), n.slip * rng.normal());
         let mut robot = SimRobot {
             clearance: map.clearance(),
+            walls_seen: ([0; 3], Vec::new()),
             sonar: vec![None; geometry.sonars.len()],
             geometry,
             map,

@@ -10,7 +10,11 @@ impl SimRobot {
         let res = self.map.resolution;
         let steps = (r / res).ceil() as i64 + 1;
         if let Some(c) = self.map.cell_at(x, y) {
-            for dy in -steps..=steps {
+            // The nearest cell that is not free lies `k` cells away (counting diagonals as
+            // one): no square of it comes nearer than k − 1 cells' width.
+            let k = self.map.clearance_of(&self.clearance, c);
+            let clear = (f64::from(k) - 1.0) * res > r + 1e-9;
+            for dy in (-steps..=steps).filter(|_| !clear) {
                 for dx in -steps..=steps {
                     let (cx, cy) = (c.0 as i64 + dx, c.1 as i64 + dy);
                     if cx < 0
@@ -51,8 +55,9 @@ impl SimRobot {
         None
     }
 
-    /// Range along a ray from (x, y) in direction a to the first wall or obstacle, if within max.
-    pub(super) fn cast(&self, x: f64, y: f64, a: f64, max: f64) -> Option<f64> {
+    /// Range along a ray from (x, y) in direction a to the first wall or obstacle, if within
+    /// max; `wall` is the map's own range along it.
+    fn cast(&self, x: f64, y: f64, a: f64, max: f64, wall: f64) -> Option<f64> {
         let (s, c) = a.sin_cos();
         let mut best: Option<f64> = None;
         for o in &self.scenario.obstacles {
@@ -63,7 +68,6 @@ impl SimRobot {
                 best = Some(best.map_or(hit, |b: f64| b.min(hit)));
             }
         }
-        let wall = self.map.ray(&self.clearance, x, y, a, max);
         match best {
             Some(b) if b < wall => Some(b),
             _ if wall < max => Some(wall),
@@ -72,21 +76,33 @@ impl SimRobot {
     }
 
     pub(super) fn sense(&mut self) {
-        let n_rays = 5;
+        const N_RAYS: usize = 5;
         let noise = self.scenario.noise.sonar_m;
-        let sonars = self.geometry.sonars.clone();
+        let sonars = std::mem::take(&mut self.geometry.sonars);
+        // The walls' ranges along every ray: the same while the robot stands still (the map
+        // does not move), so worked out again only when it has moved.
+        let pose = [self.x, self.y, self.theta].map(f64::to_bits);
+        if self.walls_seen.0 != pose || self.walls_seen.1.len() != sonars.len() * N_RAYS {
+            let mut walls = Vec::with_capacity(sonars.len() * N_RAYS);
+            for sonar in &sonars {
+                let (sx, sy, a) = self.sonar_origin(sonar);
+                for k in 0..N_RAYS {
+                    let off = sonar.cone * (k as f64 / (N_RAYS - 1) as f64 - 0.5);
+                    walls.push(self.map.ray(&self.clearance, sx, sy, a + off, sonar.max_m));
+                }
+            }
+            self.walls_seen = (pose, walls);
+        }
         let mut readings = Vec::with_capacity(sonars.len());
-        for sonar in sonars {
-            let a = self.theta + sonar.angle;
+        for (i, sonar) in sonars.iter().enumerate() {
+            let (sx, sy, a) = self.sonar_origin(sonar);
             // The sensor sits on the robot's rim; the echo is the nearest in its cone.
-            let (sx, sy) = (
-                self.x + self.geometry.radius_m * a.cos(),
-                self.y + self.geometry.radius_m * a.sin(),
-            );
             let mut nearest: Option<f64> = None;
-            for k in 0..n_rays {
-                let off = sonar.cone * (k as f64 / (n_rays - 1) as f64 - 0.5);
-                if let Some(d) = self.cast(sx, sy, a + off, sonar.max_m) {
+            for k in 0..N_RAYS {
+                let off = sonar.cone * (k as f64 / (N_RAYS - 1) as f64 - 0.5);
+                let wall = self.walls_seen.1.get(i * N_RAYS + k).copied();
+                let wall = wall.unwrap_or(sonar.max_m);
+                if let Some(d) = self.cast(sx, sy, a + off, sonar.max_m, wall) {
                     nearest = Some(nearest.map_or(d, |n: f64| n.min(d)));
                 }
             }
@@ -102,6 +118,17 @@ impl SimRobot {
             }
             readings.push(reading);
         }
+        self.geometry.sonars = sonars;
         self.sonar = readings;
+    }
+
+    /// Where a sonar sits (on the robot's rim) and which way it looks.
+    fn sonar_origin(&self, sonar: &crate::robot::Sonar) -> (f64, f64, f64) {
+        let a = self.theta + sonar.angle;
+        (
+            self.x + self.geometry.radius_m * a.cos(),
+            self.y + self.geometry.radius_m * a.sin(),
+            a,
+        )
     }
 }
