@@ -134,6 +134,12 @@ pub struct ReadOptions {
     /// Also try small regions at four times their size, for codes of one-pixel modules. Off
     /// for trays, whose codes have several pixels a module.
     pub tiny_modules: bool,
+    /// Also look where no 2 × 2 block of gradient-dense cells is (first or after a code was
+    /// read there): codes narrower than three cells (48 px in a large picture) may have none.
+    /// Off for trays, whose codes are larger: there such places are the crossings of
+    /// instruments' rings and the uncovered corners of codes lying under something, and
+    /// looking at them was most of the reader's time, all of it failing.
+    pub small_codes: bool,
 }
 
 impl ReadOptions {
@@ -143,6 +149,7 @@ impl ReadOptions {
         ReadOptions {
             also_inverted: true,
             tiny_modules: true,
+            small_codes: true,
             ..ReadOptions::default()
         }
     }
@@ -155,6 +162,7 @@ impl Default for ReadOptions {
             max_per_region: 4,
             also_inverted: false,
             tiny_modules: false,
+            small_codes: false,
         }
     }
 }
@@ -176,7 +184,10 @@ fn read_on(img: &GrayImage, opt: &ReadOptions, threads: usize) -> Vec<Code> {
     if w < 8 || h < 8 {
         return found;
     }
-    let regions = candidates(img);
+    let regions: Vec<Candidate> = candidates(img)
+        .into_iter()
+        .filter(|r| opt.small_codes || has_block(&r.hot))
+        .collect();
     // Regions are decoded independently, on several threads when there are several, and their
     // codes gathered in region order: the same codes whatever the number of threads.
     let decode = |i: usize| {
@@ -245,17 +256,26 @@ pub fn candidate_regions(img: &GrayImage) -> Vec<Rect> {
 /// A region that may hold codes, with what made it one.
 struct Candidate {
     rect: Rect,
-    /// The centres of its cells dense in strong gradients, full-resolution pixels.
-    hot: Vec<[f64; 2]>,
+    /// Its cells dense in strong gradients (column, row of the cell grid).
+    hot: Vec<(usize, usize)>,
     /// A cell's side, full-resolution pixels.
     cell_px: f64,
 }
 
 impl Candidate {
-    /// Whether some of its gradient-dense cells lie outside the codes read in it: only then
-    /// can it hold another code. A cell counts as read when its centre lies within a cell of a
-    /// code grown as [`paint_out`] grows it (the cells along a code's edges reach past it).
-    fn more_after(&self, read: &[Code]) -> bool {
+    /// The centre of cell `c`, full-resolution pixels.
+    fn centre(&self, c: (usize, usize)) -> [f64; 2] {
+        [
+            (c.0 as f64 + 0.5) * self.cell_px,
+            (c.1 as f64 + 0.5) * self.cell_px,
+        ]
+    }
+
+    /// Whether some of its gradient-dense cells lie outside the codes read in it (with
+    /// `block`, four of them in a 2 × 2 block): only then can it hold another code. A cell
+    /// counts as read when its centre lies within a cell of a code grown as [`paint_out`]
+    /// grows it (the cells along a code's edges reach past it).
+    fn more_after(&self, read: &[Code], block: bool) -> bool {
         let grown: Vec<[[f64; 2]; 4]> = read
             .iter()
             .map(|code| {
@@ -265,10 +285,26 @@ impl Candidate {
                     .map(|p| [c[0] + (p[0] - c[0]) * grow, c[1] + (p[1] - c[1]) * grow])
             })
             .collect();
-        self.hot
+        let left: Vec<(usize, usize)> = self
+            .hot
             .iter()
-            .any(|&p| !grown.iter().any(|q| inside_quad(q, p)))
+            .copied()
+            .filter(|&c| !grown.iter().any(|q| inside_quad(q, self.centre(c))))
+            .collect();
+        if block {
+            has_block(&left)
+        } else {
+            !left.is_empty()
+        }
     }
+}
+
+/// Whether four of `cells` make a 2 × 2 block.
+fn has_block(cells: &[(usize, usize)]) -> bool {
+    let set: std::collections::HashSet<(usize, usize)> = cells.iter().copied().collect();
+    cells.iter().any(|&(x, y)| {
+        set.contains(&(x + 1, y)) && set.contains(&(x, y + 1)) && set.contains(&(x + 1, y + 1))
+    })
 }
 
 fn candidates(img: &GrayImage) -> Vec<Candidate> {
@@ -336,7 +372,7 @@ fn candidates(img: &GrayImage) -> Vec<Candidate> {
         let mut cells = Vec::new();
         while let Some(c) = stack.pop() {
             let (cx, cy) = (c % cw, c / cw);
-            cells.push([(cx as f64 + 0.5) * s as f64, (cy as f64 + 0.5) * s as f64]);
+            cells.push((cx, cy));
             cx0 = cx0.min(cx);
             cy0 = cy0.min(cy);
             cx1 = cx1.max(cx);
@@ -441,7 +477,7 @@ fn decode_region(
         read_here.push(code);
         // Nothing code-like left: another look would only fail, and failing is the slow part
         // (the crop enlarged and turned).
-        if last || candidate.is_some_and(|c| !c.more_after(&read_here)) {
+        if last || candidate.is_some_and(|c| !c.more_after(&read_here, !opt.small_codes)) {
             break;
         }
     }
@@ -792,6 +828,33 @@ mod tests {
         for threads in [2, 3, 16] {
             assert_eq!(read_on(&img, &ReadOptions::default(), threads), one);
         }
+    }
+
+    #[test]
+    fn small_codes_in_a_large_picture_are_read_when_asked_for() {
+        // Eight codes of ten modules in a picture too large to be decoded whole. A tray's
+        // reader looks only where a 2 × 2 block of the search's cells is dense in gradients:
+        // codes of 30 px make one and are all read; of 20 px, most are read only by a reader
+        // told to look for small codes too.
+        let picture = |module: u32| {
+            let mut img = GrayImage::from_pixel(1600, 1200, image::Luma([200]));
+            for k in 0..8i64 {
+                let code = draw(&encode(&format!("S{k}")).unwrap(), module, 2, 30, 220);
+                image::imageops::overlay(&mut img, &code, 100 + 197 * k, 517 + 3 * k);
+            }
+            img
+        };
+        let texts = |codes: Vec<Code>| {
+            let mut t: Vec<String> = codes.into_iter().map(|c| c.text).collect();
+            t.sort();
+            t
+        };
+        let all: Vec<String> = (0..8).map(|k| format!("S{k}")).collect();
+        assert_eq!(texts(read(&picture(3))), all);
+        let small = picture(2);
+        let any = texts(read_with(&small, &ReadOptions::any_picture()));
+        assert!(any.len() >= 7, "{any:?}");
+        assert!(read(&small).len() < any.len());
     }
 
     #[test]
