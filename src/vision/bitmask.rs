@@ -8,11 +8,13 @@
     reason = "word indices come from loops bounded by the mask's own rows and stride, and every table is sized from them"
 )]
 
-/// A `w × h` binary picture.
+/// A `w × h` binary picture; only rows `top..top + rows` are stored (and can be set).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Mask {
     w: usize,
     h: usize,
+    top: usize,
+    rows: usize,
     /// Words a row.
     stride: usize,
     words: Vec<u64>,
@@ -21,13 +23,40 @@ pub struct Mask {
 impl Mask {
     /// A clear `w × h` mask.
     pub fn new(w: usize, h: usize) -> Self {
+        Mask::new_rows(w, h, 0, h)
+    }
+
+    /// A clear `w × h` mask that can be set in rows `y0..y1` only (one instrument's rows of a
+    /// picture, say): the rest is clear and takes no room.
+    pub fn new_rows(w: usize, h: usize, y0: usize, y1: usize) -> Self {
         let stride = w.div_ceil(64);
+        let (top, end) = (y0.min(h), y1.min(h));
+        let rows = end.saturating_sub(top);
         Mask {
             w,
             h,
+            top,
+            rows,
             stride,
-            words: vec![0; stride * h],
+            words: vec![0; stride * rows],
         }
+    }
+
+    /// The word holding (x, y), if it is stored.
+    #[inline]
+    fn word(&self, x: usize, y: usize) -> Option<usize> {
+        (x < self.w && y >= self.top && y < self.top + self.rows)
+            .then(|| (y - self.top) * self.stride + x / 64)
+    }
+
+    /// The mask with every row stored.
+    fn whole(&self) -> Mask {
+        if (self.top, self.rows) == (0, self.h) {
+            return self.clone();
+        }
+        let mut m = Mask::new(self.w, self.h);
+        m.or_from(self);
+        m
     }
 
     /// Width, pixels.
@@ -43,20 +72,60 @@ impl Mask {
     /// Whether (x, y) is set (false outside the mask).
     #[inline]
     pub fn get(&self, x: usize, y: usize) -> bool {
-        x < self.w && y < self.h && self.words[y * self.stride + x / 64] >> (x % 64) & 1 != 0
+        self.word(x, y)
+            .is_some_and(|i| self.words[i] >> (x % 64) & 1 != 0)
     }
 
-    /// Sets (x, y); nothing outside the mask.
+    /// Sets (x, y); nothing outside the rows it stores.
     #[inline]
     pub fn set(&mut self, x: usize, y: usize) {
-        if x < self.w && y < self.h {
-            self.words[y * self.stride + x / 64] |= 1 << (x % 64);
+        if let Some(i) = self.word(x, y) {
+            self.words[i] |= 1 << (x % 64);
         }
     }
 
-    /// The words of row `y` (pixel `x` is bit `x % 64` of word `x / 64`).
+    /// The words of row `y` (pixel `x` is bit `x % 64` of word `x / 64`); none for a row it
+    /// does not store (all clear).
     pub fn row(&self, y: usize) -> &[u64] {
-        &self.words[y * self.stride..(y + 1) * self.stride]
+        if y < self.top || y >= self.top + self.rows {
+            return &[];
+        }
+        let i = (y - self.top) * self.stride;
+        &self.words[i..i + self.stride]
+    }
+
+    /// The rows it stores.
+    pub fn stored_rows(&self) -> std::ops::Range<usize> {
+        self.top..self.top + self.rows
+    }
+
+    /// Clears what `other` (of the same width) does not set.
+    pub fn keep_where(&mut self, other: &Mask) {
+        if other.stride != self.stride {
+            return;
+        }
+        for y in self.stored_rows() {
+            let i = (y - self.top) * self.stride;
+            let theirs = other.row(y);
+            for (k, a) in self.words[i..i + self.stride].iter_mut().enumerate() {
+                *a &= theirs.get(k).copied().unwrap_or(0);
+            }
+        }
+    }
+
+    /// Sets what `other` (of the same width) sets, in the rows this stores.
+    pub fn or_from(&mut self, other: &Mask) {
+        if other.stride != self.stride {
+            return;
+        }
+        for y in other.stored_rows() {
+            let Some(i) = self.word(0, y) else {
+                continue;
+            };
+            for (a, &b) in self.words[i..i + self.stride].iter_mut().zip(other.row(y)) {
+                *a |= b;
+            }
+        }
     }
 
     /// The pixels of a row-major grey picture brighter than `t`.
@@ -67,12 +136,24 @@ impl Mask {
         }
         for (y, row) in raw.chunks_exact(w.max(1)).take(h).enumerate() {
             let out = &mut m.words[y * m.stride..(y + 1) * m.stride];
-            for (word, px) in out.iter_mut().zip(row.chunks(64)) {
-                let mut bits = 0u64;
-                for (i, &v) in px.iter().enumerate() {
-                    bits |= u64::from(v > t) << i;
+            let whole = row.chunks_exact(64);
+            let rest = whole.remainder();
+            for (word, px) in out.iter_mut().zip(whole) {
+                // A fixed 64: the compiler compares them all at once.
+                let mut flags = [0u8; 64];
+                for (f, &v) in flags.iter_mut().zip(px) {
+                    *f = u8::from(v > t);
                 }
-                *word = bits;
+                *word = flags
+                    .iter()
+                    .enumerate()
+                    .fold(0u64, |b, (i, &f)| b | u64::from(f) << i);
+            }
+            if let Some(word) = out.get_mut(w / 64).filter(|_| !rest.is_empty()) {
+                *word = rest
+                    .iter()
+                    .enumerate()
+                    .fold(0u64, |b, (i, &v)| b | u64::from(v > t) << i);
             }
         }
         m
@@ -104,9 +185,9 @@ impl Mask {
         self.words.iter().all(|&w| w == 0)
     }
 
-    /// Clears the pixels `other` sets (masks of one size; nothing otherwise).
+    /// Clears the pixels `other` sets (masks of one size and rows; nothing otherwise).
     pub fn clear_where(&mut self, other: &Mask) {
-        if (other.w, other.h) != (self.w, self.h) {
+        if (other.w, other.h, other.top, other.rows) != (self.w, self.h, self.top, self.rows) {
             return;
         }
         for (a, b) in self.words.iter_mut().zip(&other.words) {
@@ -118,11 +199,11 @@ impl Mask {
     /// and y (as `raster::dilate`).
     pub fn dilated(&self, r: usize) -> Mask {
         if r == 0 {
-            return self.clone();
+            return self.whole();
         }
         let s = self.stride;
         // Along the rows, up to 63 pixels of reach at a time.
-        let mut across = self.clone();
+        let mut across = self.whole();
         let mut grown = vec![0u64; s];
         for y in 0..self.h {
             let mut left = r;

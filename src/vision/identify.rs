@@ -3,7 +3,7 @@
 //!
 //! 1. every DataMatrix code with its corners ([`datamatrix::read`]);
 //! 2. its template by barcode, an affine transform from the four corner pairs, the 4-DOF pose;
-//! 3. an occupancy map with one bit per instrument, and pairwise intersection masks;
+//! 3. a mask per instrument (where its template lies), and pairwise intersection masks;
 //! 4. for each intersecting pair, both hypotheses rendered (A over B, B over A) and compared to
 //!    the picture inside the dilated intersection mask with masked edge orientation histograms;
 //! 5. the occlusion graph: instruments nothing lies on; cycles reported and broken;
@@ -122,8 +122,10 @@ pub struct Identification {
     pub unexplained_px: usize,
     /// Seconds spent reading codes, and in the rest of the pipeline.
     pub timing: (f64, f64),
-    occupancy: Vec<u64>,
+    occupancy: Occupancy,
     unknown: Mask,
+    /// Each instrument's pick point once worked out, with the gripper size it is for.
+    picks: Vec<std::sync::OnceLock<(usize, Pick)>>,
 }
 
 /// An occlusion decision whose hypotheses differ by less than this (relative) is not sure.
@@ -213,38 +215,36 @@ pub fn from_codes(
             instruments[k].id = format!("{}#{}", instruments[k].instrument, copies + 1);
         }
     }
-    // 3. Occupancy: one bit per instrument; and a bit a pixel for all of them.
-    let mut occupancy = vec![0u64; w * h];
-    let mut covered = Mask::new(w, h);
-    for (k, f) in instruments.iter_mut().enumerate() {
+    // 3. Occupancy: a mask per instrument (over its own rows), and where any and where
+    // several lie.
+    let mut masks = Vec::with_capacity(instruments.len());
+    for f in &mut instruments {
         let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
         let (x0, y0, x1, y1) = f.bbox;
+        let mut m = Mask::new_rows(w, h, y0, y1);
         let mut n = 0;
         for y in y0..y1 {
             let (sx0, sx1) = template_span(&f.inv, t, y, x0, x1);
-            let row = &mut occupancy[y * w..(y + 1) * w];
-            for (x, cell) in row.iter_mut().enumerate().take(sx1).skip(sx0) {
+            for x in sx0..sx1 {
                 if template_at(&f.inv, t, x, y).is_some_and(|v| v > 0) {
-                    *cell |= 1 << k;
-                    covered.set(x, y);
+                    m.set(x, y);
                     n += 1;
                 }
             }
         }
         f.area_px = n;
+        masks.push(m);
     }
+    let occupancy = Occupancy::of(masks, w, h);
     // Foreground nothing found explains.
-    let unknown = unexplained(img, &covered, opt);
+    let unknown = unexplained(img, &occupancy.any, opt);
     let unexplained_px = unknown.count();
     if !unknown.is_clear() {
         let near = unknown.dilated(6);
-        for (k, f) in instruments.iter_mut().enumerate() {
-            let (x0, y0, x1, y1) = f.bbox;
-            f.touches_unknown = (y0..y1).any(|y| {
-                near.runs(y).into_iter().any(|(a, b)| {
-                    (a.max(x0)..b.min(x1)).any(|x| occupancy[y * w + x] & (1 << k) != 0)
-                })
-            });
+        for (f, m) in instruments.iter_mut().zip(&occupancy.each) {
+            f.touches_unknown = m
+                .stored_rows()
+                .any(|y| m.row(y).iter().zip(near.row(y)).any(|(a, b)| a & b != 0));
         }
     }
     // 4. Occlusion hypotheses for every intersecting pair.
@@ -273,9 +273,50 @@ pub fn from_codes(
         timing: (0.0, 0.0),
         occupancy,
         unknown,
+        picks: Vec::new(),
     };
+    id.picks = (0..id.instruments.len())
+        .map(|_| std::sync::OnceLock::new())
+        .collect();
     id.next = id.choose(|_| true, opt).ok();
     id
+}
+
+/// Which instruments lie where: a mask each (stored over its own rows only), and where any
+/// and where several lie.
+#[derive(Debug, Clone)]
+struct Occupancy {
+    each: Vec<Mask>,
+    any: Mask,
+    several: Mask,
+}
+
+impl Occupancy {
+    fn of(each: Vec<Mask>, w: usize, h: usize) -> Self {
+        let mut any = Mask::new(w, h);
+        let mut several = Mask::new(w, h);
+        for m in &each {
+            // Where this one lies and one before it did.
+            let mut twice = m.clone();
+            twice.keep_where(&any);
+            several.or_from(&twice);
+            any.or_from(m);
+        }
+        Occupancy { each, any, several }
+    }
+
+    /// Whether instrument `k` lies at (x, y), and no other.
+    fn only(&self, k: usize, x: usize, y: usize) -> bool {
+        self.each.get(k).is_some_and(|m| m.get(x, y)) && !self.several.get(x, y)
+    }
+}
+
+/// One flag a pixel for the pixels `x0..x0 + out.len()` of a row of mask words.
+fn spread(words: &[u64], x0: usize, out: &mut [u32]) {
+    for (i, o) in out.iter_mut().enumerate() {
+        let x = x0 + i;
+        *o = words.get(x / 64).map_or(0, |b| (b >> (x % 64) & 1) as u32);
+    }
 }
 
 /// Why nothing could be chosen.
@@ -395,7 +436,23 @@ impl Identification {
 
     /// Step 6, the point of instrument `k` where a gripper-sized box holds the most of it and the
     /// least of anything else: argmax R = A_t / A_o, by integral images of the occupancy map.
+    /// Worked out once an instrument (choosing again, with other wishes, asks again).
     pub fn pick_point(&self, k: usize, opt: &Options) -> Pick {
+        let slot = self.picks.get(k);
+        if let Some((g, p)) = slot.and_then(|s| s.get())
+            && *g == opt.gripper_px
+        {
+            return p.clone();
+        }
+        let p = self.work_out_pick_point(k, opt);
+        if let Some(s) = slot {
+            // Set once: a second gripper size is worked out each time.
+            let _ = s.set((opt.gripper_px, p.clone()));
+        }
+        p
+    }
+
+    fn work_out_pick_point(&self, k: usize, opt: &Options) -> Pick {
         let (w, h) = self.size;
         let f = &self.instruments[k];
         let half = (opt.gripper_px / 2) as i64;
@@ -405,16 +462,35 @@ impl Identification {
         let ex1 = ((x1 as i64 + half) as usize).min(w);
         let ey1 = ((y1 as i64 + half) as usize).min(h);
         let (bw, bh) = (ex1 - ex0, ey1 - ey0);
-        let bit = 1u64 << k;
         let occ = &self.occupancy;
-        let unk = &self.unknown;
-        let at = |x: usize, y: usize| (occ[(ey0 + y) * w + ex0 + x] & bit != 0) as u32;
-        let other = |x: usize, y: usize| {
-            let j = (ey0 + y) * w + ex0 + x;
-            (occ[j] & !bit != 0 || unk.get(ex0 + x, ey0 + y)) as u32
+        let Some(mine) = occ.each.get(k) else {
+            return Pick {
+                index: k,
+                point: [f.pose.x, f.pose.y],
+                ratio: 0.0,
+            };
         };
-        let it = Integral::of(bw, bh, at);
-        let io = Integral::of(bw, bh, other);
+        // Row by row: the instrument, and anything else (another instrument, also where both
+        // lie, or unexplained foreground).
+        let it = Integral::of_rows(bw, bh, |y, out| {
+            spread(mine.row(ey0 + y), ex0, out);
+        });
+        let mut others = vec![0u64; w.div_ceil(64)];
+        let io = Integral::of_rows(bw, bh, |y, out| {
+            let y = ey0 + y;
+            let (any, several, me, unk) = (
+                occ.any.row(y),
+                occ.several.row(y),
+                mine.row(y),
+                self.unknown.row(y),
+            );
+            for (i, o) in others.iter_mut().enumerate() {
+                let word = |r: &[u64]| r.get(i).copied().unwrap_or(0);
+                let alone = word(me) & !word(several);
+                *o = (word(any) & !alone) | word(unk);
+            }
+            spread(&others, ex0, out);
+        });
         let mut best = Pick {
             index: k,
             point: [f.pose.x, f.pose.y],
@@ -426,7 +502,7 @@ impl Identification {
         let mut best_key = (0, 0);
         for y in (y0..y1).step_by(2) {
             for x in (x0..x1).step_by(2) {
-                if occ[y * w + x] & bit == 0 {
+                if !mine.get(x, y) {
                     continue;
                 }
                 let (lx, ly) = ((x - ex0) as i64, (y - ey0) as i64);
@@ -452,13 +528,17 @@ impl Identification {
 
     /// Whether instrument `k` covers pixel (x, y) by its template.
     pub fn covers(&self, k: usize, x: usize, y: usize) -> bool {
-        let (w, h) = self.size;
-        x < w && y < h && self.occupancy[y * w + x] & (1 << k) != 0
+        self.occupancy.each.get(k).is_some_and(|m| m.get(x, y))
     }
 
-    /// The occupancy map's raw bits at (x, y).
+    /// The occupancy map's bits at (x, y): bit `k` when instrument `k` covers it.
     pub fn bits(&self, x: usize, y: usize) -> u64 {
-        self.occupancy[y * self.size.0 + x]
+        self.occupancy
+            .each
+            .iter()
+            .enumerate()
+            .filter(|(_, m)| m.get(x, y))
+            .fold(0, |b, (k, _)| b | 1 << k)
     }
 
     /// Whether (x, y) is foreground no detected instrument explains.
@@ -581,7 +661,7 @@ fn otsu_of(hist: &[u64; 256]) -> u8 {
 
 /// How much brighter instrument `k` looks than its template: the median ratio over pixels only
 /// it covers.
-fn gain_of(img: &GrayImage, lib: &Library, f: &Found, occupancy: &[u64], k: usize) -> f32 {
+fn gain_of(img: &GrayImage, lib: &Library, f: &Found, occupancy: &Occupancy, k: usize) -> f32 {
     let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
     let w = img.width() as usize;
     let raw = img.as_raw();
@@ -589,7 +669,7 @@ fn gain_of(img: &GrayImage, lib: &Library, f: &Found, occupancy: &[u64], k: usiz
     let mut ratios = Vec::new();
     for y in (y0..y1).step_by(3) {
         for x in (x0..x1).step_by(3) {
-            if occupancy[y * w + x] != 1 << k {
+            if !occupancy.only(k, x, y) {
                 continue;
             }
             let Some(tv) = template_at(&f.inv, t, x, y).map(f32::from) else {
@@ -614,7 +694,7 @@ fn decide(
     lib: &Library,
     found: &[Found],
     gains: &[f32],
-    occupancy: &[u64],
+    occupancy: &Occupancy,
     a: usize,
     b: usize,
     opt: &Options,
@@ -629,16 +709,20 @@ fn decide(
     if x1 <= x0 || y1 <= y0 {
         return None;
     }
-    let both = (1u64 << a) | (1u64 << b);
+    let (Some(ma), Some(mb)) = (occupancy.each.get(a), occupancy.each.get(b)) else {
+        return None;
+    };
+    // Where both lie, a word at a time (each mask is clear outside its own box).
     let mut n = 0;
     let (mut ix0, mut iy0, mut ix1, mut iy1) = (usize::MAX, usize::MAX, 0, 0);
     for y in y0..y1 {
-        for x in x0..x1 {
-            if occupancy[y * w + x] & both == both {
-                n += 1;
-                ix0 = ix0.min(x);
+        for (i, (&p, &q)) in ma.row(y).iter().zip(mb.row(y)).enumerate() {
+            let both = p & q;
+            if both != 0 {
+                n += both.count_ones() as usize;
+                ix0 = ix0.min(i * 64 + both.trailing_zeros() as usize);
+                ix1 = ix1.max(i * 64 + 64 - both.leading_zeros() as usize);
                 iy0 = iy0.min(y);
-                ix1 = ix1.max(x + 1);
                 iy1 = iy1.max(y + 1);
             }
         }
@@ -654,7 +738,10 @@ fn decide(
     let ry1 = (iy1 + grow).min(h);
     let (rw, rh) = (rx1 - rx0, ry1 - ry0);
     let inter: Vec<bool> = (0..rw * rh)
-        .map(|i| occupancy[(ry0 + i / rw) * w + rx0 + i % rw] & both == both)
+        .map(|i| {
+            let (x, y) = (rx0 + i % rw, ry0 + i / rw);
+            ma.get(x, y) && mb.get(x, y)
+        })
         .collect();
     let mask = raster::dilate(&inter, rw, rh, opt.dilate_px);
     let sample = |f: &Found, k: usize, x: usize, y: usize| -> Option<f32> {
@@ -750,17 +837,20 @@ mod tests {
     /// (bit 1), which lies on it.
     fn crossing() -> Identification {
         let (w, h) = (200, 120);
-        let mut occupancy = vec![0u64; w * h];
+        let (mut bar, mut cross) = (Mask::new_rows(w, h, 50, 70), Mask::new_rows(w, h, 20, 100));
         for y in 50..70 {
             for x in 50..150 {
-                occupancy[y * w + x] |= 1;
+                bar.set(x, y);
             }
         }
         for y in 20..100 {
             for x in 60..80 {
-                occupancy[y * w + x] |= 2;
+                cross.set(x, y);
             }
         }
+        let occupancy = Occupancy::of(vec![bar, cross], w, h);
+        assert_eq!(occupancy.several.count(), 20 * 20);
+        assert_eq!(occupancy.any.count(), 100 * 20 + 20 * 80 - 20 * 20);
         Identification {
             size: (w, h),
             instruments: vec![
@@ -780,6 +870,7 @@ mod tests {
             timing: (0.0, 0.0),
             occupancy,
             unknown: Mask::new(w, h),
+            picks: Vec::new(),
         }
     }
 

@@ -295,6 +295,24 @@ impl Integral {
         Integral { w, h, s }
     }
 
+    /// The table of the counts over `w × h` that `fill(y, row)` writes a row at a time.
+    pub fn of_rows(w: usize, h: usize, mut fill: impl FnMut(usize, &mut [u32])) -> Self {
+        let sw = w + 1;
+        let mut s = vec![0u32; sw * (h + 1)];
+        let mut values = vec![0u32; w];
+        for y in 0..h {
+            fill(y, &mut values);
+            let (above, here) = s.split_at_mut((y + 1) * sw);
+            let above = &above[y * sw..];
+            let mut row = 0u32;
+            for x in 0..w {
+                row += values[x];
+                here[x + 1] = above[x + 1] + row;
+            }
+        }
+        Integral { w, h, s }
+    }
+
     /// The sum over the pixels `x0..x1 × y0..y1` (clamped to the image).
     pub fn sum(&self, x0: i64, y0: i64, x1: i64, y1: i64) -> u32 {
         let cx = |v: i64| v.clamp(0, self.w as i64) as usize;
