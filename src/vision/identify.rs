@@ -217,8 +217,9 @@ pub fn from_codes(
     }
     // 3. Occupancy: a mask per instrument (over its own rows), and where any and where
     // several lie.
-    let mut masks = Vec::with_capacity(instruments.len());
-    for f in &mut instruments {
+    // Each instrument's on the picture's threads.
+    let filled = super::threads::map(instruments.len(), |k| {
+        let f = &instruments[k];
         let t = &lib.instruments[f.lib_index.0].sides[f.lib_index.1].image;
         let (x0, y0, x1, y1) = f.bbox;
         let mut m = Mask::new_rows(w, h, y0, y1);
@@ -232,6 +233,10 @@ pub fn from_codes(
                 }
             }
         }
+        (m, n)
+    });
+    let mut masks = Vec::with_capacity(instruments.len());
+    for (f, (m, n)) in instruments.iter_mut().zip(filled) {
         f.area_px = n;
         masks.push(m);
     }
@@ -248,17 +253,19 @@ pub fn from_codes(
         }
     }
     // 4. Occlusion hypotheses for every intersecting pair.
-    let gains: Vec<f32> = (0..instruments.len())
-        .map(|k| gain_of(img, lib, &instruments[k], &occupancy, k))
-        .collect();
-    let mut occlusions = Vec::new();
-    for a in 0..instruments.len() {
-        for b in a + 1..instruments.len() {
-            if let Some(o) = decide(img, lib, &instruments, &gains, &occupancy, a, b, opt) {
-                occlusions.push(o);
-            }
-        }
-    }
+    let gains: Vec<f32> = super::threads::map(instruments.len(), |k| {
+        gain_of(img, lib, &instruments[k], &occupancy, k)
+    });
+    let n = instruments.len();
+    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect();
+    // The pairs on the picture's threads, their decisions in pair order.
+    let occlusions: Vec<Occlusion> = super::threads::map(pairs.len(), |i| {
+        let (a, b) = pairs.get(i).copied()?;
+        decide(img, lib, &instruments, &gains, &occupancy, a, b, opt)
+    })
+    .into_iter()
+    .flatten()
+    .collect();
     // 5. The occlusion graph.
     let edges: Vec<[usize; 2]> = occlusions.iter().map(|o| [o.upper, o.lower]).collect();
     let cycles = cycles_of(instruments.len(), &edges);
@@ -409,8 +416,11 @@ impl Identification {
         // Preferred: nothing unexplained touches it, then every decision that puts it on top is
         // sure (the closer hypothesis clearly closer), then the best pick ratio, then the largest.
         let mut best: Option<((bool, bool, f64, usize), Pick)> = None;
-        for k in pool {
-            let pick = self.pick_point(k, opt);
+        // Worked out on the picture's threads (those not yet), then compared in order.
+        let picks = super::threads::map(pool.len(), |i| {
+            pool.get(i).map(|&k| self.pick_point(k, opt))
+        });
+        for (k, pick) in pool.iter().copied().zip(picks.into_iter().flatten()) {
             let key = (
                 !self.instruments[k].touches_unknown,
                 self.on_top_sureness(k) >= SURE,
