@@ -257,7 +257,9 @@ pub fn from_codes(
         gain_of(img, lib, &instruments[k], &occupancy, k)
     });
     let n = instruments.len();
-    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect();
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+        .collect();
     // The pairs on the picture's threads, their decisions in pair order.
     let occlusions: Vec<Occlusion> = super::threads::map(pairs.len(), |i| {
         let (a, b) = pairs.get(i).copied()?;
