@@ -108,6 +108,29 @@ impl Affine {
         (lo <= hi).then_some([lo, hi])
     }
 
+    /// The pixels of image row `y`, within `x0..x1`, whose centres can go inside the rectangle
+    /// `[0, w] × [0, h]`: [`Affine::inside_along_row`] with two pixels to spare either side for
+    /// rounding, so every pixel that does lies in it (the caller tests each exactly).
+    pub fn pixels_along_row(
+        &self,
+        y: usize,
+        w: f64,
+        h: f64,
+        x0: usize,
+        x1: usize,
+    ) -> std::ops::Range<usize> {
+        let Some([a, b]) = self
+            .inside_along_row(y as f64 + 0.5, w, h)
+            .filter(|_| x0 < x1)
+        else {
+            return x0..x0;
+        };
+        // A pixel's centre is x + 0.5.
+        let clamp = |v: f64| v.clamp(x0 as f64, x1 as f64) as usize;
+        let lo = clamp((a - 0.5).floor() - 2.0);
+        lo..clamp((b - 0.5).ceil() + 3.0).max(lo)
+    }
+
     /// The inverse, if the linear part is invertible.
     pub fn inverse(&self) -> Option<Affine> {
         let m = &self.0;

@@ -587,15 +587,8 @@ fn unexplained(img: &GrayImage, covered: &Mask, opt: &Options) -> Mask {
 /// template): where the row's pixel centres map into the template's rectangle, with two
 /// pixels to spare either side for rounding; `x0..x0` when none.
 fn template_span(inv: &Affine, t: &GrayImage, y: usize, x0: usize, x1: usize) -> (usize, usize) {
-    let Some([a, b]) = inv.inside_along_row(y as f64 + 0.5, t.width() as f64, t.height() as f64)
-    else {
-        return (x0, x0);
-    };
-    // A pixel's centre is x + 0.5.
-    let lo = (a - 0.5).floor() - 2.0;
-    let hi = (b - 0.5).ceil() + 3.0;
-    let clamp = |v: f64| v.clamp(x0 as f64, x1 as f64) as usize;
-    (clamp(lo), clamp(hi).max(clamp(lo)))
+    let r = inv.pixels_along_row(y, t.width() as f64, t.height() as f64, x0, x1);
+    (r.start, r.end)
 }
 
 /// The template's grey level under image pixel (x, y) (nearest texel), `None` outside it.
@@ -956,6 +949,8 @@ mod tests {
             let inv = fwd.inverse().unwrap();
             let (w, h) = (260, 180);
             for y in 0..h {
+                // A window the row misses (an empty or turned-round one) has no stretch.
+                assert!(inv.pixels_along_row(y, 1.0, 1.0, 90, 40).is_empty());
                 let (a, b) = template_span(&inv, &t, y, 0, w);
                 for x in 0..w {
                     // The plain definition: the floor of the mapped centre inside the template.

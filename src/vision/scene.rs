@@ -349,13 +349,11 @@ fn compose_in<'a>(
         let t = &l.template;
         let (tw, th) = (t.w as f64, t.h as f64);
         for y in by0.max(wy0)..by1.min(wy1) {
-            // Only where the row can meet the template (two pixels spare for rounding).
-            let Some([a, b]) = l.inv.inside_along_row(y as f64 + 0.5, tw, th) else {
-                continue;
-            };
-            let lo = ((a - 0.5).floor() - 2.0).max(0.0) as usize;
-            let hi = ((b - 0.5).ceil() + 3.0).max(0.0) as usize;
-            for x in bx0.max(wx0).max(lo)..bx1.min(wx1).min(hi) {
+            // Only where the row can meet the template.
+            for x in l
+                .inv
+                .pixels_along_row(y, tw, th, bx0.max(wx0), bx1.min(wx1))
+            {
                 let q = l.inv.apply([x as f64 + 0.5, y as f64 + 0.5]);
                 // The grey level and the coverage (from the template's own anti-aliased rim:
                 // full inside) share their four texels.

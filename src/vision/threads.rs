@@ -16,9 +16,16 @@ pub fn set(n: usize) {
 /// How many threads one picture's work may take.
 pub fn get() -> usize {
     match THREADS.load(Ordering::Relaxed) {
-        0 => std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get),
+        0 => cores(),
         n => n,
     }
+}
+
+/// The cores this process may use, asked once (the answer reads cgroup files).
+fn cores() -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES
+        .get_or_init(|| std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get))
 }
 
 /// `f(i)` for each `i` in `0..parts`, on up to [`get`] threads (the calling one among them),
