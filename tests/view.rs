@@ -219,12 +219,18 @@ fn a_live_run_pauses_steps_speeds_up_ends_and_replays_with_seeking() {
     assert!(s.contains("replay look"), "{s}");
     let end = title_time(&s);
     assert!(s.contains(&format!("t {end:.2} / {end:.2} s")), "{s}");
+    // A seek redraws the whole frame, title first: a capture may show the new time over the old
+    // tree, so wait for the tree too (a wrong tree still fails, on the timeout, with the screen).
     tmux.keys(&["Home"]);
-    let s = tmux.wait_for("the start", LONG, |s| s.contains("t 0.00 / "));
-    assert!(s.contains("· navigate") || s.contains("▶ navigate"), "{s}");
+    let s = tmux.wait_for("the start, navigate not yet done", LONG, |s| {
+        s.contains("t 0.00 / ") && (s.contains("· navigate") || s.contains("▶ navigate"))
+    });
+    assert!(!s.contains("✔ navigate"), "{s}");
     tmux.keys(&["Right"]);
-    let s = tmux.wait_for("ten seconds in", LONG, |s| s.contains("t 10.00 / "));
-    assert!(s.contains("▶ navigate") && !s.contains("SUCCESS"), "{s}");
+    let s = tmux.wait_for("ten seconds in, navigating", LONG, |s| {
+        s.contains("t 10.00 / ") && s.contains("▶ navigate")
+    });
+    assert!(!s.contains("SUCCESS"), "{s}");
     tmux.keys(&["q"]);
     let s = tmux.wait_for("the exit", LONG, |s| s.contains("EXIT="));
     assert!(s.contains("EXIT=0"), "{s}");
