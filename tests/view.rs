@@ -193,14 +193,20 @@ fn a_live_run_pauses_steps_speeds_up_ends_and_replays_with_seeking() {
     step_one_tick(&tmux, paused_at);
     // Faster, resume, and watch it end.
     tmux.keys(&["+", "+", "+", "Space"]);
-    let s = tmux.wait_for("the end of the run", LONG, |s| s.contains("SUCCESS"));
-    assert!(s.contains("×20") || s.contains("q leave"), "{s}");
-    assert!(s.contains("✔ identify"), "{s}");
-    assert!(
-        s.contains("seen ") && s.contains("pick "),
-        "the identify panel:\n{s}"
+    // The title says SUCCESS first; the panels below it are written after, row by row, so wait
+    // for all of them (a panel that never shows fails on the timeout, with the screen).
+    let s = tmux.wait_for(
+        "the end: the tree, identify panel and blackboard",
+        LONG,
+        |s| {
+            s.contains("SUCCESS")
+                && s.contains("✔ identify")
+                && s.contains("seen ")
+                && s.contains("pick ")
+                && s.contains("target = ")
+        },
     );
-    assert!(s.contains("target = "), "the blackboard:\n{s}");
+    assert!(s.contains("×20") || s.contains("q leave"), "{s}");
     tmux.keys(&["q"]);
     let s = tmux.wait_for("the summary", LONG, |s| s.contains("EXIT="));
     assert!(
