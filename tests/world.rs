@@ -351,3 +351,70 @@ fn the_tray_camera_calibration_is_read_as_ros_writes_it_and_its_mistakes_are_pla
         }
     }
 }
+
+/// The march `OccupancyGrid::ray` is defined by: from the start, step by the clearance (less
+/// one and a half cells, at least half a cell) until a sample falls on a cell that is not free.
+fn marched(g: &world::OccupancyGrid, clearance: &[u16], x: f64, y: f64, a: f64, max: f64) -> f64 {
+    let (s, c) = a.sin_cos();
+    let res = g.resolution;
+    let mut d = 0.0;
+    while d < max {
+        let Some(cell) = g.cell_at(x + c * d, y + s * d) else {
+            return d;
+        };
+        let k = g.clearance_of(clearance, cell);
+        if k == 0 {
+            return d;
+        }
+        d += ((k as f64 - 1.5) * res).max(res * 0.5);
+    }
+    max
+}
+
+#[test]
+fn a_ray_ranges_as_the_plain_march_does_even_on_cell_boundaries_and_off_the_map() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut g = world::load_map(&dir.join("maps/ward.yaml")).expect("the demo ward's map");
+    let (wm, hm) = g.size_m();
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut uniform = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    // A map whose origin sits off zero too: the cells' edges fall on other values.
+    for origin in [g.origin, [-3.7, 1.15, 0.0]] {
+        g.origin = origin;
+        let clearance = g.clearance();
+        let res = g.resolution;
+        let mut checked = 0;
+        for i in 0..60_000 {
+            let (mut x, mut y) = (
+                origin[0] - 1.0 + uniform() * (wm + 2.0),
+                origin[1] - 1.0 + uniform() * (hm + 2.0),
+            );
+            // A third of the starts exactly on a cell boundary, as a multiple of the resolution.
+            if i % 3 == 0 {
+                x = origin[0] + (((x - origin[0]) / res) as i64) as f64 * res;
+                y = origin[1] + (((y - origin[1]) / res) as i64) as f64 * res;
+            }
+            // Some rays straight along the grid's axes.
+            let a = if i % 5 == 0 {
+                (i % 4) as f64 * std::f64::consts::FRAC_PI_2
+            } else {
+                uniform() * std::f64::consts::TAU
+            };
+            let max = 0.5 + 3.0 * uniform();
+            let want = marched(&g, &clearance, x, y, a, max);
+            let got = g.ray(&clearance, x, y, a, max);
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "ray from ({x}, {y}) at {a} rad, up to {max} m, origin {origin:?}: {got} != {want}"
+            );
+            checked += usize::from(want > 0.0);
+        }
+        assert!(checked > 20_000, "most rays start on free cells: {checked}");
+    }
+}

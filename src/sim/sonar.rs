@@ -58,8 +58,13 @@ impl SimRobot {
     /// Range along a ray from (x, y) in direction a to the first wall or obstacle, if within
     /// max; `wall` is the map's own range along it.
     fn cast(&self, x: f64, y: f64, a: f64, max: f64, wall: f64) -> Option<f64> {
-        let (s, c) = a.sin_cos();
         let mut best: Option<f64> = None;
+        // The ray's direction, worked out only when there is an obstacle to cast it at.
+        let (s, c) = if self.scenario.obstacles.is_empty() {
+            (0.0, 0.0)
+        } else {
+            a.sin_cos()
+        };
         for o in &self.scenario.obstacles {
             if let Some(shape) = o.at(self.time)
                 && let Some(hit) = shape.ray(x, y, c, s)
@@ -81,14 +86,24 @@ impl SimRobot {
         let sonars = std::mem::take(&mut self.geometry.sonars);
         // The walls' ranges along every ray: the same while the robot stands still (the map
         // does not move), so worked out again only when it has moved.
+        // Only the nearest wall of a cone counts (below, with the obstacles, an echo is the
+        // nearest of all), so a ray is cast no farther than the nearest wall found so far in
+        // its cone: one that reaches that far gives that range, which changes no echo. The
+        // middle ray first, most often the nearest.
+        const ORDER: [usize; N_RAYS] = [2, 1, 3, 0, 4];
         let pose = [self.x, self.y, self.theta].map(f64::to_bits);
         if self.walls_seen.0 != pose || self.walls_seen.1.len() != sonars.len() * N_RAYS {
-            let mut walls = Vec::with_capacity(sonars.len() * N_RAYS);
-            for sonar in &sonars {
+            let mut walls = vec![0.0; sonars.len() * N_RAYS];
+            for (sonar, cone) in sonars.iter().zip(walls.chunks_exact_mut(N_RAYS)) {
                 let (sx, sy, a) = self.sonar_origin(sonar);
-                for k in 0..N_RAYS {
+                let mut nearest = sonar.max_m;
+                for k in ORDER {
                     let off = sonar.cone * (k as f64 / (N_RAYS - 1) as f64 - 0.5);
-                    walls.push(self.map.ray(&self.clearance, sx, sy, a + off, sonar.max_m));
+                    let wall = self.map.ray(&self.clearance, sx, sy, a + off, nearest);
+                    nearest = nearest.min(wall);
+                    if let Some(w) = cone.get_mut(k) {
+                        *w = wall;
+                    }
                 }
             }
             self.walls_seen = (pose, walls);

@@ -160,17 +160,68 @@ impl OccupancyGrid {
     /// to `max` metres, marching by `clearance` (from [`OccupancyGrid::clearance`]).
     pub fn ray(&self, clearance: &[u16], x: f64, y: f64, a: f64, max: f64) -> f64 {
         let (s, c) = a.sin_cos();
+        self.ray_along(clearance, x, y, [c, s], max)
+    }
+
+    /// [`OccupancyGrid::ray`] along `[cos a, sin a]` of its angle `a` (for a caller that has
+    /// them already).
+    pub fn ray_along(&self, clearance: &[u16], x: f64, y: f64, dir: [f64; 2], max: f64) -> f64 {
+        let [c, s] = dir;
         let res = self.resolution;
+        let step = |k: u16| ((k as f64 - 1.5) * res).max(res * 0.5);
         let mut d = 0.0;
+        if self.origin[2] != 0.0 || !(res.is_finite() && res > 0.0) {
+            while d < max {
+                let Some(cell) = self.cell_at(x + c * d, y + s * d) else {
+                    return d;
+                };
+                let k = self.clearance_of(clearance, cell);
+                if k == 0 {
+                    return d;
+                }
+                d += step(k);
+            }
+            return max;
+        }
+        // A map square to its frame: the cell of a point is its offset from the origin over
+        // the resolution, cut to whole cells. The quotient is taken as a product with the
+        // reciprocal, off the loop's critical path; that product differs from the quotient by
+        // a few units in the last place, which changes the cell (or the side of the map's
+        // edge) only within a hair of a cell boundary — and there the quotient itself is used.
+        let inv = 1.0 / res;
+        let cells = |offset: f64| {
+            let q = offset * inv;
+            let f = q - (q as i64) as f64;
+            if q.abs() < 1e6 && f.abs() > 1e-9 && f.abs() < 1.0 - 1e-9 {
+                q
+            } else {
+                offset / res
+            }
+        };
+        let (ox, oy) = (self.origin[0], self.origin[1]);
+        let (wf, hf) = (self.width as f64, self.height as f64);
+        let (w, top) = (
+            self.width as usize,
+            (self.height as usize).saturating_sub(1),
+        );
         while d < max {
-            let Some(cell) = self.cell_at(x + c * d, y + s * d) else {
+            let (px, py) = (x + c * d, y + s * d);
+            if !(px.is_finite() && py.is_finite()) {
                 return d;
-            };
-            let k = self.clearance_of(clearance, cell);
+            }
+            let (u, v) = (cells(px - ox), cells(py - oy));
+            // As `cell_at`: off the map below zero or at the size and beyond.
+            if u < 0.0 || v < 0.0 || u >= wf || v >= hf {
+                return d;
+            }
+            let k = clearance
+                .get((top - v as usize) * w + u as usize)
+                .copied()
+                .unwrap_or(0);
             if k == 0 {
                 return d;
             }
-            d += ((k as f64 - 1.5) * res).max(res * 0.5);
+            d += step(k);
         }
         max
     }
