@@ -184,7 +184,7 @@ fn read_on(img: &GrayImage, opt: &ReadOptions, threads: usize) -> Vec<Code> {
     if w < 8 || h < 8 {
         return found;
     }
-    let regions: Vec<Candidate> = candidates(img)
+    let regions: Vec<Candidate> = candidates(img, threads)
         .into_iter()
         .filter(|r| opt.small_codes || has_block(&r.hot))
         .collect();
@@ -250,7 +250,10 @@ const CELL: usize = 8;
 /// Regions that may hold codes: groups of cells dense in strong gradients, padded by a quiet
 /// zone, at full resolution.
 pub fn candidate_regions(img: &GrayImage) -> Vec<Rect> {
-    candidates(img).into_iter().map(|c| c.rect).collect()
+    candidates(img, super::threads::get())
+        .into_iter()
+        .map(|c| c.rect)
+        .collect()
 }
 
 /// A region that may hold codes, with what made it one.
@@ -307,54 +310,72 @@ fn has_block(cells: &[(usize, usize)]) -> bool {
     })
 }
 
-fn candidates(img: &GrayImage) -> Vec<Candidate> {
+fn candidates(img: &GrayImage, threads: usize) -> Vec<Candidate> {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let f = if w.max(h) > 900 { 2 } else { 1 };
     let (dw, dh) = (w / f, h / f);
-    let small = downsampled(img.as_raw(), w, f, dw, dh);
+    let small = downsampled(img.as_raw(), w, f, dw, dh, threads);
     let (cw, ch) = (dw.div_ceil(CELL), dh.div_ceil(CELL));
     // Per cell: how many strong edges, and the structure tensor of their gradients. A code has
     // edges running two ways (low coherence); an instrument's outline runs one way. The sums
     // are integers: a cell's 64 squared gradients (each at most 255²) stay far below 2²⁴, so
-    // they are the same as summed in f32.
-    let mut count = vec![0u32; cw * ch];
-    let mut area = vec![0u32; cw * ch];
-    let mut tensor = vec![[0i32; 3]; cw * ch];
-    for y in 1..dh.saturating_sub(1) {
-        let (up, row, down) = (
-            &small[(y - 1) * dw..y * dw],
-            &small[y * dw..(y + 1) * dw],
-            &small[(y + 1) * dw..(y + 2) * dw],
+    // they are the same as summed in f32 — and the same whichever thread sums which rows.
+    #[derive(Clone, Copy, Default)]
+    struct Sums {
+        count: u32,
+        area: u32,
+        tensor: [i32; 3],
+    }
+    let mut sums = vec![Sums::default(); cw * ch];
+    // Bands of cell rows, a few a thread.
+    let band = ch.div_ceil(2 * threads.max(1)).max(1);
+    super::threads::for_chunks_on(threads, &mut sums, band * cw, |b, out| {
+        let first = b * band * CELL;
+        let (y0, y1) = (
+            first.max(1),
+            (first + band * CELL).min(dh.saturating_sub(1)),
         );
-        let cells = (y / CELL) * cw;
-        for cx in 0..cw {
-            let (xa, xb) = ((cx * CELL).max(1), ((cx + 1) * CELL).min(dw - 1));
-            if xa >= xb {
-                continue;
-            }
-            let (mut n, mut t) = (0u32, [0i32; 3]);
-            for x in xa..xb {
-                let gx = row[x + 1] as i32 - row[x - 1] as i32;
-                let gy = down[x] as i32 - up[x] as i32;
-                let strong = (gx.abs().max(gy.abs()) > 40) as i32;
-                n += strong as u32;
-                t[0] += strong * gx * gx;
-                t[1] += strong * gy * gy;
-                t[2] += strong * gx * gy;
-            }
-            let c = cells + cx;
-            area[c] += (xb - xa) as u32;
-            count[c] += n;
-            for (a, b) in tensor[c].iter_mut().zip(t) {
-                *a += b;
+        for y in y0..y1 {
+            let (up, row, down) = (
+                &small[(y - 1) * dw..y * dw],
+                &small[y * dw..(y + 1) * dw],
+                &small[(y + 1) * dw..(y + 2) * dw],
+            );
+            let cells = (y / CELL - b * band) * cw;
+            for cx in 0..cw {
+                let (xa, xb) = ((cx * CELL).max(1), ((cx + 1) * CELL).min(dw - 1));
+                if xa >= xb {
+                    continue;
+                }
+                let (mut n, mut t) = (0u32, [0i32; 3]);
+                for x in xa..xb {
+                    let gx = row[x + 1] as i32 - row[x - 1] as i32;
+                    let gy = down[x] as i32 - up[x] as i32;
+                    let strong = (gx.abs().max(gy.abs()) > 40) as i32;
+                    n += strong as u32;
+                    t[0] += strong * gx * gx;
+                    t[1] += strong * gy * gy;
+                    t[2] += strong * gx * gy;
+                }
+                let c = &mut out[cells + cx];
+                c.area += (xb - xa) as u32;
+                c.count += n;
+                for (a, b) in c.tensor.iter_mut().zip(t) {
+                    *a += b;
+                }
             }
         }
-    }
+    });
     let hot: Vec<bool> = (0..cw * ch)
         .map(|c| {
-            let [xx, yy, xy] = tensor[c].map(|v| v as f32);
+            let Sums {
+                count,
+                area,
+                tensor,
+            } = sums[c];
+            let [xx, yy, xy] = tensor.map(|v| v as f32);
             let coherence = ((xx - yy).powi(2) + 4.0 * xy * xy).sqrt() / (xx + yy).max(1e-6);
-            area[c] > 0 && count[c] as f32 >= 0.25 * area[c] as f32 && coherence < 0.6
+            area > 0 && count as f32 >= 0.25 * area as f32 && coherence < 0.6
         })
         .collect();
     // 8-connected groups of hot cells.
@@ -411,7 +432,7 @@ fn candidates(img: &GrayImage) -> Vec<Candidate> {
 
 /// `raw` (`w` pixels a row) as `dw`×`dh`: itself when `f` is 1, else (`f` is 2) averaged over
 /// 2×2 blocks, rounded down.
-fn downsampled(raw: &[u8], w: usize, f: usize, dw: usize, dh: usize) -> Vec<u8> {
+fn downsampled(raw: &[u8], w: usize, f: usize, dw: usize, dh: usize, threads: usize) -> Vec<u8> {
     if f == 1 {
         return (0..dh)
             .flat_map(|y| &raw[y * w..y * w + dw])
@@ -419,19 +440,23 @@ fn downsampled(raw: &[u8], w: usize, f: usize, dw: usize, dh: usize) -> Vec<u8> 
             .collect();
     }
     let mut small = vec![0u8; dw * dh];
-    for (y, out) in small.chunks_exact_mut(dw).enumerate() {
-        let (r0, r1) = (
-            &raw[2 * y * w..][..2 * dw],
-            &raw[(2 * y + 1) * w..][..2 * dw],
-        );
-        for ((o, a), b) in out
-            .iter_mut()
-            .zip(r0.chunks_exact(2))
-            .zip(r1.chunks_exact(2))
-        {
-            *o = ((a[0] as u16 + a[1] as u16 + b[0] as u16 + b[1] as u16) / 4) as u8;
+    let band = dh.div_ceil(2 * threads.max(1)).max(1);
+    super::threads::for_chunks_on(threads, &mut small, (band * dw).max(1), |b, rows| {
+        for (i, out) in rows.chunks_exact_mut(dw.max(1)).enumerate() {
+            let y = b * band + i;
+            let (r0, r1) = (
+                &raw[2 * y * w..][..2 * dw],
+                &raw[(2 * y + 1) * w..][..2 * dw],
+            );
+            for ((o, a), b) in out
+                .iter_mut()
+                .zip(r0.chunks_exact(2))
+                .zip(r1.chunks_exact(2))
+            {
+                *o = ((a[0] as u16 + a[1] as u16 + b[0] as u16 + b[1] as u16) / 4) as u8;
+            }
         }
-    }
+    });
     small
 }
 
@@ -825,7 +850,17 @@ mod tests {
         }
         let one = read_on(&img, &ReadOptions::default(), 1);
         assert_eq!(one.len(), 12, "{one:?}");
+        // The search, in bands of rows on each thread, finds the same regions and cells.
+        let regions = |threads| {
+            candidates(&img, threads)
+                .into_iter()
+                .map(|c| (c.rect, c.hot))
+                .collect::<Vec<_>>()
+        };
+        let searched = regions(1);
+        assert!(searched.len() >= 12, "{searched:?}");
         for threads in [2, 3, 16] {
+            assert_eq!(regions(threads), searched, "{threads} threads");
             assert_eq!(read_on(&img, &ReadOptions::default(), threads), one);
         }
     }

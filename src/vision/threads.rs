@@ -66,8 +66,18 @@ pub fn map_on<T: Send>(threads: usize, parts: usize, f: impl Fn(usize) -> T + Sy
 /// `f(i, chunk)` for each `chunk`-long piece of `data` (the last may be shorter), on up to
 /// [`get`] threads (the calling one among them).
 pub fn for_chunks<T: Send>(data: &mut [T], chunk: usize, f: impl Fn(usize, &mut [T]) + Sync) {
+    for_chunks_on(get(), data, chunk, f);
+}
+
+/// [`for_chunks`] on up to `threads` threads.
+pub fn for_chunks_on<T: Send>(
+    threads: usize,
+    data: &mut [T],
+    chunk: usize,
+    f: impl Fn(usize, &mut [T]) + Sync,
+) {
     let chunk = chunk.max(1);
-    let threads = get().min(data.len().div_ceil(chunk)).max(1);
+    let threads = threads.min(data.len().div_ceil(chunk)).max(1);
     if threads == 1 {
         for (i, c) in data.chunks_mut(chunk).enumerate() {
             f(i, c);
