@@ -5,6 +5,22 @@
 use super::Navigation;
 use crate::robot::Robot;
 
+/// A ray cast along a sonar's cone for the estimated pose, as far as `upto`: `range` is the
+/// map's range along it when it met a wall before `upto` or `upto` is the sonar's reach (the
+/// ray cast whole); otherwise (`range == upto`) the wall lies at `upto` or farther.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Cast {
+    range: f64,
+    upto: f64,
+}
+
+impl Cast {
+    /// Whether `range` is the whole ray's range (`max`: the sonar's reach).
+    fn exact(&self, max: f64) -> bool {
+        self.range < self.upto || self.upto >= max
+    }
+}
+
 impl<R: Robot> Navigation<R> {
     /// Each sonar's echo, when the map does not explain it (a person, a cart, a closed door):
     /// (sonar index, range). Walls the map has are the planner's business, not avoidance's.
@@ -20,8 +36,9 @@ impl<R: Robot> Navigation<R> {
         // Rays cast for another pose are cast again.
         let key = p.map(f64::to_bits);
         if self.expected.0 != key || self.expected.1.len() != g.sonars.len() * RAYS {
-            self.expected = (key, vec![f64::NAN; g.sonars.len() * RAYS]);
+            self.expected = (key, vec![None; g.sonars.len() * RAYS]);
         }
+        let u = self.config.unexplained_m;
         for (i, (s, range)) in g.sonars.iter().zip(self.robot.ultrasonic()).enumerate() {
             let Some(d) = range else { continue };
             let a = p[2] + s.angle;
@@ -31,20 +48,38 @@ impl<R: Robot> Navigation<R> {
             // edge of the cone is explained too.
             // Explained as soon as one ray of the cone explains it (the nearest would too): most
             // echoes are the walls the first ray meets.
+            // A ray explains the echo when the map's range along it is at most d + u: cast as
+            // far as `reach` beyond that (never farther than the sonar sees), a ray that meets
+            // nothing there says no as the whole ray would. `reach − u > d` is checked as
+            // computed, so that answer is the one the whole ray's range gives.
+            let reach = d + u + 0.01;
+            let stop = if reach - u > d {
+                reach.min(s.max_m)
+            } else {
+                s.max_m
+            };
             let explained = (0..RAYS).any(|k| {
                 let f = k as f64 / (RAYS - 1) as f64 - 0.5;
                 let slot = i * RAYS + k;
-                let mut expected = self.expected.1.get(slot).copied().unwrap_or(f64::NAN);
-                if expected.is_nan() {
-                    expected = self
-                        .ward
-                        .map
-                        .ray(&self.clearance, sx, sy, a + f * s.cone, s.max_m);
-                    if let Some(e) = self.expected.1.get_mut(slot) {
-                        *e = expected;
+                let known = self.expected.1.get(slot).copied().flatten();
+                let cast = match known {
+                    Some(c) if c.exact(s.max_m) || c.upto >= stop => c,
+                    _ => {
+                        let c = Cast {
+                            range: self
+                                .ward
+                                .map
+                                .ray(&self.clearance, sx, sy, a + f * s.cone, stop),
+                            upto: stop,
+                        };
+                        if let Some(e) = self.expected.1.get_mut(slot) {
+                            *e = Some(c);
+                        }
+                        c
                     }
-                }
-                d >= expected - self.config.unexplained_m
+                };
+                // Not exact: the range is at least `upto` ≥ `stop` — farther than explains.
+                cast.exact(s.max_m) && d >= cast.range - u
             });
             if explained {
                 continue;

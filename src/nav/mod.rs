@@ -102,8 +102,8 @@ pub struct Navigation<R: Robot> {
     /// The map's clearance field, for casting the echoes the map explains.
     clearance: Vec<u16>,
     /// The ranges the map explains along each sonar's rays, for the estimated pose whose bits
-    /// are first (not a number: not cast yet): the same while the estimate stands still.
-    expected: ([u64; 3], Vec<f64>),
+    /// are first (`None`: not cast yet): the same while the estimate stands still.
+    expected: ([u64; 3], Vec<Option<avoid::Cast>>),
     ticks: u64,
 }
 
