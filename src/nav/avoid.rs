@@ -58,7 +58,12 @@ impl<R: Robot> Navigation<R> {
             } else {
                 s.max_m
             };
-            let explained = (0..RAYS).any(|k| {
+            // First the ray that explained this sonar's last echo (the estimate has moved a
+            // few centimetres): whichever explains, the answer is the same.
+            let first = self.explainer.get(i).copied().unwrap_or(0);
+            let order = std::iter::once(first).chain((0..RAYS).filter(|&k| k != first));
+            let mut explainer = None;
+            let explained = order.into_iter().any(|k| {
                 let f = k as f64 / (RAYS - 1) as f64 - 0.5;
                 let slot = i * RAYS + k;
                 let known = self.expected.1.get(slot).copied().flatten();
@@ -79,8 +84,20 @@ impl<R: Robot> Navigation<R> {
                     }
                 };
                 // Not exact: the range is at least `upto` ≥ `stop` — farther than explains.
-                cast.exact(s.max_m) && d >= cast.range - u
+                let explains = cast.exact(s.max_m) && d >= cast.range - u;
+                if explains {
+                    explainer = Some(k);
+                }
+                explains
             });
+            if let Some(k) = explainer {
+                if self.explainer.len() < g.sonars.len() {
+                    self.explainer.resize(g.sonars.len(), 0);
+                }
+                if let Some(e) = self.explainer.get_mut(i) {
+                    *e = k;
+                }
+            }
             if explained {
                 continue;
             }

@@ -104,6 +104,8 @@ pub struct Navigation<R: Robot> {
     /// The ranges the map explains along each sonar's rays, for the estimated pose whose bits
     /// are first (`None`: not cast yet): the same while the estimate stands still.
     expected: ([u64; 3], Vec<Option<avoid::Cast>>),
+    /// Each sonar's ray that explained its last echo: tried first for the next.
+    explainer: Vec<usize>,
     ticks: u64,
 }
 
@@ -134,6 +136,7 @@ impl<R: Robot> Navigation<R> {
             echoes: Vec::new(),
             clearance,
             expected: ([0; 3], Vec::new()),
+            explainer: Vec::new(),
             ticks: 0,
         }
     }

@@ -62,6 +62,9 @@ pub struct SimRobot {
     /// The walls' range along each sonar ray (sonar by sonar, ray by ray) for the pose whose
     /// bits are first: what the sonars hear of the map while the robot stands there.
     walls_seen: ([u64; 3], Vec<f64>),
+    /// Each sonar's ray that met the nearest wall when last cast: cast first next time (the
+    /// nearest found first, the others stop there).
+    nearest_ray: Vec<usize>,
     trays: Vec<SimTray>,
     library: Option<std::sync::Arc<crate::vision::library::Library>>,
     captures: u64,
@@ -122,6 +125,7 @@ impl SimRobot {
         let mut robot = SimRobot {
             clearance: map.clearance(),
             walls_seen: ([0; 3], Vec::new()),
+            nearest_ray: Vec::new(),
             sonar: vec![None; geometry.sonars.len()],
             geometry,
             map,

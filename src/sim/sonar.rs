@@ -88,24 +88,39 @@ impl SimRobot {
         // does not move), so worked out again only when it has moved.
         // Only the nearest wall of a cone counts (below, with the obstacles, an echo is the
         // nearest of all), so a ray is cast no farther than the nearest wall found so far in
-        // its cone: one that reaches that far gives that range, which changes no echo. The
-        // middle ray first, most often the nearest.
+        // its cone: one that reaches that far gives that range, which changes no echo. First
+        // the ray that was the nearest last time (the robot has moved a few centimetres), then
+        // the middle one and outwards.
         const ORDER: [usize; N_RAYS] = [2, 1, 3, 0, 4];
         let pose = [self.x, self.y, self.theta].map(f64::to_bits);
         if self.walls_seen.0 != pose || self.walls_seen.1.len() != sonars.len() * N_RAYS {
             let mut walls = vec![0.0; sonars.len() * N_RAYS];
-            for (sonar, cone) in sonars.iter().zip(walls.chunks_exact_mut(N_RAYS)) {
+            let mut firsts = std::mem::take(&mut self.nearest_ray);
+            firsts.resize(sonars.len(), ORDER[0]);
+            for ((sonar, cone), first) in sonars
+                .iter()
+                .zip(walls.chunks_exact_mut(N_RAYS))
+                .zip(firsts.iter_mut())
+            {
                 let (sx, sy, a) = self.sonar_origin(sonar);
                 let mut nearest = sonar.max_m;
-                for k in ORDER {
+                let mut nearest_k = *first;
+                let order =
+                    std::iter::once(*first).chain(ORDER.into_iter().filter(|&k| k != *first));
+                for k in order {
                     let off = sonar.cone * (k as f64 / (N_RAYS - 1) as f64 - 0.5);
                     let wall = self.map.ray(&self.clearance, sx, sy, a + off, nearest);
-                    nearest = nearest.min(wall);
+                    if wall < nearest {
+                        nearest = wall;
+                        nearest_k = k;
+                    }
                     if let Some(w) = cone.get_mut(k) {
                         *w = wall;
                     }
                 }
+                *first = nearest_k;
             }
+            self.nearest_ray = firsts;
             self.walls_seen = (pose, walls);
         }
         let mut readings = Vec::with_capacity(sonars.len());
