@@ -131,31 +131,37 @@ impl Mask {
     /// The pixels of a row-major grey picture brighter than `t`.
     pub fn above(raw: &[u8], w: usize, h: usize, t: u8) -> Self {
         let mut m = Mask::new(w, h);
-        if raw.len() < w * h {
+        if raw.len() < w * h || m.stride == 0 {
             return m;
         }
-        for (y, row) in raw.chunks_exact(w.max(1)).take(h).enumerate() {
-            let out = &mut m.words[y * m.stride..(y + 1) * m.stride];
-            let whole = row.chunks_exact(64);
-            let rest = whole.remainder();
-            for (word, px) in out.iter_mut().zip(whole) {
-                // A fixed 64: the compiler compares them all at once.
-                let mut flags = [0u8; 64];
-                for (f, &v) in flags.iter_mut().zip(px) {
-                    *f = u8::from(v > t);
+        // In bands of rows on the picture's threads: each row's words from its own pixels.
+        let stride = m.stride;
+        let band = h.div_ceil(2 * super::threads::get()).max(1);
+        super::threads::for_chunks(&mut m.words, band * stride, |b, words| {
+            for (i, out) in words.chunks_exact_mut(stride).enumerate() {
+                let y = b * band + i;
+                let row = &raw[y * w..(y + 1) * w];
+                let whole = row.chunks_exact(64);
+                let rest = whole.remainder();
+                for (word, px) in out.iter_mut().zip(whole) {
+                    // A fixed 64: the compiler compares them all at once.
+                    let mut flags = [0u8; 64];
+                    for (f, &v) in flags.iter_mut().zip(px) {
+                        *f = u8::from(v > t);
+                    }
+                    *word = flags
+                        .iter()
+                        .enumerate()
+                        .fold(0u64, |b, (i, &f)| b | u64::from(f) << i);
                 }
-                *word = flags
-                    .iter()
-                    .enumerate()
-                    .fold(0u64, |b, (i, &f)| b | u64::from(f) << i);
+                if let Some(word) = out.get_mut(w / 64).filter(|_| !rest.is_empty()) {
+                    *word = rest
+                        .iter()
+                        .enumerate()
+                        .fold(0u64, |b, (i, &v)| b | u64::from(v > t) << i);
+                }
             }
-            if let Some(word) = out.get_mut(w / 64).filter(|_| !rest.is_empty()) {
-                *word = rest
-                    .iter()
-                    .enumerate()
-                    .fold(0u64, |b, (i, &v)| b | u64::from(v > t) << i);
-            }
-        }
+        });
         m
     }
 
@@ -202,47 +208,62 @@ impl Mask {
             return self.whole();
         }
         let s = self.stride;
+        if s == 0 {
+            return self.whole();
+        }
+        // Each row on its own (along it), then each row from the rows around it (down the
+        // columns): both in bands of rows on the picture's threads.
+        let band = self.h.div_ceil(2 * super::threads::get()).max(1);
+        let pad = self.padding();
         // Along the rows, up to 63 pixels of reach at a time.
         let mut across = self.whole();
-        let mut grown = vec![0u64; s];
-        for y in 0..self.h {
-            let mut left = r;
-            while left > 0 {
-                let d = left.min(63);
-                let row = &across.words[y * s..(y + 1) * s];
-                for (i, out) in grown.iter_mut().enumerate() {
-                    let here = row[i];
-                    let lower = if i > 0 { row[i - 1] } else { 0 };
-                    let higher = row.get(i + 1).copied().unwrap_or(0);
-                    *out = here;
-                    for k in 1..=d {
-                        // Pixel x − k lights x (towards higher x), and pixel x + k lights x.
-                        *out |= here << k | lower >> (64 - k) | here >> k | higher << (64 - k);
+        super::threads::for_chunks(&mut across.words, band * s, |_, words| {
+            let mut grown = vec![0u64; s];
+            for row in words.chunks_exact_mut(s) {
+                let mut left = r;
+                while left > 0 {
+                    let d = left.min(63);
+                    for (i, out) in grown.iter_mut().enumerate() {
+                        let here = row[i];
+                        let lower = if i > 0 { row[i - 1] } else { 0 };
+                        let higher = row.get(i + 1).copied().unwrap_or(0);
+                        *out = here;
+                        for k in 1..=d {
+                            // Pixel x − k lights x (towards higher x), and pixel x + k lights x.
+                            *out |= here << k | lower >> (64 - k) | here >> k | higher << (64 - k);
+                        }
                     }
+                    row.copy_from_slice(&grown);
+                    if let Some(last) = row.last_mut() {
+                        *last &= pad;
+                    }
+                    left -= d;
                 }
-                across.words[y * s..(y + 1) * s].copy_from_slice(&grown);
-                across.clear_padding(y);
-                left -= d;
             }
-        }
+        });
         // Down the columns: the rows within r.
         let mut out = Mask::new(self.w, self.h);
-        for y in 0..self.h {
-            let (a, b) = (y.saturating_sub(r), (y + r + 1).min(self.h));
-            let dst = &mut out.words[y * s..(y + 1) * s];
-            for yy in a..b {
-                for (o, &v) in dst.iter_mut().zip(&across.words[yy * s..(yy + 1) * s]) {
-                    *o |= v;
+        let h = self.h;
+        super::threads::for_chunks(&mut out.words, band * s, |b, words| {
+            for (i, dst) in words.chunks_exact_mut(s).enumerate() {
+                let y = b * band + i;
+                let (a, b) = (y.saturating_sub(r), (y + r + 1).min(h));
+                for yy in a..b {
+                    for (o, &v) in dst.iter_mut().zip(&across.words[yy * s..(yy + 1) * s]) {
+                        *o |= v;
+                    }
                 }
             }
-        }
+        });
         out
     }
 
-    fn clear_padding(&mut self, y: usize) {
-        if !self.w.is_multiple_of(64) && self.stride > 0 {
-            let last = y * self.stride + self.stride - 1;
-            self.words[last] &= (1u64 << (self.w % 64)) - 1;
+    /// The bits of a row's last word that lie inside the width.
+    fn padding(&self) -> u64 {
+        if self.w.is_multiple_of(64) {
+            u64::MAX
+        } else {
+            (1u64 << (self.w % 64)) - 1
         }
     }
 

@@ -615,6 +615,25 @@ pub fn otsu(raw: &[u8]) -> u8 {
 /// How many pixels have each grey level (counted in four interleaved tables, so consecutive
 /// equal pixels do not wait on each other's increments).
 fn histogram(raw: &[u8]) -> [u64; 256] {
+    // In pieces on the picture's threads, the counts summed.
+    const PIECE: usize = 1 << 18;
+    let pieces = super::threads::map(raw.len().div_ceil(PIECE), |i| {
+        histogram_of(
+            raw.get(i * PIECE..((i + 1) * PIECE).min(raw.len()))
+                .unwrap_or_default(),
+        )
+    });
+    let mut hist = [0u64; 256];
+    for piece in pieces {
+        for (h, n) in hist.iter_mut().zip(piece) {
+            *h += n;
+        }
+    }
+    hist
+}
+
+/// [`histogram`] on the calling thread.
+fn histogram_of(raw: &[u8]) -> [u64; 256] {
     let mut parts = [[0u32; 256]; 4];
     let mut chunks = raw.chunks_exact(4);
     for c in &mut chunks {
