@@ -26,9 +26,18 @@ pub struct Side {
     pub grip: Option<[f64; 2]>,
     /// The template: the instrument on black (0 = background).
     pub image: GrayImage,
+    /// `image` as grey levels in floats, made the first time the simulated camera draws it.
+    plane: std::sync::OnceLock<crate::vision::raster::Plane>,
 }
 
 impl Side {
+    /// The template as a [`Plane`](crate::vision::raster::Plane) of grey levels, made once (the
+    /// simulated camera draws every side many times a picture, band by band).
+    pub fn plane(&self) -> &crate::vision::raster::Plane {
+        self.plane
+            .get_or_init(|| crate::vision::raster::Plane::from_gray(&self.image))
+    }
+
     /// The template's centre: what a pose's (x, y) locates.
     pub fn center(&self) -> [f64; 2] {
         [
@@ -547,6 +556,7 @@ fn parse_side(
         corners,
         grip: grip.map(|g| g.0),
         image,
+        plane: std::sync::OnceLock::new(),
     })
 }
 

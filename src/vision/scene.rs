@@ -148,7 +148,7 @@ struct Layer<'a> {
     index: usize,
     placed: &'a Placed,
     inv: Affine,
-    template: Plane,
+    template: &'a Plane,
     bbox: (usize, usize, usize, usize),
 }
 
@@ -310,7 +310,7 @@ fn compose_in<'a>(
     let mut layers = Vec::new();
     for (index, p) in tray.placed.iter().enumerate() {
         let (_, side) = lookup(lib, &p.id, &p.side)?;
-        let plane = Plane::from_gray(&side.image);
+        let plane = side.plane();
         let fwd = Affine::from_pose(&p.pose, side.center());
         let inv = fwd.inverse().ok_or("a pose with zero scale")?;
         let (tw, th) = (plane.w as f64, plane.h as f64);
