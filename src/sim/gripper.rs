@@ -169,39 +169,32 @@ impl SimRobot {
 
     /// Indices of the tray's instruments covering pixel `px`, lowest first.
     fn covering(&self, tray: usize, px: [f64; 2]) -> Vec<usize> {
-        let Some(lib) = &self.library else {
+        covering_in(&self.footprints(tray), px)
+    }
+
+    /// Each of the tray's instruments as [`covering_in`] looks at it: worked out once for a
+    /// caller that asks about many pixels.
+    fn footprints(&self, tray: usize) -> Vec<Footprint<'_>> {
+        let (Some(lib), Some(t)) = (&self.library, self.trays.get(tray)) else {
             return Vec::new();
         };
-        let placed = &self.trays[tray].tray.placed;
-        let mut out: Vec<(f64, usize)> = Vec::new();
-        for (k, p) in placed.iter().enumerate() {
-            let Some(side) = lib
-                .instrument(&p.id)
-                .and_then(|i| i.sides.iter().find(|s| s.name == p.side))
-            else {
-                continue;
-            };
-            let Some(inv) = Affine::from_pose(&p.pose, side.center()).inverse() else {
-                continue;
-            };
-            let q = inv.apply(px);
-            let (qx, qy) = (q[0].floor(), q[1].floor());
-            if qx < 0.0
-                || qy < 0.0
-                || qx >= side.image.width() as f64
-                || qy >= side.image.height() as f64
-            {
-                continue;
-            }
-            if side.image.get_pixel(qx as u32, qy as u32).0[0] > 0 {
-                out.push((
-                    p.z + p.tilt[0] * (px[0] - p.pose.x) + p.tilt[1] * (px[1] - p.pose.y),
-                    k,
-                ));
-            }
-        }
-        out.sort_by(|a, b| a.0.total_cmp(&b.0));
-        out.into_iter().map(|(_, k)| k).collect()
+        t.tray
+            .placed
+            .iter()
+            .enumerate()
+            .filter_map(|(k, p)| {
+                let side = lib
+                    .instrument(&p.id)
+                    .and_then(|i| i.sides.iter().find(|s| s.name == p.side))?;
+                let inv = Affine::from_pose(&p.pose, side.center()).inverse()?;
+                Some(Footprint {
+                    index: k,
+                    placed: p,
+                    inv,
+                    image: &side.image,
+                })
+            })
+            .collect()
     }
 
     /// Whether instrument `b` lies on instrument `a` anywhere (sampled along `a`'s template).
@@ -219,13 +212,14 @@ impl SimRobot {
         };
         let fwd = Affine::from_pose(&pa.pose, side.center());
         let (w, h) = (side.image.width(), side.image.height());
+        let footprints = self.footprints(tray);
         for ty in (0..h).step_by(4) {
             for tx in (0..w).step_by(4) {
                 if side.image.get_pixel(tx, ty).0[0] == 0 {
                     continue;
                 }
                 let px = fwd.apply([tx as f64 + 0.5, ty as f64 + 0.5]);
-                let c = self.covering(tray, px);
+                let c = covering_in(&footprints, px);
                 let (ia, ib) = (
                     c.iter().position(|&k| k == a),
                     c.iter().position(|&k| k == b),
@@ -439,4 +433,33 @@ impl SimRobot {
             bin,
         });
     }
+}
+
+/// One instrument of a tray, for [`covering_in`]: its index, where it lies, image → template.
+struct Footprint<'a> {
+    index: usize,
+    placed: &'a crate::vision::scene::Placed,
+    inv: Affine,
+    image: &'a image::GrayImage,
+}
+
+/// Indices of the instruments covering pixel `px`, lowest first.
+fn covering_in(footprints: &[Footprint<'_>], px: [f64; 2]) -> Vec<usize> {
+    let mut out: Vec<(f64, usize)> = Vec::new();
+    for f in footprints {
+        let p = f.placed;
+        let q = f.inv.apply(px);
+        let (qx, qy) = (q[0].floor(), q[1].floor());
+        if qx < 0.0 || qy < 0.0 || qx >= f.image.width() as f64 || qy >= f.image.height() as f64 {
+            continue;
+        }
+        if f.image.get_pixel(qx as u32, qy as u32).0[0] > 0 {
+            out.push((
+                p.z + p.tilt[0] * (px[0] - p.pose.x) + p.tilt[1] * (px[1] - p.pose.y),
+                f.index,
+            ));
+        }
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out.into_iter().map(|(_, k)| k).collect()
 }
