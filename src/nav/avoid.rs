@@ -39,6 +39,7 @@ impl<R: Robot> Navigation<R> {
             self.expected = (key, vec![None; g.sonars.len() * RAYS]);
         }
         let u = self.config.unexplained_m;
+        self.explainer.resize(g.sonars.len(), 0);
         for (i, (s, range)) in g.sonars.iter().zip(self.robot.ultrasonic()).enumerate() {
             let Some(d) = range else { continue };
             let a = p[2] + s.angle;
@@ -90,13 +91,8 @@ impl<R: Robot> Navigation<R> {
                 }
                 explains
             });
-            if let Some(k) = explainer {
-                if self.explainer.len() < g.sonars.len() {
-                    self.explainer.resize(g.sonars.len(), 0);
-                }
-                if let Some(e) = self.explainer.get_mut(i) {
-                    *e = k;
-                }
+            if let Some((k, e)) = explainer.zip(self.explainer.get_mut(i)) {
+                *e = k;
             }
             if explained {
                 continue;

@@ -160,13 +160,6 @@ impl OccupancyGrid {
     /// to `max` metres, marching by `clearance` (from [`OccupancyGrid::clearance`]).
     pub fn ray(&self, clearance: &[u16], x: f64, y: f64, a: f64, max: f64) -> f64 {
         let (s, c) = a.sin_cos();
-        self.ray_along(clearance, x, y, [c, s], max)
-    }
-
-    /// [`OccupancyGrid::ray`] along `[cos a, sin a]` of its angle `a` (for a caller that has
-    /// them already).
-    pub fn ray_along(&self, clearance: &[u16], x: f64, y: f64, dir: [f64; 2], max: f64) -> f64 {
-        let [c, s] = dir;
         let res = self.resolution;
         let step = |k: u16| ((k as f64 - 1.5) * res).max(res * 0.5);
         let mut d = 0.0;
