@@ -354,7 +354,14 @@ fn the_tray_camera_calibration_is_read_as_ros_writes_it_and_its_mistakes_are_pla
 
 /// The march `OccupancyGrid::ray` is defined by: from the start, step by the clearance (less
 /// one and a half cells, at least half a cell) until a sample falls on a cell that is not free.
-fn marched(g: &world::OccupancyGrid, clearance: &[u16], x: f64, y: f64, a: f64, max: f64) -> f64 {
+fn marched(
+    g: &world::OccupancyGrid,
+    clearance: &world::Clearance,
+    x: f64,
+    y: f64,
+    a: f64,
+    max: f64,
+) -> f64 {
     let (s, c) = a.sin_cos();
     let res = g.resolution;
     let mut d = 0.0;

@@ -100,7 +100,7 @@ pub struct Navigation<R: Robot> {
     /// This tick's echoes the map does not explain.
     echoes: Vec<(usize, f64)>,
     /// The map's clearance field, for casting the echoes the map explains.
-    clearance: Vec<u16>,
+    clearance: crate::world::Clearance,
     /// The ranges the map explains along each sonar's rays, for the estimated pose whose bits
     /// are first (`None`: not cast yet): the same while the estimate stands still.
     expected: ([u64; 3], Vec<Option<avoid::Cast>>),

@@ -58,7 +58,7 @@ pub struct SimRobot {
     collisions: u32,
     distance: f64,
     trail: Vec<(f64, f64, f64)>,
-    clearance: Vec<u16>,
+    clearance: crate::world::Clearance,
     /// The walls' range along each sonar ray (sonar by sonar, ray by ray) for the pose whose
     /// bits are first: what the sonars hear of the map while the robot stands there.
     walls_seen: ([u64; 3], Vec<f64>),

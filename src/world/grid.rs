@@ -9,6 +9,25 @@ pub const OCCUPIED: i8 = 100;
 /// A cell nobody knows about.
 pub const UNKNOWN: i8 = -1;
 
+/// For each cell of a map, how many cells away (Chebyshev, centre to centre) the nearest cell
+/// that is not free is, from [`OccupancyGrid::clearance`]; with the step a ray marches from a
+/// cell of each clearance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clearance {
+    /// Per cell, in the grid's order.
+    cells: Vec<u16>,
+    /// The march's step from a cell of each clearance up to the largest, metres.
+    steps: Vec<f64>,
+    /// The resolution the steps are for.
+    resolution: f64,
+}
+
+/// How far a ray marches from a cell of clearance `k`: the clearance less one and a half
+/// cells, at least half a cell.
+fn step(k: u16, res: f64) -> f64 {
+    ((f64::from(k) - 1.5) * res).max(res * 0.5)
+}
+
 /// An occupancy grid in image order (row 0 is the top row of the map image), with the metric
 /// frame of a ROS map: `origin` is the pose of the lower-left corner of the lower-left cell.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,14 +61,14 @@ impl OccupancyGrid {
         }
     }
 
-    /// A cell's entry in a table from [`OccupancyGrid::clearance`]; 0 (not free) for a cell off
-    /// the map or a table of another map.
-    pub fn clearance_of(&self, clearance: &[u16], c: Cell) -> u16 {
+    /// A cell's clearance (see [`OccupancyGrid::clearance`]); 0 (not free) for a cell off the
+    /// map or a table of another map.
+    pub fn clearance_of(&self, clearance: &Clearance, c: Cell) -> u16 {
         if c.0 >= self.width || c.1 >= self.height {
             return 0;
         }
         let i = c.1 as usize * self.width as usize + c.0 as usize;
-        clearance.get(i).copied().unwrap_or(0)
+        clearance.cells.get(i).copied().unwrap_or(0)
     }
 
     /// The value of a cell (column, row from the top); a cell off the map is occupied.
@@ -120,7 +139,7 @@ impl OccupancyGrid {
         reason = "`d` and `cells` are both width × height (checked in `new`); every index is a \
                   row and column inside those bounds"
     )]
-    pub fn clearance(&self) -> Vec<u16> {
+    pub fn clearance(&self) -> Clearance {
         let (w, h) = (self.width as usize, self.height as usize);
         let mut d = vec![u16::MAX; w * h];
         let mut queue = std::collections::VecDeque::new();
@@ -153,17 +172,41 @@ impl OccupancyGrid {
                 }
             }
         }
-        d
+        let most = d.iter().copied().max().unwrap_or(0);
+        Clearance {
+            steps: (0..=most).map(|k| step(k, self.resolution)).collect(),
+            cells: d,
+            resolution: self.resolution,
+        }
     }
 
     /// Distance along a ray from (x, y) in direction `a` to the first cell that is not free, up
-    /// to `max` metres, marching by `clearance` (from [`OccupancyGrid::clearance`]).
-    pub fn ray(&self, clearance: &[u16], x: f64, y: f64, a: f64, max: f64) -> f64 {
+    /// to `max` metres, marching by `clearance` (from [`OccupancyGrid::clearance`]): from the
+    /// start, a step of the clearance less one and a half cells (at least half a cell) at a
+    /// time, until a sample falls on a cell that is not free or off the map.
+    pub fn ray(&self, clearance: &Clearance, x: f64, y: f64, a: f64, max: f64) -> f64 {
         let (s, c) = a.sin_cos();
         let res = self.resolution;
-        let step = |k: u16| ((k as f64 - 1.5) * res).max(res * 0.5);
+        let (ox, oy) = (self.origin[0], self.origin[1]);
+        let (w, h) = (self.width as usize, self.height as usize);
+        let inv = 1.0 / res;
+        // Below, a sample's cell is worked out in cell units, from the start's and the
+        // direction's: that differs from the cell of the sample's own coordinates (`cell_at`)
+        // by less than 1e-9 of a cell while every magnitude stays below a million cells (a few
+        // units in the last place of each). Within 1e-8 of a cell's edge, where it could tell
+        // another cell, the sample's own coordinates are used. Outside those bounds (and for a
+        // turned map or a table of another map), the plain march.
+        let magnitude = (x.abs() + y.abs() + ox.abs() + oy.abs() + max.abs()) * inv;
+        let fast = self.origin[2] == 0.0
+            && res.is_finite()
+            && res > 0.0
+            && magnitude < 1e6
+            && c.is_finite()
+            && s.is_finite()
+            && clearance.resolution == res
+            && clearance.cells.len() == w * h;
         let mut d = 0.0;
-        if self.origin[2] != 0.0 || !(res.is_finite() && res > 0.0) {
+        if !fast {
             while d < max {
                 let Some(cell) = self.cell_at(x + c * d, y + s * d) else {
                     return d;
@@ -172,49 +215,41 @@ impl OccupancyGrid {
                 if k == 0 {
                     return d;
                 }
-                d += step(k);
+                d += step(k, res);
             }
             return max;
         }
-        // A map square to its frame: the cell of a point is its offset from the origin over
-        // the resolution, cut to whole cells. The quotient is taken as a product with the
-        // reciprocal, off the loop's critical path; that product differs from the quotient by
-        // a few units in the last place, which changes the cell (or the side of the map's
-        // edge) only within a hair of a cell boundary — and there the quotient itself is used.
-        let inv = 1.0 / res;
-        let cells = |offset: f64| {
-            let q = offset * inv;
+        let (ax, bx) = ((x - ox) * inv, c * inv);
+        let (ay, by) = ((y - oy) * inv, s * inv);
+        let near_edge = |q: f64| {
             let f = q - (q as i64) as f64;
-            if q.abs() < 1e6 && f.abs() > 1e-9 && f.abs() < 1.0 - 1e-9 {
-                q
-            } else {
-                offset / res
-            }
+            f.abs() < 1e-8 || f.abs() > 1.0 - 1e-8
         };
-        let (ox, oy) = (self.origin[0], self.origin[1]);
-        let (wf, hf) = (self.width as f64, self.height as f64);
-        let (w, top) = (
-            self.width as usize,
-            (self.height as usize).saturating_sub(1),
-        );
+        let (wf, hf) = (w as f64, h as f64);
+        let top = h.saturating_sub(1);
         while d < max {
-            let (px, py) = (x + c * d, y + s * d);
-            if !(px.is_finite() && py.is_finite()) {
-                return d;
+            let (mut u, mut v) = (ax + bx * d, ay + by * d);
+            if near_edge(u) || near_edge(v) {
+                // As `cell_at` has it.
+                (u, v) = ((x + c * d - ox) / res, (y + s * d - oy) / res);
             }
-            let (u, v) = (cells(px - ox), cells(py - oy));
-            // As `cell_at`: off the map below zero or at the size and beyond.
+            // Off the map below zero or at the size and beyond.
             if u < 0.0 || v < 0.0 || u >= wf || v >= hf {
                 return d;
             }
             let k = clearance
+                .cells
                 .get((top - v as usize) * w + u as usize)
                 .copied()
                 .unwrap_or(0);
             if k == 0 {
                 return d;
             }
-            d += step(k);
+            d += clearance
+                .steps
+                .get(usize::from(k))
+                .copied()
+                .unwrap_or_else(|| step(k, res));
         }
         max
     }

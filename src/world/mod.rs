@@ -15,7 +15,7 @@ pub use ward::FORMAT as LOCATIONS_FORMAT;
 
 use std::path::Path;
 
-pub use grid::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
+pub use grid::{Clearance, FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
 pub use ward::{DEFAULT_RADIUS_M, Location, LocationKind, Start, Ward, templates_dir};
 
 use crate::diag::Diagnostic;
