@@ -221,27 +221,28 @@ impl OccupancyGrid {
         }
         let (ax, bx) = ((x - ox) * inv, c * inv);
         let (ay, by) = ((y - oy) * inv, s * inv);
-        let near_edge = |q: f64| {
-            let f = q - (q as i64) as f64;
+        // Whether `q` lies within 1e-8 of a whole number, `t` being it cut to one.
+        let near_edge = |q: f64, t: i64| {
+            let f = q - t as f64;
             f.abs() < 1e-8 || f.abs() > 1.0 - 1e-8
         };
         let (wf, hf) = (w as f64, h as f64);
         let top = h.saturating_sub(1);
         while d < max {
             let (mut u, mut v) = (ax + bx * d, ay + by * d);
-            if near_edge(u) || near_edge(v) {
+            let (mut cu, mut cv) = (u as i64, v as i64);
+            if near_edge(u, cu) || near_edge(v, cv) {
                 // As `cell_at` has it.
                 (u, v) = ((x + c * d - ox) / res, (y + s * d - oy) / res);
+                (cu, cv) = (u as i64, v as i64);
             }
-            // Off the map below zero or at the size and beyond.
+            // Off the map below zero or at the size and beyond; inside, `cu` and `cv` are
+            // the column and the row from the bottom.
             if u < 0.0 || v < 0.0 || u >= wf || v >= hf {
                 return d;
             }
-            let k = clearance
-                .cells
-                .get((top - v as usize) * w + u as usize)
-                .copied()
-                .unwrap_or(0);
+            let cell = (top - cv as usize) * w + cu as usize;
+            let k = clearance.cells.get(cell).copied().unwrap_or(0);
             if k == 0 {
                 return d;
             }
