@@ -13,12 +13,9 @@
 )]
 
 use image::GrayImage;
-use rxing::common::HybridBinarizer;
 use rxing::datamatrix::DataMatrixReader;
 use rxing::datamatrix::encoder::SymbolShapeHint;
-use rxing::{
-    BarcodeFormat, BinaryBitmap, DecodeHints, EncodeHints, Luma8LuminanceSource, Reader, Writer,
-};
+use rxing::{BarcodeFormat, BinaryBitmap, DecodeHints, EncodeHints, Reader, Writer};
 
 /// A code's module grid (no quiet zone): `dark[row * cols + col]`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -640,9 +637,12 @@ fn decode_one(crop: &[u8], w: usize, h: usize) -> Option<Code> {
         TryHarder: Some(true),
         ..Default::default()
     };
-    let pixels = stretched(crop).unwrap_or_else(|| crop.to_vec());
-    let source = Luma8LuminanceSource::new(pixels, w as u32, h as u32).ok()?;
-    let mut bitmap = BinaryBitmap::new(HybridBinarizer::new(source));
+    let source = match stretched(crop) {
+        Some(pixels) => rxing::Luma8Source::new(pixels, w as u32, h as u32),
+        None => rxing::Luma8Source::new_with_slice(crop, w as u32, h as u32),
+    }
+    .ok()?;
+    let mut bitmap = BinaryBitmap::new(super::hybrid::Hybrid::new(source));
     let result = DataMatrixReader
         .decode_with_hints(&mut bitmap, &hints)
         .ok()?;

@@ -8,6 +8,7 @@ pub mod eoh;
 pub mod eval;
 pub mod geometry;
 pub mod hough;
+pub mod hybrid;
 pub mod identify;
 pub mod library;
 pub mod overlay;
