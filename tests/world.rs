@@ -425,3 +425,56 @@ fn a_ray_ranges_as_the_plain_march_does_even_on_cell_boundaries_and_off_the_map(
         assert!(checked > 20_000, "most rays start on free cells: {checked}");
     }
 }
+
+#[test]
+fn the_clearance_field_is_the_chessboard_distance_to_the_nearest_cell_not_free_or_off_the_map() {
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut uniform = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for (w, h, blocked) in [
+        (1, 1, 0.0),
+        (1, 9, 0.0),
+        (9, 1, 0.2),
+        (37, 23, 0.0),
+        (37, 23, 0.02),
+        (40, 31, 0.1),
+        (23, 37, 0.4),
+        (16, 16, 1.0),
+    ] {
+        // Free (0), occupied (100), unknown (-1) and the uncertain values between.
+        let cells: Vec<i8> = (0..w * h)
+            .map(|_| {
+                if uniform() >= blocked {
+                    (uniform() * 50.0) as i8
+                } else if uniform() < 0.5 {
+                    -1
+                } else {
+                    50 + (uniform() * 51.0) as i8
+                }
+            })
+            .collect();
+        let g = world::OccupancyGrid::new(w, h, 0.05, [0.0, 0.0, 0.0], cells.clone());
+        let clearance = g.clearance();
+        for r in 0..h as i64 {
+            for c in 0..w as i64 {
+                // To the ring of cells just off the map, then to every cell that is not free.
+                let mut want = (c + 1).min(r + 1).min(w as i64 - c).min(h as i64 - r);
+                for (i, &v) in cells.iter().enumerate() {
+                    if !(0..50).contains(&v) {
+                        let (oc, or) = ((i % w as usize) as i64, (i / w as usize) as i64);
+                        want = want.min((oc - c).abs().max((or - r).abs()));
+                    }
+                }
+                assert_eq!(
+                    i64::from(g.clearance_of(&clearance, (c as u32, r as u32))),
+                    want,
+                    "cell ({c}, {r}) of {w}×{h}, {blocked} blocked"
+                );
+            }
+        }
+    }
+}

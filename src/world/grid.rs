@@ -134,48 +134,50 @@ impl OccupancyGrid {
     /// For each cell, how many cells away (Chebyshev, centre to centre) the nearest cell that is
     /// not free is — a lower bound of the Euclidean distance, so a ray may safely jump that far
     /// (less one cell) when casting sonar echoes. Off-map counts as not free.
+    ///
+    /// Two raster passes over the grid framed by a ring of off-map cells, each cell the least of
+    /// itself and its neighbours already passed plus one: exact for the chessboard distance
+    /// (Rosenfeld and Pfaltz).
     #[allow(
         clippy::indexing_slicing,
-        reason = "`d` and `cells` are both width × height (checked in `new`); every index is a \
-                  row and column inside those bounds"
+        reason = "`d` is (w + 2) × (h + 2) and every index is a row 1..=h and column 1..=w of it \
+                  or their neighbours; `cells` is w × h (checked in `new`)"
     )]
     pub fn clearance(&self) -> Clearance {
         let (w, h) = (self.width as usize, self.height as usize);
-        let mut d = vec![u16::MAX; w * h];
-        let mut queue = std::collections::VecDeque::new();
+        let pw = w + 2;
+        let mut d = vec![0u16; pw * (h + 2)];
         for r in 0..h {
             for c in 0..w {
-                let i = r * w + c;
-                let border = r == 0 || c == 0 || r + 1 == h || c + 1 == w;
-                if !(0..50).contains(&self.cells[i]) {
-                    d[i] = 0;
-                    queue.push_back(i);
-                } else if border {
-                    d[i] = 1;
-                    queue.push_back(i);
+                if (0..50).contains(&self.cells[r * w + c]) {
+                    d[(r + 1) * pw + c + 1] = u16::MAX;
                 }
             }
         }
-        while let Some(i) = queue.pop_front() {
-            let (c, r) = ((i % w) as i64, (i / w) as i64);
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let (nc, nr) = (c + dx, r + dy);
-                    if nc < 0 || nr < 0 || nc >= w as i64 || nr >= h as i64 {
-                        continue;
-                    }
-                    let j = nr as usize * w + nc as usize;
-                    if d[j] > d[i] + 1 {
-                        d[j] = d[i] + 1;
-                        queue.push_back(j);
-                    }
-                }
+        let near = |a: u16, b: u16| a.min(b.saturating_add(1));
+        for r in 1..=h {
+            for c in 1..=w {
+                let i = r * pw + c;
+                let up = i - pw;
+                let least = d[i - 1].min(d[up - 1]).min(d[up]).min(d[up + 1]);
+                d[i] = near(d[i], least);
             }
         }
-        let most = d.iter().copied().max().unwrap_or(0);
+        for r in (1..=h).rev() {
+            for c in (1..=w).rev() {
+                let i = r * pw + c;
+                let down = i + pw;
+                let least = d[i + 1].min(d[down - 1]).min(d[down]).min(d[down + 1]);
+                d[i] = near(d[i], least);
+            }
+        }
+        let cells: Vec<u16> = (1..=h)
+            .flat_map(|r| d[r * pw + 1..r * pw + 1 + w].iter().copied())
+            .collect();
+        let most = cells.iter().copied().max().unwrap_or(0);
         Clearance {
             steps: (0..=most).map(|k| step(k, self.resolution)).collect(),
-            cells: d,
+            cells,
             resolution: self.resolution,
         }
     }
