@@ -154,26 +154,46 @@ impl<R: Robot> Navigation<R> {
     /// included, in the robot's own frame: a check that does not depend on the estimate, so
     /// drift cannot fool it. Each echo may lie anywhere across its cone: the cone's edges and
     /// axis are all tested.
-    pub(super) fn sweep_clear(&self, v: f64, omega: f64, dt: f64) -> bool {
+    pub(super) fn sweep_clear(&mut self, v: f64, omega: f64, dt: f64) -> bool {
+        const SPREAD: [f64; 3] = [-0.5, 0.0, 0.5];
         let g = self.robot.geometry();
         let r = g.radius_m + 0.01;
+        // The points' directions depend on the sonars alone: worked out again only when they
+        // are other sonars.
+        let key: Vec<u64> = g
+            .sonars
+            .iter()
+            .flat_map(|s| [s.angle.to_bits(), s.cone.to_bits()])
+            .collect();
+        if self.sweep_dirs.0 != key {
+            let dirs = g
+                .sonars
+                .iter()
+                .flat_map(|s| SPREAD.map(|f| s.angle + f * s.cone))
+                .map(|a| (a.cos(), a.sin()))
+                .collect();
+            self.sweep_dirs = (key, dirs);
+        }
         let ranges = self.robot.ultrasonic();
+        // Each echo's points with their distance from the robot's centre.
         let mut points = Vec::with_capacity(15);
-        for (s, range) in g.sonars.iter().zip(&ranges) {
+        for (range, dirs) in ranges
+            .iter()
+            .zip(self.sweep_dirs.1.chunks_exact(SPREAD.len()))
+        {
             let Some(d) = range else { continue };
-            for f in [-0.5, 0.0, 0.5] {
-                let a = s.angle + f * s.cone;
-                let dist = g.radius_m + d;
-                points.push((dist * a.cos(), dist * a.sin()));
+            let dist = g.radius_m + d;
+            for &(c, s) in dirs {
+                let (px, py) = (dist * c, dist * s);
+                points.push((px, py, px.hypot(py)));
             }
         }
         (1..=3).all(|k| {
             let t = dt * k as f64 / 3.0;
             let th = omega * t / 2.0;
             let (cx, cy) = (v * t * th.cos(), v * t * th.sin());
-            points.iter().all(|&(px, py)| {
+            points.iter().all(|&(px, py, now)| {
                 // Only points the robot moves toward count: it is already clear of the rest.
-                let now = px.hypot(py);
                 let then = (px - cx).hypot(py - cy);
                 then >= r || then >= now
             })

@@ -106,6 +106,9 @@ pub struct Navigation<R: Robot> {
     expected: ([u64; 3], Vec<Option<avoid::Cast>>),
     /// Each sonar's ray that explained its last echo: tried first for the next.
     explainer: Vec<usize>,
+    /// The directions, in the robot's frame, of the three points the footprint's sweep checks
+    /// on each sonar's cone, for the sonars whose angle and cone bits are first.
+    sweep_dirs: (Vec<u64>, Vec<(f64, f64)>),
     ticks: u64,
 }
 
@@ -137,6 +140,7 @@ impl<R: Robot> Navigation<R> {
             clearance,
             expected: ([0; 3], Vec::new()),
             explainer: Vec::new(),
+            sweep_dirs: (Vec::new(), Vec::new()),
             ticks: 0,
         }
     }
