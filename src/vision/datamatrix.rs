@@ -345,14 +345,17 @@ fn candidates(img: &GrayImage, threads: usize) -> Vec<Candidate> {
                     continue;
                 }
                 let (mut n, mut t) = (0u32, [0i32; 3]);
-                for x in xa..xb {
-                    let gx = row[x + 1] as i32 - row[x - 1] as i32;
-                    let gy = down[x] as i32 - up[x] as i32;
-                    let strong = (gx.abs().max(gy.abs()) > 40) as i32;
-                    n += strong as u32;
-                    t[0] += strong * gx * gx;
-                    t[1] += strong * gy * gy;
-                    t[2] += strong * gx * gy;
+                let sides = row[xa - 1..xb - 1].iter().zip(&row[xa + 1..xb + 1]);
+                for ((&l, &r), (&u, &d)) in sides.zip(up[xa..xb].iter().zip(&down[xa..xb])) {
+                    let gx = r as i32 - l as i32;
+                    let gy = d as i32 - u as i32;
+                    // Most of a tray is not an edge: only strong ones are summed.
+                    if gx.abs().max(gy.abs()) > 40 {
+                        n += 1;
+                        t[0] += gx * gx;
+                        t[1] += gy * gy;
+                        t[2] += gx * gy;
+                    }
                 }
                 let c = &mut out[cells + cx];
                 c.area += (xb - xa) as u32;
