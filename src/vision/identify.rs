@@ -320,11 +320,20 @@ impl Occupancy {
     }
 }
 
-/// One flag a pixel for the pixels `x0..x0 + out.len()` of a row of mask words.
+/// One flag a pixel for the pixels `x0..x0 + out.len()` of a row of mask words (0 past them).
 fn spread(words: &[u64], x0: usize, out: &mut [u32]) {
-    for (i, o) in out.iter_mut().enumerate() {
-        let x = x0 + i;
-        *o = words.get(x / 64).map_or(0, |b| (b >> (x % 64) & 1) as u32);
+    // A word at a time: the flags of pixels x, x + 1, … are its bits from x % 64 up.
+    let mut x = x0;
+    let mut rest = out;
+    while !rest.is_empty() {
+        let (word, bit) = (words.get(x / 64).copied().unwrap_or(0), x % 64);
+        let (here, next) = rest.split_at_mut((64 - bit).min(rest.len()));
+        let bits = word >> bit;
+        for (j, o) in here.iter_mut().enumerate() {
+            *o = (bits >> j & 1) as u32;
+        }
+        x += here.len();
+        rest = next;
     }
 }
 
@@ -599,7 +608,9 @@ fn template_at(inv: &Affine, t: &GrayImage, x: usize, y: usize) -> Option<u8> {
     if !(q[0] >= 0.0 && q[1] >= 0.0) {
         return None;
     }
-    let (qx, qy) = (q[0] as u64, q[1] as u64);
+    // (Through i64: the same whole numbers for values this side of 2⁶³, which is far off the
+    // template anyway, in fewer instructions than the unsigned conversion.)
+    let (qx, qy) = (q[0] as i64 as u64, q[1] as i64 as u64);
     let (tw, th) = (u64::from(t.width()), u64::from(t.height()));
     if qx >= tw || qy >= th {
         return None;
@@ -831,6 +842,24 @@ pub fn cycles_of(n: usize, above: &[[usize; 2]]) -> Vec<Vec<usize>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spread_gives_each_pixel_its_bit_from_any_start_and_zero_past_the_words() {
+        let words = [
+            0x8000_0000_0000_0001u64,
+            0xdead_beef_0123_4567,
+            0xffff_0000_ffff_0000,
+        ];
+        let bit = |x: usize| words.get(x / 64).map_or(0, |w| (w >> (x % 64) & 1) as u32);
+        for x0 in [0, 1, 5, 63, 64, 65, 100, 127, 128, 190, 191, 192, 250] {
+            for len in [0, 1, 2, 63, 64, 65, 129, 200] {
+                let mut out = vec![7u32; len];
+                spread(&words, x0, &mut out);
+                let want: Vec<u32> = (x0..x0 + len).map(bit).collect();
+                assert_eq!(out, want, "from {x0}, {len} pixels");
+            }
+        }
+    }
 
     fn found(id: &str, bbox: (usize, usize, usize, usize)) -> Found {
         Found {

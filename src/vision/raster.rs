@@ -303,11 +303,14 @@ impl Integral {
         for y in 0..h {
             fill(y, &mut values);
             let (above, here) = s.split_at_mut((y + 1) * sw);
-            let above = &above[y * sw..];
             let mut row = 0u32;
-            for x in 0..w {
-                row += values[x];
-                here[x + 1] = above[x + 1] + row;
+            for ((o, &a), &v) in here[1..sw]
+                .iter_mut()
+                .zip(&above[y * sw + 1..])
+                .zip(&values)
+            {
+                row += v;
+                *o = a + row;
             }
         }
         Integral { w, h, s }
