@@ -483,14 +483,15 @@ fn compose_in<'a>(
             }
         }
     }
-    // Gain and an illumination gradient.
-    for y in wy0..wy1 {
-        for x in wx0..wx1 {
-            let f = lt.gain
-                * (1.0
-                    + lt.gradient[0] * (x as f64 - w as f64 / 2.0) / 1000.0
-                    + lt.gradient[1] * (y as f64 - h as f64 / 2.0) / 1000.0);
-            value[(y - wy0) * ww + (x - wx0)] *= f as f32;
+    // Gain and an illumination gradient: 1 + the column's part + the row's part, each worked
+    // out once (the same sums in the same order as pixel by pixel).
+    let across: Vec<f64> = (wx0..wx1)
+        .map(|x| 1.0 + lt.gradient[0] * (x as f64 - w as f64 / 2.0) / 1000.0)
+        .collect();
+    for (y, row) in (wy0..wy1).zip(value.chunks_mut(ww.max(1))) {
+        let down = lt.gradient[1] * (y as f64 - h as f64 / 2.0) / 1000.0;
+        for (v, &a) in row.iter_mut().zip(&across) {
+            *v *= (lt.gain * (a + down)) as f32;
         }
     }
     let mut plane = Plane {
