@@ -352,6 +352,16 @@ fn the_tray_camera_calibration_is_read_as_ros_writes_it_and_its_mistakes_are_pla
     }
 }
 
+/// Uniform draws in [0, 1) from a xorshift generator seeded with `seed`.
+fn uniform_from(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// The march `OccupancyGrid::ray` is defined by: from the start, step by the clearance (less
 /// one and a half cells, at least half a cell) until a sample falls on a cell that is not free.
 fn marched(
@@ -383,13 +393,7 @@ fn a_ray_ranges_as_the_plain_march_does_even_on_cell_boundaries_and_off_the_map(
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut g = world::load_map(&dir.join("maps/ward.yaml")).expect("the demo ward's map");
     let (wm, hm) = g.size_m();
-    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut uniform = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut uniform = uniform_from(0x9e37_79b9_7f4a_7c15);
     // A map whose origin sits off zero too: the cells' edges fall on other values.
     for origin in [g.origin, [-3.7, 1.15, 0.0]] {
         g.origin = origin;
@@ -428,13 +432,7 @@ fn a_ray_ranges_as_the_plain_march_does_even_on_cell_boundaries_and_off_the_map(
 
 #[test]
 fn the_clearance_field_is_the_chessboard_distance_to_the_nearest_cell_not_free_or_off_the_map() {
-    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
-    let mut uniform = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut uniform = uniform_from(0x2545_f491_4f6c_dd1d);
     for (w, h, blocked) in [
         (1, 1, 0.0),
         (1, 9, 0.0),
