@@ -186,16 +186,31 @@ fn read_on(img: &GrayImage, opt: &ReadOptions, threads: usize) -> Vec<Code> {
         .filter(|r| opt.small_codes || has_block(&r.hot))
         .collect();
     // Regions are decoded independently, on several threads when there are several, and their
-    // codes gathered in region order: the same codes whatever the number of threads.
-    let decode = |i: usize| {
-        regions
+    // codes gathered in region order: the same codes whatever the number of threads. The
+    // largest are handed out first, so no thread is left with a large one at the end while
+    // the others wait.
+    let mut by_size: Vec<usize> = (0..regions.len()).collect();
+    by_size.sort_by_key(|&i| {
+        std::cmp::Reverse(
+            regions
+                .get(i)
+                .map_or(0, |r| (r.rect.x1 - r.rect.x0) * (r.rect.y1 - r.rect.y0)),
+        )
+    });
+    let decode = |k: usize| {
+        let i = by_size.get(k).copied().unwrap_or(usize::MAX);
+        let codes = regions
             .get(i)
             .map(|r| decode_region(img, r.rect, Some(r), opt))
-            .unwrap_or_default()
+            .unwrap_or_default();
+        (i, codes)
     };
-    let per_region = super::threads::map_on(threads, regions.len(), decode);
-    for code in per_region.into_iter().flatten() {
-        add_new(&mut found, code);
+    let mut per_region = super::threads::map_on(threads, regions.len(), decode);
+    per_region.sort_by_key(|&(i, _)| i);
+    for (_, codes) in per_region {
+        for code in codes {
+            add_new(&mut found, code);
+        }
     }
     if w * h <= opt.whole_image_max_px {
         let whole = decode_region(
