@@ -419,24 +419,26 @@ fn compose_in<'a>(
             .map(|x| steps.map(|step| land(x, lt.shadow[0] * step, wx0, wx1)))
             .collect();
         for y in wy0..wy1 {
-            let rows = steps.map(|step| land(y, lt.shadow[1] * step, wy0, wy1));
             let here_row = &top_z[(y - wy0) * ww..(y - wy0 + 1) * ww];
             let out = &mut shade[(y - wy0) * ww..(y - wy0 + 1) * ww];
-            for ((o, &here), col) in out.iter_mut().zip(here_row).zip(&cols) {
-                // Height differences are stacking steps; the offset grows with the step.
-                let mut s = 0.0f32;
-                for k in 0..2 {
-                    let (Some(sy), Some(sx)) = (rows[k], col[k]) else {
+            // Height differences are stacking steps; the offset grows with the step. Shaded
+            // where either step's offset lands higher (the shade starts clear).
+            for (k, &step) in steps.iter().enumerate() {
+                let Some(sy) = land(y, lt.shadow[1] * step, wy0, wy1) else {
+                    continue;
+                };
+                let there_row = &top_z[sy * ww..(sy + 1) * ww];
+                let rise = 0.5 * step as f32;
+                for ((o, &here), col) in out.iter_mut().zip(here_row).zip(&cols) {
+                    let Some(&there) = col[k].and_then(|sx| there_row.get(sx)) else {
                         continue;
                     };
-                    let there = top_z[sy * ww + sx];
-                    if there > here + 0.5 * steps[k] as f32
+                    if there > here + rise
                         || (here == f32::NEG_INFINITY && there > f32::NEG_INFINITY)
                     {
-                        s = 1.0;
+                        *o = 1.0;
                     }
                 }
-                *o = s;
             }
         }
         let soft = raster::blur(
