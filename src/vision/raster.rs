@@ -67,10 +67,10 @@ pub fn sample(px: &[f32], w: usize, h: usize, x: f64, y: f64) -> Option<f32> {
     if fx < -0.5 || fy < -0.5 || fx > w as f64 - 0.5 || fy > h as f64 - 0.5 {
         return None;
     }
-    // `fx ≥ −0.5`: the cast truncates what is not negative and saturates the rest to 0, which
-    // is `floor(fx).max(0)` without its call.
-    let x0 = fx as usize;
-    let y0 = fy as usize;
+    // `fx ≥ −0.5`: the cast truncates toward zero, which is `floor(fx).max(0)` without its
+    // call (through i64: fewer instructions than the unsigned conversion, the same values).
+    let x0 = fx as i64 as usize;
+    let y0 = fy as i64 as usize;
     let x1 = (x0 + 1).min(w - 1);
     let y1 = (y0 + 1).min(h - 1);
     let ax = (fx - x0 as f64).clamp(0.0, 1.0) as f32;

@@ -595,7 +595,8 @@ fn sample_and_cover(t: &Plane, q: [f64; 2]) -> Option<(f32, f32)> {
         let v = t.sample(q[0], q[1])?;
         return Some((v, if v > 0.0 { mask_cover(t, q) } else { 0.0 }));
     }
-    let (x0, y0) = (fx as usize, fy as usize);
+    // Not negative: truncated as `floor` would (through i64, cheaper than the unsigned cast).
+    let (x0, y0) = (fx as i64 as usize, fy as i64 as usize);
     let (ax, ay) = ((fx - x0 as f64) as f32, (fy - y0 as f64) as f32);
     let i = y0 * t.w + x0;
     let (a, b, c, d) = (t.px[i], t.px[i + 1], t.px[i + t.w], t.px[i + t.w + 1]);
