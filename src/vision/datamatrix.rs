@@ -569,8 +569,10 @@ fn decode_hard(crop: &[u8], w: usize, h: usize, tiny_modules: bool) -> Option<Co
         let mut sy = r * (dy - (0.5 - oc)) + cy;
         let row = &mut turned[y * side..(y + 1) * side];
         for px in row.iter_mut() {
-            if sx >= 0.0 && sy >= 0.0 && (sx as usize) < w && (sy as usize) < h {
-                *px = crop[sy as usize * w + sx as usize];
+            // Not negative: truncated as the unsigned cast would, in fewer instructions.
+            let (ix, iy) = (sx as i64 as usize, sy as i64 as usize);
+            if sx >= 0.0 && sy >= 0.0 && ix < w && iy < h {
+                *px = crop[iy * w + ix];
             }
             sx += r;
             sy -= r;
