@@ -113,47 +113,62 @@ pub fn gaussian_kernel(size: usize, sigma: f32) -> Vec<f32> {
 }
 
 /// Separable convolution with `kernel` along both axes, borders clamped.
+///
+/// Each output is 0 + the first tap's product + the next tap's … in kernel order, as one pixel at
+/// a time would sum it; the planes are written as they are summed (none is zeroed first).
 pub fn blur(p: &Plane, kernel: &[f32]) -> Plane {
     let r = kernel.len() / 2;
     let (w, h) = (p.w, p.h);
+    let Some((&first, rest)) = kernel.split_first() else {
+        return Plane::new(w, h);
+    };
     if w == 0 || h == 0 {
         return p.clone();
     }
-    let mut tmp = Plane::new(w, h);
-    for y in 0..h {
-        let row = &p.px[y * w..(y + 1) * w];
-        let out = &mut tmp.px[y * w..(y + 1) * w];
+    // A border pixel's sum, its taps clamped to the row.
+    let clamped = |row: &[f32], x: usize| {
+        let mut s = 0.0;
+        for (k, &kv) in kernel.iter().enumerate() {
+            let xx = (x + k).saturating_sub(r).min(w - 1);
+            s += row[xx] * kv;
+        }
+        s
+    };
+    let mut tmp = Vec::with_capacity(w * h);
+    for row in p.px.chunks_exact(w).take(h) {
         // Where the kernel lies wholly inside the row, tap by tap over the whole span (the same
         // sums in the same order as one pixel at a time, and vectorised); the borders clamped.
-        let inner = if w > 2 * r { r..w - r } else { 0..0 };
-        for (k, &kv) in kernel.iter().enumerate().filter(|_| !inner.is_empty()) {
-            let n = inner.len();
-            let src = &row[inner.start + k - r..inner.start + k - r + n];
-            for (o, &v) in out[inner.clone()].iter_mut().zip(src) {
+        if w <= 2 * r {
+            tmp.extend((0..w).map(|x| clamped(row, x)));
+            continue;
+        }
+        tmp.extend((0..r).map(|x| clamped(row, x)));
+        let start = tmp.len();
+        let n = w - 2 * r;
+        tmp.extend(row[..n].iter().map(|&v| 0.0 + v * first));
+        for (k, &kv) in rest.iter().enumerate() {
+            let src = &row[k + 1..k + 1 + n];
+            for (o, &v) in tmp[start..].iter_mut().zip(src) {
                 *o += v * kv;
             }
         }
-        for x in (0..w).filter(|x| !inner.contains(x)) {
-            let mut s = 0.0;
-            for (k, &kv) in kernel.iter().enumerate() {
-                let xx = (x + k).saturating_sub(r).min(w - 1);
-                s += row[xx] * kv;
-            }
-            out[x] = s;
-        }
+        tmp.extend((w - r..w).map(|x| clamped(row, x)));
     }
-    let mut out = Plane::new(w, h);
+    let mut px = Vec::with_capacity(w * h);
     for y in 0..h {
-        for (k, &kv) in kernel.iter().enumerate() {
+        let tap = |k: usize| {
             let yy = (y + k).saturating_sub(r).min(h - 1);
-            let src = &tmp.px[yy * w..(yy + 1) * w];
-            let dst = &mut out.px[y * w..(y + 1) * w];
-            for (d, &s) in dst.iter_mut().zip(src) {
+            &tmp[yy * w..(yy + 1) * w]
+        };
+        let start = px.len();
+        px.extend(tap(0).iter().map(|&s| 0.0 + s * first));
+        for (k, &kv) in rest.iter().enumerate() {
+            for (d, &s) in px[start..].iter_mut().zip(tap(k + 1)) {
                 *d += s * kv;
             }
         }
     }
-    out
+    Plane { w, h, px }
 }
 
 /// The seed's 7×7 Gaussian blur (σ = 1.5), applied before edge orientation histograms.
