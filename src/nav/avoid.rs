@@ -160,12 +160,12 @@ impl<R: Robot> Navigation<R> {
         let r = g.radius_m + 0.01;
         // The points' directions depend on the sonars alone: worked out again only when they
         // are other sonars.
-        let key: Vec<u64> = g
+        let key = g
             .sonars
             .iter()
-            .flat_map(|s| [s.angle.to_bits(), s.cone.to_bits()])
-            .collect();
-        if self.sweep_dirs.0 != key {
+            .flat_map(|s| [s.angle.to_bits(), s.cone.to_bits()]);
+        if !self.sweep_dirs.0.iter().copied().eq(key.clone()) {
+            let key = key.collect();
             let dirs = g
                 .sonars
                 .iter()
