@@ -40,56 +40,36 @@ impl SimRobot {
         // A new picture each time: the same tray and light, fresh sensor noise.
         self.captures += 1;
         let sigma = self.trays.get(t).map_or(0.0, |t| t.tray.lighting.noise);
-        let seed = self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x7a1;
+        let seed = picture_seed(self.captures);
+        // Drawn while the robot drove here, when it is this very picture.
+        if let Some(picture) = self.picture_ahead(t, seed) {
+            return Ok(picture);
+        }
         let view = self.clean_view(&lib, t)?;
-        // Through the lens when the camera is calibrated, else the flat picture itself.
-        let plane = view.lensed.as_ref().unwrap_or(&view.plane);
-        Ok(if sigma > 0.0 {
-            crate::vision::scene::with_noise(plane, sigma, seed)
-        } else {
-            plane.to_gray()
-        })
+        Ok(view.picture(sigma, seed))
     }
 
-    /// The flat picture of the surface as a calibrated tray camera sees it: each pixel's ray
-    /// through the lens (distortion and tilt) met with the surface, sampled there; `None` for a
-    /// camera without a lens.
-    fn through_lens(
-        &mut self,
-        flat: &crate::vision::raster::Plane,
-    ) -> Option<crate::vision::raster::Plane> {
+    /// With a calibrated tray camera: where each of its pixels' rays lands on the flat picture
+    /// of the surface (worked out the first time); `None` for a camera without a lens.
+    fn lens(&mut self) -> Option<Lens> {
         let cam = self.geometry.camera.clone()?;
         cam.lens.as_ref()?;
-        let map = match &self.lens_map {
-            Some(m) => m.clone(),
-            None => {
-                let mut m = Vec::with_capacity((cam.width * cam.height) as usize);
-                for v in 0..cam.height {
-                    for u in 0..cam.width {
-                        let p = cam.to_robot([f64::from(u) + 0.5, f64::from(v) + 0.5]);
-                        let q = self.pixel_of(p).unwrap_or([-1e6, -1e6]);
-                        m.push([q[0] as f32, q[1] as f32]);
-                    }
+        if self.lens.is_none() {
+            let mut m = Vec::with_capacity((cam.width * cam.height) as usize);
+            for v in 0..cam.height {
+                for u in 0..cam.width {
+                    let p = cam.to_robot([f64::from(u) + 0.5, f64::from(v) + 0.5]);
+                    let q = self.pixel_of(p).unwrap_or([-1e6, -1e6]);
+                    m.push([q[0] as f32, q[1] as f32]);
                 }
-                let m = std::sync::Arc::new(m);
-                self.lens_map = Some(m.clone());
-                m
             }
-        };
-        // Beyond the flat picture lies more of the same tray surface: its nearest edge.
-        let edge = |q: f32, n: usize| f64::from(q).clamp(0.5, n as f64 - 0.5);
-        let px = map
-            .iter()
-            .map(|q| {
-                flat.sample(edge(q[0], flat.w), edge(q[1], flat.h))
-                    .unwrap_or(0.0)
-            })
-            .collect();
-        Some(crate::vision::raster::Plane {
-            w: cam.width as usize,
-            h: cam.height as usize,
-            px,
-        })
+            self.lens = Some(Lens {
+                w: cam.width as usize,
+                h: cam.height as usize,
+                map: std::sync::Arc::new(m),
+            });
+        }
+        self.lens.clone()
     }
 
     /// The clean picture of tray `t` as it is now, drawn when the tray changed since the last.
@@ -98,43 +78,91 @@ impl SimRobot {
         lib: &crate::vision::library::Library,
         t: usize,
     ) -> Result<&View, RobotError> {
+        self.settle();
         let Some(tray) = self.trays.get(t).map(|t| &t.tray) else {
             return Err(RobotError::Fault("the simulator lost its tray".into()));
         };
-        let key = tray_key(tray);
-        if self.view.as_ref().is_none_or(|v| v.key != key) {
-            let mut clean = tray.clone();
-            clean.lighting.noise = 0.0;
-            // Drawn again only around what changed since the last picture (an instrument
-            // taken out, put back), when the last picture was of this tray.
-            let old = self.view.take().filter(|v| v.tray_index == t);
-            let mut updated = None;
-            if let Some(mut v) = old
-                && crate::vision::scene::update_plane(lib, &v.tray, &mut v.plane, &clean)
-                    .map_err(RobotError::Fault)?
-            {
-                updated = Some(v.plane);
-            }
-            let plane = match updated {
-                Some(p) => p,
-                None => {
-                    crate::vision::scene::clean_plane(lib, &clean).map_err(RobotError::Fault)?
-                }
-            };
-            let lensed = self.through_lens(&plane);
-            self.view = Some(View {
-                key,
-                tray_index: t,
-                tray: clean,
-                plane,
-                lensed,
-                grey: None,
-            });
+        if self.view.as_ref().is_none_or(|v| !v.shows(t, tray)) {
+            let tray = tray.clone();
+            let lens = self.lens();
+            let old = self.view.take();
+            self.view =
+                Some(View::of(lib, t, &tray, old, lens.as_ref()).map_err(RobotError::Fault)?);
         }
         match &self.view {
             Some(v) => Ok(v),
             None => Err(RobotError::Fault("the simulator lost its tray".into())),
         }
+    }
+
+    /// While the robot drives, the tray camera's next picture of the tray it last looked at is
+    /// drawn on a spare core, as the tray is now: the robot most often drives back to look at
+    /// it again, and the picture is then ready. The picture drawn ahead is the one drawn at the
+    /// time, bit for bit (the same clean view, brought up to date the same way, and the same
+    /// noise); it is used only when the tray, the light and the capture are still those it was
+    /// drawn for. Nothing is drawn ahead without a spare core (`errand sim` runs a mission a
+    /// core).
+    pub(super) fn look_ahead(&mut self) {
+        if self.cmd == (0.0, 0.0) || !self.ahead_on.unwrap_or_else(crate::vision::threads::spare) {
+            return;
+        }
+        let seed = picture_seed(self.captures + 1);
+        if let Some(a) = self.ahead.as_mut() {
+            let now = self.trays.get(a.tray_index).map(|t| &t.tray);
+            if now.is_some_and(|now| a.is_for(now, seed)) || !a.finished() {
+                return;
+            }
+            // Done but of a tray since changed, or for another capture: its view is still a
+            // start for the next.
+            self.settle();
+        }
+        let (Some(lib), Some(t)) = (
+            self.library.clone(),
+            self.view.as_ref().map(|v| v.tray_index),
+        ) else {
+            return;
+        };
+        let Some(tray) = self.trays.get(t).map(|t| t.tray.clone()) else {
+            return;
+        };
+        let lens = self.lens();
+        let old = self.view.take();
+        let (sigma, drawn_for) = (tray.lighting.noise, tray.clone());
+        let (tx, done) = std::sync::mpsc::channel();
+        crate::vision::threads::in_background(move || {
+            let view = View::of(&lib, t, &tray, old, lens.as_ref());
+            let picture = view.as_ref().ok().map(|v| v.picture(sigma, seed));
+            // The robot may be gone (a mission cut short): nothing waits for it then.
+            let _ = tx.send(Drawn { view, picture });
+        });
+        self.ahead = Some(Ahead {
+            tray_index: t,
+            tray: drawn_for,
+            seed,
+            done,
+            drawn: None,
+        });
+    }
+
+    /// Waits for the picture being drawn ahead, if one is: its view becomes the view, and the
+    /// picture is handed back with the seed it was drawn with.
+    fn settle(&mut self) -> Option<(Ahead, image::GrayImage)> {
+        let mut ahead = self.ahead.take()?;
+        let drawn = ahead.drawn.take().or_else(|| ahead.done.recv().ok());
+        // A view that could not be drawn: the next is drawn anew (and meets the same error).
+        let Drawn { view, picture } = drawn?;
+        self.view = view.ok();
+        picture.map(|p| (ahead, p))
+    }
+
+    /// The picture drawn ahead when it is capture `seed`'s picture of tray `t` as it is now.
+    fn picture_ahead(&mut self, t: usize, seed: u64) -> Option<image::GrayImage> {
+        let (ahead, picture) = self.settle()?;
+        let now = &self.trays.get(t)?.tray;
+        (ahead.tray_index == t && ahead.is_for(now, seed)).then(|| {
+            self.pictures_ahead += 1;
+            picture
+        })
     }
 
     /// What the gripper camera sees now.
@@ -197,11 +225,11 @@ impl SimRobot {
     }
 }
 
-/// A tray's clean picture (before sensor noise), for the state `key` of the tray.
+/// A tray's clean picture (before sensor noise), for the state of the tray it holds.
 pub(super) struct View {
-    key: u64,
     /// Which of the simulator's trays, as it was.
     tray_index: usize,
+    /// The tray as drawn, without sensor noise.
     tray: crate::vision::scene::Tray,
     plane: crate::vision::raster::Plane,
     /// `plane` as a calibrated tray camera sees it (distorted, tilted), when it is calibrated.
@@ -211,36 +239,244 @@ pub(super) struct View {
     grey: Option<Vec<f32>>,
 }
 
-/// What identifies a tray's state for the gripper camera's cache: its instruments and poses.
-fn tray_key(t: &crate::vision::scene::Tray) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in &t.placed {
-        for v in [p.pose.x, p.pose.y, p.pose.angle, p.z] {
-            h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+impl View {
+    /// Whether it shows tray `t` as `tray` is (sensor noise aside: it has none).
+    fn shows(&self, t: usize, tray: &crate::vision::scene::Tray) -> bool {
+        self.tray_index == t && same_drawing(&self.tray, tray)
+    }
+
+    /// The clean view of tray `t` as `tray` is: `old` itself when it shows that already, else
+    /// `old` drawn again around what changed (when it was of this tray), else drawn anew.
+    fn of(
+        lib: &crate::vision::library::Library,
+        t: usize,
+        tray: &crate::vision::scene::Tray,
+        old: Option<View>,
+        lens: Option<&Lens>,
+    ) -> Result<View, String> {
+        let old = match old {
+            Some(v) if v.shows(t, tray) => return Ok(v),
+            other => other,
+        };
+        let mut clean = tray.clone();
+        clean.lighting.noise = 0.0;
+        let mut updated = None;
+        if let Some(mut v) = old.filter(|v| v.tray_index == t)
+            && crate::vision::scene::update_plane(lib, &v.tray, &mut v.plane, &clean)?
+        {
+            updated = Some(v.plane);
         }
-        for b in p.id.bytes() {
-            h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        let plane = match updated {
+            Some(p) => p,
+            None => crate::vision::scene::clean_plane(lib, &clean)?,
+        };
+        let lensed = lens.map(|l| l.through(&plane));
+        Ok(View {
+            tray_index: t,
+            tray: clean,
+            plane,
+            lensed,
+            grey: None,
+        })
+    }
+
+    /// The tray camera's picture of it: through the lens when the camera is calibrated, else
+    /// the flat picture itself; with sensor noise of `sigma` grey levels drawn from `seed`.
+    fn picture(&self, sigma: f64, seed: u64) -> image::GrayImage {
+        let plane = self.lensed.as_ref().unwrap_or(&self.plane);
+        if sigma > 0.0 {
+            crate::vision::scene::with_noise(plane, sigma, seed)
+        } else {
+            plane.to_gray()
         }
     }
-    let l = &t.lighting;
-    for v in [
-        l.gain,
-        l.gradient[0],
-        l.gradient[1],
-        l.shadow[0],
-        l.shadow[1],
-        l.shadow_depth,
-        l.blur,
-    ] {
-        h = (h ^ v.to_bits()).wrapping_mul(0x0100_0000_01b3);
+}
+
+/// Whether two trays are drawn the same (the sensor noise aside: it is not in a clean view).
+fn same_drawing(a: &crate::vision::scene::Tray, b: &crate::vision::scene::Tray) -> bool {
+    (a.width, a.height) == (b.width, b.height)
+        && a.placed == b.placed
+        && a.lighting
+            == crate::vision::scene::Lighting {
+                noise: a.lighting.noise,
+                ..b.lighting.clone()
+            }
+}
+
+/// The seed of capture `n`'s sensor noise.
+fn picture_seed(n: u64) -> u64 {
+    n.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x7a1
+}
+
+/// A calibrated tray camera's lens: for each of its pixels, where on the flat picture of the
+/// surface its ray lands.
+#[derive(Clone)]
+pub(super) struct Lens {
+    w: usize,
+    h: usize,
+    map: std::sync::Arc<Vec<[f32; 2]>>,
+}
+
+impl Lens {
+    /// The flat picture `flat` as the camera sees it; beyond it lies more of the same tray
+    /// surface: its nearest edge.
+    fn through(&self, flat: &crate::vision::raster::Plane) -> crate::vision::raster::Plane {
+        let edge = |q: f32, n: usize| f64::from(q).clamp(0.5, n as f64 - 0.5);
+        let px = self
+            .map
+            .iter()
+            .map(|q| {
+                flat.sample(edge(q[0], flat.w), edge(q[1], flat.h))
+                    .unwrap_or(0.0)
+            })
+            .collect();
+        crate::vision::raster::Plane {
+            w: self.w,
+            h: self.h,
+            px,
+        }
     }
-    for v in [
-        l.seed,
-        u64::from(l.highlights),
-        t.width as u64,
-        t.height as u64,
-    ] {
-        h = (h ^ v).wrapping_mul(0x0100_0000_01b3);
+}
+
+/// A picture being drawn, or drawn, ahead of its capture.
+pub(super) struct Ahead {
+    /// Of which tray, and the tray as it was drawn (its sensor noise too).
+    tray_index: usize,
+    tray: crate::vision::scene::Tray,
+    /// The noise's seed: which capture it is for.
+    seed: u64,
+    done: std::sync::mpsc::Receiver<Drawn>,
+    /// What `done` brought, when asked whether it was done.
+    drawn: Option<Drawn>,
+}
+
+impl Ahead {
+    /// Whether it is the picture of `now` (the tray it is of, as that is now) with noise `seed`.
+    fn is_for(&self, now: &crate::vision::scene::Tray, seed: u64) -> bool {
+        self.seed == seed
+            && self.tray.lighting.noise == now.lighting.noise
+            && same_drawing(&self.tray, now)
     }
-    h ^ t.placed.len() as u64
+
+    /// Whether the drawing is done (without waiting for it).
+    fn finished(&mut self) -> bool {
+        if self.drawn.is_none() {
+            match self.done.try_recv() {
+                Ok(d) => self.drawn = Some(d),
+                Err(std::sync::mpsc::TryRecvError::Empty) => return false,
+                // The drawing is gone (it cannot be): as good as done, with nothing.
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => {}
+            }
+        }
+        true
+    }
+}
+
+/// What a drawing ahead leaves: the view brought up to date, and the picture.
+struct Drawn {
+    view: Result<View, String>,
+    picture: Option<image::GrayImage>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::robot::Robot;
+    use std::time::Duration;
+
+    /// A robot at the central supply of the demo ward, its tray piled as a dry run piles it;
+    /// pictures drawn ahead as `ahead` says; through a lens when `lens`.
+    fn robot(ahead: bool, lens: bool) -> SimRobot {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let ward = crate::world::Ward::load(&root.join("locations.yaml")).unwrap();
+        let sc = crate::sim::Scenario::default();
+        let trays = crate::sim::trays_for(&ward, &sc, 3).unwrap();
+        let start = ward.location("central_supply").unwrap().pose;
+        let lens = lens.then(|| crate::robot::Lens {
+            fx: 400.0 / 0.3,
+            fy: 400.0 / 0.3,
+            cx: 800.0,
+            cy: 600.0,
+            dist: [-0.05, 0.01, 0.0, 0.0, 0.0],
+            height_m: 0.4,
+            tilt: 0.05,
+        });
+        let mut r = SimRobot::new(ward.map.clone(), start, sc, 3)
+            .with_trays(ward.library.clone().unwrap(), trays)
+            .with_tray_lens(lens);
+        r.ahead_on = Some(ahead);
+        r
+    }
+
+    /// Turns on the spot for `ticks` control periods, then stops.
+    fn turn(r: &mut SimRobot, ticks: usize) {
+        r.set_wheels(-0.05, 0.05);
+        for _ in 0..ticks {
+            r.advance(Duration::from_millis(50));
+        }
+        r.set_wheels(0.0, 0.0);
+        r.advance(Duration::from_millis(50));
+    }
+
+    /// Back to where it faces the tray: turned as far the other way.
+    fn turn_back(r: &mut SimRobot, ticks: usize) {
+        r.set_wheels(0.05, -0.05);
+        for _ in 0..ticks {
+            r.advance(Duration::from_millis(50));
+        }
+        r.set_wheels(0.0, 0.0);
+        r.advance(Duration::from_millis(50));
+    }
+
+    /// The pictures of a morning at the tray: looked at, an instrument taken out, driving away
+    /// and back, looked at twice, driving away and back; then, while pictures are being drawn
+    /// ahead (they may be stale by the time they are done, or not: that is up to the threads),
+    /// one instrument taken out and put back, and the light changed.
+    fn pictures(r: &mut SimRobot) -> Vec<image::GrayImage> {
+        let t = r.tray_here().unwrap();
+        let mut out = vec![r.capture().unwrap()];
+        r.trays[t].tray.placed.remove(0);
+        turn(r, 4);
+        turn_back(r, 4);
+        out.push(r.capture().unwrap());
+        out.push(r.capture().unwrap());
+        turn(r, 2);
+        turn_back(r, 2);
+        out.push(r.capture().unwrap());
+        turn(r, 1);
+        let back = r.trays[t].tray.placed.remove(1);
+        turn(r, 3);
+        r.trays[t].tray.placed.push(back);
+        turn_back(r, 4);
+        out.push(r.capture().unwrap());
+        turn(r, 2);
+        r.trays[t].tray.lighting.gain *= 0.9;
+        turn_back(r, 2);
+        out.push(r.capture().unwrap());
+        out
+    }
+
+    #[test]
+    fn pictures_drawn_ahead_are_the_pictures_drawn_at_the_time() {
+        for lens in [false, true] {
+            let mut now = robot(false, lens);
+            let mut ahead = robot(true, lens);
+            let (a, b) = (pictures(&mut now), pictures(&mut ahead));
+            assert_eq!(now.pictures_ahead, 0);
+            assert!(
+                ahead.pictures_ahead >= 2,
+                "drawn ahead and taken: {}",
+                ahead.pictures_ahead
+            );
+            for (i, (a, b)) in a.iter().zip(&b).enumerate() {
+                let differ = a.as_raw().iter().zip(b.as_raw()).filter(|(p, q)| p != q);
+                assert_eq!(differ.count(), 0, "picture {i}, lens {lens}");
+            }
+            // And the gripper camera, from the view the last drawing ahead left.
+            assert_eq!(
+                now.gripper_picture().unwrap().as_raw(),
+                ahead.gripper_picture().unwrap().as_raw()
+            );
+        }
+    }
 }

@@ -73,7 +73,13 @@ pub struct SimRobot {
     view: Option<cameras::View>,
     /// With a calibrated tray camera: for each of its pixels, where on the flat picture of
     /// the surface its ray lands (worked out once).
-    lens_map: Option<std::sync::Arc<Vec<[f32; 2]>>>,
+    lens: Option<cameras::Lens>,
+    /// The tray camera's next picture, drawn ahead on a spare core while the robot drives.
+    ahead: Option<cameras::Ahead>,
+    /// Whether pictures are drawn ahead: `None` when there is a spare core.
+    ahead_on: Option<bool>,
+    /// How many pictures were drawn ahead and taken.
+    pictures_ahead: u64,
     gripper: gripper::Gripper,
 }
 
@@ -111,8 +117,9 @@ impl SimRobot {
         if let Some(c) = self.geometry.camera.as_mut() {
             c.lens = lens;
         }
-        self.lens_map = None;
+        self.lens = None;
         self.view = None;
+        self.ahead = None;
         self
     }
 
@@ -148,7 +155,10 @@ impl SimRobot {
             library: None,
             captures: 0,
             view: None,
-            lens_map: None,
+            lens: None,
+            ahead: None,
+            ahead_on: None,
+            pictures_ahead: 0,
             gripper: gripper::Gripper::new(geometry_rest(), seed),
         };
         robot.sense();
@@ -283,6 +293,7 @@ impl Robot for SimRobot {
         }
         self.step_arm(steps as f64 * h);
         self.sense();
+        self.look_ahead();
     }
 
     fn move_arm(&mut self, target: [f64; 3]) -> Result<(), RobotError> {

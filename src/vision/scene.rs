@@ -22,7 +22,7 @@ pub const GENERATOR: u32 = 3;
 pub const DEFAULT_SIZE: (usize, usize) = (1600, 1200);
 
 /// One instrument lying in a tray.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Placed {
     /// Library id.
     pub id: String,
@@ -48,7 +48,7 @@ impl Placed {
 }
 
 /// How a picture is lit and taken.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Lighting {
     /// Overall gain.
     pub gain: f64,
@@ -101,7 +101,7 @@ impl Lighting {
 }
 
 /// A tray: what lies in it, how it is lit, the picture's size.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Tray {
     /// Picture width, pixels.
     pub width: usize,

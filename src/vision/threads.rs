@@ -51,6 +51,21 @@ fn helpers() -> Option<&'static rayon_core::ThreadPool> {
         .as_ref()
 }
 
+/// Whether a core is spare for work in the background: pictures take more than one thread,
+/// and the threads beside the calling one are there.
+pub fn spare() -> bool {
+    get() > 1 && helpers().is_some()
+}
+
+/// Runs `f` on one of the threads beside the calling one, in the background (a pass it asks
+/// for runs on that thread alone); on the calling thread, at once, when there are none.
+pub fn in_background(f: impl FnOnce() + Send + 'static) {
+    match helpers() {
+        Some(pool) => pool.spawn(move || as_part(f)),
+        None => f(),
+    }
+}
+
 thread_local! {
     /// Whether this thread is working on a part of a pass (so a pass it asks for runs here).
     static IN_PASS: Cell<bool> = const { Cell::new(false) };
