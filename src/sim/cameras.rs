@@ -457,6 +457,23 @@ mod tests {
     }
 
     #[test]
+    fn an_instrument_turned_over_in_place_is_drawn_turned_over() {
+        // Same place, same height: only its side changes (a hash of poses and ids missed it).
+        let mut r = robot(false, false);
+        let t = r.tray_here().unwrap();
+        let before = r.capture().unwrap();
+        let p = &mut r.trays[t].tray.placed[0];
+        p.side = if p.side == "front" { "back" } else { "front" }.into();
+        let after = r.capture().unwrap();
+        // Drawn anew from the turned tray: the same picture, but for its noise's capture number.
+        let mut fresh = robot(false, false);
+        fresh.trays[t].tray.placed[0].side = r.trays[t].tray.placed[0].side.clone();
+        fresh.captures = 1;
+        assert_eq!(fresh.capture().unwrap().as_raw(), after.as_raw());
+        assert_ne!(before.as_raw(), after.as_raw());
+    }
+
+    #[test]
     fn pictures_drawn_ahead_are_the_pictures_drawn_at_the_time() {
         for lens in [false, true] {
             let mut now = robot(false, lens);
