@@ -353,9 +353,7 @@ pub(super) struct Ahead {
 impl Ahead {
     /// Whether it is the picture of `now` (the tray it is of, as that is now) with noise `seed`.
     fn is_for(&self, now: &crate::vision::scene::Tray, seed: u64) -> bool {
-        self.seed == seed
-            && self.tray.lighting.noise == now.lighting.noise
-            && same_drawing(&self.tray, now)
+        self.seed == seed && self.tray == *now
     }
 
     /// Whether the drawing is done (without waiting for it).
@@ -408,9 +406,10 @@ mod tests {
         r
     }
 
-    /// Turns on the spot for `ticks` control periods, then stops.
-    fn turn(r: &mut SimRobot, ticks: usize) {
-        r.set_wheels(-0.05, 0.05);
+    /// Turns on the spot for `ticks` control periods (left with `way` 1, right with −1), then
+    /// stops.
+    fn spin(r: &mut SimRobot, ticks: usize, way: f64) {
+        r.set_wheels(-0.05 * way, 0.05 * way);
         for _ in 0..ticks {
             r.advance(Duration::from_millis(50));
         }
@@ -418,14 +417,14 @@ mod tests {
         r.advance(Duration::from_millis(50));
     }
 
+    /// Turns away from the tray.
+    fn turn(r: &mut SimRobot, ticks: usize) {
+        spin(r, ticks, 1.0);
+    }
+
     /// Back to where it faces the tray: turned as far the other way.
     fn turn_back(r: &mut SimRobot, ticks: usize) {
-        r.set_wheels(0.05, -0.05);
-        for _ in 0..ticks {
-            r.advance(Duration::from_millis(50));
-        }
-        r.set_wheels(0.0, 0.0);
-        r.advance(Duration::from_millis(50));
+        spin(r, ticks, -1.0);
     }
 
     /// The pictures of a morning at the tray: looked at, an instrument taken out, driving away
