@@ -64,8 +64,10 @@ impl Master {
             "127.0.0.1",
             broker.port,
         );
+        // Sends (and, subscribed to every leaf, hears back) up to 16 MiB: the hostile tests
+        // publish messages past the vehicle's limit.
         opts.set_keep_alive(Duration::from_secs(5))
-            .set_max_packet_size(4 << 20, 4 << 20);
+            .set_max_packet_size(16 << 20, 16 << 20);
         let (client, mut conn) = Client::new(opts, 64);
         let seen: Arc<(Mutex<Vec<Msg>>, Condvar)> = Arc::default();
         let invalid: Arc<Mutex<Vec<String>>> = Arc::default();
@@ -156,11 +158,15 @@ impl Master {
     }
 
     fn raw(&self, leaf: &str, bytes: Vec<u8>) {
+        self.raw_retained(leaf, bytes, false);
+    }
+
+    fn raw_retained(&self, leaf: &str, bytes: Vec<u8>, retain: bool) {
         self.client
             .publish(
                 format!("uagv/v2/errand/{}/{leaf}", self.serial),
                 QoS::AtLeastOnce,
-                false,
+                retain,
                 bytes,
             )
             .expect("publish");
@@ -1047,5 +1053,124 @@ fn a_vehicle_drives_a_robot_over_its_link() {
     assert!((x - 1.75).hypot(y - 6.5) < 0.3, "{s}");
     let st = vehicle.terminate();
     assert!(st.success(), "{st:?}\n{}", vehicle.log());
+    master.assert_all_valid();
+}
+
+/// #33 (1, 2, 4): what one message from anyone with publish rights did to a vehicle — a state
+/// larger than its own publish limit (12,000 unknown instant actions, a 2.5 MB node id), a
+/// retained order over 4 MiB (a reconnect loop), a 3 MB order that held a pause up for 11 s —
+/// is refused, once, naming the limit, with the vehicle online throughout, a pause taking
+/// effect at once, and the next good order taken.
+#[test]
+fn one_message_cannot_take_the_vehicle_offline() {
+    let broker = Broker::start();
+    let mut master = Master::connect(&broker, "r7");
+    let mut vehicle = Vehicle::start(&broker, "r7", 10.0);
+    let (m, _) = master.wait(0, "state", 20, "at the dock", |s| s["lastNodeId"] == "dock");
+    let broken = |master: &Master| {
+        master
+            .all("connection")
+            .iter()
+            .filter(|c| c.body["connectionState"] == "CONNECTIONBROKEN")
+            .count()
+    };
+
+    // 12,000 unknown instant actions in one 0.8 MB message.
+    let mut h = master.header();
+    let many: Vec<Value> = (0..12_000)
+        .map(|k| json!({"actionType": format!("dance{k}"), "actionId": format!("d{k}"), "blockingType": "NONE"}))
+        .collect();
+    h.insert("actions".into(), many.into());
+    master.send("instantActions", Value::Object(h));
+    let (m, s) = master.wait(m, "state", 10, "refusing 12,000 instant actions", |s| {
+        errors_of(s, "validationError")
+            .iter()
+            .any(|e| e.contains("maxArrayLens.instantActions"))
+    });
+    assert!(
+        s.to_string().len() < 64 << 10,
+        "a state of {} bytes",
+        s.to_string().len()
+    );
+
+    // An order whose node id is 2.5 MB.
+    let id: String = std::iter::repeat_n('n', 2_500_000).collect();
+    master.order_json(
+        "long",
+        0,
+        json!([{"nodeId": id, "sequenceId": 0, "released": true, "actions": []}]),
+        json!([]),
+    );
+    let (m, s) = master.wait(m, "state", 10, "refusing a 2.5 MB node id", |s| {
+        errors_of(s, "validationError")
+            .iter()
+            .any(|e| e.contains("idLen"))
+    });
+    assert!(
+        s.to_string().len() < 64 << 10,
+        "a state of {} bytes",
+        s.to_string().len()
+    );
+
+    // A retained order over 4 MiB: refused once; the connection stays.
+    let mut big = master.header();
+    big.insert("orderId".into(), "big".into());
+    big.insert("padding".into(), "x".repeat(5 << 20).into());
+    master.raw_retained("order", Value::Object(big).to_string().into_bytes(), true);
+    let (m, _) = master.wait(m, "state", 20, "refusing a 5 MiB order", |s| {
+        errors_of(s, "validationError")
+            .iter()
+            .any(|e| e.contains("msgLen") && e.contains("4194304"))
+    });
+
+    // A 3 MB order of 40,000 actions, a pause right behind it: the pause is in the next
+    // states (before: 11 s later).
+    let actions: Vec<Value> = (0..40_000)
+        .map(|k| json!({"actionType": "detectObject", "actionId": format!("a{k}"), "blockingType": "HARD"}))
+        .collect();
+    master.order_json(
+        "huge",
+        0,
+        json!([{"nodeId": "dock", "sequenceId": 0, "released": true, "actions": actions}]),
+        json!([]),
+    );
+    let sent = Instant::now();
+    master.instant("p1", "startPause", json!([]));
+    let (m, s) = master.wait(m, "state", 10, "paused", |s| s["paused"] == true);
+    let waited = sent.elapsed();
+    assert!(
+        waited < Duration::from_secs(3),
+        "the pause took {waited:?} behind the order"
+    );
+    assert_eq!(s["orderId"], "", "the huge order was refused: {s}");
+    master.instant("p2", "stopPause", json!([]));
+    let (m, _) = master.wait(m, "state", 10, "resumed", |s| s["paused"] == false);
+
+    // Still online, never broken; the retained message is read again on a new connection and
+    // refused again, not a reconnect loop.
+    std::thread::sleep(Duration::from_secs(2));
+    assert_eq!(broken(&master), 0, "the vehicle's connection broke");
+    vehicle.terminate();
+    let mut vehicle = Vehicle::start(&broker, "r7", 10.0);
+    let (m, _) = master.wait(m, "connection", 20, "ONLINE again", |c| {
+        c["connectionState"] == "ONLINE"
+    });
+    let (m, _) = master.wait(m, "state", 20, "refusing the retained order again", |s| {
+        errors_of(s, "validationError")
+            .iter()
+            .any(|e| e.contains("msgLen"))
+    });
+    std::thread::sleep(Duration::from_secs(2));
+    assert_eq!(broken(&master), 0, "the vehicle's connection broke");
+    // Clear the retained message; a good order is taken.
+    master.raw_retained("order", Vec::new(), true);
+    master.order(
+        "good",
+        0,
+        0,
+        &[("dock", true, none()), ("corridor_west", true, none())],
+    );
+    master.wait(m, "state", 10, "holding good", |s| s["orderId"] == "good");
+    vehicle.terminate();
     master.assert_all_valid();
 }

@@ -96,8 +96,12 @@ fn topic_level(what: &str, s: &str) -> Result<(), Failure> {
 impl Common {
     fn check(&self) -> Result<Broker, Failure> {
         super::check_rate(self.rate)?;
-        if !(self.speed.is_finite() && self.speed > 0.0) {
-            return Err(Failure::Usage("--speed must be a positive factor".into()));
+        if !(super::live::SPEED_MIN..=super::live::SPEED_MAX).contains(&self.speed) {
+            return Err(Failure::Usage(format!(
+                "--speed must be a factor from {} to {} (1 is real time)",
+                super::live::SPEED_MIN,
+                super::live::SPEED_MAX
+            )));
         }
         if !(self.visualization_hz.is_finite() && self.visualization_hz > 0.0) {
             return Err(Failure::Usage("--visualization-hz must be above 0".into()));
@@ -119,18 +123,24 @@ impl Common {
         VehicleConfig {
             me,
             ward: ward.clone(),
-            period: Duration::from_secs_f64(1.0 / self.rate),
+            period: errand::bt::seconds(1.0 / self.rate),
             speed,
-            step_limit: Duration::from_secs_f64(self.step_limit),
+            step_limit: errand::bt::seconds(self.step_limit),
             visualization_hz: self.visualization_hz,
             quit: quit.clone(),
-            missions_dir: locations
-                .parent()
-                .map(Path::to_path_buf)
-                .unwrap_or_default(),
+            ward_dir: ward_dir(locations),
+            missions: errand::vda::vehicle::steps::offered(&ward_dir(locations)),
             accel_mps2: errand::sim::WHEEL_ACCEL_MPS2,
         }
     }
+}
+
+/// The ward's directory: where `locations.yaml` is.
+fn ward_dir(locations: &Path) -> std::path::PathBuf {
+    locations
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default()
 }
 
 /// Runs one vehicle until SIGINT / SIGTERM.
@@ -148,7 +158,7 @@ pub fn vehicle(locations: &Path, a: &VehicleArgs) -> Outcome {
     };
     let quit = super::signal_number();
     super::log_to_stderr("vehicle");
-    let (tx, rx) = std::sync::mpsc::channel();
+    let (tx, rx) = errand::vda::vehicle::inbox();
     let mqtt = Mqtt::connect(&broker, &me, tx).map_err(|e| problem("vehicle::mqtt", e))?;
     note!(
         "vehicle: {} on {}:{} ({}), VDA 5050 {}",
@@ -241,7 +251,7 @@ pub fn fleet(locations: &Path, a: &FleetArgs) -> Outcome {
                             .collect::<Vec<_>>()
                             .join("; ")
                     })?;
-                let (tx, rx) = std::sync::mpsc::channel();
+                let (tx, rx) = errand::vda::vehicle::inbox();
                 let mqtt = Mqtt::connect(&broker, &me, tx)?;
                 errand::vda::vehicle::run(&cfg, sim, start, &rx, &mqtt);
                 let _ = mqtt.close(Duration::from_secs(2));

@@ -9,15 +9,18 @@
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::Sender;
+use std::sync::mpsc::SyncSender;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, SystemTime};
 
 use rumqttc::{Client, Event, LastWill, MqttOptions, Packet, QoS};
 use serde_json::{Map, Value};
 
-use super::msg::Identity;
-use super::vehicle::{Bus, Inbox};
+use super::msg::{Identity, limits};
+use super::vehicle::{Bus, Inbox, Leaf};
+
+/// The largest packet MQTT 3.1.1 can carry: its remaining length's largest value.
+const MQTT_MAX_PACKET: usize = 268_435_455;
 
 /// Where the broker is: `mqtt://HOST:PORT` (`PORT` 1883 when left out).
 #[derive(Debug, Clone, PartialEq)]
@@ -104,14 +107,21 @@ fn back_off(n: u32) -> Duration {
 impl Mqtt {
     /// Connects `me` to `broker` (in the background: a broker not up yet is tried again with
     /// back-off) and hands what arrives to `inbox`.
-    pub fn connect(broker: &Broker, me: &Identity, inbox: Sender<Inbox>) -> Result<Mqtt, String> {
+    pub fn connect(
+        broker: &Broker,
+        me: &Identity,
+        inbox: SyncSender<Inbox>,
+    ) -> Result<Mqtt, String> {
         let ids = Arc::new(Ids::default());
         let id = format!("errand-{}-{}", me.manufacturer, me.serial);
         let mut opts = MqttOptions::new(id, broker.host.clone(), broker.port);
         // §6.14: a heartbeat of about 15 s; the will is set when the connection is made.
         opts.set_keep_alive(Duration::from_secs(15))
             .set_clean_session(true)
-            .set_max_packet_size(4 << 20, 4 << 20)
+            // Any packet MQTT allows is read, so one too large for the vehicle is refused as a
+            // message (a `validationError`) instead of breaking the connection: a retained
+            // one would break every reconnection after it. Nothing errand sends is as large.
+            .set_max_packet_size(MQTT_MAX_PACKET, limits::MSG_LEN + 4096)
             .set_last_will(LastWill::new(
                 me.topic("connection"),
                 connection(me, &ids, "CONNECTIONBROKEN"),
@@ -165,13 +175,19 @@ impl Mqtt {
                                 }
                             }
                             Ok(Event::Incoming(Packet::Publish(p))) => {
-                                let bytes = p.payload.to_vec();
-                                let m = if p.topic == order {
-                                    Inbox::Order(bytes)
+                                let leaf = if p.topic == order {
+                                    Leaf::Order
                                 } else if p.topic == instant {
-                                    Inbox::Instant(bytes)
+                                    Leaf::Instant
                                 } else {
                                     continue;
+                                };
+                                let m = if p.payload.len() > limits::MSG_LEN {
+                                    Inbox::Oversized(leaf, p.payload.len())
+                                } else if leaf == Leaf::Order {
+                                    Inbox::Order(p.payload.to_vec())
+                                } else {
+                                    Inbox::Instant(p.payload.to_vec())
                                 };
                                 if inbox.send(m).is_err() {
                                     break;
@@ -250,6 +266,16 @@ impl Bus for Mqtt {
         let mut m = self.me.header(self.ids.next(leaf), SystemTime::now());
         m.extend(body);
         let bytes = Value::Object(m).to_string().into_bytes();
+        if bytes.len() > limits::MSG_LEN {
+            // Never sent: a packet over the client's limit would break the connection.
+            log::error!(
+                "{}: a {leaf} message of {} bytes is over the {} byte limit and was not sent",
+                self.me.serial,
+                bytes.len(),
+                limits::MSG_LEN
+            );
+            return;
+        }
         if let Err(e) = self
             .client
             .try_publish(self.me.topic(leaf), QoS::AtMostOnce, retain, bytes)

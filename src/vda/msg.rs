@@ -11,6 +11,161 @@ use serde::Deserialize;
 /// The protocol version errand speaks: VDA 5050 2.1.0.
 pub const VERSION: &str = "2.1.0";
 
+/// What a vehicle takes from master control and what its state carries at most, declared in
+/// the factsheet's `protocolLimits` (§6.15): a message beyond one is refused whole with a
+/// `validationError` naming the limit, before any of it is acted on.
+pub mod limits {
+    /// The longest MQTT message read, bytes (`maxStringLens.msgLen`). The vehicle's own
+    /// messages stay below it too.
+    pub const MSG_LEN: usize = 4 << 20;
+    /// The longest id: `orderId`, `nodeId`, `edgeId`, `actionId`, `mapId` (`idLen`).
+    pub const ID_LEN: usize = 128;
+    /// The longest `actionType`, parameter key (`enumLen`).
+    pub const ENUM_LEN: usize = 64;
+    /// Nodes in one order (`order.nodes`).
+    pub const ORDER_NODES: usize = 128;
+    /// Edges in one order (`order.edges`).
+    pub const ORDER_EDGES: usize = ORDER_NODES - 1;
+    /// Actions on one node (`node.actions`).
+    pub const NODE_ACTIONS: usize = 8;
+    /// Actions on one edge (`edge.actions`; errand refuses any, as an `orderError`).
+    pub const EDGE_ACTIONS: usize = 8;
+    /// Parameters of one action (`actions.actionsParameters`).
+    pub const ACTION_PARAMETERS: usize = 16;
+    /// Instant actions in one message (`instantActions`).
+    pub const INSTANT_ACTIONS: usize = 32;
+    /// Errors in one state (`state.errors`): the newest kept, a fatal one before any warning.
+    pub const STATE_ERRORS: usize = 32;
+    /// References of one error (`error.errorReferences`).
+    pub const ERROR_REFERENCES: usize = 8;
+    /// The longest text the state repeats (an error's description, a reference's value, an
+    /// action's description or result), characters: longer text is cut, ending in `…`.
+    pub const TEXT_LEN: usize = 400;
+}
+
+pub use crate::diag::cut;
+
+/// What a message that is too large says, and where: its id (cut) and its length.
+fn too_long(what: &str, id: &str, len: usize, limit: usize, key: &str) -> String {
+    format!(
+        "{what} `{}` is {len} characters long; this vehicle takes at most {limit} (factsheet protocolLimits.maxStringLens.{key})",
+        cut(id, 40)
+    )
+}
+
+/// A message's arrays and ids within [`limits`]; `Err`: the first one beyond, in words.
+pub trait Limited {
+    /// Checks the message against [`limits`].
+    fn within_limits(&self) -> Result<(), String>;
+}
+
+fn id_ok(what: &str, id: &str) -> Result<(), String> {
+    let n = id.chars().count();
+    if n > limits::ID_LEN {
+        return Err(too_long(what, id, n, limits::ID_LEN, "idLen"));
+    }
+    Ok(())
+}
+
+fn count_ok(what: &str, n: usize, limit: usize, key: &str) -> Result<(), String> {
+    if n > limit {
+        return Err(format!(
+            "{what} {n}; this vehicle takes at most {limit} (factsheet protocolLimits.maxArrayLens.{key})"
+        ));
+    }
+    Ok(())
+}
+
+fn action_ok(a: &Action) -> Result<(), String> {
+    id_ok("actionId", &a.action_id)?;
+    let n = a.action_type.chars().count();
+    if n > limits::ENUM_LEN {
+        return Err(too_long(
+            "actionType",
+            &a.action_type,
+            n,
+            limits::ENUM_LEN,
+            "enumLen",
+        ));
+    }
+    let params = a.action_parameters.as_deref().unwrap_or_default();
+    count_ok(
+        &format!("action `{}` has parameters:", cut(&a.action_id, 40)),
+        params.len(),
+        limits::ACTION_PARAMETERS,
+        "actions.actionsParameters",
+    )?;
+    for p in params {
+        let n = p.key.chars().count();
+        if n > limits::ENUM_LEN {
+            return Err(too_long(
+                "a parameter key",
+                &p.key,
+                n,
+                limits::ENUM_LEN,
+                "enumLen",
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl Limited for Order {
+    fn within_limits(&self) -> Result<(), String> {
+        id_ok("orderId", &self.order_id)?;
+        count_ok(
+            "the order has nodes:",
+            self.nodes.len(),
+            limits::ORDER_NODES,
+            "order.nodes",
+        )?;
+        count_ok(
+            "the order has edges:",
+            self.edges.len(),
+            limits::ORDER_EDGES,
+            "order.edges",
+        )?;
+        for n in &self.nodes {
+            id_ok("nodeId", &n.node_id)?;
+            if let Some(p) = &n.node_position {
+                id_ok("mapId", &p.map_id)?;
+            }
+            count_ok(
+                &format!("node `{}` has actions:", cut(&n.node_id, 40)),
+                n.actions.len(),
+                limits::NODE_ACTIONS,
+                "node.actions",
+            )?;
+            n.actions.iter().try_for_each(action_ok)?;
+        }
+        for e in &self.edges {
+            id_ok("edgeId", &e.edge_id)?;
+            id_ok("startNodeId", &e.start_node_id)?;
+            id_ok("endNodeId", &e.end_node_id)?;
+            count_ok(
+                &format!("edge `{}` has actions:", cut(&e.edge_id, 40)),
+                e.actions.len(),
+                limits::EDGE_ACTIONS,
+                "edge.actions",
+            )?;
+            e.actions.iter().try_for_each(action_ok)?;
+        }
+        Ok(())
+    }
+}
+
+impl Limited for InstantActions {
+    fn within_limits(&self) -> Result<(), String> {
+        count_ok(
+            "the message has instant actions:",
+            self.actions.len(),
+            limits::INSTANT_ACTIONS,
+            "instantActions",
+        )?;
+        self.actions.iter().try_for_each(action_ok)
+    }
+}
+
 /// An action's parameter: a key and any JSON value.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(rename_all = "camelCase")]
@@ -213,9 +368,10 @@ pub struct Invalid {
     pub references: Vec<(String, String)>,
 }
 
-/// Reads a message of type `T` off the wire, checking the header first: JSON, then the
-/// version (2.x), then that it is for this vehicle, then every field's type.
-pub fn read<T: serde::de::DeserializeOwned>(
+/// Reads a message of type `T` off the wire, checking the header first: its length, JSON,
+/// then the version (2.x), then that it is for this vehicle, then every field's type, then
+/// [`limits`].
+pub fn read<T: serde::de::DeserializeOwned + Limited>(
     bytes: &[u8],
     me: &Identity,
     topic: &str,
@@ -224,6 +380,9 @@ pub fn read<T: serde::de::DeserializeOwned>(
         why,
         references: vec![("topic".into(), topic.into())],
     };
+    if bytes.len() > limits::MSG_LEN {
+        return Err(invalid(oversized(topic, bytes.len())));
+    }
     let value: serde_json::Value = serde_json::from_slice(bytes)
         .map_err(|e| invalid(format!("the {topic} message is not JSON: {e}")))?;
     let Some(obj) = value.as_object() else {
@@ -234,7 +393,8 @@ pub fn read<T: serde::de::DeserializeOwned>(
         Some(v) if v.split('.').next() == Some("2") => {}
         Some(v) => {
             return Err(invalid(format!(
-                "the {topic} message is VDA 5050 version {v}; this vehicle speaks {VERSION}"
+                "the {topic} message is VDA 5050 version {}; this vehicle speaks {VERSION}",
+                cut(v, 40)
             )));
         }
         None => {
@@ -251,7 +411,8 @@ pub fn read<T: serde::de::DeserializeOwned>(
             Some(v) if v == mine => {}
             Some(v) => {
                 return Err(invalid(format!(
-                    "the {topic} message is for {key} `{v}`; this vehicle is `{mine}`"
+                    "the {topic} message is for {key} `{}`; this vehicle is `{mine}`",
+                    cut(v, 40)
                 )));
             }
             None => {
@@ -266,10 +427,27 @@ pub fn read<T: serde::de::DeserializeOwned>(
             "the {topic} message has no `timestamp` string"
         )));
     }
-    serde_path_to_error::deserialize(value).map_err(|e| {
+    let header = obj.get("headerId").and_then(|v| v.as_u64());
+    let read: T = serde_path_to_error::deserialize(value).map_err(|e| {
         let at = e.path().to_string();
         invalid(format!("the {topic} message's `{at}`: {}", e.inner()))
-    })
+    })?;
+    read.within_limits().map_err(|why| {
+        let mut e = invalid(format!("the {topic} message: {why}"));
+        if let Some(h) = header {
+            e.references.push(("headerId".into(), h.to_string()));
+        }
+        e
+    })?;
+    Ok(read)
+}
+
+/// Why a message over [`limits::MSG_LEN`] is refused.
+pub fn oversized(topic: &str, len: usize) -> String {
+    format!(
+        "the {topic} message is {len} bytes; this vehicle reads messages of at most {} bytes (factsheet protocolLimits.maxStringLens.msgLen): it was not read",
+        limits::MSG_LEN
+    )
 }
 
 /// `at` as ISO 8601 UTC with milliseconds (`2026-12-16T22:45:43.123Z`).

@@ -5,7 +5,7 @@
 //! Pure bookkeeping against the ward: it neither drives nor publishes. The vehicle asks it what
 //! to do next ([`Book::next`]) and tells it what happened.
 
-use super::msg::{Action, Edge, Invalid, Node, Order};
+use super::msg::{Action, Edge, Invalid, Node, Order, cut, limits};
 use crate::world::Ward;
 
 /// An action's state (§6.11).
@@ -80,6 +80,28 @@ impl VdaError {
             references,
         }
     }
+
+    /// Within what a state carries of one error: the description and each reference's value
+    /// cut to [`limits::TEXT_LEN`], at most [`limits::ERROR_REFERENCES`] references.
+    fn bounded(mut self) -> Self {
+        self.description = cut(&self.description, limits::TEXT_LEN);
+        self.references.truncate(limits::ERROR_REFERENCES);
+        for (k, v) in &mut self.references {
+            *k = cut(k, limits::ENUM_LEN);
+            *v = cut(v, limits::TEXT_LEN);
+        }
+        self
+    }
+
+    /// Whether it is about an instant action or an `instantActions` message.
+    fn about_instant_actions(&self) -> bool {
+        INSTANT_WARNINGS.contains(&self.kind.as_str())
+            || (self.kind == "validationError"
+                && self
+                    .references
+                    .iter()
+                    .any(|(k, v)| k == "topic" && v.ends_with("instantActions")))
+    }
 }
 
 /// A node of the order, placed in the ward.
@@ -98,6 +120,11 @@ pub struct Stop {
 /// How close the vehicle must stand to a node given without `allowedDeviationXY`, metres: the
 /// distance at which errand counts the robot as at a location.
 pub const DEFAULT_DEVIATION_M: f64 = 0.5;
+
+/// The largest |theta| the order schema allows (its bound of π, as it writes it: a hair above
+/// `std::f64::consts::PI`, which is why the literal stays).
+#[allow(clippy::approx_constant)]
+pub const THETA_MAX: f64 = 3.14159265359;
 
 /// What the vehicle is to do next.
 #[derive(Debug, Clone, PartialEq)]
@@ -145,6 +172,11 @@ const ORDER_WARNINGS: [&str; 4] = [
     "noRouteError",
 ];
 
+/// The kinds of error about an instant action: reported until the next `instantActions`
+/// message is read or an order is taken (they are warnings: each says what became of the last
+/// message).
+const INSTANT_WARNINGS: [&str; 2] = ["instantActionError", "noOrderToCancel"];
+
 /// What became of an order message.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Taken {
@@ -180,11 +212,30 @@ impl Book {
             })
     }
 
-    /// Adds an error, once (the same error sent again stays one entry).
+    /// Adds an error, bounded: its text cut ([`VdaError::bounded`]); the same kind and
+    /// description again is one entry (with the newest references); beyond
+    /// [`limits::STATE_ERRORS`] the oldest warning goes (a fatal error only when all are fatal).
     pub fn report(&mut self, e: VdaError) {
-        if !self.errors.contains(&e) {
-            self.errors.push(e);
+        let e = e.bounded();
+        if let Some(old) = self
+            .errors
+            .iter_mut()
+            .find(|o| o.kind == e.kind && o.description == e.description && o.fatal == e.fatal)
+        {
+            *old = e;
+            return;
         }
+        self.errors.push(e);
+        while self.errors.len() > limits::STATE_ERRORS {
+            let i = self.errors.iter().position(|e| !e.fatal).unwrap_or(0);
+            self.errors.remove(i);
+        }
+    }
+
+    /// Removes the warnings about instant actions: a new `instantActions` message is read.
+    pub fn clear_instant_warnings(&mut self) {
+        self.errors
+            .retain(|e| e.fatal || !e.about_instant_actions());
     }
 
     /// Removes the errors of `kind`.
@@ -202,7 +253,21 @@ impl Book {
             r.extend(extra);
             r
         };
-        let stops = match shape(&order).and_then(|()| place_all(&order.nodes, ward)) {
+        if let Err(Invalid { why, references }) = shape(&order) {
+            self.report(VdaError::warning("validationError", why, refs(references)));
+            return Taken::Refused;
+        }
+        // A new order while one runs is refused before anything costly (placing the nodes,
+        // building the actions' missions) is done.
+        if order.order_id != self.order_id && self.busy() {
+            let why = format!(
+                "order `{}` is still running (nodes or actions left): cancel it (instant action cancelOrder) before sending order `{}`",
+                self.order_id, order.order_id
+            );
+            self.report(VdaError::warning("orderError", why, refs(Vec::new())));
+            return Taken::Refused;
+        }
+        let stops = match place_all(&order.nodes, ward) {
             Ok(stops) => stops,
             Err(Invalid { why, references }) => {
                 self.report(VdaError::warning("validationError", why, refs(references)));
@@ -225,14 +290,6 @@ impl Book {
             return Taken::Refused;
         };
         if order.order_id != self.order_id {
-            if self.busy() {
-                let why = format!(
-                    "order `{}` is still running (nodes or actions left): cancel it (instant action cancelOrder) before sending order `{}`",
-                    self.order_id, order.order_id
-                );
-                self.report(VdaError::warning("orderError", why, refs(Vec::new())));
-                return Taken::Refused;
-            }
             let d = (first.at.0 - here[0]).hypot(first.at.1 - here[1]);
             if d > first.deviation_m {
                 let why = format!(
@@ -246,9 +303,11 @@ impl Book {
                 ));
                 return Taken::Refused;
             }
-            self.errors
-                .retain(|e| !ORDER_WARNINGS.contains(&e.kind.as_str()));
-            self.errors.retain(|e| e.kind != "actionFailed");
+            self.errors.retain(|e| {
+                !ORDER_WARNINGS.contains(&e.kind.as_str())
+                    && e.kind != "actionFailed"
+                    && !e.about_instant_actions()
+            });
             // §6.10.6: action states are kept until a new order arrives; what still runs stays.
             self.actions.retain(|a| !a.status.ended());
             self.order_id = order.order_id.clone();
@@ -545,6 +604,12 @@ fn place_all(nodes: &[Node], ward: &Ward) -> Result<Vec<Stop>, Invalid> {
                 {
                     return Err(invalid(format!(
                         "node `{}`'s position is not a finite number",
+                        n.node_id
+                    )));
+                }
+                if let Some(t) = p.theta.filter(|t| t.abs() > THETA_MAX) {
+                    return Err(invalid(format!(
+                        "node `{}`'s theta {t} is outside [-π, π] (the order schema's range, -3.14159265359 to 3.14159265359)",
                         n.node_id
                     )));
                 }

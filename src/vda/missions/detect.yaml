@@ -1,0 +1,3 @@
+mission: vda_detect
+tree:
+  identify: {}

@@ -1,0 +1,5 @@
+mission: vda_detect
+params:
+  kind: { type: string }
+tree:
+  identify: { kind: $kind }

@@ -1,0 +1,5 @@
+mission: vda_drop
+params:
+  to: { type: location }
+tree:
+  deliver: { at: $to }
