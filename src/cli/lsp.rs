@@ -1,18 +1,19 @@
-//! `errand lsp`: a language server over stdio (JSON-RPC with `Content-Length` framing, by
-//! rust-analyzer's `lsp-server`). The answers come from `errand::edit`; this file holds the
-//! protocol loop, the open documents and the wards they belong to.
+//! `errand lsp`: a language server over stdio (JSON-RPC with `Content-Length` framing,
+//! `errand::edit::rpc`: every size bounded, a message that cannot be read answered with a parse
+//! error and skipped). The answers come from `errand::edit`; this file holds the protocol's
+//! lifecycle (initialize, shutdown, exit), the open documents and the wards they belong to.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
 
+use errand::edit::rpc::{self, Frame, Incoming, code};
 use errand::edit::{self, Position};
 use errand::world::Ward;
-use lsp_server::{Connection, ErrorCode, Message, Notification, Request, Response};
 use serde_json::{Value as Json, json};
 
-use super::{Failure, Outcome};
+use super::Outcome;
 
 /// The language server for missions.
 #[derive(clap::Args)]
@@ -22,8 +23,8 @@ pub struct LspArgs {
     stdio: bool,
 }
 
-struct Server<'c> {
-    connection: &'c Connection,
+struct Server<W: std::io::Write> {
+    out: std::cell::RefCell<W>,
     /// `--locations`, when given: every document's ward.
     given_ward: Option<PathBuf>,
     /// Open documents: URI → (path, text).
@@ -34,7 +35,12 @@ struct Server<'c> {
 
 const WARD_FILE: &str = "locations.yaml";
 
-impl Server<'_> {
+impl<W: std::io::Write> Server<W> {
+    /// Sends one message; `false`: the editor is gone.
+    fn send(&self, msg: &Json) -> bool {
+        rpc::write_frame(&mut *self.out.borrow_mut(), msg).is_ok()
+    }
+
     /// The ward of a document: `--locations`, else `locations.yaml` beside it or in a parent.
     fn ward_path(&self, doc: &Path) -> Option<PathBuf> {
         if let Some(p) = &self.given_ward {
@@ -73,13 +79,7 @@ impl Server<'_> {
 
     fn publish(&self, path: &Path, diagnostics: Vec<Json>) {
         let params = json!({"uri": edit::path_to_uri(path), "diagnostics": diagnostics});
-        let _ = self
-            .connection
-            .sender
-            .send(Message::Notification(Notification::new(
-                "textDocument/publishDiagnostics".into(),
-                params,
-            )));
+        self.send(&json!({"jsonrpc": "2.0", "method": "textDocument/publishDiagnostics", "params": params}));
     }
 
     fn check(&mut self, uri: &str) {
@@ -96,14 +96,13 @@ impl Server<'_> {
         }
     }
 
-    fn notification(&mut self, n: Notification) {
-        let p = &n.params;
+    fn notification(&mut self, method: &str, p: &Json) {
         let uri = p
             .pointer("/textDocument/uri")
             .and_then(Json::as_str)
             .unwrap_or("")
             .to_string();
-        match n.method.as_str() {
+        match method {
             "textDocument/didOpen" => {
                 let Some(path) = edit::uri_to_path(&uri) else {
                     return;
@@ -153,41 +152,48 @@ impl Server<'_> {
         }
     }
 
-    fn request(&mut self, r: &Request) -> Response {
+    fn request(&mut self, id: Json, method: &str, p: &Json) -> Json {
         const ANSWERED: [&str; 3] = [
             "textDocument/completion",
             "textDocument/hover",
             "textDocument/definition",
         ];
-        if !ANSWERED.contains(&r.method.as_str()) {
-            return Response::new_err(
-                r.id.clone(),
-                ErrorCode::MethodNotFound as i32,
-                format!("errand lsp does not answer {}", r.method),
+        if !ANSWERED.contains(&method) {
+            return rpc::err(
+                id,
+                code::METHOD_NOT_FOUND,
+                format!(
+                    "errand lsp does not answer {}",
+                    errand::diag::cut(method, 80)
+                ),
             );
         }
-        let p = &r.params;
         let uri = p
             .pointer("/textDocument/uri")
             .and_then(Json::as_str)
             .unwrap_or("");
-        let pos = Position {
-            line: p
-                .pointer("/position/line")
-                .and_then(Json::as_u64)
-                .unwrap_or(0) as u32,
-            character: p
-                .pointer("/position/character")
-                .and_then(Json::as_u64)
-                .unwrap_or(0) as u32,
+        // A position is a u32 pair (LSP's uinteger): larger ones are refused, not wrapped
+        // round to another line.
+        let at = |key: &str| {
+            p.pointer(key)
+                .map_or(Some(0), |v| v.as_u64().and_then(|n| u32::try_from(n).ok()))
         };
+        let (Some(line), Some(character)) = (at("/position/line"), at("/position/character"))
+        else {
+            return rpc::err(
+                id,
+                code::INVALID_PARAMS,
+                "a position's line and character are numbers from 0 to 4294967295",
+            );
+        };
+        let pos = Position { line, character };
         let Some((path, text)) = self.docs.get(uri).cloned() else {
-            return Response::new_ok(r.id.clone(), Json::Null);
+            return rpc::ok(id, Json::Null);
         };
         let ward = self.ward_for(&path);
         let actions = errand::actions::declared::<()>().specs();
         let rhai = path.extension().is_some_and(|e| e == "rhai");
-        let result = match r.method.as_str() {
+        let result = match method {
             "textDocument/completion" => {
                 let items = if rhai {
                     edit::completion_rhai(&text, pos, &actions, ward.as_deref())
@@ -211,13 +217,25 @@ impl Server<'_> {
             }
             _ => Json::Null,
         };
-        Response::new_ok(r.id.clone(), result)
+        rpc::ok(id, result)
     }
 }
 
-/// Serves one editor until it says `shutdown` and `exit`.
+/// Serves one editor until it says `exit` (or closes the stream): exit code 0 after a
+/// `shutdown`, 1 without one, as the protocol says.
 pub fn lsp(locations: Option<&Path>, _a: &LspArgs) -> Outcome {
-    let (connection, io) = Connection::stdio();
+    let stdin = std::io::stdin();
+    let mut input = stdin.lock();
+    let code = serve(locations, &mut input, std::io::stdout().lock());
+    Ok(ExitCode::from(code))
+}
+
+/// The protocol's lifecycle over `input` and `out`: the exit code.
+pub fn serve(
+    locations: Option<&Path>,
+    input: &mut impl std::io::BufRead,
+    out: impl std::io::Write,
+) -> u8 {
     let capabilities = json!({
         "capabilities": {
             "positionEncoding": "utf-16",
@@ -228,38 +246,66 @@ pub fn lsp(locations: Option<&Path>, _a: &LspArgs) -> Outcome {
         },
         "serverInfo": {"name": "errand", "version": env!("CARGO_PKG_VERSION")},
     });
-    let (id, _params) = connection
-        .initialize_start()
-        .map_err(|e| Failure::Error(format!("the editor did not initialize: {e}")))?;
-    connection
-        .initialize_finish(id, capabilities)
-        .map_err(|e| Failure::Error(format!("the editor did not initialize: {e}")))?;
     let mut server = Server {
-        connection: &connection,
+        out: std::cell::RefCell::new(out),
         given_ward: locations.map(Path::to_path_buf),
         docs: HashMap::new(),
         wards: HashMap::new(),
     };
-    for msg in &connection.receiver {
-        match msg {
-            Message::Request(r) => {
-                match connection.handle_shutdown(&r) {
-                    Ok(true) => break,
-                    Ok(false) => {}
-                    Err(e) => return Err(Failure::Error(format!("the editor left: {e}"))),
+    let (mut initialized, mut shut_down) = (false, false);
+    loop {
+        let frame = match rpc::read_frame(input, rpc::max_body()) {
+            Ok(f) => f,
+            Err(_) => return u8::from(!shut_down),
+        };
+        let msg = match frame {
+            Frame::End => return u8::from(!shut_down),
+            Frame::Bad(why) => {
+                if !server.send(&rpc::err(Json::Null, code::PARSE_ERROR, why)) {
+                    return 1;
                 }
-                let resp = server.request(&r);
-                if connection.sender.send(Message::Response(resp)).is_err() {
-                    break;
-                }
+                continue;
             }
-            Message::Notification(n) => server.notification(n),
-            Message::Response(_) => {}
+            Frame::Message(m) => rpc::classify(m),
+        };
+        let answer = match msg {
+            Incoming::Response => None,
+            Incoming::Invalid { id, why } => Some(rpc::err(id, code::INVALID_REQUEST, why)),
+            Incoming::Notification { method, params } => {
+                match method.as_str() {
+                    "exit" => return u8::from(!shut_down),
+                    _ if !initialized || shut_down => {}
+                    m => server.notification(m, &params),
+                }
+                None
+            }
+            Incoming::Request { id, method, params } => Some(match method.as_str() {
+                _ if shut_down => rpc::err(
+                    id,
+                    code::INVALID_REQUEST,
+                    "the server is shut down: only `exit` is taken now",
+                ),
+                "initialize" if initialized => {
+                    rpc::err(id, code::INVALID_REQUEST, "initialize was sent already")
+                }
+                "initialize" => {
+                    initialized = true;
+                    rpc::ok(id, capabilities.clone())
+                }
+                _ if !initialized => {
+                    rpc::err(id, code::SERVER_NOT_INITIALIZED, "send initialize first")
+                }
+                "shutdown" => {
+                    shut_down = true;
+                    rpc::ok(id, Json::Null)
+                }
+                m => server.request(id, m, &params),
+            }),
+        };
+        if let Some(a) = answer
+            && !server.send(&a)
+        {
+            return 1;
         }
     }
-    drop(server);
-    drop(connection);
-    io.join()
-        .map_err(|e| Failure::Error(format!("the editor's connection failed: {e}")))?;
-    Ok(ExitCode::SUCCESS)
 }

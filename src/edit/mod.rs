@@ -13,6 +13,7 @@ use crate::diag::Diagnostic;
 use crate::world::Ward;
 
 pub mod context;
+pub mod rpc;
 
 use context::{Context, context_at, word_at};
 
