@@ -343,6 +343,42 @@ fn the_tray_camera_calibration_is_read_as_ros_writes_it_and_its_mistakes_are_pla
             camera_info("plumb_bob", fx, "0, 0, 0, 0, 0"),
             vec!["nowhere.yaml"],
         ),
+        // #33 (14): absurd calibrations passed `check`, and the run blamed the tray.
+        (
+            robot,
+            camera_info("plumb_bob", fx, "0, 0, 0, 0, 0").replacen(
+                &format!("0, {fx}, 590"),
+                "0, 13, 590",
+                1,
+            ),
+            vec![
+                "fy 13 px is no lens of a 1600×1200 camera",
+                "tray_camera.yaml:",
+            ],
+        ),
+        (
+            robot,
+            camera_info("plumb_bob", fx, "0, 0, 0, 0, 0").replacen(
+                &format!("0, {fx}, 590"),
+                "0, 1e300, 590",
+                1,
+            ),
+            vec!["is no lens of a 1600×1200 camera"],
+        ),
+        (
+            robot,
+            camera_info("plumb_bob", fx, "0, 0, 0, 0, 0").replacen(
+                &format!("0, {fx}, 590"),
+                &format!("0, {}, 590", fx * 2.5),
+                1,
+            ),
+            vec!["times as tall as wide"],
+        ),
+        (
+            robot,
+            camera_info("plumb_bob", fx, "-10, 0, 0, 0, 0"),
+            vec!["the distortion folds back", "cannot be undone"],
+        ),
     ] {
         let (_d, w) = ward_with_robot(robot, Some(&info));
         let e = w.map(|_| ()).unwrap_err();

@@ -285,6 +285,8 @@ fn from_doc(file: &Arc<SourceFile>, doc: &Value) -> Result<CameraInfo, Vec<Diagn
                 format!("the principal point ({cx}, {cy}) lies outside the {w}×{h} image"),
                 "not in the image",
             ));
+        } else if let Some(why) = focal_problem(fx, fy, w, h) {
+            d.push(at(file, place, why, "no such lens"));
         } else if dist.iter().any(|c| c.abs() > 10.0) {
             d.push(at(
                 file,
@@ -292,6 +294,18 @@ fn from_doc(file: &Arc<SourceFile>, doc: &Value) -> Result<CameraInfo, Vec<Diagn
                 "a distortion coefficient above 10 is no lens a calibration accepts".into(),
                 "out of range",
             ));
+        } else if let Some(why) = fold_problem(&dist, [fx, fy, cx, cy], w, h) {
+            d.push(
+                at(
+                    file,
+                    doc.get("distortion_coefficients").unwrap_or(doc),
+                    why,
+                    "cannot be undone",
+                )
+                .with_help(
+                    "calibrate again: a lens's distortion grows steadily to the picture's corners",
+                ),
+            );
         } else {
             out = Some(CameraInfo {
                 size: (w, h),
@@ -310,4 +324,67 @@ fn from_doc(file: &Arc<SourceFile>, doc: &Value) -> Result<CameraInfo, Vec<Diagn
         Some(c) if d.is_empty() => Ok(c),
         _ => Err(d),
     }
+}
+
+/// Why focal lengths are no camera's, if they are not: each between 1/25 of the image's larger
+/// side (a field of view of 171°) and 100 times it, and pixels no more than twice as tall as
+/// wide or the other way.
+fn focal_problem(fx: f64, fy: f64, w: u32, h: u32) -> Option<String> {
+    let side = f64::from(w.max(h));
+    let (lo, hi) = (side / 25.0, side * 100.0);
+    for (name, f) in [("fx", fx), ("fy", fy)] {
+        if !(lo..=hi).contains(&f) {
+            return Some(format!(
+                "`camera_matrix`'s {name} {f} px is no lens of a {w}×{h} camera: focal lengths run from {lo:.0} to {hi:.0} px"
+            ));
+        }
+    }
+    let aspect = fy / fx;
+    if !(0.5..=2.0).contains(&aspect) {
+        return Some(format!(
+            "`camera_matrix`'s fx {fx} and fy {fy} px make pixels {aspect:.2} times as tall as wide; a camera's are within 2 of square"
+        ));
+    }
+    None
+}
+
+/// Why the radial distortion cannot be undone across the picture, if it cannot: its radius
+/// r·(1 + k1 r² + k2 r⁴ + k3 r⁶) must grow all the way from the centre until it reaches the
+/// farthest corner (else two points of the tray land on one pixel, and no undistortion exists).
+fn fold_problem(dist: &[f64], k: [f64; 4], w: u32, h: u32) -> Option<String> {
+    let [fx, fy, cx, cy] = k;
+    let c = |i: usize| dist.get(i).copied().unwrap_or(0.0);
+    let (k1, k2, k3) = (c(0), c(1), c(4));
+    let corner = [
+        (0.0, 0.0),
+        (f64::from(w), 0.0),
+        (0.0, f64::from(h)),
+        (f64::from(w), f64::from(h)),
+    ]
+    .iter()
+    .map(|(x, y)| ((x - cx) / fx).hypot((y - cy) / fy))
+    .fold(0.0, f64::max);
+    let radius = |r: f64| {
+        let r2 = r * r;
+        r * (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3)))
+    };
+    let growth = |r: f64| {
+        let r2 = r * r;
+        1.0 + r2 * (3.0 * k1 + r2 * (5.0 * k2 + r2 * 7.0 * k3))
+    };
+    const STEPS: usize = 4000;
+    let top = 4.0 * corner.max(1e-6);
+    for i in 1..=STEPS {
+        let r = top * i as f64 / STEPS as f64;
+        if growth(r) <= 0.0 {
+            return Some(format!(
+                "the distortion folds back at {:.0} % of the way to the picture's corner: it cannot be undone there",
+                100.0 * r / corner.max(1e-9)
+            ));
+        }
+        if radius(r) >= corner {
+            return None;
+        }
+    }
+    Some("the distortion squeezes the picture's corners towards its centre without end: it cannot be undone there".into())
 }
