@@ -101,8 +101,11 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
         ));
     };
     super::check_rate(a.rate)?;
-    if a.runs == 0 {
-        return Err(Failure::Usage("--runs must be at least 1".into()));
+    if a.runs == 0 || a.runs > errand::study::MAX_RUNS {
+        return Err(Failure::Usage(format!(
+            "--runs must be from 1 to {} (split a larger study with --shard)",
+            errand::study::MAX_RUNS
+        )));
     }
     let ward = super::usable_ward(locations)?;
     let specs = errand::actions::declared::<()>().specs();
@@ -179,9 +182,9 @@ fn progress_bar(plan: &Plan) -> Option<indicatif::ProgressBar> {
     if super::quiet() || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         return None;
     }
-    let n = (0..plan.inputs.runs)
-        .filter(|k| plan.shard.is_none_or(|s| s.has(*k)))
-        .count() as u64;
+    let n = plan
+        .shard
+        .map_or(plan.inputs.runs, |s| s.count(plan.inputs.runs));
     let bar = indicatif::ProgressBar::new(n);
     let style = indicatif::ProgressStyle::with_template(
         "{prefix} [{bar:40}] {pos}/{len} runs, {per_sec}, {eta} left",
@@ -191,7 +194,7 @@ fn progress_bar(plan: &Plan) -> Option<indicatif::ProgressBar> {
     bar.set_style(style);
     bar.set_prefix(format!(
         "{} on {}",
-        plan.inputs.mission,
+        errand::diag::printable(&plan.inputs.mission),
         errand::diag::count(plan.jobs, "job", "jobs")
     ));
     Some(bar)
@@ -257,7 +260,7 @@ pub fn table(s: &Study) -> String {
             "{} of seeds {}–{}",
             s.runs.len(),
             i.seed,
-            i.seed + i.runs - 1
+            i.seed.wrapping_add(i.runs.saturating_sub(1))
         ),
         None => "no runs".into(),
     };

@@ -14,7 +14,7 @@ mod stats;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, mpsc};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
@@ -81,7 +81,32 @@ impl Shard {
     pub fn has(&self, k: u64) -> bool {
         k % self.of == self.index - 1
     }
+
+    /// Whether it is a shard at all (1 ≤ index ≤ of): one read from a file may not be.
+    pub fn valid(&self) -> bool {
+        self.index >= 1 && self.index <= self.of
+    }
+
+    /// How many of runs `0..runs` are this shard's.
+    pub fn count(&self, runs: u64) -> u64 {
+        let first = self.index - 1;
+        if runs <= first {
+            0
+        } else {
+            (runs - first - 1) / self.of + 1
+        }
+    }
+
+    /// The `i`th run of this shard's (0-based), among `0..runs`.
+    pub fn nth(&self, i: u64, runs: u64) -> Option<u64> {
+        let k = i.checked_mul(self.of)?.checked_add(self.index - 1)?;
+        (k < runs).then_some(k)
+    }
 }
+
+/// The most runs one study makes: beyond it a study is split over machines with `--shard`
+/// (each shard is its own study of up to this many).
+pub const MAX_RUNS: u64 = 10_000_000;
 
 /// One run's outcome, as small as the statistics need.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -214,8 +239,8 @@ pub fn scenario_for(
 pub fn run_config(inputs: &Inputs, seed: u64) -> RunConfig {
     RunConfig {
         seed,
-        period: Duration::from_secs_f64(1.0 / inputs.rate_hz),
-        max_time: Duration::from_secs_f64(inputs.max_time_s),
+        period: crate::bt::seconds(1.0 / inputs.rate_hz),
+        max_time: crate::bt::seconds(inputs.max_time_s),
         ..RunConfig::default()
     }
 }
@@ -225,14 +250,18 @@ pub fn run_config(inputs: &Inputs, seed: u64) -> RunConfig {
 /// the study with its diagnostics.
 pub fn run(plan: &Plan, mut progress: impl FnMut(u64, u64)) -> Result<Study, Vec<Diagnostic>> {
     let started = Instant::now();
-    let todo: Vec<u64> = (0..plan.inputs.runs)
-        .filter(|k| plan.shard.is_none_or(|s| s.has(*k)))
-        .collect();
-    let total = todo.len() as u64;
+    // The runs to make, by their place in this shard: never listed, so a large study costs no
+    // memory before its first run.
+    let runs = plan.inputs.runs;
+    let total = plan.shard.map_or(runs, |s| s.count(runs));
+    let nth = |i: u64| match plan.shard {
+        Some(s) => s.nth(i, runs),
+        None => (i < runs).then_some(i),
+    };
     let next = AtomicU64::new(0);
     let stop = AtomicBool::new(false);
     let (tx, rx) = mpsc::channel::<Result<(RunRecord, BTreeMap<u64, u64>), Vec<Diagnostic>>>();
-    let mut records = Vec::with_capacity(todo.len());
+    let mut records = Vec::with_capacity(total.min(1 << 16) as usize);
     let mut heat = Heat {
         width: plan.ward.map.width,
         height: plan.ward.map.height,
@@ -243,7 +272,7 @@ pub fn run(plan: &Plan, mut progress: impl FnMut(u64, u64)) -> Result<Study, Vec
     std::thread::scope(|scope| {
         for _ in 0..plan.jobs.max(1) {
             let tx = tx.clone();
-            let (todo, next, stop) = (&todo, &next, &stop);
+            let (nth, next, stop) = (&nth, &next, &stop);
             scope.spawn(move || {
                 let tree = match (plan.tree)() {
                     Ok(t) => t,
@@ -256,8 +285,8 @@ pub fn run(plan: &Plan, mut progress: impl FnMut(u64, u64)) -> Result<Study, Vec
                     if stop.load(Ordering::Relaxed) || plan.interrupted() {
                         return;
                     }
-                    let i = next.fetch_add(1, Ordering::Relaxed) as usize;
-                    let Some(&k) = todo.get(i) else { return };
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(k) = nth(i) else { return };
                     let out = one(plan, &tree, k);
                     // A run cut short by the cancel is no outcome of the mission's.
                     if plan.interrupted() || tx.send(out).is_err() {
@@ -367,6 +396,14 @@ pub enum MergeError {
         /// Its value in the first file.
         first: String,
     },
+    /// A run that does not belong where the file says it is.
+    #[error("{file}: {why}")]
+    Foreign {
+        /// The file.
+        file: String,
+        /// What does not add up.
+        why: String,
+    },
     /// A run in two files.
     #[error("run {index} (seed {seed}) is in both {a} and {b}: merge each shard once")]
     Twice {
@@ -403,6 +440,21 @@ pub fn merge(parts: &[(String, Study)]) -> Result<Study, MergeError> {
     let mut counts: BTreeMap<u64, u64> = BTreeMap::new();
     let mut timing = Timing::default();
     for (file, s) in parts {
+        belongs(s).map_err(|why| MergeError::Foreign {
+            file: file.clone(),
+            why,
+        })?;
+        if let (Some(a), Some(b)) = (s.shard, first.shard)
+            && a.of != b.of
+        {
+            return Err(MergeError::Different {
+                file: file.clone(),
+                first_file: first_file.clone(),
+                what: "shard count".into(),
+                this: a.of.to_string(),
+                first: b.of.to_string(),
+            });
+        }
         if let Some((what, this, was)) = differs(&s.inputs, &first.inputs) {
             return Err(MergeError::Different {
                 file: file.clone(),
@@ -451,6 +503,61 @@ pub fn merge(parts: &[(String, Study)]) -> Result<Study, MergeError> {
         heat,
         timing,
     })
+}
+
+/// Whether a result's runs are the study's: a shard i/n with 1 ≤ i ≤ n, each run's index
+/// within the study (and the shard's), its seed the study's seed + its index, no more runs
+/// than the study (or shard) has.
+fn belongs(s: &Study) -> Result<(), String> {
+    let runs = s.inputs.runs;
+    if runs == 0 || runs > MAX_RUNS {
+        return Err(format!(
+            "its study has {runs} runs; a study has 1 to {MAX_RUNS}"
+        ));
+    }
+    if let Some(sh) = s.shard
+        && !sh.valid()
+    {
+        return Err(format!(
+            "its shard {}/{} is not one: a shard is i/n with 1 ≤ i ≤ n",
+            sh.index, sh.of
+        ));
+    }
+    for r in &s.runs {
+        if r.index >= runs {
+            return Err(format!(
+                "run {} is not in its study of {runs} runs (indices 0 to {})",
+                r.index,
+                runs - 1
+            ));
+        }
+        if let Some(sh) = s.shard
+            && !sh.has(r.index)
+        {
+            return Err(format!(
+                "run {} is not one of shard {}/{}'s",
+                r.index, sh.index, sh.of
+            ));
+        }
+        let want = s.inputs.seed.wrapping_add(r.index);
+        if r.seed != want {
+            return Err(format!(
+                "run {} has seed {}; in a study from seed {} it has seed {want}",
+                r.index, r.seed, s.inputs.seed
+            ));
+        }
+    }
+    let most = s.shard.map_or(runs, |sh| sh.count(runs));
+    if s.runs.len() as u64 > most {
+        return Err(format!(
+            "it holds {} runs; its study{} has {most}",
+            s.runs.len(),
+            s.shard
+                .map(|sh| format!("'s shard {}/{}", sh.index, sh.of))
+                .unwrap_or_default()
+        ));
+    }
+    Ok(())
 }
 
 /// The first input two studies disagree on: (name, here, there).
