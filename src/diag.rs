@@ -237,6 +237,29 @@ fn shown(text: &str) -> String {
         .collect()
 }
 
+/// Text a terminal may be shown: every control character (an escape, a bell, the C1 codes) as
+/// `?`, but the line end and the tab. Everything errand writes to a terminal from what it was
+/// given (a file, a message, a name) goes through this.
+pub fn printable(text: &str) -> std::borrow::Cow<'_, str> {
+    let bad = |c: char| c.is_control() && c != '\n' && c != '\t';
+    if text.chars().any(bad) {
+        text.chars()
+            .map(|c| if bad(c) { '?' } else { c })
+            .collect::<String>()
+            .into()
+    } else {
+        text.into()
+    }
+}
+
+/// `text` cut to `n` characters, the last of them `…` when anything was cut.
+pub fn cut(text: &str, n: usize) -> String {
+    match text.char_indices().nth(n.saturating_sub(1)) {
+        Some((i, _)) if text.chars().count() > n => format!("{}…", &text[..i]),
+        _ => text.to_string(),
+    }
+}
+
 /// A file name as reports show it: control characters as `?`.
 fn printable_name(name: &str) -> String {
     name.chars()

@@ -30,6 +30,7 @@ pub use blackboard::Blackboard;
 pub use executor::{Executor, Failure, Outcome};
 pub use tree::{
     ActionArg, Arg, LogPiece, Node, NodeId, NodeKind, OnHalt, ParamDecl, ScopeDecl, Tree, Var,
+    seconds,
 };
 pub use vocabulary::{ArgSpec, ArgType, Category, Children, NodeType, ValueType};
 

@@ -43,7 +43,7 @@ fn print_diags(diags: Vec<Diagnostic>, style: Style) {
     match style {
         Style::Brief => {
             for d in &diags {
-                eprintln!("{}", d.one_line());
+                warnln!("{}", d.one_line());
             }
         }
         Style::Json => {
@@ -64,8 +64,15 @@ fn print_diags(diags: Vec<Diagnostic>, style: Style) {
 fn looks_like_mission(path: &Path) -> bool {
     match path.extension().and_then(|e| e.to_str()) {
         Some("rhai") => true,
-        Some("yaml" | "yml") => std::fs::read_to_string(path)
-            .is_ok_and(|t| t.lines().any(|l| l.strip_prefix("mission:").is_some())),
+        // Through the input guard: a pipe or a device named like a mission is not read.
+        Some("yaml" | "yml") => {
+            errand::diag::read_text(path, &path.display().to_string(), "check::read", "a file")
+                .is_ok_and(|t| {
+                    t.text()
+                        .lines()
+                        .any(|l| l.strip_prefix("mission:").is_some())
+                })
+        }
         _ => false,
     }
 }

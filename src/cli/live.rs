@@ -32,14 +32,20 @@ pub const SPEEDS: [f64; 11] = [
 ];
 
 /// `--speed`: a factor above 0, or `max` (as fast as the machine goes).
+/// The slowest and fastest pace a dry run is shown at, × real time (`max` aside).
+pub const SPEED_MIN: f64 = 0.01;
+/// See [`SPEED_MIN`].
+pub const SPEED_MAX: f64 = 100_000.0;
+
+/// `--speed`: a factor of real time, or `max`.
 pub fn parse_speed(s: &str) -> Result<f64, String> {
     if s.eq_ignore_ascii_case("max") {
         return Ok(f64::INFINITY);
     }
     match s.parse::<f64>() {
-        Ok(x) if x > 0.0 && x.is_finite() => Ok(x),
+        Ok(x) if (SPEED_MIN..=SPEED_MAX).contains(&x) => Ok(x),
         _ => Err(format!(
-            "`{s}` is not a speed: give a factor above 0 (1 is real time) or `max`"
+            "`{s}` is not a speed: give a factor from {SPEED_MIN} to {SPEED_MAX} (1 is real time) or `max`"
         )),
     }
 }
@@ -350,7 +356,7 @@ impl Live {
             } else if self.real_robot || !speed.is_finite() {
                 Duration::ZERO
             } else {
-                let due = self.anchor.0 + Duration::from_secs_f64((p.t - self.anchor.1) / speed);
+                let due = self.anchor.0 + errand::bt::seconds((p.t - self.anchor.1) / speed);
                 due.saturating_duration_since(Instant::now()).min(FRAME)
             };
             self.redraw(false);

@@ -25,8 +25,16 @@ macro_rules! out {
 macro_rules! note {
     ($($arg:tt)*) => {
         if !$crate::cli::quiet() {
-            eprintln!($($arg)*);
+            eprintln!("{}", errand::diag::printable(&format!($($arg)*)));
         }
+    };
+}
+
+/// `eprintln!` through [`errand::diag::printable`]: for errors and warnings that quote what a
+/// file, a peer or a name said.
+macro_rules! warnln {
+    ($($arg:tt)*) => {
+        eprintln!("{}", errand::diag::printable(&format!($($arg)*)))
     };
 }
 
@@ -90,7 +98,16 @@ pub type Outcome = Result<ExitCode, Failure>;
 static STDOUT_FAILED: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
 
 /// Writes to stdout; after a failure (a closed pipe, a full disk) nothing more is tried.
+/// Everything a command writes on stdout goes through [`errand::diag::printable`]: a name or a
+/// text from a file, a trace or a peer cannot drive the terminal (JSON escapes its control
+/// characters already, so `--json` is unchanged).
 pub fn write_out(args: std::fmt::Arguments<'_>) {
+    let text = args.to_string();
+    write_raw(&errand::diag::printable(&text));
+}
+
+/// Writes `text` on stdout as it is: errand's own escapes (clearing the screen).
+pub fn write_raw(text: &str) {
     let Ok(mut failed) = STDOUT_FAILED.lock() else {
         return;
     };
@@ -98,7 +115,7 @@ pub fn write_out(args: std::fmt::Arguments<'_>) {
         return;
     }
     let mut out = std::io::stdout().lock();
-    if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         *failed = Some(e.to_string());
     }
 }
@@ -107,13 +124,13 @@ pub fn write_out(args: std::fmt::Arguments<'_>) {
 pub fn finish(outcome: Outcome) -> ExitCode {
     let stdout_failed = STDOUT_FAILED.lock().ok().and_then(|mut f| f.take());
     if let (Some(why), Ok(_)) = (&stdout_failed, &outcome) {
-        eprintln!("error: cannot write the output: {why}");
+        warnln!("error: cannot write the output: {why}");
         return ExitCode::from(1);
     }
     match outcome {
         Ok(code) => code,
         Err(Failure::Usage(why)) => {
-            eprintln!("error: {why}");
+            warnln!("error: {why}");
             ExitCode::from(2)
         }
         Err(Failure::Diagnostics(d)) => {
@@ -121,7 +138,7 @@ pub fn finish(outcome: Outcome) -> ExitCode {
             ExitCode::from(1)
         }
         Err(Failure::Error(why)) => {
-            eprintln!("error: {why}");
+            warnln!("error: {why}");
             ExitCode::from(1)
         }
     }
@@ -139,7 +156,9 @@ pub fn status(ok: bool) -> ExitCode {
 /// Diagnostics as miette renders them, on stderr.
 pub fn report(diags: Vec<Diagnostic>) {
     let mut err = std::io::stderr().lock();
-    for d in diags {
+    for mut d in diags {
+        d.message = errand::diag::printable(&d.message).into_owned();
+        d.help = d.help.map(|h| errand::diag::printable(&h).into_owned());
         let _ = writeln!(err, "{:?}", miette::Report::new(explained(d)));
     }
 }
@@ -256,14 +275,19 @@ pub fn robot_link(spec: &str) -> Result<Option<errand::robot::remote::Link>, Fai
 
 /// `--rate`: a control rate errand can keep.
 pub fn check_rate(rate: f64) -> Result<(), Failure> {
-    if rate.is_finite() && rate > 0.0 && rate <= 10_000.0 {
+    if (RATE_MIN_HZ..=RATE_MAX_HZ).contains(&rate) {
         Ok(())
     } else {
-        Err(Failure::Usage(
-            "--rate must be between 0 and 10000 Hz".into(),
-        ))
+        Err(Failure::Usage(format!(
+            "--rate must be from {RATE_MIN_HZ} to {RATE_MAX_HZ} Hz, not {rate}"
+        )))
     }
 }
+
+/// The slowest control rate, Hz: a robot ticked less than once a second cannot avoid anything.
+pub const RATE_MIN_HZ: f64 = 1.0;
+/// The fastest control rate, Hz.
+pub const RATE_MAX_HZ: f64 = 10_000.0;
 
 /// A flag SIGINT and SIGTERM set, so a server stops.
 pub fn stop_flag() -> Arc<AtomicBool> {
@@ -390,8 +414,18 @@ pub fn parse_kv(s: &str) -> Result<(String, String), String> {
 
 /// A duration as technicians write it (`2h`, `90 s`), in seconds.
 pub fn parse_duration_arg(s: &str) -> Result<f64, String> {
-    errand::bt::duration::parse_duration(s)
+    let d = errand::bt::duration::parse_duration(s)?;
+    if d > 0.0 && d <= DURATION_MAX_S {
+        Ok(d)
+    } else {
+        Err(format!(
+            "`{s}` is out of range: give a duration above 0 and at most 30 days (720h)"
+        ))
+    }
 }
+
+/// The longest duration a flag takes (`--max-time`, `--step-limit`, `--idle-timeout`): 30 days.
+pub const DURATION_MAX_S: f64 = 30.0 * 86_400.0;
 
 /// Where the library's log lines (`log` facade) go: stderr, each behind the command's name.
 struct StderrLog(&'static str);
@@ -403,7 +437,7 @@ impl log::Log for StderrLog {
 
     fn log(&self, r: &log::Record) {
         if self.enabled(r.metadata()) {
-            eprintln!("{}: {}", self.0, r.args());
+            warnln!("{}: {}", self.0, r.args());
         }
     }
 

@@ -132,7 +132,7 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
                 "--idle-timeout must be a positive duration".into(),
             ));
         }
-        let idle = Duration::from_secs_f64(a.idle_timeout);
+        let idle = errand::bt::seconds(a.idle_timeout);
         let listener = match std::net::TcpListener::bind(&addr) {
             Ok(l) => l,
             Err(e) => return fail(format!("cannot listen on {addr}: {e}")),
@@ -155,7 +155,7 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
                     let _ = stream.set_nonblocking(false);
                     let _ = stream.set_nodelay(true);
                     if let Some(why) = server.serve_for(stream, &stop, Some(idle)) {
-                        eprintln!("robot-sim: {peer}: {why}");
+                        warnln!("robot-sim: {peer}: {why}");
                     }
                 }
                 Err(_) => std::thread::sleep(Duration::from_millis(20)),
@@ -174,6 +174,6 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
 
 fn serve_until<P: Port>(server: &mut RobotServer, port: P, stop: &AtomicBool, what: &str) {
     if let Some(why) = server.serve(port, stop) {
-        eprintln!("robot-sim: {what}: {why}");
+        warnln!("robot-sim: {what}: {why}");
     }
 }

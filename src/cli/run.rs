@@ -1,7 +1,6 @@
 //! `errand run`: a mission on the simulator (a dry run) or on a controller over its link.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use errand::diag::Diagnostic;
 use errand::robot::remote::{Remote, RemoteConfig};
@@ -180,8 +179,8 @@ pub fn run_once(
     };
     let cfg = RunConfig {
         seed: a.seed,
-        period: Duration::from_secs_f64(1.0 / a.rate),
-        max_time: Duration::from_secs_f64(a.max_time),
+        period: errand::bt::seconds(1.0 / a.rate),
+        max_time: errand::bt::seconds(a.max_time),
         // The live view paces a dry run itself, at the speed a person chooses.
         realtime: a.realtime && watching.is_none(),
         trace,
@@ -227,7 +226,7 @@ pub fn run_once(
     if let Some(mut t) = trace
         && let Err(e) = t.finish()
     {
-        eprintln!("error: writing the trace failed: {e}");
+        warnln!("error: writing the trace failed: {e}");
         trace_failed = true;
     }
     if let Some(png) = &a.png {
@@ -330,7 +329,10 @@ fn progress_line(live: bool) -> impl FnMut(&Progress) {
                 .unwrap_or_default();
             eprint!(
                 "\r\x1b[K[{:>8.2} s] {} at ({:.2}, {:.2}){left}",
-                p.t, p.node, p.pose[0], p.pose[1]
+                p.t,
+                errand::diag::printable(&p.node),
+                p.pose[0],
+                p.pose[1]
             );
         }
     }

@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::time::Duration;
 
 use errand::diag::Diagnostic;
 use errand::link::server::{Pace, RobotChoice, ServeConfig};
@@ -97,7 +96,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     }
     let (journal, replay) = errand::link::journal::Journal::open(&a.journal)?;
     if replay.torn {
-        eprintln!(
+        warnln!(
             "serve: dropped a torn last line from {} (written when a crash interrupted it; never acknowledged)",
             a.journal.display()
         );
@@ -124,8 +123,8 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
             Some(l) => RobotChoice::Link(l),
             None => RobotChoice::Sim(Box::new(scenario), a.seed),
         },
-        period: Duration::from_secs_f64(1.0 / a.rate),
-        max_time: Duration::from_secs_f64(a.max_time),
+        period: errand::bt::seconds(1.0 / a.rate),
+        max_time: errand::bt::seconds(a.max_time),
         pace: Arc::new(Pace::new(speed)),
         watch: None,
         max_queue: a.max_queue,

@@ -143,7 +143,14 @@ fn summary(a: &SummaryArgs) -> Outcome {
         );
         if !d.nodes.is_empty() {
             outln!("time per node (running, all runs together), most first:");
-            let width = d.nodes.iter().map(|n| n.path.len()).max().unwrap_or(0);
+            // A path longer than a terminal line is cut (and a width past 65,535 would panic).
+            let path = |p: &str| errand::diag::cut(p, PATH_SHOWN);
+            let width = d
+                .nodes
+                .iter()
+                .map(|n| n.path.chars().count().min(PATH_SHOWN))
+                .max()
+                .unwrap_or(0);
             for n in &d.nodes {
                 let failed = if n.failures > 0 {
                     format!(", failed {}×", n.failures)
@@ -152,7 +159,7 @@ fn summary(a: &SummaryArgs) -> Outcome {
                 };
                 outln!(
                     "  {:<width$}  {:>8.1} s  {:>3}× run{failed}",
-                    n.path,
+                    path(&n.path),
                     n.running_s,
                     n.runs
                 );
@@ -275,3 +282,6 @@ impl Player<'_> {
         }
     }
 }
+
+/// The longest node path `trace summary` shows, characters; a longer one ends in `…`.
+const PATH_SHOWN: usize = 120;

@@ -148,7 +148,7 @@ pub fn watch(locations: &Path, a: &RunArgs) -> Outcome {
         };
         if terminal {
             // In place: the new result replaces the old one on the screen.
-            out!("\x1b[2J\x1b[H");
+            super::write_raw("\x1b[2J\x1b[H");
         }
         note!(
             "errand run --watch {}: {why}, at {}",
@@ -196,7 +196,7 @@ fn show(outcome: Outcome) -> Outcome {
             Ok(ExitCode::from(1))
         }
         Err(Failure::Error(why)) => {
-            eprintln!("error: {why}");
+            warnln!("error: {why}");
             Ok(ExitCode::from(1))
         }
     }

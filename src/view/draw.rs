@@ -46,7 +46,12 @@ pub fn draw(frame: &mut Frame<'_>, view: &View, backdrop: &Backdrop, footer: &Fo
         }
         None => (left, None),
     };
-    let board_h = (view.blackboard.len() as u16 + 2).clamp(3, left.height / 3 + 1);
+    // At most a third of the column; on a terminal of a few rows, what fits (clamp's bounds
+    // would cross under 6 rows).
+    let board_h = (view.blackboard.len() as u16)
+        .saturating_add(2)
+        .max(3)
+        .min(left.height / 3 + 1);
     let [tree, board] =
         Layout::vertical([Constraint::Fill(1), Constraint::Length(board_h)]).areas(left);
     draw_tree(frame, view, tree);
@@ -445,4 +450,43 @@ fn draw_log(frame: &mut Frame<'_>, view: &View, area: Rect) {
         Paragraph::new(lines).block(Block::bordered().title(" Log ")),
         area,
     );
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, reason = "tests")]
+    use super::*;
+
+    /// #33 (8): a terminal under 8 rows panicked the live view (`clamp` with its bounds
+    /// crossed), in `run --live`, `trace replay` and `serve --live`.
+    #[test]
+    fn the_view_draws_on_terminals_of_any_size() {
+        let ward = crate::world::Ward::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("locations.yaml"),
+        )
+        .unwrap();
+        let backdrop = Backdrop::of(&ward);
+        let mut view = View::new();
+        view.blackboard
+            .push(("item".into(), "scissors-mayo".into()));
+        let footer = Footer {
+            mode: "dry run".into(),
+            keys: "space pause".into(),
+            pace: "×1".into(),
+            position: None,
+        };
+        for (w, h) in [
+            (80, 1),
+            (80, 2),
+            (80, 3),
+            (80, 5),
+            (80, 7),
+            (1, 30),
+            (0, 0),
+            (200, 60),
+        ] {
+            let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(w, h)).unwrap();
+            t.draw(|f| draw(f, &view, &backdrop, &footer)).unwrap();
+        }
+    }
 }

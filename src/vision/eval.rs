@@ -32,10 +32,11 @@ pub fn cases(dir: &Path) -> Result<Vec<Case>, String> {
     names.sort();
     let mut out = Vec::new();
     for p in names {
-        let text =
-            std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        let text = crate::diag::read_text(&p, &p.display().to_string(), "eval::read", "the scene")
+            .map_err(|d| d.message)?;
+        let text = text.text();
         let doc: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+            serde_json::from_str(text).map_err(|e| format!("{}: {e}", p.display()))?;
         let image = doc
             .get("image")
             .and_then(|v| v.as_str())

@@ -733,8 +733,13 @@ fn parse_location(
 /// The template directory a location library names (`templates:`, relative to the file), if
 /// the file reads and names one. For tools that need the templates but not the ward.
 pub fn templates_dir(locations: &Path) -> Option<PathBuf> {
-    let text = std::fs::read_to_string(locations).ok()?;
-    let file = SourceFile::new(locations.display().to_string(), text);
+    let file = crate::diag::read_text(
+        locations,
+        &locations.display().to_string(),
+        "ward::read",
+        "the location library",
+    )
+    .ok()?;
     let doc = parse_yaml(&file).ok()?;
     let rel = doc.get("templates")?.as_str()?;
     Some(

@@ -127,7 +127,7 @@ impl Pace {
             } else if !s.speed.is_finite() || s.speed <= 0.0 {
                 return;
             } else {
-                let due = anchor.0 + Duration::from_secs_f64(((t - anchor.1) / s.speed).max(0.0));
+                let due = anchor.0 + crate::bt::seconds((t - anchor.1) / s.speed);
                 let left = due.saturating_duration_since(Instant::now());
                 if left.is_zero() {
                     return;
