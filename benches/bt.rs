@@ -4,6 +4,9 @@
 //!
 //! A plain harness (no criterion): each figure is the median of several timed batches.
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::process::Command;
@@ -76,12 +79,12 @@ fn tick_overhead() {
     let engine = ScriptEngine::default();
     let mut ex = Executor::new(&tree, &reg, &engine, ()).unwrap();
     let nodes = tree.len() as f64;
-    for _ in 0..2_000 {
+    for _ in 0..quick::scale(2_000, 10) {
         black_box(ex.tick());
     }
-    let ticks = 2_000;
+    let ticks = quick::scale(2_000, 10);
     let mut samples = Vec::new();
-    for _ in 0..15 {
+    for _ in 0..quick::scale(15, 1) {
         let t = Instant::now();
         for _ in 0..ticks {
             black_box(ex.tick());
@@ -102,19 +105,27 @@ fn conditions() {
     scope.push("retries", 1_i64);
     let src = "battery > 0.2 && retries < 2";
     let ast = engine.compile_condition(src, &scope).unwrap();
-    let n = 200_000;
+    let n = quick::scale(200_000, 200);
     let mut prepared = Vec::new();
-    for _ in 0..9 {
+    for _ in 0..quick::scale(9, 1) {
         let t = Instant::now();
-        for _ in 0..n {
+        for k in 0..n {
+            // The evaluations of one control tick share a 250 ms budget (docs/safety.md); a
+            // tick of the control loop renews it, and so does this, every 1,000 of them.
+            if k % 1000 == 0 {
+                engine.begin_tick();
+            }
             black_box(engine.eval_condition(&ast, &mut scope).unwrap());
         }
         prepared.push(t.elapsed().as_secs_f64() * 1e9 / n as f64);
     }
     let mut parsed = Vec::new();
-    for _ in 0..5 {
+    for _ in 0..quick::scale(5, 1) {
         let t = Instant::now();
-        for _ in 0..n / 10 {
+        for k in 0..n / 10 {
+            if k % 1000 == 0 {
+                engine.begin_tick();
+            }
             let ast = engine.compile_condition(black_box(src), &scope).unwrap();
             black_box(engine.eval_condition(&ast, &mut scope).unwrap());
         }
@@ -150,7 +161,7 @@ fn check_process() {
     let nodes = errand::mission::load(&path, &specs).unwrap().len();
     let bin = env!("CARGO_BIN_EXE_errand");
     let mut samples = Vec::new();
-    for _ in 0..30 {
+    for _ in 0..quick::scale(30, 1) {
         let t = Instant::now();
         let o = Command::new(bin).arg("check").arg(&path).output().unwrap();
         assert!(o.status.success());
@@ -162,13 +173,13 @@ fn check_process() {
         .map(|s| s * 1e3)
         .collect();
     let t = Instant::now();
-    for _ in 0..50 {
+    for _ in 0..quick::scale(50, 1) {
         black_box(errand::mission::load(&path, &specs).unwrap());
     }
     println!(
         "errand check on a {nodes}-node mission: {:.1} ms wall, whole process (median of 30); {:.2} ms of it loading and checking",
         median(ms),
-        t.elapsed().as_secs_f64() * 1e3 / 50.0
+        t.elapsed().as_secs_f64() * 1e3 / quick::scale(50.0, 1.0)
     );
 }
 

@@ -7,6 +7,9 @@
 //! Run with `cargo bench --bench circles` (`--count N`, default 40 per size; `--seed S`;
 //! `--repeat K`, default 5: a picture's time is the best of K runs).
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::path::Path;
 use std::time::Instant;
 
@@ -22,10 +25,10 @@ fn main() {
             .and_then(|v| v.parse().ok())
             .unwrap_or(default)
     };
-    let count = arg("--count", 40);
+    let count = arg("--count", quick::scale(40, 1));
     let seed = arg("--seed", 2026);
     // Each picture's time is the best of this many runs: this VM's neighbours come and go.
-    let repeat = arg("--repeat", 5).max(1);
+    let repeat = arg("--repeat", quick::scale(5, 1)).max(1);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/circles-bench");
     // The two sizes OpenCV is compared on (their pictures written for the peer), then tilted
     // rings found as ellipses (no peer: OpenCV has no Hough ellipse), as in the tests' last case.

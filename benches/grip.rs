@@ -6,6 +6,9 @@
 //!
 //! Run with `cargo bench --bench grip` (`--count N`, default 200).
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -22,7 +25,7 @@ fn main() {
         .position(|a| a == "--count")
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
-        .unwrap_or(200);
+        .unwrap_or(quick::scale(200, 2));
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let ward = Arc::new(Ward::load(&root.join("locations.yaml")).unwrap());
     let lib = ward.library.clone().unwrap();

@@ -10,6 +10,9 @@
 //!
 //! Run with `cargo bench --bench link`.
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::os::fd::AsRawFd;
 use std::path::Path;
 use std::sync::Arc;
@@ -23,7 +26,7 @@ use errand::sim::serve::{LinkOptions, RobotServer};
 use errand::world::Ward;
 use serialport::TTYPort;
 
-const N: usize = 3000;
+const N_FULL: usize = 3000;
 
 fn pct(mut v: Vec<f64>, p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -58,7 +61,7 @@ fn commands<P: Port + 'static>(ward: &Ward, serve_on: P, client: Box<dyn Port>, 
     });
     let mut robot = Remote::over(client, what, RemoteConfig::default()).unwrap();
     let (mut tick, mut wheels) = (Vec::new(), Vec::new());
-    for i in 0..N {
+    for i in 0..quick::scale(N_FULL, 20) {
         let t0 = Instant::now();
         robot.advance(Duration::from_millis(50));
         tick.push(t0.elapsed().as_secs_f64());
@@ -98,7 +101,7 @@ fn echo<P: Port + 'static>(mut far: P, near: Box<dyn Port>, what: &str) {
     let mut lines = Lines::new(near);
     let line = "17 STATE*3F";
     let mut v = Vec::new();
-    for _ in 0..N {
+    for _ in 0..quick::scale(N_FULL, 20) {
         let t0 = Instant::now();
         lines.send(line).unwrap();
         match lines.next_line(Instant::now() + Duration::from_secs(1)) {
@@ -156,7 +159,7 @@ fn journal_cost(root: &Path) {
     std::fs::create_dir_all(&dir).unwrap();
     let (mut j, _) = Journal::open(&dir.join("journal.jsonl")).unwrap();
     let mut v = Vec::new();
-    for id in 1..=1000 {
+    for id in 1..=quick::scale(1000, 10) {
         let t0 = Instant::now();
         j.append(&Entry::Accepted {
             id,
@@ -173,6 +176,8 @@ fn journal_cost(root: &Path) {
         dir.display(),
         us(&v)
     );
+    // One server per journal (it is locked while open): close it, then replay it.
+    drop(j);
     let t0 = Instant::now();
     let (_, r) = Journal::open(&dir.join("journal.jsonl")).unwrap();
     println!(
@@ -213,7 +218,7 @@ fn server_rate(root: &Path) {
     wait_for(&mut t, &|l| l.starts_with("PROGRESS 1 started"));
     let mut v = Vec::new();
     let t_all = Instant::now();
-    while t_all.elapsed() < Duration::from_secs(5) {
+    while t_all.elapsed() < quick::scale(Duration::from_secs(5), Duration::from_millis(200)) {
         let t0 = Instant::now();
         t.send("FETCH forceps-adson FROM central_supply TO or_3")
             .unwrap();

@@ -4,6 +4,9 @@
 //!
 //! `cargo bench --bench lsp`
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -69,7 +72,7 @@ fn main() {
     );
 
     let mut changes = Vec::new();
-    for v in 1..=60 {
+    for v in 1..=quick::scale(60, 2) {
         let t0 = Instant::now();
         c.notify(
             "textDocument/didChange",
@@ -80,7 +83,7 @@ fn main() {
         assert!(d.is_empty());
     }
     let mut completions = Vec::new();
-    for _ in 0..100 {
+    for _ in 0..quick::scale(100, 2) {
         let t0 = Instant::now();
         let r: Value = c.request(
             "textDocument/completion",

@@ -5,6 +5,9 @@
 //! Per map: total time over all its scenarios for errand's JPS, errand's A* and `pathfinding`,
 //! the ratio, cells expanded per second, and the peak bytes per map cell allocated while planning.
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -107,7 +110,7 @@ fn scen_files() -> Vec<PathBuf> {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let quick = args.iter().any(|a| a == "--quick");
+    let quick = quick::quick();
     // `--only NAME` runs the maps whose file name contains NAME.
     let only = args
         .iter()

@@ -2,6 +2,9 @@
 //! default noise, and the success rate of the avoidance scenarios over 100 seeds.
 //! Run with `cargo bench --bench sim`.
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -34,7 +37,7 @@ fn main() {
     let patrol = errand::mission::load(&root.join("missions/patrol.yaml"), &specs).unwrap();
     let mut rtf = Vec::new();
     let mut sim_s = 0.0;
-    for seed in 1..=10 {
+    for seed in 1..=quick::scale(10, 1) {
         let (s, _, _) = dry_run(
             &patrol,
             ward.clone(),
@@ -53,14 +56,14 @@ fn main() {
     );
 
     // Drift: three rounds of the ward (~190 m), fifty seeds.
-    const ROUND_SEEDS: u64 = 50;
+    let round_seeds: u64 = quick::scale(50, 1);
     let rounds = load(
         "mission: rounds\ntree:\n  repeat:\n    times: 3\n    do:\n      sequence:\n        - navigate: or_1\n        - navigate: or_3\n        - navigate: sterile_store\n        - navigate: staging\n        - navigate: central_supply\n        - dock: {}\n",
     );
     let mut drift = Vec::new();
     let mut dist = Vec::new();
     let (mut ok, mut collisions, mut truth_ok) = (0, 0, 0);
-    for seed in 1..=ROUND_SEEDS {
+    for seed in 1..=round_seeds {
         let (s, _, _) = dry_run(
             &rounds,
             ward.clone(),
@@ -82,7 +85,7 @@ fn main() {
     }
     let worst = drift.iter().cloned().fold(0.0, f64::max);
     println!(
-        "dead-reckoning drift at default noise: median {:.3} m per 100 m, worst {:.3} m per 100 m ({ROUND_SEEDS} seeds, {:.0} m driven each; {ok}/{ROUND_SEEDS} succeeded, {truth_ok} truly within 0.25 m of the dock, {collisions} collisions)",
+        "dead-reckoning drift at default noise: median {:.3} m per 100 m, worst {:.3} m per 100 m ({round_seeds} seeds, {:.0} m driven each; {ok}/{round_seeds} succeeded, {truth_ok} truly within 0.25 m of the dock, {collisions} collisions)",
         median(drift),
         worst,
         median(dist)
@@ -98,7 +101,7 @@ fn main() {
         let sc = Scenario::load(&root.join("scenarios").join(name)).unwrap();
         let (mut ok, mut collisions, mut truth_ok) = (0, 0, 0);
         let mut times = Vec::new();
-        for seed in 1..=100 {
+        for seed in 1..=quick::scale(100, 1) {
             let (s, _, _) = dry_run(&to_or3, ward.clone(), sc.clone(), cfg(seed), |_| {}).unwrap();
             collisions += s.collisions;
             if s.status == Status::Success {

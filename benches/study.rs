@@ -7,6 +7,9 @@
 //! `cargo bench --bench study -- --rates` adds the success rate and the top failure causes of
 //! every shipped mission under `faults/default.yaml`, 200 runs each (tens of minutes).
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
@@ -82,10 +85,11 @@ fn main() {
     println!("\n## one dry run, whole process (`errand run MISSION --json`, median of 3)");
     println!("| mission | mission time s | wall s | real-time factor | peak RSS MB |");
     println!("|---|---|---|---|---|");
-    for m in MISSIONS {
+    let missions = quick::scale(&MISSIONS[..], &MISSIONS[5..]);
+    for m in missions {
         let mut walls = Vec::new();
         let (mut sim, mut rss) = (0.0, 0);
-        for _ in 0..3 {
+        for _ in 0..quick::scale(3, 1) {
             let (out, wall, kb) = errand(&["run", m, "--json", "-q"]);
             sim = json(&out)
                 .get("sim_time_s")
@@ -104,11 +108,12 @@ fn main() {
     println!("\n## `errand sim MISSION --runs N --jobs J` (no faults), runs per second");
     println!("| mission | runs | 1 job runs/s | 2 jobs runs/s | scaling | peak RSS MB (2 jobs) |");
     println!("|---|---|---|---|---|---|");
-    for (m, n) in [
+    let sims = [
         ("missions/fetch.yaml", 8),
         ("missions/singulate.yaml", 8),
         ("missions/patrol.yaml", 40),
-    ] {
+    ];
+    for (m, n) in quick::scale(&sims[..], &[("missions/patrol.yaml", 2)][..]) {
         let n = n.to_string();
         let mut rps = Vec::new();
         let mut rss = 0;
@@ -128,7 +133,7 @@ fn main() {
         );
     }
     println!("\n## memory against N (`errand sim missions/patrol.yaml --runs N --jobs 2`)");
-    for n in ["20", "200"] {
+    for n in quick::scale(["20", "200"], ["2", "4"]) {
         let (_, wall, kb) = errand(&["sim", "missions/patrol.yaml", "--runs", n, "--json", "-q"]);
         println!(
             "runs {n}: peak RSS {:.1} MB, {wall:.1} s",

@@ -6,12 +6,15 @@
 //!
 //! `cargo bench --bench trace`
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::io::Write;
 use std::time::{Duration, Instant};
 
 use errand::trace::{Event, Trace};
 
-const N: usize = 200_000;
+const N_FULL: usize = 200_000;
 
 fn pose(i: usize) -> Event {
     let t = i as f64 * 0.25;
@@ -33,10 +36,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     let dir = tempfile::tempdir().unwrap();
-    let events: Vec<Event> = (0..N).map(pose).collect();
+    let n = quick::scale(N_FULL, 1000);
+    let events: Vec<Event> = (0..n).map(pose).collect();
     let mut flushed = Vec::new();
     let mut buffered = Vec::new();
-    for round in 0..5 {
+    for round in 0..quick::scale(5, 1) {
         let path = dir.path().join(format!("flushed-{round}.jsonl"));
         let t0 = Instant::now();
         let mut trace = Trace::writer(Box::new(std::fs::File::create(&path).unwrap()));
@@ -44,7 +48,7 @@ fn main() {
             trace.record(e.clone());
         }
         trace.finish().unwrap();
-        flushed.push(t0.elapsed().as_secs_f64() * 1e9 / N as f64);
+        flushed.push(t0.elapsed().as_secs_f64() * 1e9 / n as f64);
 
         let path = dir.path().join(format!("buffered-{round}.jsonl"));
         let t0 = Instant::now();
@@ -55,20 +59,20 @@ fn main() {
             out.write_all(b"\n").unwrap();
         }
         out.flush().unwrap();
-        buffered.push(t0.elapsed().as_secs_f64() * 1e9 / N as f64);
+        buffered.push(t0.elapsed().as_secs_f64() * 1e9 / n as f64);
     }
     let mut view = errand::view::View::new();
     let t0 = Instant::now();
     for e in &events {
         view.apply(e);
     }
-    let apply = t0.elapsed().as_secs_f64() * 1e9 / N as f64;
+    let apply = t0.elapsed().as_secs_f64() * 1e9 / n as f64;
     let bytes = std::fs::metadata(dir.path().join("flushed-0.jsonl"))
         .unwrap()
         .len();
     println!(
-        "trace write, {N} pose events ({} bytes a line), median of 5:",
-        bytes / N as u64
+        "trace write, {n} pose events ({} bytes a line), median of 5:",
+        bytes / n as u64
     );
     println!(
         "  Trace::writer, each line flushed:  {:>7.0} ns/event",

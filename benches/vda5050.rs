@@ -10,6 +10,9 @@
 #[path = "../tests/support/broker.rs"]
 mod broker;
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::collections::HashMap;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -151,7 +154,7 @@ fn latency(b: &broker::Broker) {
         assert!(Instant::now() < until, "no state");
     }
     let mut ms = Vec::new();
-    for i in 0..300u64 {
+    for i in 0..quick::scale(300u64, 5) {
         let id = format!("o{i}");
         let mut o = header("lat", i + 1);
         o.insert("orderId".into(), id.clone().into());
@@ -315,7 +318,7 @@ fn unsafe_term(c: &mut Child) {
 fn main() {
     let b = broker::Broker::start();
     latency(&b);
-    for n in [10, 50] {
+    for n in quick::scale([10, 50], [2, 3]) {
         fleet(&b, n);
     }
 }

@@ -9,6 +9,9 @@
 //!     /tmp/peers/bin/python benches/peers/dm_peers.py target/vision-bench/scenes
 //! Options: `--count N` (default 200), `--seed S` (default 2026).
 
+#[path = "support/quick.rs"]
+mod quick;
+
 use std::path::Path;
 use std::time::Instant;
 
@@ -30,10 +33,13 @@ fn arg(name: &str, default: u64) -> u64 {
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let count = arg("--count", 200) as usize;
+    let count = arg("--count", quick::scale(200, 2)) as usize;
     let seed = arg("--seed", 2026);
     let lib = Library::load(&root.join("templates")).expect("the shipped library");
-    let dir = root.join("target/vision-bench/scenes");
+    let dir = root.join(quick::scale(
+        "target/vision-bench/scenes",
+        "target/vision-bench-quick/scenes",
+    ));
     std::fs::create_dir_all(&dir).unwrap();
     // The scenes, made once per (count, seed).
     let stamp = dir.join("STAMP");
