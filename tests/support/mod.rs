@@ -113,3 +113,26 @@ pub fn shared_data(sub: &str) -> std::path::PathBuf {
     );
     p
 }
+
+/// The checkout.
+pub fn root() -> &'static std::path::Path {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The errand binary built for these tests.
+pub const BIN: &str = env!("CARGO_BIN_EXE_errand");
+
+/// `errand ARGS` in the checkout, its output kept.
+pub fn errand(args: &[&str]) -> std::process::Output {
+    errand_in(root(), args)
+}
+
+/// `errand ARGS` in `dir`, its output kept.
+pub fn errand_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("errand runs")
+}
