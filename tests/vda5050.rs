@@ -1170,7 +1170,32 @@ fn one_message_cannot_take_the_vehicle_offline() {
         0,
         &[("dock", true, none()), ("corridor_west", true, none())],
     );
-    master.wait(m, "state", 10, "holding good", |s| s["orderId"] == "good");
+    let (m, _) = master.wait(m, "state", 10, "holding good", |s| s["orderId"] == "good");
+
+    // #33 (6): a peer's text reaches the vehicle's log (the technician's terminal) with its
+    // control characters replaced: a wrong version, a refused order id and node id.
+    let evil = "9\u{1b}]0;PWNED\u{7}\u{1b}[2J";
+    let mut h = master.header();
+    h.insert("version".into(), evil.into());
+    h.insert("orderId".into(), "x".into());
+    master.send("order", Value::Object(h));
+    master.order_json(
+        &format!("o{evil}"),
+        0,
+        json!([{"nodeId": format!("n{evil}"), "sequenceId": 0, "released": true, "actions": []}]),
+        json!([]),
+    );
+    master.wait(m, "state", 10, "refusing the node", |s| {
+        errors_of(s, "validationError").iter().any(|e| e.contains("PWNED"))
+            || errors_of(s, "orderError").iter().any(|e| e.contains("PWNED"))
+            || s["errors"].to_string().contains("PWNED")
+    });
     vehicle.terminate();
+    let log = vehicle.log();
+    assert!(log.contains("PWNED"), "the refusals are logged:\n{log}");
+    assert!(
+        !log.contains('\u{1b}') && !log.contains('\u{7}'),
+        "a control character reached the log:\n{log:?}"
+    );
     master.assert_all_valid();
 }
