@@ -1,18 +1,10 @@
 //! The command line end to end: exit codes, output shapes, and what a technician sees.
 
 mod support;
+use support::errand;
 
 use std::path::Path;
 use std::process::{Command, Output};
-
-fn errand(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_errand"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("errand runs")
-}
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

@@ -2,12 +2,11 @@
 //! the generated reference is what the vocabulary generates, every key a loader reads is
 //! described, and the tutorial's mission checks (and its typo is reported as the page shows).
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod support;
+use support::root;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use std::path::Path;
+use std::process::Command;
 
 fn read(rel: &str) -> String {
     std::fs::read_to_string(root().join(rel)).unwrap_or_else(|e| panic!("cannot read {rel}: {e}"))

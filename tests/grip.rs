@@ -1,7 +1,9 @@
 //! Picking and delivering end to end in the simulator, and the simulated gripper's physics
 //! through the `Robot` trait: contact, calibrated current, load cell, residual magnetism.
 
-use std::path::Path;
+mod support;
+use support::root;
+
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -9,10 +11,6 @@ use errand::robot::Robot;
 use errand::session::{RunConfig, Summary, dry_run};
 use errand::sim::{Scenario, SimRobot, Station};
 use errand::world::Ward;
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn ward() -> Arc<Ward> {
     Arc::new(Ward::load(&root().join("locations.yaml")).unwrap())

@@ -2,21 +2,10 @@
 //! `../shared/data/bt_xml` (BT.CPP's examples and tests, Nav2's trees) imports or is refused
 //! with its reason at its line; the shipped missions go export → import → export unchanged.
 
+mod support;
+use support::{errand, root};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn errand(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_errand"))
-        .args(args)
-        .current_dir(root())
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("errand runs")
-}
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

@@ -2,7 +2,9 @@
 //! `Content-Length` framing, `initialize`, `didOpen`, `didChange`, `completion`, `hover`,
 //! `definition`, `shutdown` and `exit`, and broken documents that must not bring it down.
 
-use std::path::PathBuf;
+mod support;
+use support::root;
+
 use std::time::Duration;
 
 use serde_json::{Value, json};
@@ -10,10 +12,6 @@ use serde_json::{Value, json};
 #[path = "support/lsp_client.rs"]
 mod lsp_client;
 use lsp_client::Client;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn uri(rel: &str) -> String {
     format!("file://{}", root().join(rel).display())

@@ -2,14 +2,13 @@
 //! shipped YAML file names its schema and passes it under a real validator (the `jsonschema`
 //! crate), and the broken cases of `tests/cases/` that a schema can see are refused by it.
 
+mod support;
+use support::root;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const KINDS: [&str; 5] = ["mission", "locations", "library", "scenario", "faults"];
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn generated(kind: &str) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_errand"))

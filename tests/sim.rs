@@ -1,7 +1,9 @@
 //! Dry runs in the simulator: the safety invariants over many seeds, avoidance scenarios, a
 //! door blocked for good, determinism.
 
-use std::path::Path;
+mod support;
+use support::root;
+
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -10,10 +12,6 @@ use errand::session::{RunConfig, Summary, dry_run};
 use errand::sim::Scenario;
 use errand::trace::Trace;
 use errand::world::Ward;
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn ward() -> Arc<Ward> {
     Arc::new(Ward::load(&root().join("locations.yaml")).unwrap())

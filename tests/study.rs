@@ -2,12 +2,11 @@
 //! shards merged into exactly the whole study, fault profiles' mistakes at their place, the
 //! report's pictures opened and looked at, and the progress bar on a real terminal (tmux).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod support;
+use support::root;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use std::path::Path;
+use std::process::{Command, Output};
 
 /// A scratch directory with a short mission (drive to the supply room, look for the scissors)
 /// and a profile that smudges codes at a rate each run draws from 0 to 1: some runs fail, for

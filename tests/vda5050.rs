@@ -7,21 +7,18 @@
 #[path = "support/broker.rs"]
 mod broker;
 mod support;
+use support::root;
 
 use broker::Broker;
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use rumqttc::{Client, Event, MqttOptions, Packet, QoS};
 use serde_json::{Value, json};
-
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// One message errand published: its topic's last level and its body.
 #[derive(Debug, Clone)]
@@ -1186,8 +1183,12 @@ fn one_message_cannot_take_the_vehicle_offline() {
         json!([]),
     );
     master.wait(m, "state", 10, "refusing the node", |s| {
-        errors_of(s, "validationError").iter().any(|e| e.contains("PWNED"))
-            || errors_of(s, "orderError").iter().any(|e| e.contains("PWNED"))
+        errors_of(s, "validationError")
+            .iter()
+            .any(|e| e.contains("PWNED"))
+            || errors_of(s, "orderError")
+                .iter()
+                .any(|e| e.contains("PWNED"))
             || s["errors"].to_string().contains("PWNED")
     });
     vehicle.terminate();

@@ -2,16 +2,15 @@
 //! driven with send-keys and read with capture-pane), the trace followed while it is written,
 //! `trace summary`, and the fallback without a terminal.
 
+mod support;
+use support::root;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 #[path = "support/ward_terminal.rs"]
 mod ward_terminal;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 /// A scratch directory with a short mission: drive to the supply room, choose an instrument.
 fn scratch() -> tempfile::TempDir {

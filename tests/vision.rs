@@ -1,6 +1,9 @@
 //! Vision on real data and on generated scenes: zxing's DataMatrix test images, the shipped
 //! template library, scene generation and the identify pipeline end to end.
 
+mod support;
+use support::root;
+
 use std::path::{Path, PathBuf};
 
 use errand::vision::{datamatrix, eval, identify, library::Library, scene};
@@ -78,10 +81,6 @@ fn reads_zxing_blackbox_sets_at_least_as_zxing_requires() {
             );
         }
     }
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 fn shipped() -> Library {

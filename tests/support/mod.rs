@@ -127,11 +127,12 @@ pub fn errand(args: &[&str]) -> std::process::Output {
     errand_in(root(), args)
 }
 
-/// `errand ARGS` in `dir`, its output kept.
+/// `errand ARGS` in `dir`, its output kept (uncoloured, stdin closed).
 pub fn errand_in(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
     std::process::Command::new(BIN)
         .args(args)
         .current_dir(dir)
+        .env("NO_COLOR", "1")
         .stdin(std::process::Stdio::null())
         .output()
         .expect("errand runs")
