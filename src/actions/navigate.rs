@@ -20,7 +20,7 @@ pub const DOCK: ActionSpec = ActionSpec {
 /// `navigate`: its signature, which `check` validates missions against.
 pub const NAVIGATE: ActionSpec = ActionSpec {
     name: "navigate",
-    doc: "Plans with A* from the dead-reckoned pose to the location and follows the path, stopping for and replanning around obstacles the ultrasonic sensors see. Succeeds within tolerance of the goal; fails when no path is left or the time is up.",
+    doc: "Plans with jump point search (optimal on the 8-connected grid) from the dead-reckoned pose to the location and follows the path, stopping for and replanning around obstacles the ultrasonic sensors see. Succeeds within tolerance of the goal; fails when no path is left or the time is up.",
     args: &[
         ArgSpec::required(
             "to",

@@ -1,4 +1,4 @@
-//! Navigation: dead reckoning from wheel encoders and the heading sensor, A* (JPS) on the ward's
+//! Navigation: dead reckoning from wheel encoders and the heading sensor, jump point search (optimal, as A*) on the ward's
 //! inflated map, pure-pursuit path following, and avoidance — slow down and stop before what the
 //! ultrasonic sensors see, mark it on a local costmap, replan around it, go on; give up with a
 //! reason after a timeout or when no path remains.

@@ -129,7 +129,7 @@ pub const FORMAT: &Section = &Section {
         Field::required(
             "map",
             Shape::Text,
-            "the occupancy map (ROS map_server YAML), relative to this file",
+            "the occupancy map (ROS map_server YAML, or a Moving AI `.map`), relative to this file",
         ),
         Field::optional(
             "templates",
@@ -390,7 +390,7 @@ impl Ward {
                     "the location library has no `map:`".into(),
                     "expected `map: FILE`",
                 )
-                .with_help("name the ward's map (map_server YAML), relative to this file"),
+                .with_help("name the ward's map (map_server YAML or a Moving AI `.map`), relative to this file"),
             ),
         }
         let templates = match doc.get("templates") {
