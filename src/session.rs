@@ -1,6 +1,7 @@
-//! A dry run: a checked mission, the simulated robot in the ward, the control loop that ticks the
-//! tree, steps the physics and reads the sensors, and what the run leaves behind (summary,
-//! trace, the pictures' data).
+//! The control loop for any robot (`run_robot`: the simulator, a controller over its link, a
+//! VDA 5050 vehicle's steps): it ticks the tree, steps the robot and reads its sensors, and keeps
+//! what the run leaves behind (summary, trace, the pictures' data). `dry_run` is that loop on the
+//! simulated robot in the ward.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -40,14 +41,21 @@ pub struct RunConfig {
     pub since_fix_m: f64,
 }
 
+/// The seed a run draws its randomness from unless told otherwise (`--seed`).
+pub const DEFAULT_SEED: u64 = 1;
+/// The control loop's rate unless told otherwise (`--rate`), Hz.
+pub const DEFAULT_RATE_HZ: f64 = 20.0;
+/// The mission time after which a run fails unless told otherwise (`--max-time`), seconds.
+pub const DEFAULT_MAX_TIME_S: f64 = 2.0 * 3600.0;
+
 impl Default for RunConfig {
-    /// `errand run`'s defaults: seed 1, 20 Hz, two hours of mission time, as fast as the
-    /// machine goes, no trace, nothing to halt it.
+    /// The command line's defaults ([`DEFAULT_SEED`], [`DEFAULT_RATE_HZ`],
+    /// [`DEFAULT_MAX_TIME_S`]), as fast as the machine goes, no trace, nothing to halt it.
     fn default() -> Self {
         RunConfig {
-            seed: 1,
-            period: Duration::from_millis(50),
-            max_time: Duration::from_secs(2 * 3600),
+            seed: DEFAULT_SEED,
+            period: Duration::from_secs_f64(1.0 / DEFAULT_RATE_HZ),
+            max_time: Duration::from_secs_f64(DEFAULT_MAX_TIME_S),
             realtime: false,
             trace: None,
             interrupt: None,
@@ -69,8 +77,11 @@ pub struct Summary {
     pub sim_time_s: f64,
     /// Ticks made.
     pub ticks: u64,
-    /// What failed and why.
+    /// What failed and why: the failure that ended the run.
     pub failure: Option<Failure>,
+    /// When it failed, how it came to: the first cause first, `failure` last (one entry when
+    /// nothing was tried again). `bt::Executor::causes` says which failures count.
+    pub causes: Vec<Failure>,
     /// Metres the robot really drove.
     pub distance_m: f64,
     /// Replans after meeting obstacles.
@@ -138,6 +149,17 @@ impl Summary {
         if let Some(f) = &self.failure {
             doc.insert("failed_node".into(), f.path.clone().into());
             doc.insert("reason".into(), f.reason.clone().into());
+            let cause = self.cause().unwrap_or(f);
+            doc.insert(
+                "root_cause".into(),
+                serde_json::json!({"node": cause.path, "reason": cause.reason}),
+            );
+            let chain: Vec<serde_json::Value> = self
+                .causes
+                .iter()
+                .map(|c| serde_json::json!({"node": c.path, "reason": c.reason}))
+                .collect();
+            doc.insert("causes".into(), chain.into());
         }
         if !self.picks.is_empty() || !self.delivered.is_empty() || self.held.is_some() {
             doc.insert("picks".into(), serde_json::json!(self.picks));
@@ -155,6 +177,18 @@ impl Summary {
         json
     }
 
+    /// The first cause of a failed run: what went wrong before anything was tried again.
+    pub fn cause(&self) -> Option<&Failure> {
+        self.causes.first().or(self.failure.as_ref())
+    }
+
+    /// How a failed run came to fail, as one line: the first cause, then each failure after it
+    /// (a node's name and its reason; repeats counted), ending with the one that ended the run.
+    /// `None` when the failure that ended it is its own cause.
+    pub fn because(&self) -> Option<String> {
+        because(&self.causes)
+    }
+
     /// How many instruments went into each bin (`location/bin`; `location` alone for a table).
     pub fn bins(&self) -> std::collections::BTreeMap<String, usize> {
         let mut m = std::collections::BTreeMap::new();
@@ -168,6 +202,65 @@ impl Summary {
         }
         m
     }
+}
+
+/// A chain of causes as one line (see [`Summary::because`]); `None` for fewer than two.
+pub fn because(causes: &[Failure]) -> Option<String> {
+    if causes.len() < 2 {
+        return None;
+    }
+    // A node's last path element, without its position among siblings (`identify`), and
+    // the reason's head: up to its first `;`, without what it lists in parentheses.
+    let name = |path: &str| -> String {
+        let last = path.rsplit('/').next().unwrap_or(path);
+        last.split('[').next().unwrap_or(last).to_string()
+    };
+    let head = |reason: &str| -> String {
+        let first = reason.split(';').next().unwrap_or(reason);
+        let (mut out, mut depth) = (String::new(), 0usize);
+        for c in first.chars() {
+            match c {
+                '(' => depth += 1,
+                ')' if depth > 0 => depth -= 1,
+                _ if depth == 0 => out.push(c),
+                _ => {}
+            }
+        }
+        let words = out.split_whitespace().collect::<Vec<_>>().join(" ");
+        crate::diag::cut(&words.replace(" :", ":").replace(" ,", ","), 100)
+    };
+    // Each different failure once, in the order it first happened, with how often it did; the
+    // one that ended the run last.
+    let mut parts: Vec<(String, usize)> = Vec::new();
+    for c in causes {
+        let piece = format!("{}: {}", name(&c.path), head(&c.reason));
+        match parts.iter_mut().find(|(p, _)| *p == piece) {
+            Some((_, n)) => *n += 1,
+            None => parts.push((piece, 1)),
+        }
+    }
+    if parts.len() < 2 {
+        return None;
+    }
+    let last = causes
+        .last()
+        .map(|c| format!("{}: {}", name(&c.path), head(&c.reason)));
+    let mut shown: Vec<String> = parts
+        .iter()
+        .map(|(p, n)| {
+            if *n > 1 {
+                format!("{p} (×{n})")
+            } else {
+                p.clone()
+            }
+        })
+        .collect();
+    if let Some(last) = last
+        && parts.last().is_some_and(|(p, _)| *p != last)
+    {
+        shown.push(format!("ended with {last}"));
+    }
+    Some(shown.join(" → "))
 }
 
 /// The summary as a technician reads it at the end of `errand run`: the outcome, the figures of
@@ -187,6 +280,9 @@ impl std::fmt::Display for Summary {
             )
         };
         writeln!(out, "mission `{}`: {result}", self.mission)?;
+        if let Some(chain) = self.because() {
+            writeln!(out, "  failed because: {chain}")?;
+        }
         writeln!(
             out,
             "  {:.1} s mission time ({:.0}× real time), {:.2} m driven, {} replans, {} obstacles met, {}{}",
@@ -780,6 +876,7 @@ pub fn run_robot<R: Robot + 'static>(
         sim_time_s: mission_time.as_secs_f64(),
         ticks: outcome.ticks,
         failure: outcome.failure,
+        causes: outcome.causes,
         distance_m: known.as_ref().map_or(dead_reckoned, |k| k.distance_m),
         replans: world.nav.log.replans,
         obstacles_met: world.nav.log.obstacles_met,
@@ -805,6 +902,9 @@ pub fn run_robot<R: Robot + 'static>(
         if let (Some(f), Some(o)) = (&summary.failure, end.as_object_mut()) {
             o.insert("failed_node".into(), f.path.clone().into());
             o.insert("reason".into(), f.reason.clone().into());
+            if let Some(chain) = summary.because() {
+                o.insert("because".into(), chain.into());
+            }
         }
         t.record(Event::data(mission_time, "end", end));
     }

@@ -37,7 +37,7 @@ fn the_reference_in_missions_md_is_what_the_vocabulary_generates() {
         .expect("docs/missions.md has the generated-reference marker");
     let body_start = begin + doc[begin..].find('\n').expect("the marker ends its line") + 1;
     let end = doc.find(END).expect("docs/missions.md has the end marker");
-    let (ok, generated, err) = errand(&["nodes", "--format", "markdown"], &root());
+    let (ok, generated, err) = errand(&["nodes", "--format", "markdown"], root());
     assert!(ok, "errand nodes --format markdown failed: {err}");
     let written = &doc[body_start..end];
     if written != generated {

@@ -59,7 +59,7 @@ fn the_ward_is_found_from_a_subdirectory_and_from_beside_the_mission() {
 
 #[test]
 fn check_dir_checks_every_mission_under_it_and_nothing_else() {
-    let o = errand_in(&root(), &["check", "missions"]);
+    let o = errand_in(root(), &["check", "missions"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let out = text(&o.stdout);
     let shipped = std::fs::read_dir(root().join("missions"))
@@ -77,7 +77,7 @@ fn check_dir_checks_every_mission_under_it_and_nothing_else() {
     );
 
     // The ward's own directory: its scenarios, maps and library are not missions.
-    let o = errand_in(&root(), &["check", "scenarios"]);
+    let o = errand_in(root(), &["check", "scenarios"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
         text(&o.stderr).contains("holds no mission"),
@@ -182,7 +182,7 @@ fn check_json_is_one_object_a_line_with_places() {
 
 #[test]
 fn counts_are_in_the_right_number() {
-    let o = errand_in(&root(), &["check", "missions/patrol.yaml"]);
+    let o = errand_in(root(), &["check", "missions/patrol.yaml"]);
     let out = text(&o.stdout);
     assert!(out.contains("10 nodes, 1 param\n"), "{out}");
     // One instrument alone in the tray, a gripper that never slips: one pick, one attempt.
@@ -194,7 +194,7 @@ fn counts_are_in_the_right_number() {
     )
     .expect("write");
     let o = errand_in(
-        &root(),
+        root(),
         &[
             "run",
             "missions/fetch.yaml",
@@ -212,7 +212,7 @@ fn counts_are_in_the_right_number() {
 
 #[test]
 fn nodes_json_lists_every_node_and_action_with_typed_arguments() {
-    let o = errand_in(&root(), &["nodes", "--json"]);
+    let o = errand_in(root(), &["nodes", "--json"]);
     assert!(o.status.success());
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON document");
     let names = |k: &str| -> Vec<String> {
@@ -241,7 +241,7 @@ fn nodes_json_lists_every_node_and_action_with_typed_arguments() {
 #[test]
 fn bash_completes_commands_and_options_from_the_generated_script() {
     let dir = tempfile::tempdir().expect("a temp dir");
-    let o = errand_in(&root(), &["completions", "bash"]);
+    let o = errand_in(root(), &["completions", "bash"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let script = dir.path().join("errand.bash");
     std::fs::write(&script, &o.stdout).expect("write the script");
@@ -269,7 +269,7 @@ fn bash_completes_commands_and_options_from_the_generated_script() {
 
 #[test]
 fn the_manual_page_renders_with_man() {
-    let o = errand_in(&root(), &["man"]);
+    let o = errand_in(root(), &["man"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(
         text(&o.stdout).starts_with(".ie"),
@@ -294,7 +294,7 @@ fn the_manual_page_renders_with_man() {
 
     // One page a command.
     let out = dir.path().join("pages");
-    let o = errand_in(&root(), &["man", "--out", out.to_str().expect("UTF-8")]);
+    let o = errand_in(root(), &["man", "--out", out.to_str().expect("UTF-8")]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     for page in ["errand.1", "errand-run.1", "errand-check.1"] {
         assert!(out.join(page).is_file(), "no {page}");
@@ -303,18 +303,18 @@ fn the_manual_page_renders_with_man() {
 
 #[test]
 fn quiet_leaves_only_results_and_problems() {
-    let o = errand_in(&root(), &["-q", "run", "missions/patrol.yaml"]);
+    let o = errand_in(root(), &["-q", "run", "missions/patrol.yaml"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(text(&o.stdout).contains("mission `patrol`: success"));
     assert!(o.stderr.is_empty(), "stderr under -q: {}", text(&o.stderr));
-    let o = errand_in(&root(), &["run", "missions/patrol.yaml"]);
+    let o = errand_in(root(), &["run", "missions/patrol.yaml"]);
     assert!(
         text(&o.stderr).contains("patrol starts"),
         "{}",
         text(&o.stderr)
     );
 
-    let o = errand_in(&root(), &["check", "-q", "missions"]);
+    let o = errand_in(root(), &["check", "-q", "missions"]);
     assert!(o.status.success());
     assert!(o.stdout.is_empty(), "{}", text(&o.stdout));
 }
@@ -324,7 +324,7 @@ fn a_slipped_pick_is_not_reported_as_not_seen_when_it_is_seen() {
     // The slipped forceps fell under a needle holder: identify must say so, not "not seen
     // (seen: ..., forceps-adson, ...)".
     let o = errand_in(
-        &root(),
+        root(),
         &[
             "run",
             "missions/fetch_aligned.yaml",
@@ -401,13 +401,13 @@ fn trees_that_cannot_end_are_warned_about_not_refused() {
     assert!(o.status.success());
     assert!(o.stderr.is_empty(), "{}", text(&o.stderr));
     // The shipped missions are clean.
-    let o = errand_in(&root(), &["check", "--brief", "missions"]);
+    let o = errand_in(root(), &["check", "--brief", "missions"]);
     assert!(o.stderr.is_empty(), "{}", text(&o.stderr));
 }
 
 #[test]
 fn tree_json_is_the_tree_with_arguments_and_places() {
-    let o = errand_in(&root(), &["tree", "--json", "missions/patrol.yaml"]);
+    let o = errand_in(root(), &["tree", "--json", "missions/patrol.yaml"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let t: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON document");
     assert_eq!(t["mission"], "patrol");
@@ -428,7 +428,7 @@ fn tree_json_is_the_tree_with_arguments_and_places() {
 #[test]
 fn btcpp_export_declares_the_parameters_and_converts_seconds_to_milliseconds() {
     let o = errand_in(
-        &root(),
+        root(),
         &["tree", "--format", "btcpp", "missions/patrol.yaml"],
     );
     assert!(o.status.success(), "{}", text(&o.stderr));

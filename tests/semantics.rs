@@ -496,3 +496,66 @@ fn the_running_path_is_the_deepest_running_node() {
     assert_eq!(ex.tick(), Status::Running);
     assert_eq!(ex.running_path(), Some("sequence/test_action[1]"));
 }
+
+/// #34 (1): a failed run names its first cause and the chain to the end. A failure something
+/// recovered from (a fallback's child before one that succeeded) is no cause; a retry's failed
+/// attempt is; a condition that is a fallback's alternative is a check, not a cause.
+#[test]
+fn a_failed_run_names_its_first_cause_and_the_chain_that_led_to_the_end() {
+    let tree = format!(
+        "sequence:
+  - fallback:
+      - {}
+      - {}
+  - retry:
+      times: 2
+      do:
+        sequence:
+          - script: \"n += 1\"
+          - fallback:
+              - condition: \"n >= 2\"
+              - {}
+          - {}",
+        bad("check"),
+        ok("warm"),
+        bad("place"),
+        bad("identify"),
+    );
+    let (out, w) = run(&mission(&tree));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("start:identify"), 1, "{:?}", w.events);
+    let chain: Vec<(String, String)> = out
+        .causes
+        .iter()
+        .map(|f| {
+            (
+                f.path.rsplit('/').next().unwrap().to_string(),
+                f.reason.clone(),
+            )
+        })
+        .collect();
+    assert_eq!(chain.len(), 2, "{chain:?}");
+    assert!(chain[0].1.contains("place was told to fail"), "{chain:?}");
+    assert!(
+        chain[1].1.contains("identify was told to fail"),
+        "{chain:?}"
+    );
+    let last = out.failure.unwrap();
+    assert!(
+        last.reason.contains("identify"),
+        "the last node stays: {last:?}"
+    );
+
+    // A run whose failure is its own cause: one entry, the failure.
+    let (out, _) = run(&mission(&bad("only")));
+    assert_eq!(out.causes.len(), 1);
+    assert_eq!(out.causes[0].reason, out.failure.unwrap().reason);
+    // A success has none; what was recovered from is forgotten.
+    let (out, _) = run(&mission(&format!(
+        "fallback:\n  - {}\n  - {}",
+        bad("a"),
+        ok("b")
+    )));
+    assert_eq!(out.status, Status::Success);
+    assert!(out.causes.is_empty());
+}

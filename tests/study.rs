@@ -439,3 +439,141 @@ fn piped_output_is_the_result_alone_and_a_terminal_shows_a_progress_bar() {
         "the bar is cleared at the end:\n{screen}"
     );
 }
+
+/// #34 (1): a run that fails at `identify` because an earlier `place` left the instrument stuck
+/// to the magnet (and the retry then looked for a tray at the staging table) is grouped under
+/// the stuck instrument, its first cause; the node that failed last stays in the run's record,
+/// and `run`, `--json` and `trace summary` say the chain.
+#[test]
+fn a_study_groups_a_stuck_then_retry_failure_under_its_root_cause() {
+    let dir = scratch();
+    std::fs::write(
+        dir.path().join("stuck.yaml"),
+        "faults: stuck\nstick: [1, 1]\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("sortone.yaml"),
+        "mission: sortone
+tree:
+  sequence:
+    - navigate: { to: central_supply }
+    - retry:
+        times: 2
+        do:
+          sequence:
+            - identify: { item: scissors-mayo }
+            - pick: { attempts: 2 }
+            - navigate: { to: staging }
+            - place: {}
+            - navigate: { to: central_supply }
+",
+    )
+    .unwrap();
+    let args = [
+        "sim",
+        "sortone.yaml",
+        "--faults",
+        "stuck.yaml",
+        "--runs",
+        "12",
+        "--json",
+    ];
+    let out = errand(dir.path(), &args);
+    let study = json(&out);
+    let stuck: Vec<&serde_json::Value> = study["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| {
+            r["cause"]
+                .as_str()
+                .is_some_and(|c| c.contains("stuck to the magnet"))
+        })
+        .collect();
+    assert!(
+        !stuck.is_empty(),
+        "no run failed first at a stuck instrument: {study}"
+    );
+    for r in &stuck {
+        assert!(
+            r["cause_node"].as_str().unwrap().ends_with("place[3]"),
+            "{r}"
+        );
+        assert!(
+            r["failed_node"].as_str().unwrap().ends_with("identify[0]"),
+            "{r}"
+        );
+        assert!(
+            r["reason"].as_str().unwrap().contains("no tray in view"),
+            "{r}"
+        );
+    }
+    let group = study["stats"]["failures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| {
+            g["reason"]
+                .as_str()
+                .is_some_and(|x| x.contains("stuck to the magnet"))
+        })
+        .unwrap_or_else(|| panic!("no group for the stuck instrument: {}", study["stats"]));
+    assert!(
+        group["node"].as_str().unwrap().ends_with("place[3]"),
+        "{group}"
+    );
+    assert_eq!(
+        group["count"].as_u64().unwrap() as usize,
+        stuck.len(),
+        "{group}"
+    );
+    assert!(
+        group["because"]
+            .as_str()
+            .unwrap()
+            .starts_with("place: the instrument stuck to the magnet → identify: cannot see a tray"),
+        "{group}"
+    );
+
+    // The same run alone: the summary, --json and the trace say the chain.
+    let seed = stuck[0]["seed"].to_string();
+    let run = [
+        "run",
+        "sortone.yaml",
+        "--faults",
+        "stuck.yaml",
+        "--seed",
+        &seed,
+    ];
+    let out = errand(dir.path(), &[&run[..], &["--trace", "t.jsonl"]].concat());
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("failed because: place: the instrument stuck to the magnet → identify"),
+        "{text}"
+    );
+    let out = errand(dir.path(), &[&run[..], &["--json"]].concat());
+    let doc = json(&out);
+    assert!(
+        doc["root_cause"]["node"]
+            .as_str()
+            .unwrap()
+            .ends_with("place[3]"),
+        "{doc}"
+    );
+    assert!(
+        doc["failed_node"]
+            .as_str()
+            .unwrap()
+            .ends_with("identify[0]"),
+        "{doc}"
+    );
+    assert!(doc["causes"].as_array().unwrap().len() >= 2, "{doc}");
+    let out = errand(dir.path(), &["trace", "summary", "t.jsonl"]);
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        text.contains("failed because: place: the instrument stuck"),
+        "{text}"
+    );
+}

@@ -87,7 +87,14 @@ pub struct Outcome {
     pub ticks: u64,
     /// The failure that decided the result, when it failed.
     pub failure: Option<Failure>,
+    /// When it failed, the failures that led there and were never recovered from, the first
+    /// cause first and `failure` last (a retry's earlier attempts, a fallback's children);
+    /// see [`Executor::causes`].
+    pub causes: Vec<Failure>,
 }
+
+/// The most failures a chain of causes keeps: the first, and the latest after it.
+pub const CAUSES_KEPT: usize = 16;
 
 /// Ticks one tree against one world.
 pub struct Executor<'t, W> {
@@ -107,6 +114,17 @@ pub struct Executor<'t, W> {
     /// The latest failure, kept cheap (no formatting, no allocation for the common reasons)
     /// because fallbacks over failing leaves record one on every tick.
     failure: Option<Recorded>,
+    /// Failures in this run of the root that no ancestor has recovered from yet (a node that
+    /// succeeds forgets its descendants'), oldest first, at most [`CAUSES_KEPT`].
+    causes: Vec<(u64, Recorded)>,
+    /// Failures remembered so far: the number of the next one.
+    cause_seq: u64,
+    /// For each node, the number of the first failure remembered in its current run.
+    cause_start: Vec<u64>,
+    /// The last node of each node's subtree (nodes are in depth-first order).
+    subtree_end: Vec<NodeId>,
+    /// Leaves that open a fallback's alternative: checks, not causes, when they fail.
+    checks: Vec<bool>,
     notes: Vec<(Duration, String)>,
     /// Why the run must stop now (Ctrl-C, a cancelled request), if it must.
     stop: Option<String>,
@@ -146,6 +164,46 @@ impl<'t, W> Executor<'t, W> {
                 }
             }
         }
+        // A fallback's alternative but its last that fails before it has done anything (its
+        // first leaf: "is it buried?", "is it here already?") says the alternative does not
+        // apply: a check, not a cause.
+        let mut checks = vec![false; n];
+        for node in &tree.nodes {
+            if !matches!(node.kind, NodeKind::Fallback | NodeKind::ReactiveFallback) {
+                continue;
+            }
+            let alternatives = node.children.len().saturating_sub(1);
+            for &first in node.children.iter().take(alternatives) {
+                let mut at = first as usize;
+                while let Some(here) = tree.nodes.get(at) {
+                    let next = match here.kind {
+                        NodeKind::Sequence
+                        | NodeKind::ReactiveSequence
+                        | NodeKind::ForceFailure
+                        | NodeKind::ForceSuccess => here.children.first(),
+                        _ => None,
+                    };
+                    match next {
+                        Some(&c) => at = c as usize,
+                        None => {
+                            if here.children.is_empty() {
+                                checks[at] = true;
+                            }
+                            break;
+                        }
+                    }
+                }
+            }
+        }
+        let mut subtree_end: Vec<NodeId> = (0..n as NodeId).collect();
+        for i in (0..n).rev() {
+            for &c in &tree.nodes[i].children {
+                let end = subtree_end.get(c as usize).copied().unwrap_or(c);
+                if end > subtree_end[i] {
+                    subtree_end[i] = end;
+                }
+            }
+        }
         Ok(Executor {
             tree,
             state: vec![NodeState::default(); n],
@@ -160,6 +218,11 @@ impl<'t, W> Executor<'t, W> {
             ticks: 0,
             trace: None,
             failure: None,
+            causes: Vec::new(),
+            cause_seq: 0,
+            cause_start: vec![0; n],
+            subtree_end,
+            checks,
             notes: Vec::new(),
             stop: None,
         })
@@ -243,6 +306,7 @@ impl<'t, W> Executor<'t, W> {
         if self.state[root as usize].status.0 != Status::Running {
             // A fresh run of the root: nothing has failed in it yet.
             self.failure = None;
+            self.causes.clear();
         }
         self.ticks += 1;
         self.scripts.begin_tick();
@@ -271,15 +335,17 @@ impl<'t, W> Executor<'t, W> {
                     .map_or(tree.root, |i| i as NodeId);
                 self.halt_tree();
                 let node = tree.node(at);
+                let failure = Failure {
+                    path: node.path.clone(),
+                    reason,
+                    loc: node.loc.clone(),
+                };
                 return Outcome {
                     status: Status::Failure,
                     time: self.now,
                     ticks: self.ticks,
-                    failure: Some(Failure {
-                        path: node.path.clone(),
-                        reason,
-                        loc: node.loc.clone(),
-                    }),
+                    causes: self.causes_ending(&failure),
+                    failure: Some(failure),
                 };
             }
             if status != Status::Running {
@@ -288,28 +354,34 @@ impl<'t, W> Executor<'t, W> {
                 } else {
                     None
                 };
+                let causes = failure
+                    .as_ref()
+                    .map_or_else(Vec::new, |f| self.causes_ending(f));
                 self.reset_root();
                 return Outcome {
                     status,
                     time: self.now,
                     ticks: self.ticks,
                     failure,
+                    causes,
                 };
             }
             if self.now - start >= limit {
                 self.halt_tree();
+                let failure = Failure {
+                    path: self.tree.node(self.tree.root).path.clone(),
+                    reason: format!(
+                        "stopped after {:.1} s: the mission did not finish in time",
+                        limit.as_secs_f64()
+                    ),
+                    loc: self.tree.node(self.tree.root).loc.clone(),
+                };
                 return Outcome {
                     status: Status::Running,
                     time: self.now,
                     ticks: self.ticks,
-                    failure: Some(Failure {
-                        path: self.tree.node(self.tree.root).path.clone(),
-                        reason: format!(
-                            "stopped after {:.1} s: the mission did not finish in time",
-                            limit.as_secs_f64()
-                        ),
-                        loc: self.tree.node(self.tree.root).loc.clone(),
-                    }),
+                    causes: self.causes_ending(&failure),
+                    failure: Some(failure),
                 };
             }
         }
@@ -334,7 +406,30 @@ impl<'t, W> Executor<'t, W> {
 
     /// The failure remembered from the current run, if any.
     pub fn failure(&self) -> Option<Failure> {
-        let r = self.failure.as_ref()?;
+        self.failure.as_ref().map(|r| self.describe(r))
+    }
+
+    /// The failures of this run of the root that nothing has recovered from, the first cause
+    /// first: a retry's failed attempts, a fallback's failed children, the failure that ended
+    /// a sequence. A node that succeeds forgets its descendants' failures (they were
+    /// recovered from); a `force_failure` is the mission's own choice, never a cause, and nor
+    /// is the first leaf of a fallback's alternative (but the last) failing: it was a check.
+    pub fn causes(&self) -> Vec<Failure> {
+        self.causes.iter().map(|(_, r)| self.describe(r)).collect()
+    }
+
+    /// [`Executor::causes`] ending in `last`: `last` is appended unless it is the latest cause.
+    fn causes_ending(&self, last: &Failure) -> Vec<Failure> {
+        let mut c = self.causes();
+        if c.last()
+            .is_none_or(|f| f.path != last.path || f.reason != last.reason)
+        {
+            c.push(last.clone());
+        }
+        c
+    }
+
+    fn describe(&self, r: &Recorded) -> Failure {
         let node = self.tree.node(r.node);
         let reason = match &r.why {
             Why::Text(t) => t.clone(),
@@ -345,11 +440,35 @@ impl<'t, W> Executor<'t, W> {
                 _ => "condition is false".to_string(),
             },
         };
-        Some(Failure {
+        Failure {
             path: node.path.clone(),
             reason,
             loc: r.loc.clone().or_else(|| node.loc.clone()),
-        })
+        }
+    }
+
+    /// Keeps `r` among the causes: replacing the latest when it is the same node's (a leaf
+    /// failing tick after tick under a reactive node), and past [`CAUSES_KEPT`] dropping the
+    /// oldest but the first.
+    fn remember_cause(&mut self, r: &Recorded) {
+        let forced = matches!(self.tree.node(r.node).kind, NodeKind::ForceFailure);
+        if forced || self.checks[r.node as usize] {
+            return;
+        }
+        let seq = self.cause_seq;
+        self.cause_seq += 1;
+        if let Some(last) = self.causes.last_mut()
+            && last.1.node == r.node
+            && last.0 >= self.cause_start[r.node as usize]
+        {
+            // The same run of the same node failing again (a reactive parent re-ticks it).
+            *last = (seq, r.clone());
+            return;
+        }
+        if self.causes.len() >= CAUSES_KEPT {
+            self.causes.remove(1);
+        }
+        self.causes.push((seq, r.clone()));
     }
 
     // ---- the tick ------------------------------------------------------------------------------
@@ -376,6 +495,7 @@ impl<'t, W> Executor<'t, W> {
             st.cursor = 0;
             st.ran = false;
             st.started = self.now;
+            self.cause_start[id as usize] = self.cause_seq;
         }
         let status = match &node.kind {
             NodeKind::Sequence => controls::sequence::tick(self, id),
@@ -413,6 +533,13 @@ impl<'t, W> Executor<'t, W> {
 
     fn finish(&mut self, id: NodeId, prev: Status, status: Status) -> Status {
         self.state[id as usize].status = StatusCell(status);
+        if status == Status::Success && !self.causes.is_empty() {
+            // Recovered from: whatever failed below this node in this run of it did not
+            // decide the run (what failed in an earlier run of it, a retry's, still counts).
+            let (end, since) = (self.subtree_end[id as usize], self.cause_start[id as usize]);
+            self.causes
+                .retain(|(seq, c)| *seq < since || c.node < id || c.node > end);
+        }
         if status != prev && self.trace.is_some() {
             let reason = if status == Status::Failure
                 && self.failure.as_ref().is_some_and(|f| f.node == id)
@@ -482,11 +609,13 @@ impl<'t, W> Executor<'t, W> {
 
     /// Records why a node fails, in its cheapest form.
     pub(super) fn fail_why(&mut self, id: NodeId, why: Why) {
-        self.failure = Some(Recorded {
+        let r = Recorded {
             node: id,
             why,
             loc: None,
-        });
+        };
+        self.remember_cause(&r);
+        self.failure = Some(r);
     }
 
     /// Records a script error: its place is mapped into the file when the script's origin is known.
@@ -508,11 +637,13 @@ impl<'t, W> Executor<'t, W> {
             Some(_) => format!("{what} error: {}", e.message),
             None => format!("{what} error: {e}"),
         };
-        self.failure = Some(Recorded {
+        let r = Recorded {
             node: id,
             why: Why::Text(reason),
             loc: mapped,
-        });
+        };
+        self.remember_cause(&r);
+        self.failure = Some(r);
     }
 
     /// Reads an argument in the node's scope.

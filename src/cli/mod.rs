@@ -40,6 +40,7 @@ macro_rules! warnln {
 
 pub mod check;
 pub mod completions;
+pub mod flags;
 pub mod import;
 pub mod live;
 pub mod lsp;

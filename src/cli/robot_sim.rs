@@ -2,7 +2,7 @@
 //! serial device, a pseudo-terminal or TCP: hardware-in-the-loop testing without hardware.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -35,12 +35,8 @@ pub struct RobotSimArgs {
     /// Baud rate of --port.
     #[arg(long, default_value_t = 115_200)]
     baud: u32,
-    /// Seed of the simulator's randomness (as `run --seed`).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// What the simulated world does (as `run --scenario`).
-    #[arg(long, value_name = "FILE")]
-    scenario: Option<PathBuf>,
+    #[command(flatten)]
+    world: super::flags::SimWorld,
     /// Garble this fraction of the lines the simulator sends (tests the host's retries).
     #[arg(long, default_value_t = 0.0, value_name = "P")]
     line_noise: f64,
@@ -83,13 +79,13 @@ pub fn robot_sim(locations: &Path, a: &RobotSimArgs) -> Outcome {
         ));
     }
     let ward = super::usable_ward(locations)?;
-    let scenario = super::scenario(a.scenario.as_deref())?;
-    let (sim, _) = errand::session::sim_robot(&ward, scenario, a.seed)?;
+    let scenario = super::scenario(a.world.scenario.as_deref())?;
+    let (sim, _) = errand::session::sim_robot(&ward, scenario, a.world.seed)?;
     let mut server = RobotServer::new(
         sim,
         LinkOptions {
             line_noise: a.line_noise,
-            seed: a.seed,
+            seed: a.world.seed,
             jpeg_quality: a.picture.0,
         },
     );

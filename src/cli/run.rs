@@ -26,22 +26,14 @@ pub struct RunArgs {
     /// Tick at wall-clock pace instead of as fast as possible.
     #[arg(long)]
     realtime: bool,
-    /// Control rate in Hz.
-    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
-    rate: f64,
-    /// Stop (and fail) a run that has not finished after this much mission time.
-    #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = super::parse_duration_arg)]
-    max_time: f64,
     /// The robot: `sim` (the built-in simulator), `serial:PATH[@BAUD]` or `tcp:HOST:PORT`
     /// (a controller speaking docs/robot-protocol.md).
     #[arg(long, default_value = "sim", value_name = "ROBOT")]
     robot: String,
-    /// Seed of the simulator's randomness.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// What the world does in the dry run (obstacles, noise, start).
-    #[arg(long, value_name = "FILE")]
-    scenario: Option<PathBuf>,
+    #[command(flatten)]
+    world: super::flags::SimWorld,
+    #[command(flatten)]
+    pace: super::flags::Pace,
     /// A fault profile (docs/files.md): the faults it draws for --seed, as run SEED of
     /// `errand sim --faults FILE` drew them.
     #[arg(long, value_name = "FILE")]
@@ -70,7 +62,8 @@ impl RunArgs {
 
     /// The files besides the ward's that a run reads: the scenario and the fault profile.
     pub fn inputs(&self) -> Vec<&Path> {
-        self.scenario
+        self.world
+            .scenario
             .iter()
             .chain(&self.faults)
             .map(PathBuf::as_path)
@@ -110,8 +103,8 @@ pub fn run_once(
     cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 ) -> Outcome {
     let link = super::robot_link(&a.robot)?;
-    super::check_rate(a.rate)?;
-    if link.is_some() && a.scenario.is_some() {
+    super::check_rate(a.pace.rate)?;
+    if link.is_some() && a.world.scenario.is_some() {
         return Err(Failure::Usage(
             "--scenario describes the simulator's world; a real robot starts where it stands, at the ward's dock".into(),
         ));
@@ -125,16 +118,17 @@ pub fn run_once(
     let specs = errand::actions::declared::<()>().specs();
     let template = errand::mission::load_in(&a.mission, &specs, &ward)?;
     let tree = errand::mission::prepare(&template, &ward, &a.params)?;
-    let base = super::scenario(a.scenario.as_deref())?;
+    let base = super::scenario(a.world.scenario.as_deref())?;
     let profile = match &a.faults {
         Some(p) => Some(errand::study::Profile::load(p)?),
         None => None,
     };
     // The same scenario as run SEED of `errand sim` with these files.
-    let (scenario, drawn) = errand::study::scenario_for(&base, profile.as_ref(), &ward, a.seed);
+    let (scenario, drawn) =
+        errand::study::scenario_for(&base, profile.as_ref(), &ward, a.world.seed);
     // Outputs never destroy inputs.
     let mut inputs: Vec<&Path> = vec![&a.mission, locations, &ward.map_path];
-    inputs.extend(a.scenario.as_deref());
+    inputs.extend(a.world.scenario.as_deref());
     inputs.extend(a.faults.as_deref());
     let dirs: Vec<&Path> = ward.templates.as_deref().into_iter().collect();
     if let Some(t) = &a.trace {
@@ -178,9 +172,9 @@ pub fn run_once(
         trace
     };
     let cfg = RunConfig {
-        seed: a.seed,
-        period: errand::bt::seconds(1.0 / a.rate),
-        max_time: errand::bt::seconds(a.max_time),
+        seed: a.world.seed,
+        period: errand::bt::seconds(1.0 / a.pace.rate),
+        max_time: errand::bt::seconds(a.pace.max_time.0),
         // The live view paces a dry run itself, at the speed a person chooses.
         realtime: a.realtime && watching.is_none(),
         trace,
@@ -219,6 +213,7 @@ pub fn run_once(
                 .failure
                 .as_ref()
                 .map(|f| (f.path.clone(), f.reason.clone())),
+            because: summary.because(),
         });
     }
     clear_line(live);
@@ -232,7 +227,7 @@ pub fn run_once(
     if let Some(png) = &a.png {
         let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
         let robot = if a.robot == "sim" {
-            format!("seed {}", a.seed)
+            format!("seed {}", a.world.seed)
         } else {
             a.robot.clone()
         };
@@ -278,14 +273,14 @@ pub fn run_once(
             o.insert(
                 "seed".into(),
                 if sim {
-                    a.seed.into()
+                    a.world.seed.into()
                 } else {
                     serde_json::Value::Null
                 },
             );
             o.insert(
                 "scenario".into(),
-                serde_json::json!(a.scenario.as_ref().map(|p| p.display().to_string())),
+                serde_json::json!(a.world.scenario.as_ref().map(|p| p.display().to_string())),
             );
             let faults = match (&a.faults, &drawn) {
                 (Some(p), Some(d)) => {

@@ -30,18 +30,10 @@ pub struct ServeArgs {
     /// The robot: `sim`, `serial:PATH[@BAUD]` or `tcp:HOST:PORT`.
     #[arg(long, default_value = "sim", value_name = "ROBOT")]
     robot: String,
-    /// Seed of the simulator's randomness.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// What the simulated world does.
-    #[arg(long, value_name = "FILE")]
-    scenario: Option<PathBuf>,
-    /// Control rate in Hz.
-    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
-    rate: f64,
-    /// A mission still running after this much mission time fails.
-    #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = super::parse_duration_arg)]
-    max_time: f64,
+    #[command(flatten)]
+    world: super::flags::SimWorld,
+    #[command(flatten)]
+    pace: super::flags::Pace,
     /// Pace simulated missions to the wall clock (as --speed 1).
     #[arg(long)]
     realtime: bool,
@@ -68,13 +60,13 @@ impl ServeArgs {
 
 /// Takes requests until SIGINT / SIGTERM.
 pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
-    super::check_rate(a.rate)?;
+    super::check_rate(a.pace.rate)?;
     if a.speed.is_some_and(|s| !(s.is_finite() && s > 0.0)) {
         return Err(Failure::Usage("--speed must be a positive factor".into()));
     }
     let robot = super::robot_link(&a.robot)?;
     let ward = super::usable_ward(locations)?;
-    let scenario = super::scenario(a.scenario.as_deref())?;
+    let scenario = super::scenario(a.world.scenario.as_deref())?;
     let specs = errand::actions::declared::<()>().specs();
     let mission = errand::mission::load_in(&a.mission, &specs, &ward)?;
     if !mission.params.iter().any(|p| p.name == "item") {
@@ -121,10 +113,10 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         ward,
         robot: match robot {
             Some(l) => RobotChoice::Link(l),
-            None => RobotChoice::Sim(Box::new(scenario), a.seed),
+            None => RobotChoice::Sim(Box::new(scenario), a.world.seed),
         },
-        period: errand::bt::seconds(1.0 / a.rate),
-        max_time: errand::bt::seconds(a.max_time),
+        period: errand::bt::seconds(1.0 / a.pace.rate),
+        max_time: errand::bt::seconds(a.pace.max_time.0),
         pace: Arc::new(Pace::new(speed)),
         watch: None,
         max_queue: a.max_queue,

@@ -22,12 +22,8 @@ pub struct SimArgs {
     /// How many runs: seeds SEED … SEED + RUNS − 1.
     #[arg(long, default_value_t = 100)]
     runs: u64,
-    /// The first run's seed.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// What the world does in every run (obstacles, noise, trays, start).
-    #[arg(long, value_name = "FILE")]
-    scenario: Option<PathBuf>,
+    #[command(flatten)]
+    world: super::flags::SimWorld,
     /// A fault profile (docs/files.md): each run draws its faults from its rates and ranges.
     #[arg(long, value_name = "FILE")]
     faults: Option<PathBuf>,
@@ -46,12 +42,8 @@ pub struct SimArgs {
     /// Set a parameter: --param item=scissors-mayo (repeatable).
     #[arg(long = "param", value_name = "NAME=VALUE", value_parser = super::parse_kv)]
     params: Vec<(String, String)>,
-    /// Stop (and fail) a run that has not finished after this much mission time.
-    #[arg(long, default_value = "2h", value_name = "DURATION", value_parser = super::parse_duration_arg)]
-    max_time: f64,
-    /// Control rate in Hz.
-    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
-    rate: f64,
+    #[command(flatten)]
+    pace: super::flags::Pace,
 }
 
 /// `errand sim merge`.
@@ -100,7 +92,7 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
             "which mission? `errand sim MISSION --runs N`".into(),
         ));
     };
-    super::check_rate(a.rate)?;
+    super::check_rate(a.pace.rate)?;
     if a.runs == 0 || a.runs > errand::study::MAX_RUNS {
         return Err(Failure::Usage(format!(
             "--runs must be from 1 to {} (split a larger study with --shard)",
@@ -112,7 +104,7 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
     let template = errand::mission::load_in(mission, &specs, &ward)?;
     // Checked once here, where its problems are reported; each thread builds its own copy.
     let tree = errand::mission::prepare(&template, &ward, &a.params)?;
-    let scenario = super::scenario(a.scenario.as_deref())?;
+    let scenario = super::scenario(a.world.scenario.as_deref())?;
     let profile = match &a.faults {
         Some(p) => Some(errand::study::Profile::load(p)?),
         None => None,
@@ -128,12 +120,12 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
         mission: tree.name.clone(),
         mission_file: mission.display().to_string(),
         params: a.params.iter().cloned().collect::<BTreeMap<_, _>>(),
-        scenario: a.scenario.as_ref().map(|p| p.display().to_string()),
+        scenario: a.world.scenario.as_ref().map(|p| p.display().to_string()),
         faults: a.faults.as_ref().map(|p| p.display().to_string()),
-        seed: a.seed,
+        seed: a.world.seed,
         runs: a.runs,
-        max_time_s: a.max_time,
-        rate_hz: a.rate,
+        max_time_s: a.pace.max_time.0,
+        rate_hz: a.pace.rate,
         camera: "rendered".into(),
     };
     let jobs = a.jobs.unwrap_or_else(|| {
@@ -326,7 +318,10 @@ pub fn table(s: &Study) -> String {
     if st.failures.is_empty() {
         let _ = writeln!(o, "failures  none");
     } else {
-        let _ = writeln!(o, "failures  by node and reason, most frequent first:");
+        let _ = writeln!(
+            o,
+            "failures  by first cause (node and reason), most frequent first:"
+        );
         for f in st.failures.iter().take(10) {
             let seeds: Vec<String> = f.seeds.iter().take(6).map(u64::to_string).collect();
             let more = if f.seeds.len() > 6 {
@@ -336,6 +331,9 @@ pub fn table(s: &Study) -> String {
             };
             let _ = writeln!(o, "  {:>4}  {}", f.count, f.node);
             let _ = writeln!(o, "        {}", f.reason);
+            if let Some(chain) = &f.because {
+                let _ = writeln!(o, "        because: {chain}");
+            }
             let _ = writeln!(o, "        seeds {}{more}", seeds.join(", "));
         }
         if st.failures.len() > 10 {
@@ -360,10 +358,10 @@ pub fn reproduce(i: &Inputs, seed: u64) -> String {
     for (k, v) in &i.params {
         cmd.push_str(&format!(" --param {k}={v}"));
     }
-    if i.max_time_s != 7200.0 {
+    if i.max_time_s != errand::session::DEFAULT_MAX_TIME_S {
         cmd.push_str(&format!(" --max-time {}s", i.max_time_s));
     }
-    if i.rate_hz != 20.0 {
+    if i.rate_hz != errand::session::DEFAULT_RATE_HZ {
         cmd.push_str(&format!(" --rate {}", i.rate_hz));
     }
     cmd

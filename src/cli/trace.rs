@@ -136,6 +136,9 @@ fn summary(a: &SummaryArgs) -> Outcome {
             (Some(node), Some(why)) => outln!("{name}: {}: {node}: {why}", d.status),
             _ => outln!("{name}: {}", d.status),
         }
+        if let Some(chain) = &d.because {
+            outln!("  failed because: {chain}");
+        }
         outln!(
             "  {:.1} s mission time, {}",
             d.sim_time_s,

@@ -1,7 +1,7 @@
 //! `errand vehicle` and `errand fleet-sim`: errand robots as VDA 5050 vehicles on an MQTT
 //! broker, for a master control to dispatch (docs/vda5050.md).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -24,17 +24,13 @@ pub struct Common {
     /// The topics' first level (`<interface>/v2/<manufacturer>/<serial>/...`).
     #[arg(long, default_value = "uagv")]
     interface: String,
-    /// Seed of the simulator's randomness.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// What the simulated world does.
-    #[arg(long, value_name = "FILE")]
-    scenario: Option<PathBuf>,
+    #[command(flatten)]
+    world: super::flags::SimWorld,
     /// Pace a simulated robot at this many times real time.
     #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
     speed: f64,
     /// Control rate in Hz.
-    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
+    #[arg(long, default_value_t = errand::session::DEFAULT_RATE_HZ, value_name = "HZ")]
     rate: f64,
     /// A step of an order (an edge driven, a node's action) still running after this much
     /// mission time fails.
@@ -150,7 +146,7 @@ pub fn vehicle(locations: &Path, a: &VehicleArgs) -> Outcome {
     topic_level("serial", &a.serial)?;
     let link = super::robot_link(&a.robot)?;
     let ward = super::usable_ward(locations)?;
-    let scenario = super::scenario(a.common.scenario.as_deref())?;
+    let scenario = super::scenario(a.common.world.scenario.as_deref())?;
     let me = Identity {
         interface: a.common.interface.clone(),
         manufacturer: a.manufacturer.clone(),
@@ -174,7 +170,7 @@ pub fn vehicle(locations: &Path, a: &VehicleArgs) -> Outcome {
     );
     match link {
         None => {
-            let (sim, start) = errand::session::sim_robot(&ward, scenario, a.common.seed)?;
+            let (sim, start) = errand::session::sim_robot(&ward, scenario, a.common.world.seed)?;
             let cfg = a.common.config(&ward, locations, me, &quit, a.common.speed);
             errand::vda::vehicle::run(&cfg, sim, start, &rx, &mqtt);
         }
@@ -222,7 +218,7 @@ pub fn fleet(locations: &Path, a: &FleetArgs) -> Outcome {
         return Err(Failure::Usage("--robots must be from 1 to 1000".into()));
     }
     let ward = super::usable_ward(locations)?;
-    let scenario = super::scenario(a.common.scenario.as_deref())?;
+    let scenario = super::scenario(a.common.world.scenario.as_deref())?;
     let docks =
         errand::vda::fleet::docks(&ward, a.robots).map_err(|e| problem("fleet::docks", e))?;
     let quit = super::signal_number();
@@ -239,7 +235,7 @@ pub fn fleet(locations: &Path, a: &FleetArgs) -> Outcome {
             .config(&ward, locations, me.clone(), &quit, a.common.speed);
         let mut scenario = scenario.clone();
         scenario.start = errand::world::Start::Pose(dock);
-        let seed = a.common.seed.wrapping_add(i as u64);
+        let seed = a.common.world.seed.wrapping_add(i as u64);
         let (ward, broker) = (ward.clone(), broker.clone());
         let t = std::thread::Builder::new()
             .name(format!("vehicle-{}", me.serial))

@@ -129,6 +129,15 @@ pub struct RunRecord {
     /// Why.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// The node of its first cause, when that is not the node that failed last.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cause_node: Option<String>,
+    /// Its first cause, when that is not the failure that ended it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cause: Option<String>,
+    /// How it came to fail, first cause to last (`session::because`), when there was a chain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub because: Option<String>,
     /// Pick attempts by instrument.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub picks: BTreeMap<String, u32>,
@@ -360,6 +369,9 @@ fn one(
         }
     }
     let failure = summary.failure.as_ref();
+    let cause = summary
+        .cause()
+        .filter(|c| failure.is_some_and(|f| f.path != c.path || f.reason != c.reason));
     Ok((
         RunRecord {
             index: k,
@@ -370,6 +382,9 @@ fn one(
             collisions: summary.collisions,
             failed_node: failure.map(|f| f.path.clone()),
             reason: failure.map(|f| f.reason.clone()),
+            cause_node: cause.map(|c| c.path.clone()),
+            cause: cause.map(|c| c.reason.clone()),
+            because: summary.because(),
             picks,
             faults: drawn.unwrap_or_default(),
         },

@@ -50,7 +50,7 @@ impl Summary {
 /// One cause of failure: a node and a reason (its numbers left out), with the runs it ended.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Failures {
-    /// The failing node's path.
+    /// The path of the node that failed first (the root cause: see `session::Summary::causes`).
     pub node: String,
     /// The reason with every number written `#`: what groups the runs.
     pub pattern: String,
@@ -58,6 +58,10 @@ pub struct Failures {
     pub reason: String,
     /// Runs it ended.
     pub count: u64,
+    /// Where those runs ended, when elsewhere than at their cause: the first such run's
+    /// chain, first cause to last.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub because: Option<String>,
     /// Their seeds, in order.
     pub seeds: Vec<u64>,
 }
@@ -210,13 +214,16 @@ impl Stats {
         picks.sort_by(|a, b| b.attempts.cmp(&a.attempts).then(a.id.cmp(&b.id)));
         let mut groups: BTreeMap<(String, String), Failures> = BTreeMap::new();
         for r in runs.iter().filter(|r| !r.ok) {
+            // Grouped by the first cause; a run with no chain is its own cause.
             let node = r
-                .failed_node
+                .cause_node
                 .clone()
+                .or_else(|| r.failed_node.clone())
                 .unwrap_or_else(|| "(the time limit)".into());
             let reason = r
-                .reason
+                .cause
                 .clone()
+                .or_else(|| r.reason.clone())
                 .unwrap_or_else(|| "still running at --max-time".into());
             let pat = pattern(&reason);
             let g = groups
@@ -226,6 +233,7 @@ impl Stats {
                     pattern: pat,
                     reason,
                     count: 0,
+                    because: r.because.clone(),
                     seeds: Vec::new(),
                 });
             g.count += 1;

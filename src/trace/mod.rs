@@ -219,6 +219,9 @@ pub struct Digest {
     /// Why it failed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// How it came to fail, first cause to last, when there was a chain.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub because: Option<String>,
     /// Mission time of the last event, seconds.
     pub sim_time_s: f64,
     /// Events in the trace.
@@ -345,6 +348,7 @@ pub fn digest(events: &[Event]) -> Digest {
         status,
         failed_node,
         reason,
+        because: text("because"),
         sim_time_s: last_t,
         events: events.len(),
         nodes,

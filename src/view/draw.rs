@@ -89,9 +89,10 @@ fn title_line(view: &View, footer: &Footer) -> Line<'static> {
             Style::new().fg(Color::Green).add_modifier(Modifier::BOLD),
         ),
         Some(o) => Span::styled(
-            match &o.failure {
-                Some((path, reason)) => format!("FAILED at {path}: {reason}"),
-                None => "FAILED".to_string(),
+            match (&o.failure, &o.because) {
+                (_, Some(chain)) => format!("FAILED because: {chain}"),
+                (Some((path, reason)), None) => format!("FAILED at {path}: {reason}"),
+                (None, None) => "FAILED".to_string(),
             },
             Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         ),

@@ -102,6 +102,8 @@ pub struct Outcome {
     pub status: String,
     /// The node whose failure ended the run, and why.
     pub failure: Option<(String, String)>,
+    /// How it came to fail, first cause to last, when there was a chain (the `end` event's).
+    pub because: Option<String>,
 }
 
 impl View {
@@ -198,6 +200,7 @@ impl View {
                 self.outcome = Some(Outcome {
                     status: text("status").unwrap_or_else(|| "failure".into()),
                     failure: text("failed_node").zip(text("reason")),
+                    because: text("because"),
                 });
             }
             _ => {}
@@ -305,10 +308,12 @@ impl View {
                 "success" | "skipped" => Some(Outcome {
                     status: "success".into(),
                     failure: None,
+                    because: None,
                 }),
                 "failure" => Some(Outcome {
                     status: "failure".into(),
                     failure: self.last_failure(),
+                    because: None,
                 }),
                 _ => None,
             };
