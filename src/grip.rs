@@ -32,7 +32,17 @@ pub struct GripConfig {
     pub motion_timeout_s: f64,
     /// Height a placed instrument is dropped from, metres.
     pub drop_m: f64,
+    /// Releases a place makes before it gives up on an instrument stuck to the magnet: the
+    /// seed's waveform, then each repeat stronger and over a shifted point (a small shake).
+    pub releases: u32,
+    /// How much stronger each repeat starts than the one before (×, up to the arm's maximum).
+    pub release_boost: f64,
+    /// How far each repeat shifts sideways over the bin, metres (alternating sides).
+    pub shake_m: f64,
 }
+
+/// The releases a place makes unless the mission says otherwise (`releases:`).
+pub const RELEASES: u32 = 3;
 
 impl Default for GripConfig {
     fn default() -> Self {
@@ -45,6 +55,9 @@ impl Default for GripConfig {
             omega: 20.0,
             motion_timeout_s: 10.0,
             drop_m: 0.10,
+            releases: RELEASES,
+            release_boost: 1.25,
+            shake_m: 0.004,
         }
     }
 }
@@ -257,6 +270,8 @@ pub struct PlaceManoeuvre {
     cfg: GripConfig,
     phase: PlacePhase,
     since: f64,
+    /// Releases begun so far.
+    released: u32,
 }
 
 impl PlaceManoeuvre {
@@ -268,7 +283,13 @@ impl PlaceManoeuvre {
             cfg,
             phase: PlacePhase::Over,
             since: now,
+            released: 0,
         }
+    }
+
+    /// Releases begun so far: 1 when the first waveform freed the instrument.
+    pub fn releases(&self) -> u32 {
+        self.released
     }
 
     /// Whether the release over the bin has begun (halting now should let it finish).
@@ -299,11 +320,24 @@ impl PlaceManoeuvre {
                 Step::Running
             }
             PlacePhase::Down => {
-                let target = [x, y, self.cfg.drop_m];
+                // A repeat comes down beside the first point, on alternating sides: a shake.
+                let side = match self.released {
+                    0 => 0.0,
+                    k if k % 2 == 1 => 1.0,
+                    _ => -1.0,
+                };
+                let target = [x, y + side * self.cfg.shake_m, self.cfg.drop_m];
                 let _ = robot.move_arm(target);
                 if near(pos, target, 0.003) || timed_out {
-                    self.phase =
-                        PlacePhase::Releasing(Release::new(self.current_a, now, &self.cfg));
+                    let most = robot
+                        .geometry()
+                        .arm
+                        .as_ref()
+                        .map_or(f64::INFINITY, |a| a.max_current_a);
+                    let i0 = (self.current_a * self.cfg.release_boost.powi(self.released as i32))
+                        .min(most.max(self.current_a));
+                    self.released += 1;
+                    self.phase = PlacePhase::Releasing(Release::new(i0, now, &self.cfg));
                     self.since = now;
                 }
                 Step::Running
@@ -321,9 +355,21 @@ impl PlaceManoeuvre {
                 let _ = robot.move_arm([x, y, high]);
                 if (pos[2] >= high - 0.003 && now - self.since >= 0.5) || timed_out {
                     let g = robot.load_cell();
+                    if g > 3.0 && self.released < self.cfg.releases.max(1) {
+                        // Still there: down again and a stronger waveform.
+                        self.phase = PlacePhase::Down;
+                        self.since = now;
+                        return Step::Running;
+                    }
                     if g > 3.0 {
+                        let n = self.released;
                         return Step::Failed(format!(
-                            "the instrument stuck to the magnet (load cell {g:.0} g after the release)"
+                            "the instrument stuck to the magnet ({g:.0} g after {})",
+                            if n == 1 {
+                                "the release".to_string()
+                            } else {
+                                format!("{n} releases")
+                            }
                         ));
                     }
                     return Step::Done;

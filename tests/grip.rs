@@ -459,3 +459,67 @@ fn on_halt_is_checked_where_it_is_written() {
     let e = errand::mission::prepare(&t, &ward(), &[]).unwrap_err();
     assert!(e[0].message.contains("roof"), "{}", e[0].message);
 }
+
+/// #34 (3): an instrument that stays stuck after the waveform is released again, stronger and
+/// with a small shake, up to `releases` times; the trace says which release freed it, and one
+/// still stuck after them all fails the delivery with the count. With `stick` 0.5 (and a repeat
+/// freeing it only half the time, sim::gripper::REPEAT_STICK) some runs need a repeat and about
+/// one in eight fails.
+#[test]
+fn a_stuck_instrument_is_released_again_stronger_before_the_delivery_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("s.yaml");
+    std::fs::write(
+        &p,
+        "scenario: sticky\nstart: central_supply\nfaults: { slip: 0.0, stick: 0.5 }\ntrays:\n  central_supply:\n    - { id: forceps-adson, side: front, at: [800, 600, 0.0], z: 1 }\n",
+    )
+    .unwrap();
+    let m = dir.path().join("m.yaml");
+    std::fs::write(
+        &m,
+        "mission: one\ntree:\n  sequence:\n    - identify: { item: forceps-adson }\n    - pick: {}\n    - navigate: { to: or_3 }\n    - deliver: { at: or_3 }\n",
+    )
+    .unwrap();
+    let specs = errand::actions::declared::<()>().specs();
+    let tree = errand::mission::load_in(&m, &specs, &ward()).unwrap();
+    let (mut freed_again, mut failed, mut first_time) = (0, 0, 0);
+    for seed in 1..=24 {
+        let cfg = RunConfig {
+            seed,
+            trace: Some(errand::trace::Trace::memory()),
+            ..RunConfig::default()
+        };
+        let sc = Scenario::load(&p).unwrap();
+        let end = errand::session::dry_run(&tree, ward(), sc, cfg, |_| {}).unwrap();
+        let (s, trace) = (end.0, end.2.unwrap());
+        let again = trace.events().iter().any(|e| {
+            e.text
+                .as_deref()
+                .is_some_and(|t| t.contains("freed by release"))
+        });
+        if s.ok() {
+            if again {
+                freed_again += 1;
+            } else {
+                first_time += 1;
+            }
+            assert_eq!(s.true_drops.len(), 1, "seed {seed}");
+            assert_eq!(s.true_drops[0].location, "or_3", "seed {seed}");
+        } else {
+            let f = s.failure.unwrap();
+            assert!(
+                f.reason.contains("stuck to the magnet") && f.reason.contains("after 3 releases"),
+                "seed {seed}: {f:?}"
+            );
+            failed += 1;
+        }
+    }
+    assert!(
+        first_time > 0 && freed_again > 0,
+        "{first_time} freed at once, {freed_again} by a repeat, {failed} failed"
+    );
+    assert!(
+        failed <= 8,
+        "{failed} of 24 failed: more than a repeat should leave"
+    );
+}

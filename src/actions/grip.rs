@@ -16,7 +16,7 @@ pub const RELEASE: ActionSpec = ActionSpec {
 /// `deliver`: its signature, which `check` validates missions against.
 pub const DELIVER: ActionSpec = ActionSpec {
     name: "deliver",
-    doc: "Places the held instrument in the destination's bin for its kind and releases it with the demagnetizing waveform. The robot must be at the destination (navigate there first).",
+    doc: "Places the held instrument in the destination's bin for its kind and releases it with the demagnetizing waveform, again stronger and with a small shake while the load cell says it is still stuck (up to `releases` times). The robot must be at the destination (navigate there first).",
     args: &[
         ArgSpec::required("at", LOCATION, "the destination"),
         ArgSpec::maybe(
@@ -24,6 +24,7 @@ pub const DELIVER: ActionSpec = ActionSpec {
             TEXT,
             "the bin; the one for the instrument's kind when not given",
         ),
+        RELEASES_ARG,
     ],
     outputs: &[],
     shorthand: Some("at"),
@@ -32,15 +33,26 @@ pub const DELIVER: ActionSpec = ActionSpec {
 /// `place`: its signature, which `check` validates missions against.
 pub const PLACE: ActionSpec = ActionSpec {
     name: "place",
-    doc: "Puts the held instrument down here (a staging area or a bin) and releases it with the demagnetizing waveform.",
-    args: &[ArgSpec::maybe(
-        "bin",
-        TEXT,
-        "the bin to place into; the one for the instrument's kind when not given",
-    )],
+    doc: "Puts the held instrument down here (a staging area or a bin) and releases it with the demagnetizing waveform, again stronger and with a small shake while the load cell says it is still stuck (up to `releases` times).",
+    args: &[
+        ArgSpec::maybe(
+            "bin",
+            TEXT,
+            "the bin to place into; the one for the instrument's kind when not given",
+        ),
+        RELEASES_ARG,
+    ],
     outputs: &[],
     shorthand: Some("bin"),
 };
+
+/// `releases:` of `place` and `deliver` (`grip::RELEASES`).
+const RELEASES_ARG: ArgSpec = ArgSpec::optional(
+    "releases",
+    ArgType::Count,
+    "3",
+    "waveforms to try before an instrument stuck to the magnet fails the place",
+);
 
 /// `pick`: its signature, which `check` validates missions against.
 pub const PICK: ActionSpec = ActionSpec {
@@ -296,10 +308,16 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
             arm.bin_position(i, loc.bins.len())
         };
         let now = cx.now.as_secs_f64();
+        let cfg = crate::grip::GripConfig {
+            releases: cx
+                .int("releases")
+                .map_or(crate::grip::RELEASES, |n| n.clamp(1, 100) as u32),
+            ..crate::grip::GripConfig::default()
+        };
         self.man = Some(crate::grip::PlaceManoeuvre::new(
             spot,
             held.current_a,
-            crate::grip::GripConfig::default(),
+            cfg,
             now,
         ));
         self.running(cx)
@@ -316,7 +334,13 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
         match man.step(&mut cx.world.nav.robot, now) {
             crate::grip::Step::Running => crate::bt::Status::Running,
             crate::grip::Step::Done => {
+                let releases = man.releases();
                 self.man = None;
+                if releases > 1 {
+                    cx.note(format!(
+                        "stuck to the magnet; freed by release {releases} (stronger, with a shake)"
+                    ));
+                }
                 let held = cx.world.grip.held.take();
                 cx.world.grip.current_a = 0.0;
                 let (to, bin) = self.to.clone();

@@ -10,7 +10,9 @@
 //!   instrument beneath along (the load cell shows the extra weight).
 //! - When the current falls to zero, what hangs there drops — if the current oscillated through
 //!   zero several times on the way (the demagnetizing waveform). Cut abruptly, residual
-//!   magnetism keeps an instrument stuck with probability `stick_abrupt`.
+//!   magnetism keeps an instrument stuck with probability `stick_abrupt`. After the waveform it
+//!   stays stuck with probability `stick`; once it has, a repeated waveform frees it only half
+//!   the time ([`REPEAT_STICK`]: the cause that kept it is assumed to persist).
 //! - A dropped instrument lands in the bin under the gripper at a location with bins, back in
 //!   the tray at a tray, on the table at any other location, else on the floor.
 #![allow(
@@ -23,6 +25,12 @@ use crate::rng::Rng;
 use crate::robot::truth::Landing;
 use crate::vision::geometry::{Affine, Pose4};
 use crate::vision::scene::Placed;
+
+/// The chance, at least, that an instrument which stayed stuck after a waveform stays stuck
+/// after another: errand's own conservative assumption (the seed gives no figure for a repeat;
+/// docs/files.md), so that a mission's repeated releases are not credited with more than a
+/// coin toss each.
+pub const REPEAT_STICK: f64 = 0.5;
 
 /// Thickness of an instrument, metres.
 pub const THICKNESS_M: f64 = 0.004;
@@ -81,6 +89,8 @@ pub struct Gripper {
     on: bool,
     /// How long the current has been (nearly) zero while on, seconds.
     off_for: f64,
+    /// Whether what is held stayed stuck after a waveform already.
+    stuck_before: bool,
     pub(super) held: Vec<Placed>,
     pub(super) drops: Vec<Landing>,
     pub(super) faults: GripFaults,
@@ -100,6 +110,7 @@ impl Gripper {
             tried: false,
             on: false,
             off_for: 0.0,
+            stuck_before: false,
             held: Vec::new(),
             drops: Vec::new(),
             faults: GripFaults::default(),
@@ -370,11 +381,12 @@ impl SimRobot {
     fn released(&mut self) {
         let waveform = self.gripper.reversals >= 3;
         let held = std::mem::take(&mut self.gripper.held);
+        let again = self.gripper.stuck_before;
         for p in held {
-            let stick = if waveform {
-                self.gripper.faults.stick
-            } else {
-                self.gripper.faults.stick_abrupt
+            let stick = match (waveform, again) {
+                (true, false) => self.gripper.faults.stick,
+                (true, true) => self.gripper.faults.stick.max(REPEAT_STICK),
+                (false, _) => self.gripper.faults.stick_abrupt,
             };
             if self.gripper.rng.uniform() < stick {
                 self.gripper.held.push(p);
@@ -382,6 +394,7 @@ impl SimRobot {
                 self.drop_here(p);
             }
         }
+        self.gripper.stuck_before = waveform && !self.gripper.held.is_empty();
         self.gripper.on = false;
         self.gripper.reversals = 0;
         self.gripper.last_sign = 0.0;
