@@ -177,6 +177,59 @@ impl Summary {
         json
     }
 
+    /// Every delivery the simulator's truth contradicts (empty without a truth): another
+    /// instrument than the one errand said it put down, another location or bin, an instrument
+    /// that fell where errand put nothing down (the floor, a tray), or one errand counted as put
+    /// down that never left the gripper. Each is a sentence naming the instrument.
+    pub fn wrong_deliveries(&self) -> Vec<String> {
+        if !self.truth_known {
+            return Vec::new();
+        }
+        let place = |loc: &str, bin: &str| match (loc.is_empty(), bin.is_empty()) {
+            (true, _) => "the floor".to_string(),
+            (false, true) => loc.to_string(),
+            (false, false) => format!("{loc}, {bin} bin"),
+        };
+        let mut said: Vec<Option<&crate::grip::Delivery>> =
+            self.delivered.iter().map(Some).collect();
+        let mut wrong = Vec::new();
+        for (k, truth) in self.true_drops.iter().enumerate() {
+            let same = said
+                .iter()
+                .position(|d| d.is_some_and(|d| d.id == truth.id));
+            match same.and_then(|i| said.get_mut(i).and_then(Option::take)) {
+                Some(d) if d.to == truth.location && d.bin == truth.bin => {}
+                Some(d) => wrong.push(format!(
+                    "{} was to go to {} but landed at {}",
+                    truth.id,
+                    place(&d.to, &d.bin),
+                    place(&truth.location, &truth.bin)
+                )),
+                None => match said.get_mut(k).and_then(Option::take) {
+                    Some(d) => wrong.push(format!(
+                        "{} went to {} where errand put down {}",
+                        truth.id,
+                        place(&truth.location, &truth.bin),
+                        d.id
+                    )),
+                    None => wrong.push(format!(
+                        "{} fell on {}, where errand put nothing down",
+                        truth.id,
+                        place(&truth.location, &truth.bin)
+                    )),
+                },
+            }
+        }
+        for d in said.into_iter().flatten() {
+            wrong.push(format!(
+                "{} was counted as put down at {} but never left the gripper",
+                d.id,
+                place(&d.to, &d.bin)
+            ));
+        }
+        wrong
+    }
+
     /// The first cause of a failed run: what went wrong before anything was tried again.
     pub fn cause(&self) -> Option<&Failure> {
         self.causes.first().or(self.failure.as_ref())

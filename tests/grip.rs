@@ -93,7 +93,8 @@ fn a_dead_magnet_ends_the_mission_cleanly_with_the_cause() {
     let sc = Scenario::load(&root().join("scenarios/dead_magnet.yaml")).unwrap();
     let s = run("missions/fetch.yaml", &[("item", "forceps-adson")], sc, 1);
     assert!(!s.ok());
-    let f = s.failure.unwrap();
+    // The first cause: the take branch's pick (the dig branch then finds nothing on it).
+    let f = s.cause().unwrap().clone();
     assert!(f.path.ends_with("pick[1]"), "{}", f.path);
     assert!(
         f.reason.contains("load cell read 0 g")
@@ -521,5 +522,62 @@ fn a_stuck_instrument_is_released_again_stronger_before_the_delivery_fails() {
     assert!(
         failed <= 8,
         "{failed} of 24 failed: more than a repeat should leave"
+    );
+}
+
+/// #34 (8): deliveries are checked against the simulator's truth: none is wrong in a good run,
+/// and each kind of contradiction is named (another bin, another instrument, a fall where
+/// nothing was put down, one counted that never left the gripper).
+#[test]
+fn a_delivery_the_truth_contradicts_is_named() {
+    let s = run("missions/fetch.yaml", &[], Scenario::default(), 1);
+    assert!(s.ok(), "{:?}", s.failure);
+    assert!(
+        s.wrong_deliveries().is_empty(),
+        "{:?}",
+        s.wrong_deliveries()
+    );
+    let last = s.true_drops.len() - 1;
+
+    let mut bin = s.clone();
+    bin.true_drops[last].bin = "clamp".into();
+    let w = bin.wrong_deliveries();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains(
+            "scissors-mayo was to go to or_3, scissors bin but landed at or_3, clamp bin"
+        ),
+        "{w:?}"
+    );
+
+    let mut other = s.clone();
+    other.true_drops[last].id = "clamp-kelly".into();
+    let w = other.wrong_deliveries();
+    assert!(
+        w.iter()
+            .any(|x| x.contains("where errand put down scissors-mayo")),
+        "{w:?}"
+    );
+
+    let mut fell = s.clone();
+    fell.true_drops.push(errand::robot::truth::Landing {
+        id: "forceps-adson".into(),
+        location: String::new(),
+        bin: String::new(),
+    });
+    let w = fell.wrong_deliveries();
+    assert_eq!(
+        w,
+        vec!["forceps-adson fell on the floor, where errand put nothing down".to_string()]
+    );
+
+    let mut kept = s.clone();
+    kept.true_drops.pop();
+    let w = kept.wrong_deliveries();
+    assert!(
+        w[0].contains(
+            "scissors-mayo was counted as put down at or_3, scissors bin but never left the gripper"
+        ),
+        "{w:?}"
     );
 }

@@ -302,6 +302,28 @@ pub fn table(s: &Study) -> String {
             errand::diag::count(st.runs_with_collisions as usize, "run", "runs")
         );
     }
+    // Always said, even when zero: a wrong delivery is the one failure a hospital cannot take.
+    let _ = writeln!(
+        o,
+        "wrong deliveries  {} (by the simulator's truth){}",
+        st.wrong_deliveries,
+        if st.wrong_deliveries > 0 {
+            format!(
+                " in {}, e.g. seed {}: {}",
+                errand::diag::count(st.runs_with_wrong_deliveries as usize, "run", "runs"),
+                s.runs
+                    .iter()
+                    .find(|r| !r.wrong_deliveries.is_empty())
+                    .map_or(0, |r| r.seed),
+                s.runs
+                    .iter()
+                    .find_map(|r| r.wrong_deliveries.first())
+                    .map_or("", String::as_str)
+            )
+        } else {
+            String::new()
+        }
+    );
     if !st.picks.is_empty() {
         let _ = writeln!(o, "picks     attempts per run that tried it:");
         for p in st.picks.iter().take(8) {

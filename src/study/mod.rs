@@ -135,6 +135,9 @@ pub struct RunRecord {
     /// Its first cause, when that is not the failure that ended it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cause: Option<String>,
+    /// Deliveries the simulator's truth contradicts (`session::Summary::wrong_deliveries`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub wrong_deliveries: Vec<String>,
     /// How it came to fail, first cause to last (`session::because`), when there was a chain.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub because: Option<String>,
@@ -385,6 +388,7 @@ fn one(
             cause_node: cause.map(|c| c.path.clone()),
             cause: cause.map(|c| c.reason.clone()),
             because: summary.because(),
+            wrong_deliveries: summary.wrong_deliveries(),
             picks,
             faults: drawn.unwrap_or_default(),
         },

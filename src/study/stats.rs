@@ -118,6 +118,13 @@ pub struct Stats {
     pub distance_m: Summary,
     /// Runs in which the robot touched something.
     pub runs_with_collisions: u64,
+    /// Deliveries the simulator's truth contradicts, over all runs (always counted: a study
+    /// of a mission that delivers nothing says 0).
+    #[serde(default)]
+    pub wrong_deliveries: u64,
+    /// Runs with at least one of them.
+    #[serde(default)]
+    pub runs_with_wrong_deliveries: u64,
     /// Pick attempts by instrument, the most tried first.
     pub picks: Vec<Picks>,
     /// Causes of failure, the most frequent first.
@@ -258,6 +265,11 @@ impl Stats {
             mission_time_s: Summary::of(&mut times),
             distance_m: Summary::of(&mut dist),
             runs_with_collisions: runs.iter().filter(|r| r.collisions > 0).count() as u64,
+            wrong_deliveries: runs.iter().map(|r| r.wrong_deliveries.len() as u64).sum(),
+            runs_with_wrong_deliveries: runs
+                .iter()
+                .filter(|r| !r.wrong_deliveries.is_empty())
+                .count() as u64,
             picks,
             failures,
             by_fault: effects(runs),
