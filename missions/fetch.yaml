@@ -13,16 +13,17 @@ tree:
     - retry:
         times: 16                         # look again after each instrument set aside
         do:
-          fallback:
-            - force_failure:              # buried: set aside one instrument lying on it
-                sequence:
-                  - identify: { on: $item }   # fails at once when nothing lies on it
-                  - pick: { attempts: 2 }
-                  - navigate: { to: $aside }
-                  - place: {}
-                  - navigate: { to: $from }
-            - sequence:                   # free: take it
-                - identify: { item: $item }
-                - pick: { attempts: 2 }   # the same instrument twice, then look again
+          sequence:
+            - navigate: { to: $from }     # every look starts at the tray (at once when there)
+            - fallback:
+                - sequence:               # free: take it
+                    - identify: { item: $item }
+                    - pick: { attempts: 2 }   # the same instrument twice, then look again
+                - force_failure:          # buried: set aside one lying on it, then look again
+                    sequence:
+                      - identify: { on: $item }
+                      - pick: { attempts: 2 }
+                      - navigate: { to: $aside }
+                      - place: {}
     - navigate: { to: $to }
     - deliver: { at: $to }

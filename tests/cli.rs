@@ -97,7 +97,7 @@ fn tree_prints_text_dot_and_btcpp() {
     assert!(text.contains("├── retry times=16"), "{text}");
     let dot = stdout(&errand(&["tree", "missions/fetch.yaml", "--format", "dot"]));
     assert!(dot.starts_with("digraph mission {") && dot.trim_end().ends_with('}'));
-    assert_eq!(dot.matches(" -> ").count(), 15, "{dot}");
+    assert_eq!(dot.matches(" -> ").count(), 16, "{dot}");
 }
 
 #[test]

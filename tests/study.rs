@@ -577,3 +577,33 @@ tree:
         "{text}"
     );
 }
+
+/// #34 (7): run 1191 of the default fetch study collided in a blocked corridor on the way to
+/// set an instrument aside; the dig branch's `force_failure` swallowed it, and the take branch
+/// then looked for the tray from the corridor ("no tray in view", 15 times). Every look now
+/// starts at the tray, and the run delivers.
+#[test]
+fn fetch_survives_a_failed_drive_in_its_dig_branch() {
+    let dir = scratch();
+    let fetch = root().join("missions/fetch.yaml");
+    let faults = root().join("faults/default.yaml");
+    let out = errand(
+        dir.path(),
+        &[
+            "run",
+            fetch.to_str().unwrap(),
+            "--seed",
+            "1191",
+            "--faults",
+            faults.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    let doc = json(&out);
+    assert_eq!(doc["status"], "success", "{doc}");
+    assert_eq!(
+        doc["delivered"].as_array().unwrap().last().unwrap()["to"],
+        "or_3",
+        "{doc}"
+    );
+}
