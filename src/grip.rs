@@ -41,13 +41,18 @@ pub struct GripConfig {
     pub shake_m: f64,
 }
 
+/// The seed's approach height h: above the pick point before the descent along z, metres.
+pub const APPROACH_M: f64 = 0.08;
+/// [`APPROACH_M`] as the actions' declared default (`pick`'s `approach`, `align`'s `height`).
+pub const APPROACH: &str = "0.08";
+
 /// The releases a place makes unless the mission says otherwise (`releases:`).
 pub const RELEASES: u32 = 3;
 
 impl Default for GripConfig {
     fn default() -> Self {
         GripConfig {
-            approach_m: 0.08,
+            approach_m: APPROACH_M,
             contact_n: 2.0,
             settle_s: 0.3,
             weight_tolerance: 0.3,
@@ -383,6 +388,11 @@ impl PlaceManoeuvre {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_approach_height_is_one_number() {
+        assert_eq!(APPROACH.parse::<f64>(), Ok(APPROACH_M));
+    }
 
     #[test]
     fn the_release_waveform_oscillates_decays_and_ends_at_zero() {

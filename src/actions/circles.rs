@@ -3,7 +3,6 @@
 
 use super::FLOAT;
 use super::RobotWorld;
-use super::grip::target_f64;
 use crate::bt::{ActionContext, Status};
 use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, ValueType};
 use crate::robot::Robot;
@@ -46,10 +45,10 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for DetectCircles {
             Ok(i) => i,
             Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
         };
-        let (min_r, max_r) = (
-            cx.float("min_r").unwrap_or(8.0),
-            cx.float("max_r").unwrap_or(60.0),
-        );
+        let (min_r, max_r) = match (cx.number("min_r"), cx.number("max_r")) {
+            (Ok(a), Ok(b)) => (a, b),
+            (Err(e), _) | (_, Err(e)) => return cx.fail(e),
+        };
         if !(min_r >= 1.0 && max_r >= min_r && max_r <= 4096.0) {
             return cx.fail(format!(
                 "the radius range {min_r}–{max_r} px is not 1 ≤ min_r ≤ max_r ≤ 4096"
@@ -63,8 +62,9 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for DetectCircles {
         let mut found = crate::vision::hough::detect_circles(&img, &opts);
         let within = cx.float("within");
         if let Some(d) = within {
-            let (Some(tx), Some(ty)) = (target_f64(cx, "cx"), target_f64(cx, "cy")) else {
-                return cx.fail("`within` needs a `target`: identify one first");
+            let (tx, ty) = match super::target::Target::read(cx) {
+                Ok(t) => (t.cx, t.cy),
+                Err(why) => return cx.fail(format!("`within` needs a target: {why}")),
             };
             let px = d * 1000.0 / camera.mm_per_px;
             found.retain(|c| (c.x - tx).hypot(c.y - ty) <= px);

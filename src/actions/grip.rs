@@ -68,7 +68,7 @@ pub const PICK: ActionSpec = ActionSpec {
         ArgSpec::optional(
             "approach",
             FLOAT,
-            "0.08",
+            crate::grip::APPROACH,
             "height above the pick point before descending, m",
         ),
     ],
@@ -80,31 +80,12 @@ pub const PICK: ActionSpec = ActionSpec {
     shorthand: None,
 };
 
-/// A field of the blackboard's `target` map.
-pub(super) fn target_field(
-    cx: &crate::bt::ActionContext<'_, impl Sized>,
-    key: &str,
-) -> Option<rhai::Dynamic> {
-    let t = cx.get("target")?;
-    let m = t.try_cast::<rhai::Map>()?;
-    m.get(key).cloned()
-}
-
-pub(super) fn target_f64(cx: &crate::bt::ActionContext<'_, impl Sized>, key: &str) -> Option<f64> {
-    target_field(cx, key)?.as_float().ok()
-}
-
-pub(super) fn target_text(
-    cx: &crate::bt::ActionContext<'_, impl Sized>,
-    key: &str,
-) -> Option<String> {
-    target_field(cx, key)?.into_string().ok()
-}
-
 /// `pick`: the pick manoeuvre on `target`, `attempts` times on the same instrument.
 pub(super) struct Pick {
     pub(super) man: Option<crate::grip::PickManoeuvre>,
     pub(super) attempt: u32,
+    /// What identify chose, read once when the pick starts.
+    pub(super) target: Option<super::target::Target>,
 }
 
 impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
@@ -115,18 +96,18 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
         if let Some(h) = &cx.world.grip.held {
             return cx.fail(format!("the gripper already holds {}", h.instance));
         }
-        let (Some(x), Some(y), Some(id)) = (
-            target_f64(cx, "x"),
-            target_f64(cx, "y"),
-            target_text(cx, "id"),
-        ) else {
-            return cx.fail("no `target` to pick: identify one first");
+        let t = match super::target::Target::read(cx) {
+            Ok(t) => t,
+            Err(why) => return cx.fail(format!("nothing to pick: {why}")),
         };
         self.attempt = 1;
         let now = cx.now.as_secs_f64();
-        self.man = Some(self.manoeuvre(cx, x, y, now));
-        let instance = target_text(cx, "instance").unwrap_or(id);
-        cx.note(format!("picking {instance} at ({x:.3}, {y:.3}), attempt 1"));
+        self.man = Some(Self::manoeuvre(cx, &t, now));
+        cx.note(format!(
+            "picking {} at ({:.3}, {:.3}), attempt 1",
+            t.instance, t.x, t.y
+        ));
+        self.target = Some(t);
         self.running(cx)
     }
 
@@ -135,12 +116,11 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
         cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
     ) -> crate::bt::Status {
         let now = cx.now.as_secs_f64();
-        let Some(man) = self.man.as_mut() else {
+        let (Some(man), Some(t)) = (self.man.as_mut(), self.target.clone()) else {
             return cx.fail("pick was not started");
         };
         let step = man.step(&mut cx.world.nav.robot, now);
-        let id = target_text(cx, "id").unwrap_or_default();
-        let instance = target_text(cx, "instance").unwrap_or_else(|| id.clone());
+        let (id, instance) = (t.id.clone(), t.instance.clone());
         let here = cx
             .world
             .nav
@@ -151,14 +131,13 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
             crate::grip::Step::Running => crate::bt::Status::Running,
             crate::grip::Step::Done => {
                 self.man = None;
-                let current = target_f64(cx, "current_a").unwrap_or(0.0);
-                cx.world.grip.current_a = current;
+                cx.world.grip.current_a = t.current_a;
                 cx.world.grip.held = Some(crate::grip::Held {
                     id: id.clone(),
                     instance: instance.clone(),
-                    kind: target_text(cx, "kind").unwrap_or_default(),
-                    weight_g: target_f64(cx, "weight_g").unwrap_or(0.0),
-                    current_a: current,
+                    kind: t.kind.clone(),
+                    weight_g: t.weight_g,
+                    current_a: t.current_a,
                     from: here.clone(),
                 });
                 cx.world.grip.picks.push(crate::grip::PickRecord {
@@ -178,22 +157,18 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                 }
             }
             crate::grip::Step::Failed(why) => {
-                let attempts = cx.int("attempts").unwrap_or(2).max(1) as u32;
+                let attempts = match cx.count("attempts") {
+                    Ok(n) => n,
+                    Err(e) => return cx.fail(e),
+                };
                 if self.attempt < attempts {
                     self.attempt += 1;
                     cx.note(format!("{why}; attempt {} on {instance}", self.attempt));
-                    let (x, y) = (
-                        target_f64(cx, "x").unwrap_or(0.0),
-                        target_f64(cx, "y").unwrap_or(0.0),
-                    );
-                    self.man = Some(self.manoeuvre(cx, x, y, now));
+                    self.man = Some(Self::manoeuvre(cx, &t, now));
                     return crate::bt::Status::Running;
                 }
                 self.man = None;
-                let px = [
-                    target_f64(cx, "cx").unwrap_or(0.0),
-                    target_f64(cx, "cy").unwrap_or(0.0),
-                ];
+                let px = [t.cx, t.cy];
                 cx.world.grip.failed.push((here.clone(), id, px));
                 cx.world.grip.picks.push(crate::grip::PickRecord {
                     id: instance.clone(),
@@ -228,23 +203,17 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
 
 impl Pick {
     fn manoeuvre<W>(
-        &self,
         cx: &crate::bt::ActionContext<'_, W>,
-        x: f64,
-        y: f64,
+        t: &super::target::Target,
         now: f64,
     ) -> crate::grip::PickManoeuvre {
+        let base = crate::grip::GripConfig::default();
+        // `approach` is declared with the seed's h as its default: the builder fills it.
         let cfg = crate::grip::GripConfig {
-            approach_m: cx.float("approach").unwrap_or(0.08),
-            ..Default::default()
+            approach_m: cx.number("approach").unwrap_or(base.approach_m),
+            ..base
         };
-        crate::grip::PickManoeuvre::new(
-            [x, y],
-            target_f64(cx, "current_a").unwrap_or(0.8),
-            target_f64(cx, "weight_g").unwrap_or(0.0),
-            cfg,
-            now,
-        )
+        crate::grip::PickManoeuvre::new([t.x, t.y], t.current_a, t.weight_g, cfg, now)
     }
 }
 
@@ -309,9 +278,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
         };
         let now = cx.now.as_secs_f64();
         let cfg = crate::grip::GripConfig {
-            releases: cx
-                .int("releases")
-                .map_or(crate::grip::RELEASES, |n| n.clamp(1, 100) as u32),
+            releases: match cx.count("releases") {
+                Ok(n) => n.min(100),
+                Err(e) => return cx.fail(e),
+            },
             ..crate::grip::GripConfig::default()
         };
         self.man = Some(crate::grip::PlaceManoeuvre::new(

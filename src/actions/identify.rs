@@ -259,42 +259,27 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                 let f = &id.instruments[pick.index];
                 let inst = lib.instrument(&f.instrument);
                 let [x, y] = camera.to_robot(pick.point);
-                let mut m = rhai::Map::new();
-                m.insert("id".into(), f.instrument.clone().into());
-                m.insert("instance".into(), f.id.clone().into());
-                m.insert("kind".into(), f.kind.clone().into());
-                m.insert("side".into(), f.side.clone().into());
-                m.insert("x".into(), x.into());
-                m.insert("y".into(), y.into());
-                m.insert(
-                    "angle".into(),
-                    camera
-                        .angle_to_robot_at([f.pose.x, f.pose.y], f.pose.angle)
-                        .into(),
-                );
-                m.insert("u".into(), pick.point[0].into());
-                m.insert("v".into(), pick.point[1].into());
-                m.insert(
-                    "current_a".into(),
-                    inst.map_or(0.0, |i| i.magnet_current_a).into(),
-                );
-                m.insert("weight_g".into(), inst.map_or(0.0, |i| i.weight_g).into());
-                m.insert("on_top".into(), id.occluders(pick.index).is_empty().into());
-                m.insert("cx".into(), f.pose.x.into());
-                m.insert("cy".into(), f.pose.y.into());
                 // Its code's corners (in the code's own order) in the robot frame: what the
                 // gripper camera looks for when `align` servos onto it.
-                let corners: rhai::Array = f
-                    .code
-                    .corners
-                    .iter()
-                    .map(|c| {
-                        let [x, y] = camera.to_robot(*c);
-                        rhai::Dynamic::from_array(vec![x.into(), y.into()])
-                    })
-                    .collect();
-                m.insert("code".into(), corners.into());
-                m.insert("code_text".into(), f.code.text.clone().into());
+                let target = super::target::Target {
+                    id: f.instrument.clone(),
+                    instance: f.id.clone(),
+                    kind: f.kind.clone(),
+                    side: f.side.clone(),
+                    x,
+                    y,
+                    angle: camera.angle_to_robot_at([f.pose.x, f.pose.y], f.pose.angle),
+                    u: pick.point[0],
+                    v: pick.point[1],
+                    current_a: inst.map_or(0.0, |i| i.magnet_current_a),
+                    weight_g: inst.map_or(0.0, |i| i.weight_g),
+                    on_top: id.occluders(pick.index).is_empty(),
+                    cx: f.pose.x,
+                    cy: f.pose.y,
+                    code: f.code.corners.iter().map(|c| camera.to_robot(*c)).collect(),
+                    code_text: f.code.text.clone(),
+                    aligned: false,
+                };
                 cx.note(format!(
                     "chose {} ({}) at pixel ({:.0}, {:.0}) = {:.3} m ahead, {:.3} m left",
                     f.id, f.side, pick.point[0], pick.point[1], x, y
@@ -311,7 +296,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                         "y": r(y),
                     }),
                 );
-                match cx.set("target", rhai::Dynamic::from_map(m)) {
+                match target.write(cx) {
                     Ok(()) => crate::bt::Status::Success,
                     Err(e) => cx.fail(e),
                 }

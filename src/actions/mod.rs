@@ -12,6 +12,7 @@ mod grip;
 mod identify;
 mod navigate;
 mod servo;
+pub mod target;
 mod world;
 
 use circles::DetectCircles;
@@ -71,6 +72,7 @@ pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> 
             Box::new(Pick {
                 man: None,
                 attempt: 0,
+                target: None,
             })
         }),
     );

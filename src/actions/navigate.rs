@@ -7,15 +7,15 @@ use crate::bt::{ActionSpec, ArgSpec};
 pub const DOCK: ActionSpec = ActionSpec {
     name: "dock",
     doc: "Navigates to the robot's dock (`robot.dock` in the location library) and docks.",
-    args: &[ArgSpec::optional(
-        "timeout",
-        DURATION,
-        "10min",
-        "give up after this long",
-    )],
+    args: &[TIMEOUT, SPEED],
     outputs: &[],
     shorthand: None,
 };
+
+/// `timeout:` of `navigate` and `dock`.
+const TIMEOUT: ArgSpec = ArgSpec::optional("timeout", DURATION, "10min", "give up after this long");
+/// `speed:` of `navigate` and `dock`.
+const SPEED: ArgSpec = ArgSpec::optional("speed", FLOAT, "0.5", "cruise speed, m/s");
 
 /// `navigate`: its signature, which `check` validates missions against.
 pub const NAVIGATE: ActionSpec = ActionSpec {
@@ -27,8 +27,8 @@ pub const NAVIGATE: ActionSpec = ActionSpec {
             WHERE,
             "where to go: a name from the location library, or a pose [x, y, theta]",
         ),
-        ArgSpec::optional("timeout", DURATION, "10min", "give up after this long"),
-        ArgSpec::optional("speed", FLOAT, "0.5", "cruise speed, m/s"),
+        TIMEOUT,
+        SPEED,
     ],
     outputs: &[],
     shorthand: Some("to"),
@@ -60,8 +60,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
                 (name, loc.pose)
             }
         };
-        let timeout = cx.float("timeout").unwrap_or(600.0);
-        let speed = cx.float("speed").unwrap_or(0.5);
+        let (timeout, speed) = match (cx.number("timeout"), cx.number("speed")) {
+            (Ok(t), Ok(s)) => (t, s),
+            (Err(e), _) | (_, Err(e)) => return cx.fail(e),
+        };
         let now = cx.now.as_secs_f64();
         match crate::nav::Navigator::start(&mut cx.world.nav, goal, &name, timeout, speed, now) {
             Ok(nav) => {

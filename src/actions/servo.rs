@@ -1,7 +1,7 @@
 //! `align`: image-based visual servoing of the gripper camera onto the target's code.
 
 use super::RobotWorld;
-use super::grip::{target_f64, target_field, target_text};
+use super::target::Target;
 use super::{DURATION, FLOAT};
 use crate::bt::{ActionContext, Status};
 use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, ValueType};
@@ -28,7 +28,7 @@ pub const ALIGN: ActionSpec = ActionSpec {
         ArgSpec::optional(
             "height",
             FLOAT,
-            "0.08",
+            crate::grip::APPROACH,
             "the gripper's height above the pick point, m",
         ),
         ArgSpec::optional("timeout", DURATION, "10s", "give up after this long"),
@@ -84,25 +84,18 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         let Some(cam) = Self::camera(cx.world) else {
             return cx.fail("this robot has no camera in its gripper");
         };
-        let (Some(x), Some(y), Some(text), Some(code)) = (
-            target_f64(cx, "x"),
-            target_f64(cx, "y"),
-            target_text(cx, "code_text"),
-            target_field(cx, "code").and_then(|c| c.try_cast::<rhai::Array>()),
-        ) else {
-            return cx.fail("no `target` with a code to align on: identify one first");
+        let t = match Target::read(cx) {
+            Ok(t) => t,
+            Err(why) => return cx.fail(format!("nothing to align on: {why}")),
         };
-        let corners: Vec<[f64; 2]> = code
-            .into_iter()
-            .filter_map(|c| {
-                let a = c.try_cast::<rhai::Array>()?;
-                Some([a.first()?.as_float().ok()?, a.get(1)?.as_float().ok()?])
-            })
-            .collect();
+        let (x, y, text, corners) = (t.x, t.y, t.code_text, t.code);
         if corners.len() != 4 {
             return cx.fail("the target's code has no four corners");
         }
-        let h = cx.float("height").unwrap_or(0.08).clamp(0.02, 0.4);
+        let h = match cx.number("height") {
+            Ok(h) => h.clamp(0.02, 0.4),
+            Err(e) => return cx.fail(e),
+        };
         // Seen from straight above the pick point at height h, a corner at offset (dx, dy)
         // (robot frame) is at normalised x = −dy/Z, y = −dx/Z.
         let z = h + cam.lens_m;
@@ -142,7 +135,10 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             return cx.fail("the arm reports no position");
         };
         if !self.servoing {
-            let h = cx.float("height").unwrap_or(0.08).clamp(0.02, 0.4);
+            let h = match cx.number("height") {
+                Ok(h) => h.clamp(0.02, 0.4),
+                Err(e) => return cx.fail(e),
+            };
             let d = (pos[0] - self.from[0])
                 .hypot(pos[1] - self.from[1])
                 .hypot(pos[2] - h);
@@ -185,7 +181,10 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             crate::servo::error(&s, &self.desired)
         };
         let e0 = *self.first_error.get_or_insert(e);
-        let tol = cx.float("tolerance").unwrap_or(0.005);
+        let tol = match cx.number("tolerance") {
+            Ok(t) => t,
+            Err(e) => return cx.fail(e),
+        };
         if e < tol {
             Self::stop_arm(cx.world);
             let (dx, dy) = (pos[0] - self.from[0], pos[1] - self.from[1]);
@@ -197,13 +196,12 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
                 dy * 1000.0,
                 if self.set_based { "set-based" } else { "IBVS" }
             ));
-            let Some(mut m) = cx.get("target").and_then(|t| t.try_cast::<rhai::Map>()) else {
-                return cx.fail("the target vanished from the blackboard");
+            let mut t = match Target::read(cx) {
+                Ok(t) => t,
+                Err(why) => return cx.fail(format!("the target changed while aligning: {why}")),
             };
-            m.insert("x".into(), pos[0].into());
-            m.insert("y".into(), pos[1].into());
-            m.insert("aligned".into(), true.into());
-            return match cx.set("target", rhai::Dynamic::from_map(m)) {
+            (t.x, t.y, t.aligned) = (pos[0], pos[1], true);
+            return match t.write(cx) {
                 Ok(()) => Status::Success,
                 Err(why) => cx.fail(why),
             };
@@ -212,7 +210,10 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             Self::stop_arm(cx.world);
             return cx.fail(format!("diverged: feature error {e:.4}, from {e0:.4}"));
         }
-        let gain = cx.float("gain").unwrap_or(2.0);
+        let gain = match cx.number("gain") {
+            Ok(g) => g,
+            Err(e) => return cx.fail(e),
+        };
         let z = vec![depth; 4];
         let translate = [true, true, true, false, false, false];
         let v = if self.set_based {

@@ -84,6 +84,33 @@ impl<W> ActionContext<'_, W> {
             .or_else(|| v.as_int().ok().map(|i| i as f64))
     }
 
+    /// A number the action needs: an argument with a declared default (the mission builder
+    /// fills it) or a required one. A missing or mistyped value is an error naming it, never
+    /// a default of the action's own.
+    pub fn number(&self, name: &str) -> Result<f64, String> {
+        let v = self.arg(name);
+        self.float(name).ok_or_else(|| {
+            format!(
+                "{}'s `{name}` is {} ({v}), not a number",
+                self.spec.name,
+                v.type_name()
+            )
+        })
+    }
+
+    /// A positive count the action needs, as [`ActionContext::number`] reads a number.
+    pub fn count(&self, name: &str) -> Result<u32, String> {
+        let v = self.arg(name);
+        match v.as_int() {
+            Ok(i) if i >= 1 => Ok(i.min(i64::from(u32::MAX)) as u32),
+            _ => Err(format!(
+                "{}'s `{name}` is {} ({v}), not a positive count",
+                self.spec.name,
+                v.type_name()
+            )),
+        }
+    }
+
     /// The argument `name` as an integer, if it is one.
     pub fn int(&self, name: &str) -> Option<i64> {
         self.arg(name).as_int().ok()
