@@ -135,6 +135,9 @@ pub struct PickManoeuvre {
     cfg: GripConfig,
     phase: Phase,
     since: f64,
+    /// The other instruments that may lie under the magnet, with their weights: a reading
+    /// nearer one of them than the target's weight means the magnet took that one.
+    others_g: Vec<(String, f64)>,
 }
 
 fn near(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
@@ -152,7 +155,15 @@ impl PickManoeuvre {
             cfg,
             phase: Phase::Above,
             since: now,
+            others_g: Vec::new(),
         }
+    }
+
+    /// The other instruments vision saw in the tray, by name and weight (grams): the load cell
+    /// check then also refuses a reading that fits one of them better than the target.
+    pub fn with_others(mut self, others_g: Vec<(String, f64)>) -> Self {
+        self.others_g = others_g;
+        self
     }
 
     fn to(&mut self, phase: Phase, now: f64) {
@@ -225,7 +236,23 @@ impl PickManoeuvre {
                 let g = robot.load_cell();
                 let g = if g.abs() < 0.5 { 0.0 } else { g };
                 let tol = self.cfg.weight_tolerance * self.expected_g;
-                if (g - self.expected_g).abs() <= tol.max(3.0) {
+                let off = (g - self.expected_g).abs();
+                let nearer = self
+                    .others_g
+                    .iter()
+                    .filter(|(_, w)| (g - w).abs() + 1.0 < off)
+                    .min_by(|a, b| (g - a.1).abs().total_cmp(&(g - b.1).abs()));
+                if let (true, Some((name, w))) = (off <= tol.max(3.0), nearer) {
+                    // Within the tolerance, yet nearer another instrument's weight: the magnet
+                    // took that one (beside or under the target). Put it back rather than
+                    // deliver the wrong instrument.
+                    let why = format!(
+                        "load cell read {g:.0} g (expected {:.0} g): nearer {name}'s {w:.0} g, so the magnet took another instrument",
+                        self.expected_g
+                    );
+                    self.release(why, now);
+                    Step::Running
+                } else if off <= tol.max(3.0) {
                     Step::Done
                 } else {
                     let why = if g < 3.0 {
@@ -471,6 +498,9 @@ pub struct GripState {
     pub picks: Vec<PickRecord>,
     /// Every instrument put down.
     pub deliveries: Vec<Delivery>,
+    /// The instruments the last `identify` saw, with their weights (grams): what a pick's load
+    /// cell check tells the target from.
+    pub seen_g: Vec<(String, f64)>,
 }
 
 impl GripState {

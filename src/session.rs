@@ -169,6 +169,10 @@ impl Summary {
             if self.truth_known {
                 doc.insert("true_drops".into(), serde_json::json!(self.true_drops));
                 doc.insert("magnet_a".into(), serde_json::json!(self.magnet_a));
+                doc.insert(
+                    "wrong_deliveries".into(),
+                    serde_json::json!(self.wrong_deliveries()),
+                );
             }
         }
         if let Some(what) = &self.on_halt {

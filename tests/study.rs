@@ -607,3 +607,29 @@ fn fetch_survives_a_failed_drive_in_its_dig_branch() {
         "{doc}"
     );
 }
+
+/// #34 (8): run 176 of the default fetch study set aside needle-holder-mayo-hegar believing it
+/// clamp-kelly: the magnet took the instrument beside the target, and its weight passed the
+/// load cell's 30 % tolerance. The check now also refuses a reading nearer the weight of
+/// another instrument seen in the tray, and the run delivers with no wrong delivery.
+#[test]
+fn a_pick_that_took_the_instrument_beside_its_target_is_put_back() {
+    let dir = scratch();
+    let fetch = root().join("missions/fetch.yaml");
+    let faults = root().join("faults/default.yaml");
+    let out = errand(
+        dir.path(),
+        &[
+            "run",
+            fetch.to_str().unwrap(),
+            "--seed",
+            "176",
+            "--faults",
+            faults.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    let doc = json(&out);
+    assert_eq!(doc["wrong_deliveries"], serde_json::json!([]), "{doc}");
+    assert_eq!(doc["status"], "success", "{doc}");
+}

@@ -57,7 +57,7 @@ const RELEASES_ARG: ArgSpec = ArgSpec::optional(
 /// `pick`: its signature, which `check` validates missions against.
 pub const PICK: ActionSpec = ActionSpec {
     name: "pick",
-    doc: "Picks the identified `target` with the electromagnetic gripper: above the point at the approach height, down until contact force, energize at the instrument's calibrated current, lift, verify by load cell. Retries the same instrument, then fails so identify moves on.",
+    doc: "Picks the identified `target` with the electromagnetic gripper: above the point at the approach height, down until contact force, energize at the instrument's calibrated current, lift, verify by load cell (its weight, and nearer it than any other instrument identify saw: otherwise the magnet took another, which is put back). Retries the same instrument, then fails so identify moves on.",
     args: &[
         ArgSpec::optional(
             "attempts",
@@ -202,8 +202,8 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
 }
 
 impl Pick {
-    fn manoeuvre<W>(
-        cx: &crate::bt::ActionContext<'_, W>,
+    fn manoeuvre<R: crate::robot::Robot>(
+        cx: &crate::bt::ActionContext<'_, super::RobotWorld<R>>,
         t: &super::target::Target,
         now: f64,
     ) -> crate::grip::PickManoeuvre {
@@ -213,7 +213,16 @@ impl Pick {
             approach_m: cx.number("approach").unwrap_or(base.approach_m),
             ..base
         };
+        let others = cx
+            .world
+            .grip
+            .seen_g
+            .iter()
+            .filter(|(id, _)| *id != t.id)
+            .cloned()
+            .collect();
         crate::grip::PickManoeuvre::new([t.x, t.y], t.current_a, t.weight_g, cfg, now)
+            .with_others(others)
     }
 }
 

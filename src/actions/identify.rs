@@ -256,6 +256,16 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
         let choice = choice.unwrap_or_else(|| Err(first_err.unwrap_or(identify::NoPick::NotSeen)));
         let status = match choice {
             Ok(pick) => {
+                // What else lies in the tray, by weight: the pick's load cell check tells the
+                // target from them.
+                cx.world.grip.seen_g = id
+                    .instruments
+                    .iter()
+                    .filter_map(|o| {
+                        let w = lib.instrument(&o.instrument)?.weight_g;
+                        Some((o.instrument.clone(), w))
+                    })
+                    .collect();
                 let f = &id.instruments[pick.index];
                 let inst = lib.instrument(&f.instrument);
                 let [x, y] = camera.to_robot(pick.point);
