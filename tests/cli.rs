@@ -1074,3 +1074,42 @@ fn long_scripts_cannot_stall_the_control_loop_nor_a_signal() {
     let doc = json(&o);
     assert!(doc["reason"].as_str().unwrap().contains("SIGTERM"), "{doc}");
 }
+
+/// #34 (4): a `place` where the instrument was picked puts it back on the same pile (a new
+/// user's mission re-picked one needle holder 15 times): `check` refuses it at its line, with
+/// help saying where to put it; `onto_pile: true` says it is meant.
+#[test]
+fn check_refuses_a_place_back_onto_the_pile_unless_it_is_meant() {
+    let dir = tempfile::tempdir().unwrap();
+    let mission = |place: &str| {
+        format!(
+            "mission: back\ntree:\n  sequence:\n    - navigate: {{ to: central_supply }}\n    - retry:\n        times: 15\n        do:\n          sequence:\n            - identify: {{ item: needle-holder-crile-wood }}\n            - pick: {{}}\n            - {place}\n"
+        )
+    };
+    let path = dir.path().join("back.yaml");
+    std::fs::write(&path, mission("place: {}")).unwrap();
+    let o = errand(&["check", path.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("mission::back_to_pile"), "{err}");
+    assert!(err.contains("back.yaml:11:15"), "{err}");
+    assert!(err.contains("onto_pile: true"), "{err}");
+    std::fs::write(&path, mission("place: { onto_pile: true }")).unwrap();
+    assert_eq!(
+        errand(&["check", path.to_str().unwrap()]).status.code(),
+        Some(0)
+    );
+    // Driven elsewhere first: fine.
+    std::fs::write(
+        &path,
+        mission("sequence: [navigate: { to: staging }, place: {}]"),
+    )
+    .unwrap();
+    let o = errand(&["check", path.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -41,6 +41,12 @@ pub const PLACE: ActionSpec = ActionSpec {
             "the bin to place into; the one for the instrument's kind when not given",
         ),
         RELEASES_ARG,
+        ArgSpec::optional(
+            "onto_pile",
+            ArgType::Value(ValueType::Bool),
+            "false",
+            "put it back where it was picked, on purpose (check refuses a place there otherwise)",
+        ),
     ],
     outputs: &[],
     shorthand: Some("bin"),

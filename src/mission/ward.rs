@@ -38,7 +38,8 @@ pub fn check_in_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
 /// usable by the robot (on the map, on free floor, reachable from the dock). Each problem points
 /// at the mission line that names the location.
 pub fn check_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
-    let bins = check_bins(tree, ward);
+    let mut bins = check_bins(tree, ward);
+    bins.extend(check_back_to_pile(tree));
     names_and_poses(
         &tree.locations_used,
         &tree.items_used,
@@ -141,6 +142,129 @@ fn names_and_poses(
 
 /// A mission that fetches one known instrument and delivers it to a destination with bins
 /// needs a bin there for the instrument's kind (or the bin it names): caught before the drive.
+/// Where the robot stands as far as `check` can tell (a location's name), and where it last
+/// picked an instrument.
+#[derive(Clone, Default, PartialEq)]
+struct Whereabouts {
+    at: Option<String>,
+    picked: Option<String>,
+}
+
+impl Whereabouts {
+    /// What holds after one of two ways: only what both agree on.
+    fn meet(&self, other: &Whereabouts) -> Whereabouts {
+        let same = |a: &Option<String>, b: &Option<String>| if a == b { a.clone() } else { None };
+        Whereabouts {
+            at: same(&self.at, &other.at),
+            picked: same(&self.picked, &other.picked),
+        }
+    }
+}
+
+/// A `place` where the robot stands where it picked the instrument puts it back on the same
+/// pile (a new user's mission re-picked one needle holder 15 times): refused unless the place
+/// says `onto_pile: true`. Followed along the tree as it runs: sequences in order, each branch
+/// of a fallback or parallel from where it begins, loops twice; where ways disagree, nothing is
+/// known and nothing is refused.
+fn check_back_to_pile(tree: &Tree) -> Vec<Diagnostic> {
+    use crate::bt::{Arg, NodeKind};
+    let literal = |node: &crate::bt::Node, name: &str| -> Option<rhai::Dynamic> {
+        let NodeKind::Action { args, .. } = &node.kind else {
+            return None;
+        };
+        match &args.iter().find(|a| a.name == name)?.value {
+            Arg::Lit(d) => Some(d.clone()),
+            Arg::Ref(r) if node.scope == 0 => tree
+                .params
+                .iter()
+                .find(|p| &p.name == r)
+                .and_then(|p| p.default.clone()),
+            Arg::Ref(_) => None,
+        }
+    };
+    fn walk(
+        tree: &Tree,
+        id: crate::bt::NodeId,
+        w: Whereabouts,
+        literal: &dyn Fn(&crate::bt::Node, &str) -> Option<rhai::Dynamic>,
+        out: &mut Vec<(crate::bt::NodeId, Diagnostic)>,
+    ) -> Whereabouts {
+        let node = tree.node(id);
+        let kids = node.children.clone();
+        match &node.kind {
+            NodeKind::Action { action, .. } => match action.as_str() {
+                "navigate" => Whereabouts {
+                    at: literal(node, "to").and_then(|d| d.into_string().ok()),
+                    ..w
+                },
+                "dock" => Whereabouts { at: None, ..w },
+                "pick" => Whereabouts {
+                    picked: w.at.clone(),
+                    ..w
+                },
+                "place" => {
+                    let on_purpose = literal(node, "onto_pile")
+                        .and_then(|d| d.as_bool().ok())
+                        .unwrap_or(false);
+                    if let (Some(at), Some(loc), false) = (&w.at, &node.loc, on_purpose)
+                        && w.picked.as_ref() == Some(at)
+                    {
+                        out.push((
+                            id,
+                            Diagnostic::at(
+                                "mission::back_to_pile",
+                                &loc.file,
+                                loc.span,
+                                format!(
+                                    "this place puts the instrument back where it was picked, at {at}"
+                                ),
+                                "placed where it was picked",
+                            )
+                            .with_help(
+                                "navigate to where it goes first (a staging table, or an exception bin for one a person must see); write `place: { onto_pile: true }` to put it back on purpose",
+                            ),
+                        ));
+                    }
+                    Whereabouts { picked: None, ..w }
+                }
+                "deliver" => Whereabouts { picked: None, ..w },
+                _ => w,
+            },
+            NodeKind::Sequence | NodeKind::ReactiveSequence | NodeKind::Subtree { .. } => {
+                kids.iter().fold(w, |w, &c| walk(tree, c, w, literal, out))
+            }
+            NodeKind::Fallback | NodeKind::ReactiveFallback | NodeKind::Parallel { .. } => {
+                let mut end: Option<Whereabouts> = None;
+                for &c in &kids {
+                    let e = walk(tree, c, w.clone(), literal, out);
+                    end = Some(end.map_or(e.clone(), |x| x.meet(&e)));
+                }
+                end.map_or(w.clone(), |e| e.meet(&w).meet(&e))
+            }
+            NodeKind::Retry { .. } | NodeKind::Repeat { .. } => {
+                let once = kids
+                    .iter()
+                    .fold(w.clone(), |w, &c| walk(tree, c, w, literal, out));
+                // A second time round starts from what the first may have left.
+                let again = w.meet(&once);
+                let twice = kids
+                    .iter()
+                    .fold(again.clone(), |w, &c| walk(tree, c, w, literal, out));
+                again.meet(&twice)
+            }
+            _ => kids.iter().fold(w, |w, &c| walk(tree, c, w, literal, out)),
+        }
+    }
+    let mut out = Vec::new();
+    walk(tree, tree.root, Whereabouts::default(), &literal, &mut out);
+    // A node met twice (a loop's body) says it once.
+    let mut seen = std::collections::HashSet::new();
+    out.into_iter()
+        .filter(|(id, _)| seen.insert(*id))
+        .map(|(_, d)| d)
+        .collect()
+}
+
 fn check_bins(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
     use crate::bt::{Arg, NodeKind};
     let Some(lib) = &ward.library else {
