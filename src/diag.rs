@@ -252,6 +252,23 @@ pub fn printable(text: &str) -> std::borrow::Cow<'_, str> {
     }
 }
 
+/// A failure's reason as it reads in a summary of many: up to its first `;` (what follows
+/// explains one case), without what it says in parentheses (lists of what was seen), its
+/// whitespace collapsed.
+pub fn reason_head(reason: &str) -> String {
+    let first = reason.split(';').next().unwrap_or(reason);
+    let (mut out, mut depth) = (String::with_capacity(first.len()), 0usize);
+    for c in first.chars() {
+        match c {
+            '(' => depth += 1,
+            ')' if depth > 0 => depth -= 1,
+            _ if depth == 0 => out.push(c),
+            _ => {}
+        }
+    }
+    out.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
 /// `text` cut to `n` characters, the last of them `…` when anything was cut.
 pub fn cut(text: &str, n: usize) -> String {
     match text.char_indices().nth(n.saturating_sub(1)) {

@@ -273,17 +273,7 @@ pub fn because(causes: &[Failure]) -> Option<String> {
         last.split('[').next().unwrap_or(last).to_string()
     };
     let head = |reason: &str| -> String {
-        let first = reason.split(';').next().unwrap_or(reason);
-        let (mut out, mut depth) = (String::new(), 0usize);
-        for c in first.chars() {
-            match c {
-                '(' => depth += 1,
-                ')' if depth > 0 => depth -= 1,
-                _ if depth == 0 => out.push(c),
-                _ => {}
-            }
-        }
-        let words = out.split_whitespace().collect::<Vec<_>>().join(" ");
+        let words = crate::diag::reason_head(reason);
         crate::diag::cut(&words.replace(" :", ":").replace(" ,", ","), 100)
     };
     // Each different failure once, in the order it first happened, with how often it did; the

@@ -584,22 +584,7 @@ tree:
 /// starts at the tray, and the run delivers.
 #[test]
 fn fetch_survives_a_failed_drive_in_its_dig_branch() {
-    let dir = scratch();
-    let fetch = root().join("missions/fetch.yaml");
-    let faults = root().join("faults/default.yaml");
-    let out = errand(
-        dir.path(),
-        &[
-            "run",
-            fetch.to_str().unwrap(),
-            "--seed",
-            "1191",
-            "--faults",
-            faults.to_str().unwrap(),
-            "--json",
-        ],
-    );
-    let doc = json(&out);
+    let doc = default_fetch_run(1191);
     assert_eq!(doc["status"], "success", "{doc}");
     assert_eq!(
         doc["delivered"].as_array().unwrap().last().unwrap()["to"],
@@ -614,22 +599,26 @@ fn fetch_survives_a_failed_drive_in_its_dig_branch() {
 /// another instrument seen in the tray, and the run delivers with no wrong delivery.
 #[test]
 fn a_pick_that_took_the_instrument_beside_its_target_is_put_back() {
+    let doc = default_fetch_run(176);
+    assert_eq!(doc["wrong_deliveries"], serde_json::json!([]), "{doc}");
+    assert_eq!(doc["status"], "success", "{doc}");
+}
+
+/// Run `seed` of the default fetch study (`errand run missions/fetch.yaml --seed S --faults
+/// faults/default.yaml --json`), its JSON summary.
+fn default_fetch_run(seed: u64) -> serde_json::Value {
     let dir = scratch();
     let fetch = root().join("missions/fetch.yaml");
     let faults = root().join("faults/default.yaml");
-    let out = errand(
-        dir.path(),
-        &[
-            "run",
-            fetch.to_str().unwrap(),
-            "--seed",
-            "176",
-            "--faults",
-            faults.to_str().unwrap(),
-            "--json",
-        ],
-    );
-    let doc = json(&out);
-    assert_eq!(doc["wrong_deliveries"], serde_json::json!([]), "{doc}");
-    assert_eq!(doc["status"], "success", "{doc}");
+    let seed = seed.to_string();
+    let args = [
+        "run",
+        fetch.to_str().unwrap(),
+        "--seed",
+        &seed,
+        "--faults",
+        faults.to_str().unwrap(),
+        "--json",
+    ];
+    json(&errand(dir.path(), &args))
 }

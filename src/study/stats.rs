@@ -151,23 +151,7 @@ pub fn wilson(k: u64, n: u64) -> [f64; 2] {
 /// without what it says in parentheses (lists of what was seen), every number (`12`, `-0.35`,
 /// `1,198`) written `#`; digits inside a name (`scalpel-handle-4`, `or_3`) stay.
 pub fn pattern(reason: &str) -> String {
-    let head = reason.split(';').next().unwrap_or(reason);
-    let mut plain = String::with_capacity(head.len());
-    let mut depth = 0usize;
-    for c in head.chars() {
-        match c {
-            '(' => depth += 1,
-            ')' if depth > 0 => depth -= 1,
-            _ if depth == 0 => plain.push(c),
-            _ => {}
-        }
-    }
-    let chars: Vec<char> = plain
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-        .chars()
-        .collect();
+    let chars: Vec<char> = crate::diag::reason_head(reason).chars().collect();
     let mut out = String::with_capacity(reason.len());
     let mut i = 0;
     let in_name = |c: char| c.is_alphanumeric() || c == '_' || c == '-';
