@@ -80,10 +80,10 @@ fn main() {
     let outcome = ex.run_with(Duration::from_secs(600), |ex| {
         let now = ex.now().as_secs_f64();
         let w = ex.world_mut();
-        w.nav.robot.advance(period);
-        w.nav.sense(now);
+        w.robot.advance(period);
+        w.nav.sense(&w.robot, now);
     });
-    let p = ex.world().nav.robot.pose;
+    let p = ex.world().robot.pose;
     println!(
         "{:?} after {:.1} s, the robot at ({:.2}, {:.2})",
         outcome.status,

@@ -412,6 +412,34 @@ impl PlaceManoeuvre {
     }
 }
 
+/// What a run does with an instrument still held when it ends without having put it down
+/// (Ctrl-C, SIGTERM, a cancelled request, `--max-time`, any failure): the mission's
+/// `on_halt:`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum OnHalt {
+    /// Stop the wheels and keep the magnet on: the instrument stays held where the robot stands
+    /// until a technician (or the next mission) puts it down. The default: nothing falls.
+    #[default]
+    Hold,
+    /// Drive to this location and put it down there (its bin for the instrument's kind, or on
+    /// its table); if that fails too, hold.
+    CarryTo(String),
+    /// Release it with the demagnetizing waveform wherever the robot is (errand's behaviour
+    /// before `on_halt:`); where it went is reported.
+    Release,
+}
+
+impl OnHalt {
+    /// The policy as a mission file writes it, for `tree --format json`.
+    pub fn json(&self) -> serde_json::Value {
+        match self {
+            OnHalt::Hold => serde_json::json!("hold"),
+            OnHalt::Release => serde_json::json!("release"),
+            OnHalt::CarryTo(to) => serde_json::json!({"carry_to": to}),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,5 +1,5 @@
 //! Pictures: maps with what happened on them, as PNG files a technician opens, and the
-//! [`RunLog`] of what a run leaves to draw (kept by the session, or read back from a trace).
+//! runs' [`RunLog`]s (kept by the session, or read back from a trace).
 #![allow(
     clippy::indexing_slicing,
     reason = "pixel indices come from loops bounded by the canvas's own width and height, and each buffer is sized from them"
@@ -9,8 +9,7 @@ use image::{Rgb, RgbImage};
 
 pub use crate::font::{text, text_width};
 use crate::plan::{Cell, Passable};
-use crate::robot::truth::Shape;
-use crate::trace::Event;
+use crate::session::RunLog;
 use crate::world::OccupancyGrid;
 
 const FREE: Rgb<u8> = Rgb([250, 250, 250]);
@@ -76,72 +75,6 @@ pub fn map_picture(map: &OccupancyGrid, passable: &Passable) -> RgbImage {
         }
     }
     img
-}
-
-/// What a run leaves for pictures.
-#[derive(Debug, Clone, Default)]
-pub struct RunLog {
-    /// Planned paths.
-    pub plans: Vec<Vec<(f64, f64)>>,
-    /// The true trajectory.
-    pub truth: Vec<(f64, f64)>,
-    /// The dead-reckoned trajectory.
-    pub estimate: Vec<(f64, f64)>,
-    /// Where sonars saw what stopped the robot.
-    pub hits: Vec<(f64, f64)>,
-    /// Obstacles of the scenario that appeared.
-    pub obstacles: Vec<Shape>,
-}
-
-impl RunLog {
-    /// The run as a trace recorded it (`plan`, `pose`, `hit` and `obstacle` events), to draw it
-    /// again later (`errand render`).
-    pub fn from_trace(events: &[Event]) -> RunLog {
-        let pt = |v: &serde_json::Value| -> Option<(f64, f64)> {
-            Some((v.get(0)?.as_f64()?, v.get(1)?.as_f64()?))
-        };
-        let nums = |v: &serde_json::Value| -> Option<Vec<f64>> {
-            v.as_array()?.iter().map(|x| x.as_f64()).collect()
-        };
-        let mut log = RunLog::default();
-        for e in events {
-            let Some(d) = &e.data else { continue };
-            match e.event.as_str() {
-                "plan" => {
-                    if let Some(a) = d.as_array() {
-                        log.plans.push(a.iter().filter_map(pt).collect());
-                    }
-                }
-                "pose" => {
-                    if let Some(p) = d.get("true").and_then(pt) {
-                        log.truth.push(p);
-                    }
-                    if let Some(p) = d.get("estimate").and_then(pt) {
-                        log.estimate.push(p);
-                    }
-                }
-                "hit" => log.hits.extend(pt(d)),
-                "obstacle" => {
-                    if let Some(c) = d.get("circle").and_then(nums).filter(|c| c.len() == 3) {
-                        log.obstacles.push(Shape::Circle {
-                            x: c[0],
-                            y: c[1],
-                            r: c[2],
-                        });
-                    } else if let Some(r) = d.get("rect").and_then(nums).filter(|r| r.len() == 4) {
-                        log.obstacles.push(Shape::Rect {
-                            x0: r[0],
-                            y0: r[1],
-                            x1: r[2],
-                            y1: r[3],
-                        });
-                    }
-                }
-                _ => {}
-            }
-        }
-        log
-    }
 }
 
 /// A dry run: the map, every planned path (thin, grey-blue), the dead-reckoned trajectory

@@ -8,10 +8,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::actions::RobotWorld;
-use crate::bt::{Executor, Failure, OnHalt, Status, Tree};
+use crate::bt::{Executor, Failure, Status, Tree};
 use crate::diag::Diagnostic;
-use crate::render::RunLog;
+use crate::grip::OnHalt;
 use crate::robot::Robot;
+use crate::robot::truth::Shape;
 use crate::script::ScriptEngine;
 use crate::sim::{Scenario, SimRobot};
 use crate::trace::{Event, Trace};
@@ -453,8 +454,13 @@ pub fn sim_robot(
     let start = ward.start_pose(&scenario.start).map_err(|d| vec![d])?;
     let trays = crate::sim::trays_for(ward, &scenario, seed)?;
     let faults = scenario.faults.grip.clone();
-    let mut sim = SimRobot::new(ward.map.clone(), start, scenario, seed)
-        .with_tray_lens(ward.tray_lens.clone());
+    let mut sim = SimRobot::new(ward.map.clone(), start, scenario, seed);
+    if let Some(cam) = &sim.geometry().camera
+        && let Some(d) = ward.tray_camera_problem(cam.width, cam.height, cam.mm_per_px)
+    {
+        return Err(vec![d]);
+    }
+    sim = sim.with_tray_lens(ward.tray_lens.clone());
     if let Some(lib) = &ward.library {
         sim = sim.with_trays(lib.clone(), trays);
     }
@@ -468,6 +474,42 @@ pub fn sim_robot(
         })
         .collect();
     Ok((sim.with_stations(stations).with_grip_faults(faults), start))
+}
+
+/// Why a robot over its link cannot run missions in a ward.
+#[derive(Debug)]
+pub enum RobotError {
+    /// It could not be reached, or refused to talk.
+    Connect(crate::robot::remote::ConnectError),
+    /// Its tray camera is not the one the ward's calibration is of (pointing into
+    /// `locations.yaml`).
+    Camera(Diagnostic),
+}
+
+impl std::fmt::Display for RobotError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RobotError::Connect(e) => e.fmt(f),
+            RobotError::Camera(d) => f.write_str(&d.message),
+        }
+    }
+}
+
+/// The robot over `link` for runs in `ward`: connected, its tray camera checked against the
+/// ward's calibration and given the lens (the simulator's is checked the same way by
+/// [`sim_robot`]). `serve`, `vehicle` and `run` build their robots here.
+pub fn remote_robot(
+    ward: &Ward,
+    link: &crate::robot::remote::Link,
+    cfg: crate::robot::remote::RemoteConfig,
+) -> Result<crate::robot::remote::Remote, RobotError> {
+    let remote = crate::robot::remote::Remote::connect(link, cfg).map_err(RobotError::Connect)?;
+    if let Some(cam) = &remote.geometry().camera
+        && let Some(d) = ward.tray_camera_problem(cam.width, cam.height, cam.mm_per_px)
+    {
+        return Err(RobotError::Camera(d));
+    }
+    Ok(remote.with_tray_lens(ward.tray_lens.clone()))
 }
 
 /// Runs `tree` against the simulated robot in `ward`.
@@ -562,18 +604,17 @@ impl Watch {
         let now = ex.now();
         let period = self.period;
         let world = ex.world_mut();
-        world.nav.robot.advance(period);
-        world.nav.sense(now.as_secs_f64());
-        let RobotWorld { grip, nav, .. } = world;
-        let robot = &mut nav.robot;
+        world.robot.advance(period);
+        world.nav.sense(&world.robot, now.as_secs_f64());
+        let RobotWorld { grip, robot, .. } = world;
         grip.service(robot, now.as_secs_f64());
-        if let Some(why) = world.nav.robot.lost() {
+        if let Some(why) = world.robot.lost() {
             ex.stop(format!("lost the robot: {why}"));
         }
         let world = ex.world_mut();
         let t = now.as_secs_f64();
         let mut new_shapes = Vec::new();
-        for (name, shape) in world.nav.robot.scenario_obstacles(t) {
+        for (name, shape) in world.robot.scenario_obstacles(t) {
             if !self.obstacles_seen.contains(&name) {
                 self.obstacles_seen.push(name.clone());
                 self.shapes.push(shape);
@@ -596,11 +637,11 @@ impl Watch {
             .to_vec();
         self.plans_seen = world.nav.log.plans.len();
         self.hits_seen = world.nav.log.hits.len();
-        let truth = world.nav.robot.truth();
+        let truth = world.robot.truth();
         let est = world.nav.odometry.pose();
         let ticks = self.ticks;
         let sonar = if ticks.is_multiple_of(5) {
-            world.nav.robot.ultrasonic()
+            world.robot.ultrasonic()
         } else {
             Vec::new()
         };
@@ -736,7 +777,8 @@ pub fn run_robot<R: Robot + 'static>(
     // Real hardware keeps real time: the run paces its ticks to it.
     let realtime = cfg.realtime || robot.realtime();
     let mut world = RobotWorld::new(robot, ward, start);
-    world.on_halt = tree.on_halt.clone();
+    let policy = tree.extensions.get::<OnHalt>().cloned().unwrap_or_default();
+    world.on_halt = policy.clone();
     world.grip.held = cfg.held.take();
     world.nav.odometry.since_fix_m = cfg.since_fix_m;
     if let Some(h) = &world.grip.held {
@@ -773,9 +815,9 @@ pub fn run_robot<R: Robot + 'static>(
     let mut ex = Executor::new(tree, &registry, &engine, world).map_err(no_implementation)?;
     ex = ex.with_period(cfg.period);
     if let Some(mut t) = cfg.trace.take() {
-        let mut start = start_event(tree, ex.world().nav.robot.geometry());
+        let mut start = start_event(tree, ex.world().robot.geometry());
         // A simulator's seed makes the run again; a real robot's run has none.
-        if ex.world().nav.robot.truth().is_some()
+        if ex.world().robot.truth().is_some()
             && let Some(o) = start.as_object_mut()
         {
             o.insert("seed".into(), cfg.seed.into());
@@ -799,7 +841,7 @@ pub fn run_robot<R: Robot + 'static>(
     };
     let period = cfg.period;
     let outcome = ex.run_with(cfg.max_time, |ex| watch.between(ex, &mut progress));
-    ex.world_mut().nav.robot.stop();
+    ex.world_mut().robot.stop();
     let mut clock = ex.now();
     debug_assert_eq!(clock, outcome.time);
     let mut trace = ex.take_trace();
@@ -807,7 +849,7 @@ pub fn run_robot<R: Robot + 'static>(
     let finished = matches!(outcome.status, Status::Success | Status::Skipped);
     let mut on_halt = None;
     if let Some(h) = world.grip.held.clone().filter(|_| !finished) {
-        match &tree.on_halt {
+        match &policy {
             OnHalt::Hold => {}
             OnHalt::Release => {
                 let here = world
@@ -849,7 +891,7 @@ pub fn run_robot<R: Robot + 'static>(
                     }
                     let carried =
                         carrier.run_with(CARRY_LIMIT, |ex| watch.between(ex, &mut progress));
-                    carrier.world_mut().nav.robot.stop();
+                    carrier.world_mut().robot.stop();
                     clock = carrier.now();
                     trace = carrier.take_trace();
                     world = carrier.into_world();
@@ -881,7 +923,7 @@ pub fn run_robot<R: Robot + 'static>(
     // nothing held) runs the demagnetizing waveform down to 0; a held instrument stays held.
     if let Some(h) = &world.grip.held {
         let i = h.current_a;
-        world.nav.robot.set_magnet(i);
+        world.robot.set_magnet(i);
         world.grip.current_a = i;
         if on_halt.is_none() && !finished {
             on_halt = Some(format!(
@@ -893,8 +935,7 @@ pub fn run_robot<R: Robot + 'static>(
         let t0 = clock.as_secs_f64();
         world.grip.begin_release(t0);
         let mut t = t0;
-        let RobotWorld { grip, nav, .. } = &mut world;
-        let robot = &mut nav.robot;
+        let RobotWorld { grip, robot, .. } = &mut world;
         while robot.lost().is_none() && grip.service(robot, t) && t < t0 + 10.0 {
             robot.advance(period);
             t += period.as_secs_f64();
@@ -903,8 +944,8 @@ pub fn run_robot<R: Robot + 'static>(
         settle(robot, period);
     }
     let est = world.nav.odometry.pose();
-    let truth = world.nav.robot.truth();
-    let known = world.nav.robot.truth_summary();
+    let truth = world.robot.truth();
+    let known = world.robot.truth_summary();
     let estimate: Vec<(f64, f64)> = world
         .nav
         .log
@@ -958,7 +999,6 @@ pub fn run_robot<R: Robot + 'static>(
     let log = RunLog {
         plans: world.nav.log.plans.clone(),
         truth: world
-            .nav
             .robot
             .true_trail()
             .iter()
@@ -974,7 +1014,7 @@ pub fn run_robot<R: Robot + 'static>(
         trace,
         since_fix_m: world.nav.odometry.since_fix_m,
         held: world.grip.held,
-        robot: world.nav.robot,
+        robot: world.robot,
         pose: est,
     })
 }
@@ -1002,5 +1042,71 @@ fn settle<R: Robot>(robot: &mut R, period: Duration) {
     while robot.lost().is_none() && t < 0.3 {
         robot.advance(period);
         t += period.as_secs_f64();
+    }
+}
+
+/// What a run leaves for pictures.
+#[derive(Debug, Clone, Default)]
+pub struct RunLog {
+    /// Planned paths.
+    pub plans: Vec<Vec<(f64, f64)>>,
+    /// The true trajectory.
+    pub truth: Vec<(f64, f64)>,
+    /// The dead-reckoned trajectory.
+    pub estimate: Vec<(f64, f64)>,
+    /// Where sonars saw what stopped the robot.
+    pub hits: Vec<(f64, f64)>,
+    /// Obstacles of the scenario that appeared.
+    pub obstacles: Vec<Shape>,
+}
+
+impl RunLog {
+    /// The run as a trace recorded it (`plan`, `pose`, `hit` and `obstacle` events), to draw it
+    /// again later (`errand render`).
+    pub fn from_trace(events: &[Event]) -> RunLog {
+        let pt = |v: &serde_json::Value| -> Option<(f64, f64)> {
+            Some((v.get(0)?.as_f64()?, v.get(1)?.as_f64()?))
+        };
+        let nums = |v: &serde_json::Value| -> Option<Vec<f64>> {
+            v.as_array()?.iter().map(|x| x.as_f64()).collect()
+        };
+        let mut log = RunLog::default();
+        for e in events {
+            let Some(d) = &e.data else { continue };
+            match e.event.as_str() {
+                "plan" => {
+                    if let Some(a) = d.as_array() {
+                        log.plans.push(a.iter().filter_map(pt).collect());
+                    }
+                }
+                "pose" => {
+                    if let Some(p) = d.get("true").and_then(pt) {
+                        log.truth.push(p);
+                    }
+                    if let Some(p) = d.get("estimate").and_then(pt) {
+                        log.estimate.push(p);
+                    }
+                }
+                "hit" => log.hits.extend(pt(d)),
+                "obstacle" => {
+                    if let Some(c) = d.get("circle").and_then(nums).filter(|c| c.len() == 3) {
+                        log.obstacles.push(Shape::Circle {
+                            x: c[0],
+                            y: c[1],
+                            r: c[2],
+                        });
+                    } else if let Some(r) = d.get("rect").and_then(nums).filter(|r| r.len() == 4) {
+                        log.obstacles.push(Shape::Rect {
+                            x0: r[0],
+                            y0: r[1],
+                            x1: r[2],
+                            y1: r[3],
+                        });
+                    }
+                }
+                _ => {}
+            }
+        }
+        log
     }
 }

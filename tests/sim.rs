@@ -31,7 +31,7 @@ fn run(
     ward: &Arc<Ward>,
     sc: Scenario,
     seed: u64,
-) -> (Summary, errand::render::RunLog) {
+) -> (Summary, errand::session::RunLog) {
     let cfg = RunConfig {
         seed,
         max_time: Duration::from_secs(1800),
@@ -42,7 +42,7 @@ fn run(
 }
 
 /// The true trajectory never enters an occupied or unknown map cell.
-fn stays_on_free_floor(ward: &Ward, log: &errand::render::RunLog) {
+fn stays_on_free_floor(ward: &Ward, log: &errand::session::RunLog) {
     for &(x, y) in &log.truth {
         let c = ward.map.cell_at(x, y).expect("on the map");
         assert!(

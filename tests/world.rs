@@ -260,7 +260,16 @@ fn ward_with_robot(
         format!("map: maps/ward.yaml\nrobot:\n{robot}\nlocations:\n  dock: {{ pose: [1.75, 2.75, 1.5708], kind: dock }}\n"),
     )
     .unwrap();
-    let w = Ward::load(&dir.path().join("locations.yaml")).map_err(|d| {
+    // The calibration is checked against the camera of the robot it is used with: here the
+    // simulator's, as a dry run does (`session::sim_robot`).
+    let cam = errand::robot::Geometry::default().camera.unwrap();
+    let w = Ward::load(&dir.path().join("locations.yaml")).and_then(|w| {
+        match w.tray_camera_problem(cam.width, cam.height, cam.mm_per_px) {
+            Some(d) => Err(vec![d]),
+            None => Ok(w),
+        }
+    });
+    let w = w.map_err(|d| {
         d.iter()
             .map(|x| {
                 let mut out = String::new();

@@ -38,10 +38,10 @@ pub(super) struct DetectCircles;
 
 impl<R: Robot> crate::bt::Action<RobotWorld<R>> for DetectCircles {
     fn start(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) -> Status {
-        let Some(camera) = cx.world.nav.robot.geometry().camera.clone() else {
+        let Some(camera) = cx.world.robot.geometry().camera.clone() else {
             return cx.fail("this robot has no camera");
         };
-        let img = match cx.world.nav.robot.capture() {
+        let img = match cx.world.robot.capture() {
             Ok(i) => i,
             Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
         };

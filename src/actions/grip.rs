@@ -80,7 +80,7 @@ pub const PICK: ActionSpec = ActionSpec {
     ],
     outputs: &[OutputSpec {
         name: "held",
-        ty: ValueType::Item,
+        ty: crate::world::types::ITEM,
         doc: "the instrument in the gripper",
     }],
     shorthand: None,
@@ -125,7 +125,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
         let (Some(man), Some(t)) = (self.man.as_mut(), self.target.clone()) else {
             return cx.fail("pick was not started");
         };
-        let step = man.step(&mut cx.world.nav.robot, now);
+        let step = man.step(&mut cx.world.robot, now);
         let (id, instance) = (t.id.clone(), t.instance.clone());
         let here = cx
             .world
@@ -155,7 +155,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                 });
                 cx.note(format!(
                     "holding {instance} ({:.0} g on the load cell)",
-                    cx.world.nav.robot.load_cell()
+                    cx.world.robot.load_cell()
                 ));
                 match cx.set("held", rhai::Dynamic::from(id)) {
                     Ok(()) => crate::bt::Status::Success,
@@ -183,9 +183,8 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                     ok: false,
                     reason: Some(why.clone()),
                 });
-                let _ = cx.world.nav.robot.move_arm(
+                let _ = cx.world.robot.move_arm(
                     cx.world
-                        .nav
                         .robot
                         .geometry()
                         .arm
@@ -269,7 +268,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
                 ));
             }
         }
-        let Some(arm) = cx.world.nav.robot.geometry().arm.clone() else {
+        let Some(arm) = cx.world.robot.geometry().arm.clone() else {
             return cx.fail("this robot has no arm");
         };
         let bin = cx.text("bin").filter(|b| !b.trim().is_empty());
@@ -316,7 +315,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
         let Some(man) = self.man.as_mut() else {
             return cx.fail("place was not started");
         };
-        match man.step(&mut cx.world.nav.robot, now) {
+        match man.step(&mut cx.world.robot, now) {
             crate::grip::Step::Running => crate::bt::Status::Running,
             crate::grip::Step::Done => {
                 let releases = man.releases();
@@ -369,7 +368,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
                     on_halt: true,
                 });
             }
-        } else if cx.world.on_halt == crate::bt::OnHalt::Release {
+        } else if cx.world.on_halt == crate::grip::OnHalt::Release {
             safe_release(cx);
         } else {
             keep_holding(cx);
@@ -384,10 +383,10 @@ fn keep_holding<R: crate::robot::Robot>(
 ) {
     if let Some(h) = &cx.world.grip.held {
         let i = h.current_a;
-        cx.world.nav.robot.set_magnet(i);
+        cx.world.robot.set_magnet(i);
         cx.world.grip.current_a = i;
-        if let Some(at) = cx.world.nav.robot.arm_position() {
-            let _ = cx.world.nav.robot.move_arm(at);
+        if let Some(at) = cx.world.robot.arm_position() {
+            let _ = cx.world.robot.move_arm(at);
         }
     }
 }
@@ -416,7 +415,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Release
         let Some(r) = &self.0 else {
             return cx.fail("release was not started");
         };
-        if !r.step(&mut cx.world.nav.robot, cx.now.as_secs_f64()) {
+        if !r.step(&mut cx.world.robot, cx.now.as_secs_f64()) {
             return crate::bt::Status::Running;
         }
         self.0 = None;
@@ -449,7 +448,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Release
 
     fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
         if self.0.take().is_some() {
-            if cx.world.grip.held.is_some() && cx.world.on_halt != crate::bt::OnHalt::Release {
+            if cx.world.grip.held.is_some() && cx.world.on_halt != crate::grip::OnHalt::Release {
                 // Halted mid-waveform: take hold again rather than let go here.
                 keep_holding(cx);
             } else {

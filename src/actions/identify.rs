@@ -70,10 +70,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
                     .to_string(),
             });
         };
-        let Some(camera) = cx.world.nav.robot.geometry().camera.clone() else {
+        let Some(camera) = cx.world.robot.geometry().camera.clone() else {
             return cx.fail("this robot has no camera");
         };
-        let img = match cx.world.nav.robot.capture() {
+        let img = match cx.world.robot.capture() {
             Ok(i) => i,
             Err(e) => return cx.fail(format!("cannot see a tray: {e}")),
         };

@@ -22,11 +22,11 @@ use navigate::Navigate;
 use servo::Align;
 pub use world::RobotWorld;
 
-pub(super) const LOCATION: ArgType = ArgType::Value(ValueType::Location);
-pub(super) const WHERE: ArgType = ArgType::Value(ValueType::Place);
+pub(super) const LOCATION: ArgType = ArgType::Value(crate::world::types::LOCATION);
+pub(super) const WHERE: ArgType = ArgType::Value(crate::world::types::PLACE);
 pub(super) const DURATION: ArgType = ArgType::Value(ValueType::Duration);
 pub(super) const FLOAT: ArgType = ArgType::Value(ValueType::Float);
-pub(super) const ITEM: ArgType = ArgType::Value(ValueType::Item);
+pub(super) const ITEM: ArgType = ArgType::Value(crate::world::types::ITEM);
 pub(super) const TEXT: ArgType = ArgType::Value(ValueType::Text);
 
 /// Every robot action, in the order of the reference.

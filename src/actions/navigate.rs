@@ -65,7 +65,15 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
             (Err(e), _) | (_, Err(e)) => return cx.fail(e),
         };
         let now = cx.now.as_secs_f64();
-        match crate::nav::Navigator::start(&mut cx.world.nav, goal, &name, timeout, speed, now) {
+        match crate::nav::Navigator::start(
+            &cx.world.robot,
+            &mut cx.world.nav,
+            goal,
+            &name,
+            timeout,
+            speed,
+            now,
+        ) {
             Ok(nav) => {
                 cx.note(format!(
                     "to {name}: {:.1} m planned",
@@ -75,7 +83,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
                 self.running(cx)
             }
             Err(e) => {
-                cx.world.nav.robot.stop();
+                cx.world.robot.stop();
                 cx.fail(e)
             }
         }
@@ -88,7 +96,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
         let Some(nav) = self.nav.as_mut() else {
             return cx.fail("navigate was not started");
         };
-        match nav.step(&mut cx.world.nav, cx.now.as_secs_f64()) {
+        match nav.step(&mut cx.world.robot, &mut cx.world.nav, cx.now.as_secs_f64()) {
             crate::nav::NavStep::Running => crate::bt::Status::Running,
             crate::nav::NavStep::Arrived => {
                 self.nav = None;
@@ -106,6 +114,6 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
     fn halt(&mut self, cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {
         self.nav = None;
         cx.world.nav.log.distance_left = None;
-        cx.world.nav.robot.stop();
+        cx.world.robot.stop();
     }
 }

@@ -64,8 +64,7 @@ pub(super) struct Align {
 impl Align {
     /// The gripper camera, if the arm has one.
     fn camera<R: Robot>(w: &RobotWorld<R>) -> Option<ArmCamera> {
-        w.nav
-            .robot
+        w.robot
             .geometry()
             .arm
             .as_ref()
@@ -73,8 +72,8 @@ impl Align {
     }
 
     fn stop_arm<R: Robot>(w: &mut RobotWorld<R>) {
-        if let Some(p) = w.nav.robot.arm_position() {
-            let _ = w.nav.robot.move_arm(p);
+        if let Some(p) = w.robot.arm_position() {
+            let _ = w.robot.move_arm(p);
         }
     }
 }
@@ -112,7 +111,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         self.misses = 0;
         self.steps = 0;
         self.from = [x, y];
-        if let Err(e) = cx.world.nav.robot.move_arm([x, y, h]) {
+        if let Err(e) = cx.world.robot.move_arm([x, y, h]) {
             return cx.fail(format!("cannot move the arm above the target: {e}"));
         }
         self.running(cx)
@@ -131,7 +130,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
                 self.first_error.unwrap_or(f64::NAN)
             ));
         }
-        let Some(pos) = cx.world.nav.robot.arm_position() else {
+        let Some(pos) = cx.world.robot.arm_position() else {
             return cx.fail("the arm reports no position");
         };
         if !self.servoing {
@@ -150,7 +149,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         let Some(cam) = Self::camera(cx.world) else {
             return cx.fail("this robot has no camera in its gripper");
         };
-        let img = match cx.world.nav.robot.capture_arm() {
+        let img = match cx.world.robot.capture_arm() {
             Ok(i) => i,
             Err(e) => {
                 Self::stop_arm(cx.world);
@@ -233,7 +232,6 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         // No faster than the arm goes.
         let speed = cx
             .world
-            .nav
             .robot
             .geometry()
             .arm
@@ -249,7 +247,7 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             pos[1] + vr[1] * dt,
             (pos[2] + vr[2] * dt).max(0.02),
         ];
-        if let Err(e) = cx.world.nav.robot.move_arm(next) {
+        if let Err(e) = cx.world.robot.move_arm(next) {
             return cx.fail(format!("the arm: {e}"));
         }
         Status::Running

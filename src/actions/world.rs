@@ -3,16 +3,18 @@
 
 use std::sync::Arc;
 
-use crate::bt::OnHalt;
 use crate::grip::GripState;
+use crate::grip::OnHalt;
 use crate::nav::Navigation;
 use crate::robot::Robot;
 use crate::world::Ward;
 
 /// The robot, the ward, and errand's own account of them.
 pub struct RobotWorld<R: Robot> {
-    /// The robot, the ward, the dead-reckoned pose and the costmap.
-    pub nav: Navigation<R>,
+    /// The robot (simulated or real).
+    pub robot: R,
+    /// The ward, the dead-reckoned pose and the costmap.
+    pub nav: Navigation,
     /// What the gripper holds and has done.
     pub grip: GripState,
     /// The mission's policy for a held instrument when a node is halted: `place` and `release`
@@ -24,7 +26,8 @@ impl<R: Robot> RobotWorld<R> {
     /// The robot in the ward, its dead reckoning starting at `start`, holding nothing.
     pub fn new(robot: R, ward: Arc<Ward>, start: [f64; 3]) -> Self {
         RobotWorld {
-            nav: Navigation::new(robot, ward, start),
+            nav: Navigation::new(&robot, ward, start),
+            robot,
             grip: GripState::default(),
             on_halt: OnHalt::Hold,
         }

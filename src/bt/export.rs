@@ -102,11 +102,6 @@ pub fn json(tree: &Tree) -> serde_json::Value {
         "file": tree.file,
         "nodes": tree.len(),
         "params": params,
-        "on_halt": match &tree.on_halt {
-            super::OnHalt::Hold => serde_json::json!("hold"),
-            super::OnHalt::Release => serde_json::json!("release"),
-            super::OnHalt::CarryTo(to) => serde_json::json!({"carry_to": to}),
-        },
         "root": node(tree, tree.root),
     })
 }

@@ -29,10 +29,10 @@ pub use action::{Action, ActionContext, ActionSpec, Factory, OutputSpec, Registr
 pub use blackboard::Blackboard;
 pub use executor::{Executor, Failure, Outcome};
 pub use tree::{
-    ActionArg, Arg, LogPiece, Node, NodeId, NodeKind, OnHalt, ParamDecl, ScopeDecl, Tree, Var,
+    ActionArg, Arg, Extensions, LogPiece, Node, NodeId, NodeKind, ParamDecl, ScopeDecl, Tree, Var,
     seconds,
 };
-pub use vocabulary::{ArgSpec, ArgType, Category, Children, NodeType, ValueType};
+pub use vocabulary::{ArgSpec, ArgType, Category, Children, DomainType, Held, NodeType, ValueType};
 
 /// What a node answers when ticked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

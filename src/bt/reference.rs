@@ -130,12 +130,12 @@ fn md_args(out: &mut String, args: &[ArgSpec], shorthand: Option<&str>) {
 }
 
 /// The reference as Markdown: the generated part of `docs/missions.md`.
-pub fn markdown(actions: &[ActionSpec]) -> String {
+pub fn markdown(actions: &[ActionSpec], types: &[ValueType]) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "### Value types\n");
     let _ = writeln!(out, "| type | also written | what it is |");
     let _ = writeln!(out, "|---|---|---|");
-    for t in ValueType::ALL {
+    for t in ValueType::all(types) {
         let also: Vec<String> = ValueType::ALIASES
             .iter()
             .filter(|(_, a)| *a == t)
@@ -229,7 +229,7 @@ fn json_args(args: &[ArgSpec]) -> serde_json::Value {
 }
 
 /// The reference as one JSON document (`errand nodes --json`).
-pub fn json(actions: &[ActionSpec]) -> serde_json::Value {
+pub fn json(actions: &[ActionSpec], types: &[ValueType]) -> serde_json::Value {
     let family = |c: Category| match c {
         Category::Control => "control",
         Category::Decorator => "decorator",
@@ -268,7 +268,7 @@ pub fn json(actions: &[ActionSpec]) -> serde_json::Value {
             })
         })
         .collect();
-    let types: Vec<serde_json::Value> = ValueType::ALL
+    let types: Vec<serde_json::Value> = ValueType::all(types)
         .iter()
         .map(|t| {
             serde_json::json!({

@@ -216,21 +216,28 @@ pub struct ScopeDecl {
     pub vars: Vec<Var>,
 }
 
-/// What a run does with an instrument still held when it ends without having put it down
-/// (Ctrl-C, SIGTERM, a cancelled request, `--max-time`, any failure): the mission's
-/// `on_halt:`.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub enum OnHalt {
-    /// Stop the wheels and keep the magnet on: the instrument stays held where the robot stands
-    /// until a technician (or the next mission) puts it down. The default: nothing falls.
-    #[default]
-    Hold,
-    /// Drive to this location and put it down there (its bin for the instrument's kind, or on
-    /// its table); if that fails too, hold.
-    CarryTo(String),
-    /// Release it with the demagnetizing waveform wherever the robot is (errand's behaviour
-    /// before `on_halt:`); where it went is reported.
-    Release,
+/// What a layer above `bt` attaches to a tree (the robot layer's `on_halt:` policy): one value
+/// of each type, carried with the tree and never read by `bt`.
+#[derive(Clone, Default)]
+pub struct Extensions(Vec<std::sync::Arc<dyn std::any::Any + Send + Sync>>);
+
+impl Extensions {
+    /// Attaches `value`, replacing one of the same type.
+    pub fn insert<T: std::any::Any + Send + Sync>(&mut self, value: T) {
+        self.0.retain(|v| !v.is::<T>());
+        self.0.push(std::sync::Arc::new(value));
+    }
+
+    /// The value of type `T`, if one is attached.
+    pub fn get<T: std::any::Any>(&self) -> Option<&T> {
+        self.0.iter().find_map(|v| v.downcast_ref::<T>())
+    }
+}
+
+impl std::fmt::Debug for Extensions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Extensions({})", self.0.len())
+    }
 }
 
 /// A loaded, checked mission.
@@ -256,10 +263,11 @@ pub struct Tree {
     pub items_used: Vec<(String, Loc)>,
     /// Every pose literal given where a place is expected, with where it is written.
     pub poses_used: Vec<([f64; 3], Loc)>,
-    /// What to do with an instrument still held when the run halts.
-    pub on_halt: OnHalt,
-    /// For [`OnHalt::CarryTo`]: the tree that carries it there (navigate, then place).
+    /// The clean-up tree a run that ends halted may run (the layer above says when: the
+    /// robot layer's `on_halt: { carry_to }` carries a held instrument away with it).
     pub recovery: Option<Box<Tree>>,
+    /// What the layers above attach (the `on_halt:` policy).
+    pub extensions: Extensions,
 }
 
 impl Tree {

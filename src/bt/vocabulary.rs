@@ -8,7 +8,7 @@ use rhai::{AST, Dynamic};
 use super::tree::{Arg, LogPiece, NodeKind};
 use crate::diag::Loc;
 
-/// `[x, y, theta]` from a value of type [`ValueType::Pose`] at run time (a place argument given
+/// `[x, y, theta]` from a pose value at run time (a place argument given
 /// as a pose rather than a location name).
 pub fn pose_value(d: &Dynamic) -> Option<[f64; 3]> {
     let a = d.clone().try_cast::<rhai::Array>()?;
@@ -17,6 +17,8 @@ pub fn pose_value(d: &Dynamic) -> Option<[f64; 3]> {
 }
 
 /// The type of a value a technician writes: a parameter, a blackboard variable or an argument.
+/// `bt` knows the generic types; the layer that knows a ward registers its own
+/// ([`ValueType::Domain`]: `world::types`' location, item, pose and place).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ValueType {
     /// `true` / `false`.
@@ -29,16 +31,39 @@ pub enum ValueType {
     Text,
     /// A duration: `2s`, `250ms`, `1.5min`, or a number of seconds. Held as seconds.
     Duration,
-    /// The name of a location in the ward's library.
-    Location,
-    /// The id of an instrument in the template library.
-    Item,
-    /// `[x, y, theta]` in map metres and radians.
-    Pose,
-    /// Where to go: a location's name, or a pose `[x, y, theta]`.
-    Place,
+    /// A type a layer above defines.
+    Domain(&'static DomainType),
     /// Whatever an action produces (e.g. the `target` of `identify`).
     Any,
+}
+
+/// A value type defined above `bt`: its name, how the blackboard holds its values and which
+/// types may be given where it is expected.
+#[derive(Debug, PartialEq, Eq, Hash)]
+pub struct DomainType {
+    /// The name used in mission files (`type: location`).
+    pub name: &'static str,
+    /// How it reads in messages (`location or pose`).
+    pub shown: &'static str,
+    /// What a value is and how it is written, for the reference.
+    pub doc: &'static str,
+    /// How the blackboard holds a value.
+    pub held: Held,
+    /// The BehaviorTree.CPP port type.
+    pub cpp: &'static str,
+    /// The names of the other types whose values may be given where this one is expected.
+    pub accepts: &'static [&'static str],
+}
+
+/// How the blackboard holds a domain type's values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Held {
+    /// As text; such a value also fits where text is expected.
+    Text,
+    /// As a list of numbers.
+    Numbers,
+    /// As either.
+    TextOrNumbers,
 }
 
 impl ValueType {
@@ -50,27 +75,32 @@ impl ValueType {
             ValueType::Float => "float",
             ValueType::Text => "string",
             ValueType::Duration => "duration",
-            ValueType::Location => "location",
-            ValueType::Item => "item",
-            ValueType::Pose => "pose",
-            ValueType::Place => "place",
+            ValueType::Domain(d) => d.name,
             ValueType::Any => "any",
         }
     }
 
-    /// All types a parameter may be declared with.
-    pub const ALL: [ValueType; 10] = [
+    /// The generic types, in the reference's order; the domain's go before `any`.
+    pub const GENERIC: [ValueType; 6] = [
         ValueType::Bool,
         ValueType::Int,
         ValueType::Float,
         ValueType::Text,
         ValueType::Duration,
-        ValueType::Location,
-        ValueType::Item,
-        ValueType::Pose,
-        ValueType::Place,
         ValueType::Any,
     ];
+
+    /// Every type a parameter may be declared with: the generic ones and `domain`'s.
+    pub fn all(domain: &[ValueType]) -> Vec<ValueType> {
+        let (any, base) = ValueType::GENERIC
+            .split_last()
+            .expect("GENERIC ends with any");
+        base.iter()
+            .chain(domain)
+            .chain(std::iter::once(any))
+            .copied()
+            .collect()
+    }
 
     /// Other names a mission file may use for a type (`type: text` is `type: string`).
     pub const ALIASES: &'static [(&'static str, ValueType)] = &[
@@ -81,9 +111,9 @@ impl ValueType {
         ("boolean", ValueType::Bool),
     ];
 
-    /// The type called `name` in a mission file.
-    pub fn from_name(name: &str) -> Option<ValueType> {
-        ValueType::ALL
+    /// The type called `name` in a mission file, among the generic ones and `domain`'s.
+    pub fn from_name(name: &str, domain: &[ValueType]) -> Option<ValueType> {
+        ValueType::all(domain)
             .into_iter()
             .find(|t| t.name() == name)
             .or_else(|| {
@@ -104,10 +134,7 @@ impl ValueType {
             ValueType::Duration => {
                 "a duration: `2s`, `250ms`, `1.5min`, `1h`, or a number of seconds; held as seconds"
             }
-            ValueType::Location => "the name of a location in the ward's `locations.yaml`",
-            ValueType::Item => "the id of an instrument in the ward's template library",
-            ValueType::Pose => "`[x, y, theta]`: map metres and radians",
-            ValueType::Place => "where to go: a location's name, or a pose `[x, y, theta]`",
+            ValueType::Domain(d) => d.doc,
             ValueType::Any => {
                 "whatever is given (an action's output, such as `identify`'s `target`)"
             }
@@ -122,13 +149,10 @@ impl ValueType {
             || self == Any
             || matches!(
                 (self, want),
-                (Int, Float | Duration)
-                    | (Float, Duration)
-                    | (Duration, Float)
-                    | (Text, Location | Item)
-                    | (Location | Item, Text)
-                    | (Text | Location | Pose, Place)
+                (Int, Float | Duration) | (Float, Duration) | (Duration, Float)
             )
+            || matches!((self, want), (Domain(d), Text) if d.held == Held::Text)
+            || matches!(want, Domain(w) if w.accepts.contains(&self.name()))
     }
 
     /// Whether a runtime value has this type (as the blackboard holds it).
@@ -137,9 +161,12 @@ impl ValueType {
             ValueType::Bool => v.is_bool(),
             ValueType::Int => v.is_int(),
             ValueType::Float | ValueType::Duration => v.is_float() || v.is_int(),
-            ValueType::Text | ValueType::Location | ValueType::Item => v.is_string(),
-            ValueType::Pose => v.is_array(),
-            ValueType::Place => v.is_string() || v.is_array(),
+            ValueType::Text => v.is_string(),
+            ValueType::Domain(d) => match d.held {
+                Held::Text => v.is_string(),
+                Held::Numbers => v.is_array(),
+                Held::TextOrNumbers => v.is_string() || v.is_array(),
+            },
             ValueType::Any => true,
         }
     }
@@ -150,9 +177,8 @@ impl ValueType {
             ValueType::Bool => "bool",
             ValueType::Int => "int",
             ValueType::Float | ValueType::Duration => "double",
-            ValueType::Text | ValueType::Location | ValueType::Item => "std::string",
-            ValueType::Pose => "std::vector<double>",
-            ValueType::Place => "std::string",
+            ValueType::Text => "std::string",
+            ValueType::Domain(d) => d.cpp,
             ValueType::Any => "BT::Any",
         }
     }
@@ -183,7 +209,7 @@ impl ArgType {
     /// How the type reads in messages and the reference.
     pub fn describe(self) -> String {
         match self {
-            ArgType::Value(ValueType::Place) => "location or pose".into(),
+            ArgType::Value(ValueType::Domain(d)) => d.shown.into(),
             ArgType::Value(t) => t.name().to_string(),
             ArgType::Count => "positive integer".into(),
             ArgType::Expr => "condition (Rhai expression)".into(),

@@ -31,10 +31,16 @@ pub fn nodes(a: &NodesArgs) -> Outcome {
     let actions = errand::actions::ROBOT_ACTIONS;
     match (a.json, a.format) {
         (true, _) | (false, Format::Json) => {
-            outln!("{}", errand::bt::reference::json(actions))
+            outln!(
+                "{}",
+                errand::bt::reference::json(actions, &errand::world::types::TYPES)
+            )
         }
         (false, Format::Text) => out!("{}", errand::bt::reference::text(actions)),
-        (false, Format::Markdown) => out!("{}", errand::bt::reference::markdown(actions)),
+        (false, Format::Markdown) => out!(
+            "{}",
+            errand::bt::reference::markdown(actions, &errand::world::types::TYPES)
+        ),
     }
     Ok(ExitCode::SUCCESS)
 }

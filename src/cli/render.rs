@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use errand::diag::Diagnostic;
-use errand::render::RunLog;
+use errand::session::RunLog;
 use errand::world::Ward;
 
 use super::Outcome;

@@ -3,8 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use errand::diag::Diagnostic;
-use errand::robot::remote::{Remote, RemoteConfig};
-use errand::session::{Progress, RunConfig};
+use errand::robot::remote::RemoteConfig;
+use errand::session::{Progress, RobotError, RunConfig};
 use errand::trace::Trace;
 
 use super::{Failure, Outcome, status};
@@ -192,15 +192,13 @@ pub fn run_once(
         None => errand::session::dry_run(&tree, ward.clone(), scenario, cfg, show),
         Some(link) => {
             let start = ward.start_pose(&errand::world::Start::Dock)?;
-            let cfg_link = RemoteConfig {
-                tray_lens: ward.tray_lens.clone(),
-                ..RemoteConfig::default()
-            };
-            let remote = Remote::connect(&link, cfg_link).map_err(|e| {
-                Diagnostic::new("run::robot_link", e.to_string()).with_help(
-                    "is the controller on and connected? `errand robot-sim --pty` serves the simulator on a pseudo-terminal",
-                )
-            })?;
+            let remote = errand::session::remote_robot(&ward, &link, RemoteConfig::default())
+                .map_err(|e| match e {
+                    RobotError::Camera(d) => d,
+                    RobotError::Connect(e) => Diagnostic::new("run::robot_link", e.to_string()).with_help(
+                        "is the controller on and connected? `errand robot-sim --pty` serves the simulator on a pseudo-terminal",
+                    ),
+                })?;
             errand::session::run_robot(&tree, ward.clone(), remote, start, cfg, show)
                 .map(|end| (end.summary, end.log, end.trace))
         }

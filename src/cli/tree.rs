@@ -45,7 +45,16 @@ pub fn tree(locations: &Path, a: &TreeArgs) -> Outcome {
         Err(_) => mission::load(&a.mission, &specs),
     }?;
     if a.json {
-        outln!("{}", bt::export::json(&t));
+        let mut doc = bt::export::json(&t);
+        if let Some(o) = doc.as_object_mut() {
+            let policy = t
+                .extensions
+                .get::<errand::grip::OnHalt>()
+                .cloned()
+                .unwrap_or_default();
+            o.insert("on_halt".into(), policy.json());
+        }
+        outln!("{}", doc);
         return Ok(ExitCode::SUCCESS);
     }
     let out = match a.format {

@@ -175,14 +175,12 @@ pub fn vehicle(locations: &Path, a: &VehicleArgs) -> Outcome {
             errand::vda::vehicle::run(&cfg, sim, start, &rx, &mqtt);
         }
         Some(link) => {
-            let rc = errand::robot::remote::RemoteConfig {
-                tray_lens: ward.tray_lens.clone(),
-                ..Default::default()
-            };
-            let remote = errand::robot::remote::Remote::connect(&link, rc).map_err(|e| {
-                Diagnostic::new("vehicle::robot_link", e.to_string()).with_help(
+            let rc = errand::robot::remote::RemoteConfig::default();
+            let remote = errand::session::remote_robot(&ward, &link, rc).map_err(|e| match e {
+                errand::session::RobotError::Camera(d) => d,
+                errand::session::RobotError::Connect(e) => Diagnostic::new("vehicle::robot_link", e.to_string()).with_help(
                     "is the controller on and connected? `errand robot-sim --pty` serves the simulator on a pseudo-terminal",
-                )
+                ),
             })?;
             let start = ward.location(&ward.dock).map(|l| l.pose).ok_or_else(|| {
                 problem(

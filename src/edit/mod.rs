@@ -3,6 +3,7 @@
 //! here works on text that may be broken at any point: an unfinished line, a file that is not
 //! YAML yet. Positions are LSP's: 0-based lines and UTF-16 columns. The answers are LSP JSON.
 
+use crate::world::types;
 use std::path::{Path, PathBuf};
 
 use serde_json::{Value as Json, json};
@@ -344,7 +345,7 @@ fn node_items(actions: &[ActionSpec]) -> Vec<Json> {
 
 fn value_items(ty: ArgType, ward: Option<&Ward>) -> Vec<Json> {
     match ty {
-        ArgType::Value(ValueType::Location | ValueType::Place) => ward
+        ArgType::Value(types::LOCATION | types::PLACE) => ward
             .map(|w| {
                 w.locations
                     .iter()
@@ -362,7 +363,7 @@ fn value_items(ty: ArgType, ward: Option<&Ward>) -> Vec<Json> {
                     .collect()
             })
             .unwrap_or_default(),
-        ArgType::Value(ValueType::Item) => ward
+        ArgType::Value(types::ITEM) => ward
             .and_then(|w| w.library.as_ref())
             .map(|lib| {
                 lib.instruments
@@ -437,7 +438,7 @@ pub fn completion(
             .into_iter()
             .map(|(n, what)| item(&format!("${n}"), KIND_VARIABLE, &what, None))
             .collect(),
-        Context::TypeName => ValueType::ALL
+        Context::TypeName => ValueType::all(&types::TYPES)
             .iter()
             .map(|t| {
                 item(
@@ -482,8 +483,8 @@ pub fn completion_rhai(
     let before = text.get(line_start..off).unwrap_or("");
     let in_string = before.matches('"').count() % 2 == 1;
     if in_string {
-        let mut v = value_items(ArgType::Value(ValueType::Location), ward);
-        v.extend(value_items(ArgType::Value(ValueType::Item), ward));
+        let mut v = value_items(ArgType::Value(types::LOCATION), ward);
+        v.extend(value_items(ArgType::Value(types::ITEM), ward));
         return v;
     }
     let mut v = node_items(actions);

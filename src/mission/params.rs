@@ -1,5 +1,6 @@
 //! Typed values as technicians write them: durations, poses, `--param k=v` overrides.
 
+use crate::world::types;
 use rhai::{Array, Dynamic};
 
 use crate::bt::duration::parse_duration;
@@ -26,19 +27,12 @@ pub fn parse_typed(ty: ValueType, s: &str) -> Result<Dynamic, String> {
             .map(Dynamic::from)
             .ok_or_else(|| format!("`{s}` is not a number")),
         ValueType::Duration => parse_duration(t).map(Dynamic::from),
-        ValueType::Text | ValueType::Location | ValueType::Item | ValueType::Any => {
-            if t.is_empty() {
-                Err("the value is empty".into())
-            } else {
-                Ok(Dynamic::from(t.to_string()))
-            }
-        }
-        ValueType::Place => match parse_typed(ValueType::Pose, t) {
+        types::PLACE => match parse_typed(types::POSE, t) {
             Ok(pose) => Ok(pose),
             Err(_) if t.contains(',') => Err(format!("`{s}` is not a pose: write x,y,theta")),
-            Err(_) => parse_typed(ValueType::Location, t),
+            Err(_) => parse_typed(types::LOCATION, t),
         },
-        ValueType::Pose => {
+        types::POSE => {
             let parts: Vec<&str> = t
                 .trim_start_matches('[')
                 .trim_end_matches(']')
@@ -53,6 +47,13 @@ pub fn parse_typed(ty: ValueType, s: &str) -> Result<Dynamic, String> {
                     n.into_iter().map(Dynamic::from).collect::<Array>(),
                 )),
                 _ => Err(format!("`{s}` is not a pose: write x,y,theta")),
+            }
+        }
+        ValueType::Text | types::LOCATION | types::ITEM | ValueType::Any | ValueType::Domain(_) => {
+            if t.is_empty() {
+                Err("the value is empty".into())
+            } else {
+                Ok(Dynamic::from(t.to_string()))
             }
         }
     }
@@ -123,7 +124,7 @@ mod tests {
     fn typed_values_from_text() {
         assert_eq!(parse_typed(ValueType::Int, "3").unwrap().as_int(), Ok(3));
         assert!(parse_typed(ValueType::Int, "three").is_err());
-        assert!(parse_typed(ValueType::Pose, "1,2,0.5").unwrap().is_array());
-        assert!(parse_typed(ValueType::Pose, "1,2").is_err());
+        assert!(parse_typed(types::POSE, "1,2,0.5").unwrap().is_array());
+        assert!(parse_typed(types::POSE, "1,2").is_err());
     }
 }

@@ -4,6 +4,7 @@
 //! with it; `check` remains the judge of what the schema cannot say (names in the ward, `$`
 //! references in scope, scripts).
 
+use crate::world::types;
 use serde_json::{Value as Json, json};
 
 use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES};
@@ -36,9 +37,9 @@ fn value(t: ValueType) -> Json {
                 reference(),
             ]})
         }
-        ValueType::Text | ValueType::Location | ValueType::Item => json!({"type": "string"}),
-        ValueType::Pose => json!({"anyOf": [pose(), reference()]}),
-        ValueType::Place => json!({"anyOf": [{"type": "string"}, pose()]}),
+        types::POSE => json!({"anyOf": [pose(), reference()]}),
+        types::PLACE => json!({"anyOf": [{"type": "string"}, pose()]}),
+        ValueType::Text | ValueType::Domain(_) => json!({"type": "string"}),
         ValueType::Any => json!({}),
     }
 }
@@ -145,7 +146,7 @@ pub fn schema(actions: &[ActionSpec]) -> Json {
             json!({"type": "string", "description": doc}),
         );
     }
-    let type_names: Vec<&str> = ValueType::ALL
+    let type_names: Vec<&str> = ValueType::all(&types::TYPES)
         .iter()
         .map(|t| t.name())
         .chain(ValueType::ALIASES.iter().map(|(a, _)| *a))

@@ -349,7 +349,7 @@ fn check_bins(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
 pub fn check_param_locations(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
     let mut out = Vec::new();
     for p in &tree.params {
-        if p.ty == crate::bt::ValueType::Item
+        if p.ty == crate::world::types::ITEM
             && let (Some(lib), Some(id)) = (
                 &ward.library,
                 p.default
@@ -369,7 +369,7 @@ pub fn check_param_locations(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
         }
         if !matches!(
             p.ty,
-            crate::bt::ValueType::Location | crate::bt::ValueType::Place
+            crate::world::types::LOCATION | crate::world::types::PLACE
         ) {
             continue;
         }

@@ -21,17 +21,20 @@ impl Cast {
     }
 }
 
-impl<R: Robot> Navigation<R> {
+impl Navigation {
     /// Each sonar's echo, when the map does not explain it (a person, a cart, a closed door):
     /// (sonar index, range). Walls the map has are the planner's business, not avoidance's.
     pub fn unexplained_echoes(&self) -> Vec<(usize, f64)> {
         self.echoes.clone()
     }
 
-    pub(super) fn find_unexplained_echoes(&mut self) -> Vec<(usize, f64)> {
+    pub(super) fn find_unexplained_echoes<R: Robot + ?Sized>(
+        &mut self,
+        robot: &R,
+    ) -> Vec<(usize, f64)> {
         const RAYS: usize = 9;
         let p = self.odometry.pose();
-        let g = self.robot.geometry();
+        let g = robot.geometry();
         let mut out = Vec::new();
         // Rays cast for another pose are cast again.
         let key = p.map(f64::to_bits);
@@ -40,7 +43,7 @@ impl<R: Robot> Navigation<R> {
         }
         let u = self.config.unexplained_m;
         self.explainer.resize(g.sonars.len(), 0);
-        for (i, (s, range)) in g.sonars.iter().zip(self.robot.ultrasonic()).enumerate() {
+        for (i, (s, range)) in g.sonars.iter().zip(robot.ultrasonic()).enumerate() {
             let Some(d) = range else { continue };
             let a = p[2] + s.angle;
             let (sx, sy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
@@ -115,9 +118,9 @@ impl<R: Robot> Navigation<R> {
         out
     }
 
-    pub(super) fn mark_hits(&mut self, now: f64) -> usize {
+    pub(super) fn mark_hits<R: Robot + ?Sized>(&mut self, robot: &R, now: f64) -> usize {
         let p = self.odometry.pose();
-        let g = self.robot.geometry().clone();
+        let g = robot.geometry().clone();
         let mut added = 0;
         for (i, d) in self.unexplained_echoes() {
             if d >= 1.5 {
@@ -154,9 +157,15 @@ impl<R: Robot> Navigation<R> {
     /// included, in the robot's own frame: a check that does not depend on the estimate, so
     /// drift cannot fool it. Each echo may lie anywhere across its cone: the cone's edges and
     /// axis are all tested.
-    pub(super) fn sweep_clear(&mut self, v: f64, omega: f64, dt: f64) -> bool {
+    pub(super) fn sweep_clear<R: Robot + ?Sized>(
+        &mut self,
+        robot: &R,
+        v: f64,
+        omega: f64,
+        dt: f64,
+    ) -> bool {
         const SPREAD: [f64; 3] = [-0.5, 0.0, 0.5];
-        let g = self.robot.geometry();
+        let g = robot.geometry();
         let r = g.radius_m + 0.01;
         // The points' directions depend on the sonars alone: worked out again only when they
         // are other sonars.
@@ -174,7 +183,7 @@ impl<R: Robot> Navigation<R> {
                 .collect();
             self.sweep_dirs = (key, dirs);
         }
-        let ranges = self.robot.ultrasonic();
+        let ranges = robot.ultrasonic();
         // Each echo's points with their distance from the robot's centre.
         let mut points = Vec::with_capacity(15);
         for (range, dirs) in ranges
@@ -217,25 +226,29 @@ impl<R: Robot> Navigation<R> {
     /// How far the robot can drive straight ahead before an obstacle the map does not have:
     /// echoes whose point lies in the band the robot sweeps (its width plus a little), measured
     /// from the robot's front. Infinity when nothing is in the way.
-    pub(super) fn clear_ahead(&self) -> f64 {
-        self.clear_ahead_of(&self.echoes, 0.05)
+    pub(super) fn clear_ahead<R: Robot + ?Sized>(&self, robot: &R) -> f64 {
+        self.clear_ahead_of(robot, &self.echoes, 0.05)
     }
 
     /// Like [`Navigation::clear_ahead`] over every echo, walls included: the bumper of last
     /// resort when dead reckoning has drifted and the map no longer lines up.
-    pub(super) fn clear_ahead_raw(&self) -> f64 {
-        let all: Vec<(usize, f64)> = self
-            .robot
+    pub(super) fn clear_ahead_raw<R: Robot + ?Sized>(&self, robot: &R) -> f64 {
+        let all: Vec<(usize, f64)> = robot
             .ultrasonic()
             .into_iter()
             .enumerate()
             .filter_map(|(i, r)| r.map(|d| (i, d)))
             .collect();
-        self.clear_ahead_of(&all, 0.02)
+        self.clear_ahead_of(robot, &all, 0.02)
     }
 
-    pub(super) fn clear_ahead_of(&self, echoes: &[(usize, f64)], extra: f64) -> f64 {
-        let g = self.robot.geometry();
+    pub(super) fn clear_ahead_of<R: Robot + ?Sized>(
+        &self,
+        robot: &R,
+        echoes: &[(usize, f64)],
+        extra: f64,
+    ) -> f64 {
+        let g = robot.geometry();
         let band = g.radius_m + extra;
         let mut clear = f64::INFINITY;
         for &(i, d) in echoes {

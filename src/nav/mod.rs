@@ -76,11 +76,9 @@ pub struct NavLog {
     pub distance_left: Option<f64>,
 }
 
-/// The robot in the ward as navigation sees it: the robot, the ward, the dead-reckoned pose and
+/// The ward as navigation sees it around the robot (passed to each step): the ward, the dead-reckoned pose and
 /// the costmap state that avoidance keeps between ticks.
-pub struct Navigation<R: Robot> {
-    /// The robot (simulated or real).
-    pub robot: R,
+pub struct Navigation {
     /// The ward it is in.
     pub ward: Arc<Ward>,
     /// Dead reckoning.
@@ -112,7 +110,7 @@ pub struct Navigation<R: Robot> {
     ticks: u64,
 }
 
-impl<R: Robot> Navigation<R> {
+impl Navigation {
     /// The location the robot believes it stands at (within 0.5 m of its pose), if any.
     pub fn location_here(&self) -> Option<&crate::world::Location> {
         let p = self.odometry.pose();
@@ -120,14 +118,13 @@ impl<R: Robot> Navigation<R> {
     }
 
     /// The robot in the ward, its dead reckoning starting at `start`.
-    pub fn new(robot: R, ward: Arc<Ward>, start: [f64; 3]) -> Self {
+    pub fn new<R: Robot + ?Sized>(robot: &R, ward: Arc<Ward>, start: [f64; 3]) -> Self {
         let config = NavConfig::default();
         let roomy = ward.map.passable(ward.radius_m + config.margin_m);
         let safe = ward.map.passable(ward.radius_m + 0.08);
-        let odometry = Odometry::new(start, &robot);
+        let odometry = Odometry::new(start, robot);
         let clearance = ward.map.clearance();
         Navigation {
-            robot,
             ward,
             odometry,
             config,
@@ -146,15 +143,15 @@ impl<R: Robot> Navigation<R> {
     }
 
     /// Reads the sensors once per tick (the control loop calls it).
-    pub fn sense(&mut self, now: f64) {
-        self.odometry.update(&self.robot);
+    pub fn sense<R: Robot + ?Sized>(&mut self, robot: &R, now: f64) {
+        self.odometry.update(robot);
         self.ticks += 1;
         if self.ticks.is_multiple_of(MATCH_EVERY) {
-            self.correct_from_walls();
+            self.correct_from_walls(robot);
         }
         let p = self.odometry.pose();
         self.log.estimate.push((now, p[0], p[1]));
-        self.echoes = self.find_unexplained_echoes();
+        self.echoes = self.find_unexplained_echoes(robot);
     }
 
     /// A path from the estimated pose to `goal` on the costmap (ward + obstacles met), with the

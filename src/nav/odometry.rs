@@ -19,7 +19,7 @@ pub struct Odometry {
 
 impl Odometry {
     /// Dead reckoning that starts at `start`, from the robot's current readings.
-    pub fn new(start: [f64; 3], robot: &dyn Robot) -> Self {
+    pub fn new<R: Robot + ?Sized>(start: [f64; 3], robot: &R) -> Self {
         Odometry {
             pose: start,
             ticks: robot.encoders(),
@@ -30,7 +30,7 @@ impl Odometry {
     }
 
     /// Integrates the readings since the last update.
-    pub fn update(&mut self, robot: &dyn Robot) {
+    pub fn update<R: Robot + ?Sized>(&mut self, robot: &R) {
         let (l, r) = robot.encoders();
         let dl = (l - self.ticks.0) as f64 * self.metres_per_tick;
         let dr = (r - self.ticks.1) as f64 * self.metres_per_tick;
@@ -63,7 +63,7 @@ pub(super) const MATCH_EVERY: u64 = 5;
 /// The share of a wall's measured offset applied at each correction.
 const WALL_GAIN: f64 = 0.3;
 
-impl<R: Robot> Navigation<R> {
+impl Navigation {
     pub(super) fn clearance_at(&self, x: f64, y: f64) -> f64 {
         self.ward.map.cell_at(x, y).map_or(0.0, |c| {
             self.ward.map.clearance_of(&self.clearance, c) as f64
@@ -74,13 +74,13 @@ impl<R: Robot> Navigation<R> {
     /// little nearer or farther than the estimate predicts, says how far the robot really is
     /// from that wall — across it, not along it. Part of that offset, along the wall's normal
     /// only, corrects the estimate; along corridors, where walls say nothing, nothing moves.
-    pub(super) fn correct_from_walls(&mut self) {
+    pub(super) fn correct_from_walls<R: Robot + ?Sized>(&mut self, robot: &R) {
         let p = self.odometry.pose();
-        let g = self.robot.geometry().clone();
+        let g = robot.geometry().clone();
         let res = self.ward.map.resolution;
         let (mut sx, mut sy, mut n) = (0.0, 0.0, 0);
         // A controller's readings beyond its declared sonars have no geometry: they are left out.
-        for (s, r) in g.sonars.iter().zip(self.robot.ultrasonic()) {
+        for (s, r) in g.sonars.iter().zip(robot.ultrasonic()) {
             let Some(d) = r.filter(|d| *d < 1.5) else {
                 continue;
             };

@@ -44,8 +44,9 @@ pub struct Navigator {
 
 impl Navigator {
     /// Plans to `goal` (named `name` in reasons) and starts following.
-    pub fn start<R: Robot>(
-        w: &mut Navigation<R>,
+    pub fn start<R: Robot + ?Sized>(
+        robot: &R,
+        w: &mut Navigation,
         goal: [f64; 3],
         name: &str,
         timeout_s: f64,
@@ -63,7 +64,7 @@ impl Navigator {
             phase: Phase::Following,
             started: now,
             timeout_s,
-            cruise: speed.clamp(0.05, w.robot.geometry().max_speed_mps),
+            cruise: speed.clamp(0.05, robot.geometry().max_speed_mps),
             stopped_for_obstacle: false,
             blocked_s: 0.0,
             best: (f64::INFINITY, now),
@@ -72,7 +73,7 @@ impl Navigator {
     }
 
     /// Distance left along the path, metres (from the estimate).
-    pub fn distance_left<R: Robot>(&self, w: &Navigation<R>) -> f64 {
+    pub fn distance_left(&self, w: &Navigation) -> f64 {
         let p = w.odometry.pose();
         let mut d = 0.0;
         let mut prev = (p[0], p[1]);
@@ -84,9 +85,14 @@ impl Navigator {
     }
 
     /// One control step: read, decide, command the wheels.
-    pub fn step<R: Robot>(&mut self, w: &mut Navigation<R>, now: f64) -> NavStep {
-        if let Some(fault) = w.robot.fault() {
-            w.robot.stop();
+    pub fn step<R: Robot + ?Sized>(
+        &mut self,
+        robot: &mut R,
+        w: &mut Navigation,
+        now: f64,
+    ) -> NavStep {
+        if let Some(fault) = robot.fault() {
+            robot.stop();
             return NavStep::Failed(format!("{fault} on the way to {}", self.name));
         }
         let p = w.odometry.pose();
@@ -104,7 +110,7 @@ impl Navigator {
         let stalled = now - self.best_left.1 > NO_PROGRESS_S;
         let wandering = now - self.best.1 > 3.0 * NO_PROGRESS_S;
         if (stalled || wandering) && !matches!(self.phase, Phase::Turning) {
-            w.robot.stop();
+            robot.stop();
             return NavStep::Failed(format!(
                 "no way through to {}: no progress for {:.0} s, stuck {to_goal:.2} m away at ({:.2}, {:.2}) behind obstacles the map does not have",
                 self.name,
@@ -118,18 +124,18 @@ impl Navigator {
             ));
         }
         if now - self.started > self.timeout_s {
-            w.robot.stop();
+            robot.stop();
             return NavStep::Failed(format!(
                 "timed out after {:.0} s, {to_goal:.2} m from {}",
                 self.timeout_s, self.name
             ));
         }
-        let geometry = w.robot.geometry().clone();
-        let front = w.clear_ahead();
+        let geometry = robot.geometry().clone();
+        let front = w.clear_ahead(robot);
         let cfg = w.config.clone();
         match self.phase.clone() {
             Phase::Blocked { since, last_try } => {
-                w.robot.stop();
+                robot.stop();
                 if now - last_try >= 1.0 {
                     self.blocked_s += now - last_try;
                     match w.plan_to((self.goal[0], self.goal[1]), now) {
@@ -159,25 +165,25 @@ impl Navigator {
             Phase::Turning => {
                 let e = wrap_angle(self.goal[2] - p[2]);
                 if e.abs() < cfg.heading_tolerance {
-                    w.robot.stop();
+                    robot.stop();
                     return NavStep::Arrived;
                 }
                 let omega = (2.0 * e).clamp(-1.0, 1.0);
                 let half = omega * geometry.wheel_base_m / 2.0;
-                w.robot.set_wheels(-half, half);
+                robot.set_wheels(-half, half);
                 return NavStep::Running;
             }
             Phase::Following => {}
         }
         if to_goal < cfg.goal_tolerance_m {
             self.phase = Phase::Turning;
-            w.robot.stop();
+            robot.stop();
             return NavStep::Running;
         }
         // Something ahead: stop, mark it, plan around it.
         if front < cfg.stop_m {
-            w.robot.stop();
-            let added = w.mark_hits(now);
+            robot.stop();
+            let added = w.mark_hits(robot, now);
             if !self.stopped_for_obstacle {
                 w.log.obstacles_met += 1;
                 self.stopped_for_obstacle = true;
@@ -235,7 +241,7 @@ impl Navigator {
         // Drift brings walls nearer than the map says: steer away from a side echo that is
         // almost touching, slowly, and never drive on into one.
         let (mut v, mut omega) = (v, omega);
-        for (s, r) in geometry.sonars.iter().zip(w.robot.ultrasonic()) {
+        for (s, r) in geometry.sonars.iter().zip(robot.ultrasonic()) {
             let Some(d) = r else { continue };
             if s.angle.abs() > 0.3 && s.angle.abs() < 1.6 && d < SIDE_M {
                 omega -= 0.8 * s.angle.signum() * (SIDE_M - d) / SIDE_M;
@@ -248,15 +254,15 @@ impl Navigator {
         // The last check: where this command takes the robot in 0.3 s must be safe floor.
         let v = if v > 0.0
             && (!w.safe_after(v, omega, 0.3)
-                || w.clear_ahead_raw() < BUMPER_M
-                || !w.sweep_clear(v, omega, 0.3))
+                || w.clear_ahead_raw(robot) < BUMPER_M
+                || !w.sweep_clear(robot, v, omega, 0.3))
         {
             0.0
         } else {
             v
         };
         let half = omega * geometry.wheel_base_m / 2.0;
-        w.robot.set_wheels(v - half, v + half);
+        robot.set_wheels(v - half, v + half);
         NavStep::Running
     }
 }

@@ -27,8 +27,6 @@ pub struct RemoteConfig {
     pub capture_timeout: Duration,
     /// How many times a command is sent before the link counts as lost.
     pub tries: u32,
-    /// The tray camera's calibration, the ward's (a controller reports no lens in `HELLO`).
-    pub tray_lens: Option<super::Lens>,
 }
 
 impl Default for RemoteConfig {
@@ -37,7 +35,6 @@ impl Default for RemoteConfig {
             timeout: Duration::from_millis(500),
             capture_timeout: Duration::from_secs(20),
             tries: 3,
-            tray_lens: None,
         }
     }
 }
@@ -418,6 +415,15 @@ impl Link {
 }
 
 impl Remote {
+    /// The robot with its tray camera calibrated: a controller reports no lens in `HELLO`,
+    /// the ward has it (checked against this camera first: `session::remote_robot`).
+    pub fn with_tray_lens(mut self, lens: Option<super::Lens>) -> Remote {
+        if let Some(c) = self.hello.geometry.camera.as_mut() {
+            c.lens = lens;
+        }
+        self
+    }
+
     /// Connects to the controller at `link` and asks it who it is.
     pub fn connect(link: &Link, cfg: RemoteConfig) -> Result<Remote, ConnectError> {
         let port = link.open(cfg.timeout.max(Duration::from_secs(2)))?;
@@ -439,7 +445,7 @@ impl Remote {
             stats: LinkStats::default(),
             what: what.to_string(),
         };
-        let mut hello = match conn.call(&Command::Hello, None) {
+        let hello = match conn.call(&Command::Hello, None) {
             Ok(p) => Hello::parse(&p).map_err(|why| ConnectError::Hello {
                 link: what.to_string(),
                 why,
@@ -452,9 +458,6 @@ impl Remote {
             }
             Err(Failed::Lost(why)) => return Err(ConnectError::Lost(why)),
         };
-        if let Some(c) = hello.geometry.camera.as_mut() {
-            c.lens.clone_from(&conn.cfg.tray_lens);
-        }
         let r = Remote {
             conn: RefCell::new(conn),
             hello,

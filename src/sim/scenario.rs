@@ -217,6 +217,7 @@ pub const FORMAT: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const NOISE: &Section = &Section {
     name: "noise",
@@ -244,6 +245,7 @@ const NOISE: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const OBSTACLE: &Section = &Section {
     name: "obstacle",
@@ -274,6 +276,7 @@ const OBSTACLE: &Section = &Section {
         ),
     ],
     exactly_one_of: &["circle", "rect"],
+    text_form: None,
 };
 const TRAY_ITEM: &Section = &Section {
     name: "tray instrument",
@@ -301,6 +304,7 @@ const TRAY_ITEM: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const FAULTS: &Section = &Section {
     name: "faults",
@@ -338,6 +342,7 @@ const FAULTS: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 /// `v` as exactly `N` numbers.

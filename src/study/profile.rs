@@ -171,6 +171,7 @@ pub const FORMAT: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const BLOCKED: &Section = &Section {
     name: "blocked corridor",
@@ -193,6 +194,7 @@ const BLOCKED: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const PERSON: &Section = &Section {
     name: "person crossing",
@@ -215,6 +217,7 @@ const PERSON: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 /// The limits of each drawn fault: (least, most).

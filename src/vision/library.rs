@@ -85,6 +85,7 @@ pub const FORMAT: &Section = &Section {
         "the instruments",
     )],
     exactly_one_of: &[],
+    text_form: None,
 };
 const INSTRUMENT: &Section = &Section {
     name: "instrument",
@@ -114,6 +115,7 @@ const INSTRUMENT: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const SIDE: &Section = &Section {
     name: "side",
@@ -141,6 +143,7 @@ const SIDE: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 impl Library {

@@ -34,6 +34,7 @@ pub const FORMAT: &Section = &Section {
         "each photograph, with what lies in it",
     )],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 const PHOTO: &Section = &Section {
@@ -62,6 +63,7 @@ const PHOTO: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 /// One photograph and what a person saw in it.

@@ -59,6 +59,7 @@ pub const FORMAT: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 const MATRIX: &Section = &Section {
@@ -70,6 +71,7 @@ const MATRIX: &Section = &Section {
         Field::required("data", Shape::Words, "its rows×cols numbers, row by row"),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 /// What the calibration says.

@@ -9,6 +9,7 @@ mod grid;
 pub mod movingai;
 pub mod ros;
 pub mod textmap;
+pub mod types;
 mod ward;
 
 pub use ward::FORMAT as LOCATIONS_FORMAT;

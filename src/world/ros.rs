@@ -75,6 +75,7 @@ pub const FORMAT: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 /// Reads a map YAML and its image.

@@ -12,6 +12,7 @@
 //!   or_3:           { pose: [18.0, 6.5, 0.0], kind: destination, bins: [scissors, forceps, clamp] }
 //! ```
 
+use crate::geom::Lens;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -101,7 +102,8 @@ pub struct Ward {
     pub library: Option<Arc<crate::vision::library::Library>>,
     /// The tray camera's calibration (`robot: tray_camera:`), if it has one: the simulator
     /// draws through it and identify's pixels reach the robot's frame through it.
-    pub tray_lens: Option<crate::robot::Lens>,
+    pub tray_lens: Option<Lens>,
+    tray_fit: Option<TrayFit>,
     /// The locations, in file order.
     pub locations: Vec<Location>,
     /// Locations the robot cannot use, each pointing into `locations.yaml`. The library still
@@ -144,6 +146,7 @@ pub const FORMAT: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const ROBOT: &Section = &Section {
     name: "robot",
@@ -166,6 +169,7 @@ const ROBOT: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const TRAY_CAMERA: &Section = &Section {
     name: "tray_camera",
@@ -188,6 +192,7 @@ const TRAY_CAMERA: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 const LOCATION: &Section = &Section {
     name: "location",
@@ -206,6 +211,7 @@ const LOCATION: &Section = &Section {
         ),
     ],
     exactly_one_of: &[],
+    text_form: None,
 };
 
 /// Where a run starts in the ward.
@@ -462,7 +468,7 @@ impl Ward {
         // The robot.
         let mut radius_m = DEFAULT_RADIUS_M;
         let mut dock = ("dock".to_string(), None);
-        let mut tray_lens = None;
+        let mut tray_cal = None;
         if let Some(r) = doc.get("robot") {
             match r.as_map() {
                 Some(re) => {
@@ -483,7 +489,7 @@ impl Ward {
                         }
                     }
                     if let Some(v) = r.get("tray_camera") {
-                        tray_lens = tray_camera(file, dir, v, &mut d);
+                        tray_cal = tray_camera(file, dir, v, &mut d);
                     }
                     if let Some(v) = r.get("dock") {
                         match v.as_str() {
@@ -572,7 +578,8 @@ impl Ward {
             dock: dock.0,
             templates,
             library,
-            tray_lens,
+            tray_lens: tray_cal.as_ref().map(|(l, _)| l.clone()),
+            tray_fit: tray_cal.map(|(_, f)| f),
             locations: Vec::new(),
             problems: Vec::new(),
             reach,
@@ -758,7 +765,7 @@ fn tray_camera(
     dir: &Path,
     v: &Value,
     d: &mut Vec<Diagnostic>,
-) -> Option<crate::robot::Lens> {
+) -> Option<(Lens, TrayFit)> {
     let here = |span, msg: String, label: &str| {
         Diagnostic::at("ward::key", file, span, msg, label.to_string())
     };
@@ -846,19 +853,7 @@ fn tray_camera(
             return None;
         }
     };
-    let cam = crate::robot::Geometry::default().camera?;
-    if info.size != (cam.width, cam.height) {
-        d.push(here(
-            cal.span,
-            format!(
-                "the calibration is of a {}×{} image, but the tray camera takes {}×{}",
-                info.size.0, info.size.1, cam.width, cam.height
-            ),
-            "another image size",
-        ));
-        return None;
-    }
-    let lens = crate::robot::Lens {
+    let lens = Lens {
         fx: info.k[0],
         fy: info.k[1],
         cx: info.k[2],
@@ -867,25 +862,71 @@ fn tray_camera(
         height_m,
         tilt,
     };
-    // Templates are matched at the camera's mm per pixel: the lens must see the tray at that
-    // scale where its axis meets it (within 10 %).
-    let seen = 1000.0 * height_m / (tilt.cos() * lens.fx);
-    if (seen / cam.mm_per_px - 1.0).abs() > 0.1 {
-        d.push(
-            here(
-                hv.span,
+    Some((
+        lens,
+        TrayFit {
+            size: info.size,
+            calibration: cal.span,
+            height: hv.span,
+        },
+    ))
+}
+
+/// What the tray camera's calibration must agree with in the camera of the robot connected,
+/// and where `locations.yaml` says it.
+#[derive(Debug, Clone)]
+struct TrayFit {
+    /// The image size it was calibrated at.
+    size: (u32, u32),
+    calibration: Span,
+    height: Span,
+}
+
+impl Ward {
+    /// Why the ward's tray camera calibration does not fit the tray camera of the robot
+    /// connected (`width`×`height` pixels, templates matched at `mm_per_px`), if it does not:
+    /// another image size, or a height and focal length that see the tray at another scale.
+    /// Checked when a robot is built or connected, against its own camera.
+    pub fn tray_camera_problem(
+        &self,
+        width: u32,
+        height: u32,
+        mm_per_px: f64,
+    ) -> Option<Diagnostic> {
+        let (lens, fit) = self.tray_lens.as_ref().zip(self.tray_fit.as_ref())?;
+        let here = |span, msg: String, label: &str| {
+            Diagnostic::at("ward::key", &self.file, span, msg, label.to_string())
+        };
+        if fit.size != (width, height) {
+            return Some(here(
+                fit.calibration,
                 format!(
-                    "at {height_m} m with fx {} px the camera sees {seen:.3} mm a pixel, not the {} mm its templates are matched at",
-                    lens.fx, cam.mm_per_px
+                    "the calibration is of a {}×{} image, but the tray camera takes {width}×{height}",
+                    fit.size.0, fit.size.1
                 ),
-                "another scale",
-            )
-            .with_help(format!(
-                "mount it at {:.3} m (or give the height it is at)",
-                cam.mm_per_px * tilt.cos() * lens.fx / 1000.0
-            )),
-        );
-        return None;
+                "another image size",
+            ));
+        }
+        // Templates are matched at the camera's mm per pixel: the lens must see the tray at
+        // that scale where its axis meets it (within 10 %).
+        let (h, tilt) = (lens.height_m, lens.tilt);
+        let seen = 1000.0 * h / (tilt.cos() * lens.fx);
+        if (seen / mm_per_px - 1.0).abs() > 0.1 {
+            return Some(
+                here(
+                    fit.height,
+                    format!(
+                        "at {h} m with fx {} px the camera sees {seen:.3} mm a pixel, not the {mm_per_px} mm its templates are matched at",
+                        lens.fx
+                    ),
+                    "another scale",
+                )
+                .with_help(format!(
+                    "mount it at {:.3} m (or give the height it is at)",
+                    mm_per_px * tilt.cos() * lens.fx / 1000.0
+                )),
+            );
+        }
+        None
     }
-    Some(lens)
 }

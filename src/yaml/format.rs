@@ -1,10 +1,17 @@
 //! The shape of a YAML file format, declared once: each mapping's keys, whether each is required,
-//! what its value is and one line of what it means. The loaders check keys against these
-//! declarations (`unknown_keys` with [`Section::keys`]), `errand schema` turns them into JSON
-//! Schemas for editors ([`schema`]), and `docs/files.md` must describe every key (a test reads
-//! them).
+//! what its value is (with its range and unit) and one line of what it means. The loaders check a
+//! document against these declarations in one pass ([`Section::check`]: unknown and missing
+//! keys, types, ranges, choices, every problem at its span) and keep only the checks that span
+//! several fields; `errand schema` turns the same declarations into JSON Schemas for editors
+//! ([`schema`]), and `docs/files.md` must describe every key (a test reads them), so the three
+//! cannot disagree.
+
+use std::sync::Arc;
 
 use serde_json::{Value as Json, json};
+
+use super::{Kind, Value, unknown_keys};
+use crate::diag::{Diagnostic, SourceFile, did_you_mean};
 
 /// What a key's value is.
 #[derive(Debug, Clone, Copy)]
@@ -45,6 +52,46 @@ pub enum Shape {
     NamedLists(&'static Section),
 }
 
+/// The numbers a value may take: each end, if it has one, with whether it is allowed itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// The least, and whether it is allowed.
+    pub min: Option<(f64, bool)>,
+    /// The most, and whether it is allowed.
+    pub max: Option<(f64, bool)>,
+}
+
+impl Bounds {
+    /// Whether `x` lies within.
+    pub fn contains(&self, x: f64) -> bool {
+        let lo = self
+            .min
+            .is_none_or(|(m, incl)| if incl { x >= m } else { x > m });
+        let hi = self
+            .max
+            .is_none_or(|(m, incl)| if incl { x <= m } else { x < m });
+        x.is_finite() && lo && hi
+    }
+
+    /// In words: `from 0 to 1`, `above 0 and at most 4`, `within ±0.05`.
+    pub fn words(&self) -> String {
+        match (self.min, self.max) {
+            (Some((a, true)), Some((b, true))) if a == -b => format!("within ±{b}"),
+            (Some((a, true)), Some((b, true))) => format!("from {a} to {b}"),
+            (Some((a, ai)), Some((b, bi))) => format!(
+                "{} {a} and {} {b}",
+                if ai { "at least" } else { "above" },
+                if bi { "at most" } else { "below" }
+            ),
+            (Some((a, true)), None) => format!("at least {a}"),
+            (Some((a, false)), None) => format!("above {a}"),
+            (None, Some((b, true))) => format!("at most {b}"),
+            (None, Some((b, false))) => format!("below {b}"),
+            (None, None) => "a number".into(),
+        }
+    }
+}
+
 /// One key of a mapping.
 #[derive(Debug, Clone, Copy)]
 pub struct Field {
@@ -56,6 +103,10 @@ pub struct Field {
     pub shape: Shape,
     /// What it means, in one line.
     pub doc: &'static str,
+    /// The numbers it may hold (each of them, for a list of numbers), narrower than its shape's.
+    pub bounds: Option<Bounds>,
+    /// Its numbers' unit, for messages (`m`, `s`, `°`).
+    pub unit: Option<&'static str>,
 }
 
 impl Field {
@@ -66,6 +117,8 @@ impl Field {
             required: true,
             shape,
             doc,
+            bounds: None,
+            unit: None,
         }
     }
 
@@ -76,7 +129,57 @@ impl Field {
             required: false,
             shape,
             doc,
+            bounds: None,
+            unit: None,
         }
+    }
+
+    /// Its numbers lie from `lo` to `hi`, both allowed.
+    pub const fn within(mut self, lo: f64, hi: f64) -> Field {
+        self.bounds = Some(Bounds {
+            min: Some((lo, true)),
+            max: Some((hi, true)),
+        });
+        self
+    }
+
+    /// Its numbers lie above `lo` (not allowed) and at most `hi` (allowed, or not).
+    pub const fn above(mut self, lo: f64, hi: Option<(f64, bool)>) -> Field {
+        self.bounds = Some(Bounds {
+            min: Some((lo, false)),
+            max: hi,
+        });
+        self
+    }
+
+    /// Its numbers are at least `lo`.
+    pub const fn at_least(mut self, lo: f64) -> Field {
+        self.bounds = Some(Bounds {
+            min: Some((lo, true)),
+            max: None,
+        });
+        self
+    }
+
+    /// Its numbers' unit.
+    pub const fn unit(mut self, unit: &'static str) -> Field {
+        self.unit = Some(unit);
+        self
+    }
+
+    /// The numbers it may hold: its own bounds, else its shape's.
+    pub fn effective_bounds(&self) -> Option<Bounds> {
+        self.bounds.or(match self.shape {
+            Shape::Positive => Some(Bounds {
+                min: Some((0.0, false)),
+                max: None,
+            }),
+            Shape::Fraction => Some(Bounds {
+                min: Some((0.0, true)),
+                max: Some((1.0, true)),
+            }),
+            _ => None,
+        })
     }
 }
 
@@ -91,6 +194,9 @@ pub struct Section {
     pub fields: &'static [Field],
     /// Keys of which exactly one must be given (an obstacle's `circle` or `rect`).
     pub exactly_one_of: &'static [&'static str],
+    /// What a plain string stands for where one of these mappings is expected, if one may be
+    /// written instead (a tray instrument's `scissors-mayo:back`).
+    pub text_form: Option<&'static str>,
 }
 
 impl Section {
@@ -114,6 +220,321 @@ impl Section {
             i += 1;
         }
         out
+    }
+}
+
+/// Where a check is, for its messages: the section's code and file.
+struct Checker<'a> {
+    code: &'static str,
+    file: &'a Arc<SourceFile>,
+    out: Vec<Diagnostic>,
+}
+
+impl Section {
+    /// Checks `doc` against this section and every section nested in it, in one pass: keys
+    /// unknown or missing, values of the wrong kind, numbers out of range, words not among the
+    /// choices, and `exactly_one_of`. Every problem is reported at its span under `code`;
+    /// `what` names the mapping in messages (`the scenario`).
+    pub fn check(
+        &'static self,
+        code: &'static str,
+        file: &Arc<SourceFile>,
+        doc: &Value,
+        what: &str,
+    ) -> Vec<Diagnostic> {
+        let mut c = Checker {
+            code,
+            file,
+            out: Vec::new(),
+        };
+        c.mapping(self, doc, what);
+        c.out
+    }
+}
+
+impl Checker<'_> {
+    fn at(&mut self, span: crate::diag::Span, msg: String, label: &str) -> &mut Diagnostic {
+        self.out
+            .push(Diagnostic::at(self.code, self.file, span, msg, label));
+        let last = self.out.len() - 1;
+        &mut self.out[last]
+    }
+
+    fn help(&mut self, help: String) {
+        if let Some(d) = self.out.pop() {
+            self.out.push(d.with_help(help));
+        }
+    }
+
+    fn mapping(&mut self, s: &'static Section, v: &Value, what: &str) {
+        let Some(entries) = v.as_map() else {
+            if s.text_form.is_some() && v.as_str().is_some() {
+                return;
+            }
+            let keys: Vec<String> = s
+                .fields
+                .iter()
+                .filter(|f| f.required)
+                .map(|f| format!("`{}`", f.key))
+                .collect();
+            self.at(
+                v.span,
+                format!("{what} is a mapping, found {}", v.describe()),
+                &if keys.is_empty() {
+                    "expected a mapping".to_string()
+                } else {
+                    format!("expected a mapping with {}", keys.join(", "))
+                },
+            );
+            return;
+        };
+        unknown_keys(
+            self.code,
+            self.file,
+            entries,
+            &s.keys(),
+            what,
+            &mut self.out,
+        );
+        for f in s.fields {
+            match v.get(f.key) {
+                Some(x) => self.value(f, x, what),
+                None if f.required => {
+                    self.at(
+                        v.span,
+                        format!("{what} has no `{}`", f.key),
+                        "missing a key",
+                    );
+                    self.help(format!("add `{}:`: {}", f.key, f.doc));
+                }
+                None => {}
+            }
+        }
+        if !s.exactly_one_of.is_empty() {
+            let given = s
+                .exactly_one_of
+                .iter()
+                .filter(|k| v.get(k).is_some())
+                .count();
+            if given != 1 {
+                let keys: Vec<String> = s.exactly_one_of.iter().map(|k| format!("`{k}`")).collect();
+                self.at(
+                    v.span,
+                    format!("{what} needs exactly one of {}", keys.join(" or ")),
+                    if given == 0 {
+                        "which one?"
+                    } else {
+                        "more than one"
+                    },
+                );
+            }
+        }
+    }
+
+    /// A number of `f`'s, in range.
+    fn number(&mut self, f: &Field, v: &Value, what: &str, whole: bool) -> bool {
+        let ok_kind = if whole {
+            matches!(v.kind, Kind::Int(_))
+        } else {
+            v.number().is_some()
+        };
+        if !ok_kind {
+            self.at(
+                v.span,
+                format!(
+                    "`{}` in {what} is {}, found {v}",
+                    f.key,
+                    if whole { "a whole number" } else { "a number" }
+                ),
+                "not a number",
+            );
+            return false;
+        }
+        if let (Some(b), Some(x)) = (f.effective_bounds(), v.number())
+            && !b.contains(x)
+        {
+            let unit = f.unit.map(|u| format!(" {u}")).unwrap_or_default();
+            self.at(
+                v.span,
+                format!(
+                    "`{}` in {what} must be {}{unit}, found {v}",
+                    f.key,
+                    b.words()
+                ),
+                "out of range",
+            );
+            self.help(format!("`{}`: {}", f.key, f.doc));
+            return false;
+        }
+        true
+    }
+
+    /// Exactly `n` numbers, each in `f`'s range.
+    fn numbers(&mut self, f: &Field, v: &Value, what: &str, n: usize, shown: &str) {
+        match &v.kind {
+            Kind::Seq(items) if items.len() == n && items.iter().all(|i| i.number().is_some()) => {
+                for i in items {
+                    if !self.number(f, i, what, false) {
+                        break;
+                    }
+                }
+            }
+            _ => {
+                self.at(
+                    v.span,
+                    format!("`{}` in {what} is {shown}, found {v}", f.key),
+                    &format!("not {shown}"),
+                );
+                self.help(format!("`{}`: {}", f.key, f.doc));
+            }
+        }
+    }
+
+    fn value(&mut self, f: &Field, v: &Value, what: &str) {
+        let kind_is =
+            |want: &str| format!("`{}` in {what} is {want}, found {}", f.key, v.describe());
+        match f.shape {
+            Shape::Text => {
+                if v.as_str().is_none() {
+                    self.at(v.span, kind_is("text"), "expected text");
+                }
+            }
+            Shape::Number | Shape::Positive | Shape::Fraction => {
+                self.number(f, v, what, false);
+            }
+            Shape::Int => {
+                self.number(f, v, what, true);
+            }
+            Shape::ZeroOrOne => {
+                if !matches!(v.kind, Kind::Int(0 | 1)) {
+                    self.at(
+                        v.span,
+                        format!("`{}` in {what} is 0 or 1, found {v}", f.key),
+                        "not 0 or 1",
+                    );
+                }
+            }
+            Shape::Numbers(n) => {
+                let shown = match n {
+                    2 => "[x, y]".to_string(),
+                    _ => format!("a list of {n} numbers"),
+                };
+                self.numbers(f, v, what, n, &shown);
+            }
+            Shape::Pose => self.numbers(f, v, what, 3, "[x, y, theta]"),
+            Shape::PoseOrName => {
+                if v.as_str().is_none() {
+                    self.numbers(f, v, what, 3, "a location's name or [x, y, theta]");
+                }
+            }
+            Shape::Range => match &v.kind {
+                Kind::Seq(_) => {
+                    if self.numbers_ok(v, 2) {
+                        self.numbers(f, v, what, 2, "[low, high]");
+                    } else {
+                        self.numbers(f, v, what, 2, "a number or [low, high]");
+                    }
+                }
+                _ => {
+                    self.number(f, v, what, false);
+                }
+            },
+            Shape::Points(n) => {
+                let ok = matches!(&v.kind, Kind::Seq(items) if items.len() == n
+                    && items.iter().all(|p| self.numbers_ok(p, 2)));
+                if !ok {
+                    self.at(
+                        v.span,
+                        format!("`{}` in {what} is {n} points [x, y], found {v}", f.key),
+                        "not the points",
+                    );
+                }
+            }
+            Shape::Choice(words) => match v.as_str() {
+                Some(w) if words.contains(&w) => {}
+                _ => {
+                    self.at(
+                        v.span,
+                        format!("`{}` in {what}: unknown {} {v}", f.key, f.key),
+                        &format!("not a {}", f.key),
+                    );
+                    match v
+                        .as_str()
+                        .and_then(|w| did_you_mean(w, words.iter().copied()))
+                    {
+                        Some(s) => self.help(format!("did you mean `{s}`?")),
+                        None => self.help(format!("{}: {}", f.key, words.join(", "))),
+                    }
+                }
+            },
+            Shape::Words => {
+                let ok = matches!(&v.kind, Kind::Seq(items) if items.iter().all(|i| i.as_str().is_some()));
+                if !ok {
+                    self.at(
+                        v.span,
+                        kind_is("a list of words"),
+                        "expected a list of words",
+                    );
+                }
+            }
+            Shape::Map(s) => self.mapping(s, v, &format!("`{}`", f.key)),
+            Shape::ListOf(s) => match &v.kind {
+                Kind::Seq(items) => {
+                    for (i, item) in items.iter().enumerate() {
+                        self.mapping(s, item, &format!("{} {}", s.name, i + 1));
+                    }
+                }
+                _ => {
+                    self.at(v.span, kind_is("a list"), "expected a list");
+                }
+            },
+            Shape::NamedMaps(s) => match v.as_map() {
+                Some(entries) => {
+                    for (k, item) in entries {
+                        self.mapping(s, item, &format!("{} `{}`", s.name, k.name));
+                    }
+                }
+                None => {
+                    self.at(v.span, kind_is("a mapping of names"), "expected a mapping");
+                }
+            },
+            Shape::NamedLists(s) => match v.as_map() {
+                Some(entries) => {
+                    for (k, list) in entries {
+                        match &list.kind {
+                            Kind::Seq(items) => {
+                                for (i, item) in items.iter().enumerate() {
+                                    self.mapping(
+                                        s,
+                                        item,
+                                        &format!("{} {} of `{}`", s.name, i + 1, k.name),
+                                    );
+                                }
+                            }
+                            _ => {
+                                self.at(
+                                    list.span,
+                                    format!(
+                                        "`{}` in `{}` is a list, found {}",
+                                        k.name,
+                                        f.key,
+                                        list.describe()
+                                    ),
+                                    "expected a list",
+                                );
+                            }
+                        }
+                    }
+                }
+                None => {
+                    self.at(v.span, kind_is("a mapping of names"), "expected a mapping");
+                }
+            },
+        }
+    }
+
+    fn numbers_ok(&self, v: &Value, n: usize) -> bool {
+        matches!(&v.kind, Kind::Seq(items) if items.len() == n && items.iter().all(|i| i.number().is_some()))
     }
 }
 
@@ -143,6 +564,11 @@ fn numbers(n: usize) -> Json {
 /// The JSON Schema of a value of this shape.
 fn shape_schema(shape: Shape) -> Json {
     let def = |s: &Section| json!({"$ref": format!("#/$defs/{}", def_name(s))});
+    // A mapping, or the plain string that may stand for one.
+    let item = |s: &Section| match s.text_form {
+        Some(doc) => json!({"anyOf": [{"type": "string", "description": doc}, def(s)]}),
+        None => def(s),
+    };
     match shape {
         Shape::Text => json!({"type": "string"}),
         Shape::Number => json!({"type": "number"}),
@@ -160,20 +586,63 @@ fn shape_schema(shape: Shape) -> Json {
         Shape::Choice(words) => json!({"enum": words}),
         Shape::Words => json!({"type": "array", "items": {"type": "string"}}),
         Shape::Map(s) => def(s),
-        Shape::ListOf(s) => json!({"type": "array", "items": def(s)}),
-        Shape::NamedMaps(s) => json!({"type": "object", "additionalProperties": def(s)}),
+        Shape::ListOf(s) => json!({"type": "array", "items": item(s)}),
+        Shape::NamedMaps(s) => json!({"type": "object", "additionalProperties": item(s)}),
         Shape::NamedLists(s) => json!({
             "type": "object",
-            "additionalProperties": {"type": "array", "items": def(s)},
+            "additionalProperties": {"type": "array", "items": item(s)},
         }),
     }
+}
+
+/// The JSON Schema keywords of a range.
+fn bounds_schema(b: Bounds) -> serde_json::Map<String, Json> {
+    let mut m = serde_json::Map::new();
+    if let Some((x, incl)) = b.min {
+        m.insert(
+            if incl { "minimum" } else { "exclusiveMinimum" }.into(),
+            json!(x),
+        );
+    }
+    if let Some((x, incl)) = b.max {
+        m.insert(
+            if incl { "maximum" } else { "exclusiveMaximum" }.into(),
+            json!(x),
+        );
+    }
+    m
+}
+
+/// A field's schema: its shape's, with its own range on each of its numbers.
+fn field_schema(f: &Field) -> Json {
+    let mut p = shape_schema(f.shape);
+    if let Some(b) = f.bounds {
+        let range = bounds_schema(b);
+        match f.shape {
+            Shape::Numbers(_) | Shape::Pose => {
+                if let Some(items) = p.get_mut("items").and_then(Json::as_object_mut) {
+                    items.extend(range);
+                }
+            }
+            Shape::Number | Shape::Positive | Shape::Fraction | Shape::Int => {
+                if let Some(m) = p.as_object_mut() {
+                    m.remove("exclusiveMinimum");
+                    m.remove("minimum");
+                    m.remove("maximum");
+                    m.extend(range);
+                }
+            }
+            _ => {}
+        }
+    }
+    p
 }
 
 /// The JSON Schema of one section's mappings.
 fn section_schema(s: &Section) -> Json {
     let mut props = serde_json::Map::new();
     for f in s.fields {
-        let mut p = shape_schema(f.shape);
+        let mut p = field_schema(f);
         if let Some(m) = p.as_object_mut() {
             m.insert("description".into(), f.doc.into());
         }

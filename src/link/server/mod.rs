@@ -23,7 +23,7 @@ use super::request::{self, Request};
 use crate::bt::Tree;
 use crate::line::{Got, Lines, Port, open_serial, with_checksum};
 use crate::robot::Robot;
-use crate::robot::remote::{Link, Remote, RemoteConfig};
+use crate::robot::remote::{Link, RemoteConfig};
 use crate::session::{RunConfig, RunEnd};
 use crate::sim::Scenario;
 use crate::world::Ward;
@@ -304,13 +304,9 @@ pub fn serve(
                 RobotChoice::Link(link) => {
                     let link = link.clone();
                     let standing = worker::Standing::at_start(&replay_standing);
-                    let lens = cfg.ward.tray_lens.clone();
+                    let ward = cfg.ward.clone();
                     work(&shared, &cfg, &stop, standing, move || {
-                        let rc = RemoteConfig {
-                            tray_lens: lens.clone(),
-                            ..RemoteConfig::default()
-                        };
-                        Remote::connect(&link, rc)
+                        crate::session::remote_robot(&ward, &link, RemoteConfig::default())
                             .map(|r| (r, None))
                             .map_err(|e| e.to_string())
                     })

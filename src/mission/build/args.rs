@@ -2,6 +2,7 @@
 //! and the locations and instruments a tree names.
 
 use super::*;
+use crate::world::types;
 
 impl<'a> Builder<'a> {
     pub(super) fn bad_arg(&mut self, ctx: Ctx, node: &str, a: &ArgSpec, v: &Value, e: &str) {
@@ -39,9 +40,9 @@ impl<'a> Builder<'a> {
                             Some((x.initial.clone().into_string().ok()?, x.loc.clone()?))
                         });
                     if let Some((s, l)) = text_default {
-                        if matches!(w, ValueType::Location | ValueType::Place) {
+                        if matches!(w, types::LOCATION | types::PLACE) {
                             self.use_location(s, l);
-                        } else if w == ValueType::Item {
+                        } else if w == types::ITEM {
                             self.use_item(s, l);
                         }
                     }
@@ -100,15 +101,15 @@ impl<'a> Builder<'a> {
                     file: self.file(ctx).clone(),
                     span: v.span,
                 };
-                if matches!(a.ty, ArgType::Value(ValueType::Location | ValueType::Place))
+                if matches!(a.ty, ArgType::Value(types::LOCATION | types::PLACE))
                     && let Ok(name) = d.clone().into_string()
                 {
                     self.use_location(name, l);
-                } else if a.ty == ArgType::Value(ValueType::Item)
+                } else if a.ty == ArgType::Value(types::ITEM)
                     && let Ok(name) = d.clone().into_string()
                 {
                     self.use_item(name, l);
-                } else if a.ty == ArgType::Value(ValueType::Place)
+                } else if a.ty == ArgType::Value(types::PLACE)
                     && let Some(pose) = crate::bt::vocabulary::pose_value(&d)
                 {
                     self.poses_used.push((pose, l));
@@ -200,13 +201,13 @@ pub(super) fn value_literal(t: ValueType, v: &Value) -> Result<Dynamic, Option<S
         (ValueType::Text, Kind::Int(_) | Kind::Float(_) | Kind::Bool(_)) => {
             Ok(Dynamic::from(v.to_string()))
         }
-        (ValueType::Location | ValueType::Item, Kind::Str(s)) if !s.trim().is_empty() => {
+        (types::LOCATION | types::ITEM, Kind::Str(s)) if !s.trim().is_empty() => {
             Ok(Dynamic::from(s.trim().to_string()))
         }
-        (ValueType::Place, Kind::Str(s)) if !s.trim().is_empty() => {
+        (types::PLACE, Kind::Str(s)) if !s.trim().is_empty() => {
             Ok(Dynamic::from(s.trim().to_string()))
         }
-        (ValueType::Pose | ValueType::Place, Kind::Seq(items)) if items.len() == 3 => {
+        (types::POSE | types::PLACE, Kind::Seq(items)) if items.len() == 3 => {
             let nums: Option<Array> = items
                 .iter()
                 .map(|i| match i.kind {

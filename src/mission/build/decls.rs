@@ -2,6 +2,8 @@
 //! `blackboard`, and the actions a tree uses.
 
 use super::*;
+use crate::grip::OnHalt;
+use crate::world::types;
 
 impl<'a> Builder<'a> {
     /// Builds the mission of doc `i` in a new scope; returns its root node.
@@ -264,7 +266,10 @@ impl<'a> Builder<'a> {
                     let mut doc = None;
                     for (pk, pv) in val.as_map().unwrap_or_default() {
                         match pk.name.as_str() {
-                            "type" => match pv.as_str().map(|s| (s, ValueType::from_name(s))) {
+                            "type" => match pv
+                                .as_str()
+                                .map(|s| (s, ValueType::from_name(s, &types::TYPES)))
+                            {
                                 Some((_, Some(t))) => ty = Some(t),
                                 Some((s, None)) => {
                                     self.err(
@@ -274,8 +279,11 @@ impl<'a> Builder<'a> {
                                         format!("unknown type `{s}`"),
                                         "not a type",
                                     );
-                                    let names = ValueType::ALL.map(|t| t.name());
-                                    match did_you_mean(s, names) {
+                                    let names = ValueType::all(&types::TYPES)
+                                        .into_iter()
+                                        .map(|t| t.name())
+                                        .collect::<Vec<_>>();
+                                    match did_you_mean(s, names.iter().copied()) {
                                         Some(n) => self.help(format!("did you mean `{n}`?")),
                                         None => {
                                             let also: Vec<&str> = ValueType::ALIASES
@@ -373,13 +381,13 @@ impl<'a> Builder<'a> {
                     file: self.file(ctx).clone(),
                     span: dv.span,
                 });
-            if ty == ValueType::Location
+            if ty == types::LOCATION
                 && let (Some(l), Some(d)) = (&loc, initial.as_ref())
                 && let Ok(name) = d.clone().into_string()
             {
                 self.use_location(name, l.clone());
             }
-            if ty == ValueType::Item
+            if ty == types::ITEM
                 && let (Some(l), Some(d)) = (&loc, initial.as_ref())
                 && let Ok(name) = d.clone().into_string()
             {

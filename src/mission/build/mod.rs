@@ -23,7 +23,7 @@ use crate::bt::duration::parse_duration;
 use crate::bt::vocabulary::{BUILTINS, NODE_ATTRIBUTES, NodeArgs, Reported, builtin};
 use crate::bt::{
     ActionArg, ActionSpec, Arg, ArgSpec, ArgType, Children, LogPiece, Node, NodeId, NodeKind,
-    NodeType, OnHalt, ParamDecl, ScopeDecl, Tree, ValueType, Var,
+    NodeType, ParamDecl, ScopeDecl, Tree, ValueType, Var,
 };
 use crate::diag::{Diagnostic, Diagnostics, Loc, SourceFile, Span, did_you_mean};
 use crate::script::{ScriptEngine, ScriptError};
@@ -60,7 +60,7 @@ pub(super) fn build(
     let doc = &docs.docs[0];
     let (on_halt, on_halt_span) = header.on_halt;
     let mut recovery = None;
-    if let (OnHalt::CarryTo(to), Some(span)) = (&on_halt, on_halt_span) {
+    if let (crate::grip::OnHalt::CarryTo(to), Some(span)) = (&on_halt, on_halt_span) {
         let loc = Loc {
             file: doc.file.clone(),
             span,
@@ -90,8 +90,12 @@ pub(super) fn build(
         locations_used: b.locations_used,
         items_used: b.items_used,
         poses_used: b.poses_used,
-        on_halt,
         recovery,
+        extensions: {
+            let mut e = crate::bt::Extensions::default();
+            e.insert(on_halt);
+            e
+        },
     })
 }
 
@@ -155,7 +159,7 @@ struct Header {
     name: String,
     params: Vec<ParamDecl>,
     /// `on_halt:`, and where it is written.
-    on_halt: (OnHalt, Option<Span>),
+    on_halt: (crate::grip::OnHalt, Option<Span>),
 }
 
 /// Where a node is being built: which file, which scope.
