@@ -1089,19 +1089,12 @@ impl RunLog {
                 }
                 "hit" => log.hits.extend(pt(d)),
                 "obstacle" => {
-                    if let Some(c) = d.get("circle").and_then(nums).filter(|c| c.len() == 3) {
-                        log.obstacles.push(Shape::Circle {
-                            x: c[0],
-                            y: c[1],
-                            r: c[2],
-                        });
-                    } else if let Some(r) = d.get("rect").and_then(nums).filter(|r| r.len() == 4) {
-                        log.obstacles.push(Shape::Rect {
-                            x0: r[0],
-                            y0: r[1],
-                            x1: r[2],
-                            y1: r[3],
-                        });
+                    let circle = d.get("circle").and_then(nums);
+                    let rect = d.get("rect").and_then(nums);
+                    if let Some(&[x, y, r]) = circle.as_deref() {
+                        log.obstacles.push(Shape::Circle { x, y, r });
+                    } else if let Some(&[x0, y0, x1, y1]) = rect.as_deref() {
+                        log.obstacles.push(Shape::Rect { x0, y0, x1, y1 });
                     }
                 }
                 _ => {}

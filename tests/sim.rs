@@ -187,7 +187,7 @@ fn scenario_files_with_mistakes_are_diagnostics() {
     );
     assert_eq!(d[0].help.as_deref(), Some("did you mean `encoder`?"));
     assert!(
-        lines[1].contains(":4:27: `circle` is [x, y, radius]"),
+        lines[1].contains(":4:27: `circle` in obstacle 1 is [x, y, radius], found [1, 2]"),
         "{lines:?}"
     );
     assert!(

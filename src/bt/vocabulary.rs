@@ -92,14 +92,12 @@ impl ValueType {
 
     /// Every type a parameter may be declared with: the generic ones and `domain`'s.
     pub fn all(domain: &[ValueType]) -> Vec<ValueType> {
-        let (any, base) = ValueType::GENERIC
-            .split_last()
-            .expect("GENERIC ends with any");
-        base.iter()
-            .chain(domain)
-            .chain(std::iter::once(any))
-            .copied()
-            .collect()
+        let mut out = ValueType::GENERIC.to_vec();
+        // `any` is last: the domain's types go before it.
+        let any = out.pop();
+        out.extend_from_slice(domain);
+        out.extend(any);
+        out
     }
 
     /// Other names a mission file may use for a type (`type: text` is `type: string`).

@@ -17,7 +17,7 @@ use crate::diag::{Diagnostic, SourceFile, Span};
 use crate::robot::truth::Shape;
 use crate::world::Start;
 use crate::yaml::format::{self, Field, Section};
-use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
+use crate::yaml::{Kind, Value, parse_yaml};
 
 /// Sensor and drive imperfections.
 #[derive(Debug, Clone, PartialEq)]
@@ -209,12 +209,15 @@ pub const FORMAT: &Section = &Section {
             "lighting_gain",
             format::Shape::Positive,
             "factor on every tray's light, at most 4 (below 1 a dim lamp, above 1 glare)",
-        ),
+        )
+        .above(0.0, Some((4.0, true))),
         Field::optional(
             "arm_offset",
             format::Shape::Numbers(2),
             "[forward, left] metres (at most 0.05 each): where the gripper truly lands relative to where the arm reports",
-        ),
+        )
+        .within(-0.05, 0.05)
+        .unit("m"),
     ],
     exactly_one_of: &[],
     text_form: None,
@@ -227,22 +230,28 @@ const NOISE: &Section = &Section {
             "encoder",
             format::Shape::Number,
             "relative noise of each encoder increment",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "slip",
             format::Shape::Number,
             "each wheel's fixed slip, drawn per run",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "heading_drift",
             format::Shape::Number,
             "random walk of the heading sensor's bias, rad/√s",
-        ),
+        )
+        .within(0.0, 1.0)
+        .unit("rad/√s"),
         Field::optional(
             "sonar_m",
             format::Shape::Number,
             "ultrasonic range noise, metres",
-        ),
+        )
+        .within(0.0, 1.0)
+        .unit("m"),
     ],
     exactly_one_of: &[],
     text_form: None,
@@ -262,8 +271,12 @@ const OBSTACLE: &Section = &Section {
             format::Shape::Numbers(4),
             "[x0, y0, x1, y1] with x0 < x1 and y0 < y1, metres",
         ),
-        Field::optional("from_s", format::Shape::Number, "when it appears, seconds"),
-        Field::optional("until_s", format::Shape::Number, "when it goes, seconds"),
+        Field::optional("from_s", format::Shape::Number, "when it appears, seconds")
+            .at_least(0.0)
+            .unit("s"),
+        Field::optional("until_s", format::Shape::Number, "when it goes, seconds")
+            .at_least(0.0)
+            .unit("s"),
         Field::optional(
             "move_to",
             format::Shape::Numbers(2),
@@ -273,7 +286,8 @@ const OBSTACLE: &Section = &Section {
             "speed",
             format::Shape::Positive,
             "how fast it walks, m/s (default 1)",
-        ),
+        )
+        .unit("m/s"),
     ],
     exactly_one_of: &["circle", "rect"],
     text_form: None,
@@ -299,12 +313,12 @@ const TRAY_ITEM: &Section = &Section {
         ),
         Field::optional(
             "z",
-            format::Shape::Int,
+            format::Shape::Number,
             "the stacking order: higher lies on lower",
         ),
     ],
     exactly_one_of: &[],
-    text_form: None,
+    text_form: Some("an instrument id, or `id:side` (`scissors-mayo:back`)"),
 };
 const FAULTS: &Section = &Section {
     name: "faults",
@@ -366,243 +380,118 @@ impl Scenario {
         Self::from_doc(&file, &doc)
     }
 
+    /// The scenario in `doc`: [`FORMAT`] checks every key and value; what is left here is
+    /// what spans several values (a circle's radius, a rectangle's corners).
     fn from_doc(file: &Arc<SourceFile>, doc: &Value) -> Result<Scenario, Vec<Diagnostic>> {
-        let mut d = Vec::new();
-        let at = |span: Span, msg: String, label: &str| {
-            Diagnostic::at("scenario::field", file, span, msg, label)
-        };
-        let Some(entries) = doc.as_map() else {
-            return Err(vec![at(
-                doc.span,
-                format!("a scenario is a mapping, found {}", doc.describe()),
-                "expected `scenario:`, `obstacles:`, ...",
-            )]);
-        };
-        let unknown = |entries: &[(crate::yaml::Key, Value)],
-                       known: &[&str],
-                       what: &str,
-                       d: &mut Vec<Diagnostic>| {
-            unknown_keys("scenario::field", file, entries, known, what, d)
-        };
-        unknown(entries, &FORMAT.keys(), "the scenario", &mut d);
+        let mut d = FORMAT.check("scenario::field", file, doc, "the scenario");
+        if doc.as_map().is_none() {
+            return Err(d);
+        }
+        let number = |v: &Value, key: &str| v.get(key).and_then(Value::number);
         let mut s = Scenario::default();
-        if let Some(v) = doc.get("scenario") {
-            match v.as_str() {
-                Some(n) => s.name = n.to_string(),
-                None => d.push(at(
-                    v.span,
-                    format!("`scenario` is its name, found {}", v.describe()),
-                    "expected a name",
-                )),
-            }
+        if let Some(n) = doc.get("scenario").and_then(Value::as_str) {
+            s.name = n.to_string();
         }
         if let Some(v) = doc.get("start") {
             match (&v.kind, numbers::<3>(v)) {
                 (Kind::Str(n), _) => s.start = Start::Location(n.clone()),
                 (_, Some(p)) => s.start = Start::Pose(p),
-                _ => d.push(at(
-                    v.span,
-                    format!("`start` is a location name or [x, y, theta], found {v}"),
-                    "not a start",
-                )),
+                _ => {}
             }
         }
         if let Some(v) = doc.get("noise") {
-            match v.as_map() {
-                Some(ne) => {
-                    unknown(ne, &NOISE.keys(), "`noise`", &mut d);
-                    for (k, nv) in ne {
-                        let Some(x) = nv.number().filter(|x| (0.0..=1.0).contains(x)) else {
-                            if NOISE.keys().contains(&k.name.as_str()) {
-                                d.push(at(
-                                    nv.span,
-                                    format!(
-                                        "noise `{}` must be a number from 0 to 1, found {nv}",
-                                        k.name
-                                    ),
-                                    "not a noise level",
-                                ));
-                            }
-                            continue;
-                        };
-                        match k.name.as_str() {
-                            "encoder" => s.noise.encoder = x,
-                            "slip" => s.noise.slip = x,
-                            "heading_drift" => s.noise.heading_drift = x,
-                            "sonar_m" => s.noise.sonar_m = x,
-                            _ => {}
-                        }
-                    }
+            let n = &mut s.noise;
+            for (key, to) in [
+                ("encoder", &mut n.encoder),
+                ("slip", &mut n.slip),
+                ("heading_drift", &mut n.heading_drift),
+                ("sonar_m", &mut n.sonar_m),
+            ] {
+                if let Some(x) = number(v, key) {
+                    *to = x;
                 }
-                None => d.push(at(
-                    v.span,
-                    format!("`noise` is a mapping, found {}", v.describe()),
-                    "expected `{ encoder, slip, ... }`",
-                )),
             }
         }
-        if let Some(v) = doc.get("obstacles") {
-            match &v.kind {
-                Kind::Seq(items) => {
-                    for (i, o) in items.iter().enumerate() {
-                        if let Some(ob) = obstacle(file, o, i, &mut d) {
-                            s.obstacles.push(ob);
-                        }
-                    }
+        if let Some(Kind::Seq(items)) = doc.get("obstacles").map(|v| &v.kind) {
+            for (i, o) in items.iter().enumerate() {
+                if let Some(ob) = obstacle(file, o, i, &mut d) {
+                    s.obstacles.push(ob);
                 }
-                _ => d.push(at(
-                    v.span,
-                    format!("`obstacles` is a list, found {}", v.describe()),
-                    "expected a list",
-                )),
             }
         }
         if let Some(v) = doc.get("faults") {
-            match v.as_map() {
-                Some(entries) => {
-                    unknown(entries, &FAULTS.keys(), "the faults", &mut d);
-                    for (k, fv) in entries {
-                        let Some(x) = fv.number().filter(|x| (0.0..=1.0).contains(x)) else {
-                            if FAULTS.keys().contains(&k.name.as_str()) {
-                                d.push(at(
-                                    fv.span,
-                                    format!("`{}` is a chance between 0 and 1, found {fv}", k.name),
-                                    "not a chance",
-                                ));
-                            }
-                            continue;
-                        };
-                        match k.name.as_str() {
-                            "slip" => s.faults.grip.slip = x,
-                            "stick" => s.faults.grip.stick = x,
-                            "stick_abrupt" => s.faults.grip.stick_abrupt = x,
-                            "smudge" => s.faults.smudge = x,
-                            "sonar_dropout" => s.faults.sonar_dropout = x,
-                            "sonar_ghost" => s.faults.sonar_ghost = x,
-                            _ => {}
-                        }
+            let f = &mut s.faults;
+            for (key, to) in [
+                ("slip", &mut f.grip.slip),
+                ("stick", &mut f.grip.stick),
+                ("stick_abrupt", &mut f.grip.stick_abrupt),
+                ("smudge", &mut f.smudge),
+                ("sonar_dropout", &mut f.sonar_dropout),
+                ("sonar_ghost", &mut f.sonar_ghost),
+            ] {
+                if let Some(x) = number(v, key) {
+                    *to = x;
+                }
+            }
+        }
+        if let Some(g) = number(doc, "lighting_gain") {
+            s.faults.lighting_gain = g;
+        }
+        if let Some(xy) = doc.get("arm_offset").and_then(numbers::<2>) {
+            s.faults.grip.arm_offset = xy;
+        }
+        if let Some(locs) = doc.get("trays").and_then(Value::as_map) {
+            for (k, items) in locs {
+                let Kind::Seq(list) = &items.kind else {
+                    continue;
+                };
+                let mut spec = TraySpec {
+                    location: k.name.clone(),
+                    span: k.span,
+                    file: file.clone(),
+                    items: Vec::new(),
+                };
+                for it in list {
+                    if let Some(item) = tray_item(it) {
+                        spec.items.push(item);
                     }
                 }
-                None => d.push(at(
-                    v.span,
-                    format!(
-                        "`faults` maps fault names to chances, found {}",
-                        v.describe()
-                    ),
-                    "expected a mapping",
-                )),
-            }
-        }
-        if let Some(v) = doc.get("lighting_gain") {
-            match v.number().filter(|g| *g > 0.0 && *g <= 4.0) {
-                Some(g) => s.faults.lighting_gain = g,
-                None => d.push(at(
-                    v.span,
-                    format!("`lighting_gain` is a factor above 0 and at most 4, found {v}"),
-                    "not a gain",
-                )),
-            }
-        }
-        if let Some(v) = doc.get("arm_offset") {
-            let xy = match numbers(v) {
-                Some([a, b]) if a.abs() <= 0.05 && b.abs() <= 0.05 => Some([a, b]),
-                _ => None,
-            };
-            match xy {
-                Some(xy) => s.faults.grip.arm_offset = xy,
-                None => d.push(at(
-                    v.span,
-                    format!(
-                        "`arm_offset` is [forward, left] in metres, each within ±0.05, found {v}"
-                    ),
-                    "expected two numbers",
-                )),
-            }
-        }
-        if let Some(v) = doc.get("trays") {
-            match v.as_map() {
-                Some(locs) => {
-                    for (k, items) in locs {
-                        let Kind::Seq(list) = &items.kind else {
-                            d.push(at(
-                                items.span,
-                                format!(
-                                    "the tray at `{}` is a list of instruments, found {}",
-                                    k.name,
-                                    items.describe()
-                                ),
-                                "expected a list",
-                            ));
-                            continue;
-                        };
-                        let mut spec = TraySpec {
-                            location: k.name.clone(),
-                            span: k.span,
-                            file: file.clone(),
-                            items: Vec::new(),
-                        };
-                        for it in list {
-                            match &it.kind {
-                                Kind::Str(text) => {
-                                    let (id, side) = match text.split_once(':') {
-                                        Some((i, s)) => (i.trim().to_string(), Some(s.trim().to_string())),
-                                        None => (text.trim().to_string(), None),
-                                    };
-                                    spec.items.push(TrayItem { id, side, at: None, z: None, span: it.span });
-                                }
-                                Kind::Map(entries) => {
-                                    unknown(entries, &TRAY_ITEM.keys(), "a tray instrument", &mut d);
-                                    let Some(id) = it.get("id").and_then(Value::as_str) else {
-                                        d.push(at(it.span, "a tray instrument needs `id:`".into(), "missing id"));
-                                        continue;
-                                    };
-                                    let side = it.get("side").and_then(Value::as_str).map(str::to_string);
-                                    let pose = match it.get("at") {
-                                        Some(a) => match numbers::<3>(a) {
-                                            Some(p) => Some(p),
-                                            None => {
-                                                d.push(at(a.span, format!("`at` is [x, y, angle] in camera pixels and radians, found {a}"), "not a pose"));
-                                                None
-                                            }
-                                        },
-                                        None => None,
-                                    };
-                                    let z = match it.get("z") {
-                                        Some(zv) => match zv.number() {
-                                            Some(z) => Some(z),
-                                            None => {
-                                                d.push(at(zv.span, format!("`z` is a height in the pile, found {zv}"), "not a number"));
-                                                None
-                                            }
-                                        },
-                                        None => None,
-                                    };
-                                    spec.items.push(TrayItem { id: id.to_string(), side, at: pose, z, span: it.span });
-                                }
-                                _ => d.push(at(
-                                    it.span,
-                                    format!("a tray instrument is an id (`scissors-mayo`, `scissors-mayo:back`) or a mapping, found {}", it.describe()),
-                                    "not an instrument",
-                                )),
-                            }
-                        }
-                        s.trays.push(spec);
-                    }
-                }
-                None => d.push(at(
-                    v.span,
-                    format!(
-                        "`trays` maps source locations to their instruments, found {}",
-                        v.describe()
-                    ),
-                    "expected a mapping",
-                )),
+                s.trays.push(spec);
             }
         }
         if d.is_empty() { Ok(s) } else { Err(d) }
     }
 }
 
+/// A tray instrument as written: `scissors-mayo`, `scissors-mayo:back`, or a mapping.
+fn tray_item(it: &Value) -> Option<TrayItem> {
+    match &it.kind {
+        Kind::Str(text) => {
+            let (id, side) = match text.split_once(':') {
+                Some((i, s)) => (i.trim().to_string(), Some(s.trim().to_string())),
+                None => (text.trim().to_string(), None),
+            };
+            Some(TrayItem {
+                id,
+                side,
+                at: None,
+                z: None,
+                span: it.span,
+            })
+        }
+        Kind::Map(_) => Some(TrayItem {
+            id: it.get("id").and_then(Value::as_str)?.to_string(),
+            side: it.get("side").and_then(Value::as_str).map(str::to_string),
+            at: it.get("at").and_then(numbers::<3>),
+            z: it.get("z").and_then(Value::number),
+            span: it.span,
+        }),
+        _ => None,
+    }
+}
+
+/// An obstacle whose values [`FORMAT`] found well formed; what is checked here spans several
+/// of them.
 fn obstacle(
     file: &Arc<SourceFile>,
     o: &Value,
@@ -612,30 +501,14 @@ fn obstacle(
     let at = |span: Span, msg: String, label: &str| {
         Diagnostic::at("scenario::obstacle", file, span, msg, label)
     };
-    let Some(entries) = o.as_map() else {
-        d.push(at(
-            o.span,
-            format!("an obstacle is a mapping, found {}", o.describe()),
-            "expected `{ name, circle | rect, ... }`",
-        ));
-        return None;
-    };
-    unknown_keys(
-        "scenario::obstacle",
-        file,
-        entries,
-        &OBSTACLE.keys(),
-        "an obstacle",
-        d,
-    );
-    let before = d.len();
+    o.as_map()?;
     let name = o
         .get("name")
         .and_then(Value::as_str)
         .map_or(format!("obstacle {}", i + 1), str::to_string);
     let shape = match (o.get("circle"), o.get("rect")) {
-        (Some(c), None) => match numbers(c) {
-            Some([x, y, r]) if r > 0.0 => Some(Shape::Circle { x, y, r }),
+        (Some(c), None) => match numbers(c)? {
+            [x, y, r] if r > 0.0 => Some(Shape::Circle { x, y, r }),
             _ => {
                 d.push(at(
                     c.span,
@@ -645,8 +518,8 @@ fn obstacle(
                 None
             }
         },
-        (None, Some(r)) => match numbers(r) {
-            Some([x0, y0, x1, y1]) if x0 < x1 && y0 < y1 => Some(Shape::Rect { x0, y0, x1, y1 }),
+        (None, Some(r)) => match numbers(r)? {
+            [x0, y0, x1, y1] if x0 < x1 && y0 < y1 => Some(Shape::Rect { x0, y0, x1, y1 }),
             _ => {
                 d.push(at(
                     r.span,
@@ -656,63 +529,18 @@ fn obstacle(
                 None
             }
         },
-        _ => {
-            d.push(at(
-                o.span,
-                format!("obstacle `{name}` needs exactly one of `circle` or `rect`"),
-                "which shape?",
-            ));
-            None
-        }
+        _ => None,
     };
-    let time = |key: &str, default: f64, d: &mut Vec<Diagnostic>| match o.get(key) {
-        Some(v) => match v.number() {
-            Some(t) if t >= 0.0 => t,
-            _ => {
-                d.push(at(
-                    v.span,
-                    format!("`{key}` is a time in seconds, found {v}"),
-                    "not a time",
-                ));
-                default
-            }
-        },
-        None => default,
-    };
-    let from_s = time("from_s", 0.0, d);
-    let until_s = time("until_s", f64::INFINITY, d);
-    let move_to = match o.get("move_to") {
-        Some(m) => match numbers(m) {
-            Some([x, y]) => {
-                let speed = match o.get("speed") {
-                    Some(sv) => sv.number().filter(|x| *x > 0.0).unwrap_or_else(|| {
-                        d.push(at(
-                            sv.span,
-                            format!("`speed` is a positive number of m/s, found {sv}"),
-                            "not a speed",
-                        ));
-                        1.0
-                    }),
-                    None => 1.0,
-                };
-                Some(((x, y), speed))
-            }
-            None => {
-                d.push(at(
-                    m.span,
-                    format!("`move_to` is [x, y], found {m}"),
-                    "not a point",
-                ));
-                None
-            }
-        },
-        None => None,
-    };
-    (d.len() == before).then_some(Obstacle {
+    let time = |key: &str| o.get(key).and_then(Value::number);
+    let move_to = o.get("move_to").and_then(numbers::<2>).map(|[x, y]| {
+        let speed = o.get("speed").and_then(Value::number).unwrap_or(1.0);
+        ((x, y), speed)
+    });
+    Some(Obstacle {
         name,
         shape: shape?,
-        from_s,
-        until_s,
+        from_s: time("from_s").unwrap_or(0.0),
+        until_s: time("until_s").unwrap_or(f64::INFINITY),
         move_to,
     })
 }

@@ -118,47 +118,57 @@ pub const FORMAT: &Section = &Section {
             "slip",
             format::Shape::Range,
             "chance that a pick which should hold slips off anyway (0–1)",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "stick",
             format::Shape::Range,
             "chance that an instrument stays stuck to the magnet after the demagnetizing waveform (0–1)",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "smudge",
             format::Shape::Range,
             "chance that an instrument's code is smudged past reading (0–1)",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "lighting_gain",
             format::Shape::Range,
             "factor on every tray's light (above 0, at most 4)",
-        ),
+        )
+        .within(1e-3, 4.0),
         Field::optional(
             "sonar_dropout",
             format::Shape::Range,
             "chance that an ultrasonic reading is missing (0–1)",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "sonar_ghost",
             format::Shape::Range,
             "chance that an ultrasonic reading is a ghost echo (0–1)",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "wheel_slip",
             format::Shape::Range,
             "σ of each wheel's fixed slip, the fraction of motion lost (0–1)",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "heading_drift",
             format::Shape::Range,
             "random walk of the heading sensor's bias, rad/√s (0–1)",
-        ),
+        )
+        .within(0.0, 1.0),
         Field::optional(
             "arm_offset_m",
             format::Shape::Range,
             "the arm's calibration error, metres in a random direction (at most 0.05)",
-        ),
+        )
+        .within(0.0, 0.05)
+        .unit("m"),
         Field::optional(
             "blocked_corridor",
             format::Shape::Map(BLOCKED),
@@ -186,12 +196,16 @@ const BLOCKED: &Section = &Section {
             "from_s",
             format::Shape::Range,
             "when it appears, seconds of mission time (default [0, 300])",
-        ),
+        )
+        .within(0.0, 1e6)
+        .unit("s"),
         Field::optional(
             "for_s",
             format::Shape::Range,
             "how long it stays, seconds (default [30, 240])",
-        ),
+        )
+        .within(0.0, 1e6)
+        .unit("s"),
     ],
     exactly_one_of: &[],
     text_form: None,
@@ -209,31 +223,43 @@ const PERSON: &Section = &Section {
             "from_s",
             format::Shape::Range,
             "when they step out, seconds of mission time (default [0, 300])",
-        ),
+        )
+        .within(0.0, 1e6)
+        .unit("s"),
         Field::optional(
             "speed",
             format::Shape::Range,
             "how fast they walk, m/s (default [0.4, 1.4])",
-        ),
+        )
+        .within(0.01, 5.0)
+        .unit("m/s"),
     ],
     exactly_one_of: &[],
     text_form: None,
 };
 
-/// The limits of each drawn fault: (least, most).
-fn limits(key: &str) -> (f64, f64) {
-    match key {
-        "lighting_gain" => (1e-3, 4.0),
-        "arm_offset_m" => (0.0, 0.05),
-        "from_s" | "for_s" => (0.0, 1e6),
-        "speed" => (0.01, 5.0),
-        _ => (0.0, 1.0),
-    }
+/// The limits of each drawn fault, (least, most): its declaration's, in `section`.
+fn limits(section: &Section, key: &str) -> (f64, f64) {
+    let b = section
+        .fields
+        .iter()
+        .find(|f| f.key == key)
+        .and_then(|f| f.effective_bounds());
+    (
+        b.and_then(|b| b.min).map_or(f64::NEG_INFINITY, |(x, _)| x),
+        b.and_then(|b| b.max).map_or(f64::INFINITY, |(x, _)| x),
+    )
 }
 
 /// `v` as a range: a number, or `[low, high]` with low ≤ high, within `key`'s limits.
-fn range(file: &Arc<SourceFile>, key: &str, v: &Value, d: &mut Vec<Diagnostic>) -> Option<Range> {
-    let (least, most) = limits(key);
+fn range(
+    file: &Arc<SourceFile>,
+    section: &Section,
+    key: &str,
+    v: &Value,
+    d: &mut Vec<Diagnostic>,
+) -> Option<Range> {
+    let (least, most) = limits(section, key);
     let r = match &v.kind {
         Kind::Seq(items) => match items.as_slice() {
             [a, b] => match (a.number(), b.number()) {
@@ -319,7 +345,7 @@ impl Profile {
                 "blocked_corridor" => p.blocked_corridor = event(file, v, BLOCKED, &mut d),
                 "person_crossing" => p.person_crossing = event(file, v, PERSON, &mut d),
                 key => {
-                    if let Some(r) = range(file, key, v, &mut d) {
+                    if let Some(r) = range(file, FORMAT, key, v, &mut d) {
                         p.ranges.push((f.key, r));
                     }
                 }
@@ -471,7 +497,7 @@ fn event(
         ("for_s", &mut e.for_s),
         ("speed", &mut e.speed),
     ] {
-        if let Some(x) = v.get(k).and_then(|x| range(file, k, x, d)) {
+        if let Some(x) = v.get(k).and_then(|x| range(file, section, k, x, d)) {
             *slot = x;
         }
     }

@@ -107,7 +107,9 @@ const INSTRUMENT: &Section = &Section {
             "magnet_current_a",
             Shape::Positive,
             "amperes: the calibrated pick current",
-        ),
+        )
+        .above(0.0, Some((5.0, true)))
+        .unit("A"),
         Field::required(
             "sides",
             Shape::NamedMaps(SIDE),
@@ -289,7 +291,7 @@ impl Library {
             {
                 d.push(at(
                     v.span,
-                    format!("a magnet current of {magnet_current_a} A is beyond the gripper's 5 A"),
+                    format!("`magnet_current_a`: a magnet current of {magnet_current_a} A is beyond the gripper's 5 A"),
                     "too strong",
                 ));
             }

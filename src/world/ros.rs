@@ -55,7 +55,9 @@ pub const FORMAT: &Section = &Section {
             Shape::Text,
             "the picture (PGM, PNG or BMP), relative to this file",
         ),
-        Field::required("resolution", Shape::Positive, "metres per pixel"),
+        Field::required("resolution", Shape::Positive, "metres per pixel")
+            .within(0.001, 100.0)
+            .unit("m"),
         Field::required(
             "origin",
             Shape::Pose,

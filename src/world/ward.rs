@@ -21,7 +21,7 @@ use super::grid::OccupancyGrid;
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
 use crate::plan::{Cell, Passable, Reachable};
 use crate::yaml::format::{Field, Section, Shape};
-use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
+use crate::yaml::{Kind, Value, parse_yaml};
 
 /// A small hospital robot's radius when the library does not say.
 pub const DEFAULT_RADIUS_M: f64 = 0.25;
@@ -156,7 +156,9 @@ const ROBOT: &Section = &Section {
             "radius_m",
             Shape::Positive,
             "the robot's radius, metres (default 0.25): walls are inflated by it",
-        ),
+        )
+        .above(0.0, Some((5.0, false)))
+        .unit("m"),
         Field::optional(
             "dock",
             Shape::Text,
@@ -184,12 +186,16 @@ const TRAY_CAMERA: &Section = &Section {
             "height_m",
             Shape::Positive,
             "the optical centre's height over the tray surface, metres",
-        ),
+        )
+        .above(0.01, Some((10.0, false)))
+        .unit("m"),
         Field::optional(
             "tilt_deg",
             Shape::Number,
             "how far the optical axis leans forward from straight down, degrees (default 0)",
-        ),
+        )
+        .within(-45.0, 45.0)
+        .unit("°"),
     ],
     exactly_one_of: &[],
     text_form: None,
@@ -334,70 +340,41 @@ impl Ward {
         let at = |span: Span, msg: String, label: &str| {
             Diagnostic::at("ward::library", file, span, msg, label)
         };
-        let Some(entries) = doc.as_map() else {
-            return Err(vec![at(
-                doc.span,
-                format!(
-                    "the location library is a mapping, found {}",
-                    doc.describe()
-                ),
-                "expected `map:`, `robot:` and `locations:`",
-            )]);
-        };
-        unknown_keys(
-            "ward::key",
-            file,
-            entries,
-            &FORMAT.keys(),
-            "the location library",
-            &mut d,
-        );
+        // Every key and value against the declaration, in one pass; what follows checks
+        // what spans several values, and what lies outside the file (the map, the templates).
+        d.extend(FORMAT.check("ward::key", file, doc, "the location library"));
+        if doc.as_map().is_none() {
+            return Err(d);
+        }
         // The map.
         let mut map = None;
         let mut map_path = PathBuf::new();
-        match doc.get("map") {
-            Some(v) => match v.as_str() {
-                Some(rel) => {
-                    map_path = dir.join(rel);
-                    let loaded = crate::diag::inside(&map_path, dir)
-                        .map_err(|why| vec![Diagnostic::new("ward::outside", why)])
-                        .and_then(|()| super::load_map(&map_path));
-                    match loaded {
-                        Ok(m) => map = Some(m),
-                        Err(errs) => {
-                            let why = errs.first().map(|e| e.message.clone()).unwrap_or_default();
-                            d.push(
-                                at(
-                                    v.span,
-                                    format!("the ward's map cannot be loaded: {why}"),
-                                    "this map",
-                                )
-                                .with_help(
-                                    if why.contains("leads outside") {
-                                        crate::diag::OUTSIDE_HELP
-                                    } else {
-                                        "the path is relative to the location library"
-                                    },
-                                ),
-                            );
-                            d.extend(errs.into_iter().filter(|e| e.file.is_some()));
-                        }
-                    }
+        if let Some(v) = doc.get("map")
+            && let Some(rel) = v.as_str()
+        {
+            map_path = dir.join(rel);
+            let loaded = crate::diag::inside(&map_path, dir)
+                .map_err(|why| vec![Diagnostic::new("ward::outside", why)])
+                .and_then(|()| super::load_map(&map_path));
+            match loaded {
+                Ok(m) => map = Some(m),
+                Err(errs) => {
+                    let why = errs.first().map(|e| e.message.clone()).unwrap_or_default();
+                    d.push(
+                        at(
+                            v.span,
+                            format!("the ward's map cannot be loaded: {why}"),
+                            "this map",
+                        )
+                        .with_help(if why.contains("leads outside") {
+                            crate::diag::OUTSIDE_HELP
+                        } else {
+                            "the path is relative to the location library"
+                        }),
+                    );
+                    d.extend(errs.into_iter().filter(|e| e.file.is_some()));
                 }
-                None => d.push(at(
-                    v.span,
-                    format!("`map` is a file name, found {}", v.describe()),
-                    "expected a path",
-                )),
-            },
-            None => d.push(
-                at(
-                    Span::new(0, 0),
-                    "the location library has no `map:`".into(),
-                    "expected `map: FILE`",
-                )
-                .with_help("name the ward's map (map_server YAML or a Moving AI `.map`), relative to this file"),
-            ),
+            }
         }
         let templates = match doc.get("templates") {
             Some(v) => match v.as_str() {
@@ -415,14 +392,7 @@ impl Ward {
                         None
                     }
                 },
-                None => {
-                    d.push(at(
-                        v.span,
-                        format!("`templates` is a directory, found {}", v.describe()),
-                        "expected a path",
-                    ));
-                    None
-                }
+                None => None,
             },
             None => None,
         };
@@ -469,44 +439,17 @@ impl Ward {
         let mut radius_m = DEFAULT_RADIUS_M;
         let mut dock = ("dock".to_string(), None);
         let mut tray_cal = None;
-        if let Some(r) = doc.get("robot") {
-            match r.as_map() {
-                Some(re) => {
-                    unknown_keys("ward::key", file, re, &ROBOT.keys(), "the robot", &mut d);
-                    if let Some(v) = r.get("radius_m") {
-                        match v.number() {
-                            Some(x) if x > 0.0 && x < 5.0 => radius_m = x,
-                            _ => d.push(
-                                at(
-                                    v.span,
-                                    format!(
-                                        "`radius_m` must be the robot's radius in metres, found {v}"
-                                    ),
-                                    "not a radius",
-                                )
-                                .with_help("e.g. `radius_m: 0.25` for a robot 50 cm across"),
-                            ),
-                        }
-                    }
-                    if let Some(v) = r.get("tray_camera") {
-                        tray_cal = tray_camera(file, dir, v, &mut d);
-                    }
-                    if let Some(v) = r.get("dock") {
-                        match v.as_str() {
-                            Some(s) => dock = (s.to_string(), Some(v.span)),
-                            None => d.push(at(
-                                v.span,
-                                format!("`dock` names a location, found {}", v.describe()),
-                                "expected a name",
-                            )),
-                        }
-                    }
-                }
-                None => d.push(at(
-                    r.span,
-                    format!("`robot` is a mapping, found {}", r.describe()),
-                    "expected `{ radius_m, dock }`",
-                )),
+        if let Some(r) = doc.get("robot").filter(|r| r.as_map().is_some()) {
+            if let Some(x) = r.get("radius_m").and_then(Value::number) {
+                radius_m = x;
+            }
+            if let Some(v) = r.get("tray_camera") {
+                tray_cal = tray_camera(file, dir, v, &mut d);
+            }
+            if let Some(v) = r.get("dock")
+                && let Some(s) = v.as_str()
+            {
+                dock = (s.to_string(), Some(v.span));
             }
         }
         // The locations.
@@ -514,28 +457,14 @@ impl Ward {
         let mut pose_spans = Vec::new();
         // Every name written, parsed or not: a dock whose entry is broken is not also "missing".
         let mut written: Vec<String> = Vec::new();
-        match doc.get("locations") {
-            Some(v) => match v.as_map() {
-                Some(le) => {
-                    for (k, lv) in le {
-                        written.push(k.name.clone());
-                        if let Some(l) = parse_location(file, k.name.clone(), k.span, lv, &mut d) {
-                            pose_spans.push(lv.get("pose").map_or(k.span, |p| p.span));
-                            locations.push(l);
-                        }
-                    }
+        if let Some(le) = doc.get("locations").and_then(Value::as_map) {
+            for (k, lv) in le {
+                written.push(k.name.clone());
+                if let Some(l) = parse_location(file, k.name.clone(), k.span, lv, &mut d) {
+                    pose_spans.push(lv.get("pose").map_or(k.span, |p| p.span));
+                    locations.push(l);
                 }
-                None => d.push(at(
-                    v.span,
-                    format!("`locations` maps names to places, found {}", v.describe()),
-                    "expected a mapping",
-                )),
-            },
-            None => d.push(at(
-                Span::new(0, 0),
-                "the location library has no `locations:`".into(),
-                "expected `locations:`",
-            )),
+            }
         }
         let Some(map) = map else {
             return Err(d);
@@ -604,6 +533,8 @@ impl Ward {
     }
 }
 
+/// A location whose keys and values [`FORMAT`] has checked: what is left is its name (typed in
+/// serial requests) and its angle (radians, with a hint when it looks like degrees).
 fn parse_location(
     file: &Arc<SourceFile>,
     name: String,
@@ -624,109 +555,48 @@ fn parse_location(
                 .with_help("names start with a letter and hold letters, digits, `_` and `-` (they are typed in serial requests)"),
         );
     }
-    let Some(entries) = v.as_map() else {
-        d.push(
-            at(
-                v.span,
-                format!("location `{name}` is a mapping, found {}", v.describe()),
-                "expected `{ pose: [x, y, theta], kind: ... }`",
-            )
-            .with_help("e.g. `or_3: { pose: [18.0, 6.5, 0.0], kind: destination }`"),
-        );
+    v.as_map()?;
+    let p = v.get("pose")?;
+    let Kind::Seq(items) = &p.kind else {
         return None;
     };
-    unknown_keys(
-        "ward::key",
-        file,
-        entries,
-        &LOCATION.keys(),
-        &format!("the location `{name}`"),
-        d,
-    );
-    let before = d.len();
-    let mut pose = [0.0; 3];
-    match v.get("pose") {
-        Some(p) => match &p.kind {
-            Kind::Seq(items) if items.len() == 3 && items.iter().all(|i| i.number().is_some()) => {
-                for (o, i) in pose.iter_mut().zip(items) {
-                    *o = i.number().unwrap_or(0.0);
-                }
-                let theta = pose[2];
-                if theta.abs() > 2.0 * PI + 1e-9 {
-                    let mut diag = at(
-                        items.get(2).map_or(p.span, |i| i.span),
-                        format!("location `{name}`: the angle {theta} is not in radians (−2π…2π)"),
-                        "angle out of range",
-                    );
-                    diag = if theta.abs() <= 360.0 {
-                        diag.with_help(format!(
-                            "angles are radians: {theta}° is {:.4}",
-                            theta.to_radians()
-                        ))
-                    } else {
-                        diag.with_help("give theta in radians, between −π and π")
-                    };
-                    d.push(diag);
-                }
-            }
-            _ => d.push(
-                at(
-                    p.span,
-                    format!("location `{name}`: `pose` must be [x, y, theta], found {p}"),
-                    "not [x, y, theta]",
-                )
-                .with_help("x and y in map metres, theta in radians"),
-            ),
-        },
-        None => d.push(
-            at(
-                name_span,
-                format!("location `{name}` has no `pose`"),
-                "no pose",
-            )
-            .with_help("add `pose: [x, y, theta]`"),
-        ),
+    let pose: [f64; 3] = items
+        .iter()
+        .map(Value::number)
+        .collect::<Option<Vec<f64>>>()?
+        .try_into()
+        .ok()?;
+    let theta = pose[2];
+    if theta.abs() > 2.0 * PI + 1e-9 {
+        let mut diag = at(
+            items.get(2).map_or(p.span, |i| i.span),
+            format!("location `{name}`: the angle {theta} is not in radians (−2π…2π)"),
+            "angle out of range",
+        );
+        diag = if theta.abs() <= 360.0 {
+            diag.with_help(format!(
+                "angles are radians: {theta}° is {:.4}",
+                theta.to_radians()
+            ))
+        } else {
+            diag.with_help("give theta in radians, between −π and π")
+        };
+        d.push(diag);
+        return None;
     }
-    let kind = match v.get("kind") {
-        Some(k) => match k
-            .as_str()
-            .and_then(|s| LocationKind::ALL.iter().find(|(n, _)| *n == s))
-        {
-            Some((_, kind)) => *kind,
-            None => {
-                let names = LocationKind::ALL.map(|(n, _)| n);
-                let mut diag = at(
-                    k.span,
-                    format!("location `{name}`: unknown kind {k}"),
-                    "not a kind",
-                );
-                diag = match k.as_str().and_then(|s| did_you_mean(s, names)) {
-                    Some(s) => diag.with_help(format!("did you mean `{s}`?")),
-                    None => diag.with_help(format!("kinds: {}", names.join(", "))),
-                };
-                d.push(diag);
-                LocationKind::Waypoint
-            }
-        },
-        None => LocationKind::Waypoint,
+    let kind = v
+        .get("kind")
+        .and_then(Value::as_str)
+        .and_then(|s| LocationKind::ALL.iter().find(|(n, _)| *n == s))
+        .map_or(LocationKind::Waypoint, |(_, k)| *k);
+    let bins = match v.get("bins").map(|b| &b.kind) {
+        Some(Kind::Seq(items)) => items
+            .iter()
+            .filter_map(|i| i.as_str().map(str::to_string))
+            .collect(),
+        _ => Vec::new(),
     };
-    let mut bins = Vec::new();
-    if let Some(b) = v.get("bins") {
-        match &b.kind {
-            Kind::Seq(items) if items.iter().all(|i| i.as_str().is_some()) => {
-                bins = items
-                    .iter()
-                    .filter_map(|i| i.as_str().map(str::to_string))
-                    .collect();
-            }
-            _ => d.push(at(
-                b.span,
-                format!("location `{name}`: `bins` is a list of instrument kinds, found {b}"),
-                "not a list of names",
-            )),
-        }
-    }
-    (d.len() == before).then_some(Location {
+    ok_name.then_some(Location {
         name,
         pose,
         kind,
@@ -769,45 +639,8 @@ fn tray_camera(
     let here = |span, msg: String, label: &str| {
         Diagnostic::at("ward::key", file, span, msg, label.to_string())
     };
-    let Some(entries) = v.as_map() else {
-        d.push(here(
-            v.span,
-            format!("`tray_camera` is a mapping, found {}", v.describe()),
-            "expected `{ calibration, height_m, tilt_deg }`",
-        ));
-        return None;
-    };
-    unknown_keys(
-        "ward::key",
-        file,
-        entries,
-        &TRAY_CAMERA.keys(),
-        "tray_camera",
-        d,
-    );
-    let mut missing = false;
-    for k in ["calibration", "height_m"] {
-        if v.get(k).is_none() {
-            d.push(here(
-                v.span,
-                format!("`tray_camera` has no `{k}`"),
-                "missing a key",
-            ));
-            missing = true;
-        }
-    }
-    if missing {
-        return None;
-    }
     let cal = v.get("calibration")?;
-    let Some(rel) = cal.as_str() else {
-        d.push(here(
-            cal.span,
-            format!("`calibration` is a file, found {}", cal.describe()),
-            "expected a path",
-        ));
-        return None;
-    };
+    let rel = cal.as_str()?;
     let path = dir.join(rel);
     if let Err(why) = crate::diag::inside(&path, dir) {
         d.push(
@@ -821,31 +654,11 @@ fn tray_camera(
         return None;
     }
     let hv = v.get("height_m")?;
-    let height_m = match hv.number() {
-        Some(x) if x > 0.01 && x < 10.0 => x,
-        _ => {
-            d.push(here(
-                hv.span,
-                format!("`height_m` is the camera's height in metres, found {hv}"),
-                "not a height",
-            ));
-            return None;
-        }
-    };
-    let tilt = match v.get("tilt_deg") {
-        None => 0.0,
-        Some(t) => match t.number() {
-            Some(x) if x.abs() <= 45.0 => x.to_radians(),
-            _ => {
-                d.push(here(
-                    t.span,
-                    format!("`tilt_deg` is at most 45° either way, found {t}"),
-                    "not a tilt",
-                ));
-                return None;
-            }
-        },
-    };
+    let height_m = hv.number()?;
+    let tilt = v
+        .get("tilt_deg")
+        .map_or(Some(0.0), Value::number)?
+        .to_radians();
     let info = match super::camera_info::load(&path) {
         Ok(i) => i,
         Err(mut e) => {

@@ -253,11 +253,9 @@ impl Section {
 }
 
 impl Checker<'_> {
-    fn at(&mut self, span: crate::diag::Span, msg: String, label: &str) -> &mut Diagnostic {
+    fn at(&mut self, span: crate::diag::Span, msg: String, label: &str) {
         self.out
             .push(Diagnostic::at(self.code, self.file, span, msg, label));
-        let last = self.out.len() - 1;
-        &mut self.out[last]
     }
 
     fn help(&mut self, help: String) {
@@ -415,9 +413,11 @@ impl Checker<'_> {
                 }
             }
             Shape::Numbers(n) => {
-                let shown = match n {
-                    2 => "[x, y]".to_string(),
-                    _ => format!("a list of {n} numbers"),
+                // The doc's own form (`[x, y, radius], metres`) says best what the numbers are.
+                let shown = match f.doc.strip_prefix('[').and_then(|d| d.split_once(']')) {
+                    Some((inner, _)) => format!("[{inner}]"),
+                    None if n == 2 => "[x, y]".to_string(),
+                    None => format!("a list of {n} numbers"),
                 };
                 self.numbers(f, v, what, n, &shown);
             }
@@ -622,6 +622,19 @@ fn field_schema(f: &Field) -> Json {
             Shape::Numbers(_) | Shape::Pose => {
                 if let Some(items) = p.get_mut("items").and_then(Json::as_object_mut) {
                     items.extend(range);
+                }
+            }
+            Shape::Range => {
+                if let Some(alts) = p.get_mut("anyOf").and_then(Json::as_array_mut) {
+                    for alt in alts {
+                        let target = match alt.get_mut("items") {
+                            Some(items) => items,
+                            None => alt,
+                        };
+                        if let Some(m) = target.as_object_mut() {
+                            m.extend(range.clone());
+                        }
+                    }
                 }
             }
             Shape::Number | Shape::Positive | Shape::Fraction | Shape::Int => {
