@@ -794,24 +794,6 @@ pub fn run_robot<R: Robot + 'static>(
             .is_some_and(|f| f.load(Ordering::Relaxed) != 0)
             || cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed))
     });
-    let no_implementation = |missing: Vec<String>| {
-        vec![
-            Diagnostic::new(
-                "run::no_implementation",
-                format!(
-                    "this build of errand cannot run {}",
-                    missing
-                        .iter()
-                        .map(|m| format!("`{m}`"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
-            .with_help(
-                "these actions are declared (so the mission checks) but not implemented yet",
-            ),
-        ]
-    };
     let mut ex = Executor::new(tree, &registry, &engine, world).map_err(no_implementation)?;
     ex = ex.with_period(cfg.period);
     if let Some(mut t) = cfg.trace.take() {
@@ -851,29 +833,7 @@ pub fn run_robot<R: Robot + 'static>(
     if let Some(h) = world.grip.held.clone().filter(|_| !finished) {
         match &policy {
             OnHalt::Hold => {}
-            OnHalt::Release => {
-                let here = world
-                    .nav
-                    .location_here()
-                    .map(|l| l.name.clone())
-                    .unwrap_or_default();
-                on_halt = Some(format!(
-                    "on_halt: release: let {} go {}",
-                    h.instance,
-                    if here.is_empty() {
-                        "between locations".to_string()
-                    } else {
-                        format!("at {here}")
-                    }
-                ));
-                world.grip.deliveries.push(crate::grip::Delivery {
-                    id: h.id,
-                    to: here,
-                    bin: String::new(),
-                    on_halt: true,
-                });
-                world.grip.begin_release(clock.as_secs_f64());
-            }
+            OnHalt::Release => on_halt = Some(release_on_halt(&mut world, h, clock)),
             OnHalt::CarryTo(to) => {
                 if let Some(carry) = tree.recovery.as_deref() {
                     // A fresh signal stops the carrying too (and the instrument stays held); a
@@ -919,14 +879,89 @@ pub fn run_robot<R: Robot + 'static>(
     }
     // Mission time: the tree's, and carrying a held instrument away; not the safe stop.
     let mission_time = clock;
-    // The robot ends safe: wheels stopped; a release under way (or a magnet that may be on with
-    // nothing held) runs the demagnetizing waveform down to 0; a held instrument stays held.
+    end_safe(&mut world, clock, period, finished, &mut on_halt);
+    let est = world.nav.odometry.pose();
+    let summary = summary_of(tree, outcome, &mut world, mission_time, watch.wall, on_halt);
+    if let Some(t) = &mut trace {
+        // The last event says how the run ended, so a trace alone tells it (`trace summary`,
+        // replays), a run stopped by a signal or the time limit included.
+        t.record(Event::data(mission_time, "end", end_event(&summary)));
+    }
+    let log = run_log(&world, watch.shapes);
+    Ok(RunEnd {
+        summary,
+        log,
+        trace,
+        since_fix_m: world.nav.odometry.since_fix_m,
+        held: world.grip.held,
+        robot: world.robot,
+        pose: est,
+    })
+}
+
+/// Why a run cannot start: actions declared (so the mission checks) but not implemented.
+fn no_implementation(missing: Vec<String>) -> Vec<Diagnostic> {
+    vec![
+        Diagnostic::new(
+            "run::no_implementation",
+            format!(
+                "this build of errand cannot run {}",
+                missing
+                    .iter()
+                    .map(|m| format!("`{m}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )
+        .with_help("these actions are declared (so the mission checks) but not implemented yet"),
+    ]
+}
+
+/// `on_halt: release`: lets `h` go where the robot stands, with the waveform; what it did.
+fn release_on_halt<R: Robot>(
+    world: &mut RobotWorld<R>,
+    h: crate::grip::Held,
+    clock: Duration,
+) -> String {
+    let here = world
+        .nav
+        .location_here()
+        .map(|l| l.name.clone())
+        .unwrap_or_default();
+    let said = format!(
+        "on_halt: release: let {} go {}",
+        h.instance,
+        if here.is_empty() {
+            "between locations".to_string()
+        } else {
+            format!("at {here}")
+        }
+    );
+    world.grip.deliveries.push(crate::grip::Delivery {
+        id: h.id,
+        to: here,
+        bin: String::new(),
+        on_halt: true,
+    });
+    world.grip.begin_release(clock.as_secs_f64());
+    said
+}
+
+/// The robot ends safe: wheels stopped; a release under way (or a magnet that may be on with
+/// nothing held) runs the demagnetizing waveform down to 0; a held instrument stays held.
+fn end_safe<R: Robot>(
+    world: &mut RobotWorld<R>,
+    clock: Duration,
+    period: Duration,
+    finished: bool,
+    on_halt: &mut Option<String>,
+) {
     if let Some(h) = &world.grip.held {
         let i = h.current_a;
         world.robot.set_magnet(i);
         world.grip.current_a = i;
         if on_halt.is_none() && !finished {
-            on_halt = Some(format!(
+            *on_halt = Some(format!(
                 "on_halt: hold: {} held with the magnet on, the robot stopped",
                 h.instance
             ));
@@ -935,7 +970,7 @@ pub fn run_robot<R: Robot + 'static>(
         let t0 = clock.as_secs_f64();
         world.grip.begin_release(t0);
         let mut t = t0;
-        let RobotWorld { grip, robot, .. } = &mut world;
+        let RobotWorld { grip, robot, .. } = world;
         while robot.lost().is_none() && grip.service(robot, t) && t < t0 + 10.0 {
             robot.advance(period);
             t += period.as_secs_f64();
@@ -943,22 +978,27 @@ pub fn run_robot<R: Robot + 'static>(
         robot.set_magnet(0.0);
         settle(robot, period);
     }
+}
+
+/// The run's summary: the robot's account, and the simulator's truth beside it when known.
+fn summary_of<R: Robot>(
+    tree: &Tree,
+    outcome: crate::bt::Outcome,
+    world: &mut RobotWorld<R>,
+    mission_time: Duration,
+    wall: Instant,
+    on_halt: Option<String>,
+) -> Summary {
     let est = world.nav.odometry.pose();
     let truth = world.robot.truth();
     let known = world.robot.truth_summary();
-    let estimate: Vec<(f64, f64)> = world
-        .nav
-        .log
-        .estimate
-        .iter()
-        .map(|&(_, x, y)| (x, y))
-        .collect();
+    let estimate = world.nav.log.estimate.iter().map(|&(_, x, y)| (x, y));
     let dead_reckoned: f64 = estimate
-        .iter()
-        .zip(estimate.iter().skip(1))
+        .clone()
+        .zip(estimate.skip(1))
         .map(|(a, b)| (b.0 - a.0).hypot(b.1 - a.1))
         .sum();
-    let summary = Summary {
+    Summary {
         mission: tree.name.clone(),
         status: outcome.status,
         sim_time_s: mission_time.as_secs_f64(),
@@ -972,7 +1012,7 @@ pub fn run_robot<R: Robot + 'static>(
         collisions: known.as_ref().map_or(0, |k| k.collisions),
         true_pose: truth.unwrap_or([f64::NAN; 3]),
         estimated_pose: est,
-        wall_s: watch.wall.elapsed().as_secs_f64(),
+        wall_s: wall.elapsed().as_secs_f64(),
         picks: world.grip.picks.clone(),
         delivered: world.grip.deliveries.clone(),
         true_drops: known.as_ref().map_or_else(Vec::new, |k| k.drops.clone()),
@@ -980,23 +1020,27 @@ pub fn run_robot<R: Robot + 'static>(
         truth_known: known.is_some() && truth.is_some(),
         held: world.grip.held.clone(),
         on_halt,
-    };
-    if let Some(t) = &mut trace {
-        // The last event says how the run ended, so a trace alone tells it (`trace summary`,
-        // replays), a run stopped by a signal or the time limit included.
-        let mut end = serde_json::json!({
-            "status": if summary.ok() { "success" } else { "failure" },
-        });
-        if let (Some(f), Some(o)) = (&summary.failure, end.as_object_mut()) {
-            o.insert("failed_node".into(), f.path.clone().into());
-            o.insert("reason".into(), f.reason.clone().into());
-            if let Some(chain) = summary.because() {
-                o.insert("because".into(), chain.into());
-            }
-        }
-        t.record(Event::data(mission_time, "end", end));
     }
-    let log = RunLog {
+}
+
+/// The trace's last event: how the run ended.
+fn end_event(summary: &Summary) -> serde_json::Value {
+    let mut end = serde_json::json!({
+        "status": if summary.ok() { "success" } else { "failure" },
+    });
+    if let (Some(f), Some(o)) = (&summary.failure, end.as_object_mut()) {
+        o.insert("failed_node".into(), f.path.clone().into());
+        o.insert("reason".into(), f.reason.clone().into());
+        if let Some(chain) = summary.because() {
+            o.insert("because".into(), chain.into());
+        }
+    }
+    end
+}
+
+/// What the run leaves for pictures.
+fn run_log<R: Robot>(world: &RobotWorld<R>, shapes: Vec<Shape>) -> RunLog {
+    RunLog {
         plans: world.nav.log.plans.clone(),
         truth: world
             .robot
@@ -1004,19 +1048,16 @@ pub fn run_robot<R: Robot + 'static>(
             .iter()
             .map(|&(_, x, y)| (x, y))
             .collect(),
-        estimate,
+        estimate: world
+            .nav
+            .log
+            .estimate
+            .iter()
+            .map(|&(_, x, y)| (x, y))
+            .collect(),
         hits: world.nav.log.hits.clone(),
-        obstacles: watch.shapes,
-    };
-    Ok(RunEnd {
-        summary,
-        log,
-        trace,
-        since_fix_m: world.nav.odometry.since_fix_m,
-        held: world.grip.held,
-        robot: world.robot,
-        pose: est,
-    })
+        obstacles: shapes,
+    }
 }
 
 /// Lets go of what the gripper holds, where the robot stands, with the demagnetizing waveform

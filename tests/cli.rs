@@ -853,7 +853,7 @@ fn identify_eval_measures_photographs_against_a_hand_written_truth() {
         "`scissors-iris over clamp-kelly` does not say what lies on what",
         "truth.yaml:4:",
         "there is no picture",
-        "unknown key `instrumens` in a photo",
+        "unknown key `instrumens` in photo 2",
         "did you mean `instruments`?",
     ] {
         assert!(e.contains(want), "{want:?} in:\n{e}");

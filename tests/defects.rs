@@ -282,7 +282,7 @@ fn maps_are_bounded_in_cells_resolution_and_robot_size() {
         )
         .unwrap();
         let o = errand_in(&d, &["check", "missions/patrol.yaml"]);
-        quick(&o, t0, "between 0.001 and 100");
+        quick(&o, t0, "from 0.001 to 100 m");
     }
     std::fs::write(d.join("maps/ward.yaml"), &map).unwrap();
     // A small PNG that unpacks into a picture far larger than any floor.

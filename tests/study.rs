@@ -265,7 +265,7 @@ fn fault_profile_mistakes_are_reported_at_their_line_and_column() {
             "low ≤ high",
             "bad.yaml:4:16",
             "bad.yaml:5:19",
-            "needs `chance:`",
+            "has no `chance`",
         ] {
             assert!(err.contains(want), "{cmd:?}: `{want}` missing from:\n{err}");
         }

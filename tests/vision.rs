@@ -398,7 +398,7 @@ fn library_mistakes_point_at_their_line_and_column() {
         (
             "current",
             good.replacen("magnet_current_a: 0.8", "magnet_current_a: -1", 1),
-            "positive number",
+            "`magnet_current_a` in instrument 4 must be above 0 and at most 5 A",
             (0, 23),
         ),
     ];

@@ -223,76 +223,10 @@ pub fn run_once(
         trace_failed = true;
     }
     if let Some(png) = &a.png {
-        let img = errand::render::run_picture(&ward.map, &ward.passable, &log);
-        let robot = if a.robot == "sim" {
-            format!("seed {}", a.world.seed)
-        } else {
-            a.robot.clone()
-        };
-        let outcome = if summary.ok() { "success" } else { "FAILED" };
-        let mut caption = errand::render::Caption::new(
-            format!("{} - {robot} - {outcome}", summary.mission),
-            &ward,
-        );
-        caption.lines.push(format!(
-            "{:.1} s mission time, {:.1} m driven, {} replans, {} collisions",
-            summary.sim_time_s, summary.distance_m, summary.replans, summary.collisions
-        ));
-        caption.legend = errand::render::run_legend();
-        if let Some(f) = &summary.failure {
-            caption.failure = log
-                .truth
-                .last()
-                .or(log.estimate.last())
-                .map(|&p| (p, format!("{}: {}", f.path, f.reason)));
-        }
-        let img = errand::render::explain(&img, &ward.map, &caption);
-        super::save_png(&img, png, "run::png")?;
+        draw_run(a, png, &ward, &summary, &log)?;
     }
     if a.json {
-        let mut doc = summary.json();
-        if let Some(o) = doc.as_object_mut() {
-            let sim = a.robot == "sim";
-            // Every result names its inputs.
-            o.insert(
-                "mission_file".into(),
-                a.mission.display().to_string().into(),
-            );
-            o.insert(
-                "params".into(),
-                serde_json::json!(
-                    a.params
-                        .iter()
-                        .cloned()
-                        .collect::<std::collections::BTreeMap<_, _>>()
-                ),
-            );
-            o.insert("robot".into(), a.robot.clone().into());
-            o.insert(
-                "seed".into(),
-                if sim {
-                    a.world.seed.into()
-                } else {
-                    serde_json::Value::Null
-                },
-            );
-            o.insert(
-                "scenario".into(),
-                serde_json::json!(a.world.scenario.as_ref().map(|p| p.display().to_string())),
-            );
-            let faults = match (&a.faults, &drawn) {
-                (Some(p), Some(d)) => {
-                    let mut f = serde_json::json!(d);
-                    if let Some(m) = f.as_object_mut() {
-                        m.insert("profile".into(), p.display().to_string().into());
-                    }
-                    f
-                }
-                _ => serde_json::Value::Null,
-            };
-            o.insert("faults".into(), faults);
-        }
-        outln!("{doc}");
+        outln!("{}", run_json(a, &summary, drawn.as_ref()));
     } else {
         out!("{summary}");
     }
@@ -329,4 +263,89 @@ fn progress_line(live: bool) -> impl FnMut(&Progress) {
             );
         }
     }
+}
+
+/// The run's picture, captioned, written to `png`.
+fn draw_run(
+    a: &RunArgs,
+    png: &Path,
+    ward: &errand::world::Ward,
+    summary: &errand::session::Summary,
+    log: &errand::session::RunLog,
+) -> Result<(), Failure> {
+    let img = errand::render::run_picture(&ward.map, &ward.passable, log);
+    let robot = if a.robot == "sim" {
+        format!("seed {}", a.world.seed)
+    } else {
+        a.robot.clone()
+    };
+    let outcome = if summary.ok() { "success" } else { "FAILED" };
+    let mut caption =
+        errand::render::Caption::new(format!("{} - {robot} - {outcome}", summary.mission), ward);
+    caption.lines.push(format!(
+        "{:.1} s mission time, {:.1} m driven, {} replans, {} collisions",
+        summary.sim_time_s, summary.distance_m, summary.replans, summary.collisions
+    ));
+    caption.legend = errand::render::run_legend();
+    if let Some(f) = &summary.failure {
+        caption.failure = log
+            .truth
+            .last()
+            .or(log.estimate.last())
+            .map(|&p| (p, format!("{}: {}", f.path, f.reason)));
+    }
+    let img = errand::render::explain(&img, &ward.map, &caption);
+    super::save_png(&img, png, "run::png")?;
+    Ok(())
+}
+
+/// The run's `--json` document: the summary, and every input it came from.
+fn run_json(
+    a: &RunArgs,
+    summary: &errand::session::Summary,
+    drawn: Option<&errand::study::Drawn>,
+) -> serde_json::Value {
+    let mut doc = summary.json();
+    if let Some(o) = doc.as_object_mut() {
+        let sim = a.robot == "sim";
+        // Every result names its inputs.
+        o.insert(
+            "mission_file".into(),
+            a.mission.display().to_string().into(),
+        );
+        o.insert(
+            "params".into(),
+            serde_json::json!(
+                a.params
+                    .iter()
+                    .cloned()
+                    .collect::<std::collections::BTreeMap<_, _>>()
+            ),
+        );
+        o.insert("robot".into(), a.robot.clone().into());
+        o.insert(
+            "seed".into(),
+            if sim {
+                a.world.seed.into()
+            } else {
+                serde_json::Value::Null
+            },
+        );
+        o.insert(
+            "scenario".into(),
+            serde_json::json!(a.world.scenario.as_ref().map(|p| p.display().to_string())),
+        );
+        let faults = match (&a.faults, drawn) {
+            (Some(p), Some(d)) => {
+                let mut f = serde_json::json!(d);
+                if let Some(m) = f.as_object_mut() {
+                    m.insert("profile".into(), p.display().to_string().into());
+                }
+                f
+            }
+            _ => serde_json::Value::Null,
+        };
+        o.insert("faults".into(), faults);
+    }
+    doc
 }

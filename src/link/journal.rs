@@ -144,6 +144,67 @@ fn corrupt(src: &std::sync::Arc<SourceFile>, start: usize, len: usize, msg: Stri
     )
 }
 
+/// The journal file at `path`, opened (or created) and locked before it is read: one server
+/// per journal, for as long as the process lives (the lock goes with the file when the process
+/// ends, however). Refused: not a regular file, locked by another server, or too large to read.
+fn open_locked(path: &Path) -> Result<std::fs::File, Vec<Diagnostic>> {
+    let io = |e: std::io::Error| {
+        vec![Diagnostic::new(
+            "journal::io",
+            format!("cannot use the journal {}: {e}", path.display()),
+        )]
+    };
+    let file = OpenOptions::new()
+        .create(true)
+        .read(true)
+        .append(true)
+        .open(path)
+        .map_err(io)?;
+    let meta = file.metadata().map_err(io)?;
+    if !meta.is_file() {
+        return Err(vec![
+            Diagnostic::new(
+                "journal::not_a_file",
+                format!("the journal {} is not a regular file", path.display()),
+            )
+            .with_help("--journal names a file errand appends to (it is created if missing)"),
+        ]);
+    }
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(std::fs::TryLockError::WouldBlock) => {
+            return Err(vec![
+                Diagnostic::new(
+                    "journal::locked",
+                    format!(
+                        "the journal {} is in use by another `errand serve`",
+                        path.display()
+                    ),
+                )
+                .with_help(
+                    "one server per journal: stop the other server first, or give this one its own --journal",
+                ),
+            ]);
+        }
+        Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+    }
+    if meta.len() > MAX_JOURNAL_BYTES {
+        return Err(vec![
+            Diagnostic::new(
+                "journal::too_large",
+                format!(
+                    "the journal {} is {} MB, more than errand reads ({} MB)",
+                    path.display(),
+                    meta.len() / 1_000_000,
+                    MAX_JOURNAL_BYTES / 1_000_000
+                ),
+            )
+            .with_help("archive it and start with a new --journal (the queue's pending requests are at its end)"),
+        ]);
+    }
+    Ok(file)
+}
+
 impl Journal {
     /// Opens (or creates) the journal at `path` and reads what it holds.
     pub fn open(path: &Path) -> Result<(Journal, Replay), Vec<Diagnostic>> {
@@ -153,56 +214,7 @@ impl Journal {
                 format!("cannot use the journal {}: {e}", path.display()),
             )]
         };
-        // Opened (or created) and locked before it is read: one server per journal, for as long
-        // as the process lives (the lock goes with the file when the process ends, however).
-        let file = OpenOptions::new()
-            .create(true)
-            .read(true)
-            .append(true)
-            .open(path)
-            .map_err(io)?;
-        let meta = file.metadata().map_err(io)?;
-        if !meta.is_file() {
-            return Err(vec![
-                Diagnostic::new(
-                    "journal::not_a_file",
-                    format!("the journal {} is not a regular file", path.display()),
-                )
-                .with_help("--journal names a file errand appends to (it is created if missing)"),
-            ]);
-        }
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(vec![
-                    Diagnostic::new(
-                        "journal::locked",
-                        format!(
-                            "the journal {} is in use by another `errand serve`",
-                            path.display()
-                        ),
-                    )
-                    .with_help(
-                        "one server per journal: stop the other server first, or give this one its own --journal",
-                    ),
-                ]);
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
-        }
-        if meta.len() > MAX_JOURNAL_BYTES {
-            return Err(vec![
-                Diagnostic::new(
-                    "journal::too_large",
-                    format!(
-                        "the journal {} is {} MB, more than errand reads ({} MB)",
-                        path.display(),
-                        meta.len() / 1_000_000,
-                        MAX_JOURNAL_BYTES / 1_000_000
-                    ),
-                )
-                .with_help("archive it and start with a new --journal (the queue's pending requests are at its end)"),
-            ]);
-        }
+        let file = open_locked(path)?;
         let mut bytes = Vec::new();
         std::io::Read::read_to_end(&mut (&file), &mut bytes).map_err(io)?;
         let text = String::from_utf8_lossy(&bytes).into_owned();

@@ -145,49 +145,8 @@ impl<'a, 'd> Importer<'a, 'd> {
                 ),
             }
         };
-        // errand's blackboard ahead of the root: declarations, read back by `btcpp`.
-        if tag == "Sequence"
-            && let [script, inner] = kids.as_slice()
-            && script.has_tag_name("Script")
-            && script.attribute("name") == Some(BLACKBOARD)
-        {
-            for stmt in script.attribute("code").unwrap_or("").split(';') {
-                if let Some((k, v)) = stmt.split_once(":=") {
-                    self.blackboard
-                        .push((k.trim().to_string(), v.trim().to_string()));
-                }
-            }
-            return self.node(*inner, indent, out);
-        }
-        // `repeat: { until: failure }`: succeeds when its child fails, as errand writes it.
-        if tag == "ForceSuccess"
-            && let [keep] = kids.as_slice()
-            && keep.has_tag_name("KeepRunningUntilFailure")
-            && keep.attributes().len() == 0
-        {
-            let inner_kids = Self::elements(*keep);
-            let [child] = inner_kids.as_slice() else {
-                return refuse(
-                    *keep,
-                    "`KeepRunningUntilFailure` needs exactly one child".into(),
-                );
-            };
-            let _ = writeln!(out, "{pad}- repeat:\n{pad}    until: failure\n{pad}    do:");
-            let mut inner = String::new();
-            self.node(*child, indent + 6, &mut inner)?;
-            out.push_str(&as_value(&inner, indent + 6));
-            out.push_str(&head);
-            return Ok(());
-        }
-        // errand's own conversion of a `$duration` to milliseconds, written back as it was.
-        if tag == "Sequence"
-            && let [script, inner] = kids.as_slice()
-            && script.has_tag_name("Script")
-            && script
-                .attribute("code")
-                .is_some_and(|c| c.split(';').all(|p| p.contains("_msec := ")))
-        {
-            return self.node(*inner, indent, out);
+        if let Some(done) = self.errand_idiom(n, &kids, indent, out, &head) {
+            return done;
         }
         if let Some(kind) = control(tag) {
             let _ = writeln!(out, "{pad}- {kind}:");
@@ -278,38 +237,7 @@ impl<'a, 'd> Importer<'a, 'd> {
                 };
                 (format!("{kind}: {}", scalar(&rhai)), false)
             }
-            "SubTree" => {
-                let id = n.attribute("ID").unwrap_or("");
-                if let Some(a) = n
-                    .attributes()
-                    .find(|a| !SKIPPED_ATTRS.contains(&a.name()) && a.name() != "_autoremap")
-                {
-                    return refuse(
-                        n,
-                        format!(
-                            "`SubTree {id}` remaps the port `{}`: errand inlines subtrees without remapping",
-                            a.name()
-                        ),
-                    );
-                }
-                if self.stack.iter().any(|s| s == id) {
-                    return refuse(n, format!("`SubTree {id}` includes itself"));
-                }
-                let Some(t) = self.tree(id) else {
-                    return refuse(
-                        n,
-                        format!("there is no `<BehaviorTree ID=\"{id}\">` in this file"),
-                    );
-                };
-                let roots = Self::elements(t);
-                let [root] = roots.as_slice() else {
-                    return refuse(t, format!("`{id}` must have one root node"));
-                };
-                self.stack.push(id.to_string());
-                let r = self.node(*root, indent, out);
-                self.stack.pop();
-                return r;
-            }
+            "SubTree" => return self.subtree(n, indent, out),
             "Log" => {
                 let msg = n.attribute("message").unwrap_or("");
                 (format!("log: {}", scalar(msg)), false)
@@ -321,43 +249,7 @@ impl<'a, 'd> Importer<'a, 'd> {
                 ),
                 false,
             ),
-            other => match self.actions.iter().find(|a| a.name == other) {
-                Some(spec) => {
-                    let mut args = Vec::new();
-                    for a in n.attributes() {
-                        if SKIPPED_ATTRS.contains(&a.name()) {
-                            continue;
-                        }
-                        if spec.outputs.iter().any(|o| o.name == a.name()) {
-                            continue; // an output port: the blackboard entry of its name
-                        }
-                        if !spec.args.iter().any(|x| x.name == a.name()) {
-                            return refuse(n, format!("`{other}` has no argument `{}`", a.name()));
-                        }
-                        args.push(format!("{}: {}", a.name(), scalar(&port(a.value()))));
-                    }
-                    (format!("{other}: {{ {} }}", args.join(", ")), false)
-                }
-                None if builtin(&other.to_lowercase()).is_some() => {
-                    return refuse(
-                        n,
-                        format!(
-                            "`{other}` is not written as BehaviorTree.CPP writes errand's `{}`",
-                            other.to_lowercase()
-                        ),
-                    );
-                }
-                None => {
-                    let names: Vec<&str> = self.actions.iter().map(|a| a.name).collect();
-                    return refuse(
-                        n,
-                        format!(
-                            "`{other}` is not a node errand has (its actions: {})",
-                            names.join(", ")
-                        ),
-                    );
-                }
-            },
+            other => (self.action_line(n, other)?, false),
         };
         let _ = writeln!(out, "{pad}- {line}");
         if children {
@@ -371,6 +263,141 @@ impl<'a, 'd> Importer<'a, 'd> {
         }
         out.push_str(&head);
         Ok(())
+    }
+
+    /// What errand itself writes into BehaviorTree.CPP XML, read back as it was: the blackboard
+    /// ahead of the root, `repeat: { until: failure }`, a `$duration` turned into milliseconds.
+    /// `None`: `n` is none of them.
+    fn errand_idiom(
+        &mut self,
+        n: Node<'a, 'd>,
+        kids: &[Node<'a, 'd>],
+        indent: usize,
+        out: &mut String,
+        head: &str,
+    ) -> Option<Result<(), Refused>> {
+        let tag = n.tag_name().name();
+        let pad = " ".repeat(indent);
+        // errand's blackboard ahead of the root: declarations, read back by `btcpp`.
+        if tag == "Sequence"
+            && let [script, inner] = kids
+            && script.has_tag_name("Script")
+            && script.attribute("name") == Some(BLACKBOARD)
+        {
+            for stmt in script.attribute("code").unwrap_or("").split(';') {
+                if let Some((k, v)) = stmt.split_once(":=") {
+                    self.blackboard
+                        .push((k.trim().to_string(), v.trim().to_string()));
+                }
+            }
+            return Some(self.node(*inner, indent, out));
+        }
+        // `repeat: { until: failure }`: succeeds when its child fails, as errand writes it.
+        if tag == "ForceSuccess"
+            && let [keep] = kids
+            && keep.has_tag_name("KeepRunningUntilFailure")
+            && keep.attributes().len() == 0
+        {
+            let inner_kids = Self::elements(*keep);
+            let [child] = inner_kids.as_slice() else {
+                return Some(refuse(
+                    *keep,
+                    "`KeepRunningUntilFailure` needs exactly one child".into(),
+                ));
+            };
+            let _ = writeln!(out, "{pad}- repeat:\n{pad}    until: failure\n{pad}    do:");
+            let mut inner = String::new();
+            if let Err(e) = self.node(*child, indent + 6, &mut inner) {
+                return Some(Err(e));
+            }
+            out.push_str(&as_value(&inner, indent + 6));
+            out.push_str(head);
+            return Some(Ok(()));
+        }
+        // errand's own conversion of a `$duration` to milliseconds, written back as it was.
+        if tag == "Sequence"
+            && let [script, inner] = kids
+            && script.has_tag_name("Script")
+            && script
+                .attribute("code")
+                .is_some_and(|c| c.split(';').all(|p| p.contains("_msec := ")))
+        {
+            return Some(self.node(*inner, indent, out));
+        }
+        None
+    }
+
+    /// `<SubTree ID>`: the tree it names, inlined (errand has no port remapping).
+    fn subtree(&mut self, n: Node<'a, 'd>, indent: usize, out: &mut String) -> Result<(), Refused> {
+        let id = n.attribute("ID").unwrap_or("");
+        if let Some(a) = n
+            .attributes()
+            .find(|a| !SKIPPED_ATTRS.contains(&a.name()) && a.name() != "_autoremap")
+        {
+            return refuse(
+                n,
+                format!(
+                    "`SubTree {id}` remaps the port `{}`: errand inlines subtrees without remapping",
+                    a.name()
+                ),
+            );
+        }
+        if self.stack.iter().any(|s| s == id) {
+            return refuse(n, format!("`SubTree {id}` includes itself"));
+        }
+        let Some(t) = self.tree(id) else {
+            return refuse(
+                n,
+                format!("there is no `<BehaviorTree ID=\"{id}\">` in this file"),
+            );
+        };
+        let roots = Self::elements(t);
+        let [root] = roots.as_slice() else {
+            return refuse(t, format!("`{id}` must have one root node"));
+        };
+        self.stack.push(id.to_string());
+        let r = self.node(*root, indent, out);
+        self.stack.pop();
+        r
+    }
+
+    /// An errand action written as BehaviorTree.CPP writes it: `NAME: { arg: value, ... }`.
+    fn action_line(&self, n: Node<'a, 'd>, other: &str) -> Result<String, Refused> {
+        match self.actions.iter().find(|a| a.name == other) {
+            Some(spec) => {
+                let mut args = Vec::new();
+                for a in n.attributes() {
+                    if SKIPPED_ATTRS.contains(&a.name()) {
+                        continue;
+                    }
+                    if spec.outputs.iter().any(|o| o.name == a.name()) {
+                        continue; // an output port: the blackboard entry of its name
+                    }
+                    if !spec.args.iter().any(|x| x.name == a.name()) {
+                        return refuse(n, format!("`{other}` has no argument `{}`", a.name()));
+                    }
+                    args.push(format!("{}: {}", a.name(), scalar(&port(a.value()))));
+                }
+                Ok(format!("{other}: {{ {} }}", args.join(", ")))
+            }
+            None if builtin(&other.to_lowercase()).is_some() => refuse(
+                n,
+                format!(
+                    "`{other}` is not written as BehaviorTree.CPP writes errand's `{}`",
+                    other.to_lowercase()
+                ),
+            ),
+            None => {
+                let names: Vec<&str> = self.actions.iter().map(|a| a.name).collect();
+                refuse(
+                    n,
+                    format!(
+                        "`{other}` is not a node errand has (its actions: {})",
+                        names.join(", ")
+                    ),
+                )
+            }
+        }
     }
 }
 

@@ -91,76 +91,17 @@ impl Navigator {
         w: &mut Navigation,
         now: f64,
     ) -> NavStep {
-        if let Some(fault) = robot.fault() {
-            robot.stop();
-            return NavStep::Failed(format!("{fault} on the way to {}", self.name));
-        }
-        let p = w.odometry.pose();
-        let to_goal = (self.goal[0] - p[0]).hypot(self.goal[1] - p[1]);
-        if to_goal < self.best.0 - 0.3 {
-            self.best = (to_goal, now);
-        }
-        let left = self.distance_left(w);
-        w.log.distance_left = Some(left);
-        if left < self.best_left.0 - 0.3 {
-            self.best_left = (left, now);
-        }
-        // A way that keeps opening and closing (an obstacle seen, forgotten, seen again) is no
-        // way: give up when the robot stops getting along its plans, or nearer the goal at all.
-        let stalled = now - self.best_left.1 > NO_PROGRESS_S;
-        let wandering = now - self.best.1 > 3.0 * NO_PROGRESS_S;
-        if (stalled || wandering) && !matches!(self.phase, Phase::Turning) {
-            robot.stop();
-            return NavStep::Failed(format!(
-                "no way through to {}: no progress for {:.0} s, stuck {to_goal:.2} m away at ({:.2}, {:.2}) behind obstacles the map does not have",
-                self.name,
-                if stalled {
-                    now - self.best_left.1
-                } else {
-                    now - self.best.1
-                },
-                p[0],
-                p[1]
-            ));
-        }
-        if now - self.started > self.timeout_s {
-            robot.stop();
-            return NavStep::Failed(format!(
-                "timed out after {:.0} s, {to_goal:.2} m from {}",
-                self.timeout_s, self.name
-            ));
-        }
+        let (p, to_goal) = match self.watchdog(robot, w, now) {
+            Ok(at) => at,
+            Err(end) => return end,
+        };
         let geometry = robot.geometry().clone();
         let front = w.clear_ahead(robot);
         let cfg = w.config.clone();
         match self.phase.clone() {
             Phase::Blocked { since, last_try } => {
                 robot.stop();
-                if now - last_try >= 1.0 {
-                    self.blocked_s += now - last_try;
-                    match w.plan_to((self.goal[0], self.goal[1]), now) {
-                        Ok(path) => {
-                            self.path = path;
-                            self.next = 0;
-                            self.phase = Phase::Following;
-                            self.best_left.0 = f64::INFINITY;
-                        }
-                        Err(e) => {
-                            self.phase = Phase::Blocked {
-                                since,
-                                last_try: now,
-                            };
-                            if now - since > 2.0 * cfg.forget_s {
-                                return NavStep::Failed(format!(
-                                    "no path left to {} ({e}); blocked for {:.0} s",
-                                    self.name,
-                                    now - since
-                                ));
-                            }
-                        }
-                    }
-                }
-                return NavStep::Running;
+                return self.retry_blocked(w, now, since, last_try);
             }
             Phase::Turning => {
                 let e = wrap_angle(self.goal[2] - p[2]);
@@ -208,7 +149,113 @@ impl Navigator {
         } else {
             self.stopped_for_obstacle = false;
         }
-        // Pure pursuit: the point `lookahead` ahead along the path.
+        let (v, omega) = self.pursue(robot, w, p, to_goal, front, &cfg);
+        let half = omega * geometry.wheel_base_m / 2.0;
+        robot.set_wheels(v - half, v + half);
+        NavStep::Running
+    }
+
+    /// Gives up, with the reason, on a robot fault, no progress, or the timeout; otherwise the
+    /// estimated pose and the distance to the goal.
+    fn watchdog<R: Robot + ?Sized>(
+        &mut self,
+        robot: &mut R,
+        w: &mut Navigation,
+        now: f64,
+    ) -> Result<([f64; 3], f64), NavStep> {
+        if let Some(fault) = robot.fault() {
+            robot.stop();
+            return Err(NavStep::Failed(format!(
+                "{fault} on the way to {}",
+                self.name
+            )));
+        }
+        let p = w.odometry.pose();
+        let to_goal = (self.goal[0] - p[0]).hypot(self.goal[1] - p[1]);
+        if to_goal < self.best.0 - 0.3 {
+            self.best = (to_goal, now);
+        }
+        let left = self.distance_left(w);
+        w.log.distance_left = Some(left);
+        if left < self.best_left.0 - 0.3 {
+            self.best_left = (left, now);
+        }
+        // A way that keeps opening and closing (an obstacle seen, forgotten, seen again) is no
+        // way: give up when the robot stops getting along its plans, or nearer the goal at all.
+        let stalled = now - self.best_left.1 > NO_PROGRESS_S;
+        let wandering = now - self.best.1 > 3.0 * NO_PROGRESS_S;
+        if (stalled || wandering) && !matches!(self.phase, Phase::Turning) {
+            robot.stop();
+            return Err(NavStep::Failed(format!(
+                "no way through to {}: no progress for {:.0} s, stuck {to_goal:.2} m away at ({:.2}, {:.2}) behind obstacles the map does not have",
+                self.name,
+                if stalled {
+                    now - self.best_left.1
+                } else {
+                    now - self.best.1
+                },
+                p[0],
+                p[1]
+            )));
+        }
+        if now - self.started > self.timeout_s {
+            robot.stop();
+            return Err(NavStep::Failed(format!(
+                "timed out after {:.0} s, {to_goal:.2} m from {}",
+                self.timeout_s, self.name
+            )));
+        }
+        Ok((p, to_goal))
+    }
+
+    /// Blocked: a new plan once a second, giving up when none has come for twice the time
+    /// obstacles are remembered.
+    fn retry_blocked(
+        &mut self,
+        w: &mut Navigation,
+        now: f64,
+        since: f64,
+        last_try: f64,
+    ) -> NavStep {
+        if now - last_try >= 1.0 {
+            self.blocked_s += now - last_try;
+            match w.plan_to((self.goal[0], self.goal[1]), now) {
+                Ok(path) => {
+                    self.path = path;
+                    self.next = 0;
+                    self.phase = Phase::Following;
+                    self.best_left.0 = f64::INFINITY;
+                }
+                Err(e) => {
+                    self.phase = Phase::Blocked {
+                        since,
+                        last_try: now,
+                    };
+                    if now - since > 2.0 * w.config.forget_s {
+                        return NavStep::Failed(format!(
+                            "no path left to {} ({e}); blocked for {:.0} s",
+                            self.name,
+                            now - since
+                        ));
+                    }
+                }
+            }
+        }
+        NavStep::Running
+    }
+
+    /// Pure pursuit of the point `lookahead` ahead along the path, slowed for what is ahead,
+    /// steered off walls drift has brought too near, and stopped when the command would not
+    /// leave the robot on safe floor: (v, ω).
+    fn pursue<R: Robot + ?Sized>(
+        &mut self,
+        robot: &R,
+        w: &mut Navigation,
+        p: [f64; 3],
+        to_goal: f64,
+        front: f64,
+        cfg: &super::NavConfig,
+    ) -> (f64, f64) {
         while self.next + 1 < self.path.len() {
             let Some(q) = self.path.get(self.next) else {
                 break;
@@ -241,7 +288,7 @@ impl Navigator {
         // Drift brings walls nearer than the map says: steer away from a side echo that is
         // almost touching, slowly, and never drive on into one.
         let (mut v, mut omega) = (v, omega);
-        for (s, r) in geometry.sonars.iter().zip(robot.ultrasonic()) {
+        for (s, r) in robot.geometry().sonars.iter().zip(robot.ultrasonic()) {
             let Some(d) = r else { continue };
             if s.angle.abs() > 0.3 && s.angle.abs() < 1.6 && d < SIDE_M {
                 omega -= 0.8 * s.angle.signum() * (SIDE_M - d) / SIDE_M;
@@ -261,8 +308,6 @@ impl Navigator {
         } else {
             v
         };
-        let half = omega * geometry.wheel_base_m / 2.0;
-        robot.set_wheels(v - half, v + half);
-        NavStep::Running
+        (v, omega)
     }
 }

@@ -221,6 +221,7 @@ pub const FORMAT: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const NOISE: &Section = &Section {
     name: "noise",
@@ -255,6 +256,7 @@ const NOISE: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const OBSTACLE: &Section = &Section {
     name: "obstacle",
@@ -291,6 +293,7 @@ const OBSTACLE: &Section = &Section {
     ],
     exactly_one_of: &["circle", "rect"],
     text_form: None,
+    typos_only: false,
 };
 const TRAY_ITEM: &Section = &Section {
     name: "tray instrument",
@@ -319,6 +322,7 @@ const TRAY_ITEM: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: Some("an instrument id, or `id:side` (`scissors-mayo:back`)"),
+    typos_only: false,
 };
 const FAULTS: &Section = &Section {
     name: "faults",
@@ -357,6 +361,7 @@ const FAULTS: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
 /// `v` as exactly `N` numbers.

@@ -25,7 +25,7 @@ use crate::robot::truth::Shape;
 use crate::sim::{Obstacle, Scenario};
 use crate::world::Ward;
 use crate::yaml::format::{self, Field, Section};
-use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
+use crate::yaml::{Kind, Value, parse_yaml};
 
 /// A value each run draws: fixed, or uniform in `[low, high]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -182,6 +182,7 @@ pub const FORMAT: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const BLOCKED: &Section = &Section {
     name: "blocked corridor",
@@ -209,6 +210,7 @@ const BLOCKED: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const PERSON: &Section = &Section {
     name: "person crossing",
@@ -236,53 +238,32 @@ const PERSON: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
-/// The limits of each drawn fault, (least, most): its declaration's, in `section`.
-fn limits(section: &Section, key: &str) -> (f64, f64) {
-    let b = section
-        .fields
-        .iter()
-        .find(|f| f.key == key)
-        .and_then(|f| f.effective_bounds());
-    (
-        b.and_then(|b| b.min).map_or(f64::NEG_INFINITY, |(x, _)| x),
-        b.and_then(|b| b.max).map_or(f64::INFINITY, |(x, _)| x),
-    )
-}
-
-/// `v` as a range: a number, or `[low, high]` with low ≤ high, within `key`'s limits.
-fn range(
-    file: &Arc<SourceFile>,
-    section: &Section,
-    key: &str,
-    v: &Value,
-    d: &mut Vec<Diagnostic>,
-) -> Option<Range> {
-    let (least, most) = limits(section, key);
-    let r = match &v.kind {
+/// `v` as a range: a number, or `[low, high]` with low ≤ high (its limits are the
+/// declaration's, checked with the rest of the file).
+fn range(file: &Arc<SourceFile>, key: &str, v: &Value, d: &mut Vec<Diagnostic>) -> Option<Range> {
+    match &v.kind {
         Kind::Seq(items) => match items.as_slice() {
             [a, b] => match (a.number(), b.number()) {
                 (Some(low), Some(high)) if low <= high => Some(Range { low, high }),
+                (Some(_), Some(_)) => {
+                    d.push(Diagnostic::at(
+                        "faults::value",
+                        file,
+                        v.span,
+                        format!("`{key}` is [low, high] with low ≤ high, found {v}"),
+                        "not a range",
+                    ));
+                    None
+                }
                 _ => None,
             },
             _ => None,
         },
         _ => v.number().map(|x| Range { low: x, high: x }),
-    };
-    let ok = r.filter(|r| r.low >= least && r.high <= most);
-    if ok.is_none() {
-        d.push(Diagnostic::at(
-            "faults::value",
-            file,
-            v.span,
-            format!(
-                "`{key}` is a number or [low, high] with low ≤ high, from {least} to {most}; found {v}"
-            ),
-            "not a value or range",
-        ));
     }
-    ok
 }
 
 impl Profile {
@@ -300,24 +281,12 @@ impl Profile {
         doc: &Value,
         path: &str,
     ) -> Result<Profile, Vec<Diagnostic>> {
-        let mut d = Vec::new();
-        let Some(entries) = doc.as_map() else {
-            return Err(vec![Diagnostic::at(
-                "faults::field",
-                file,
-                doc.span,
-                format!("a fault profile is a mapping, found {}", doc.describe()),
-                "expected `faults:`, `slip:`, ...",
-            )]);
-        };
-        unknown_keys(
-            "faults::field",
-            file,
-            entries,
-            &FORMAT.keys(),
-            "the fault profile",
-            &mut d,
-        );
+        // Every key and value against the declaration (the ranges included); what is left
+        // here is each range's low ≤ high.
+        let mut d = FORMAT.check("faults::field", file, doc, "the fault profile");
+        if doc.as_map().is_none() {
+            return Err(d);
+        }
         let stem = Path::new(path)
             .file_stem()
             .map_or_else(|| path.to_string(), |s| s.to_string_lossy().into_owned());
@@ -332,20 +301,15 @@ impl Profile {
         for f in FORMAT.fields {
             let Some(v) = doc.get(f.key) else { continue };
             match f.key {
-                "faults" => match v.as_str() {
-                    Some(n) => p.name = n.to_string(),
-                    None => d.push(Diagnostic::at(
-                        "faults::field",
-                        file,
-                        v.span,
-                        format!("`faults` is the profile's name, found {}", v.describe()),
-                        "expected a name",
-                    )),
-                },
-                "blocked_corridor" => p.blocked_corridor = event(file, v, BLOCKED, &mut d),
-                "person_crossing" => p.person_crossing = event(file, v, PERSON, &mut d),
+                "faults" => {
+                    if let Some(n) = v.as_str() {
+                        p.name = n.to_string();
+                    }
+                }
+                "blocked_corridor" => p.blocked_corridor = event(file, v, &mut d),
+                "person_crossing" => p.person_crossing = event(file, v, &mut d),
                 key => {
-                    if let Some(r) = range(file, FORMAT, key, v, &mut d) {
+                    if let Some(r) = range(file, key, v, &mut d) {
                         p.ranges.push((f.key, r));
                     }
                 }
@@ -433,31 +397,10 @@ impl Profile {
     }
 }
 
-fn event(
-    file: &Arc<SourceFile>,
-    v: &Value,
-    section: &Section,
-    d: &mut Vec<Diagnostic>,
-) -> Option<Event> {
-    let Some(entries) = v.as_map() else {
-        d.push(Diagnostic::at(
-            "faults::field",
-            file,
-            v.span,
-            format!("`{}` is a mapping, found {}", section.name, v.describe()),
-            "expected `{ chance, ... }`",
-        ));
-        return None;
-    };
+/// A blocked corridor or a person crossing, as [`FORMAT`] has checked it.
+fn event(file: &Arc<SourceFile>, v: &Value, d: &mut Vec<Diagnostic>) -> Option<Event> {
+    v.as_map()?;
     let before = d.len();
-    unknown_keys(
-        "faults::field",
-        file,
-        entries,
-        &section.keys(),
-        section.name,
-        d,
-    );
     let mut e = Event {
         chance: 0.0,
         from_s: Range {
@@ -473,31 +416,13 @@ fn event(
             high: 1.4,
         },
     };
-    match v.get("chance") {
-        Some(c) => match c.number().filter(|x| (0.0..=1.0).contains(x)) {
-            Some(x) => e.chance = x,
-            None => d.push(Diagnostic::at(
-                "faults::value",
-                file,
-                c.span,
-                format!("`chance` is from 0 to 1, found {c}"),
-                "not a chance",
-            )),
-        },
-        None => d.push(Diagnostic::at(
-            "faults::field",
-            file,
-            v.span,
-            format!("`{}` needs `chance:`", section.name),
-            "missing chance",
-        )),
-    }
+    e.chance = v.get("chance").and_then(Value::number)?;
     for (k, slot) in [
         ("from_s", &mut e.from_s),
         ("for_s", &mut e.for_s),
         ("speed", &mut e.speed),
     ] {
-        if let Some(x) = v.get(k).and_then(|x| range(file, section, k, x, d)) {
+        if let Some(x) = v.get(k).and_then(|x| range(file, k, x, d)) {
             *slot = x;
         }
     }

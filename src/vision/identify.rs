@@ -347,6 +347,169 @@ pub enum NoPick {
 }
 
 impl Identification {
+    /// Turns round the least sure occlusion decisions that put instrument `k` on a heavier
+    /// one, `gave_up(k)` of them for each `k`: a pick that found its instrument held down is
+    /// evidence against the vision, for only a heavier instrument holds a magnet pick down.
+    /// The cycles are found again when anything turned. Whether anything did.
+    pub fn doubt_after_failed_picks(
+        &mut self,
+        gave_up: impl Fn(&Found) -> usize,
+        weight_g: impl Fn(&Found) -> f64,
+    ) -> bool {
+        let mut flipped = false;
+        for k in 0..self.instruments.len() {
+            let times = gave_up(&self.instruments[k]);
+            if times == 0 {
+                continue;
+            }
+            let weight = |j: usize| self.instruments.get(j).map_or(0.0, &weight_g);
+            let mut above: Vec<usize> = (0..self.occlusions.len())
+                .filter(|&i| {
+                    self.occlusions[i].upper == k && weight(self.occlusions[i].lower) > weight(k)
+                })
+                .collect();
+            let sure = |o: &Occlusion| {
+                (o.distances.1 - o.distances.0) / (o.distances.1 + o.distances.0).max(1e-9)
+            };
+            above.sort_by(|&a, &b| sure(&self.occlusions[a]).total_cmp(&sure(&self.occlusions[b])));
+            for &i in above.iter().take(times) {
+                let o = &mut self.occlusions[i];
+                std::mem::swap(&mut o.upper, &mut o.lower);
+                flipped = true;
+            }
+        }
+        if flipped {
+            let edges: Vec<[usize; 2]> =
+                self.occlusions.iter().map(|o| [o.upper, o.lower]).collect();
+            self.cycles = cycles_of(self.instruments.len(), &edges);
+        }
+        flipped
+    }
+
+    /// Where to look for the next pick, in order, when digging for instrument `on` (or for
+    /// every instrument of kind `on_kind`): whatever lies on them (and on those, and so on: the
+    /// free one on top of the heap comes first); when none of them is seen (codes hidden), the
+    /// instruments lying on or beside parts of the pile no code explains, then any. Neither
+    /// given: every instrument.
+    pub fn dig_pools(
+        &self,
+        on: Option<&str>,
+        on_kind: Option<&str>,
+    ) -> Result<Vec<Vec<usize>>, String> {
+        let n = self.instruments.len();
+        let roots: Option<(String, Vec<usize>)> = match (on, on_kind) {
+            (Some(o), _) => Some((
+                o.to_string(),
+                (0..n)
+                    .filter(|&k| self.instruments[k].instrument == o)
+                    .collect(),
+            )),
+            (None, Some(kd)) => Some((
+                format!("every {kd}"),
+                (0..n).filter(|&k| self.instruments[k].kind == kd).collect(),
+            )),
+            (None, None) => None,
+        };
+        match roots {
+            None => Ok(vec![(0..n).collect()]),
+            Some((what, roots)) if !roots.is_empty() => {
+                let mut heap: Vec<usize> = Vec::new();
+                let mut todo: Vec<usize> = roots.iter().flat_map(|&k| self.occluders(k)).collect();
+                while let Some(j) = todo.pop() {
+                    if !roots.contains(&j) && !heap.contains(&j) {
+                        heap.push(j);
+                        todo.extend(self.occluders(j));
+                    }
+                }
+                if heap.is_empty() {
+                    return Err(format!("{what}: not buried, nothing lies on it"));
+                }
+                Ok(vec![heap])
+            }
+            Some(_) => Ok(vec![
+                (0..n)
+                    .filter(|&k| self.instruments[k].touches_unknown)
+                    .collect(),
+                (0..n).collect(),
+            ]),
+        }
+    }
+
+    /// The pick among `pools`, each in turn: first skipping what `skip` says (instruments a
+    /// pick gave up on), then with them (a slip is not forever). The refusal reported is the
+    /// first pool's with every instrument counted: the pass that skips some would call a
+    /// skipped one "not seen".
+    pub fn choose_in(
+        &self,
+        pools: &[Vec<usize>],
+        wanted: impl Fn(&Found) -> bool,
+        skip: impl Fn(&Found) -> bool,
+        opt: &Options,
+    ) -> Result<Pick, NoPick> {
+        let index_of = |f: &Found| self.instruments.iter().position(|g| std::ptr::eq(g, f));
+        let mut first_err = None;
+        for skip_failed in [true, false] {
+            for (i, pool) in pools.iter().enumerate() {
+                let ok = |f: &Found| {
+                    wanted(f)
+                        && index_of(f).is_some_and(|k| pool.contains(&k))
+                        && !(skip_failed && skip(f))
+                };
+                match self.choose(ok, opt) {
+                    Ok(p) => return Ok(p),
+                    Err(e) if i == 0 && !skip_failed => first_err = Some(e),
+                    Err(_) => {}
+                }
+            }
+        }
+        Err(first_err.unwrap_or(NoPick::NotSeen))
+    }
+
+    /// Why `wanted` (`scalpel-handle-3 not seen`) has no pick: what the tray holds, and where
+    /// codes could not be read.
+    pub fn not_seen(&self, wanted: &str) -> String {
+        let seen: Vec<&str> = self.instruments.iter().map(|f| f.id.as_str()).collect();
+        let hidden: Vec<&str> = self
+            .instruments
+            .iter()
+            .filter(|f| f.touches_unknown)
+            .map(|f| f.id.as_str())
+            .collect();
+        let unexplained = if self.unexplained_px == 0 {
+            String::new()
+        } else if hidden.is_empty() {
+            "; part of the pile carries no readable code".to_string()
+        } else {
+            format!(
+                "; instruments with hidden codes lie under or beside {}",
+                hidden.join(", ")
+            )
+        };
+        if seen.is_empty() && self.unexplained_px == 0 {
+            format!("{wanted}: nothing in the tray")
+        } else if seen.is_empty() {
+            format!("{wanted} in the tray (no code read){unexplained}")
+        } else {
+            format!(
+                "{wanted} in the tray (seen: {}){unexplained}",
+                seen.join(", ")
+            )
+        }
+    }
+
+    /// The occlusion cycles, each as `a > b > c`.
+    pub fn cycle_names(&self) -> Vec<String> {
+        self.cycles
+            .iter()
+            .map(|c| {
+                c.iter()
+                    .filter_map(|&k| self.instruments.get(k).map(|f| f.id.as_str()))
+                    .collect::<Vec<_>>()
+                    .join(" > ")
+            })
+            .collect()
+    }
+
     /// Indices of the instruments lying on instrument `k`.
     pub fn occluders(&self, k: usize) -> Vec<usize> {
         let mut v: Vec<usize> = self

@@ -9,7 +9,7 @@ use image::GrayImage;
 
 use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
 use crate::yaml::format::{Field, Section, Shape};
-use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
+use crate::yaml::{Kind, Value, parse_yaml};
 
 /// One side of an instrument, as it lies in a tray.
 #[derive(Debug, Clone)]
@@ -86,6 +86,7 @@ pub const FORMAT: &Section = &Section {
     )],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const INSTRUMENT: &Section = &Section {
     name: "instrument",
@@ -118,6 +119,7 @@ const INSTRUMENT: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const SIDE: &Section = &Section {
     name: "side",
@@ -125,7 +127,7 @@ const SIDE: &Section = &Section {
     fields: &[
         Field::required(
             "barcode",
-            Shape::Text,
+            Shape::Code,
             "the DataMatrix text printed on this side; unique in the library",
         ),
         Field::required(
@@ -146,6 +148,7 @@ const SIDE: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
 impl Library {
@@ -171,166 +174,69 @@ impl Library {
         Self::from_doc(&file, &doc, &dir)
     }
 
+    /// The library in `doc`: [`FORMAT`] checks every key and value; what is left here is what
+    /// spans several (unique ids and codes) or lies outside the file (the images).
     fn from_doc(
         file: &Arc<SourceFile>,
         doc: &Value,
         dir: &Path,
     ) -> Result<Library, Vec<Diagnostic>> {
-        let mut d = Vec::new();
+        let mut d = FORMAT.check("templates::invalid", file, doc, "the template library");
         let at = |span: Span, msg: String, label: &str| {
             Diagnostic::at("templates::invalid", file, span, msg, label.to_string())
         };
-        let Some(top) = doc.as_map() else {
-            return Err(vec![at(
-                doc.span,
-                format!(
-                    "a template library is a mapping with `instruments:`, found {}",
-                    doc.describe()
-                ),
-                "expected `instruments:`",
-            )]);
-        };
-        unknown_keys(
-            "templates::key",
-            file,
-            top,
-            &FORMAT.keys(),
-            "the library",
-            &mut d,
-        );
-        let Some(list) = doc.get("instruments") else {
-            d.push(at(
-                doc.span,
-                "the template library has no `instruments:`".into(),
-                "expected `instruments:`",
-            ));
-            return Err(d);
-        };
-        let Kind::Seq(items) = &list.kind else {
-            d.push(at(
-                list.span,
-                format!("`instruments` is a list, found {}", list.describe()),
-                "expected a list",
-            ));
+        let Some(Kind::Seq(items)) = doc.get("instruments").map(|l| &l.kind) else {
             return Err(d);
         };
         let mut instruments: Vec<Instrument> = Vec::new();
         let mut by_code: HashMap<String, (usize, usize)> = HashMap::new();
         let mut code_spans: HashMap<String, Span> = HashMap::new();
         let mut id_spans: HashMap<String, Span> = HashMap::new();
-        for item in items {
-            let Some(entries) = item.as_map() else {
-                d.push(at(
-                    item.span,
-                    format!("an instrument is a mapping, found {}", item.describe()),
-                    "expected `id:`, `kind:`, `sides:` …",
-                ));
-                continue;
-            };
-            unknown_keys(
-                "templates::key",
-                file,
-                entries,
-                &INSTRUMENT.keys(),
-                "the instrument",
-                &mut d,
-            );
-            let text = |key: &str, d: &mut Vec<Diagnostic>| -> Option<String> {
-                match item.get(key) {
-                    Some(v) => match v.as_str() {
-                        Some(s) if !s.trim().is_empty() => Some(s.to_string()),
-                        _ => {
-                            d.push(at(
-                                v.span,
-                                format!("`{key}` is a name, found {}", v.describe()),
-                                "expected text",
-                            ));
-                            None
-                        }
-                    },
-                    None => {
-                        d.push(at(
-                            item.span,
-                            format!("this instrument has no `{key}:`"),
-                            "missing key",
-                        ));
+        for item in items.iter().filter(|i| i.as_map().is_some()) {
+            let name_of = |key: &str, d: &mut Vec<Diagnostic>| -> Option<String> {
+                let v = item.get(key)?;
+                match v.as_str() {
+                    Some(s) if !s.trim().is_empty() => Some(s.to_string()),
+                    Some(_) => {
+                        d.push(at(v.span, format!("`{key}` is empty"), "expected a name"));
                         None
                     }
+                    None => None,
                 }
             };
-            let id = text("id", &mut d);
-            let kind = text("kind", &mut d);
+            let id = name_of("id", &mut d);
+            let kind = name_of("kind", &mut d);
             let name = item.get("name").and_then(Value::as_str).map(str::to_string);
-            let positive = |key: &str, d: &mut Vec<Diagnostic>| -> f64 {
-                match item.get(key) {
-                    Some(v) => match v.number() {
-                        Some(x) if x > 0.0 => x,
-                        _ => {
-                            d.push(at(
-                                v.span,
-                                format!("`{key}` is a positive number, found {v}"),
-                                "expected a positive number",
-                            ));
-                            0.0
-                        }
-                    },
-                    None => {
-                        d.push(at(
-                            item.span,
-                            format!("this instrument has no `{key}:`"),
-                            "missing key",
-                        ));
-                        0.0
-                    }
-                }
-            };
-            let weight_g = positive("weight_g", &mut d);
-            let magnet_current_a = positive("magnet_current_a", &mut d);
-            if magnet_current_a > 5.0
-                && let Some(v) = item.get("magnet_current_a")
-            {
-                d.push(at(
-                    v.span,
-                    format!("`magnet_current_a`: a magnet current of {magnet_current_a} A is beyond the gripper's 5 A"),
-                    "too strong",
-                ));
-            }
+            let number = |key: &str| item.get(key).and_then(Value::number).unwrap_or(0.0);
+            let (weight_g, magnet_current_a) = (number("weight_g"), number("magnet_current_a"));
             let mut sides = Vec::new();
-            match item.get("sides") {
-                Some(sv) => match sv.as_map() {
+            if let Some(sv) = item.get("sides") {
+                match sv.as_map() {
                     Some(side_entries) if !side_entries.is_empty() => {
                         for (k, v) in side_entries {
-                            if let Some(side) = parse_side(file, &k.name, v, dir, &mut d) {
-                                if let Some(prev) = code_spans.get(&side.barcode) {
-                                    let (l, _) = file.line_col(prev.start);
-                                    d.push(
-                                        at(v.get("barcode").map_or(v.span, |b| b.span), format!("barcode {} is printed on two sides (first at line {l})", side.barcode), "used twice")
-                                            .with_help("each side's code must find one template"),
-                                    );
-                                } else {
-                                    code_spans.insert(
-                                        side.barcode.clone(),
-                                        v.get("barcode").map_or(v.span, |b| b.span),
-                                    );
-                                }
-                                sides.push(side);
+                            let Some(side) = parse_side(file, &k.name, v, dir, &mut d) else {
+                                continue;
+                            };
+                            let span = v.get("barcode").map_or(v.span, |b| b.span);
+                            if let Some(prev) = code_spans.get(&side.barcode) {
+                                let (l, _) = file.line_col(prev.start);
+                                d.push(
+                                    at(span, format!("barcode {} is printed on two sides (first at line {l})", side.barcode), "used twice")
+                                        .with_help("each side's code must find one template"),
+                                );
+                            } else {
+                                code_spans.insert(side.barcode.clone(), span);
                             }
+                            sides.push(side);
                         }
                     }
-                    _ => d.push(at(
+                    Some(_) => d.push(at(
                         sv.span,
-                        format!(
-                            "`sides` maps side names to their codes and images, found {}",
-                            sv.describe()
-                        ),
+                        "`sides` is empty: an instrument has at least one side".into(),
                         "expected `front: {…}`",
                     )),
-                },
-                None => d.push(at(
-                    item.span,
-                    "this instrument has no `sides:`".into(),
-                    "missing key",
-                )),
+                    None => {}
+                }
             }
             let (Some(id), Some(kind)) = (id, kind) else {
                 continue;
@@ -398,6 +304,8 @@ impl Library {
     }
 }
 
+/// A side whose keys and values [`FORMAT`] has checked: its image is read here, and its
+/// points checked against it.
 fn parse_side(
     file: &Arc<SourceFile>,
     name: &str,
@@ -408,120 +316,52 @@ fn parse_side(
     let at = |span: Span, msg: String, label: &str| {
         Diagnostic::at("templates::invalid", file, span, msg, label.to_string())
     };
-    let Some(entries) = v.as_map() else {
-        d.push(at(v.span, format!("side `{name}` is a mapping with `barcode`, `image` and `barcode_corners`, found {}", v.describe()), "expected a mapping"));
-        return None;
+    v.as_map()?;
+    let barcode = match &v.get("barcode")?.kind {
+        Kind::Str(s) if !s.is_empty() => Some(s.clone()),
+        Kind::Int(i) => Some(i.to_string()),
+        _ => None,
     };
-    unknown_keys("templates::key", file, entries, &SIDE.keys(), "the side", d);
-    let barcode = match v.get("barcode") {
-        Some(b) => match &b.kind {
-            Kind::Str(s) if !s.is_empty() => Some(s.clone()),
-            Kind::Int(i) => Some(i.to_string()),
-            _ => {
+    let iv = v.get("image")?;
+    let rel = iv.as_str()?;
+    let path = dir.join(rel);
+    let opened = crate::diag::inside(&path, dir).and_then(|()| {
+        super::picture::open(&path, "the template image", super::picture::max_pixels())
+    });
+    let image = match opened {
+        Ok(img) => {
+            let g = img.to_luma8();
+            if g.width() > 4096 || g.height() > 4096 {
                 d.push(at(
-                    b.span,
-                    format!("`barcode` is the code's text, found {}", b.describe()),
-                    "expected text",
+                    iv.span,
+                    format!(
+                        "{rel} is {}×{} pixels; a template is at most 4096 on a side",
+                        g.width(),
+                        g.height()
+                    ),
+                    "too large for a template",
                 ));
                 None
-            }
-        },
-        None => {
-            d.push(at(
-                v.span,
-                format!("side `{name}` has no `barcode:`"),
-                "missing key",
-            ));
-            None
-        }
-    };
-    let image = match v.get("image") {
-        Some(iv) => {
-            match iv.as_str() {
-                Some(rel) => {
-                    let path = dir.join(rel);
-                    let opened = crate::diag::inside(&path, dir).and_then(|()| {
-                        super::picture::open(
-                            &path,
-                            "the template image",
-                            super::picture::max_pixels(),
-                        )
-                    });
-                    match opened {
-                        Ok(img) => {
-                            let g = img.to_luma8();
-                            if g.width() > 4096 || g.height() > 4096 {
-                                d.push(at(iv.span, format!("{rel} is {}×{} pixels; a template is at most 4096 on a side", g.width(), g.height()), "too large for a template"));
-                                None
-                            } else if g.width() < 8 || g.height() < 8 {
-                                d.push(at(
-                                    iv.span,
-                                    format!("{rel} is only {}×{} pixels", g.width(), g.height()),
-                                    "too small for a template",
-                                ));
-                                None
-                            } else {
-                                Some((path, g, iv.span))
-                            }
-                        }
-                        Err(e) => {
-                            d.push(at(iv.span, e, "unreadable image"));
-                            None
-                        }
-                    }
-                }
-                None => {
-                    d.push(at(
-                        iv.span,
-                        format!("`image` is a file name, found {}", iv.describe()),
-                        "expected a path",
-                    ));
-                    None
-                }
-            }
-        }
-        None => {
-            d.push(at(
-                v.span,
-                format!("side `{name}` has no `image:`"),
-                "missing key",
-            ));
-            None
-        }
-    };
-    let corners = match v.get("barcode_corners") {
-        Some(c) => match points::<4>(c) {
-            Some(p) => Some((p, c.span)),
-            None => {
+            } else if g.width() < 8 || g.height() < 8 {
                 d.push(at(
-                    c.span,
-                    format!("`barcode_corners` is four [x, y] points (TL, TR, BR, BL), found {c}"),
-                    "expected [[x, y], [x, y], [x, y], [x, y]]",
+                    iv.span,
+                    format!("{rel} is only {}×{} pixels", g.width(), g.height()),
+                    "too small for a template",
                 ));
                 None
+            } else {
+                Some((path, g, iv.span))
             }
-        },
-        None => {
-            d.push(at(
-                v.span,
-                format!("side `{name}` has no `barcode_corners:`"),
-                "missing key",
-            ));
+        }
+        Err(e) => {
+            d.push(at(iv.span, e, "unreadable image"));
             None
         }
     };
+    let c = v.get("barcode_corners")?;
+    let corners = points::<4>(c).map(|p| (p, c.span));
     let grip = match v.get("grip") {
-        Some(g) => match point(g) {
-            Some(p) => Some((p, g.span)),
-            None => {
-                d.push(at(
-                    g.span,
-                    format!("`grip` is an [x, y] point, found {g}"),
-                    "expected [x, y]",
-                ));
-                return None;
-            }
-        },
+        Some(g) => Some((point(g)?, g.span)),
         None => None,
     };
     let (barcode, (image_path, image, _), (corners, cspan)) = (barcode?, image?, corners?);

@@ -19,7 +19,7 @@ use super::identify::{self, Options};
 use super::library::Library;
 use crate::diag::{Diagnostic, SourceFile};
 use crate::yaml::format::{Field, Section, Shape};
-use crate::yaml::{Value, parse_yaml, unknown_keys};
+use crate::yaml::{Value, parse_yaml};
 
 /// The ground truth's file in an `--eval` directory of photographs.
 pub const TRUTH_FILE: &str = "truth.yaml";
@@ -35,6 +35,7 @@ pub const FORMAT: &Section = &Section {
     )],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
 const PHOTO: &Section = &Section {
@@ -64,6 +65,7 @@ const PHOTO: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
 /// One photograph and what a person saw in it.
@@ -96,75 +98,30 @@ fn err(file: &Arc<SourceFile>, v: &Value, msg: String, label: &str) -> Diagnosti
     Diagnostic::at("eval::truth", file, v.span, msg, label.to_string())
 }
 
-fn words(
-    file: &Arc<SourceFile>,
-    v: &Value,
-    key: &str,
-    d: &mut Vec<Diagnostic>,
-) -> Vec<(String, Value)> {
+/// The words of a list [`FORMAT`] has checked, each with its value (for its place).
+fn words(v: &Value) -> Vec<(String, Value)> {
     let crate::yaml::Kind::Seq(items) = &v.kind else {
-        d.push(err(
-            file,
-            v,
-            format!("`{key}` is a list, found {}", v.describe()),
-            "expected [a, b, ...]",
-        ));
         return Vec::new();
     };
-    let mut out = Vec::new();
-    for item in items {
-        match item.as_str() {
-            Some(s) => out.push((s.trim().to_string(), item.clone())),
-            None => d.push(err(
-                file,
-                item,
-                format!("`{key}` lists names, found {}", item.describe()),
-                "expected a name",
-            )),
-        }
-    }
-    out
+    items
+        .iter()
+        .filter_map(|item| Some((item.as_str()?.trim().to_string(), item.clone())))
+        .collect()
 }
 
+/// The photos in `doc`: [`FORMAT`] checks every key and value; what is left here is what
+/// lies outside the file (the pictures, the library's names) and `UPPER on LOWER`.
 fn from_doc(
     file: &Arc<SourceFile>,
     doc: &Value,
     dir: &Path,
     lib: &Library,
 ) -> Result<Vec<Photo>, Vec<Diagnostic>> {
-    let mut d = Vec::new();
-    let Some(entries) = doc.as_map() else {
-        return Err(vec![err(
-            file,
-            doc,
-            format!("the ground truth is a mapping, found {}", doc.describe()),
-            "expected `photos:`",
-        )]);
-    };
-    unknown_keys(
-        "eval::truth",
-        file,
-        entries,
-        &FORMAT.keys(),
-        "the ground truth",
-        &mut d,
-    );
+    let mut d = FORMAT.check("eval::truth", file, doc, "the ground truth");
     let Some(list) = doc.get("photos") else {
-        d.push(err(
-            file,
-            doc,
-            "the ground truth has no `photos:`".into(),
-            "expected `photos: [ { image: ..., next: [...] } ]`",
-        ));
         return Err(d);
     };
     let crate::yaml::Kind::Seq(items) = &list.kind else {
-        d.push(err(
-            file,
-            list,
-            format!("`photos` is a list, found {}", list.describe()),
-            "expected `- image: ...`",
-        ));
         return Err(d);
     };
     // A name must be an instrument of the library.
@@ -184,30 +141,7 @@ fn from_doc(
     };
     let mut photos = Vec::new();
     for item in items {
-        let Some(entries) = item.as_map() else {
-            d.push(err(
-                file,
-                item,
-                format!("a photo is a mapping, found {}", item.describe()),
-                "expected `image: ...`",
-            ));
-            continue;
-        };
-        unknown_keys(
-            "eval::truth",
-            file,
-            entries,
-            &PHOTO.keys(),
-            "a photo",
-            &mut d,
-        );
         let Some(image) = item.get("image").and_then(|v| v.as_str().map(|s| (s, v))) else {
-            d.push(err(
-                file,
-                item,
-                "a photo without `image:`".into(),
-                "expected `image: FILE`",
-            ));
             continue;
         };
         let path = dir.join(image.0);
@@ -220,7 +154,7 @@ fn from_doc(
             ));
         }
         let instruments = item.get("instruments").map(|v| {
-            let w = words(file, v, "instruments", &mut d);
+            let w = words(v);
             for (n, at) in &w {
                 check(n, at, &mut d);
             }
@@ -228,7 +162,7 @@ fn from_doc(
         });
         let mut on = Vec::new();
         if let Some(v) = item.get("on") {
-            for (text, at) in words(file, v, "on", &mut d) {
+            for (text, at) in words(v) {
                 let parts: Vec<&str> = text.split_whitespace().collect();
                 match parts.as_slice() {
                     [upper, "on", lower] if upper != lower => {
@@ -246,7 +180,7 @@ fn from_doc(
             }
         }
         let next = item.get("next").map(|v| {
-            let w = words(file, v, "next", &mut d);
+            let w = words(v);
             for (n, at) in &w {
                 check(n, at, &mut d);
             }

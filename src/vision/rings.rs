@@ -165,118 +165,9 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
     let (w, h) = (s.width.max(16) as f64, s.height.max(16) as f64);
     let u = |rng: &mut Rng, a: f64, b: f64| a + (b - a) * rng.uniform();
     // Painter's order: clutter, rings, occluders; each shape with its grey.
-    let mut shapes: Vec<(Shape, f64)> = Vec::new();
-    for _ in 0..s.clutter {
-        let tone = if rng.uniform() < 0.7 {
-            u(&mut rng, 40.0, 110.0)
-        } else {
-            u(&mut rng, 215.0, 250.0)
-        };
-        if rng.uniform() < 0.6 {
-            let (x, y) = (u(&mut rng, 0.0, w), u(&mut rng, 0.0, h));
-            let (len, a) = (
-                u(&mut rng, 40.0, w.min(h) * 0.4),
-                u(&mut rng, 0.0, std::f64::consts::PI),
-            );
-            shapes.push((
-                Shape::Bar {
-                    x0: x,
-                    y0: y,
-                    x1: x + len * a.cos(),
-                    y1: y + len * a.sin(),
-                    half: u(&mut rng, 2.0, 7.0),
-                },
-                tone,
-            ));
-        } else {
-            // Jaws and blades: elongated (at most half as wide as long), so no blob is a
-            // circle the truth does not know of.
-            let rx = u(&mut rng, 6.0, s.max_r * 1.5);
-            shapes.push((
-                Shape::Blob {
-                    x: u(&mut rng, 0.0, w),
-                    y: u(&mut rng, 0.0, h),
-                    rx,
-                    ry: rx * u(&mut rng, 0.15, 0.5),
-                    a: u(&mut rng, 0.0, std::f64::consts::PI),
-                },
-                tone,
-            ));
-        }
-    }
-    let mut truth: Vec<TrueRing> = Vec::new();
-    let mut tries = 0;
-    while truth.len() < s.rings && tries < s.rings * 200 {
-        tries += 1;
-        let r = u(&mut rng, s.min_r, s.max_r);
-        let (x, y) = (
-            u(&mut rng, r + 2.0, w - r - 2.0),
-            u(&mut rng, r + 2.0, h - r - 2.0),
-        );
-        if truth
-            .iter()
-            .any(|t| (t.x - x).hypot(t.y - y) < t.r + r + 6.0)
-        {
-            continue;
-        }
-        let inner = if rng.uniform() < 0.8 {
-            r - u(&mut rng, 3.0, (0.35 * r).max(3.5))
-        } else {
-            0.0
-        };
-        let tone = if rng.uniform() < 0.85 {
-            u(&mut rng, 35.0, 100.0)
-        } else {
-            u(&mut rng, 225.0, 250.0)
-        };
-        let tilt = (s.tilted > 0.0 && rng.uniform() < s.tilted).then(|| {
-            [
-                u(&mut rng, 0.55, 0.9),
-                u(&mut rng, 0.0, std::f64::consts::PI),
-            ]
-        });
-        let [squash, angle] = tilt.unwrap_or([1.0, 0.0]);
-        shapes.push((
-            Shape::Ring {
-                x,
-                y,
-                r,
-                inner: inner.max(0.0),
-                squash,
-                angle,
-            },
-            tone,
-        ));
-        truth.push(TrueRing {
-            x,
-            y,
-            r,
-            inner_r: inner.max(0.0),
-            visible: 1.0,
-            tilt,
-        });
-    }
-    let mut occluders = Vec::new();
-    for t in &truth {
-        if rng.uniform() >= s.occluded {
-            continue;
-        }
-        // A shaft across the ring's rim: covers part of its edge.
-        let a = u(&mut rng, 0.0, std::f64::consts::TAU);
-        let (ex, ey) = (t.x + t.r * a.cos(), t.y + t.r * a.sin());
-        let b = a + std::f64::consts::FRAC_PI_2 + u(&mut rng, -0.5, 0.5);
-        let len = u(&mut rng, 0.3, 0.9) * t.r;
-        occluders.push((
-            Shape::Bar {
-                x0: ex - len * b.cos(),
-                y0: ey - len * b.sin(),
-                x1: ex + len * b.cos(),
-                y1: ey + len * b.sin(),
-                half: u(&mut rng, 2.5, 6.0),
-            },
-            u(&mut rng, 60.0, 120.0),
-        ));
-    }
+    let mut shapes = clutter(s, &mut rng, w, h);
+    let mut truth = rings(s, &mut rng, w, h, &mut shapes);
+    let occluders = occluders(s, &mut rng, &truth);
     shapes.extend(occluders);
     // Cloth, light falling off across the tray.
     let (g0, gx, gy) = (
@@ -308,12 +199,161 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
             }
         }
     }
+    see_edges(&mut truth, &shapes, &px, wi, h as usize);
+    // Optics: blur, then sensor noise.
+    if s.blur > 0.0 {
+        px = blur(&px, wi, h as usize, s.blur);
+    }
+    let mut nrng = Rng::new(s.seed ^ 0x4015e);
+    let raw: Vec<u8> = px
+        .iter()
+        .map(|v| (v + s.noise * nrng.normal()).round().clamp(0.0, 255.0) as u8)
+        .collect();
+    (
+        #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
+        GrayImage::from_raw(w as u32, h as u32, raw).expect("w*h pixels"),
+        truth,
+    )
+}
+
+/// Clutter first in the painter's order: bars and elongated blobs (jaws, blades), each with
+/// its grey.
+fn clutter(s: &RingScene, rng: &mut Rng, w: f64, h: f64) -> Vec<(Shape, f64)> {
+    let u = |rng: &mut Rng, a: f64, b: f64| a + (b - a) * rng.uniform();
+    let mut shapes: Vec<(Shape, f64)> = Vec::new();
+    for _ in 0..s.clutter {
+        let tone = if rng.uniform() < 0.7 {
+            u(rng, 40.0, 110.0)
+        } else {
+            u(rng, 215.0, 250.0)
+        };
+        if rng.uniform() < 0.6 {
+            let (x, y) = (u(rng, 0.0, w), u(rng, 0.0, h));
+            let (len, a) = (
+                u(rng, 40.0, w.min(h) * 0.4),
+                u(rng, 0.0, std::f64::consts::PI),
+            );
+            shapes.push((
+                Shape::Bar {
+                    x0: x,
+                    y0: y,
+                    x1: x + len * a.cos(),
+                    y1: y + len * a.sin(),
+                    half: u(rng, 2.0, 7.0),
+                },
+                tone,
+            ));
+        } else {
+            // Jaws and blades: elongated (at most half as wide as long), so no blob is a
+            // circle the truth does not know of.
+            let rx = u(rng, 6.0, s.max_r * 1.5);
+            shapes.push((
+                Shape::Blob {
+                    x: u(rng, 0.0, w),
+                    y: u(rng, 0.0, h),
+                    rx,
+                    ry: rx * u(rng, 0.15, 0.5),
+                    a: u(rng, 0.0, std::f64::consts::PI),
+                },
+                tone,
+            ));
+        }
+    }
+    shapes
+}
+
+/// The rings, none touching another, painted over the clutter: the truth.
+fn rings(
+    s: &RingScene,
+    rng: &mut Rng,
+    w: f64,
+    h: f64,
+    shapes: &mut Vec<(Shape, f64)>,
+) -> Vec<TrueRing> {
+    let u = |rng: &mut Rng, a: f64, b: f64| a + (b - a) * rng.uniform();
+    let mut truth: Vec<TrueRing> = Vec::new();
+    let mut tries = 0;
+    while truth.len() < s.rings && tries < s.rings * 200 {
+        tries += 1;
+        let r = u(rng, s.min_r, s.max_r);
+        let (x, y) = (u(rng, r + 2.0, w - r - 2.0), u(rng, r + 2.0, h - r - 2.0));
+        if truth
+            .iter()
+            .any(|t| (t.x - x).hypot(t.y - y) < t.r + r + 6.0)
+        {
+            continue;
+        }
+        let inner = if rng.uniform() < 0.8 {
+            r - u(rng, 3.0, (0.35 * r).max(3.5))
+        } else {
+            0.0
+        };
+        let tone = if rng.uniform() < 0.85 {
+            u(rng, 35.0, 100.0)
+        } else {
+            u(rng, 225.0, 250.0)
+        };
+        let tilt = (s.tilted > 0.0 && rng.uniform() < s.tilted)
+            .then(|| [u(rng, 0.55, 0.9), u(rng, 0.0, std::f64::consts::PI)]);
+        let [squash, angle] = tilt.unwrap_or([1.0, 0.0]);
+        shapes.push((
+            Shape::Ring {
+                x,
+                y,
+                r,
+                inner: inner.max(0.0),
+                squash,
+                angle,
+            },
+            tone,
+        ));
+        truth.push(TrueRing {
+            x,
+            y,
+            r,
+            inner_r: inner.max(0.0),
+            visible: 1.0,
+            tilt,
+        });
+    }
+    truth
+}
+
+/// Shafts across some rings' rims, painted last.
+fn occluders(s: &RingScene, rng: &mut Rng, truth: &[TrueRing]) -> Vec<(Shape, f64)> {
+    let u = |rng: &mut Rng, a: f64, b: f64| a + (b - a) * rng.uniform();
+    let mut occluders = Vec::new();
+    for t in truth {
+        if rng.uniform() >= s.occluded {
+            continue;
+        }
+        // A shaft across the ring's rim: covers part of its edge.
+        let a = u(rng, 0.0, std::f64::consts::TAU);
+        let (ex, ey) = (t.x + t.r * a.cos(), t.y + t.r * a.sin());
+        let b = a + std::f64::consts::FRAC_PI_2 + u(rng, -0.5, 0.5);
+        let len = u(rng, 0.3, 0.9) * t.r;
+        occluders.push((
+            Shape::Bar {
+                x0: ex - len * b.cos(),
+                y0: ey - len * b.sin(),
+                x1: ex + len * b.cos(),
+                y1: ey + len * b.sin(),
+                half: u(rng, 2.5, 6.0),
+            },
+            u(rng, 60.0, 120.0),
+        ));
+    }
+    occluders
+}
+
+/// How much of each ring's outer edge can be seen in the painted picture `px`.
+fn see_edges(truth: &mut [TrueRing], shapes: &[(Shape, f64)], px: &[f64], wi: usize, h: usize) {
     // How much of each ring's outer edge can be seen: not painted over by a shape drawn after
     // it, and standing out from what lies beneath it (a dark ring on a dark shaft has no edge
     // there).
     let value = |x: f64, y: f64| {
         let (xi, yi) = (x.floor().max(0.0) as usize, y.floor().max(0.0) as usize);
-        px[yi.min(h as usize - 1) * wi + xi.min(wi - 1)]
+        px[yi.min(h - 1) * wi + xi.min(wi - 1)]
     };
     for t in truth.iter_mut() {
         let ring_at = shapes
@@ -343,20 +383,6 @@ pub fn render(s: &RingScene) -> (GrayImage, Vec<TrueRing>) {
             .count();
         t.visible = seen as f64 / n as f64;
     }
-    // Optics: blur, then sensor noise.
-    if s.blur > 0.0 {
-        px = blur(&px, wi, h as usize, s.blur);
-    }
-    let mut nrng = Rng::new(s.seed ^ 0x4015e);
-    let raw: Vec<u8> = px
-        .iter()
-        .map(|v| (v + s.noise * nrng.normal()).round().clamp(0.0, 255.0) as u8)
-        .collect();
-    (
-        #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
-        GrayImage::from_raw(w as u32, h as u32, raw).expect("w*h pixels"),
-        truth,
-    )
 }
 
 /// A Gaussian blur (σ in pixels, taps to 3σ) through `raster`'s separable convolution.

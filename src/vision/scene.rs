@@ -384,7 +384,51 @@ fn compose_in<'a>(
         }
         coverage[l.index] = cov;
     }
-    // Smudged codes: a dark smear over most of the code where it shows.
+    smudge(lib, tray, win, &mut value, &top_id)?;
+    if lt.shadow_depth > 0.0 {
+        drop_shadows(lt, (wx0, wy0, wx1, wy1), &mut value, &top_z);
+    }
+    highlights(tray, win, &mut value, &top_id);
+    // Gain and an illumination gradient: 1 + the column's part + the row's part, each worked
+    // out once (the same sums in the same order as pixel by pixel).
+    let across: Vec<f64> = (wx0..wx1)
+        .map(|x| 1.0 + lt.gradient[0] * (x as f64 - w as f64 / 2.0) / 1000.0)
+        .collect();
+    for (y, row) in (wy0..wy1).zip(value.chunks_mut(ww.max(1))) {
+        let down = lt.gradient[1] * (y as f64 - h as f64 / 2.0) / 1000.0;
+        for (v, &a) in row.iter_mut().zip(&across) {
+            *v *= (lt.gain * (a + down)) as f32;
+        }
+    }
+    let mut plane = Plane {
+        w: ww,
+        h: wh,
+        px: value,
+    };
+    if lt.blur > 0.05 {
+        let size = (2.0 * (3.0 * lt.blur).ceil() + 1.0) as usize;
+        plane = raster::blur(&plane, &raster::gaussian_kernel(size, lt.blur as f32));
+    }
+    Ok(Composed {
+        plane,
+        rng: Rng::new(lt.seed ^ 0x5eed),
+        layers,
+        coverage,
+        top_id,
+    })
+}
+
+/// Smudged codes: a dark smear over most of each smudged instrument's code where it shows.
+fn smudge(
+    lib: &Library,
+    tray: &Tray,
+    win: Window,
+    value: &mut [f32],
+    top_id: &[i16],
+) -> Result<(), String> {
+    let (w, h) = (tray.width, tray.height);
+    let (wx0, wy0, wx1, wy1) = (win.0.min(w), win.1.min(h), win.2.min(w), win.3.min(h));
+    let ww = wx1.saturating_sub(wx0);
     for (k, p) in tray.placed.iter().enumerate() {
         if !p.smudged {
             continue;
@@ -405,56 +449,67 @@ fn compose_in<'a>(
             }
         }
     }
-    // Drop shadows: darker where something higher is offset towards the light.
-    if lt.shadow_depth > 0.0 {
-        let mut shade = vec![0f32; n];
-        // Where each step's offset lands, column by column and row by row (the same sums as
-        // pixel by pixel), `None` off the window.
-        let land = |v: usize, off: f64, lo: usize, hi: usize| {
-            let s = v as f64 - off;
-            (s >= lo as f64 && s < hi as f64).then(|| s as usize - lo)
-        };
-        let steps = [1.0f64, 2.0];
-        let cols: Vec<[Option<usize>; 2]> = (wx0..wx1)
-            .map(|x| steps.map(|step| land(x, lt.shadow[0] * step, wx0, wx1)))
-            .collect();
-        for y in wy0..wy1 {
-            let here_row = &top_z[(y - wy0) * ww..(y - wy0 + 1) * ww];
-            let out = &mut shade[(y - wy0) * ww..(y - wy0 + 1) * ww];
-            // Height differences are stacking steps; the offset grows with the step. Shaded
-            // where either step's offset lands higher (the shade starts clear).
-            for (k, &step) in steps.iter().enumerate() {
-                let Some(sy) = land(y, lt.shadow[1] * step, wy0, wy1) else {
+    Ok(())
+}
+
+/// Drop shadows: darker where something higher is offset towards the light.
+/// `win` is the window already clamped to the tray.
+fn drop_shadows(lt: &Lighting, win: Window, value: &mut [f32], top_z: &[f32]) {
+    let (wx0, wy0, wx1, wy1) = (win.0, win.1, win.2, win.3);
+    let (ww, wh) = (wx1.saturating_sub(wx0), wy1.saturating_sub(wy0));
+    let n = ww * wh;
+    let mut shade = vec![0f32; n];
+    // Where each step's offset lands, column by column and row by row (the same sums as
+    // pixel by pixel), `None` off the window.
+    let land = |v: usize, off: f64, lo: usize, hi: usize| {
+        let s = v as f64 - off;
+        (s >= lo as f64 && s < hi as f64).then(|| s as usize - lo)
+    };
+    let steps = [1.0f64, 2.0];
+    let cols: Vec<[Option<usize>; 2]> = (wx0..wx1)
+        .map(|x| steps.map(|step| land(x, lt.shadow[0] * step, wx0, wx1)))
+        .collect();
+    for y in wy0..wy1 {
+        let here_row = &top_z[(y - wy0) * ww..(y - wy0 + 1) * ww];
+        let out = &mut shade[(y - wy0) * ww..(y - wy0 + 1) * ww];
+        // Height differences are stacking steps; the offset grows with the step. Shaded
+        // where either step's offset lands higher (the shade starts clear).
+        for (k, &step) in steps.iter().enumerate() {
+            let Some(sy) = land(y, lt.shadow[1] * step, wy0, wy1) else {
+                continue;
+            };
+            let there_row = &top_z[sy * ww..(sy + 1) * ww];
+            let rise = 0.5 * step as f32;
+            for ((o, &here), col) in out.iter_mut().zip(here_row).zip(&cols) {
+                let Some(&there) = col[k].and_then(|sx| there_row.get(sx)) else {
                     continue;
                 };
-                let there_row = &top_z[sy * ww..(sy + 1) * ww];
-                let rise = 0.5 * step as f32;
-                for ((o, &here), col) in out.iter_mut().zip(here_row).zip(&cols) {
-                    let Some(&there) = col[k].and_then(|sx| there_row.get(sx)) else {
-                        continue;
-                    };
-                    if there > here + rise
-                        || (here == f32::NEG_INFINITY && there > f32::NEG_INFINITY)
-                    {
-                        *o = 1.0;
-                    }
+                if there > here + rise || (here == f32::NEG_INFINITY && there > f32::NEG_INFINITY) {
+                    *o = 1.0;
                 }
             }
         }
-        let soft = raster::blur(
-            &Plane {
-                w: ww,
-                h: wh,
-                px: shade,
-            },
-            &raster::gaussian_kernel(7, 2.0),
-        );
-        for (v, s) in value.iter_mut().zip(&soft.px) {
-            *v *= 1.0 - lt.shadow_depth as f32 * s;
-        }
     }
-    // Highlights: elongated specular streaks, on about `highlights` of every twelve instruments
-    // (shiny steel catches the light here and there, not all on one instrument).
+    let soft = raster::blur(
+        &Plane {
+            w: ww,
+            h: wh,
+            px: shade,
+        },
+        &raster::gaussian_kernel(7, 2.0),
+    );
+    for (v, s) in value.iter_mut().zip(&soft.px) {
+        *v *= 1.0 - lt.shadow_depth as f32 * s;
+    }
+}
+
+/// Highlights: elongated specular streaks, on about `highlights` of every twelve instruments
+/// (shiny steel catches the light here and there, not all on one instrument).
+fn highlights(tray: &Tray, win: Window, value: &mut [f32], top_id: &[i16]) {
+    let lt = &tray.lighting;
+    let (w, h) = (tray.width, tray.height);
+    let (wx0, wy0, wx1, wy1) = (win.0.min(w), win.1.min(h), win.2.min(w), win.3.min(h));
+    let ww = wx1.saturating_sub(wx0);
     for (k, p) in tray.placed.iter().enumerate() {
         let mut rng = own_rng(lt.seed, p);
         let _gain = rng.uniform();
@@ -485,33 +540,6 @@ fn compose_in<'a>(
             }
         }
     }
-    // Gain and an illumination gradient: 1 + the column's part + the row's part, each worked
-    // out once (the same sums in the same order as pixel by pixel).
-    let across: Vec<f64> = (wx0..wx1)
-        .map(|x| 1.0 + lt.gradient[0] * (x as f64 - w as f64 / 2.0) / 1000.0)
-        .collect();
-    for (y, row) in (wy0..wy1).zip(value.chunks_mut(ww.max(1))) {
-        let down = lt.gradient[1] * (y as f64 - h as f64 / 2.0) / 1000.0;
-        for (v, &a) in row.iter_mut().zip(&across) {
-            *v *= (lt.gain * (a + down)) as f32;
-        }
-    }
-    let mut plane = Plane {
-        w: ww,
-        h: wh,
-        px: value,
-    };
-    if lt.blur > 0.05 {
-        let size = (2.0 * (3.0 * lt.blur).ceil() + 1.0) as usize;
-        plane = raster::blur(&plane, &raster::gaussian_kernel(size, lt.blur as f32));
-    }
-    Ok(Composed {
-        plane,
-        rng: Rng::new(lt.seed ^ 0x5eed),
-        layers,
-        coverage,
-        top_id,
-    })
 }
 
 /// Where `p` can change the clean picture of a `w × h` tray: its outline grown by [`REACH`].

@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use crate::diag::{Diagnostic, SourceFile};
 use crate::yaml::format::{Field, Section, Shape};
-use crate::yaml::{Kind, Value, parse_yaml, unknown_keys};
+use crate::yaml::{Kind, Value, parse_yaml};
 
 /// The `camera_info` file's keys.
 pub const FORMAT: &Section = &Section {
@@ -29,8 +29,12 @@ pub const FORMAT: &Section = &Section {
             "image_width",
             Shape::Int,
             "the calibrated image's width, pixels",
-        ),
-        Field::required("image_height", Shape::Int, "its height, pixels"),
+        )
+        .within(1.0, 20_000.0)
+        .unit("px"),
+        Field::required("image_height", Shape::Int, "its height, pixels")
+            .within(1.0, 20_000.0)
+            .unit("px"),
         Field::optional("camera_name", Shape::Text, "the camera's name (not used)"),
         Field::required(
             "camera_matrix",
@@ -41,7 +45,8 @@ pub const FORMAT: &Section = &Section {
             "distortion_model",
             Shape::Choice(&["plumb_bob"]),
             "the lens model: plumb_bob (k1 k2 p1 p2 k3)",
-        ),
+        )
+        .help("calibrate with the default model (ROS camera_calibration, OpenCV calibrateCamera with 5 coefficients)"),
         Field::required(
             "distortion_coefficients",
             Shape::Map(MATRIX),
@@ -60,6 +65,7 @@ pub const FORMAT: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
 const MATRIX: &Section = &Section {
@@ -68,10 +74,15 @@ const MATRIX: &Section = &Section {
     fields: &[
         Field::required("rows", Shape::Int, "how many rows"),
         Field::required("cols", Shape::Int, "how many columns"),
-        Field::required("data", Shape::Words, "its rows×cols numbers, row by row"),
+        Field::required(
+            "data",
+            Shape::NumberList,
+            "its rows×cols numbers, row by row",
+        ),
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
 /// What the calibration says.
@@ -107,19 +118,7 @@ fn matrix(
     d: &mut Vec<Diagnostic>,
 ) -> Option<Vec<f64>> {
     let v = doc.get(key)?;
-    let Some(entries) = v.as_map() else {
-        d.push(at(
-            file,
-            v,
-            format!(
-                "`{key}` is a mapping of rows, cols and data, found {}",
-                v.describe()
-            ),
-            "expected `{ rows, cols, data }`",
-        ));
-        return None;
-    };
-    unknown_keys("camera::field", file, entries, &MATRIX.keys(), key, d);
+    v.as_map()?;
     let int = |k: &str| match v.get(k).map(|x| &x.kind) {
         Some(Kind::Int(i)) => Some(*i),
         _ => None,
@@ -133,25 +132,8 @@ fn matrix(
         ));
         return None;
     }
-    let Some(data) = v.get("data") else {
-        d.push(at(
-            file,
-            v,
-            format!("`{key}` has no `data`"),
-            "expected `data: [...]`",
-        ));
-        return None;
-    };
+    let data = v.get("data")?;
     let Kind::Seq(items) = &data.kind else {
-        d.push(at(
-            file,
-            data,
-            format!(
-                "`{key}.data` is a list of numbers, found {}",
-                data.describe()
-            ),
-            "expected [a, b, ...]",
-        ));
         return None;
     };
     let n = (shape.0 * shape.1) as usize;
@@ -188,68 +170,14 @@ fn matrix(
 }
 
 fn from_doc(file: &Arc<SourceFile>, doc: &Value) -> Result<CameraInfo, Vec<Diagnostic>> {
-    let mut d = Vec::new();
-    let Some(entries) = doc.as_map() else {
-        return Err(vec![at(
-            file,
-            doc,
-            format!(
-                "a camera calibration is a mapping, found {}",
-                doc.describe()
-            ),
-            "expected `image_width:`, `camera_matrix:`, ...",
-        )]);
+    // Every key and value against the declaration; what follows spans several values (a
+    // matrix's size and numbers, the lens they make).
+    let mut d = FORMAT.check("camera::field", file, doc, "the camera calibration");
+    let size = |k: &str| match doc.get(k)?.kind {
+        Kind::Int(i) => u32::try_from(i).ok(),
+        _ => None,
     };
-    unknown_keys(
-        "camera::field",
-        file,
-        entries,
-        &FORMAT.keys(),
-        "the camera calibration",
-        &mut d,
-    );
-    for f in FORMAT.fields.iter().filter(|f| f.required) {
-        if doc.get(f.key).is_none() {
-            d.push(
-                at(
-                    file,
-                    doc,
-                    format!("the camera calibration has no `{}`", f.key),
-                    "missing a key",
-                )
-                .with_help(format!("`{}`: {}", f.key, f.doc)),
-            );
-        }
-    }
-    let size = |k: &str, d: &mut Vec<Diagnostic>| {
-        let v = doc.get(k)?;
-        match &v.kind {
-            Kind::Int(i) if (1..=20_000).contains(i) => Some(*i as u32),
-            _ => {
-                d.push(at(
-                    file,
-                    v,
-                    format!("`{k}` is a number of pixels, found {v}"),
-                    "not a size",
-                ));
-                None
-            }
-        }
-    };
-    let (w, h) = (size("image_width", &mut d), size("image_height", &mut d));
-    if let Some(v) = doc.get("distortion_model")
-        && v.as_str() != Some("plumb_bob")
-    {
-        d.push(
-            at(
-                file,
-                v,
-                format!("errand reads the `plumb_bob` lens model, not `{v}`"),
-                "unsupported model",
-            )
-            .with_help("calibrate with the default model (ROS camera_calibration, OpenCV calibrateCamera with 5 coefficients)"),
-        );
-    }
+    let (w, h) = (size("image_width"), size("image_height"));
     let k = matrix(file, doc, "camera_matrix", (3, 3), &mut d);
     let dist = matrix(file, doc, "distortion_coefficients", (1, 5), &mut d);
     for (key, shape) in [

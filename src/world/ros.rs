@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::grid::{FREE, OCCUPIED, OccupancyGrid, UNKNOWN};
-use crate::diag::{Diagnostic, SourceFile, Span, did_you_mean};
+use crate::diag::{Diagnostic, SourceFile, Span};
 use crate::yaml::format::{Field, Section, Shape};
 use crate::yaml::{Kind, Value, parse_yaml};
 
@@ -57,12 +57,14 @@ pub const FORMAT: &Section = &Section {
         ),
         Field::required("resolution", Shape::Positive, "metres per pixel")
             .within(0.001, 100.0)
-            .unit("m"),
+            .unit("m")
+            .help("hospital maps are usually 0.05 (5 cm a pixel)"),
         Field::required(
             "origin",
             Shape::Pose,
             "[x, y, yaw] of the lower-left corner",
-        ),
+        )
+        .help("three numbers: the lower-left pixel's corner in metres, and the yaw in radians"),
         Field::required("negate", Shape::ZeroOrOne, "1 when white means occupied"),
         Field::required(
             "occupied_thresh",
@@ -78,6 +80,7 @@ pub const FORMAT: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: true,
 };
 
 /// Reads a map YAML and its image.
@@ -102,61 +105,33 @@ pub fn load_params(path: &Path) -> Result<(Arc<SourceFile>, MapParams, Span), Ve
     parse_params(&file, &doc, &dir)
 }
 
+/// The parameters in `doc`: [`FORMAT`] checks every key and value (map_server's own way with
+/// keys: it ignores those it does not know, so only a typo of one it does is refused); what is
+/// left here is where the image is.
 fn parse_params(
     file: &Arc<SourceFile>,
     doc: &Value,
     dir: &Path,
 ) -> Result<(Arc<SourceFile>, MapParams, Span), Vec<Diagnostic>> {
-    let mut diags = Vec::new();
-    let Some(entries) = doc.as_map() else {
-        return Err(vec![Diagnostic::at(
-            "map::shape",
-            file,
-            doc.span,
-            format!("a map file is a mapping, found {}", doc.describe()),
-            "expected `image:`, `resolution:`, ...",
-        )]);
-    };
-    // map_server ignores keys it does not know, so errand refuses only what looks like a typo
-    // of one it does (`resolutoin:`), not every extra key as `yaml::unknown_keys` does.
-    for (k, _) in entries {
-        if !FORMAT.keys().contains(&k.name.as_str())
-            && let Some(s) = did_you_mean(&k.name, FORMAT.keys())
-        {
-            diags.push(
-                Diagnostic::at(
-                    "map::key",
-                    file,
-                    k.span,
-                    format!("unknown map key `{}`", k.name),
-                    "unknown key",
-                )
-                .with_help(format!("did you mean `{s}`?")),
-            );
-        }
-    }
-    let missing = |key: &str, what: &str| {
-        Diagnostic::at(
-            "map::missing",
-            file,
-            Span::new(0, 0),
-            format!("the map has no `{key}`"),
-            "expected here",
-        )
-        .with_help(format!("map_server needs `{key}:` ({what})"))
-    };
-    let number = |v: &Value| match v.kind {
-        Kind::Int(i) => Some(i as f64),
-        Kind::Float(x) if x.is_finite() => Some(x),
-        _ => None,
-    };
+    let mut diags = FORMAT.check("map::field", file, doc, "the map");
+    let number = |key: &str| doc.get(key).and_then(Value::number).unwrap_or(0.0);
     let mut image = None;
     let mut image_span = Span::default();
-    match doc.get("image") {
-        Some(v) => match v.as_str() {
-            Some(s) if !s.trim().is_empty() => match crate::diag::inside(&dir.join(s), dir) {
+    if let Some(v) = doc.get("image")
+        && let Some(rel) = v.as_str()
+    {
+        if rel.trim().is_empty() {
+            diags.push(Diagnostic::at(
+                "map::image",
+                file,
+                v.span,
+                "`image` is empty",
+                "expected a file name",
+            ));
+        } else {
+            match crate::diag::inside(&dir.join(rel), dir) {
                 Ok(()) => {
-                    image = Some(dir.join(s));
+                    image = Some(dir.join(rel));
                     image_span = v.span;
                 }
                 Err(why) => diags.push(
@@ -169,128 +144,41 @@ fn parse_params(
                     )
                     .with_help(crate::diag::OUTSIDE_HELP),
                 ),
-            },
-            _ => diags.push(Diagnostic::at(
-                "map::image",
-                file,
-                v.span,
-                format!("`image` is the image's file name, found {}", v.describe()),
-                "expected a file name",
-            )),
-        },
-        None => diags.push(missing("image", "the image file")),
-    }
-    let mut resolution = 0.0;
-    match doc.get("resolution") {
-        Some(v) => match number(v) {
-            Some(r) if (0.001..=100.0).contains(&r) => resolution = r,
-            _ => diags.push(
-                Diagnostic::at(
-                    "map::resolution",
-                    file,
-                    v.span,
-                    format!(
-                        "`resolution` must be metres per pixel between 0.001 and 100, found {v}"
-                    ),
-                    "not a resolution",
-                )
-                .with_help("hospital maps are usually 0.05 (5 cm a pixel)"),
-            ),
-        },
-        None => diags.push(missing("resolution", "metres per pixel")),
-    }
-    let mut origin = [0.0; 3];
-    match doc.get("origin") {
-        Some(v) => match &v.kind {
-            Kind::Seq(items) if items.len() == 3 && items.iter().all(|i| number(i).is_some()) => {
-                for (o, i) in origin.iter_mut().zip(items) {
-                    *o = number(i).unwrap_or(0.0);
-                }
-            }
-            _ => diags.push(
-                Diagnostic::at(
-                    "map::origin",
-                    file,
-                    v.span,
-                    format!("`origin` must be [x, y, yaw], found {v}"),
-                    "not [x, y, yaw]",
-                )
-                .with_help("three numbers: the lower-left pixel's corner in metres, and the yaw in radians"),
-            ),
-        },
-        None => diags.push(missing("origin", "[x, y, yaw] of the lower-left corner")),
-    }
-    let mut negate = false;
-    match doc.get("negate") {
-        Some(v) => match v.kind {
-            Kind::Int(0) | Kind::Bool(false) => negate = false,
-            Kind::Int(1) | Kind::Bool(true) => negate = true,
-            _ => diags.push(Diagnostic::at(
-                "map::negate",
-                file,
-                v.span,
-                format!("`negate` must be 0 or 1, found {v}"),
-                "not 0 or 1",
-            )),
-        },
-        None => diags.push(missing("negate", "0, or 1 when white means occupied")),
-    }
-    let thresh = |key: &str, diags: &mut Vec<Diagnostic>| -> f64 {
-        match doc.get(key) {
-            Some(v) => match number(v) {
-                Some(t) if (0.0..=1.0).contains(&t) => t,
-                _ => {
-                    diags.push(Diagnostic::at(
-                        "map::threshold",
-                        file,
-                        v.span,
-                        format!("`{key}` must be a number from 0 to 1, found {v}"),
-                        "not a threshold",
-                    ));
-                    0.0
-                }
-            },
-            None => {
-                diags.push(missing(key, "a threshold from 0 to 1"));
-                0.0
             }
         }
-    };
-    let occupied_thresh = thresh("occupied_thresh", &mut diags);
-    let free_thresh = thresh("free_thresh", &mut diags);
-    let mode = match doc.get("mode") {
-        None => MapMode::Trinary,
-        Some(v) => match v.as_str() {
-            Some("trinary") => MapMode::Trinary,
-            Some("scale") => MapMode::Scale,
-            Some("raw") => MapMode::Raw,
-            _ => {
-                diags.push(
-                    Diagnostic::at(
-                        "map::mode",
-                        file,
-                        v.span,
-                        format!("unknown map mode {v}"),
-                        "not a mode",
-                    )
-                    .with_help("`mode` is trinary, scale or raw"),
-                );
-                MapMode::Trinary
-            }
-        },
-    };
+    }
     if !diags.is_empty() {
         return Err(diags);
     }
+    let origin = doc
+        .get("origin")
+        .and_then(|v| match &v.kind {
+            Kind::Seq(items) => items
+                .iter()
+                .map(Value::number)
+                .collect::<Option<Vec<f64>>>()?
+                .try_into()
+                .ok(),
+            _ => None,
+        })
+        .unwrap_or([0.0; 3]);
+    let negate = doc
+        .get("negate")
+        .is_some_and(|v| matches!(v.kind, Kind::Int(1) | Kind::Bool(true)));
+    let mode = match doc.get("mode").and_then(Value::as_str) {
+        Some("scale") => MapMode::Scale,
+        Some("raw") => MapMode::Raw,
+        _ => MapMode::Trinary,
+    };
     Ok((
         file.clone(),
         MapParams {
             image: image.unwrap_or_default(),
-            resolution,
+            resolution: number("resolution"),
             origin,
             negate,
-            occupied_thresh,
-            free_thresh,
+            occupied_thresh: number("occupied_thresh"),
+            free_thresh: number("free_thresh"),
             mode,
         },
         image_span,

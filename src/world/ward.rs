@@ -147,6 +147,7 @@ pub const FORMAT: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const ROBOT: &Section = &Section {
     name: "robot",
@@ -172,6 +173,7 @@ const ROBOT: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const TRAY_CAMERA: &Section = &Section {
     name: "tray_camera",
@@ -199,6 +201,7 @@ const TRAY_CAMERA: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 const LOCATION: &Section = &Section {
     name: "location",
@@ -218,6 +221,7 @@ const LOCATION: &Section = &Section {
     ],
     exactly_one_of: &[],
     text_form: None,
+    typos_only: false,
 };
 
 /// Where a run starts in the ward.
@@ -346,95 +350,8 @@ impl Ward {
         if doc.as_map().is_none() {
             return Err(d);
         }
-        // The map.
-        let mut map = None;
-        let mut map_path = PathBuf::new();
-        if let Some(v) = doc.get("map")
-            && let Some(rel) = v.as_str()
-        {
-            map_path = dir.join(rel);
-            let loaded = crate::diag::inside(&map_path, dir)
-                .map_err(|why| vec![Diagnostic::new("ward::outside", why)])
-                .and_then(|()| super::load_map(&map_path));
-            match loaded {
-                Ok(m) => map = Some(m),
-                Err(errs) => {
-                    let why = errs.first().map(|e| e.message.clone()).unwrap_or_default();
-                    d.push(
-                        at(
-                            v.span,
-                            format!("the ward's map cannot be loaded: {why}"),
-                            "this map",
-                        )
-                        .with_help(if why.contains("leads outside") {
-                            crate::diag::OUTSIDE_HELP
-                        } else {
-                            "the path is relative to the location library"
-                        }),
-                    );
-                    d.extend(errs.into_iter().filter(|e| e.file.is_some()));
-                }
-            }
-        }
-        let templates = match doc.get("templates") {
-            Some(v) => match v.as_str() {
-                Some(rel) => match crate::diag::inside(&dir.join(rel), dir) {
-                    Ok(()) => Some(dir.join(rel)),
-                    Err(why) => {
-                        d.push(
-                            at(
-                                v.span,
-                                format!("the template library {why}"),
-                                "this directory",
-                            )
-                            .with_help(crate::diag::OUTSIDE_HELP),
-                        );
-                        None
-                    }
-                },
-                None => None,
-            },
-            None => None,
-        };
-        // The template library: named, it must be there (a mission would otherwise drive to a
-        // tray before finding out); not named, only missions that look at trays mind.
-        let library = match (&templates, doc.get("templates")) {
-            (Some(tdir), Some(v)) if !tdir.join("library.yaml").is_file() => {
-                d.push(
-                    at(
-                        v.span,
-                        format!(
-                            "the template library {} is missing: {}",
-                            tdir.display(),
-                            if tdir.is_dir() {
-                                "the directory has no library.yaml"
-                            } else {
-                                "no such directory"
-                            }
-                        ),
-                        "this directory",
-                    )
-                    .with_help("the path is relative to the location library; make a library with `errand templates generate --out DIR`, or remove `templates:` for a ward without trays"),
-                );
-                None
-            }
-            (Some(dir), Some(v)) if dir.join("library.yaml").is_file() => {
-                match crate::vision::library::Library::load(dir) {
-                    Ok(l) => Some(Arc::new(l)),
-                    Err(ds) => {
-                        let (line, _) = file.line_col(v.span.start);
-                        for x in ds {
-                            d.push(x.with_help(format!(
-                                "the template library named at {}:{line}",
-                                file.name()
-                            )));
-                        }
-                        None
-                    }
-                }
-            }
-            _ => None,
-        };
+        let (map, map_path) = ward_map(file, doc, dir, &mut d);
+        let (templates, library) = ward_templates(file, doc, dir, &mut d);
         // The robot.
         let mut radius_m = DEFAULT_RADIUS_M;
         let mut dock = ("dock".to_string(), None);
@@ -531,6 +448,123 @@ impl Ward {
         }
         if d.is_empty() { Ok(ward) } else { Err(d) }
     }
+}
+
+/// The ward's map, loaded from `map:` (inside the ward's directory), and its path.
+fn ward_map(
+    file: &Arc<SourceFile>,
+    doc: &Value,
+    dir: &Path,
+    d: &mut Vec<Diagnostic>,
+) -> (Option<OccupancyGrid>, PathBuf) {
+    let at = |span: Span, msg: String, label: &str| {
+        Diagnostic::at("ward::library", file, span, msg, label)
+    };
+    let mut map = None;
+    let mut map_path = PathBuf::new();
+    if let Some(v) = doc.get("map")
+        && let Some(rel) = v.as_str()
+    {
+        map_path = dir.join(rel);
+        let loaded = crate::diag::inside(&map_path, dir)
+            .map_err(|why| vec![Diagnostic::new("ward::outside", why)])
+            .and_then(|()| super::load_map(&map_path));
+        match loaded {
+            Ok(m) => map = Some(m),
+            Err(errs) => {
+                let why = errs.first().map(|e| e.message.clone()).unwrap_or_default();
+                d.push(
+                    at(
+                        v.span,
+                        format!("the ward's map cannot be loaded: {why}"),
+                        "this map",
+                    )
+                    .with_help(if why.contains("leads outside") {
+                        crate::diag::OUTSIDE_HELP
+                    } else {
+                        "the path is relative to the location library"
+                    }),
+                );
+                d.extend(errs.into_iter().filter(|e| e.file.is_some()));
+            }
+        }
+    }
+    (map, map_path)
+}
+
+/// The template directory `templates:` names (inside the ward's directory) and its library:
+/// named, it must be there (a mission would otherwise drive to a tray before finding out); not
+/// named, only missions that look at trays mind.
+fn ward_templates(
+    file: &Arc<SourceFile>,
+    doc: &Value,
+    dir: &Path,
+    d: &mut Vec<Diagnostic>,
+) -> (
+    Option<PathBuf>,
+    Option<Arc<crate::vision::library::Library>>,
+) {
+    let at = |span: Span, msg: String, label: &str| {
+        Diagnostic::at("ward::library", file, span, msg, label)
+    };
+    let templates = match doc.get("templates") {
+        Some(v) => match v.as_str() {
+            Some(rel) => match crate::diag::inside(&dir.join(rel), dir) {
+                Ok(()) => Some(dir.join(rel)),
+                Err(why) => {
+                    d.push(
+                        at(
+                            v.span,
+                            format!("the template library {why}"),
+                            "this directory",
+                        )
+                        .with_help(crate::diag::OUTSIDE_HELP),
+                    );
+                    None
+                }
+            },
+            None => None,
+        },
+        None => None,
+    };
+    let library = match (&templates, doc.get("templates")) {
+        (Some(tdir), Some(v)) if !tdir.join("library.yaml").is_file() => {
+            d.push(
+                at(
+                    v.span,
+                    format!(
+                        "the template library {} is missing: {}",
+                        tdir.display(),
+                        if tdir.is_dir() {
+                            "the directory has no library.yaml"
+                        } else {
+                            "no such directory"
+                        }
+                    ),
+                    "this directory",
+                )
+                .with_help("the path is relative to the location library; make a library with `errand templates generate --out DIR`, or remove `templates:` for a ward without trays"),
+            );
+            None
+        }
+        (Some(dir), Some(v)) if dir.join("library.yaml").is_file() => {
+            match crate::vision::library::Library::load(dir) {
+                Ok(l) => Some(Arc::new(l)),
+                Err(ds) => {
+                    let (line, _) = file.line_col(v.span.start);
+                    for x in ds {
+                        d.push(x.with_help(format!(
+                            "the template library named at {}:{line}",
+                            file.name()
+                        )));
+                    }
+                    None
+                }
+            }
+        }
+        _ => None,
+    };
+    (templates, library)
 }
 
 /// A location whose keys and values [`FORMAT`] has checked: what is left is its name (typed in

@@ -18,6 +18,8 @@ use crate::diag::{Diagnostic, SourceFile, did_you_mean};
 pub enum Shape {
     /// Any text.
     Text,
+    /// A code's text: text, or a whole number standing for its digits.
+    Code,
     /// A number.
     Number,
     /// A number above 0.
@@ -26,7 +28,7 @@ pub enum Shape {
     Fraction,
     /// A whole number.
     Int,
-    /// `0` or `1`.
+    /// `0` or `1` (or `false`, `true`).
     ZeroOrOne,
     /// Exactly this many numbers: `[x, y]`, `[x, y, r]`.
     Numbers(usize),
@@ -42,6 +44,8 @@ pub enum Shape {
     Choice(&'static [&'static str]),
     /// A list of words.
     Words,
+    /// A list of numbers, however many.
+    NumberList,
     /// A mapping with the keys of this section.
     Map(&'static Section),
     /// A list of mappings with the keys of this section.
@@ -107,6 +111,8 @@ pub struct Field {
     pub bounds: Option<Bounds>,
     /// Its numbers' unit, for messages (`m`, `s`, `°`).
     pub unit: Option<&'static str>,
+    /// The help a problem with it gets (default: what it means).
+    pub help: Option<&'static str>,
 }
 
 impl Field {
@@ -119,6 +125,7 @@ impl Field {
             doc,
             bounds: None,
             unit: None,
+            help: None,
         }
     }
 
@@ -131,6 +138,7 @@ impl Field {
             doc,
             bounds: None,
             unit: None,
+            help: None,
         }
     }
 
@@ -158,6 +166,12 @@ impl Field {
             min: Some((lo, true)),
             max: None,
         });
+        self
+    }
+
+    /// The help a problem with it gets.
+    pub const fn help(mut self, help: &'static str) -> Field {
+        self.help = Some(help);
         self
     }
 
@@ -197,6 +211,9 @@ pub struct Section {
     /// What a plain string stands for where one of these mappings is expected, if one may be
     /// written instead (a tray instrument's `scissors-mayo:back`).
     pub text_form: Option<&'static str>,
+    /// Keys it does not declare are allowed, unless they look like a typo of one it does (a ROS
+    /// map file: map_server ignores keys it does not know).
+    pub typos_only: bool,
 }
 
 impl Section {
@@ -286,14 +303,29 @@ impl Checker<'_> {
             );
             return;
         };
-        unknown_keys(
-            self.code,
-            self.file,
-            entries,
-            &s.keys(),
-            what,
-            &mut self.out,
-        );
+        if s.typos_only {
+            for (k, _) in entries {
+                if !s.keys().contains(&k.name.as_str())
+                    && let Some(near) = did_you_mean(&k.name, s.keys())
+                {
+                    self.at(
+                        k.span,
+                        format!("unknown key `{}` in {what}", k.name),
+                        "unknown key",
+                    );
+                    self.help(format!("did you mean `{near}`?"));
+                }
+            }
+        } else {
+            unknown_keys(
+                self.code,
+                self.file,
+                entries,
+                &s.keys(),
+                what,
+                &mut self.out,
+            );
+        }
         for f in s.fields {
             match v.get(f.key) {
                 Some(x) => self.value(f, x, what),
@@ -361,7 +393,7 @@ impl Checker<'_> {
                 ),
                 "out of range",
             );
-            self.help(format!("`{}`: {}", f.key, f.doc));
+            self.field_help(f);
             return false;
         }
         true
@@ -383,9 +415,16 @@ impl Checker<'_> {
                     format!("`{}` in {what} is {shown}, found {v}", f.key),
                     &format!("not {shown}"),
                 );
-                self.help(format!("`{}`: {}", f.key, f.doc));
+                self.field_help(f);
             }
         }
+    }
+
+    fn field_help(&mut self, f: &Field) {
+        self.help(match f.help {
+            Some(h) => h.to_string(),
+            None => format!("`{}`: {}", f.key, f.doc),
+        });
     }
 
     fn value(&mut self, f: &Field, v: &Value, what: &str) {
@@ -397,6 +436,13 @@ impl Checker<'_> {
                     self.at(v.span, kind_is("text"), "expected text");
                 }
             }
+            Shape::Code => {
+                if !matches!(&v.kind, Kind::Str(s) if !s.is_empty())
+                    && !matches!(v.kind, Kind::Int(_))
+                {
+                    self.at(v.span, kind_is("a code's text"), "expected text");
+                }
+            }
             Shape::Number | Shape::Positive | Shape::Fraction => {
                 self.number(f, v, what, false);
             }
@@ -404,7 +450,7 @@ impl Checker<'_> {
                 self.number(f, v, what, true);
             }
             Shape::ZeroOrOne => {
-                if !matches!(v.kind, Kind::Int(0 | 1)) {
+                if !matches!(v.kind, Kind::Int(0 | 1) | Kind::Bool(_)) {
                     self.at(
                         v.span,
                         format!("`{}` in {what} is 0 or 1, found {v}", f.key),
@@ -445,7 +491,16 @@ impl Checker<'_> {
                 if !ok {
                     self.at(
                         v.span,
-                        format!("`{}` in {what} is {n} points [x, y], found {v}", f.key),
+                        format!(
+                            "`{}` in {what} is {} [x, y] points, found {v}",
+                            f.key,
+                            match n {
+                                2 => "two".to_string(),
+                                3 => "three".to_string(),
+                                4 => "four".to_string(),
+                                _ => n.to_string(),
+                            }
+                        ),
                         "not the points",
                     );
                 }
@@ -453,9 +508,13 @@ impl Checker<'_> {
             Shape::Choice(words) => match v.as_str() {
                 Some(w) if words.contains(&w) => {}
                 _ => {
+                    let one_of = match words {
+                        [w] => format!("`{w}`"),
+                        _ => format!("one of {}", words.join(", ")),
+                    };
                     self.at(
                         v.span,
-                        format!("`{}` in {what}: unknown {} {v}", f.key, f.key),
+                        format!("`{}` in {what} is {one_of}, not `{v}`", f.key),
                         &format!("not a {}", f.key),
                     );
                     match v
@@ -463,6 +522,7 @@ impl Checker<'_> {
                         .and_then(|w| did_you_mean(w, words.iter().copied()))
                     {
                         Some(s) => self.help(format!("did you mean `{s}`?")),
+                        None if f.help.is_some() => self.field_help(f),
                         None => self.help(format!("{}: {}", f.key, words.join(", "))),
                     }
                 }
@@ -477,6 +537,18 @@ impl Checker<'_> {
                     );
                 }
             }
+            Shape::NumberList => match &v.kind {
+                Kind::Seq(items) => {
+                    if let Some(bad) = items.iter().find(|i| i.number().is_none()) {
+                        self.at(
+                            bad.span,
+                            format!("`{}` in {what} is a list of numbers, found {bad}", f.key),
+                            "not a number",
+                        );
+                    }
+                }
+                _ => self.at(v.span, kind_is("a list of numbers"), "expected a list"),
+            },
             Shape::Map(s) => self.mapping(s, v, &format!("`{}`", f.key)),
             Shape::ListOf(s) => match &v.kind {
                 Kind::Seq(items) => {
@@ -571,11 +643,12 @@ fn shape_schema(shape: Shape) -> Json {
     };
     match shape {
         Shape::Text => json!({"type": "string"}),
+        Shape::Code => json!({"anyOf": [{"type": "string", "minLength": 1}, {"type": "integer"}]}),
         Shape::Number => json!({"type": "number"}),
         Shape::Positive => json!({"type": "number", "exclusiveMinimum": 0}),
         Shape::Fraction => json!({"type": "number", "minimum": 0, "maximum": 1}),
         Shape::Int => json!({"type": "integer"}),
-        Shape::ZeroOrOne => json!({"enum": [0, 1]}),
+        Shape::ZeroOrOne => json!({"enum": [0, 1, false, true]}),
         Shape::Numbers(n) => numbers(n),
         Shape::Range => json!({"anyOf": [{"type": "number"}, numbers(2)]}),
         Shape::Pose => numbers(3),
@@ -585,6 +658,7 @@ fn shape_schema(shape: Shape) -> Json {
         }),
         Shape::Choice(words) => json!({"enum": words}),
         Shape::Words => json!({"type": "array", "items": {"type": "string"}}),
+        Shape::NumberList => json!({"type": "array", "items": {"type": "number"}}),
         Shape::Map(s) => def(s),
         Shape::ListOf(s) => json!({"type": "array", "items": item(s)}),
         Shape::NamedMaps(s) => json!({"type": "object", "additionalProperties": item(s)}),

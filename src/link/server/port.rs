@@ -166,34 +166,7 @@ pub(super) fn answer(
             v.push(out("OK".into()));
             v
         }
-        Request::Status => {
-            let mut v = Vec::new();
-            if let Some(r) = &st.running {
-                v.push(out(format!(
-                    "STATUS {} running {} at {} ({:.1} s)",
-                    r.job.req.id,
-                    describe(&r.job.req),
-                    if r.node.is_empty() { "start" } else { &r.node },
-                    r.t
-                )));
-            }
-            for (i, j) in st.queue.iter().enumerate() {
-                v.push(out(format!(
-                    "STATUS {} queued {} ({} ahead)",
-                    j.req.id,
-                    describe(&j.req),
-                    i + usize::from(st.running.is_some())
-                )));
-            }
-            if let Some(why) = &st.blocked {
-                v.push(out(format!("STATUS waiting: {why}")));
-            }
-            if v.is_empty() {
-                v.push(out("STATUS idle".into()));
-            }
-            v.push(out("OK".into()));
-            v
-        }
+        Request::Status => status(&st, checked),
         Request::Homed | Request::Pose(_) | Request::Release => {
             let fix = match parsed.request {
                 Request::Homed => Fix::Homed,
@@ -215,93 +188,151 @@ pub(super) fn answer(
                 vec![out("OK".into())]
             }
         }
-        Request::Cancel(id) => {
-            if let Some(r) = st.running.as_ref().filter(|r| r.job.req.id == id) {
-                r.cancel.store(true, Ordering::Relaxed);
-                vec![out(format!("OK {id}"))]
-            } else if let Some(i) = st.queue.iter().position(|j| j.req.id == id) {
-                let reason = "cancelled before it started".to_string();
-                Shared::journal(
-                    &mut st,
-                    &Entry::Failed {
-                        id,
-                        reason: reason.clone(),
-                    },
-                )?;
-                let job = st.queue.remove(i).map_or(checked, |j| j.checked);
-                st.finished.insert(id, Some(reason.clone()));
-                vec![
-                    out(format!("OK {id}")),
-                    Out {
-                        text: format!("FAILED {id} {reason}"),
-                        checked: job,
-                    },
-                ]
-            } else if let Some(f) = st.finished.get(&id) {
-                vec![out(format!(
-                    "ERR request {id} already finished ({})",
-                    match f {
-                        None => "done".to_string(),
-                        Some(why) => format!("failed: {why}"),
-                    }
-                ))]
-            } else {
-                let mut ids: Vec<String> = st.queue.iter().map(|j| j.req.id.to_string()).collect();
-                if let Some(r) = &st.running {
-                    ids.insert(0, r.job.req.id.to_string());
-                }
-                vec![out(if ids.is_empty() {
-                    format!("ERR no request {id}: nothing is running or waiting")
-                } else {
-                    format!(
-                        "ERR no request {id} (running or waiting: {})",
-                        ids.join(", ")
-                    )
-                })]
-            }
-        }
-        Request::Fetch { item, from, to } => {
-            if st.closing {
-                return Ok(vec![out("ERR the server is stopping".into())]);
-            }
-            if st.queue.len() >= cfg.max_queue {
-                return Ok(vec![out(format!(
-                    "ERR the queue is full ({} requests waiting): try again later, or CANCEL one",
-                    st.queue.len()
-                ))]);
-            }
-            let req = Accepted {
-                id: st.next_id,
+        Request::Cancel(id) => cancel(&mut st, id, checked)?,
+        Request::Fetch { item, from, to } => fetch(
+            shared,
+            cfg,
+            mission,
+            &mut st,
+            Accepted {
+                id: 0,
                 item,
                 from,
                 to,
-            };
-            if let Err(why) = mission_for(mission, &cfg.ward, &req) {
-                return Ok(vec![out(format!("ERR {why}"))]);
-            }
-            // On disk before the requester hears OK.
+            },
+            checked,
+        )?,
+    })
+}
+
+/// `STATUS`: what runs, what waits and why.
+fn status(st: &State, checked: bool) -> Vec<Out> {
+    let out = |text: String| Out { text, checked };
+    let mut v = Vec::new();
+    if let Some(r) = &st.running {
+        v.push(out(format!(
+            "STATUS {} running {} at {} ({:.1} s)",
+            r.job.req.id,
+            describe(&r.job.req),
+            if r.node.is_empty() { "start" } else { &r.node },
+            r.t
+        )));
+    }
+    for (i, j) in st.queue.iter().enumerate() {
+        v.push(out(format!(
+            "STATUS {} queued {} ({} ahead)",
+            j.req.id,
+            describe(&j.req),
+            i + usize::from(st.running.is_some())
+        )));
+    }
+    if let Some(why) = &st.blocked {
+        v.push(out(format!("STATUS waiting: {why}")));
+    }
+    if v.is_empty() {
+        v.push(out("STATUS idle".into()));
+    }
+    v.push(out("OK".into()));
+    v
+}
+
+/// `CANCEL id`: a running request is halted, a waiting one fails before it starts.
+fn cancel(st: &mut State, id: u64, checked: bool) -> Result<Vec<Out>, String> {
+    let out = |text: String| Out { text, checked };
+    Ok(
+        if let Some(r) = st.running.as_ref().filter(|r| r.job.req.id == id) {
+            r.cancel.store(true, Ordering::Relaxed);
+            vec![out(format!("OK {id}"))]
+        } else if let Some(i) = st.queue.iter().position(|j| j.req.id == id) {
+            let reason = "cancelled before it started".to_string();
             Shared::journal(
-                &mut st,
-                &Entry::Accepted {
-                    id: req.id,
-                    item: req.item.clone(),
-                    from: req.from.clone(),
-                    to: req.to.clone(),
-                    at_ms: unix_ms(),
+                st,
+                &Entry::Failed {
+                    id,
+                    reason: reason.clone(),
                 },
             )?;
-            st.next_id += 1;
-            let id = req.id;
-            let ahead = st.queue.len() + usize::from(st.running.is_some());
-            st.queue.push_back(Job { req, checked });
-            shared.wake.notify_all();
-            let mut v = vec![out(format!("OK {id}"))];
-            if ahead > 0 {
-                v.push(out(format!("PROGRESS {id} queued, {ahead} ahead")));
+            let job = st.queue.remove(i).map_or(checked, |j| j.checked);
+            st.finished.insert(id, Some(reason.clone()));
+            vec![
+                out(format!("OK {id}")),
+                Out {
+                    text: format!("FAILED {id} {reason}"),
+                    checked: job,
+                },
+            ]
+        } else if let Some(f) = st.finished.get(&id) {
+            vec![out(format!(
+                "ERR request {id} already finished ({})",
+                match f {
+                    None => "done".to_string(),
+                    Some(why) => format!("failed: {why}"),
+                }
+            ))]
+        } else {
+            let mut ids: Vec<String> = st.queue.iter().map(|j| j.req.id.to_string()).collect();
+            if let Some(r) = &st.running {
+                ids.insert(0, r.job.req.id.to_string());
             }
-            v
-        }
-    })
+            vec![out(if ids.is_empty() {
+                format!("ERR no request {id}: nothing is running or waiting")
+            } else {
+                format!(
+                    "ERR no request {id} (running or waiting: {})",
+                    ids.join(", ")
+                )
+            })]
+        },
+    )
+}
+
+/// `FETCH`: checked against the mission and the ward, on disk, then queued.
+fn fetch(
+    shared: &Shared,
+    cfg: &ServeConfig,
+    mission: &Tree,
+    st: &mut State,
+    req: Accepted,
+    checked: bool,
+) -> Result<Vec<Out>, String> {
+    let out = |text: String| Out { text, checked };
+    if st.closing {
+        return Ok(vec![out("ERR the server is stopping".into())]);
+    }
+    if st.queue.len() >= cfg.max_queue {
+        return Ok(vec![out(format!(
+            "ERR the queue is full ({} requests waiting): try again later, or CANCEL one",
+            st.queue.len()
+        ))]);
+    }
+    let req = Accepted {
+        id: st.next_id,
+        ..req
+    };
+    if let Err(why) = mission_for(mission, &cfg.ward, &req) {
+        return Ok(vec![out(format!("ERR {why}"))]);
+    }
+    // On disk before the requester hears OK.
+    Shared::journal(
+        st,
+        &Entry::Accepted {
+            id: req.id,
+            item: req.item.clone(),
+            from: req.from.clone(),
+            to: req.to.clone(),
+            at_ms: unix_ms(),
+        },
+    )?;
+    st.next_id += 1;
+    let id = req.id;
+    let ahead = st.queue.len() + usize::from(st.running.is_some());
+    st.queue.push_back(Job { req, checked });
+    shared.wake.notify_all();
+    let mut v = vec![out(format!("OK {id}"))];
+    if ahead > 0 {
+        v.push(out(format!("PROGRESS {id} queued, {ahead} ahead")));
+    }
+    Ok(v)
 }
 
 pub(super) fn describe(r: &Accepted) -> String {

@@ -184,55 +184,8 @@ pub(super) fn work<R: Robot + 'static>(
     let mut alive = Instant::now();
     loop {
         // A technician's word, or the next job, journaled as started.
-        enum Next {
-            Fix(Fix),
-            Job(Job, Arc<AtomicBool>),
-            Connect,
-            KeepAlive,
-        }
-        let next = {
-            let Ok(mut st) = shared.state.lock() else {
-                return;
-            };
-            loop {
-                if st.closing || stop.load(Ordering::Relaxed) {
-                    return;
-                }
-                if let Some(fix) = st.fix.take() {
-                    break Next::Fix(fix);
-                }
-                if standing.robot.is_some() && alive.elapsed() > KEEP_ALIVE {
-                    break Next::KeepAlive;
-                }
-                if !st.queue.is_empty() {
-                    if standing.robot.is_none() {
-                        break Next::Connect;
-                    }
-                    st.blocked = standing.blocked();
-                    if st.blocked.is_none() {
-                        break Next::Job(
-                            match st.queue.pop_front() {
-                                Some(j) => j,
-                                None => continue,
-                            },
-                            Arc::new(AtomicBool::new(false)),
-                        );
-                    }
-                    if said_blocked != st.blocked {
-                        said_blocked = st.blocked.clone();
-                        if let Some(why) = &st.blocked {
-                            shared.say(
-                                format!("ERR {} request(s) wait: {why}", st.queue.len()),
-                                false,
-                            );
-                        }
-                    }
-                }
-                st = match shared.wake.wait_timeout(st, Duration::from_millis(200)) {
-                    Ok((g, _)) => g,
-                    Err(_) => return,
-                };
-            }
+        let Some(next) = next(shared, stop, &standing, alive, &mut said_blocked) else {
+            return;
         };
         let (job, cancel) = match next {
             Next::KeepAlive => {
@@ -259,22 +212,7 @@ pub(super) fn work<R: Robot + 'static>(
                     record(shared, &mut standing);
                 }
                 if let Err(why) = connected {
-                    // Each waiting request fails in turn, as before: the robot cannot be reached.
-                    let Ok(mut st) = shared.state.lock() else {
-                        return;
-                    };
-                    if let Some(job) = st.queue.pop_front() {
-                        let id = job.req.id;
-                        let entry = Entry::Failed {
-                            id,
-                            reason: why.clone(),
-                        };
-                        if let Err(e) = Shared::journal(&mut st, &entry) {
-                            shared.say(format!("ERR {e}"), job.checked);
-                        }
-                        st.finished.insert(id, Some(why.clone()));
-                        shared.say(format!("FAILED {id} {why}"), job.checked);
-                    }
+                    fail_first_waiting(shared, &why);
                 }
                 continue;
             }
@@ -322,40 +260,137 @@ pub(super) fn work<R: Robot + 'static>(
         );
         let outcome = run_one(shared, cfg, &template, &job, cancel, stop, &mut standing);
         record(shared, &mut standing);
-        let Ok(mut st) = shared.state.lock() else {
+        if !finish(shared, stop, id, checked, outcome) {
             return;
-        };
-        st.running = None;
-        let interrupted = stop.load(Ordering::Relaxed) && outcome.is_err();
-        let (entry, line) = match outcome {
-            Ok(()) => (Entry::Done { id }, format!("DONE {id}")),
-            Err(reason) => {
-                let reason = if interrupted {
-                    format!("interrupted: errand serve was stopped ({reason})")
-                } else {
-                    reason
-                };
-                (
-                    Entry::Failed {
-                        id,
-                        reason: reason.clone(),
-                    },
-                    format!("FAILED {id} {reason}"),
-                )
-            }
-        };
-        if let Err(why) = Shared::journal(&mut st, &entry) {
-            shared.say(format!("ERR {why}"), checked);
         }
-        st.finished.insert(
-            id,
-            match &entry {
-                Entry::Failed { reason, .. } => Some(reason.clone()),
-                _ => None,
-            },
-        );
-        shared.say(line, checked);
     }
+}
+
+/// What the worker does next.
+enum Next {
+    /// A technician's word (`HERE`, `RELEASED`, ...).
+    Fix(Fix),
+    /// The next request, with its cancel flag.
+    Job(Job, Arc<AtomicBool>),
+    /// Requests wait and there is no robot.
+    Connect,
+    /// Idle long enough to tell the robot the link is there.
+    KeepAlive,
+}
+
+/// Waits for what the worker does next; `None` when the server closes.
+fn next<R: Robot>(
+    shared: &Shared,
+    stop: &AtomicBool,
+    standing: &Standing<R>,
+    alive: Instant,
+    said_blocked: &mut Option<String>,
+) -> Option<Next> {
+    let Ok(mut st) = shared.state.lock() else {
+        return None;
+    };
+    loop {
+        if st.closing || stop.load(Ordering::Relaxed) {
+            return None;
+        }
+        if let Some(fix) = st.fix.take() {
+            break Some(Next::Fix(fix));
+        }
+        if standing.robot.is_some() && alive.elapsed() > KEEP_ALIVE {
+            break Some(Next::KeepAlive);
+        }
+        if !st.queue.is_empty() {
+            if standing.robot.is_none() {
+                break Some(Next::Connect);
+            }
+            st.blocked = standing.blocked();
+            if st.blocked.is_none() {
+                break Some(Next::Job(
+                    match st.queue.pop_front() {
+                        Some(j) => j,
+                        None => continue,
+                    },
+                    Arc::new(AtomicBool::new(false)),
+                ));
+            }
+            if *said_blocked != st.blocked {
+                said_blocked.clone_from(&st.blocked);
+                if let Some(why) = &st.blocked {
+                    shared.say(
+                        format!("ERR {} request(s) wait: {why}", st.queue.len()),
+                        false,
+                    );
+                }
+            }
+        }
+        st = match shared.wake.wait_timeout(st, Duration::from_millis(200)) {
+            Ok((g, _)) => g,
+            Err(_) => return None,
+        };
+    }
+}
+
+/// The robot cannot be reached: the first waiting request fails (each in turn, as before).
+fn fail_first_waiting(shared: &Shared, why: &str) {
+    let Ok(mut st) = shared.state.lock() else {
+        return;
+    };
+    if let Some(job) = st.queue.pop_front() {
+        let id = job.req.id;
+        let entry = Entry::Failed {
+            id,
+            reason: why.to_string(),
+        };
+        if let Err(e) = Shared::journal(&mut st, &entry) {
+            shared.say(format!("ERR {e}"), job.checked);
+        }
+        st.finished.insert(id, Some(why.to_string()));
+        shared.say(format!("FAILED {id} {why}"), job.checked);
+    }
+}
+
+/// Journals and says how request `id` ended; false when the state is gone.
+fn finish(
+    shared: &Shared,
+    stop: &AtomicBool,
+    id: u64,
+    checked: bool,
+    outcome: Result<(), String>,
+) -> bool {
+    let Ok(mut st) = shared.state.lock() else {
+        return false;
+    };
+    st.running = None;
+    let interrupted = stop.load(Ordering::Relaxed) && outcome.is_err();
+    let (entry, line) = match outcome {
+        Ok(()) => (Entry::Done { id }, format!("DONE {id}")),
+        Err(reason) => {
+            let reason = if interrupted {
+                format!("interrupted: errand serve was stopped ({reason})")
+            } else {
+                reason
+            };
+            (
+                Entry::Failed {
+                    id,
+                    reason: reason.clone(),
+                },
+                format!("FAILED {id} {reason}"),
+            )
+        }
+    };
+    if let Err(why) = Shared::journal(&mut st, &entry) {
+        shared.say(format!("ERR {why}"), checked);
+    }
+    st.finished.insert(
+        id,
+        match &entry {
+            Entry::Failed { reason, .. } => Some(reason.clone()),
+            _ => None,
+        },
+    );
+    shared.say(line, checked);
+    true
 }
 
 #[allow(clippy::too_many_arguments)]

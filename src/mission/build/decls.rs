@@ -109,6 +109,38 @@ impl<'a> Builder<'a> {
             return None;
         };
         // Action outputs are blackboard variables of the scope that uses the action.
+        self.output_vars(file_ctx, value, tree_key, tree_v, &mut vars);
+        let mission_name = name.clone().unwrap_or_else(|| "mission".into());
+        let mut compile = Scope::new();
+        for v in &vars {
+            compile.push_dynamic(v.name.clone(), v.initial.clone());
+        }
+        self.scopes.push(ScopeDecl {
+            mission: mission_name.clone(),
+            vars,
+        });
+        self.compile_scopes.push(compile);
+        let root = self.node(file_ctx, tree_v, parent_path, None)?;
+        Some((
+            root,
+            Header {
+                name: mission_name,
+                params,
+                on_halt,
+            },
+        ))
+    }
+
+    /// Adds the outputs of the actions `tree_v` uses to `vars`; a declared variable of another
+    /// type by an output's name is reported.
+    fn output_vars(
+        &mut self,
+        file_ctx: Ctx,
+        value: &Value,
+        tree_key: &Key,
+        tree_v: &Value,
+        vars: &mut Vec<Var>,
+    ) {
         let mut used = Vec::new();
         self.actions_in(tree_v, &mut used);
         for spec in used {
@@ -148,25 +180,6 @@ impl<'a> Builder<'a> {
                 }
             }
         }
-        let mission_name = name.clone().unwrap_or_else(|| "mission".into());
-        let mut compile = Scope::new();
-        for v in &vars {
-            compile.push_dynamic(v.name.clone(), v.initial.clone());
-        }
-        self.scopes.push(ScopeDecl {
-            mission: mission_name.clone(),
-            vars,
-        });
-        self.compile_scopes.push(compile);
-        let root = self.node(file_ctx, tree_v, parent_path, None)?;
-        Some((
-            root,
-            Header {
-                name: mission_name,
-                params,
-                on_halt,
-            },
-        ))
     }
 
     /// Parses `on_halt:`: `hold`, `release`, or `{carry_to: LOCATION}`.
@@ -261,75 +274,10 @@ impl<'a> Builder<'a> {
             }
             let (ty, default, doc) = match &val.kind {
                 Kind::Map(_) if val.get("type").is_some() => {
-                    let mut ty = None;
-                    let mut default = None;
-                    let mut doc = None;
-                    for (pk, pv) in val.as_map().unwrap_or_default() {
-                        match pk.name.as_str() {
-                            "type" => match pv
-                                .as_str()
-                                .map(|s| (s, ValueType::from_name(s, &types::TYPES)))
-                            {
-                                Some((_, Some(t))) => ty = Some(t),
-                                Some((s, None)) => {
-                                    self.err(
-                                        ctx,
-                                        "mission::param_type",
-                                        pv.span,
-                                        format!("unknown type `{s}`"),
-                                        "not a type",
-                                    );
-                                    let names = ValueType::all(&types::TYPES)
-                                        .into_iter()
-                                        .map(|t| t.name())
-                                        .collect::<Vec<_>>();
-                                    match did_you_mean(s, names.iter().copied()) {
-                                        Some(n) => self.help(format!("did you mean `{n}`?")),
-                                        None => {
-                                            let also: Vec<&str> = ValueType::ALIASES
-                                                .iter()
-                                                .map(|(a, _)| *a)
-                                                .collect();
-                                            self.help(format!(
-                                                "types: {} (also written: {}); docs/missions.md has them all",
-                                                names.join(", "),
-                                                also.join(", ")
-                                            ))
-                                        }
-                                    }
-                                }
-                                None => {
-                                    self.err(
-                                        ctx,
-                                        "mission::param_type",
-                                        pv.span,
-                                        format!("`type` is a type name, found {}", pv.describe()),
-                                        "expected a type name",
-                                    );
-                                }
-                            },
-                            "default" => default = Some(pv),
-                            "doc" => doc = pv.as_str().map(str::to_string),
-                            other => {
-                                let msg = format!(
-                                    "unknown key `{other}` in the declaration of `{}`",
-                                    k.name
-                                );
-                                self.err(
-                                    ctx,
-                                    "mission::param_key",
-                                    pk.span,
-                                    msg,
-                                    "not type, default or doc",
-                                );
-                                if let Some(s) = did_you_mean(other, ["type", "default", "doc"]) {
-                                    self.help(format!("did you mean `{s}`?"));
-                                }
-                            }
-                        }
-                    }
-                    let Some(ty) = ty else { continue };
-                    (ty, default, doc)
+                    let Some(decl) = self.typed_decl(ctx, k, val) else {
+                        continue;
+                    };
+                    decl
                 }
                 Kind::Map(_) => {
                     self.err(
@@ -408,6 +356,79 @@ impl<'a> Builder<'a> {
             });
         }
         out
+    }
+
+    /// A declaration written out, `{ type: T, default: V, doc: TEXT }`: its type, default and
+    /// doc; `None` when its type is missing or unknown (reported).
+    fn typed_decl<'v>(
+        &mut self,
+        ctx: Ctx,
+        k: &Key,
+        val: &'v Value,
+    ) -> Option<(ValueType, Option<&'v Value>, Option<String>)> {
+        let mut ty = None;
+        let mut default = None;
+        let mut doc = None;
+        for (pk, pv) in val.as_map().unwrap_or_default() {
+            match pk.name.as_str() {
+                "type" => match pv
+                    .as_str()
+                    .map(|s| (s, ValueType::from_name(s, &types::TYPES)))
+                {
+                    Some((_, Some(t))) => ty = Some(t),
+                    Some((s, None)) => {
+                        self.err(
+                            ctx,
+                            "mission::param_type",
+                            pv.span,
+                            format!("unknown type `{s}`"),
+                            "not a type",
+                        );
+                        let names = ValueType::all(&types::TYPES)
+                            .into_iter()
+                            .map(|t| t.name())
+                            .collect::<Vec<_>>();
+                        match did_you_mean(s, names.iter().copied()) {
+                            Some(n) => self.help(format!("did you mean `{n}`?")),
+                            None => {
+                                let also: Vec<&str> =
+                                    ValueType::ALIASES.iter().map(|(a, _)| *a).collect();
+                                self.help(format!(
+                                    "types: {} (also written: {}); docs/missions.md has them all",
+                                    names.join(", "),
+                                    also.join(", ")
+                                ))
+                            }
+                        }
+                    }
+                    None => {
+                        self.err(
+                            ctx,
+                            "mission::param_type",
+                            pv.span,
+                            format!("`type` is a type name, found {}", pv.describe()),
+                            "expected a type name",
+                        );
+                    }
+                },
+                "default" => default = Some(pv),
+                "doc" => doc = pv.as_str().map(str::to_string),
+                other => {
+                    let msg = format!("unknown key `{other}` in the declaration of `{}`", k.name);
+                    self.err(
+                        ctx,
+                        "mission::param_key",
+                        pk.span,
+                        msg,
+                        "not type, default or doc",
+                    );
+                    if let Some(s) = did_you_mean(other, ["type", "default", "doc"]) {
+                        self.help(format!("did you mean `{s}`?"));
+                    }
+                }
+            }
+        }
+        Some((ty?, default, doc))
     }
 
     /// The action specs a tree value uses (by key), each once.

@@ -46,90 +46,11 @@ impl<'a> Builder<'a> {
         parent: &str,
         index: Option<usize>,
     ) -> Option<NodeId> {
-        let entries = match &v.kind {
-            Kind::Map(e) => e,
-            Kind::Str(s) => {
-                let s = s.trim();
-                if self.lookup(s).is_some() {
-                    let msg = format!("`{s}` needs its arguments: write `{s}: ...`");
-                    self.err(
-                        ctx,
-                        "mission::node_shape",
-                        v.span,
-                        msg,
-                        "a node is `kind: arguments`",
-                    );
-                    self.help(format!("e.g. `- {s}: {{}}` when it takes none"));
-                } else if s.contains(" - ") || s.contains(": ") {
-                    let msg =
-                        "this is text, not a node: the lines after it seem to be indented wrongly"
-                            .to_string();
-                    self.err(
-                        ctx,
-                        "mission::indentation",
-                        v.span,
-                        msg,
-                        "several lines folded into one",
-                    );
-                    self.help("items of a list start with `- ` at the same indentation; a node's arguments are indented under it");
-                } else {
-                    self.unknown_node(ctx, s, v.span);
-                }
-                return None;
-            }
-            Kind::Null => {
-                self.err(
-                    ctx,
-                    "mission::node_shape",
-                    v.span,
-                    "a node is missing here".into(),
-                    "expected a node",
-                );
-                self.help("write a node, e.g. `sequence: [...]` or `navigate: { to: dock }`");
-                return None;
-            }
-            _ => {
-                let msg = format!("expected a node, found {}", v.describe());
-                self.err(ctx, "mission::node_shape", v.span, msg, "not a node");
-                self.help("a node is a mapping with one key, its kind: `navigate: { to: or_3 }`");
-                return None;
-            }
+        let Kind::Map(entries) = &v.kind else {
+            self.not_a_node(ctx, v);
+            return None;
         };
-        let mut kind: Option<(&Key, &Value)> = None;
-        let mut name_v = None;
-        let mut when_v = None;
-        for (k, val) in entries {
-            match k.name.as_str() {
-                "name" => name_v = Some(val),
-                "when" => when_v = Some((k, val)),
-                _ if kind.is_none() => kind = Some((k, val)),
-                other => {
-                    let first = kind.map(|(k, _)| k.name.clone()).unwrap_or_default();
-                    let is_arg_of_first = self
-                        .lookup(&first)
-                        .is_some_and(|s| s.args().iter().any(|a| a.name == other) || other == "do");
-                    if is_arg_of_first {
-                        let msg = format!(
-                            "`{other}` is not a node; it looks like an argument of `{first}`"
-                        );
-                        self.err(
-                            ctx,
-                            "mission::indentation",
-                            k.span,
-                            msg,
-                            "at the indentation of a node",
-                        );
-                        self.help(format!(
-                            "indent `{other}` under `{first}:` to make it an argument"
-                        ));
-                    } else {
-                        let msg = format!("one node per list item: found `{first}` and `{other}`");
-                        self.err(ctx, "mission::two_nodes", k.span, msg, "a second node here");
-                        self.help("start each node with its own `- ` in the parent's list");
-                    }
-                }
-            }
-        }
+        let (kind, name_v, when_v) = self.node_keys(ctx, entries);
         let Some((key, body)) = kind else {
             let span = entries.first().map_or(v.span, |(k, _)| k.span);
             self.err(
@@ -204,6 +125,105 @@ impl<'a> Builder<'a> {
         Some(id)
     }
 
+    /// Why `v`, which is not a mapping, is no node.
+    fn not_a_node(&mut self, ctx: Ctx, v: &Value) {
+        match &v.kind {
+            Kind::Str(s) => {
+                let s = s.trim();
+                if self.lookup(s).is_some() {
+                    let msg = format!("`{s}` needs its arguments: write `{s}: ...`");
+                    self.err(
+                        ctx,
+                        "mission::node_shape",
+                        v.span,
+                        msg,
+                        "a node is `kind: arguments`",
+                    );
+                    self.help(format!("e.g. `- {s}: {{}}` when it takes none"));
+                } else if s.contains(" - ") || s.contains(": ") {
+                    let msg =
+                        "this is text, not a node: the lines after it seem to be indented wrongly"
+                            .to_string();
+                    self.err(
+                        ctx,
+                        "mission::indentation",
+                        v.span,
+                        msg,
+                        "several lines folded into one",
+                    );
+                    self.help("items of a list start with `- ` at the same indentation; a node's arguments are indented under it");
+                } else {
+                    self.unknown_node(ctx, s, v.span);
+                }
+            }
+            Kind::Null => {
+                self.err(
+                    ctx,
+                    "mission::node_shape",
+                    v.span,
+                    "a node is missing here".into(),
+                    "expected a node",
+                );
+                self.help("write a node, e.g. `sequence: [...]` or `navigate: { to: dock }`");
+            }
+            _ => {
+                let msg = format!("expected a node, found {}", v.describe());
+                self.err(ctx, "mission::node_shape", v.span, msg, "not a node");
+                self.help("a node is a mapping with one key, its kind: `navigate: { to: or_3 }`");
+            }
+        }
+    }
+
+    /// A node's keys: its kind (the first other key, with its body), `name:` and `when:`;
+    /// a second kind is reported.
+    #[allow(clippy::type_complexity)]
+    fn node_keys<'v>(
+        &mut self,
+        ctx: Ctx,
+        entries: &'v [(Key, Value)],
+    ) -> (
+        Option<(&'v Key, &'v Value)>,
+        Option<&'v Value>,
+        Option<(&'v Key, &'v Value)>,
+    ) {
+        let mut kind: Option<(&'v Key, &'v Value)> = None;
+        let mut name_v = None;
+        let mut when_v = None;
+        for (k, val) in entries {
+            match k.name.as_str() {
+                "name" => name_v = Some(val),
+                "when" => when_v = Some((k, val)),
+                _ if kind.is_none() => kind = Some((k, val)),
+                other => {
+                    let first = kind.map(|(k, _)| k.name.clone()).unwrap_or_default();
+                    let is_arg_of_first = self
+                        .lookup(&first)
+                        .is_some_and(|s| s.args().iter().any(|a| a.name == other) || other == "do");
+                    if is_arg_of_first {
+                        let msg = format!(
+                            "`{other}` is not a node; it looks like an argument of `{first}`"
+                        );
+                        self.err(
+                            ctx,
+                            "mission::indentation",
+                            k.span,
+                            msg,
+                            "at the indentation of a node",
+                        );
+                        self.help(format!(
+                            "indent `{other}` under `{first}:` to make it an argument"
+                        ));
+                    } else {
+                        let msg = format!("one node per list item: found `{first}` and `{other}`");
+                        self.err(ctx, "mission::two_nodes", k.span, msg, "a second node here");
+                        self.help("start each node with its own `- ` in the parent's list");
+                    }
+                }
+            }
+        }
+        (kind, name_v, when_v)
+    }
+
     /// Splits a node's body into its arguments and its children, by the node's shape.
     #[allow(clippy::type_complexity)]
     pub(super) fn split<'v>(
@@ -223,35 +243,7 @@ impl<'a> Builder<'a> {
                 &[]
             }
             (Children::Many, Kind::Map(entries)) => {
-                match body.get("do") {
-                    Some(Value {
-                        kind: Kind::Seq(items),
-                        ..
-                    }) => children.extend(items.iter()),
-                    Some(other) => {
-                        let msg = format!(
-                            "`{n}` takes a list of children under `do:`, found {}",
-                            other.describe()
-                        );
-                        self.err(ctx, "mission::children", other.span, msg, "expected a list");
-                        self.help(
-                            "write each child as a list item: `do:` then lines starting with `- `",
-                        );
-                        ok = false;
-                    }
-                    None => {
-                        let msg = format!("`{n}` has no children");
-                        self.err(
-                            ctx,
-                            "mission::children",
-                            key.span,
-                            msg,
-                            "expected `do:` with a list",
-                        );
-                        self.help(format!("write `{n}: [child, ...]`, or `{n}: {{ ..., do: [child, ...] }}` with arguments"));
-                        ok = false;
-                    }
-                }
+                ok &= self.many_under_do(ctx, n, key, body, &mut children);
                 entries
             }
             (Children::Many, _) => {
@@ -336,6 +328,69 @@ impl<'a> Builder<'a> {
                 }
             },
         };
+        ok &= self.named_args(ctx, spec, key, arg_entries, &mut args);
+        if spec.children() == Children::Many && children.is_empty() && ok {
+            let msg = format!("`{n}` has no children");
+            let span = shown_span(body, key);
+            self.err(ctx, "mission::empty", span, msg, "empty");
+            self.help(format!("give `{n}` at least one child node, or remove it"));
+            ok = false;
+        }
+        ok.then_some((args, children))
+    }
+
+    /// The children of a node that takes many, given under `do:` beside its arguments; false
+    /// when they are not there.
+    fn many_under_do<'v>(
+        &mut self,
+        ctx: Ctx,
+        n: &str,
+        key: &Key,
+        body: &'v Value,
+        children: &mut Vec<&'v Value>,
+    ) -> bool {
+        match body.get("do") {
+            Some(Value {
+                kind: Kind::Seq(items),
+                ..
+            }) => children.extend(items.iter()),
+            Some(other) => {
+                let msg = format!(
+                    "`{n}` takes a list of children under `do:`, found {}",
+                    other.describe()
+                );
+                self.err(ctx, "mission::children", other.span, msg, "expected a list");
+                self.help("write each child as a list item: `do:` then lines starting with `- `");
+                return false;
+            }
+            None => {
+                let msg = format!("`{n}` has no children");
+                self.err(
+                    ctx,
+                    "mission::children",
+                    key.span,
+                    msg,
+                    "expected `do:` with a list",
+                );
+                self.help(format!("write `{n}: [child, ...]`, or `{n}: {{ ..., do: [child, ...] }}` with arguments"));
+                return false;
+            }
+        }
+        true
+    }
+
+    /// The arguments written under a node, each one it declares; every required one given.
+    /// False when one is unknown or missing.
+    fn named_args<'v>(
+        &mut self,
+        ctx: Ctx,
+        spec: Spec<'a>,
+        key: &Key,
+        arg_entries: &'v [(Key, Value)],
+        args: &mut Vec<(&'static ArgSpec, &'v Value)>,
+    ) -> bool {
+        let n = spec.name();
+        let mut ok = true;
         for (k, val) in arg_entries {
             if k.name == "do" && spec.children() != Children::None {
                 continue;
@@ -379,14 +434,7 @@ impl<'a> Builder<'a> {
                 self.help(format!("`{}`: {}", a.name, a.doc));
             }
         }
-        if spec.children() == Children::Many && children.is_empty() && ok {
-            let msg = format!("`{n}` has no children");
-            let span = shown_span(body, key);
-            self.err(ctx, "mission::empty", span, msg, "empty");
-            self.help(format!("give `{n}` at least one child node, or remove it"));
-            ok = false;
-        }
-        ok.then_some((args, children))
+        ok
     }
 
     /// Makes the node kind from checked arguments.
