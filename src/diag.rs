@@ -100,7 +100,7 @@ pub fn allow_paths_outside(allow: bool) {
 /// mission's, the map's): `../../etc/shadow` and a symbolic link out are refused before anything
 /// is read, so nothing of another file is ever shown. A path that does not exist is let through
 /// (reading it then fails, showing nothing of it).
-pub fn inside(path: &Path, root: &Path) -> Result<(), String> {
+pub fn inside(path: &Path, root: &Path) -> Result<(), Outside> {
     if ALLOW_OUTSIDE.load(std::sync::atomic::Ordering::Relaxed) {
         return Ok(());
     }
@@ -115,13 +115,29 @@ pub fn inside(path: &Path, root: &Path) -> Result<(), String> {
     if p.starts_with(&r) {
         Ok(())
     } else {
-        Err(format!(
-            "{} leads outside {} (to {}); errand follows paths in data files only within the directory they belong to",
-            path.display(),
-            root.display(),
-            p.display()
-        ))
+        Err(Outside {
+            path: path.to_path_buf(),
+            root: root.to_path_buf(),
+            to: p,
+        })
     }
+}
+
+/// A path in a data file that leads outside the directory it belongs to ([`inside`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{} leads outside {} (to {}); errand follows paths in data files only within the directory they belong to",
+    path.display(),
+    root.display(),
+    to.display()
+)]
+pub struct Outside {
+    /// The path as the file names it, joined to its directory.
+    pub path: std::path::PathBuf,
+    /// The directory it must stay in.
+    pub root: std::path::PathBuf,
+    /// Where it really leads.
+    pub to: std::path::PathBuf,
 }
 
 /// The help for a path refused by [`inside`].

@@ -17,8 +17,6 @@ use support::root;
 struct Format {
     schema: &'static str,
     base: Json,
-    /// (`$defs` name, or "" for the top level; key; JSON pointer into `base`).
-    places: Vec<(&'static str, &'static str, &'static str)>,
     setup: fn(&Path),
     load: fn(&Path) -> Vec<String>,
     file: &'static str,
@@ -53,14 +51,6 @@ fn formats() -> Vec<Format> {
                 &std::fs::read_to_string(root().join("templates/library.yaml")).unwrap(),
             )
             .unwrap(),
-            places: vec![
-                ("instrument", "weight_g", "/instruments/0/weight_g"),
-                (
-                    "instrument",
-                    "magnet_current_a",
-                    "/instruments/0/magnet_current_a",
-                ),
-            ],
             setup: |dir| {
                 for e in std::fs::read_dir(root().join("templates")).unwrap() {
                     let e = e.unwrap();
@@ -84,23 +74,6 @@ fn formats() -> Vec<Format> {
                 "lighting_gain": 1.0,
                 "arm_offset": [0.01, 0.01],
             }),
-            places: vec![
-                ("noise", "encoder", "/noise/encoder"),
-                ("noise", "slip", "/noise/slip"),
-                ("noise", "heading_drift", "/noise/heading_drift"),
-                ("noise", "sonar_m", "/noise/sonar_m"),
-                ("obstacle", "from_s", "/obstacles/0/from_s"),
-                ("obstacle", "until_s", "/obstacles/0/until_s"),
-                ("obstacle", "speed", "/obstacles/0/speed"),
-                ("faults", "slip", "/faults/slip"),
-                ("faults", "stick", "/faults/stick"),
-                ("faults", "stick_abrupt", "/faults/stick_abrupt"),
-                ("faults", "smudge", "/faults/smudge"),
-                ("faults", "sonar_dropout", "/faults/sonar_dropout"),
-                ("faults", "sonar_ghost", "/faults/sonar_ghost"),
-                ("", "lighting_gain", "/lighting_gain"),
-                ("", "arm_offset", "/arm_offset"),
-            ],
             setup: |_| {},
             load: |p| messages(errand::sim::Scenario::load(p).map(|_| ())),
             file: "scenario.yaml",
@@ -113,11 +86,6 @@ fn formats() -> Vec<Format> {
                           "tray_camera": {"calibration": "tray_camera.yaml", "height_m": 0.4, "tilt_deg": 0}},
                 "locations": {"dock": {"pose": [1.75, 2.75, 1.5], "kind": "dock"}},
             }),
-            places: vec![
-                ("robot", "radius_m", "/robot/radius_m"),
-                ("tray_camera", "height_m", "/robot/tray_camera/height_m"),
-                ("tray_camera", "tilt_deg", "/robot/tray_camera/tilt_deg"),
-            ],
             setup: copy_ward_map,
             load: |p| messages(errand::world::Ward::load(p).map(|_| ())),
             file: "locations.yaml",
@@ -132,23 +100,6 @@ fn formats() -> Vec<Format> {
                 "blocked_corridor": {"chance": 0.2, "from_s": [0, 300], "for_s": [30, 240]},
                 "person_crossing": {"chance": 0.5, "from_s": [0, 200], "speed": [0.4, 1.4]},
             }),
-            places: vec![
-                ("", "slip", "/slip"),
-                ("", "stick", "/stick"),
-                ("", "smudge", "/smudge"),
-                ("", "lighting_gain", "/lighting_gain"),
-                ("", "sonar_dropout", "/sonar_dropout"),
-                ("", "sonar_ghost", "/sonar_ghost"),
-                ("", "wheel_slip", "/wheel_slip"),
-                ("", "heading_drift", "/heading_drift"),
-                ("", "arm_offset_m", "/arm_offset_m"),
-                ("blocked_corridor", "chance", "/blocked_corridor/chance"),
-                ("blocked_corridor", "from_s", "/blocked_corridor/from_s"),
-                ("blocked_corridor", "for_s", "/blocked_corridor/for_s"),
-                ("person_crossing", "chance", "/person_crossing/chance"),
-                ("person_crossing", "from_s", "/person_crossing/from_s"),
-                ("person_crossing", "speed", "/person_crossing/speed"),
-            ],
             setup: |_| {},
             load: |p| messages(errand::study::Profile::load(p).map(|_| ())),
             file: "faults.yaml",
@@ -156,28 +107,23 @@ fn formats() -> Vec<Format> {
     ]
 }
 
-/// The bounds the schema gives a property: (minimum, inclusive) and (maximum, inclusive), on
-/// the property itself or on each of its items (a list of numbers, `[low, high]`).
 /// A schema's (least, most): each with whether it is allowed itself.
 type Edges = (Option<(f64, bool)>, Option<(f64, bool)>);
 
+/// The bounds the schema gives a property: on the property itself or on each of its items (a
+/// list of numbers, `[low, high]`).
 fn schema_bounds(p: &Json) -> Edges {
     let one = |p: &Json| {
-        let min = p
-            .get("minimum")
-            .map(|x| (x.as_f64().unwrap(), true))
-            .or_else(|| {
-                p.get("exclusiveMinimum")
-                    .map(|x| (x.as_f64().unwrap(), false))
-            });
-        let max = p
-            .get("maximum")
-            .map(|x| (x.as_f64().unwrap(), true))
-            .or_else(|| {
-                p.get("exclusiveMaximum")
-                    .map(|x| (x.as_f64().unwrap(), false))
-            });
-        (min, max)
+        let edge = |inclusive: &str, exclusive: &str| {
+            let at = |k: &str| p.get(k).and_then(Json::as_f64);
+            at(inclusive)
+                .map(|x| (x, true))
+                .or_else(|| at(exclusive).map(|x| (x, false)))
+        };
+        (
+            edge("minimum", "exclusiveMinimum"),
+            edge("maximum", "exclusiveMaximum"),
+        )
     };
     let direct = one(p);
     if direct != (None, None) {
@@ -220,6 +166,43 @@ fn bounded(schema: &Json) -> Bounded {
     out
 }
 
+/// Where in `doc` the key `key` of a `def` mapping is: at the top for "", else under a key
+/// named after the section (`noise`, `tray_camera`; `obstacles` and `instruments` for one of
+/// their items).
+fn place(doc: &Json, def: &str, key: &str) -> Option<String> {
+    fn walk(v: &Json, at: String, out: &mut Vec<String>) {
+        match v {
+            Json::Object(m) => {
+                for (k, x) in m {
+                    out.push(format!("{at}/{k}"));
+                    walk(x, format!("{at}/{k}"), out);
+                }
+            }
+            Json::Array(items) => {
+                for (i, x) in items.iter().enumerate() {
+                    walk(x, format!("{at}/{i}"), out);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut all = Vec::new();
+    walk(doc, String::new(), &mut all);
+    all.into_iter().find(|p| {
+        let Some(parent) = p.strip_suffix(&format!("/{key}")) else {
+            return false;
+        };
+        let named: Vec<&str> = parent
+            .split('/')
+            .filter(|s| !s.is_empty() && s.parse::<usize>().is_err())
+            .collect();
+        match named.last() {
+            None => def.is_empty(),
+            Some(last) => *last == def || *last == format!("{def}s"),
+        }
+    })
+}
+
 /// `base` with the number(s) at `pointer` set to `x` (each of a list's).
 fn with_value(base: &Json, pointer: &str, x: f64) -> Json {
     let mut doc = base.clone();
@@ -259,8 +242,7 @@ fn every_range_a_schema_publishes_is_the_one_its_loader_enforces() {
             f.schema
         );
         for (def, key, (min, max)) in bounded(&schema) {
-            let Some(&(_, _, pointer)) = f.places.iter().find(|(d, k, _)| *d == def && *k == key)
-            else {
+            let Some(pointer) = place(&f.base, &def, &key) else {
                 failures.push(format!(
                     "{}: `{key}` in `{def}` is bounded in the schema but not tried here: add its place",
                     f.schema
@@ -278,14 +260,14 @@ fn every_range_a_schema_publishes_is_the_one_its_loader_enforces() {
                     (false, false) => (x - tiny, x),
                 };
                 tried += 1;
-                let ok = load(&with_value(&f.base, pointer, inside));
+                let ok = load(&with_value(&f.base, &pointer, inside));
                 if names(&ok) {
                     failures.push(format!(
                         "{}: `{key}` = {inside} is inside the schema's range but refused: {ok:?}",
                         f.schema
                     ));
                 }
-                let bad = load(&with_value(&f.base, pointer, past));
+                let bad = load(&with_value(&f.base, &pointer, past));
                 if !names(&bad) {
                     failures.push(format!(
                         "{}: `{key}` = {past} is outside the schema's range but the loader says {bad:?}",

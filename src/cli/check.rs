@@ -117,29 +117,7 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
         }
         outln!("{j}");
     };
-    let mut files = Vec::new();
-    for p in &a.missions {
-        if p.is_dir() {
-            let before = files.len();
-            missions_in(p, &mut files, 0).map_err(|e| {
-                super::problem(
-                    "check::dir",
-                    format!("cannot read the directory {}: {e}", p.display()),
-                )
-            })?;
-            if files.len() == before {
-                return Err(super::problem(
-                    "check::dir",
-                    format!(
-                        "{} holds no mission (a .rhai file, or a .yaml file with `mission:`)",
-                        p.display()
-                    ),
-                ));
-            }
-        } else {
-            files.push(p.clone());
-        }
-    }
+    let files = mission_files(&a.missions)?;
     let specs = errand::actions::declared::<()>().specs();
     let ward = match Ward::load(locations) {
         Ok(w) => w,
@@ -241,4 +219,32 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
         );
     }
     Ok(status(bad == 0))
+}
+
+/// The mission files `given` names: files as given, directories searched for missions.
+fn mission_files(given: &[PathBuf]) -> Result<Vec<PathBuf>, super::Failure> {
+    let mut files = Vec::new();
+    for p in given {
+        if p.is_dir() {
+            let before = files.len();
+            missions_in(p, &mut files, 0).map_err(|e| {
+                super::problem(
+                    "check::dir",
+                    format!("cannot read the directory {}: {e}", p.display()),
+                )
+            })?;
+            if files.len() == before {
+                return Err(super::problem(
+                    "check::dir",
+                    format!(
+                        "{} holds no mission (a .rhai file, or a .yaml file with `mission:`)",
+                        p.display()
+                    ),
+                ));
+            }
+        } else {
+            files.push(p.clone());
+        }
+    }
+    Ok(files)
 }

@@ -171,40 +171,16 @@ pub fn plan(locations: &Path, a: &PlanArgs) -> Outcome {
         }
     };
     if let Some(png) = &a.png {
-        let cells = result.as_ref().map(|p| p.cells.as_slice()).unwrap_or(&[]);
-        let img = errand::render::plan_picture(&map, &passable, cells, start, goal);
-        let title = match &result {
-            Ok(p) => format!(
-                "plan {} -> {}: {:.2} m ({} cells, {})",
-                a.from,
-                a.to,
-                p.length * map.resolution,
-                p.cells.len(),
-                match a.algorithm {
-                    Search::Jps => "JPS",
-                    Search::Astar => "A*",
-                }
-            ),
-            Err(e) => format!("plan {} -> {}: no path ({e})", a.from, a.to),
-        };
-        let mut caption = match (&a.map, &ward) {
-            (None, Some(w)) => errand::render::Caption::new(title, w),
-            _ => errand::render::Caption {
-                title,
-                ..Default::default()
-            },
-        };
-        caption.lines.push(format!(
-            "robot radius {radius} m: its centre keeps out of the pink band"
-        ));
-        caption.legend = errand::render::plan_legend();
-        let img = errand::render::explain(&img, &map, &caption);
-        let mut inputs: Vec<&Path> = a.map.iter().map(|p| p.as_path()).collect();
-        if let Some(w) = &ward {
-            inputs.push(&w.map_path);
-        }
-        super::output_file(png, super::OutputKind::Png, &inputs, &[], "--png")?;
-        super::save_png(&img, png, "plan::png")?;
+        draw_plan(
+            a,
+            png,
+            &map,
+            &passable,
+            ward.as_ref(),
+            &result,
+            (start, goal),
+            radius,
+        )?;
     }
     match result {
         Ok(p) => {
@@ -251,4 +227,53 @@ pub fn plan(locations: &Path, a: &PlanArgs) -> Outcome {
             Ok(status(false))
         }
     }
+}
+
+/// The plan's picture, captioned, written to `png`.
+#[allow(clippy::too_many_arguments)]
+fn draw_plan(
+    a: &PlanArgs,
+    png: &Path,
+    map: &OccupancyGrid,
+    passable: &errand::plan::Passable,
+    ward: Option<&Ward>,
+    result: &Result<errand::plan::Path, NoPath>,
+    (start, goal): (Cell, Cell),
+    radius: f64,
+) -> Result<(), Failure> {
+    let cells = result.as_ref().map(|p| p.cells.as_slice()).unwrap_or(&[]);
+    let img = errand::render::plan_picture(map, passable, cells, start, goal);
+    let title = match &result {
+        Ok(p) => format!(
+            "plan {} -> {}: {:.2} m ({} cells, {})",
+            a.from,
+            a.to,
+            p.length * map.resolution,
+            p.cells.len(),
+            match a.algorithm {
+                Search::Jps => "JPS",
+                Search::Astar => "A*",
+            }
+        ),
+        Err(e) => format!("plan {} -> {}: no path ({e})", a.from, a.to),
+    };
+    let mut caption = match (&a.map, ward) {
+        (None, Some(w)) => errand::render::Caption::new(title, w),
+        _ => errand::render::Caption {
+            title,
+            ..Default::default()
+        },
+    };
+    caption.lines.push(format!(
+        "robot radius {radius} m: its centre keeps out of the pink band"
+    ));
+    caption.legend = errand::render::plan_legend();
+    let img = errand::render::explain(&img, map, &caption);
+    let mut inputs: Vec<&Path> = a.map.iter().map(|p| p.as_path()).collect();
+    if let Some(w) = ward {
+        inputs.push(&w.map_path);
+    }
+    super::output_file(png, super::OutputKind::Png, &inputs, &[], "--png")?;
+    super::save_png(&img, png, "plan::png")?;
+    Ok(())
 }

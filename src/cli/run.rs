@@ -137,40 +137,7 @@ pub fn run_once(
     if let Some(p) = &a.png {
         super::output_file(p, super::OutputKind::Png, &inputs, &dirs, "--png")?;
     }
-    let trace = match &a.trace {
-        Some(path) => Some(Trace::writer(Box::new(
-            std::fs::File::create(path).map_err(|e| {
-                super::problem(
-                    "run::trace",
-                    format!("cannot write the trace to {}: {e}", path.display()),
-                )
-            })?,
-        ))),
-        None => None,
-    };
-    let mut watching = None;
-    let trace = if a.live && super::live::available() {
-        let (tx, rx) = std::sync::mpsc::channel();
-        let screen = super::live::Screen::open()
-            .map_err(|e| super::problem("run::live", format!("cannot take the terminal: {e}")))?;
-        watching = Some(super::live::Live::new(
-            screen,
-            errand::view::Backdrop::of(&ward),
-            rx,
-            a.speed,
-            interrupt.clone(),
-            link.is_some(),
-        ));
-        Some(match trace {
-            Some(t) => t.with_tap(tx),
-            None => Trace::tapped(tx),
-        })
-    } else {
-        if a.live {
-            note!("--live needs a terminal (stdin and stderr); showing the run as lines instead");
-        }
-        trace
-    };
+    let (trace, mut watching) = trace_and_view(a, &ward, &interrupt, link.is_some())?;
     let cfg = RunConfig {
         seed: a.world.seed,
         period: errand::bt::seconds(1.0 / a.pace.rate),
@@ -348,4 +315,48 @@ fn run_json(
         o.insert("faults".into(), faults);
     }
     doc
+}
+
+/// The run's trace (`--trace`) and live view (`--live`): the view taps the trace.
+fn trace_and_view(
+    a: &RunArgs,
+    ward: &errand::world::Ward,
+    interrupt: &std::sync::Arc<std::sync::atomic::AtomicUsize>,
+    real_robot: bool,
+) -> Result<(Option<Trace>, Option<super::live::Live>), Failure> {
+    let trace = match &a.trace {
+        Some(path) => Some(Trace::writer(Box::new(
+            std::fs::File::create(path).map_err(|e| {
+                super::problem(
+                    "run::trace",
+                    format!("cannot write the trace to {}: {e}", path.display()),
+                )
+            })?,
+        ))),
+        None => None,
+    };
+    let mut watching = None;
+    let trace = if a.live && super::live::available() {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let screen = super::live::Screen::open()
+            .map_err(|e| super::problem("run::live", format!("cannot take the terminal: {e}")))?;
+        watching = Some(super::live::Live::new(
+            screen,
+            errand::view::Backdrop::of(ward),
+            rx,
+            a.speed,
+            interrupt.clone(),
+            real_robot,
+        ));
+        Some(match trace {
+            Some(t) => t.with_tap(tx),
+            None => Trace::tapped(tx),
+        })
+    } else {
+        if a.live {
+            note!("--live needs a terminal (stdin and stderr); showing the run as lines instead");
+        }
+        trace
+    };
+    Ok((trace, watching))
 }

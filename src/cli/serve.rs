@@ -106,7 +106,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     };
     let real_robot = robot.is_some();
     let backdrop = live.then(|| errand::view::Backdrop::of(&ward));
-    let mut cfg = ServeConfig {
+    let cfg = ServeConfig {
         port: a.port.clone(),
         baud: a.baud,
         mission: a.mission.clone(),
@@ -123,60 +123,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     };
     let stop = super::stop_flag();
     let served = match backdrop {
-        Some(backdrop) => {
-            // The terminal closing stops the server too.
-            let _ = signal_hook::flag::register(signal_hook::consts::SIGHUP, stop.clone());
-            let (tx, rx) = std::sync::mpsc::channel();
-            super::log_to_view(tx.clone());
-            let quit = Arc::new(std::sync::atomic::AtomicBool::new(false));
-            cfg.watch = Some(errand::link::server::Watch::new(tx, quit.clone()));
-            let pace = cfg.pace.clone();
-            let screen = super::live::Screen::open()
-                .map_err(|e| problem("serve::live", format!("cannot take the terminal: {e}")))?;
-            let server = {
-                let stop = stop.clone();
-                std::thread::Builder::new()
-                    .name("errand-serve".into())
-                    .spawn(move || errand::link::server::serve(cfg, journal, replay, stop))
-                    .map_err(|e| problem("serve::live", format!("cannot start the server: {e}")))?
-            };
-            let seen = super::live::serve(
-                screen,
-                backdrop,
-                super::live::Served {
-                    events: &rx,
-                    pace: &pace,
-                    stop: &stop,
-                    quit: &quit,
-                    real_robot,
-                    mode: format!("serve {}", a.port),
-                },
-                || server.is_finished(),
-            );
-            let served = server
-                .join()
-                .unwrap_or(Err(errand::link::server::ServeError::Poisoned));
-            // The view is gone: what it last showed, in one line.
-            if let Some(s) = seen {
-                note!(
-                    "serve: stopped{}: {} done, {} failed, {} waiting (kept in {}){}",
-                    if quit.load(std::sync::atomic::Ordering::Relaxed) {
-                        " from the live view"
-                    } else {
-                        ""
-                    },
-                    s.done,
-                    s.failed,
-                    s.waiting,
-                    a.journal.display(),
-                    s.lines
-                        .back()
-                        .map(|(_, _, l)| format!("; last said: {l}"))
-                        .unwrap_or_default()
-                );
-            }
-            served
-        }
+        Some(backdrop) => serve_live(a, cfg, journal, replay, &stop, backdrop, real_robot)?,
         None => {
             super::log_to_stderr("serve");
             note!(
@@ -193,4 +140,70 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         _ => problem("serve::port", e.to_string()),
     })?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// `serve --live`: the server on its own thread, the view on this one; what the view last
+/// showed is said when it goes.
+#[allow(clippy::too_many_arguments)]
+fn serve_live(
+    a: &ServeArgs,
+    mut cfg: ServeConfig,
+    journal: errand::link::journal::Journal,
+    replay: errand::link::journal::Replay,
+    stop: &Arc<std::sync::atomic::AtomicBool>,
+    backdrop: errand::view::Backdrop,
+    real_robot: bool,
+) -> Result<Result<(), errand::link::server::ServeError>, Failure> {
+    // The terminal closing stops the server too.
+    let _ = signal_hook::flag::register(signal_hook::consts::SIGHUP, stop.clone());
+    let (tx, rx) = std::sync::mpsc::channel();
+    super::log_to_view(tx.clone());
+    let quit = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    cfg.watch = Some(errand::link::server::Watch::new(tx, quit.clone()));
+    let pace = cfg.pace.clone();
+    let screen = super::live::Screen::open()
+        .map_err(|e| problem("serve::live", format!("cannot take the terminal: {e}")))?;
+    let server = {
+        let stop = stop.clone();
+        std::thread::Builder::new()
+            .name("errand-serve".into())
+            .spawn(move || errand::link::server::serve(cfg, journal, replay, stop))
+            .map_err(|e| problem("serve::live", format!("cannot start the server: {e}")))?
+    };
+    let seen = super::live::serve(
+        screen,
+        backdrop,
+        super::live::Served {
+            events: &rx,
+            pace: &pace,
+            stop,
+            quit: &quit,
+            real_robot,
+            mode: format!("serve {}", a.port),
+        },
+        || server.is_finished(),
+    );
+    let served = server
+        .join()
+        .unwrap_or(Err(errand::link::server::ServeError::Poisoned));
+    // The view is gone: what it last showed, in one line.
+    if let Some(s) = seen {
+        note!(
+            "serve: stopped{}: {} done, {} failed, {} waiting (kept in {}){}",
+            if quit.load(std::sync::atomic::Ordering::Relaxed) {
+                " from the live view"
+            } else {
+                ""
+            },
+            s.done,
+            s.failed,
+            s.waiting,
+            a.journal.display(),
+            s.lines
+                .back()
+                .map(|(_, _, l)| format!("; last said: {l}"))
+                .unwrap_or_default()
+        );
+    }
+    Ok(served)
 }

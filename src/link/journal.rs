@@ -205,6 +205,82 @@ fn open_locked(path: &Path) -> Result<std::fs::File, Vec<Diagnostic>> {
     Ok(file)
 }
 
+/// What the journal's lines say so far, read in order.
+#[derive(Default)]
+struct Reading {
+    problems: Vec<Diagnostic>,
+    /// Each accepted request, and whether it started.
+    started: BTreeMap<u64, bool>,
+    order: Vec<Accepted>,
+    finished: BTreeMap<u64, Option<String>>,
+    next_id: u64,
+}
+
+impl Reading {
+    /// Whether `entry` (a `Started`) starts a request accepted and not finished.
+    fn starts(&self, entry: &Entry) -> bool {
+        let id = entry.id();
+        self.started.contains_key(&id) && !self.finished.contains_key(&id)
+    }
+
+    /// One request's entry, at byte `start` of `src` (the line `line`): a request is accepted
+    /// once, with names a request could have, then starts, then ends; anything else is a
+    /// problem at its line.
+    fn apply(&mut self, src: &std::sync::Arc<SourceFile>, start: usize, line: &str, entry: Entry) {
+        let id = entry.id();
+        let known = self.started.contains_key(&id);
+        let finished = self.finished.contains_key(&id);
+        match entry {
+            Entry::Accepted {
+                id, item, from, to, ..
+            } => {
+                let names_ok = std::iter::once(&item)
+                    .chain(from.iter())
+                    .chain(to.iter())
+                    .all(|n| crate::link::request::valid_name(n));
+                let refused = if !names_ok {
+                    Some("names an instrument or location no request could")
+                } else if known || finished {
+                    Some("is accepted twice")
+                } else {
+                    None
+                };
+                if let Some(why) = refused {
+                    let msg = format!("request {id} {why}");
+                    self.problems.push(corrupt(src, start, line.len(), msg));
+                    return;
+                }
+                self.started.insert(id, false);
+                self.next_id = self.next_id.max(id + 1);
+                self.order.push(Accepted { id, item, from, to });
+            }
+            Entry::Started { id } if known && !finished => {
+                self.started.insert(id, true);
+            }
+            Entry::Done { id } if known && !finished => {
+                self.finished.insert(id, None);
+            }
+            Entry::Failed { id, reason } if known && !finished => {
+                self.finished.insert(id, Some(reason));
+            }
+            other => self.problems.push(corrupt(
+                src,
+                start,
+                line.len(),
+                format!(
+                    "request {} {} before it was accepted or after it finished",
+                    other.id(),
+                    match other {
+                        Entry::Started { .. } => "starts",
+                        Entry::Done { .. } => "is done",
+                        _ => "fails",
+                    }
+                ),
+            )),
+        }
+    }
+}
+
 impl Journal {
     /// Opens (or creates) the journal at `path` and reads what it holds.
     pub fn open(path: &Path) -> Result<(Journal, Replay), Vec<Diagnostic>> {
@@ -225,10 +301,8 @@ impl Journal {
             ..Replay::default()
         };
         let mut keep = text.len();
-        let mut problems = Vec::new();
         let mut offset = 0;
-        let mut started: BTreeMap<u64, bool> = BTreeMap::new();
-        let mut order: Vec<Accepted> = Vec::new();
+        let mut reading = Reading::default();
         for raw in text.split_inclusive('\n') {
             let start = offset;
             offset += raw.len();
@@ -246,7 +320,7 @@ impl Journal {
                 }
                 Err(e) => {
                     let col = e.column().saturating_sub(1).min(line.len());
-                    problems.push(corrupt(
+                    reading.problems.push(corrupt(
                         &src,
                         start + col,
                         1,
@@ -259,71 +333,24 @@ impl Journal {
                 replay.standing = Some(Standing { pose, enc, held });
                 continue;
             }
-            let id = entry.id();
-            let known = started.contains_key(&id);
-            let finished = replay.finished.contains_key(&id);
-            match entry {
-                Entry::Accepted {
-                    id, item, from, to, ..
-                } => {
-                    let names_ok = std::iter::once(&item)
-                        .chain(from.iter())
-                        .chain(to.iter())
-                        .all(|n| crate::link::request::valid_name(n));
-                    if !names_ok {
-                        problems.push(corrupt(
-                            &src,
-                            start,
-                            line.len(),
-                            format!(
-                                "request {id} names an instrument or location no request could"
-                            ),
-                        ));
-                        continue;
-                    }
-                    if known || finished {
-                        problems.push(corrupt(
-                            &src,
-                            start,
-                            line.len(),
-                            format!("request {id} is accepted twice"),
-                        ));
-                        continue;
-                    }
-                    started.insert(id, false);
-                    replay.next_id = replay.next_id.max(id + 1);
-                    order.push(Accepted { id, item, from, to });
-                }
-                Entry::Started { id } if known && !finished => {
-                    started.insert(id, true);
-                    // The robot moves from here on: where it stood no longer holds.
-                    replay.standing = None;
-                }
-                Entry::Done { id } if known && !finished => {
-                    replay.finished.insert(id, None);
-                }
-                Entry::Failed { id, reason } if known && !finished => {
-                    replay.finished.insert(id, Some(reason));
-                }
-                other => problems.push(corrupt(
-                    &src,
-                    start,
-                    line.len(),
-                    format!(
-                        "request {} {} before it was accepted or after it finished",
-                        other.id(),
-                        match other {
-                            Entry::Started { .. } => "starts",
-                            Entry::Done { .. } => "is done",
-                            _ => "fails",
-                        }
-                    ),
-                )),
+            if matches!(entry, Entry::Started { .. }) && reading.starts(&entry) {
+                // The robot moves from here on: where it stood no longer holds.
+                replay.standing = None;
             }
+            reading.apply(&src, start, line, entry);
         }
+        let Reading {
+            problems,
+            started,
+            order,
+            finished,
+            next_id,
+        } = reading;
         if !problems.is_empty() {
             return Err(problems);
         }
+        replay.finished = finished;
+        replay.next_id = next_id.max(1);
         replay.pending = order
             .into_iter()
             .filter(|a| !replay.finished.contains_key(&a.id))

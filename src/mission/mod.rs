@@ -312,7 +312,8 @@ fn load_doc(
         let display = target.display().to_string();
         let read = crate::diag::inside(&target, &root)
             .map_err(|why| {
-                Diagnostic::new("mission::outside", why).with_help(crate::diag::OUTSIDE_HELP)
+                Diagnostic::new("mission::outside", why.to_string())
+                    .with_help(crate::diag::OUTSIDE_HELP)
             })
             .and_then(|()| read_file(&target, &display));
         match read {

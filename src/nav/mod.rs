@@ -76,12 +76,13 @@ pub struct NavLog {
     pub distance_left: Option<f64>,
 }
 
-/// The ward as navigation sees it around the robot (passed to each step): the ward, the dead-reckoned pose and
-/// the costmap state that avoidance keeps between ticks.
+/// The ward as navigation sees it around the robot: the ward, the dead-reckoned pose and the
+/// costmap state that avoidance keeps between ticks. The robot itself is not here: each step
+/// is given it (`RobotWorld` holds both, side by side).
 pub struct Navigation {
     /// The ward it is in.
     pub ward: Arc<Ward>,
-    /// Dead reckoning.
+    /// Dead reckoning: the estimated pose, from the encoders and the heading, corrected by walls.
     pub odometry: Odometry,
     /// Tunables.
     pub config: NavConfig,

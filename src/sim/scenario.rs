@@ -227,32 +227,14 @@ const NOISE: &Section = &Section {
     name: "noise",
     doc: "Sensor and drive imperfections (σ of each).",
     fields: &[
-        Field::optional(
-            "encoder",
-            format::Shape::Number,
-            "relative noise of each encoder increment",
-        )
-        .within(0.0, 1.0),
-        Field::optional(
-            "slip",
-            format::Shape::Number,
-            "each wheel's fixed slip, drawn per run",
-        )
-        .within(0.0, 1.0),
-        Field::optional(
+        Field::share("encoder", "relative noise of each encoder increment"),
+        Field::share("slip", "each wheel's fixed slip, drawn per run"),
+        Field::share(
             "heading_drift",
-            format::Shape::Number,
             "random walk of the heading sensor's bias, rad/√s",
         )
-        .within(0.0, 1.0)
         .unit("rad/√s"),
-        Field::optional(
-            "sonar_m",
-            format::Shape::Number,
-            "ultrasonic range noise, metres",
-        )
-        .within(0.0, 1.0)
-        .unit("m"),
+        Field::share("sonar_m", "ultrasonic range noise, metres").unit("m"),
     ],
     exactly_one_of: &[],
     text_form: None,

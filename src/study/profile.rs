@@ -114,54 +114,40 @@ pub const FORMAT: &Section = &Section {
     doc: "What can go wrong in a dry-run study: each fault a number, or [low, high] that each run draws its own value from.",
     fields: &[
         Field::optional("faults", format::Shape::Text, "its name in reports"),
-        Field::optional(
+        Field::drawn_share(
             "slip",
-            format::Shape::Range,
             "chance that a pick which should hold slips off anyway (0–1)",
-        )
-        .within(0.0, 1.0),
-        Field::optional(
+        ),
+        Field::drawn_share(
             "stick",
-            format::Shape::Range,
             "chance that an instrument stays stuck to the magnet after the demagnetizing waveform (0–1)",
-        )
-        .within(0.0, 1.0),
-        Field::optional(
+        ),
+        Field::drawn_share(
             "smudge",
-            format::Shape::Range,
             "chance that an instrument's code is smudged past reading (0–1)",
-        )
-        .within(0.0, 1.0),
+        ),
         Field::optional(
             "lighting_gain",
             format::Shape::Range,
             "factor on every tray's light (above 0, at most 4)",
         )
         .within(1e-3, 4.0),
-        Field::optional(
+        Field::drawn_share(
             "sonar_dropout",
-            format::Shape::Range,
             "chance that an ultrasonic reading is missing (0–1)",
-        )
-        .within(0.0, 1.0),
-        Field::optional(
+        ),
+        Field::drawn_share(
             "sonar_ghost",
-            format::Shape::Range,
             "chance that an ultrasonic reading is a ghost echo (0–1)",
-        )
-        .within(0.0, 1.0),
-        Field::optional(
+        ),
+        Field::drawn_share(
             "wheel_slip",
-            format::Shape::Range,
             "σ of each wheel's fixed slip, the fraction of motion lost (0–1)",
-        )
-        .within(0.0, 1.0),
-        Field::optional(
+        ),
+        Field::drawn_share(
             "heading_drift",
-            format::Shape::Range,
             "random walk of the heading sensor's bias, rad/√s (0–1)",
-        )
-        .within(0.0, 1.0),
+        ),
         Field::optional(
             "arm_offset_m",
             format::Shape::Range,

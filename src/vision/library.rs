@@ -325,9 +325,11 @@ fn parse_side(
     let iv = v.get("image")?;
     let rel = iv.as_str()?;
     let path = dir.join(rel);
-    let opened = crate::diag::inside(&path, dir).and_then(|()| {
-        super::picture::open(&path, "the template image", super::picture::max_pixels())
-    });
+    let opened = crate::diag::inside(&path, dir)
+        .map_err(|e| e.to_string())
+        .and_then(|()| {
+            super::picture::open(&path, "the template image", super::picture::max_pixels())
+        });
     let image = match opened {
         Ok(img) => {
             let g = img.to_luma8();

@@ -467,7 +467,7 @@ fn ward_map(
     {
         map_path = dir.join(rel);
         let loaded = crate::diag::inside(&map_path, dir)
-            .map_err(|why| vec![Diagnostic::new("ward::outside", why)])
+            .map_err(|why| vec![Diagnostic::new("ward::outside", why.to_string())])
             .and_then(|()| super::load_map(&map_path));
         match loaded {
             Ok(m) => map = Some(m),
@@ -479,11 +479,13 @@ fn ward_map(
                         format!("the ward's map cannot be loaded: {why}"),
                         "this map",
                     )
-                    .with_help(if why.contains("leads outside") {
-                        crate::diag::OUTSIDE_HELP
-                    } else {
-                        "the path is relative to the location library"
-                    }),
+                    .with_help(
+                        if errs.iter().any(|e| e.code.ends_with("::outside")) {
+                            crate::diag::OUTSIDE_HELP
+                        } else {
+                            "the path is relative to the location library"
+                        },
+                    ),
                 );
                 d.extend(errs.into_iter().filter(|e| e.file.is_some()));
             }

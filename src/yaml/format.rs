@@ -142,6 +142,16 @@ impl Field {
         }
     }
 
+    /// An optional number from 0 to 1 (a noise level, a share).
+    pub const fn share(key: &'static str, doc: &'static str) -> Field {
+        Field::optional(key, Shape::Number, doc).within(0.0, 1.0)
+    }
+
+    /// An optional value drawn per run from 0 to 1: a number, or `[low, high]`.
+    pub const fn drawn_share(key: &'static str, doc: &'static str) -> Field {
+        Field::optional(key, Shape::Range, doc).within(0.0, 1.0)
+    }
+
     /// Its numbers lie from `lo` to `hi`, both allowed.
     pub const fn within(mut self, lo: f64, hi: f64) -> Field {
         self.bounds = Some(Bounds {

@@ -189,21 +189,42 @@ pub fn mission_for(template: &Tree, ward: &Ward, req: &Accepted) -> Result<Tree,
     if let Some(t) = &req.to {
         params.push(("to".into(), t.clone()));
     }
-    crate::mission::prepare(template, ward, &params).map_err(|d| match d.first() {
-        Some(d) => match &d.help {
-            Some(h) => format!("{}: {h}", d.message),
-            None => d.message.clone(),
-        },
-        None => "the mission cannot run".into(),
-    })
+    crate::mission::prepare(template, ward, &params)
+        .map_err(|d| said(&d, "the mission cannot run", true))
+}
+
+/// Several diagnostics said on one line: each problem (with its help when `help`), at most
+/// three, then how many more; `fallback` when there are none.
+pub(super) fn said(ds: &[crate::diag::Diagnostic], fallback: &str, help: bool) -> String {
+    const SHOWN: usize = 3;
+    let mut parts: Vec<String> = ds
+        .iter()
+        .take(SHOWN)
+        .map(|d| match (&d.help, help) {
+            (Some(h), true) => format!("{}: {h}", d.message),
+            _ => d.message.clone(),
+        })
+        .collect();
+    if ds.len() > SHOWN {
+        parts.push(format!("and {} more", ds.len() - SHOWN));
+    }
+    if parts.is_empty() {
+        fallback.to_string()
+    } else {
+        parts.join("; ")
+    }
 }
 
 /// Loads the mission file for this thread.
 fn load_mission(cfg: &ServeConfig) -> Result<Tree, String> {
     let specs = crate::actions::declared::<()>().specs();
     crate::mission::load_in(&cfg.mission, &specs, &cfg.ward).map_err(|d| {
-        d.first()
-            .map_or("the mission does not load".into(), |d| d.one_line())
+        let lines: Vec<String> = d.iter().map(crate::diag::Diagnostic::one_line).collect();
+        match lines.as_slice() {
+            [] => "the mission does not load".into(),
+            [one] => one.clone(),
+            [first, rest @ ..] => format!("{first} (and {} more problems)", rest.len()),
+        }
     })
 }
 
@@ -298,7 +319,7 @@ pub fn serve(
                     work(&shared, &cfg, &stop, standing, move || {
                         crate::session::sim_robot(&ward, scenario.clone(), seed)
                             .map(|(r, start)| (r, Some(start)))
-                            .map_err(|d| d.first().map_or(String::new(), |d| d.message.clone()))
+                            .map_err(|d| said(&d, "the simulator cannot start", false))
                     })
                 }
                 RobotChoice::Link(link) => {
@@ -339,5 +360,21 @@ pub fn serve(
         Ok(None) => Ok(()),
         Ok(Some(why)) => Err(ServeError::Stopped(why)),
         Err(_) => Err(ServeError::Poisoned),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::said;
+    use crate::diag::Diagnostic;
+
+    #[test]
+    fn every_problem_reaches_the_line_not_only_the_first() {
+        let d = |m: &str| Diagnostic::new("t", m.to_string()).with_help("fix it");
+        assert_eq!(said(&[], "nothing", true), "nothing");
+        assert_eq!(said(&[d("a")], "", false), "a");
+        assert_eq!(said(&[d("a"), d("b")], "", true), "a: fix it; b: fix it");
+        let five: Vec<Diagnostic> = ["a", "b", "c", "d", "e"].map(d).into();
+        assert_eq!(said(&five, "", false), "a; b; c; and 2 more");
     }
 }

@@ -471,10 +471,7 @@ pub(super) fn run_one<R: Robot + 'static>(
                 last_status = Instant::now();
             }
         })
-        .map_err(|d| {
-            d.first()
-                .map_or("the mission cannot run".into(), |d| d.message.clone())
-        })?;
+        .map_err(|d| super::said(&d, "the mission cannot run", false))?;
     // A robot whose link was lost is let go; the next request connects again and finds out
     // where it stands (its encoders), or waits for a technician's HOMED / POSE.
     standing.held = end.held;
