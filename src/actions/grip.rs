@@ -108,7 +108,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
         };
         self.attempt = 1;
         let now = cx.now.as_secs_f64();
-        self.man = Some(Self::manoeuvre(cx, &t, now));
+        self.man = match Self::manoeuvre(cx, &t, now) {
+            Ok(m) => Some(m),
+            Err(e) => return cx.fail(e),
+        };
         cx.note(format!(
             "picking {} at ({:.3}, {:.3}), attempt 1",
             t.instance, t.x, t.y
@@ -170,7 +173,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                 if self.attempt < attempts {
                     self.attempt += 1;
                     cx.note(format!("{why}; attempt {} on {instance}", self.attempt));
-                    self.man = Some(Self::manoeuvre(cx, &t, now));
+                    self.man = match Self::manoeuvre(cx, &t, now) {
+                        Ok(m) => Some(m),
+                        Err(e) => return cx.fail(e),
+                    };
                     return crate::bt::Status::Running;
                 }
                 self.man = None;
@@ -211,12 +217,11 @@ impl Pick {
         cx: &crate::bt::ActionContext<'_, super::RobotWorld<R>>,
         t: &super::target::Target,
         now: f64,
-    ) -> crate::grip::PickManoeuvre {
-        let base = crate::grip::GripConfig::default();
+    ) -> Result<crate::grip::PickManoeuvre, String> {
         // `approach` is declared with the seed's h as its default: the builder fills it.
         let cfg = crate::grip::GripConfig {
-            approach_m: cx.number("approach").unwrap_or(base.approach_m),
-            ..base
+            approach_m: cx.number("approach")?,
+            ..crate::grip::GripConfig::default()
         };
         let others = cx
             .world
@@ -226,8 +231,10 @@ impl Pick {
             .filter(|(id, _)| *id != t.id)
             .cloned()
             .collect();
-        crate::grip::PickManoeuvre::new([t.x, t.y], t.current_a, t.weight_g, cfg, now)
-            .with_others(others)
+        Ok(
+            crate::grip::PickManoeuvre::new([t.x, t.y], t.current_a, t.weight_g, cfg, now)
+                .with_others(others),
+        )
     }
 }
 

@@ -76,6 +76,88 @@ impl Align {
             let _ = w.robot.move_arm(p);
         }
     }
+
+    /// Converged: the arm stops and the target's pick point is where it stands.
+    fn aligned<R: Robot>(
+        &self,
+        cx: &mut ActionContext<'_, RobotWorld<R>>,
+        pos: [f64; 3],
+        e: f64,
+    ) -> Status {
+        Self::stop_arm(cx.world);
+        let (dx, dy) = (pos[0] - self.from[0], pos[1] - self.from[1]);
+        cx.note(format!(
+            "aligned on {} in {} steps: pick point moved by ({:.1}, {:.1}) mm, feature error {e:.4} ({})",
+            self.text,
+            self.steps,
+            dx * 1000.0,
+            dy * 1000.0,
+            if self.set_based { "set-based" } else { "IBVS" }
+        ));
+        let mut t = match Target::read(cx) {
+            Ok(t) => t,
+            Err(why) => return cx.fail(format!("the target changed while aligning: {why}")),
+        };
+        (t.x, t.y, t.aligned) = (pos[0], pos[1], true);
+        match t.write(cx) {
+            Ok(()) => Status::Success,
+            Err(why) => cx.fail(why),
+        }
+    }
+
+    /// One servo step: the law's velocity for the corners `s` seen at `depth`, no faster than
+    /// the arm goes, for `dt`.
+    fn step_arm<R: Robot>(
+        &mut self,
+        cx: &mut ActionContext<'_, RobotWorld<R>>,
+        s: &[[f64; 2]],
+        depth: f64,
+        dt: f64,
+        pos: [f64; 3],
+    ) -> Status {
+        let gain = match cx.number("gain") {
+            Ok(g) => g,
+            Err(e) => return cx.fail(e),
+        };
+        let z = vec![depth; 4];
+        let translate = [true, true, true, false, false, false];
+        let v = if self.set_based {
+            crate::servo::set_velocity(s, &self.desired, &z, gain, translate, Some(dt))
+        } else {
+            crate::servo::velocity(s, &self.desired, &z, gain, translate)
+        };
+        let Some(v) = v else {
+            Self::stop_arm(cx.world);
+            return cx.fail(if self.set_based {
+                "the set-based law cannot tell which way to go (D(S) = 0 away from the goal)"
+            } else {
+                "the interaction matrix has no usable rank"
+            });
+        };
+        let mut vr = ArmCamera::velocity_to_robot([v[0], v[1], v[2]]);
+        // No faster than the arm goes.
+        let speed = cx
+            .world
+            .robot
+            .geometry()
+            .arm
+            .as_ref()
+            .map_or(0.25, |a| a.speed_mps);
+        let n = (vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2]).sqrt();
+        if n > speed {
+            vr.iter_mut().for_each(|c| *c *= speed / n);
+        }
+        self.steps += 1;
+        let next = [
+            pos[0] + vr[0] * dt,
+            pos[1] + vr[1] * dt,
+            (pos[2] + vr[2] * dt).max(0.02),
+        ];
+        if let Err(e) = cx.world.robot.move_arm(next) {
+            return cx.fail(format!("the arm: {e}"));
+        }
+        Status::Running
+    }
 }
 
 impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
@@ -121,7 +203,10 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         let now = cx.now.as_secs_f64();
         let dt = (now - self.last).max(1e-3);
         self.last = now;
-        let timeout = cx.duration("timeout").map_or(10.0, |d| d.as_secs_f64());
+        let timeout = match cx.number("timeout") {
+            Ok(t) => t,
+            Err(e) => return cx.fail(e),
+        };
         if now - self.started > timeout {
             Self::stop_arm(cx.world);
             return cx.fail(format!(
@@ -185,72 +270,13 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
             Err(e) => return cx.fail(e),
         };
         if e < tol {
-            Self::stop_arm(cx.world);
-            let (dx, dy) = (pos[0] - self.from[0], pos[1] - self.from[1]);
-            cx.note(format!(
-                "aligned on {} in {} steps: pick point moved by ({:.1}, {:.1}) mm, feature error {e:.4} ({})",
-                self.text,
-                self.steps,
-                dx * 1000.0,
-                dy * 1000.0,
-                if self.set_based { "set-based" } else { "IBVS" }
-            ));
-            let mut t = match Target::read(cx) {
-                Ok(t) => t,
-                Err(why) => return cx.fail(format!("the target changed while aligning: {why}")),
-            };
-            (t.x, t.y, t.aligned) = (pos[0], pos[1], true);
-            return match t.write(cx) {
-                Ok(()) => Status::Success,
-                Err(why) => cx.fail(why),
-            };
+            return self.aligned(cx, pos, e);
         }
         if e > 3.0 * e0.max(tol) {
             Self::stop_arm(cx.world);
             return cx.fail(format!("diverged: feature error {e:.4}, from {e0:.4}"));
         }
-        let gain = match cx.number("gain") {
-            Ok(g) => g,
-            Err(e) => return cx.fail(e),
-        };
-        let z = vec![depth; 4];
-        let translate = [true, true, true, false, false, false];
-        let v = if self.set_based {
-            crate::servo::set_velocity(&s, &self.desired, &z, gain, translate, Some(dt))
-        } else {
-            crate::servo::velocity(&s, &self.desired, &z, gain, translate)
-        };
-        let Some(v) = v else {
-            Self::stop_arm(cx.world);
-            return cx.fail(if self.set_based {
-                "the set-based law cannot tell which way to go (D(S) = 0 away from the goal)"
-            } else {
-                "the interaction matrix has no usable rank"
-            });
-        };
-        let mut vr = ArmCamera::velocity_to_robot([v[0], v[1], v[2]]);
-        // No faster than the arm goes.
-        let speed = cx
-            .world
-            .robot
-            .geometry()
-            .arm
-            .as_ref()
-            .map_or(0.25, |a| a.speed_mps);
-        let n = (vr[0] * vr[0] + vr[1] * vr[1] + vr[2] * vr[2]).sqrt();
-        if n > speed {
-            vr.iter_mut().for_each(|c| *c *= speed / n);
-        }
-        self.steps += 1;
-        let next = [
-            pos[0] + vr[0] * dt,
-            pos[1] + vr[1] * dt,
-            (pos[2] + vr[2] * dt).max(0.02),
-        ];
-        if let Err(e) = cx.world.robot.move_arm(next) {
-            return cx.fail(format!("the arm: {e}"));
-        }
-        Status::Running
+        self.step_arm(cx, &s, depth, dt, pos)
     }
 
     fn halt(&mut self, cx: &mut ActionContext<'_, RobotWorld<R>>) {

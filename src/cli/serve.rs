@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::sync::Arc;
 
 use errand::diag::Diagnostic;
-use errand::link::server::{Pace, RobotChoice, ServeConfig};
+use errand::link::server::{Pace, RobotFactory, ServeConfig};
 
 use super::{Failure, Outcome, problem};
 
@@ -111,10 +111,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         baud: a.baud,
         mission: a.mission.clone(),
         ward,
-        robot: match robot {
-            Some(l) => RobotChoice::Link(l),
-            None => RobotChoice::Sim(Box::new(scenario), a.world.seed),
-        },
+        seed: if robot.is_some() { 0 } else { a.world.seed },
         period: errand::bt::seconds(1.0 / a.pace.rate),
         max_time: errand::bt::seconds(a.pace.max_time.0),
         pace: Arc::new(Pace::new(speed)),
@@ -122,18 +119,22 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
         max_queue: a.max_queue,
     };
     let stop = super::stop_flag();
-    let served = match backdrop {
-        Some(backdrop) => serve_live(a, cfg, journal, replay, &stop, backdrop, real_robot)?,
-        None => {
-            super::log_to_stderr("serve");
-            note!(
-                "serve: taking requests on {} ({} baud), journal {}",
-                a.port,
-                a.baud,
-                a.journal.display()
-            );
-            errand::link::server::serve(cfg, journal, replay, stop)
-        }
+    // The robot factory: the worker builds a robot whenever it has none.
+    let ward = cfg.ward.clone();
+    let setup = Setup {
+        a,
+        cfg,
+        journal: (journal, replay),
+        stop,
+        backdrop,
+        real_robot,
+    };
+    let served = match robot {
+        Some(link) => serve_on(setup, errand::link::server::link_factory(ward, link))?,
+        None => serve_on(
+            setup,
+            errand::link::server::sim_factory(ward, scenario, a.world.seed),
+        )?,
     };
     served.map_err(|e| match e {
         errand::link::server::ServeError::Stopped(_) => problem("serve::stopped", e.to_string()),
@@ -145,7 +146,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
 /// `serve --live`: the server on its own thread, the view on this one; what the view last
 /// showed is said when it goes.
 #[allow(clippy::too_many_arguments)]
-fn serve_live(
+fn serve_live<R: errand::robot::Robot + 'static>(
     a: &ServeArgs,
     mut cfg: ServeConfig,
     journal: errand::link::journal::Journal,
@@ -153,6 +154,7 @@ fn serve_live(
     stop: &Arc<std::sync::atomic::AtomicBool>,
     backdrop: errand::view::Backdrop,
     real_robot: bool,
+    robots: impl RobotFactory<R>,
 ) -> Result<Result<(), errand::link::server::ServeError>, Failure> {
     // The terminal closing stops the server too.
     let _ = signal_hook::flag::register(signal_hook::consts::SIGHUP, stop.clone());
@@ -167,7 +169,7 @@ fn serve_live(
         let stop = stop.clone();
         std::thread::Builder::new()
             .name("errand-serve".into())
-            .spawn(move || errand::link::server::serve(cfg, journal, replay, stop))
+            .spawn(move || errand::link::server::serve(cfg, journal, replay, stop, robots))
             .map_err(|e| problem("serve::live", format!("cannot start the server: {e}")))?
     };
     let seen = super::live::serve(
@@ -206,4 +208,45 @@ fn serve_live(
         );
     }
     Ok(served)
+}
+
+/// What `serve` has ready before it has a robot.
+struct Setup<'a> {
+    a: &'a ServeArgs,
+    cfg: ServeConfig,
+    journal: (
+        errand::link::journal::Journal,
+        errand::link::journal::Replay,
+    ),
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    backdrop: Option<errand::view::Backdrop>,
+    real_robot: bool,
+}
+
+/// Serves with the robots `robots` makes: with the live view, or with lines.
+fn serve_on<R: errand::robot::Robot + 'static>(
+    setup: Setup<'_>,
+    robots: impl RobotFactory<R>,
+) -> Result<Result<(), errand::link::server::ServeError>, Failure> {
+    let Setup {
+        a,
+        cfg,
+        journal: (journal, replay),
+        stop,
+        backdrop,
+        real_robot,
+    } = setup;
+    Ok(match backdrop {
+        Some(backdrop) => serve_live(a, cfg, journal, replay, &stop, backdrop, real_robot, robots)?,
+        None => {
+            super::log_to_stderr("serve");
+            note!(
+                "serve: taking requests on {} ({} baud), journal {}",
+                a.port,
+                a.baud,
+                a.journal.display()
+            );
+            errand::link::server::serve(cfg, journal, replay, stop, robots)
+        }
+    })
 }

@@ -153,6 +153,64 @@ pub fn from_codes(
 ) -> Identification {
     let (w, h) = (img.width() as usize, img.height() as usize);
     // 2. Templates and poses.
+    let (mut instruments, unknown_codes) = found_by_codes(lib, codes, w, h);
+    // 3. Occupancy: a mask per instrument (over its own rows), and where any and where
+    // several lie.
+    let occupancy = occupancy_of(lib, &mut instruments, w, h);
+    // Foreground nothing found explains.
+    let unknown = unexplained(img, &occupancy.any, opt);
+    let unexplained_px = unknown.count();
+    if !unknown.is_clear() {
+        let near = unknown.dilated(6);
+        for (f, m) in instruments.iter_mut().zip(&occupancy.each) {
+            f.touches_unknown = m
+                .stored_rows()
+                .any(|y| m.row(y).iter().zip(near.row(y)).any(|(a, b)| a & b != 0));
+        }
+    }
+    // 4. Occlusion hypotheses for every intersecting pair.
+    let gains: Vec<f32> = super::threads::map(instruments.len(), |k| {
+        gain_of(img, lib, &instruments[k], &occupancy, k)
+    });
+    let n = instruments.len();
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+        .collect();
+    // The pairs on the picture's threads, their decisions in pair order.
+    let occlusions: Vec<Occlusion> = super::threads::map(pairs.len(), |i| {
+        let (a, b) = pairs.get(i).copied()?;
+        decide(img, lib, &instruments, &gains, &occupancy, a, b, opt)
+    })
+    .into_iter()
+    .flatten()
+    .collect();
+    // 5. The occlusion graph.
+    let edges: Vec<[usize; 2]> = occlusions.iter().map(|o| [o.upper, o.lower]).collect();
+    let cycles = cycles_of(instruments.len(), &edges);
+    let mut id = Identification {
+        size: (w, h),
+        instruments,
+        unknown_codes,
+        occlusions,
+        cycles,
+        next: None,
+        unexplained_px,
+        timing: (0.0, 0.0),
+        occupancy,
+        unknown,
+        picks: Vec::new(),
+    };
+    id.picks = (0..id.instruments.len())
+        .map(|_| std::sync::OnceLock::new())
+        .collect();
+    id.next = id.choose(|_| true, opt).ok();
+    id
+}
+
+/// Each code the library knows as an instrument on the picture: its template's pose from the
+/// code's corners (a scale from 0.2 to 5), in a stable order with instance names (`id#2`); the
+/// codes no template has, apart.
+fn found_by_codes(lib: &Library, codes: Vec<Code>, w: usize, h: usize) -> (Vec<Found>, Vec<Code>) {
     let mut instruments: Vec<Found> = Vec::new();
     let mut unknown_codes = Vec::new();
     for code in codes {
@@ -215,8 +273,11 @@ pub fn from_codes(
             instruments[k].id = format!("{}#{}", instruments[k].instrument, copies + 1);
         }
     }
-    // 3. Occupancy: a mask per instrument (over its own rows), and where any and where
-    // several lie.
+    (instruments, unknown_codes)
+}
+
+/// Each instrument's mask (over its own rows), on the picture's threads, its area counted.
+fn occupancy_of(lib: &Library, instruments: &mut [Found], w: usize, h: usize) -> Occupancy {
     // Each instrument's on the picture's threads.
     let filled = super::threads::map(instruments.len(), |k| {
         let f = &instruments[k];
@@ -240,55 +301,7 @@ pub fn from_codes(
         f.area_px = n;
         masks.push(m);
     }
-    let occupancy = Occupancy::of(masks, w, h);
-    // Foreground nothing found explains.
-    let unknown = unexplained(img, &occupancy.any, opt);
-    let unexplained_px = unknown.count();
-    if !unknown.is_clear() {
-        let near = unknown.dilated(6);
-        for (f, m) in instruments.iter_mut().zip(&occupancy.each) {
-            f.touches_unknown = m
-                .stored_rows()
-                .any(|y| m.row(y).iter().zip(near.row(y)).any(|(a, b)| a & b != 0));
-        }
-    }
-    // 4. Occlusion hypotheses for every intersecting pair.
-    let gains: Vec<f32> = super::threads::map(instruments.len(), |k| {
-        gain_of(img, lib, &instruments[k], &occupancy, k)
-    });
-    let n = instruments.len();
-    let pairs: Vec<(usize, usize)> = (0..n)
-        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
-        .collect();
-    // The pairs on the picture's threads, their decisions in pair order.
-    let occlusions: Vec<Occlusion> = super::threads::map(pairs.len(), |i| {
-        let (a, b) = pairs.get(i).copied()?;
-        decide(img, lib, &instruments, &gains, &occupancy, a, b, opt)
-    })
-    .into_iter()
-    .flatten()
-    .collect();
-    // 5. The occlusion graph.
-    let edges: Vec<[usize; 2]> = occlusions.iter().map(|o| [o.upper, o.lower]).collect();
-    let cycles = cycles_of(instruments.len(), &edges);
-    let mut id = Identification {
-        size: (w, h),
-        instruments,
-        unknown_codes,
-        occlusions,
-        cycles,
-        next: None,
-        unexplained_px,
-        timing: (0.0, 0.0),
-        occupancy,
-        unknown,
-        picks: Vec::new(),
-    };
-    id.picks = (0..id.instruments.len())
-        .map(|_| std::sync::OnceLock::new())
-        .collect();
-    id.next = id.choose(|_| true, opt).ok();
-    id
+    Occupancy::of(masks, w, h)
 }
 
 /// Which instruments lie where: a mask each (stored over its own rows only), and where any

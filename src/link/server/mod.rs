@@ -31,13 +31,41 @@ use port::{port_loop, send};
 pub use watch::{Anchor, Pace, Queue, Watch};
 use worker::work;
 
-/// Which robot the missions run on.
-#[derive(Debug, Clone)]
-pub enum RobotChoice {
-    /// The simulator, with this scenario and seed.
-    Sim(Box<Scenario>, u64),
-    /// A controller over its link.
-    Link(Link),
+/// How the worker gets its robot, whenever it has none: the robot, and where it starts when
+/// it knows (the simulator does; a real robot stands where it was left). `session::sim_robot`
+/// and `session::remote_robot` make both kinds; the command line chooses.
+pub trait RobotFactory<R>:
+    FnMut() -> Result<(R, Option<[f64; 3]>), String> + Send + 'static
+{
+}
+impl<R, F: FnMut() -> Result<(R, Option<[f64; 3]>), String> + Send + 'static> RobotFactory<R>
+    for F
+{
+}
+
+/// The simulator as `serve`'s robot: started afresh with every server (it knows where it starts).
+pub fn sim_factory(
+    ward: Arc<Ward>,
+    scenario: Scenario,
+    seed: u64,
+) -> impl RobotFactory<crate::sim::SimRobot> {
+    move || {
+        crate::session::sim_robot(&ward, scenario.clone(), seed)
+            .map(|(r, start)| (r, Some(start)))
+            .map_err(|d| said(&d, "the simulator cannot start", false))
+    }
+}
+
+/// A controller over `link` as `serve`'s robot: connected again whenever the link was lost.
+pub fn link_factory(
+    ward: Arc<Ward>,
+    link: Link,
+) -> impl RobotFactory<crate::robot::remote::Remote> {
+    move || {
+        crate::session::remote_robot(&ward, &link, RemoteConfig::default())
+            .map(|r| (r, None))
+            .map_err(|e| e.to_string())
+    }
 }
 
 /// How to serve.
@@ -51,8 +79,8 @@ pub struct ServeConfig {
     pub mission: std::path::PathBuf,
     /// The ward.
     pub ward: Arc<Ward>,
-    /// The robot.
-    pub robot: RobotChoice,
+    /// The simulator's seed, for the runs' summaries (a real robot's runs have none: 0).
+    pub seed: u64,
     /// Control period.
     pub period: Duration,
     /// A mission that runs longer fails.
@@ -252,11 +280,12 @@ pub enum ServeError {
 }
 
 /// Serves until `stop` is set. `Err`: the journal or the port could not be used at the start.
-pub fn serve(
+pub fn serve<R: crate::robot::Robot + 'static>(
     cfg: ServeConfig,
     journal: Journal,
     replay: super::journal::Replay,
     stop: Arc<AtomicBool>,
+    robots: impl RobotFactory<R>,
 ) -> Result<(), ServeError> {
     let mission = load_mission(&cfg).map_err(ServeError::Mission)?;
     let replay_standing = (replay.first_start, replay.standing.clone());
@@ -310,28 +339,9 @@ pub fn serve(
         let (shared, cfg, stop) = (shared.clone(), cfg.clone(), stop.clone());
         std::thread::Builder::new()
             .name("errand-missions".into())
-            .spawn(move || match &cfg.robot {
-                RobotChoice::Sim(scenario, seed) => {
-                    // The simulator starts afresh with every server: it knows where it starts.
-                    let (scenario, seed) = ((**scenario).clone(), *seed);
-                    let ward = cfg.ward.clone();
-                    let standing = worker::Standing::at_start(&replay_standing);
-                    work(&shared, &cfg, &stop, standing, move || {
-                        crate::session::sim_robot(&ward, scenario.clone(), seed)
-                            .map(|(r, start)| (r, Some(start)))
-                            .map_err(|d| said(&d, "the simulator cannot start", false))
-                    })
-                }
-                RobotChoice::Link(link) => {
-                    let link = link.clone();
-                    let standing = worker::Standing::at_start(&replay_standing);
-                    let ward = cfg.ward.clone();
-                    work(&shared, &cfg, &stop, standing, move || {
-                        crate::session::remote_robot(&ward, &link, RemoteConfig::default())
-                            .map(|r| (r, None))
-                            .map_err(|e| e.to_string())
-                    })
-                }
+            .spawn(move || {
+                let standing = worker::Standing::at_start(&replay_standing);
+                work(&shared, &cfg, &stop, standing, robots)
             })
             .map_err(ServeError::Thread)?
     };

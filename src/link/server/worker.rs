@@ -413,10 +413,7 @@ pub(super) fn run_one<R: Robot + 'static>(
     let mut last_status = Instant::now();
     let interrupt = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let run_cfg = RunConfig {
-        seed: match &cfg.robot {
-            RobotChoice::Sim(_, s) => *s,
-            RobotChoice::Link(_) => 0,
-        },
+        seed: cfg.seed,
         period: cfg.period,
         max_time: cfg.max_time,
         interrupt: Some(interrupt.clone()),

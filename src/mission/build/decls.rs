@@ -306,56 +306,71 @@ impl<'a> Builder<'a> {
                 }
                 _ => (infer_type(val), Some(val), None),
             };
-            let initial = match default {
-                Some(dv) if !matches!(dv.kind, Kind::Null) => match literal(ArgType::Value(ty), dv)
-                {
-                    Ok(d) => Some(d),
-                    Err(e) => {
-                        let msg = format!(
-                            "the default of `{}` does not fit its type {}: {e}",
-                            k.name,
-                            ty.name()
-                        );
-                        self.err(ctx, "mission::param_default", dv.span, msg, "wrong type");
-                        continue;
-                    }
-                },
-                _ if !constant => Some(Dynamic::UNIT),
-                _ => None,
-            };
-            let loc = default
-                .filter(|dv| !matches!(dv.kind, Kind::Null))
-                .map(|dv| Loc {
-                    file: self.file(ctx).clone(),
-                    span: dv.span,
-                });
-            if ty == types::LOCATION
-                && let (Some(l), Some(d)) = (&loc, initial.as_ref())
-                && let Ok(name) = d.clone().into_string()
-            {
-                self.use_location(name, l.clone());
+            if let Some(decl) = self.declare(ctx, k, (ty, default, doc), constant, vars) {
+                out.push(decl);
             }
-            if ty == types::ITEM
-                && let (Some(l), Some(d)) = (&loc, initial.as_ref())
-                && let Ok(name) = d.clone().into_string()
-            {
-                self.use_item(name, l.clone());
-            }
-            vars.push(Var {
-                name: k.name.clone(),
-                ty,
-                initial: initial.clone().unwrap_or(Dynamic::UNIT),
-                constant,
-                loc,
-            });
-            out.push(ParamDecl {
-                name: k.name.clone(),
-                ty,
-                default: initial,
-                doc,
-            });
         }
         out
+    }
+
+    /// Declares `k` with its type, default and doc in `vars` (a constant when `constant`): its
+    /// default must fit its type; a location's or an instrument's default is checked against
+    /// the ward like any name the mission uses.
+    fn declare(
+        &mut self,
+        ctx: Ctx,
+        k: &Key,
+        (ty, default, doc): (ValueType, Option<&Value>, Option<String>),
+        constant: bool,
+        vars: &mut Vec<Var>,
+    ) -> Option<ParamDecl> {
+        let initial = match default {
+            Some(dv) if !matches!(dv.kind, Kind::Null) => match literal(ArgType::Value(ty), dv) {
+                Ok(d) => Some(d),
+                Err(e) => {
+                    let msg = format!(
+                        "the default of `{}` does not fit its type {}: {e}",
+                        k.name,
+                        ty.name()
+                    );
+                    self.err(ctx, "mission::param_default", dv.span, msg, "wrong type");
+                    return None;
+                }
+            },
+            _ if !constant => Some(Dynamic::UNIT),
+            _ => None,
+        };
+        let loc = default
+            .filter(|dv| !matches!(dv.kind, Kind::Null))
+            .map(|dv| Loc {
+                file: self.file(ctx).clone(),
+                span: dv.span,
+            });
+        if ty == types::LOCATION
+            && let (Some(l), Some(d)) = (&loc, initial.as_ref())
+            && let Ok(name) = d.clone().into_string()
+        {
+            self.use_location(name, l.clone());
+        }
+        if ty == types::ITEM
+            && let (Some(l), Some(d)) = (&loc, initial.as_ref())
+            && let Ok(name) = d.clone().into_string()
+        {
+            self.use_item(name, l.clone());
+        }
+        vars.push(Var {
+            name: k.name.clone(),
+            ty,
+            initial: initial.clone().unwrap_or(Dynamic::UNIT),
+            constant,
+            loc,
+        });
+        Some(ParamDecl {
+            name: k.name.clone(),
+            ty,
+            default: initial,
+            doc,
+        })
     }
 
     /// A declaration written out, `{ type: T, default: V, doc: TEXT }`: its type, default and
