@@ -89,6 +89,58 @@ fn assert_format_described(
     let keys: Vec<(&str, Vec<&str>)> = format.all().iter().map(|s| (s.name, s.keys())).collect();
     let keys: Vec<(&str, &[&str])> = keys.iter().map(|(n, k)| (*n, k.as_slice())).collect();
     assert_described(page, name, heading, &keys);
+    assert_ranges_described(page, name, heading, format);
+}
+
+/// Every range a key declares beyond its shape's (the loader's and the schema's, from one
+/// declaration) is in the page: a row of the key names each end.
+fn assert_ranges_described(
+    page: &str,
+    name: &str,
+    heading: &str,
+    format: &'static errand::yaml::format::Section,
+) {
+    let part = section(page, heading);
+    let mut missing = Vec::new();
+    for s in format.all() {
+        for f in s.fields {
+            let Some(b) = f.bounds else { continue };
+            let ends: Vec<f64> = [b.min, b.max]
+                .into_iter()
+                .flatten()
+                .map(|(x, _)| x)
+                .collect();
+            let rows: Vec<&str> = part
+                .lines()
+                .filter(|l| l.contains(&format!("| `{}` |", f.key)))
+                .collect();
+            // The number as a word: `5` is not the 5 of `0.25`, nor `0` the 0 of `0.25`.
+            let alone = |r: &str, w: &str| {
+                r.match_indices(w).any(|(i, _)| {
+                    let before = r[..i].chars().next_back();
+                    let mut after = r[i + w.len()..].chars();
+                    let (next, then) = (after.next(), after.next());
+                    let digit = |c: Option<char>| c.is_some_and(|c| c.is_ascii_digit());
+                    !(digit(before) || before == Some('.') || digit(next))
+                        && !(next == Some('.') && digit(then))
+                })
+            };
+            let named = |x: f64| {
+                let forms = [format!("{x}"), format!("{}", x.abs()), format!("{x:e}")];
+                rows.iter().any(|r| forms.iter().any(|w| alone(r, w)))
+            };
+            for x in ends {
+                if !named(x) {
+                    missing.push(format!("`{}` ({}): {x}", f.key, s.name));
+                }
+            }
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "{name} under {heading:?} does not give these ends of the declared ranges: {}",
+        missing.join(", ")
+    );
 }
 
 fn assert_described(page: &str, name: &str, heading: &str, format: &[(&str, &[&str])]) {
