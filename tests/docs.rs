@@ -121,8 +121,11 @@ fn assert_ranges_described(
                     let mut after = r[i + w.len()..].chars();
                     let (next, then) = (after.next(), after.next());
                     let digit = |c: Option<char>| c.is_some_and(|c| c.is_ascii_digit());
-                    !(digit(before) || before == Some('.') || digit(next))
-                        && !(next == Some('.') && digit(then))
+                    let part_of_a_number = digit(before)
+                        || before == Some('.')
+                        || digit(next)
+                        || (next == Some('.') && digit(then));
+                    !part_of_a_number
                 })
             };
             let named = |x: f64| {
