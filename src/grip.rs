@@ -22,7 +22,9 @@ pub struct GripConfig {
     pub contact_n: f64,
     /// Time the magnet is given to take hold before lifting, seconds.
     pub settle_s: f64,
-    /// How far the load cell may be from the instrument's weight, as a fraction of it.
+    /// How far the load cell may be from the instrument's weight, as a fraction of it (at
+    /// least 3 g): instruments of one pattern weigh alike to a few percent, and a neighbour
+    /// the magnet took instead differs by more (58 g against 54 g took a wrong delivery).
     pub weight_tolerance: f64,
     /// The release waveform's length, seconds.
     pub release_s: f64,
@@ -55,7 +57,7 @@ impl Default for GripConfig {
             approach_m: APPROACH_M,
             contact_n: 2.0,
             settle_s: 0.3,
-            weight_tolerance: 0.3,
+            weight_tolerance: 0.05,
             release_s: 3.0,
             omega: 20.0,
             motion_timeout_s: 10.0,

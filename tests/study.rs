@@ -595,7 +595,7 @@ fn fetch_survives_a_failed_drive_in_its_dig_branch() {
 
 /// #34 (8): run 176 of the default fetch study set aside needle-holder-mayo-hegar believing it
 /// clamp-kelly: the magnet took the instrument beside the target, and its weight passed the
-/// load cell's 30 % tolerance. The check now also refuses a reading nearer the weight of
+/// load cell's tolerance (30 % then). The check now also refuses a reading nearer the weight of
 /// another instrument seen in the tray, and the run delivers with no wrong delivery.
 #[test]
 fn a_pick_that_took_the_instrument_beside_its_target_is_put_back() {
@@ -604,12 +604,26 @@ fn a_pick_that_took_the_instrument_beside_its_target_is_put_back() {
     assert_eq!(doc["status"], "success", "{doc}");
 }
 
+/// #34 (8), under our harsher profile: run 143 delivered needle-holder-mayo-hegar (58 g, its code
+/// unreadable, so identify never saw it) as scissors-mayo (54 g): the magnet took the
+/// neighbour and 58 g passed the 30 % tolerance. The tolerance is now 5 % (at least 3 g).
+#[test]
+fn a_neighbour_identify_could_not_see_is_told_by_its_weight() {
+    let doc = fetch_run(143, "faults/harsh.yaml");
+    assert_eq!(doc["wrong_deliveries"], serde_json::json!([]), "{doc}");
+}
+
 /// Run `seed` of the default fetch study (`errand run missions/fetch.yaml --seed S --faults
 /// faults/default.yaml --json`), its JSON summary.
 fn default_fetch_run(seed: u64) -> serde_json::Value {
+    fetch_run(seed, "faults/default.yaml")
+}
+
+/// Run `seed` of a fetch study under the fault profile `profile`, its JSON summary.
+fn fetch_run(seed: u64, profile: &str) -> serde_json::Value {
     let dir = scratch();
     let fetch = root().join("missions/fetch.yaml");
-    let faults = root().join("faults/default.yaml");
+    let faults = root().join(profile);
     let seed = seed.to_string();
     let args = [
         "run",
