@@ -47,7 +47,3 @@ pub const PLACE: ValueType = ValueType::Domain(&DomainType {
 /// The ward's types, in the reference's order.
 pub const TYPES: [ValueType; 4] = [LOCATION, ITEM, POSE, PLACE];
 
-/// Whether a value of type `t` names a location (a location, or a place given by name).
-pub fn names_location(t: ValueType) -> bool {
-    t == LOCATION || t == PLACE
-}
