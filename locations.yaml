@@ -9,6 +9,7 @@ locations:
   central_supply: { pose: [7.75, 2.75, -1.5708], kind: source }
   sorting:        { pose: [15.25, 2.75, 1.5708], kind: staging, bins: [scissors, forceps, needle_holder, scalpel, retractor, clamp] }
   staging:        { pose: [21.25, 2.75, 0.0], kind: staging }
+  exceptions:     { pose: [11.75, 2.75, 1.5708], kind: exceptions }   # for a person to look at
   or_1:           { pose: [3.25, 9.75, 1.5708], kind: destination, bins: [scissors, forceps, clamp] }
   or_2:           { pose: [9.25, 9.75, 1.5708], kind: destination, bins: [scissors, forceps, clamp] }
   or_3:           { pose: [15.25, 9.75, 1.5708], kind: destination, bins: [scissors, forceps, clamp] }

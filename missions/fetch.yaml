@@ -21,7 +21,7 @@ tree:
                     - pick: { attempts: 2 }   # the same instrument twice, then look again
                 - force_failure:          # buried: set aside one lying on it, then look again
                     sequence:
-                      - identify: { on: $item }
+                      - identify: { on: $item, unknown: true }   # or an unreadable one touching it
                       - pick: { attempts: 2 }
                       - navigate: { to: $aside }
                       - place: {}

@@ -22,7 +22,7 @@ for to in destinations {
                 ]),
                 // All are buried: set aside one instrument lying on them, then look again.
                 force_failure(sequence([
-                    identify(#{ on_kind: kind }),
+                    identify(#{ on_kind: kind, unknown: true }),
                     pick(#{ attempts: 2 }),
                     navigate("staging"),
                     place(),

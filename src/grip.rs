@@ -121,6 +121,9 @@ impl Release {
 #[derive(Debug, Clone)]
 enum Phase {
     Above,
+    /// Above the point, waiting for [`PickManoeuvre::aim`] or [`PickManoeuvre::descend`] (a
+    /// manoeuvre made [`PickManoeuvre::looking`]).
+    Hover,
     Descend,
     Energize,
     Lift,
@@ -140,6 +143,11 @@ pub struct PickManoeuvre {
     /// The other instruments that may lie under the magnet, with their weights: a reading
     /// nearer one of them than the target's weight means the magnet took that one.
     others_g: Vec<(String, f64)>,
+    /// Whether to hover above the point for a look before descending.
+    look: bool,
+    /// For an instrument whose code could not be read: the weights it may have (grams), in
+    /// place of one expected weight.
+    between_g: Option<[f64; 2]>,
 }
 
 fn near(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
@@ -158,7 +166,50 @@ impl PickManoeuvre {
             phase: Phase::Above,
             since: now,
             others_g: Vec::new(),
+            look: false,
+            between_g: None,
         }
+    }
+
+    /// An instrument of unknown weight: the load cell must read between `lo` and `hi` grams
+    /// (the lightest and the heaviest the library knows, with the tolerance), else nothing or
+    /// more than one instrument came up.
+    pub fn weighing_between(mut self, lo: f64, hi: f64) -> Self {
+        let tol = |w: f64| (self.cfg.weight_tolerance * w).max(3.0);
+        self.between_g = Some([(lo - tol(lo)).max(3.0), hi + tol(hi)]);
+        self
+    }
+
+    /// The manoeuvre stops above the point ([`PickManoeuvre::hovering`]) until its caller has
+    /// looked (with the gripper camera) and said where to go: [`PickManoeuvre::aim`] or
+    /// [`PickManoeuvre::descend`].
+    pub fn looking(mut self) -> Self {
+        self.look = true;
+        self
+    }
+
+    /// Whether it waits above the point for the caller's look.
+    pub fn hovering(&self) -> bool {
+        matches!(self.phase, Phase::Hover)
+    }
+
+    /// The point it is aimed at (robot frame, metres).
+    pub fn aimed_at(&self) -> [f64; 2] {
+        self.at
+    }
+
+    /// Aims again at `at` (the look found the arm out of calibration): above it, then down
+    /// without another look.
+    pub fn aim(&mut self, at: [f64; 2], now: f64) {
+        self.at = at;
+        self.look = false;
+        self.to(Phase::Above, now);
+    }
+
+    /// Goes down from where it hovers.
+    pub fn descend(&mut self, now: f64) {
+        self.look = false;
+        self.to(Phase::Descend, now);
     }
 
     /// The other instruments vision saw in the tray, by name and weight (grams): the load cell
@@ -194,11 +245,24 @@ impl PickManoeuvre {
                     return Step::Failed(e.to_string());
                 }
                 if near(pos, target, 0.003) {
-                    self.to(Phase::Descend, now);
+                    let next = if self.look {
+                        Phase::Hover
+                    } else {
+                        Phase::Descend
+                    };
+                    self.to(next, now);
                 } else if timed_out {
                     return Step::Failed(format!(
                         "the arm did not reach ({x:.3}, {y:.3}) at {h:.2} m"
                     ));
+                }
+                Step::Running
+            }
+            Phase::Hover => {
+                let _ = robot.move_arm([x, y, h]);
+                if timed_out {
+                    // The caller never looked: go down where the tray camera said.
+                    self.descend(now);
                 }
                 Step::Running
             }
@@ -237,6 +301,22 @@ impl PickManoeuvre {
             Phase::Verify => {
                 let g = robot.load_cell();
                 let g = if g.abs() < 0.5 { 0.0 } else { g };
+                if let Some([lo, hi]) = self.between_g {
+                    if (lo..=hi).contains(&g) {
+                        return Step::Done;
+                    }
+                    let why = if g < lo {
+                        format!(
+                            "load cell read {g:.0} g (an instrument weighs {lo:.0} g or more): nothing held"
+                        )
+                    } else {
+                        format!(
+                            "load cell read {g:.0} g (an instrument weighs {hi:.0} g at most): more than one came along"
+                        )
+                    };
+                    self.release(why, now);
+                    return Step::Running;
+                }
                 let tol = self.cfg.weight_tolerance * self.expected_g;
                 let off = (g - self.expected_g).abs();
                 let nearer = self
@@ -511,6 +591,9 @@ pub struct Delivery {
     /// Put down by the mission's `on_halt:` policy, not by a node that finished.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub on_halt: bool,
+    /// Set aside in an exception bin (`set_aside`) for a person to look at: why.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub set_aside: Option<String>,
 }
 
 /// What gripping has done in a run, and what it holds now.
@@ -531,6 +614,10 @@ pub struct GripState {
     /// The instruments the last `identify` saw, with their weights (grams): what a pick's load
     /// cell check tells the target from.
     pub seen_g: Vec<(String, f64)>,
+    /// The arm's calibration error as the gripper camera measured it before picks: where the
+    /// gripper truly is minus where the arm reports (robot frame, metres), the mean of that
+    /// many looks. Later picks aim corrected by it.
+    pub arm_error: Option<([f64; 2], u32)>,
 }
 
 impl GripState {

@@ -199,9 +199,20 @@ impl Summary {
             self.delivered.iter().map(Some).collect();
         let mut wrong = Vec::new();
         for (k, truth) in self.true_drops.iter().enumerate() {
+            // An instrument set down without a readable code is any instrument that landed
+            // there; one errand named is that one.
             let same = said
                 .iter()
-                .position(|d| d.is_some_and(|d| d.id == truth.id));
+                .position(|d| d.is_some_and(|d| d.id == truth.id))
+                .or_else(|| {
+                    said.iter().position(|d| {
+                        d.is_some_and(|d| {
+                            d.id == crate::actions::target::UNKNOWN
+                                && d.to == truth.location
+                                && d.bin == truth.bin
+                        })
+                    })
+                });
             match same.and_then(|i| said.get_mut(i).and_then(Option::take)) {
                 Some(d) if d.to == truth.location && d.bin == truth.bin => {}
                 Some(d) => wrong.push(format!(
@@ -355,7 +366,14 @@ impl std::fmt::Display for Summary {
         }
         for d in &self.delivered {
             let halted = if d.on_halt { " (on_halt)" } else { "" };
-            if d.to.is_empty() {
+            if let Some(why) = &d.set_aside {
+                let what = if d.id == crate::actions::target::UNKNOWN {
+                    "an unidentified instrument"
+                } else {
+                    &d.id
+                };
+                writeln!(out, "  set aside {what} at {}: {why}{halted}", d.to)?;
+            } else if d.to.is_empty() {
                 writeln!(out, "  let {} go between locations{halted}", d.id)?;
             } else if d.bin.is_empty() {
                 writeln!(out, "  set down {} at {}{halted}", d.id, d.to)?;
@@ -378,10 +396,11 @@ impl std::fmt::Display for Summary {
             // The simulator's truth beside errand's account: anything that did not land where
             // errand believes it put it.
             for l in &self.true_drops {
-                let believed = self
-                    .delivered
-                    .iter()
-                    .any(|d| d.id == l.id && d.to == l.location && d.bin == l.bin);
+                let believed = self.delivered.iter().any(|d| {
+                    (d.id == l.id || d.id == crate::actions::target::UNKNOWN)
+                        && d.to == l.location
+                        && d.bin == l.bin
+                });
                 if !believed {
                     let at = match (l.location.as_str(), l.bin.as_str()) {
                         ("", _) => "on the floor between locations".to_string(),
@@ -942,6 +961,7 @@ fn release_on_halt<R: Robot>(
         to: here,
         bin: String::new(),
         on_halt: true,
+        set_aside: None,
     });
     world.grip.begin_release(clock.as_secs_f64());
     said

@@ -274,19 +274,90 @@ fn scenario(text: &str) -> Scenario {
     s
 }
 
+/// A shipped mission with `from` replaced by `to` in its text, loaded against the demo ward.
+fn edited(mission: &str, from: &str, to: &str) -> errand::bt::Tree {
+    let specs = errand::actions::declared::<()>().specs();
+    let text = std::fs::read_to_string(root().join(mission)).unwrap();
+    assert!(text.contains(from), "{mission} has no `{from}`");
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("edited.yaml");
+    std::fs::write(&path, text.replace(from, to)).unwrap();
+    errand::mission::load_in(&path, &specs, &ward()).unwrap()
+}
+
+#[test]
+fn a_pick_looks_with_the_gripper_camera_and_aims_where_the_arm_truly_goes() {
+    let offset = scenario("scenario: arm_offset\narm_offset: [0.012, -0.008]\n");
+    let cfg = || RunConfig {
+        max_time: Duration::from_secs(3600),
+        trace: Some(errand::trace::Trace::memory()),
+        ..RunConfig::default()
+    };
+    // Without the look (in either branch), picks at the tray camera's coordinates land 14 mm
+    // off: the forceps are never held.
+    let mut blind = edited(
+        "missions/fetch.yaml",
+        "- pick: { attempts: 2 }",
+        "- pick: { attempts: 2, look: false }",
+    );
+    errand::mission::apply_params(&mut blind, &[("item".into(), "forceps-adson".into())]).unwrap();
+    let (plain, _, _) = dry_run(&blind, ward(), offset.clone(), cfg(), |_| {}).unwrap();
+    assert!(!plain.ok());
+    assert!(
+        plain
+            .picks
+            .iter()
+            .filter(|p| p.id == "forceps-adson")
+            .all(|p| !p.ok),
+        "{:?}",
+        plain.picks
+    );
+    // With it (the default), the first pick measures the arm's error and aims there: held at
+    // the first attempt, delivered, truly in the forceps bin.
+    let specs = errand::actions::declared::<()>().specs();
+    let mut looking =
+        errand::mission::load_in(&root().join("missions/fetch.yaml"), &specs, &ward()).unwrap();
+    errand::mission::apply_params(&mut looking, &[("item".into(), "forceps-adson".into())])
+        .unwrap();
+    let (s, _, trace) = dry_run(&looking, ward(), offset.clone(), cfg(), |_| {}).unwrap();
+    assert!(s.ok(), "{:?}", s.failure);
+    assert_eq!(s.picks.len(), 1, "{:?}", s.picks);
+    assert_eq!(s.picks[0].attempts, 1);
+    assert_eq!(
+        s.true_drops
+            .iter()
+            .map(|d| (d.id.as_str(), d.location.as_str(), d.bin.as_str()))
+            .collect::<Vec<_>>(),
+        [("forceps-adson", "or_3", "forceps")]
+    );
+    let note = trace
+        .unwrap()
+        .events()
+        .iter()
+        .find_map(|e| {
+            e.text
+                .clone()
+                .filter(|t| t.starts_with("the gripper camera sees"))
+        })
+        .expect("the look notes what it measured");
+    // "the arm 12.0 mm ahead, 8.0 mm right of where it reports": within half a millimetre.
+    let mm: Vec<f64> = note
+        .split(" mm ")
+        .filter_map(|part| part.rsplit(' ').next()?.parse().ok())
+        .collect();
+    assert!(
+        note.contains("ahead") && note.contains("right") && mm.len() >= 2,
+        "{note}"
+    );
+    assert!(
+        (mm[0] - 12.0).abs() < 0.5 && (mm[1] - 8.0).abs() < 0.5,
+        "{note}"
+    );
+}
+
 #[test]
 fn align_corrects_an_arm_out_of_calibration() {
     let offset = scenario("scenario: arm_offset\narm_offset: [0.012, -0.008]\n");
-    // Without the gripper camera, picks at the tray camera's coordinates land 14 mm off: the
-    // forceps are not held.
-    let plain = run(
-        "missions/fetch.yaml",
-        &[("item", "forceps-adson")],
-        offset.clone(),
-        1,
-    );
-    assert!(!plain.ok());
-    assert!(plain.picks.iter().all(|p| !p.ok), "{:?}", plain.picks);
     // Servoing onto the forceps' code first, by either law: picked, delivered, truly in the
     // forceps bin.
     let specs = errand::actions::declared::<()>().specs();
@@ -580,4 +651,88 @@ fn a_delivery_the_truth_contradicts_is_named() {
         ),
         "{w:?}"
     );
+}
+
+#[test]
+fn singulate_sets_aside_what_it_cannot_read_and_clears_the_tray() {
+    // Three codes in ten smudged past reading: before the exception bin, `singulate` stopped
+    // with them in the tray.
+    let smudged = scenario("scenario: smudged\nfaults: { smudge: 0.3, slip: 0.0 }\n");
+    let s = run("missions/singulate.yaml", &[], smudged, 1);
+    assert!(s.ok(), "{:?}", s.failure);
+    assert!(
+        s.wrong_deliveries().is_empty(),
+        "{:?}",
+        s.wrong_deliveries()
+    );
+    let aside: Vec<_> = s
+        .delivered
+        .iter()
+        .filter(|d| d.set_aside.is_some())
+        .collect();
+    assert!(!aside.is_empty(), "{:?}", s.delivered);
+    for d in &aside {
+        assert_eq!(
+            (d.id.as_str(), d.to.as_str(), d.set_aside.as_deref()),
+            ("unknown", "exceptions", Some("no readable code"))
+        );
+    }
+    // By the simulator's truth, the tray is empty: every instrument in the bin of its kind at
+    // sorting or in the exception bin, as many in it as errand set aside.
+    let trays = errand::sim::trays_for(&ward(), &smudged_again(), 1).unwrap();
+    let in_tray = trays
+        .iter()
+        .find(|t| t.location == "central_supply")
+        .map(|t| t.tray.placed.len())
+        .unwrap();
+    assert_eq!(s.true_drops.len(), in_tray);
+    let mut at_exceptions = 0;
+    for d in &s.true_drops {
+        if d.location == "exceptions" {
+            at_exceptions += 1;
+        } else {
+            assert_eq!(
+                (d.location.as_str(), d.bin.clone()),
+                ("sorting", kind_of(&d.id))
+            );
+        }
+    }
+    assert_eq!(at_exceptions, aside.len());
+    let text = s.to_string();
+    assert!(
+        text.contains("set aside an unidentified instrument at exceptions: no readable code"),
+        "{text}"
+    );
+}
+
+fn smudged_again() -> Scenario {
+    scenario("scenario: smudged\nfaults: { smudge: 0.3, slip: 0.0 }\n")
+}
+
+#[test]
+fn set_aside_is_refused_anywhere_but_an_exception_bin() {
+    let specs = errand::actions::declared::<()>().specs();
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("aside.yaml");
+    std::fs::write(
+        &path,
+        "mission: aside\ntree:\n  sequence:\n    - navigate: { to: central_supply }\n    - identify: {}\n    - pick: {}\n    - navigate: { to: staging }\n    - set_aside: { reason: looks damaged }\n",
+    )
+    .unwrap();
+    let tree = errand::mission::load_in(&path, &specs, &ward()).unwrap();
+    let cfg = RunConfig {
+        max_time: Duration::from_secs(3600),
+        ..RunConfig::default()
+    };
+    let (s, _, _) = dry_run(&tree, ward(), Scenario::default(), cfg, |_| {}).unwrap();
+    let f = s.failure.expect("set_aside at staging fails");
+    assert!(
+        f.reason
+            .contains("staging is a staging location, not an exception bin"),
+        "{}",
+        f.reason
+    );
+    // Still holding it: nothing was put down.
+    assert!(s.held.is_some());
+    assert!(s.true_drops.is_empty(), "{:?}", s.true_drops);
 }

@@ -52,6 +52,22 @@ pub const PLACE: ActionSpec = ActionSpec {
     shorthand: Some("bin"),
 };
 
+/// `set_aside`: its signature, which `check` validates missions against.
+pub const SET_ASIDE: ActionSpec = ActionSpec {
+    name: "set_aside",
+    doc: "Puts the held instrument in the exception bin here (a location of `kind: exceptions`) for a person to look at, recording why: the summary, `--json`, `serve`'s journal and VDA 5050's state list it. Releases as `place` does. An instrument whose code could not be read (`identify: { unknown: true }`) has that as its reason unless `reason` says more.",
+    args: &[
+        ArgSpec::maybe(
+            "reason",
+            TEXT,
+            "why it is set aside (for an instrument with no readable code, that)",
+        ),
+        RELEASES_ARG,
+    ],
+    outputs: &[],
+    shorthand: Some("reason"),
+};
+
 /// `releases:` of `place` and `deliver` (`grip::RELEASES`).
 const RELEASES_ARG: ArgSpec = ArgSpec::optional(
     "releases",
@@ -76,6 +92,12 @@ pub const PICK: ActionSpec = ActionSpec {
             FLOAT,
             crate::grip::APPROACH,
             "height above the pick point before descending, m",
+        ),
+        ArgSpec::optional(
+            "look",
+            ArgType::Value(ValueType::Bool),
+            "true",
+            "above the point, look with the gripper camera where the gripper truly is (its picture registered on identify's) and aim again if the arm is out of calibration; later picks aim corrected. Skipped on a robot without a gripper camera and after `align`",
         ),
     ],
     outputs: &[OutputSpec {
@@ -128,14 +150,43 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
         let (Some(man), Some(t)) = (self.man.as_mut(), self.target.clone()) else {
             return cx.fail("pick was not started");
         };
-        let step = man.step(&mut cx.world.robot, now);
-        let (id, instance) = (t.id.clone(), t.instance.clone());
         let here = cx
             .world
             .nav
             .location_here()
             .map(|l| l.name.clone())
             .unwrap_or_default();
+        if man.hovering() {
+            let aimed = man.aimed_at();
+            match super::handeye::look(cx.world, &here) {
+                Some(Ok(look)) => {
+                    let e = learn(&mut cx.world.grip, look.error);
+                    let aim = [t.x - e[0], t.y - e[1]];
+                    let moved = (aim[0] - aimed[0]).hypot(aim[1] - aimed[1]);
+                    if moved > 0.001 {
+                        cx.note(format!(
+                            "the gripper camera sees the arm {:.1} mm {}, {:.1} mm {} of where it reports (correlation {:.2}): aiming {:.1} mm over",
+                            look.error[0].abs() * 1000.0,
+                            if look.error[0] >= 0.0 { "ahead" } else { "behind" },
+                            look.error[1].abs() * 1000.0,
+                            if look.error[1] >= 0.0 { "left" } else { "right" },
+                            look.score,
+                            moved * 1000.0
+                        ));
+                        man.aim(aim, now);
+                    } else {
+                        man.descend(now);
+                    }
+                }
+                Some(Err(why)) => {
+                    cx.note(format!("{why}: going down as aimed"));
+                    man.descend(now);
+                }
+                None => man.descend(now),
+            }
+        }
+        let step = man.step(&mut cx.world.robot, now);
+        let (id, instance) = (t.id.clone(), t.instance.clone());
         match step {
             crate::grip::Step::Running => crate::bt::Status::Running,
             crate::grip::Step::Done => {
@@ -145,7 +196,12 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                     id: id.clone(),
                     instance: instance.clone(),
                     kind: t.kind.clone(),
-                    weight_g: t.weight_g,
+                    // Unknown by its code: what the load cell weighed.
+                    weight_g: if t.known() {
+                        t.weight_g
+                    } else {
+                        cx.world.robot.load_cell()
+                    },
                     current_a: t.current_a,
                     from: here.clone(),
                 });
@@ -231,11 +287,48 @@ impl Pick {
             .filter(|(id, _)| *id != t.id)
             .cloned()
             .collect();
-        Ok(
-            crate::grip::PickManoeuvre::new([t.x, t.y], t.current_a, t.weight_g, cfg, now)
-                .with_others(others),
+        // Aimed where the gripper truly goes, as far as looks have measured; `align` has
+        // already put the point where the gripper camera saw it.
+        let e = match (&cx.world.grip.arm_error, t.aligned) {
+            (Some((e, _)), false) => *e,
+            _ => [0.0, 0.0],
+        };
+        let man = crate::grip::PickManoeuvre::new(
+            [t.x - e[0], t.y - e[1]],
+            t.current_a,
+            t.weight_g,
+            cfg,
+            now,
         )
+        .with_others(others);
+        // An instrument whose code could not be read weighs what any of the library's may.
+        let man = match (t.known(), &cx.world.nav.ward.library) {
+            (false, Some(lib)) => {
+                let w = lib.instruments.iter().map(|i| i.weight_g);
+                let lo = w.clone().fold(f64::INFINITY, f64::min);
+                let hi = w.fold(0.0, f64::max);
+                man.with_others(Vec::new()).weighing_between(lo.min(hi), hi)
+            }
+            _ => man,
+        };
+        Ok(if cx.flag("look")? && !t.aligned {
+            man.looking()
+        } else {
+            man
+        })
     }
+}
+
+/// Folds a look's measurement of the arm's error into the running mean; the mean it gives.
+fn learn(grip: &mut crate::grip::GripState, error: [f64; 2]) -> [f64; 2] {
+    let (mean, n) = grip.arm_error.unwrap_or(([0.0, 0.0], 0));
+    let k = f64::from(n) + 1.0;
+    let mean = [
+        mean[0] + (error[0] - mean[0]) / k,
+        mean[1] + (error[1] - mean[1]) / k,
+    ];
+    grip.arm_error = Some((mean, n.saturating_add(1)));
+    mean
 }
 
 /// Halting while the magnet may be on: the demagnetizing release runs on from the next tick
@@ -252,7 +345,11 @@ fn safe_release<R: crate::robot::Robot>(
 pub(super) struct Place {
     pub(super) man: Option<crate::grip::PlaceManoeuvre>,
     pub(super) deliver: bool,
+    /// `set_aside`: into the exception bin here.
+    pub(super) aside: bool,
     pub(super) to: (String, String),
+    /// `set_aside`'s reason, once started.
+    pub(super) reason: Option<String>,
 }
 
 impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
@@ -266,6 +363,22 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
         let Some(loc) = cx.world.nav.location_here().cloned() else {
             return cx.fail("not at a location: navigate to one first");
         };
+        self.reason = None;
+        if self.aside {
+            if loc.kind != crate::world::LocationKind::Exceptions {
+                return cx.fail(format!(
+                    "{} is a {} location, not an exception bin: navigate to one (`kind: exceptions` in locations.yaml) first",
+                    loc.name,
+                    loc.kind.name()
+                ));
+            }
+            let given = cx.text("reason").filter(|r| !r.trim().is_empty());
+            self.reason = Some(match given {
+                Some(r) => r,
+                None if held.id == super::target::UNKNOWN => "no readable code".to_string(),
+                None => "set aside by the mission".to_string(),
+            });
+        }
         if self.deliver {
             let at = cx.text("at").unwrap_or_default();
             if loc.name != at {
@@ -279,7 +392,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
             return cx.fail("this robot has no arm");
         };
         let bin = cx.text("bin").filter(|b| !b.trim().is_empty());
-        let spot = if loc.bins.is_empty() {
+        let spot = if self.aside || loc.bins.is_empty() {
             if let Some(b) = bin {
                 return cx.fail(format!("{} has no bins (asked for `{b}`)", loc.name));
             }
@@ -336,7 +449,9 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
                 cx.world.grip.current_a = 0.0;
                 let (to, bin) = self.to.clone();
                 if let Some(h) = held {
-                    cx.note(if bin.is_empty() {
+                    cx.note(if let Some(why) = &self.reason {
+                        format!("set {} aside at {to}: {why}", describe(&h))
+                    } else if bin.is_empty() {
                         format!("set {} down at {to}", h.instance)
                     } else {
                         format!("placed {} in the {bin} bin at {to}", h.instance)
@@ -346,6 +461,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
                         to,
                         bin,
                         on_halt: false,
+                        set_aside: self.reason.clone(),
                     });
                 }
                 crate::bt::Status::Success
@@ -373,6 +489,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
                     to,
                     bin,
                     on_halt: true,
+                    set_aside: self.reason.clone(),
                 });
             }
         } else if cx.world.on_halt == crate::grip::OnHalt::Release {
@@ -380,6 +497,16 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
         } else {
             keep_holding(cx);
         }
+    }
+}
+
+/// A held instrument as a person reads it: its name, or what it weighed when its code could not
+/// be read.
+fn describe(h: &crate::grip::Held) -> String {
+    if h.id == super::target::UNKNOWN {
+        format!("an unidentified instrument ({:.0} g)", h.weight_g)
+    } else {
+        h.instance.clone()
     }
 }
 
@@ -448,6 +575,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Release
                 to: here,
                 bin: String::new(),
                 on_halt: false,
+                set_aside: None,
             });
         }
         crate::bt::Status::Success

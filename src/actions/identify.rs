@@ -8,7 +8,7 @@
 
 use super::target::Target;
 use super::{ITEM, TEXT};
-use crate::bt::{ActionSpec, ArgSpec, OutputSpec, ValueType};
+use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, ValueType};
 
 /// `identify`: its signature, which `check` validates missions against.
 pub const IDENTIFY: ActionSpec = ActionSpec {
@@ -34,6 +34,12 @@ pub const IDENTIFY: ActionSpec = ActionSpec {
             "on",
             ITEM,
             "only instruments lying on this one (to dig it out); when its code is hidden, those lying on unidentified parts of the pile",
+        ),
+        ArgSpec::optional(
+            "unknown",
+            ArgType::Value(ValueType::Bool),
+            "false",
+            "when nothing asked for can be picked, take a part of the pile no code explains (touching the one to dig out, with `on`/`on_kind`): an instrument to set aside, `target.id` and `held` then `unknown`",
         ),
     ],
     outputs: &[
@@ -77,6 +83,11 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
             .location_here()
             .map(|l| l.name.clone())
             .unwrap_or_default();
+        // Kept for the gripper camera's look before a pick (`handeye`).
+        cx.world.tray_shot = Some(super::world::TrayShot {
+            location: here.clone(),
+            picture: std::sync::Arc::new(img.clone()),
+        });
         let grip = &cx.world.grip;
         id.doubt_after_failed_picks(
             |f| grip.times_given_up(&here, &f.instrument, [f.pose.x, f.pose.y]),
@@ -119,9 +130,50 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
         let on = cx.text("on").filter(|s| !s.trim().is_empty());
         let on_kind = cx.text("on_kind").filter(|s| !s.trim().is_empty());
         // Digging: whatever lies on `on` (or on any `on_kind`).
+        let unknown = match cx.flag("unknown") {
+            Ok(u) => u,
+            Err(e) => return cx.fail(e),
+        };
+        // What is dug for, when digging: an unreadable instrument touching it may lie on it.
+        let roots: Vec<usize> = (0..id.instruments.len())
+            .filter(|&k| {
+                let f = &id.instruments[k];
+                on.as_deref().is_some_and(|o| f.instrument == o)
+                    || (on.is_none() && on_kind.as_deref().is_some_and(|kd| f.kind == kd))
+            })
+            .collect();
+        // The unreadable part of the pile to take: one touching what is dug for (when
+        // digging), and first one touching an instrument a pick gave up on (it may be what
+        // holds that one down).
+        let unknown_pick = |id: &crate::vision::identify::Identification,
+                            grip: &crate::grip::GripState| {
+            let given_up = |k: usize| {
+                let f = &id.instruments[k];
+                grip.gave_up_on(&here, &f.instrument, [f.pose.x, f.pose.y])
+            };
+            let mut pieces: Vec<_> = id
+                .unknowns()
+                .into_iter()
+                .filter(|u| {
+                    (roots.is_empty() || u.touches.iter().any(|k| roots.contains(k)))
+                        && !grip.gave_up_on(&here, super::target::UNKNOWN, u.point)
+                })
+                .collect();
+            // Stable: largest first within each group.
+            pieces.sort_by_key(|u| !u.touches.iter().any(|&k| given_up(k)));
+            pieces.into_iter().next()
+        };
         let pools = match id.dig_pools(on.as_deref(), on_kind.as_deref()) {
             Ok(p) => p,
-            Err(why) => return cx.fail(why),
+            Err(why) => {
+                if unknown && let Some(u) = unknown_pick(&id, &cx.world.grip) {
+                    let status = take_unknown(cx, &u, &camera, &lib);
+                    said(cx, "pick", unknown_json(&u, &status));
+                    return status;
+                }
+                said(cx, "pick", serde_json::Value::Null);
+                return cx.fail(why);
+            }
         };
         let grip = &cx.world.grip;
         let choice = id.choose_in(
@@ -133,6 +185,33 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
             |f| grip.gave_up_on(&here, &f.instrument, [f.pose.x, f.pose.y]),
             &opt,
         );
+        // A known instrument comes before an unreadable one, unless a pick has given up on it
+        // already: then what no code explains goes first.
+        let tried = |p: &crate::vision::identify::Pick| {
+            let f = &id.instruments[p.index];
+            cx.world
+                .grip
+                .gave_up_on(&here, &f.instrument, [f.pose.x, f.pose.y])
+        };
+        let choice = match choice {
+            Ok(p) if unknown && tried(&p) => match unknown_pick(&id, &cx.world.grip) {
+                Some(u) => {
+                    let status = take_unknown(cx, &u, &camera, &lib);
+                    said(cx, "pick", unknown_json(&u, &status));
+                    return status;
+                }
+                None => Ok(p),
+            },
+            Err(e) if unknown => match unknown_pick(&id, &cx.world.grip) {
+                Some(u) => {
+                    let status = take_unknown(cx, &u, &camera, &lib);
+                    said(cx, "pick", unknown_json(&u, &status));
+                    return status;
+                }
+                None => Err(e),
+            },
+            c => c,
+        };
         let status = match choice {
             Ok(pick) => {
                 // What else lies in the tray, by weight: the pick's load cell check tells the
@@ -223,6 +302,66 @@ fn picture_png(img: &image::GrayImage) -> String {
         Ok(()) => base64::engine::general_purpose::STANDARD.encode(&png),
         Err(_) => String::new(),
     }
+}
+
+/// Chooses an unreadable part of the pile: `target` says `unknown`, with the library's
+/// strongest calibrated current (enough for any of its instruments).
+fn take_unknown<R: crate::robot::Robot>(
+    cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
+    u: &crate::vision::identify::Unknown,
+    camera: &crate::robot::Camera,
+    lib: &crate::vision::library::Library,
+) -> crate::bt::Status {
+    let [x, y] = camera.to_robot(u.point);
+    let current_a = lib
+        .instruments
+        .iter()
+        .map(|i| i.magnet_current_a)
+        .fold(0.0, f64::max);
+    cx.world.grip.seen_g.clear();
+    cx.note(format!(
+        "chose a part of the pile no code explains ({} px) at pixel ({:.0}, {:.0}) = {x:.3} m ahead, {y:.3} m left: an instrument to set aside",
+        u.area_px, u.point[0], u.point[1]
+    ));
+    let target = Target {
+        id: super::target::UNKNOWN.into(),
+        instance: super::target::UNKNOWN.into(),
+        kind: super::target::UNKNOWN.into(),
+        side: String::new(),
+        x,
+        y,
+        angle: 0.0,
+        u: u.point[0],
+        v: u.point[1],
+        current_a,
+        weight_g: 0.0,
+        on_top: true,
+        cx: u.point[0],
+        cy: u.point[1],
+        code: Vec::new(),
+        code_text: String::new(),
+        aligned: false,
+    };
+    match target.write(cx) {
+        Ok(()) => crate::bt::Status::Success,
+        Err(e) => cx.fail(e),
+    }
+}
+
+/// The trace's `pick` of an unknown part of the pile.
+fn unknown_json(
+    u: &crate::vision::identify::Unknown,
+    status: &crate::bt::Status,
+) -> serde_json::Value {
+    if *status != crate::bt::Status::Success {
+        return serde_json::Value::Null;
+    }
+    let r = |v: f64| (v * 1000.0).round() / 1000.0;
+    serde_json::json!({
+        "instance": super::target::UNKNOWN,
+        "u": r(u.point[0]),
+        "v": r(u.point[1]),
+    })
 }
 
 /// The ward's template library, the robot's tray camera and its picture now.

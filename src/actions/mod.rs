@@ -9,6 +9,7 @@ use crate::bt::{ActionSpec, ArgType, Registry, ValueType};
 
 mod circles;
 mod grip;
+mod handeye;
 mod identify;
 mod navigate;
 mod servo;
@@ -37,6 +38,7 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     grip::PICK,
     grip::PLACE,
     grip::DELIVER,
+    grip::SET_ASIDE,
     grip::RELEASE,
     servo::ALIGN,
     circles::DETECT_CIRCLES,
@@ -52,7 +54,7 @@ pub fn declared<W>() -> Registry<W> {
 }
 
 /// The registry for a robot in a ward: every robot action declared, the ones this build can run
-/// implemented (`navigate`, `dock`, `identify`, `pick`, `place`, `deliver`, `release`,
+/// implemented (`navigate`, `dock`, `identify`, `pick`, `place`, `deliver`, `set_aside`, `release`,
 /// `align`, `detect_circles`).
 pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> {
     let mut r = declared();
@@ -82,7 +84,9 @@ pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> 
             Box::new(Place {
                 man: None,
                 deliver: false,
+                aside: false,
                 to: Default::default(),
+                reason: None,
             })
         }),
     );
@@ -92,7 +96,21 @@ pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> 
             Box::new(Place {
                 man: None,
                 deliver: true,
+                aside: false,
                 to: Default::default(),
+                reason: None,
+            })
+        }),
+    );
+    r.register(
+        grip::SET_ASIDE,
+        Box::new(|| {
+            Box::new(Place {
+                man: None,
+                deliver: false,
+                aside: true,
+                to: Default::default(),
+                reason: None,
             })
         }),
     );

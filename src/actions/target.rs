@@ -5,6 +5,10 @@
 
 use rhai::{Dynamic, Map};
 
+/// `target.id` (and `held`) for a part of the pile no code explains: an instrument to set
+/// aside, not to deliver.
+pub const UNKNOWN: &str = "unknown";
+
 /// What identify chose.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
@@ -45,6 +49,11 @@ pub struct Target {
 }
 
 impl Target {
+    /// Whether identify knows what it is (by its code).
+    pub fn known(&self) -> bool {
+        self.id != UNKNOWN
+    }
+
     /// The blackboard's `target`, or why there is none to use.
     pub fn read(cx: &crate::bt::ActionContext<'_, impl Sized>) -> Result<Target, String> {
         match cx.get("target") {

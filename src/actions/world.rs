@@ -20,6 +20,17 @@ pub struct RobotWorld<R: Robot> {
     /// The mission's policy for a held instrument when a node is halted: `place` and `release`
     /// halted mid-way keep holding unless it is [`OnHalt::Release`].
     pub on_halt: OnHalt,
+    /// The tray camera's last picture and where it was taken (`identify` keeps it): what the
+    /// gripper camera's look before a pick is registered on.
+    pub tray_shot: Option<TrayShot>,
+}
+
+/// A picture of the tray at a location.
+pub struct TrayShot {
+    /// Where the robot stood.
+    pub location: String,
+    /// The picture.
+    pub picture: Arc<image::GrayImage>,
 }
 
 impl<R: Robot> RobotWorld<R> {
@@ -30,6 +41,7 @@ impl<R: Robot> RobotWorld<R> {
             robot,
             grip: GripState::default(),
             on_halt: OnHalt::Hold,
+            tray_shot: None,
         }
     }
 }

@@ -111,6 +111,18 @@ impl<W> ActionContext<'_, W> {
         }
     }
 
+    /// A yes/no the action needs, as [`ActionContext::number`] reads a number.
+    pub fn flag(&self, name: &str) -> Result<bool, String> {
+        let v = self.arg(name);
+        v.as_bool().map_err(|_| {
+            format!(
+                "{}'s `{name}` is {} ({v}), not true or false",
+                self.spec.name,
+                v.type_name()
+            )
+        })
+    }
+
     /// The argument `name` as an integer, if it is one.
     pub fn int(&self, name: &str) -> Option<i64> {
         self.arg(name).as_int().ok()

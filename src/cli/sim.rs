@@ -324,6 +324,13 @@ pub fn table(s: &Study) -> String {
             String::new()
         }
     );
+    if !st.set_aside.is_empty() {
+        let n: u64 = st.set_aside.iter().map(|(_, n)| n).sum();
+        let _ = writeln!(o, "set aside {n} instruments in exception bins:");
+        for (why, k) in &st.set_aside {
+            let _ = writeln!(o, "  {k:>5}  {why}");
+        }
+    }
     if !st.picks.is_empty() {
         let _ = writeln!(o, "picks     attempts per run that tried it:");
         for p in st.picks.iter().take(8) {

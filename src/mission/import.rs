@@ -373,10 +373,20 @@ impl<'a, 'd> Importer<'a, 'd> {
                     if spec.outputs.iter().any(|o| o.name == a.name()) {
                         continue; // an output port: the blackboard entry of its name
                     }
-                    if !spec.args.iter().any(|x| x.name == a.name()) {
+                    let Some(arg) = spec.args.iter().find(|x| x.name == a.name()) else {
                         return refuse(n, format!("`{other}` has no argument `{}`", a.name()));
-                    }
-                    args.push(format!("{}: {}", a.name(), scalar(&port(a.value()))));
+                    };
+                    // A yes/no port is `true`/`false` in BT.CPP's text: a YAML bool here.
+                    let yes_no = matches!(
+                        arg.ty,
+                        crate::bt::ArgType::Value(crate::bt::ValueType::Bool)
+                    ) && matches!(a.value(), "true" | "false");
+                    let v = if yes_no {
+                        a.value().to_string()
+                    } else {
+                        scalar(&port(a.value()))
+                    };
+                    args.push(format!("{}: {v}", a.name()));
                 }
                 Ok(format!("{other}: {{ {} }}", args.join(", ")))
             }

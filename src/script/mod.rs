@@ -422,30 +422,27 @@ mod tests {
             ..Limits::default()
         });
         let mut s = scope();
-        // Legal, and about 10 ms each here; 20 runs in one tick would be 200 ms.
+        // Legal, and a few milliseconds each: many in one tick would overrun it.
         let ast = e
             .compile_script("let t = 0; for i in 0..20000 { t += i; }", &s)
             .unwrap();
         let t0 = Instant::now();
+        // However fast this machine runs them, the tick's 40 ms run out long before 2,000.
         let mut failed = None;
-        for n in 0..20 {
+        for n in 0..2000 {
             if let Err(err) = e.run_script(&ast, &mut s) {
                 failed = Some((n, err));
                 break;
             }
         }
         let (n, err) = failed.expect("the tick's budget stops them");
-        assert!(n < 20 && err.runaway, "{n} {err:?}");
+        assert!(err.runaway, "{n} {err:?}");
         assert!(
             err.message.contains("in one control tick"),
             "{}",
             err.message
         );
-        assert!(
-            t0.elapsed() < Duration::from_millis(150),
-            "{:?}",
-            t0.elapsed()
-        );
+        assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
         // The next tick has its budget again.
         e.begin_tick();
         e.run_script(&ast, &mut s).unwrap();

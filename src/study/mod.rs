@@ -138,6 +138,9 @@ pub struct RunRecord {
     /// Deliveries the simulator's truth contradicts (`session::Summary::wrong_deliveries`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub wrong_deliveries: Vec<String>,
+    /// Instruments set aside in an exception bin, by the reason recorded.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set_aside: Vec<String>,
     /// How it came to fail, first cause to last (`session::because`), when there was a chain.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub because: Option<String>,
@@ -389,6 +392,11 @@ fn one(
             cause: cause.map(|c| c.reason.clone()),
             because: summary.because(),
             wrong_deliveries: summary.wrong_deliveries(),
+            set_aside: summary
+                .delivered
+                .iter()
+                .filter_map(|d| d.set_aside.clone())
+                .collect(),
             picks,
             faults: drawn.unwrap_or_default(),
         },

@@ -125,6 +125,10 @@ pub struct Stats {
     /// Runs with at least one of them.
     #[serde(default)]
     pub runs_with_wrong_deliveries: u64,
+    /// Instruments set aside in an exception bin over all runs, by reason, the most frequent
+    /// first.
+    #[serde(default)]
+    pub set_aside: Vec<(String, u64)>,
     /// Pick attempts by instrument, the most tried first.
     pub picks: Vec<Picks>,
     /// Causes of failure, the most frequent first.
@@ -254,6 +258,16 @@ impl Stats {
                 .iter()
                 .filter(|r| !r.wrong_deliveries.is_empty())
                 .count() as u64,
+            set_aside: {
+                let mut by: std::collections::BTreeMap<&str, u64> = Default::default();
+                for why in runs.iter().flat_map(|r| &r.set_aside) {
+                    *by.entry(why.as_str()).or_default() += 1;
+                }
+                let mut v: Vec<(String, u64)> =
+                    by.into_iter().map(|(k, n)| (k.to_string(), n)).collect();
+                v.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+                v
+            },
             picks,
             failures,
             by_fault: effects(runs),

@@ -113,6 +113,14 @@ impl Mask {
         }
     }
 
+    /// Whether this and `other` (of the same width) set a pixel in common.
+    pub fn meets(&self, other: &Mask) -> bool {
+        self.stored_rows().any(|y| {
+            let (a, b) = (self.row(y), other.row(y));
+            a.iter().zip(b).any(|(x, y)| x & y != 0)
+        })
+    }
+
     /// Sets what `other` (of the same width) sets, in the rows this stores.
     pub fn or_from(&mut self, other: &Mask) {
         if other.stride != self.stride {
@@ -303,6 +311,20 @@ impl Mask {
     /// The pieces of at least `min` pixels, a piece being the set pixels joined through their
     /// four neighbours.
     pub fn pieces_at_least(&self, min: usize) -> Mask {
+        let mut out = Mask::new(self.w, self.h);
+        for piece in self.pieces() {
+            if piece.iter().map(|&(_, a, b)| b - a).sum::<usize>() >= min {
+                for (y, a, b) in piece {
+                    out.fill_run(y, a, b);
+                }
+            }
+        }
+        out
+    }
+
+    /// The connected pieces (4-connected), each as its runs `(y, x0, x1)` top to bottom, the
+    /// pieces in the order of their first run.
+    pub fn pieces(&self) -> Vec<Vec<(usize, usize, usize)>> {
         // Each row's runs; runs of neighbouring rows that share a column are one piece.
         let mut runs: Vec<(usize, usize, usize)> = Vec::new(); // (y, x0, x1)
         let mut first = Vec::with_capacity(self.h + 1);
@@ -338,19 +360,18 @@ impl Mask {
                 }
             }
         }
-        let mut size = vec![0usize; runs.len()];
-        for (k, &(_, a, b)) in runs.iter().enumerate() {
+        // A root is the piece's first run: number the pieces in that order.
+        let mut piece_of = vec![usize::MAX; runs.len()];
+        let mut pieces: Vec<Vec<(usize, usize, usize)>> = Vec::new();
+        for (k, &run) in runs.iter().enumerate() {
             let r = root(&mut parent, k);
-            size[r] += b - a;
-        }
-        let mut out = Mask::new(self.w, self.h);
-        for (k, &(y, a, b)) in runs.iter().enumerate() {
-            let r = root(&mut parent, k);
-            if size[r] >= min {
-                out.fill_run(y, a, b);
+            if piece_of[r] == usize::MAX {
+                piece_of[r] = pieces.len();
+                pieces.push(Vec::new());
             }
+            pieces[piece_of[r]].push(run);
         }
-        out
+        pieces
     }
 
     /// Sets pixels `a..b` of row `y`.

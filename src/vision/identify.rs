@@ -103,6 +103,21 @@ pub struct Pick {
     pub ratio: f64,
 }
 
+/// A part of the pile no code explains: an instrument (or several) whose code cannot be read,
+/// to be picked and set aside for a person to look at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unknown {
+    /// Its pixels.
+    pub area_px: usize,
+    /// Where to grip it: its pixel farthest from its edge, so that a gripper a little off still
+    /// lands on it.
+    pub point: [f64; 2],
+    /// How far that pixel is from the edge, pixels.
+    pub clearance_px: f64,
+    /// The instruments it touches (indices): it may lie on them.
+    pub touches: Vec<usize>,
+}
+
 /// Everything the pipeline found.
 #[derive(Debug, Clone)]
 pub struct Identification {
@@ -742,6 +757,108 @@ impl Identification {
     pub fn unexplained_at(&self, x: usize, y: usize) -> bool {
         self.unknown.get(x, y)
     }
+
+    /// The parts of the pile no code explains, largest first.
+    pub fn unknowns(&self) -> Vec<Unknown> {
+        let (w, h) = self.size;
+        let mut out: Vec<Unknown> = self
+            .unknown
+            .pieces()
+            .into_iter()
+            .filter_map(|runs| {
+                let area_px: usize = runs.iter().map(|&(_, a, b)| b - a).sum();
+                let (point, clearance_px) = deepest(&runs)?;
+                // What it touches: instruments within a few pixels of it (the unexplained mask
+                // keeps 3 px clear of every template).
+                let mut near = Mask::new(w, h);
+                for &(y, a, b) in &runs {
+                    for x in a..b {
+                        near.set(x, y);
+                    }
+                }
+                let near = near.dilated(6);
+                let touches = self
+                    .occupancy
+                    .each
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, m)| m.meets(&near))
+                    .map(|(k, _)| k)
+                    .collect();
+                Some(Unknown {
+                    area_px,
+                    point,
+                    clearance_px,
+                    touches,
+                })
+            })
+            .collect();
+        out.sort_by_key(|u| std::cmp::Reverse(u.area_px));
+        out
+    }
+}
+
+/// The pixel of a piece (its runs) farthest from its edge, with that distance (chamfer 3-4,
+/// in pixels).
+fn deepest(runs: &[(usize, usize, usize)]) -> Option<([f64; 2], f64)> {
+    let y0 = runs.iter().map(|r| r.0).min()?;
+    let y1 = runs.iter().map(|r| r.0).max()? + 1;
+    let x0 = runs.iter().map(|r| r.1).min()?;
+    let x1 = runs.iter().map(|r| r.2).max()?;
+    // One pixel of border that is not the piece.
+    let (bw, bh) = (x1 - x0 + 2, y1 - y0 + 2);
+    let mut d = vec![0u32; bw * bh];
+    for &(y, a, b) in runs {
+        for x in a..b {
+            if let Some(v) = d.get_mut((y - y0 + 1) * bw + (x - x0 + 1)) {
+                *v = u32::MAX / 2;
+            }
+        }
+    }
+    let at = |d: &[u32], x: usize, y: usize| d.get(y * bw + x).copied().unwrap_or(0);
+    for y in 1..bh {
+        for x in 1..bw {
+            let v = at(&d, x, y);
+            if v == 0 {
+                continue;
+            }
+            let mut m = v.min(at(&d, x - 1, y) + 3).min(at(&d, x, y - 1) + 3);
+            m = m.min(at(&d, x - 1, y - 1) + 4);
+            if x + 1 < bw {
+                m = m.min(at(&d, x + 1, y - 1) + 4);
+            }
+            if let Some(c) = d.get_mut(y * bw + x) {
+                *c = m;
+            }
+        }
+    }
+    let mut best = (0u32, 0usize, 0usize);
+    for y in (0..bh.saturating_sub(1)).rev() {
+        for x in (0..bw.saturating_sub(1)).rev() {
+            let v = at(&d, x, y);
+            if v == 0 {
+                continue;
+            }
+            let mut m = v.min(at(&d, x + 1, y) + 3).min(at(&d, x, y + 1) + 3);
+            m = m.min(at(&d, x + 1, y + 1) + 4);
+            if x > 0 {
+                m = m.min(at(&d, x - 1, y + 1) + 4);
+            }
+            if let Some(c) = d.get_mut(y * bw + x) {
+                *c = m;
+            }
+            if m >= best.0 {
+                best = (m, x, y);
+            }
+        }
+    }
+    let (m, x, y) = best;
+    (m > 0).then(|| {
+        (
+            [(x + x0) as f64 - 0.5, (y + y0) as f64 - 0.5],
+            f64::from(m) / 3.0,
+        )
+    })
 }
 
 /// Foreground (brighter than the tray by Otsu's threshold) that no instrument's template

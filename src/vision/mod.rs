@@ -7,6 +7,7 @@ pub mod datamatrix;
 pub mod eoh;
 pub mod eval;
 pub mod geometry;
+pub mod handeye;
 pub mod hough;
 pub mod hybrid;
 pub mod identify;

@@ -46,4 +46,3 @@ pub const PLACE: ValueType = ValueType::Domain(&DomainType {
 
 /// The ward's types, in the reference's order.
 pub const TYPES: [ValueType; 4] = [LOCATION, ITEM, POSE, PLACE];
-

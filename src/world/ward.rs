@@ -37,20 +37,31 @@ pub enum LocationKind {
     Destination,
     /// Where instruments are set aside (while digging one out, sorting).
     Staging,
+    /// The exception bin: instruments a person must look at (`set_aside` puts them there,
+    /// with the reason).
+    Exceptions,
     /// A place on the way.
     Waypoint,
 }
 
 /// The kinds' names in `locations.yaml`.
-const KIND_NAMES: [&str; 5] = ["dock", "source", "destination", "staging", "waypoint"];
+const KIND_NAMES: [&str; 6] = [
+    "dock",
+    "source",
+    "destination",
+    "staging",
+    "exceptions",
+    "waypoint",
+];
 
 impl LocationKind {
-    const ALL: [(&'static str, LocationKind); 5] = [
+    const ALL: [(&'static str, LocationKind); 6] = [
         (KIND_NAMES[0], LocationKind::Dock),
         (KIND_NAMES[1], LocationKind::Source),
         (KIND_NAMES[2], LocationKind::Destination),
         (KIND_NAMES[3], LocationKind::Staging),
-        (KIND_NAMES[4], LocationKind::Waypoint),
+        (KIND_NAMES[4], LocationKind::Exceptions),
+        (KIND_NAMES[5], LocationKind::Waypoint),
     ];
 
     /// Its name in `locations.yaml`.
