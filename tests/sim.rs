@@ -113,13 +113,54 @@ fn a_door_blocked_for_good_fails_with_the_reason_and_does_not_spin() {
         assert_eq!(s.status, Status::Failure);
         let f = s.failure.unwrap();
         assert!(f.reason.contains("no way through to or_1"), "{}", f.reason);
+        // It waits its `wait:` (5 min) for the door to clear, then gives up.
         assert!(
-            s.sim_time_s < 300.0,
+            s.sim_time_s < 420.0,
             "gave up only after {} s",
             s.sim_time_s
         );
         assert_eq!(s.collisions, 0);
     }
+}
+
+#[test]
+fn a_door_blocked_for_a_while_is_waited_out() {
+    // The dock room's only door is blocked by a cleaning cart for the first 200 s.
+    let ward = ward();
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("cart.yaml");
+    std::fs::write(
+        &path,
+        "scenario: cart_at_the_door\nstart: dock\nobstacles:\n  - { name: cleaning cart, rect: [1.3, 4.95, 3.7, 5.5], until_s: 200 }\n",
+    )
+    .unwrap();
+    let sc = Scenario::load(&path).unwrap();
+    // Waiting (the default 5 min): through once the cart has gone.
+    let (s, log) = run(
+        &mission("mission: m\ntree:\n  navigate: or_1\n"),
+        &ward,
+        sc.clone(),
+        1,
+    );
+    assert_eq!(s.status, Status::Success, "{:?}", s.failure);
+    assert!(s.sim_time_s > 200.0, "{} s", s.sim_time_s);
+    assert_eq!(s.collisions, 0);
+    stays_on_free_floor(&ward, &log);
+    // Told to wait 30 s only: it gives up, saying where it was stuck.
+    let (s, _) = run(
+        &mission("mission: m\ntree:\n  navigate: { to: or_1, wait: 30s }\n"),
+        &ward,
+        sc,
+        1,
+    );
+    assert_eq!(s.status, Status::Failure);
+    let f = s.failure.unwrap();
+    assert!(
+        f.reason.contains("no way through to or_1") && f.reason.contains("stuck"),
+        "{}",
+        f.reason
+    );
+    assert!(s.sim_time_s < 200.0, "{} s", s.sim_time_s);
 }
 
 #[test]

@@ -7,13 +7,20 @@ use crate::bt::{ActionSpec, ArgSpec};
 pub const DOCK: ActionSpec = ActionSpec {
     name: "dock",
     doc: "Navigates to the robot's dock (`robot.dock` in the location library) and docks.",
-    args: &[TIMEOUT, SPEED],
+    args: &[TIMEOUT, WAIT, SPEED],
     outputs: &[],
     shorthand: None,
 };
 
 /// `timeout:` of `navigate` and `dock`.
 const TIMEOUT: ArgSpec = ArgSpec::optional("timeout", DURATION, "10min", "give up after this long");
+/// `wait:` of `navigate` and `dock`.
+const WAIT: ArgSpec = ArgSpec::optional(
+    "wait",
+    DURATION,
+    "5min",
+    "how long to wait, getting no nearer, for a blocked way to clear (replanning around it once a second meanwhile, through another door when there is one) before giving up",
+);
 /// `speed:` of `navigate` and `dock`.
 const SPEED: ArgSpec = ArgSpec::optional("speed", FLOAT, "0.5", "cruise speed, m/s");
 
@@ -28,6 +35,7 @@ pub const NAVIGATE: ActionSpec = ActionSpec {
             "where to go: a name from the location library, or a pose [x, y, theta]",
         ),
         TIMEOUT,
+        WAIT,
         SPEED,
     ],
     outputs: &[],
@@ -60,9 +68,13 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
                 (name, loc.pose)
             }
         };
-        let (timeout, speed) = match (cx.number("timeout"), cx.number("speed")) {
-            (Ok(t), Ok(s)) => (t, s),
-            (Err(e), _) | (_, Err(e)) => return cx.fail(e),
+        let limits = match (cx.number("timeout"), cx.number("wait"), cx.number("speed")) {
+            (Ok(timeout_s), Ok(wait_s), Ok(speed)) => crate::nav::Limits {
+                timeout_s,
+                wait_s,
+                speed,
+            },
+            (Err(e), _, _) | (_, Err(e), _) | (_, _, Err(e)) => return cx.fail(e),
         };
         let now = cx.now.as_secs_f64();
         match crate::nav::Navigator::start(
@@ -70,8 +82,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
             &mut cx.world.nav,
             goal,
             &name,
-            timeout,
-            speed,
+            limits,
             now,
         ) {
             Ok(nav) => {
@@ -96,7 +107,17 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Navigat
         let Some(nav) = self.nav.as_mut() else {
             return cx.fail("navigate was not started");
         };
-        match nav.step(&mut cx.world.robot, &mut cx.world.nav, cx.now.as_secs_f64()) {
+        let fixes = cx.world.nav.log.fixes.len();
+        let step = nav.step(&mut cx.world.robot, &mut cx.world.nav, cx.now.as_secs_f64());
+        if let Some((_, s)) = cx.world.nav.log.fixes.get(fixes).copied() {
+            cx.note(format!(
+                "at the goal the sonars see the walls {:.2} m from where the estimate puts them: corrected by ({:+.2}, {:+.2}) m, driving the rest",
+                s[0].hypot(s[1]),
+                s[0],
+                s[1]
+            ));
+        }
+        match step {
             crate::nav::NavStep::Running => crate::bt::Status::Running,
             crate::nav::NavStep::Arrived => {
                 self.nav = None;

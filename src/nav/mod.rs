@@ -18,7 +18,7 @@ use crate::world::Ward;
 use odometry::MATCH_EVERY;
 
 pub use odometry::Odometry;
-pub use pursuit::{NavStep, Navigator};
+pub use pursuit::{Limits, NavStep, Navigator};
 
 /// Tunables of path following and avoidance.
 #[derive(Debug, Clone)]
@@ -74,6 +74,8 @@ pub struct NavLog {
     pub estimate: Vec<(f64, f64, f64)>,
     /// Distance left along the current navigation's path, while one runs.
     pub distance_left: Option<f64>,
+    /// Corrections of the estimate against the walls at a goal: when, and by how much (m).
+    pub fixes: Vec<(f64, [f64; 2])>,
 }
 
 /// The ward as navigation sees it around the robot: the ward, the dead-reckoned pose and the
@@ -205,5 +207,6 @@ const SIDE_M: f64 = 0.1;
 /// Anything — a wall included — this close ahead stops forward motion, metres.
 const BUMPER_M: f64 = 0.06;
 
-/// Seconds without getting nearer the goal after which `navigate` gives up.
+/// Seconds without getting nearer the goal at all after which `navigate` gives up, three times over
+/// (or its `wait:`, if longer): the way keeps opening and closing.
 const NO_PROGRESS_S: f64 = 60.0;

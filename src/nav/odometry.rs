@@ -77,34 +77,9 @@ impl Navigation {
     pub(super) fn correct_from_walls<R: Robot + ?Sized>(&mut self, robot: &R) {
         let p = self.odometry.pose();
         let g = robot.geometry().clone();
-        let res = self.ward.map.resolution;
         let (mut sx, mut sy, mut n) = (0.0, 0.0, 0);
-        // A controller's readings beyond its declared sonars have no geometry: they are left out.
-        for (s, r) in g.sonars.iter().zip(robot.ultrasonic()) {
-            let Some(d) = r.filter(|d| *d < 1.5) else {
-                continue;
-            };
-            let a = p[2] + s.angle;
-            let (ox, oy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
-            let e = self.ward.map.ray(&self.clearance, ox, oy, a, s.max_m);
-            if (e - d).abs() > 0.2 {
-                continue;
-            }
-            // The wall's normal: the clearance field's gradient just in front of the wall.
-            let (fx, fy) = (ox + (e - 0.06) * a.cos(), oy + (e - 0.06) * a.sin());
-            let gx = self.clearance_at(fx + res, fy) - self.clearance_at(fx - res, fy);
-            let gy = self.clearance_at(fx, fy + res) - self.clearance_at(fx, fy - res);
-            let len = gx.hypot(gy);
-            if len == 0.0 {
-                continue;
-            }
-            let (nx, ny) = (gx / len, gy / len);
-            let cos = -(a.cos() * nx + a.sin() * ny);
-            if cos < 0.6 {
-                continue;
-            }
+        for ([nx, ny], across) in self.walls_seen(p, &g, &robot.ultrasonic(), 0.2) {
             // Measured nearer than predicted: the robot is nearer that wall than it believes.
-            let across = (e - d) * cos;
             sx -= across * nx;
             sy -= across * ny;
             n += 1;
@@ -113,5 +88,89 @@ impl Navigation {
             self.odometry
                 .shift(WALL_GAIN * sx / n as f64, WALL_GAIN * sy / n as f64);
         }
+    }
+
+    /// At a goal, stopped: the estimate against every wall the sonars see, up to 0.6 m out of
+    /// place (the running correction trusts only 0.2 m, so a drift past that is never caught
+    /// by it). The shift that best explains every wall's offset along its normal (least
+    /// squares), when at least two readings agree with it within 4 cm; `None` when they
+    /// disagree (a person in front, a cart) or see too little.
+    pub(super) fn station_fix<R: Robot + ?Sized>(&self, robot: &R) -> Option<[f64; 2]> {
+        let p = self.odometry.pose();
+        let g = robot.geometry().clone();
+        // The robot is `across` nearer each wall than believed: against its normal.
+        let seen: Vec<([f64; 2], f64)> = self
+            .walls_seen(p, &g, &robot.ultrasonic(), 0.6)
+            .into_iter()
+            .map(|(n, across)| (n, -across))
+            .collect();
+        if seen.len() < 2 {
+            return None;
+        }
+        // Least squares for s in n·s = b, a little regularised where walls are all parallel.
+        let (mut a00, mut a01, mut a11, mut r0, mut r1) = (1e-3, 0.0, 1e-3, 0.0, 0.0);
+        for (n, b) in &seen {
+            a00 += n[0] * n[0];
+            a01 += n[0] * n[1];
+            a11 += n[1] * n[1];
+            r0 += n[0] * b;
+            r1 += n[1] * b;
+        }
+        let det = a00 * a11 - a01 * a01;
+        if det.abs() < 1e-9 {
+            return None;
+        }
+        // Walls across two directions fix two unknowns: two readings always fit exactly, so it
+        // takes three to tell a true wall from another one the offset lines up with.
+        let spread = (a00 - 1e-3) * (a11 - 1e-3) - a01 * a01;
+        if spread > 0.05 * seen.len() as f64 && seen.len() < 3 {
+            return None;
+        }
+        let shift = [(a11 * r0 - a01 * r1) / det, (a00 * r1 - a01 * r0) / det];
+        let agree = seen
+            .iter()
+            .filter(|(n, b)| (n[0] * shift[0] + n[1] * shift[1] - b).abs() < 0.04)
+            .count();
+        (agree == seen.len()).then_some(shift)
+    }
+
+    /// Each sonar reading (within 1.5 m) that sees a mapped wall no more than `max_off` from
+    /// where the estimate `p` predicts it: the wall's normal (the clearance field's gradient
+    /// just in front of it) and how much nearer than predicted it is, across the wall. A
+    /// controller's readings beyond its declared sonars have no geometry: they are left out.
+    fn walls_seen(
+        &self,
+        p: [f64; 3],
+        g: &crate::robot::Geometry,
+        readings: &[Option<f64>],
+        max_off: f64,
+    ) -> Vec<([f64; 2], f64)> {
+        let res = self.ward.map.resolution;
+        let mut out = Vec::new();
+        for (s, r) in g.sonars.iter().zip(readings) {
+            let Some(d) = r.filter(|d| *d < 1.5) else {
+                continue;
+            };
+            let a = p[2] + s.angle;
+            let (ox, oy) = (p[0] + g.radius_m * a.cos(), p[1] + g.radius_m * a.sin());
+            let e = self.ward.map.ray(&self.clearance, ox, oy, a, s.max_m);
+            if (e - d).abs() > max_off || e >= s.max_m {
+                continue;
+            }
+            let (fx, fy) = (ox + (e - 0.06) * a.cos(), oy + (e - 0.06) * a.sin());
+            let gx = self.clearance_at(fx + res, fy) - self.clearance_at(fx - res, fy);
+            let gy = self.clearance_at(fx, fy + res) - self.clearance_at(fx, fy - res);
+            let len = gx.hypot(gy);
+            if len == 0.0 {
+                continue;
+            }
+            let n = [gx / len, gy / len];
+            let cos = -(a.cos() * n[0] + a.sin() * n[1]);
+            if cos < 0.6 {
+                continue;
+            }
+            out.push((n, (e - d) * cos));
+        }
+        out
     }
 }

@@ -22,6 +22,11 @@ enum Phase {
     Blocked { since: f64, last_try: f64 },
 }
 
+/// The most times a `navigate` corrects its estimate against the walls at its goal.
+const MAX_FIXES: u32 = 3;
+/// A correction at the goal smaller than this is left to the running wall matching, metres.
+const FIX_M: f64 = 0.08;
+
 /// One `navigate`: from the estimated pose to a goal.
 #[derive(Debug, Clone)]
 pub struct Navigator {
@@ -32,6 +37,8 @@ pub struct Navigator {
     phase: Phase,
     started: f64,
     timeout_s: f64,
+    /// How long it waits, getting no nearer, for a blocked way to clear.
+    wait_s: f64,
     cruise: f64,
     stopped_for_obstacle: bool,
     /// Seconds spent with no path, over all the times it happened.
@@ -40,6 +47,20 @@ pub struct Navigator {
     best: (f64, f64),
     /// The least distance left along a plan, and when the robot last got below it.
     best_left: (f64, f64),
+    /// How many times the estimate was corrected against the walls at the goal.
+    fixes: u32,
+}
+
+/// How a `navigate` may drive: its bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// Give up after this long, seconds.
+    pub timeout_s: f64,
+    /// How long to wait, getting no nearer, for a blocked way to clear (replanning around it
+    /// once a second meanwhile), seconds.
+    pub wait_s: f64,
+    /// Cruise speed, m/s.
+    pub speed: f64,
 }
 
 impl Navigator {
@@ -49,10 +70,14 @@ impl Navigator {
         w: &mut Navigation,
         goal: [f64; 3],
         name: &str,
-        timeout_s: f64,
-        speed: f64,
+        limits: Limits,
         now: f64,
     ) -> Result<Navigator, String> {
+        let Limits {
+            timeout_s,
+            wait_s,
+            speed,
+        } = limits;
         let path = w
             .plan_to((goal[0], goal[1]), now)
             .map_err(|e| format!("no path to {name}: {e}"))?;
@@ -64,11 +89,13 @@ impl Navigator {
             phase: Phase::Following,
             started: now,
             timeout_s,
+            wait_s: wait_s.max(1.0),
             cruise: speed.clamp(0.05, robot.geometry().max_speed_mps),
             stopped_for_obstacle: false,
             blocked_s: 0.0,
             best: (f64::INFINITY, now),
             best_left: (f64::INFINITY, now),
+            fixes: 0,
         })
     }
 
@@ -107,6 +134,23 @@ impl Navigator {
                 let e = wrap_angle(self.goal[2] - p[2]);
                 if e.abs() < cfg.heading_tolerance {
                     robot.stop();
+                    // Arrived by the estimate: check it against the walls before saying so
+                    // (an instrument is put down where the robot believes it stands).
+                    if self.fixes < MAX_FIXES
+                        && let Some(s) = w.station_fix(robot)
+                        && s[0].hypot(s[1]) > FIX_M
+                    {
+                        self.fixes += 1;
+                        w.odometry.shift(s[0], s[1]);
+                        w.log.fixes.push((now, s));
+                        if let Ok(path) = w.plan_to((self.goal[0], self.goal[1]), now) {
+                            self.path = path;
+                            self.next = 0;
+                            self.phase = Phase::Following;
+                            self.best_left.0 = f64::INFINITY;
+                            return NavStep::Running;
+                        }
+                    }
                     return NavStep::Arrived;
                 }
                 let omega = (2.0 * e).clamp(-1.0, 1.0);
@@ -182,12 +226,13 @@ impl Navigator {
         }
         // A way that keeps opening and closing (an obstacle seen, forgotten, seen again) is no
         // way: give up when the robot stops getting along its plans, or nearer the goal at all.
-        let stalled = now - self.best_left.1 > NO_PROGRESS_S;
-        let wandering = now - self.best.1 > 3.0 * NO_PROGRESS_S;
+        // A blocked way is waited for, as long as `wait_s` says.
+        let stalled = now - self.best_left.1 > self.wait_s;
+        let wandering = now - self.best.1 > self.wait_s.max(3.0 * NO_PROGRESS_S);
         if (stalled || wandering) && !matches!(self.phase, Phase::Turning) {
             robot.stop();
             return Err(NavStep::Failed(format!(
-                "no way through to {}: no progress for {:.0} s, stuck {to_goal:.2} m away at ({:.2}, {:.2}) behind obstacles the map does not have",
+                "no way through to {}: no progress for {:.0} s (waiting for it to clear, replanning around it), stuck {to_goal:.2} m away at ({:.2}, {:.2}) behind obstacles the map does not have",
                 self.name,
                 if stalled {
                     now - self.best_left.1
