@@ -9,21 +9,7 @@ params:
   aside: { type: location, default: staging, doc: where instruments lying on it are set aside }
 tree:
   sequence:
-    - navigate: { to: $from }
-    - retry:
-        times: 16                         # look again after each instrument set aside
-        do:
-          sequence:
-            - navigate: { to: $from }     # every look starts at the tray (at once when there)
-            - fallback:
-                - sequence:               # free: take it
-                    - identify: { item: $item }
-                    - pick: { attempts: 2 }   # the same instrument twice, then look again
-                - force_failure:          # buried: set aside one lying on it, then look again
-                    sequence:
-                      - identify: { on: $item, unknown: true }   # or an unreadable one touching it
-                      - pick: { attempts: 2 }
-                      - navigate: { to: $aside }
-                      - place: {}
+    # errand's library (missions/lib/take.yaml): look, pick, dig out, retry; ends holding it.
+    - subtree: { file: "errand:take", params: { item: $item, from: $from, aside: $aside } }
     - navigate: { to: $to }
-    - deliver: { at: $to }
+    - deliver: { at: $to, releases: 6 }   # a stuck instrument: stronger, with a shake, up to 6 times

@@ -10,27 +10,18 @@ let rounds = [];
 let n = 0;
 for to in destinations {
     let from = sources[n % sources.len()];
+    let other = sources[(n + 1) % sources.len()];
     n += 1;
     for kind in kinds {
         rounds.push(named(sequence([
-            navigate(from),
-            retry(12, fallback([
-                // One of this kind lies free: take it (the same one twice, then look again).
-                sequence([
-                    identify(#{ kind: kind }),
-                    pick(#{ attempts: 2 }),
-                ]),
-                // All are buried: set aside one instrument lying on them, then look again.
-                force_failure(sequence([
-                    identify(#{ on_kind: kind, unknown: true }),
-                    pick(#{ attempts: 2 }),
-                    navigate("staging"),
-                    place(),
-                    navigate(from),
-                ])),
-            ])),
+            // errand's library (missions/lib/take.yaml): its own supply room first, the other
+            // when that one has none left to give.
+            fallback([
+                subtree("errand:take", #{ kind: kind, from: from }),
+                subtree("errand:take", #{ kind: kind, from: other }),
+            ]),
             navigate(to),
-            deliver(to),
+            deliver(#{ at: to, releases: 6 }),
         ]), `${kind} to ${to}`));
     }
 }

@@ -7,36 +7,11 @@ params:
   tray: { type: location, default: central_supply, doc: where the tray is }
   sort_to: { type: location, default: sorting, doc: where the bins are }
   exceptions: { type: location, default: exceptions, doc: the exception bin (what cannot be sorted) }
-blackboard:
-  sorted: 0
-  aside: 0
-  seen: -1                        # what identify saw last (it writes `seen`; 0: an empty tray)
 tree:
   sequence:
     - navigate: { to: $tray }
-    - repeat:
-        until: failure            # ends when identify finds nothing more to pick
-        do:
-          sequence:
-            - navigate: { to: $tray }   # every look starts at the tray (at once when there)
-            - retry:
-                times: 3          # the next candidate if a pick fails twice
-                do:
-                  sequence:
-                    - identify: { unknown: true }   # no readable code: set it aside
-                    - pick: { attempts: 2 }
-            - fallback:
-                - sequence:       # known: the bin for its kind
-                    - condition: held != "unknown"
-                    - navigate: { to: $sort_to }
-                    - place: {}
-                    - script: "sorted += 1"
-                - sequence:       # unknown, or it would not leave the magnet over its bin
-                    - navigate: { to: $exceptions }
-                    - set_aside: {}
-                    - script: "aside += 1"
-    - fallback:                   # done only if the tray is really empty
-        - condition: seen == 0
-        - fail: "stopped with instruments still in the tray (identify saw {seen}); the trace says why"
-    - log: "tray cleared: {sorted} sorted, {aside} set aside"
+    # errand's library (missions/lib/clear_tray.yaml): fails unless the tray ends empty.
+    - subtree:
+        file: "errand:clear_tray"
+        params: { tray: $tray, sort_to: $sort_to, exceptions: $exceptions }
     - dock: {}

@@ -199,20 +199,16 @@ impl Summary {
             self.delivered.iter().map(Some).collect();
         let mut wrong = Vec::new();
         for (k, truth) in self.true_drops.iter().enumerate() {
-            // An instrument set down without a readable code is any instrument that landed
-            // there; one errand named is that one.
-            let same = said
-                .iter()
-                .position(|d| d.is_some_and(|d| d.id == truth.id))
-                .or_else(|| {
-                    said.iter().position(|d| {
-                        d.is_some_and(|d| {
-                            d.id == crate::actions::target::UNKNOWN
-                                && d.to == truth.location
-                                && d.bin == truth.bin
-                        })
-                    })
-                });
+            // What errand said it put down there, by name (two trays may each hold one of a
+            // pattern), then one it put down there without a readable code (any instrument
+            // that landed there), then by name anywhere else (a wrong place).
+            let find = |ok: &dyn Fn(&crate::grip::Delivery) -> bool| {
+                said.iter().position(|d| d.is_some_and(ok))
+            };
+            let here = |d: &crate::grip::Delivery| d.to == truth.location && d.bin == truth.bin;
+            let same = find(&|d| d.id == truth.id && here(d))
+                .or_else(|| find(&|d| d.id == crate::actions::target::UNKNOWN && here(d)))
+                .or_else(|| find(&|d| d.id == truth.id));
             match same.and_then(|i| said.get_mut(i).and_then(Option::take)) {
                 Some(d) if d.to == truth.location && d.bin == truth.bin => {}
                 Some(d) => wrong.push(format!(

@@ -14,12 +14,17 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The shipped missions, errand's library (`missions/lib/`) included.
 fn shipped_missions() -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("missions"))
-            .unwrap()
-            .map(|e| format!("missions/{}", e.unwrap().file_name().to_string_lossy()))
-            .collect();
+    let mut v = Vec::new();
+    for dir in ["missions", "missions/lib"] {
+        for e in std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(dir)).unwrap() {
+            let e = e.unwrap();
+            if e.path().is_file() {
+                v.push(format!("{dir}/{}", e.file_name().to_string_lossy()));
+            }
+        }
+    }
     v.sort();
     v
 }
@@ -94,7 +99,10 @@ fn usage_errors_exit_2() {
 #[test]
 fn tree_prints_text_dot_and_btcpp() {
     let text = stdout(&errand(&["tree", "missions/fetch.yaml"]));
-    assert!(text.contains("├── retry times=16"), "{text}");
+    assert!(
+        text.contains("├── subtree take (errand:take)") && text.contains("└── retry times=16"),
+        "{text}"
+    );
     let dot = stdout(&errand(&["tree", "missions/fetch.yaml", "--format", "dot"]));
     assert!(dot.starts_with("digraph mission {") && dot.trim_end().ends_with('}'));
     assert_eq!(dot.matches(" -> ").count(), 16, "{dot}");

@@ -296,11 +296,18 @@ fn a_pick_looks_with_the_gripper_camera_and_aims_where_the_arm_truly_goes() {
     // Without the look (in either branch), picks at the tray camera's coordinates land 14 mm
     // off: the forceps are never held.
     let mut blind = edited(
-        "missions/fetch.yaml",
+        "missions/lib/take.yaml",
         "- pick: { attempts: 2 }",
         "- pick: { attempts: 2, look: false }",
     );
-    errand::mission::apply_params(&mut blind, &[("item".into(), "forceps-adson".into())]).unwrap();
+    errand::mission::apply_params(
+        &mut blind,
+        &[
+            ("item".into(), "forceps-adson".into()),
+            ("from".into(), "central_supply".into()),
+        ],
+    )
+    .unwrap();
     let (plain, _, _) = dry_run(&blind, ward(), offset.clone(), cfg(), |_| {}).unwrap();
     assert!(!plain.ok());
     assert!(
@@ -735,4 +742,46 @@ fn set_aside_is_refused_anywhere_but_an_exception_bin() {
     // Still holding it: nothing was put down.
     assert!(s.held.is_some());
     assert!(s.true_drops.is_empty(), "{:?}", s.true_drops);
+}
+
+#[test]
+fn errands_library_fetches_from_a_mission_anywhere_in_one_line() {
+    let specs = errand::actions::declared::<()>().specs();
+    let tmp = tempfile::tempdir().unwrap();
+    // A technician's own mission, in a directory of its own, outside the ward.
+    let path = tmp.path().join("mine.yaml");
+    std::fs::write(
+        &path,
+        "mission: mine\ntree:\n  sequence:\n    - subtree: { file: \"errand:take\", params: { item: forceps-adson, from: sterile_store } }\n    - navigate: or_2\n    - deliver: { at: or_2 }\n",
+    )
+    .unwrap();
+    let tree = errand::mission::load_in(&path, &specs, &ward()).unwrap();
+    let cfg = RunConfig {
+        max_time: Duration::from_secs(3600),
+        ..RunConfig::default()
+    };
+    let (s, _, _) = dry_run(&tree, ward(), Scenario::default(), cfg, |_| {}).unwrap();
+    assert!(s.ok(), "{:?}", s.failure);
+    assert_eq!(
+        s.true_drops
+            .iter()
+            .map(|d| (d.id.as_str(), d.location.as_str(), d.bin.as_str()))
+            .collect::<Vec<_>>(),
+        [("forceps-adson", "or_2", "forceps")]
+    );
+    // A name the library does not have: where it is named, with the name it has.
+    std::fs::write(
+        &path,
+        "mission: mine\ntree:\n  subtree: { file: \"errand:takee\", params: { item: forceps-adson, from: sterile_store } }\n",
+    )
+    .unwrap();
+    let Err(diags) = errand::mission::load_in(&path, &specs, &ward()) else {
+        panic!("errand:takee loaded");
+    };
+    let text = format!("{diags:?}");
+    assert!(
+        text.contains("errand's library has no subtree `takee`")
+            && text.contains("did you mean `errand:take`?"),
+        "{text}"
+    );
 }

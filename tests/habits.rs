@@ -65,11 +65,19 @@ fn check_dir_checks_every_mission_under_it_and_nothing_else() {
     let shipped = std::fs::read_dir(root().join("missions"))
         .expect("missions/")
         .filter_map(Result::ok)
-        .filter(|e| {
-            e.path()
-                .extension()
-                .is_some_and(|x| x == "yaml" || x == "rhai")
+        .flat_map(|e| {
+            // errand's library, `missions/lib/`, is missions too.
+            if e.path().is_dir() {
+                std::fs::read_dir(e.path())
+                    .unwrap()
+                    .filter_map(Result::ok)
+                    .map(|e| e.path())
+                    .collect()
+            } else {
+                vec![e.path()]
+            }
         })
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml" || x == "rhai"))
         .count();
     assert!(
         out.contains(&format!("checked {shipped} missions: {shipped} ok")),
@@ -323,6 +331,8 @@ fn quiet_leaves_only_results_and_problems() {
 fn a_slipped_pick_is_not_reported_as_not_seen_when_it_is_seen() {
     // The slipped forceps fell under a needle holder: identify must say so, not "not seen
     // (seen: ..., forceps-adson, ...)".
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("t.jsonl");
     let o = errand_in(
         root(),
         &[
@@ -332,9 +342,22 @@ fn a_slipped_pick_is_not_reported_as_not_seen_when_it_is_seen() {
             "8",
             "--scenario",
             "scenarios/slippery_gripper.yaml",
+            "--trace",
+            trace.to_str().unwrap(),
         ],
     );
-    let out = text(&o.stdout);
+    // The reasons identify gave, as the trace has them (the mission digs the forceps out and
+    // delivers them, so the summary alone does not show them).
+    let out = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .filter_map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).ok()?;
+            Some(v["reason"].as_str()?.to_string())
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(o.status.success(), "{}", text(&o.stdout));
     for line in out.lines() {
         if let Some((what, seen)) = line.split_once(" not seen in the tray (seen: ") {
             let item = what.rsplit(' ').next().unwrap_or("");

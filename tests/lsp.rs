@@ -193,6 +193,39 @@ fn an_editor_session_gets_diagnostics_completion_hover_and_definitions() {
 }
 
 #[test]
+fn a_subtree_file_completes_to_errands_library() {
+    let mut c = Client::start_at(env!("CARGO_BIN_EXE_errand"));
+    c.request(
+        "initialize",
+        json!({"processId": null, "rootUri": uri(""), "capabilities": {}}),
+    );
+    c.notify("initialized", json!({}));
+    let doc = uri("missions/library_from_the_editor.yaml");
+    let text = "mission: lib\ntree:\n  sequence:\n    - subtree: { file:  }\n";
+    c.notify(
+        "textDocument/didOpen",
+        json!({"textDocument": {"uri": doc, "languageId": "yaml", "version": 1, "text": text}}),
+    );
+    let _ = c.diagnostics_for(&doc);
+    let r = c.request("textDocument/completion", at(&doc, 3, 23));
+    let offered = labels(&r);
+    for l in ["errand:take", "errand:clear_tray"] {
+        assert!(
+            offered.contains(&l.to_string()),
+            "{l} not offered: {offered:?}"
+        );
+    }
+    // Each with the subtree's own `doc:` line.
+    let take = r["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|i| i["label"] == "errand:take")
+        .unwrap();
+    assert!(take.to_string().contains("digging it out"), "{take}");
+}
+
+#[test]
 fn broken_documents_never_bring_the_server_down() {
     let mut c = Client::start_at(env!("CARGO_BIN_EXE_errand"));
     c.request(

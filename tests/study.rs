@@ -613,6 +613,40 @@ fn a_neighbour_identify_could_not_see_is_told_by_its_weight() {
     assert_eq!(doc["wrong_deliveries"], serde_json::json!([]), "{doc}");
 }
 
+#[test]
+fn a_robot_whose_heading_drifted_corrects_itself_at_the_bins_before_it_lets_go() {
+    // Singulate, seed 56 of the default study: the heading sensor drifted, the estimate ended
+    // 0.3 m from the truth across the corridor (past what the running wall matching trusts),
+    // and clamp-kelly fell on the floor beside the sorting bins. At each goal the sonars are
+    // now held to the map first.
+    let doc = mission_run("missions/singulate.yaml", 56, "faults/default.yaml");
+    assert_eq!(doc["status"], "success", "{doc}");
+    assert_eq!(doc["wrong_deliveries"], serde_json::json!([]), "{doc}");
+    // Seed 106: at the exception bin two sonars saw walls other than the ones the estimate
+    // predicted, and two readings fit any shift exactly; the correction sent the robot 0.48 m
+    // off and an instrument fell on the floor. Walls in two directions now take three.
+    let doc = mission_run("missions/singulate.yaml", 106, "faults/default.yaml");
+    assert_eq!(doc["wrong_deliveries"], serde_json::json!([]), "{doc}");
+}
+
+/// `errand run MISSION --seed S --faults PROFILE --json`, its JSON summary.
+fn mission_run(mission: &str, seed: u64, profile: &str) -> serde_json::Value {
+    let dir = scratch();
+    let m = root().join(mission);
+    let faults = root().join(profile);
+    let seed = seed.to_string();
+    let args = [
+        "run",
+        m.to_str().unwrap(),
+        "--seed",
+        &seed,
+        "--faults",
+        faults.to_str().unwrap(),
+        "--json",
+    ];
+    json(&errand(dir.path(), &args))
+}
+
 /// Run `seed` of the default fetch study (`errand run missions/fetch.yaml --seed S --faults
 /// faults/default.yaml --json`), its JSON summary.
 fn default_fetch_run(seed: u64) -> serde_json::Value {
@@ -621,18 +655,5 @@ fn default_fetch_run(seed: u64) -> serde_json::Value {
 
 /// Run `seed` of a fetch study under the fault profile `profile`, its JSON summary.
 fn fetch_run(seed: u64, profile: &str) -> serde_json::Value {
-    let dir = scratch();
-    let fetch = root().join("missions/fetch.yaml");
-    let faults = root().join(profile);
-    let seed = seed.to_string();
-    let args = [
-        "run",
-        fetch.to_str().unwrap(),
-        "--seed",
-        &seed,
-        "--faults",
-        faults.to_str().unwrap(),
-        "--json",
-    ];
-    json(&errand(dir.path(), &args))
+    mission_run("missions/fetch.yaml", seed, profile)
 }

@@ -154,13 +154,16 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
             let mut pieces: Vec<_> = id
                 .unknowns()
                 .into_iter()
-                .filter(|u| {
-                    (roots.is_empty() || u.touches.iter().any(|k| roots.contains(k)))
-                        && !grip.gave_up_on(&here, super::target::UNKNOWN, u.point)
-                })
+                .filter(|u| roots.is_empty() || u.touches.iter().any(|k| roots.contains(k)))
                 .collect();
-            // Stable: largest first within each group.
-            pieces.sort_by_key(|u| !u.touches.iter().any(|&k| given_up(k)));
+            // Stable, largest first within each group: a piece a pick gave up on comes last (a
+            // slip is not forever).
+            pieces.sort_by_key(|u| {
+                (
+                    grip.times_given_up(&here, super::target::UNKNOWN, u.point),
+                    !u.touches.iter().any(|&k| given_up(k)),
+                )
+            });
             pieces.into_iter().next()
         };
         let pools = match id.dig_pools(on.as_deref(), on_kind.as_deref()) {
@@ -191,16 +194,23 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
             let f = &id.instruments[p.index];
             cx.world
                 .grip
-                .gave_up_on(&here, &f.instrument, [f.pose.x, f.pose.y])
+                .times_given_up(&here, &f.instrument, [f.pose.x, f.pose.y])
         };
         let choice = match choice {
-            Ok(p) if unknown && tried(&p) => match unknown_pick(&id, &cx.world.grip) {
-                Some(u) => {
+            Ok(p) if unknown && tried(&p) > 0 => match unknown_pick(&id, &cx.world.grip) {
+                // The one given up on fewer times; a known one when even.
+                Some(u)
+                    if cx
+                        .world
+                        .grip
+                        .times_given_up(&here, super::target::UNKNOWN, u.point)
+                        < tried(&p) =>
+                {
                     let status = take_unknown(cx, &u, &camera, &lib);
                     said(cx, "pick", unknown_json(&u, &status));
                     return status;
                 }
-                None => Ok(p),
+                _ => Ok(p),
             },
             Err(e) if unknown => match unknown_pick(&id, &cx.world.grip) {
                 Some(u) => {

@@ -176,6 +176,15 @@ fn esc_xml(s: &str) -> String {
 }
 
 /// A value as a BehaviorTree.CPP port: `{name}` for a blackboard reference.
+/// A port's text with an inlined subtree's parameter replaced (`{tray}` → `{from}`, `{kind}` →
+/// its default).
+fn substituted(v: &str, subst: &Subst) -> String {
+    v.strip_prefix('{')
+        .and_then(|r| r.strip_suffix('}'))
+        .and_then(|name| subst.iter().find(|(n, _)| n == name))
+        .map_or_else(|| v.to_string(), |(_, t)| t.clone())
+}
+
 pub(crate) fn port(a: &Arg) -> String {
     match a {
         Arg::Ref(n) => format!("{{{n}}}"),
@@ -219,19 +228,24 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
     let _ = writeln!(out, "  <BehaviorTree ID=\"{}\">", esc_xml(&tree.name));
     // The blackboard's variables start at their values: a Script named `errand blackboard`
     // ahead of the root (BT.CPP has no declarations; `import btcpp` reads it back as them).
-    let vars: Vec<String> = tree
+    // An inlined subtree's own variables are declared with the mission's (one blackboard).
+    let mut vars: Vec<String> = Vec::new();
+    for v in tree
         .scopes
-        .first()
-        .map(|s| {
-            s.vars
-                .iter()
-                .filter(|v| !v.constant && v.loc.is_some())
-                .map(|v| format!("{} := {}", v.name, shown(&v.initial)))
-                .collect()
-        })
-        .unwrap_or_default();
+        .iter()
+        .flat_map(|s| &s.vars)
+        .filter(|v| !v.constant && v.loc.is_some())
+    {
+        let decl = format!("{} := {}", v.name, shown(&v.initial));
+        if !vars
+            .iter()
+            .any(|d| d.split(" := ").next() == Some(v.name.as_str()))
+        {
+            vars.push(decl);
+        }
+    }
     if vars.is_empty() {
-        xml_node(tree, actions, tree.root, 2, &mut out);
+        xml_node(tree, actions, tree.root, 2, &mut out, &Vec::new());
     } else {
         out.push_str("    <Sequence>\n");
         let _ = writeln!(
@@ -239,7 +253,7 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
             "      <Script name=\"errand blackboard\" code=\"{}\"/>",
             esc_xml(&vars.join("; "))
         );
-        xml_node(tree, actions, tree.root, 3, &mut out);
+        xml_node(tree, actions, tree.root, 3, &mut out, &Vec::new());
         out.push_str("    </Sequence>\n");
     }
     out.push_str("  </BehaviorTree>\n  <TreeNodesModel>\n");
@@ -310,7 +324,18 @@ pub fn btcpp(tree: &Tree, actions: &[ActionSpec]) -> String {
     out
 }
 
-fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: &mut String) {
+/// A subtree's parameters as its inlined nodes must write them: the port text of each (its
+/// binding, itself written in the including tree's terms, or its default).
+type Subst = Vec<(String, String)>;
+
+fn xml_node(
+    tree: &Tree,
+    actions: &[ActionSpec],
+    id: NodeId,
+    depth: usize,
+    out: &mut String,
+    subst: &Subst,
+) {
     let n = tree.node(id);
     let pad = "  ".repeat(depth);
     let mut attrs: Vec<(String, String)> = Vec::new();
@@ -340,14 +365,40 @@ fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: 
                 let indent = format!("{pad}  ");
                 let _ = writeln!(out, "{indent}<{inner}{}>", attr_text(&attrs));
                 for &c in &n.children {
-                    xml_node(tree, actions, c, depth + 2, out);
+                    xml_node(tree, actions, c, depth + 2, out, subst);
                 }
                 let _ = writeln!(out, "{indent}</{inner}>\n{pad}</{outer}>");
                 return;
             }
             Some(BtCpp::Inline) => {
+                // The included tree, written in place: its parameters become what they are
+                // bound to (or their defaults), as BT.CPP has one blackboard here.
+                let inner = match &n.kind {
+                    NodeKind::Subtree {
+                        bindings,
+                        inner_scope,
+                        ..
+                    } => tree
+                        .scopes
+                        .get(*inner_scope)
+                        .map(|sc| {
+                            sc.vars
+                                .iter()
+                                .filter(|v| v.constant)
+                                .map(|v| {
+                                    let text = match bindings.iter().find(|(b, _)| *b == v.name) {
+                                        Some((_, a)) => substituted(&port(a), subst),
+                                        None => shown(&v.initial),
+                                    };
+                                    (v.name.clone(), text)
+                                })
+                                .collect()
+                        })
+                        .unwrap_or_default(),
+                    _ => subst.clone(),
+                };
                 for &c in &n.children {
-                    xml_node(tree, actions, c, depth, out);
+                    xml_node(tree, actions, c, depth, out, &inner);
                 }
                 return;
             }
@@ -355,6 +406,9 @@ fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: 
             None => n.type_name.clone(),
         },
     };
+    for (_, v) in attrs.iter_mut() {
+        *v = substituted(v, subst);
+    }
     // BT.CPP's time ports are milliseconds; errand's durations are seconds. A literal is
     // converted here (`msec`); a `$reference` is converted by a Script just before the node,
     // into `{NAME_msec}`, the two in a Sequence (the Script always succeeds, so the Sequence's
@@ -384,7 +438,7 @@ fn xml_node(tree: &Tree, actions: &[ActionSpec], id: NodeId, depth: usize, out: 
     } else {
         let _ = writeln!(out, "{pad}<{tag}{}>", attr_text(&attrs));
         for &c in &n.children {
-            xml_node(tree, actions, c, depth + 1, out);
+            xml_node(tree, actions, c, depth + 1, out, subst);
         }
         let _ = writeln!(out, "{pad}</{tag}>");
     }

@@ -345,6 +345,23 @@ fn node_items(actions: &[ActionSpec]) -> Vec<Json> {
 
 fn value_items(ty: ArgType, ward: Option<&Ward>) -> Vec<Json> {
     match ty {
+        // errand's library of subtrees (files on the disk are the editor's own to complete).
+        ArgType::File => crate::mission::library::SUBTREES
+            .iter()
+            .map(|s| {
+                let doc = s
+                    .text
+                    .lines()
+                    .find_map(|l| l.strip_prefix("doc: "))
+                    .map(str::to_string);
+                item(
+                    &format!("{}{}", crate::mission::library::PREFIX, s.name),
+                    KIND_VALUE,
+                    "errand's library",
+                    doc,
+                )
+            })
+            .collect(),
         ArgType::Value(types::LOCATION | types::PLACE) => ward
             .map(|w| {
                 w.locations

@@ -10,6 +10,7 @@
 
 mod build;
 pub mod import;
+pub mod library;
 mod params;
 mod rhai_front;
 pub mod schema;
@@ -21,7 +22,7 @@ use std::sync::Arc;
 use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::bt::{ActionSpec, Tree};
-use crate::diag::{Diagnostic, Diagnostics, SourceFile, Span};
+use crate::diag::{Diagnostic, Diagnostics, SourceFile, Span, did_you_mean};
 use crate::script::ScriptEngine;
 
 pub use crate::bt::duration::{format_seconds, parse_duration};
@@ -294,7 +295,7 @@ fn load_doc(
     let mut includes = Vec::new();
     let mut to_load = Vec::new();
     for (rel, span) in refs {
-        let target = normalize(&dir.join(&rel));
+        let target = library::target(&dir, &rel);
         includes.push((target.clone(), span));
         to_load.push((target, rel, span));
     }
@@ -310,12 +311,34 @@ fn load_doc(
             continue;
         }
         let display = target.display().to_string();
-        let read = crate::diag::inside(&target, &root)
-            .map_err(|why| {
-                Diagnostic::new("mission::outside", why.to_string())
-                    .with_help(crate::diag::OUTSIDE_HELP)
-            })
-            .and_then(|()| read_file(&target, &display));
+        let read = match library::reference(&rel) {
+            // errand's own library: inside the binary, not on the disk.
+            Some(name) => library::named(name)
+                .map(|lib| SourceFile::new(display.clone(), lib.text))
+                .ok_or_else(|| {
+                    let names = library::SUBTREES.iter().map(|s| s.name);
+                    let d = Diagnostic::new(
+                        "mission::library",
+                        format!("errand's library has no subtree `{name}`"),
+                    );
+                    match did_you_mean(name, names.clone()) {
+                        Some(n) => d.with_help(format!("did you mean `errand:{n}`?")),
+                        None => d.with_help(format!(
+                            "its subtrees: {}",
+                            names
+                                .map(|n| format!("errand:{n}"))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )),
+                    }
+                }),
+            None => crate::diag::inside(&target, &root)
+                .map_err(|why| {
+                    Diagnostic::new("mission::outside", why.to_string())
+                        .with_help(crate::diag::OUTSIDE_HELP)
+                })
+                .and_then(|()| read_file(&target, &display)),
+        };
         match read {
             Ok(sub) => load_doc(docs, target, sub, actions, diags),
             Err(mut d) => {
@@ -329,8 +352,9 @@ fn load_doc(
                     "named here",
                 )
                 .with_help(match d.help.as_deref() {
-                    Some(h) if h == crate::diag::OUTSIDE_HELP => h,
-                    _ => "the path is relative to the file that includes it",
+                    Some(h) if h == crate::diag::OUTSIDE_HELP => h.to_string(),
+                    Some(h) if library::reference(&rel).is_some() => h.to_string(),
+                    _ => "the path is relative to the file that includes it".to_string(),
                 });
                 diags.push(d);
             }

@@ -29,7 +29,7 @@ impl<'a> Builder<'a> {
             .parent()
             .map(std::path::Path::to_path_buf)
             .unwrap_or_default();
-        let target = super::super::normalize(&dir.join(rel));
+        let target = super::super::library::target(&dir, rel);
         let Some(sub) = self.docs.index_of(&target) else {
             return None; // reported while loading
         };
