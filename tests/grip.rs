@@ -664,8 +664,7 @@ fn a_delivery_the_truth_contradicts_is_named() {
 fn singulate_sets_aside_what_it_cannot_read_and_clears_the_tray() {
     // Three codes in ten smudged past reading: before the exception bin, `singulate` stopped
     // with them in the tray.
-    let smudged = scenario("scenario: smudged\nfaults: { smudge: 0.3, slip: 0.0 }\n");
-    let s = run("missions/singulate.yaml", &[], smudged, 1);
+    let s = run("missions/singulate.yaml", &[], smudged(), 1);
     assert!(s.ok(), "{:?}", s.failure);
     assert!(
         s.wrong_deliveries().is_empty(),
@@ -686,7 +685,7 @@ fn singulate_sets_aside_what_it_cannot_read_and_clears_the_tray() {
     }
     // By the simulator's truth, the tray is empty: every instrument in the bin of its kind at
     // sorting or in the exception bin, as many in it as errand set aside.
-    let trays = errand::sim::trays_for(&ward(), &smudged_again(), 1).unwrap();
+    let trays = errand::sim::trays_for(&ward(), &smudged(), 1).unwrap();
     let in_tray = trays
         .iter()
         .find(|t| t.location == "central_supply")
@@ -712,26 +711,32 @@ fn singulate_sets_aside_what_it_cannot_read_and_clears_the_tray() {
     );
 }
 
-fn smudged_again() -> Scenario {
+/// Three codes in ten smudged past reading, and no slips.
+fn smudged() -> Scenario {
     scenario("scenario: smudged\nfaults: { smudge: 0.3, slip: 0.0 }\n")
 }
 
-#[test]
-fn set_aside_is_refused_anywhere_but_an_exception_bin() {
+/// The mission `text`, written to `path`, dry-run in the demo ward with no faults.
+fn run_text(path: &std::path::Path, text: &str) -> Summary {
     let specs = errand::actions::declared::<()>().specs();
-    let tmp = tempfile::tempdir().unwrap();
-    let path = tmp.path().join("aside.yaml");
-    std::fs::write(
-        &path,
-        "mission: aside\ntree:\n  sequence:\n    - navigate: { to: central_supply }\n    - identify: {}\n    - pick: {}\n    - navigate: { to: staging }\n    - set_aside: { reason: looks damaged }\n",
-    )
-    .unwrap();
-    let tree = errand::mission::load_in(&path, &specs, &ward()).unwrap();
+    std::fs::write(path, text).unwrap();
+    let tree = errand::mission::load_in(path, &specs, &ward()).unwrap();
     let cfg = RunConfig {
         max_time: Duration::from_secs(3600),
         ..RunConfig::default()
     };
-    let (s, _, _) = dry_run(&tree, ward(), Scenario::default(), cfg, |_| {}).unwrap();
+    dry_run(&tree, ward(), Scenario::default(), cfg, |_| {})
+        .unwrap()
+        .0
+}
+
+#[test]
+fn set_aside_is_refused_anywhere_but_an_exception_bin() {
+    let tmp = tempfile::tempdir().unwrap();
+    let s = run_text(
+        &tmp.path().join("aside.yaml"),
+        "mission: aside\ntree:\n  sequence:\n    - navigate: { to: central_supply }\n    - identify: {}\n    - pick: {}\n    - navigate: { to: staging }\n    - set_aside: { reason: looks damaged }\n",
+    );
     let f = s.failure.expect("set_aside at staging fails");
     assert!(
         f.reason
@@ -750,17 +755,10 @@ fn errands_library_fetches_from_a_mission_anywhere_in_one_line() {
     let tmp = tempfile::tempdir().unwrap();
     // A technician's own mission, in a directory of its own, outside the ward.
     let path = tmp.path().join("mine.yaml");
-    std::fs::write(
+    let s = run_text(
         &path,
         "mission: mine\ntree:\n  sequence:\n    - subtree: { file: \"errand:take\", params: { item: forceps-adson, from: sterile_store } }\n    - navigate: or_2\n    - deliver: { at: or_2 }\n",
-    )
-    .unwrap();
-    let tree = errand::mission::load_in(&path, &specs, &ward()).unwrap();
-    let cfg = RunConfig {
-        max_time: Duration::from_secs(3600),
-        ..RunConfig::default()
-    };
-    let (s, _, _) = dry_run(&tree, ward(), Scenario::default(), cfg, |_| {}).unwrap();
+    );
     assert!(s.ok(), "{:?}", s.failure);
     assert_eq!(
         s.true_drops
