@@ -47,10 +47,15 @@ fn formats() -> Vec<Format> {
     vec![
         Format {
             schema: "library",
-            base: serde_saphyr::from_str::<Json>(
-                &std::fs::read_to_string(root().join("templates/library.yaml")).unwrap(),
-            )
-            .unwrap(),
+            base: {
+                let mut lib = serde_saphyr::from_str::<Json>(
+                    &std::fs::read_to_string(root().join("templates/library.yaml")).unwrap(),
+                )
+                .unwrap();
+                // (The demo library states no scale; a library made from photographs does.)
+                lib["mm_per_px"] = json!(0.3);
+                lib
+            },
             setup: |dir| {
                 for e in std::fs::read_dir(root().join("templates")).unwrap() {
                     let e = e.unwrap();

@@ -136,8 +136,9 @@ fn every_template_carries_its_own_code_where_the_library_says() {
         for side in &inst.sides {
             let codes = datamatrix::read(&side.image);
             assert_eq!(codes.len(), 1, "{} {}", inst.id, side.name);
-            assert_eq!(codes[0].text, side.barcode);
-            for (got, want) in codes[0].corners.iter().zip(&side.corners) {
+            let (barcode, corners) = (side.barcode.clone().unwrap(), side.corners.unwrap());
+            assert_eq!(codes[0].text, barcode);
+            for (got, want) in codes[0].corners.iter().zip(&corners) {
                 let d = (got[0] - want[0]).hypot(got[1] - want[1]);
                 assert!(
                     d < 1.5,
@@ -146,7 +147,7 @@ fn every_template_carries_its_own_code_where_the_library_says() {
                     side.name
                 );
             }
-            let (found, s) = lib.by_barcode(&side.barcode).unwrap();
+            let (found, s) = lib.by_barcode(&barcode).unwrap();
             assert_eq!(
                 (found.id.as_str(), s.name.as_str()),
                 (inst.id.as_str(), side.name.as_str())
@@ -487,7 +488,7 @@ fn codes_seen_through_a_tilted_distorted_lens_land_within_2_mm_across_the_tray()
             .iter()
             .fold([0.0, 0.0], |a, p| [a[0] + p[0] / 4.0, a[1] + p[1] / 4.0]);
         let want = flat.to_robot(c);
-        let px = f.code.center();
+        let px = f.code.as_ref().expect("read by its code").center();
         seen.push(px);
         for (w, cam) in worst.iter_mut().zip([&camera, &no_distortion, &flat]) {
             let got = cam.to_robot(px);

@@ -36,6 +36,18 @@ pub const IDENTIFY: ActionSpec = ActionSpec {
             "only instruments lying on this one (to dig it out); when its code is hidden, those lying on unidentified parts of the pile",
         ),
         ArgSpec::optional(
+            "by",
+            ArgType::Choice(&["any", "code"]),
+            "any",
+            "`code`: only instruments whose code is read count as known; `any`: also those identified by their shape (where no code explains a part of the pile)",
+        ),
+        ArgSpec::optional(
+            "min_confidence",
+            super::FLOAT,
+            "0.85",
+            "an instrument identified by shape less surely than this (0 to 1) stays unknown",
+        ),
+        ArgSpec::optional(
             "unknown",
             ArgType::Value(ValueType::Bool),
             "false",
@@ -46,7 +58,7 @@ pub const IDENTIFY: ActionSpec = ActionSpec {
         OutputSpec {
             name: "target",
             ty: ValueType::Any,
-            doc: "the chosen instrument: id, kind, pick point in the robot frame",
+            doc: "the chosen instrument: id, kind, pick point in the robot frame, `by` (`code`, or `shape` where its code could not be read) and `confidence` (0 to 1)",
         },
         OutputSpec {
             name: "seen",
@@ -74,7 +86,16 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
         // An empty name (a text parameter left empty) means any.
         let item = cx.text("item").filter(|s| !s.trim().is_empty());
         let kind = cx.text("kind").filter(|s| !s.trim().is_empty());
-        let opt = identify::Options::default();
+        let min_confidence = match cx.number("min_confidence") {
+            Ok(c) if (0.0..=1.0).contains(&c) => c,
+            Ok(c) => return cx.fail(format!("min_confidence {c}: a confidence is from 0 to 1")),
+            Err(e) => return cx.fail(e),
+        };
+        let opt = identify::Options {
+            by_shape: cx.text("by").is_none_or(|b| b != "code"),
+            min_shape_confidence: min_confidence,
+            ..identify::Options::default()
+        };
         let mut id = identify::identify(&img, &lib, &opt);
         // A pick that found its instrument held down is evidence against the vision.
         let here = cx
@@ -350,6 +371,8 @@ fn take_unknown<R: crate::robot::Robot>(
         cy: u.point[1],
         code: Vec::new(),
         code_text: String::new(),
+        by: "none".into(),
+        confidence: 0.0,
         aligned: false,
     };
     match target.write(cx) {
@@ -432,6 +455,8 @@ fn seen_json(
             "id": f.instrument,
             "kind": f.kind,
             "side": f.side,
+            "by": f.by.name(),
+            "confidence": (f.confidence * 1000.0).round() / 1000.0,
             "u": (f.pose.x * 10.0).round() / 10.0,
             "v": (f.pose.y * 10.0).round() / 10.0,
         })).collect::<Vec<_>>(),
@@ -473,8 +498,14 @@ impl Target {
             on_top: id.occluders(pick.index).is_empty(),
             cx: f.pose.x,
             cy: f.pose.y,
-            code: f.code.corners.iter().map(|c| camera.to_robot(*c)).collect(),
-            code_text: f.code.text.clone(),
+            code: f
+                .code
+                .iter()
+                .flat_map(|c| c.corners.iter().map(|c| camera.to_robot(*c)))
+                .collect(),
+            code_text: f.code.as_ref().map_or_else(String::new, |c| c.text.clone()),
+            by: f.by.name().to_string(),
+            confidence: f.confidence,
             aligned: false,
         }
     }

@@ -171,7 +171,11 @@ impl<R: Robot> crate::bt::Action<RobotWorld<R>> for Align {
         };
         let (x, y, text, corners) = (t.x, t.y, t.code_text, t.code);
         if corners.len() != 4 {
-            return cx.fail("the target's code has no four corners");
+            return cx.fail(if t.by == "shape" {
+                "the target was identified by its shape: it has no code for the gripper camera to align on"
+            } else {
+                "the target's code has no four corners"
+            });
         }
         let h = match cx.number("height") {
             Ok(h) => h.clamp(0.02, 0.4),

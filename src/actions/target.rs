@@ -42,8 +42,12 @@ pub struct Target {
     pub cy: f64,
     /// Its code's corners in the robot frame (the code's own order), metres.
     pub code: Vec<[f64; 2]>,
-    /// The code's text.
+    /// The code's text (empty when identified by shape).
     pub code_text: String,
+    /// How identify knew it: `code` or `shape`.
+    pub by: String,
+    /// How sure identify was, 0…1 (1 for a code read).
+    pub confidence: f64,
     /// Whether `align` has servoed the gripper onto it (the pick point is then the arm's).
     pub aligned: bool,
 }
@@ -91,6 +95,8 @@ impl Target {
             .collect();
         m.insert("code".into(), corners.into());
         m.insert("code_text".into(), self.code_text.clone().into());
+        m.insert("by".into(), self.by.clone().into());
+        m.insert("confidence".into(), self.confidence.into());
         if self.aligned {
             m.insert("aligned".into(), true.into());
         }
@@ -153,6 +159,8 @@ impl Target {
             cy: num("cy")?,
             code,
             code_text: text("code_text")?,
+            by: text("by")?,
+            confidence: num("confidence")?,
             aligned: m
                 .get("aligned")
                 .and_then(|a| a.as_bool().ok())
@@ -183,6 +191,8 @@ mod tests {
             cy: 520.0,
             code: vec![[0.4, 0.0], [0.41, 0.0], [0.41, 0.01], [0.4, 0.01]],
             code_text: "SM1".into(),
+            by: "code".into(),
+            confidence: 1.0,
             aligned: false,
         }
     }

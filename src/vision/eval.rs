@@ -101,6 +101,18 @@ pub struct Report {
     pub time_ms_p90: f64,
     /// Median time reading codes, ms.
     pub codes_ms_median: f64,
+    /// Instruments whose code could not be read but which show (at least 2000 pixels): what
+    /// identify by shape is for.
+    pub codeless_visible: usize,
+    /// Instruments identified by shape, and of those, where the same instrument truly lies
+    /// (centre within 30 px, any side) and where it does not (a wrong name).
+    pub by_shape: usize,
+    /// See `by_shape`.
+    pub by_shape_right: usize,
+    /// See `by_shape`.
+    pub by_shape_wrong: usize,
+    /// Each instrument identified by shape: its confidence, and whether it was right.
+    pub by_shape_confidence: Vec<(f64, bool)>,
     /// Scenes where the chosen instrument lay under another (file names), for looking at.
     pub wrong_picks: Vec<String>,
     /// Pairs decided the wrong way round or not at all: scene, the true upper and lower ids,
@@ -176,11 +188,26 @@ pub fn evaluate_with(
         let mut read = id.unknown_codes.len();
         r.false_codes += id.unknown_codes.len();
         for f in &id.instruments {
+            let Some(code) = &f.code else {
+                r.by_shape += 1;
+                let right = truth.instruments.iter().any(|ti| {
+                    ti.id == f.instrument
+                        && (ti.pose.x - f.pose.x).hypot(ti.pose.y - f.pose.y) < 30.0
+                });
+                r.by_shape_confidence
+                    .push(((f.confidence * 1000.0).round() / 1000.0, right));
+                if right {
+                    r.by_shape_right += 1;
+                } else {
+                    r.by_shape_wrong += 1;
+                }
+                continue;
+            };
             read += 1;
-            let c = f.code.center();
+            let c = code.center();
             let hit = truth.instruments.iter().enumerate().find(|(_, ti)| {
                 let tc = centre(&ti.code);
-                (tc[0] - c[0]).hypot(tc[1] - c[1]) < 0.4 * f.code.size()
+                (tc[0] - c[0]).hypot(tc[1] - c[1]) < 0.4 * code.size()
                     && ti.id == f.instrument
                     && ti.side == f.side
             });
@@ -189,6 +216,12 @@ pub fn evaluate_with(
                 None => r.false_codes += 1,
             }
         }
+        r.codeless_visible += truth
+            .instruments
+            .iter()
+            .enumerate()
+            .filter(|(t, ti)| !code_hit[*t] && ti.visible_px >= 2000)
+            .count();
         r.codes_read += read;
         for (t, ti) in truth.instruments.iter().enumerate() {
             if ti.code_visible {
@@ -291,7 +324,8 @@ impl Report {
             "scenes                 {}\ninstruments            {}\nbarcode recall         {:.2}% ({} of {} visible codes; {} read in all, {} false)\n\
              pose error             median {:.2} px, p90 {:.2} px\nangle error            median {:.2}°, p90 {:.2}°\n\
              occlusion accuracy     {:.2}% ({} of {} overlapping pairs)\ntop-pick correctness   {:.2}% ({} of {} scenes)\n\
-             cycles reported        {} of {} scenes with a cycle\ntime per image          median {:.1} ms, p90 {:.1} ms (codes: median {:.1} ms)\n",
+             cycles reported        {} of {} scenes with a cycle\ntime per image          median {:.1} ms, p90 {:.1} ms (codes: median {:.1} ms)\n\
+             by shape               {} identified: {} right, {} wrong ({} instruments showed with no code read)\n",
             self.scenes,
             self.instruments,
             100.0 * self.barcode_recall,
@@ -314,6 +348,10 @@ impl Report {
             self.time_ms_median,
             self.time_ms_p90,
             self.codes_ms_median,
+            self.by_shape,
+            self.by_shape_right,
+            self.by_shape_wrong,
+            self.codeless_visible,
         )
     }
 }

@@ -28,6 +28,10 @@ use super::geometry::{Affine, Pose4};
 use super::library::Library;
 use super::raster::{self, Integral, Plane};
 
+/// The confidence below which an instrument identified by shape stays unknown, unless a
+/// mission says otherwise.
+pub const MIN_SHAPE_CONFIDENCE: f64 = 0.85;
+
 /// Settings of the pipeline.
 #[derive(Debug, Clone)]
 pub struct Options {
@@ -40,6 +44,11 @@ pub struct Options {
     /// Foreground no instrument explains, in connected pieces of at least this many pixels,
     /// is an unknown instrument.
     pub min_unknown_px: usize,
+    /// Whether foreground no code explains is matched against the library's templates by shape.
+    pub by_shape: bool,
+    /// An instrument identified by shape less surely than this stays unknown (0…1; see
+    /// [`shape::confidence`](super::shape::confidence)).
+    pub min_shape_confidence: f64,
 }
 
 impl Default for Options {
@@ -49,6 +58,8 @@ impl Default for Options {
             dilate_px: 4,
             min_overlap_px: 8,
             min_unknown_px: 1200,
+            by_shape: true,
+            min_shape_confidence: MIN_SHAPE_CONFIDENCE,
         }
     }
 }
@@ -64,8 +75,13 @@ pub struct Found {
     pub kind: String,
     /// The side facing up.
     pub side: String,
-    /// Its code as read.
-    pub code: Code,
+    /// Its code as read; none for an instrument identified by its shape.
+    pub code: Option<Code>,
+    /// How it was identified.
+    pub by: By,
+    /// How sure that is, 0…1: 1 for a code read; for a shape, see
+    /// [`shape::confidence`](super::shape::confidence).
+    pub confidence: f64,
     /// Template → image.
     pub affine: Affine,
     /// Its pose.
@@ -77,6 +93,35 @@ pub struct Found {
     lib_index: (usize, usize),
     bbox: (usize, usize, usize, usize),
     inv: Affine,
+    /// Its template's width and height, template pixels.
+    template: (f64, f64),
+}
+
+impl Found {
+    /// Its template's rectangle on the picture (four corners).
+    pub fn outline(&self) -> [[f64; 2]; 4] {
+        let (w, h) = self.template;
+        [[0.0, 0.0], [w, 0.0], [w, h], [0.0, h]].map(|q| self.affine.apply(q))
+    }
+}
+
+/// How an instrument was identified.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum By {
+    /// Its DataMatrix code was read.
+    Code,
+    /// Its silhouette and grey levels matched a template.
+    Shape,
+}
+
+impl By {
+    /// `code` or `shape`, as missions and `--json` spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            By::Code => "code",
+            By::Shape => "shape",
+        }
+    }
 }
 
 /// One decided pair: `upper` lies on `lower`.
@@ -171,9 +216,19 @@ pub fn from_codes(
     let (mut instruments, unknown_codes) = found_by_codes(lib, codes, w, h);
     // 3. Occupancy: a mask per instrument (over its own rows), and where any and where
     // several lie.
-    let occupancy = occupancy_of(lib, &mut instruments, w, h);
+    let mut occupancy = occupancy_of(lib, &mut instruments, w, h);
     // Foreground nothing found explains.
-    let unknown = unexplained(img, &occupancy.any, opt);
+    let mut unknown = unexplained(img, &occupancy.any, opt);
+    // 2b. What no code explains, by shape; then occupancy again with what it found.
+    if opt.by_shape && !unknown.is_clear() && instruments.len() < MAX_INSTRUMENTS {
+        let found = by_shape(img, lib, &instruments, &unknown, &occupancy.any, opt);
+        if !found.is_empty() {
+            instruments.extend(found);
+            name_instances(&mut instruments);
+            occupancy = occupancy_of(lib, &mut instruments, w, h);
+            unknown = unexplained(img, &occupancy.any, opt);
+        }
+    }
     let unexplained_px = unknown.count();
     if !unknown.is_clear() {
         let near = unknown.dilated(6);
@@ -233,7 +288,10 @@ fn found_by_codes(lib: &Library, codes: Vec<Code>, w: usize, h: usize) -> (Vec<F
             unknown_codes.push(code);
             continue;
         };
-        let Some(affine) = Affine::fit(&side.corners, &code.corners) else {
+        let Some(corners) = &side.corners else {
+            continue;
+        };
+        let Some(affine) = Affine::fit(corners, &code.corners) else {
             continue;
         };
         let Some(inv) = affine.inverse() else {
@@ -261,7 +319,9 @@ fn found_by_codes(lib: &Library, codes: Vec<Code>, w: usize, h: usize) -> (Vec<F
             instrument: inst.id.clone(),
             kind: inst.kind.clone(),
             side: side.name.clone(),
-            code,
+            code: Some(code),
+            by: By::Code,
+            confidence: 1.0,
             affine,
             pose,
             area_px: 0,
@@ -269,16 +329,27 @@ fn found_by_codes(lib: &Library, codes: Vec<Code>, w: usize, h: usize) -> (Vec<F
             lib_index: (ii, si),
             bbox,
             inv,
+            template: (tw, th),
         });
     }
-    // Stable order and instance names: by id, then position.
+    instruments.truncate(MAX_INSTRUMENTS);
+    name_instances(&mut instruments);
+    (instruments, unknown_codes)
+}
+
+/// Stable order and instance names (`id#2`, …): by id, those read by code first, then
+/// position.
+fn name_instances(instruments: &mut [Found]) {
     instruments.sort_by(|a, b| {
         a.instrument
             .cmp(&b.instrument)
+            .then((a.by == By::Shape).cmp(&(b.by == By::Shape)))
             .then(a.pose.y.total_cmp(&b.pose.y))
             .then(a.pose.x.total_cmp(&b.pose.x))
     });
-    instruments.truncate(MAX_INSTRUMENTS);
+    for f in instruments.iter_mut() {
+        f.id = f.instrument.clone();
+    }
     for k in 1..instruments.len() {
         let copies = instruments[..k]
             .iter()
@@ -288,7 +359,179 @@ fn found_by_codes(lib: &Library, codes: Vec<Code>, w: usize, h: usize) -> (Vec<F
             instruments[k].id = format!("{}#{}", instruments[k].instrument, copies + 1);
         }
     }
-    (instruments, unknown_codes)
+}
+
+/// How far a shape's scale may stray from the codes' (the tray's instruments lie at slightly
+/// different heights and the lens is not quite even).
+const SHAPE_SCALE_TOLERANCE: f64 = 0.12;
+
+/// Each part of the pile no code explains matched against every template side by shape: the
+/// best fit, when sure enough, is an instrument; its pixels are taken from the part and the
+/// rest is matched again (a part can be two instruments touching), up to three times.
+fn by_shape(
+    img: &GrayImage,
+    lib: &Library,
+    found: &[Found],
+    unknown: &Mask,
+    covered: &Mask,
+    opt: &Options,
+) -> Vec<Found> {
+    use super::shape;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    // The scale: what the codes read say (templates → picture), else the library's own.
+    let mut scales: Vec<f64> = found.iter().map(|f| f.pose.scale).collect();
+    scales.sort_by(f64::total_cmp);
+    let scale = scales.get(scales.len() / 2).copied().unwrap_or(1.0);
+    let sides = lib.side_indices();
+    let models: Vec<&shape::Model> = sides
+        .iter()
+        .map(|&(i, s)| lib.instruments[i].sides[s].model())
+        .collect();
+    let search = shape::Search {
+        scale,
+        scale_tolerance: SHAPE_SCALE_TOLERANCE,
+        mirror: false,
+    };
+    let hidden = covered.dilated(3);
+    // How far a template can reach beyond the part it explains: half its diagonal.
+    let reach = lib
+        .instruments
+        .iter()
+        .flat_map(|i| &i.sides)
+        .map(|s| f64::from(s.image.width()).hypot(f64::from(s.image.height())))
+        .fold(0.0, f64::max)
+        * scale
+        * (1.0 + SHAPE_SCALE_TOLERANCE)
+        / 2.0;
+    // A part is worth matching when one template could explain much of it: not a sliver
+    // (too little to tell instruments apart), not a heap (several instruments run together,
+    // which no single template fits well enough to be sure).
+    let areas: Vec<f64> = models.iter().map(|m| m.area() * scale * scale).collect();
+    let smallest = areas.iter().copied().fold(f64::INFINITY, f64::min);
+    let largest = areas.iter().copied().fold(0.0, f64::max);
+    let mut out = Vec::new();
+    if !lib.shape_distinct().contains(&true) {
+        // Nothing the library holds can be told apart by shape.
+        return out;
+    }
+    for runs in unknown.pieces() {
+        let area: usize = runs.iter().map(|&(_, a, b)| b - a).sum();
+        if (area as f64) < 0.4 * smallest || area as f64 > 1.3 * largest {
+            continue;
+        }
+        // The part's window on the picture, with the reach around it: the search works in it.
+        let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+        for &(y, a, b) in &runs {
+            x0 = x0.min(a);
+            x1 = x1.max(b);
+            y0 = y0.min(y);
+            y1 = y1.max(y + 1);
+        }
+        let r = reach.ceil() as usize;
+        let (wx0, wy0) = (x0.saturating_sub(r), y0.saturating_sub(r));
+        let (wx1, wy1) = ((x1 + r).min(w), (y1 + r).min(h));
+        let (ww, wh) = (wx1 - wx0, wy1 - wy0);
+        let grey =
+            image::imageops::crop_imm(img, wx0 as u32, wy0 as u32, ww as u32, wh as u32).to_image();
+        let mut piece = Mask::new(ww, wh);
+        for &(y, a, b) in &runs {
+            for x in a..b {
+                piece.set(x - wx0, y - wy0);
+            }
+        }
+        let mut hidden_here = Mask::new(ww, wh);
+        for y in wy0..wy1 {
+            for x in wx0..wx1 {
+                if hidden.get(x, y) {
+                    hidden_here.set(x - wx0, y - wy0);
+                }
+            }
+        }
+        for _ in 0..3 {
+            if piece.count() < opt.min_unknown_px || found.len() + out.len() >= MAX_INSTRUMENTS {
+                break;
+            }
+            let region = shape::Region {
+                grey: &grey,
+                inside: &piece,
+                hidden: Some(&hidden_here),
+            };
+            let distinct = lib.shape_distinct();
+            // A fit below this cannot reach the confidence asked for (see shape::confidence).
+            let floor = 0.75 * opt.min_shape_confidence;
+            let ranked = shape::rank_if(
+                &region,
+                &models,
+                &search,
+                |m| distinct.get(sides[m].0).copied().unwrap_or(false),
+                floor,
+            );
+            let Some(best) = ranked.first() else {
+                break;
+            };
+            let (ii, si) = sides[best.model];
+            let other = ranked
+                .iter()
+                .find(|c| sides[c.model].0 != ii)
+                .map_or(0.0, |c| c.fit.score.total);
+            let confidence = shape::confidence(best.fit.score.total, other);
+            if confidence < opt.min_shape_confidence
+                || !lib.shape_distinct().get(ii).copied().unwrap_or(false)
+            {
+                break;
+            }
+            let inst = &lib.instruments[ii];
+            let side = &inst.sides[si];
+            // Its pixels leave the part, and count as covered for what is left.
+            let local = best.fit.placement.affine(&side.image);
+            let Some(local_inv) = local.inverse() else {
+                break;
+            };
+            let (tw, th) = (side.image.width() as f64, side.image.height() as f64);
+            let corners = [[0.0, 0.0], [tw, 0.0], [tw, th], [0.0, th]];
+            let (lx0, ly0, lx1, ly1) = raster::pixel_box(&corners.map(|q| local.apply(q)), ww, wh);
+            let mut mine = Mask::new(ww, wh);
+            for y in ly0..ly1 {
+                let (sx0, sx1) = template_span(&local_inv, &side.image, y, lx0, lx1);
+                for x in sx0..sx1 {
+                    if template_at(&local_inv, &side.image, x, y).is_some_and(|v| v > 0) {
+                        mine.set(x, y);
+                    }
+                }
+            }
+            let mine = mine.dilated(3);
+            piece.clear_where(&mine);
+            hidden_here.or_from(&mine);
+            let placement = shape::Placement {
+                x: best.fit.placement.x + wx0 as f64,
+                y: best.fit.placement.y + wy0 as f64,
+                ..best.fit.placement
+            };
+            let affine = placement.affine(&side.image);
+            let Some(inv) = affine.inverse() else {
+                break;
+            };
+            let bbox = raster::pixel_box(&corners.map(|q| affine.apply(q)), w, h);
+            out.push(Found {
+                id: inst.id.clone(),
+                instrument: inst.id.clone(),
+                kind: inst.kind.clone(),
+                side: side.name.clone(),
+                code: None,
+                by: By::Shape,
+                confidence,
+                affine,
+                pose: affine.pose(side.center()),
+                area_px: 0,
+                touches_unknown: false,
+                lib_index: (ii, si),
+                bbox,
+                inv,
+                template: (tw, th),
+            });
+        }
+    }
+    out
 }
 
 /// Each instrument's mask (over its own rows), on the picture's threads, its area counted.
@@ -1160,10 +1403,12 @@ mod tests {
             instrument: id.into(),
             kind: "test".into(),
             side: "front".into(),
-            code: Code {
+            code: Some(Code {
                 text: id.into(),
                 corners: [[0.0; 2]; 4],
-            },
+            }),
+            by: By::Code,
+            confidence: 1.0,
             affine: Affine::IDENTITY,
             pose: Pose4 {
                 x: 0.0,
@@ -1176,6 +1421,7 @@ mod tests {
             lib_index: (0, 0),
             bbox,
             inv: Affine::IDENTITY,
+            template: (1.0, 1.0),
         }
     }
 

@@ -16,18 +16,21 @@ use crate::yaml::{Kind, Value, parse_yaml};
 pub struct Side {
     /// `front` or `back`.
     pub name: String,
-    /// The DataMatrix text printed on it.
-    pub barcode: String,
+    /// The DataMatrix text printed on it, if it has a code (a template made from a photograph
+    /// of an instrument without one has none; identify then knows it by its shape only).
+    pub barcode: Option<String>,
     /// The template image's path.
     pub image_path: PathBuf,
-    /// The code's own TL, TR, BR, BL corners, template pixels.
-    pub corners: [[f64; 2]; 4],
+    /// The code's own TL, TR, BR, BL corners, template pixels (with `barcode`).
+    pub corners: Option<[[f64; 2]; 4]>,
     /// Default grip point, template pixels.
     pub grip: Option<[f64; 2]>,
     /// The template: the instrument on black (0 = background).
     pub image: GrayImage,
     /// `image` as grey levels in floats, made the first time the simulated camera draws it.
     plane: std::sync::OnceLock<crate::vision::raster::Plane>,
+    /// Its shape model, made the first time identify matches by shape.
+    model: std::sync::OnceLock<crate::vision::shape::Model>,
 }
 
 impl Side {
@@ -36,6 +39,12 @@ impl Side {
     pub fn plane(&self) -> &crate::vision::raster::Plane {
         self.plane
             .get_or_init(|| crate::vision::raster::Plane::from_gray(&self.image))
+    }
+
+    /// Its shape model for identify by shape, made once.
+    pub fn model(&self) -> &crate::vision::shape::Model {
+        self.model
+            .get_or_init(|| crate::vision::shape::Model::of(&self.image, self.corners.as_ref()))
     }
 
     /// The template's centre: what a pose's (x, y) locates.
@@ -71,7 +80,13 @@ pub struct Library {
     pub file: Arc<SourceFile>,
     /// The instruments, in file order.
     pub instruments: Vec<Instrument>,
+    /// Millimetres per template pixel, when the library says (`mm_per_px`); else its templates
+    /// are at the tray camera's scale, or in the photographs' own pixels for a library made
+    /// from photographs without a scale.
+    pub mm_per_px: Option<f64>,
     by_code: HashMap<String, (usize, usize)>,
+    /// Which instruments identify may name by shape (see [`Library::shape_distinct`]).
+    distinct: std::sync::OnceLock<Vec<bool>>,
 }
 
 /// `library.yaml`, declared: what the loader accepts, `errand schema library` and
@@ -79,11 +94,16 @@ pub struct Library {
 pub const FORMAT: &Section = &Section {
     name: "library.yaml",
     doc: "The template library: one entry per instrument, with a picture of each side and where its DataMatrix code lies in it.",
-    fields: &[Field::required(
-        "instruments",
-        Shape::ListOf(INSTRUMENT),
-        "the instruments",
-    )],
+    fields: &[
+        Field::required("instruments", Shape::ListOf(INSTRUMENT), "the instruments"),
+        Field::optional(
+            "mm_per_px",
+            Shape::Positive,
+            "millimetres per template pixel; absent: the templates are at the tray camera's scale (or, made from photographs with no scale given, in the photographs' own pixels)",
+        )
+        .above(0.0, Some((100.0, true)))
+        .unit("mm"),
+    ],
     exactly_one_of: &[],
     text_form: None,
     typos_only: false,
@@ -125,20 +145,20 @@ const SIDE: &Section = &Section {
     name: "side",
     doc: "One side of an instrument as the camera sees it.",
     fields: &[
-        Field::required(
+        Field::optional(
             "barcode",
             Shape::Code,
-            "the DataMatrix text printed on this side; unique in the library",
+            "the DataMatrix text printed on this side, unique in the library; absent for an instrument without a code (identify knows it by shape)",
         ),
         Field::required(
             "image",
             Shape::Text,
             "the side on black (0 is background), relative to library.yaml",
         ),
-        Field::required(
+        Field::optional(
             "barcode_corners",
             Shape::Points(4),
-            "the code's own corners TL, TR, BR, BL, template pixels",
+            "the code's own corners TL, TR, BR, BL, template pixels (with `barcode`)",
         ),
         Field::optional(
             "grip",
@@ -218,14 +238,16 @@ impl Library {
                                 continue;
                             };
                             let span = v.get("barcode").map_or(v.span, |b| b.span);
-                            if let Some(prev) = code_spans.get(&side.barcode) {
-                                let (l, _) = file.line_col(prev.start);
-                                d.push(
-                                    at(span, format!("barcode {} is printed on two sides (first at line {l})", side.barcode), "used twice")
-                                        .with_help("each side's code must find one template"),
-                                );
-                            } else {
-                                code_spans.insert(side.barcode.clone(), span);
+                            if let Some(code) = &side.barcode {
+                                if let Some(prev) = code_spans.get(code) {
+                                    let (l, _) = file.line_col(prev.start);
+                                    d.push(
+                                        at(span, format!("barcode {code} is printed on two sides (first at line {l})"), "used twice")
+                                            .with_help("each side's code must find one template"),
+                                    );
+                                } else {
+                                    code_spans.insert(code.clone(), span);
+                                }
                             }
                             sides.push(side);
                         }
@@ -254,7 +276,9 @@ impl Library {
             id_spans.insert(id.clone(), id_span);
             let index = instruments.len();
             for (s, side) in sides.iter().enumerate() {
-                by_code.entry(side.barcode.clone()).or_insert((index, s));
+                if let Some(code) = &side.barcode {
+                    by_code.entry(code.clone()).or_insert((index, s));
+                }
             }
             instruments.push(Instrument {
                 name: name.unwrap_or_else(|| id.clone()),
@@ -271,7 +295,9 @@ impl Library {
         Ok(Library {
             file: file.clone(),
             instruments,
+            mm_per_px: doc.get("mm_per_px").and_then(Value::number),
             by_code,
+            distinct: std::sync::OnceLock::new(),
         })
     }
 
@@ -280,6 +306,27 @@ impl Library {
         let &(i, s) = self.by_code.get(text)?;
         let inst = self.instruments.get(i)?;
         Some((inst, inst.sides.get(s)?))
+    }
+
+    /// For each instrument, whether identify may name it by its shape: each of its sides,
+    /// alone on black, is matched against every side of the library, and an instrument is
+    /// distinct when its own sides win surely (at identify's default confidence) and no other instrument's
+    /// side is won by it or comes near it. Two instruments that look alike (iris scissors and a
+    /// mosquito clamp) are then never told apart by shape, however well one fits in a tray:
+    /// only their codes tell them apart. Worked out once, the first time it is asked.
+    pub fn shape_distinct(&self) -> &[bool] {
+        self.distinct.get_or_init(|| {
+            crate::vision::shape::distinct(self, crate::vision::identify::MIN_SHAPE_CONFIDENCE)
+        })
+    }
+
+    /// Every side of every instrument, as (instrument, side) indices, in file order.
+    pub fn side_indices(&self) -> Vec<(usize, usize)> {
+        self.instruments
+            .iter()
+            .enumerate()
+            .flat_map(|(i, inst)| (0..inst.sides.len()).map(move |s| (i, s)))
+            .collect()
     }
 
     /// The instrument called `id`.
@@ -317,11 +364,35 @@ fn parse_side(
         Diagnostic::at("templates::invalid", file, span, msg, label.to_string())
     };
     v.as_map()?;
-    let barcode = match &v.get("barcode")?.kind {
-        Kind::Str(s) if !s.is_empty() => Some(s.clone()),
-        Kind::Int(i) => Some(i.to_string()),
-        _ => None,
+    let barcode = match v.get("barcode").map(|b| &b.kind) {
+        None => None,
+        Some(Kind::Str(s)) if !s.is_empty() => Some(s.clone()),
+        Some(Kind::Int(i)) => Some(i.to_string()),
+        // FORMAT has said what is wrong with it.
+        Some(_) => return None,
     };
+    match (v.get("barcode"), v.get("barcode_corners")) {
+        (Some(b), None) => {
+            d.push(
+                at(
+                    b.span,
+                    "a side with a `barcode` needs its `barcode_corners`".into(),
+                    "where does it lie?",
+                )
+                .with_help("the code's corners TL, TR, BR, BL in template pixels"),
+            );
+            return None;
+        }
+        (None, Some(c)) => {
+            d.push(at(
+                c.span,
+                "`barcode_corners` without a `barcode`".into(),
+                "whose corners?",
+            ));
+            return None;
+        }
+        _ => {}
+    }
     let iv = v.get("image")?;
     let rel = iv.as_str()?;
     let path = dir.join(rel);
@@ -360,32 +431,21 @@ fn parse_side(
             None
         }
     };
-    let c = v.get("barcode_corners")?;
-    let corners = points::<4>(c).map(|p| (p, c.span));
+    let corners = match v.get("barcode_corners") {
+        Some(c) => Some((points::<4>(c)?, c.span)),
+        None => None,
+    };
     let grip = match v.get("grip") {
         Some(g) => Some((point(g)?, g.span)),
         None => None,
     };
-    let (barcode, (image_path, image, _), (corners, cspan)) = (barcode?, image?, corners?);
+    let (image_path, image, _) = image?;
     let (w, h) = (image.width() as f64, image.height() as f64);
     let off = |p: &[f64; 2]| p[0] < 0.0 || p[1] < 0.0 || p[0] > w || p[1] > h;
-    if corners.iter().any(off) {
-        d.push(at(
-            cspan,
-            format!("a barcode corner lies outside the {w}×{h} template"),
-            "off the image",
-        ));
-        return None;
+    if let Some((corners, cspan)) = corners {
+        check_corners(file, &corners, cspan, w, h, d)?;
     }
-    let area = polygon_area(&corners);
-    if area.abs() < 16.0 {
-        d.push(at(
-            cspan,
-            "the barcode corners enclose no area".into(),
-            "degenerate code",
-        ));
-        return None;
-    }
+    let corners = corners.map(|c| c.0);
     if let Some((g, gspan)) = grip
         && off(&g)
     {
@@ -404,7 +464,41 @@ fn parse_side(
         grip: grip.map(|g| g.0),
         image,
         plane: std::sync::OnceLock::new(),
+        model: std::sync::OnceLock::new(),
     })
+}
+
+/// The code's corners lie on the template and enclose an area.
+fn check_corners(
+    file: &Arc<SourceFile>,
+    corners: &[[f64; 2]; 4],
+    cspan: Span,
+    w: f64,
+    h: f64,
+    d: &mut Vec<Diagnostic>,
+) -> Option<()> {
+    let at = |span: Span, msg: String, label: &str| {
+        Diagnostic::at("templates::invalid", file, span, msg, label.to_string())
+    };
+    let off = |p: &[f64; 2]| p[0] < 0.0 || p[1] < 0.0 || p[0] > w || p[1] > h;
+    if corners.iter().any(off) {
+        d.push(at(
+            cspan,
+            format!("a barcode corner lies outside the {w}×{h} template"),
+            "off the image",
+        ));
+        return None;
+    }
+    let area = polygon_area(corners);
+    if area.abs() < 16.0 {
+        d.push(at(
+            cspan,
+            "the barcode corners enclose no area".into(),
+            "degenerate code",
+        ));
+        return None;
+    }
+    Some(())
 }
 
 fn polygon_area(p: &[[f64; 2]; 4]) -> f64 {

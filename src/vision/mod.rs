@@ -18,5 +18,6 @@ pub mod picture;
 pub mod raster;
 pub mod rings;
 pub mod scene;
+pub mod shape;
 pub mod synth;
 pub mod threads;

@@ -126,6 +126,7 @@ pub fn draw(img: &GrayImage, id: &Identification) -> RgbImage {
     for (c, label) in [
         (Rgb([40, 230, 60]), "code read"),
         (Rgb([255, 200, 0]), "code not in the library"),
+        (Rgb([40, 200, 255]), "outline: known by shape"),
         (arrow, "arrow: lies on"),
         (Rgb([230, 40, 40]), "hatched: no code explains it"),
         (Rgb([255, 30, 30]), "pick point and gripper"),
@@ -188,8 +189,13 @@ fn draw_bare(img: &GrayImage, id: &Identification) -> RgbImage {
         }
     }
     let green = Rgb([40, 230, 60]);
+    // Read by code: the code's square in green; by shape: the template's outline in cyan.
+    let cyan = Rgb([40, 200, 255]);
     for f in &id.instruments {
-        quad(&mut out, &f.code.corners, green);
+        match &f.code {
+            Some(code) => quad(&mut out, &code.corners, green),
+            None => quad(&mut out, &f.outline(), cyan),
+        }
     }
     for c in &id.unknown_codes {
         quad(&mut out, &c.corners, Rgb([255, 200, 0]));

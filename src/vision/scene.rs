@@ -434,8 +434,11 @@ fn smudge(
             continue;
         }
         let (_, side) = lookup(lib, &p.id, &p.side)?;
+        let Some(corners) = side.corners else {
+            continue;
+        };
         let fwd = Affine::from_pose(&p.pose, side.center());
-        let code = side.corners.map(|c| fwd.apply(c));
+        let code = corners.map(|c| fwd.apply(c));
         let (x0, y0, x1, y1) = raster::pixel_box(&code, w, h);
         let c = centre(&code);
         let r = 0.45 * (code[0][0] - code[2][0]).hypot(code[0][1] - code[2][1]);
@@ -691,12 +694,15 @@ fn truth_of(
     for (k, p) in tray.placed.iter().enumerate() {
         let (_, side) = lookup(lib, &p.id, &p.side)?;
         let fwd = Affine::from_pose(&p.pose, side.center());
-        let code = side.corners.map(|c| fwd.apply(c));
+        // A side without a code: a point at its centre, never visible.
+        let has_code = side.corners.is_some();
+        let corners = side.corners.unwrap_or([side.center(); 4]);
+        let code = corners.map(|c| fwd.apply(c));
         // The code and one module of quiet zone around it.
         let c = centre(&code);
         let grown = code.map(|q| [c[0] + (q[0] - c[0]) * 1.18, c[1] + (q[1] - c[1]) * 1.18]);
         let (x0, y0, x1, y1) = raster::pixel_box(&grown, tray.width, tray.height);
-        let mut visible = x1 > x0 && y1 > y0;
+        let mut visible = has_code && x1 > x0 && y1 > y0;
         let inside_image = grown.iter().all(|q| {
             q[0] >= 0.0 && q[1] >= 0.0 && q[0] < tray.width as f64 && q[1] < tray.height as f64
         });
@@ -917,11 +923,29 @@ pub fn generate_one(
     index: usize,
     size: (usize, usize),
 ) -> Result<Scene, String> {
+    generate_smudged(lib, seed, index, size, 0.0)
+}
+
+/// Scene number `index` of the series `seed` with each code smudged past reading at chance
+/// `smudge` (drawn apart, so the pile is the one [`generate_one`] makes).
+pub fn generate_smudged(
+    lib: &Library,
+    seed: u64,
+    index: usize,
+    size: (usize, usize),
+    smudge: f64,
+) -> Result<Scene, String> {
     let mut rng = Rng::new(
         seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
             ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03),
     );
-    let tray = random_tray(lib, size.0, size.1, &mut rng)?;
+    let mut tray = random_tray(lib, size.0, size.1, &mut rng)?;
+    if smudge > 0.0 {
+        let mut dirt = rng.skipped(1 << 20);
+        for p in &mut tray.placed {
+            p.smudged = dirt.uniform() < smudge;
+        }
+    }
     let (image, truth, _) = render(lib, &tray)?;
     Ok(Scene { tray, image, truth })
 }
