@@ -169,7 +169,7 @@ fn main() -> ExitCode {
         Command::Vehicle(a) => cli::vehicle::vehicle(ward, a),
         Command::FleetSim(a) => cli::vehicle::fleet(ward, a),
         Command::Scene { command } => cli::vision::scene(command),
-        Command::Templates { command } => cli::vision::templates(command),
+        Command::Templates { command } => cli::vision::templates(ward, command),
         Command::Schema(a) => cli::schema::schema(a),
         Command::Import { command } => cli::import::import(command),
         Command::Lsp(a) => cli::lsp::lsp(cli.locations.as_deref(), a),

@@ -53,6 +53,7 @@ pub mod run;
 pub mod schema;
 pub mod serve;
 pub mod sim;
+pub mod templates;
 pub mod trace;
 pub mod tree;
 pub mod vehicle;

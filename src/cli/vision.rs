@@ -35,6 +35,10 @@ pub enum SceneCommand {
         /// Picture height, pixels.
         #[arg(long, default_value_t = 1200)]
         height: usize,
+        /// Chance that an instrument's code is smudged past reading (0 to 1): scenes for
+        /// identify by shape.
+        #[arg(long, default_value_t = 0.0, value_name = "CHANCE")]
+        smudge: f64,
     },
 }
 
@@ -50,6 +54,11 @@ pub enum TemplatesCommand {
         #[arg(long)]
         force: bool,
     },
+    /// Add an instrument (or views of one) from photographs on a plain background: each is
+    /// cut out, its code read when visible, and stored as a template (docs/files.md).
+    Add(super::templates::AddArgs),
+    /// Check a library: every code reads back, and which sides look alike by shape.
+    Check(super::templates::CheckArgs),
 }
 
 /// Every DataMatrix code in a picture, with its text and four corners.
@@ -81,6 +90,12 @@ pub struct IdentifyArgs {
     /// Draw codes, template edges, the occupancy map and the pick point.
     #[arg(long, value_name = "FILE")]
     overlay: Option<PathBuf>,
+    /// Identify by code only: what no code explains stays unknown (no matching by shape).
+    #[arg(long)]
+    no_shape: bool,
+    /// An instrument identified by shape less surely than this stays unknown (0 to 1).
+    #[arg(long, value_name = "C", default_value_t = identify::Options::default().min_shape_confidence)]
+    min_confidence: f64,
 }
 
 /// Circles in a picture (finger rings, bosses): Ballard's Hough transform with gradient
@@ -108,8 +123,22 @@ pub struct CirclesArgs {
 }
 
 /// `errand templates generate --out DIR`.
-pub fn templates(c: &TemplatesCommand) -> Outcome {
-    let TemplatesCommand::Generate { out, force } = c;
+pub fn templates(locations: &Path, c: &TemplatesCommand) -> Outcome {
+    let (out, force) = match c {
+        TemplatesCommand::Generate { out, force } => (out, force),
+        TemplatesCommand::Add(a) => {
+            let dir = a
+                .templates_dir()
+                .unwrap_or_else(|| ward_templates(locations));
+            return super::templates::add(&dir, a);
+        }
+        TemplatesCommand::Check(a) => {
+            let dir = a
+                .templates_dir()
+                .unwrap_or_else(|| ward_templates(locations));
+            return super::templates::check(&dir, a);
+        }
+    };
     if !force && out.join("library.yaml").exists() {
         return Err(Failure::Usage(format!(
             "{} already holds a template library: errand does not write over it (give another --out, or --force to replace it)",
@@ -133,8 +162,14 @@ pub fn scene(c: &SceneCommand) -> Outcome {
         out,
         width,
         height,
+        smudge,
     } = c;
     let (count, seed, size) = (*count, *seed, (*width, *height));
+    if !(0.0..=1.0).contains(smudge) {
+        return Err(Failure::Usage(format!(
+            "--smudge {smudge}: a chance, from 0 to 1"
+        )));
+    }
     if !(64..=8000).contains(width) || !(64..=8000).contains(height) {
         return Err(Failure::Usage(format!(
             "--width {width} --height {height}: a scene is 64 to 8000 pixels on a side"
@@ -149,7 +184,7 @@ pub fn scene(c: &SceneCommand) -> Outcome {
     std::fs::create_dir_all(out)
         .map_err(|e| Failure::Error(format!("cannot create {}: {e}", out.display())))?;
     for i in 0..count {
-        let scene = errand::vision::scene::generate_one(&lib, seed, i, size)
+        let scene = errand::vision::scene::generate_smudged(&lib, seed, i, size, *smudge)
             .map_err(|e| Failure::Error(format!("scene {i}: {e}")))?;
         let stem = out.join(format!("scene_{i:04}"));
         let png = stem.with_extension("png");
@@ -249,7 +284,17 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
         .unwrap_or_else(|| ward_templates(locations));
     let json = a.json;
     let lib = Library::load(&templates)?;
-    let opt = identify::Options::default();
+    if !(0.0..=1.0).contains(&a.min_confidence) {
+        return Err(Failure::Usage(format!(
+            "--min-confidence {}: a confidence is from 0 to 1",
+            a.min_confidence
+        )));
+    }
+    let opt = identify::Options {
+        by_shape: !a.no_shape,
+        min_shape_confidence: a.min_confidence,
+        ..identify::Options::default()
+    };
     if let Some(dir) = &a.eval
         && dir.join(errand::vision::photos::TRUTH_FILE).exists()
     {
@@ -298,6 +343,8 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
                 serde_json::json!({
                     "id": f.id,
                     "side": f.side,
+                    "by": f.by.name(),
+                    "confidence": (f.confidence * 1000.0).round() / 1000.0,
                     "pose": { "x": round2(f.pose.x), "y": round2(f.pose.y), "angle": (f.pose.angle * 1e4).round() / 1e4, "scale": (f.pose.scale * 1e4).round() / 1e4 },
                     "occludes": names(id.occluded(k)),
                     "occluded_by": names(id.occluders(k)),
@@ -316,13 +363,18 @@ pub fn identify(locations: &Path, a: &IdentifyArgs) -> Outcome {
         for (k, f) in id.instruments.iter().enumerate() {
             let on = names(id.occluders(k));
             outln!(
-                "{:<28} {:<5} x {:7.1} y {:7.1} angle {:7.1}° scale {:.3}{}",
+                "{:<28} {:<5} x {:7.1} y {:7.1} angle {:7.1}° scale {:.3}{}{}",
                 f.id,
                 f.side,
                 f.pose.x,
                 f.pose.y,
                 f.pose.angle.to_degrees(),
                 f.pose.scale,
+                match f.by {
+                    identify::By::Code => String::new(),
+                    identify::By::Shape =>
+                        format!("  by shape ({:.0} % sure)", f.confidence * 100.0),
+                },
                 if on.is_empty() {
                     String::new()
                 } else {
