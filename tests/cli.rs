@@ -733,7 +733,7 @@ fn pictures_are_read_as_png_jpeg_pnm_bmp_and_16_bit_and_other_formats_are_refuse
     std::fs::write(d.join("photo.gif"), gif).unwrap();
     let e = texts_read(&d.join("photo.gif")).unwrap_err();
     assert!(
-        e.contains("it is a GIF picture; errand reads PNG, JPEG, PGM/PPM or BMP"),
+        e.contains("it is a GIF picture; errand reads PNG, JPEG, WebP, PGM/PPM or BMP"),
         "{e}"
     );
     std::fs::write(d.join("notes.jpg"), "a shopping list, not a picture\n").unwrap();

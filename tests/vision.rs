@@ -1,4 +1,4 @@
-//! Vision on real data and on generated scenes: zxing's DataMatrix test images, the shipped
+//! Vision on real data and on generated scenes: zxing's and zxing-cpp's DataMatrix test images, the shipped
 //! template library, scene generation and the identify pipeline end to end.
 
 mod support;
@@ -17,12 +17,24 @@ fn zxing_dir(set: &str) -> PathBuf {
 
 /// Images of a zxing blackbox set with their expected text.
 fn blackbox(set: &str) -> Vec<(PathBuf, String)> {
-    let mut out: Vec<(PathBuf, String)> = std::fs::read_dir(zxing_dir(set))
-        .unwrap()
+    samples(&zxing_dir(set))
+}
+
+/// The pictures of a sample directory (zxing's layout: `NAME.png` beside `NAME.txt`) with the
+/// text each holds; binary payloads (`NAME.bin` alone) are left out.
+fn samples(dir: &Path) -> Vec<(PathBuf, String)> {
+    let mut out: Vec<(PathBuf, String)> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{}: {e}; the DataMatrix samples are expected in ../shared/data/datamatrix (its README)",
+                dir.display()
+            )
+        })
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
-            p.extension()
-                .is_some_and(|x| x == "png" || x == "jpg" || x == "gif")
+            p.extension().is_some_and(|x| {
+                x == "png" || x == "jpg" || x == "gif" || x == "webp"
+            })
         })
         .filter_map(|p| {
             let text = std::fs::read_to_string(p.with_extension("txt")).ok()?;
@@ -80,6 +92,49 @@ fn reads_zxing_blackbox_sets_at_least_as_zxing_requires() {
                 min[r]
             );
         }
+    }
+}
+
+#[test]
+fn reads_what_zxing_cpp_reads_on_its_own_samples_webp_included() {
+    // zxing-cpp 3.2.1 (PyPI), `read_barcodes` with its defaults, reads every text sample of
+    // datamatrix-1 and -4 and two of datamatrix-5's five photographs
+    // (benches/peers/dm_zxing_cpp.py). errand, as `errand barcodes` reads any picture:
+    let opt = datamatrix::ReadOptions::any_picture();
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/datamatrix/zxing-cpp");
+    for set in ["datamatrix-1", "datamatrix-4", "datamatrix-5"] {
+        let cases = samples(&dir.join(set));
+        let mut missed = Vec::new();
+        for (path, text) in &cases {
+            let img = image::open(path)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+                .to_luma8();
+            if !datamatrix::read_with(&img, &opt)
+                .iter()
+                .any(|c| &c.text == text)
+            {
+                missed.push(path.file_name().unwrap().to_string_lossy().into_owned());
+            }
+        }
+        eprintln!(
+            "{set}: {} of {} read",
+            cases.len() - missed.len(),
+            cases.len()
+        );
+        // Not read by zxing-cpp either: issue1063, issue794-13-4 and issue794-3-2. Read by
+        // zxing-cpp and not yet by errand: issue794-12-1, a code on a curved bottle, both
+        // slanted and uneven (BENCHMARKS.md).
+        let gap: &[&str] = match set {
+            "datamatrix-5" => &[
+                "issue1063.webp",
+                "issue794-12-1.webp",
+                "issue794-13-4.webp",
+                "issue794-3-2.webp",
+            ],
+            _ => &[],
+        };
+        missed.retain(|m| !gap.contains(&m.as_str()));
+        assert!(missed.is_empty(), "{set}: not read: {missed:?}");
     }
 }
 

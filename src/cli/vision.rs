@@ -64,7 +64,7 @@ pub enum TemplatesCommand {
 /// Every DataMatrix code in a picture, with its text and four corners.
 #[derive(clap::Args)]
 pub struct BarcodesArgs {
-    /// The picture (PNG, PGM, BMP).
+    /// The picture (PNG, JPEG, WebP, PGM, BMP).
     image: PathBuf,
     /// Print one JSON document.
     #[arg(long)]
@@ -102,7 +102,7 @@ pub struct IdentifyArgs {
 /// direction; centre, radius and score of each.
 #[derive(clap::Args)]
 pub struct CirclesArgs {
-    /// The picture (PNG, PGM, BMP).
+    /// The picture (PNG, JPEG, WebP, PGM, BMP).
     image: PathBuf,
     /// Smallest radius, pixels.
     #[arg(long, default_value_t = 8.0, value_name = "R")]

@@ -17,6 +17,8 @@ use rxing::datamatrix::DataMatrixReader;
 use rxing::datamatrix::encoder::SymbolShapeHint;
 use rxing::{BarcodeFormat, BinaryBitmap, DecodeHints, EncodeHints, Reader, Writer};
 
+mod timing;
+
 /// A code's module grid (no quiet zone): `dark[row * cols + col]`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Symbol {
@@ -525,13 +527,19 @@ fn decode_region(
 }
 
 /// One code in a grey crop, corners in crop pixels; when the crop as it is yields none, the
-/// crop enlarged twice (small modules) and turned by 45° (the detector's weak angle).
+/// crop enlarged twice (small modules), turned by 45° (the detector's weak angle), and last
+/// read by its timing patterns (uneven modules, no quiet zone: [`timing`]).
 fn decode_hard(crop: &[u8], w: usize, h: usize, tiny_modules: bool) -> Option<Code> {
     if let Some(c) = decode_one(crop, w, h) {
         return Some(c);
     }
     if w * h > 400 * 400 {
-        return None;
+        // Too big to enlarge or turn (and it needs neither): only the timing read is left.
+        let (text, quad) = timing::decode(crop, w, h)?;
+        return Some(Code {
+            text,
+            corners: orient(crop, w, h, quad),
+        });
     }
     // Twice the size, bilinear.
     let (w2, h2) = (2 * w, 2 * h);
@@ -578,12 +586,19 @@ fn decode_hard(crop: &[u8], w: usize, h: usize, tiny_modules: bool) -> Option<Co
             sy -= r;
         }
     }
-    let mut c = decode_one(&turned, side, side)?;
-    for p in &mut c.corners {
-        let (dx, dy) = (p[0] - oc, p[1] - oc);
-        *p = [r * (dx + dy) + cx, r * (dy - dx) + cy];
+    if let Some(mut c) = decode_one(&turned, side, side) {
+        for p in &mut c.corners {
+            let (dx, dy) = (p[0] - oc, p[1] - oc);
+            *p = [r * (dx + dy) + cx, r * (dy - dx) + cy];
+        }
+        return Some(c);
     }
-    Some(c)
+    // Last, by its own timing patterns: modules of uneven widths, or no quiet zone.
+    let (text, quad) = timing::decode(crop, w, h)?;
+    Some(Code {
+        text,
+        corners: orient(crop, w, h, quad),
+    })
 }
 
 /// A grey image at twice its size, bilinear with pixel centres kept (weights 3:1 between

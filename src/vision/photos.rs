@@ -45,7 +45,7 @@ const PHOTO: &Section = &Section {
         Field::required(
             "image",
             Shape::Text,
-            "the picture's file (PNG, JPEG, PGM/PPM, BMP), relative to truth.yaml",
+            "the picture's file (PNG, JPEG, WebP, PGM/PPM, BMP), relative to truth.yaml",
         ),
         Field::optional(
             "instruments",

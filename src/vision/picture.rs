@@ -90,7 +90,7 @@ fn jpeg_ends(path: &Path) -> bool {
 }
 
 /// The picture formats errand reads.
-pub const READ: &str = "PNG, JPEG, PGM/PPM or BMP";
+pub const READ: &str = "PNG, JPEG, WebP, PGM/PPM or BMP";
 
 /// A decoder's error in a technician's words.
 fn words(e: &image::ImageError) -> String {
