@@ -12,7 +12,7 @@ pub fn max_pixels() -> u64 {
     crate::diag::env_limit("ERRAND_MAX_MEGAPIXELS", 64).saturating_mul(1_000_000)
 }
 
-/// Opens the picture at `path` (PNG and PGM/PPM of 8 or 16 bits a sample, JPEG, BMP): `what`
+/// Opens the picture at `path` (PNG and PGM/PPM of 8 or 16 bits a sample, JPEG, WebP, BMP): `what`
 /// names it in messages (`the map image`). At most `max_px` pixels.
 pub fn open(path: &Path, what: &str, max_px: u64) -> Result<DynamicImage, String> {
     let shown = path.display();
