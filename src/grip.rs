@@ -128,6 +128,11 @@ enum Phase {
     Energize,
     Lift,
     Verify,
+    /// Lifted and weighed right, waiting for the caller's look at what hangs under the magnet
+    /// ([`PickManoeuvre::confirm`] or [`PickManoeuvre::reject`]; a manoeuvre made
+    /// [`PickManoeuvre::checking`]).
+    Seen,
+    Confirmed,
     Releasing(Release, String),
 }
 
@@ -148,6 +153,8 @@ pub struct PickManoeuvre {
     /// For an instrument whose code could not be read: the weights it may have (grams), in
     /// place of one expected weight.
     between_g: Option<[f64; 2]>,
+    /// Whether to wait, lifted, for the caller's look at what the magnet holds.
+    check: bool,
 }
 
 fn near(a: [f64; 3], b: [f64; 3], tol: f64) -> bool {
@@ -168,6 +175,41 @@ impl PickManoeuvre {
             others_g: Vec::new(),
             look: false,
             between_g: None,
+            check: false,
+        }
+    }
+
+    /// Lifted and weighed right, the manoeuvre waits ([`PickManoeuvre::seeing`]) for its
+    /// caller to look at what hangs under the magnet: [`PickManoeuvre::confirm`], or
+    /// [`PickManoeuvre::reject`] to put it back and fail.
+    pub fn checking(mut self) -> Self {
+        self.check = true;
+        self
+    }
+
+    /// Whether it waits, lifted, for the caller's look at what it holds.
+    pub fn seeing(&self) -> bool {
+        matches!(self.phase, Phase::Seen)
+    }
+
+    /// What the magnet holds is the instrument meant: the pick is done.
+    pub fn confirm(&mut self, now: f64) {
+        self.to(Phase::Confirmed, now);
+    }
+
+    /// What the magnet holds is not the instrument meant: release it where it was taken (back
+    /// onto the pile) and fail with `why`.
+    pub fn reject(&mut self, why: String, now: f64) {
+        self.release(why, now);
+    }
+
+    /// Weighed right: done, or the caller's look first.
+    fn weighed(&mut self, now: f64) -> Step {
+        if self.check {
+            self.to(Phase::Seen, now);
+            Step::Running
+        } else {
+            Step::Done
         }
     }
 
@@ -303,7 +345,7 @@ impl PickManoeuvre {
                 let g = if g.abs() < 0.5 { 0.0 } else { g };
                 if let Some([lo, hi]) = self.between_g {
                     if (lo..=hi).contains(&g) {
-                        return Step::Done;
+                        return self.weighed(now);
                     }
                     let why = if g < lo {
                         format!(
@@ -335,7 +377,7 @@ impl PickManoeuvre {
                     self.release(why, now);
                     Step::Running
                 } else if off <= tol.max(3.0) {
-                    Step::Done
+                    self.weighed(now)
                 } else {
                     let why = if g < 3.0 {
                         format!(
@@ -357,6 +399,15 @@ impl PickManoeuvre {
                     Step::Running
                 }
             }
+            Phase::Seen => {
+                let _ = robot.move_arm([x, y, h]);
+                if timed_out {
+                    // The caller never looked: the load cell's word stands.
+                    self.confirm(now);
+                }
+                Step::Running
+            }
+            Phase::Confirmed => Step::Done,
             Phase::Releasing(r, why) => {
                 if r.step(robot, now) {
                     Step::Failed(why)
@@ -561,6 +612,10 @@ pub struct Held {
     pub current_a: f64,
     /// Where it was picked.
     pub from: String,
+    /// How it hangs under the magnet, as the pick's look saw it (for `verify`): its side up,
+    /// and magnet-relative robot-frame metres → its template's pixels. Not reported.
+    #[serde(skip)]
+    pub hangs: Option<(String, crate::vision::geometry::Affine)>,
 }
 
 /// One pick, as the summary reports it.

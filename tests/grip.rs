@@ -783,3 +783,88 @@ fn errands_library_fetches_from_a_mission_anywhere_in_one_line() {
         "{text}"
     );
 }
+
+/// A mission text run on a scenario text, in a temp dir.
+fn run_on(mission: &str, scenario_text: &str, seed: u64) -> Summary {
+    let specs = errand::actions::declared::<()>().specs();
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("m.yaml");
+    std::fs::write(&path, mission).unwrap();
+    let tree = errand::mission::load_in(&path, &specs, &ward()).unwrap();
+    let cfg = RunConfig {
+        seed,
+        max_time: Duration::from_secs(3600),
+        ..RunConfig::default()
+    };
+    dry_run(&tree, ward(), scenario(scenario_text), cfg, |_| {})
+        .unwrap()
+        .0
+}
+
+#[test]
+fn the_gripper_camera_catches_a_magnet_that_took_the_neighbour_the_load_cell_cannot_tell() {
+    // Mayo scissors (54 g) with Metzenbaum scissors (53 g) lying beside them; the magnet always
+    // takes the neighbour. The load cell passes both: only the picture tells them apart.
+    let sc = "scenario: neighbour\nstart: central_supply\nfaults: { neighbour: 1 }\ntrays:\n  central_supply:\n    - { id: scissors-mayo, side: front, at: [800, 600, 0.0], z: 1 }\n    - { id: scissors-metzenbaum, side: front, at: [800, 655, 3.1416], z: 1 }\n";
+    let mission = |verify: &str| {
+        format!(
+            "mission: take_mayo\ntree:\n  sequence:\n    - identify: {{ item: scissors-mayo }}\n    - pick: {{ attempts: 1, verify: {verify} }}\n    - navigate: {{ to: or_3 }}\n    - deliver: {{ at: or_3 }}\n"
+        )
+    };
+    // Unchecked, the wrong instrument goes to the theatre as the Mayo scissors.
+    let blind = run_on(&mission("false"), sc, 1);
+    assert!(
+        !blind.wrong_deliveries().is_empty(),
+        "without the camera's check the neighbour is delivered: {:?} {:?}",
+        blind.delivered,
+        blind.failure
+    );
+    // Checked: put back, the pick fails with what the camera saw, nothing delivered. (A second
+    // attempt would take the Mayo scissors: the Metzenbaum, put back, lands on them.)
+    let seen = run_on(&mission("true"), sc, 1);
+    assert!(seen.wrong_deliveries().is_empty(), "{:?}", seen.delivered);
+    assert!(seen.delivered.is_empty(), "{:?}", seen.delivered);
+    let f = seen.failure.expect("the pick fails");
+    assert!(
+        f.reason.contains("the gripper camera") && f.reason.contains("scissors-metzenbaum"),
+        "{}",
+        f.reason
+    );
+    // Without the fault the same pick passes the check and delivers.
+    let ok = run_on(
+        &mission("true"),
+        &sc.replace("faults: { neighbour: 1 }\n", ""),
+        1,
+    );
+    assert!(ok.ok(), "{:?}", ok.failure);
+    assert_eq!(ok.delivered.len(), 1);
+    assert!(ok.wrong_deliveries().is_empty());
+}
+
+#[test]
+fn verify_checks_what_the_magnet_holds_after_the_pick() {
+    let sc = "scenario: held\nstart: central_supply\ntrays:\n  central_supply:\n    - { id: scissors-mayo, side: front, at: [800, 600, 0.0], z: 1 }\n";
+    // Verified at the tray and again at the theatre, before it is delivered.
+    let s = run_on(
+        "mission: verified\ntree:\n  sequence:\n    - identify: { item: scissors-mayo }\n    - pick: {}\n    - verify: {}\n    - navigate: { to: or_3 }\n    - verify: {}\n    - deliver: { at: or_3 }\n",
+        sc,
+        1,
+    );
+    assert!(s.ok(), "{:?}", s.failure);
+    // Nothing held: a clear failure.
+    let s = run_on(
+        "mission: nothing\ntree:\n  sequence:\n    - verify: {}\n",
+        sc,
+        1,
+    );
+    let f = s.failure.expect("nothing to verify");
+    assert!(f.reason.contains("holds nothing"), "{}", f.reason);
+    // Picked without the camera's look: nothing to compare with, said so.
+    let s = run_on(
+        "mission: unseen\ntree:\n  sequence:\n    - identify: { item: scissors-mayo }\n    - pick: { verify: false }\n    - verify: {}\n",
+        sc,
+        1,
+    );
+    let f = s.failure.expect("nothing to compare with");
+    assert!(f.reason.contains("nothing to compare with"), "{}", f.reason);
+}

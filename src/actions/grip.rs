@@ -79,7 +79,7 @@ const RELEASES_ARG: ArgSpec = ArgSpec::optional(
 /// `pick`: its signature, which `check` validates missions against.
 pub const PICK: ActionSpec = ActionSpec {
     name: "pick",
-    doc: "Picks the identified `target` with the electromagnetic gripper: above the point at the approach height, down until contact force, energize at the instrument's calibrated current, lift, verify by load cell (its weight, and nearer it than any other instrument identify saw: otherwise the magnet took another, which is put back). Retries the same instrument, then fails so identify moves on.",
+    doc: "Picks the identified `target` with the electromagnetic gripper: above the point at the approach height, down until contact force, energize at the instrument's calibrated current, lift, verify by load cell (its weight, and nearer it than any other instrument identify saw: otherwise the magnet took another, which is put back) and by the gripper camera (`verify`). Retries the same instrument, then fails so identify moves on.",
     args: &[
         ArgSpec::optional(
             "attempts",
@@ -99,6 +99,12 @@ pub const PICK: ActionSpec = ActionSpec {
             "true",
             "above the point, look with the gripper camera where the gripper truly is (its picture registered on identify's) and aim again if the arm is out of calibration; later picks aim corrected. Skipped on a robot without a gripper camera and after `align`",
         ),
+        ArgSpec::optional(
+            "verify",
+            ArgType::Value(ValueType::Bool),
+            "true",
+            "lifted and weighed, look with the gripper camera at what hangs under the magnet: its code when it reads, else its shape against the template and against every instrument beside it the magnet could have taken; another one, or one it cannot tell, is put back and the attempt fails. Skipped on a robot without a gripper camera",
+        ),
     ],
     outputs: &[OutputSpec {
         name: "held",
@@ -114,6 +120,8 @@ pub(super) struct Pick {
     pub(super) attempt: u32,
     /// What identify chose, read once when the pick starts.
     pub(super) target: Option<super::target::Target>,
+    /// How the instrument meant hangs under the magnet, once the camera confirmed it.
+    pub(super) hangs: Option<(String, crate::vision::geometry::Affine)>,
 }
 
 impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
@@ -185,6 +193,20 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                 None => man.descend(now),
             }
         }
+        if man.seeing() {
+            match check_held(cx.world, &t, &here) {
+                Some((super::verify::Verdict::Same(how), hangs)) => {
+                    cx.note(format!("the gripper camera: {} {how}", t.instance));
+                    self.hangs = hangs;
+                    man.confirm(now);
+                }
+                Some((super::verify::Verdict::Other(_, why), _))
+                | Some((super::verify::Verdict::Unsure(why), _)) => {
+                    man.reject(format!("the gripper camera: what the magnet holds {why}"), now);
+                }
+                None => man.confirm(now),
+            }
+        }
         let step = man.step(&mut cx.world.robot, now);
         let (id, instance) = (t.id.clone(), t.instance.clone());
         match step {
@@ -204,6 +226,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                     },
                     current_a: t.current_a,
                     from: here.clone(),
+                    hangs: self.hangs.take(),
                 });
                 cx.world.grip.picks.push(crate::grip::PickRecord {
                     id: instance.clone(),
@@ -311,12 +334,87 @@ impl Pick {
             }
             _ => man,
         };
-        Ok(if cx.flag("look")? && !t.aligned {
+        let man = if cx.flag("look")? && !t.aligned {
             man.looking()
+        } else {
+            man
+        };
+        let camera = cx
+            .world
+            .robot
+            .geometry()
+            .arm
+            .as_ref()
+            .is_some_and(|a| a.camera.is_some());
+        Ok(if cx.flag("verify")? && camera {
+            man.checking()
         } else {
             man
         })
     }
+}
+
+/// How far beside the pick point an instrument the magnet could have taken instead may lie,
+/// metres.
+const NEIGHBOUR_M: f64 = 0.025;
+
+/// The gripper camera's look at what hangs under the magnet after a pick of `t`: the verdict,
+/// and how the instrument meant hangs (for a later `verify`). `None` when there is nothing to
+/// look with or compare with (no gripper camera, no picture of this tray from identify).
+fn check_held<R: crate::robot::Robot>(
+    w: &mut super::RobotWorld<R>,
+    t: &super::target::Target,
+    here: &str,
+) -> Option<(
+    super::verify::Verdict,
+    Option<(String, crate::vision::geometry::Affine)>,
+)> {
+    use super::verify;
+    let geometry = w.robot.geometry();
+    let cam = geometry.arm.as_ref()?.camera.clone()?;
+    let tray_cam = geometry.camera.clone()?;
+    let lib = w.nav.ward.library.clone()?;
+    let shot = w.tray_shot.as_ref().filter(|s| s.location == here)?;
+    let (picture, found) = (shot.picture.clone(), shot.found.clone());
+    let meant = found.iter().find(|f| f.id == t.instance)?;
+    let at = [t.x, t.y];
+    let touch = [t.u, t.v];
+    let mut hyps = vec![verify::hypothesis(&tray_cam, at, touch, meant)?];
+    let reach = NEIGHBOUR_M * 1000.0 / tray_cam.mm_per_px;
+    for f in found.iter().filter(|f| f.id != t.instance) {
+        if let Some(p) = verify::nearest_point(&lib, f, touch, reach)
+            && let Some(h) = verify::hypothesis(&tray_cam, at, p, f)
+        {
+            hyps.push(h);
+        }
+    }
+    let pos = w.robot.arm_position()?;
+    let view = match w.robot.capture_arm() {
+        Ok(v) => v,
+        Err(e) => {
+            return Some((
+                verify::Verdict::Unsure(format!("cannot be seen ({e})")),
+                None,
+            ));
+        }
+    };
+    // Where the magnet truly is, as far as the looks have measured the arm.
+    let e = w.grip.arm_error.map_or([0.0, 0.0], |(e, _)| e);
+    let behind = verify::Behind {
+        picture: &picture,
+        camera: &tray_cam,
+    };
+    let verdict = verify::judge(
+        &lib,
+        &cam,
+        &view,
+        [pos[0] + e[0], pos[1] + e[1]],
+        pos[2],
+        Some(&behind),
+        &hyps,
+    );
+    let hangs = hyps.first().map(|h| (h.side.clone(), h.to_template));
+    Some((verdict, hangs))
 }
 
 /// Folds a look's measurement of the arm's error into the running mean; the mean it gives.
@@ -591,4 +689,112 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Release
             }
         }
     }
+}
+
+/// `verify`: its signature, which `check` validates missions against.
+pub const VERIFY: ActionSpec = ActionSpec {
+    name: "verify",
+    doc: "Looks with the gripper camera at what hangs under the magnet and checks it is the instrument the pick took: its code when it reads, else its shape against its template as the pick saw it hang. Fails with what it saw otherwise (the instrument stays held: `set_aside` or `release` it). Fails when nothing is held or the robot has no gripper camera.",
+    args: &[ArgSpec::optional(
+        "min_match",
+        FLOAT,
+        "0.5",
+        "the least correlation of the picture with the template that counts as the same instrument, 0 to 1",
+    )],
+    outputs: &[],
+    shorthand: None,
+};
+
+/// `verify`: the gripper camera's look at what the magnet holds.
+pub(super) struct Verify;
+
+impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Verify {
+    fn start(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        use super::verify::{self, Verdict};
+        let min = match cx.number("min_match") {
+            Ok(m) if (0.0..=1.0).contains(&m) => m,
+            Ok(m) => return cx.fail(format!("min_match {m}: a correlation is from 0 to 1")),
+            Err(e) => return cx.fail(e),
+        };
+        let Some(h) = cx.world.grip.held.clone() else {
+            return cx.fail("nothing to verify: the gripper holds nothing");
+        };
+        let geometry = cx.world.robot.geometry().clone();
+        let Some(cam) = geometry.arm.as_ref().and_then(|a| a.camera.clone()) else {
+            return cx.fail("this robot has no camera in its gripper");
+        };
+        let Some(lib) = cx.world.nav.ward.library.clone() else {
+            return cx.fail("the ward has no template library to compare with");
+        };
+        let Some((side, to_template)) = h.hangs.clone() else {
+            return cx.fail(format!(
+                "{} was not seen hanging when it was picked (a pick with `verify: false`, or no gripper camera then): nothing to compare with",
+                h.instance
+            ));
+        };
+        let Some(pos) = cx.world.robot.arm_position() else {
+            return cx.fail("this robot has no arm");
+        };
+        let view = match cx.world.robot.capture_arm() {
+            Ok(v) => v,
+            Err(e) => return cx.fail(format!("the gripper camera: {e}")),
+        };
+        let here = cx
+            .world
+            .nav
+            .location_here()
+            .map(|l| l.name.clone())
+            .unwrap_or_default();
+        let e = cx.world.grip.arm_error.map_or([0.0, 0.0], |(e, _)| e);
+        let tray_cam = geometry.camera.clone();
+        let shot = cx
+            .world
+            .tray_shot
+            .as_ref()
+            .filter(|s| s.location == here && !here.is_empty())
+            .map(|s| s.picture.clone());
+        let behind = match (&shot, &tray_cam) {
+            (Some(p), Some(c)) => Some(verify::Behind {
+                picture: p,
+                camera: c,
+            }),
+            _ => None,
+        };
+        let hyp = verify::Hypothesis {
+            instance: h.instance.clone(),
+            id: h.id.clone(),
+            side,
+            to_template,
+        };
+        match verify::judge_with(
+            &lib,
+            &cam,
+            &view,
+            [pos[0] + e[0], pos[1] + e[1]],
+            pos[2],
+            behind.as_ref(),
+            &[hyp],
+            min,
+        ) {
+            Verdict::Same(how) => {
+                cx.note(format!("the gripper camera: {} {how}", h.instance));
+                crate::bt::Status::Success
+            }
+            Verdict::Other(_, why) | Verdict::Unsure(why) => cx.fail(format!(
+                "the gripper camera: what the magnet holds {why}"
+            )),
+        }
+    }
+
+    fn running(
+        &mut self,
+        cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>,
+    ) -> crate::bt::Status {
+        self.start(cx)
+    }
+
+    fn halt(&mut self, _cx: &mut crate::bt::ActionContext<'_, super::RobotWorld<R>>) {}
 }

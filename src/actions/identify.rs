@@ -108,6 +108,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
         cx.world.tray_shot = Some(super::world::TrayShot {
             location: here.clone(),
             picture: std::sync::Arc::new(img.clone()),
+            found: std::sync::Arc::new(id.instruments.clone()),
         });
         let grip = &cx.world.grip;
         id.doubt_after_failed_picks(

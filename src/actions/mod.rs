@@ -14,10 +14,11 @@ mod identify;
 mod navigate;
 mod servo;
 pub mod target;
+mod verify;
 mod world;
 
 use circles::DetectCircles;
-use grip::{Pick, Place, ReleaseNow};
+use grip::{Pick, Place, ReleaseNow, Verify};
 use identify::Identify;
 use navigate::Navigate;
 use servo::Align;
@@ -40,6 +41,7 @@ pub const ROBOT_ACTIONS: &[ActionSpec] = &[
     grip::DELIVER,
     grip::SET_ASIDE,
     grip::RELEASE,
+    grip::VERIFY,
     servo::ALIGN,
     circles::DETECT_CIRCLES,
 ];
@@ -55,7 +57,7 @@ pub fn declared<W>() -> Registry<W> {
 
 /// The registry for a robot in a ward: every robot action declared, the ones this build can run
 /// implemented (`navigate`, `dock`, `identify`, `pick`, `place`, `deliver`, `set_aside`, `release`,
-/// `align`, `detect_circles`).
+/// `verify`, `align`, `detect_circles`).
 pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> {
     let mut r = declared();
     r.register(
@@ -75,6 +77,7 @@ pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> 
                 man: None,
                 attempt: 0,
                 target: None,
+                hangs: None,
             })
         }),
     );
@@ -115,6 +118,7 @@ pub fn for_robot<R: crate::robot::Robot + 'static>() -> Registry<RobotWorld<R>> 
         }),
     );
     r.register(grip::RELEASE, Box::new(|| Box::new(ReleaseNow(None))));
+    r.register(grip::VERIFY, Box::new(|| Box::new(Verify)));
     r.register(servo::ALIGN, Box::new(|| Box::new(Align::default())));
     r.register(
         circles::DETECT_CIRCLES,

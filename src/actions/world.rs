@@ -31,6 +31,9 @@ pub struct TrayShot {
     pub location: String,
     /// The picture.
     pub picture: Arc<image::GrayImage>,
+    /// What identify found in it (where each instrument lay, for the gripper camera's check of
+    /// what the magnet took).
+    pub found: Arc<Vec<crate::vision::identify::Found>>,
 }
 
 impl<R: Robot> RobotWorld<R> {

@@ -177,19 +177,24 @@ impl SimRobot {
                 "the simulator has no template library to draw trays with".into(),
             ));
         };
-        let Some(t) = self.tray_here() else {
+        let tray = self.tray_here();
+        if tray.is_none() && self.gripper.held.is_empty() {
             return Err(RobotError::Fault(
                 "the gripper's camera sees no tray: the robot is not at one".into(),
             ));
-        };
+        }
         // The tray as the tray camera would see it, clean (rendered once per state of the tray),
         // looked at from the gripper: the surface is parallel to the image, so the view is a
-        // scale and a shift of that picture; then fresh sensor noise.
-        let (tw, th) = {
-            let v = self.clean_view(&lib, t)?;
-            (v.plane.w, v.plane.h)
+        // scale and a shift of that picture; then fresh sensor noise. Away from a tray, a dark
+        // floor far below.
+        let (tw, th) = match tray {
+            Some(t) => {
+                let v = self.clean_view(&lib, t)?;
+                (v.plane.w, v.plane.h)
+            }
+            None => (0, 0),
         };
-        let mut view = self.view.take();
+        let mut view = if tray.is_some() { self.view.take() } else { None };
         // What the gripper camera samples: the clean picture as grey levels (made the first
         // time the gripper camera looks at this state of the tray).
         if let Some(v) = view.as_mut().filter(|v| v.grey.is_none()) {
@@ -206,23 +211,55 @@ impl SimRobot {
         let depth = (self.gripper.pos[2] + cam.lens_m).max(0.01);
         self.captures += 1;
         let mut rng = Rng::new(self.captures.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xa2c);
+        // What hangs under the magnet, at the magnet's face (the lens's own distance), in front
+        // of the tray: drawn from its template as it lay when the magnet took it.
+        let held = self.held_footprints();
+        let took_at = self.gripper.took_at;
         let mut raw = Vec::with_capacity((cam.width * cam.height) as usize);
         for v in 0..cam.height {
             for u in 0..cam.width {
                 let x = cam.normalised([u as f64 + 0.5, v as f64 + 0.5]);
-                let off = cam.to_robot_offset(x, depth);
-                let p = [tip[0] + off[0], tip[1] + off[1]];
-                let g = self
-                    .pixel_of(p)
-                    .and_then(|q| crate::vision::raster::sample(top_px, tw, th, q[0], q[1]))
-                    .unwrap_or(40.0) as f64;
+                let near = (!held.is_empty())
+                    .then(|| {
+                        let off = cam.to_robot_offset(x, cam.lens_m);
+                        let q = self.pixel_of([took_at[0] + off[0], took_at[1] + off[1]])?;
+                        held_grey(&held, q)
+                    })
+                    .flatten();
+                let g = match near {
+                    Some(g) => g,
+                    None => {
+                        let off = cam.to_robot_offset(x, depth);
+                        let p = [tip[0] + off[0], tip[1] + off[1]];
+                        self.pixel_of(p)
+                            .and_then(|q| crate::vision::raster::sample(top_px, tw, th, q[0], q[1]))
+                            .unwrap_or(40.0) as f64
+                    }
+                };
                 raw.push((g + 2.0 * rng.normal()).round().clamp(0.0, 255.0) as u8);
             }
         }
-        self.view = view;
+        drop(held);
+        if tray.is_some() {
+            self.view = view;
+        }
         #[allow(clippy::expect_used)] // `raw` has exactly one value per pixel.
         Ok(image::GrayImage::from_raw(cam.width, cam.height, raw).expect("w*h pixels"))
     }
+}
+
+/// The grey level of the topmost held instrument at tray pixel `q` (as it lay), if any covers
+/// it: its template's own level there, bilinear.
+fn held_grey(held: &[super::gripper::Footprint<'_>], q: [f64; 2]) -> Option<f64> {
+    let k = *super::gripper::covering_in(held, q).last()?;
+    let f = held.iter().find(|f| f.index == k)?;
+    let t = f.inv.apply(q);
+    let img = f.image;
+    let (w, h) = (img.width() as f64, img.height() as f64);
+    if t[0] < 0.0 || t[1] < 0.0 || t[0] >= w || t[1] >= h {
+        return None;
+    }
+    Some(f64::from(img.get_pixel(t[0] as u32, t[1] as u32).0[0]))
 }
 
 /// A tray's clean picture (before sensor noise), for the state of the tray it holds.

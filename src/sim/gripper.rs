@@ -8,6 +8,10 @@
 //!   at least 80 % of that instrument's calibrated current — unless something heavier lies on it
 //!   (it is held back; lighter ones slide off) or a random slip loses it. Over 160 % of the calibrated current it also drags the
 //!   instrument beneath along (the load cell shows the extra weight).
+//! - With chance `neighbour` (a fault profile's), the magnet takes an instrument beside the one
+//!   under it instead: one whose outline comes within [`NEIGHBOUR_REACH_M`] of the magnet,
+//!   pulled over to it (nearest point first) — what the load cell alone cannot tell when the two
+//!   weigh alike, and what the gripper camera's check is for.
 //! - When the current falls to zero, what hangs there drops — if the current oscillated through
 //!   zero several times on the way (the demagnetizing waveform). Cut abruptly, residual
 //!   magnetism keeps an instrument stuck with probability `stick_abrupt`. After the waveform it
@@ -31,6 +35,9 @@ use crate::vision::scene::Placed;
 /// docs/files.md), so that a mission's repeated releases are not credited with more than a
 /// coin toss each.
 pub const REPEAT_STICK: f64 = 0.5;
+
+/// How far from the magnet an instrument it takes instead of the one under it may lie, metres.
+pub const NEIGHBOUR_REACH_M: f64 = 0.02;
 
 /// Thickness of an instrument, metres.
 pub const THICKNESS_M: f64 = 0.004;
@@ -60,6 +67,8 @@ pub struct GripFaults {
     /// The arm's calibration error: where the gripper truly is, relative to where it reports
     /// being (robot frame, metres).
     pub arm_offset: [f64; 2],
+    /// Chance that the magnet takes an instrument beside the one under it instead.
+    pub neighbour: f64,
 }
 
 impl Default for GripFaults {
@@ -69,6 +78,7 @@ impl Default for GripFaults {
             stick_abrupt: 0.6,
             stick: 0.0,
             arm_offset: [0.0, 0.0],
+            neighbour: 0.0,
         }
     }
 }
@@ -92,6 +102,9 @@ pub struct Gripper {
     /// Whether what is held stayed stuck after a waveform already.
     stuck_before: bool,
     pub(super) held: Vec<Placed>,
+    /// Where the magnet truly was when it took what it holds (robot frame, metres): what is
+    /// held hangs under the magnet as it lay around that point.
+    pub(super) took_at: [f64; 2],
     pub(super) drops: Vec<Landing>,
     pub(super) faults: GripFaults,
     pub(super) stations: Vec<Station>,
@@ -112,6 +125,7 @@ impl Gripper {
             off_for: 0.0,
             stuck_before: false,
             held: Vec::new(),
+            took_at: [0.0, 0.0],
             drops: Vec::new(),
             faults: GripFaults::default(),
             stations: Vec::new(),
@@ -331,15 +345,89 @@ impl SimRobot {
         if pinned {
             return;
         }
+        // (Drawn only where the fault is on, so that a profile without it draws as before.)
+        if self.gripper.faults.neighbour > 0.0
+            && self.gripper.rng.uniform() < self.gripper.faults.neighbour
+            && let Some((k, shift)) = self.neighbour_of(t, top, px)
+        {
+            let mut p = self.trays[t].tray.placed.remove(k);
+            p.pose.x += shift[0];
+            p.pose.y += shift[1];
+            self.gripper.took_at = self.tip_at(self.gripper.pos);
+            self.gripper.held.push(p);
+            return;
+        }
         let mut take = vec![top];
         if i > 1.6 * cal && under.len() >= 2 {
             take.push(under[under.len() - 2]);
         }
         take.sort_unstable_by(|a, b| b.cmp(a));
+        self.gripper.took_at = self.tip_at(self.gripper.pos);
         for k in take {
             let p = self.trays[t].tray.placed.remove(k);
             self.gripper.held.push(p);
         }
+    }
+
+    /// An instrument other than `top` whose outline comes within [`NEIGHBOUR_REACH_M`] of pixel
+    /// `px` and that nothing heavier holds down, the nearest; with the shift (pixels) that
+    /// brings its nearest point under the magnet.
+    fn neighbour_of(&self, t: usize, top: usize, px: [f64; 2]) -> Option<(usize, [f64; 2])> {
+        let lib = self.library.as_ref()?;
+        let m = self.geometry.camera.as_ref()?.mm_per_px / 1000.0;
+        let reach = NEIGHBOUR_REACH_M / m;
+        let placed = &self.trays[t].tray.placed;
+        let weight = |k: usize| lib.instrument(&placed[k].id).map_or(0.0, |i| i.weight_g);
+        let mut best: Option<(f64, usize, [f64; 2])> = None;
+        for f in self.footprints(t) {
+            let k = f.index;
+            if k == top || placed[k].id == placed[top].id {
+                continue;
+            }
+            let fwd = f.inv.inverse()?;
+            let (w, h) = (f.image.width(), f.image.height());
+            for y in (0..h).step_by(3) {
+                for x in (0..w).step_by(3) {
+                    if f.image.get_pixel(x, y).0[0] == 0 {
+                        continue;
+                    }
+                    let q = fwd.apply([x as f64 + 0.5, y as f64 + 0.5]);
+                    let d = (q[0] - px[0]).hypot(q[1] - px[1]);
+                    if d <= reach && best.is_none_or(|b| d < b.0) {
+                        best = Some((d, k, [px[0] - q[0], px[1] - q[1]]));
+                    }
+                }
+            }
+        }
+        let (_, k, shift) = best?;
+        let pinned = (0..placed.len())
+            .any(|b| b != k && weight(b) > weight(k) && self.lies_on(t, k, b));
+        (!pinned).then_some((k, shift))
+    }
+
+    /// What hangs under the magnet, as it lay: each held instrument's footprint in the tray
+    /// picture of the moment it was taken (see [`Gripper::took_at`]).
+    pub(super) fn held_footprints(&self) -> Vec<Footprint<'_>> {
+        let Some(lib) = &self.library else {
+            return Vec::new();
+        };
+        self.gripper
+            .held
+            .iter()
+            .enumerate()
+            .filter_map(|(k, p)| {
+                let side = lib
+                    .instrument(&p.id)
+                    .and_then(|i| i.sides.iter().find(|s| s.name == p.side))?;
+                let inv = Affine::from_pose(&p.pose, side.center()).inverse()?;
+                Some(Footprint {
+                    index: k,
+                    placed: p,
+                    inv,
+                    image: &side.image,
+                })
+            })
+            .collect()
     }
 
     /// The load cell: grams hanging from the magnet.
@@ -449,15 +537,15 @@ impl SimRobot {
 }
 
 /// One instrument of a tray, for [`covering_in`]: its index, where it lies, image → template.
-struct Footprint<'a> {
-    index: usize,
-    placed: &'a crate::vision::scene::Placed,
-    inv: Affine,
-    image: &'a image::GrayImage,
+pub(super) struct Footprint<'a> {
+    pub(super) index: usize,
+    pub(super) placed: &'a crate::vision::scene::Placed,
+    pub(super) inv: Affine,
+    pub(super) image: &'a image::GrayImage,
 }
 
 /// Indices of the instruments covering pixel `px`, lowest first.
-fn covering_in(footprints: &[Footprint<'_>], px: [f64; 2]) -> Vec<usize> {
+pub(super) fn covering_in(footprints: &[Footprint<'_>], px: [f64; 2]) -> Vec<usize> {
     let mut out: Vec<(f64, usize)> = Vec::new();
     for f in footprints {
         let p = f.placed;

@@ -326,6 +326,11 @@ const FAULTS: &Section = &Section {
             "an instrument stays stuck when the current is cut without the waveform",
         ),
         Field::optional(
+            "neighbour",
+            format::Shape::Fraction,
+            "the magnet takes an instrument beside the one under it instead",
+        ),
+        Field::optional(
             "smudge",
             format::Shape::Fraction,
             "an instrument's code is smudged past reading",
@@ -412,6 +417,7 @@ impl Scenario {
                 ("slip", &mut f.grip.slip),
                 ("stick", &mut f.grip.stick),
                 ("stick_abrupt", &mut f.grip.stick_abrupt),
+                ("neighbour", &mut f.grip.neighbour),
                 ("smudge", &mut f.smudge),
                 ("sonar_dropout", &mut f.sonar_dropout),
                 ("sonar_ghost", &mut f.sonar_ghost),

@@ -123,6 +123,10 @@ pub const FORMAT: &Section = &Section {
             "chance that an instrument stays stuck to the magnet after the demagnetizing waveform (0–1)",
         ),
         Field::drawn_share(
+            "neighbour",
+            "chance that the magnet takes an instrument beside the one under it instead (0–1)",
+        ),
+        Field::drawn_share(
             "smudge",
             "chance that an instrument's code is smudged past reading (0–1)",
         ),
@@ -494,6 +498,7 @@ impl Drawn {
             match key.as_str() {
                 "slip" => scenario.faults.grip.slip = x,
                 "stick" => scenario.faults.grip.stick = x,
+                "neighbour" => scenario.faults.grip.neighbour = x,
                 "smudge" => scenario.faults.smudge = x,
                 "lighting_gain" => scenario.faults.lighting_gain = x,
                 "sonar_dropout" => scenario.faults.sonar_dropout = x,

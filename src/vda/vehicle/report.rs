@@ -367,6 +367,7 @@ mod tests {
             weight_g,
             current_a: 0.8,
             from: "central_supply".into(),
+            hangs: None,
         }
     }
 
