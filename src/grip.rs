@@ -613,9 +613,10 @@ pub struct Held {
     /// Where it was picked.
     pub from: String,
     /// How it hangs under the magnet, as the pick's look saw it (for `verify`): its side up,
-    /// and magnet-relative robot-frame metres → its template's pixels. Not reported.
+    /// and the affine map (rows `[a, b, tx]`, `[c, d, ty]`) of magnet-relative robot-frame
+    /// metres to its template's pixels. Not reported.
     #[serde(skip)]
-    pub hangs: Option<(String, crate::vision::geometry::Affine)>,
+    pub hangs: Option<(String, [[f64; 3]; 2])>,
 }
 
 /// One pick, as the summary reports it.

@@ -121,7 +121,7 @@ pub(super) struct Pick {
     /// What identify chose, read once when the pick starts.
     pub(super) target: Option<super::target::Target>,
     /// How the instrument meant hangs under the magnet, once the camera confirmed it.
-    pub(super) hangs: Option<(String, crate::vision::geometry::Affine)>,
+    pub(super) hangs: Option<Hangs>,
 }
 
 impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
@@ -202,7 +202,10 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Pick {
                 }
                 Some((super::verify::Verdict::Other(_, why), _))
                 | Some((super::verify::Verdict::Unsure(why), _)) => {
-                    man.reject(format!("the gripper camera: what the magnet holds {why}"), now);
+                    man.reject(
+                        format!("the gripper camera: what the magnet holds {why}"),
+                        now,
+                    );
                 }
                 None => man.confirm(now),
             }
@@ -354,6 +357,10 @@ impl Pick {
     }
 }
 
+/// How an instrument hangs under the magnet: its side up, and magnet-relative metres → its
+/// template's pixels (`grip::Held::hangs`).
+type Hangs = (String, [[f64; 3]; 2]);
+
 /// How far beside the pick point an instrument the magnet could have taken instead may lie,
 /// metres.
 const NEIGHBOUR_M: f64 = 0.025;
@@ -365,10 +372,7 @@ fn check_held<R: crate::robot::Robot>(
     w: &mut super::RobotWorld<R>,
     t: &super::target::Target,
     here: &str,
-) -> Option<(
-    super::verify::Verdict,
-    Option<(String, crate::vision::geometry::Affine)>,
-)> {
+) -> Option<(super::verify::Verdict, Option<Hangs>)> {
     use super::verify;
     let geometry = w.robot.geometry();
     let cam = geometry.arm.as_ref()?.camera.clone()?;
@@ -413,7 +417,7 @@ fn check_held<R: crate::robot::Robot>(
         Some(&behind),
         &hyps,
     );
-    let hangs = hyps.first().map(|h| (h.side.clone(), h.to_template));
+    let hangs = hyps.first().map(|h| (h.side.clone(), h.to_template.0));
     Some((verdict, hangs))
 }
 
@@ -767,7 +771,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Verify 
             instance: h.instance.clone(),
             id: h.id.clone(),
             side,
-            to_template,
+            to_template: crate::vision::geometry::Affine(to_template),
         };
         match verify::judge_with(
             &lib,
@@ -783,9 +787,9 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Verify 
                 cx.note(format!("the gripper camera: {} {how}", h.instance));
                 crate::bt::Status::Success
             }
-            Verdict::Other(_, why) | Verdict::Unsure(why) => cx.fail(format!(
-                "the gripper camera: what the magnet holds {why}"
-            )),
+            Verdict::Other(_, why) | Verdict::Unsure(why) => {
+                cx.fail(format!("the gripper camera: what the magnet holds {why}"))
+            }
         }
     }
 

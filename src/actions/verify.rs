@@ -68,15 +68,25 @@ pub(super) fn hypothesis(
         [(px[0] - p0[0]) / d, (py[0] - p0[0]) / d],
         [(px[1] - p0[1]) / d, (py[1] - p0[1]) / d],
     ];
-    let inv = found.affine.inverse()?.0;
+    let [[a, b, c], [dd, e, f]] = found.affine.inverse()?.0;
+    let [[j00, j01], [j10, j11]] = j;
     // template(off) = inv · (touch + J · off)
-    let lin = |r: usize, c: usize| inv[r][0] * j[0][c] + inv[r][1] * j[1][c];
-    let t = |r: usize| inv[r][0] * touch[0] + inv[r][1] * touch[1] + inv[r][2];
+    let lin = [
+        [a * j00 + b * j10, a * j01 + b * j11],
+        [dd * j00 + e * j10, dd * j01 + e * j11],
+    ];
+    let shift = [
+        a * touch[0] + b * touch[1] + c,
+        dd * touch[0] + e * touch[1] + f,
+    ];
     Some(Hypothesis {
         instance: found.id.clone(),
         id: found.instrument.clone(),
         side: found.side.clone(),
-        to_template: Affine([[lin(0, 0), lin(0, 1), t(0)], [lin(1, 0), lin(1, 1), t(1)]]),
+        to_template: Affine([
+            [lin[0][0], lin[0][1], shift[0]],
+            [lin[1][0], lin[1][1], shift[1]],
+        ]),
     })
 }
 
@@ -147,6 +157,15 @@ pub(super) fn judge_with(
     let Some(meant) = hyps.first() else {
         return Verdict::Unsure("nothing to compare with".into());
     };
+    if (view.width(), view.height()) != (cam.width, cam.height) {
+        return Verdict::Unsure(format!(
+            "cannot be compared: the gripper camera sent a {}×{} picture, its calibration says {}×{}",
+            view.width(),
+            view.height(),
+            cam.width,
+            cam.height
+        ));
+    }
     if let Some(v) = by_code(lib, cam, view, meant) {
         return v;
     }
@@ -175,9 +194,7 @@ pub(super) fn judge_with(
             .find(|s| s.name == h.side)?;
         let at = |shift: [f64; 2]| {
             ncc(grid.iter().map(|&(off, far, seen)| {
-                let t = h
-                    .to_template
-                    .apply([off[0] + shift[0], off[1] + shift[1]]);
+                let t = h.to_template.apply([off[0] + shift[0], off[1] + shift[1]]);
                 (template_grey(&side.image, t).unwrap_or(far), seen)
             }))
         };
@@ -241,7 +258,12 @@ pub(super) fn judge_with(
 
 /// A code read at the magnet's distance (its side as long as the meant instrument's code would
 /// be there, within a factor of two): the meant one's, or another's.
-fn by_code(lib: &Library, cam: &ArmCamera, view: &image::GrayImage, meant: &Hypothesis) -> Option<Verdict> {
+fn by_code(
+    lib: &Library,
+    cam: &ArmCamera,
+    view: &image::GrayImage,
+    meant: &Hypothesis,
+) -> Option<Verdict> {
     let side = lib
         .instrument(&meant.id)?
         .sides
@@ -266,7 +288,9 @@ fn by_code(lib: &Library, cam: &ArmCamera, view: &image::GrayImage, meant: &Hypo
     let mut other = None;
     for c in near {
         if c.text == want {
-            return Some(Verdict::Same(format!("its code {want} reads under the magnet")));
+            return Some(Verdict::Same(format!(
+                "its code {want} reads under the magnet"
+            )));
         }
         other = Some(c.text.clone());
     }
@@ -274,7 +298,11 @@ fn by_code(lib: &Library, cam: &ArmCamera, view: &image::GrayImage, meant: &Hypo
     let who = lib
         .instruments
         .iter()
-        .find(|i| i.sides.iter().any(|s| s.barcode.as_deref() == Some(text.as_str())))
+        .find(|i| {
+            i.sides
+                .iter()
+                .any(|s| s.barcode.as_deref() == Some(text.as_str()))
+        })
         .map_or_else(|| format!("code {text}"), |i| i.id.clone());
     Some(Verdict::Other(
         who.clone(),
@@ -327,4 +355,65 @@ fn ncc(pairs: impl Iterator<Item = (f64, f64)>) -> f64 {
         return 0.0;
     }
     (sab - sa * sb / n) / (va * vb).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, reason = "tests")]
+    use super::*;
+
+    #[test]
+    fn correlation_is_one_for_the_same_minus_one_for_the_inverse_and_zero_when_flat() {
+        let a = [10.0, 50.0, 200.0, 90.0];
+        let same = ncc(a.iter().map(|&x| (x, 2.0 * x + 3.0)));
+        let inverse = ncc(a.iter().map(|&x| (x, -x)));
+        let flat = ncc(a.iter().map(|&x| (x, 7.0)));
+        assert!((same - 1.0).abs() < 1e-9 && (inverse + 1.0).abs() < 1e-9 && flat == 0.0);
+        assert_eq!(ncc(std::iter::empty()), 0.0);
+    }
+
+    #[test]
+    fn a_picture_of_another_size_than_the_calibration_is_not_judged() {
+        let lib =
+            Library::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("templates"))
+                .unwrap();
+        let cam = ArmCamera {
+            width: 320,
+            height: 240,
+            focal_px: 400.0,
+            lens_m: 0.03,
+        };
+        let hyp = Hypothesis {
+            instance: "scissors-mayo".into(),
+            id: "scissors-mayo".into(),
+            side: "front".into(),
+            to_template: Affine::IDENTITY,
+        };
+        // A controller that sends a smaller picture than it declared: no panic, no verdict.
+        let small = image::GrayImage::new(100, 50);
+        let v = judge(
+            &lib,
+            &cam,
+            &small,
+            [0.4, 0.0],
+            0.08,
+            None,
+            std::slice::from_ref(&hyp),
+        );
+        assert!(
+            matches!(&v, Verdict::Unsure(why) if why.contains("100×50")),
+            "{v:?}"
+        );
+        // Nothing to compare with.
+        let full = image::GrayImage::new(320, 240);
+        assert!(matches!(
+            judge(&lib, &cam, &full, [0.4, 0.0], 0.08, None, &[]),
+            Verdict::Unsure(_)
+        ));
+        // A flat picture is not the instrument.
+        assert!(matches!(
+            judge(&lib, &cam, &full, [0.4, 0.0], 0.08, None, &[hyp]),
+            Verdict::Unsure(_)
+        ));
+    }
 }

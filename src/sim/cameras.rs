@@ -194,7 +194,11 @@ impl SimRobot {
             }
             None => (0, 0),
         };
-        let mut view = if tray.is_some() { self.view.take() } else { None };
+        let mut view = if tray.is_some() {
+            self.view.take()
+        } else {
+            None
+        };
         // What the gripper camera samples: the clean picture as grey levels (made the first
         // time the gripper camera looks at this state of the tray).
         if let Some(v) = view.as_mut().filter(|v| v.grey.is_none()) {

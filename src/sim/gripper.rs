@@ -400,8 +400,8 @@ impl SimRobot {
             }
         }
         let (_, k, shift) = best?;
-        let pinned = (0..placed.len())
-            .any(|b| b != k && weight(b) > weight(k) && self.lies_on(t, k, b));
+        let pinned =
+            (0..placed.len()).any(|b| b != k && weight(b) > weight(k) && self.lies_on(t, k, b));
         (!pinned).then_some((k, shift))
     }
 
