@@ -416,6 +416,7 @@ fn check_held<R: crate::robot::Robot>(
         pos[2],
         Some(&behind),
         &hyps,
+        verify::MIN_MATCH,
     );
     let hangs = hyps.first().map(|h| (h.side.clone(), h.to_template.0));
     Some((verdict, hangs))
@@ -773,7 +774,7 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Verify 
             side,
             to_template: crate::vision::geometry::Affine(to_template),
         };
-        match verify::judge_with(
+        match verify::judge(
             &lib,
             &cam,
             &view,

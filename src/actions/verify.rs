@@ -15,7 +15,7 @@ use crate::vision::geometry::Affine;
 use crate::vision::library::Library;
 
 /// The least correlation at which the instrument meant is believed to be what hangs there.
-const MIN_MATCH: f64 = 0.5;
+pub(super) const MIN_MATCH: f64 = 0.5;
 /// How much better than every other instrument it could be the one meant must look.
 const MARGIN: f64 = 0.05;
 /// How far from where it was aimed the magnet may have touched, metres (the arm's error that
@@ -128,23 +128,11 @@ pub(super) struct Behind<'a> {
 }
 
 /// Compares the gripper camera's picture `view`, taken with the magnet truly at `tip` (robot
-/// frame) `height` metres over the tray, with each hypothesis; `meant` is the first. The
+/// frame) `height` metres over the tray, with each hypothesis; `meant` is the first, and it
+/// must correlate at least `min_match` ([`MIN_MATCH`] unless a mission says otherwise). The
 /// barcode of the instrument meant, when it has one, settles it if it reads.
-pub(super) fn judge(
-    lib: &Library,
-    cam: &ArmCamera,
-    view: &image::GrayImage,
-    tip: [f64; 2],
-    height: f64,
-    behind: Option<&Behind<'_>>,
-    hyps: &[Hypothesis],
-) -> Verdict {
-    judge_with(lib, cam, view, tip, height, behind, hyps, MIN_MATCH)
-}
-
-/// [`judge`] with the least correlation that counts as the instrument meant.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn judge_with(
+pub(super) fn judge(
     lib: &Library,
     cam: &ArmCamera,
     view: &image::GrayImage,
@@ -399,6 +387,7 @@ mod tests {
             0.08,
             None,
             std::slice::from_ref(&hyp),
+            MIN_MATCH,
         );
         assert!(
             matches!(&v, Verdict::Unsure(why) if why.contains("100×50")),
@@ -407,12 +396,12 @@ mod tests {
         // Nothing to compare with.
         let full = image::GrayImage::new(320, 240);
         assert!(matches!(
-            judge(&lib, &cam, &full, [0.4, 0.0], 0.08, None, &[]),
+            judge(&lib, &cam, &full, [0.4, 0.0], 0.08, None, &[], MIN_MATCH),
             Verdict::Unsure(_)
         ));
         // A flat picture is not the instrument.
         assert!(matches!(
-            judge(&lib, &cam, &full, [0.4, 0.0], 0.08, None, &[hyp]),
+            judge(&lib, &cam, &full, [0.4, 0.0], 0.08, None, &[hyp], MIN_MATCH),
             Verdict::Unsure(_)
         ));
     }

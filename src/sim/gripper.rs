@@ -200,26 +200,10 @@ impl SimRobot {
     /// Each of the tray's instruments as [`covering_in`] looks at it: worked out once for a
     /// caller that asks about many pixels.
     fn footprints(&self, tray: usize) -> Vec<Footprint<'_>> {
-        let (Some(lib), Some(t)) = (&self.library, self.trays.get(tray)) else {
-            return Vec::new();
-        };
-        t.tray
-            .placed
-            .iter()
-            .enumerate()
-            .filter_map(|(k, p)| {
-                let side = lib
-                    .instrument(&p.id)
-                    .and_then(|i| i.sides.iter().find(|s| s.name == p.side))?;
-                let inv = Affine::from_pose(&p.pose, side.center()).inverse()?;
-                Some(Footprint {
-                    index: k,
-                    placed: p,
-                    inv,
-                    image: &side.image,
-                })
-            })
-            .collect()
+        match (&self.library, self.trays.get(tray)) {
+            (Some(lib), Some(t)) => footprints_of(lib, &t.tray.placed),
+            _ => Vec::new(),
+        }
     }
 
     /// Whether instrument `b` lies on instrument `a` anywhere (sampled along `a`'s template).
@@ -408,26 +392,10 @@ impl SimRobot {
     /// What hangs under the magnet, as it lay: each held instrument's footprint in the tray
     /// picture of the moment it was taken (see [`Gripper::took_at`]).
     pub(super) fn held_footprints(&self) -> Vec<Footprint<'_>> {
-        let Some(lib) = &self.library else {
-            return Vec::new();
-        };
-        self.gripper
-            .held
-            .iter()
-            .enumerate()
-            .filter_map(|(k, p)| {
-                let side = lib
-                    .instrument(&p.id)
-                    .and_then(|i| i.sides.iter().find(|s| s.name == p.side))?;
-                let inv = Affine::from_pose(&p.pose, side.center()).inverse()?;
-                Some(Footprint {
-                    index: k,
-                    placed: p,
-                    inv,
-                    image: &side.image,
-                })
-            })
-            .collect()
+        match &self.library {
+            Some(lib) => footprints_of(lib, &self.gripper.held),
+            None => Vec::new(),
+        }
     }
 
     /// The load cell: grams hanging from the magnet.
@@ -542,6 +510,29 @@ pub(super) struct Footprint<'a> {
     pub(super) placed: &'a crate::vision::scene::Placed,
     pub(super) inv: Affine,
     pub(super) image: &'a image::GrayImage,
+}
+
+/// Each of `placed` as [`covering_in`] looks at it (its template side and where it lies).
+fn footprints_of<'a>(
+    lib: &'a crate::vision::library::Library,
+    placed: &'a [Placed],
+) -> Vec<Footprint<'a>> {
+    placed
+        .iter()
+        .enumerate()
+        .filter_map(|(k, p)| {
+            let side = lib
+                .instrument(&p.id)
+                .and_then(|i| i.sides.iter().find(|s| s.name == p.side))?;
+            let inv = Affine::from_pose(&p.pose, side.center()).inverse()?;
+            Some(Footprint {
+                index: k,
+                placed: p,
+                inv,
+                image: &side.image,
+            })
+        })
+        .collect()
 }
 
 /// Indices of the instruments covering pixel `px`, lowest first.
