@@ -229,10 +229,10 @@ fn a_failed_run_exits_1_and_names_the_node_and_the_reason() {
     let doc: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
     assert_eq!(doc["status"], "failure");
     assert_eq!(doc["failed_node"], "sequence/script[1]");
-    assert!(doc["reason"].as_str().unwrap().contains("missing_function"));
+    assert!(doc["reason"].as_str().unwrap().contains("Division by zero"));
     let o = errand(&["run", "tests/cases/rhai_runtime_error.yaml"]);
     assert!(
-        stdout(&o).contains("rhai_runtime_error.yaml:6:24"),
+        stdout(&o).contains("rhai_runtime_error.yaml:6:27"),
         "{}",
         stdout(&o)
     );

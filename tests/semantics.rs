@@ -337,15 +337,18 @@ fn condition_script_log_fail() {
 }
 
 #[test]
-fn a_runaway_script_fails_its_node_and_the_run_goes_on() {
+fn a_runaway_script_ends_the_run_at_once() {
+    // A script that never ends is a mistake in the mission, not a branch's answer: the
+    // fallback does not go on to its next child (#36).
     let yaml = mission(&format!(
         "fallback:\n  - script: \"loop {{ n += 1; }}\"\n  - {}",
         ok("after")
     ));
     let started = std::time::Instant::now();
     let (out, w) = run(&yaml);
-    assert_eq!(out.status, Status::Success);
-    assert_eq!(w.count("success:after"), 1);
+    assert_eq!(out.status, Status::Failure);
+    assert!(out.failure.unwrap().reason.contains("too long"));
+    assert_eq!(w.count("start:after"), 0);
     assert!(started.elapsed() < Duration::from_secs(5));
 }
 
@@ -558,4 +561,138 @@ fn a_failed_run_names_its_first_cause_and_the_chain_that_led_to_the_end() {
     )));
     assert_eq!(out.status, Status::Success);
     assert!(out.causes.is_empty());
+}
+
+/// Runs a mission and returns the outcome with the mission's own blackboard values.
+fn run_values(yaml: &str) -> (Outcome, TestWorld, Vec<(String, rhai::Dynamic)>) {
+    let tree = load(yaml);
+    let engine = ScriptEngine::default();
+    let registry = support::registry();
+    let mut ex = Executor::new(&tree, &registry, &engine, TestWorld::default()).unwrap();
+    let out = ex.run(Duration::from_secs(3600));
+    let values = ex.blackboard().root_values();
+    (out, ex.into_world(), values)
+}
+
+fn value(values: &[(String, rhai::Dynamic)], name: &str) -> rhai::Dynamic {
+    values
+        .iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, v)| v.clone())
+        .unwrap_or_else(|| panic!("no `{name}` in {values:?}"))
+}
+
+#[test]
+fn a_script_error_ends_the_run_and_never_counts_as_false() {
+    // The 0-lap patrol (#36): a condition that cannot be evaluated ended a `repeat until
+    // failure` as if it were false, and the run reported success having done nothing.
+    let (out, w) = run(&mission(&format!(
+        "repeat:\n  until: failure\n  do:\n    sequence:\n      - condition: \"10 / n > 1\"\n      - {}",
+        ok("lap")
+    )));
+    assert_eq!(out.status, Status::Failure, "{out:?}");
+    let f = out.failure.unwrap();
+    assert!(f.reason.contains("Division by zero"), "{f:?}");
+    assert!(f.path.ends_with("condition[0]"), "{f:?}");
+    assert_eq!(w.count("start:lap"), 0);
+    // Nor does a fallback take it as "try the next child", nor an invert as a success.
+    let (out, w) = run(&mission(&format!(
+        "fallback:\n  - script: \"n = 1 / n;\"\n  - {}",
+        ok("other")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("start:other"), 0, "{:?}", w.events);
+    let (out, _) = run(&mission("invert:\n  condition: \"10 / n > 1\""));
+    assert_eq!(out.status, Status::Failure);
+    // A guard that cannot be evaluated is the same mistake.
+    let (out, w) = run(&mission(&format!(
+        "fallback:\n  - {{ test_action: {{ label: a }}, when: \"10 / n > 1\" }}\n  - {}",
+        ok("b")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert!(out.failure.unwrap().reason.contains("guard"));
+    assert!(w.events.is_empty(), "{:?}", w.events);
+    // A running action is halted when the error ends the run.
+    let (out, w) = run(&mission(&format!(
+        "parallel:\n  do:\n    - {}\n    - sequence:\n        - wait: 2s\n        - script: \"n = 1 / n;\"",
+        slow("long", 60.0, "success")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("halt:long"), 1, "{:?}", w.events);
+    assert!(out.time < Duration::from_secs(3), "{:?}", out.time);
+}
+
+#[test]
+fn a_thrown_error_is_the_missions_own_failure() {
+    let (out, w) = run(&mission(&format!(
+        "fallback:\n  - script: 'throw \"not this way\";'\n  - {}",
+        ok("other")
+    )));
+    assert_eq!(out.status, Status::Success, "{out:?}");
+    assert_eq!(w.count("start:other"), 1);
+    let (out, _) = run(&mission("script: 'throw \"not this way\";'"));
+    assert!(out.failure.unwrap().reason.contains("not this way"));
+}
+
+#[test]
+fn the_mission_clock_reads_mission_time_and_the_nodes_time() {
+    // "Repeat until 30 s": laps of 10 s while the mission time is under 30 s.
+    let (out, _, values) = run_values(&mission(
+        "repeat:\n  until: failure\n  do:\n    sequence:\n      - condition: \"mission_time() < 30.0\"\n      - wait: 10s\n      - script: \"n += 1;\"",
+    ));
+    assert_eq!(out.status, Status::Success);
+    assert_eq!(value(&values, "n").as_int().unwrap(), 3);
+    // node_time() is the time since its parent started: a reactive sequence that gives up
+    // after 5 s, whenever it starts.
+    let (out, w) = run(&mission(&format!(
+        "sequence:\n  - wait: 7s\n  - reactive_sequence:\n    - condition: \"node_time() < 5.0\"\n    - {}",
+        slow("long", 60.0, "success")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("halt:long"), 1);
+    let t = out.time.as_secs_f64();
+    assert!((11.9..12.2).contains(&t), "ended at {t} s");
+    // And `{mission_time}` in a message.
+    let (out, _) = run(&mission(
+        "sequence:\n  - wait: 2s\n  - fail: \"late at {mission_time}\"",
+    ));
+    assert_eq!(out.failure.unwrap().reason, "late at 2.0 s");
+}
+
+#[test]
+fn the_reason_a_child_failed_is_a_value_the_next_node_reads() {
+    let (out, _) = run(&mission(&format!(
+        "fallback:\n  - {}\n  - fail: \"gave up: {{reason}}\"",
+        bad("identify")
+    )));
+    let f = out.failure.unwrap();
+    assert_eq!(f.reason, "gave up: identify was told to fail");
+    // In a script: `reason()`.
+    let yaml = format!(
+        "mission: t\nblackboard: {{ why: \"\" }}\ntree:\n  sequence:\n    - fallback:\n      - {}\n      - script: \"why = reason();\"\n",
+        bad("pick")
+    );
+    let (out, _, values) = run_values(&yaml);
+    assert_eq!(out.status, Status::Success);
+    assert_eq!(
+        value(&values, "why").into_string().unwrap(),
+        "pick was told to fail"
+    );
+    // Nothing has failed yet: empty.
+    let yaml = "mission: t\nblackboard: { why: \"x\" }\ntree:\n  script: \"why = reason();\"\n";
+    let (_, _, values) = run_values(yaml);
+    assert_eq!(value(&values, "why").into_string().unwrap(), "");
+}
+
+#[test]
+fn a_rhai_mission_writes_a_parameter_as_the_docs_do() {
+    // `default` is a Rhai keyword: the documented `#{ type: "…", default: "…" }` was refused
+    // with "'default' is a reserved keyword" (#36).
+    let specs = support::registry().specs();
+    let rhai = r#"mission("p", #{ label: #{ type: "string", default: "x", doc: "a label" } }, test_action(#{ label: "a" }))"#;
+    let tree = errand::mission::load_text("m.rhai", rhai, &specs).unwrap();
+    assert_eq!(tree.name, "p");
+    let rhai =
+        r#"mission("p", #{ n: #{ type: "int", "default": 2 } }, test_action(#{ label: "a" }))"#;
+    errand::mission::load_text("m.rhai", rhai, &specs).unwrap();
 }

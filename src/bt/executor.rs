@@ -128,6 +128,13 @@ pub struct Executor<'t, W> {
     notes: Vec<(Duration, String)>,
     /// Why the run must stop now (Ctrl-C, a cancelled request), if it must.
     stop: Option<String>,
+    /// A script error (a mistake in the mission, not an answer of it): every node fails at
+    /// once and the run ends with it.
+    fatal: Option<Recorded>,
+    /// Each node's parent (the root's is itself): `node_time()` is its parent's.
+    parent: Vec<NodeId>,
+    /// Failures recorded so far, and how many of them `reason()` has been told of.
+    failures_seen: (u64, u64),
 }
 
 impl<'t, W> Executor<'t, W> {
@@ -195,6 +202,14 @@ impl<'t, W> Executor<'t, W> {
                 }
             }
         }
+        let mut parent: Vec<NodeId> = (0..n as NodeId).collect();
+        for (i, node) in tree.nodes.iter().enumerate() {
+            for &c in &node.children {
+                if let Some(p) = parent.get_mut(c as usize) {
+                    *p = i as NodeId;
+                }
+            }
+        }
         let mut subtree_end: Vec<NodeId> = (0..n as NodeId).collect();
         for i in (0..n).rev() {
             for &c in &tree.nodes[i].children {
@@ -223,6 +238,9 @@ impl<'t, W> Executor<'t, W> {
             cause_start: vec![0; n],
             subtree_end,
             checks,
+            fatal: None,
+            parent,
+            failures_seen: (0, 0),
             notes: Vec::new(),
             stop: None,
         })
@@ -307,6 +325,7 @@ impl<'t, W> Executor<'t, W> {
             // A fresh run of the root: nothing has failed in it yet.
             self.failure = None;
             self.causes.clear();
+            self.failures_seen.0 += 1;
         }
         self.ticks += 1;
         self.scripts.begin_tick();
@@ -326,6 +345,19 @@ impl<'t, W> Executor<'t, W> {
         loop {
             let status = self.tick();
             between(self);
+            if let Some(r) = self.fatal.take() {
+                // A script error: the mission is wrong, and no branch of it may treat that as
+                // an answer (a condition that cannot be evaluated is not false).
+                self.halt_tree();
+                let failure = self.describe(&r);
+                return Outcome {
+                    status: Status::Failure,
+                    time: self.now,
+                    ticks: self.ticks,
+                    causes: self.causes_ending(&failure),
+                    failure: Some(failure),
+                };
+            }
             if let Some(reason) = self.stop.take() {
                 let tree = self.tree;
                 let at = self
@@ -478,15 +510,25 @@ impl<'t, W> Executor<'t, W> {
         let tree = self.tree;
         let node = &tree.nodes[id as usize];
         let prev = self.state[id as usize].status.0;
+        if self.fatal.is_some() {
+            // A script error ends the run: nothing else runs in this tick.
+            return Status::Failure;
+        }
         if prev != Status::Running {
             if let Some((_, guard)) = &node.guard {
+                self.script_context(id);
                 let scope = self.blackboard.scope_mut(node.scope);
                 match self.scripts.eval_condition(guard, scope) {
                     Ok(true) => {}
                     Ok(false) => return self.finish(id, prev, Status::Skipped),
                     Err(e) => {
-                        let reason = format!("`when:` guard failed: {}", e.message);
-                        self.fail_with(id, reason);
+                        let origin = node.loc.clone();
+                        self.fail_script(id, "`when:` guard", &e, None);
+                        if origin.is_some()
+                            && let Some(f) = &mut self.fatal
+                        {
+                            f.loc = f.loc.take().or(origin);
+                        }
                         return self.finish(id, prev, Status::Failure);
                     }
                 }
@@ -616,6 +658,7 @@ impl<'t, W> Executor<'t, W> {
         };
         self.remember_cause(&r);
         self.failure = Some(r);
+        self.failures_seen.0 += 1;
     }
 
     /// Records a script error: its place is mapped into the file when the script's origin is known.
@@ -643,7 +686,39 @@ impl<'t, W> Executor<'t, W> {
             loc: mapped,
         };
         self.remember_cause(&r);
+        if !e.thrown && !e.halted {
+            self.fatal = Some(r.clone());
+        }
         self.failure = Some(r);
+        self.failures_seen.0 += 1;
+    }
+
+    /// A mistake in the mission found while it runs (a variable left holding a value of another
+    /// type): the node fails and the run ends with it, as for a script error.
+    pub(super) fn fail_fatal(&mut self, id: NodeId, reason: String) {
+        self.fail_why(id, Why::Text(reason));
+        self.fatal = self.failure.clone();
+    }
+
+    /// Tells the script engine what `mission_time()`, `node_time()` and `reason()` give the
+    /// evaluation node `id` is about to make.
+    pub(super) fn script_context(&mut self, id: NodeId) {
+        let parent = self.parent.get(id as usize).copied().unwrap_or(id);
+        let started = self.state[parent as usize].started;
+        self.scripts.set_clock(
+            self.now.as_secs_f64(),
+            self.now.saturating_sub(started).as_secs_f64(),
+        );
+        if self.failures_seen.1 != self.failures_seen.0 {
+            self.failures_seen.1 = self.failures_seen.0;
+            let reason = self.failure().map(|f| f.reason).unwrap_or_default();
+            self.scripts.set_reason(&reason);
+        }
+    }
+
+    /// Why the latest node that failed failed (empty when none has in this run).
+    pub(super) fn latest_reason(&self) -> String {
+        self.failure().map(|f| f.reason).unwrap_or_default()
     }
 
     /// Reads an argument in the node's scope.
@@ -689,6 +764,10 @@ impl<'t, W> Executor<'t, W> {
         for p in pieces {
             match p {
                 LogPiece::Text(t) => out.push_str(t),
+                LogPiece::Reason => out.push_str(&self.latest_reason()),
+                LogPiece::MissionTime => {
+                    out.push_str(&format!("{:.1} s", self.now.as_secs_f64()));
+                }
                 LogPiece::Var(v) => match self.blackboard.get(scope, v) {
                     Some(d) if d.is_string() => {
                         out.push_str(&d.clone().into_string().unwrap_or_default())

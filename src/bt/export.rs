@@ -211,6 +211,8 @@ pub(crate) fn pieces(p: &[LogPiece]) -> String {
         .map(|x| match x {
             LogPiece::Text(t) => t.clone(),
             LogPiece::Var(v) => format!("{{{v}}}"),
+            LogPiece::Reason => "{reason}".into(),
+            LogPiece::MissionTime => "{mission_time}".into(),
         })
         .collect()
 }

@@ -55,6 +55,10 @@ pub enum LogPiece {
     Text(String),
     /// `{name}`: the value of a blackboard variable.
     Var(String),
+    /// `{reason}` (when no variable has that name): why the latest node that failed failed.
+    Reason,
+    /// `{mission_time}` (when no variable has that name): mission time, e.g. `83.5 s`.
+    MissionTime,
 }
 
 /// What a node is, with what it needs to run.

@@ -88,8 +88,12 @@ pub(super) fn parse_rhai(
     register_ward(se.engine_mut(), catalog);
     let mut scope = Scope::new();
     let result = se.eval_script(file.text(), &mut scope).map_err(|mut e| {
-        if let Some(rest) = e.message.strip_prefix("Function not found: ") {
-            let name = rest.split([' ', '(']).next().unwrap_or(rest).to_string();
+        if let Some(rest) = e
+            .message
+            .strip_prefix("Function not found: ")
+            .or_else(|| e.message.strip_prefix("unknown function `"))
+        {
+            let name = rest.split([' ', '(', '`']).next().unwrap_or(rest).to_string();
             let known: Vec<&str> = BUILTINS.iter().map(|t| t.name).chain(actions.iter().map(|a| a.name)).collect();
             e.message = match crate::diag::did_you_mean(&name, known.iter().copied()) {
                 Some(s) => format!("unknown function `{name}` (did you mean `{s}`?)"),

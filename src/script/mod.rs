@@ -62,6 +62,11 @@ pub struct ScriptError {
     pub col: Option<usize>,
     /// True when a limit (operations, wall clock, sizes) stopped the script.
     pub runaway: bool,
+    /// True when the script raised it itself (`throw "…"`): the mission's own failure, not a
+    /// mistake in it.
+    pub thrown: bool,
+    /// True when the run's halt stopped it (a signal, a cancel): not the script's doing.
+    pub halted: bool,
 }
 
 impl ScriptError {
@@ -96,6 +101,19 @@ impl ScriptError {
             line: pos.line(),
             col: pos.position(),
             runaway,
+            thrown: matches!(e, EvalAltResult::ErrorRuntime(..)),
+            halted: false,
+        }
+    }
+
+    fn at(message: String, pos: Position) -> Self {
+        ScriptError {
+            message,
+            line: pos.line(),
+            col: pos.position(),
+            runaway: false,
+            thrown: false,
+            halted: false,
         }
     }
 
@@ -106,6 +124,8 @@ impl ScriptError {
             line: pos.line(),
             col: pos.position(),
             runaway: false,
+            thrown: false,
+            halted: false,
         }
     }
 }
@@ -140,7 +160,50 @@ pub struct ScriptEngine {
     /// Script time spent in the current control tick.
     tick_used: Cell<Duration>,
     limits: Limits,
+    /// What `mission_time()` and `node_time()` give, seconds (set by the executor).
+    clock: Rc<Cell<(f64, f64)>>,
+    /// What `reason()` gives: why the latest node failed (set by the executor).
+    reason: Rc<RefCell<String>>,
+    /// Every function a script may call, by name, with the argument counts it takes; made the
+    /// first time a script is compiled (after the front ends have registered theirs).
+    known: RefCell<Option<Rc<Known>>>,
 }
+
+/// Functions by name, with the numbers of arguments they take.
+type Known = std::collections::HashMap<String, Vec<usize>>;
+
+/// The functions errand adds to Rhai's for conditions and scripts: name, arguments, what it
+/// gives (`docs/missions.md`, `errand nodes`).
+pub const FUNCTIONS: &[(&str, &str, &str)] = &[
+    (
+        "mission_time",
+        "()",
+        "seconds of mission time since the run started (a float)",
+    ),
+    (
+        "node_time",
+        "()",
+        "seconds since the node running this condition or script (the sequence, fallback, repeat… it is a child of; for a `when:` guard, the guarded node's parent) started its current run",
+    ),
+    (
+        "reason",
+        "()",
+        "why the latest node that failed failed (text; empty when nothing has failed in this run): a fallback's next child reads why the one before it failed",
+    ),
+];
+
+/// Rhai's own functions that are keywords, not registered functions.
+const KEYWORD_FUNCTIONS: &[&str] = &[
+    "print",
+    "debug",
+    "type_of",
+    "Fn",
+    "call",
+    "curry",
+    "is_def_var",
+    "is_def_fn",
+    "is_shared",
+];
 
 /// What a running script polls to learn that the run is being halted.
 type HaltCheck = Rc<RefCell<Option<Box<dyn Fn() -> bool>>>>;
@@ -183,6 +246,14 @@ impl ScriptEngine {
                 None => format!("[debug] {s}"),
             })
         });
+        let clock = Rc::new(Cell::new((0.0, 0.0)));
+        let reason = Rc::new(RefCell::new(String::new()));
+        let c = clock.clone();
+        engine.register_fn("mission_time", move || c.get().0);
+        let c = clock.clone();
+        engine.register_fn("node_time", move || c.get().1);
+        let r = reason.clone();
+        engine.register_fn("reason", move || r.borrow().clone());
         let deadline: Rc<Cell<Option<Instant>>> = Rc::new(Cell::new(None));
         let stopped: Rc<Cell<Option<Stop>>> = Rc::new(Cell::new(None));
         let halt: HaltCheck = Rc::new(RefCell::new(None));
@@ -209,12 +280,119 @@ impl ScriptEngine {
             halt,
             tick_used: Cell::new(Duration::ZERO),
             limits,
+            clock,
+            reason,
+            known: RefCell::new(None),
         }
     }
 
     /// The underlying engine, for front ends that register their own functions (Rhai missions).
     pub fn engine_mut(&mut self) -> &mut Engine {
+        self.known.replace(None);
         &mut self.engine
+    }
+
+    /// Sets what `mission_time()` and `node_time()` give the next evaluations, seconds.
+    pub fn set_clock(&self, mission_s: f64, node_s: f64) {
+        self.clock.set((mission_s, node_s));
+    }
+
+    /// Sets what `reason()` gives the next evaluations.
+    pub fn set_reason(&self, reason: &str) {
+        let mut r = self.reason.borrow_mut();
+        r.clear();
+        r.push_str(reason);
+    }
+
+    fn known(&self) -> Rc<Known> {
+        if let Some(k) = self.known.borrow().as_ref() {
+            return k.clone();
+        }
+        let mut k = Known::new();
+        for (name, n) in self.engine.collect_fn_metadata(
+            None,
+            |f| Some((f.metadata.name.to_string(), f.metadata.num_params)),
+            true,
+        ) {
+            k.entry(name).or_default().push(n);
+        }
+        let k = Rc::new(k);
+        self.known.replace(Some(k.clone()));
+        k
+    }
+
+    /// Checks what compiling cannot: every function the script calls exists with that many
+    /// arguments (Rhai resolves calls only when they run), and nothing assigns a parameter
+    /// (a constant of `scope`).
+    fn check_ast(&self, ast: &AST, scope: &Scope) -> Result<(), ScriptError> {
+        self.check_ast_with(ast, scope, &[])
+    }
+
+    fn check_ast_with(
+        &self,
+        ast: &AST,
+        scope: &Scope,
+        read_only: &[String],
+    ) -> Result<(), ScriptError> {
+        use rhai::{ASTNode, Expr, Stmt};
+        let known = self.known();
+        let mine: Vec<(String, usize)> = ast
+            .iter_functions()
+            .map(|f| (f.name.to_string(), f.params.len()))
+            .collect();
+        let constants: Vec<String> = scope
+            .iter()
+            .filter(|(_, constant, _)| *constant)
+            .map(|(n, ..)| n.to_string())
+            .chain(read_only.iter().cloned())
+            .collect();
+        let mut declared: Vec<String> = Vec::new();
+        let mut problem: Option<ScriptError> = None;
+        ast.walk(&mut |path: &[ASTNode]| {
+            let Some(node) = path.last() else {
+                return true;
+            };
+            match node {
+                ASTNode::Stmt(Stmt::Var(x, _, _)) => declared.push(x.0.name.to_string()),
+                ASTNode::Stmt(Stmt::Assignment(x)) => {
+                    let mut lhs = &x.1.lhs;
+                    while let Expr::Dot(b, ..) | Expr::Index(b, ..) = lhs {
+                        lhs = &b.lhs;
+                    }
+                    if let Expr::Variable(v, _, pos) = lhs {
+                        let name = v.1.as_str();
+                        if constants.iter().any(|c| c == name)
+                            && !declared.iter().any(|d| d == name)
+                        {
+                            problem = Some(ScriptError::at(
+                                format!(
+                                    "`{name}` is a parameter, and parameters are read-only: copy it into a blackboard variable to change it"
+                                ),
+                                *pos,
+                            ));
+                            return false;
+                        }
+                    }
+                }
+                ASTNode::Expr(Expr::FnCall(f, pos)) | ASTNode::Stmt(Stmt::FnCall(f, pos))
+                    if f.op_token.is_none() =>
+                {
+                    if let Some(e) = call_problem(&known, &mine, scope, &declared, &f.name, f.args.len(), false, *pos) {
+                        problem = Some(e);
+                        return false;
+                    }
+                }
+                ASTNode::Expr(Expr::MethodCall(f, pos)) => {
+                    if let Some(e) = call_problem(&known, &mine, scope, &declared, &f.name, f.args.len() + 1, true, *pos) {
+                        problem = Some(e);
+                        return false;
+                    }
+                }
+                _ => {}
+            }
+            true
+        });
+        problem.map_or(Ok(()), Err)
     }
 
     /// Compiles a condition: a single expression over the names in `scope`. Assignments and
@@ -226,18 +404,37 @@ impl ScriptEngine {
                 line: Some(1),
                 col: Some(1),
                 runaway: false,
+                thrown: false,
+                halted: false,
             });
         }
-        self.engine
+        let ast = self
+            .engine
             .compile_expression_with_scope(scope, src)
-            .map_err(|e| ScriptError::from_parse(&e))
+            .map_err(|e| ScriptError::from_parse(&e))?;
+        self.check_ast(&ast, scope)?;
+        Ok(ast)
     }
 
-    /// Compiles statements run on the blackboard in `scope`.
+    /// Compiles statements run on the blackboard in `scope`; its constants are read-only.
     pub fn compile_script(&self, src: &str, scope: &Scope) -> Result<AST, ScriptError> {
-        self.engine
+        self.compile_script_with(src, scope, &[])
+    }
+
+    /// [`ScriptEngine::compile_script`], with `read_only` names besides the scope's constants
+    /// (parameters compiled as variables, so that their values are not folded into the script).
+    pub fn compile_script_with(
+        &self,
+        src: &str,
+        scope: &Scope,
+        read_only: &[String],
+    ) -> Result<AST, ScriptError> {
+        let ast = self
+            .engine
             .compile_with_scope(scope, src)
-            .map_err(|e| ScriptError::from_parse(&e))
+            .map_err(|e| ScriptError::from_parse(&e))?;
+        self.check_ast_with(&ast, scope, read_only)?;
+        Ok(ast)
     }
 
     /// Evaluates a prepared condition; anything but a boolean result is an error.
@@ -251,6 +448,8 @@ impl ScriptEngine {
             line: Some(1),
             col: Some(1),
             runaway: false,
+            thrown: false,
+            halted: false,
         })
     }
 
@@ -324,6 +523,8 @@ impl ScriptEngine {
             line: None,
             col: None,
             runaway: true,
+            thrown: false,
+            halted: false,
         }
     }
 
@@ -334,6 +535,7 @@ impl ScriptEngine {
         match self.stopped.take() {
             Some(Stop::Halt) => {
                 err.message = "stopped: the run is being halted".into();
+                err.halted = true;
             }
             Some(Stop::Time) if self.tick_used.get() >= self.limits.max_wall_per_tick => {
                 err.message = self.tick_spent().message;
@@ -342,6 +544,71 @@ impl ScriptEngine {
         }
         err
     }
+}
+
+/// Why a call of `name` with `args` arguments (a method's object counted) cannot run, if it
+/// cannot: no such function (with the nearest names), or none taking that many arguments.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "one check's inputs, called from two places of one walk"
+)]
+fn call_problem(
+    known: &Known,
+    mine: &[(String, usize)],
+    scope: &Scope,
+    declared: &[String],
+    name: &str,
+    args: usize,
+    method: bool,
+    pos: Position,
+) -> Option<ScriptError> {
+    if !rhai::is_valid_identifier(name) || KEYWORD_FUNCTIONS.contains(&name) {
+        return None;
+    }
+    // A variable holding a function pointer may be called by its name.
+    if scope.contains(name) || declared.iter().any(|d| d == name) {
+        return None;
+    }
+    let counts: Vec<usize> = known
+        .get(name)
+        .into_iter()
+        .flatten()
+        .copied()
+        .chain(mine.iter().filter(|(n, _)| n == name).map(|&(_, n)| n))
+        .collect();
+    if counts.contains(&args) {
+        return None;
+    }
+    let shown = if method {
+        format!("`.{name}(…)`")
+    } else {
+        format!("`{name}(…)`")
+    };
+    let message = if counts.is_empty() {
+        let names = known
+            .keys()
+            .map(String::as_str)
+            .chain(mine.iter().map(|(n, _)| n.as_str()))
+            .filter(|n| rhai::is_valid_identifier(n));
+        match crate::diag::did_you_mean(name, names) {
+            Some(s) => format!("unknown function `{name}` (did you mean `{s}`?)"),
+            None => format!("unknown function `{name}`"),
+        }
+    } else {
+        let mut c = counts;
+        c.sort_unstable();
+        c.dedup();
+        let given = if method { args - 1 } else { args };
+        let takes: Vec<String> = c
+            .iter()
+            .map(|&n| (if method { n.saturating_sub(1) } else { n }).to_string())
+            .collect();
+        format!(
+            "{shown} takes {} argument(s), not {given}",
+            takes.join(" or ")
+        )
+    };
+    Some(ScriptError::at(message, pos))
 }
 
 fn configure(engine: &mut Engine, limits: &Limits) {
@@ -355,6 +622,18 @@ fn configure(engine: &mut Engine, limits: &Limits) {
         .set_max_array_size(limits.max_array_size)
         .set_max_map_size(limits.max_map_size);
     engine.disable_symbol("eval");
+    // `default` is reserved in Rhai but is a parameter's key in a mission
+    // (`#{ type: "item", default: "…" }`): read it as a name.
+    #[allow(
+        deprecated,
+        reason = "rhai marks the token hook volatile, not deprecated"
+    )]
+    engine.on_parse_token(|token, _, _| match token {
+        rhai::Token::Reserved(s) if s.as_str() == "default" => {
+            rhai::Token::Identifier(Box::new("default".into()))
+        }
+        t => t,
+    });
 }
 
 /// The position of a Rhai error as a 1-based (line, column) pair, if known.
@@ -391,6 +670,70 @@ mod tests {
         let err = e.compile_condition("batery > 0.2", &scope()).unwrap_err();
         assert_eq!((err.line, err.col), (Some(1), Some(1)));
         assert!(err.message.contains("batery"), "{}", err.message);
+    }
+
+    #[test]
+    fn every_call_is_resolved_when_compiled() {
+        let e = ScriptEngine::default();
+        let s = scope();
+        let err = e.compile_condition("now() < 3.0", &s).unwrap_err();
+        assert_eq!(err.message, "unknown function `now`");
+        assert_eq!((err.line, err.col), (Some(1), Some(1)));
+        let err = e
+            .compile_script("let t = battery.to_strin();", &s)
+            .unwrap_err();
+        assert!(
+            err.message.contains("did you mean `to_string`"),
+            "{}",
+            err.message
+        );
+        let err = e
+            .compile_condition("mission_time(1) > 0.0", &s)
+            .unwrap_err();
+        assert!(err.message.contains("takes 0 argument"), "{}", err.message);
+        // Rhai's own, errand's, methods, a script's own functions: all fine.
+        e.compile_condition(
+            "mission_time() > node_time() && reason().len() == 0 && abs(battery) > 0.1",
+            &s,
+        )
+        .unwrap();
+        e.compile_script(
+            "fn twice(x) { x * 2 } retries = twice(retries); print(`${battery.to_string()}`);",
+            &s,
+        )
+        .unwrap();
+        // Assigning a constant is refused when compiled, unless the script declared its own.
+        let mut c = scope();
+        c.push_constant("limit", 3_i64);
+        let err = e
+            .compile_script("retries = 1; limit += 1;", &c)
+            .unwrap_err();
+        assert!(
+            err.message.contains("`limit` is a parameter"),
+            "{}",
+            err.message
+        );
+        assert_eq!(err.col, Some(14));
+        e.compile_script("let limit = 2; limit += 1;", &c).unwrap();
+        let err = e
+            .compile_script_with("retries += 1;", &scope(), &["retries".to_string()])
+            .unwrap_err();
+        assert!(err.message.contains("`retries` is a parameter"));
+    }
+
+    #[test]
+    fn the_clock_and_the_reason_are_what_the_executor_set() {
+        let e = ScriptEngine::default();
+        let mut s = scope();
+        e.set_clock(12.5, 2.0);
+        e.set_reason("stuck");
+        let ast = e
+            .compile_condition(
+                "mission_time() == 12.5 && node_time() == 2.0 && reason() == \"stuck\"",
+                &s,
+            )
+            .unwrap();
+        assert!(e.eval_condition(&ast, &mut s).unwrap());
     }
 
     #[test]

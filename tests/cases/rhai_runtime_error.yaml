@@ -3,4 +3,4 @@ blackboard: { count: 0 }
 tree:
   sequence:
     - script: "count += 1"
-    - script: "count = missing_function(count)"
+    - script: "count = 10 / (count - 1)"

@@ -54,6 +54,7 @@ pub(in crate::bt) fn tick<W>(
 ) -> Status {
     let tree = ex.tree;
     let node = &tree.nodes[id as usize];
+    ex.script_context(id);
     let result = ex
         .scripts
         .eval_condition(ast, ex.blackboard.scope_mut(node.scope));

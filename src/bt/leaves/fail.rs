@@ -17,7 +17,7 @@ pub const NODE: NodeType = NodeType {
         "reason",
         ArgType::Template,
         "failed on purpose",
-        "why; becomes the mission's failure reason",
+        "why; becomes the mission's failure reason (`{reason}` inserts why the latest node failed: the child before it in a fallback)",
     )],
     shorthand: Some("reason"),
     children: Children::None,

@@ -52,6 +52,7 @@ pub(in crate::bt) fn tick<W>(
     origin: Option<&Loc>,
 ) -> Status {
     let scope = ex.tree.nodes[id as usize].scope;
+    ex.script_context(id);
     let result = ex.scripts.run_script(ast, ex.blackboard.scope_mut(scope));
     ex.drain_prints(id);
     if let Err(e) = result {
@@ -61,7 +62,7 @@ pub(in crate::bt) fn tick<W>(
     match ex.blackboard.check_types(scope) {
         Ok(()) => Status::Success,
         Err(reason) => {
-            ex.fail_with(id, format!("script error: {reason}"));
+            ex.fail_fatal(id, format!("script error: {reason}"));
             Status::Failure
         }
     }

@@ -31,7 +31,13 @@ impl<'a> Builder<'a> {
         let r = if condition {
             self.engine.compile_condition(&src, scope)
         } else {
-            self.engine.compile_script(&src, scope)
+            let read_only: Vec<String> = self.scopes[ctx.scope]
+                .vars
+                .iter()
+                .filter(|x| x.constant)
+                .map(|x| x.name.clone())
+                .collect();
+            self.engine.compile_script_with(&src, scope, &read_only)
         };
         match r {
             Ok(ast) => Some((src, ast)),
@@ -69,6 +75,19 @@ impl<'a> Builder<'a> {
                 } else if condition && (e.message.contains("assignment") || e.message.contains("="))
                 {
                     "a condition only tests; change the blackboard in a `script:` node".into()
+                } else if e.message.contains("is a parameter") {
+                    "declare a variable under `blackboard:` (e.g. `count: 0`) and assign that"
+                        .into()
+                } else if e.message.starts_with("unknown function") || e.message.contains(" takes ")
+                {
+                    format!(
+                        "scripts call Rhai's functions (rhai.rs/book) and errand's: {}",
+                        crate::script::FUNCTIONS
+                            .iter()
+                            .map(|(n, a, _)| format!("`{n}{a}`"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
                 } else {
                     "see the Rhai book (rhai.rs/book) for the syntax".into()
                 };
@@ -136,20 +155,33 @@ impl<'a> Builder<'a> {
                         chars.next();
                     }
                     let vars = &self.scopes[ctx.scope].vars;
-                    if vars.iter().any(|x| x.name == name) {
+                    let piece = if vars.iter().any(|x| x.name == name) {
+                        Some(LogPiece::Var(name.to_string()))
+                    } else if name == "reason" {
+                        Some(LogPiece::Reason)
+                    } else if name == "mission_time" {
+                        Some(LogPiece::MissionTime)
+                    } else {
+                        None
+                    };
+                    if let Some(piece) = piece {
                         if !lit.is_empty() {
                             pieces.push(LogPiece::Text(std::mem::take(&mut lit)));
                         }
-                        pieces.push(LogPiece::Var(name.to_string()));
+                        pieces.push(piece);
                     } else {
-                        let names: Vec<String> = vars.iter().map(|x| x.name.clone()).collect();
+                        let names: Vec<String> = vars
+                            .iter()
+                            .map(|x| x.name.clone())
+                            .chain(["reason".to_string(), "mission_time".to_string()])
+                            .collect();
                         let msg = format!(
                             "the message names `{{{name}}}`, which is not a parameter or variable"
                         );
                         self.err(ctx, "mission::template", v.span, msg, "unknown name");
                         match did_you_mean(name, names.iter().map(String::as_str)) {
                             Some(s) => self.help(format!("did you mean `{{{s}}}`?")),
-                            None => self.help("`{name}` inserts a parameter or blackboard variable; `{{` writes a brace"),
+                            None => self.help("`{name}` inserts a parameter or blackboard variable, `{reason}` why the latest node failed, `{mission_time}` the mission time; `{{` writes a brace"),
                         }
                         ok = false;
                     }
