@@ -115,6 +115,8 @@ pub struct Summary {
     /// What the mission's `on_halt:` policy did with a held instrument, when the run halted
     /// holding one.
     pub on_halt: Option<String>,
+    /// The values the mission reports (`report:`), at the end of the run, in its order.
+    pub report: Vec<(String, serde_json::Value)>,
 }
 
 impl Summary {
@@ -161,6 +163,11 @@ impl Summary {
                 .map(|c| serde_json::json!({"node": c.path, "reason": c.reason}))
                 .collect();
             doc.insert("causes".into(), chain.into());
+        }
+        if !self.report.is_empty() {
+            let r: serde_json::Map<String, serde_json::Value> =
+                self.report.iter().cloned().collect();
+            doc.insert("report".into(), r.into());
         }
         if !self.picks.is_empty() || !self.delivered.is_empty() || self.held.is_some() {
             doc.insert("picks".into(), serde_json::json!(self.picks));
@@ -357,6 +364,17 @@ impl std::fmt::Display for Summary {
                 String::new()
             }
         )?;
+        if !self.report.is_empty() {
+            let shown: Vec<String> = self
+                .report
+                .iter()
+                .map(|(n, v)| match v {
+                    serde_json::Value::String(t) => format!("{n} {}", crate::diag::printable(t)),
+                    v => format!("{n} {v}"),
+                })
+                .collect();
+            writeln!(out, "  report: {}", shown.join(", "))?;
+        }
         if let Some(what) = &self.on_halt {
             writeln!(out, "  {what}")?;
         }
@@ -839,6 +857,7 @@ pub fn run_robot<R: Robot + 'static>(
     let period = cfg.period;
     let outcome = ex.run_with(cfg.max_time, |ex| watch.between(ex, &mut progress));
     ex.world_mut().robot.stop();
+    let reported = report_values(tree, ex.blackboard());
     let mut clock = ex.now();
     debug_assert_eq!(clock, outcome.time);
     let mut trace = ex.take_trace();
@@ -896,7 +915,8 @@ pub fn run_robot<R: Robot + 'static>(
     let mission_time = clock;
     end_safe(&mut world, clock, period, finished, &mut on_halt);
     let est = world.nav.odometry.pose();
-    let summary = summary_of(tree, outcome, &mut world, mission_time, watch.wall, on_halt);
+    let mut summary = summary_of(tree, outcome, &mut world, mission_time, watch.wall, on_halt);
+    summary.report = reported;
     if let Some(t) = &mut trace {
         // The last event says how the run ended, so a trace alone tells it (`trace summary`,
         // replays), a run stopped by a signal or the time limit included.
@@ -912,6 +932,32 @@ pub fn run_robot<R: Robot + 'static>(
         robot: world.robot,
         pose: est,
     })
+}
+
+/// The values the mission reports (`report:`), from the root scope at the end of the run.
+pub fn report_values(
+    tree: &Tree,
+    board: &crate::bt::Blackboard,
+) -> Vec<(String, serde_json::Value)> {
+    tree.report
+        .iter()
+        .filter_map(|name| {
+            // Never written (an output of an action that did not run): not reported.
+            let v = board.get(0, name).filter(|v| !v.is_unit())?;
+            let j = if let Ok(b) = v.as_bool() {
+                serde_json::Value::Bool(b)
+            } else if let Ok(i) = v.as_int() {
+                i.into()
+            } else if let Ok(f) = v.as_float() {
+                serde_json::Number::from_f64(f).map_or(serde_json::Value::Null, Into::into)
+            } else if v.is_string() {
+                v.clone().into_string().unwrap_or_default().into()
+            } else {
+                v.to_string().into()
+            };
+            Some((name.clone(), j))
+        })
+        .collect()
 }
 
 /// Why a run cannot start: actions declared (so the mission checks) but not implemented.
@@ -1036,6 +1082,7 @@ fn summary_of<R: Robot>(
         truth_known: known.is_some() && truth.is_some(),
         held: world.grip.held.clone(),
         on_halt,
+        report: Vec::new(),
     }
 }
 

@@ -273,3 +273,103 @@ fn the_tutorial_mission_checks_and_its_typo_is_reported_as_shown() {
         assert!(err.contains(line), "errand does not say {line:?}:\n{err}");
     }
 }
+
+/// Every ```yaml and ```rhai block of `page`, with the line it starts on.
+fn code_blocks(page: &str) -> Vec<(usize, &'static str, String)> {
+    let mut out = Vec::new();
+    let mut open: Option<(usize, &'static str, String)> = None;
+    for (i, line) in page.lines().enumerate() {
+        match &mut open {
+            None => {
+                let lang = match line.trim_end() {
+                    "```yaml" => Some("yaml"),
+                    "```rhai" => Some("rhai"),
+                    _ => None,
+                };
+                if let Some(lang) = lang {
+                    open = Some((i + 2, lang, String::new()));
+                }
+            }
+            Some((_, _, text)) if line.trim_end() == "```" => {
+                let _ = text;
+                out.extend(open.take());
+            }
+            Some((_, _, text)) => {
+                text.push_str(line);
+                text.push('\n');
+            }
+        }
+    }
+    out
+}
+
+/// A YAML block as a whole mission: as it is when it is one, else in the smallest mission
+/// around it (a declaration under a one-node tree; a node as the tree; a list of nodes after an
+/// identify and a pick, whose outputs they may read).
+fn as_mission(block: &str) -> String {
+    let indent = |n: usize| -> String {
+        block
+            .lines()
+            .map(|l| format!("{}{l}\n", " ".repeat(n)))
+            .collect()
+    };
+    let first = block.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+    let params = "params:\n  item: { type: item, default: forceps-adson }\n  want: { type: item, default: forceps-adson }\n";
+    if block.lines().any(|l| l.starts_with("mission:")) {
+        block.to_string()
+    } else if first.starts_with("params:") || first.starts_with("blackboard:") {
+        format!("mission: doc\n{block}tree:\n  log: ok\n")
+    } else if first.starts_with("tree:") {
+        format!("mission: doc\n{block}")
+    } else if first.starts_with("- ") {
+        format!(
+            "mission: doc\n{params}tree:\n  sequence:\n    - identify: {{}}\n    - pick: {{}}\n{}",
+            indent(4)
+        )
+    } else {
+        format!("mission: doc\n{params}tree:\n{}", indent(2))
+    }
+}
+
+#[test]
+fn every_yaml_and_rhai_block_of_missions_md_checks_and_its_missions_run() {
+    let page = read("docs/missions.md");
+    let blocks = code_blocks(&page);
+    assert!(blocks.len() >= 8, "{} blocks", blocks.len());
+    let dir = tempfile::tempdir().expect("a temp dir");
+    // A block's subtree names a mission beside it.
+    std::fs::copy(
+        root().join("missions/fetch.yaml"),
+        dir.path().join("fetch.yaml"),
+    )
+    .expect("copy fetch.yaml");
+    let ward = root().join("locations.yaml");
+    let ward = ward.to_str().expect("a UTF-8 path");
+    let mut failures = Vec::new();
+    for (k, (line, lang, text)) in blocks.iter().enumerate() {
+        let (name, body) = match *lang {
+            "rhai" => (format!("block{k}.rhai"), text.clone()),
+            _ => (format!("block{k}.yaml"), as_mission(text)),
+        };
+        let file = dir.path().join(&name);
+        std::fs::write(&file, &body).expect("write the block");
+        let f = file.to_str().expect("a UTF-8 path");
+        let (ok, out, err) = errand(&["--locations", ward, "check", f], dir.path());
+        if !ok {
+            failures.push(format!(
+                "docs/missions.md:{line} ({lang}) does not check:\n{body}\n{out}{err}"
+            ));
+            continue;
+        }
+        // A whole mission, as the page gives it, also runs to success in the simulator.
+        if *lang == "rhai" || text.lines().any(|l| l.starts_with("mission:")) {
+            let (ok, out, err) = errand(&["--locations", ward, "run", "-q", f], dir.path());
+            if !ok {
+                failures.push(format!(
+                    "docs/missions.md:{line} ({lang}) does not run:\n{body}\n{out}{err}"
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+}

@@ -45,7 +45,7 @@ params:
   pause: { type: duration, default: 2s, doc: how long to stay }
 tree:
   sequence:
-    - navigate: or_3
+    - navigate: sterile_store
     - identify: { item: scissors-mayo }
     - wait: $pause
     - navigate: { to: o }
@@ -147,7 +147,7 @@ fn an_editor_session_gets_diagnostics_completion_hover_and_definitions() {
     let h = c.request("textDocument/hover", at(&doc, 5, 18));
     let text = h["contents"]["value"].as_str().unwrap_or("");
     assert!(
-        text.contains("**or_3**: destination at [15.25, 9.75"),
+        text.contains("**sterile_store**: source at [21.25, 9.75"),
         "{text}"
     );
     let h = c.request("textDocument/hover", at(&doc, 6, 28));
@@ -169,8 +169,8 @@ fn an_editor_session_gets_diagnostics_completion_hover_and_definitions() {
     let ward = std::fs::read_to_string(root().join("locations.yaml")).expect("the ward");
     let line = ward
         .lines()
-        .position(|l| l.trim_start().starts_with("or_3:"))
-        .expect("or_3 in the ward");
+        .position(|l| l.trim_start().starts_with("sterile_store:"))
+        .expect("sterile_store in the ward");
     assert_eq!(d["range"]["start"]["line"], line);
 
     // A subtree's file.

@@ -695,4 +695,8 @@ fn a_rhai_mission_writes_a_parameter_as_the_docs_do() {
     let rhai =
         r#"mission("p", #{ n: #{ type: "int", "default": 2 } }, test_action(#{ label: "a" }))"#;
     errand::mission::load_text("m.rhai", rhai, &specs).unwrap();
+    // And what it reports, as YAML's `report:`.
+    let rhai = r#"report(mission("p", #{ n: 2 }, test_action(#{ label: "a" })), ["n"])"#;
+    let tree = errand::mission::load_text("m.rhai", rhai, &specs).unwrap();
+    assert_eq!(tree.report, ["n"]);
 }

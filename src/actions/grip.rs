@@ -4,12 +4,19 @@
 use super::{FLOAT, LOCATION, TEXT};
 use crate::bt::{ActionSpec, ArgSpec, ArgType, OutputSpec, ValueType};
 
+/// `held` once an instrument is down: empty (nothing held).
+const LET_GO: &[OutputSpec] = &[OutputSpec {
+    name: "held",
+    ty: crate::world::types::ITEM,
+    doc: "empty once the instrument is down (nothing held)",
+}];
+
 /// `release`: its signature, which `check` validates missions against.
 pub const RELEASE: ActionSpec = ActionSpec {
     name: "release",
     doc: "Releases whatever the gripper holds, with the demagnetizing waveform I = I0·e^(−t)·cos(ωt).",
     args: &[],
-    outputs: &[],
+    outputs: LET_GO,
     shorthand: None,
 };
 
@@ -26,7 +33,7 @@ pub const DELIVER: ActionSpec = ActionSpec {
         ),
         RELEASES_ARG,
     ],
-    outputs: &[],
+    outputs: LET_GO,
     shorthand: Some("at"),
 };
 
@@ -48,7 +55,7 @@ pub const PLACE: ActionSpec = ActionSpec {
             "put it back where it was picked, on purpose (check refuses a place there otherwise)",
         ),
     ],
-    outputs: &[],
+    outputs: LET_GO,
     shorthand: Some("bin"),
 };
 
@@ -64,7 +71,7 @@ pub const SET_ASIDE: ActionSpec = ActionSpec {
         ),
         RELEASES_ARG,
     ],
-    outputs: &[],
+    outputs: LET_GO,
     shorthand: Some("reason"),
 };
 
@@ -567,6 +574,9 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Place {
                         set_aside: self.reason.clone(),
                     });
                 }
+                if let Err(e) = cx.set("held", rhai::Dynamic::from(String::new())) {
+                    return cx.fail(e);
+                }
                 crate::bt::Status::Success
             }
             crate::grip::Step::Failed(why) => {
@@ -680,6 +690,9 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Release
                 on_halt: false,
                 set_aside: None,
             });
+        }
+        if let Err(e) = cx.set("held", rhai::Dynamic::from(String::new())) {
+            return cx.fail(e);
         }
         crate::bt::Status::Success
     }

@@ -63,7 +63,7 @@ pub const IDENTIFY: ActionSpec = ActionSpec {
         OutputSpec {
             name: "seen",
             ty: ValueType::Int,
-            doc: "how many instruments the camera saw (written even when identify fails: 0 is an empty tray)",
+            doc: "how many instruments the camera saw, a part of the pile nothing explains counting as one (the number its note says; written even when identify fails: 0 is an empty tray)",
         },
     ],
     shorthand: Some("item"),
@@ -123,15 +123,18 @@ impl<R: crate::robot::Robot> crate::bt::Action<super::RobotWorld<R>> for Identif
         }
         let cycles = id.cycle_names();
         // No wall-clock time here: the trace is the same for the same seed, byte for byte.
-        cx.note(if cycles.is_empty() {
-            crate::diag::count(seen.len(), "instrument seen", "instruments seen")
-        } else {
-            format!(
-                "{} instruments seen; occlusion cycles: {}",
-                seen.len(),
-                cycles.join("; ")
-            )
-        });
+        // The note says the number `seen` holds.
+        let mut said = crate::diag::count(count as usize, "instrument seen", "instruments seen");
+        if id.unexplained_px > 0 {
+            said.push_str(&format!(
+                " ({} by code or shape, and a part of the pile nothing explains)",
+                seen.len()
+            ));
+        }
+        if !cycles.is_empty() {
+            said.push_str(&format!("; occlusion cycles: {}", cycles.join("; ")));
+        }
+        cx.note(said);
         // What was seen and what lies on what, for the live view, replays and exports; the
         // pick (or why there is none) is added below.
         let mut seen_doc = seen_json(&id, cycles);

@@ -253,6 +253,8 @@ pub struct Tree {
     pub file: String,
     /// The root mission's parameters.
     pub params: Vec<ParamDecl>,
+    /// The root scope's values a run reports at its end (`report:`), in the mission's order.
+    pub report: Vec<String>,
     /// All nodes, depth first.
     pub nodes: Vec<Node>,
     /// The root node.

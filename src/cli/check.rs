@@ -21,6 +21,10 @@ pub struct CheckArgs {
     /// (`"reason": "diagnostic"`), one per file (`"checked"`) and a last one (`"finished"`).
     #[arg(long, conflicts_with = "brief")]
     json: bool,
+    /// Check with this parameter value, as `run --param` gives it (repeatable): every
+    /// parameter's value, given or defaulted, is checked against the ward as a run checks it.
+    #[arg(long = "param", value_name = "NAME=VALUE", value_parser = super::parse_kv)]
+    params: Vec<(String, String)>,
 }
 
 impl CheckArgs {
@@ -151,8 +155,11 @@ pub fn check(locations: &Path, a: &CheckArgs) -> Outcome {
         }
     }
     for path in &files {
-        match mission::load_in(path, &specs, &ward).and_then(|t| {
-            let d = mission::check_ward(&t, &ward);
+        match mission::load_in(path, &specs, &ward).and_then(|mut t| {
+            // The parameters' values too (given here, or defaults), as a run checks them;
+            // one left without a value is the run's to give.
+            mission::apply_params(&mut t, &a.params)?;
+            let d = mission::check_in_ward(&t, &ward);
             if d.is_empty() { Ok(t) } else { Err(d) }
         }) {
             Ok(t) => {

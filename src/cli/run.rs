@@ -193,7 +193,7 @@ pub fn run_once(
         draw_run(a, png, &ward, &summary, &log)?;
     }
     if a.json {
-        outln!("{}", run_json(a, &summary, drawn.as_ref()));
+        outln!("{}", run_json(a, &tree, &summary, drawn.as_ref()));
     } else {
         out!("{summary}");
     }
@@ -267,8 +267,28 @@ fn draw_run(
 }
 
 /// The run's `--json` document: the summary, and every input it came from.
+/// The parameters' values a run uses (given with `--param`, or defaults), as text.
+pub(super) fn param_values(tree: &errand::bt::Tree) -> std::collections::BTreeMap<String, String> {
+    tree.params
+        .iter()
+        .filter_map(|p| {
+            let v = p.default.as_ref()?;
+            let text = if v.is_string() {
+                v.clone().into_string().unwrap_or_default()
+            } else if let (errand::bt::ValueType::Duration, Ok(s)) = (&p.ty, v.as_float()) {
+                // As `--param` takes it.
+                format!("{s}s")
+            } else {
+                v.to_string()
+            };
+            Some((p.name.clone(), text))
+        })
+        .collect()
+}
+
 fn run_json(
     a: &RunArgs,
+    tree: &errand::bt::Tree,
     summary: &errand::session::Summary,
     drawn: Option<&errand::study::Drawn>,
 ) -> serde_json::Value {
@@ -280,15 +300,8 @@ fn run_json(
             "mission_file".into(),
             a.mission.display().to_string().into(),
         );
-        o.insert(
-            "params".into(),
-            serde_json::json!(
-                a.params
-                    .iter()
-                    .cloned()
-                    .collect::<std::collections::BTreeMap<_, _>>()
-            ),
-        );
+        // Every parameter the run used: given, or its default.
+        o.insert("params".into(), serde_json::json!(param_values(tree)));
         o.insert("robot".into(), a.robot.clone().into());
         o.insert(
             "seed".into(),

@@ -2,10 +2,9 @@
 //! several threads, their statistics as a table (or `--json`), `--report DIR` with pictures;
 //! `--shard i/n` for one slice of it, `errand sim merge` to put slices together.
 
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
+use errand::study::require::{Requirement, Verdict};
 use errand::study::{self, Inputs, Plan, Shard, Study};
 
 use super::{Failure, Outcome, status};
@@ -42,8 +41,16 @@ pub struct SimArgs {
     /// Set a parameter: --param item=scissors-mayo (repeatable).
     #[arg(long = "param", value_name = "NAME=VALUE", value_parser = super::parse_kv)]
     params: Vec<(String, String)>,
+    /// What the study must show, e.g. "success >= 97%", "laps == 3" (every run), "mission_time.p95
+    /// <= 600" (repeatable): exit 1 when one fails (docs/studies.md).
+    #[arg(long = "require", value_name = "REQUIREMENT", value_parser = parse_requirement)]
+    require: Vec<Requirement>,
     #[command(flatten)]
     pace: super::flags::Pace,
+}
+
+fn parse_requirement(s: &str) -> Result<Requirement, String> {
+    Requirement::parse(s)
 }
 
 /// `errand sim merge`.
@@ -61,6 +68,9 @@ pub enum SimCommand {
         /// Write study.json and the pictures here.
         #[arg(long, value_name = "DIR")]
         report: Option<PathBuf>,
+        /// What the merged study must show, as `sim --require` (repeatable).
+        #[arg(long = "require", value_name = "REQUIREMENT", value_parser = parse_requirement)]
+        require: Vec<Requirement>,
     },
 }
 
@@ -81,7 +91,8 @@ pub fn sim(locations: &Path, a: &SimArgs) -> Outcome {
             results,
             json,
             report,
-        }) => merge(locations, results, *json, report.as_deref()),
+            require,
+        }) => merge(locations, results, *json, report.as_deref(), require),
         None => study(locations, a),
     }
 }
@@ -119,7 +130,8 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
     let inputs = Inputs {
         mission: tree.name.clone(),
         mission_file: mission.display().to_string(),
-        params: a.params.iter().cloned().collect::<BTreeMap<_, _>>(),
+        // Every parameter the runs use: given, or its default.
+        params: super::run::param_values(&tree),
         scenario: a.world.scenario.as_ref().map(|p| p.display().to_string()),
         faults: a.faults.as_ref().map(|p| p.display().to_string()),
         seed: a.world.seed,
@@ -166,8 +178,8 @@ fn study(locations: &Path, a: &SimArgs) -> Outcome {
             errand::diag::count(s.runs.len(), "run", "runs")
         );
     }
-    finish(&ward, &s, a.json, a.report.as_deref())?;
-    Ok(status(cut == 0))
+    let met = finish(Some(&*ward), &s, a.json, a.report.as_deref(), &a.require)?;
+    Ok(status(cut == 0 && met))
 }
 
 fn progress_bar(plan: &Plan) -> Option<indicatif::ProgressBar> {
@@ -204,14 +216,21 @@ fn report_dir(dir: &Path) -> Result<(), Failure> {
         .map_err(|e| super::problem("sim::report", format!("cannot make {}: {e}", dir.display())))
 }
 
-/// The table (or JSON), and the report.
+/// The table (or JSON), the report, and whether every requirement held.
 fn finish(
-    ward: &errand::world::Ward,
+    ward: Option<&errand::world::Ward>,
     s: &Study,
     json: bool,
     report: Option<&Path>,
-) -> Result<(), Failure> {
-    if let Some(dir) = report {
+    require: &[Requirement],
+) -> Result<bool, Failure> {
+    // A requirement the study cannot answer (a name no run reported) is a usage error.
+    let verdicts = require
+        .iter()
+        .map(|r| r.check(s))
+        .collect::<Result<Vec<Verdict>, String>>()
+        .map_err(Failure::Usage)?;
+    if let (Some(dir), Some(ward)) = (report, ward) {
         report_dir(dir)?;
         let doc = serde_json::to_string_pretty(s).unwrap_or_default();
         let path = dir.join("study.json");
@@ -230,14 +249,48 @@ fn finish(
         for (name, img) in pictures {
             super::save_png(&img, &dir.join(name), "sim::report")?;
         }
+        if let Some(img) = study::report::reported(s) {
+            super::save_png(&img, &dir.join("report.png"), "sim::report")?;
+        }
         note!("report: {}", dir.display());
     }
     if json {
-        outln!("{}", serde_json::to_string(s).unwrap_or_default());
+        let mut doc = serde_json::to_value(s).unwrap_or_default();
+        if let Some(o) = doc.as_object_mut()
+            && !verdicts.is_empty()
+        {
+            o.insert("requirements".into(), serde_json::json!(verdicts));
+        }
+        outln!("{doc}");
     } else {
         out!("{}", table(s));
+        if !verdicts.is_empty() {
+            outln!("requirements:");
+            for v in &verdicts {
+                outln!(
+                    "  {}  {}: {}",
+                    if v.met { "met   " } else { "FAILED" },
+                    errand::diag::printable(&v.require),
+                    v.shown
+                );
+            }
+        }
     }
-    Ok(())
+    let failed = verdicts.iter().filter(|v| !v.met).count();
+    if failed > 0 {
+        warnln!(
+            "error: {} of {} not met",
+            errand::diag::count(failed, "requirement", "requirements"),
+            verdicts.len()
+        );
+    }
+    Ok(failed == 0)
+}
+
+/// A number as short as it reads: `3`, `2.5`, `0.333`.
+fn short(v: f64) -> String {
+    let r = (v * 1000.0).round() / 1000.0;
+    format!("{r}")
 }
 
 /// The statistics as a technician reads them.
@@ -331,6 +384,38 @@ pub fn table(s: &Study) -> String {
             let _ = writeln!(o, "  {k:>5}  {why}");
         }
     }
+    for m in &st.report {
+        // A mission's own values (`report:`): their spread, and how many runs gave each.
+        let spread = m.summary.as_ref().map_or(String::new(), |x| {
+            format!(
+                "median {}   p5 {}   p95 {}   ",
+                short(x.median),
+                short(x.p5),
+                short(x.p95)
+            )
+        });
+        // The six most frequent values, in the distribution's order.
+        let mut by_count: Vec<&(String, u64)> = m.distribution.iter().collect();
+        by_count.sort_by_key(|d| std::cmp::Reverse(d.1));
+        let kept: Vec<&(String, u64)> = by_count.into_iter().take(6).collect();
+        let dist: Vec<String> = m
+            .distribution
+            .iter()
+            .filter(|d| kept.iter().any(|k| std::ptr::eq(*k, *d)))
+            .map(|(v, n)| format!("{}: {n}", errand::diag::printable(v)))
+            .collect();
+        let _ = writeln!(
+            o,
+            "{:<9} {spread}({}{})",
+            errand::diag::printable(&m.name),
+            dist.join(", "),
+            if m.distribution.len() > 6 {
+                ", …"
+            } else {
+                ""
+            }
+        );
+    }
     if !st.picks.is_empty() {
         let _ = writeln!(o, "picks     attempts per run that tried it:");
         for p in st.picks.iter().take(8) {
@@ -396,7 +481,13 @@ pub fn reproduce(i: &Inputs, seed: u64) -> String {
     cmd
 }
 
-fn merge(locations: &Path, files: &[PathBuf], json: bool, report: Option<&Path>) -> Outcome {
+fn merge(
+    locations: &Path,
+    files: &[PathBuf],
+    json: bool,
+    report: Option<&Path>,
+    require: &[Requirement],
+) -> Outcome {
     let mut parts = Vec::new();
     for f in files {
         let name = f.display().to_string();
@@ -419,16 +510,7 @@ fn merge(locations: &Path, files: &[PathBuf], json: bool, report: Option<&Path>)
         Some(_) => Some(super::usable_ward(locations)?),
         None => None,
     };
-    match ward {
-        Some(w) => finish(&w, &merged, json, report)?,
-        None => {
-            if json {
-                outln!("{}", serde_json::to_string(&merged).unwrap_or_default());
-            } else {
-                out!("{}", table(&merged));
-            }
-        }
-    }
+    let met = finish(ward.as_deref(), &merged, json, report, require)?;
     let n = merged.runs.len() as u64;
     if n != merged.inputs.runs {
         note!(
@@ -437,5 +519,5 @@ fn merge(locations: &Path, files: &[PathBuf], json: bool, report: Option<&Path>)
             merged.inputs.runs
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(status(met))
 }

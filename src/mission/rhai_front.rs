@@ -246,6 +246,11 @@ fn register(engine: &mut rhai::Engine, actions: &[ActionSpec]) {
             m
         },
     );
+    // `report(mission(...), ["laps"])`: the values a run reports, as YAML's `report:`.
+    engine.register_fn("report", |mut m: Map, names: Array| {
+        m.insert("report".into(), Dynamic::from(names));
+        m
+    });
     for t in BUILTINS {
         let name = t.name;
         match (t.category, t.children) {

@@ -193,6 +193,13 @@ pub fn schema(actions: &[ActionSpec]) -> Json {
             },
             "params": {"$ref": "#/$defs/declarations", "description": "parameters: constants a run, a request or a subtree may set"},
             "blackboard": {"$ref": "#/$defs/declarations", "description": "variables the tree reads and writes while it runs"},
+            "report": {
+                "description": "blackboard values a run reports at its end (run --json, the summary) and a study adds up (errand sim, --require)",
+                "anyOf": [
+                    {"type": "string"},
+                    {"type": "array", "items": {"type": "string"}},
+                ],
+            },
             "tree": {"$ref": "#/$defs/node", "description": "the root node"},
         },
         "$defs": {

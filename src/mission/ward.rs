@@ -39,7 +39,7 @@ pub fn check_in_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
 /// at the mission line that names the location.
 pub fn check_ward(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
     let mut bins = check_bins(tree, ward);
-    bins.extend(check_back_to_pile(tree));
+    bins.extend(check_back_to_pile(tree, ward));
     names_and_poses(
         &tree.locations_used,
         &tree.items_used,
@@ -166,24 +166,12 @@ impl Whereabouts {
 /// says `onto_pile: true`. Followed along the tree as it runs: sequences in order, each branch
 /// of a fallback or parallel from where it begins, loops twice; where ways disagree, nothing is
 /// known and nothing is refused.
-fn check_back_to_pile(tree: &Tree) -> Vec<Diagnostic> {
-    use crate::bt::{Arg, NodeKind};
-    let literal = |node: &crate::bt::Node, name: &str| -> Option<rhai::Dynamic> {
-        let NodeKind::Action { args, .. } = &node.kind else {
-            return None;
-        };
-        match &args.iter().find(|a| a.name == name)?.value {
-            Arg::Lit(d) => Some(d.clone()),
-            Arg::Ref(r) if node.scope == 0 => tree
-                .params
-                .iter()
-                .find(|p| &p.name == r)
-                .and_then(|p| p.default.clone()),
-            Arg::Ref(_) => None,
-        }
-    };
+fn check_back_to_pile(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+    use crate::bt::NodeKind;
+    let literal = |node: &crate::bt::Node, name: &str| arg_value(tree, node, name);
     fn walk(
         tree: &Tree,
+        ward: &Ward,
         id: crate::bt::NodeId,
         w: Whereabouts,
         literal: &dyn Fn(&crate::bt::Node, &str) -> Option<rhai::Dynamic>,
@@ -198,6 +186,39 @@ fn check_back_to_pile(tree: &Tree) -> Vec<Diagnostic> {
                     ..w
                 },
                 "dock" => Whereabouts { at: None, ..w },
+                "identify" => {
+                    // Trays are at source locations: an identify anywhere else finds none.
+                    if let Some(at) = &w.at
+                        && let Some(l) = ward.location(at)
+                        && l.kind != crate::world::LocationKind::Source
+                        && let Some(loc) = blame(tree, node)
+                    {
+                        let sources: Vec<&str> = ward
+                            .locations
+                            .iter()
+                            .filter(|l| l.kind == crate::world::LocationKind::Source)
+                            .map(|l| l.name.as_str())
+                            .collect();
+                        out.push((
+                            id,
+                            Diagnostic::at(
+                                "mission::no_tray",
+                                &loc.file,
+                                loc.span,
+                                format!(
+                                    "this identify looks at the tray at {at}, which has none (it is a {} location)",
+                                    l.kind.name()
+                                ),
+                                "looks for a tray here",
+                            )
+                            .with_help(format!(
+                                "trays are at the ward's source locations: {}",
+                                sources.join(", ")
+                            )),
+                        ));
+                    }
+                    w
+                }
                 "pick" => Whereabouts {
                     picked: w.at.clone(),
                     ..w
@@ -230,13 +251,13 @@ fn check_back_to_pile(tree: &Tree) -> Vec<Diagnostic> {
                 "deliver" => Whereabouts { picked: None, ..w },
                 _ => w,
             },
-            NodeKind::Sequence | NodeKind::ReactiveSequence | NodeKind::Subtree { .. } => {
-                kids.iter().fold(w, |w, &c| walk(tree, c, w, literal, out))
-            }
+            NodeKind::Sequence | NodeKind::ReactiveSequence | NodeKind::Subtree { .. } => kids
+                .iter()
+                .fold(w, |w, &c| walk(tree, ward, c, w, literal, out)),
             NodeKind::Fallback | NodeKind::ReactiveFallback | NodeKind::Parallel { .. } => {
                 let mut end: Option<Whereabouts> = None;
                 for &c in &kids {
-                    let e = walk(tree, c, w.clone(), literal, out);
+                    let e = walk(tree, ward, c, w.clone(), literal, out);
                     end = Some(end.map_or(e.clone(), |x| x.meet(&e)));
                 }
                 end.map_or(w.clone(), |e| e.meet(&w).meet(&e))
@@ -244,76 +265,160 @@ fn check_back_to_pile(tree: &Tree) -> Vec<Diagnostic> {
             NodeKind::Retry { .. } | NodeKind::Repeat { .. } => {
                 let once = kids
                     .iter()
-                    .fold(w.clone(), |w, &c| walk(tree, c, w, literal, out));
+                    .fold(w.clone(), |w, &c| walk(tree, ward, c, w, literal, out));
                 // A second time round starts from what the first may have left.
                 let again = w.meet(&once);
                 let twice = kids
                     .iter()
-                    .fold(again.clone(), |w, &c| walk(tree, c, w, literal, out));
+                    .fold(again.clone(), |w, &c| walk(tree, ward, c, w, literal, out));
                 again.meet(&twice)
             }
-            _ => kids.iter().fold(w, |w, &c| walk(tree, c, w, literal, out)),
+            _ => kids
+                .iter()
+                .fold(w, |w, &c| walk(tree, ward, c, w, literal, out)),
         }
     }
     let mut out = Vec::new();
-    walk(tree, tree.root, Whereabouts::default(), &literal, &mut out);
-    // A node met twice (a loop's body) says it once.
+    walk(
+        tree,
+        ward,
+        tree.root,
+        Whereabouts::default(),
+        &literal,
+        &mut out,
+    );
+    // A node met twice (a loop's body) says it once, and so do two nodes of one subtree
+    // blamed on the line that includes it.
     let mut seen = std::collections::HashSet::new();
+    let mut said = std::collections::HashSet::new();
     out.into_iter()
         .filter(|(id, _)| seen.insert(*id))
+        .filter(|(_, d)| said.insert(d.one_line()))
         .map(|(_, d)| d)
         .collect()
 }
 
-fn check_bins(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+/// The value an argument of an action node has before the run: a literal, or a parameter's
+/// (after `--param`), followed through the subtrees that bind it; `None` for a blackboard
+/// variable (known only while running).
+fn arg_value(tree: &Tree, node: &crate::bt::Node, name: &str) -> Option<rhai::Dynamic> {
+    let crate::bt::NodeKind::Action { args, .. } = &node.kind else {
+        return None;
+    };
+    value_in(
+        tree,
+        node.scope,
+        &args.iter().find(|a| a.name == name)?.value,
+        0,
+    )
+}
+
+fn value_in(
+    tree: &Tree,
+    scope: usize,
+    arg: &crate::bt::Arg,
+    depth: usize,
+) -> Option<rhai::Dynamic> {
     use crate::bt::{Arg, NodeKind};
+    match arg {
+        Arg::Lit(d) => Some(d.clone()),
+        Arg::Ref(r) if scope == 0 => tree
+            .params
+            .iter()
+            .find(|p| &p.name == r)
+            .and_then(|p| p.default.clone()),
+        Arg::Ref(r) if depth < 64 => {
+            // The subtree node that opens this scope: its binding for the parameter, or the
+            // parameter's default.
+            let (outer, bound) = tree.nodes.iter().find_map(|n| match &n.kind {
+                NodeKind::Subtree {
+                    bindings,
+                    inner_scope,
+                    ..
+                } if *inner_scope == scope => {
+                    Some((n.scope, bindings.iter().find(|(b, _)| b == r)))
+                }
+                _ => None,
+            })?;
+            match bound {
+                Some((_, a)) => value_in(tree, outer, a, depth + 1),
+                None => tree
+                    .scopes
+                    .get(scope)?
+                    .vars
+                    .iter()
+                    .find(|v| &v.name == r && v.constant)
+                    .map(|v| v.initial.clone()),
+            }
+        }
+        Arg::Ref(_) => None,
+    }
+}
+
+/// Where a node's problem is shown: the node itself when a technician's file holds it, else
+/// (a node of errand's library) the subtree node that includes it.
+fn blame(tree: &Tree, node: &crate::bt::Node) -> Option<Loc> {
+    use crate::bt::NodeKind;
+    let mut scope = node.scope;
+    let mut loc = node.loc.clone();
+    for _ in 0..64 {
+        if scope == 0 {
+            return loc;
+        }
+        let outer = tree.nodes.iter().find(
+            |n| matches!(&n.kind, NodeKind::Subtree { inner_scope, .. } if *inner_scope == scope),
+        )?;
+        if loc
+            .as_ref()
+            .is_none_or(|l| l.file.name().starts_with("errand:"))
+        {
+            loc = outer.loc.clone();
+        }
+        scope = outer.scope;
+    }
+    loc
+}
+
+/// Each `deliver` needs a bin at its destination for what it delivers (or the bin it names):
+/// what it delivers is what the `identify` before it looked for (its `item`, or its `kind`),
+/// followed through subtrees and parameters, `--param`s included. Caught before the robot moves
+/// (the same mission failed after 185 s, the instrument still held).
+fn check_bins(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
+    use crate::bt::NodeKind;
     let Some(lib) = &ward.library else {
         return Vec::new();
     };
-    let resolve = |arg: &Arg, scope: usize| -> Option<String> {
-        let text = match arg {
-            Arg::Lit(d) => d.clone().into_string().ok(),
-            Arg::Ref(name) if scope == 0 => tree
-                .params
-                .iter()
-                .find(|p| &p.name == name)
-                .and_then(|p| p.default.clone())
-                .and_then(|d| d.into_string().ok()),
-            Arg::Ref(_) => None,
-        }?;
-        (!text.trim().is_empty()).then_some(text)
-    };
-    let arg_of = |node: &crate::bt::Node, name: &str| -> Option<String> {
-        match &node.kind {
-            NodeKind::Action { args, .. } => args
-                .iter()
-                .find(|a| a.name == name)
-                .and_then(|a| resolve(&a.value, node.scope)),
-            _ => None,
-        }
+    let text = |node: &crate::bt::Node, name: &str| -> Option<String> {
+        let t = arg_value(tree, node, name)?.into_string().ok()?;
+        (!t.trim().is_empty()).then_some(t)
     };
     let is = |node: &crate::bt::Node, action: &str| matches!(&node.kind, NodeKind::Action { action: a, .. } if a == action);
-    // The one instrument the mission identifies by name, if it names exactly one.
-    let mut items: Vec<String> = tree
-        .nodes
-        .iter()
-        .filter(|n| is(n, "identify"))
-        .filter_map(|n| arg_of(n, "item"))
-        .collect();
-    items.sort();
-    items.dedup();
-    let fetches_one = tree
-        .nodes
-        .iter()
-        .filter(|n| is(n, "identify"))
-        .all(|n| arg_of(n, "item").is_some() || arg_of(n, "on").is_some());
-    let kind = match (items.as_slice(), fetches_one) {
-        ([one], true) => lib.instrument(one).map(|i| (one.clone(), i.kind.clone())),
-        _ => None,
-    };
+    // What the latest identify looked for: (the instrument, when named; its kind).
+    let mut wanted: Option<(Option<String>, String)> = None;
     let mut out = Vec::new();
-    for node in tree.nodes.iter().filter(|n| is(n, "deliver")) {
-        let (Some(at), Some(loc)) = (arg_of(node, "at"), node.loc.as_ref()) else {
+    for node in &tree.nodes {
+        if is(node, "identify") {
+            // Digging out what lies on it, or an unreadable part: not what is delivered.
+            let digging = text(node, "on").is_some()
+                || text(node, "on_kind").is_some()
+                || text(node, "kind").is_none()
+                    && text(node, "item").is_none()
+                    && arg_value(tree, node, "unknown").and_then(|d| d.as_bool().ok())
+                        == Some(true);
+            if digging {
+                continue;
+            }
+            wanted = match (text(node, "item"), text(node, "kind")) {
+                (Some(id), _) => lib.instrument(&id).map(|i| (Some(id), i.kind.clone())),
+                (None, Some(k)) => Some((None, k)),
+                (None, None) => None,
+            };
+            continue;
+        }
+        if !is(node, "deliver") {
+            continue;
+        }
+        let (Some(at), Some(loc)) = (text(node, "at"), blame(tree, node)) else {
             continue;
         };
         let Some(dest) = ward.location(&at) else {
@@ -322,13 +427,26 @@ fn check_bins(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
         if dest.bins.is_empty() {
             continue;
         }
-        let bin = arg_of(node, "bin");
-        let (want, why) = match (&bin, &kind) {
+        let (want, why) = match (text(node, "bin"), &wanted) {
             (Some(b), _) => (b.clone(), format!("no bin `{b}`")),
-            (None, Some((id, k))) => (k.clone(), format!("no bin for {k}, the kind of {id}")),
+            (None, Some((Some(id), k))) => (k.clone(), format!("no bin for {k}, the kind of {id}")),
+            (None, Some((None, k))) => (k.clone(), format!("no bin for {k}")),
             (None, None) => continue,
         };
         if !dest.bins.contains(&want) {
+            let takers: Vec<&str> = ward
+                .locations
+                .iter()
+                .filter(|l| {
+                    l.bins.contains(&want) && l.kind == crate::world::LocationKind::Destination
+                })
+                .map(|l| l.name.as_str())
+                .collect();
+            let elsewhere = if takers.is_empty() {
+                String::new()
+            } else {
+                format!("; {want} goes to {}", takers.join(", "))
+            };
             out.push(
                 Diagnostic::at(
                     "mission::no_bin",
@@ -337,7 +455,10 @@ fn check_bins(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
                     format!("{at} has {why}"),
                     "delivered here",
                 )
-                .with_help(format!("{at}'s bins: {}", dest.bins.join(", "))),
+                .with_help(format!(
+                    "{at}'s bins: {}{elsewhere}: deliver it there, or fetch an instrument of a kind {at} takes",
+                    dest.bins.join(", ")
+                )),
             );
         }
     }

@@ -9,7 +9,8 @@
 
 pub mod profile;
 pub mod report;
-mod stats;
+pub mod require;
+pub(crate) mod stats;
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
@@ -25,7 +26,7 @@ use crate::sim::Scenario;
 use crate::world::Ward;
 
 pub use profile::{Drawn, Profile};
-pub use stats::{Failures, Stats, Summary as StatSummary, wilson};
+pub use stats::{Failures, Metric, Stats, Summary as StatSummary, wilson};
 
 /// What a study runs: the same for every shard of it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -34,7 +35,7 @@ pub struct Inputs {
     pub mission: String,
     /// The mission file, as given.
     pub mission_file: String,
-    /// `--param`s, as given.
+    /// The parameters' values: `--param`s as given, and the defaults of the others.
     pub params: BTreeMap<String, String>,
     /// The scenario file, if one was given.
     pub scenario: Option<String>,
@@ -149,6 +150,9 @@ pub struct RunRecord {
     pub picks: BTreeMap<String, u32>,
     /// The faults it drew.
     pub faults: Drawn,
+    /// The values the mission reports (`report:`) at its end.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub report: BTreeMap<String, serde_json::Value>,
 }
 
 /// Where runs drove: how many trail samples (one every 0.1 s of mission time) fell in each
@@ -399,6 +403,7 @@ fn one(
                 .collect(),
             picks,
             faults: drawn.unwrap_or_default(),
+            report: summary.report.iter().cloned().collect(),
         },
         cells,
     ))

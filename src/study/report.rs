@@ -353,3 +353,64 @@ pub fn fault_effects(study: &Study) -> RgbImage {
     }
     img
 }
+
+/// The values the mission reports (`report:`): a panel a value, a bar for each value the runs
+/// gave with how many gave it, and the median and 5th–95th percentiles of a number. `None`
+/// when the mission reports nothing.
+pub fn reported(study: &Study) -> Option<RgbImage> {
+    let metrics = &study.stats.report;
+    if metrics.is_empty() {
+        return None;
+    }
+    let row = 22i64;
+    let heights: Vec<i64> = metrics
+        .iter()
+        .map(|m| 64 + row * m.distribution.len().max(1) as i64)
+        .collect();
+    let w = 900i64;
+    let h = 56 + heights.iter().sum::<i64>();
+    let mut img = RgbImage::from_pixel(w as u32, h as u32, PAPER);
+    let title = format!(
+        "{}: what the runs reported ({} runs)",
+        study.inputs.mission, study.stats.runs
+    );
+    text(&mut img, 16, 16, &title, INK, 2);
+    let mut y = 56i64;
+    for (m, ph) in metrics.iter().zip(&heights) {
+        let spread = m.summary.as_ref().map_or(String::new(), |s| {
+            format!(
+                ": median {}, p5 {}, p95 {}",
+                tick_label(s.median),
+                tick_label(s.p5),
+                tick_label(s.p95)
+            )
+        });
+        text(
+            &mut img,
+            16,
+            y,
+            &clip(&format!("{}{spread}", m.name), 100),
+            INK,
+            2,
+        );
+        let most = m.distribution.iter().map(|d| d.1).max().unwrap_or(1).max(1) as f64;
+        let (x0, x1) = (200i64, w - 90);
+        for (i, (v, n)) in m.distribution.iter().enumerate() {
+            let yy = y + 30 + row * i as i64;
+            let label = clip(v, 22);
+            text(
+                &mut img,
+                x0 - text_width(&label, 1) - 10,
+                yy + 4,
+                &label,
+                INK,
+                1,
+            );
+            let len = ((*n as f64 / most) * (x1 - x0) as f64).max(2.0) as i64;
+            fill_rect(&mut img, x0, yy, len, 14, BAR);
+            text(&mut img, x0 + len + 6, yy + 4, &n.to_string(), INK, 1);
+        }
+        y += ph;
+    }
+    Some(img)
+}

@@ -13,6 +13,9 @@ use super::RunRecord;
 pub struct Summary {
     /// The middle value (the mean of the two middle ones for an even count).
     pub median: f64,
+    /// The nearest-rank 5th percentile.
+    #[serde(default)]
+    pub p5: f64,
     /// The nearest-rank 95th percentile.
     pub p95: f64,
     /// The mean.
@@ -24,7 +27,7 @@ pub struct Summary {
 }
 
 impl Summary {
-    fn of(values: &mut [f64]) -> Summary {
+    pub(crate) fn of(values: &mut [f64]) -> Summary {
         if values.is_empty() {
             return Summary::default();
         }
@@ -36,10 +39,11 @@ impl Summary {
         } else {
             (at(n / 2 - 1) + at(n / 2)) / 2.0
         };
-        let rank = ((0.95 * n as f64).ceil() as usize).clamp(1, n);
+        let rank = |q: f64| ((q * n as f64).ceil() as usize).clamp(1, n) - 1;
         Summary {
             median,
-            p95: at(rank - 1),
+            p5: at(rank(0.05)),
+            p95: at(rank(0.95)),
             mean: values.iter().sum::<f64>() / n as f64,
             min: at(0),
             max: at(n - 1),
@@ -135,6 +139,89 @@ pub struct Stats {
     pub failures: Vec<Failures>,
     /// Success against each fault's magnitude.
     pub by_fault: Vec<Effect>,
+    /// Each value the mission reports (`report:`), over the runs, in the mission's order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub report: Vec<Metric>,
+}
+
+/// One reported value over a study's runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Metric {
+    /// Its name on the blackboard.
+    pub name: String,
+    /// Runs that reported it.
+    pub runs: u64,
+    /// Its numbers (a flag counts 1 when true), when it holds numbers or flags.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summary: Option<Summary>,
+    /// How many runs gave each value: the [`DISTRIBUTION_KEPT`] most frequent, in the values'
+    /// order for numbers (a value of many decimals rounded to 3), the most frequent first for
+    /// text.
+    pub distribution: Vec<(String, u64)>,
+}
+
+/// The most distinct values a metric's distribution lists.
+pub const DISTRIBUTION_KEPT: usize = 20;
+
+/// A reported value as a number, when it is one (a flag: 1 or 0).
+pub fn metric_number(v: &serde_json::Value) -> Option<f64> {
+    match v {
+        serde_json::Value::Bool(b) => Some(f64::from(u8::from(*b))),
+        v => v.as_f64(),
+    }
+}
+
+/// A reported value as the distribution shows it.
+pub fn metric_text(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::String(s) => s.clone(),
+        serde_json::Value::Number(n) if n.is_f64() => {
+            let f = n.as_f64().unwrap_or(f64::NAN);
+            let r = (f * 1000.0).round() / 1000.0;
+            format!("{r}")
+        }
+        v => v.to_string(),
+    }
+}
+
+fn metrics(runs: &[RunRecord]) -> Vec<Metric> {
+    // The names in the order the runs give them (each run has the mission's).
+    let mut names: Vec<&str> = Vec::new();
+    for r in runs {
+        for k in r.report.keys() {
+            if !names.contains(&k.as_str()) {
+                names.push(k);
+            }
+        }
+    }
+    names
+        .into_iter()
+        .map(|name| {
+            let values: Vec<&serde_json::Value> =
+                runs.iter().filter_map(|r| r.report.get(name)).collect();
+            let mut numbers: Vec<f64> = values.iter().filter_map(|v| metric_number(v)).collect();
+            let summary = (numbers.len() == values.len() && !numbers.is_empty())
+                .then(|| Summary::of(&mut numbers));
+            let mut by: BTreeMap<String, u64> = BTreeMap::new();
+            for v in &values {
+                *by.entry(metric_text(v)).or_default() += 1;
+            }
+            let mut distribution: Vec<(String, u64)> = by.into_iter().collect();
+            distribution.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+            distribution.truncate(DISTRIBUTION_KEPT);
+            if summary.is_some() {
+                // Numbers read as a histogram: in their order.
+                let num = |t: &str| t.parse::<f64>().unwrap_or(f64::NAN);
+                distribution.sort_by(|a, b| num(&a.0).total_cmp(&num(&b.0)));
+            }
+            Metric {
+                name: name.to_string(),
+                runs: values.len() as u64,
+                summary,
+                distribution,
+            }
+        })
+        .collect()
 }
 
 /// The 95 % Wilson score interval of `k` successes in `n` trials.
@@ -271,6 +358,7 @@ impl Stats {
             picks,
             failures,
             by_fault: effects(runs),
+            report: metrics(runs),
         }
     }
 }

@@ -32,6 +32,7 @@ impl<'a> Builder<'a> {
         let mut params_v = None;
         let mut vars_v = None;
         let mut tree_v = None;
+        let mut report_v = None;
         let mut on_halt = (OnHalt::Hold, None);
         for (k, v) in entries {
             match k.name.as_str() {
@@ -56,6 +57,7 @@ impl<'a> Builder<'a> {
                 }
                 "params" => params_v = Some(v),
                 "blackboard" => vars_v = Some(v),
+                "report" => report_v = Some(v),
                 "tree" => tree_v = Some((k, v)),
                 other => {
                     let msg = format!("unknown mission key `{other}`");
@@ -111,6 +113,9 @@ impl<'a> Builder<'a> {
         // Action outputs are blackboard variables of the scope that uses the action.
         self.output_vars(file_ctx, value, tree_key, tree_v, &mut vars);
         let mission_name = name.clone().unwrap_or_else(|| "mission".into());
+        let report = report_v
+            .map(|v| self.report(file_ctx, v, &vars))
+            .unwrap_or_default();
         let mut compile = Scope::new();
         for v in &vars {
             compile.push_dynamic(v.name.clone(), v.initial.clone());
@@ -127,6 +132,7 @@ impl<'a> Builder<'a> {
                 name: mission_name,
                 params,
                 on_halt,
+                report,
             },
         ))
     }
@@ -180,6 +186,79 @@ impl<'a> Builder<'a> {
                 }
             }
         }
+    }
+
+    /// Parses `report:`: the blackboard values a run reports (a name or a list of names), each
+    /// a parameter, variable or action output of the mission holding a number, a flag or text.
+    fn report(&mut self, ctx: Ctx, v: &Value, vars: &[Var]) -> Vec<String> {
+        let items: Vec<&Value> = match &v.kind {
+            Kind::Seq(items) => items.iter().collect(),
+            Kind::Str(_) => vec![v],
+            _ => {
+                let msg = format!("`report:` lists blackboard names, found {}", v.describe());
+                self.err(
+                    ctx,
+                    "mission::report",
+                    v.span,
+                    msg,
+                    "expected a list of names",
+                );
+                self.help("e.g. `report: [laps, seen]`");
+                return Vec::new();
+            }
+        };
+        let mut out = Vec::new();
+        for item in items {
+            let Some(name) = item.as_str() else {
+                let msg = format!(
+                    "`report:` lists blackboard names, found {}",
+                    item.describe()
+                );
+                self.err(ctx, "mission::report", item.span, msg, "expected a name");
+                self.help("e.g. `report: [laps, seen]`");
+                continue;
+            };
+            match vars.iter().find(|x| x.name == name) {
+                Some(var) if reportable(&var.ty) => {
+                    if !out.iter().any(|n: &String| n == name) {
+                        out.push(name.to_string());
+                    }
+                }
+                Some(var) => {
+                    let msg = format!(
+                        "`{name}` holds {}, which a study cannot add up",
+                        var.ty.name()
+                    );
+                    self.err(
+                        ctx,
+                        "mission::report",
+                        item.span,
+                        msg,
+                        "not a number, flag or text",
+                    );
+                    self.help("report a number (`int`, `float`, `duration`), a `bool` or a `string`: e.g. a count kept in a script");
+                }
+                None => {
+                    let names: Vec<&str> = vars.iter().map(|x| x.name.as_str()).collect();
+                    let msg = format!(
+                        "`report:` names `{name}`, which is not a parameter, variable or action output"
+                    );
+                    self.err(ctx, "mission::report", item.span, msg, "unknown name");
+                    match did_you_mean(name, names.iter().copied()) {
+                        Some(s) => self.help(format!("did you mean `{s}`?")),
+                        None => self.help(format!(
+                            "declare it under `blackboard:` (e.g. `{name}: 0`); the mission has {}",
+                            if names.is_empty() {
+                                "none".into()
+                            } else {
+                                names.join(", ")
+                            }
+                        )),
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// Parses `on_halt:`: `hold`, `release`, or `{carry_to: LOCATION}`.
@@ -466,4 +545,13 @@ impl<'a> Builder<'a> {
             _ => {}
         }
     }
+}
+
+/// Whether a value of this type can be a mission's reported metric.
+fn reportable(ty: &ValueType) -> bool {
+    matches!(
+        ty,
+        ValueType::Int | ValueType::Float | ValueType::Duration | ValueType::Bool | ValueType::Text
+    ) || *ty == crate::world::types::ITEM
+        || *ty == crate::world::types::LOCATION
 }

@@ -30,7 +30,15 @@ use crate::script::{ScriptEngine, ScriptError};
 use crate::yaml::{Key, Kind, Value};
 
 /// The top-level keys of a mission file: what `docs/missions.md` must describe.
-pub const MISSION_KEYS: &[&str] = &["mission", "doc", "on_halt", "params", "blackboard", "tree"];
+pub const MISSION_KEYS: &[&str] = &[
+    "mission",
+    "doc",
+    "on_halt",
+    "params",
+    "blackboard",
+    "report",
+    "tree",
+];
 
 pub(super) fn build(
     docs: &Docs,
@@ -84,6 +92,7 @@ pub(super) fn build(
         name: header.name,
         file: doc.file.name().to_string(),
         params: header.params,
+        report: header.report,
         nodes: b.nodes,
         root,
         scopes: b.scopes,
@@ -160,6 +169,8 @@ struct Header {
     params: Vec<ParamDecl>,
     /// `on_halt:`, and where it is written.
     on_halt: (crate::grip::OnHalt, Option<Span>),
+    /// `report:`: the blackboard values a run reports.
+    report: Vec<String>,
 }
 
 /// Where a node is being built: which file, which scope.
