@@ -146,7 +146,7 @@ fn main() -> ExitCode {
         Command::Check(a) => a.missions(),
         Command::Tree(a) => vec![a.mission()],
         Command::Run(a) => vec![a.mission()],
-        Command::Serve(a) => vec![a.mission()],
+        Command::Serve(a) => a.mission().into_iter().collect(),
         Command::Sim(a) => a.mission().into_iter().collect(),
         _ => Vec::new(),
     };

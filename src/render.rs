@@ -199,6 +199,15 @@ const INK: Rgb<u8> = Rgb([20, 20, 20]);
 const FAILED: Rgb<u8> = Rgb([230, 0, 0]);
 const LABEL: Rgb<u8> = Rgb([30, 80, 220]);
 
+/// The label of where a run failed: the failing node's own name (the last step of its path,
+/// `identify` for `sequence/retry[1]/sequence/identify[0]`) and the reason, which is what a
+/// person reads; the whole path belongs in the caption's lines.
+pub fn failure_label(path: &str, reason: &str) -> String {
+    let leaf = path.rsplit('/').next().unwrap_or(path);
+    let leaf = leaf.split('[').next().unwrap_or(leaf);
+    format!("{leaf}: {reason}")
+}
+
 /// The legend of [`run_picture`].
 pub fn run_legend() -> Vec<(Rgb<u8>, String)> {
     vec![
@@ -411,5 +420,20 @@ pub fn clip(s: &str, n: usize) -> String {
         let mut out: String = s.chars().take(n.saturating_sub(3)).collect();
         out.push_str("...");
         out
+    }
+}
+
+#[cfg(test)]
+mod failure_label_tests {
+    #[test]
+    fn the_label_is_the_nodes_name_and_the_reason_not_its_path() {
+        assert_eq!(
+            super::failure_label(
+                "sequence/retry[1]/sequence/fallback[0]/sequence/identify[0]",
+                "scissors-mayo not seen in the tray"
+            ),
+            "identify: scissors-mayo not seen in the tray"
+        );
+        assert_eq!(super::failure_label("pick", "slipped"), "pick: slipped");
     }
 }

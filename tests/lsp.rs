@@ -303,3 +303,84 @@ fn broken_documents_never_bring_the_server_down() {
     let status = c.child.wait().expect("the server exits");
     assert!(status.success(), "{status}");
 }
+
+/// docs/editors.md's configuration for Neovim 0.7–0.10, run in the Neovim Debian ships (0.7):
+/// a broken mission under a ward gets the server's diagnostic at its line and column (#36).
+#[test]
+fn neovim_0_7_with_the_documented_configuration_shows_the_diagnostics() {
+    let nvim = ["/usr/bin/nvim", "/usr/local/bin/nvim"]
+        .into_iter()
+        .find(|p| std::path::Path::new(p).exists())
+        .expect("nvim is not installed: `apt-get install neovim` (.ci/run installs it)");
+    let page = std::fs::read_to_string(root().join("docs/editors.md")).unwrap();
+    let config = page
+        .split("```lua\n")
+        .skip(1)
+        .filter_map(|b| b.split("```").next())
+        .find(|b| b.contains("nvim_create_autocmd"))
+        .expect("docs/editors.md has the Neovim 0.7 configuration");
+    let dir = tempfile::tempdir().unwrap();
+    let ward = dir.path().join("ward");
+    for rel in ["locations.yaml", "maps/ward.yaml", "maps/ward.pgm"] {
+        let to = ward.join(rel);
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        std::fs::copy(root().join(rel), to).unwrap();
+    }
+    std::fs::create_dir_all(ward.join("templates")).unwrap();
+    for e in std::fs::read_dir(root().join("templates")).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), ward.join("templates").join(e.file_name())).unwrap();
+    }
+    std::fs::create_dir_all(ward.join("missions")).unwrap();
+    let mission = ward.join("missions/probe.yaml");
+    std::fs::write(
+        &mission,
+        "mission: probe\ntree:\n  sequence:\n    - navigat: or_3\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("init.lua"), config).unwrap();
+    std::fs::write(
+        dir.path().join("probe.lua"),
+        r#"local ok = vim.wait(20000, function() return #vim.diagnostic.get(0) > 0 end, 100)
+local out = {}
+for _, d in ipairs(vim.diagnostic.get(0)) do
+  table.insert(out, string.format("%d:%d %s", d.lnum + 1, d.col + 1, (d.message:gsub("\n.*", ""))))
+end
+io.stdout:write((ok and "ATTACHED " or "NONE ") .. table.concat(out, " | ") .. "\n")
+vim.cmd("qa!")
+"#,
+    )
+    .unwrap();
+    let bin_dir = std::path::Path::new(env!("CARGO_BIN_EXE_errand"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let path = format!(
+        "{}:{}",
+        bin_dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let o = std::process::Command::new(nvim)
+        .args(["--headless", "-n", "-i", "NONE", "-u"])
+        .arg(dir.path().join("init.lua"))
+        .arg(&mission)
+        .arg("-c")
+        .arg(format!(
+            "luafile {}",
+            dir.path().join("probe.lua").display()
+        ))
+        .env("PATH", path)
+        .env("HOME", dir.path())
+        .env("XDG_STATE_HOME", dir.path().join("state"))
+        .env("XDG_DATA_HOME", dir.path().join("data"))
+        .current_dir(dir.path())
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("ATTACHED 4:7 unknown node `navigat`"),
+        "stdout: {out}\nstderr: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

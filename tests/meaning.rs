@@ -412,3 +412,95 @@ fn a_report_of_what_the_mission_does_not_have_is_a_check_error() {
     assert!(err.contains("r.yaml:6:10: `report:` names `lapz`"), "{err}");
     assert!(err.contains("r.yaml:6:16: `target` holds any"), "{err}");
 }
+
+/// A copy of the demo ward in a temp dir: locations, map, templates, the fetch mission.
+fn ward_copy() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = |rel: &str| {
+        let to = dir.path().join(rel);
+        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
+        std::fs::copy(root().join(rel), &to).unwrap();
+    };
+    for f in [
+        "locations.yaml",
+        "maps/ward.yaml",
+        "maps/ward.pgm",
+        "missions/fetch.yaml",
+    ] {
+        copy(f);
+    }
+    for e in std::fs::read_dir(root().join("templates")).unwrap() {
+        let name = e.unwrap().file_name();
+        copy(&format!("templates/{}", name.to_str().unwrap()));
+    }
+    dir
+}
+
+#[test]
+fn serve_finds_its_mission_and_keeps_its_journal_beside_the_ward() {
+    let ward = ward_copy();
+    let elsewhere = tempfile::tempdir().unwrap();
+    let l = ward.path().join("locations.yaml");
+    // No such port: the server stops there, after it has found the mission and opened the
+    // journal, both beside the ward, not in the directory it was started from.
+    let o = errand_in(
+        elsewhere.path(),
+        &[
+            "serve",
+            "--locations",
+            l.to_str().unwrap(),
+            "--port",
+            "/nonexistent/tty",
+        ],
+    );
+    assert_ne!(o.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("fetch.yaml"), "the mission was found: {err}");
+    assert!(
+        ward.path().join("errand-journal.jsonl").exists(),
+        "the journal is beside the ward: {err}"
+    );
+    assert!(
+        std::fs::read_dir(elsewhere.path())
+            .unwrap()
+            .next()
+            .is_none(),
+        "nothing written where it was started"
+    );
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly_and_help_fits_the_terminal() {
+    use std::io::Read;
+    // Both write more than a pipe holds (64 KiB), so the write after the close fails.
+    for args in [&["completions", "bash"][..], &["completions", "zsh"][..]] {
+        let mut child = std::process::Command::new(support::BIN)
+            .args(args)
+            .current_dir(root())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Read a little, then close the pipe, as `| head -1` does.
+        let mut first = [0u8; 16];
+        child
+            .stdout
+            .as_mut()
+            .unwrap()
+            .read_exact(&mut first)
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.is_empty(), "{args:?} said on a closed pipe: {err}");
+    }
+    let o = std::process::Command::new(support::BIN)
+        .args(["run", "--help"])
+        .env("COLUMNS", "60")
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&o.stdout);
+    let widest = help.lines().map(|l| l.chars().count()).max().unwrap_or(0);
+    assert!(widest <= 60, "a line of {widest} characters:\n{help}");
+    assert!(help.contains("--locations"), "{help}");
+}

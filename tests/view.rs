@@ -177,7 +177,13 @@ fn a_live_run_pauses_steps_speeds_up_ends_and_replays_with_seeking() {
     assert!(s.contains("×2"), "the speed in the footer:\n{s}");
     // Pause: time stands still, and the trace so far is on disk (tail -f would show it).
     tmux.keys(&["Space"]);
-    let s = tmux.wait_for("PAUSED", LONG, |s| s.contains("PAUSED"));
+    let s = tmux.wait_for("PAUSED in the title", LONG, |s| {
+        s.lines().next().is_some_and(|l| l.contains("PAUSED"))
+    });
+    assert!(
+        !s.lines().next().unwrap_or("").contains("running"),
+        "the title says PAUSED, not running (#36):\n{s}"
+    );
     let paused_at = title_time(&s);
     std::thread::sleep(Duration::from_millis(700));
     let s = tmux.screen();
@@ -608,6 +614,29 @@ fn a_trace_exported_as_mcap_has_each_kind_of_event_on_its_channel() {
         img.width(),
         img.height()
     );
+    // The ward's map, so Foxglove draws the walls (#36): a grid of the map's size whose
+    // cells are the map's, the bottom row first, walls 100 and free floor 0.
+    assert_eq!(topics["/map"], 1);
+    assert_eq!(schemas["/map"], "foxglove.Grid");
+    let grid = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|m| m.channel.topic == "/map")
+        .unwrap();
+    let g: serde_json::Value = serde_json::from_slice(&grid.data).unwrap();
+    let cells = base64::engine::general_purpose::STANDARD
+        .decode(g["data"].as_str().unwrap())
+        .unwrap();
+    let cols = g["column_count"].as_u64().unwrap() as usize;
+    assert!(
+        cols > 10 && cells.len().is_multiple_of(cols),
+        "{cols} {}",
+        cells.len()
+    );
+    let walls = cells.iter().filter(|&&c| c == 100).count();
+    let free = cells.iter().filter(|&&c| c == 0).count();
+    assert!(walls > 100 && free > walls, "walls {walls}, free {free}");
+    assert_eq!(g["frame_id"], "map");
     // The summary section agrees (Foxglove reads it to list the channels).
     let summary = mcap::Summary::read(&bytes)
         .unwrap()

@@ -97,7 +97,7 @@ impl From<Diagnostic> for Failure {
 pub type Outcome = Result<ExitCode, Failure>;
 
 /// Why stdout could not be written, once it could not.
-static STDOUT_FAILED: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
+static STDOUT_FAILED: std::sync::Mutex<Option<std::io::Error>> = std::sync::Mutex::new(None);
 
 /// Writes to stdout; after a failure (a closed pipe, a full disk) nothing more is tried.
 /// Everything a command writes on stdout goes through [`errand::diag::printable`]: a name or a
@@ -118,16 +118,22 @@ pub fn write_raw(text: &str) {
     }
     let mut out = std::io::stdout().lock();
     if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        *failed = Some(e.to_string());
+        *failed = Some(e);
     }
 }
 
 /// The one place an outcome becomes an exit code.
 pub fn finish(outcome: Outcome) -> ExitCode {
     let stdout_failed = STDOUT_FAILED.lock().ok().and_then(|mut f| f.take());
-    if let (Some(why), Ok(_)) = (&stdout_failed, &outcome) {
-        warnln!("error: cannot write the output: {why}");
-        return ExitCode::from(1);
+    match (&stdout_failed, &outcome) {
+        // The reader went away (`errand … | head`): that is the reader's choice, and the
+        // command ends quietly, as grep does.
+        (Some(e), _) if e.kind() == std::io::ErrorKind::BrokenPipe => {}
+        (Some(why), Ok(_)) => {
+            warnln!("error: cannot write the output: {why}");
+            return ExitCode::from(1);
+        }
+        _ => {}
     }
     match outcome {
         Ok(code) => code,

@@ -66,7 +66,8 @@ pub fn render(locations: &Path, a: &RenderArgs) -> Outcome {
             .truth
             .last()
             .or(log.estimate.last())
-            .map(|&p| (p, format!("{node}: {why}")));
+            .map(|&p| (p, errand::render::failure_label(node, why)));
+        caption.lines.push(format!("failed at {node}"));
     }
     let img = errand::render::explain(&img, &ward.map, &caption);
     let inputs = [a.trace.as_path(), locations, &ward.map_path];

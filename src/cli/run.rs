@@ -259,7 +259,8 @@ fn draw_run(
             .truth
             .last()
             .or(log.estimate.last())
-            .map(|&p| (p, format!("{}: {}", f.path, f.reason)));
+            .map(|&p| (p, errand::render::failure_label(&f.path, &f.reason)));
+        caption.lines.push(format!("failed at {}", f.path));
     }
     let img = errand::render::explain(&img, &ward.map, &caption);
     super::save_png(&img, png, "run::png")?;

@@ -21,12 +21,14 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 115_200)]
     baud: u32,
     /// The mission each request runs: its `item`, `from` and `to` parameters come from
-    /// `FETCH <item> [FROM <location>] [TO <location>]`.
-    #[arg(long, default_value = "missions/fetch.yaml", value_name = "FILE")]
-    mission: PathBuf,
-    /// Where accepted requests are kept (JSON lines, fsync'd before each OK).
-    #[arg(long, default_value = "errand-journal.jsonl", value_name = "FILE")]
-    journal: PathBuf,
+    /// `FETCH <item> [FROM <location>] [TO <location>]` [default: missions/fetch.yaml beside
+    /// the ward's locations.yaml].
+    #[arg(long, value_name = "FILE")]
+    mission: Option<PathBuf>,
+    /// Where accepted requests are kept (JSON lines, fsync'd before each OK) [default:
+    /// errand-journal.jsonl beside the ward's locations.yaml].
+    #[arg(long, value_name = "FILE")]
+    journal: Option<PathBuf>,
     /// The robot: `sim`, `serial:PATH[@BAUD]` or `tcp:HOST:PORT`.
     #[arg(long, default_value = "sim", value_name = "ROBOT")]
     robot: String,
@@ -52,9 +54,23 @@ pub struct ServeArgs {
 }
 
 impl ServeArgs {
-    /// The mission file.
-    pub fn mission(&self) -> &std::path::Path {
-        &self.mission
+    /// The mission file, when one is given.
+    pub fn mission(&self) -> Option<&std::path::Path> {
+        self.mission.as_deref()
+    }
+
+    /// The mission file and the journal: as given, else beside the ward's `locations.yaml`
+    /// (wherever the server is started from).
+    fn paths(&self, locations: &Path) -> (PathBuf, PathBuf) {
+        let ward = locations.parent().unwrap_or(Path::new("."));
+        (
+            self.mission
+                .clone()
+                .unwrap_or_else(|| ward.join("missions/fetch.yaml")),
+            self.journal
+                .clone()
+                .unwrap_or_else(|| ward.join("errand-journal.jsonl")),
+        )
     }
 }
 
@@ -68,13 +84,14 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     let ward = super::usable_ward(locations)?;
     let scenario = super::scenario(a.world.scenario.as_deref())?;
     let specs = errand::actions::declared::<()>().specs();
-    let mission = errand::mission::load_in(&a.mission, &specs, &ward)?;
+    let (mission_path, journal_path) = a.paths(locations);
+    let mission = errand::mission::load_in(&mission_path, &specs, &ward)?;
     if !mission.params.iter().any(|p| p.name == "item") {
         return Err(Diagnostic::new(
             "serve::mission",
             format!(
                 "{} has no `item` parameter for FETCH <item> to set",
-                a.mission.display()
+                mission_path.display()
             ),
         )
         .with_help(
@@ -86,11 +103,11 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     if !problems.is_empty() {
         return Err(problems.into());
     }
-    let (journal, replay) = errand::link::journal::Journal::open(&a.journal)?;
+    let (journal, replay) = errand::link::journal::Journal::open(&journal_path)?;
     if replay.torn {
         warnln!(
             "serve: dropped a torn last line from {} (written when a crash interrupted it; never acknowledged)",
-            a.journal.display()
+            journal.path().display()
         );
     }
     let live = a.live && super::live::available();
@@ -109,7 +126,7 @@ pub fn serve(locations: &Path, a: &ServeArgs) -> Outcome {
     let cfg = ServeConfig {
         port: a.port.clone(),
         baud: a.baud,
-        mission: a.mission.clone(),
+        mission: mission_path.clone(),
         ward,
         seed: if robot.is_some() { 0 } else { a.world.seed },
         period: errand::bt::seconds(1.0 / a.pace.rate),
@@ -158,6 +175,7 @@ fn serve_live<R: errand::robot::Robot + 'static>(
 ) -> Result<Result<(), errand::link::server::ServeError>, Failure> {
     // The terminal closing stops the server too.
     let _ = signal_hook::flag::register(signal_hook::consts::SIGHUP, stop.clone());
+    let journal_shown = journal.path().to_path_buf();
     let (tx, rx) = std::sync::mpsc::channel();
     super::log_to_view(tx.clone());
     let quit = Arc::new(std::sync::atomic::AtomicBool::new(false));
@@ -200,7 +218,7 @@ fn serve_live<R: errand::robot::Robot + 'static>(
             s.done,
             s.failed,
             s.waiting,
-            a.journal.display(),
+            journal_shown.display(),
             s.lines
                 .back()
                 .map(|(_, _, l)| format!("; last said: {l}"))
@@ -244,7 +262,7 @@ fn serve_on<R: errand::robot::Robot + 'static>(
                 "serve: taking requests on {} ({} baud), journal {}",
                 a.port,
                 a.baud,
-                a.journal.display()
+                journal.path().display()
             );
             errand::link::server::serve(cfg, journal, replay, stop, robots)
         }

@@ -59,12 +59,30 @@ pub fn trace(locations: &Path, command: &TraceCommand) -> Outcome {
     match command {
         TraceCommand::Replay(a) => replay(locations, a),
         TraceCommand::Summary(a) => summary(a),
-        TraceCommand::Export(a) => export(a),
+        TraceCommand::Export(a) => export(locations, a),
     }
 }
 
-fn export(a: &ExportArgs) -> Outcome {
+fn export(locations: &Path, a: &ExportArgs) -> Outcome {
     let events = read(&a.trace, ["trace::read", "trace::line"])?;
+    // The ward's map goes on `/map`, so Foxglove shows the walls; a trace from elsewhere is
+    // still exported, without it, and says so.
+    let map = match super::usable_ward(locations) {
+        Ok(w) => Some(errand::trace::mcap::MapGrid {
+            width: w.map.width,
+            height: w.map.height,
+            resolution: w.map.resolution,
+            origin: w.map.origin,
+            cells: w.map.ros_data(),
+        }),
+        Err(_) => {
+            note!(
+                "note: no usable ward at {}: the export has no /map",
+                locations.display()
+            );
+            None
+        }
+    };
     super::output_file(
         &a.mcap,
         super::OutputKind::Mcap,
@@ -78,13 +96,13 @@ fn export(a: &ExportArgs) -> Outcome {
             format!("cannot write {}: {e}", a.mcap.display()),
         )
     })?;
-    let counts =
-        errand::trace::mcap::write(&events, std::io::BufWriter::new(file)).map_err(|e| {
-            super::problem(
-                "trace::mcap",
-                format!("writing {} failed: {e}", a.mcap.display()),
-            )
-        })?;
+    let counts = errand::trace::mcap::write(&events, map.as_ref(), std::io::BufWriter::new(file))
+        .map_err(|e| {
+        super::problem(
+            "trace::mcap",
+            format!("writing {} failed: {e}", a.mcap.display()),
+        )
+    })?;
     let total: u64 = counts.values().sum();
     note!(
         "{}: {} on {} (open it in Foxglove)",

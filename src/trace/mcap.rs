@@ -1,8 +1,9 @@
 //! A trace as MCAP, for Foxglove: one JSON-encoded channel with a JSON Schema per kind of
 //! event. Foxglove's own schemas where one fits (`foxglove.PoseInFrame` for the poses,
 //! `foxglove.PosesInFrame` for the planned path, `foxglove.Log`, `foxglove.CompressedImage` for
-//! the tray camera's pictures), errand's own for the rest (node status changes, sonar ranges,
-//! identify results, the blackboard). Times are mission time since the run's start.
+//! the tray camera's pictures, `foxglove.Grid` for the ward's map on `/map` so the walls show),
+//! errand's own for the rest (node status changes, sonar ranges, identify results, the
+//! blackboard). Times are mission time since the run's start.
 
 use std::collections::BTreeMap;
 use std::io::{Seek, Write};
@@ -205,8 +206,65 @@ pub fn messages(e: &Event, sonar_angles: &[f64]) -> Vec<(&'static str, Value)> {
 /// How many messages went to each topic.
 pub type Counts = BTreeMap<String, u64>;
 
-/// Writes `events` to `w` as MCAP; the messages written per topic.
-pub fn write<W: Write + Seek>(events: &[Event], w: W) -> Result<Counts, String> {
+/// The ward's map as plain data (this module knows nothing of wards): cells row by row from
+/// the bottom, as `nav_msgs/OccupancyGrid` has them: −1 unknown, 0 free … 100 occupied.
+#[derive(Debug, Clone)]
+pub struct MapGrid {
+    /// Columns.
+    pub width: u32,
+    /// Rows.
+    pub height: u32,
+    /// Metres per cell.
+    pub resolution: f64,
+    /// `[x, y, yaw]` of the lower-left corner.
+    pub origin: [f64; 3],
+    /// `width × height` cells, the bottom row first.
+    pub cells: Vec<i8>,
+}
+
+fn grid_schema() -> Value {
+    let t = time_schema();
+    json!({"title": "foxglove.Grid", "description": "The ward's map: one byte a cell, 0 free, 100 wall, 255 unknown", "type": "object",
+        "properties": {
+            "timestamp": t, "frame_id": {"type": "string"}, "pose": pose_schema(),
+            "column_count": {"type": "integer", "minimum": 0},
+            "cell_size": {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}}, "required": ["x", "y"]},
+            "row_stride": {"type": "integer", "minimum": 0}, "cell_stride": {"type": "integer", "minimum": 0},
+            "fields": {"type": "array", "items": {"type": "object", "properties": {"name": {"type": "string"}, "offset": {"type": "integer", "minimum": 0}, "type": {"type": "integer", "minimum": 0}}, "required": ["name", "offset", "type"]}},
+            "data": {"type": "string", "contentEncoding": "base64"},
+        },
+        "required": ["timestamp", "frame_id", "pose", "column_count", "cell_size", "row_stride", "cell_stride", "fields", "data"]})
+}
+
+/// The map as a `foxglove.Grid` message.
+fn grid_message(m: &MapGrid) -> Value {
+    use base64::Engine as _;
+    let bytes: Vec<u8> = m
+        .cells
+        .iter()
+        .map(|&c| if c < 0 { 255 } else { c as u8 })
+        .collect();
+    let yaw = m.origin[2];
+    json!({
+        "timestamp": stamp(0.0), "frame_id": FRAME,
+        "pose": {"position": {"x": m.origin[0], "y": m.origin[1], "z": 0.0},
+                 "orientation": {"x": 0.0, "y": 0.0, "z": (yaw / 2.0).sin(), "w": (yaw / 2.0).cos()}},
+        "column_count": m.width,
+        "cell_size": {"x": m.resolution, "y": m.resolution},
+        "row_stride": m.width, "cell_stride": 1,
+        // 1: UINT8 in foxglove.NumericType.
+        "fields": [{"name": "occupancy", "offset": 0, "type": 1}],
+        "data": base64::engine::general_purpose::STANDARD.encode(bytes),
+    })
+}
+
+/// Writes `events` to `w` as MCAP, with `map` on `/map` when given; the messages written per
+/// topic.
+pub fn write<W: Write + Seek>(
+    events: &[Event],
+    map: Option<&MapGrid>,
+    w: W,
+) -> Result<Counts, String> {
     let err = |e: mcap::McapError| e.to_string();
     let opts = mcap::WriteOptions::new()
         .compression(None)
@@ -238,6 +296,27 @@ pub fn write<W: Write + Seek>(events: &[Event], w: W) -> Result<Counts, String> 
         .filter_map(|v| v.as_f64())
         .collect();
     let mut counts = Counts::new();
+    if let Some(m) = map {
+        let data = serde_json::to_vec(&grid_schema()).map_err(|e| e.to_string())?;
+        let sid = out
+            .add_schema("foxglove.Grid", "jsonschema", &data)
+            .map_err(err)?;
+        let channel_id = out
+            .add_channel(sid, "/map", "json", &BTreeMap::new())
+            .map_err(err)?;
+        let data = serde_json::to_vec(&grid_message(m)).map_err(|e| e.to_string())?;
+        out.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id,
+                sequence: 0,
+                log_time: 0,
+                publish_time: 0,
+            },
+            &data,
+        )
+        .map_err(err)?;
+        counts.insert("/map".into(), 1);
+    }
     for e in events {
         for (topic, msg) in messages(e, &sonar_angles) {
             let Some(&channel_id) = ids.get(topic) else {

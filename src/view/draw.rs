@@ -83,6 +83,11 @@ fn title_line(view: &View, footer: &Footer) -> Line<'static> {
         None if view.serving.is_some() && view.rows.is_empty() => {
             Span::styled("waiting for requests", Style::new().fg(Color::Gray))
         }
+        // Paused (the footer's pace says so): the title says it too, not "running".
+        None if footer.pace == "PAUSED" => Span::styled(
+            "PAUSED",
+            Style::new().fg(Color::Yellow).add_modifier(Modifier::BOLD),
+        ),
         None => Span::styled("running", Style::new().fg(Color::Yellow)),
         Some(o) if o.status == "success" => Span::styled(
             "SUCCESS",
