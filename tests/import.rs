@@ -180,10 +180,94 @@ fn behaviortree_cpp_constructs_map_to_their_errand_nodes() {
     assert_eq!(o.status.code(), Some(1));
     let err = text(&o.stderr)
         .split_whitespace()
+        .filter(|w| *w != "│")
         .collect::<Vec<_>>()
         .join(" ");
     assert!(
-        err.contains("t.xml:4: `SaySomething` is not a node errand has"),
+        err.contains("t.xml:4: a node errand does not have: `SaySomething` (line 4)"),
         "{err}"
     );
+}
+
+/// #36: BT.CPP's include test trees follow their `<include path>`s (`../` within the tree of the
+/// file imported), a file of several trees takes `--tree`, and every node errand does not
+/// have is listed at once.
+#[test]
+fn includes_are_followed_trees_chosen_and_every_unknown_node_listed_at_once() {
+    let trees = support::shared_data("bt_xml/btcpp/files/tests/trees");
+    let run = |args: &[&str]| {
+        let o = errand(args);
+        // The report's words, its frame and wrapping left out.
+        let err: String = text(&o.stderr)
+            .split_whitespace()
+            .filter(|w| *w != "│")
+            .collect::<Vec<_>>()
+            .join(" ");
+        (o.status.code(), text(&o.stdout), err)
+    };
+    for f in [
+        "parent_include_child.xml",
+        "parent_include_child_include_child.xml",
+        "parent_include_child_include_sibling.xml",
+        "parent_include_child_include_parent.xml",
+    ] {
+        let p = trees.join(f);
+        let (code, yaml, err) = run(&["import", "btcpp", p.to_str().unwrap()]);
+        assert_eq!(code, Some(0), "{f}: {err}");
+        // The included trees are inlined: no SubTree is left, their leaves are there.
+        assert!(yaml.starts_with("mission: "), "{f}:\n{yaml}");
+        assert!(yaml.matches("wait: 0s").count() >= 2, "{f}:\n{yaml}");
+    }
+    // Imported on its own, a child that includes `../` leaves the directory it was given in.
+    let child = trees.join("child/child_include_parent.xml");
+    let (code, _, err) = run(&["import", "btcpp", child.to_str().unwrap()]);
+    assert_eq!(code, Some(1));
+    let one = err.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(one.contains("child_include_parent.xml:2:"), "{one}");
+    assert!(one.contains("--allow-outside"), "{one}");
+    let (code, _, err) = run(&[
+        "--allow-outside",
+        "import",
+        "btcpp",
+        child.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+
+    // Several trees: which one is asked for, and `--tree` chooses.
+    let dir = tempfile::tempdir().unwrap();
+    let two = dir.path().join("two.xml");
+    std::fs::write(
+        &two,
+        "<root BTCPP_format=\"4\">\n  <BehaviorTree ID=\"First\"><Sleep msec=\"100\"/></BehaviorTree>\n  <BehaviorTree ID=\"Second\"><AlwaysSuccess/></BehaviorTree>\n</root>\n",
+    )
+    .unwrap();
+    let (code, _, err) = run(&["import", "btcpp", two.to_str().unwrap()]);
+    assert_eq!(code, Some(1));
+    let one = err.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(
+        one.contains("`First`, `Second`") && one.contains("--tree"),
+        "{one}"
+    );
+    let (code, yaml, err) = run(&["import", "btcpp", two.to_str().unwrap(), "--tree", "Second"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(yaml.starts_with("mission: Second"), "{yaml}");
+    let (code, _, err) = run(&["import", "btcpp", two.to_str().unwrap(), "--tree", "Third"]);
+    assert_eq!(code, Some(1));
+    assert!(err.contains("no such tree"), "{err}");
+
+    // The crossing-door example: its five custom nodes, each with its line, in one message.
+    let door = support::shared_data("bt_xml/btcpp/examples_embedded/t05_crossdoor__L13.xml");
+    let (code, _, err) = run(&["import", "btcpp", door.to_str().unwrap()]);
+    assert_eq!(code, Some(1));
+    let one = err.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(one.contains("5 nodes errand does not have"), "{one}");
+    for (n, l) in [
+        ("IsDoorClosed", 7),
+        ("PassThroughDoor", 11),
+        ("OpenDoor", 17),
+        ("PickLock", 19),
+        ("SmashDoor", 21),
+    ] {
+        assert!(one.contains(&format!("`{n}` (line {l})")), "{n}: {one}");
+    }
 }

@@ -6,11 +6,15 @@
 //! `Timeout`, `Delay`, `KeepRunningUntilFailure`), `Sleep`, `AlwaysSuccess`, `AlwaysFailure`,
 //! `Script`, `ScriptCondition`, `SubTree` (inlined, without port remapping), `_skipIf`, errand's
 //! own nodes and actions as `tree --format btcpp` writes them (with their `{port}` values), and
-//! the main tree's `<SubTree>` model as the mission's parameters. Everything else — a custom
-//! action errand does not have, `_successIf`, remapped subtree ports — is refused by name.
+//! the main tree's `<SubTree>` model as the mission's parameters. `<include path>` is followed
+//! as BehaviorTree.CPP does (relative to the including file), staying inside the directory of
+//! the file imported unless `--allow-outside`; a file of several trees takes `--tree ID`.
+//! Everything else — a custom action errand does not have, `_successIf`, remapped subtree
+//! ports — is refused by name, every node errand does not have listed at once.
 //! The YAML is checked by the mission loader before it is given back.
 
 use std::fmt::Write;
+use std::path::{Path, PathBuf};
 
 use roxmltree::{Document, Node};
 
@@ -24,11 +28,17 @@ pub struct Refused {
     pub line: u32,
     /// What cannot be mapped, and why.
     pub why: String,
+    /// The included file the line is in (`None`: the file imported).
+    pub file: Option<String>,
 }
 
 fn refuse<T>(n: Node, why: String) -> Result<T, Refused> {
     let line = n.document().text_pos_at(n.range().start).row;
-    Err(Refused { line, why })
+    Err(Refused {
+        line,
+        why,
+        file: None,
+    })
 }
 
 /// A YAML scalar: quoted unless it is plainly safe.
@@ -73,7 +83,12 @@ fn millis(v: &str) -> Option<String> {
 }
 
 struct Importer<'a, 'd> {
-    doc: &'a Document<'d>,
+    /// The file imported first, then every file it includes (and they include).
+    docs: &'a [Document<'d>],
+    /// Their names as shown (relative to the file imported).
+    names: &'a [String],
+    /// Nodes errand does not have: (file, line, name), all reported at once.
+    unknown: Vec<(Option<String>, u32, String)>,
     actions: &'a [ActionSpec],
     /// Subtrees being inlined (a cycle is refused).
     stack: Vec<String>,
@@ -89,11 +104,23 @@ const BLACKBOARD: &str = "errand blackboard";
 const SKIPPED_ATTRS: &[&str] = &["name", "_skipIf", "ID", "_description"];
 
 impl<'a, 'd> Importer<'a, 'd> {
+    /// The tree `id`, from the file imported or one it includes.
     fn tree(&self, id: &str) -> Option<Node<'a, 'd>> {
-        let doc: &'a Document<'d> = self.doc;
-        doc.root_element()
-            .children()
-            .find(|n| n.has_tag_name("BehaviorTree") && n.attribute("ID") == Some(id))
+        let docs: &'a [Document<'d>] = self.docs;
+        docs.iter().find_map(|d| {
+            d.root_element()
+                .children()
+                .find(|n| n.has_tag_name("BehaviorTree") && n.attribute("ID") == Some(id))
+        })
+    }
+
+    /// The name of the included file `n` is in (`None`: the file imported).
+    fn file_of(&self, n: Node<'a, 'd>) -> Option<String> {
+        let k = self
+            .docs
+            .iter()
+            .position(|d| std::ptr::eq(n.document(), d))?;
+        (k > 0).then(|| self.names.get(k).cloned()).flatten()
     }
 
     fn elements<'n>(n: Node<'n, 'd>) -> Vec<Node<'n, 'd>> {
@@ -249,6 +276,14 @@ impl<'a, 'd> Importer<'a, 'd> {
                 ),
                 false,
             ),
+            // (A name like one of errand's own nodes, Nav2's `Wait`, is a custom node too.)
+            other if self.actions.iter().all(|a| a.name != other) => {
+                // Listed with every other one at the end; the rest of the tree is still read.
+                let line = n.document().text_pos_at(n.range().start).row;
+                let file = self.file_of(n);
+                self.unknown.push((file, line, other.to_string()));
+                ("wait: 0s".into(), false)
+            }
             other => (self.action_line(n, other)?, false),
         };
         let _ = writeln!(out, "{pad}- {line}");
@@ -259,6 +294,16 @@ impl<'a, 'd> Importer<'a, 'd> {
             // `do:` takes one node, not a list of one.
             out.push_str(&as_value(&inner, indent + 6));
         } else if !kids.is_empty() {
+            if self.unknown.last().is_some_and(|(_, l, t)| {
+                t == tag && *l == n.document().text_pos_at(n.range().start).row
+            }) {
+                // An unknown node with children (a custom control): its children are read too.
+                for c in kids {
+                    let mut ignored = String::new();
+                    self.node(c, indent + 4, &mut ignored)?;
+                }
+                return Ok(());
+            }
             return refuse(n, format!("`{tag}` takes no children"));
         }
         out.push_str(&head);
@@ -348,7 +393,9 @@ impl<'a, 'd> Importer<'a, 'd> {
         let Some(t) = self.tree(id) else {
             return refuse(
                 n,
-                format!("there is no `<BehaviorTree ID=\"{id}\">` in this file"),
+                format!(
+                    "there is no `<BehaviorTree ID=\"{id}\">` in this file or the files it includes"
+                ),
             );
         };
         let roots = Self::elements(t);
@@ -356,7 +403,13 @@ impl<'a, 'd> Importer<'a, 'd> {
             return refuse(t, format!("`{id}` must have one root node"));
         };
         self.stack.push(id.to_string());
-        let r = self.node(*root, indent, out);
+        let file = self.file_of(t);
+        let r = self.node(*root, indent, out).map_err(|mut e| {
+            if e.file.is_none() {
+                e.file.clone_from(&file);
+            }
+            e
+        });
         self.stack.pop();
         r
     }
@@ -411,12 +464,128 @@ impl<'a, 'd> Importer<'a, 'd> {
     }
 }
 
+/// How a tree is imported.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Options<'o> {
+    /// The file the XML was read from: its `<include path>`s are relative to it.
+    pub path: Option<&'o Path>,
+    /// The tree to import (`--tree ID`), when the file holds several.
+    pub tree: Option<&'o str>,
+}
+
 /// The mission (YAML text) for the BehaviorTree.CPP XML `xml`, named after its main tree.
 pub fn btcpp(xml: &str, actions: &[ActionSpec]) -> Result<String, Refused> {
-    let doc = Document::parse(xml).map_err(|e| Refused {
+    btcpp_with(xml, actions, Options::default())
+}
+
+fn not_xml(e: &roxmltree::Error, file: Option<String>) -> Refused {
+    Refused {
         line: e.pos().row,
         why: format!("not XML: {e}"),
-    })?;
+        file,
+    }
+}
+
+/// Every file `text` (at `path`) includes, and they include, each once, in the order met:
+/// (path, name as shown, text).
+fn includes(
+    text: &str,
+    path: &Path,
+    base: &Path,
+    out: &mut Vec<(PathBuf, String, String)>,
+) -> Result<(), Refused> {
+    let here = (out.len() > 1)
+        .then(|| out.last().map(|o| o.1.clone()))
+        .flatten();
+    let doc = Document::parse(text).map_err(|e| not_xml(&e, here.clone()))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let found: Vec<(u32, Option<String>, Option<String>)> = doc
+        .root_element()
+        .children()
+        .filter(|n| n.has_tag_name("include"))
+        .map(|n| {
+            (
+                doc.text_pos_at(n.range().start).row,
+                n.attribute("path").map(str::to_string),
+                n.attribute("ros_pkg").map(str::to_string),
+            )
+        })
+        .collect();
+    for (line, inc, pkg) in found {
+        let at = |why: String| Refused {
+            line,
+            why,
+            file: here.clone(),
+        };
+        if let Some(pkg) = pkg {
+            return Err(at(format!(
+                "`<include ros_pkg=\"{pkg}\">` needs a ROS installation to find the package; write the file's path instead"
+            )));
+        }
+        let Some(inc) = inc else {
+            return Err(at("`<include>` needs `path`".into()));
+        };
+        let p = dir.join(&inc);
+        if let Err(o) = crate::diag::inside(&p, base) {
+            return Err(at(format!(
+                "`<include path=\"{inc}\">`: {o} (--allow-outside follows it)"
+            )));
+        }
+        let real = std::fs::canonicalize(&p).map_err(|e| {
+            at(format!(
+                "`<include path=\"{inc}\">`: cannot read {}: {e}",
+                p.display()
+            ))
+        })?;
+        if out.iter().any(|(q, ..)| *q == real) {
+            continue; // included already (a file that includes its includer, too)
+        }
+        let name = real
+            .strip_prefix(base)
+            .map_or_else(|_| real.display().to_string(), |r| r.display().to_string());
+        let file = crate::diag::read_text(&p, &name, "import::read", "an included tree")
+            .map_err(|d| at(d.message.clone()))?;
+        let t = file.text().to_string();
+        out.push((real.clone(), name, t.clone()));
+        includes(&t, &real, base, out)?;
+    }
+    Ok(())
+}
+
+/// [`btcpp`], with the file's includes followed and the tree chosen.
+pub fn btcpp_with(xml: &str, actions: &[ActionSpec], opts: Options<'_>) -> Result<String, Refused> {
+    let doc = Document::parse(xml).map_err(|e| not_xml(&e, None))?;
+    // The files it includes, read first: every tree in them may be a `SubTree`.
+    let mut sources: Vec<(PathBuf, String, String)> = Vec::new();
+    let has_includes = doc
+        .root_element()
+        .children()
+        .any(|n| n.has_tag_name("include"));
+    if has_includes {
+        let Some(path) = opts.path else {
+            return refuse(
+                doc.root_element(),
+                "`<include>` needs the file's path: import the file itself".into(),
+            );
+        };
+        let real = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+        let base = real.parent().unwrap_or(Path::new(".")).to_path_buf();
+        sources.push((real.clone(), String::new(), xml.to_string()));
+        includes(xml, &real, &base, &mut sources)?;
+    }
+    let mut docs = vec![doc];
+    for (_, name, text) in sources.iter().skip(1) {
+        docs.push(Document::parse(text).map_err(|e| not_xml(&e, Some(name.clone())))?);
+    }
+    let mut names = vec![String::new()];
+    names.extend(sources.iter().skip(1).map(|s| s.1.clone()));
+    let Some(doc) = docs.first() else {
+        return Err(Refused {
+            line: 0,
+            why: "nothing to import".into(),
+            file: None,
+        });
+    };
     let root = doc.root_element();
     if !root.has_tag_name("root") {
         return refuse(
@@ -433,13 +602,32 @@ pub fn btcpp(xml: &str, actions: &[ActionSpec]) -> Result<String, Refused> {
         .children()
         .filter(|n| n.has_tag_name("BehaviorTree"))
         .collect();
-    let main = match root.attribute("main_tree_to_execute") {
-        Some(id) => trees
-            .iter()
-            .find(|t| t.attribute("ID") == Some(id))
-            .copied(),
-        None if trees.len() == 1 => trees.first().copied(),
-        None => trees
+    let all: Vec<Node> = docs
+        .iter()
+        .flat_map(|d| d.root_element().children())
+        .filter(|n| n.has_tag_name("BehaviorTree"))
+        .collect();
+    let ids = |ts: &[Node]| -> String {
+        ts.iter()
+            .filter_map(|t| t.attribute("ID"))
+            .map(|i| format!("`{i}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let by_id = |id: &str| all.iter().find(|t| t.attribute("ID") == Some(id)).copied();
+    let main = match (opts.tree, root.attribute("main_tree_to_execute")) {
+        (Some(id), _) => match by_id(id) {
+            Some(t) => Some(t),
+            None => {
+                return refuse(
+                    root,
+                    format!("--tree {id}: no such tree; there are {}", ids(&all)),
+                );
+            }
+        },
+        (None, Some(id)) => by_id(id),
+        (None, None) if trees.len() == 1 => trees.first().copied(),
+        (None, None) => trees
             .iter()
             .find(|t| t.attribute("ID") == Some("MainTree"))
             .copied(),
@@ -448,8 +636,8 @@ pub fn btcpp(xml: &str, actions: &[ActionSpec]) -> Result<String, Refused> {
         return refuse(
             root,
             format!(
-                "which tree is the mission? {} trees and no `main_tree_to_execute`",
-                trees.len()
+                "which tree is the mission? this file has {} and no `main_tree_to_execute`: `--tree ID` chooses",
+                ids(&trees)
             ),
         );
     };
@@ -459,7 +647,9 @@ pub fn btcpp(xml: &str, actions: &[ActionSpec]) -> Result<String, Refused> {
         return refuse(main, format!("`{id}` must have one root node"));
     };
     let mut im = Importer {
-        doc: &doc,
+        docs: &docs,
+        names: &names,
+        unknown: Vec::new(),
         actions,
         stack: vec![id.clone()],
         assigned: Vec::new(),
@@ -467,6 +657,34 @@ pub fn btcpp(xml: &str, actions: &[ActionSpec]) -> Result<String, Refused> {
     };
     let mut body = String::new();
     im.node(*top, 2, &mut body)?;
+    if let Some((file, line, _)) = im.unknown.first().cloned() {
+        let mut names: Vec<&str> = im.unknown.iter().map(|(_, _, n)| n.as_str()).collect();
+        names.sort_unstable();
+        names.dedup();
+        let places: Vec<String> = im
+            .unknown
+            .iter()
+            .map(|(f, l, n)| match f {
+                Some(f) => format!("`{n}` ({f}:{l})"),
+                None => format!("`{n}` (line {l})"),
+            })
+            .collect();
+        let theirs: Vec<&str> = actions.iter().map(|a| a.name).collect();
+        return Err(Refused {
+            line,
+            why: format!(
+                "{} errand does not have: {} (errand's actions: {})",
+                if names.len() == 1 {
+                    "a node".to_string()
+                } else {
+                    format!("{} nodes", names.len())
+                },
+                places.join(", "),
+                theirs.join(", ")
+            ),
+            file,
+        });
+    }
     // The root is one node under `tree:`, not a list item.
     let body = as_value(&body, 2);
     let body: String = body
