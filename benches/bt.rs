@@ -143,9 +143,12 @@ fn mission_200() -> String {
     let mut y = String::from(
         "mission: big\nparams: { item: scissors-mayo, attempts: 2, battery: 0.9 }\nblackboard: { n: 0 }\ntree:\n  sequence:\n",
     );
-    for i in 0..20 {
+    // Each round looks at a tray (trays are at the source locations: `check` refuses an
+    // identify anywhere else) and delivers to a theatre.
+    for i in 0..17 {
         y.push_str(&format!(
-            "    - fallback:\n        - sequence:\n            - condition: \"battery > 0.2 && n < {i} + 100\"\n            - navigate: {{ to: or_{} }}\n            - retry:\n                times: 3\n                do:\n                  sequence:\n                    - identify: {{ item: $item }}\n                    - pick: {{ attempts: $attempts }}\n            - timeout: {{ after: 2min, do: {{ deliver: {{ at: or_{} }} }} }}\n            - script: \"n += 1\"\n        - log: \"round {i} failed after {{n}}\"\n",
+            "    - fallback:\n        - sequence:\n            - condition: \"battery > 0.2 && n < {i} + 100\"\n            - navigate: {{ to: {} }}\n            - retry:\n                times: 3\n                do:\n                  sequence:\n                    - identify: {{ item: $item }}\n                    - pick: {{ attempts: $attempts }}\n            - timeout: {{ after: 2min, do: {{ sequence: [{{ navigate: {{ to: or_{} }} }}, {{ deliver: {{ at: or_{} }} }}] }} }}\n            - script: \"n += 1\"\n        - log: \"round {i} failed after {{n}}\"\n",
+            if i % 2 == 0 { "central_supply" } else { "sterile_store" },
             i % 3 + 1,
             i % 3 + 1
         ));
@@ -164,7 +167,11 @@ fn check_process() {
     for _ in 0..quick::scale(30, 1) {
         let t = Instant::now();
         let o = Command::new(bin).arg("check").arg(&path).output().unwrap();
-        assert!(o.status.success());
+        assert!(
+            o.status.success(),
+            "the bench's mission does not check: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         samples.push(t.elapsed());
     }
     let ms: Vec<f64> = samples
