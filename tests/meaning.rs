@@ -25,18 +25,24 @@ fn locations() -> String {
     root().join("locations.yaml").display().to_string()
 }
 
+/// `errand check` on the mission `text` (written as `name` in `dir`): it must fail; what it
+/// said.
+fn check_refuses(dir: &tempfile::TempDir, name: &str, text: &str) -> String {
+    let m = mission(dir, name, text);
+    let o = errand_in(dir.path(), &["check", "--locations", &locations(), &m]);
+    assert_eq!(o.status.code(), Some(1), "{name} checks");
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
 #[test]
 fn a_patrol_whose_condition_cannot_run_fails_instead_of_succeeding_after_no_laps() {
     let dir = tempfile::tempdir().unwrap();
     // As the user wrote it: `now()` does not exist. It passed check, and the run "succeeded".
-    let m = mission(
+    let err = check_refuses(
         &dir,
         "laps.yaml",
         "mission: laps\nparams:\n  limit: { type: duration, default: 20min }\nblackboard:\n  laps: 0\ntree:\n  repeat:\n    until: failure\n    do:\n      sequence:\n        - condition: \"now() < limit\"\n        - navigate: { to: or_1 }\n        - script: \"laps += 1;\"\n",
     );
-    let o = errand_in(dir.path(), &["check", "--locations", &locations(), &m]);
-    assert_eq!(o.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("unknown function `now`"), "{err}");
     assert!(err.contains("laps.yaml:11:23"), "{err}");
     assert!(
@@ -75,14 +81,11 @@ fn a_patrol_whose_condition_cannot_run_fails_instead_of_succeeding_after_no_laps
 #[test]
 fn assigning_a_parameter_is_a_check_error() {
     let dir = tempfile::tempdir().unwrap();
-    let m = mission(
+    let err = check_refuses(
         &dir,
         "n.yaml",
         "mission: n\nparams:\n  n: 3\ntree:\n  script: \"n += 1;\"\n",
     );
-    let o = errand_in(dir.path(), &["check", "--locations", &locations(), &m]);
-    assert_eq!(o.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("`n` is a parameter"), "{err}");
     assert!(err.contains("n.yaml:5:12"), "{err}");
 }

@@ -350,13 +350,7 @@ impl<'t, W> Executor<'t, W> {
                 // an answer (a condition that cannot be evaluated is not false).
                 self.halt_tree();
                 let failure = self.describe(&r);
-                return Outcome {
-                    status: Status::Failure,
-                    time: self.now,
-                    ticks: self.ticks,
-                    causes: self.causes_ending(&failure),
-                    failure: Some(failure),
-                };
+                return self.ended(Status::Failure, failure);
             }
             if let Some(reason) = self.stop.take() {
                 let tree = self.tree;
@@ -372,13 +366,7 @@ impl<'t, W> Executor<'t, W> {
                     reason,
                     loc: node.loc.clone(),
                 };
-                return Outcome {
-                    status: Status::Failure,
-                    time: self.now,
-                    ticks: self.ticks,
-                    causes: self.causes_ending(&failure),
-                    failure: Some(failure),
-                };
+                return self.ended(Status::Failure, failure);
             }
             if status != Status::Running {
                 let failure = if status == Status::Failure {
@@ -408,14 +396,19 @@ impl<'t, W> Executor<'t, W> {
                     ),
                     loc: self.tree.node(self.tree.root).loc.clone(),
                 };
-                return Outcome {
-                    status: Status::Running,
-                    time: self.now,
-                    ticks: self.ticks,
-                    causes: self.causes_ending(&failure),
-                    failure: Some(failure),
-                };
+                return self.ended(Status::Running, failure);
             }
+        }
+    }
+
+    /// A run that ended early (a script error, a stop, the time limit) with `failure`.
+    fn ended(&self, status: Status, failure: Failure) -> Outcome {
+        Outcome {
+            status,
+            time: self.now,
+            ticks: self.ticks,
+            causes: self.causes_ending(&failure),
+            failure: Some(failure),
         }
     }
 
