@@ -50,7 +50,9 @@ impl Tmux {
             "this test needs tmux (apt-get install tmux; .ci/run installs it)"
         );
         let t = Tmux {
-            sock: dir.join("tmux.sock"),
+            // A socket per server: a `kill-server` returns before the old server has gone, and
+            // a new session on its socket can reach the dying one ("server exited unexpectedly").
+            sock: dir.join(format!("tmux-{name}.sock")),
             session: format!("errand-{name}-{}", std::process::id()),
         };
         let cmd = format!(
