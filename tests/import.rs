@@ -25,6 +25,54 @@ fn xml_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
+/// The shared trees errand refuses, each with (a part of) its reason: trees that are not a
+/// tree errand could run (a C++ fragment, BT.CPP's fuzzing corpus, an interactive selector),
+/// a node errand has no equivalent for, or an include that leaves the directory imported.
+const REFUSED: &[(&str, &str)] = &[
+    (
+        "ex03_ncurses_manual_selector__L13.xml",
+        "`ManualSelector` (line 4: a selector a person drives",
+    ),
+    ("plugin_executor__L4.xml", "not XML"),
+    (
+        "t18_waypoints__L108.xml",
+        "`LoopDouble` (line 4: BT.CPP 4's loop over a queue",
+    ),
+    ("corpus2.xml", "`Timeout` needs `msec`"),
+    (
+        "corpus3.xml",
+        "`SetBlackboard` needs `output_key` and `value`",
+    ),
+    (
+        "corpus4.xml",
+        "`ForceSuccess` needs exactly one child, it has 0",
+    ),
+    ("child_include_parent.xml", "leads outside"),
+    (
+        "navigate_through_poses_w_replanning_and_recovery.xml",
+        "`ComputePathThroughPoses` (line 28: errand's navigate drives to one goal",
+    ),
+    (
+        "navigate_w_routing_global_planning_and_control_w_recovery.xml",
+        "`ComputePathThroughPoses` (line 56: errand's navigate drives to one goal",
+    ),
+];
+
+/// The files a tree needs beside it, as its program loads them (`--include`).
+const INCLUDES: &[(&str, &[&str])] = &[
+    (
+        "t07_load_multiple_xml__L15.xml",
+        &[
+            "t07_load_multiple_xml__L26.xml",
+            "t07_load_multiple_xml__L33.xml",
+        ],
+    ),
+    (
+        "t14_subtree_model__L53.xml",
+        &["t14_subtree_model__L27.xml"],
+    ),
+];
+
 #[test]
 fn every_behaviortree_cpp_and_nav2_tree_imports_or_is_refused_with_its_reason() {
     let data = root().join("../shared/data/bt_xml");
@@ -36,41 +84,271 @@ fn every_behaviortree_cpp_and_nav2_tree_imports_or_is_refused_with_its_reason() 
     let mut files = Vec::new();
     xml_files(&data, &mut files);
     files.sort();
-    assert!(files.len() >= 50, "only {} trees found", files.len());
+    assert!(files.len() >= 60, "only {} trees found", files.len());
     let (mut imported, mut refused) = (0, 0);
     for f in &files {
         let shown = f.display().to_string();
-        let o = errand(&["import", "btcpp", &shown]);
+        let name = f.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        // BT.CPP's trees with the tutorials' map, Nav2's with Nav2's: both ship with errand.
+        let map = if shown.contains("/nav2/") {
+            "nav2"
+        } else {
+            "btcpp-tutorials"
+        };
+        let mut args = vec!["import", "btcpp", "--map", map, &shown];
+        let extra: Vec<String> = INCLUDES
+            .iter()
+            .filter(|(n, _)| *n == name)
+            .flat_map(|(_, inc)| inc.iter())
+            .map(|i| f.with_file_name(i).display().to_string())
+            .collect();
+        for e in &extra {
+            args.extend(["--include", e.as_str()]);
+        }
+        let o = errand(&args);
         let err = text(&o.stderr);
         assert!(!err.contains("panicked"), "{shown}: {err}");
-        match o.status.code() {
-            Some(0) => {
+        let one_line = err.split_whitespace().collect::<Vec<_>>().join(" ");
+        let one_line = one_line.replace(" │ ", " ").replace("│", "");
+        match (o.status.code(), REFUSED.iter().find(|(n, _)| *n == name)) {
+            (Some(0), None) => {
                 imported += 1;
-                // What came out is a mission errand checks (without a ward).
                 let yaml = text(&o.stdout);
-                assert!(yaml.starts_with("mission: "), "{shown}:\n{yaml}");
-            }
-            Some(1) => {
-                refused += 1;
-                let one_line = err.split_whitespace().collect::<Vec<_>>().join(" ");
-                let name = f.file_name().and_then(|n| n.to_str()).unwrap_or("");
-                // The reason names the file and, past a parse, the line.
-                assert!(one_line.contains(name), "{shown}: no file in {err}");
                 assert!(
-                    one_line.contains("errand::import::btcpp")
-                        || one_line.contains("errand::import::read"),
-                    "{shown}: {err}"
+                    yaml.contains("\nmission: ") || yaml.starts_with("mission: "),
+                    "{shown}:\n{yaml}"
                 );
             }
-            other => panic!("{shown}: exit {other:?}: {err}"),
+            (Some(1), Some((_, why))) => {
+                refused += 1;
+                assert!(one_line.contains(name), "{shown}: no file in {err}");
+                assert!(
+                    one_line.contains(why),
+                    "{shown}: expected {why:?} in {one_line}"
+                );
+            }
+            (code, expected) => panic!(
+                "{shown}: exit {code:?}, expected {}: {err}",
+                expected.map_or("an import".to_string(), |(_, w)| format!("a refusal ({w})"))
+            ),
         }
     }
     println!(
-        "of {} trees, {imported} import and {refused} are refused (a custom node errand has no \
-         action for, port remapping, a file that is not XML, ...)",
+        "of {} trees, {imported} import and {refused} are refused, each with its reason",
         files.len()
     );
-    assert!(imported >= 1);
+    assert_eq!(refused, REFUSED.len());
+}
+
+/// Imports `xml` (written into `dir`) with `args`, and runs the mission in the simulator.
+fn import_and_run(
+    dir: &Path,
+    xml: &str,
+    import_args: &[&str],
+    run_args: &[&str],
+) -> (String, String) {
+    let src = dir.join("tree.xml");
+    std::fs::write(&src, xml).expect("write");
+    let out = dir.join("tree.yaml");
+    let _ = std::fs::remove_file(&out);
+    let mut args = vec!["import", "btcpp", src.to_str().expect("UTF-8")];
+    args.extend(import_args);
+    args.extend(["--out", out.to_str().expect("UTF-8")]);
+    let o = errand(&args);
+    assert!(o.status.success(), "import: {}", text(&o.stderr));
+    let yaml = std::fs::read_to_string(&out).expect("the mission");
+    let ward = root().join("locations.yaml");
+    let mut args = vec![
+        "--locations",
+        ward.to_str().expect("UTF-8"),
+        "run",
+        out.to_str().expect("UTF-8"),
+    ];
+    args.extend(run_args);
+    let o = errand(&args);
+    let said = format!("{}{}", text(&o.stdout), text(&o.stderr));
+    assert!(o.status.success(), "run:\n{yaml}\n{said}");
+    (yaml, said)
+}
+
+#[test]
+fn nav2s_navigator_tree_imports_with_the_shipped_map_and_drives_in_the_simulator() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let tree = root().join(
+        "../shared/data/bt_xml/nav2/nav2_bt_navigator/behavior_trees/navigate_to_pose_w_replanning_and_recovery.xml",
+    );
+    let xml = std::fs::read_to_string(&tree).expect("Nav2's tree in ../shared/data/bt_xml");
+    let (yaml, said) = import_and_run(
+        dir.path(),
+        &xml,
+        &["--map", "nav2"],
+        &["--param", "goal=central_supply"],
+    );
+    // What the map approximated is said at the top; the goal is the mission's parameter.
+    assert!(yaml.starts_with("# Imported with the map nav2"), "{yaml}");
+    assert!(
+        yaml.contains("`Spin` succeeds: errand has no spin in place"),
+        "{yaml}"
+    );
+    assert!(yaml.contains("  goal: { type: place"), "{yaml}");
+    assert!(yaml.contains("- navigate: { to: $goal }"), "{yaml}");
+    assert!(yaml.contains("recovery:\n      retries: 6"), "{yaml}");
+    assert!(said.contains("success"), "{said}");
+    assert!(said.contains(" m driven"), "{said}");
+}
+
+#[test]
+fn subtree_ports_remap_models_give_defaults_and_scripts_read_as_bt_cpp_writes_them() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    // BT.CPP's tutorial 14: a remapped port, one given by the model's default, scripts with
+    // `&&` unescaped and 'quoted' strings; the last condition only holds if all of that worked.
+    let data = root().join("../shared/data/bt_xml/btcpp/examples_embedded");
+    let main = std::fs::read_to_string(data.join("t14_subtree_model__L53.xml")).expect("t14");
+    let sub = data.join("t14_subtree_model__L27.xml");
+    let (yaml, said) = import_and_run(
+        dir.path(),
+        &main,
+        &["--include", sub.to_str().expect("UTF-8")],
+        &[],
+    );
+    assert!(yaml.contains("42==42 && in_name==\\\"john\\\""), "{yaml}");
+    assert!(said.contains("success"), "{said}");
+    // Private names of a subtree do not meet the parent's; `_autoremap` shares them all;
+    // `{@x}` is the root's.
+    let xml = r#"<root BTCPP_format="4" main_tree_to_execute="Main">
+  <BehaviorTree ID="Main">
+    <Sequence>
+      <Script code="x := 1; shared := 0; g := 5"/>
+      <SubTree ID="Own" out="{result}"/>
+      <SubTree ID="Auto" _autoremap="true"/>
+      <ScriptCondition code="x == 1 && result == 7 && shared == 3 && g == 6"/>
+    </Sequence>
+  </BehaviorTree>
+  <BehaviorTree ID="Own">
+    <Sequence>
+      <Script code="x := 2; out := 7; @g := @g + 1"/>
+    </Sequence>
+  </BehaviorTree>
+  <BehaviorTree ID="Auto">
+    <Script code="shared := 3"/>
+  </BehaviorTree>
+</root>"#;
+    let (yaml, said) = import_and_run(dir.path(), xml, &[], &[]);
+    assert!(yaml.contains("Own_x = 2"), "{yaml}");
+    assert!(
+        yaml.contains("shared_ = 3"),
+        "a name Rhai reserves is renamed: {yaml}"
+    );
+    assert!(said.contains("success"), "{yaml}\n{said}");
+}
+
+#[test]
+fn bt_cpp_4_built_ins_and_pre_post_conditions_run_as_they_do_in_bt_cpp() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let xml = r#"<root BTCPP_format="4">
+  <BehaviorTree ID="Main">
+    <Sequence>
+      <SetBlackboard output_key="mode" value="clean"/>
+      <Script code="hits := 0; post := 0; n := 0"/>
+      <Switch3 variable="{mode}" case_1="idle" case_2="clean" case_3="park">
+        <AlwaysFailure/>
+        <Script code="hits := hits + 1"/>
+        <AlwaysFailure/>
+        <AlwaysFailure/>
+      </Switch3>
+      <Precondition if="hits == 1" else="FAILURE">
+        <Script code="hits := hits + 10"/>
+      </Precondition>
+      <Precondition if="hits == 0" else="SUCCESS">
+        <AlwaysFailure/>
+      </Precondition>
+      <IfThenElse>
+        <ScriptCondition code="hits == 11"/>
+        <Script code="n := n + 1"/>
+        <AlwaysFailure/>
+      </IfThenElse>
+      <Repeat num_cycles="3">
+        <RunOnce><Script code="n := n + 100"/></RunOnce>
+      </Repeat>
+      <AlwaysSuccess _onSuccess="post := post + 1" _successIf="false"/>
+      <Fallback>
+        <AlwaysFailure _onFailure="post := post + 10"/>
+        <AlwaysSuccess/>
+      </Fallback>
+      <AlwaysSuccess _skipIf="n == 101" _post="post := 1000"/>
+      <ParallelAll max_failures="2">
+        <AlwaysFailure/>
+        <Sleep msec="200"/>
+      </ParallelAll>
+      <ScriptCondition code="hits == 11 && n == 101 && post == 11"/>
+    </Sequence>
+  </BehaviorTree>
+</root>"#;
+    let (yaml, said) = import_and_run(dir.path(), xml, &[], &[]);
+    assert!(yaml.contains("while_do_else"), "{yaml}");
+    assert!(yaml.contains("run_once"), "{yaml}");
+    assert!(yaml.contains("parallel_all"), "{yaml}");
+    assert!(said.contains("success"), "{yaml}\n{said}");
+}
+
+#[test]
+fn a_map_says_what_is_wrong_with_it_at_its_place_and_an_unmapped_port_is_named() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let map = dir.path().join("robot.yaml");
+    std::fs::write(
+        &map,
+        "nodes:\n  MoveTo: { as: navigat }\n  Say: { as: log, ports: { text: mesage } }\n  Beep: { as: log, colour: red }\n",
+    )
+    .expect("write");
+    let xml = dir.path().join("t.xml");
+    std::fs::write(
+        &xml,
+        r#"<root BTCPP_format="4"><BehaviorTree ID="T"><MoveTo goal="a"/></BehaviorTree></root>"#,
+    )
+    .expect("write");
+    let o = errand(&[
+        "import",
+        "btcpp",
+        xml.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("`as: navigat`: errand has no such node"),
+        "{err}"
+    );
+    assert!(err.contains("did you mean `navigate`?"), "{err}");
+    assert!(err.contains("robot.yaml:2:"), "the place in the map: {err}");
+    assert!(err.contains("`log` has no argument `mesage`"), "{err}");
+    assert!(err.contains("did you mean `message`?"), "{err}");
+    assert!(err.contains("unknown key `colour`"), "{err}");
+    // A good map, but the tree uses a port it does not map.
+    std::fs::write(
+        &map,
+        "nodes:\n  MoveTo: { as: navigate, ports: { target: to } }\n",
+    )
+    .expect("write");
+    let o = errand(&[
+        "import",
+        "btcpp",
+        xml.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr).replace('│', " ");
+    let err = err.split_whitespace().collect::<Vec<_>>().join(" ");
+    assert!(err.contains("`MoveTo` has the port `goal`"), "{err}");
+    assert!(err.contains("`ports:` or `ignore:`"), "{err}");
+    // No such map.
+    let o = errand(&["import", "btcpp", xml.to_str().unwrap(), "--map", "ros1"]);
+    assert!(
+        text(&o.stderr).contains("it ships nav2, btcpp-tutorials"),
+        "{}",
+        text(&o.stderr)
+    );
 }
 
 #[test]
@@ -270,4 +548,102 @@ fn includes_are_followed_trees_chosen_and_every_unknown_node_listed_at_once() {
     ] {
         assert!(one.contains(&format!("`{n}` (line {l})")), "{n}: {one}");
     }
+}
+
+#[test]
+fn the_map_in_docs_import_md_loads_and_maps_what_it_says() {
+    let page = std::fs::read_to_string(root().join("docs/import.md")).expect("docs/import.md");
+    let start = page.find("```yaml\n# robot.yaml").expect("the map example") + "```yaml\n".len();
+    let end = start + page[start..].find("```").expect("its end");
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let map = dir.path().join("robot.yaml");
+    std::fs::write(&map, &page[start..end]).expect("write");
+    let xml = r#"<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence>
+      <RecoveryNode number_of_retries="2">
+        <MoveBase goal="1;2;0.5" timeout="30" planner_id="x"/>
+        <RateController hz="1"><ClearCostmap service_name="c"/></RateController>
+      </RecoveryNode>
+      <ThinkWhatToSay text="{words}"/>
+      <SaySomething message="{words}"/>
+      <Script code="c := RED"/>
+    </Sequence></BehaviorTree></root>"#;
+    let f = dir.path().join("t.xml");
+    std::fs::write(&f, xml).expect("write");
+    let o = errand(&[
+        "import",
+        "btcpp",
+        f.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+    ]);
+    let yaml = text(&o.stdout);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        yaml.contains("- navigate: { to: [1, 2, 0.5], timeout: 30s }"),
+        "{yaml}"
+    );
+    assert!(yaml.contains("- recovery:\n          retries: 2"), "{yaml}");
+    assert!(yaml.contains("- log: { message: \"{words}\" }"), "{yaml}");
+    assert!(yaml.contains("words: { type: any }"), "{yaml}");
+    assert!(yaml.contains("c = 1"), "{yaml}");
+    assert!(
+        yaml.contains("`ClearCostmap` succeeds: errand keeps no costmap"),
+        "{yaml}"
+    );
+}
+
+#[test]
+fn errands_new_nodes_go_export_import_export_unchanged() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let m = dir.path().join("n.yaml");
+    std::fs::write(
+        &m,
+        "mission: newnodes\nblackboard: { n: 0, flag: false }\ntree:\n  sequence:\n    - sequence_with_memory: [ { script: \"n += 1\" }, { wait: 1s } ]\n    - if_then_else: [ { condition: flag }, { log: a }, { log: b } ]\n    - while_do_else: [ { condition: \"!flag\" }, { wait: 1s } ]\n    - run_once: { then_skip: false, do: { log: once } }\n    - parallel_all: { failure: 1, do: [ { wait: 1s }, { wait: 2s } ] }\n    - recovery: { retries: 2, do: [ { condition: \"n > 0\" }, { script: \"n += 1\" } ] }\n",
+    )
+    .expect("write");
+    let ward = root().join("locations.yaml");
+    let ward = ward.to_str().unwrap();
+    let o = errand(&[
+        "--locations",
+        ward,
+        "tree",
+        "--format",
+        "btcpp",
+        m.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let xml = dir.path().join("n.xml");
+    std::fs::write(&xml, &o.stdout).expect("write");
+    for tag in [
+        "SequenceWithMemory",
+        "IfThenElse",
+        "WhileDoElse",
+        "RunOnce",
+        "ParallelAll",
+        "Recovery",
+    ] {
+        assert!(
+            text(&o.stdout).contains(&format!("<{tag}")),
+            "{tag}: {}",
+            text(&o.stdout)
+        );
+    }
+    let back = dir.path().join("back.yaml");
+    let i = errand(&[
+        "import",
+        "btcpp",
+        xml.to_str().unwrap(),
+        "--out",
+        back.to_str().unwrap(),
+    ]);
+    assert!(i.status.success(), "{}", text(&i.stderr));
+    let o2 = errand(&[
+        "--locations",
+        ward,
+        "tree",
+        "--format",
+        "btcpp",
+        back.to_str().unwrap(),
+    ]);
+    assert_eq!(text(&o.stdout), text(&o2.stdout));
 }

@@ -700,3 +700,138 @@ fn a_rhai_mission_writes_a_parameter_as_the_docs_do() {
     let tree = errand::mission::load_text("m.rhai", rhai, &specs).unwrap();
     assert_eq!(tree.report, ["n"]);
 }
+
+#[test]
+fn sequence_with_memory_resumes_at_the_child_that_failed() {
+    // `b` fails the first time (n is 0) and succeeds the second; the retry re-runs the sequence,
+    // which does not redo `a`.
+    let yaml = mission(&format!(
+        "retry:\n  times: 2\n  do:\n    sequence_with_memory:\n      - {}\n      - sequence:\n          - script: \"n += 1\"\n          - condition: \"n >= 2\"\n      - {}",
+        ok("a"),
+        ok("c")
+    ));
+    let (out, w) = run(&yaml);
+    assert_eq!(out.status, Status::Success, "{:?}", out.failure);
+    assert_eq!(w.count("start:a"), 1, "{:?}", w.events);
+    assert_eq!(w.count("start:c"), 1);
+    // A plain sequence starts over.
+    let (out, w) = run(&yaml.replace("sequence_with_memory", "sequence"));
+    assert_eq!(out.status, Status::Success);
+    assert_eq!(w.count("start:a"), 2, "{:?}", w.events);
+}
+
+#[test]
+fn if_then_else_runs_one_branch_and_fails_without_an_else() {
+    let (out, w) = run(&mission(&format!(
+        "if_then_else:\n  - condition: \"flag\"\n  - {}\n  - {}",
+        ok("then"),
+        bad("else")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.events, ["start:else", "failure:else"]);
+    let (out, w) = run(&mission(&format!(
+        "if_then_else:\n  - condition: \"!flag\"\n  - {}",
+        ok("then")
+    )));
+    assert_eq!(out.status, Status::Success);
+    assert_eq!(w.events, ["start:then", "success:then"]);
+    let (out, _) = run(&mission(&format!(
+        "if_then_else:\n  - condition: \"flag\"\n  - {}",
+        ok("then")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert!(
+        out.failure.unwrap().reason.contains("no else"),
+        "the reason says there was no else"
+    );
+    // Two or three children, said at load time.
+    let specs = support::registry().specs();
+    let e = errand::mission::load_text(
+        "t.yaml",
+        &mission("if_then_else:\n  - condition: \"flag\""),
+        &specs,
+    )
+    .expect_err("refused");
+    assert!(
+        e[0].one_line().contains("two or three children"),
+        "{}",
+        e[0].one_line()
+    );
+}
+
+#[test]
+fn while_do_else_halts_the_branch_when_its_condition_changes() {
+    // The condition turns true after 1 s: the else branch (running 5 s) is halted and the then
+    // branch runs to its end.
+    let yaml = mission(&format!(
+        "parallel:\n  success: 1\n  do:\n    - while_do_else:\n        - condition: \"flag\"\n        - {}\n        - {}\n    - sequence:\n        - wait: 1s\n        - script: \"flag = true\"\n        - wait: 30s",
+        slow("then", 0.5, "success"),
+        slow("else", 5.0, "success")
+    ));
+    let (out, w) = run(&yaml);
+    assert_eq!(out.status, Status::Success);
+    assert_eq!(w.count("halt:else"), 1, "{:?}", w.events);
+    assert_eq!(w.count("success:then"), 1, "{:?}", w.events);
+    assert!(out.time < Duration::from_secs(3));
+}
+
+#[test]
+fn run_once_runs_its_child_the_first_time_only() {
+    let (out, w) = run(&mission(&format!(
+        "repeat:\n  times: 3\n  do:\n    run_once:\n      do:\n        {}",
+        ok("once")
+    )));
+    assert_eq!(out.status, Status::Success);
+    assert_eq!(w.count("start:once"), 1);
+    // `then_skip: false`: the first result again, here a failure every time.
+    let (out, w) = run(&mission(&format!(
+        "retry:\n  times: 3\n  do:\n    run_once:\n      then_skip: false\n      do:\n        {}",
+        bad("once")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("start:once"), 1, "{:?}", w.events);
+}
+
+#[test]
+fn parallel_all_lets_every_child_finish() {
+    // `a` fails at once; a `parallel` would halt `b`, `parallel_all` lets it finish.
+    let (out, w) = run(&mission(&format!(
+        "parallel_all:\n  do:\n    - {}\n    - {}",
+        bad("a"),
+        slow("b", 1.0, "success")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("success:b"), 1, "{:?}", w.events);
+    assert_eq!(w.count("halt:b"), 0);
+    let (out, _) = run(&mission(&format!(
+        "parallel_all:\n  failure: 2\n  do:\n    - {}\n    - {}",
+        bad("a"),
+        slow("b", 1.0, "success")
+    )));
+    assert_eq!(out.status, Status::Success);
+}
+
+#[test]
+fn recovery_runs_the_recovery_between_attempts_and_stops_when_it_fails() {
+    // The work fails until the recovery has run twice.
+    let yaml = mission(&format!(
+        "recovery:\n  retries: 3\n  do:\n    - condition: \"n >= 2\"\n    - sequence:\n        - script: \"n += 1\"\n        - {}",
+        ok("recover")
+    ));
+    let (out, w) = run(&yaml);
+    assert_eq!(out.status, Status::Success, "{:?}", out.failure);
+    assert_eq!(w.count("start:recover"), 2);
+    // Too few retries: fails with the work's reason.
+    let (out, w) = run(&yaml.replace("retries: 3", "retries: 1"));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("start:recover"), 1);
+    // A recovery that fails ends it at once.
+    let (out, w) = run(&mission(&format!(
+        "recovery:\n  retries: 5\n  do:\n    - {}\n    - {}",
+        bad("work"),
+        bad("recover")
+    )));
+    assert_eq!(out.status, Status::Failure);
+    assert_eq!(w.count("start:work"), 1);
+    assert_eq!(out.failure.unwrap().reason, "recover was told to fail");
+}

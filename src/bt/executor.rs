@@ -32,6 +32,9 @@ pub(super) struct NodeState {
     pub ran: bool,
     /// When this run of the node started.
     pub started: Duration,
+    /// What a node keeps across its runs (`sequence_with_memory`'s child, `run_once`'s result):
+    /// never reset when the node starts.
+    pub memory: u32,
 }
 
 /// [`Status`] with a `Default` (idle), for the state arrays.
@@ -537,6 +540,12 @@ impl<'t, W> Executor<'t, W> {
             NodeKind::Fallback => controls::fallback::tick(self, id),
             NodeKind::ReactiveSequence => controls::reactive_sequence::tick(self, id),
             NodeKind::ReactiveFallback => controls::reactive_fallback::tick(self, id),
+            NodeKind::SequenceWithMemory => controls::sequence_with_memory::tick(self, id),
+            NodeKind::IfThenElse => controls::if_then_else::tick(self, id),
+            NodeKind::WhileDoElse => controls::while_do_else::tick(self, id),
+            NodeKind::ParallelAll { failure } => controls::parallel_all::tick(self, id, *failure),
+            NodeKind::Recovery { retries } => controls::recovery::tick(self, id, retries),
+            NodeKind::RunOnce { then_skip } => decorators::run_once::tick(self, id, *then_skip),
             NodeKind::Parallel { success, failure } => {
                 controls::parallel::tick(self, id, *success, *failure)
             }

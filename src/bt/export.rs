@@ -137,6 +137,10 @@ pub fn dot(tree: &Tree) -> String {
             | NodeKind::Fallback
             | NodeKind::ReactiveSequence
             | NodeKind::ReactiveFallback
+            | NodeKind::SequenceWithMemory
+            | NodeKind::IfThenElse
+            | NodeKind::WhileDoElse
+            | NodeKind::ParallelAll { .. }
             | NodeKind::Parallel { .. } => "box, style=rounded",
             NodeKind::Condition { .. } => "ellipse",
             NodeKind::Action { .. } => "box, style=filled, fillcolor=\"#e8f0fe\"",

@@ -27,7 +27,7 @@ fn can_fail(t: &Tree, id: NodeId) -> bool {
         NodeKind::ForceSuccess | NodeKind::Log { .. } | NodeKind::Wait { .. } => false,
         NodeKind::Repeat { times: None } => false,
         NodeKind::Invert => kid(0).is_some_and(|c| can_succeed(t, c)),
-        NodeKind::Sequence | NodeKind::ReactiveSequence => {
+        NodeKind::Sequence | NodeKind::ReactiveSequence | NodeKind::SequenceWithMemory => {
             n.children.iter().any(|&c| can_fail(t, c))
         }
         NodeKind::Fallback | NodeKind::ReactiveFallback => {
@@ -48,7 +48,7 @@ fn can_succeed(t: &Tree, id: NodeId) -> bool {
     match &n.kind {
         NodeKind::ForceFailure | NodeKind::Fail { .. } => false,
         NodeKind::Invert => kid(0).is_some_and(|c| can_fail(t, c)),
-        NodeKind::Sequence | NodeKind::ReactiveSequence => {
+        NodeKind::Sequence | NodeKind::ReactiveSequence | NodeKind::SequenceWithMemory => {
             n.children.iter().all(|&c| can_succeed(t, c))
         }
         NodeKind::Fallback | NodeKind::ReactiveFallback => {
@@ -73,8 +73,10 @@ fn can_end(t: &Tree, id: NodeId) -> bool {
         NodeKind::Repeat { times: None } => kid(0).is_none_or(|c| can_fail(t, c) && can_end(t, c)),
         NodeKind::Sequence
         | NodeKind::ReactiveSequence
+        | NodeKind::SequenceWithMemory
         | NodeKind::Fallback
-        | NodeKind::ReactiveFallback => n.children.iter().all(|&c| can_end(t, c)),
+        | NodeKind::ReactiveFallback
+        | NodeKind::ParallelAll { .. } => n.children.iter().all(|&c| can_end(t, c)),
         NodeKind::Parallel { .. } => n.children.iter().any(|&c| can_end(t, c)),
         _ => kid(0).is_none_or(|c| can_end(t, c)),
     }
@@ -99,6 +101,7 @@ pub fn lint(t: &Tree) -> Vec<Warning> {
             }
             NodeKind::Sequence
             | NodeKind::ReactiveSequence
+            | NodeKind::SequenceWithMemory
             | NodeKind::Fallback
             | NodeKind::ReactiveFallback => {
                 let last = n.children.len().saturating_sub(1);

@@ -72,6 +72,27 @@ pub enum NodeKind {
     ReactiveSequence,
     /// See `controls/reactive_fallback.rs`.
     ReactiveFallback,
+    /// See `controls/sequence_with_memory.rs`.
+    SequenceWithMemory,
+    /// See `controls/if_then_else.rs`.
+    IfThenElse,
+    /// See `controls/while_do_else.rs`.
+    WhileDoElse,
+    /// See `controls/parallel_all.rs`.
+    ParallelAll {
+        /// Failures (once all have finished) that fail it.
+        failure: usize,
+    },
+    /// See `controls/recovery.rs`.
+    Recovery {
+        /// Recoveries allowed.
+        retries: Arg,
+    },
+    /// See `decorators/run_once.rs`.
+    RunOnce {
+        /// Skipped after the first run (else the first result again).
+        then_skip: bool,
+    },
     /// See `controls/parallel.rs`.
     Parallel {
         /// Successes needed (`None`: all children).

@@ -20,6 +20,15 @@ pub enum ImportCommand {
         /// no `main_tree_to_execute`.
         #[arg(long, value_name = "ID")]
         tree: Option<String>,
+        /// What the tree's custom nodes are in errand: a map file, or a map errand ships
+        /// (`nav2`: Nav2's navigator nodes; `btcpp-tutorials`: the BT.CPP tutorials' nodes).
+        /// Repeatable; the first map that names a node decides. See docs/import.md.
+        #[arg(long = "map", value_name = "NAME|FILE.yaml")]
+        maps: Vec<PathBuf>,
+        /// Another file of trees, read as if the file included it (what a program loads with
+        /// `registerBehaviorTreeFromFile`). Repeatable.
+        #[arg(long = "include", value_name = "FILE.xml")]
+        include: Vec<PathBuf>,
         /// Write the mission here instead of stdout (never over an existing file).
         #[arg(long, value_name = "FILE.yaml")]
         out: Option<PathBuf>,
@@ -29,13 +38,25 @@ pub enum ImportCommand {
 /// Runs `import btcpp`: the mission on stdout (or `--out`), checked as `errand check` would
 /// check it without a ward.
 pub fn import(c: &ImportCommand) -> Outcome {
-    let ImportCommand::Btcpp { file, out, tree } = c;
+    let ImportCommand::Btcpp {
+        file,
+        out,
+        tree,
+        maps,
+        include,
+    } = c;
     let name = file.display().to_string();
     let xml = errand::diag::read_text(file, &name, "import::read", "the tree")?;
     let actions = errand::actions::declared::<()>().specs();
+    let maps = maps
+        .iter()
+        .map(|m| load_map(m, &actions))
+        .collect::<Result<Vec<_>, _>>()?;
     let opts = errand::mission::import::Options {
         path: Some(file),
         tree: tree.as_deref(),
+        maps: &maps,
+        extra: include,
     };
     let yaml = errand::mission::import::btcpp_with(xml.text(), &actions, opts).map_err(|r| {
         // A problem in an included file is shown at its place there.
@@ -81,4 +102,28 @@ pub fn import(c: &ImportCommand) -> Outcome {
         None => out!("{yaml}"),
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--map`: a file, or the name of a map errand ships.
+fn load_map(
+    m: &std::path::Path,
+    actions: &[errand::bt::ActionSpec],
+) -> Result<errand::mission::import::map::NodeMap, Failure> {
+    use errand::mission::import::map::{SHIPPED, load};
+    let shown = m.display().to_string();
+    let file = if m.exists() {
+        errand::diag::read_text(m, &shown, "import::read", "the node map")?
+    } else {
+        match SHIPPED.iter().find(|(n, _)| m.as_os_str() == *n) {
+            Some((n, text)) => errand::diag::SourceFile::new(format!("{n} (built in)"), *text),
+            None => {
+                let names: Vec<&str> = SHIPPED.iter().map(|(n, _)| *n).collect();
+                return Err(Failure::Error(format!(
+                    "--map {shown}: no such file, and errand ships no map of that name (it ships {})",
+                    names.join(", ")
+                )));
+            }
+        }
+    };
+    load(&file, actions).map_err(Failure::Diagnostics)
 }

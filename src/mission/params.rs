@@ -49,6 +49,16 @@ pub fn parse_typed(ty: ValueType, s: &str) -> Result<Dynamic, String> {
                 _ => Err(format!("`{s}` is not a pose: write x,y,theta")),
             }
         }
+        // `any`: as the same text would read as a YAML value in the file (`42` a number).
+        ValueType::Any if !t.is_empty() => Ok(if let Ok(i) = t.parse::<i64>() {
+            Dynamic::from(i)
+        } else if let Some(x) = t.parse::<f64>().ok().filter(|x| x.is_finite()) {
+            Dynamic::from(x)
+        } else if let Ok(b) = t.parse::<bool>() {
+            Dynamic::from(b)
+        } else {
+            Dynamic::from(t.to_string())
+        }),
         ValueType::Text | types::LOCATION | types::ITEM | ValueType::Any | ValueType::Domain(_) => {
             if t.is_empty() {
                 Err("the value is empty".into())

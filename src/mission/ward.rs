@@ -251,10 +251,30 @@ fn check_back_to_pile(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
                 "deliver" => Whereabouts { picked: None, ..w },
                 _ => w,
             },
-            NodeKind::Sequence | NodeKind::ReactiveSequence | NodeKind::Subtree { .. } => kids
+            NodeKind::Sequence
+            | NodeKind::ReactiveSequence
+            | NodeKind::SequenceWithMemory
+            | NodeKind::Subtree { .. } => kids
                 .iter()
                 .fold(w, |w, &c| walk(tree, ward, c, w, literal, out)),
-            NodeKind::Fallback | NodeKind::ReactiveFallback | NodeKind::Parallel { .. } => {
+            // The condition, then one of the branches (or none, with no else).
+            NodeKind::IfThenElse | NodeKind::WhileDoElse => {
+                let Some((&cond, branches)) = kids.split_first() else {
+                    return w;
+                };
+                let after = walk(tree, ward, cond, w, literal, out);
+                let then = branches.first().map_or(after.clone(), |&c| {
+                    walk(tree, ward, c, after.clone(), literal, out)
+                });
+                let other = branches.get(1).map_or(after.clone(), |&c| {
+                    walk(tree, ward, c, after.clone(), literal, out)
+                });
+                then.meet(&other)
+            }
+            NodeKind::Fallback
+            | NodeKind::ReactiveFallback
+            | NodeKind::Parallel { .. }
+            | NodeKind::ParallelAll { .. } => {
                 let mut end: Option<Whereabouts> = None;
                 for &c in &kids {
                     let e = walk(tree, ward, c, w.clone(), literal, out);
@@ -262,7 +282,7 @@ fn check_back_to_pile(tree: &Tree, ward: &Ward) -> Vec<Diagnostic> {
                 }
                 end.map_or(w.clone(), |e| e.meet(&w).meet(&e))
             }
-            NodeKind::Retry { .. } | NodeKind::Repeat { .. } => {
+            NodeKind::Retry { .. } | NodeKind::Repeat { .. } | NodeKind::Recovery { .. } => {
                 let once = kids
                     .iter()
                     .fold(w.clone(), |w, &c| walk(tree, ward, c, w, literal, out));

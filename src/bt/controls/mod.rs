@@ -1,10 +1,15 @@
 //! Control nodes: several children, ticked in an order.
 
 pub(super) mod fallback;
+pub(super) mod if_then_else;
 pub(super) mod parallel;
+pub(super) mod parallel_all;
 pub(super) mod reactive_fallback;
 pub(super) mod reactive_sequence;
+pub(super) mod recovery;
 pub(super) mod sequence;
+pub(super) mod sequence_with_memory;
+pub(super) mod while_do_else;
 
 use super::executor::Executor;
 use super::{NodeId, Status};

@@ -5,6 +5,7 @@ pub(super) mod force;
 pub(super) mod invert;
 pub(super) mod repeat;
 pub(super) mod retry;
+pub(super) mod run_once;
 pub(super) mod timeout;
 
 use super::NodeId;
@@ -18,4 +19,4 @@ fn child<W>(ex: &Executor<'_, W>, id: NodeId) -> NodeId {
 /// How many times a decorator re-runs a child that finished at once, within one tick, before it
 /// lets the tick end (returning Running). Keeps `repeat`/`retry` over instant children from
 /// holding the executor for long, whatever count was written.
-const SAME_TICK_RERUNS: u32 = 1000;
+pub(super) const SAME_TICK_RERUNS: u32 = 1000;
