@@ -475,6 +475,8 @@ pub struct Progress {
     pub distance_left: Option<f64>,
     /// Metres driven since the estimate was last corrected against walls.
     pub since_fix_m: f64,
+    /// What the gripper holds now.
+    pub held: Option<crate::grip::Held>,
 }
 
 /// The simulated robot for a run in `ward` under `scenario`: its start, the trays at the
@@ -730,6 +732,7 @@ impl Watch {
         let distance_left = ex.world().nav.log.distance_left;
         let node = ex.running_path().unwrap_or("").to_string();
         let since_fix_m = ex.world().nav.odometry.since_fix_m;
+        let held = ex.world().grip.held.clone();
         progress(&Progress {
             t,
             notes,
@@ -737,6 +740,7 @@ impl Watch {
             node,
             distance_left,
             since_fix_m,
+            held,
         });
         if self.realtime {
             let due = self.wall + ex.now();

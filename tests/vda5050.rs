@@ -36,16 +36,19 @@ struct Master {
     seen: Arc<(Mutex<Vec<Msg>>, Condvar)>,
     invalid: Arc<Mutex<Vec<String>>>,
     header: u64,
+    version: String,
 }
 
-fn validators() -> Vec<(String, jsonschema::Validator)> {
-    let dir = support::shared_data("vda5050/2.1.0");
+fn validators(version: &str) -> Vec<(String, jsonschema::Validator)> {
+    let dir = support::shared_data(&format!("vda5050/{version}"));
     ["state", "connection", "factsheet", "visualization"]
         .iter()
         .map(|leaf| {
             let path = dir.join(format!("{leaf}.schema"));
             let text = std::fs::read_to_string(&path)
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            // 2.0.0's official state schema has trailing commas (`"y",\n ]`): read past them.
+            let text = trailing_commas(&text);
             let schema: Value = serde_json::from_str(&text).expect("the schema is JSON");
             let v = jsonschema::draft202012::new(&schema)
                 .unwrap_or_else(|e| panic!("{leaf}.schema: {e}"));
@@ -54,8 +57,29 @@ fn validators() -> Vec<(String, jsonschema::Validator)> {
         .collect()
 }
 
+/// `text` without the commas before a `]` or `}`.
+fn trailing_commas(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let chars: Vec<char> = text.chars().collect();
+    for (i, &c) in chars.iter().enumerate() {
+        if c == ',' {
+            let next = chars[i + 1..].iter().find(|c| !c.is_whitespace());
+            if matches!(next, Some(']') | Some('}')) {
+                continue;
+            }
+        }
+        out.push(c);
+    }
+    out
+}
+
 impl Master {
     fn connect(broker: &Broker, serial: &str) -> Master {
+        Master::connect_speaking(broker, serial, "2.1.0")
+    }
+
+    /// A master control of VDA 5050 `version`, validating against that version's schemas.
+    fn connect_speaking(broker: &Broker, serial: &str, version: &str) -> Master {
         let mut opts = MqttOptions::new(
             format!("master-{}-{serial}", std::process::id()),
             "127.0.0.1",
@@ -72,8 +96,9 @@ impl Master {
         {
             let (client, seen, invalid) = (client.clone(), seen.clone(), invalid.clone());
             let topic = format!("uagv/v2/errand/{serial}/+");
+            let version = version.to_string();
             std::thread::spawn(move || {
-                let validators = validators();
+                let validators = validators(&version);
                 for ev in conn.iter() {
                     match ev {
                         Ok(Event::Incoming(Packet::ConnAck(_))) => {
@@ -140,6 +165,7 @@ impl Master {
             seen,
             invalid,
             header: 0,
+            version: version.into(),
         }
     }
 
@@ -148,7 +174,7 @@ impl Master {
         let mut m = serde_json::Map::new();
         m.insert("headerId".into(), self.header.into());
         m.insert("timestamp".into(), "2026-12-16T12:00:00.00Z".into());
-        m.insert("version".into(), "2.1.0".into());
+        m.insert("version".into(), self.version.clone().into());
         m.insert("manufacturer".into(), "errand".into());
         m.insert("serialNumber".into(), self.serial.clone().into());
         m
@@ -409,6 +435,25 @@ fn errors_of(state: &Value, kind: &str) -> Vec<String> {
         .unwrap_or_default()
 }
 
+/// The references of the first error of `kind`: (referenceKey, referenceValue).
+fn references(state: &Value, kind: &str) -> Vec<(String, String)> {
+    state["errors"]
+        .as_array()
+        .and_then(|e| e.iter().find(|e| e["errorType"] == kind))
+        .and_then(|e| e["errorReferences"].as_array())
+        .map(|r| {
+            r.iter()
+                .map(|r| {
+                    (
+                        r["referenceKey"].as_str().unwrap_or("").to_string(),
+                        r["referenceValue"].as_str().unwrap_or("").to_string(),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 fn pick(id: &str, item: &str) -> Value {
     json!([{"actionType": "pick", "actionId": id, "blockingType": "HARD",
             "actionParameters": [{"key": "loadId", "value": item}]}])
@@ -522,9 +567,31 @@ fn orders_with_detect_pick_and_drop_run_to_finished_and_an_update_extends_the_ho
     );
     let (m, s) = master.wait(m, "state", 5, "update 1", |s| s["orderUpdateId"] == 1);
     assert_eq!(s["nodeStates"][0]["released"], true, "{s}");
-    let (_, s) = master.wait(m, "state", 240, "with put FINISHED", |s| {
+    let (done, s) = master.wait(m, "state", 240, "with put FINISHED", |s| {
         status(s, "put") == "FINISHED"
     });
+    // Every state from the pick to the drop lists the load: on the way too (#37).
+    let carrying: Vec<Msg> = master.all("state");
+    let between: Vec<&Msg> = carrying
+        .iter()
+        .skip_while(|s| status(&s.body, "take") != "FINISHED")
+        .take_while(|s| status(&s.body, "put") != "FINISHED" && status(&s.body, "put") != "RUNNING")
+        .collect();
+    assert!(
+        between.iter().any(|s| s.body["driving"] == true),
+        "states while it drove with the load: {}",
+        between.len()
+    );
+    for st in &between {
+        assert!(
+            st.body["loads"][0]["loadId"]
+                .as_str()
+                .is_some_and(|l| l.starts_with(&top)),
+            "a state while carrying without its load: {}",
+            st.body
+        );
+    }
+    let _ = done;
     assert_eq!(s["lastNodeId"], "sorting");
     assert_eq!(s["lastNodeSequenceId"], 12);
     assert_eq!(s["nodeStates"].as_array().unwrap().len(), 0);
@@ -570,6 +637,17 @@ fn pause_resume_and_a_cancel_mid_drive_stop_the_robot_and_fail_what_was_left() {
     master.instant("c0", "cancelOrder", json!([]));
     let (m, s) = master.wait(m, "state", 5, "c0 FAILED", |s| status(s, "c0") == "FAILED");
     assert_eq!(errors_of(&s, "noOrderToCancel").len(), 1, "{s}");
+    let refs = references(&s, "noOrderToCancel");
+    for (k, v) in [
+        ("actionId", "c0"),
+        ("actionType", "cancelOrder"),
+        ("topic", "instantActions"),
+    ] {
+        assert!(
+            refs.contains(&(k.to_string(), v.to_string())),
+            "{k}={v} in {refs:?}"
+        );
+    }
 
     master.order(
         "long",
@@ -607,10 +685,25 @@ fn pause_resume_and_a_cancel_mid_drive_stop_the_robot_and_fail_what_was_left() {
         "it drove on"
     );
 
+    let before_cancel = master.mark();
     master.instant("c1", "cancelOrder", json!([]));
     let (m, s) = master.wait(m, "state", 10, "c1 FINISHED", |s| {
         status(s, "c1") == "FINISHED"
     });
+    // §6.8.4: until the cancel is FINISHED the order stands as it was (nodes, edges, its
+    // actions not yet FAILED); FINISHED comes with the robot standing (#37).
+    let states = master.all("state");
+    for st in states.iter().skip(before_cancel) {
+        if status(&st.body, "c1") == "RUNNING" {
+            assert!(
+                !st.body["nodeStates"].as_array().unwrap().is_empty()
+                    && status(&st.body, "d") != "FAILED",
+                "the order went before the robot stopped: {}",
+                st.body
+            );
+        }
+    }
+    assert_eq!(s["driving"], false, "FINISHED while driving: {s}");
     assert_eq!(status(&s, "d"), "FAILED", "{s}");
     assert!(s["nodeStates"].as_array().unwrap().is_empty(), "{s}");
     assert!(s["edgeStates"].as_array().unwrap().is_empty(), "{s}");
@@ -1198,5 +1291,148 @@ fn one_message_cannot_take_the_vehicle_offline() {
         !log.contains('\u{1b}') && !log.contains('\u{7}'),
         "a control character reached the log:\n{log:?}"
     );
+    master.assert_all_valid();
+}
+
+/// Whether an error of `kind` carries every (key, value) of `want`.
+fn refers(state: &Value, kind: &str, want: &[(&str, &str)]) -> bool {
+    state["errors"].as_array().is_some_and(|errors| {
+        errors.iter().filter(|e| e["errorType"] == kind).any(|e| {
+            want.iter().all(|(k, v)| {
+                e["errorReferences"].as_array().is_some_and(|r| {
+                    r.iter()
+                        .any(|r| r["referenceKey"] == *k && r["referenceValue"] == *v)
+                })
+            })
+        })
+    })
+}
+
+#[test]
+fn every_refusal_carries_the_references_a_master_matches_it_by() {
+    // VDA 5050 §7.1: headerId, the topic (`order` or `instantActions`), orderId and
+    // orderUpdateId for an order, actionId and actionType for an action; matched here as
+    // vda-5050-lib's MasterController matches them (by key and value).
+    let broker = Broker::start();
+    let mut master = Master::connect(&broker, "r7");
+    let _vehicle = Vehicle::start(&broker, "r7", 20.0);
+    let (m, _) = master.wait(0, "state", 20, "at the dock", |s| s["lastNodeId"] == "dock");
+    // An order errand cannot do (a node that is nowhere): orderError, or noRouteError.
+    master.order(
+        "nowhere",
+        3,
+        0,
+        &[("dock", true, none()), ("atlantis", true, none())],
+    );
+    let want = [
+        ("topic", "order"),
+        ("orderId", "nowhere"),
+        ("orderUpdateId", "3"),
+    ];
+    let (m, s) = master.wait(m, "state", 5, "the refusal", |s| {
+        s["errors"].as_array().is_some_and(|e| {
+            e.iter().any(|e| {
+                e["errorReferences"]
+                    .as_array()
+                    .is_some_and(|r| r.iter().any(|r| r["referenceValue"] == "nowhere"))
+            })
+        })
+    });
+    let kind = s["errors"][0]["errorType"].as_str().unwrap().to_string();
+    assert!(refers(&s, &kind, &want), "{s}");
+    assert!(
+        references(&s, &kind).iter().any(|(k, _)| k == "headerId"),
+        "{s}"
+    );
+    // A malformed order (a field of the wrong type) still names which order it was.
+    let mut o = master.header();
+    o.insert("orderId".into(), "typo".into());
+    o.insert("orderUpdateId".into(), 7.into());
+    o.insert("nodes".into(), json!("not a list"));
+    o.insert("edges".into(), json!([]));
+    master.send("order", Value::Object(o));
+    let (m, s) = master.wait(m, "state", 5, "validationError for typo", |s| {
+        refers(s, "validationError", &[("orderId", "typo")])
+    });
+    assert!(
+        refers(
+            &s,
+            "validationError",
+            &[("topic", "order"), ("orderUpdateId", "7")]
+        ),
+        "{s}"
+    );
+    // An instant action it does not have.
+    master.instant("x1", "selfDestruct", json!([]));
+    let (m, s) = master.wait(m, "state", 5, "instantActionError", |s| {
+        status(s, "x1") == "FAILED"
+    });
+    assert!(
+        refers(
+            &s,
+            "instantActionError",
+            &[
+                ("topic", "instantActions"),
+                ("actionId", "x1"),
+                ("actionType", "selfDestruct")
+            ]
+        ),
+        "{s}"
+    );
+    // An instant action that fails (initPosition off the map) is an instantActionError too.
+    master.instant(
+        "i1",
+        "initPosition",
+        json!([{"key": "x", "value": -50.0}, {"key": "y", "value": -50.0}]),
+    );
+    let (_, s) = master.wait(m, "state", 5, "i1 FAILED", |s| status(s, "i1") == "FAILED");
+    assert!(
+        refers(&s, "instantActionError", &[("actionId", "i1")]),
+        "{s}"
+    );
+    master.assert_all_valid();
+}
+
+#[test]
+fn a_vehicle_speaks_vda_5050_2_0_when_told_and_reads_what_2_0_masters_send() {
+    let broker = Broker::start();
+    let mut master = Master::connect_speaking(&broker, "v20", "2.0.0");
+    let _vehicle = Vehicle::spawn(&[
+        "vehicle",
+        "--broker",
+        &broker.url(),
+        "--manufacturer",
+        "errand",
+        "--serial",
+        "v20",
+        "--speed",
+        "40",
+        "--vda-version",
+        "2.0",
+    ]);
+    let (_, sheet) = master.wait(0, "factsheet", 20, "at all", |_| true);
+    assert_eq!(sheet["version"], "2.0.0", "{sheet}");
+    let (m, s) = master.wait(0, "state", 20, "at the dock", |s| s["lastNodeId"] == "dock");
+    assert_eq!(s["version"], "2.0.0");
+    // An order through, as a 2.0 master writes it.
+    master.order(
+        "o20",
+        0,
+        0,
+        &[("dock", true, none()), ("central_supply", true, none())],
+    );
+    let (m, _) = master.wait(m, "state", 120, "at central_supply", |s| {
+        s["orderId"] == "o20" && s["lastNodeId"] == "central_supply"
+    });
+    // Instant actions under `instantActions`, the name masters written for 1.1 still use.
+    let mut msg = master.header();
+    msg.insert(
+        "instantActions".into(),
+        json!([{"actionType": "stateRequest", "actionId": "sr", "blockingType": "NONE"}]),
+    );
+    master.send("instantActions", Value::Object(msg));
+    master.wait(m, "state", 5, "sr FINISHED", |s| {
+        status(s, "sr") == "FINISHED"
+    });
     master.assert_all_valid();
 }

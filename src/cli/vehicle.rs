@@ -24,6 +24,10 @@ pub struct Common {
     /// The topics' first level (`<interface>/v2/<manufacturer>/<serial>/...`).
     #[arg(long, default_value = "uagv")]
     interface: String,
+    /// The VDA 5050 version spoken: `2.0` or `2.1` (what every header says; messages of
+    /// either are read).
+    #[arg(long, default_value = "2.1", value_name = "VERSION")]
+    vda_version: errand::vda::msg::Protocol,
     #[command(flatten)]
     world: super::flags::SimWorld,
     /// Pace a simulated robot at this many times real time.
@@ -41,7 +45,7 @@ pub struct Common {
     visualization_hz: f64,
 }
 
-/// One robot as a VDA 5050 2.1 vehicle on an MQTT broker.
+/// One robot as a VDA 5050 2.0 or 2.1 vehicle on an MQTT broker.
 #[derive(clap::Args)]
 pub struct VehicleArgs {
     #[command(flatten)]
@@ -151,6 +155,7 @@ pub fn vehicle(locations: &Path, a: &VehicleArgs) -> Outcome {
         interface: a.common.interface.clone(),
         manufacturer: a.manufacturer.clone(),
         serial: a.serial.clone(),
+        protocol: a.common.vda_version,
     };
     let quit = super::signal_number();
     super::log_to_stderr("vehicle");
@@ -166,7 +171,7 @@ pub fn vehicle(locations: &Path, a: &VehicleArgs) -> Outcome {
         } else {
             "simulated robot"
         },
-        errand::vda::msg::VERSION
+        me.protocol.version()
     );
     match link {
         None => {
@@ -227,6 +232,7 @@ pub fn fleet(locations: &Path, a: &FleetArgs) -> Outcome {
             interface: a.common.interface.clone(),
             manufacturer: a.manufacturer.clone(),
             serial: format!("{}{}", a.serial_prefix, i + 1),
+            protocol: a.common.vda_version,
         };
         let cfg = a
             .common
@@ -260,14 +266,16 @@ pub fn fleet(locations: &Path, a: &FleetArgs) -> Outcome {
         threads.push(t);
     }
     note!(
-        "fleet-sim: {} vehicles {}/v2/{}/{}1…{} on {}:{}",
+        "fleet-sim: {} vehicles {}/v{}/{}/{}1…{} on {}:{}, VDA 5050 {}",
         a.robots,
         a.common.interface,
+        a.common.vda_version.major(),
         a.manufacturer,
         a.serial_prefix,
         a.robots,
         broker.host,
-        broker.port
+        broker.port,
+        a.common.vda_version.version()
     );
     let mut failed = Vec::new();
     for t in threads {

@@ -1,4 +1,4 @@
-//! VDA 5050 2.1 messages: what master control sends (`order`, `instantActions`), read into
+//! VDA 5050 2.0 and 2.1 messages: what master control sends (`order`, `instantActions`), read into
 //! typed values with every mistake named, and the header every message errand publishes
 //! carries.
 //!
@@ -8,8 +8,48 @@
 
 use serde::Deserialize;
 
-/// The protocol version errand speaks: VDA 5050 2.1.0.
+/// The protocol version errand speaks unless told otherwise: VDA 5050 2.1.0.
 pub const VERSION: &str = "2.1.0";
+
+/// The VDA 5050 version a vehicle speaks (`--vda-version`): what its headers say and its
+/// topics' second level. Messages of any minor version of its major one are read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Protocol {
+    /// 2.0.0, as many deployed master controls speak it.
+    V2_0,
+    /// 2.1.0.
+    #[default]
+    V2_1,
+}
+
+impl Protocol {
+    /// The version every header carries.
+    pub const fn version(self) -> &'static str {
+        match self {
+            Protocol::V2_0 => "2.0.0",
+            Protocol::V2_1 => VERSION,
+        }
+    }
+
+    /// The major version: the topics' `v2`.
+    pub const fn major(self) -> u32 {
+        2
+    }
+}
+
+impl std::str::FromStr for Protocol {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "2.0" | "2.0.0" => Ok(Protocol::V2_0),
+            "2.1" | "2.1.0" => Ok(Protocol::V2_1),
+            "3.0" | "3.0.0" => Err(
+                "VDA 5050 3.0 is not spoken yet (its state reports instant actions, power and safety apart): use 2.0 or 2.1".into(),
+            ),
+            other => Err(format!("`{other}` is not a VDA 5050 version errand speaks: 2.0 or 2.1")),
+        }
+    }
+}
 
 /// What a vehicle takes from master control and what its state carries at most, declared in
 /// the factsheet's `protocolLimits` (§6.15): a message beyond one is refused whole with a
@@ -319,7 +359,9 @@ pub struct Order {
 pub struct InstantActions {
     /// The header's id.
     pub header_id: u64,
-    /// The actions, to run now.
+    /// The actions, to run now. (`instantActions`, VDA 5050 1.1's name, which masters written
+    /// for 1.1, `vda-5050-lib` among them, still send in 2.0: read when `actions` is absent.)
+    #[serde(alias = "instantActions")]
     pub actions: Vec<Action>,
 }
 
@@ -332,14 +374,19 @@ pub struct Identity {
     pub manufacturer: String,
     /// Its serial number.
     pub serial: String,
+    /// The protocol version it speaks.
+    pub protocol: Protocol,
 }
 
 impl Identity {
     /// The topic `uagv/v2/<manufacturer>/<serial>/<leaf>`.
     pub fn topic(&self, leaf: &str) -> String {
         format!(
-            "{}/v2/{}/{}/{leaf}",
-            self.interface, self.manufacturer, self.serial
+            "{}/v{}/{}/{}/{leaf}",
+            self.interface,
+            self.protocol.major(),
+            self.manufacturer,
+            self.serial
         )
     }
 
@@ -352,7 +399,7 @@ impl Identity {
         let mut m = serde_json::Map::new();
         m.insert("headerId".into(), id.into());
         m.insert("timestamp".into(), timestamp(at).into());
-        m.insert("version".into(), VERSION.into());
+        m.insert("version".into(), self.protocol.version().into());
         m.insert("manufacturer".into(), self.manufacturer.clone().into());
         m.insert("serialNumber".into(), self.serial.clone().into());
         m
@@ -376,9 +423,11 @@ pub fn read<T: serde::de::DeserializeOwned + Limited>(
     me: &Identity,
     topic: &str,
 ) -> Result<T, Invalid> {
+    // §7.1: the topic as its last level (`order`, `instantActions`), as a master matches it.
+    let leaf = topic.rsplit('/').next().unwrap_or(topic).to_string();
     let invalid = |why: String| Invalid {
         why,
-        references: vec![("topic".into(), topic.into())],
+        references: vec![("topic".into(), leaf.clone())],
     };
     if bytes.len() > limits::MSG_LEN {
         return Err(invalid(oversized(topic, bytes.len())));
@@ -388,13 +437,30 @@ pub fn read<T: serde::de::DeserializeOwned + Limited>(
     let Some(obj) = value.as_object() else {
         return Err(invalid(format!("the {topic} message is not a JSON object")));
     };
+    // Past this point every refusal names what of the message could be read: its header and,
+    // for an order, which order and update (so that master control can match the refusal).
+    let mut known = vec![("topic".to_string(), leaf.clone())];
+    if let Some(h) = obj.get("headerId").and_then(serde_json::Value::as_u64) {
+        known.push(("headerId".into(), h.to_string()));
+    }
+    if let Some(o) = obj.get("orderId").and_then(serde_json::Value::as_str) {
+        known.push(("orderId".into(), cut(o, limits::ID_LEN)));
+        if let Some(u) = obj.get("orderUpdateId").and_then(serde_json::Value::as_u64) {
+            known.push(("orderUpdateId".into(), u.to_string()));
+        }
+    }
+    let invalid = |why: String| Invalid {
+        why,
+        references: known.clone(),
+    };
     let text = |key: &str| obj.get(key).and_then(|v| v.as_str());
     match text("version") {
-        Some(v) if v.split('.').next() == Some("2") => {}
+        Some(v) if v.split('.').next() == Some(me.protocol.major().to_string().as_str()) => {}
         Some(v) => {
             return Err(invalid(format!(
-                "the {topic} message is VDA 5050 version {}; this vehicle speaks {VERSION}",
-                cut(v, 40)
+                "the {topic} message is VDA 5050 version {}; this vehicle speaks {}",
+                cut(v, 40),
+                me.protocol.version()
             )));
         }
         None => {
@@ -427,18 +493,12 @@ pub fn read<T: serde::de::DeserializeOwned + Limited>(
             "the {topic} message has no `timestamp` string"
         )));
     }
-    let header = obj.get("headerId").and_then(|v| v.as_u64());
     let read: T = serde_path_to_error::deserialize(value).map_err(|e| {
         let at = e.path().to_string();
         invalid(format!("the {topic} message's `{at}`: {}", e.inner()))
     })?;
-    read.within_limits().map_err(|why| {
-        let mut e = invalid(format!("the {topic} message: {why}"));
-        if let Some(h) = header {
-            e.references.push(("headerId".into(), h.to_string()));
-        }
-        e
-    })?;
+    read.within_limits()
+        .map_err(|why| invalid(format!("the {topic} message: {why}")))?;
     Ok(read)
 }
 
@@ -497,6 +557,7 @@ mod tests {
             interface: "uagv".into(),
             manufacturer: "errand".into(),
             serial: "r1".into(),
+            protocol: Default::default(),
         }
     }
 

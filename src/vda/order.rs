@@ -248,8 +248,11 @@ impl Book {
     /// specification names. `here`: where the vehicle stands.
     pub fn take(&mut self, order: Order, here: [f64; 3], ward: &Ward, capable: Capable) -> Taken {
         let refs = |extra: Vec<(String, String)>| {
+            // §7.1's references, spelled as a master control matches them.
             let mut r = vec![("headerId".to_string(), order.header_id.to_string())];
+            r.push(("topic".into(), "order".into()));
             r.push(("orderId".into(), order.order_id.clone()));
+            r.push(("orderUpdateId".into(), order.order_update_id.to_string()));
             r.extend(extra);
             r
         };
@@ -899,6 +902,7 @@ mod tests {
             interface: "uagv".into(),
             manufacturer: "errand".into(),
             serial: "r1".into(),
+            protocol: Default::default(),
         };
         let good = r#"{"headerId":1,"timestamp":"t","version":"2.1.0","manufacturer":"errand","serialNumber":"r1","orderId":"o","orderUpdateId":0,"nodes":[{"nodeId":"dock","sequenceId":0,"released":true,"actions":[]},{"nodeId":"or_1","sequenceId":2,"released":true,"nodePosition":{"x":3.25,"y":9.75,"mapId":"ward","allowedDeviationXY":0.5},"actions":[{"actionType":"pick","actionId":"p","blockingType":"HARD","actionParameters":[{"key":"loadId","value":"scissors-mayo"}]}]}],"edges":[{"edgeId":"e","sequenceId":1,"released":true,"startNodeId":"dock","endNodeId":"or_1","maxSpeed":0.3,"actions":[]}]}"#;
         let mut rng = crate::rng::Rng::new(5050);

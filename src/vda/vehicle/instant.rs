@@ -11,6 +11,13 @@ impl Vehicle<'_> {
     /// An instant action (§6.9).
     pub(super) fn instant(&mut self, a: Action, header_id: u64) {
         let idx = self.book.add_instant(a.clone());
+        // §7.1's references for an error this action causes, as a master control matches them.
+        let refs = vec![
+            ("headerId".to_string(), header_id.to_string()),
+            ("topic".to_string(), "instantActions".to_string()),
+            ("actionId".to_string(), a.action_id.clone()),
+            ("actionType".to_string(), a.action_type.clone()),
+        ];
         let result: Result<Option<String>, String> = match a.action_type.as_str() {
             "startPause" => {
                 self.paused = true;
@@ -33,21 +40,24 @@ impl Vehicle<'_> {
                     "cancelled by master control (cancelOrder `{}`)",
                     a.action_id
                 );
-                if self.book.cancel(&why) {
-                    if self.halt.is_some() {
-                        self.stop_step(Halt::Cancel);
-                        // FINISHED once the step under way has stopped.
-                        self.cancelling.push(a.action_id.clone());
-                        return;
-                    }
-                    Ok(None)
-                } else {
+                if !self.book.busy() {
                     self.book.report(VdaError::warning(
                         "noOrderToCancel",
                         "cancelOrder: the vehicle has no order running".into(),
-                        vec![("actionId".into(), a.action_id.clone())],
+                        refs.clone(),
                     ));
                     Err("no order to cancel".into())
+                } else if self.halt.is_some() {
+                    // §6.8.4: the vehicle stops first; the order's nodes, edges and actions
+                    // stay as they are until it has, then the order ends and the cancel is
+                    // FINISHED (`step`).
+                    self.stop_step(Halt::Cancel);
+                    self.cancelling.push((a.action_id.clone(), why));
+                    self.set_action(&a.action_id, Status::Running, None);
+                    return;
+                } else {
+                    self.book.cancel(&why);
+                    Ok(None)
                 }
             }
             "initPosition" => self.init_position(&a),
@@ -60,18 +70,16 @@ impl Vehicle<'_> {
                     "instant action `{other}` is not one this vehicle has{hint}; it has {}",
                     known.join(", ")
                 );
-                self.book.report(VdaError::warning(
-                    "instantActionError",
-                    why.clone(),
-                    vec![
-                        ("headerId".into(), header_id.to_string()),
-                        ("actionId".into(), a.action_id.clone()),
-                        ("actionType".into(), other.to_string()),
-                    ],
-                ));
                 Err(why)
             }
         };
+        if let Err(why) = &result
+            && a.action_type != "cancelOrder"
+        {
+            // A failed instant action is an error too (noOrderToCancel said itself).
+            self.book
+                .report(VdaError::warning("instantActionError", why.clone(), refs));
+        }
         if let Some(s) = self.book.actions.get_mut(idx) {
             match result {
                 Ok(r) => {

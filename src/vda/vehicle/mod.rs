@@ -149,7 +149,9 @@ struct Vehicle<'a> {
     halt: Option<Arc<AtomicBool>>,
     halted: Option<Halt>,
     /// A cancelOrder waiting for the step under way to end.
-    cancelling: Vec<String>,
+    cancelling: Vec<(String, String)>,
+    /// What the gripper holds while a step runs (`held` is the session's then).
+    carrying: Option<crate::grip::Held>,
     /// The last state published (without header and position) and when.
     said: String,
     said_at: Instant,
@@ -250,6 +252,7 @@ impl<'a> Vehicle<'a> {
             halt: None,
             halted: None,
             cancelling: Vec::new(),
+            carrying: None,
             said: String::new(),
             said_at: Instant::now(),
             shown_at: Instant::now(),
@@ -368,9 +371,10 @@ impl<'a> Vehicle<'a> {
                 if leaf == Leaf::Instant {
                     self.book.clear_instant_warnings();
                 }
+                let leaf = topic.rsplit('/').next().unwrap_or_default().to_string();
                 self.invalid(msg::Invalid {
                     why: msg::oversized(&topic, len),
-                    references: vec![("topic".into(), topic.clone())],
+                    references: vec![("topic".into(), leaf)],
                 });
                 self.publish(true);
             }
@@ -622,7 +626,9 @@ impl<'a> Vehicle<'a> {
         self.halt = None;
         self.velocity = [0.0; 3];
         self.driving = false;
-        for id in std::mem::take(&mut self.cancelling) {
+        // Stopped: a cancel asked for during the step ends the order now.
+        for (id, why) in std::mem::take(&mut self.cancelling) {
+            self.book.cancel(&why);
             self.set_action(&id, Status::Finished, None);
         }
         match end {
@@ -637,6 +643,7 @@ impl<'a> Vehicle<'a> {
             }) => {
                 self.pose = pose;
                 self.held = held;
+                self.carrying = None;
                 self.since_fix_m = since_fix_m;
                 let events = trace.map(|t| t.events().to_vec());
                 (Some(robot), Ok((summary, events)))
@@ -671,6 +678,8 @@ impl<'a> Vehicle<'a> {
         }
         self.pose = p.pose;
         self.since_fix_m = p.since_fix_m;
+        // While a step runs the session holds the instrument: the state shows it from here.
+        self.carrying.clone_from(&p.held);
         // Pacing: the mission's time at `speed` × the wall clock, reading the inbox meanwhile.
         if self.cfg.speed.is_finite() && self.cfg.speed > 0.0 {
             let due = self.wall0 + crate::bt::seconds(p.t / self.cfg.speed);
@@ -710,7 +719,7 @@ impl<'a> Vehicle<'a> {
         let body = report::state(
             &self.book,
             &report::Standing {
-                held: self.held.as_ref(),
+                held: self.held.as_ref().or(self.carrying.as_ref()),
                 driving: self.driving,
                 paused: self.paused,
             },

@@ -294,6 +294,8 @@ pub fn factsheet(
             "speedMax": geometry.max_speed_mps,
             "accelerationMax": accel_mps2,
             "decelerationMax": accel_mps2,
+            // A vehicle of one height: 2.0 requires heightMin, 2.1 takes it.
+            "heightMin": 1.0,
             "heightMax": 1.0,
             "width": 2.0 * r,
             "length": 2.0 * r,

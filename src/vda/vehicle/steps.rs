@@ -27,14 +27,14 @@ pub const NODE_ACTIONS: [(&str, &str, &[Param]); 4] = [
             (
                 "loadId",
                 "STRING",
-                true,
-                "the instrument's library id (required unless `item` is given)",
+                false,
+                "the instrument's library id (`item` is taken in its place)",
             ),
             (
                 "item",
                 "STRING",
                 true,
-                "the instrument's library id (required unless `loadId` is given)",
+                "the instrument's library id, in place of loadId",
             ),
             (
                 "aside",
@@ -335,6 +335,7 @@ mod tests {
                 interface: "uagv".into(),
                 manufacturer: "errand".into(),
                 serial: "t".into(),
+                protocol: Default::default(),
             },
             std::sync::Arc::new(ward),
             ward_dir,

@@ -37,6 +37,7 @@ fn cfg() -> VehicleConfig {
             interface: "uagv".into(),
             manufacturer: "errand".into(),
             serial: "u1".into(),
+            protocol: Default::default(),
         },
         Arc::new(ward),
         root,
