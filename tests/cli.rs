@@ -100,7 +100,7 @@ fn usage_errors_exit_2() {
 fn tree_prints_text_dot_and_btcpp() {
     let text = stdout(&errand(&["tree", "missions/fetch.yaml"]));
     assert!(
-        text.contains("├── subtree take (errand:take)") && text.contains("└── retry times=16"),
+        text.contains("├── subtree take (errand:take)") && text.contains("└── retry times=30"),
         "{text}"
     );
     let dot = stdout(&errand(&["tree", "missions/fetch.yaml", "--format", "dot"]));

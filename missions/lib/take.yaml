@@ -11,13 +11,17 @@ params:
   aside: { type: location, default: staging, doc: where instruments lying on it are set aside }
 tree:
   retry:
-    times: 16                             # look again after each instrument set aside
+    times: 30                             # look again after each instrument set aside (#34: 16
+                                          # ran out on trays dug out to the last instrument)
     do:
       sequence:
         - navigate: { to: $from }         # every look starts at the tray (at once when there)
         - fallback:
             - sequence:                   # free: take it
-                - identify: { item: $item, kind: $kind }
+                # The one wanted, also by shape when its code cannot be read: a fit of 0.6
+                # is enough here, because pick weighs it and looks at it under the magnet before
+                # it is kept (0.85 left it unknown, and it was set aside with the pile: #34).
+                - identify: { item: $item, kind: $kind, min_confidence: 0.6 }
                 - pick: { attempts: 2 }   # the same instrument twice, then look again
             - force_failure:              # buried: set aside one lying on it, then look again
                 sequence:
