@@ -647,3 +647,41 @@ fn errands_new_nodes_go_export_import_export_unchanged() {
     ]);
     assert_eq!(text(&o.stdout), text(&o2.stdout));
 }
+
+#[test]
+fn hostile_trees_are_refused_not_a_stack_overflow_nor_an_explosion() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let run = |name: &str, xml: String| {
+        let f = dir.path().join(name);
+        std::fs::write(&f, xml).expect("write");
+        let o = errand(&["import", "btcpp", f.to_str().unwrap()]);
+        let err = text(&o.stderr).replace('│', " ");
+        let err = err.split_whitespace().collect::<Vec<_>>().join(" ");
+        assert_eq!(o.status.code(), Some(1), "{name}: {err}");
+        assert!(
+            !err.contains("overflow") && !err.contains("panicked"),
+            "{name}: {err}"
+        );
+        err
+    };
+    let nest = |n: usize| {
+        format!(
+            "<root BTCPP_format=\"4\"><BehaviorTree ID=\"T\">{}<AlwaysSuccess/>{}</BehaviorTree></root>",
+            "<Inverter>".repeat(n),
+            "</Inverter>".repeat(n)
+        )
+    };
+    // 200,000 deep overflowed the XML parser's stack: refused before it parses.
+    assert!(run("deep.xml", nest(200_000)).contains("nest more than 1000 deep"));
+    assert!(run("deeper.xml", nest(150)).contains("nests more than 100 nodes deep"));
+    // Each subtree used twice by the one above it: 2^25 nodes inlined.
+    let mut xml = String::from("<root BTCPP_format=\"4\" main_tree_to_execute=\"T0\">");
+    for k in 0..25 {
+        xml.push_str(&format!(
+            "<BehaviorTree ID=\"T{k}\"><Sequence><SubTree ID=\"T{n}\"/><SubTree ID=\"T{n}\"/></Sequence></BehaviorTree>",
+            n = k + 1
+        ));
+    }
+    xml.push_str("<BehaviorTree ID=\"T25\"><AlwaysSuccess/></BehaviorTree></root>");
+    assert!(run("wide.xml", xml).contains("more than 20000 nodes"));
+}

@@ -104,7 +104,17 @@ struct Importer<'a, 'd> {
     written: Vec<String>,
     /// What a map approximated, for the mission's head: (line, text).
     notes: Vec<String>,
+    /// How deep the node being imported is, inlined subtrees included.
+    depth: usize,
+    /// Nodes imported so far, inlined subtrees included.
+    count: usize,
 }
+
+/// The most nodes a tree may have, its subtrees inlined.
+const MAX_NODES: usize = 20_000;
+
+/// The deepest a tree may nest: the mission loader's limit for YAML.
+const MAX_DEPTH: usize = 100;
 
 /// How a subtree's ports resolve: BT.CPP gives each `<SubTree>` its own blackboard, remapped to
 /// its parent's by the `<SubTree>`'s attributes (or entirely, `_autoremap`); inlined, a port is
@@ -298,7 +308,30 @@ impl<'a, 'd> Importer<'a, 'd> {
             .iter()
             .filter_map(|c| n.attribute(*c).map(|v| (*c, v.to_string())))
             .collect();
-        self.wrapped(n, &present, indent, out)
+        // A hostile file nests without end: refused at the node past the limit, before the
+        // import's recursion (or the mission loader's) could run out of stack.
+        if self.depth >= MAX_DEPTH {
+            return refuse(
+                n,
+                format!(
+                    "the tree nests more than {MAX_DEPTH} nodes deep (subtrees inlined); errand imports trees up to that depth"
+                ),
+            );
+        }
+        // Subtrees used twice in subtrees used twice … double at each level once inlined.
+        self.count += 1;
+        if self.count > MAX_NODES {
+            return refuse(
+                n,
+                format!(
+                    "the tree is more than {MAX_NODES} nodes with its subtrees inlined; errand imports trees up to that size"
+                ),
+            );
+        }
+        self.depth += 1;
+        let r = self.wrapped(n, &present, indent, out);
+        self.depth -= 1;
+        r
     }
 
     /// `n` inside the shape of its first condition, and so on inwards.
@@ -1247,6 +1280,76 @@ pub fn btcpp(xml: &str, actions: &[ActionSpec]) -> Result<String, Refused> {
     btcpp_with(xml, actions, Options::default())
 }
 
+/// How deep elements may nest in a file read: far past any tree a person writes, well inside
+/// what the XML parser's recursion survives.
+const MAX_XML_DEPTH: usize = 1000;
+
+/// `text` as an XML document; a file nesting deeper than [`MAX_XML_DEPTH`] is refused at the
+/// line where it does, before it is parsed.
+fn parse(text: &str, file: Option<String>) -> Result<Document<'_>, Refused> {
+    if let Some(line) = too_deep(text) {
+        return Err(Refused {
+            line,
+            why: format!(
+                "elements nest more than {MAX_XML_DEPTH} deep here; errand reads trees up to that depth"
+            ),
+            file,
+        });
+    }
+    Document::parse(text).map_err(|e| not_xml(&e, file))
+}
+
+/// The line where elements first nest past [`MAX_XML_DEPTH`]: a scan of tags (quotes,
+/// comments, CDATA and processing instructions skipped), not a parse.
+fn too_deep(text: &str) -> Option<u32> {
+    let b = text.as_bytes();
+    let (mut i, mut depth, mut line) = (0usize, 0usize, 1u32);
+    let skip_to = |from: usize, end: &[u8]| -> usize {
+        b.get(from..)
+            .and_then(|rest| rest.windows(end.len()).position(|w| w == end))
+            .map_or(b.len(), |k| from + k + end.len())
+    };
+    while let Some(&c) = b.get(i) {
+        match c {
+            b'\n' => {
+                line += 1;
+                i += 1;
+            }
+            b'<' if b.get(i + 1..i + 4) == Some(b"!--") => i = skip_to(i + 4, b"-->"),
+            b'<' if b.get(i + 1..i + 9) == Some(b"![CDATA[") => i = skip_to(i + 9, b"]]>"),
+            b'<' if matches!(b.get(i + 1), Some(b'?' | b'!')) => i = skip_to(i + 2, b">"),
+            b'<' if b.get(i + 1) == Some(&b'/') => {
+                depth = depth.saturating_sub(1);
+                i = skip_to(i + 2, b">");
+            }
+            b'<' => {
+                // An opening tag: to its `>`, past quoted attribute values.
+                let mut k = i + 1;
+                let mut quote = None;
+                while let Some(&d) = b.get(k) {
+                    match (quote, d) {
+                        (None, b'"' | b'\'') => quote = Some(d),
+                        (Some(q), _) if d == q => quote = None,
+                        (None, b'>') => break,
+                        (_, b'\n') => line += 1,
+                        _ => {}
+                    }
+                    k += 1;
+                }
+                if b.get(k.wrapping_sub(1)) != Some(&b'/') {
+                    depth += 1;
+                    if depth > MAX_XML_DEPTH {
+                        return Some(line);
+                    }
+                }
+                i = k + 1;
+            }
+            _ => i += 1,
+        }
+    }
+    None
+}
+
 fn not_xml(e: &roxmltree::Error, file: Option<String>) -> Refused {
     Refused {
         line: e.pos().row,
@@ -1266,7 +1369,7 @@ fn includes(
     let here = (out.len() > 1)
         .then(|| out.last().map(|o| o.1.clone()))
         .flatten();
-    let doc = Document::parse(text).map_err(|e| not_xml(&e, here.clone()))?;
+    let doc = parse(text, here.clone())?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let found: Vec<(u32, Option<String>, Option<String>)> = doc
         .root_element()
@@ -1325,7 +1428,7 @@ fn includes(
 pub fn btcpp_with(xml: &str, actions: &[ActionSpec], opts: Options<'_>) -> Result<String, Refused> {
     let xml = lenient(xml);
     let xml: &str = &xml;
-    let doc = Document::parse(xml).map_err(|e| not_xml(&e, None))?;
+    let doc = parse(xml, None)?;
     // The files it includes, read first: every tree in them may be a `SubTree`.
     let mut sources: Vec<(PathBuf, String, String)> = Vec::new();
     let has_includes = doc
@@ -1369,7 +1472,7 @@ pub fn btcpp_with(xml: &str, actions: &[ActionSpec], opts: Options<'_>) -> Resul
     }
     let mut docs = vec![doc];
     for (_, name, text) in sources.iter().skip(1) {
-        docs.push(Document::parse(text).map_err(|e| not_xml(&e, Some(name.clone())))?);
+        docs.push(parse(text, Some(name.clone()))?);
     }
     let mut names = vec![String::new()];
     names.extend(sources.iter().skip(1).map(|s| s.1.clone()));
@@ -1471,6 +1574,8 @@ pub fn btcpp_with(xml: &str, actions: &[ActionSpec], opts: Options<'_>) -> Resul
         blackboard: Vec::new(),
         written: Vec::new(),
         notes: Vec::new(),
+        depth: 0,
+        count: 0,
     };
     let mut body = String::new();
     im.node(*top, 2, &mut body)?;
